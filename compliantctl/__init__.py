@@ -1,0 +1,26 @@
+"""compliantctl: design and verify controllers of robots with compliant joints.
+
+Plant files → validated parameters → builders → immutable models (second-order form and
+named ``control.StateSpace``) → analysis / synthesis → gain files → verification.
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+from .errors import (CatalogError, CompliantCtlError, DesignError, GainFileError, ParameterError, PlantFileError,
+                     ScenarioError, SignalNameError)
+from .io.plant_file import load_plant, read_plant
+
+
+def load_gains(path):
+    """Load and validate a gain file; returns the controller and its metadata.
+
+    Implemented in :mod:`compliantctl.io.gain_file`.
+    """
+    from .io.gain_file import load_gains as _load_gains
+    return _load_gains(path)
+
+
+__all__ = ["__version__", "load_plant", "read_plant", "load_gains", "CompliantCtlError", "ParameterError",
+           "CatalogError", "PlantFileError", "DesignError", "GainFileError", "ScenarioError", "SignalNameError"]

@@ -1,0 +1,1 @@
+"""Command-line interface: ``compliantctl <command>`` (one module per command)."""

@@ -1,0 +1,59 @@
+"""``compliantctl show PLANT_FILE``: parameters reflected to the joint, signals, frequencies."""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import fields, is_dataclass
+
+import numpy as np
+
+from ..io.plant_file import read_plant
+from ..parts.drive import Drive
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("show", help="print a plant's joint-side parameters, signals and natural frequencies")
+    p.add_argument("plant_file")
+    p.set_defaults(func=run)
+
+
+_SKIP = {"motor", "gearbox", "gear_curve", "name", "winding"}
+
+
+def _lines(obj, prefix: str = "") -> list[str]:
+    out = []
+    for f in fields(obj):
+        if f.name in _SKIP:
+            continue
+        v = getattr(obj, f.name)
+        if is_dataclass(v):
+            out += _lines(v, f"{prefix}{f.name}.")
+        elif isinstance(v, float):
+            out.append(f"  {prefix}{f.name:<28} {v:.6g}")
+        else:
+            out.append(f"  {prefix}{f.name:<28} {v}")
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    spec = read_plant(args.plant_file)
+    model = spec.build()
+    print(f"plant {model.name} ({spec.builder}, electrical={model.electrical}) from {spec.path}")
+    if spec.description:
+        print(f"  {spec.description}")
+    print("\nparameters (SI, reflected to the joint):")
+    print("\n".join(_lines(spec.params)))
+    for d in model.drives:
+        parts = " + ".join(x for x in (d.motor.name if d.motor else "", d.gearbox.name if d.gearbox else "") if x)
+        extra = f" ({parts}, winding {d.winding})" if parts else ""
+        print(f"\ndrive {d.name}{extra}: N = {d.ratio:g}, J_m = {d.rotor_inertia:.4g} kg*m^2, "
+              f"N*K_t = {d.torque_constant:.4g} N*m/A, back-EMF damping N^2*K_t*K_b/R_m = "
+              f"{d.back_emf_damping:.4g} N*m*s/rad")
+    print(f"\ncoordinates: {', '.join(model.coordinates)}")
+    print(f"states:      {', '.join(model.state_names)}")
+    print(f"inputs:      {', '.join(model.input_names)}")
+    print(f"outputs:     {', '.join(model.output_names)}")
+    freqs = model.natural_frequencies() / (2 * np.pi)
+    print("\nundamped natural frequencies (K v = w^2 J v): "
+          + ", ".join("rigid" if f < 1e-6 else f"{f:.3f} Hz" for f in freqs))
+    return 0

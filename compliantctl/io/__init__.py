@@ -1,0 +1,1 @@
+"""File formats and units at the edge of the toolbox (plant files, catalogs, gain files)."""

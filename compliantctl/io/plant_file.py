@@ -1,0 +1,257 @@
+"""Plant files: TOML descriptions of a concrete plant, turned into a model.
+
+Layout (see ``plants/*.toml`` for complete, commented examples)::
+
+    schema = "compliantctl-plant/1"
+    name = "ccub-knee"
+    builder = "single_drive"         # a key of compliantctl.plants.BUILDERS
+    electrical = "voltage"           # torque | voltage | voltage_inductance
+    catalog = "my-parts.toml"        # optional user catalog, merged with the shipped one
+
+    [drive]                          # [actuator], [actuator1..3] for cable-based builders
+    motor = "RBE-01211"              # catalog part, or explicit joint-side values
+    winding = "B"
+    gearbox = "CSD-17-100-2A-GR"
+    mounting = "circular_spline_fixed"
+    operating_torque = "8 N*m"       # or stiffness_segment = 2, or gear_stiffness = "..."
+
+    [load]
+    inertia = "0.05 kg*m^2"
+
+Values are SI numbers or strings with units (parsed by pint), dimension-checked here and
+converted once; nothing in a plant file is executed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import CatalogError, ParameterError, PlantFileError
+from ..parts.catalog import Catalog, default_catalog, load_catalog
+from ..parts.drive import Drive, reflect
+from ..parts.gearbox import MOUNTINGS
+from ..parts.stiffness import StiffnessCurve
+from ..plants import BUILDERS, COUPLINGS, ELECTRICAL_MODELS
+from ..plants.model import CompliantModel
+from ..plants.params import CableActuator, Load
+from .tables import MISSING, Table, read_toml
+
+__all__ = ["load_plant", "read_plant", "PlantSpec", "PLANT_SCHEMA", "file_sha256"]
+
+PLANT_SCHEMA = "compliantctl-plant/1"
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """What a plant file says: the builder, its parameters and where they came from."""
+
+    path: Path
+    builder: str
+    params: Any
+    description: str
+    sha256: str
+
+    def build(self) -> CompliantModel:
+        """The model (the builder applied to the parameters)."""
+        return BUILDERS[self.builder][0](self.params)
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 hex digest of a file's bytes."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _drive(t: Table, name: str, catalog: Catalog) -> tuple[Drive, StiffnessCurve | None, float | None]:
+    """A reflected drive from a [drive]-like table; also the gearbox curve and stiffness."""
+    supply = t.quantity("supply_voltage", "V", float("inf"), positive=True)
+    if "motor" in t:
+        try:
+            motor = catalog.motor(t.string("motor"))
+        except CatalogError as exc:
+            raise t.fail("motor", str(exc)) from None
+        winding = t.string("winding", "B")
+        if winding not in motor.windings:
+            raise t.fail("winding", f"{winding!r} is not a winding of {motor.name}; available: {sorted(motor.windings)}")
+        gearbox = None
+        if "gearbox" in t:
+            try:
+                gearbox = catalog.gearbox(t.string("gearbox"))
+            except CatalogError as exc:
+                raise t.fail("gearbox", str(exc)) from None
+        if "ratio" in t:
+            ratio = t.quantity("ratio", "1", nonzero=True)
+            t.string("mounting", "")  # documented alongside, if given
+        elif gearbox is not None:
+            ratio = gearbox.ratio(t.string("mounting", choices=MOUNTINGS))
+        else:
+            raise t.fail("ratio", "missing: give a gearbox (with mounting) or a ratio")
+        drive = reflect(name, motor, winding, gearbox, ratio, supply_voltage=supply)
+        curve = gearbox.stiffness_curve if gearbox else None
+    else:
+        try:
+            drive = Drive(
+                name=name,
+                rotor_inertia=t.quantity("rotor_inertia", "kg*m^2", positive=True),
+                viscous_damping=t.quantity("viscous_damping", "N*m*s/rad", 0.0, nonnegative=True),
+                torque_constant=t.quantity("torque_constant", "N*m/A", 1.0, nonzero=True),
+                back_emf_constant=t.quantity("back_emf_constant", "V*s/rad", 1.0, nonzero=True),
+                resistance=t.quantity("resistance", "ohm", 1.0, positive=True),
+                inductance=t.quantity("inductance", "H", 0.0, nonnegative=True),
+                ratio=t.quantity("ratio", "1", 1.0, nonzero=True),
+                supply_voltage=supply,
+            )
+        except ParameterError as exc:
+            raise PlantFileError(f"{t.source}: [{t.path}] {exc}") from None
+        curve = None
+    stiffness = _gear_stiffness(t, curve)
+    return drive, curve, stiffness
+
+
+def _gear_stiffness(t: Table, curve: StiffnessCurve | None) -> float:
+    given = [k for k in ("gear_stiffness", "operating_torque", "stiffness_segment") if k in t]
+    if len(given) > 1:
+        raise t.fail(given[1], f"give only one of gear_stiffness, operating_torque, stiffness_segment (got {given})")
+    if "gear_stiffness" in t:
+        return t.quantity("gear_stiffness", "N*m/rad", positive=True)
+    if curve is None:
+        if given:
+            raise t.fail(given[0], "needs a catalog gearbox (its stiffness curve); give gear_stiffness instead")
+        raise t.fail("gear_stiffness", "missing required key (no catalog gearbox to take it from)")
+    if "stiffness_segment" in t:
+        seg = t.integer("stiffness_segment", low=1, high=len(curve.stiffnesses))
+        return curve.stiffnesses[seg - 1]
+    if "operating_torque" in t:
+        return curve.tangent_stiffness(t.quantity("operating_torque", "N*m"))
+    raise t.fail("operating_torque", "missing: state the operating torque (or stiffness_segment, or gear_stiffness) "
+                 "so the tangent stiffness of the gearbox curve can be chosen")
+
+
+def _load(t: Table) -> Load:
+    return Load(inertia=t.quantity("inertia", "kg*m^2", positive=True),
+                damping=t.quantity("damping", "N*m*s/rad", 0.0, nonnegative=True))
+
+
+def _cable_stiffness(t: Table) -> float:
+    if "cable_stiffness" in t and "cable" in t:
+        raise t.fail("cable", "give either cable_stiffness or a [cable] table (area, modulus, length), not both")
+    if "cable" in t:
+        c = t.table("cable")
+        value = (c.quantity("area", "m^2", positive=True) * c.quantity("modulus", "Pa", positive=True)
+                 / c.quantity("length", "m", positive=True))  # K_c = A E / L
+        c.finish()
+        return value
+    return t.quantity("cable_stiffness", "N/m", positive=True)
+
+
+def _cable_actuator(t: Table, name: str, catalog: Catalog, full: bool) -> CableActuator:
+    drive, curve, km = _drive(t, name, catalog)
+    actuator = CableActuator(
+        drive=drive, gear_stiffness=km, cable_stiffness=_cable_stiffness(t),
+        wheel_radius=t.quantity("wheel_radius", "m", positive=True),
+        wheel_inertia=t.quantity("wheel_inertia", "kg*m^2", MISSING if full else 0.0, nonnegative=True),
+        wheel_damping=t.quantity("wheel_damping", "N*m*s/rad", 0.0, nonnegative=True),
+        gear_curve=curve,
+    )
+    t.finish()
+    return actuator
+
+
+def _params(top: Table, builder: str, catalog: Catalog, name: str, electrical: str) -> Any:
+    params_cls = BUILDERS[builder][1]
+    common = dict(name=name, electrical=electrical)
+    if builder == "single_drive":
+        d = top.table("drive")
+        drive, curve, km = _drive(d, "m", catalog)
+        gear_damping = d.quantity("gear_damping", "N*m*s/rad", 0.0, nonnegative=True)
+        d.finish()
+        load = top.table("load")
+        params = dict(drive=drive, gear_stiffness=km, gear_damping=gear_damping, load=_load(load), gear_curve=curve)
+        load.finish()
+    elif builder in ("cable_drive", "cable_drive_reduced"):
+        full = builder == "cable_drive"
+        load = top.table("load")
+        params = dict(actuator=_cable_actuator(top.table("actuator"), "m", catalog, full), load=_load(load),
+                      pulley_radius=top.quantity("pulley_radius", "m", positive=True),
+                      alpha=top.quantity("alpha", "s", 0.0, nonnegative=True))
+        load.finish()
+    elif builder in ("differential_drive", "differential_drive_reduced"):
+        full = builder == "differential_drive"
+        la, lb = top.table("load_a"), top.table("load_b")
+        params = dict(actuator1=_cable_actuator(top.table("actuator1"), "m1", catalog, full),
+                      actuator2=_cable_actuator(top.table("actuator2"), "m2", catalog, full),
+                      load_a=_load(la), load_b=_load(lb),
+                      pulley_radius_a=top.quantity("pulley_radius_a", "m", positive=True),
+                      pulley_radius_b=top.quantity("pulley_radius_b", "m", positive=True),
+                      alpha=top.quantity("alpha", "s", 0.0, nonnegative=True))
+        la.finish(), lb.finish()
+    else:  # waist_drive
+        la, lb, lc = top.table("load_a"), top.table("load_b"), top.table("load_c")
+        params = dict(actuator1=_cable_actuator(top.table("actuator1"), "m1", catalog, False),
+                      actuator2=_cable_actuator(top.table("actuator2"), "m2", catalog, False),
+                      actuator3=_cable_actuator(top.table("actuator3"), "m3", catalog, False),
+                      load_a=_load(la), load_b=_load(lb), load_c=_load(lc),
+                      pulley_radius_a=top.quantity("pulley_radius_a", "m", positive=True),
+                      pulley_radius_b=top.quantity("pulley_radius_b", "m", positive=True),
+                      pulley_radius_c=top.quantity("pulley_radius_c", "m", positive=True),
+                      yaw_drag_radius=top.quantity("yaw_drag_radius", "m", nonnegative=True),
+                      alpha=top.quantity("alpha", "s", 0.0, nonnegative=True),
+                      decoupling_gain=top.quantity("decoupling_gain", "1", 0.0),
+                      coupling=top.string("coupling", "symmetric", choices=COUPLINGS))
+        la.finish(), lb.finish(), lc.finish()
+    try:
+        return params_cls(**common, **params)
+    except ParameterError as exc:
+        raise PlantFileError(f"{top.source}: {exc}") from None
+
+
+def read_plant(path: str | Path, *, catalog: Catalog | None = None) -> PlantSpec:
+    """Read and validate a plant file without building the model.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML plant file.
+    catalog : Catalog, optional
+        Parts to resolve names against (default: shipped catalog plus the file's ``catalog``).
+
+    Raises
+    ------
+    PlantFileError
+        Naming the file, the key path, the value and what was expected.
+    """
+    path = Path(path)
+    data = read_toml(path, PlantFileError, "plant file")
+    top = Table(data, str(path), "", PlantFileError)
+    schema = top.string("schema", PLANT_SCHEMA)
+    if schema != PLANT_SCHEMA:
+        raise top.fail("schema", f"{schema!r} is not supported; expected {PLANT_SCHEMA!r}")
+    builder = top.string("builder", choices=tuple(k for k in BUILDERS if k != "legs"))
+    name = top.string("name", path.stem)
+    description = top.string("description", "")
+    electrical = top.string("electrical", "voltage", choices=ELECTRICAL_MODELS)
+    top.raw("notes", None)  # free-form provenance notes (table or string), kept in the file only
+    cat = catalog or default_catalog()
+    if "catalog" in top:
+        user = (path.parent / top.string("catalog")).resolve()
+        try:
+            cat = cat.merged(load_catalog(user))
+        except CatalogError as exc:
+            raise top.fail("catalog", str(exc)) from None
+    params = _params(top, builder, cat, name, electrical)
+    top.finish()
+    return PlantSpec(path=path, builder=builder, params=params, description=description, sha256=file_sha256(path))
+
+
+def load_plant(path: str | Path, *, catalog: Catalog | None = None) -> CompliantModel:
+    """Load a plant file and return its model.
+
+    Examples
+    --------
+    >>> import compliantctl
+    >>> model = compliantctl.load_plant("plants/ccub-knee.toml")   # doctest: +SKIP
+    >>> model.ss(outputs=["theta_L", "tau_gear"])                 # doctest: +SKIP
+    """
+    return read_plant(path, catalog=catalog).build()

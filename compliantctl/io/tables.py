@@ -1,0 +1,181 @@
+"""Typed, strict reading of TOML tables (plant, design and scenario files).
+
+A :class:`Table` hands out values by key, converting units and checking ranges, and remembers
+which keys were read: :meth:`Table.finish` makes every key that nobody asked for an error
+(a typo must never be silently ignored). Messages name the file, the key path, the value and
+what was expected.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+from .units import to_si
+
+__all__ = ["Table", "read_toml", "MISSING"]
+
+
+class _Missing:
+    def __repr__(self) -> str:
+        return "MISSING"
+
+
+MISSING: Any = _Missing()
+
+
+def read_toml(path: str | Path, error: Callable[[str], Exception], what: str = "file") -> dict[str, Any]:
+    """Parse a TOML file (never executes anything); errors become ``error`` with the path."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error(f"{path}: {what} not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f"{path}: cannot read {what} ({exc})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: not valid TOML ({exc})") from None
+
+
+class Table:
+    """A TOML table read key by key.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed table.
+    source : str
+        File name for messages.
+    path : str
+        Key path of this table (``""`` for the top level, ``"drive"``, ``"actuator1.cable"``).
+    error : callable
+        Exception class raised on bad input.
+    """
+
+    def __init__(self, data: Any, source: str, path: str, error: Callable[[str], Exception]):
+        if not isinstance(data, dict):
+            raise error(f"{source}: [{path}] expected a table, got {data!r}")
+        self.data, self.source, self.path, self.error = data, source, path, error
+        self._used: set[str] = set()
+
+    # ------------------------------------------------------------------ helpers
+    def where(self, key: str) -> str:
+        """``file: [table] key`` for messages."""
+        return f"{self.source}: [{self.path}] {key}" if self.path else f"{self.source}: {key}"
+
+    def fail(self, key: str, message: str) -> Exception:
+        """An error about ``key`` (raise it)."""
+        return self.error(f"{self.where(key)}: {message}")
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.data
+
+    def keys(self) -> Iterable[str]:
+        return self.data.keys()
+
+    def _get(self, key: str, default: Any) -> Any:
+        self._used.add(key)
+        if key in self.data:
+            return self.data[key]
+        if default is MISSING:
+            raise self.error(f"{self.where(key)}: missing required key")
+        return default
+
+    # ------------------------------------------------------------------ typed getters
+    def quantity(self, key: str, unit: str, default: Any = MISSING, *, positive: bool = False,
+                 nonnegative: bool = False, nonzero: bool = False, low: float | None = None,
+                 high: float | None = None) -> float:
+        """A number (SI) or quantity string converted to ``unit``, range-checked."""
+        raw = self._get(key, default)
+        if raw is default and key not in self.data:
+            return default
+        value = to_si(raw, unit, self.where(key), self.error)
+        shown = f"{raw!r}" + ("" if isinstance(raw, str) else f" {unit}")
+        if not math.isfinite(value):
+            raise self.fail(key, f"{shown} is not finite; expected a finite value in {unit}")
+        if positive and not value > 0:
+            raise self.fail(key, f"{shown} is not physical; expected a value > 0 {unit}")
+        if nonnegative and value < 0:
+            raise self.fail(key, f"{shown} is not physical; expected a value >= 0 {unit}")
+        if nonzero and value == 0:
+            raise self.fail(key, f"{shown}: expected a non-zero value")
+        if low is not None and value < low:
+            raise self.fail(key, f"{shown}: expected a value >= {low} {unit}")
+        if high is not None and value > high:
+            raise self.fail(key, f"{shown}: expected a value <= {high} {unit}")
+        return value
+
+    def quantities(self, key: str, unit: str, default: Any = MISSING) -> list[float]:
+        """A list of numbers/quantity strings converted to ``unit``."""
+        raw = self._get(key, default)
+        if raw is default and key not in self.data:
+            return default
+        if not isinstance(raw, list):
+            raise self.fail(key, f"expected a list of values in {unit}, got {raw!r}")
+        return [to_si(v, unit, f"{self.where(key)}[{i}]", self.error) for i, v in enumerate(raw)]
+
+    def string(self, key: str, default: Any = MISSING, *, choices: Iterable[str] | None = None) -> str:
+        """A string, optionally one of ``choices``."""
+        raw = self._get(key, default)
+        if raw is default and key not in self.data:
+            return default
+        if not isinstance(raw, str):
+            raise self.fail(key, f"expected a string, got {raw!r}")
+        if choices is not None and raw not in (choices := tuple(choices)):
+            raise self.fail(key, f"{raw!r} is not one of {list(choices)}")
+        return raw
+
+    def strings(self, key: str, default: Any = MISSING) -> list[str]:
+        """A list of strings."""
+        raw = self._get(key, default)
+        if raw is default and key not in self.data:
+            return default
+        if not isinstance(raw, list) or not all(isinstance(s, str) for s in raw):
+            raise self.fail(key, f"expected a list of strings, got {raw!r}")
+        return list(raw)
+
+    def integer(self, key: str, default: Any = MISSING, *, low: int | None = None, high: int | None = None) -> int:
+        """An integer within [low, high]."""
+        raw = self._get(key, default)
+        if raw is default and key not in self.data:
+            return default
+        if isinstance(raw, bool) or not isinstance(raw, int):
+            raise self.fail(key, f"expected an integer, got {raw!r}")
+        if (low is not None and raw < low) or (high is not None and raw > high):
+            raise self.fail(key, f"{raw!r} is out of range; expected an integer in [{low}, {high}]")
+        return raw
+
+    def boolean(self, key: str, default: Any = MISSING) -> bool:
+        """A boolean."""
+        raw = self._get(key, default)
+        if raw is default and key not in self.data:
+            return default
+        if not isinstance(raw, bool):
+            raise self.fail(key, f"expected true or false, got {raw!r}")
+        return raw
+
+    def raw(self, key: str, default: Any = MISSING) -> Any:
+        """The value as parsed (caller checks it)."""
+        return self._get(key, default)
+
+    def table(self, key: str, default: Any = MISSING) -> "Table":
+        """A sub-table as a :class:`Table` (``default`` may be ``{}``)."""
+        raw = self._get(key, default)
+        if not isinstance(raw, dict):
+            raise self.fail(key, f"expected a table [{self._sub(key)}], got {raw!r}")
+        return Table(raw, self.source, self._sub(key), self.error)
+
+    def _sub(self, key: str) -> str:
+        return f"{self.path}.{key}" if self.path else key
+
+    def finish(self) -> None:
+        """Raise on keys that were never read (unknown keys are errors, not ignored)."""
+        unknown = sorted(set(self.data) - self._used)
+        if unknown:
+            where = f"[{self.path}]" if self.path else "top level"
+            raise self.error(f"{self.source}: {where}: unknown key(s) {unknown}; "
+                             f"known keys here: {sorted(self._used)}")

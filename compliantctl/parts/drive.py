@@ -1,0 +1,131 @@
+"""A motor + gearbox unit reflected to the joint (gearbox output).
+
+Reflection through the signed ratio N = θ_motor / θ_joint (seed, section 9):
+J = N² (J_rotor + J_gear_input), c = N² c_m, torque constant N K_t, back-EMF N K_b,
+voltage-drive damping N² K_t K_b / R_m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..validation import check_scalar
+from .gearbox import Gearbox
+from .motor import Motor, Winding
+
+__all__ = ["Drive", "reflect"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Drive:
+    """Joint-side (reflected) parameters of one actuator, SI units.
+
+    Parameters
+    ----------
+    name : str
+        Short actuator name used in signal names (``"m"``, ``"m1"``...).
+    rotor_inertia : float
+        J_m, motor rotor plus gearbox input inertia reflected to the joint [kg m^2].
+    viscous_damping : float
+        B_mm, motor viscous damping reflected to the joint [N m s/rad].
+    torque_constant : float
+        N K_t, joint torque per ampere [N m/A] (signed with N).
+    back_emf_constant : float
+        N K_b, volts per joint rad/s [V s/rad] (signed with N).
+    resistance : float
+        R_m [ohm].
+    inductance : float
+        L_m [H].
+    ratio : float
+        Signed gear ratio N (1 for a direct drive).
+    supply_voltage : float
+        Amplifier supply, the voltage saturation [V] (inf if unknown).
+    motor, gearbox : Motor, Gearbox or None
+        Catalog parts, carried for the nonlinear verification (friction, cogging, backlash,
+        limits); the linear builders ignore them.
+    winding : str
+        Winding letter of ``motor``.
+    """
+
+    name: str
+    rotor_inertia: float
+    viscous_damping: float = 0.0
+    torque_constant: float = 1.0
+    back_emf_constant: float = 1.0
+    resistance: float = 1.0
+    inductance: float = 0.0
+    ratio: float = 1.0
+    supply_voltage: float = float("inf")
+    motor: Motor | None = None
+    gearbox: Gearbox | None = None
+    winding: str = ""
+
+    def __post_init__(self) -> None:
+        w = f"drive {self.name!r}"
+        check_scalar(f"{w} rotor_inertia J_m", self.rotor_inertia, unit="kg*m^2", positive=True)
+        check_scalar(f"{w} viscous_damping B_mm", self.viscous_damping, unit="N*m*s/rad", nonnegative=True)
+        check_scalar(f"{w} torque_constant N*K_t", self.torque_constant, unit="N*m/A", nonzero=True)
+        check_scalar(f"{w} back_emf_constant N*K_b", self.back_emf_constant, unit="V*s/rad", nonzero=True)
+        check_scalar(f"{w} resistance R_m", self.resistance, unit="ohm", positive=True)
+        check_scalar(f"{w} inductance L_m", self.inductance, unit="H", nonnegative=True)
+        check_scalar(f"{w} ratio N", self.ratio, nonzero=True)
+        if self.supply_voltage != float("inf"):
+            check_scalar(f"{w} supply_voltage", self.supply_voltage, unit="V", positive=True)
+
+    @property
+    def back_emf_damping(self) -> float:
+        """N² K_t K_b / R_m [N m s/rad]: damping added by a voltage drive with L_m ≈ 0 (2.4)."""
+        return self.torque_constant * self.back_emf_constant / self.resistance
+
+    @property
+    def voltage_gain(self) -> float:
+        """N K_t / R_m [N m/V]: stall torque per volt at the joint (2.4)."""
+        return self.torque_constant / self.resistance
+
+    @property
+    def peak_torque(self) -> float:
+        """Joint-side peak torque of the motor |N| T_peak [N m] (inf without catalog data)."""
+        return abs(self.ratio) * self.motor.peak_torque if self.motor else float("inf")
+
+    @property
+    def peak_current(self) -> float:
+        """Peak current of the winding [A] (inf without catalog data)."""
+        return self.motor.winding(self.winding).peak_current if self.motor else float("inf")
+
+
+def reflect(name: str, motor: Motor, winding: str, gearbox: Gearbox | None, ratio: float,
+            *, supply_voltage: float = float("inf")) -> Drive:
+    """Reflect catalog parts to the joint through the signed ratio ``ratio`` (N).
+
+    Parameters
+    ----------
+    name : str
+        Actuator name for signal names.
+    motor : Motor
+        Catalog motor.
+    winding : str
+        Winding letter.
+    gearbox : Gearbox or None
+        Catalog gearbox (its input inertia adds to the rotor's); None for a direct drive.
+    ratio : float
+        Signed ratio N = θ_motor / θ_joint.
+    supply_voltage : float, optional
+        Amplifier supply [V].
+    """
+    w: Winding = motor.winding(winding)
+    n = float(ratio)
+    j_in = motor.rotor_inertia + (gearbox.input_inertia if gearbox else 0.0)
+    return Drive(
+        name=name,
+        rotor_inertia=n * n * j_in,
+        viscous_damping=n * n * motor.viscous_damping,
+        torque_constant=n * w.torque_constant,
+        back_emf_constant=n * w.back_emf_constant,
+        resistance=w.resistance,
+        inductance=w.inductance,
+        ratio=n,
+        supply_voltage=supply_voltage,
+        motor=motor,
+        gearbox=gearbox,
+        winding=winding,
+    )

@@ -1,0 +1,37 @@
+"""State-space builders of compliant drives: pure functions from parameters to models.
+
+=============================  ===========================================  ==============
+builder                        model                                        seed equations
+=============================  ===========================================  ==============
+single_drive                   motor + gearbox compliance + load            (2.5)–(2.7)
+cable_drive                    cable drive, 3 inertias                      (2.8)–(2.11)
+cable_drive_reduced            cable drive, J_c ≈ 0, series stiffness K_me  (2.12)–(2.14)
+differential_drive             two-motor differential, full                 (2.15)–(2.20)
+differential_drive_reduced     two-motor differential, J1 = J2 = 0          (2.23)–(2.26)
+waist_drive                    three-motor waist with yaw                   (2.27)–(2.36)
+=============================  ===========================================  ==============
+"""
+
+from .cable_drive import cable_drive, cable_drive_reduced
+from .differential_drive import differential_drive, differential_drive_reduced
+from .model import ELECTRICAL_MODELS, CompliantModel, SecondOrderForm, Signal, Spring
+from .params import (COUPLINGS, CableActuator, CableDriveParams, DifferentialDriveParams, Load, SingleDriveParams,
+                     WaistDriveParams, replace_path, series_stiffness)
+from .single_drive import single_drive
+from .waist_drive import WAIST_COORDINATES, decoupling_matrix, waist_drive
+
+#: Builders by the name plant files use.
+BUILDERS = {
+    "single_drive": (single_drive, SingleDriveParams),
+    "cable_drive": (cable_drive, CableDriveParams),
+    "cable_drive_reduced": (cable_drive_reduced, CableDriveParams),
+    "differential_drive": (differential_drive, DifferentialDriveParams),
+    "differential_drive_reduced": (differential_drive_reduced, DifferentialDriveParams),
+    "waist_drive": (waist_drive, WaistDriveParams),
+}
+
+__all__ = ["BUILDERS", "single_drive", "cable_drive", "cable_drive_reduced", "differential_drive",
+           "differential_drive_reduced", "waist_drive", "decoupling_matrix", "WAIST_COORDINATES",
+           "CompliantModel", "SecondOrderForm", "Signal", "Spring", "ELECTRICAL_MODELS", "COUPLINGS",
+           "CableActuator", "CableDriveParams", "DifferentialDriveParams", "Load", "SingleDriveParams",
+           "WaistDriveParams", "replace_path", "series_stiffness"]

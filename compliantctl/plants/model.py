@@ -1,0 +1,360 @@
+"""The immutable lumped-parameter model every drive builder returns.
+
+Second-order form (seed, eq. 2.7 / 2.36):
+
+.. math::
+
+    J \\ddot q + B \\dot q + K q = G u + G_d d
+
+with ``q`` the named coordinates (motor and load angles, reflected to the joint), ``u`` the
+commands (motor torques or voltages, through the command map, e.g. G_dec of the waist) and
+``d`` the load disturbance torques. ``ss()`` gives the first-order ``control.StateSpace``
+with states ``[q, q_dot]`` (plus winding currents with inductance) and named outputs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+from typing import Any, Callable, Mapping, Sequence
+
+import control
+import numpy as np
+
+from ..errors import ParameterError, SignalNameError
+from ..parts.drive import Drive
+from ..parts.stiffness import StiffnessCurve
+
+__all__ = ["Spring", "SecondOrderForm", "CompliantModel", "ELECTRICAL_MODELS", "Signal"]
+
+#: Electrical models of the actuators (seed 2.3, 2.4 and the current dynamics).
+ELECTRICAL_MODELS = ("torque", "voltage", "voltage_inductance")
+
+
+def _frozen(a: Any) -> np.ndarray:
+    arr = np.array(a, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, kw_only=True)
+class Spring:
+    """A compliant element whose deflection is a linear function of the coordinates.
+
+    Parameters
+    ----------
+    name : str
+        Element name (``"gear"``, ``"cable1"``...); outputs ``delta_<name>`` and
+        ``tau_<name>`` (``force_<name>`` for a linear spring) are offered.
+    coefficients : array, shape (n,)
+        δ = c · q, deflection in rad (torsional) or m (linear).
+    stiffness : float
+        Tangent stiffness [N m/rad] or [N/m].
+    damping : float
+        Damping in parallel [N m s/rad] or [N s/m], including the Rayleigh share α k.
+    linear : bool
+        True for a cable (deflection in m, force in N).
+    curve : StiffnessCurve or None
+        Nonlinear torque–deflection curve (harmonic drive) for verification.
+    backlash : float
+        Total backlash of the element [rad] for verification (0 = none).
+    """
+
+    name: str
+    coefficients: np.ndarray
+    stiffness: float
+    damping: float = 0.0
+    linear: bool = False
+    curve: StiffnessCurve | None = None
+    backlash: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "coefficients", _frozen(self.coefficients))
+
+    @property
+    def output_name(self) -> str:
+        """Name of the transmitted torque (force) output."""
+        return ("force_" if self.linear else "tau_") + self.name
+
+
+@dataclass(frozen=True)
+class Signal:
+    """An available output: ``y = C x + D u`` row, with its unit."""
+
+    name: str
+    c: np.ndarray
+    d: np.ndarray
+    unit: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class SecondOrderForm:
+    """Named second-order form J q'' + B q' + K q = G u + Gd d (SI units).
+
+    With ``electrical="voltage_inductance"`` the inputs ``u`` of this form are the winding
+    currents (``inputs`` says so); the current dynamics are in the state-space model.
+    """
+
+    J: np.ndarray
+    B: np.ndarray
+    K: np.ndarray
+    G: np.ndarray
+    Gd: np.ndarray
+    coordinates: tuple[str, ...]
+    inputs: tuple[str, ...]
+    disturbances: tuple[str, ...]
+
+
+@dataclass(frozen=True, kw_only=True)
+class CompliantModel:
+    """Immutable linear model of a compliant drive (or of a set of coupled drives).
+
+    Build it with a builder of :mod:`compliantctl.plants`; do not mutate it (arrays are
+    read-only). ``rebuilt(**changes)`` gives the model for changed parameters.
+
+    Parameters
+    ----------
+    name : str
+        Model name (the plant's).
+    coordinates : tuple of str
+        Names of the generalised coordinates q (angles [rad] reflected to the joint).
+    inertia, damping, stiffness : array, shape (n, n)
+        J, mechanical B (without back-EMF) and K.
+    springs : tuple of Spring
+        The compliant elements (their deflections and torques are outputs).
+    drives : tuple of Drive
+        Actuators (reflected), one per entry of ``drive_coordinates``.
+    drive_coordinates : tuple of int
+        Coordinate index each drive acts on.
+    command_names : tuple of str
+        Names of the model's command inputs.
+    command_map : array, shape (n_drives, n_commands)
+        Drive command = command_map @ u (identity, or G_dec for the waist).
+    disturbance_names : tuple of str
+        Names of the load disturbance torques.
+    disturbance_matrix : array, shape (n, n_disturbances)
+        G_d.
+    electrical : {"torque", "voltage", "voltage_inductance"}
+        Actuator model: current-controlled torque input (2.3), voltage with L_m ≈ 0 (2.4),
+        voltage with winding current states.
+    params : object
+        The frozen parameter object the builder received.
+    builder : callable
+        The builder (params -> model), for :meth:`rebuilt`.
+    info : mapping
+        Extra facts (coupling variant, decoupling gain...), read-only.
+    """
+
+    name: str
+    coordinates: tuple[str, ...]
+    inertia: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+    springs: tuple[Spring, ...]
+    drives: tuple[Drive, ...]
+    drive_coordinates: tuple[int, ...]
+    command_names: tuple[str, ...]
+    command_map: np.ndarray
+    disturbance_names: tuple[str, ...]
+    disturbance_matrix: np.ndarray
+    electrical: str = "torque"
+    params: Any = None
+    builder: Callable[[Any], "CompliantModel"] | None = field(default=None, compare=False)
+    info: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n = len(self.coordinates)
+        for attr in ("inertia", "damping", "stiffness"):
+            arr = _frozen(getattr(self, attr))
+            if arr.shape != (n, n):
+                raise ParameterError(f"model {self.name!r}: {attr} has shape {arr.shape}, expected ({n}, {n})")
+            object.__setattr__(self, attr, arr)
+        object.__setattr__(self, "command_map", _frozen(np.atleast_2d(self.command_map)))
+        object.__setattr__(self, "disturbance_matrix", _frozen(self.disturbance_matrix).reshape(n, -1))
+        object.__setattr__(self, "info", MappingProxyType(dict(self.info)))
+        if self.electrical not in ELECTRICAL_MODELS:
+            raise ParameterError(f"model {self.name!r}: electrical must be one of {ELECTRICAL_MODELS}, "
+                                 f"got {self.electrical!r}")
+        if self.command_map.shape != (len(self.drives), len(self.command_names)):
+            raise ParameterError(f"model {self.name!r}: command_map has shape {self.command_map.shape}, "
+                                 f"expected ({len(self.drives)}, {len(self.command_names)})")
+        if self.electrical == "voltage_inductance":
+            for d in self.drives:
+                if d.inductance <= 0:
+                    raise ParameterError(f"model {self.name!r}: drive {d.name!r} has inductance "
+                                         f"{d.inductance} H; voltage_inductance needs L_m > 0 H")
+        if np.any(np.diag(self.inertia) <= 0):
+            raise ParameterError(f"model {self.name!r}: every inertia must be > 0 kg*m^2, got diag(J) = "
+                                 f"{np.diag(self.inertia)}")
+
+    # ------------------------------------------------------------------ names
+    @property
+    def n_coordinates(self) -> int:
+        return len(self.coordinates)
+
+    @property
+    def velocity_names(self) -> tuple[str, ...]:
+        return tuple(f"{q}_dot" for q in self.coordinates)
+
+    @property
+    def current_names(self) -> tuple[str, ...]:
+        return tuple(f"i_{d.name}" for d in self.drives)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        extra = self.current_names if self.electrical == "voltage_inductance" else ()
+        return self.coordinates + self.velocity_names + extra
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return self.command_names + self.disturbance_names
+
+    @property
+    def dt(self) -> float:
+        """Sample time: 0 (continuous), as python-control."""
+        return 0.0
+
+    # ------------------------------------------------------------------ matrices
+    def _selector(self) -> np.ndarray:
+        e = np.zeros((self.n_coordinates, len(self.drives)))
+        for j, i in enumerate(self.drive_coordinates):
+            e[i, j] = 1.0
+        return e
+
+    def second_order(self) -> SecondOrderForm:
+        """The named second-order form (J, B, K, G, Gd) for this electrical model.
+
+        - ``torque``: G = E M (E selects the motor coordinates, M the command map).
+        - ``voltage``: G = E diag(N K_t / R_m) M and B gains E diag(N² K_t K_b / R_m) Eᵀ (2.4).
+        - ``voltage_inductance``: inputs are the winding currents, G = E diag(N K_t).
+        """
+        e = self._selector()
+        b = np.array(self.damping)
+        if self.electrical == "torque":
+            g, inputs = e @ self.command_map, self.command_names
+        elif self.electrical == "voltage":
+            g = e @ np.diag([d.voltage_gain for d in self.drives]) @ self.command_map
+            b = b + e @ np.diag([d.back_emf_damping for d in self.drives]) @ e.T
+            inputs = self.command_names
+        else:
+            g, inputs = e @ np.diag([d.torque_constant for d in self.drives]), self.current_names
+        return SecondOrderForm(J=_frozen(self.inertia), B=_frozen(b), K=_frozen(self.stiffness), G=_frozen(g),
+                               Gd=_frozen(self.disturbance_matrix), coordinates=self.coordinates,
+                               inputs=tuple(inputs), disturbances=self.disturbance_names)
+
+    def abcd_states(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) of the first-order model over all inputs (commands then disturbances)."""
+        n, nd = self.n_coordinates, len(self.drives)
+        so = self.second_order()
+        jinv = np.linalg.inv(self.inertia)
+        nc, nw = len(self.command_names), len(self.disturbance_names)
+        if self.electrical != "voltage_inductance":
+            a = np.block([[np.zeros((n, n)), np.eye(n)], [-jinv @ so.K, -jinv @ so.B]])
+            bu = np.vstack([np.zeros((n, nc)), jinv @ so.G])
+            bd = np.vstack([np.zeros((n, nw)), jinv @ so.Gd])
+            return a, np.hstack([bu, bd])
+        e = self._selector()
+        inv_l = np.diag([1.0 / d.inductance for d in self.drives])
+        a = np.block([
+            [np.zeros((n, n)), np.eye(n), np.zeros((n, nd))],
+            [-jinv @ so.K, -jinv @ so.B, jinv @ so.G],
+            [np.zeros((nd, n)), -inv_l @ np.diag([d.back_emf_constant for d in self.drives]) @ e.T,
+             -inv_l @ np.diag([d.resistance for d in self.drives])],
+        ])
+        bu = np.vstack([np.zeros((2 * n, nc)), inv_l @ self.command_map])
+        bd = np.vstack([np.zeros((n, nw)), jinv @ so.Gd, np.zeros((nd, nw))])
+        return a, np.hstack([bu, bd])
+
+    def signals(self) -> dict[str, Signal]:
+        """Every available output by name: states, accelerations, spring deflections and
+        torques, winding currents; each a row ``y = C x + D u`` with its unit."""
+        a, b = self.abcd_states()
+        nx, nu = a.shape[0], b.shape[1]
+        n = self.n_coordinates
+        out: dict[str, Signal] = {}
+        eye = np.eye(nx)
+        zero_d = np.zeros(nu)
+        for i, s in enumerate(self.state_names):
+            unit = "rad" if i < n else ("rad/s" if i < 2 * n else "A")
+            out[s] = Signal(s, eye[i], zero_d, unit)
+        for i, q in enumerate(self.coordinates):
+            out[f"{q}_ddot"] = Signal(f"{q}_ddot", a[n + i], b[n + i], "rad/s^2")
+        for sp in self.springs:
+            c = np.zeros(nx)
+            c[:n] = sp.coefficients
+            out[f"delta_{sp.name}"] = Signal(f"delta_{sp.name}", c, zero_d, "m" if sp.linear else "rad")
+            ct = np.zeros(nx)
+            ct[:n] = sp.stiffness * sp.coefficients
+            ct[n:2 * n] = sp.damping * sp.coefficients
+            out[sp.output_name] = Signal(sp.output_name, ct, zero_d, "N" if sp.linear else "N*m")
+        if self.electrical != "voltage_inductance":
+            # algebraic current: torque mode i = τ/(N K_t); voltage mode i = (V − N K_b θm')/R_m
+            for j, d in enumerate(self.drives):
+                c, dd = np.zeros(nx), np.zeros(nu)
+                dd[: len(self.command_names)] = self.command_map[j]
+                if self.electrical == "torque":
+                    dd /= d.torque_constant
+                else:
+                    c[n + self.drive_coordinates[j]] = -d.back_emf_constant / d.resistance
+                    dd /= d.resistance
+                out[f"i_{d.name}"] = Signal(f"i_{d.name}", c, dd, "A")
+        return out
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        """All output names ``ss()`` accepts."""
+        return tuple(self.signals())
+
+    def signal_units(self) -> dict[str, str]:
+        """SI unit of every state, input and output name."""
+        units = {name: s.unit for name, s in self.signals().items()}
+        cmd_unit = "N*m" if self.electrical == "torque" else "V"
+        units.update({c: cmd_unit for c in self.command_names})
+        units.update({d: "N*m" for d in self.disturbance_names})
+        return units
+
+    def ss(self, outputs: Sequence[str] | str | None = None) -> control.StateSpace:
+        """First-order model as a named ``control.StateSpace``.
+
+        Parameters
+        ----------
+        outputs : sequence of str, optional
+            Output names (see :attr:`output_names`); default: the states.
+
+        Returns
+        -------
+        control.StateSpace
+            States ``[q, q_dot(, i)]``, inputs ``commands + disturbances``.
+        """
+        a, b = self.abcd_states()
+        sig = self.signals()
+        if outputs is None:
+            outputs = self.state_names
+        elif isinstance(outputs, str):
+            outputs = [outputs]
+        unknown = [o for o in outputs if o not in sig]
+        if unknown:
+            raise SignalNameError(f"model {self.name!r}: unknown output(s) {unknown}; valid outputs: {list(sig)}")
+        c = np.array([sig[o].c for o in outputs]).reshape(len(outputs), a.shape[0])
+        d = np.array([sig[o].d for o in outputs]).reshape(len(outputs), b.shape[1])
+        return control.ss(a, b, c, d, states=list(self.state_names), inputs=list(self.input_names),
+                          outputs=list(outputs), name=self.name)
+
+    def natural_frequencies(self) -> np.ndarray:
+        """Undamped natural frequencies [rad/s] from K v = ω² J v (ascending, rigid modes 0)."""
+        from scipy.linalg import eigvals
+        lam = np.real(eigvals(self.stiffness, self.inertia))
+        return np.sqrt(np.clip(np.sort(lam), 0.0, None))
+
+    def rebuilt(self, **changes: Any) -> "CompliantModel":
+        """The model for the same plant with parameters changed (``dataclasses.replace``).
+
+        Nested parameters use ``__`` paths: ``rebuilt(load__inertia=0.1)``.
+        """
+        if self.builder is None or self.params is None:
+            raise ParameterError(f"model {self.name!r} was not made by a builder; it cannot be rebuilt")
+        from .params import replace_path
+        params = self.params
+        for path, value in changes.items():
+            params = replace_path(params, path.replace("__", "."), value)
+        return self.builder(params)

@@ -1,0 +1,257 @@
+"""Frozen parameter objects of the drive builders, in SI units (joint side)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, is_dataclass, replace
+from typing import Any
+
+from ..errors import ParameterError
+from ..parts.drive import Drive
+from ..parts.stiffness import StiffnessCurve
+from ..validation import check_scalar
+from .model import ELECTRICAL_MODELS
+
+__all__ = ["Load", "SingleDriveParams", "CableActuator", "CableDriveParams", "DifferentialDriveParams",
+           "WaistDriveParams", "replace_path", "series_stiffness", "COUPLINGS"]
+
+COUPLINGS = ("seed", "symmetric")
+
+
+def series_stiffness(gear_stiffness: float, cable_stiffness: float, wheel_radius: float) -> float:
+    """K_me = K_m K_c r² / (K_m + K_c r²) [N m/rad]: gearbox in series with a cable (2.12)."""
+    kc_rot = cable_stiffness * wheel_radius ** 2
+    return gear_stiffness * kc_rot / (gear_stiffness + kc_rot)
+
+
+def _check_electrical(electrical: str) -> None:
+    if electrical not in ELECTRICAL_MODELS:
+        raise ParameterError(f"electrical: expected one of {ELECTRICAL_MODELS}, got {electrical!r}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Load:
+    """A rigid load on a joint axis.
+
+    Parameters
+    ----------
+    inertia : float
+        J_L [kg m^2].
+    damping : float
+        B_LL, viscous damping to ground [N m s/rad].
+    """
+
+    inertia: float
+    damping: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_scalar("load inertia J_L", self.inertia, unit="kg*m^2", positive=True)
+        check_scalar("load damping B_LL", self.damping, unit="N*m*s/rad", nonnegative=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SingleDriveParams:
+    """Motor + gearbox compliance + load (seed 2.5–2.7).
+
+    Parameters
+    ----------
+    name : str
+        Plant name.
+    drive : Drive
+        The reflected actuator (J_m, B_mm, N K_t ...).
+    gear_stiffness : float
+        K_m, gearbox tangent stiffness [N m/rad].
+    gear_damping : float
+        B_m, damping in parallel with K_m [N m s/rad].
+    load : Load
+        J_L and B_LL.
+    gear_curve : StiffnessCurve, optional
+        Nonlinear curve for verification (from the gearbox).
+    electrical : str
+        See :data:`~compliantctl.plants.model.ELECTRICAL_MODELS`.
+    """
+
+    name: str = "single_drive"
+    drive: Drive
+    gear_stiffness: float
+    gear_damping: float = 0.0
+    load: Load
+    gear_curve: StiffnessCurve | None = None
+    electrical: str = "voltage"
+
+    def __post_init__(self) -> None:
+        check_scalar("gear stiffness K_m", self.gear_stiffness, unit="N*m/rad", positive=True)
+        check_scalar("gear damping B_m", self.gear_damping, unit="N*m*s/rad", nonnegative=True)
+        _check_electrical(self.electrical)
+
+
+@dataclass(frozen=True, kw_only=True)
+class CableActuator:
+    """A motor–gearbox unit driving a cable wheel (series-elastic transmission).
+
+    Parameters
+    ----------
+    drive : Drive
+        The reflected actuator.
+    gear_stiffness : float
+        K_m [N m/rad].
+    cable_stiffness : float
+        K_c = A E / L [N/m].
+    wheel_radius : float
+        r_c, radius of the cable-drive input wheel [m].
+    wheel_inertia : float
+        J_c [kg m^2] (full models only).
+    wheel_damping : float
+        B_cc [N m s/rad] (full models only).
+    gear_curve : StiffnessCurve, optional
+        Nonlinear gearbox curve for verification.
+    """
+
+    drive: Drive
+    gear_stiffness: float
+    cable_stiffness: float
+    wheel_radius: float
+    wheel_inertia: float = 0.0
+    wheel_damping: float = 0.0
+    gear_curve: StiffnessCurve | None = None
+
+    def __post_init__(self) -> None:
+        w = f"actuator {self.drive.name!r}"
+        check_scalar(f"{w} gear stiffness K_m", self.gear_stiffness, unit="N*m/rad", positive=True)
+        check_scalar(f"{w} cable stiffness K_c", self.cable_stiffness, unit="N/m", positive=True)
+        check_scalar(f"{w} wheel radius r", self.wheel_radius, unit="m", positive=True)
+        check_scalar(f"{w} wheel inertia J_c", self.wheel_inertia, unit="kg*m^2", nonnegative=True)
+        check_scalar(f"{w} wheel damping B_cc", self.wheel_damping, unit="N*m*s/rad", nonnegative=True)
+
+    @property
+    def series_stiffness(self) -> float:
+        """K_me [N m/rad] (2.12)."""
+        return series_stiffness(self.gear_stiffness, self.cable_stiffness, self.wheel_radius)
+
+
+@dataclass(frozen=True, kw_only=True)
+class CableDriveParams:
+    """Cable drive / series-elastic joint (seed 2.8–2.14).
+
+    Parameters
+    ----------
+    actuator : CableActuator
+        Motor, gearbox, cable and input wheel.
+    load : Load
+        J_L, B_LL.
+    pulley_radius : float
+        R_L, load pulley radius [m].
+    alpha : float
+        Rayleigh factor α of the stiffness-proportional damping αK [s].
+    """
+
+    name: str = "cable_drive"
+    actuator: CableActuator
+    load: Load
+    pulley_radius: float
+    alpha: float = 0.0
+    electrical: str = "voltage"
+
+    def __post_init__(self) -> None:
+        check_scalar("pulley radius R_L", self.pulley_radius, unit="m", positive=True)
+        check_scalar("stiffness-proportional damping alpha", self.alpha, unit="s", nonnegative=True)
+        _check_electrical(self.electrical)
+
+
+@dataclass(frozen=True, kw_only=True)
+class DifferentialDriveParams:
+    """Two-motor differential drive (seed 2.15–2.26).
+
+    Parameters
+    ----------
+    actuator1, actuator2 : CableActuator
+        Drives 1 and 2 with cable wheels r1, r2.
+    load_a, load_b : Load
+        Loads of axes a and b.
+    pulley_radius_a, pulley_radius_b : float
+        R_a, R_b [m].
+    alpha : float
+        Rayleigh factor α [s].
+    """
+
+    name: str = "differential_drive"
+    actuator1: CableActuator
+    actuator2: CableActuator
+    load_a: Load
+    load_b: Load
+    pulley_radius_a: float
+    pulley_radius_b: float
+    alpha: float = 0.0
+    electrical: str = "voltage"
+
+    def __post_init__(self) -> None:
+        check_scalar("pulley radius R_a", self.pulley_radius_a, unit="m", positive=True)
+        check_scalar("pulley radius R_b", self.pulley_radius_b, unit="m", positive=True)
+        check_scalar("stiffness-proportional damping alpha", self.alpha, unit="s", nonnegative=True)
+        _check_electrical(self.electrical)
+
+
+@dataclass(frozen=True, kw_only=True)
+class WaistDriveParams:
+    """Three-motor waist differential drive with yaw (seed 2.27–2.36, Appendix A).
+
+    Parameters
+    ----------
+    actuator1, actuator2 : CableActuator
+        The differential pair driving axes a (sagittal) and b (lateral).
+    actuator3 : CableActuator
+        The yaw drive (wheel radius r3).
+    load_a, load_b, load_c : Load
+        Loads of the sagittal, lateral and yaw axes (c_La, c_Lb, c_Lc as damping).
+    pulley_radius_a, pulley_radius_b, pulley_radius_c : float
+        R_a, R_b, R_c [m].
+    yaw_drag_radius : float
+        D_3 [m], how θ_Lb drags θ_Lc (D_3 = r_3 on the robot).
+    alpha : float
+        Rayleigh factor α [s] (seed: 1e-4 ≤ α ≤ 5e-3).
+    decoupling_gain : float
+        λ of G_dec (motor command V_m3 = λ V2 + V3).
+    coupling : {"seed", "symmetric"}
+        ``"seed"``: K exactly as printed, without the yaw cable's reaction on θ_Lb (not
+        symmetric); ``"symmetric"``: from the cable potential ½ K_me3 (θm3 − (Rc/r3)θLc − (D3/r3)θLb)².
+    """
+
+    name: str = "waist_drive"
+    actuator1: CableActuator
+    actuator2: CableActuator
+    actuator3: CableActuator
+    load_a: Load
+    load_b: Load
+    load_c: Load
+    pulley_radius_a: float
+    pulley_radius_b: float
+    pulley_radius_c: float
+    yaw_drag_radius: float
+    alpha: float = 0.0
+    decoupling_gain: float = 0.0
+    coupling: str = "symmetric"
+    electrical: str = "voltage"
+
+    def __post_init__(self) -> None:
+        for r in ("pulley_radius_a", "pulley_radius_b", "pulley_radius_c"):
+            check_scalar(r.replace("_", " "), getattr(self, r), unit="m", positive=True)
+        check_scalar("yaw drag radius D_3", self.yaw_drag_radius, unit="m", nonnegative=True)
+        check_scalar("stiffness-proportional damping alpha", self.alpha, unit="s", nonnegative=True)
+        check_scalar("decoupling gain lambda", self.decoupling_gain)
+        if self.coupling not in COUPLINGS:
+            raise ParameterError(f"coupling: expected one of {COUPLINGS}, got {self.coupling!r}")
+        _check_electrical(self.electrical)
+
+
+def replace_path(obj: Any, path: str, value: Any) -> Any:
+    """A copy of the frozen dataclass ``obj`` with the dotted ``path`` set to ``value``.
+
+    ``replace_path(p, "load.inertia", 0.2)`` replaces ``p.load.inertia``.
+    """
+    head, _, rest = path.partition(".")
+    if not is_dataclass(obj) or head not in {f.name for f in fields(obj)}:
+        valid = [f.name for f in fields(obj)] if is_dataclass(obj) else []
+        raise ParameterError(f"parameter path {path!r}: {head!r} is not a field of {type(obj).__name__}; "
+                             f"valid: {valid}")
+    if rest:
+        value = replace_path(getattr(obj, head), rest, value)
+    return replace(obj, **{head: value})

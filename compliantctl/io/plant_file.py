@@ -27,7 +27,7 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from ..errors import CatalogError, ParameterError, PlantFileError
 from ..parts.catalog import Catalog, default_catalog, load_catalog
@@ -53,10 +53,12 @@ class PlantSpec:
     params: Any
     description: str
     sha256: str
+    build_fn: Callable[[Any], CompliantModel] | None = None
 
     def build(self) -> CompliantModel:
         """The model (the builder applied to the parameters)."""
-        return BUILDERS[self.builder][0](self.params)
+        fn = self.build_fn or BUILDERS[self.builder][0]
+        return fn(self.params)
 
 
 def file_sha256(path: str | Path) -> str:
@@ -228,7 +230,11 @@ def read_plant(path: str | Path, *, catalog: Catalog | None = None) -> PlantSpec
     schema = top.string("schema", PLANT_SCHEMA)
     if schema != PLANT_SCHEMA:
         raise top.fail("schema", f"{schema!r} is not supported; expected {PLANT_SCHEMA!r}")
-    builder = top.string("builder", choices=tuple(k for k in BUILDERS if k != "legs"))
+    builder = top.string("builder", choices=tuple(BUILDERS) + ("legs",))
+    if builder == "legs":
+        # multibody legs live in their own room (optional dependency: pin)
+        from ..legs.plant_file import read_legs_plant
+        return read_legs_plant(path, top)
     name = top.string("name", path.stem)
     description = top.string("description", "")
     electrical = top.string("electrical", "voltage", choices=ELECTRICAL_MODELS)

@@ -143,6 +143,10 @@ class CompliantModel:
         The builder (params -> model), for :meth:`rebuilt`.
     info : mapping
         Extra facts (coupling variant, decoupling gain...), read-only.
+    extra_signals : tuple of Signal
+        Further outputs (e.g. frame positions, centre of mass of a legs model) whose ``c``
+        rows act on the mechanical states ``[q, q_dot]`` (length 2n) and ``d`` rows on the
+        inputs; they are padded to the full state (currents) in :meth:`signals`.
     """
 
     name: str
@@ -161,6 +165,7 @@ class CompliantModel:
     params: Any = None
     builder: Callable[[Any], "CompliantModel"] | None = field(default=None, compare=False)
     info: Mapping[str, Any] = field(default_factory=dict)
+    extra_signals: tuple[Signal, ...] = ()
 
     def __post_init__(self) -> None:
         n = len(self.coordinates)
@@ -298,6 +303,10 @@ class CompliantModel:
                     c[n + self.drive_coordinates[j]] = -d.back_emf_constant / d.resistance
                     dd /= d.resistance
                 out[f"i_{d.name}"] = Signal(f"i_{d.name}", c, dd, "A")
+        for sig in self.extra_signals:
+            c = np.zeros(nx)
+            c[: 2 * n] = sig.c
+            out[sig.name] = Signal(sig.name, c, np.array(sig.d, dtype=float).reshape(nu), sig.unit)
         return out
 
     @property

@@ -1,0 +1,220 @@
+"""Exact, fast frequency response of a named MIMO model.
+
+.. math::
+
+    G(j\\omega) = C (j\\omega I - A)^{-1} B + D
+
+evaluated for a named subset of outputs and inputs of a :class:`~compliantctl.plants.CompliantModel`
+or of any ``control.StateSpace`` (discrete systems at :math:`z = e^{j\\omega T_s}`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import control
+import numpy as np
+
+from ..errors import ParameterError, SignalNameError
+from ._evaluation import evaluate_transfer
+
+__all__ = ["FrequencyResponse", "frequency_response", "as_statespace", "select_signals"]
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.asarray(a)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class FrequencyResponse:
+    """Complex frequency response of named output/input channels.
+
+    Attributes
+    ----------
+    omega : ndarray, shape (nw,)
+        Angular frequencies [rad/s].
+    complex : ndarray, shape (ny, nu, nw)
+        :math:`G_{ij}(j\\omega)` in the SI units of output i per unit of input j
+        (same layout as ``control.FrequencyResponseData.complex``).
+    outputs, inputs : tuple of str
+        Names of the rows and columns.
+    name : str
+        Name of the system.
+    dt : float
+        0 for a continuous system, the sample time [s] of a discrete one.
+    method : str
+        Evaluation route used: ``"modal"``, ``"hessenberg"`` or ``"static"`` (no states).
+
+    Examples
+    --------
+    >>> import numpy as np, control
+    >>> from compliantctl.analysis import frequency_response
+    >>> sys = control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], inputs=["u"], outputs=["y"])
+    >>> resp = frequency_response(sys, np.array([1.0]))
+    >>> complex(np.round(resp["y", "u"][0], 6))
+    (0.5-0.5j)
+    """
+
+    omega: np.ndarray
+    complex: np.ndarray
+    outputs: tuple[str, ...]
+    inputs: tuple[str, ...]
+    name: str = ""
+    dt: float = 0.0
+    method: str = "modal"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "omega", _readonly(np.array(self.omega, dtype=float)))
+        object.__setattr__(self, "complex", _readonly(np.array(self.complex, dtype=complex)))
+        object.__setattr__(self, "outputs", tuple(self.outputs))
+        object.__setattr__(self, "inputs", tuple(self.inputs))
+        expected = (len(self.outputs), len(self.inputs), self.omega.size)
+        if self.complex.shape != expected:
+            raise ParameterError(f"frequency response {self.name!r}: complex has shape {self.complex.shape}, "
+                                 f"expected (n_outputs, n_inputs, n_frequencies) = {expected}")
+
+    @property
+    def magnitude(self) -> np.ndarray:
+        """|G| (absolute, SI units), shape (ny, nu, nw)."""
+        return np.abs(self.complex)
+
+    @property
+    def phase(self) -> np.ndarray:
+        """Phase [rad] in (-π, π], shape (ny, nu, nw) (``np.unwrap`` it along axis -1 for plots)."""
+        return np.angle(self.complex)
+
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        """Frequencies [Hz], shape (nw,)."""
+        return self.omega / (2.0 * np.pi)
+
+    def output_index(self, name: str) -> int:
+        """Row of output ``name``; :class:`SignalNameError` listing the valid names otherwise."""
+        return _index(name, self.outputs, "output", self.name)
+
+    def input_index(self, name: str) -> int:
+        """Column of input ``name``; :class:`SignalNameError` listing the valid names otherwise."""
+        return _index(name, self.inputs, "input", self.name)
+
+    def __getitem__(self, key: tuple[str | int, str | int]) -> np.ndarray:
+        """``resp["theta_L", "V_m"]`` → complex response of that channel, shape (nw,)."""
+        if not (isinstance(key, tuple) and len(key) == 2):
+            raise SignalNameError(f"frequency response {self.name!r}: index with (output, input) names, "
+                                  f"got {key!r}; outputs: {list(self.outputs)}, inputs: {list(self.inputs)}")
+        out, inp = key
+        i = out if isinstance(out, (int, np.integer)) else self.output_index(out)
+        j = inp if isinstance(inp, (int, np.integer)) else self.input_index(inp)
+        return self.complex[i, j]
+
+    def to_frd(self) -> control.FrequencyResponseData:
+        """The same data as a named ``control.FrequencyResponseData``."""
+        return control.FrequencyResponseData(np.array(self.complex), np.array(self.omega),
+                                             outputs=list(self.outputs), inputs=list(self.inputs),
+                                             name=self.name or None)
+
+
+def _index(name: str, names: Sequence[str], kind: str, system: str) -> int:
+    try:
+        return list(names).index(name)
+    except ValueError:
+        raise SignalNameError(f"system {system!r}: unknown {kind} {name!r}; valid {kind}s: {list(names)}") from None
+
+
+def as_statespace(system: Any, outputs: Sequence[str] | str | None = None) -> control.StateSpace:
+    """A named ``control.StateSpace`` for a CompliantModel (its ``ss(outputs)``) or a StateSpace.
+
+    For a ``control.StateSpace`` the outputs are selected by name afterwards
+    (:func:`select_signals`); transfer functions are converted with ``control.ss``.
+    """
+    if hasattr(system, "ss") and hasattr(system, "second_order"):
+        return system.ss(outputs)
+    if isinstance(system, control.StateSpace):
+        return system
+    if isinstance(system, control.TransferFunction):
+        return control.ss(system)
+    raise ParameterError(f"system: expected a compliantctl model or a control.StateSpace, got {type(system).__name__}")
+
+
+def _names(requested: Sequence[str] | str | None, valid: Sequence[str], kind: str, system: str) -> list[int]:
+    if requested is None:
+        return list(range(len(valid)))
+    if isinstance(requested, str):
+        requested = [requested]
+    return [_index(r, valid, kind, system) for r in requested]
+
+
+def select_signals(sys: control.StateSpace, inputs: Sequence[str] | str | None,
+                   outputs: Sequence[str] | str | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                                                 list[str], list[str]]:
+    """(A, B, C, D, output names, input names) of the named subset of ``sys``."""
+    name = sys.name or ""
+    rows = _names(outputs, sys.output_labels, "output", name)
+    cols = _names(inputs, sys.input_labels, "input", name)
+    a = np.asarray(sys.A, dtype=float)
+    b = np.asarray(sys.B, dtype=float)[:, cols]
+    c = np.asarray(sys.C, dtype=float)[rows, :]
+    d = np.asarray(sys.D, dtype=float)[np.ix_(rows, cols)]
+    return a, b, c, d, [sys.output_labels[i] for i in rows], [sys.input_labels[j] for j in cols]
+
+
+def _check_omega(omega: Any) -> np.ndarray:
+    try:
+        w = np.atleast_1d(np.array(omega, dtype=float))
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"omega: expected a 1-D array of angular frequencies in rad/s, got {omega!r}") from exc
+    if w.ndim != 1 or not np.all(np.isfinite(w)):
+        raise ParameterError(f"omega: expected a 1-D array of finite angular frequencies in rad/s, "
+                             f"got shape {w.shape}")
+    return w
+
+
+def frequency_response(system: Any, omega: Any, *, inputs: Sequence[str] | str | None = None,
+                       outputs: Sequence[str] | str | None = None) -> FrequencyResponse:
+    """Frequency response of the named channels of ``system``.
+
+    .. math::
+
+        G(j\\omega) = C (j\\omega I - A)^{-1} B + D
+
+    Parameters
+    ----------
+    system : CompliantModel or control.StateSpace
+        A compliantctl model (its ``ss(outputs)``: outputs default to the states; any name
+        of ``model.output_names`` may be asked for) or any named ``control.StateSpace``
+        (discrete ones are evaluated at :math:`z = e^{j\\omega T_s}`).
+    omega : array_like, shape (nw,)
+        Angular frequencies [rad/s].
+    inputs, outputs : sequence of str or str, optional
+        Names of the inputs (columns) and outputs (rows); default all.
+
+    Returns
+    -------
+    FrequencyResponse
+        ``.complex`` shaped (ny, nu, nw), indexable as ``resp["output", "input"]``.
+
+    Raises
+    ------
+    SignalNameError
+        An input or output name is unknown (the message lists the valid ones).
+    ParameterError
+        ``omega`` is not a finite 1-D array or ``system`` is not a system.
+
+    Notes
+    -----
+    The response is evaluated once per system from an eigendecomposition of the balanced
+    A (all frequencies in one matrix product); when the eigenvector basis is
+    ill-conditioned (near-defective A), from a Hessenberg form of the balanced A instead.
+    At a frequency exactly on an undamped pole the response is infinite.
+    """
+    w = _check_omega(omega)
+    sys = as_statespace(system, outputs)
+    select_out = None if (hasattr(system, "second_order") and outputs is not None) else outputs
+    a, b, c, d, out_names, in_names = select_signals(sys, inputs, select_out)
+    dt = 0.0 if sys.dt in (0, None) else (1.0 if sys.dt is True else float(sys.dt))
+    points = 1j * w if dt == 0 else np.exp(1j * w * dt)
+    g, method = evaluate_transfer(a, b, c, d, points)
+    return FrequencyResponse(omega=w, complex=g, outputs=tuple(out_names), inputs=tuple(in_names),
+                             name=sys.name or "", dt=dt, method=method)

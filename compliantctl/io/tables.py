@@ -8,6 +8,7 @@ what was expected.
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from pathlib import Path
@@ -82,7 +83,9 @@ class Table:
         if key in self.data:
             return self.data[key]
         if default is MISSING:
-            raise self.error(f"{self.where(key)}: missing required key")
+            close = difflib.get_close_matches(key, [str(k) for k in self.data], n=1)
+            hint = f" (did you mean {key!r} instead of {close[0]!r}?)" if close else ""
+            raise self.error(f"{self.where(key)}: missing required key{hint}")
         return default
 
     # ------------------------------------------------------------------ typed getters
@@ -94,7 +97,7 @@ class Table:
         if raw is default and key not in self.data:
             return default
         value = to_si(raw, unit, self.where(key), self.error)
-        shown = f"{raw!r}" + ("" if isinstance(raw, str) else f" {unit}")
+        shown = f"{raw!r}" + ("" if isinstance(raw, str) or unit == "1" else f" {unit}")
         if not math.isfinite(value):
             raise self.fail(key, f"{shown} is not finite; expected a finite value in {unit}")
         if positive and not value > 0:

@@ -1,0 +1,692 @@
+"""Verification scenarios and pass/fail specs from TOML (``[verify]`` tables).
+
+A ``[verify]`` table lives inline in a design file or in a scenario file
+``designs/<design>-verify.toml`` next to it (``compliantctl verify`` finds that file when the
+design has no inline table). Layout::
+
+    schema = "compliantctl-verify/1"     # scenario files only
+    design = "ccub-knee-servo.toml"      # optional, informational
+
+    [verify]
+    duration = "0.6 s"                   # default for every scenario
+    seed = 1                             # default noise seed
+    nonlinear = "all"                    # or a table of switches (see the engine's NonlinearOptions)
+
+    [verify.sensors]                     # SensorOptions fields (quantisation, noise ...)
+
+    [verify.spec]                        # pass/fail thresholds (every key optional)
+    stable = true
+    max_overshoot = "15 %"
+    max_rise_time = "0.1 s"
+    max_settling_time = "0.3 s"
+    settling_band = "2 %"
+    max_rms_error = "0.01 rad"           # SI value of the tracked output
+    max_peak_error = "0.05 rad"
+    max_torque_fraction = 1.0            # peak gearbox torque / catalog limit
+    torque_limit = "peak"                # peak | periodic_peak | average | rated
+    max_current_fraction = 1.0           # peak winding current / motor peak current
+    max_saturation_time = "0.05 s"       # time the supply voltage clips
+    max_linear_deviation = "20 %"        # nonlinear vs linear closed loop, of the tracked outputs
+
+    [[verify.scenario]]
+    name = "step"
+    duration = "0.5 s"
+    step = [{ output = "theta_L", amplitude = "0.1 rad", time = "0.05 s" }]
+    sine = [{ output = "theta_L", amplitude = "0.02 rad", frequency = "2 Hz" }]
+    impact = [{ disturbance = "tau_L", amplitude = "5 N*m", start = "0.3 s", width = "10 ms" }]
+    initial = { theta_L = "0.01 rad" }   # offsets of named states at t = 0
+    parameters = { "load.inertia" = { scale = 1.3 }, gear_stiffness = { segment = 1 } }
+    nonlinear = { backlash = false }     # overrides of the [verify] switches
+    spec = { max_overshoot = "25 %" }    # overrides of [verify.spec]
+
+Parameter paths are those of ``model.rebuilt`` (dots or ``__``); a change is ``{ value = ... }``
+(SI number or quantity), ``{ scale = ... }`` (times the nominal) or, for a gear stiffness,
+``{ segment = k }`` (the k-th stiffness segment, 1-based, of the gearbox curve beside it).
+Nothing here is executed; unknown keys are errors naming file, key, value and what was expected.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import MISSING as DATACLASS_MISSING, dataclass, field, fields, is_dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..errors import ScenarioError
+from ..io.tables import MISSING, Table, read_toml
+from ..io.units import to_si, ureg
+
+__all__ = ["StepReference", "SineReference", "LoadPulse", "ParameterChange", "VerifySpec", "ScenarioDefinition",
+           "VerifyTable", "parse_verify_table", "load_scenario_file", "find_scenario_file", "VERIFY_SCHEMA",
+           "TORQUE_LIMITS", "default_verify_table", "check_against_model", "resolve_parameter_changes",
+           "apply_parameter_changes"]
+
+VERIFY_SCHEMA = "compliantctl-verify/1"
+
+#: Gearbox torque limits a spec may compare the transmitted torque against (catalog fields).
+TORQUE_LIMITS = ("peak", "periodic_peak", "average", "rated")
+
+#: Keys of a scenario's "nonlinear" value that mean every effect on / off.
+_PRESETS = ("all", "none")
+
+
+def _frozen_map(d: Mapping[str, Any]) -> Mapping[str, Any]:
+    return MappingProxyType(dict(d))
+
+
+@dataclass(frozen=True, kw_only=True)
+class StepReference:
+    """A step of ``amplitude`` (SI unit of ``output``) on the reference of ``output`` at ``time`` [s]."""
+
+    output: str
+    amplitude: float
+    time: float = 0.0
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        return np.where(np.asarray(t) >= self.time, self.amplitude, 0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SineReference:
+    """``amplitude sin(2π f (t − start) + phase)`` for t ≥ start, zero before.
+
+    ``frequency`` in Hz, ``phase`` in rad, ``start`` and ``stop`` in s (stop = inf: never).
+    """
+
+    output: str
+    amplitude: float
+    frequency: float
+    phase: float = 0.0
+    start: float = 0.0
+    stop: float = math.inf
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        on = (t >= self.start) & (t < self.stop)
+        return np.where(on, self.amplitude * np.sin(2 * np.pi * self.frequency * (t - self.start) + self.phase), 0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoadPulse:
+    """A rectangular load-torque pulse (an impact) on the disturbance input ``disturbance``.
+
+    ``amplitude`` [N m] from ``start`` for ``width`` seconds.
+    """
+
+    disturbance: str
+    amplitude: float
+    start: float
+    width: float
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        return np.where((t >= self.start) & (t < self.start + self.width), self.amplitude, 0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ParameterChange:
+    """A change of one plant parameter (path as in ``model.rebuilt``, dotted).
+
+    Exactly one of ``value`` (SI), ``scale`` (times the nominal) or ``segment`` (1-based
+    stiffness segment of the gear curve held next to the parameter) is set.
+    """
+
+    path: str
+    value: float | None = None
+    scale: float | None = None
+    segment: int | None = None
+
+    def describe(self) -> str:
+        if self.value is not None:
+            return f"{self.path} = {self.value:g}"
+        if self.scale is not None:
+            return f"{self.path} x {self.scale:g}"
+        return f"{self.path} = stiffness segment {self.segment}"
+
+
+@dataclass(frozen=True, kw_only=True)
+class VerifySpec:
+    """Pass/fail thresholds; ``None`` means "not checked". SI units, fractions as ratios.
+
+    Attributes
+    ----------
+    stable : bool
+        Require a bounded, decaying response.
+    max_overshoot : float or None
+        Overshoot of each step response, fraction of the step.
+    max_rise_time, max_settling_time : float or None
+        10–90 % rise time and settling time into ``settling_band`` [s].
+    settling_band : float
+        Settling band, fraction of the step (default 2 %).
+    max_rms_error, max_peak_error : float or None
+        RMS and peak tracking error of each referenced output (SI unit of the output).
+    max_torque_fraction : float or None
+        Peak transmitted gearbox torque over the catalog ``torque_limit``.
+    torque_limit : str
+        One of :data:`TORQUE_LIMITS`.
+    max_current_fraction : float or None
+        Peak winding current over the motor's peak current.
+    max_saturation_time : float or None
+        Total time any command clips at the supply voltage [s].
+    max_linear_deviation : float or None
+        Peak |y − y_linear| of the referenced outputs over the peak |y_linear|.
+    """
+
+    stable: bool = True
+    max_overshoot: float | None = None
+    max_rise_time: float | None = None
+    max_settling_time: float | None = None
+    settling_band: float = 0.02
+    max_rms_error: float | None = None
+    max_peak_error: float | None = None
+    max_torque_fraction: float | None = 1.0
+    torque_limit: str = "peak"
+    max_current_fraction: float | None = 1.0
+    max_saturation_time: float | None = None
+    max_linear_deviation: float | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScenarioDefinition:
+    """One verification scenario as written in a file (SI units).
+
+    Attributes
+    ----------
+    name : str
+        Scenario name (unique in its table).
+    duration : float
+        Simulated time [s].
+    steps, sines : tuple
+        Reference signals by output name (summed per output).
+    pulses : tuple of LoadPulse
+        Load-torque pulses by disturbance name.
+    initial_offsets : mapping
+        State name → offset at t = 0 (SI).
+    parameter_changes : tuple of ParameterChange
+        Plant parameters changed for this scenario (the controller stays the nominal one).
+    nonlinear : mapping
+        Nonlinearity switches: ``{"preset": "all"|"none"}`` and/or engine option fields.
+    sensors : mapping
+        Sensor option fields (engine ``SensorOptions``).
+    seed : int
+        Seed of the sensor noise.
+    spec : VerifySpec
+        Thresholds for this scenario.
+    description : str
+        Free text.
+    source : str
+        File it came from (for messages).
+    """
+
+    name: str
+    duration: float
+    steps: tuple[StepReference, ...] = ()
+    sines: tuple[SineReference, ...] = ()
+    pulses: tuple[LoadPulse, ...] = ()
+    initial_offsets: Mapping[str, float] = field(default_factory=dict)
+    parameter_changes: tuple[ParameterChange, ...] = ()
+    nonlinear: Mapping[str, Any] = field(default_factory=dict)
+    sensors: Mapping[str, Any] = field(default_factory=dict)
+    seed: int = 0
+    spec: VerifySpec = field(default_factory=VerifySpec)
+    description: str = ""
+    source: str = ""
+    given: tuple[tuple[str, str, Any], ...] = field(default=(), compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        for attr in ("initial_offsets", "nonlinear", "sensors"):
+            object.__setattr__(self, attr, _frozen_map(getattr(self, attr)))
+
+    @property
+    def reference_outputs(self) -> tuple[str, ...]:
+        """Output names with a reference in this scenario (file order, no repeats)."""
+        return tuple(dict.fromkeys(s.output for s in self.steps + self.sines))
+
+    @property
+    def disturbance_inputs(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(p.disturbance for p in self.pulses))
+
+    def reference(self, output: str, t: np.ndarray | float) -> np.ndarray:
+        """Reference of ``output`` at times ``t`` [s] (sum of its steps and sines), shape of ``t``."""
+        t = np.asarray(t, dtype=float)
+        out = np.zeros_like(t)
+        for sig in self.steps + self.sines:
+            if sig.output == output:
+                out = out + sig(t)
+        return out
+
+    def disturbance(self, name: str, t: np.ndarray | float) -> np.ndarray:
+        """Load torque on disturbance input ``name`` at times ``t`` [N m]."""
+        t = np.asarray(t, dtype=float)
+        out = np.zeros_like(t)
+        for p in self.pulses:
+            if p.disturbance == name:
+                out = out + p(t)
+        return out
+
+    def step_of(self, output: str) -> StepReference | None:
+        """The single step on ``output`` when that output has one step and no sine (for step metrics)."""
+        steps = [s for s in self.steps if s.output == output]
+        sines = [s for s in self.sines if s.output == output]
+        return steps[0] if len(steps) == 1 and not sines else None
+
+
+@dataclass(frozen=True, kw_only=True)
+class VerifyTable:
+    """A parsed ``[verify]`` table: scenarios with their specs."""
+
+    scenarios: tuple[ScenarioDefinition, ...]
+    source: str = ""
+
+    def scenario(self, name: str) -> ScenarioDefinition:
+        for s in self.scenarios:
+            if s.name == name:
+                return s
+        raise ScenarioError(f"{self.source}: no scenario {name!r}; scenarios: {[s.name for s in self.scenarios]}")
+
+
+# ---------------------------------------------------------------------- value helpers
+def _si(raw: Any, where: str) -> float:
+    """A number (SI) or a quantity string in any unit, as its SI base magnitude."""
+    if isinstance(raw, bool) or not isinstance(raw, (int, float, str)):
+        raise ScenarioError(f"{where}: expected a number (SI) or a quantity string such as '0.1 rad', got {raw!r}")
+    if isinstance(raw, str):
+        try:
+            q = ureg.Quantity(raw)
+        except Exception as exc:  # pint raises several unrelated types on bad strings
+            raise ScenarioError(f"{where}: cannot parse {raw!r} as a quantity ({exc}); "
+                                f"expected e.g. '0.1 rad' or '5 N*m'") from None
+        value = float(q.to_base_units().magnitude) if isinstance(q, ureg.Quantity) else float(q)
+    else:
+        value = float(raw)
+    if not math.isfinite(value):
+        raise ScenarioError(f"{where}: {raw!r} is not finite; expected a finite value")
+    return value
+
+
+def _any_quantity(t: Table, key: str, default: Any = MISSING) -> Any:
+    raw = t.raw(key, default)
+    if raw is default and key not in t:
+        return default
+    return _si(raw, t.where(key))
+
+
+def _array_of_tables(t: Table, key: str) -> list[Table]:
+    raw = t.raw(key, [])
+    if isinstance(raw, dict):
+        raw = [raw]
+    if not isinstance(raw, list) or not all(isinstance(r, dict) for r in raw):
+        raise t.fail(key, f"expected a table or an array of tables ([[...{key}]]), got {raw!r}")
+    return [Table(r, t.source, f"{t._sub(key)}[{i}]", ScenarioError) for i, r in enumerate(raw)]
+
+
+# ---------------------------------------------------------------------- spec
+_SPEC_FIELDS = {f.name for f in fields(VerifySpec)}
+
+
+def _parse_spec(t: Table, base: VerifySpec) -> VerifySpec:
+    """Thresholds of ``t`` over ``base``; ``false`` switches a threshold off."""
+    values: dict[str, Any] = {}
+    for key in list(t.keys()):
+        if key not in _SPEC_FIELDS:
+            continue
+        if t.data[key] is False and key != "stable":
+            t.raw(key)
+            values[key] = None
+            continue
+        if key == "stable":
+            values[key] = t.boolean(key)
+        elif key == "torque_limit":
+            values[key] = t.string(key, choices=TORQUE_LIMITS)
+        elif key in ("max_overshoot", "settling_band", "max_torque_fraction", "max_current_fraction",
+                     "max_linear_deviation"):
+            values[key] = t.quantity(key, "1", nonnegative=True)
+            if key == "settling_band" and not 0 < values[key] < 1:
+                raise t.fail(key, f"{t.data[key]!r}: expected a fraction in (0, 1), e.g. '2 %'")
+        elif key in ("max_rise_time", "max_settling_time", "max_saturation_time"):
+            values[key] = t.quantity(key, "s", nonnegative=True)
+        else:  # errors in the tracked output's SI unit
+            values[key] = _any_quantity(t, key)
+            if values[key] < 0:
+                raise t.fail(key, f"{t.data[key]!r}: expected a value >= 0")
+    t.finish()
+    return VerifySpec(**{**{f.name: getattr(base, f.name) for f in fields(base)}, **values})
+
+
+# ---------------------------------------------------------------------- engine options
+def _engine_option_classes() -> tuple[Any, Any]:
+    """NonlinearOptions and SensorOptions of the engine, or None where it is not available."""
+    try:
+        from . import scenario as engine
+    except ImportError:
+        return None, None
+    return getattr(engine, "NonlinearOptions", None), getattr(engine, "SensorOptions", None)
+
+
+def _field_default(f: Any) -> Any:
+    if f.default is not DATACLASS_MISSING:
+        return f.default
+    if f.default_factory is not DATACLASS_MISSING:
+        return f.default_factory()
+    return None
+
+
+def _options(t: Table, cls: Any) -> dict[str, Any]:
+    """Option values of ``t`` checked against the fields of the dataclass ``cls``.
+
+    Booleans stay booleans, integers integers, anything else becomes an SI float (numbers or
+    quantity strings). Without ``cls`` (engine not importable) values are checked for type only.
+    """
+    known = {f.name: f for f in fields(cls)} if cls is not None and is_dataclass(cls) else None
+    out: dict[str, Any] = {}
+    for key in list(t.keys()):
+        if key == "preset":
+            continue
+        raw = t.data[key]
+        if known is not None and key not in known:
+            raise t.fail(key, f"unknown option; valid options: {sorted(known)}")
+        default = _field_default(known[key]) if known is not None else raw
+        if isinstance(default, bool):
+            out[key] = t.boolean(key)
+        elif isinstance(default, int) and isinstance(raw, int) and not isinstance(raw, bool):
+            out[key] = t.integer(key)
+        elif isinstance(default, str):
+            out[key] = t.string(key)
+        elif isinstance(raw, bool):
+            raise t.fail(key, f"expected a number or a quantity string, got {raw!r}")
+        else:
+            out[key] = _any_quantity(t, key)
+    t.finish()
+    return out
+
+
+def _nonlinear(parent: Table, key: str, base: Mapping[str, Any], cls: Any) -> dict[str, Any]:
+    """``nonlinear = "all" | "none"`` or a table of switches (with an optional ``preset``)."""
+    if key not in parent:
+        return dict(base)
+    raw = parent.data[key]
+    if isinstance(raw, str):
+        preset = parent.string(key, choices=_PRESETS)
+        return {"preset": preset}
+    t = parent.table(key)
+    out = dict(base)
+    if "preset" in t:
+        out = {"preset": t.string("preset", choices=_PRESETS)}
+    out.update(_options(t, cls))
+    return out
+
+
+# ---------------------------------------------------------------------- scenario pieces
+def _parse_parameters(t: Table) -> tuple[ParameterChange, ...]:
+    changes = []
+    for path in list(t.keys()):
+        raw = t.data[path]
+        where = t.where(path)
+        clean = path.replace("__", ".")
+        if not all(part.isidentifier() for part in clean.split(".")):
+            raise ScenarioError(f"{where}: {path!r} is not a parameter path; expected names joined by dots, "
+                                f"e.g. 'load.inertia' or 'actuator1.gear_stiffness'")
+        if not isinstance(raw, dict):
+            t.raw(path)
+            changes.append(ParameterChange(path=clean, value=_si(raw, where)))
+            continue
+        sub = t.table(path)
+        given = [k for k in ("value", "scale", "segment") if k in sub]
+        if len(given) != 1:
+            raise ScenarioError(f"{where}: expected exactly one of 'value', 'scale' or 'segment', got {sorted(sub.keys())}")
+        if given[0] == "value":
+            change = ParameterChange(path=clean, value=_any_quantity(sub, "value"))
+        elif given[0] == "scale":
+            change = ParameterChange(path=clean, scale=sub.quantity("scale", "1", positive=True))
+        else:
+            change = ParameterChange(path=clean, segment=sub.integer("segment", low=1))
+        sub.finish()
+        changes.append(change)
+    t.finish()
+    return tuple(changes)
+
+
+def _parse_scenario(t: Table, defaults: dict[str, Any], spec: VerifySpec, classes: tuple[Any, Any]) -> ScenarioDefinition:
+    name = t.string("name")
+    if not name or not all(c.isalnum() or c in "-_." for c in name):
+        raise t.fail("name", f"{name!r}: expected a non-empty name of letters, digits, '-', '_' or '.' "
+                             "(it names report files)")
+    duration = t.quantity("duration", "s", defaults["duration"], positive=True)
+    if duration is MISSING:
+        raise t.fail("duration", "missing; set it here or as [verify] duration")
+    given: list[tuple[str, str, Any]] = []  # (where, signal, raw) for the unit check against the model
+    steps = []
+    for s in _array_of_tables(t, "step"):
+        given.append((s.where("amplitude"), s.data.get("output"), s.data.get("amplitude")))
+        steps.append(StepReference(output=s.string("output"), amplitude=_any_quantity(s, "amplitude"),
+                                   time=s.quantity("time", "s", 0.0, nonnegative=True)))
+        s.finish()
+    sines = []
+    for s in _array_of_tables(t, "sine"):
+        given.append((s.where("amplitude"), s.data.get("output"), s.data.get("amplitude")))
+        sines.append(SineReference(output=s.string("output"), amplitude=_any_quantity(s, "amplitude"),
+                                   frequency=s.quantity("frequency", "Hz", positive=True),
+                                   phase=s.quantity("phase", "rad", 0.0),
+                                   start=s.quantity("start", "s", 0.0, nonnegative=True),
+                                   stop=s.quantity("stop", "s", math.inf, positive=True)))
+        s.finish()
+    pulses = []
+    for s in _array_of_tables(t, "impact"):
+        pulses.append(LoadPulse(disturbance=s.string("disturbance"), amplitude=s.quantity("amplitude", "N*m"),
+                                start=s.quantity("start", "s", nonnegative=True),
+                                width=s.quantity("width", "s", positive=True)))
+        s.finish()
+    for i, p in enumerate(pulses + steps):
+        start = p.start if isinstance(p, LoadPulse) else p.time
+        if start >= duration:
+            raise t.fail("impact" if isinstance(p, LoadPulse) else "step",
+                         f"entry at {start:g} s starts after the scenario ends ({duration:g} s); "
+                         "expected a start time inside the duration")
+    initial: dict[str, float] = {}
+    if "initial" in t:
+        it = t.table("initial")
+        for key in list(it.keys()):
+            given.append((it.where(key), key, it.data[key]))
+            initial[key] = _any_quantity(it, key)
+        it.finish()
+    parameters = _parse_parameters(t.table("parameters", {})) if "parameters" in t else ()
+    if "parameters" not in t:
+        t.raw("parameters", None)
+    nonlinear = _nonlinear(t, "nonlinear", defaults["nonlinear"], classes[0])
+    t.raw("nonlinear", None)
+    sensors = dict(defaults["sensors"])
+    if "sensors" in t:
+        sensors.update(_options(t.table("sensors"), classes[1]))
+    scen_spec = _parse_spec(t.table("spec"), spec) if "spec" in t else spec
+    seed = t.integer("seed", defaults["seed"], low=0)
+    description = t.string("description", "")
+    t.finish()
+    return ScenarioDefinition(name=name, duration=duration, steps=tuple(steps), sines=tuple(sines),
+                              pulses=tuple(pulses), initial_offsets=initial, parameter_changes=parameters,
+                              nonlinear=nonlinear, sensors=sensors, seed=seed, spec=scen_spec,
+                              description=description, source=t.source, given=tuple(given))
+
+
+def parse_verify_table(table_dict: Mapping[str, Any], source: str | Path) -> VerifyTable:
+    """Validate a ``[verify]`` table (inline in a design file or from a scenario file).
+
+    Parameters
+    ----------
+    table_dict : dict
+        The parsed ``[verify]`` table.
+    source : str or Path
+        File name for messages.
+
+    Returns
+    -------
+    VerifyTable
+        Scenarios (at least one) with their specs, SI units.
+
+    Raises
+    ------
+    ScenarioError
+        On unknown keys, bad values, missing names or duplicate scenario names; the message
+        names the file, the key path, the value and what was expected.
+    """
+    source = str(source)
+    t = Table(dict(table_dict), source, "verify", ScenarioError)
+    classes = _engine_option_classes()
+    defaults: dict[str, Any] = {
+        "duration": t.quantity("duration", "s", MISSING, positive=True) if "duration" in t else MISSING,
+        "seed": t.integer("seed", 0, low=0),
+    }
+    if "duration" not in t:
+        t.raw("duration", None)
+    defaults["nonlinear"] = _nonlinear(t, "nonlinear", {"preset": "all"}, classes[0])
+    t.raw("nonlinear", None)
+    defaults["sensors"] = _options(t.table("sensors"), classes[1]) if "sensors" in t else {}
+    spec = _parse_spec(t.table("spec"), VerifySpec()) if "spec" in t else VerifySpec()
+    if "spec" not in t:
+        t.raw("spec", None)
+    scenarios = [_parse_scenario(s, defaults, spec, classes) for s in _array_of_tables(t, "scenario")]
+    t.finish()
+    if not scenarios:
+        raise ScenarioError(f"{source}: [verify] has no [[verify.scenario]]; expected at least one scenario "
+                            "with a name and a step, sine, impact or initial offset")
+    names = [s.name for s in scenarios]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ScenarioError(f"{source}: [verify] scenario name(s) {dup} used more than once; names must be unique")
+    return VerifyTable(scenarios=tuple(scenarios), source=source)
+
+
+def check_against_model(scenario: ScenarioDefinition, model: Any) -> None:
+    """Check a scenario's names and units against a plant model (before simulating it).
+
+    Raises
+    ------
+    ScenarioError
+        For an output, disturbance or state the model does not have (the message lists the
+        valid names), a quantity of the wrong dimension, or a bad parameter path.
+    """
+    units = model.signal_units()
+    where = f"{scenario.source}: scenario {scenario.name!r}"
+    outputs = set(model.output_names)
+    for out in scenario.reference_outputs:
+        if out not in outputs:
+            raise ScenarioError(f"{where}: reference output {out!r} is not an output of plant {model.name!r}; "
+                                f"valid outputs: {sorted(outputs)}")
+    for d in scenario.disturbance_inputs:
+        if d not in model.disturbance_names:
+            raise ScenarioError(f"{where}: impact disturbance {d!r} is not a disturbance input of plant "
+                                f"{model.name!r}; valid: {list(model.disturbance_names)}")
+    for state in scenario.initial_offsets:
+        if state not in model.state_names:
+            raise ScenarioError(f"{where}: initial offset of {state!r}, which is not a state of plant "
+                                f"{model.name!r}; valid states: {list(model.state_names)}")
+    for loc, signal, raw in scenario.given:
+        if isinstance(raw, str) and signal in units:
+            to_si(raw, units[signal], loc, ScenarioError)
+    resolve_parameter_changes(model, scenario.parameter_changes, where=where)
+
+
+def _nominal(params: Any, path: str, where: str) -> tuple[Any, Any]:
+    """(parent object, value) at the dotted ``path`` of a parameter object."""
+    parent, obj = None, params
+    for part in path.split("."):
+        if not is_dataclass(obj) or part not in {f.name for f in fields(obj)}:
+            valid = sorted(f.name for f in fields(obj)) if is_dataclass(obj) else []
+            raise ScenarioError(f"{where}: parameter path {path!r}: {part!r} is not a field of "
+                                f"{type(obj).__name__}; valid: {valid}")
+        parent, obj = obj, getattr(obj, part)
+    return parent, obj
+
+
+def resolve_parameter_changes(model: Any, changes: tuple[ParameterChange, ...], *,
+                              where: str = "scenario") -> dict[str, float]:
+    """The SI values the changes give on ``model``'s parameters, keyed by ``rebuilt`` name (``a__b``).
+
+    ``scale`` multiplies the nominal value; ``segment = k`` takes the k-th stiffness of the
+    gear curve stored beside the parameter (``gear_curve`` of the same parameter object).
+    """
+    if model.params is None:
+        if changes:
+            raise ScenarioError(f"{where}: plant {model.name!r} has no parameter object; parameters cannot change")
+        return {}
+    out: dict[str, float] = {}
+    for ch in changes:
+        parent, nominal = _nominal(model.params, ch.path, where)
+        if ch.segment is not None:
+            curve = getattr(parent, "gear_curve", None)
+            if curve is None or not ch.path.endswith("gear_stiffness"):
+                raise ScenarioError(f"{where}: parameter {ch.path!r}: 'segment' needs a gear_stiffness with a "
+                                    f"gear_curve beside it (a catalog gearbox); use 'value' or 'scale'")
+            if ch.segment > len(curve.stiffnesses):
+                raise ScenarioError(f"{where}: parameter {ch.path!r}: segment {ch.segment} does not exist; the "
+                                    f"gear curve has segments 1..{len(curve.stiffnesses)} {curve.stiffnesses} N*m/rad")
+            value = float(curve.stiffnesses[ch.segment - 1])
+        elif isinstance(nominal, bool) or not isinstance(nominal, (int, float)):
+            raise ScenarioError(f"{where}: parameter {ch.path!r} is a {type(nominal).__name__}, not a number; "
+                                "expected the path of a numeric parameter such as 'load.inertia'")
+        elif ch.scale is not None:
+            value = float(nominal) * ch.scale
+        else:
+            value = float(ch.value)
+        out[ch.path.replace(".", "__")] = value
+    return out
+
+
+def apply_parameter_changes(model: Any, changes: tuple[ParameterChange, ...], *, where: str = "scenario") -> Any:
+    """``model.rebuilt(...)`` with the changes (the model itself when there are none)."""
+    values = resolve_parameter_changes(model, changes, where=where)
+    if not values:
+        return model
+    try:
+        return model.rebuilt(**values)
+    except ValueError as exc:  # a parameter out of its physical range
+        raise ScenarioError(f"{where}: parameter change {values} gives an invalid plant: {exc}") from None
+
+
+def load_scenario_file(path: str | Path) -> VerifyTable:
+    """Read a scenario file (``schema = "compliantctl-verify/1"`` and a ``[verify]`` table).
+
+    Design files are accepted too: their ``[verify]`` table is read and the rest ignored
+    (the design parser owns it).
+    """
+    path = Path(path)
+    data = read_toml(path, ScenarioError, "scenario file")
+    if "verify" not in data:
+        raise ScenarioError(f"{path}: no [verify] table; expected a scenario file with schema = "
+                            f"{VERIFY_SCHEMA!r} and a [verify] table holding [[verify.scenario]] entries")
+    if "builder" in data or "plant" in data:  # a design file: only its [verify] table is ours
+        return parse_verify_table(data["verify"], path)
+    top = Table(data, str(path), "", ScenarioError)
+    schema = top.string("schema", VERIFY_SCHEMA)
+    if schema != VERIFY_SCHEMA:
+        raise top.fail("schema", f"{schema!r} is not supported; expected {VERIFY_SCHEMA!r}")
+    top.string("design", "")
+    top.string("description", "")
+    top.raw("notes", None)
+    verify = top.raw("verify")
+    top.finish()
+    if not isinstance(verify, dict):
+        raise ScenarioError(f"{path}: verify must be a table [verify], got {verify!r}")
+    return parse_verify_table(verify, path)
+
+
+def find_scenario_file(design_file: str | Path) -> Path | None:
+    """``<dir>/<design-stem>-verify.toml`` next to a design file, if it exists."""
+    design_file = Path(design_file)
+    candidate = design_file.with_name(f"{design_file.stem}-verify.toml")
+    return candidate if candidate.is_file() else None
+
+
+def default_verify_table(references: tuple[str, ...], units: Mapping[str, str], source: str = "default") -> VerifyTable:
+    """A scenario for a design without one: a small step on each tracked output, limits checked.
+
+    The step is 0.05 of the output's SI unit (0.05 rad ≈ 2.9°, 0.05 N m), applied at 0.05 s,
+    1 s long, with every nonlinearity on; only stability and the torque/current limits are checked.
+    """
+    steps = tuple(StepReference(output=r, amplitude=0.05, time=0.05) for r in references)
+    return VerifyTable(scenarios=(ScenarioDefinition(name="default-step", duration=1.0, steps=steps,
+                                                     nonlinear={"preset": "all"}, source=source,
+                                                     description="default: 0.05 SI step on each reference"),),
+                       source=source)

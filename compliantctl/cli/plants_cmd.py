@@ -10,8 +10,10 @@ from ..io.plant_file import read_plant
 
 
 def shipped_plants_dir() -> Path:
-    """The ``plants/`` folder of the source tree (plant files are not package data)."""
-    return Path(__file__).resolve().parents[2] / "plants"
+    """The ``plants/`` folder of the source tree (plant files are not package data);
+    for a non-editable install, the ``plants/`` folder of the working directory."""
+    source_tree = Path(__file__).resolve().parents[2] / "plants"
+    return source_tree if source_tree.is_dir() else Path.cwd() / "plants"
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -1,0 +1,23 @@
+"""Discrete controller synthesis: sampling, LQR, servo, observers, assembly and checks.
+
+Typical flow::
+
+    plant = discretize(model, Ts, delay_steps=1)          # named discrete model
+    servo = servo_lqr(plant, Q, R, inputs=["V_m"], references=["theta_L"])
+    kf = kalman(plant, sensors=["theta_m"], process_noise={...}, measurement_noise={...})
+    ctrl = assemble_controller(plant, servo, kf)            # DiscreteController
+"""
+
+from __future__ import annotations
+
+from .assemble import FORMS, assemble_controller
+from .controller import DiscreteController
+from .discretize import DELAY_STATE_PREFIX, as_statespace, discretize
+from .kalman import KalmanDesign, kalman
+from .lqr import LQRDesign, dlqr
+from .riccati import RiccatiSolution, solve_dare
+from .servo import ServoDesign, reference_feedforward, servo_lqr
+
+__all__ = ["discretize", "as_statespace", "DELAY_STATE_PREFIX", "dlqr", "LQRDesign", "solve_dare",
+           "RiccatiSolution", "servo_lqr", "ServoDesign", "reference_feedforward", "kalman", "KalmanDesign",
+           "assemble_controller", "FORMS", "DiscreteController"]

@@ -1,0 +1,344 @@
+"""A discrete algebraic Riccati solver that checks its answer and explains its failures.
+
+Solves, for the stabilising solution ``S``,
+
+.. math::
+
+    A^T S A - S - (A^T S B + N)(R + B^T S B)^{-1}(B^T S A + N^T) + Q = 0,
+    \\qquad K = (R + B^T S B)^{-1}(B^T S A + N^T)
+
+and returns it only if the relative residual is small and ``A - B K`` is Schur stable.
+
+Why not call a solver and trust it: python-control's slycot ``dlqr`` raises
+``SlycotArithmeticError`` on lightly damped 40- and 200-state mechanical models at
+Ts = 1 ms (positions, velocities and currents differ by orders of magnitude), and
+``scipy.linalg.solve_discrete_are`` silently returns a non-stabilising solution when a
+marginal (|z| = 1) mode is invisible, e.g. the waist's rigid modes measured by velocities
+only. Here the states are first balanced by a diagonal similarity (powers of 2, exact in
+floating point), the result is refined by Newton (Hewer) steps, a structure-preserving
+doubling iteration is the fallback, and a failure is explained by a PBH test on the modes
+with |z| >= 1 naming the states that take part.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import scipy.linalg as sla
+
+from ..errors import DesignError
+
+__all__ = ["RiccatiSolution", "ModeDefect", "solve_dare", "uncontrollable_modes", "describe_mode",
+           "RESIDUAL_TOL"]
+
+#: Largest accepted relative residual ‖Ric(S)‖_F / (‖Q‖_F + ‖AᵀSA‖_F + ‖S‖_F + ‖feedback term‖_F).
+RESIDUAL_TOL = 1e-8
+
+#: Relative PBH measure below which a mode counts as uncontrollable / unobservable.
+PBH_TOL = 1e-8
+
+#: Modes with |z| >= 1 - MARGINAL_TOL count as marginal or unstable.
+MARGINAL_TOL = 1e-8
+
+
+@dataclass(frozen=True)
+class RiccatiSolution:
+    """Stabilising solution of the DARE.
+
+    Attributes
+    ----------
+    S : ndarray, shape (n, n)
+        Symmetric stabilising solution.
+    K : ndarray, shape (m, n)
+        Gain (R + BᵀSB)⁻¹(BᵀSA + Nᵀ); ``A - B K`` is Schur stable.
+    residual : float
+        Relative residual of the DARE at ``S`` (dimensionless, see :data:`RESIDUAL_TOL`).
+    poles : ndarray, shape (n,)
+        Eigenvalues of ``A - B K`` (complex).
+    solver : str
+        Which algorithm produced ``S`` (``"scipy"``, ``"scipy+newton"``, ``"doubling"``...).
+    """
+
+    S: np.ndarray
+    K: np.ndarray
+    residual: float
+    poles: np.ndarray
+    solver: str
+
+
+@dataclass(frozen=True)
+class ModeDefect:
+    """A mode with |z| >= 1 that the inputs (or the weight, or the sensors) cannot reach.
+
+    Attributes
+    ----------
+    eigenvalue : complex
+        z of the mode.
+    measure : float
+        Relative PBH measure σ_min([A − zI, B]) / ‖B‖ (0 = exactly uncontrollable).
+    direction : ndarray, shape (n,)
+        Unit vector of the defect (left null vector of [A − zI, B]), complex.
+    states : tuple of str
+        Names of the states with the largest participation |direction_i|, largest first.
+    """
+
+    eigenvalue: complex
+    measure: float
+    direction: np.ndarray
+    states: tuple[str, ...]
+
+
+def _ric_residual(a, b, q, r, n, s):
+    asb = a.T @ s @ b + n
+    gram = r + b.T @ s @ b
+    term = asb @ np.linalg.solve(gram, asb.T)
+    ata = a.T @ s @ a
+    res = ata - s - term + q
+    scale = np.linalg.norm(q) + np.linalg.norm(ata) + np.linalg.norm(s) + np.linalg.norm(term)
+    return float(np.linalg.norm(res) / max(scale, np.finfo(float).tiny))
+
+
+def _gain(a, b, r, n, s):
+    return np.linalg.solve(r + b.T @ s @ b, b.T @ s @ a + n.T)
+
+
+def _newton(a, b, q, r, n, s, steps):
+    """Hewer's Newton steps: S = Acᵀ S Ac + [I; -K]ᵀ [Q N; Nᵀ R] [I; -K] at fixed K."""
+    for _ in range(steps):
+        k = _gain(a, b, r, n, s)
+        ac = a - b @ k
+        qk = q - n @ k - k.T @ n.T + k.T @ r @ k
+        s_new = sla.solve_discrete_lyapunov(ac.T, (qk + qk.T) / 2)
+        s = (s_new + s_new.T) / 2
+    return s
+
+
+def _doubling(a, b, q, r, n, max_iter=200):
+    """Structure-preserving doubling (SDA) for the DARE (Chu, Fan, Lin 2005)."""
+    rinv_nt = np.linalg.solve(r, n.T)
+    ak = a - b @ rinv_nt
+    hk = q - n @ rinv_nt
+    hk = (hk + hk.T) / 2
+    gk = b @ np.linalg.solve(r, b.T)
+    gk = (gk + gk.T) / 2
+    eye = np.eye(a.shape[0])
+    for _ in range(max_iter):
+        w = eye + gk @ hk
+        w_a = np.linalg.solve(w, ak)
+        w_g = np.linalg.solve(w, gk)
+        h_new = hk + ak.T @ hk @ w_a
+        gk = gk + ak @ w_g @ ak.T
+        ak = ak @ w_a
+        h_new = (h_new + h_new.T) / 2
+        gk = (gk + gk.T) / 2
+        if np.linalg.norm(h_new - hk) <= 1e-14 * max(np.linalg.norm(h_new), 1.0):
+            return h_new
+        hk = h_new
+    return hk
+
+
+def _balance(a, b, q, r, n):
+    """Diagonal state scaling x = T x̃ (powers of 2) and input scaling u = U ũ."""
+    m = np.zeros((a.shape[0] + b.shape[1],) * 2)
+    nx = a.shape[0]
+    m[:nx, :nx] = a
+    m[:nx, nx:] = b
+    m[nx:, :nx] = n.T
+    _, (t_all, _) = sla.matrix_balance(m, permute=False, separate=True)
+    t = t_all[:nx]
+    rd = np.sqrt(np.clip(np.diag(r), np.finfo(float).tiny, None))
+    u = 2.0 ** np.round(-np.log2(rd))
+    ab = a * (1 / t)[:, None] * t[None, :]
+    bb = b * (1 / t)[:, None] * u[None, :]
+    qb = q * t[:, None] * t[None, :]
+    rb = r * u[:, None] * u[None, :]
+    nb = n * t[:, None] * u[None, :]
+    return t, u, ab, bb, qb, rb, nb
+
+
+def uncontrollable_modes(a: np.ndarray, b: np.ndarray, state_names: Sequence[str], *,
+                         threshold: float = 1.0 - MARGINAL_TOL, tol: float = PBH_TOL) -> list[ModeDefect]:
+    """Modes with |z| >= ``threshold`` that ``b`` cannot reach (PBH test).
+
+    For each eigenvalue z of ``a`` with |z| >= threshold the smallest singular value of
+    ``[A − zI, B]`` relative to ‖B‖₂ is the distance to uncontrollability of that mode; below
+    ``tol`` the mode is reported with its left null vector (the state combination the
+    inputs cannot move). For detectability call it with ``(Aᵀ, Cᵀ)``: the direction is then
+    the mode shape the sensors cannot see.
+
+    Parameters
+    ----------
+    a : ndarray, shape (n, n)
+    b : ndarray, shape (n, m)
+    state_names : sequence of str, length n
+
+    Returns
+    -------
+    list of ModeDefect
+        Sorted by |z| descending; conjugate pairs appear once.
+    """
+    n = a.shape[0]
+    bnorm = np.linalg.norm(b, 2) if b.size else 0.0
+    out: list[ModeDefect] = []
+    for z in sorted(np.linalg.eigvals(a), key=lambda v: -abs(v)):
+        if abs(z) < threshold or z.imag < -1e-12:
+            continue
+        if any(abs(z - d.eigenvalue) < 1e-9 for d in out):
+            continue
+        mat = np.hstack([a - z * np.eye(n), b]).astype(complex)
+        u_svd, sv, _ = np.linalg.svd(mat)
+        smin = sv[-1] if sv.size == n else 0.0
+        measure = smin / bnorm if bnorm > 0 else 0.0
+        if measure < tol:
+            w = u_svd[:, -1]
+            mag = np.abs(w)
+            order = np.argsort(-mag)
+            names = tuple(state_names[i] for i in order[:4] if mag[i] >= 0.3 * mag[order[0]])
+            out.append(ModeDefect(eigenvalue=complex(z), measure=float(measure), direction=w, states=names))
+    return out
+
+
+def describe_mode(z: complex, Ts: float | None) -> str:
+    """Words for a discrete mode: z, and its s-plane equivalent when Ts is known."""
+    zs = f"z = {z.real:.6g}{z.imag:+.3g}j" if abs(z.imag) > 1e-12 else f"z = {z.real:.6g}"
+    if abs(z - 1) < 1e-6:
+        kind = "a rigid-body / integrator mode"
+    elif abs(abs(z) - 1) < 1e-6:
+        kind = "an undamped oscillation"
+    elif abs(z) > 1:
+        kind = "an unstable mode"
+    else:
+        kind = "a stable mode"
+    if Ts and Ts > 0 and abs(z) > 0:
+        s = np.log(complex(z)) / Ts
+        return f"{zs} (s = {s.real:.4g}{s.imag:+.4g}j rad/s, {kind})"
+    return f"{zs} ({kind})"
+
+
+def solve_dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, n: np.ndarray | None = None, *,
+               state_names: Sequence[str] | None = None, input_names: Sequence[str] | None = None,
+               role: str = "regulator", Ts: float | None = None) -> RiccatiSolution:
+    """Stabilising DARE solution, checked (residual, Schur stability), or a DesignError.
+
+    Parameters
+    ----------
+    a : ndarray, shape (n, n)
+    b : ndarray, shape (n, m)
+    q : ndarray, shape (n, n)
+        State weight (symmetric, >= 0 together with ``r`` and ``n``).
+    r : ndarray, shape (m, m)
+        Input weight (symmetric, > 0).
+    n : ndarray, shape (n, m), optional
+        Cross weight.
+    state_names, input_names : sequence of str, optional
+        Used in the error messages.
+    role : {"regulator", "estimator"}
+        Wording of the failure explanation: for an estimator ``a, b`` are ``Aᵀ, Cᵀ``, the
+        "inputs" are sensors and ``q`` is the process-noise covariance ``G W Gᵀ``.
+    Ts : float, optional
+        Sample time [s], to translate modes to the s-plane in messages.
+
+    Raises
+    ------
+    DesignError
+        When no stabilising solution exists (the message names the modes and states) or
+        when the solvers cannot reach the residual tolerance.
+    """
+    a, b, q, r = (np.array(x, dtype=float) for x in (a, b, q, r))
+    nx, m = b.shape
+    n = np.zeros((nx, m)) if n is None else np.array(n, dtype=float)
+    state_names = list(state_names) if state_names is not None else [f"x{i}" for i in range(nx)]
+    input_names = list(input_names) if input_names is not None else [f"u{i}" for i in range(m)]
+    q = (q + q.T) / 2
+    r = (r + r.T) / 2
+    if np.linalg.eigvalsh(r).min() <= 0:
+        what = "measurement-noise covariance V" if role == "estimator" else "input weight R"
+        raise DesignError(f"{what} must be positive definite; eigenvalues {np.linalg.eigvalsh(r)}")
+    t, u, ab, bb, qb, rb, nb = _balance(a, b, q, r, n)
+
+    candidates: list[tuple[str, np.ndarray]] = []
+    try:
+        sb = sla.solve_discrete_are(ab, bb, qb, rb, s=nb, balanced=True)
+        candidates.append(("scipy", sb))
+    except (np.linalg.LinAlgError, ValueError):
+        pass
+    best: RiccatiSolution | None = None
+    for name, sb in candidates + [("doubling", None)]:
+        if sb is None:
+            try:
+                sb = _doubling(ab, bb, qb, rb, nb)
+            except np.linalg.LinAlgError:
+                continue
+            if not np.all(np.isfinite(sb)):
+                continue
+        sol = _check(a, b, q, r, n, t, sb, name)
+        if sol is not None and (best is None or sol.residual < best.residual):
+            best = sol
+        if best is not None and best.residual <= RESIDUAL_TOL and np.max(np.abs(best.poles)) < 1:
+            return best
+        if sol is not None and np.max(np.abs(sol.poles)) < 1:
+            refined = _check(a, b, q, r, n, t, _newton(ab, bb, qb, rb, nb, sb, 3), name + "+newton")
+            if refined is not None and refined.residual <= RESIDUAL_TOL and np.max(np.abs(refined.poles)) < 1:
+                return refined
+    raise DesignError(_explain(a, b, q, r, n, state_names, input_names, role, Ts, best))
+
+
+def _check(a, b, q, r, n, t, sb, name):
+    s = sb * (1 / t)[:, None] * (1 / t)[None, :]
+    s = (s + s.T) / 2
+    try:
+        k = _gain(a, b, r, n, s)
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(k)):
+        return None
+    poles = np.linalg.eigvals(a - b @ k)
+    return RiccatiSolution(S=s, K=k, residual=_ric_residual(a, b, q, r, n, s), poles=poles, solver=name)
+
+
+def _explain(a, b, q, r, n, state_names, input_names, role, Ts, best) -> str:
+    reg = role == "regulator"
+    lines = []
+    unc = uncontrollable_modes(a, b, state_names)
+    if unc:
+        if reg:
+            lines.append(f"the plant is not stabilisable from the commands {input_names}: these modes with |z| >= 1 "
+                         f"cannot be moved by any command:")
+        else:
+            lines.append(f"the plant is not detectable from the sensors {input_names}: these modes with |z| >= 1 "
+                         f"are invisible to every sensor, so no estimator can converge on them:")
+        for d in unc:
+            lines.append(f"  - {describe_mode(d.eigenvalue, Ts)}, involving {', '.join(d.states)}")
+        lines.append("  fix: " + ("actuate or remove these states (e.g. fix the coordinate), or design on a reduced model"
+                                  if reg else "add a sensor that sees these states (e.g. a position encoder), "
+                                              "or remove them from the estimator model"))
+    # modes on the unit circle that the weight / process noise does not see
+    ainv_n = a - b @ np.linalg.solve(r, n.T)
+    qt = q - n @ np.linalg.solve(r, n.T)
+    w, v = np.linalg.eigh((qt + qt.T) / 2)
+    q_half = (v * np.sqrt(np.clip(w, 0, None))) @ v.T
+    hidden = [d for d in uncontrollable_modes(ainv_n.T, q_half, state_names, threshold=1 - 1e-6)
+              if abs(abs(d.eigenvalue) - 1) < 1e-6]
+    if hidden:
+        if reg:
+            lines.append("these modes on the unit circle are not weighted by Q, so the cost does not ask to "
+                         "stabilise them:")
+        else:
+            lines.append("these modes on the unit circle are not excited by the process noise, so the filter "
+                         "has no reason to correct them:")
+        for d in hidden:
+            lines.append(f"  - {describe_mode(d.eigenvalue, Ts)}, involving {', '.join(d.states)}")
+        lines.append("  fix: " + ("put a weight on these states (or on an output that sees them)" if reg
+                                  else "add process noise on an input or state that drives them"))
+    if not lines:
+        if best is None:
+            lines.append("the Riccati solvers (scipy Schur method, doubling) found no finite solution")
+        else:
+            rho = float(np.max(np.abs(best.poles)))
+            lines.append(f"the best Riccati solution ({best.solver}) has relative residual {best.residual:.3g} "
+                         f"(tolerance {RESIDUAL_TOL:g}) and closed-loop spectral radius {rho:.9g}; "
+                         f"the problem is numerically on the edge of solvability: check the weight scaling")
+    head = "LQR design failed: " if reg else "estimator (Kalman) design failed: "
+    return head + "\n".join(lines)

@@ -77,7 +77,13 @@ class DecouplingCondition:
         The largest entry of ``drive_mismatch`` [-].
     exact : bool
         True when both the ratio spread and the drive mismatch are below
-        :data:`EXACT_TOLERANCE`.
+        :data:`EXACT_TOLERANCE` (the seed's condition).
+    symmetric_pair : bool
+        True when drives 1 and 2 are identical and r_1 = r_2 (same tolerance). This weaker
+        condition already makes the split exact: exchanging drives 1 and 2 maps the model onto
+        itself with θ_Lb → −θ_Lb, so the antisymmetric command V2 cannot move axis a and the
+        symmetric V1 cannot move axis b, whatever R_a and R_b are. The seed's R_a = R_b is not
+        needed for this (checked numerically in the tests); it makes the two axes' gains equal.
     """
 
     ratios: Mapping[str, float]
@@ -85,12 +91,18 @@ class DecouplingCondition:
     drive_mismatch: Mapping[str, float]
     max_drive_mismatch: float
     exact: bool
+    symmetric_pair: bool
 
     def summary(self) -> str:
         """One line for reports and the CLI."""
         ratios = ", ".join(f"{k} = {v:.6g}" for k, v in self.ratios.items())
         worst = max(self.drive_mismatch, key=self.drive_mismatch.get)
-        verdict = "exact" if self.exact else "not exact"
+        if self.exact:
+            verdict = "exact"
+        elif self.symmetric_pair:
+            verdict = "ratios differ but drives 1, 2 and r1 = r2 match, so the V1/V2 split is still exact"
+        else:
+            verdict = "not exact"
         return (f"{ratios}; ratio spread {self.ratio_spread:.3g}, drive mismatch {self.max_drive_mismatch:.3g} "
                 f"({worst}): decoupling {verdict}")
 
@@ -190,9 +202,11 @@ def decoupling_condition(model: CompliantModel) -> DecouplingCondition:
     }
     mismatch = {k: _relative_difference(*v) for k, v in pairs.items()}
     worst = max(mismatch.values())
+    same_drives = worst < EXACT_TOLERANCE
     return DecouplingCondition(ratios=MappingProxyType(ratios), ratio_spread=spread,
                                drive_mismatch=MappingProxyType(mismatch), max_drive_mismatch=worst,
-                               exact=bool(spread < EXACT_TOLERANCE and worst < EXACT_TOLERANCE))
+                               exact=bool(spread < EXACT_TOLERANCE and same_drives),
+                               symmetric_pair=bool(same_drives and _relative_difference(r1, r2) < EXACT_TOLERANCE))
 
 
 def default_band(model: CompliantModel) -> tuple[float, float]:

@@ -1,0 +1,468 @@
+"""Closed-loop metrics of a simulated scenario and the verdict against its spec.
+
+The array-level functions (:func:`step_metrics`, :func:`tracking_metrics`,
+:func:`stability_metrics`, ...) take sampled signals and know nothing of files or models; they
+are checked against closed forms in the tests. :func:`scenario_metrics` applies them to a
+trajectory of :func:`compliantctl.verify.simulate` and the plant it ran on;
+:func:`judge` compares the result with a :class:`~compliantctl.verify.scenario_file.VerifySpec`.
+
+Definitions (t_s: time of the step, A: its amplitude, r: the reference, y: the output):
+
+- rise time: from the first crossing of y0 + 0.1 A to the first crossing of y0 + 0.9 A;
+- settling time: from t_s to the last instant |y − r| > band·|A| (linear interpolation);
+- overshoot: max over t ≥ t_s of sign(A)(y − r_final) / |A|, clipped at 0;
+- RMS / peak tracking error: of e = y − r over the whole run;
+- stable: every signal finite, and after the last input event the deviation of every
+  plant state from its final mean shrinks (see :func:`stability_metrics`);
+- transmitted torque: peak |τ| of each gearbox spring over the catalog limit;
+- current: peak |i| of each winding over the motor's peak current;
+- saturation: total time a command clips at the supply voltage;
+- linear deviation: max |y − y_lin| over max |y_lin − y_lin(0)| of the tracked outputs, with
+  y_lin the same scenario with every nonlinearity off.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, is_dataclass
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import ScenarioError
+from .scenario_file import ScenarioDefinition, VerifySpec
+
+__all__ = ["StepMetrics", "TrackingMetrics", "StabilityMetrics", "TorqueMetrics", "CurrentMetrics",
+           "SaturationMetrics", "LinearDeviation", "ScenarioMetrics", "Check", "Verdict", "step_metrics",
+           "tracking_metrics", "stability_metrics", "saturation_time", "linear_deviation", "gearbox_springs",
+           "scenario_metrics", "judge", "to_jsonable"]
+
+
+# ---------------------------------------------------------------------- result objects
+@dataclass(frozen=True)
+class StepMetrics:
+    """Step-response figures of one output (times in s, overshoot as a fraction of |A|).
+
+    ``nan`` where a figure is not reached within the run (e.g. never rises to 90 %).
+    """
+
+    output: str
+    step_time: float
+    amplitude: float
+    rise_time: float
+    settling_time: float
+    overshoot: float
+    final_error: float
+
+
+@dataclass(frozen=True)
+class TrackingMetrics:
+    """RMS and peak of the tracking error e = y − r (SI unit of the output)."""
+
+    output: str
+    rms_error: float
+    peak_error: float
+
+
+@dataclass(frozen=True)
+class StabilityMetrics:
+    """Boundedness and decay of the plant states after the last input event.
+
+    Attributes
+    ----------
+    bounded : bool
+        Every sample of every signal is finite and below ``bound`` in magnitude.
+    decaying : bool
+        For every state, the peak deviation from its final mean in the last window is at
+        most ``ratio`` times the peak in the first window after the last event, or below
+        ``floor`` times the state's excursion over the whole run.
+    worst_state : str
+        State with the largest late/early deviation ratio.
+    worst_ratio : float
+        That ratio (< 1 decays).
+    """
+
+    bounded: bool
+    decaying: bool
+    worst_state: str
+    worst_ratio: float
+
+
+@dataclass(frozen=True)
+class TorqueMetrics:
+    """Peak transmitted gearbox torque [N m] of one spring against the catalog limit."""
+
+    spring: str
+    drive: str
+    peak: float
+    limit: float
+    limit_name: str
+    fraction: float
+
+
+@dataclass(frozen=True)
+class CurrentMetrics:
+    """Peak winding current [A] against the motor's peak current."""
+
+    drive: str
+    peak: float
+    limit: float
+    fraction: float
+
+
+@dataclass(frozen=True)
+class SaturationMetrics:
+    """Time [s] a command spends clipped at its limit, and as a fraction of the run."""
+
+    command: str
+    time: float
+    fraction: float
+
+
+@dataclass(frozen=True)
+class LinearDeviation:
+    """Nonlinear vs linear closed loop on one output: peak difference (SI) and relative."""
+
+    output: str
+    peak_difference: float
+    relative: float
+
+
+@dataclass(frozen=True)
+class ScenarioMetrics:
+    """Every metric of one simulated scenario."""
+
+    scenario: str
+    duration: float
+    stability: StabilityMetrics
+    steps: tuple[StepMetrics, ...] = ()
+    tracking: tuple[TrackingMetrics, ...] = ()
+    torques: tuple[TorqueMetrics, ...] = ()
+    currents: tuple[CurrentMetrics, ...] = ()
+    saturation: tuple[SaturationMetrics, ...] = ()
+    linear: tuple[LinearDeviation, ...] = ()
+
+
+@dataclass(frozen=True)
+class Check:
+    """One pass/fail check: the measured value against the threshold, with the reason."""
+
+    name: str
+    passed: bool
+    value: float
+    threshold: float
+    reason: str
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Result of one scenario against its spec."""
+
+    scenario: str
+    checks: tuple[Check, ...]
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+    @property
+    def failures(self) -> tuple[Check, ...]:
+        return tuple(c for c in self.checks if not c.passed)
+
+
+# ---------------------------------------------------------------------- array-level metrics
+def _crossing(t: np.ndarray, y: np.ndarray, level: float, start: int) -> float:
+    """First time at or after index ``start`` that ``y`` reaches ``level`` (rising), interpolated."""
+    above = np.nonzero(y[start:] >= level)[0]
+    if above.size == 0:
+        return math.nan
+    k = start + int(above[0])
+    if k == start or y[k] == y[k - 1]:
+        return float(t[k])
+    return float(t[k - 1] + (level - y[k - 1]) * (t[k] - t[k - 1]) / (y[k] - y[k - 1]))
+
+
+def step_metrics(t: np.ndarray, y: np.ndarray, *, step_time: float, amplitude: float, initial: float | None = None,
+                 target: float | None = None, band: float = 0.02, output: str = "y") -> StepMetrics:
+    """Rise time, settling time and overshoot of a step response.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times [s], increasing.
+    y : ndarray, shape (n,)
+        Response (any SI unit).
+    step_time : float
+        Instant of the step [s].
+    amplitude : float
+        Step size A (same unit as ``y``), non-zero.
+    initial : float, optional
+        Output before the step (default: ``y`` at the step).
+    target : float, optional
+        Final reference (default ``initial + amplitude``).
+    band : float
+        Settling band as a fraction of |A|.
+    output : str
+        Name for the result.
+
+    Returns
+    -------
+    StepMetrics
+    """
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    if amplitude == 0:
+        raise ScenarioError(f"step on {output!r}: amplitude 0 has no step response; expected a non-zero step")
+    k0 = int(np.searchsorted(t, step_time, side="left"))
+    y0 = float(y[min(k0, len(y) - 1)]) if initial is None else float(initial)
+    r = y0 + amplitude if target is None else float(target)
+    s = math.copysign(1.0, amplitude)
+    # normalised response: 0 before, 1 at the target, rising for either sign of the step
+    z = s * (y - y0) / abs(amplitude)
+    rise = _crossing(t, z, 0.9, k0) - _crossing(t, z, 0.1, k0)
+    err = np.abs(y - r) / abs(amplitude)
+    after = np.arange(k0, len(t))
+    outside = after[err[after] > band]
+    if outside.size == 0:
+        settling = 0.0
+    elif outside[-1] == len(t) - 1:
+        settling = math.nan  # still outside the band at the end of the run
+    else:
+        k = int(outside[-1])
+        # interpolate where the error re-enters the band between samples k and k+1
+        frac = (err[k] - band) / (err[k] - err[k + 1]) if err[k] != err[k + 1] else 0.0
+        settling = float(t[k] + frac * (t[k + 1] - t[k]) - step_time)
+    overshoot = max(0.0, float(np.max(s * (y[k0:] - r))) / abs(amplitude)) if k0 < len(y) else math.nan
+    return StepMetrics(output=output, step_time=float(step_time), amplitude=float(amplitude), rise_time=float(rise),
+                       settling_time=settling, overshoot=overshoot, final_error=float(y[-1] - r))
+
+
+def tracking_metrics(y: np.ndarray, r: np.ndarray, *, output: str = "y") -> TrackingMetrics:
+    """RMS and peak of e = y − r over equally spaced samples."""
+    e = np.asarray(y, float) - np.asarray(r, float)
+    return TrackingMetrics(output=output, rms_error=float(np.sqrt(np.mean(e ** 2))), peak_error=float(np.max(np.abs(e))))
+
+
+def stability_metrics(t: np.ndarray, states: Mapping[str, np.ndarray], *, last_event: float = 0.0,
+                      ratio: float = 0.5, floor: float = 0.02, bound: float = 1e6) -> StabilityMetrics:
+    """Bounded and decaying response of the plant states after the last input event.
+
+    The interval after ``last_event`` is split: the first window is its first half, the last
+    window its final quarter. A state decays when its peak deviation from the mean of the last
+    window is, in the last window, at most ``ratio`` times that in the first window, or at most
+    ``floor`` times its peak excursion over the run (what is left is below the resolution that
+    matters: quantisation limit cycles, friction stick). A growing oscillation fails both.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Times [s].
+    states : mapping of name to ndarray, shape (n,)
+        Plant states (SI).
+    last_event : float
+        Time [s] after which the inputs are constant (end of the last step, pulse or sine).
+    ratio, floor : float
+        Decay ratio and noise floor, see above.
+    bound : float
+        Magnitude above which a signal counts as unbounded (SI).
+    """
+    t = np.asarray(t, float)
+    bounded, decaying = True, True
+    worst, worst_ratio = "", 0.0
+    t_end = float(t[-1])
+    start = min(last_event, t_end)
+    first = (t >= start) & (t <= start + 0.5 * (t_end - start))
+    last = t >= t_end - 0.25 * (t_end - start)
+    for name, x in states.items():
+        x = np.asarray(x, float)
+        if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > bound:
+            return StabilityMetrics(bounded=False, decaying=False, worst_state=name, worst_ratio=math.inf)
+        final = float(np.mean(x[last]))
+        dev = np.abs(x - final)
+        early, late = float(np.max(dev[first])), float(np.max(dev[last]))
+        excursion = float(np.max(np.abs(x - x[0])))
+        r = late / early if early > 0 else (0.0 if late == 0 else math.inf)
+        ok = late <= ratio * early or late <= floor * excursion or excursion == 0.0
+        if r > worst_ratio or not worst:
+            worst, worst_ratio = name, r
+        decaying &= ok
+    return StabilityMetrics(bounded=bounded, decaying=decaying, worst_state=worst, worst_ratio=float(worst_ratio))
+
+
+def saturation_time(t: np.ndarray, commanded: np.ndarray, applied: np.ndarray, *, command: str = "u",
+                    rtol: float = 1e-9) -> SaturationMetrics:
+    """Time [s] the applied command differs from the commanded one (clipping), zero-order hold.
+
+    Each sample holds until the next; the last one holds for the median sample interval.
+    """
+    t = np.asarray(t, float)
+    c, a = np.asarray(commanded, float), np.asarray(applied, float)
+    dt = np.diff(t, append=t[-1] + (np.median(np.diff(t)) if len(t) > 1 else 0.0))
+    clipped = np.abs(c - a) > rtol * np.maximum(np.abs(c), 1e-300)
+    total = float(np.sum(dt[clipped]))
+    span = float(t[-1] - t[0] + dt[-1]) or 1.0
+    return SaturationMetrics(command=command, time=total, fraction=total / span)
+
+
+def linear_deviation(y: np.ndarray, y_linear: np.ndarray, *, output: str = "y") -> LinearDeviation:
+    """max |y − y_lin| and its ratio to max |y_lin − y_lin(0)| (inf when the linear run stays put)."""
+    y, yl = np.asarray(y, float), np.asarray(y_linear, float)
+    peak = float(np.max(np.abs(y - yl)))
+    scale = float(np.max(np.abs(yl - yl[0])))
+    rel = peak / scale if scale > 0 else (0.0 if peak == 0 else math.inf)
+    return LinearDeviation(output=output, peak_difference=peak, relative=rel)
+
+
+def gearbox_springs(model: Any) -> list[tuple[Any, Any]]:
+    """(spring, drive) pairs whose torque passes a catalog gearbox: the torsional spring that
+    holds the drive's motor coordinate (first such spring per drive)."""
+    pairs = []
+    for drive, coord in zip(model.drives, model.drive_coordinates):
+        if drive.gearbox is None:
+            continue
+        for sp in model.springs:
+            if not sp.linear and sp.coefficients[coord] != 0:
+                pairs.append((sp, drive))
+                break
+    return pairs
+
+
+# ---------------------------------------------------------------------- from a trajectory
+def _last_event(scenario: ScenarioDefinition) -> float:
+    """Time after which the scenario's inputs are constant [s] (a sine never ends: its stop or the run's end)."""
+    times = [0.0]
+    times += [s.time for s in scenario.steps]
+    times += [p.start + p.width for p in scenario.pulses]
+    times += [min(s.stop, scenario.duration) for s in scenario.sines]
+    return max(times)
+
+
+def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, torque_limit: str = "peak",
+                     linear: Any = None) -> ScenarioMetrics:
+    """Every metric of one run.
+
+    Parameters
+    ----------
+    signals : SignalView
+        The run's signals by name (see :class:`compliantctl.verify.signals.SignalView`):
+        ``time``, ``get(name)`` for plant states and outputs, ``commanded(cmd)`` and
+        ``applied(cmd)`` for the commands.
+    model : CompliantModel
+        The plant the run used (after the scenario's parameter changes): drive limits and springs.
+    scenario : ScenarioDefinition
+        References, events and the spec's settling band.
+    torque_limit : {"peak", "periodic_peak", "average", "rated"}
+        Catalog gearbox limit to compare the transmitted torque with.
+    linear : SignalView, optional
+        The same scenario with every nonlinearity off, for the linear deviation.
+    """
+    t = np.asarray(signals.time, float)
+    states = {s: signals.get(s) for s in model.state_names}
+    stability = stability_metrics(t, states, last_event=_last_event(scenario))
+    steps, tracking, deviations = [], [], []
+    for out in scenario.reference_outputs:
+        y = signals.get(out)
+        r = scenario.reference(out, t)
+        tracking.append(tracking_metrics(y, r, output=out))
+        step = scenario.step_of(out)
+        if step is not None:
+            k0 = int(np.searchsorted(t, step.time, side="left"))
+            y0 = float(y[max(k0 - 1, 0)]) if k0 > 0 else float(y[0])
+            steps.append(step_metrics(t, y, step_time=step.time, amplitude=step.amplitude, initial=y0,
+                                      target=step.amplitude, band=scenario.spec.settling_band, output=out))
+    compared = scenario.reference_outputs or tuple(
+        model.coordinates[i] for i in range(model.n_coordinates) if i not in model.drive_coordinates)
+    if linear is not None:
+        for out in compared:
+            deviations.append(linear_deviation(signals.get(out), linear.get(out), output=out))
+    torques = []
+    for sp, drive in gearbox_springs(model):
+        peak = float(np.max(np.abs(signals.get(sp.output_name))))
+        limit = float(getattr(drive.gearbox, f"{torque_limit}_torque"))
+        torques.append(TorqueMetrics(spring=sp.name, drive=drive.name, peak=peak, limit=limit, limit_name=torque_limit,
+                                     fraction=peak / limit if math.isfinite(limit) else 0.0))
+    currents = []
+    for drive in model.drives:
+        name = f"i_{drive.name}"
+        peak = float(np.max(np.abs(signals.get(name))))
+        limit = float(drive.peak_current)
+        currents.append(CurrentMetrics(drive=drive.name, peak=peak, limit=limit,
+                                       fraction=peak / limit if math.isfinite(limit) else 0.0))
+    saturation = tuple(saturation_time(t, signals.commanded(c), signals.applied(c), command=c)
+                       for c in model.command_names)
+    return ScenarioMetrics(scenario=scenario.name, duration=float(scenario.duration), stability=stability,
+                           steps=tuple(steps), tracking=tuple(tracking), torques=tuple(torques),
+                           currents=tuple(currents), saturation=saturation, linear=tuple(deviations))
+
+
+# ---------------------------------------------------------------------- verdict
+def _limit_check(name: str, value: float, threshold: float | None, what: str, unit: str) -> Check | None:
+    if threshold is None:
+        return None
+    if math.isnan(value):
+        return Check(name, False, value, threshold, f"{what} not reached within the run (limit {threshold:.4g}{unit})")
+    ok = value <= threshold
+    word = "within" if ok else "exceeds"
+    return Check(name, ok, value, threshold, f"{what} {value:.4g}{unit} {word} the limit {threshold:.4g}{unit}")
+
+
+def judge(metrics: ScenarioMetrics, spec: VerifySpec) -> Verdict:
+    """Compare the metrics of one run with its spec; one :class:`Check` per threshold and signal."""
+    checks: list[Check | None] = []
+    st = metrics.stability
+    if spec.stable:
+        if not st.bounded:
+            reason = f"unbounded: {st.worst_state} is not finite or exceeds 1e6 (SI)"
+        elif not st.decaying:
+            reason = (f"not decaying: {st.worst_state} deviates {st.worst_ratio:.3g} x as much at the end as "
+                      f"right after the last input event (limit 0.5)")
+        else:
+            reason = f"bounded and decaying (worst late/early ratio {st.worst_ratio:.3g}, {st.worst_state})"
+        checks.append(Check("stable", st.bounded and st.decaying, float(st.worst_ratio), 0.5, reason))
+    for s in metrics.steps:
+        checks.append(_limit_check(f"overshoot[{s.output}]", s.overshoot, spec.max_overshoot,
+                                   f"overshoot of {s.output}", ""))
+        checks.append(_limit_check(f"rise_time[{s.output}]", s.rise_time, spec.max_rise_time,
+                                   f"10-90 % rise time of {s.output}", " s"))
+        checks.append(_limit_check(f"settling_time[{s.output}]", s.settling_time, spec.max_settling_time,
+                                   f"{spec.settling_band:.0%} settling time of {s.output}", " s"))
+    for tr in metrics.tracking:
+        checks.append(_limit_check(f"rms_error[{tr.output}]", tr.rms_error, spec.max_rms_error,
+                                   f"RMS tracking error of {tr.output}", ""))
+        checks.append(_limit_check(f"peak_error[{tr.output}]", tr.peak_error, spec.max_peak_error,
+                                   f"peak tracking error of {tr.output}", ""))
+    for tq in metrics.torques:
+        checks.append(_limit_check(f"torque[{tq.spring}]", tq.fraction, spec.max_torque_fraction,
+                                   f"peak torque {tq.peak:.4g} N*m of {tq.spring} over the gearbox {tq.limit_name} "
+                                   f"limit {tq.limit:.4g} N*m:", ""))
+    for c in metrics.currents:
+        checks.append(_limit_check(f"current[{c.drive}]", c.fraction, spec.max_current_fraction,
+                                   f"peak current {c.peak:.4g} A of drive {c.drive} over its peak current "
+                                   f"{c.limit:.4g} A:", ""))
+    for s in metrics.saturation:
+        checks.append(_limit_check(f"saturation[{s.command}]", s.time, spec.max_saturation_time,
+                                   f"time {s.command} spends at the supply limit", " s"))
+    for d in metrics.linear:
+        checks.append(_limit_check(f"linear_deviation[{d.output}]", d.relative, spec.max_linear_deviation,
+                                   f"deviation of {d.output} from the linear closed loop (relative)", ""))
+    return Verdict(scenario=metrics.scenario, checks=tuple(c for c in checks if c is not None))
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Result objects as plain JSON values (dataclasses to dicts, nan/inf to strings)."""
+    if is_dataclass(obj) and not isinstance(obj, type):
+        out = {f.name: to_jsonable(getattr(obj, f.name)) for f in fields(obj)}
+        if isinstance(obj, Verdict):
+            out["passed"] = obj.passed
+        return out
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, Mapping):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        x = float(obj)
+        return x if math.isfinite(x) else str(x)
+    return obj

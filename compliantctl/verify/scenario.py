@@ -1,0 +1,448 @@
+"""What a closed-loop verification run simulates: references, loads, offsets, options.
+
+These frozen dataclasses are the engine's input (:func:`compliantctl.verify.simulate`).
+Scenario *files* are parsed by :mod:`compliantctl.verify.scenario_file` into
+``ScenarioDefinition`` objects; :meth:`Scenario.from_definition` turns one of those into a
+:class:`Scenario` for a given plant (it resolves ``scale``/``segment`` parameter changes).
+
+Every signal is a callable of time ``t`` [s] (array in, array of the same shape out) in SI
+units of the signal it drives, so file-side signal classes can be used directly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from types import MappingProxyType
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import ScenarioError
+
+__all__ = ["ReferenceSignal", "DisturbanceSignal", "NonlinearOptions", "SensorOptions", "Scenario",
+           "REFERENCE_KINDS", "DISTURBANCE_KINDS"]
+
+REFERENCE_KINDS = ("constant", "step", "sine", "ramp")
+DISTURBANCE_KINDS = ("pulse", "step", "half_sine")
+
+TimeSignal = Callable[[np.ndarray], np.ndarray]
+
+
+def _ro_map(m: Mapping[str, Any] | None) -> Mapping[str, Any]:
+    return MappingProxyType(dict(m or {}))
+
+
+def _check_number(where: str, value: Any, *, positive: bool = False, nonnegative: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ScenarioError(f"{where}: expected a number, got {value!r}")
+    x = float(value)
+    if math.isnan(x) or (positive and not x > 0) or (nonnegative and not x >= 0):
+        kind = "> 0" if positive else (">= 0" if nonnegative else "a number")
+        raise ScenarioError(f"{where}: expected {kind}, got {value!r}")
+    return x
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReferenceSignal:
+    """A reference r(t) for one tracked output (SI unit of that output).
+
+    Parameters
+    ----------
+    kind : {"constant", "step", "sine", "ramp"}
+        ``constant``: ``offset``; ``step``: ``offset + amplitude·1(t ≥ start)``;
+        ``sine``: ``offset + amplitude·sin(2π·frequency·(t − start) + phase)`` for
+        ``start ≤ t < stop``; ``ramp``: ``offset + rate·(min(t, stop) − start)`` for t ≥ start.
+    amplitude : float
+        Step height or sine amplitude.
+    start, stop : float
+        Start and end time [s] (``stop = inf``: never ends; a ramp holds its value after).
+    frequency : float
+        Sine frequency [Hz].
+    phase : float
+        Sine phase [rad].
+    rate : float
+        Ramp slope [unit/s].
+    offset : float
+        Constant added to the signal.
+    """
+
+    kind: str = "step"
+    amplitude: float = 0.0
+    start: float = 0.0
+    stop: float = math.inf
+    frequency: float = 0.0
+    phase: float = 0.0
+    rate: float = 0.0
+    offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in REFERENCE_KINDS:
+            raise ScenarioError(f"reference kind: expected one of {REFERENCE_KINDS}, got {self.kind!r}")
+        for name in ("amplitude", "frequency", "phase", "rate", "offset"):
+            _check_number(f"{self.kind} reference {name}", getattr(self, name))
+        _check_number(f"{self.kind} reference start [s]", self.start, nonnegative=True)
+        if not self.stop > self.start:
+            raise ScenarioError(f"{self.kind} reference: stop ({self.stop} s) must be after start ({self.start} s)")
+        if self.kind == "sine" and not self.frequency > 0:
+            raise ScenarioError(f"sine reference frequency: expected > 0 Hz, got {self.frequency!r}")
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        if self.kind == "constant":
+            return np.full_like(t, self.offset)
+        on = t >= self.start
+        if self.kind == "step":
+            return self.offset + np.where(on, self.amplitude, 0.0)
+        if self.kind == "sine":
+            on = on & (t < self.stop)
+            return self.offset + np.where(
+                on, self.amplitude * np.sin(2 * np.pi * self.frequency * (t - self.start) + self.phase), 0.0)
+        return self.offset + np.where(on, self.rate * (np.minimum(t, self.stop) - self.start), 0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class DisturbanceSignal:
+    """A load torque d(t) on one disturbance input [N m] (an impact or a held load).
+
+    Parameters
+    ----------
+    kind : {"pulse", "step", "half_sine"}
+        ``pulse``: ``amplitude`` for ``start ≤ t < start + width``; ``step``: ``amplitude``
+        from ``start`` on; ``half_sine``: ``amplitude·sin(π (t − start)/width)`` over the width
+        (a smooth impact).
+    amplitude : float
+        Torque [N m].
+    start : float
+        Start time [s].
+    width : float
+        Duration [s] (pulse and half-sine).
+    """
+
+    kind: str = "pulse"
+    amplitude: float = 0.0
+    start: float = 0.0
+    width: float = math.inf
+
+    def __post_init__(self) -> None:
+        if self.kind not in DISTURBANCE_KINDS:
+            raise ScenarioError(f"disturbance kind: expected one of {DISTURBANCE_KINDS}, got {self.kind!r}")
+        _check_number("disturbance amplitude [N*m]", self.amplitude)
+        _check_number("disturbance start [s]", self.start, nonnegative=True)
+        _check_number("disturbance width [s]", self.width, positive=True)
+        if self.kind == "half_sine" and not math.isfinite(self.width):
+            raise ScenarioError("half_sine disturbance: expected a finite width [s]")
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        if self.kind == "step":
+            return np.where(t >= self.start, self.amplitude, 0.0)
+        on = (t >= self.start) & (t < self.start + self.width)
+        if self.kind == "pulse":
+            return np.where(on, self.amplitude, 0.0)
+        return np.where(on, self.amplitude * np.sin(np.pi * (t - self.start) / self.width), 0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class NonlinearOptions:
+    """Which effects the nonlinear plant adds to the linear model, each switchable.
+
+    Parameter values come from the catalog parts of ``model.drives[i]`` (motor, gearbox);
+    an effect without catalog data is absent. See :mod:`compliantctl.verify.nonlinear_plant`
+    for the equations.
+
+    Attributes
+    ----------
+    stiffness_curve : bool
+        Piecewise torque–deflection curve of the harmonic drive (Table 2.3) instead of the
+        tangent stiffness, about the operating point.
+    friction : bool
+        Coulomb friction of the motor (max static friction) and of the gearbox (no-load
+        starting torque), smooth ``tanh`` model. Viscous friction is always in the linear part.
+    cogging : bool
+        Cogging torque, periodic in the motor shaft angle.
+    backlash : bool
+        Regularised dead zone of the gearbox backlash.
+    inductance : bool
+        Winding current states ``L di/dt = V − R i − K_b ω`` for a ``voltage`` plant (a
+        ``voltage_inductance`` plant has them anyway).
+    current_limit : bool
+        Amplifier current limit at the winding's peak current.
+    voltage_saturation : bool
+        Command clipped at the drive's supply voltage.
+    friction_velocity : float
+        Velocity scale v_s of ``tanh(ω/v_s)`` at the joint side [rad/s]; 0 chooses it from the
+        integration step (the smallest value the fixed-step integrator resolves).
+    backlash_smoothing : float
+        Width of the smoothed dead-zone corners as a fraction of the half gap [-].
+    cogging_periods_per_revolution : int
+        Cogging periods per motor shaft revolution (LCM of slots and poles; the catalog
+        gives neither: 36 is a 12-pole, 18-slot frameless motor).
+    operating_torques : mapping
+        Spring name → transmitted torque [N m] at the operating point; springs not named
+        take the middle of the curve segment whose stiffness the linear model uses.
+    """
+
+    stiffness_curve: bool = True
+    friction: bool = True
+    cogging: bool = True
+    backlash: bool = True
+    inductance: bool = True
+    current_limit: bool = True
+    voltage_saturation: bool = True
+    friction_velocity: float = 0.0
+    backlash_smoothing: float = 0.1
+    cogging_periods_per_revolution: int = 36
+    operating_torques: Mapping[str, float] = field(default_factory=dict)
+
+    SWITCHES = ("stiffness_curve", "friction", "cogging", "backlash", "inductance", "current_limit",
+                "voltage_saturation")
+
+    def __post_init__(self) -> None:
+        for name in self.SWITCHES:
+            if not isinstance(getattr(self, name), bool):
+                raise ScenarioError(f"nonlinear option {name}: expected true or false, got {getattr(self, name)!r}")
+        _check_number("nonlinear option friction_velocity [rad/s]", self.friction_velocity, nonnegative=True)
+        _check_number("nonlinear option backlash_smoothing [-]", self.backlash_smoothing, positive=True)
+        if self.backlash_smoothing >= 1:
+            raise ScenarioError(f"nonlinear option backlash_smoothing: expected a fraction in (0, 1), "
+                                f"got {self.backlash_smoothing!r}")
+        if isinstance(self.cogging_periods_per_revolution, bool) or \
+                not isinstance(self.cogging_periods_per_revolution, (int, np.integer)) or \
+                self.cogging_periods_per_revolution < 1:
+            raise ScenarioError(f"nonlinear option cogging_periods_per_revolution: expected an integer >= 1, "
+                                f"got {self.cogging_periods_per_revolution!r}")
+        object.__setattr__(self, "operating_torques",
+                           _ro_map({k: _check_number(f"operating torque of spring {k!r} [N*m]", v)
+                                    for k, v in dict(self.operating_torques).items()}))
+
+    @classmethod
+    def all(cls, **overrides: Any) -> "NonlinearOptions":
+        """Every effect on (the default)."""
+        return cls(**overrides)
+
+    @classmethod
+    def none(cls, **overrides: Any) -> "NonlinearOptions":
+        """Every effect off: the plant is the linear model."""
+        return cls(**{**{s: False for s in cls.SWITCHES}, **overrides})
+
+    @property
+    def any(self) -> bool:
+        """True when at least one effect is on."""
+        return any(getattr(self, s) for s in self.SWITCHES)
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any] | None, where: str = "nonlinear") -> "NonlinearOptions":
+        """From ``{"preset": "all"|"none", <field>: value, ...}`` (as the scenario files give)."""
+        values = dict(values or {})
+        preset = values.pop("preset", "all")
+        if preset not in ("all", "none"):
+            raise ScenarioError(f"{where}: preset must be 'all' or 'none', got {preset!r}")
+        _check_fields(cls, values, where)
+        return cls.all(**values) if preset == "all" else cls.none(**values)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SensorOptions:
+    """How the controller's measurements are made: sampling, quantisation, noise.
+
+    Measurements are sampled at the controller's sample instants. An angle measured by an
+    encoder is quantised by truncation to whole counts (``floor``, as a counter reads);
+    noise is added before quantisation. Noise is Gaussian, drawn from
+    ``np.random.default_rng(seed)`` (the scenario seed when ``seed`` < 0).
+
+    Attributes
+    ----------
+    quantization : bool
+        Quantise encoder angles.
+    motor_encoder_counts : int
+        Counts per revolution of a motor-shaft encoder; it measures the motor coordinates
+        (``theta_m*``), so the joint-side quantum is 2π/(counts·|N|). 0 = not quantised.
+    joint_encoder_counts : int
+        Counts per revolution of an encoder on any other angle (load, wheel). 0 = not quantised.
+    counts_per_revolution : mapping
+        Measurement name → counts per revolution of its own angle, overriding the two above.
+    angle_noise_std : float
+        Noise on measured angles [rad].
+    velocity_noise_std : float
+        Noise on measured velocities [rad/s].
+    torque_noise_std : float
+        Noise on measured torques [N m] (and forces [N]).
+    current_noise_std : float
+        Noise on measured currents [A].
+    seed : int
+        Noise seed; < 0 uses the scenario's seed.
+    """
+
+    quantization: bool = True
+    motor_encoder_counts: int = 4096
+    joint_encoder_counts: int = 16384
+    counts_per_revolution: Mapping[str, int] = field(default_factory=dict)
+    angle_noise_std: float = 0.0
+    velocity_noise_std: float = 0.0
+    torque_noise_std: float = 0.0
+    current_noise_std: float = 0.0
+    seed: int = -1
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.quantization, bool):
+            raise ScenarioError(f"sensor option quantization: expected true or false, got {self.quantization!r}")
+        for name in ("motor_encoder_counts", "joint_encoder_counts", "seed"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or (name != "seed" and v < 0):
+                raise ScenarioError(f"sensor option {name}: expected an integer{'' if name == 'seed' else ' >= 0'}, "
+                                    f"got {v!r}")
+        for name in ("angle_noise_std", "velocity_noise_std", "torque_noise_std", "current_noise_std"):
+            _check_number(f"sensor option {name}", getattr(self, name), nonnegative=True)
+        counts = {}
+        for k, v in dict(self.counts_per_revolution).items():
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
+                raise ScenarioError(f"sensor option counts_per_revolution[{k!r}]: expected an integer >= 0, got {v!r}")
+            counts[k] = int(v)
+        object.__setattr__(self, "counts_per_revolution", _ro_map(counts))
+
+    @classmethod
+    def ideal(cls) -> "SensorOptions":
+        """Exact measurements (no quantisation, no noise)."""
+        return cls(quantization=False)
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any] | None, where: str = "sensors") -> "SensorOptions":
+        """From a mapping of field values (as the scenario files give)."""
+        values = dict(values or {})
+        _check_fields(cls, values, where)
+        return cls(**values)
+
+
+def _check_fields(cls: type, values: Mapping[str, Any], where: str) -> None:
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ScenarioError(f"{where}: unknown option(s) {unknown}; valid options: {sorted(known)}")
+
+
+def _as_signals(where: str, value: Any) -> tuple[TimeSignal, ...]:
+    items = tuple(value) if isinstance(value, (tuple, list)) else (value,)
+    for s in items:
+        if not callable(s):
+            raise ScenarioError(f"{where}: expected a signal (ReferenceSignal, DisturbanceSignal or a callable "
+                                f"of time), got {s!r}")
+    return items
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """One closed-loop run: what the references and loads do, and which effects are on.
+
+    Parameters
+    ----------
+    duration : float
+        Simulated time [s].
+    references : mapping
+        Tracked output name (``theta_L``) → signal, or tuple of signals summed. Outputs the
+        controller tracks but the scenario does not name get r = 0.
+    disturbances : mapping
+        Disturbance input name (``tau_L``) → signal or tuple of signals summed [N m].
+    initial_offsets : mapping
+        Plant state name → value at t = 0 (SI); other states start at 0 (the operating point).
+    parameter_changes : mapping
+        ``model.rebuilt`` path (``load__inertia`` or ``load.inertia``) → SI value; the
+        controller stays the one given (designed on the nominal plant).
+    nonlinearities : NonlinearOptions
+        Effects of the nonlinear plant (default: all on).
+    sensors : SensorOptions
+        Quantisation and noise of the measurements.
+    seed : int
+        Seed of every random draw of the run.
+    name, description : str
+        For reports.
+    """
+
+    duration: float
+    references: Mapping[str, Any] = field(default_factory=dict)
+    disturbances: Mapping[str, Any] = field(default_factory=dict)
+    initial_offsets: Mapping[str, float] = field(default_factory=dict)
+    parameter_changes: Mapping[str, float] = field(default_factory=dict)
+    nonlinearities: NonlinearOptions = field(default_factory=NonlinearOptions)
+    sensors: SensorOptions = field(default_factory=SensorOptions)
+    seed: int = 0
+    name: str = "scenario"
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        _check_number("scenario duration [s]", self.duration, positive=True)
+        if not math.isfinite(self.duration):
+            raise ScenarioError(f"scenario duration: expected a finite time [s], got {self.duration!r}")
+        refs = {str(k): _as_signals(f"scenario reference {k!r}", v) for k, v in dict(self.references).items()}
+        dist = {str(k): _as_signals(f"scenario disturbance {k!r}", v) for k, v in dict(self.disturbances).items()}
+        offs = {str(k): _check_number(f"scenario initial offset {k!r}", v) for k, v in dict(self.initial_offsets).items()}
+        pars = {str(k).replace(".", "__"): _check_number(f"scenario parameter change {k!r}", v)
+                for k, v in dict(self.parameter_changes).items()}
+        object.__setattr__(self, "references", _ro_map(refs))
+        object.__setattr__(self, "disturbances", _ro_map(dist))
+        object.__setattr__(self, "initial_offsets", _ro_map(offs))
+        object.__setattr__(self, "parameter_changes", _ro_map(pars))
+        if not isinstance(self.nonlinearities, NonlinearOptions):
+            raise ScenarioError(f"scenario nonlinearities: expected NonlinearOptions, got {self.nonlinearities!r}")
+        if not isinstance(self.sensors, SensorOptions):
+            raise ScenarioError(f"scenario sensors: expected SensorOptions, got {self.sensors!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ScenarioError(f"scenario seed: expected an integer >= 0, got {self.seed!r}")
+
+    def reference(self, output: str, t: np.ndarray) -> np.ndarray:
+        """r(t) of ``output`` (0 when the scenario gives none), shape of ``t``."""
+        t = np.asarray(t, dtype=float)
+        out = np.zeros_like(t)
+        for s in self.references.get(output, ()):
+            out = out + np.asarray(s(t), dtype=float)
+        return out
+
+    def disturbance(self, name: str, t: np.ndarray) -> np.ndarray:
+        """d(t) of disturbance input ``name`` [N m] (0 when the scenario gives none)."""
+        t = np.asarray(t, dtype=float)
+        out = np.zeros_like(t)
+        for s in self.disturbances.get(name, ()):
+            out = out + np.asarray(s(t), dtype=float)
+        return out
+
+    @property
+    def noise_seed(self) -> int:
+        """Seed of the sensor noise (the sensor option's, else the scenario's)."""
+        return int(self.sensors.seed) if self.sensors.seed >= 0 else int(self.seed)
+
+    @classmethod
+    def from_definition(cls, definition: Any, model: Any = None) -> "Scenario":
+        """A :class:`Scenario` from a parsed file scenario (``scenario_file.ScenarioDefinition``).
+
+        Parameters
+        ----------
+        definition : ScenarioDefinition
+            As parsed by :func:`compliantctl.verify.scenario_file.parse_verify_table`.
+        model : CompliantModel, optional
+            Needed when the definition changes parameters by ``scale`` or ``segment``.
+        """
+        refs: dict[str, list] = {}
+        for s in tuple(definition.steps) + tuple(definition.sines):
+            refs.setdefault(s.output, []).append(s)
+        dist: dict[str, list] = {}
+        for p in definition.pulses:
+            dist.setdefault(p.disturbance, []).append(p)
+        changes: dict[str, float] = {}
+        if definition.parameter_changes:
+            if model is None:
+                raise ScenarioError(f"scenario {definition.name!r}: parameter changes need the plant model")
+            from .scenario_file import resolve_parameter_changes
+            changes = resolve_parameter_changes(model, tuple(definition.parameter_changes),
+                                                where=f"scenario {definition.name!r}")
+        where = f"{getattr(definition, 'source', '')}: scenario {definition.name!r}"
+        return cls(duration=definition.duration, references={k: tuple(v) for k, v in refs.items()},
+                   disturbances={k: tuple(v) for k, v in dist.items()},
+                   initial_offsets=dict(definition.initial_offsets), parameter_changes=changes,
+                   nonlinearities=NonlinearOptions.from_mapping(definition.nonlinear, f"{where} nonlinear"),
+                   sensors=SensorOptions.from_mapping(definition.sensors, f"{where} sensors"),
+                   seed=int(definition.seed), name=definition.name, description=definition.description)
+
+
+def signal_names(mapping: Mapping[str, Sequence[Any]]) -> tuple[str, ...]:
+    """Names of a references/disturbances mapping, in insertion order."""
+    return tuple(mapping)

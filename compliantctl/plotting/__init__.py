@@ -1,0 +1,13 @@
+"""Plots of analysis results (matplotlib, headless-safe).
+
+Every function takes computed results (no computation inside), an optional ``ax=`` or
+``fig=``, and returns the :class:`~matplotlib.figure.Figure`; nothing calls ``show``.
+Frequencies are shown in Hz or rad/s and magnitudes in dB or absolute, as display options
+only (results stay in rad/s and absolute units).
+"""
+
+from .bode import bode_grid
+from .coupling import coupling_ratio_plot, load_velocity_plot, rga_plot, singular_value_plot
+from .markers import Marker
+
+__all__ = ["bode_grid", "load_velocity_plot", "coupling_ratio_plot", "rga_plot", "singular_value_plot", "Marker"]

@@ -1,0 +1,114 @@
+"""MIMO Bode grids with named channels and resonance / anti-resonance markers."""
+
+from __future__ import annotations
+
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..analysis.frequency_response import FrequencyResponse
+from ._labels import frequency_axis, gain_unit, magnitude_label, magnitude_values, new_figure, pretty
+from .markers import channel_markers
+
+__all__ = ["bode_grid"]
+
+
+def _select(names: Sequence[str] | str | None, available: tuple[str, ...], index) -> list[int]:
+    if names is None:
+        return list(range(len(available)))
+    if isinstance(names, str):
+        names = [names]
+    return [index(n) for n in names]
+
+
+def bode_grid(response: FrequencyResponse, *, outputs: Sequence[str] | str | None = None,
+              inputs: Sequence[str] | str | None = None, hz: bool = True, db: bool = True, phase: bool = True,
+              degrees: bool = True, markers: Iterable[Any] | None = None, units: Mapping[str, str] | None = None,
+              title: str | None = None, fig: Figure | None = None) -> Figure:
+    """Bode diagram of every (output, input) channel of a response, one column per input.
+
+    Each output gets a magnitude row (and a phase row below it when ``phase``); column j is
+    input j. Labels carry the signal names and units; markers show resonances (▲) and
+    anti-resonances (▼) of each channel.
+
+    Parameters
+    ----------
+    response : FrequencyResponse
+        From :func:`compliantctl.analysis.frequency_response`.
+    outputs, inputs : sequence of str, optional
+        Channels to draw (default all of the response).
+    hz : bool
+        Frequency axis in Hz (default) or rad/s.
+    db : bool
+        Magnitude in dB (default) or absolute.
+    phase : bool
+        Draw phase rows.
+    degrees : bool
+        Phase in degrees (default) or rad; unwrapped along frequency.
+    markers : iterable, optional
+        Resonance results of :mod:`compliantctl.analysis.resonances` (peaks and notches with
+        frequency [Hz], magnitude and the channel they belong to); each is drawn on its channel.
+    units : mapping, optional
+        Signal units (``model.signal_units()``); default from the toolbox's naming rules.
+    title : str, optional
+        Figure title (default: the system name).
+    fig : Figure, optional
+        Figure to draw into (cleared first).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import numpy as np, compliantctl
+    >>> from compliantctl.analysis import frequency_response
+    >>> from compliantctl.plotting import bode_grid
+    >>> knee = compliantctl.load_plant("plants/ccub-knee.toml")                       # doctest: +SKIP
+    >>> resp = frequency_response(knee, np.geomspace(1, 1e4, 400), inputs=["V_m"],
+    ...                           outputs=["theta_m_dot", "theta_L_dot"])                 # doctest: +SKIP
+    >>> fig = bode_grid(resp)                                                           # doctest: +SKIP
+    >>> fig.savefig("knee-bode.png")                                                   # doctest: +SKIP
+    """
+    rows = _select(outputs, response.outputs, response.output_index)
+    cols = _select(inputs, response.inputs, response.input_index)
+    per_output = 2 if phase else 1
+    fig, axes = new_figure(fig, per_output * len(rows), len(cols))
+    x, xlabel = frequency_axis(response.omega, hz)
+    marks = list(markers) if markers is not None else []
+    for jc, j in enumerate(cols):
+        inp = response.inputs[j]
+        for ir, i in enumerate(rows):
+            out = response.outputs[i]
+            g = response.complex[i, j]
+            ax_m = axes[per_output * ir, jc]
+            unit = gain_unit(out, inp, units)
+            ax_m.plot(x, magnitude_values(np.abs(g), db), color="C0", label=f"{pretty(out)} / {pretty(inp)}")
+            ax_m.set_xscale("log")
+            if not db:
+                ax_m.set_yscale("log")
+            ax_m.set_ylabel(magnitude_label(unit, db))
+            ax_m.grid(True, which="both", alpha=0.3)
+            ax_m.set_title(f"{pretty(out)} ({out}) from {pretty(inp)} ({inp})", fontsize="medium")
+            for mk in channel_markers(marks, out, inp):
+                xm = mk.frequency_hz if hz else 2 * np.pi * mk.frequency_hz
+                ym = magnitude_values(np.array([mk.magnitude]), db)[0]
+                ax_m.plot([xm], [ym], linestyle="none", marker="^" if mk.kind == "resonance" else "v",
+                          color="C3" if mk.kind == "resonance" else "C2", label=mk.kind)
+            if marks:
+                handles, labels = ax_m.get_legend_handles_labels()
+                unique = dict(zip(labels, handles))
+                ax_m.legend(unique.values(), unique.keys(), fontsize="small")
+            else:
+                ax_m.legend(fontsize="small")
+            if phase:
+                ax_p = axes[per_output * ir + 1, jc]
+                ph = np.unwrap(np.angle(g))
+                ax_p.plot(x, np.degrees(ph) if degrees else ph, color="C1")
+                ax_p.set_xscale("log")
+                ax_p.set_ylabel("phase [deg]" if degrees else "phase [rad]")
+                ax_p.grid(True, which="both", alpha=0.3)
+        axes[-1, jc].set_xlabel(xlabel)
+    fig.suptitle(title if title is not None else f"Bode diagram: {response.name or 'system'}")
+    return fig

@@ -327,8 +327,16 @@ def _array_of_tables(t: Table, key: str) -> list[Table]:
 _SPEC_FIELDS = {f.name for f in fields(VerifySpec)}
 
 
-def _parse_spec(t: Table, base: VerifySpec) -> VerifySpec:
-    """Thresholds of ``t`` over ``base``; ``false`` switches a threshold off."""
+#: Placeholder signal of ``ScenarioDefinition.given``: the unit of every referenced output.
+_REFERENCE_UNIT = "<reference>"
+
+
+def _parse_spec(t: Table, base: VerifySpec, given: list[tuple[str, str, Any]]) -> VerifySpec:
+    """Thresholds of ``t`` over ``base``; ``false`` switches a threshold off.
+
+    Quantity strings of the tracking-error thresholds are appended to ``given`` for the unit
+    check against the referenced outputs (:func:`check_against_model`).
+    """
     values: dict[str, Any] = {}
     for key in list(t.keys()):
         if key not in _SPEC_FIELDS:
@@ -348,7 +356,9 @@ def _parse_spec(t: Table, base: VerifySpec) -> VerifySpec:
                 raise t.fail(key, f"{t.data[key]!r}: expected a fraction in (0, 1), e.g. '2 %'")
         elif key in ("max_rise_time", "max_settling_time", "max_saturation_time"):
             values[key] = t.quantity(key, "s", nonnegative=True)
-        else:  # errors in the tracked output's SI unit
+        else:  # errors in the tracked output's SI unit, checked against the model later
+            if isinstance(t.data[key], str):
+                given.append((t.where(key), _REFERENCE_UNIT, t.data[key]))
             values[key] = _any_quantity(t, key)
             if values[key] < 0:
                 raise t.fail(key, f"{t.data[key]!r}: expected a value >= 0")
@@ -389,7 +399,12 @@ def _options(t: Table, cls: Any) -> dict[str, Any]:
         if known is not None and key not in known:
             raise t.fail(key, f"unknown option; valid options: {sorted(known)}")
         default = _field_default(known[key]) if known is not None else raw
-        if isinstance(default, bool):
+        if isinstance(default, Mapping):  # e.g. operating torques or counts by signal name
+            sub = t.table(key)
+            out[key] = {k: (sub.integer(k) if isinstance(sub.data[k], int) and not isinstance(sub.data[k], bool)
+                            else _any_quantity(sub, k)) for k in list(sub.keys())}
+            sub.finish()
+        elif isinstance(default, bool):
             out[key] = t.boolean(key)
         elif isinstance(default, int) and isinstance(raw, int) and not isinstance(raw, bool):
             out[key] = t.integer(key)
@@ -416,7 +431,19 @@ def _nonlinear(parent: Table, key: str, base: Mapping[str, Any], cls: Any) -> di
     if "preset" in t:
         out = {"preset": t.string("preset", choices=_PRESETS)}
     out.update(_options(t, cls))
+    _validate_options(cls, out, parent.where(key))
     return out
+
+
+def _validate_options(cls: Any, values: Mapping[str, Any], where: str) -> None:
+    """Let the engine's option class check ranges now, so a bad file fails when it is read."""
+    make = getattr(cls, "from_mapping", None)
+    if make is not None:
+        try:
+            make(dict(values), where)
+        except ScenarioError as exc:
+            text = str(exc)
+            raise ScenarioError(text if text.startswith(where) else f"{where}: {text}") from None
 
 
 # ---------------------------------------------------------------------- scenario pieces
@@ -500,7 +527,9 @@ def _parse_scenario(t: Table, defaults: dict[str, Any], spec: VerifySpec, classe
     sensors = dict(defaults["sensors"])
     if "sensors" in t:
         sensors.update(_options(t.table("sensors"), classes[1]))
-    scen_spec = _parse_spec(t.table("spec"), spec) if "spec" in t else spec
+        _validate_options(classes[1], sensors, t.where("sensors"))
+    given += defaults["spec_given"]
+    scen_spec = _parse_spec(t.table("spec"), spec, given) if "spec" in t else spec
     seed = t.integer("seed", defaults["seed"], low=0)
     description = t.string("description", "")
     t.finish()
@@ -543,7 +572,9 @@ def parse_verify_table(table_dict: Mapping[str, Any], source: str | Path) -> Ver
     defaults["nonlinear"] = _nonlinear(t, "nonlinear", {"preset": "all"}, classes[0])
     t.raw("nonlinear", None)
     defaults["sensors"] = _options(t.table("sensors"), classes[1]) if "sensors" in t else {}
-    spec = _parse_spec(t.table("spec"), VerifySpec()) if "spec" in t else VerifySpec()
+    _validate_options(classes[1], defaults["sensors"], t.where("sensors"))
+    defaults["spec_given"] = []
+    spec = _parse_spec(t.table("spec"), VerifySpec(), defaults["spec_given"]) if "spec" in t else VerifySpec()
     if "spec" not in t:
         t.raw("spec", None)
     scenarios = [_parse_scenario(s, defaults, spec, classes) for s in _array_of_tables(t, "scenario")]
@@ -583,8 +614,9 @@ def check_against_model(scenario: ScenarioDefinition, model: Any) -> None:
             raise ScenarioError(f"{where}: initial offset of {state!r}, which is not a state of plant "
                                 f"{model.name!r}; valid states: {list(model.state_names)}")
     for loc, signal, raw in scenario.given:
-        if isinstance(raw, str) and signal in units:
-            to_si(raw, units[signal], loc, ScenarioError)
+        for name in (scenario.reference_outputs if signal == _REFERENCE_UNIT else (signal,)):
+            if isinstance(raw, str) and name in units:
+                to_si(raw, units[name], loc, ScenarioError)
     resolve_parameter_changes(model, scenario.parameter_changes, where=where)
 
 

@@ -15,9 +15,12 @@ from .controller import DiscreteController
 from .discretize import DELAY_STATE_PREFIX, as_statespace, discretize
 from .kalman import KalmanDesign, kalman
 from .lqr import LQRDesign, dlqr
+from .placement import ObserverDesign, faster_poles, place_observer
 from .riccati import RiccatiSolution, solve_dare
 from .servo import ServoDesign, reference_feedforward, servo_lqr
+from .weights import CostWeights, build_weights, bryson, default_limits
 
 __all__ = ["discretize", "as_statespace", "DELAY_STATE_PREFIX", "dlqr", "LQRDesign", "solve_dare",
            "RiccatiSolution", "servo_lqr", "ServoDesign", "reference_feedforward", "kalman", "KalmanDesign",
-           "assemble_controller", "FORMS", "DiscreteController"]
+           "assemble_controller", "FORMS", "DiscreteController", "place_observer", "ObserverDesign",
+           "faster_poles", "build_weights", "CostWeights", "bryson", "default_limits"]

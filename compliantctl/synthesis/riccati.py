@@ -70,23 +70,28 @@ class RiccatiSolution:
 
 @dataclass(frozen=True)
 class ModeDefect:
-    """A mode with |z| >= 1 that the inputs (or the weight, or the sensors) cannot reach.
+    """Modes at one eigenvalue with |z| >= 1 that the inputs (or weight, or sensors) cannot reach.
 
     Attributes
     ----------
     eigenvalue : complex
-        z of the mode.
+        z of the mode(s).
+    multiplicity : int
+        Number of independent defective directions at this eigenvalue (e.g. 3 rigid-body
+        modes of the waist).
     measure : float
-        Relative PBH measure σ_min([A − zI, B]) / ‖B‖ (0 = exactly uncontrollable).
-    direction : ndarray, shape (n,)
-        Unit vector of the defect (left null vector of [A − zI, B]), complex.
+        Relative PBH measure σ_min([A − zI, B]) / ‖B‖₂ (0 = exactly uncontrollable).
+    directions : ndarray, shape (n, multiplicity)
+        Orthonormal basis of the defect (left null space of [A − zI, B]), complex.
     states : tuple of str
-        Names of the states with the largest participation |direction_i|, largest first.
+        Names of the states with the largest participation (row norms of ``directions``),
+        largest first.
     """
 
     eigenvalue: complex
+    multiplicity: int
     measure: float
-    direction: np.ndarray
+    directions: np.ndarray
     states: tuple[str, ...]
 
 
@@ -162,11 +167,11 @@ def uncontrollable_modes(a: np.ndarray, b: np.ndarray, state_names: Sequence[str
                          threshold: float = 1.0 - MARGINAL_TOL, tol: float = PBH_TOL) -> list[ModeDefect]:
     """Modes with |z| >= ``threshold`` that ``b`` cannot reach (PBH test).
 
-    For each eigenvalue z of ``a`` with |z| >= threshold the smallest singular value of
-    ``[A − zI, B]`` relative to ‖B‖₂ is the distance to uncontrollability of that mode; below
-    ``tol`` the mode is reported with its left null vector (the state combination the
-    inputs cannot move). For detectability call it with ``(Aᵀ, Cᵀ)``: the direction is then
-    the mode shape the sensors cannot see.
+    For each distinct eigenvalue z of ``a`` with |z| >= threshold the singular values of
+    ``[A − zI, B]`` relative to ‖B‖₂ measure the distance to uncontrollability; those below
+    ``tol`` count the uncontrollable directions, reported with their left null space (the
+    state combinations the inputs cannot move). For detectability call it with
+    ``(Aᵀ, Cᵀ)``: the directions are then the mode shapes the sensors cannot see.
 
     Parameters
     ----------
@@ -177,27 +182,36 @@ def uncontrollable_modes(a: np.ndarray, b: np.ndarray, state_names: Sequence[str
     Returns
     -------
     list of ModeDefect
-        Sorted by |z| descending; conjugate pairs appear once.
+        Sorted by |z| descending; a conjugate pair appears once (Im z >= 0).
     """
     n = a.shape[0]
     bnorm = np.linalg.norm(b, 2) if b.size else 0.0
     out: list[ModeDefect] = []
-    for z in sorted(np.linalg.eigvals(a), key=lambda v: -abs(v)):
-        if abs(z) < threshold or z.imag < -1e-12:
+    seen: list[complex] = []
+    for z in sorted(np.linalg.eigvals(a), key=lambda v: (-abs(v), -v.imag)):
+        if abs(z) < threshold or z.imag < -1e-9:
             continue
-        if any(abs(z - d.eigenvalue) < 1e-9 for d in out):
+        if any(abs(z - s) < 1e-6 * max(1.0, abs(z)) for s in seen):
             continue
+        seen.append(z)
         mat = np.hstack([a - z * np.eye(n), b]).astype(complex)
         u_svd, sv, _ = np.linalg.svd(mat)
-        smin = sv[-1] if sv.size == n else 0.0
-        measure = smin / bnorm if bnorm > 0 else 0.0
-        if measure < tol:
-            w = u_svd[:, -1]
-            mag = np.abs(w)
-            order = np.argsort(-mag)
-            names = tuple(state_names[i] for i in order[:4] if mag[i] >= 0.3 * mag[order[0]])
-            out.append(ModeDefect(eigenvalue=complex(z), measure=float(measure), direction=w, states=names))
+        sv_n = np.concatenate([sv, np.zeros(max(0, n - sv.size))])[:n]
+        rel = sv_n / bnorm if bnorm > 0 else np.zeros(n)
+        k = int(np.sum(rel < tol))
+        if k == 0:
+            continue
+        basis = u_svd[:, n - k:]
+        part = np.linalg.norm(basis, axis=1)
+        order = np.argsort(-part)
+        names = tuple(state_names[i] for i in order[:6] if part[i] >= 0.3 * part[order[0]])
+        out.append(ModeDefect(eigenvalue=complex(z), multiplicity=k, measure=float(rel[-1]), directions=basis,
+                              states=names))
     return out
+
+
+def _count(d: ModeDefect) -> str:
+    return f"{d.multiplicity} modes at " if d.multiplicity > 1 else ""
 
 
 def describe_mode(z: complex, Ts: float | None) -> str:
@@ -213,7 +227,10 @@ def describe_mode(z: complex, Ts: float | None) -> str:
         kind = "a stable mode"
     if Ts and Ts > 0 and abs(z) > 0:
         s = np.log(complex(z)) / Ts
-        return f"{zs} (s = {s.real:.4g}{s.imag:+.4g}j rad/s, {kind})"
+        re = 0.0 if abs(s.real) < 1e-6 else s.real
+        if abs(s.imag) < 1e-6:
+            return f"{zs} (s = {re:.4g} rad/s, {kind})"
+        return f"{zs} (s = {re:.4g}{s.imag:+.4g}j rad/s, {s.imag / (2 * np.pi):.3g} Hz, {kind})"
     return f"{zs} ({kind})"
 
 
@@ -258,31 +275,40 @@ def solve_dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, n: np
         raise DesignError(f"{what} must be positive definite; eigenvalues {np.linalg.eigvalsh(r)}")
     t, u, ab, bb, qb, rb, nb = _balance(a, b, q, r, n)
 
-    candidates: list[tuple[str, np.ndarray]] = []
-    try:
-        sb = sla.solve_discrete_are(ab, bb, qb, rb, s=nb, balanced=True)
-        candidates.append(("scipy", sb))
-    except (np.linalg.LinAlgError, ValueError):
-        pass
+    def scipy_schur():
+        return sla.solve_discrete_are(ab, bb, qb, rb, s=nb, balanced=True)
+
+    def doubling():
+        return _doubling(ab, bb, qb, rb, nb)
+
     best: RiccatiSolution | None = None
-    for name, sb in candidates + [("doubling", None)]:
-        if sb is None:
-            try:
-                sb = _doubling(ab, bb, qb, rb, nb)
-            except np.linalg.LinAlgError:
-                continue
-            if not np.all(np.isfinite(sb)):
-                continue
+    for name, solver in (("scipy", scipy_schur), ("doubling", doubling)):
+        try:
+            sb = solver()
+        except (np.linalg.LinAlgError, ValueError):
+            continue
+        if not np.all(np.isfinite(sb)):
+            continue
         sol = _check(a, b, q, r, n, t, sb, name)
-        if sol is not None and (best is None or sol.residual < best.residual):
-            best = sol
-        if best is not None and best.residual <= RESIDUAL_TOL and np.max(np.abs(best.poles)) < 1:
-            return best
-        if sol is not None and np.max(np.abs(sol.poles)) < 1:
-            refined = _check(a, b, q, r, n, t, _newton(ab, bb, qb, rb, nb, sb, 3), name + "+newton")
-            if refined is not None and refined.residual <= RESIDUAL_TOL and np.max(np.abs(refined.poles)) < 1:
+        if sol is None:
+            continue
+        if _accepted(sol):
+            return sol
+        if np.max(np.abs(sol.poles)) < 1:
+            # stabilising but inaccurate: Newton steps converge quadratically from here
+            try:
+                refined = _check(a, b, q, r, n, t, _newton(ab, bb, qb, rb, nb, sb, 3), name + "+newton")
+            except (np.linalg.LinAlgError, ValueError):
+                refined = None
+            if refined is not None and _accepted(refined):
                 return refined
+        if best is None or sol.residual < best.residual:
+            best = sol
     raise DesignError(_explain(a, b, q, r, n, state_names, input_names, role, Ts, best))
+
+
+def _accepted(sol: RiccatiSolution) -> bool:
+    return sol.residual <= RESIDUAL_TOL and float(np.max(np.abs(sol.poles), initial=0.0)) < 1.0
 
 
 def _check(a, b, q, r, n, t, sb, name):
@@ -310,7 +336,7 @@ def _explain(a, b, q, r, n, state_names, input_names, role, Ts, best) -> str:
             lines.append(f"the plant is not detectable from the sensors {input_names}: these modes with |z| >= 1 "
                          f"are invisible to every sensor, so no estimator can converge on them:")
         for d in unc:
-            lines.append(f"  - {describe_mode(d.eigenvalue, Ts)}, involving {', '.join(d.states)}")
+            lines.append(f"  - {_count(d)}{describe_mode(d.eigenvalue, Ts)}, involving {', '.join(d.states)}")
         lines.append("  fix: " + ("actuate or remove these states (e.g. fix the coordinate), or design on a reduced model"
                                   if reg else "add a sensor that sees these states (e.g. a position encoder), "
                                               "or remove them from the estimator model"))
@@ -329,7 +355,7 @@ def _explain(a, b, q, r, n, state_names, input_names, role, Ts, best) -> str:
             lines.append("these modes on the unit circle are not excited by the process noise, so the filter "
                          "has no reason to correct them:")
         for d in hidden:
-            lines.append(f"  - {describe_mode(d.eigenvalue, Ts)}, involving {', '.join(d.states)}")
+            lines.append(f"  - {_count(d)}{describe_mode(d.eigenvalue, Ts)}, involving {', '.join(d.states)}")
         lines.append("  fix: " + ("put a weight on these states (or on an output that sees them)" if reg
                                   else "add process noise on an input or state that drives them"))
     if not lines:

@@ -1,0 +1,92 @@
+"""``compliantctl design DESIGN_FILE [-o PATH] [--format json|npz|mat|yaml]``.
+
+Reads the design file, designs the controller (:func:`compliantctl.designer.design`),
+writes the gain file atomically and prints a summary: closed-loop poles (z, ωn, ζ),
+margins at each command, tracking bandwidth against the plant's resonances.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..designer import DesignResult, design
+from ..errors import DesignError
+from ..io.design_file import GAIN_FORMATS, read_design
+from ..io.gain_file import format_from_path, write_gains
+
+__all__ = ["register", "run", "summary_lines"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("design", help="design a discrete controller from a design file and write its gain file")
+    p.add_argument("design_file", help="TOML design file (see designs/)")
+    p.add_argument("-o", "--output", type=Path, default=None,
+                   help="gain file to write (default: [output] path of the design file)")
+    p.add_argument("--format", choices=GAIN_FORMATS, default=None,
+                   help="gain file encoding (default: from the output suffix, else the design file's [output] format)")
+    p.set_defaults(func=run)
+
+
+def _hz(w: float) -> str:
+    return "-" if not math.isfinite(w) else f"{w / (2 * math.pi):.3g} Hz"
+
+
+def _deg(x: float) -> str:
+    return "inf" if not math.isfinite(x) else f"{math.degrees(x):.1f} deg"
+
+
+def _gm(x: float) -> str:
+    return "inf" if not math.isfinite(x) else f"{x:.3g} ({20 * math.log10(x):.1f} dB)"
+
+
+def summary_lines(result: DesignResult, path: Path, fmt: str) -> list[str]:
+    """The text summary the command prints (one string per line)."""
+    spec, rep, c = result.spec, result.report, result.controller
+    out = [f"design {spec.name} on plant {spec.model.name} ({spec.plant.path})",
+           f"  Ts = {spec.sample_time * 1e3:g} ms, delay {spec.delay_steps} sample(s), {spec.discretization}, "
+           f"regulator {spec.regulator.method}, observer {spec.observer.type} ({c.form} form)",
+           f"  sensors: {', '.join(spec.sensors)}; references: {', '.join(spec.references) or '-'}; "
+           f"commands: {', '.join(c.outputs)}",
+           f"  controller: {len(c.states)} states, {len(c.inputs)} inputs, {len(c.outputs)} outputs",
+           "",
+           f"closed-loop poles ({len(rep.poles)}; spectral radius {rep.spectral_radius:.6f}):",
+           f"  {'z':>26}  {'|z|':>8}  {'wn':>10}  {'zeta':>6}"]
+    for p in rep.poles:
+        z = f"{p.z.real:+.6f}{p.z.imag:+.6f}j"
+        wn = "-" if not math.isfinite(p.natural_frequency) else f"{p.natural_frequency / (2 * math.pi):.4g} Hz"
+        out.append(f"  {z:>26}  {p.magnitude:8.5f}  {wn:>10}  {p.damping_ratio:6.3f}")
+    out += ["", "margins (loop broken at each command, others closed):"]
+    for m in rep.margins:
+        out.append(f"  {m.command}: gain margin {_gm(m.gain_margin)} at {_hz(m.phase_crossover_frequency)}, "
+                   f"phase margin {_deg(m.phase_margin)} at {_hz(m.gain_crossover_frequency)}, "
+                   f"disk margin {m.disk_margin:.3g}, vector margin {m.vector_margin:.3g}")
+    res = ", ".join(f"{w / (2 * math.pi):.4g} Hz" for w in rep.resonances) or "none (rigid)"
+    out += ["", f"plant resonances (undamped): {res}; Nyquist {rep.nyquist / (2 * math.pi):.4g} Hz"]
+    for ref, w in rep.bandwidth.items():
+        ratio = ""
+        if rep.resonances.size and math.isfinite(w):
+            ratio = f" = {w / float(np.min(rep.resonances)):.2f} x the lowest resonance"
+        out.append(f"  tracking bandwidth ref_{ref} -> {ref} (-3 dB): {_hz(w)}{ratio}")
+    out += ["", f"wrote {path} ({fmt})"]
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    spec = read_design(args.design_file)
+    path = args.output if args.output is not None else spec.output_path
+    if path is None:
+        raise DesignError(f"{spec.path}: no gain file path: give -o PATH or [output] path in the design file")
+    if args.format is not None:
+        fmt = args.format
+    elif args.output is not None:
+        fmt = format_from_path(path, spec.output_format)
+    else:
+        fmt = spec.output_format
+    result = design(spec)
+    written = write_gains(result.gains, path, fmt)
+    print("\n".join(summary_lines(result, written, fmt)))
+    return 0

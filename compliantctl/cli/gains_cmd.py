@@ -1,0 +1,82 @@
+"""``compliantctl gains show PATH``: print a gain file (any encoding) after validating it."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from ..io.gain_file import MATRIX_NAMES, GainSet, load_gains
+
+__all__ = ["register", "run", "show_lines"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("gains", help="inspect gain files")
+    gsub = p.add_subparsers(dest="gains_command", metavar="SUBCOMMAND")
+    show = gsub.add_parser("show", help="validate a gain file and print its gains and provenance")
+    show.add_argument("path", help="gain file (.json, .npz, .mat, .yaml)")
+    show.set_defaults(func=run)
+    p.set_defaults(func=_usage(p))
+
+
+def _usage(parser: argparse.ArgumentParser):
+    def run_usage(args: argparse.Namespace) -> int:
+        parser.print_help()
+        return 2
+    return run_usage
+
+
+def _matrix_lines(name: str, values: np.ndarray, rows: tuple[str, ...], columns: tuple[str, ...]) -> list[str]:
+    if values.size == 0:
+        return [f"  {name}: empty ({len(rows)} x {len(columns)})"]
+    width = max([len(c) for c in columns] + [12])
+    rw = max(len(r) for r in rows)
+    out = [f"  {name} ({len(rows)} x {len(columns)}):", "    " + " " * rw + "  " + "  ".join(f"{c:>{width}}"
+                                                                                         for c in columns)]
+    for r, row in zip(rows, values):
+        out.append(f"    {r:<{rw}}  " + "  ".join(f"{v:>{width}.6g}" for v in row))
+    return out
+
+
+def show_lines(gains: GainSet) -> list[str]:
+    """The text ``gains show`` prints."""
+    md = gains.metadata
+    c = gains.controller
+    d = md.get("design", {})
+    out = [f"gain file schema {md.get('schema')} (compliantctl {md.get('toolbox_version')}), design {md.get('name')!r}",
+           f"  plant: {gains.plant_file} (sha256 {gains.plant_sha256[:16]}...), "
+           f"{md['plant']['name']} / {md['plant']['builder']} / {md['plant']['electrical']}",
+           f"  design file: {gains.design_file} (sha256 {gains.design_sha256[:16]}...)",
+           f"  Ts = {gains.sample_time:g} s, delay {gains.delay_steps} sample(s), {d.get('discretization')}, "
+           f"regulator {d.get('regulator')}, observer {d.get('observer')} ({d.get('observer_form')} form)"]
+    if md["plant"].get("operating_point"):
+        out.append("  operating point: " + ", ".join(f"{k} = {v:.6g}" for k, v in md["plant"]["operating_point"].items()))
+    units = md.get("units", {})
+    out.append("  sensors: " + ", ".join(f"{s} [{units.get(s, '?')}]" for s in gains.sensors))
+    out.append("  references: " + (", ".join(f"{r} [{units.get(r, '?')}]" for r in gains.references) or "-"))
+    out.append("  controller: inputs " + ", ".join(c.inputs) + "; outputs " + ", ".join(c.outputs)
+               + f"; {len(c.states)} states")
+    out.append("")
+    for name in MATRIX_NAMES:
+        out += _matrix_lines(name, getattr(gains, name), *gains.labels[name])
+    poles = gains.closed_loop_poles
+    out += ["", f"closed-loop poles ({poles.size}, spectral radius {gains.spectral_radius:.6f}):"]
+    for p in sorted(poles, key=lambda z: (-abs(z), z.real, z.imag)):
+        out.append(f"  {p.real:+.6f}{p.imag:+.6f}j  |z| = {abs(p):.6f}")
+    out += ["", "margins:"]
+    for cmd, m in gains.margins.items():
+        parts = []
+        for k, v in m.items():
+            if "phase_margin" == k:
+                parts.append(f"{k} = {'inf' if not math.isfinite(v) else f'{math.degrees(v):.1f} deg'}")
+            else:
+                parts.append(f"{k} = {v:.4g}")
+        out.append(f"  {cmd}: " + ", ".join(parts))
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    print("\n".join(show_lines(load_gains(args.path))))
+    return 0

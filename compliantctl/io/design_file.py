@@ -1,0 +1,490 @@
+"""Design files: TOML descriptions of a controller design (``designs/*.toml``).
+
+Layout (see ``designs/*.toml`` for complete, commented examples)::
+
+    schema = "compliantctl-design/1"
+    name = "ccub-knee-servo"
+    plant = "../plants/ccub-knee.toml"   # relative to this file
+    sample_time = "1 ms"                 # Ts
+    delay_steps = 1                      # 0, or 1: u[k] is applied from sample k+1
+    discretization = "zoh"               # zoh | tustin
+    references = ["theta_L"]             # tracked outputs (controller inputs ref_<name>)
+
+    [operating_point]                    # optional: the plant at the design point
+    operating_torque = "8 N*m"           # tangent stiffness of every catalog gearbox
+    decoupling_gain = 0.3                # waist lambda of G_dec
+    parameters = { "load.inertia" = "0.1 kg*m^2" }   # any parameter, by dotted path
+
+    [regulator]
+    method = "dlqr"                      # dlqr (cost on samples) | lqrd (continuous cost)
+    [regulator.maxima]                   # Bryson: weight 1/max^2 on states, outputs, commands
+    theta_L = "0.5 deg"
+    V_m = "24 V"
+    [regulator.weights]                  # explicit weights [1/unit^2], added to the Bryson ones
+    [regulator.integral]                 # integral action: output -> max integrated error
+    theta_L = "0.01 rad*s"
+
+    [observer]
+    type = "kalman"                      # kalman | poles
+    form = "current"                     # current (filter) | predictor (delayed)
+    [observer.process_noise]             # std of input-referred noise per sample, by input name
+    tau_L = "0.5 N*m"
+
+    [sensors]                            # measured outputs -> noise std (unit of the output)
+    theta_m = "2e-5 rad"
+
+    [output]
+    path = "../out/ccub-knee-gains.json" # relative to this file
+    format = "json"                      # json | npz | mat | yaml
+
+    [verify]                             # owned by compliantctl.verify (not interpreted here)
+
+Values are SI numbers or quantity strings (pint), dimension-checked against the unit of the
+named signal. Unknown keys and unknown signal names are errors that name the file, the key,
+the value and what was expected. Parsing reads the plant file (and builds the model at the
+operating point) so that every signal name can be checked here; the design itself is in
+:mod:`compliantctl.designer`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import os
+from dataclasses import dataclass, field, fields, is_dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+from ..errors import DesignError, ParameterError, PlantFileError
+from ..plants.model import CompliantModel
+from .plant_file import PlantSpec, file_sha256, read_plant
+from .tables import Table, read_toml
+from .units import to_si, ureg
+
+__all__ = ["DESIGN_SCHEMA", "DISCRETIZATIONS", "REGULATOR_METHODS", "OBSERVER_TYPES", "OBSERVER_FORMS",
+           "GAIN_FORMATS", "RegulatorSpec", "ObserverSpec", "DesignSpec", "read_design"]
+
+DESIGN_SCHEMA = "compliantctl-design/1"
+DISCRETIZATIONS = ("zoh", "tustin")
+REGULATOR_METHODS = ("dlqr", "lqrd")
+OBSERVER_TYPES = ("kalman", "poles")
+OBSERVER_FORMS = ("current", "predictor")
+GAIN_FORMATS = ("json", "npz", "mat", "yaml")
+#: A sample time above this is almost surely a unit slip ("1" meaning 1 ms) for a joint servo [s].
+MAX_SAMPLE_TIME = 1.0
+
+
+def _ro(d: Mapping[str, Any]) -> Mapping[str, Any]:
+    return MappingProxyType(dict(d))
+
+
+@dataclass(frozen=True, kw_only=True)
+class RegulatorSpec:
+    """The state-feedback part of a design.
+
+    Parameters
+    ----------
+    method : {"dlqr", "lqrd"}
+        ``dlqr``: the cost is a sum over samples; ``lqrd``: a continuous cost ∫ xᵀQx + uᵀRu dt
+        discretised exactly (the MATLAB ``lqrd`` way).
+    maxima : mapping of str to float
+        Bryson maxima by state, output or command name, SI (weight 1/max²).
+    weights : mapping of str to float
+        Explicit weights by the same names [1/unit²], added to the Bryson ones.
+    integral : mapping of str to float
+        Outputs with integral action → maximum integrated error [unit·s] (weight 1/max²).
+    """
+
+    method: str = "dlqr"
+    maxima: Mapping[str, float] = field(default_factory=dict)
+    weights: Mapping[str, float] = field(default_factory=dict)
+    integral: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("maxima", "weights", "integral"):
+            object.__setattr__(self, name, _ro(getattr(self, name)))
+
+
+@dataclass(frozen=True, kw_only=True)
+class ObserverSpec:
+    """The state estimator of a design.
+
+    Parameters
+    ----------
+    type : {"kalman", "poles"}
+        Steady-state Kalman filter, or pole placement.
+    form : {"current", "predictor"}
+        ``current``: x̂[k|k] uses y[k] (filter); ``predictor``: x̂[k|k-1] (delayed estimator).
+    process_noise : mapping of str to float
+        Kalman: standard deviation of the noise on each named model input per sample [input unit].
+    speed_factor : float or None
+        Poles: observer poles are the regulator's with the s-plane distance scaled by this
+        factor (z_obs = z_reg^factor).
+    poles : tuple of complex or None
+        Poles: explicit z-plane observer poles (one per estimated state).
+    """
+
+    type: str = "kalman"
+    form: str = "current"
+    process_noise: Mapping[str, float] = field(default_factory=dict)
+    speed_factor: float | None = None
+    poles: tuple[complex, ...] | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "process_noise", _ro(self.process_noise))
+
+
+@dataclass(frozen=True, kw_only=True)
+class DesignSpec:
+    """What a design file says, validated against its plant.
+
+    Parameters
+    ----------
+    path : Path
+        The design file.
+    sha256 : str
+        SHA-256 of the design file's bytes.
+    name, description : str
+        Design name and one-line description.
+    plant : PlantSpec
+        The plant file as read (before the operating point).
+    model : CompliantModel
+        The plant model at the operating point (what the design uses).
+    operating_point : mapping of str to float
+        Parameter changes applied to the plant file's parameters (dotted path → SI value).
+    sample_time : float
+        Ts [s].
+    delay_steps : int
+        0, or 1 (one-sample computation delay).
+    discretization : {"zoh", "tustin"}
+        Discretisation method of the plant.
+    references : tuple of str
+        Tracked outputs (reference inputs ``ref_<name>`` of the controller).
+    regulator : RegulatorSpec
+    observer : ObserverSpec
+    sensors : mapping of str to float
+        Measured outputs → measurement noise standard deviation [output unit], in file order.
+    output_path : Path or None
+        Where the gain file goes (resolved against the design file's folder).
+    output_format : str
+        One of :data:`GAIN_FORMATS`.
+    verify : object
+        The ``[verify]`` table, parsed by :mod:`compliantctl.verify.scenario_file` when that
+        module exists, else the raw dict (None when absent).
+    """
+
+    path: Path
+    sha256: str
+    name: str
+    description: str
+    plant: PlantSpec = field(repr=False)
+    model: CompliantModel = field(repr=False)
+    operating_point: Mapping[str, float]
+    sample_time: float
+    delay_steps: int
+    discretization: str
+    references: tuple[str, ...]
+    regulator: RegulatorSpec
+    observer: ObserverSpec
+    sensors: Mapping[str, float]
+    output_path: Path | None
+    output_format: str
+    verify: Any = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "operating_point", _ro(self.operating_point))
+        object.__setattr__(self, "sensors", _ro(self.sensors))
+
+
+# ---------------------------------------------------------------------------- helpers
+def _signal_units(model: CompliantModel) -> dict[str, str]:
+    return model.signal_units()
+
+
+def _check_name(t: Table, key: str, valid: Mapping[str, Any] | tuple[str, ...], what: str, model: CompliantModel,
+                value: Any) -> None:
+    if key not in valid:
+        raise t.fail(key, f"{value!r}: {key!r} is not a {what} of plant {model.name!r}; expected one of {list(valid)}")
+
+
+def _named_quantities(t: Table, valid: Mapping[str, str], what: str, model: CompliantModel, *,
+                      unit_suffix: str = "", positive: bool = True) -> dict[str, float]:
+    """Every key of ``t`` is a signal name; values are quantities in that signal's unit."""
+    out: dict[str, float] = {}
+    for key in list(t.keys()):
+        raw = t.data[key]
+        _check_name(t, key, valid, what, model, raw)
+        unit = f"({valid[key]}){unit_suffix}" if unit_suffix else valid[key]
+        out[key] = t.quantity(key, unit, positive=positive)
+    t.finish()
+    return out
+
+
+def _weights(t: Table, valid: Mapping[str, str], model: CompliantModel) -> dict[str, float]:
+    """Explicit weights: plain non-negative numbers [1/unit²] by signal name."""
+    out: dict[str, float] = {}
+    for key in list(t.keys()):
+        raw = t.data[key]
+        _check_name(t, key, valid, "state, output or command", model, raw)
+        if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+            raise t.fail(key, f"expected a plain number (weight in 1/({valid[key]})^2), got {raw!r}")
+        out[key] = t.quantity(key, "1", nonnegative=True)
+    t.finish()
+    return out
+
+
+def _gear_fields(obj: Any, prefix: str = "") -> list[tuple[str, Any]]:
+    """Dotted paths of every parameter object that has a gearbox curve and a tangent stiffness."""
+    found: list[tuple[str, Any]] = []
+    if not is_dataclass(obj):
+        return found
+    names = {f.name for f in fields(obj)}
+    if {"gear_curve", "gear_stiffness"} <= names and getattr(obj, "gear_curve") is not None:
+        found.append((prefix, obj.gear_curve))
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        if is_dataclass(v) and not isinstance(v, type) and f.name != "gear_curve":
+            found += _gear_fields(v, f"{prefix}{f.name}.")
+    return found
+
+
+def _field_value(obj: Any, path: str) -> Any:
+    for part in path.split("."):
+        if not is_dataclass(obj) or part not in {f.name for f in fields(obj)}:
+            valid = [f.name for f in fields(obj)] if is_dataclass(obj) else []
+            raise KeyError(f"{part!r} is not a parameter of {type(obj).__name__}; valid: {valid}")
+        obj = getattr(obj, part)
+    return obj
+
+
+def _generic_value(t: Table, key: str) -> float:
+    """A parameter override: a number (SI) or a quantity string converted to SI base units."""
+    raw = t.raw(key)
+    if isinstance(raw, bool) or not isinstance(raw, (int, float, str)):
+        raise t.fail(key, f"expected a number (SI) or a quantity string, got {raw!r}")
+    if isinstance(raw, str):
+        try:
+            q = ureg.Quantity(raw)
+        except Exception as exc:  # pint raises several unrelated types on bad strings
+            raise t.fail(key, f"cannot parse {raw!r} as a quantity ({exc})") from None
+        value = float(q.to_base_units().magnitude) if isinstance(q, ureg.Quantity) else float(q)
+    else:
+        value = float(raw)
+    if not math.isfinite(value):
+        raise t.fail(key, f"{raw!r} is not finite; expected a finite value")
+    return value
+
+
+def _operating_point(t: Table, spec: PlantSpec) -> tuple[CompliantModel, dict[str, float]]:
+    """The model at the operating point and the changes applied (dotted path → SI)."""
+    params = spec.params
+    changes: dict[str, float] = {}
+    if "operating_torque" in t and "stiffness_segment" in t:
+        raise t.fail("stiffness_segment", "give either operating_torque or stiffness_segment, not both")
+    if "operating_torque" in t or "stiffness_segment" in t:
+        key = "operating_torque" if "operating_torque" in t else "stiffness_segment"
+        gears = _gear_fields(params)
+        if not gears:
+            raise t.fail(key, f"plant {spec.path} has no catalog gearbox with a stiffness curve; "
+                              "set the stiffness with parameters = {{ ... gear_stiffness = ... }} instead")
+        if key == "operating_torque":
+            torque = t.quantity(key, "N*m")
+            for prefix, curve in gears:
+                changes[f"{prefix}gear_stiffness"] = curve.tangent_stiffness(torque)
+        else:
+            n_seg = min(len(c.stiffnesses) for _, c in gears)
+            seg = t.integer(key, low=1, high=n_seg)
+            for prefix, curve in gears:
+                changes[f"{prefix}gear_stiffness"] = curve.stiffnesses[seg - 1]
+    if "decoupling_gain" in t:
+        value = t.quantity("decoupling_gain", "1")
+        if not hasattr(params, "decoupling_gain"):
+            raise t.fail("decoupling_gain", f"{value!r}: plant {spec.path} (builder {spec.builder!r}) has no "
+                                            "decoupling matrix; only waist_drive plants do")
+        changes["decoupling_gain"] = value
+    if "parameters" in t:
+        p = t.table("parameters")
+        for key in list(p.keys()):
+            try:
+                current = _field_value(params, key)
+            except KeyError as exc:
+                raise p.fail(key, f"{p.data[key]!r}: {exc.args[0]}") from None
+            if isinstance(current, bool) or not isinstance(current, (int, float)):
+                raise p.fail(key, f"{p.data[key]!r}: parameter {key!r} is a {type(current).__name__}, "
+                                  "not a number; only numeric parameters can be changed here")
+            changes[key] = _generic_value(p, key)
+        p.finish()
+    t.finish()
+    try:
+        base = spec.build()
+        model = base.rebuilt(**{k.replace(".", "__"): v for k, v in changes.items()}) if changes else base
+    except ParameterError as exc:
+        raise DesignError(f"{t.source}: [{t.path}]: the plant at this operating point is not valid: {exc}") from None
+    return model, changes
+
+
+def _verify_table(raw: Any, source: str) -> Any:
+    """Hand ``[verify]`` to the verification room's parser if it exists (it owns the schema)."""
+    try:
+        module = importlib.import_module("compliantctl.verify.scenario_file")
+    except ModuleNotFoundError as exc:
+        if exc.name in ("compliantctl.verify.scenario_file", "compliantctl.verify"):
+            return raw
+        raise
+    parse = getattr(module, "parse_verify_table", None)
+    return parse(raw, source) if parse is not None else raw
+
+
+def _poles(t: Table, key: str) -> tuple[complex, ...]:
+    raw = t.raw(key)
+    if not isinstance(raw, list) or not raw:
+        raise t.fail(key, f"expected a list of z-plane poles (numbers or [re, im] pairs), got {raw!r}")
+    out = []
+    for i, p in enumerate(raw):
+        if isinstance(p, (int, float)) and not isinstance(p, bool):
+            z = complex(p)
+        elif (isinstance(p, list) and len(p) == 2
+              and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p)):
+            z = complex(p[0], p[1])
+        else:
+            raise t.fail(f"{key}[{i}]", f"expected a number or an [re, im] pair, got {p!r}")
+        if not abs(z) < 1:
+            raise t.fail(f"{key}[{i}]", f"{p!r} has |z| = {abs(z):.4g}; observer poles must lie inside the unit "
+                                        "circle (|z| < 1)")
+        out.append(z)
+    return tuple(out)
+
+
+# ---------------------------------------------------------------------------- reader
+def read_design(path: str | Path) -> DesignSpec:
+    """Read and validate a design file (and its plant file).
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML design file.
+
+    Returns
+    -------
+    DesignSpec
+        The validated design, with the plant model at the operating point.
+
+    Raises
+    ------
+    DesignError
+        Naming the file, the key path, the value and what was expected (also for a plant
+        file that cannot be read).
+
+    Examples
+    --------
+    >>> from compliantctl.io.design_file import read_design
+    >>> spec = read_design("designs/ccub-knee-servo.toml")      # doctest: +SKIP
+    >>> spec.sample_time, spec.delay_steps                        # doctest: +SKIP
+    (0.001, 1)
+    """
+    path = Path(path)
+    data = read_toml(path, DesignError, "design file")
+    top = Table(data, str(path), "", DesignError)
+    schema = top.string("schema", DESIGN_SCHEMA)
+    if schema != DESIGN_SCHEMA:
+        raise top.fail("schema", f"{schema!r} is not supported; expected {DESIGN_SCHEMA!r}")
+    name = top.string("name", path.stem)
+    description = top.string("description", "")
+    top.raw("notes", None)  # free-form provenance notes, kept in the file only
+
+    plant_rel = top.string("plant")
+    plant_path = Path(os.path.normpath(path.parent / plant_rel))
+    if not plant_path.is_file():
+        raise top.fail("plant", f"{plant_rel!r}: plant file {plant_path} not found (the path is relative to the "
+                                "design file's folder)")
+    try:
+        plant = read_plant(plant_path)
+    except PlantFileError as exc:
+        raise top.fail("plant", f"{plant_rel!r}: the plant file is not valid: {exc}") from None
+
+    model, changes = _operating_point(top.table("operating_point", {}), plant)
+    units = _signal_units(model)
+    commands = {c: units[c] for c in model.command_names}
+    inputs = {c: units[c] for c in model.input_names}
+    outputs = {o: units[o] for o in model.output_names}
+    weighable = {**outputs, **commands}
+
+    ts = top.quantity("sample_time", "s")
+    if not 0 < ts <= MAX_SAMPLE_TIME:
+        raise top.fail("sample_time", f"{top.data['sample_time']!r} = {ts!r} s; expected 0 < Ts <= "
+                                      f"{MAX_SAMPLE_TIME} s (e.g. '1 ms')")
+    delay = top.integer("delay_steps", 0, low=0, high=1)
+    method = top.string("discretization", "zoh", choices=DISCRETIZATIONS)
+
+    # regulator ---------------------------------------------------------------
+    r = top.table("regulator")
+    reg_method = r.string("method", "dlqr", choices=REGULATOR_METHODS)
+    maxima = _named_quantities(r.table("maxima"), weighable, "state, output or command", model)
+    weights = _weights(r.table("weights", {}), weighable, model)
+    integral = _named_quantities(r.table("integral", {}), outputs, "output", model, unit_suffix="*s")
+    r.finish()
+    if not any(c in maxima or c in weights for c in model.command_names):
+        raise r.fail("maxima", f"no weight on any command; add the maximum of each of {list(model.command_names)} "
+                               "(e.g. the supply voltage) so the LQR cost has R > 0")
+
+    # references ----------------------------------------------------------------
+    references = top.strings("references", list(integral))
+    for i, ref in enumerate(references):
+        if ref not in outputs:
+            raise top.fail("references", f"{ref!r} (item {i}) is not an output of plant {model.name!r}; expected one "
+                                         f"of {list(outputs)}")
+    if len(set(references)) != len(references):
+        raise top.fail("references", f"{references!r} names an output twice")
+    missing_ref = [o for o in integral if o not in references]
+    if missing_ref:
+        raise top.fail("references", f"{references!r} lacks {missing_ref}: every output with integral action "
+                                     "([regulator.integral]) must be a reference")
+    if len(references) > len(model.command_names):
+        raise top.fail("references", f"{references!r}: {len(references)} tracked outputs but only "
+                                     f"{len(model.command_names)} command(s) {list(model.command_names)}")
+
+    # sensors -------------------------------------------------------------------
+    sensors = _named_quantities(top.table("sensors"), outputs, "output", model, positive=True)
+    if not sensors:
+        raise top.fail("sensors", "empty; name at least one measured output and its noise standard deviation")
+
+    # observer --------------------------------------------------------------------
+    o = top.table("observer")
+    otype = o.string("type", choices=OBSERVER_TYPES)
+    form = o.string("form", "current", choices=OBSERVER_FORMS)
+    process_noise: dict[str, float] = {}
+    speed = poles = None
+    if otype == "kalman":
+        process_noise = _named_quantities(o.table("process_noise"), inputs, "input", model)
+        if not process_noise:
+            raise o.fail("process_noise", f"empty; give the noise of at least one input of {list(inputs)}")
+    else:
+        if ("speed_factor" in o) == ("poles" in o):
+            raise o.fail("speed_factor", "give exactly one of speed_factor (a number > 1) or poles (z-plane list)")
+        if "speed_factor" in o:
+            speed = o.quantity("speed_factor", "1", positive=True)
+        else:
+            poles = _poles(o, "poles")
+    o.finish()
+
+    # output ------------------------------------------------------------------------
+    out = top.table("output", {})
+    out_path = (path.parent / out.string("path")) if "path" in out else None
+    default_format = out_path.suffix.lstrip(".") if out_path is not None and out_path.suffix else "json"
+    if default_format == "yml":
+        default_format = "yaml"
+    fmt = out.string("format", default_format if default_format in GAIN_FORMATS else "json", choices=GAIN_FORMATS)
+    out.finish()
+
+    verify = _verify_table(top.raw("verify"), str(path)) if "verify" in top else None
+    top.finish()
+    return DesignSpec(
+        path=path, sha256=file_sha256(path), name=name, description=description, plant=plant, model=model,
+        operating_point=changes, sample_time=ts, delay_steps=delay, discretization=method,
+        references=tuple(references),
+        regulator=RegulatorSpec(method=reg_method, maxima=maxima, weights=weights, integral=integral),
+        observer=ObserverSpec(type=otype, form=form, process_noise=process_noise, speed_factor=speed, poles=poles),
+        sensors=sensors, output_path=Path(os.path.normpath(out_path)) if out_path is not None else None,
+        output_format=fmt, verify=verify,
+    )

@@ -1,0 +1,694 @@
+"""Gain files: the designed controller, its gains and where they came from (``compliantctl-gains/1``).
+
+One document, four encodings (the schema is in ``docs/gain-file-schema.md``):
+
+- ``.json`` (canonical): sorted keys, floats written with ``repr`` (shortest round-trip),
+  matrices as lists of rows; infinite margins as ``null``.
+- ``.npz`` (numpy): one array per leaf under ``/``-joined key paths (``gains/K/data``),
+  strings as unicode arrays, readable with ``np.load(allow_pickle=False)``.
+- ``.mat`` (MATLAB, ``scipy.io.savemat``): the nested document as structs, names as cell
+  arrays; plant parameter names are nested on their dots.
+- ``.yaml`` (ROS 2 parameter file): ``<node>: {ros__parameters: {...}}`` with matrices as
+  flat row-major ``data`` lists beside their ``rows``/``columns`` names.
+
+Writing is deterministic (no timestamps; the MAT header's creation date is replaced by a
+fixed text, the npz zip entries carry a fixed date) and atomic: the bytes go to a temporary
+file in the target folder, are flushed to disk, then ``os.replace`` puts them in place, so an
+interrupted or failed run leaves a previous gain file intact. Loading never executes code.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..errors import GainFileError
+
+__all__ = ["GAIN_SCHEMA", "GAIN_FORMATS", "GainSet", "write_gains", "load_gains", "gain_document",
+           "encode_gains", "format_from_path", "MATRIX_NAMES", "CONTROLLER_MATRICES"]
+
+GAIN_SCHEMA = "compliantctl-gains/1"
+GAIN_FORMATS = ("json", "npz", "mat", "yaml")
+_SUFFIXES = {".json": "json", ".npz": "npz", ".mat": "mat", ".yaml": "yaml", ".yml": "yaml"}
+#: Gain matrices of the document, in ``gains/``.
+MATRIX_NAMES = ("K", "Ki", "L", "Nx", "Nu")
+#: Controller matrices, in ``controller/``.
+CONTROLLER_MATRICES = ("Ad", "Bd", "Cd", "Dd")
+#: Tables whose keys are dotted names (nested on the dots in a MAT file).
+_DOTTED = ("parameters", "labels", "operating_point", "units")
+#: Fixed text in place of the MAT-file header's creation date (determinism).
+_MAT_HEADER = b"MATLAB 5.0 MAT-file, written by compliantctl (compliantctl-gains/1)"
+#: Fixed date of the npz zip entries (the zip epoch), for byte-identical files.
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+
+
+def _ro_array(a: Any, dtype: Any = float) -> np.ndarray:
+    arr = np.array(a, dtype=dtype)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, kw_only=True)
+class GainSet:
+    """A designed discrete controller with its gains and provenance (what a gain file holds).
+
+    Parameters
+    ----------
+    controller : DiscreteController
+        The complete controller: measurements ``sensors`` then references ``ref_<output>``
+        in, commands out (:class:`compliantctl.synthesis.controller.DiscreteController`).
+    plant_file : Path
+        The plant file the design used (resolved against the gain file's folder on load).
+    plant_sha256 : str
+        SHA-256 of the plant file's bytes at design time.
+    design_file : Path or None
+        The design file (resolved against the gain file's folder on load).
+    design_sha256 : str
+        SHA-256 of the design file's bytes ("" without a design file).
+    sensors : tuple of str
+        Measured outputs (the controller's first inputs), model output names.
+    references : tuple of str
+        Tracked outputs (controller inputs ``ref_<name>``).
+    K : ndarray, shape (n_commands, n_states)
+        Regulator gain on the estimated design states, ``u = -K x̂ - Ki x_i + ...``.
+    Ki : ndarray, shape (n_commands, n_integrators)
+        Gain on the integrator states (empty without integral action).
+    L : ndarray, shape (n_states, n_sensors)
+        Observer gain (the ``observer_form`` in ``metadata`` says filter or predictor).
+    Nx, Nu : ndarray, shapes (n_states, n_references), (n_commands, n_references)
+        Reference feedforward: steady state ``x = Nx r``, ``u = Nu r``.
+    closed_loop_poles : ndarray of complex
+        z-plane poles of plant (with its delay) and controller in closed loop.
+    margins : mapping of str to mapping
+        Per command: ``gain_margin`` [abs], ``phase_margin`` [rad], their frequencies
+        [rad/s] and ``disk_margin`` [abs] of the loop broken there; ``inf`` when the loop
+        never crosses.
+    labels : mapping of str to (tuple, tuple)
+        Row and column names of each matrix of :data:`MATRIX_NAMES` and
+        :data:`CONTROLLER_MATRICES`.
+    metadata : mapping
+        Everything else the file holds: ``schema``, ``toolbox_version``, ``name``,
+        ``plant`` (name, builder, electrical, SI ``parameters``, ``operating_point``),
+        ``design`` (methods), ``units`` (signal name → SI unit).
+    """
+
+    controller: Any
+    plant_file: Path
+    plant_sha256: str
+    design_file: Path | None
+    design_sha256: str
+    sensors: tuple[str, ...]
+    references: tuple[str, ...]
+    K: np.ndarray
+    Ki: np.ndarray
+    L: np.ndarray
+    Nx: np.ndarray
+    Nu: np.ndarray
+    closed_loop_poles: np.ndarray
+    margins: Mapping[str, Mapping[str, float]]
+    labels: Mapping[str, tuple[tuple[str, ...], tuple[str, ...]]]
+    metadata: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in MATRIX_NAMES:
+            object.__setattr__(self, name, _ro_array(getattr(self, name)))
+        object.__setattr__(self, "closed_loop_poles", _ro_array(self.closed_loop_poles, complex))
+        object.__setattr__(self, "margins", MappingProxyType({k: MappingProxyType(dict(v))
+                                                              for k, v in self.margins.items()}))
+        object.__setattr__(self, "labels", MappingProxyType({k: (tuple(r), tuple(c))
+                                                             for k, (r, c) in self.labels.items()}))
+        object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
+
+    @property
+    def sample_time(self) -> float:
+        """Ts [s]."""
+        return float(self.controller.Ts)
+
+    @property
+    def delay_steps(self) -> int:
+        """0, or 1 (the command computed at k is applied from k+1)."""
+        return int(self.controller.delay_steps)
+
+    @property
+    def spectral_radius(self) -> float:
+        """max |z| of the closed-loop poles (< 1 for a stable loop)."""
+        return float(np.max(np.abs(self.closed_loop_poles))) if self.closed_loop_poles.size else 0.0
+
+
+# ---------------------------------------------------------------------------- document
+def _rel(target: Path | None, folder: Path) -> str:
+    if target is None:
+        return ""
+    return Path(os.path.relpath(Path(target).resolve(), folder.resolve())).as_posix()
+
+
+def _matrix(values: np.ndarray, rows: tuple[str, ...], columns: tuple[str, ...]) -> dict[str, Any]:
+    arr = np.asarray(values, dtype=float).reshape(len(rows), len(columns))
+    return {"rows": list(rows), "columns": list(columns), "data": arr}
+
+
+def gain_document(gains: GainSet, gain_path: str | Path) -> dict[str, Any]:
+    """The nested document of ``gains`` as written to ``gain_path`` (paths made relative to it).
+
+    Matrix ``data`` are float arrays here; each encoder writes them its own way.
+    """
+    folder = Path(gain_path).parent
+    c = gains.controller
+    md = dict(gains.metadata)
+    poles = np.asarray(gains.closed_loop_poles, dtype=complex)
+    order = np.lexsort((poles.imag, poles.real)) if poles.size else np.array([], dtype=int)
+    poles = poles[order]
+    doc: dict[str, Any] = {
+        "schema": GAIN_SCHEMA,
+        "toolbox_version": str(md.get("toolbox_version", "")),
+        "name": str(md.get("name", "")),
+        "plant": {**dict(md.get("plant", {})), "file": _rel(gains.plant_file, folder), "sha256": gains.plant_sha256},
+        "design": {**dict(md.get("design", {})), "file": _rel(gains.design_file, folder),
+                   "sha256": gains.design_sha256},
+        "sample_time": float(c.Ts),
+        "delay_steps": int(c.delay_steps),
+        "signals": {"sensors": list(gains.sensors), "references": list(gains.references),
+                    "units": dict(md.get("units", {}))},
+        "gains": {name: _matrix(getattr(gains, name), *gains.labels[name]) for name in MATRIX_NAMES},
+        "controller": {
+            "states": list(c.states), "inputs": list(c.inputs), "outputs": list(c.outputs),
+            "Ad": _matrix(c.A, tuple(c.states), tuple(c.states)),
+            "Bd": _matrix(c.B, tuple(c.states), tuple(c.inputs)),
+            "Cd": _matrix(c.C, tuple(c.outputs), tuple(c.states)),
+            "Dd": _matrix(c.D, tuple(c.outputs), tuple(c.inputs)),
+        },
+        "closed_loop_poles": {"real": [float(p.real) for p in poles], "imag": [float(p.imag) for p in poles]},
+        "margins": {k: {m: float(v) for m, v in sorted(d.items())} for k, d in sorted(gains.margins.items())},
+    }
+    return doc
+
+
+# ---------------------------------------------------------------------------- encoders
+def _plain(obj: Any, *, matrix_rows: bool, inf_as_null: bool) -> Any:
+    """Python builtins only (json/yaml): numpy → float/list; matrices as rows or flat lists."""
+    if isinstance(obj, dict):
+        return {str(k): _plain(v, matrix_rows=matrix_rows, inf_as_null=inf_as_null) for k, v in obj.items()}
+    if isinstance(obj, np.ndarray):
+        if obj.ndim == 2:
+            return [[float(v) for v in row] for row in obj] if matrix_rows else [float(v) for v in obj.ravel()]
+        return [_plain(v, matrix_rows=matrix_rows, inf_as_null=inf_as_null) for v in obj.tolist()]
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v, matrix_rows=matrix_rows, inf_as_null=inf_as_null) for v in obj]
+    if isinstance(obj, (bool, str, int)) and not isinstance(obj, np.integer):
+        return obj
+    if isinstance(obj, (float, np.floating, np.integer)):
+        x = float(obj)
+        if not math.isfinite(x) and inf_as_null:
+            return None
+        return x
+    raise GainFileError(f"cannot encode {obj!r} ({type(obj).__name__}) in a gain file")
+
+
+def _encode_json(doc: dict[str, Any]) -> bytes:
+    text = json.dumps(_plain(doc, matrix_rows=True, inf_as_null=True), sort_keys=True, indent=1,
+                      allow_nan=False, ensure_ascii=True)
+    return (text + "\n").encode("ascii")
+
+
+def _node_name(doc: dict[str, Any]) -> str:
+    name = "".join(ch if ch.isalnum() else "_" for ch in doc.get("name", "") or "controller")
+    return name if name[:1].isalpha() else f"c_{name}"
+
+
+def _encode_yaml(doc: dict[str, Any]) -> bytes:
+    import yaml
+    body = {_node_name(doc): {"ros__parameters": _plain(doc, matrix_rows=False, inf_as_null=False)}}
+    text = yaml.safe_dump(body, sort_keys=True, default_flow_style=None, width=100, allow_unicode=False)
+    return ("# compliantctl gain file (schema compliantctl-gains/1), ROS 2 parameter layout\n" + text).encode("ascii")
+
+
+def _leaves(doc: Any, prefix: str = "") -> list[tuple[str, Any]]:
+    if isinstance(doc, dict):
+        out: list[tuple[str, Any]] = []
+        for k in sorted(doc):
+            out += _leaves(doc[k], f"{prefix}{k}/")
+        return out
+    return [(prefix.rstrip("/"), doc)]
+
+
+def _np_leaf(value: Any) -> np.ndarray:
+    if isinstance(value, np.ndarray):
+        return np.asarray(value, dtype=float)
+    if isinstance(value, str):
+        return np.array(value)
+    if isinstance(value, (list, tuple)):
+        if value and all(isinstance(v, str) for v in value):
+            return np.array(value)
+        if not value:
+            return np.array([], dtype="<U1")
+        return np.array(value, dtype=float)
+    if isinstance(value, bool):
+        return np.array(value)
+    return np.array(float(value))
+
+
+def _encode_npz(doc: dict[str, Any]) -> bytes:
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_STORED) as zf:
+        for key, value in _leaves(doc):
+            npy = io.BytesIO()
+            np.lib.format.write_array(npy, _np_leaf(value), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{key}.npy", date_time=_ZIP_DATE)
+            info.external_attr = 0o644 << 16
+            zf.writestr(info, npy.getvalue())
+    return buf.getvalue()
+
+
+def _mat_tree(doc: Any) -> Any:
+    if isinstance(doc, dict):
+        out: dict[str, Any] = {}
+        for k in sorted(doc):
+            v = doc[k]
+            if k in _DOTTED:
+                out[k] = _mat_tree(_nest_dotted(v))
+            else:
+                out[k] = _mat_tree(v)
+        return out
+    if isinstance(doc, (list, tuple)):
+        if doc and all(isinstance(v, str) for v in doc):
+            return np.array(list(doc), dtype=object)
+        return np.array(doc, dtype=float) if doc else np.zeros((1, 0))
+    if isinstance(doc, np.ndarray):
+        return np.asarray(doc, dtype=float)
+    return doc
+
+
+def _mat_key(key: str) -> str:
+    """A MATLAB-safe field name (letters, digits, underscores; starts with a letter)."""
+    safe = "".join(ch if ch.isalnum() or ch == "_" else "_" for ch in key)
+    return safe if safe[:1].isalpha() else f"x_{safe}"
+
+
+def _nest_dotted(flat: Mapping[str, Any]) -> dict[str, Any]:
+    """{"a.b": 1} → {"a": {"b": 1}} with MATLAB-safe keys (the original names kept in ``names__``)."""
+    out: dict[str, Any] = {}
+    for key in sorted(flat):
+        node = out
+        parts = [_mat_key(p) for p in key.split(".")]
+        for p in parts[:-1]:
+            node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise GainFileError(f"cannot write {key!r} to a MAT file: {p!r} is both a value and a group")
+        node[parts[-1]] = flat[key]
+    return out
+
+
+def _encode_mat(doc: dict[str, Any]) -> bytes:
+    from scipy.io import savemat
+    tree = _mat_tree(doc)
+    # the dotted names are lost in MATLAB field nesting: keep them, in order, beside
+    for group in ("parameters", "labels", "operating_point"):
+        names = sorted(doc["plant"].get(group, {}))
+        tree["plant"][f"{group}_names"] = np.array(names, dtype=object) if names else np.zeros((1, 0))
+    names = sorted(doc["signals"].get("units", {}))
+    tree["signals"]["unit_names"] = np.array(names, dtype=object) if names else np.zeros((1, 0))
+    buf = io.BytesIO()
+    savemat(buf, tree, format="5", oned_as="row", do_compression=False, long_field_names=True)
+    data = bytearray(buf.getvalue())
+    data[:116] = _MAT_HEADER.ljust(116, b" ")  # the header holds time.asctime(): not reproducible
+    return bytes(data)
+
+
+_ENCODERS = {"json": _encode_json, "yaml": _encode_yaml, "npz": _encode_npz, "mat": _encode_mat}
+
+
+def format_from_path(path: str | Path, default: str = "json") -> str:
+    """Gain-file format implied by the file suffix (``default`` when it implies none)."""
+    return _SUFFIXES.get(Path(path).suffix.lower(), default)
+
+
+def encode_gains(gains: GainSet, path: str | Path, fmt: str | None = None) -> bytes:
+    """The bytes of the gain file ``path`` in format ``fmt`` (default: from the suffix)."""
+    fmt = fmt or format_from_path(path)
+    if fmt not in _ENCODERS:
+        raise GainFileError(f"gain file format {fmt!r} unknown; expected one of {list(GAIN_FORMATS)}")
+    return _ENCODERS[fmt](gain_document(gains, path))
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` via a temporary file in the same folder and ``os.replace``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def write_gains(gains: GainSet, path: str | Path, fmt: str | None = None) -> Path:
+    """Write a gain file atomically; returns its path.
+
+    Parameters
+    ----------
+    gains : GainSet
+        The design to write.
+    path : str or Path
+        Target file; its folder is created if needed.
+    fmt : {"json", "npz", "mat", "yaml"}, optional
+        Encoding (default: from the suffix, JSON when the suffix says nothing).
+
+    Raises
+    ------
+    GainFileError
+        Unknown format; OSError from the file system is not wrapped.
+    """
+    path = Path(path)
+    data = encode_gains(gains, path, fmt)  # everything that can fail before the file is touched
+    _atomic_write(path, data)
+    return path
+
+
+# ---------------------------------------------------------------------------- decoders
+def _decode_json(raw: bytes, path: Path) -> dict[str, Any]:
+    try:
+        return json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise GainFileError(f"{path}: not a valid JSON gain file (corrupted or truncated?): {exc}") from None
+
+
+def _decode_yaml(raw: bytes, path: Path) -> dict[str, Any]:
+    import yaml
+    try:
+        data = yaml.safe_load(raw.decode("utf-8"))
+    except (UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise GainFileError(f"{path}: not a valid YAML gain file (corrupted or truncated?): {exc}") from None
+    if not isinstance(data, dict) or len(data) != 1:
+        raise GainFileError(f"{path}: expected one node '<name>: {{ros__parameters: ...}}', got {type(data).__name__}")
+    (node,) = data.values()
+    if not isinstance(node, dict) or "ros__parameters" not in node:
+        raise GainFileError(f"{path}: missing key 'ros__parameters' under the node name")
+    return node["ros__parameters"]
+
+
+def _decode_npz(raw: bytes, path: Path) -> dict[str, Any]:
+    try:
+        with np.load(io.BytesIO(raw), allow_pickle=False) as z:
+            flat = {k: z[k] for k in z.files}
+    except Exception as exc:  # zipfile/numpy raise many types on damaged archives
+        raise GainFileError(f"{path}: not a valid npz gain file (corrupted or truncated?): {exc}") from None
+    doc: dict[str, Any] = {}
+    for key, arr in flat.items():
+        parts = key.split("/")
+        node = doc
+        for p in parts[:-1]:
+            node = node.setdefault(p, {})
+        node[parts[-1]] = arr.item() if arr.ndim == 0 else arr
+    return doc
+
+
+def _from_mat(obj: Any) -> Any:
+    if hasattr(obj, "_fieldnames"):
+        return {f: _from_mat(getattr(obj, f)) for f in obj._fieldnames}
+    if isinstance(obj, np.ndarray) and obj.dtype == object:
+        return [_from_mat(v) for v in obj.ravel()]
+    return obj
+
+
+def _flatten_mat(tree: Any, names: Any, path: Path, group: str) -> dict[str, Any]:
+    names = _names(names, path, group + "_names")
+    out = {}
+    for name in names:
+        node = tree
+        for p in name.split("."):
+            if not isinstance(node, dict) or _mat_key(p) not in node:
+                raise GainFileError(f"{path}: {group} {name!r} listed but missing")
+            node = node[_mat_key(p)]
+        out[name] = node
+    return out
+
+
+def _decode_mat(raw: bytes, path: Path) -> dict[str, Any]:
+    from scipy.io import loadmat
+    try:
+        m = loadmat(io.BytesIO(raw), squeeze_me=True, struct_as_record=False, chars_as_strings=True)
+    except Exception as exc:  # scipy raises many types on damaged files
+        raise GainFileError(f"{path}: not a valid MAT gain file (corrupted or truncated?): {exc}") from None
+    doc = {k: _from_mat(v) for k, v in m.items() if not k.startswith("__")}
+    try:
+        for group in ("parameters", "labels", "operating_point"):
+            doc["plant"][group] = _flatten_mat(doc["plant"].get(group, {}), doc["plant"].pop(f"{group}_names", []),
+                                               path, f"plant.{group}")
+        doc["signals"]["units"] = _flatten_mat(doc["signals"].get("units", {}),
+                                               doc["signals"].pop("unit_names", []), path, "signals.units")
+    except (KeyError, TypeError, AttributeError):
+        pass  # reported as missing keys by the validation below
+    return doc
+
+
+_DECODERS = {"json": _decode_json, "yaml": _decode_yaml, "npz": _decode_npz, "mat": _decode_mat}
+
+
+# ---------------------------------------------------------------------------- validation
+def _get(doc: Any, key: str, path: Path) -> Any:
+    node = doc
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            raise GainFileError(f"{path}: missing required key {key!r} (schema {GAIN_SCHEMA}; "
+                                "see docs/gain-file-schema.md)")
+        node = node[part]
+    return node
+
+
+def _names(value: Any, path: Path, key: str) -> list[str]:
+    if isinstance(value, str):
+        return [value]  # a one-element list, squeezed by a MAT reader
+    if isinstance(value, np.ndarray):
+        value = value.ravel().tolist()
+    if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
+        return [str(v) for v in value]
+    if isinstance(value, dict) and not value:
+        return []
+    raise GainFileError(f"{path}: {key}: expected a list of names, got {value!r}")
+
+
+def _float(value: Any, path: Path, key: str, *, finite: bool = True, allow_null: bool = False) -> float:
+    if value is None and allow_null:
+        return math.inf
+    if isinstance(value, np.ndarray) and value.size == 1:
+        value = value.item()
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise GainFileError(f"{path}: {key}: expected a number, got {value!r}")
+    x = float(value)
+    if finite and not math.isfinite(x):
+        raise GainFileError(f"{path}: {key}: expected a finite number, got {x!r}")
+    return x
+
+
+def _string(value: Any, path: Path, key: str) -> str:
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    if isinstance(value, np.ndarray) and value.size == 0:
+        return ""
+    if not isinstance(value, str):
+        raise GainFileError(f"{path}: {key}: expected a string, got {value!r}")
+    return value
+
+
+def _matrix_from(doc: Any, key: str, path: Path, rows: list[str] | None = None,
+                 columns: list[str] | None = None) -> tuple[np.ndarray, tuple[str, ...], tuple[str, ...]]:
+    node = _get(doc, key, path)
+    r = _names(_get(node, "rows", path), path, f"{key}.rows") if isinstance(node, dict) else None
+    c = _names(_get(node, "columns", path), path, f"{key}.columns") if isinstance(node, dict) else None
+    if r is None or c is None:
+        raise GainFileError(f"{path}: {key}: expected a matrix {{rows, columns, data}}, got {node!r}")
+    if rows is not None and r != rows:
+        raise GainFileError(f"{path}: {key}.rows {r} do not match the expected names {rows}")
+    if columns is not None and c != columns:
+        raise GainFileError(f"{path}: {key}.columns {c} do not match the expected names {columns}")
+    data = _get(node, "data", path)
+    try:
+        arr = np.array(data, dtype=float)
+    except (TypeError, ValueError):
+        raise GainFileError(f"{path}: {key}.data: expected numbers, got {data!r}") from None
+    if arr.size != len(r) * len(c):
+        raise GainFileError(f"{path}: {key}.data has {arr.size} entries, but its {len(r)} row and {len(c)} column "
+                            f"names need {len(r) * len(c)} (shape ({len(r)}, {len(c)}))")
+    if arr.ndim == 2 and arr.shape != (len(r), len(c)) and arr.size:
+        raise GainFileError(f"{path}: {key}.data has shape {arr.shape}, expected ({len(r)}, {len(c)})")
+    arr = arr.reshape(len(r), len(c))
+    if not np.all(np.isfinite(arr)):
+        raise GainFileError(f"{path}: {key}.data holds non-finite entries")
+    return arr, tuple(r), tuple(c)
+
+
+def _float_map(value: Any, path: Path, key: str, *, finite: bool = True) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise GainFileError(f"{path}: {key}: expected a table, got {value!r}")
+    out: dict[str, Any] = {}
+    for k in sorted(value):
+        v = value[k]
+        if isinstance(v, (list, np.ndarray)) and not isinstance(v, str):
+            out[k] = [_float(x, path, f"{key}.{k}", finite=finite) for x in np.ravel(np.array(v, dtype=float))]
+        else:
+            out[k] = _float(v, path, f"{key}.{k}", finite=finite, allow_null=not finite)
+    return out
+
+
+def _string_map(value: Any, path: Path, key: str) -> dict[str, str]:
+    if not isinstance(value, dict):
+        raise GainFileError(f"{path}: {key}: expected a table, got {value!r}")
+    return {k: _string(v, path, f"{key}.{k}") for k, v in sorted(value.items())}
+
+
+def _gainset(doc: Any, path: Path) -> GainSet:
+    if not isinstance(doc, dict):
+        raise GainFileError(f"{path}: expected a gain document (a table), got {type(doc).__name__}")
+    schema = _string(_get(doc, "schema", path), path, "schema")
+    if schema != GAIN_SCHEMA:
+        raise GainFileError(f"{path}: schema {schema!r} is not supported; this compliantctl reads {GAIN_SCHEMA!r} "
+                            "(re-run `compliantctl design` to regenerate the file)")
+    folder = path.parent
+    ts = _float(_get(doc, "sample_time", path), path, "sample_time")
+    if not ts > 0:
+        raise GainFileError(f"{path}: sample_time = {ts!r} s; expected > 0 s")
+    delay = _float(_get(doc, "delay_steps", path), path, "delay_steps")
+    if delay not in (0.0, 1.0):
+        raise GainFileError(f"{path}: delay_steps = {delay!r}; expected 0 or 1")
+    sensors = _names(_get(doc, "signals.sensors", path), path, "signals.sensors")
+    references = _names(_get(doc, "signals.references", path), path, "signals.references")
+    units = _get(doc, "signals.units", path)
+    if not isinstance(units, dict):
+        raise GainFileError(f"{path}: signals.units: expected a table, got {units!r}")
+    units = _string_map(units, path, "signals.units")
+
+    c_states = _names(_get(doc, "controller.states", path), path, "controller.states")
+    c_inputs = _names(_get(doc, "controller.inputs", path), path, "controller.inputs")
+    c_outputs = _names(_get(doc, "controller.outputs", path), path, "controller.outputs")
+    expected_inputs = sensors + [f"ref_{r}" for r in references]
+    if c_inputs != expected_inputs:
+        raise GainFileError(f"{path}: controller.inputs {c_inputs} should be the sensors then ref_<reference>: "
+                            f"{expected_inputs}")
+    ad, _, _ = _matrix_from(doc, "controller.Ad", path, c_states, c_states)
+    bd, _, _ = _matrix_from(doc, "controller.Bd", path, c_states, c_inputs)
+    cd, _, _ = _matrix_from(doc, "controller.Cd", path, c_outputs, c_states)
+    dd, _, _ = _matrix_from(doc, "controller.Dd", path, c_outputs, c_inputs)
+
+    labels: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {}
+    mats: dict[str, np.ndarray] = {}
+    for name in MATRIX_NAMES:
+        arr, r, c = _matrix_from(doc, f"gains.{name}", path)
+        mats[name], labels[name] = arr, (r, c)
+    labels.update({"Ad": (tuple(c_states), tuple(c_states)), "Bd": (tuple(c_states), tuple(c_inputs)),
+                   "Cd": (tuple(c_outputs), tuple(c_states)), "Dd": (tuple(c_outputs), tuple(c_inputs))})
+    k_rows, k_cols = labels["K"]
+    checks = {"Ki": (k_rows, None), "L": (k_cols, tuple(sensors)), "Nx": (k_cols, tuple(references)),
+              "Nu": (k_rows, tuple(references))}
+    for name, (rows, cols) in checks.items():
+        r, c = labels[name]
+        if r != rows or (cols is not None and c != cols):
+            raise GainFileError(f"{path}: gains.{name} is labelled rows {list(r)} x columns {list(c)}; expected rows "
+                                f"{list(rows)}" + (f" x columns {list(cols)}" if cols is not None else ""))
+    if list(k_rows) != c_outputs:
+        raise GainFileError(f"{path}: gains.K rows {list(k_rows)} are not the controller outputs {c_outputs}")
+
+    poles_re = np.ravel(np.array(_get(doc, "closed_loop_poles.real", path), dtype=float))
+    poles_im = np.ravel(np.array(_get(doc, "closed_loop_poles.imag", path), dtype=float))
+    if poles_re.shape != poles_im.shape or not np.all(np.isfinite(poles_re)) or not np.all(np.isfinite(poles_im)):
+        raise GainFileError(f"{path}: closed_loop_poles: real and imag must be finite lists of equal length")
+    margins_raw = _get(doc, "margins", path)
+    if not isinstance(margins_raw, dict):
+        raise GainFileError(f"{path}: margins: expected a table, got {margins_raw!r}")
+    margins = {k: _float_map(v, path, f"margins.{k}", finite=False) for k, v in sorted(margins_raw.items())}
+
+    plant = _get(doc, "plant", path)
+    design = _get(doc, "design", path)
+    plant_file = _string(_get(plant, "file", path), path, "plant.file")
+    design_rel = _string(_get(design, "file", path), path, "design.file")
+    metadata = {
+        "schema": schema,
+        "toolbox_version": _string(_get(doc, "toolbox_version", path), path, "toolbox_version"),
+        "name": _string(_get(doc, "name", path), path, "name"),
+        "plant": {
+            "name": _string(_get(plant, "name", path), path, "plant.name"),
+            "builder": _string(_get(plant, "builder", path), path, "plant.builder"),
+            "electrical": _string(_get(plant, "electrical", path), path, "plant.electrical"),
+            "parameters": _float_map(_get(plant, "parameters", path), path, "plant.parameters"),
+            "labels": _string_map(_get(plant, "labels", path), path, "plant.labels"),
+            "operating_point": _float_map(_get(plant, "operating_point", path), path, "plant.operating_point"),
+        },
+        "design": {k: _string(v, path, f"design.{k}") for k, v in sorted(design.items())
+                   if k not in ("file", "sha256")},
+        "units": units,
+    }
+
+    from ..synthesis.controller import DiscreteController
+    try:
+        controller = DiscreteController(Ts=ts, A=ad, B=bd, C=cd, D=dd, states=tuple(c_states),
+                                        inputs=tuple(c_inputs), outputs=tuple(c_outputs), delay_steps=int(delay),
+                                        form=metadata["design"].get("observer_form", "predictor"),
+                                        name=metadata["name"] or "controller")
+    except (ValueError, TypeError) as exc:
+        raise GainFileError(f"{path}: the controller matrices do not form a valid controller: {exc}") from None
+    return GainSet(
+        controller=controller,
+        plant_file=Path(os.path.normpath(folder / plant_file)),
+        plant_sha256=_string(_get(plant, "sha256", path), path, "plant.sha256"),
+        design_file=Path(os.path.normpath(folder / design_rel)) if design_rel else None,
+        design_sha256=_string(_get(design, "sha256", path), path, "design.sha256"),
+        sensors=tuple(sensors), references=tuple(references),
+        **mats, closed_loop_poles=poles_re + 1j * poles_im, margins=margins, labels=labels, metadata=metadata,
+    )
+
+
+def load_gains(path: str | Path) -> GainSet:
+    """Load and validate a gain file (any of the four encodings, told by the suffix).
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.json``, ``.npz``, ``.mat`` or ``.yaml``/``.yml``.
+
+    Returns
+    -------
+    GainSet
+        With the controller, the gains, the provenance and the metadata.
+
+    Raises
+    ------
+    GainFileError
+        Missing, unreadable, corrupted or truncated file; wrong schema version; missing
+        keys; matrix shapes that do not match their names; non-finite gains.
+
+    Examples
+    --------
+    >>> import compliantctl
+    >>> gains = compliantctl.load_gains("out/ccub-knee-gains.json")     # doctest: +SKIP
+    >>> gains.controller.inputs                                          # doctest: +SKIP
+    ('theta_m', 'theta_L', 'ref_theta_L')
+    """
+    path = Path(path)
+    fmt = _SUFFIXES.get(path.suffix.lower())
+    if fmt is None:
+        raise GainFileError(f"{path}: unknown gain file suffix {path.suffix!r}; expected one of {sorted(_SUFFIXES)}")
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise GainFileError(f"{path}: gain file not found") from None
+    except OSError as exc:
+        raise GainFileError(f"{path}: cannot read gain file ({exc})") from None
+    if not raw:
+        raise GainFileError(f"{path}: gain file is empty (an interrupted write?)")
+    return _gainset(_DECODERS[fmt](raw, path), path)

@@ -273,6 +273,10 @@ def solve_dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, n: np
     if np.linalg.eigvalsh(r).min() <= 0:
         what = "measurement-noise covariance V" if role == "estimator" else "input weight R"
         raise DesignError(f"{what} must be positive definite; eigenvalues {np.linalg.eigvalsh(r)}")
+    # a PBH test first: a scipy "solution" for an undetectable problem can look plausible
+    defects = _diagnose(a, b, q, r, n, state_names, input_names, role, Ts)
+    if defects:
+        raise DesignError(_headline(role) + "\n".join(defects))
     t, u, ab, bb, qb, rb, nb = _balance(a, b, q, r, n)
 
     def scipy_schur():
@@ -304,7 +308,15 @@ def solve_dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, n: np
                 return refined
         if best is None or sol.residual < best.residual:
             best = sol
-    raise DesignError(_explain(a, b, q, r, n, state_names, input_names, role, Ts, best))
+    if best is None:
+        why = "the Riccati solvers (scipy Schur method, doubling) found no finite solution"
+    else:
+        rho = float(np.max(np.abs(best.poles)))
+        why = (f"the best Riccati solution ({best.solver}) has relative residual {best.residual:.3g} "
+               f"(tolerance {RESIDUAL_TOL:g}) and closed-loop spectral radius {rho:.9g}; the problem is "
+               f"numerically on the edge of solvability (a mode almost uncontrollable or almost unweighted): "
+               f"check the weight scaling")
+    raise DesignError(_headline(role) + why)
 
 
 def _accepted(sol: RiccatiSolution) -> bool:
@@ -324,7 +336,12 @@ def _check(a, b, q, r, n, t, sb, name):
     return RiccatiSolution(S=s, K=k, residual=_ric_residual(a, b, q, r, n, s), poles=poles, solver=name)
 
 
-def _explain(a, b, q, r, n, state_names, input_names, role, Ts, best) -> str:
+def _headline(role: str) -> str:
+    return "LQR design failed: " if role == "regulator" else "estimator (Kalman) design failed: "
+
+
+def _diagnose(a, b, q, r, n, state_names, input_names, role, Ts) -> list[str]:
+    """Lines explaining why no stabilising solution exists ([] if the PBH tests pass)."""
     reg = role == "regulator"
     lines = []
     unc = uncontrollable_modes(a, b, state_names)
@@ -358,13 +375,5 @@ def _explain(a, b, q, r, n, state_names, input_names, role, Ts, best) -> str:
             lines.append(f"  - {_count(d)}{describe_mode(d.eigenvalue, Ts)}, involving {', '.join(d.states)}")
         lines.append("  fix: " + ("put a weight on these states (or on an output that sees them)" if reg
                                   else "add process noise on an input or state that drives them"))
-    if not lines:
-        if best is None:
-            lines.append("the Riccati solvers (scipy Schur method, doubling) found no finite solution")
-        else:
-            rho = float(np.max(np.abs(best.poles)))
-            lines.append(f"the best Riccati solution ({best.solver}) has relative residual {best.residual:.3g} "
-                         f"(tolerance {RESIDUAL_TOL:g}) and closed-loop spectral radius {rho:.9g}; "
-                         f"the problem is numerically on the edge of solvability: check the weight scaling")
-    head = "LQR design failed: " if reg else "estimator (Kalman) design failed: "
-    return head + "\n".join(lines)
+    return lines
+

@@ -1,0 +1,273 @@
+"""The named linear model of the legs about an explicit operating point.
+
+Coordinates: the independent joint angles z (all n joints in single support) and the n motor
+angles θm. About a static equilibrium (v = 0) the linearised equations are
+
+.. math::
+
+    \\begin{bmatrix} T^\\top M_1 T & 0 \\\\ 0 & J_m \\end{bmatrix} \\ddot x
+    + B \\dot x + \\left(\\begin{bmatrix} K_g & 0 \\\\ 0 & 0 \\end{bmatrix}
+    + \\sum_j k_j c_j c_j^\\top\\right) x = G u + G_d d,
+    \\qquad x = [z; \\theta_m]
+
+with M_1 = N_1ᵀ M N_1 the welded chain's mass matrix, the springs δ_j = c_j·x = θm_j − n_j (T z)_j
+(seed 2.42), and the gravity stiffness
+
+.. math::
+
+    K_g = -T^\\top M_1 \\,\\frac{\\partial \\theta''}{\\partial \\theta} T + C(\\lambda_2),
+
+where ∂θ''/∂θ = S (∂a/∂q) N_1 is Pinocchio's analytic derivative of the constrained forward
+dynamics with the stance sole welded and the equilibrium joint torques held constant (so the
+welded chain is at rest and the derivative is −M_1⁻¹ times the potential's Hessian), and
+C(λ_2) the closure's curvature: zᵀ C z = −λ_2ᵀ γ_2(T z), γ_2 the closing sole's drift (second-
+order kinematics, :func:`~compliantctl.legs.support.second_foot_drift`); C = 0 in single support.
+Velocity terms of the rigid bodies vanish at rest (Coriolis forces are quadratic in v).
+
+Sensors (``extra_signals``) as Robotran's ideal sensors: position ``<frame>_x|y|z`` [m],
+small rotation about the world axes ``<frame>_rx|ry|rz`` [rad], linear and angular velocity
+``<frame>_vx..`` [m/s], ``<frame>_wx..`` [rad/s] of named frames, the centre of mass ``com_*``,
+the ZMP ``zmp_x``, ``zmp_y`` [m] (from the total ground wrench: δx_zmp = δc_x − (c_z/g) δc_x'' −
+δL_y'/(m g)), and in double support the dependent joint angles. All outputs are deviations
+from the operating point (``model.info["operating_point"]``), in the stance-sole frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..plants.model import ELECTRICAL_MODELS, CompliantModel, Signal, Spring
+from .actuators import JointActuator
+from .engine import GRAVITY, PinocchioEngine, load_engine
+from .operating_point import OperatingPoint, static_equilibrium
+from .signs import SignConvention
+from .support import Support, closure_jacobian, independent_coordinates, second_foot_drift, stance_basis, \
+    welded_configuration
+
+__all__ = ["LegsParams", "legs_model", "linearize_legs"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class LegsParams:
+    """Everything a legs model is built from (SI units).
+
+    Parameters
+    ----------
+    name : str
+        Plant name.
+    urdf : Path
+        URDF of the rigid bodies.
+    joint_names : tuple of str
+        Actuated joints, in the model's order (e.g. stance leg first).
+    actuators : tuple of JointActuator
+        One per joint, same order.
+    support : Support
+        Support mode and sole frames.
+    posture : tuple of (str, float)
+        Joint angles [rad] of the operating point (motor angles are solved for).
+    locked_joints : tuple of (str, float)
+        URDF joints locked at an angle [rad].
+    electrical : str
+        See :data:`~compliantctl.plants.model.ELECTRICAL_MODELS`.
+    frames : tuple of str
+        Frames whose position, orientation and velocities are outputs.
+    independent : tuple of str or None
+        Independent joints in double support (default: chosen by pivoted QR).
+    signs : SignConvention or None
+        Model-to-robot signs (W map, polarities), carried in ``info`` for
+        :func:`compliantctl.legs.signs.robot_ss`.
+    saved_operating_point : OperatingPoint or None
+        A loaded operating point; if given it is used (and checked) instead of solving at ``posture``.
+    """
+
+    name: str = "legs"
+    urdf: Path
+    joint_names: tuple[str, ...]
+    actuators: tuple[JointActuator, ...]
+    support: Support
+    posture: tuple[tuple[str, float], ...]
+    locked_joints: tuple[tuple[str, float], ...] = ()
+    electrical: str = "torque"
+    frames: tuple[str, ...] = ()
+    independent: tuple[str, ...] | None = None
+    signs: SignConvention | None = field(default=None)
+    saved_operating_point: OperatingPoint | None = None
+
+    def __post_init__(self) -> None:
+        if self.electrical not in ELECTRICAL_MODELS:
+            raise ParameterError(f"electrical: expected one of {ELECTRICAL_MODELS}, got {self.electrical!r}")
+        if tuple(a.joint for a in self.actuators) != tuple(self.joint_names):
+            raise ParameterError(f"actuators {[a.joint for a in self.actuators]} must match joints "
+                                 f"{list(self.joint_names)} one to one, in order")
+
+    def engine(self) -> PinocchioEngine:
+        """The (cached) rigid-body engine of the URDF."""
+        return load_engine(self.urdf, self.joint_names, dict(self.locked_joints))
+
+    def operating_point(self) -> OperatingPoint:
+        """The static equilibrium at :attr:`posture` (or the saved one)."""
+        if self.saved_operating_point is not None:
+            return self.saved_operating_point
+        return static_equilibrium(self.engine(), self.actuators, self.support, dict(self.posture))
+
+
+def legs_model(p: LegsParams) -> CompliantModel:
+    """Builder: the linear model of the legs at ``p.posture`` (see :func:`linearize_legs`)."""
+    return linearize_legs(p, p.operating_point())
+
+
+def linearize_legs(p: LegsParams, op: OperatingPoint) -> CompliantModel:
+    """Linearise the legs about the equilibrium ``op``.
+
+    Parameters
+    ----------
+    p : LegsParams
+    op : OperatingPoint
+        From :func:`~compliantctl.legs.operating_point.static_equilibrium` or a saved file; it must
+        be an equilibrium of ``p`` (residual checked).
+
+    Returns
+    -------
+    CompliantModel
+        Coordinates ``theta_<joint>`` (independent joints) then ``theta_m_<joint>``; states
+        ``[q, q_dot]``; inputs ``tau_m_<joint>`` or ``V_<joint>`` and ``tau_L_<joint>``.
+    """
+    eng = p.engine()
+    if op.support != p.support.mode or tuple(op.joint_names) != tuple(p.joint_names):
+        raise ParameterError(f"operating point: support {op.support!r} and joints {list(op.joint_names)} do not "
+                             f"match the plant's {p.support.mode!r} and {list(p.joint_names)}")
+    theta = np.array(op.joint_angles)
+    q = welded_configuration(eng, theta, p.support.stance_frame)
+    n, nv = eng.n_joints, eng.nv
+    n1 = stance_basis(eng, q, p.support.stance_frame)
+    coords = independent_coordinates(eng, q, p.support, p.independent)
+    t, nz = coords.joint_map, coords.joint_map.shape[1]
+    _check_equilibrium(p, op, eng, q, n1, coords)
+
+    m1 = n1.T @ eng.mass_matrix(q) @ n1
+    tau_hold = np.array(op.joint_torques)
+    if p.support.closing_frame is not None:
+        tau_hold = tau_hold + closure_jacobian(eng, q, p.support, n1).T @ op.closing_wrench
+    dadq, dadv, _ = eng.welded_dynamics_derivatives(q, np.zeros(nv), tau_hold, p.support.stance_frame)
+    k_g = -t.T @ m1 @ dadq[eng.idx_v] @ n1 @ t
+    b_g = -t.T @ m1 @ dadv[eng.idx_v] @ n1 @ t
+    if p.support.closing_frame is not None:
+        k_g = k_g + _closure_curvature(eng, q, p.support, n1, t, op.closing_wrench)
+
+    # springs over x = [z, θm]: δ_j = θm_j − n_j (T z)_j
+    springs, stiff = [], []
+    for j, a in enumerate(p.actuators):
+        c = np.zeros(nz + n)
+        c[:nz] = -a.transmission * t[j]
+        c[nz + j] = 1.0
+        k = a.stiffness_at(op.joint_torques[j])
+        stiff.append(k)
+        backlash = a.drive.gearbox.backlash if a.drive.gearbox else 0.0
+        springs.append(Spring(name=a.joint, coefficients=c, stiffness=k, damping=a.damping, curve=a.curve,
+                              backlash=backlash))
+    k_full = np.zeros((nz + n, nz + n))
+    k_full[:nz, :nz] = k_g
+    b_full = np.zeros((nz + n, nz + n))
+    b_full[:nz, :nz] = b_g + t.T @ np.diag([a.joint_damping for a in p.actuators]) @ t
+    b_full[nz:, nz:] = np.diag([a.drive.viscous_damping for a in p.actuators])
+    for s in springs:
+        k_full += s.stiffness * np.outer(s.coefficients, s.coefficients)
+        b_full += s.damping * np.outer(s.coefficients, s.coefficients)
+    inertia = np.zeros((nz + n, nz + n))
+    inertia[:nz, :nz] = t.T @ m1 @ t
+    inertia[nz:, nz:] = np.diag([a.drive.rotor_inertia for a in p.actuators])
+    gd = np.zeros((nz + n, n))
+    gd[:nz] = t.T  # joint load torques τ_L act through the closure
+    names = p.joint_names
+    coordinates = tuple(f"theta_{names[i]}" for i in coords.independent) + tuple(f"theta_m_{j}" for j in names)
+    drives = tuple(replace(a.drive, name=a.joint) for a in p.actuators)
+    cmd = tuple(("tau_m_" if p.electrical == "torque" else "V_") + j for j in names)
+    info = {
+        "builder": "legs", "support": p.support.mode, "coordinates": "independent joint angles + motor angles",
+        "independent_joints": tuple(names[i] for i in coords.independent),
+        "dependent_joints": tuple(names[i] for i in coords.dependent), "closure_rank": coords.closure_rank,
+        "operating_point": op, "gravity": GRAVITY, "urdf": str(p.urdf), "stance_frame": p.support.stance_frame,
+        "tangent_stiffness": dict(zip(names, stiff)), "signs": p.signs,
+        "gravity_stiffness_asymmetry": float(np.max(np.abs(k_g - k_g.T))),
+    }
+    model = CompliantModel(
+        name=p.name, coordinates=coordinates, inertia=inertia, damping=b_full, stiffness=k_full,
+        springs=tuple(springs), drives=drives, drive_coordinates=tuple(range(nz, nz + n)), command_names=cmd,
+        command_map=np.eye(n), disturbance_names=tuple(f"tau_L_{j}" for j in names), disturbance_matrix=gd,
+        electrical=p.electrical, params=p, builder=legs_model, info=info,
+    )
+    extra = _sensors(p, model, eng, q, n1, coords, op)
+    return replace(model, extra_signals=tuple(extra))
+
+
+def _check_equilibrium(p, op, eng, q, n1, coords) -> None:
+    fresh = static_equilibrium(eng, p.actuators, p.support, op.joint_angles)
+    gap = float(np.max(np.abs(fresh.motor_angles - op.motor_angles)))
+    if gap > 1e-9:
+        raise ParameterError(f"operating point: its motor angles differ by up to {gap:.3e} rad from the static "
+                             f"equilibrium of plant {p.name!r} at the same joint angles; it was saved for another "
+                             "plant (drives or URDF changed): recompute it")
+
+
+def _closure_curvature(eng, q, support, n1, t, wrench) -> np.ndarray:
+    """C (nz, nz) with zᵀ C z = −λ_2ᵀ γ_2(T z), by polarisation of the quadratic drift."""
+    nz = t.shape[1]
+
+    def form(w: np.ndarray) -> float:
+        return -float(wrench @ second_foot_drift(eng, q, support, n1, t @ w))
+
+    eye = np.eye(nz)
+    diag = np.array([form(eye[i]) for i in range(nz)])
+    c = np.diag(diag)
+    for i in range(nz):
+        for k in range(i + 1, nz):
+            c[i, k] = c[k, i] = 0.5 * (form(eye[i] + eye[k]) - diag[i] - diag[k])
+    return c
+
+
+def _sensors(p, model, eng, q, n1, coords, op) -> list[Signal]:
+    nz, n = coords.joint_map.shape[1], eng.n_joints
+    nc = nz + n
+    a, b = model.abcd_states()
+    nu = b.shape[1]
+    zero_d = np.zeros(nu)
+    out: list[Signal] = []
+
+    def pos_vel(prefix: str, jac: np.ndarray, pos_names, vel_names, pos_unit, vel_unit):
+        for r, (pn, vn) in enumerate(zip(pos_names, vel_names)):
+            c = np.zeros(2 * nc)
+            c[:nz] = jac[r]
+            out.append(Signal(f"{prefix}_{pn}", c, zero_d, pos_unit))
+            cv = np.zeros(2 * nc)
+            cv[nc:nc + nz] = jac[r]
+            out.append(Signal(f"{prefix}_{vn}", cv, zero_d, vel_unit))
+
+    tmap = coords.tangent_map
+    for frame in p.frames:
+        jac = eng.frame_jacobian(q, frame, world_aligned=True) @ tmap
+        pos_vel(frame, jac[:3], "xyz", ("vx", "vy", "vz"), "m", "m/s")
+        pos_vel(frame, jac[3:], ("rx", "ry", "rz"), ("wx", "wy", "wz"), "rad", "rad/s")
+    jcom = eng.com_jacobian(q) @ tmap
+    pos_vel("com", jcom, "xyz", ("vx", "vy", "vz"), "m", "m/s")
+    for i in coords.dependent:
+        name = f"theta_{p.joint_names[i]}"
+        pos_vel(name, coords.joint_map[i:i + 1], ("",), ("dot",), "rad", "rad/s")
+    out = [Signal(s.name.replace("__dot", "_dot").rstrip("_"), s.c, s.d, s.unit) for s in out]
+    if model.electrical != "voltage_inductance":
+        # accelerations of z are rows nz.. of the mechanical part: z'' = A[nc:nc+nz] x + B[nc:nc+nz] u
+        acc_a, acc_b = a[nc:nc + nz, :2 * nc], b[nc:nc + nz]
+        ang = eng.centroidal_map(q)[3:] @ tmap
+        mass, cz = eng.total_mass, op.com[2]
+        for axis, sgn, lrow in (("x", 0, 1), ("y", 1, 0)):
+            # δx = δc_x − (c_z/g) δc_x'' − δL_y'/(m g);  δy = δc_y − (c_z/g) δc_y'' + δL_x'/(m g)
+            acc_row = -(cz / GRAVITY) * jcom[sgn] + (-1.0 if axis == "x" else 1.0) * ang[lrow] / (mass * GRAVITY)
+            c = np.zeros(2 * nc)
+            c[:nz] = jcom[sgn]
+            c += acc_row @ acc_a
+            out.append(Signal(f"zmp_{axis}", c, acc_row @ acc_b, "m"))
+    return out

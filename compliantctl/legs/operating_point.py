@@ -1,0 +1,249 @@
+"""Operating points: static equilibrium of the legs under gravity at a posture.
+
+Given the joint angles θ and the support mode, the joint torques that hold the posture are
+
+- single support: τ = N_1ᵀ g(q) (the welded chain's generalised gravity);
+- double support: τ = N_1ᵀ g(q) − J_2ᵀ λ_2 with the closing foot's wrench λ_2 chosen so that
+  ‖τ‖ is least (the split of the weight between the feet is statically indeterminate:
+  λ_2 = (J_2ᵀ)⁺ N_1ᵀ g).
+
+The motors are then placed so that the springs transmit τ: θm = n θ + δ(τ/n); for a stiff linear
+joint this is the seed's θm = θ + K_s⁻¹ g(θ), on the harmonic drive's curve when
+``tangent_at_equilibrium`` (the general static solve). The residual is the generalised-force
+imbalance on the independent coordinates recomputed by Pinocchio's constrained forward dynamics
+(``constraintDynamics``), a second route to the same equilibrium.
+
+Operating points are explicit values: :func:`save_operating_point` writes them as TOML,
+:func:`load_operating_point` reads them back strictly.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from ..errors import ParameterError, PlantFileError
+from ..io.tables import Table, read_toml
+from .actuators import JointActuator
+from .engine import PinocchioEngine
+from .support import Support, closure_jacobian, independent_coordinates, stance_basis, welded_configuration
+
+__all__ = ["OperatingPoint", "static_equilibrium", "save_operating_point", "load_operating_point",
+           "OPERATING_POINT_SCHEMA"]
+
+OPERATING_POINT_SCHEMA = "compliantctl-operating-point/1"
+
+
+def _frozen(a) -> np.ndarray:
+    arr = np.array(a, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, kw_only=True)
+class OperatingPoint:
+    """A static equilibrium of the legs (SI units, joint order of ``joint_names``).
+
+    Attributes
+    ----------
+    support : str
+        Support mode.
+    joint_names : tuple of str
+    joint_angles : array (n,)
+        θ [rad].
+    motor_angles : array (n,)
+        θm [rad], reflected to the gearbox output.
+    joint_torques : array (n,)
+        τ transmitted to the joints [N m].
+    motor_torques : array (n,)
+        T_m = τ / n holding the motors [N m] (gearbox output side).
+    closing_wrench : array (6,)
+        λ_2, the closing foot's ground wrench in its own axes [N, N m] (zeros in single support).
+    com : array (3,)
+        Centre of mass in the stance-sole frame [m].
+    residual : float
+        Largest generalised-force imbalance on the independent coordinates [N m].
+    """
+
+    support: str
+    joint_names: tuple[str, ...]
+    joint_angles: np.ndarray
+    motor_angles: np.ndarray
+    joint_torques: np.ndarray
+    motor_torques: np.ndarray
+    closing_wrench: np.ndarray
+    com: np.ndarray
+    residual: float
+
+    def __post_init__(self) -> None:
+        for attr in ("joint_angles", "motor_angles", "joint_torques", "motor_torques", "closing_wrench", "com"):
+            object.__setattr__(self, attr, _frozen(getattr(self, attr)))
+
+    def angle(self, joint: str) -> float:
+        """θ of a joint by name [rad]."""
+        return float(self.joint_angles[self.joint_names.index(joint)])
+
+    def summary(self) -> str:
+        """Human-readable table of the operating point."""
+        lines = [f"operating point ({self.support}), residual {self.residual:.2e} N*m",
+                 f"{'joint':<16}{'theta [rad]':>14}{'theta_m [rad]':>16}{'tau [N*m]':>12}"]
+        for j, name in enumerate(self.joint_names):
+            lines.append(f"{name:<16}{self.joint_angles[j]:>14.6f}{self.motor_angles[j]:>16.6f}"
+                         f"{self.joint_torques[j]:>12.4f}")
+        lines.append(f"COM [m]: {np.array2string(self.com, precision=4)}")
+        return "\n".join(lines)
+
+
+def static_equilibrium(engine: PinocchioEngine, actuators: Sequence[JointActuator], support: Support,
+                       joint_angles: Mapping[str, float] | np.ndarray) -> OperatingPoint:
+    """Motor angles and torques that hold the legs still at ``joint_angles`` under gravity.
+
+    Parameters
+    ----------
+    engine : PinocchioEngine
+    actuators : sequence of JointActuator
+        One per joint, in the engine's joint order.
+    support : Support
+    joint_angles : mapping joint -> rad, or array (n,)
+        The posture; for double support it must close the chain (see :mod:`compliantctl.legs.ik`).
+
+    Raises
+    ------
+    ParameterError
+        Unknown or missing joints, or a double-support posture whose feet are not both on the ground.
+    """
+    theta = _as_vector(engine, joint_angles)
+    q = welded_configuration(engine, theta, support.stance_frame)
+    n1 = stance_basis(engine, q, support.stance_frame)
+    g_joint = n1.T @ engine.gravity(q)
+    wrench = np.zeros(6)
+    if support.closing_frame is not None:
+        rot, pos = engine.frame_placement(q, support.closing_frame)
+        tilt = np.linalg.norm(rot - _yaw_only(rot))
+        if abs(pos[2]) > 1e-9 or tilt > 1e-9:
+            raise ParameterError(
+                f"double support: the {support.closing_frame} sole is not flat on the ground at this posture "
+                f"(height {pos[2]:.3e} m, tilt {tilt:.3e}); solve the posture with compliantctl.legs.ik first")
+        j2 = closure_jacobian(engine, q, support, n1)
+        wrench = np.linalg.lstsq(j2.T, g_joint, rcond=None)[0]
+    tau = g_joint - (closure_jacobian(engine, q, support, n1).T @ wrench if support.closing_frame else 0.0)
+    motor = np.array([a.transmission * theta[j] + a.deflection_at(tau[j]) for j, a in enumerate(actuators)])
+    spring_tau = np.array([a.spring_torque_at(tau[j]) for j, a in enumerate(actuators)])
+    residual = _residual(engine, actuators, support, q, theta, motor, wrench)
+    return OperatingPoint(support=support.mode, joint_names=engine.joint_names, joint_angles=theta,
+                          motor_angles=motor, joint_torques=tau, motor_torques=spring_tau, closing_wrench=wrench,
+                          com=engine.com(q), residual=residual)
+
+
+def _yaw_only(rot: np.ndarray) -> np.ndarray:
+    """The rotation about z nearest to ``rot`` (a flat foot may have any yaw)."""
+    yaw = np.arctan2(rot[1, 0], rot[0, 0])
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _residual(engine, actuators, support, q, theta, motor, wrench) -> float:
+    """Generalised-force imbalance with the spring torques recomputed from θm (Pinocchio)."""
+    tau = np.empty(len(actuators))
+    for j, a in enumerate(actuators):
+        delta = motor[j] - a.transmission * theta[j]
+        if a.tangent_at_equilibrium:
+            spring = _curve_torque(a, delta)
+        else:
+            spring = a.stiffness * delta
+        tau[j] = a.transmission * spring
+    n1 = stance_basis(engine, q, support.stance_frame)
+    coords = independent_coordinates(engine, q, support)
+    if support.closing_frame is not None:
+        tau = tau + closure_jacobian(engine, q, support, n1).T @ wrench
+    acc = engine.welded_dynamics(q, np.zeros(engine.nv), tau, support.stance_frame)
+    m1 = n1.T @ engine.mass_matrix(q) @ n1
+    return float(np.max(np.abs(coords.joint_map.T @ m1 @ (acc[engine.idx_v]))))
+
+
+def _curve_torque(a: JointActuator, delta: float) -> float:
+    """Invert the (monotone, piecewise-linear) deflection curve: spring torque at deflection δ."""
+    curve = a.curve
+    ts = np.concatenate(([0.0], curve.break_torques))
+    phis = np.concatenate(([0.0], curve.break_deflections))
+    x = abs(delta)
+    idx = int(np.searchsorted(phis, x, side="right") - 1)
+    return float(np.sign(delta) * (ts[idx] + (x - phis[idx]) * curve.stiffnesses[idx]))
+
+
+def _as_vector(engine: PinocchioEngine, joint_angles: Mapping[str, float] | np.ndarray) -> np.ndarray:
+    if isinstance(joint_angles, Mapping):
+        unknown = [j for j in joint_angles if j not in engine.joint_names]
+        missing = [j for j in engine.joint_names if j not in joint_angles]
+        if unknown or missing:
+            raise ParameterError(f"joint angles: unknown joint(s) {unknown}, missing joint(s) {missing}; "
+                                 f"joints are {list(engine.joint_names)}")
+        return np.array([float(joint_angles[j]) for j in engine.joint_names])
+    theta = np.asarray(joint_angles, dtype=float)
+    if theta.shape != (engine.n_joints,):
+        raise ParameterError(f"joint angles: expected shape ({engine.n_joints},), got {theta.shape}")
+    return theta
+
+
+# ---------------------------------------------------------------------- TOML
+def save_operating_point(op: OperatingPoint, path: str | Path) -> Path:
+    """Write ``op`` as TOML (atomically: temporary file, then ``os.replace``)."""
+    import tomli_w
+    path = Path(path)
+    doc = {
+        "schema": OPERATING_POINT_SCHEMA,
+        "support": op.support,
+        "residual": float(op.residual),
+        "units": {"angles": "rad", "torques": "N*m", "forces": "N", "com": "m"},
+        "joint_angles": {j: float(v) for j, v in zip(op.joint_names, op.joint_angles)},
+        "motor_angles": {j: float(v) for j, v in zip(op.joint_names, op.motor_angles)},
+        "joint_torques": {j: float(v) for j, v in zip(op.joint_names, op.joint_torques)},
+        "motor_torques": {j: float(v) for j, v in zip(op.joint_names, op.motor_torques)},
+        "closing_wrench": [float(v) for v in op.closing_wrench],
+        "com": [float(v) for v in op.com],
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            tomli_w.dump(doc, fh)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load_operating_point(path: str | Path) -> OperatingPoint:
+    """Read an operating-point TOML file (strict: unknown keys are errors)."""
+    path = Path(path)
+    top = Table(read_toml(path, PlantFileError, "operating-point file"), str(path), "", PlantFileError)
+    schema = top.string("schema")
+    if schema != OPERATING_POINT_SCHEMA:
+        raise top.fail("schema", f"{schema!r} is not supported; expected {OPERATING_POINT_SCHEMA!r}")
+    support = top.string("support", choices=("single_right", "single_left", "double"))
+    residual = top.quantity("residual", "N*m", nonnegative=True)
+    top.raw("units", None)
+    tables = {}
+    for key in ("joint_angles", "motor_angles", "joint_torques", "motor_torques"):
+        t = top.table(key)
+        unit = "rad" if key.endswith("angles") else "N*m"
+        tables[key] = {k: t.quantity(k, unit) for k in list(t.keys())}
+        t.finish()
+    names = tuple(tables["joint_angles"])
+    for key, values in tables.items():
+        if tuple(values) != names:
+            raise top.fail(key, f"joints {list(values)} differ from [joint_angles] {list(names)}")
+    wrench = top.quantities("closing_wrench", "1")
+    com = top.quantities("com", "m")
+    if len(wrench) != 6 or len(com) != 3:
+        raise top.fail("closing_wrench" if len(wrench) != 6 else "com", "expected 6 (wrench) and 3 (com) values")
+    top.finish()
+    return OperatingPoint(support=support, joint_names=names,
+                          **{k: np.array(list(v.values())) for k, v in tables.items()},
+                          closing_wrench=np.array(wrench), com=np.array(com), residual=residual)

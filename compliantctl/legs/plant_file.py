@@ -1,0 +1,169 @@
+"""Plant files with ``builder = "legs"``: a URDF plus one drive per joint.
+
+Layout (see ``plants/ccub-legs.toml`` for a complete, commented example)::
+
+    schema = "compliantctl-plant/1"
+    name = "ccub-legs"
+    builder = "legs"
+    electrical = "voltage"             # torque | voltage | voltage_inductance
+    urdf = "ccub-legs.urdf"            # relative to the plant file
+    support = "single_right"           # single_right | single_left | double
+    joints = ["r_hip_pitch", ...]      # model order (stance leg first for the W map)
+    locked_joints = { r_hip_yaw = "0 rad" }   # optional
+    frames = ["pelvis", "l_sole"]      # sensor frames (outputs)
+    independent = [...]                # optional, double support only
+    operating_point = "op.toml"        # optional saved operating point instead of [posture]
+
+    [soles]                            # optional, defaults r_sole / l_sole
+    [posture]                          # joint angles of the operating point
+    [signs]                            # convention = "swing_reversed" | "model"; [signs.motor_polarity]
+    [actuator.<type>]                  # kind = "harmonic" | "series_elastic" + drive keys
+    [joint_actuators]                  # joint = "<type>"
+
+Harmonic-drive types take the keys of a single drive's ``[drive]`` (motor, winding, gearbox,
+mounting or ratio, supply_voltage, and one of gear_stiffness / stiffness_segment /
+operating_torque; ``operating_torque = "equilibrium"`` takes the curve's tangent at each joint's
+equilibrium torque) plus ``gear_damping`` and ``joint_damping``. Series-elastic types take the
+keys of a reduced cable drive's ``[actuator]`` plus ``pulley_radius``, ``spring_damping`` and
+``joint_damping``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import CatalogError, CompliantCtlError, ParameterError, PlantFileError
+from ..io.plant_file import PlantSpec, _cable_actuator, _drive, file_sha256
+from ..io.tables import Table
+from ..parts.catalog import Catalog, default_catalog, load_catalog
+from ..plants.model import ELECTRICAL_MODELS
+from ..plants.params import series_stiffness
+from .actuators import ACTUATOR_KINDS, JointActuator
+from .support import SUPPORT_MODES, Support
+
+__all__ = ["read_legs_plant"]
+
+
+def _actuator(t: Table, joint: str, catalog: Catalog) -> JointActuator:
+    kind = t.string("kind", choices=ACTUATOR_KINDS)
+    joint_damping = t.quantity("joint_damping", "N*m*s/rad", 0.0, nonnegative=True)
+    if kind == "harmonic":
+        tangent = t.data.get("operating_torque") == "equilibrium"
+        src = t
+        if tangent:
+            # the curve's tangent is taken at the equilibrium torque; any segment as the nominal value
+            src = Table({k: v for k, v in t.data.items() if k != "operating_torque"} | {"stiffness_segment": 1},
+                        t.source, t.path, t.error)
+            t.raw("operating_torque")
+        drive, curve, km = _drive(src, joint, catalog)
+        for key in src._used:
+            if key in t.data:
+                t.raw(key)
+        damping = t.quantity("gear_damping", "N*m*s/rad", 0.0, nonnegative=True)
+        t.finish()
+        try:
+            return JointActuator(joint=joint, kind=kind, drive=drive, stiffness=km, damping=damping, curve=curve,
+                                 tangent_at_equilibrium=tangent, joint_damping=joint_damping)
+        except ParameterError as exc:
+            raise PlantFileError(f"{t.source}: [{t.path}] {exc}") from None
+    pulley = t.quantity("pulley_radius", "m", positive=True)
+    damping = t.quantity("spring_damping", "N*m*s/rad", 0.0, nonnegative=True)
+    act = _cable_actuator(t, joint, catalog, full=False)  # reads the remaining keys, then finish()
+    kme = series_stiffness(act.gear_stiffness, act.cable_stiffness, act.wheel_radius)
+    return JointActuator(joint=joint, kind=kind, drive=act.drive, stiffness=kme, damping=damping,
+                         transmission=pulley / act.wheel_radius, joint_damping=joint_damping)
+
+
+def read_legs_plant(path: str | Path, top: Table) -> PlantSpec:
+    """Read a legs plant file (``top`` is its top-level table, schema and builder already read).
+
+    Returns
+    -------
+    PlantSpec
+        ``builder = "legs"``, ``params`` a :class:`~compliantctl.legs.linearize.LegsParams`,
+        ``build_fn`` the legs builder (Pinocchio is imported only then).
+    """
+    from .linearize import LegsParams, legs_model
+    from .operating_point import load_operating_point
+    from .signs import swing_reversed
+
+    path = Path(path)
+    name = top.string("name", path.stem)
+    description = top.string("description", "")
+    electrical = top.string("electrical", "voltage", choices=ELECTRICAL_MODELS)
+    top.raw("notes", None)
+    cat = default_catalog()
+    if "catalog" in top:
+        try:
+            cat = cat.merged(load_catalog((path.parent / top.string("catalog")).resolve()))
+        except CatalogError as exc:
+            raise top.fail("catalog", str(exc)) from None
+    urdf = (path.parent / top.string("urdf")).resolve()
+    if not urdf.is_file():
+        raise top.fail("urdf", f"{urdf} does not exist (the path is relative to the plant file)")
+    mode = top.string("support", choices=SUPPORT_MODES)
+    soles = top.table("soles", {})
+    support = Support(mode=mode, right_sole=soles.string("right", "r_sole"), left_sole=soles.string("left", "l_sole"))
+    soles.finish()
+    joints = tuple(top.strings("joints"))
+    if len(set(joints)) != len(joints):
+        raise top.fail("joints", f"joint names repeat: {joints}")
+    locked_t = top.table("locked_joints", {})
+    locked = tuple((k, locked_t.quantity(k, "rad")) for k in list(locked_t.keys()))
+    locked_t.finish()
+    frames = tuple(top.strings("frames", []))
+    independent = tuple(top.strings("independent")) if "independent" in top else None
+    if independent is not None and mode != "double":
+        raise top.fail("independent", "independent joints are chosen only in double support")
+
+    types = top.table("actuator")
+    type_tables = {k: types.table(k) for k in list(types.keys())}
+    types.finish()
+    assign = top.table("joint_actuators")
+    actuators = []
+    for j in joints:
+        kind = assign.string(j, choices=tuple(type_tables))
+        src = type_tables[kind]
+        # each joint gets its own reading of the type's table (fresh used-keys bookkeeping)
+        actuators.append(_actuator(Table(src.data, src.source, src.path, src.error), j, cat))
+    assign.finish()
+
+    saved = None
+    if "operating_point" in top:
+        if "posture" in top:
+            raise top.fail("operating_point", "give either operating_point (a saved file) or [posture], not both")
+        saved = load_operating_point(path.parent / top.string("operating_point"))
+        posture = tuple(zip(saved.joint_names, map(float, saved.joint_angles)))
+    else:
+        post = top.table("posture")
+        posture = tuple((j, post.quantity(j, "rad", 0.0)) for j in joints)
+        post.finish()
+
+    signs_t = top.table("signs", {})
+    convention = signs_t.string("convention", "swing_reversed", choices=("swing_reversed", "model"))
+    pol_t = signs_t.table("motor_polarity", {})
+    polarity = {k: pol_t.quantity(k, "1") for k in list(pol_t.keys())}
+    pol_t.finish()
+    signs_t.finish()
+    swing_prefix = {"single_right": "l_", "single_left": "r_"}.get(mode)
+    swing = [j for j in joints if convention == "swing_reversed" and swing_prefix and j.startswith(swing_prefix)]
+    top.finish()
+    try:
+        signs = swing_reversed(joints, swing, polarity)
+        params = LegsParams(name=name, urdf=urdf, joint_names=joints, actuators=tuple(actuators), support=support,
+                            posture=posture, locked_joints=locked, electrical=electrical, frames=frames,
+                            independent=independent, signs=signs, saved_operating_point=saved)
+    except CompliantCtlError as exc:
+        raise PlantFileError(f"{path}: {exc}") from None
+    return PlantSpec(path=path, builder="legs", params=params, description=description, sha256=file_sha256(path),
+                     build_fn=_build_checked(path, legs_model))
+
+
+def _build_checked(path: Path, fn):
+    """The builder, with parameter errors reported against the plant file."""
+    def build(params):
+        try:
+            return fn(params)
+        except ParameterError as exc:
+            raise PlantFileError(f"{path}: {exc}") from None
+    return build

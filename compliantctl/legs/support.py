@@ -1,0 +1,181 @@
+"""Support modes: which foot is welded to the ground, and the independent coordinates.
+
+Single support (``single_right``: stance right, swing left, as in the deliverable; and the
+mirror ``single_left``): the stance sole is welded to the ground, so the base (pelvis) follows
+from the joint angles and the independent coordinates are the n joint angles θ. In tangent
+coordinates the welded chain moves as
+
+.. math::
+
+    v = N_1 \\theta', \\qquad N_1 = \\begin{bmatrix} -J_b^{-1} J_j \\\\ I \\end{bmatrix},
+
+with ``J_c = [J_b  J_j]`` the stance sole's 6-D Jacobian (its own axes). The world frame is
+the stance sole's frame.
+
+Double support (``double``): the right sole is welded as above and the left sole closes the
+chain, J_2 θ' = 0 with J_2 = J_left N_1 (6 × n), the velocity form of the seed's (2.38)–(2.40).
+The linear model is expressed in **independent coordinates** (coordinate partitioning, as in
+Robotran): the rank-revealing QR of the closure Jacobian picks r dependent joints D; the others
+I are the coordinates z, and θ' = T z' with T[I] = 1, T[D] = −J_D⁻¹ J_I. Legs without a hip
+yaw joint at symmetric postures have a closure Jacobian of rank 5 (no joint changes the feet's
+relative yaw to first order); the redundant row is dropped and reported (``closure_rank``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from ..errors import ParameterError
+from .engine import PinocchioEngine
+
+__all__ = ["SUPPORT_MODES", "Support", "Coordinates", "welded_configuration", "stance_basis", "independent_coordinates",
+           "closure_jacobian", "second_foot_drift"]
+
+SUPPORT_MODES = ("single_right", "single_left", "double")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Support:
+    """A support mode and the sole frames it uses.
+
+    Parameters
+    ----------
+    mode : {"single_right", "single_left", "double"}
+        ``single_right``: right foot on the ground, left swinging (the deliverable's model).
+    right_sole, left_sole : str
+        Frame names of the soles in the URDF.
+    """
+
+    mode: str
+    right_sole: str = "r_sole"
+    left_sole: str = "l_sole"
+
+    def __post_init__(self) -> None:
+        if self.mode not in SUPPORT_MODES:
+            raise ParameterError(f"support mode: expected one of {SUPPORT_MODES}, got {self.mode!r}")
+
+    @property
+    def stance_frame(self) -> str:
+        """The welded sole (the right one in double support)."""
+        return self.left_sole if self.mode == "single_left" else self.right_sole
+
+    @property
+    def swing_frame(self) -> str | None:
+        """The free sole in single support, None in double support."""
+        return {"single_right": self.left_sole, "single_left": self.right_sole}.get(self.mode)
+
+    @property
+    def closing_frame(self) -> str | None:
+        """The sole that closes the chain in double support, else None."""
+        return self.left_sole if self.mode == "double" else None
+
+
+@dataclass(frozen=True, kw_only=True)
+class Coordinates:
+    """Independent coordinates of a support mode at a configuration.
+
+    Attributes
+    ----------
+    independent : tuple of int
+        Indices (into the joints) of the independent joint angles z.
+    dependent : tuple of int
+        Indices of the joints that follow from the closure (empty in single support).
+    joint_map : array, shape (n_joints, n_z)
+        T: δθ = T δz.
+    tangent_map : array, shape (nv, n_z)
+        N_1 T: δv = N_1 T δz.
+    closure_rank : int
+        Rank of the closure Jacobian (0 in single support).
+    """
+
+    independent: tuple[int, ...]
+    dependent: tuple[int, ...]
+    joint_map: np.ndarray
+    tangent_map: np.ndarray
+    closure_rank: int
+
+
+def welded_configuration(engine: PinocchioEngine, theta: np.ndarray, stance_frame: str) -> np.ndarray:
+    """q (nq,) for joint angles θ with the stance sole at the world origin, axes aligned."""
+    q0 = engine.configuration(np.asarray(theta, dtype=float))
+    rot, pos = engine.frame_placement(q0, stance_frame)  # sole in the base frame (base at identity)
+    base_rot = rot.T
+    return engine.configuration(theta, base_rotation=base_rot, base_position=-base_rot @ pos)
+
+
+def stance_basis(engine: PinocchioEngine, q: np.ndarray, stance_frame: str) -> np.ndarray:
+    """N_1, shape (nv, n_joints): tangent velocity v = N_1 θ' of the welded chain."""
+    jc = engine.frame_jacobian(q, stance_frame)
+    jb = jc[:, :6]
+    jj = jc[:, engine.idx_v]
+    n1 = np.zeros((engine.nv, engine.n_joints))
+    n1[:6] = -np.linalg.solve(jb, jj)
+    n1[engine.idx_v, np.arange(engine.n_joints)] = 1.0
+    return n1
+
+
+def closure_jacobian(engine: PinocchioEngine, q: np.ndarray, support: Support, n1: np.ndarray) -> np.ndarray:
+    """J_2 = J_left N_1, shape (6, n_joints): the closing sole's twist per joint rate."""
+    return engine.frame_jacobian(q, support.closing_frame) @ n1
+
+
+def independent_coordinates(engine: PinocchioEngine, q: np.ndarray, support: Support,
+                            independent: tuple[str, ...] | None = None, *, rank_tol: float = 1e-8) -> Coordinates:
+    """Independent coordinates (coordinate partitioning) of ``support`` at ``q``.
+
+    Parameters
+    ----------
+    independent : tuple of str, optional
+        Joint names to use as independent coordinates in double support (default: chosen by
+        column-pivoted QR of the closure Jacobian, the best-conditioned partition).
+    rank_tol : float
+        Relative singular-value threshold of the closure Jacobian's rank.
+    """
+    n = engine.n_joints
+    n1 = stance_basis(engine, q, support.stance_frame)
+    if support.closing_frame is None:
+        return Coordinates(independent=tuple(range(n)), dependent=(), joint_map=np.eye(n), tangent_map=n1,
+                           closure_rank=0)
+    j2 = closure_jacobian(engine, q, support, n1)
+    u, sv, _ = np.linalg.svd(j2)
+    rank = int(np.sum(sv > rank_tol * sv[0]))
+    jr = u[:, :rank].T @ j2  # independent rows of the closure (rank x n)
+    if independent is None:
+        _, _, piv = scipy.linalg.qr(jr, pivoting=True)
+        dep = tuple(sorted(int(i) for i in piv[:rank]))
+    else:
+        unknown = [j for j in independent if j not in engine.joint_names]
+        if unknown:
+            raise ParameterError(f"independent coordinates: unknown joint(s) {unknown}; joints: {engine.joint_names}")
+        ind_idx = [engine.joint_names.index(j) for j in independent]
+        dep = tuple(i for i in range(n) if i not in ind_idx)
+        if len(dep) != rank:
+            raise ParameterError(f"independent coordinates: double support here has {n - rank} degrees of freedom "
+                                 f"(closure rank {rank}); {len(independent)} given: {list(independent)}")
+    ind = tuple(i for i in range(n) if i not in dep)
+    jd = jr[:, dep]
+    if np.linalg.cond(jd) > 1e10:
+        raise ParameterError(f"independent coordinates {[engine.joint_names[i] for i in ind]}: the closure cannot be "
+                             "solved for the other joints at this posture; choose other independent joints")
+    t = np.zeros((n, n - rank))
+    t[list(ind), np.arange(n - rank)] = 1.0
+    t[list(dep)] = -np.linalg.solve(jd, jr[:, list(ind)])
+    return Coordinates(independent=ind, dependent=dep, joint_map=t, tangent_map=n1 @ t, closure_rank=rank)
+
+
+def second_foot_drift(engine: PinocchioEngine, q: np.ndarray, support: Support, n1: np.ndarray,
+                      theta_dot: np.ndarray) -> np.ndarray:
+    """γ_2(θ') (6,): the closing sole's spatial acceleration at θ'' = 0 (its own axes).
+
+    The base accelerates so that the stance sole stays welded: a_b = −J_b⁻¹ γ_stance. This is the
+    drift J_2' θ' of the closure, quadratic in θ' (seed 2.40).
+    """
+    v = n1 @ theta_dot
+    gamma_stance = engine.frame_acceleration(q, v, np.zeros(engine.nv), support.stance_frame)
+    jb = engine.frame_jacobian(q, support.stance_frame)[:, :6]
+    a = np.zeros(engine.nv)
+    a[:6] = -np.linalg.solve(jb, gamma_stance)
+    return engine.frame_acceleration(q, v, a, support.closing_frame)

@@ -68,7 +68,10 @@ class FrequencyResponse:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "omega", _readonly(np.array(self.omega, dtype=float)))
-        object.__setattr__(self, "complex", _readonly(np.array(self.complex, dtype=complex)))
+        # a read-only complex array is kept as is (no copy of a large computed response)
+        values = self.complex
+        frozen = isinstance(values, np.ndarray) and values.dtype == complex and not values.flags.writeable
+        object.__setattr__(self, "complex", values if frozen else _readonly(np.array(values, dtype=complex)))
         object.__setattr__(self, "outputs", tuple(self.outputs))
         object.__setattr__(self, "inputs", tuple(self.inputs))
         expected = (len(self.outputs), len(self.inputs), self.omega.size)
@@ -172,7 +175,7 @@ def _check_omega(omega: Any) -> np.ndarray:
 
 
 def frequency_response(system: Any, omega: Any, *, inputs: Sequence[str] | str | None = None,
-                       outputs: Sequence[str] | str | None = None) -> FrequencyResponse:
+                       outputs: Sequence[str] | str | None = None, method: str = "auto") -> FrequencyResponse:
     """Frequency response of the named channels of ``system``.
 
     .. math::
@@ -189,6 +192,9 @@ def frequency_response(system: Any, omega: Any, *, inputs: Sequence[str] | str |
         Angular frequencies [rad/s].
     inputs, outputs : sequence of str or str, optional
         Names of the inputs (columns) and outputs (rows); default all.
+    method : {"auto", "modal", "hessenberg"}, optional
+        Evaluation route; ``auto`` (default) takes the modal route unless the eigenvector
+        basis is ill-conditioned. The others are for checks and comparisons.
 
     Returns
     -------
@@ -209,12 +215,14 @@ def frequency_response(system: Any, omega: Any, *, inputs: Sequence[str] | str |
     ill-conditioned (near-defective A), from a Hessenberg form of the balanced A instead.
     At a frequency exactly on an undamped pole the response is infinite.
     """
+    if method not in ("auto", "modal", "hessenberg"):
+        raise ParameterError(f"method: expected 'auto', 'modal' or 'hessenberg', got {method!r}")
     w = _check_omega(omega)
     sys = as_statespace(system, outputs)
     select_out = None if (hasattr(system, "second_order") and outputs is not None) else outputs
     a, b, c, d, out_names, in_names = select_signals(sys, inputs, select_out)
     dt = 0.0 if sys.dt in (0, None) else (1.0 if sys.dt is True else float(sys.dt))
     points = 1j * w if dt == 0 else np.exp(1j * w * dt)
-    g, method = evaluate_transfer(a, b, c, d, points)
-    return FrequencyResponse(omega=w, complex=g, outputs=tuple(out_names), inputs=tuple(in_names),
+    g, method = evaluate_transfer(a, b, c, d, points, method=method)
+    return FrequencyResponse(omega=w, complex=_readonly(g), outputs=tuple(out_names), inputs=tuple(in_names),
                              name=sys.name or "", dt=dt, method=method)

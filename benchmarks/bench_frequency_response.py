@@ -1,0 +1,77 @@
+"""Benchmark: compliantctl.analysis.frequency_response against control.frequency_response.
+
+Both are timed in the same run on the same systems (best of several repeats, one BLAS
+thread recommended)::
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_frequency_response.py
+
+Systems: lightly damped mechanical systems (dense mass, stiffness and damping, modes
+2–500 Hz, ζ 0.2–2 %), 10 force inputs, 10 outputs, 1000 log-spaced frequencies from 1 to
+1e4 rad/s: a 40-state one (20 degrees of freedom) and a 200-state one (100). The accuracy of both against
+each other (worst row-normwise relative difference) is printed next to the speed ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import control
+import numpy as np
+
+from compliantctl.analysis import frequency_response
+
+
+def lightly_damped_system(n_dof: int, n_inputs: int, n_outputs: int, *, seed: int) -> control.StateSpace:
+    """M q'' + C q' + K q = F u with dense M, K, C; modes 2–500 Hz, ζ 0.2–2 %.
+
+    Outputs: random combinations of positions and (scaled) velocities.
+    """
+    rng = np.random.default_rng(seed)
+    basis, _ = np.linalg.qr(rng.standard_normal((n_dof, n_dof)))
+    mass = basis @ np.diag(rng.uniform(0.2, 5.0, n_dof)) @ basis.T
+    omega_n = 2 * np.pi * np.geomspace(2.0, 500.0, n_dof) * rng.uniform(0.9, 1.1, n_dof)
+    zeta = rng.uniform(0.002, 0.02, n_dof)
+    # mass-normalised modes Φ (Φᵀ M Φ = I) of a non-diagonal modal matrix
+    rotation, _ = np.linalg.qr(rng.standard_normal((n_dof, n_dof)))
+    phi = np.linalg.solve(np.linalg.cholesky(mass).T, rotation)
+    inv_phi = phi.T @ mass
+    stiffness = inv_phi.T @ np.diag(omega_n ** 2) @ inv_phi
+    damping = inv_phi.T @ np.diag(2 * zeta * omega_n) @ inv_phi
+    a = np.block([[np.zeros((n_dof, n_dof)), np.eye(n_dof)],
+                  [-np.linalg.solve(mass, stiffness), -np.linalg.solve(mass, damping)]])
+    b = np.vstack([np.zeros((n_dof, n_inputs)), np.linalg.solve(mass, rng.standard_normal((n_dof, n_inputs)))])
+    c = rng.standard_normal((n_outputs, 2 * n_dof)) * np.r_[np.ones(n_dof), np.full(n_dof, 1e-2)]
+    return control.ss(a, b, c, np.zeros((n_outputs, n_inputs)), name=f"mech{2 * n_dof}",
+                      inputs=[f"f{j}" for j in range(n_inputs)], outputs=[f"y{i}" for i in range(n_outputs)])
+
+
+def best_time(fn, repeats: int) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=15)
+    args = parser.parse_args()
+    omega = np.logspace(0, 4, 1000)
+    print(f"{'system':>10} {'states':>6} {'python-control':>15} {'compliantctl':>13} {'ratio':>7} "
+          f"{'route':>10} {'max rel. diff':>13}")
+    for n_dof, target in ((20, 15.0), (100, 10.0)):
+        sys = lightly_damped_system(n_dof, 10, 10, seed=n_dof)
+        ref = control.frequency_response(sys, omega)
+        ours = frequency_response(sys, omega)
+        t_ref = best_time(lambda: control.frequency_response(sys, omega), max(3, args.repeats // 3))
+        t_ours = best_time(lambda: frequency_response(sys, omega), args.repeats)
+        diff = (np.abs(ours.complex - ref.complex).max(axis=1) / np.abs(ref.complex).max(axis=1)).max()
+        print(f"{sys.name:>10} {sys.nstates:>6} {t_ref * 1e3:>12.2f} ms {t_ours * 1e3:>10.2f} ms "
+              f"{t_ref / t_ours:>6.1f}x {ours.method:>10} {diff:>13.1e}   (target >= {target:.0f}x)")
+
+
+if __name__ == "__main__":
+    main()

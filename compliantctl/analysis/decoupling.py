@@ -97,14 +97,15 @@ class DecouplingCondition:
         """One line for reports and the CLI."""
         ratios = ", ".join(f"{k} = {v:.6g}" for k, v in self.ratios.items())
         worst = max(self.drive_mismatch, key=self.drive_mismatch.get)
+        where = f" ({worst})" if self.max_drive_mismatch > 0 else ""
         if self.exact:
             verdict = "exact"
         elif self.symmetric_pair:
             verdict = "ratios differ but drives 1, 2 and r1 = r2 match, so the V1/V2 split is still exact"
         else:
             verdict = "not exact"
-        return (f"{ratios}; ratio spread {self.ratio_spread:.3g}, drive mismatch {self.max_drive_mismatch:.3g} "
-                f"({worst}): decoupling {verdict}")
+        return (f"{ratios}; ratio spread {self.ratio_spread:.3g}, drive mismatch {self.max_drive_mismatch:.3g}"
+                f"{where}: decoupling {verdict}")
 
 
 @dataclass(frozen=True)
@@ -392,7 +393,8 @@ def write_decoupling_gain(path: str | Path, decoupling_gain: float) -> Path:
     else:
         if before.get("builder") != "waist_drive" or _find_gain(before):
             raise PlantFileError(f"{path}: no 'decoupling_gain = ...' line to edit; add 'decoupling_gain = 0.0' "
-                                 "where the file defines the waist plant (plant files: top level)")
+                                 "where the file defines the waist plant (plant files: top level; design files: "
+                                 "under [operating_point])")
         header = _TABLE_HEADER.search(text)
         at = header.start() if header else len(text)
         prefix = text[:at] if (at == 0 or text[:at].endswith("\n")) else text[:at] + "\n"

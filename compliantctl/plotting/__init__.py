@@ -6,8 +6,8 @@ Frequencies are shown in Hz or rad/s and magnitudes in dB or absolute, as displa
 only (results stay in rad/s and absolute units).
 """
 
-from .bode import bode_grid
+from .bode import bode_grid, compare_magnitudes
 from .coupling import coupling_ratio_plot, load_velocity_plot, rga_plot, singular_value_plot
 from .markers import Marker
 
-__all__ = ["bode_grid", "load_velocity_plot", "coupling_ratio_plot", "rga_plot", "singular_value_plot", "Marker"]
+__all__ = ["bode_grid", "compare_magnitudes", "load_velocity_plot", "coupling_ratio_plot", "rga_plot", "singular_value_plot", "Marker"]

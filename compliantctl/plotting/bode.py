@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any, Iterable, Mapping, Sequence
 
+from matplotlib.axes import Axes
+
 import numpy as np
 from matplotlib.figure import Figure
 
@@ -11,7 +13,7 @@ from ..analysis.frequency_response import FrequencyResponse
 from ._labels import frequency_axis, gain_unit, magnitude_label, magnitude_values, new_figure, pretty
 from .markers import channel_markers
 
-__all__ = ["bode_grid"]
+__all__ = ["bode_grid", "compare_magnitudes"]
 
 
 def _select(names: Sequence[str] | str | None, available: tuple[str, ...], index) -> list[int]:
@@ -111,4 +113,45 @@ def bode_grid(response: FrequencyResponse, *, outputs: Sequence[str] | str | Non
                 ax_p.grid(True, which="both", alpha=0.3)
         axes[-1, jc].set_xlabel(xlabel)
     fig.suptitle(title if title is not None else f"Bode diagram: {response.name or 'system'}")
+    return fig
+
+
+def compare_magnitudes(responses: Mapping[str, FrequencyResponse], output: str, input_: str, *, hz: bool = True,
+                       db: bool = True, units: Mapping[str, str] | None = None, ax: Axes | None = None,
+                       title: str | None = None) -> Figure:
+    """Magnitude of one channel for several variants of a plant (parameter studies, full vs reduced).
+
+    Parameters
+    ----------
+    responses : mapping of str to FrequencyResponse
+        Legend label → response; each must hold ``output`` and ``input_``.
+    output, input_ : str
+        The channel.
+    hz, db : bool
+        Frequency in Hz or rad/s; magnitude in dB or absolute.
+    units : mapping, optional
+        Signal units for the axis label.
+    ax : Axes, optional
+        Axes to draw into (default: a new figure).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    if ax is None:
+        fig, axes = new_figure(None, 1, 1, size=(6.4, 4.2))
+        ax = axes[0, 0]
+    else:
+        fig = ax.figure
+    for label, resp in responses.items():
+        x, _ = frequency_axis(resp.omega, hz)
+        ax.plot(x, magnitude_values(np.abs(resp[output, input_]), db), label=label)
+    ax.set_xscale("log")
+    if not db:
+        ax.set_yscale("log")
+    ax.set_xlabel(frequency_axis(np.ones(1), hz)[1])
+    ax.set_ylabel(magnitude_label(gain_unit(output, input_, units), db))
+    ax.set_title(title or f"{pretty(output)} ({output}) from {pretty(input_)} ({input_})")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize="small")
     return fig

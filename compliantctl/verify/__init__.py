@@ -1,0 +1,12 @@
+"""Closed-loop verification: the designed controller, sampled as on the robot, around the
+nonlinear plant (:func:`simulate`), and the scenarios, metrics and reports built on it."""
+
+from __future__ import annotations
+
+from .nonlinear_plant import NonlinearPlant, nonlinear_plant
+from .scenario import DisturbanceSignal, NonlinearOptions, ReferenceSignal, Scenario, SensorOptions
+from .simulate import choose_substeps, simulate
+from .trajectory import Event, Trajectory
+
+__all__ = ["simulate", "choose_substeps", "Scenario", "ReferenceSignal", "DisturbanceSignal", "NonlinearOptions",
+           "SensorOptions", "Trajectory", "Event", "NonlinearPlant", "nonlinear_plant"]

@@ -1,0 +1,521 @@
+"""The nonlinear plant of a :class:`~compliantctl.plants.model.CompliantModel`.
+
+The linear model ``J q'' + B q' + K q = G u + G_d d`` is kept for everything it describes
+exactly (inertias, grounded and spring damping, linear springs) and the effects it drops are
+added, each switchable (:class:`~compliantctl.verify.scenario.NonlinearOptions`) and
+parameterised from the catalog parts of ``model.drives[i]``:
+
+.. math::
+
+    J \\ddot q = -K_r q - B_r \\dot q - \\sum_s c_s \\tau_s(c_s^T q, c_s^T \\dot q)
+                 + E(\\tau_m - \\tau_f - \\tau_c) + G_d d
+
+with K_r, B_r the linear springs and dampers, E the drive selector and, per drive
+(joint side, ratio N):
+
+- **spring** s (deflection δ = c·q about the operating deflection x₀, total x = x₀ + δ):
+  ``τ_s = T(z(x)) − T(z(x₀)) + b_s z'(x) δ'`` with T the harmonic-drive torque–deflection
+  curve (odd, piecewise linear, Table 2.3) or the tangent k·z, and z the backlash dead zone.
+  x₀ solves T(z(x₀)) = T₀, the operating torque, so small motion about it sees exactly the
+  tangent stiffness of the linear model. A gearbox in series with a cable (the waist's
+  reduced springs) gets the series curve: segment stiffnesses K_i k_c/(K_i + k_c).
+- **backlash**: ``z(x) = ½[(x−h) + √((x−h)²+ε²)] + ½[(x+h) − √((x+h)²+ε²)]``, h half the
+  catalog backlash, ε = ``backlash_smoothing``·h: a C∞ dead zone whose slope never exceeds
+  1, so contact adds no stiffness beyond the spring's own and a fixed-step integrator sees
+  no impact chattering (the gap is crossed smoothly, not by an event).
+- **friction** ``τ_f = F_c tanh(q'_m/v_s)``, F_c = |N|(static friction of the motor +
+  no-load starting torque of the gearbox). Smooth (not stick–slip): its largest slope
+  F_c/v_s acts as a damper on the motor inertia J_m; v_s is chosen so that h F_c/(J_m v_s) ≤ 1/2
+  for the integration step h, inside RK4's stability region, so the fixed step stays sound
+  without switching logic. The price is a creep velocity v_s·atanh(τ/F_c) under a load τ < F_c.
+- **cogging** ``τ_c = N (T_pp/2) sin(p N q_m)``: T_pp the catalog peak-to-peak, p the cogging
+  periods per motor revolution; the motor shaft turns N q_m, the torque reflects with N.
+- **electrical**: ``voltage``: i = (sat(V) − N K_b q'_m)/R; ``voltage_inductance`` (or the
+  ``inductance`` option on a voltage plant): states i with L i' = sat(V) − R i − N K_b q'_m;
+  ``torque``: i = τ_cmd/(N K_t). The amplifier's current limit clips the current that makes
+  torque at the peak current; with inductance the current state is projected back onto
+  [−i_peak, i_peak] after every integration step (the amplifier's current regulator holds
+  the current at the limit; projection adds no stiffness, unlike a penalty term). τ_m = N K_t i.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, is_dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..plants.model import CompliantModel, Spring
+from ..parts.drive import Drive
+from ..parts.stiffness import StiffnessCurve
+from .scenario import NonlinearOptions
+
+__all__ = ["SpringLaw", "DriveLaw", "NonlinearPlant", "nonlinear_plant", "dead_zone", "curve_torque"]
+
+
+def dead_zone(x: Any, half_gap: float, corner: float, sqrt=np.sqrt) -> Any:
+    """Smoothed dead zone z(x) of half width ``half_gap`` and corner radius ``corner`` (see module)."""
+    a, b = x - half_gap, x + half_gap
+    e2 = corner * corner
+    return 0.5 * (a + sqrt(a * a + e2)) + 0.5 * (b - sqrt(b * b + e2))
+
+
+def dead_zone_slope(x: Any, half_gap: float, corner: float, sqrt=np.sqrt) -> Any:
+    """dz/dx in [0, 1]: the fraction of the spring in contact."""
+    a, b = x - half_gap, x + half_gap
+    e2 = corner * corner
+    return 0.5 * (1 + a / sqrt(a * a + e2)) + 0.5 * (1 - b / sqrt(b * b + e2))
+
+
+def curve_torque(z: Any, stiffnesses: Any, break_deflections: Any, fmax=np.maximum, fmin=np.minimum) -> Any:
+    """Odd piecewise-linear T(z) = K₁ z + Σᵢ (Kᵢ₊₁ − Kᵢ)[max(z − φᵢ, 0) + min(z + φᵢ, 0)]."""
+    out = stiffnesses[0] * z
+    for i in range(len(break_deflections)):
+        dk = stiffnesses[i + 1] - stiffnesses[i]
+        out = out + dk * (fmax(z - break_deflections[i], 0.0) + fmin(z + break_deflections[i], 0.0))
+    return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class SpringLaw:
+    """One nonlinear compliant element (a spring the linear part does not carry).
+
+    Attributes
+    ----------
+    name : str
+        The model's spring name.
+    coefficients : ndarray, shape (n,)
+        δ = c·q.
+    stiffness, damping : float
+        Tangent stiffness k [N m/rad] of the linear model and parallel damping b [N m s/rad].
+    segment_stiffnesses : tuple of float
+        Curve segments K₁..K_m [N m/rad] (``(k,)``: the tangent line).
+    break_deflections : tuple of float
+        Deflections φ₁..φ_(m−1) [rad] where the segments meet.
+    half_gap, corner : float
+        Backlash half width h and corner radius ε [rad] (0: no backlash).
+    operating_torque, operating_deflection : float
+        T₀ [N m] and x₀ [rad] with T(z(x₀)) = T₀.
+    """
+
+    name: str
+    coefficients: np.ndarray
+    stiffness: float
+    damping: float
+    segment_stiffnesses: tuple[float, ...]
+    break_deflections: tuple[float, ...] = ()
+    half_gap: float = 0.0
+    corner: float = 0.0
+    operating_torque: float = 0.0
+    operating_deflection: float = 0.0
+    output_name: str = ""
+
+    def total_torque(self, x: Any, ops: Any = np) -> Any:
+        """T(z(x)) [N m] for the total deflection x [rad] (numpy or casadi ``ops``)."""
+        z = dead_zone(x, self.half_gap, self.corner, ops.sqrt) if self.half_gap > 0 else x
+        fmax = getattr(ops, "fmax", None) or np.maximum
+        fmin = getattr(ops, "fmin", None) or np.minimum
+        return curve_torque(z, self.segment_stiffnesses, self.break_deflections, fmax, fmin)
+
+    def contact(self, x: Any, ops: Any = np) -> Any:
+        """Fraction in contact z'(x) (1 without backlash)."""
+        return dead_zone_slope(x, self.half_gap, self.corner, ops.sqrt) if self.half_gap > 0 else 1.0
+
+    def torque(self, deflection: Any, rate: Any, ops: Any = np) -> Any:
+        """Transmitted torque about the operating point τ_s(δ, δ') [N m]."""
+        x = self.operating_deflection + deflection
+        return self.total_torque(x, ops) - self.operating_torque + self.damping * self.contact(x, ops) * rate
+
+
+@dataclass(frozen=True, kw_only=True)
+class DriveLaw:
+    """Joint-side nonlinear data of one drive (inf/0 where an effect is off or has no data)."""
+
+    name: str
+    coordinate: int
+    ratio: float
+    torque_constant: float
+    back_emf_constant: float
+    resistance: float
+    inductance: float
+    supply_voltage: float
+    peak_current: float
+    coulomb_torque: float
+    friction_velocity: float
+    cogging_amplitude: float
+    cogging_wavenumber: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class NonlinearPlant:
+    """The nonlinear plant built from a model and its options (see the module docstring).
+
+    Attributes
+    ----------
+    model : CompliantModel
+        The linear model it extends.
+    options : NonlinearOptions
+        The effects that are on.
+    electrical : {"torque", "voltage", "voltage_inductance"}
+        The electrical model simulated (``voltage`` becomes ``voltage_inductance`` with the
+        ``inductance`` option).
+    state_names : tuple of str
+        ``model.state_names`` plus the winding currents the inductance option adds.
+    inertia_inv, stiffness_rest, damping_rest : ndarray, shape (n, n)
+        J⁻¹ and the linear K_r, B_r (model K, B without the nonlinear springs).
+    springs : tuple of SpringLaw
+        The nonlinear springs.
+    drives : tuple of DriveLaw
+        Per drive: electrical data, limits, friction, cogging.
+    step : float
+        Integration step h [s] the plant was regularised for (friction velocity, current limiter).
+    """
+
+    model: CompliantModel
+    options: NonlinearOptions
+    electrical: str
+    state_names: tuple[str, ...]
+    inertia_inv: np.ndarray
+    stiffness_rest: np.ndarray
+    damping_rest: np.ndarray
+    springs: tuple[SpringLaw, ...]
+    drives: tuple[DriveLaw, ...]
+    step: float
+    current_limit_rate: float = 0.0
+
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        return self.model.coordinates
+
+    @property
+    def command_names(self) -> tuple[str, ...]:
+        return self.model.command_names
+
+    @property
+    def disturbance_names(self) -> tuple[str, ...]:
+        return self.model.disturbance_names
+
+    @property
+    def has_currents(self) -> bool:
+        return self.electrical == "voltage_inductance"
+
+    def operating_torques(self) -> dict[str, float]:
+        """Spring name → operating torque T₀ [N m] of the nonlinear springs."""
+        return {s.name: s.operating_torque for s in self.springs}
+
+    def stiff_diagonal(self) -> np.ndarray:
+        """Diagonal part of the Jacobian integrated exactly (−R/L on the current states), shape (nx,)."""
+        d = np.zeros(len(self.state_names))
+        if self.has_currents:
+            n = self.model.n_coordinates
+            for j, dr in enumerate(self.drives):
+                d[2 * n + j] = -dr.resistance / dr.inductance
+        return d
+
+
+# ---------------------------------------------------------------------- construction
+def _actuator_of(model: CompliantModel, drive: Drive) -> Any:
+    """The cable actuator (parameter object with ``drive``, ``gear_stiffness``...) of ``drive``."""
+    params = model.params
+    if params is None or not is_dataclass(params):
+        return None
+    for f in fields(params):
+        value = getattr(params, f.name)
+        if getattr(value, "drive", None) is drive and hasattr(value, "gear_stiffness"):
+            return value
+    return None
+
+
+def _spring_curve(model: CompliantModel, spring: Spring) -> StiffnessCurve | None:
+    """The torque–deflection curve of a spring: its own, or gearbox-in-series-with-cable."""
+    if spring.curve is not None:
+        return spring.curve
+    if spring.linear:
+        return None
+    for j, ci in enumerate(model.drive_coordinates):
+        others = [model.drive_coordinates[k] for k in range(len(model.drives)) if k != j]
+        if spring.coefficients[ci] != 1.0 or any(spring.coefficients[o] != 0.0 for o in others):
+            continue
+        drive = model.drives[j]
+        act = _actuator_of(model, drive)
+        if drive.gearbox is None or act is None or getattr(act, "cable_stiffness", None) is None:
+            return None
+        curve = act.gear_curve or drive.gearbox.stiffness_curve
+        kc = act.cable_stiffness * act.wheel_radius ** 2
+        series = tuple(k * kc / (k + kc) for k in curve.stiffnesses)
+        return StiffnessCurve(stiffnesses=series, break_torques=curve.break_torques)
+    return None
+
+
+def _default_operating_torque(curve: StiffnessCurve, tangent: float) -> float:
+    """Middle of the curve segment whose stiffness is closest to the model's tangent stiffness."""
+    ks = np.array(curve.stiffnesses)
+    seg = int(np.argmin(np.abs(ks - tangent) / ks))
+    edges = (0.0,) + tuple(curve.break_torques)
+    if seg < len(edges) - 1:
+        return 0.5 * (edges[seg] + edges[seg + 1])
+    return 1.5 * edges[-1] if edges[-1] > 0 else 0.0
+
+
+def _solve_deflection(law: SpringLaw, torque: float) -> float:
+    """x₀ with T(z(x₀)) = torque (bisection on the monotone curve)."""
+    if torque == 0.0:
+        return 0.0
+    lo, hi = 0.0, 1e-6
+    sgn = math.copysign(1.0, torque)
+    while sgn * law.total_torque(sgn * hi) < abs(torque):
+        hi *= 2.0
+        if hi > 10.0:
+            raise ParameterError(f"spring {law.name!r}: operating torque {torque} N*m not reached within 10 rad")
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if sgn * law.total_torque(sgn * mid) < abs(torque):
+            lo = mid
+        else:
+            hi = mid
+    return sgn * 0.5 * (lo + hi)
+
+
+def friction_torque(drive: Drive) -> float:
+    """Joint-side Coulomb friction F_c = |N|(motor static friction + gearbox starting torque) [N m]."""
+    motor = drive.motor.static_friction if drive.motor else 0.0
+    gear = drive.gearbox.starting_torque if drive.gearbox else 0.0
+    return abs(drive.ratio) * (motor + gear)
+
+
+def nonlinear_plant(model: CompliantModel, options: NonlinearOptions | None = None, *,
+                    step: float) -> NonlinearPlant:
+    """Build the nonlinear plant of ``model`` for the integration step ``step`` [s].
+
+    Parameters
+    ----------
+    model : CompliantModel
+        The linear model (its catalog parts give the nonlinear parameters).
+    options : NonlinearOptions, optional
+        Effects to add (default: all).
+    step : float
+        Fixed integration step h [s]; sets the automatic friction velocity and the current
+        limiter's rate (see the module docstring).
+
+    Returns
+    -------
+    NonlinearPlant
+    """
+    options = options or NonlinearOptions()
+    if not step > 0:
+        raise ParameterError(f"nonlinear plant: integration step must be > 0 s, got {step!r}")
+    n = model.n_coordinates
+    k_rest = np.array(model.stiffness)
+    b_rest = np.array(model.damping)
+    laws: list[SpringLaw] = []
+    for sp in model.springs:
+        curve = _spring_curve(model, sp) if options.stiffness_curve else None
+        half = 0.5 * sp.backlash if options.backlash else 0.0
+        if curve is None and half == 0.0:
+            continue
+        c = np.array(sp.coefficients)
+        k_rest -= sp.stiffness * np.outer(c, c)
+        b_rest -= sp.damping * np.outer(c, c)
+        if curve is not None:
+            segs, breaks = tuple(curve.stiffnesses), tuple(float(p) for p in curve.break_deflections)
+        else:
+            segs, breaks = (sp.stiffness,), ()
+        law = SpringLaw(name=sp.name, coefficients=c, stiffness=sp.stiffness, damping=sp.damping,
+                        segment_stiffnesses=segs, break_deflections=breaks, half_gap=half,
+                        corner=options.backlash_smoothing * half, output_name=sp.output_name)
+        if sp.name in options.operating_torques:
+            t0 = float(options.operating_torques[sp.name])
+        else:
+            ref_curve = curve or _spring_curve(model, sp)
+            t0 = _default_operating_torque(ref_curve, sp.stiffness) if ref_curve is not None else 0.0
+        x0 = _solve_deflection(law, t0)
+        laws.append(SpringLaw(**{**{f.name: getattr(law, f.name) for f in fields(law)},
+                                 "operating_torque": float(law.total_torque(x0)), "operating_deflection": x0}))
+    unknown = sorted(set(options.operating_torques) - {s.name for s in model.springs})
+    if unknown:
+        raise ParameterError(f"nonlinear option operating_torques names unknown spring(s) {unknown}; "
+                             f"springs of {model.name!r}: {[s.name for s in model.springs]}")
+    electrical = model.electrical
+    if electrical == "voltage" and options.inductance and all(d.inductance > 0 for d in model.drives):
+        electrical = "voltage_inductance"
+    jdiag = np.diag(model.inertia)
+    drives = []
+    for j, d in enumerate(model.drives):
+        ci = model.drive_coordinates[j]
+        fc = friction_torque(d) if options.friction else 0.0
+        vs = options.friction_velocity
+        if fc > 0 and vs == 0.0:
+            vs = 2.0 * step * fc / jdiag[ci]  # h F_c/(J v_s) = 1/2
+        cog = 0.5 * d.ratio * d.motor.cogging_torque_pp if (options.cogging and d.motor) else 0.0
+        drives.append(DriveLaw(
+            name=d.name, coordinate=ci, ratio=d.ratio, torque_constant=d.torque_constant,
+            back_emf_constant=d.back_emf_constant, resistance=d.resistance, inductance=d.inductance,
+            supply_voltage=d.supply_voltage if options.voltage_saturation else math.inf,
+            peak_current=d.peak_current if options.current_limit else math.inf,
+            coulomb_torque=fc, friction_velocity=vs if fc > 0 else 1.0,
+            cogging_amplitude=cog,
+            cogging_wavenumber=options.cogging_periods_per_revolution * d.ratio))
+    states = model.state_names
+    if electrical == "voltage_inductance" and model.electrical == "voltage":
+        states = states + model.current_names
+    return NonlinearPlant(
+        model=model, options=options, electrical=electrical, state_names=tuple(states),
+        inertia_inv=np.linalg.inv(model.inertia), stiffness_rest=k_rest, damping_rest=b_rest,
+        springs=tuple(laws), drives=tuple(drives), step=float(step),
+        current_limit_rate=1.0 / step)
+
+
+# ---------------------------------------------------------------------- symbolic dynamics
+class ParameterPack:
+    """Numeric plant data as CasADi symbols with the sparsity of their non-zeros.
+
+    The compiled step takes the values as one input vector, so a plant with changed values
+    (a sweep) reuses the compiled code; :attr:`signature` changes only with the structure
+    (shapes, non-zero patterns, which effects exist).
+    """
+
+    def __init__(self) -> None:
+        import casadi as ca
+        self._ca = ca
+        self.symbols: list[Any] = []
+        self.values: list[np.ndarray] = []
+        self.signature: list[Any] = []
+
+    def matrix(self, name: str, value: Any) -> Any:
+        """An SX matrix with the non-zero pattern of ``value`` (structural zeros are free)."""
+        ca = self._ca
+        a = np.array(value, dtype=float)
+        if a.size == 0:
+            return ca.SX(*(a.shape if a.ndim == 2 else (0, 1)))
+        a = a.reshape(a.shape[0], -1) if a.ndim else a.reshape(1, 1)
+        rows, cols = np.nonzero(a)
+        sp = ca.Sparsity.triplet(a.shape[0], a.shape[1], [int(r) for r in rows], [int(c) for c in cols])
+        sym = ca.SX.sym(name, sp)
+        ri, ci = sp.get_triplet()
+        self.symbols.append(ca.vertcat(*sym.nonzeros()) if sp.nnz() else ca.SX(0, 1))
+        self.values.append(a[np.array(ri, dtype=int), np.array(ci, dtype=int)] if sp.nnz() else np.zeros(0))
+        self.signature.append((name, a.shape, tuple(ri), tuple(ci)))
+        return sym
+
+    def scalar(self, name: str, value: float) -> Any:
+        """An SX scalar (a structural 0 when ``value`` is 0)."""
+        return self.matrix(name, [[value]])[0, 0]
+
+    def flag(self, name: str, value: Any) -> None:
+        """Record a structural choice in the signature."""
+        self.signature.append((name, value))
+
+    def vector(self) -> Any:
+        ca = self._ca
+        return ca.vertcat(*self.symbols) if self.symbols else ca.SX(0, 1)
+
+    def numeric(self) -> np.ndarray:
+        return np.concatenate(self.values) if self.values else np.zeros(0)
+
+
+def symbolic_dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d: Any) -> tuple[Any, dict]:
+    """ẋ = f(x, u, d) of the nonlinear plant as CasADi SX, and named auxiliary signals.
+
+    Parameters
+    ----------
+    plant : NonlinearPlant
+    pack : ParameterPack
+        Collects the plant values as symbols.
+    x : SX, shape (nx,)
+        State ordered as :attr:`NonlinearPlant.state_names`.
+    u : SX, shape (n_commands,)
+        Commands (after the controller's delay; saturation happens here).
+    d : SX, shape (n_disturbances,)
+        Load torques [N m].
+
+    Returns
+    -------
+    xdot : SX, shape (nx,)
+    signals : dict of str to SX
+        ``q_ddot``, spring deflections and torques, currents, motor voltages and torques,
+        friction and cogging torques, saturation flags.
+    """
+    import casadi as ca
+    model = plant.model
+    n = model.n_coordinates
+    q, v = x[:n], x[n:2 * n]
+    jinv = pack.matrix("inertia_inv", plant.inertia_inv)
+    force = -ca.mtimes(pack.matrix("stiffness_rest", plant.stiffness_rest), q) \
+        - ca.mtimes(pack.matrix("damping_rest", plant.damping_rest), v)
+    if len(model.disturbance_names):
+        force = force + ca.mtimes(pack.matrix("disturbance_matrix", model.disturbance_matrix), d)
+    sig: dict[str, Any] = {}
+    for j, s in enumerate(plant.springs):
+        c = pack.matrix(f"spring{j}_c", s.coefficients.reshape(1, -1))
+        delta, rate = ca.mtimes(c, q), ca.mtimes(c, v)
+        segs = [pack.scalar(f"spring{j}_K{i}", k) for i, k in enumerate(s.segment_stiffnesses)]
+        breaks = [pack.scalar(f"spring{j}_phi{i}", p) for i, p in enumerate(s.break_deflections)]
+        xt = pack.scalar(f"spring{j}_x0", s.operating_deflection) + delta
+        pack.flag(f"spring{j}_backlash", s.half_gap > 0)
+        if s.half_gap > 0:
+            h, eps = pack.scalar(f"spring{j}_h", s.half_gap), pack.scalar(f"spring{j}_eps", s.corner)
+            z, contact = dead_zone(xt, h, eps, ca.sqrt), dead_zone_slope(xt, h, eps, ca.sqrt)
+        else:
+            z, contact = xt, 1.0
+        tau = curve_torque(z, segs, breaks, ca.fmax, ca.fmin) - pack.scalar(f"spring{j}_T0", s.operating_torque) \
+            + pack.scalar(f"spring{j}_b", s.damping) * contact * rate
+        force = force - c.T * tau
+        sig[s.output_name] = tau
+        sig[f"{s.output_name}_contact"] = contact
+    cmd = ca.mtimes(pack.matrix("command_map", model.command_map), u)
+    currents_dot = []
+    for j, dr in enumerate(plant.drives):
+        ci = dr.coordinate
+        w = v[ci]
+        nkt = pack.scalar(f"drive{j}_NKt", dr.torque_constant)
+        pack.flag(f"drive{j}_electrical", plant.electrical)
+        vsat_on = math.isfinite(dr.supply_voltage) and plant.electrical != "torque"
+        ilim_on = math.isfinite(dr.peak_current)
+        pack.flag(f"drive{j}_limits", (vsat_on, ilim_on))
+        ipk = pack.scalar(f"drive{j}_ipeak", dr.peak_current) if ilim_on else None
+        if plant.electrical == "torque":
+            i_raw = cmd[j] / nkt
+            sig[f"V_motor_{dr.name}"] = ca.SX(0.0)
+        else:
+            volt = cmd[j]
+            if vsat_on:
+                vs = pack.scalar(f"drive{j}_Vsup", dr.supply_voltage)
+                volt = ca.fmin(ca.fmax(volt, -vs), vs)
+                sig[f"sat_voltage_{dr.name}"] = ca.if_else(ca.fabs(cmd[j]) > vs, 1.0, 0.0)
+            sig[f"V_motor_{dr.name}"] = volt
+            r = pack.scalar(f"drive{j}_R", dr.resistance)
+            nkb = pack.scalar(f"drive{j}_NKb", dr.back_emf_constant)
+            if plant.electrical == "voltage":
+                i_raw = (volt - nkb * w) / r
+            else:
+                i_raw = x[2 * n + j]
+                lind = pack.scalar(f"drive{j}_L", dr.inductance)
+                currents_dot.append((volt - r * i_raw - nkb * w) / lind)
+        i_out = ca.fmin(ca.fmax(i_raw, -ipk), ipk) if ilim_on else i_raw
+        if ilim_on:
+            sig[f"sat_current_{dr.name}"] = ca.if_else(ca.fabs(i_raw) > ipk, 1.0, 0.0)
+        sig[f"i_{dr.name}"] = i_out
+        sig[f"i_raw_{dr.name}"] = i_raw
+        tau_m = nkt * i_out
+        pack.flag(f"drive{j}_friction_cogging", (dr.coulomb_torque > 0, dr.cogging_amplitude != 0))
+        tau_f = ca.SX(0.0)
+        if dr.coulomb_torque > 0:
+            tau_f = pack.scalar(f"drive{j}_Fc", dr.coulomb_torque) * ca.tanh(
+                w / pack.scalar(f"drive{j}_vs", dr.friction_velocity))
+        tau_c = ca.SX(0.0)
+        if dr.cogging_amplitude != 0:
+            tau_c = pack.scalar(f"drive{j}_cog", dr.cogging_amplitude) * ca.sin(
+                pack.scalar(f"drive{j}_cogk", dr.cogging_wavenumber) * q[ci])
+        sig[f"tau_motor_{dr.name}"] = tau_m
+        sig[f"tau_friction_{dr.name}"] = tau_f
+        sig[f"tau_cogging_{dr.name}"] = tau_c
+        e = np.zeros(n)
+        e[ci] = 1.0
+        force = force + ca.DM(e) * (tau_m - tau_f - tau_c)
+    qdd = ca.mtimes(jinv, force)
+    for i, name in enumerate(model.coordinates):
+        sig[f"{name}_ddot"] = qdd[i]
+    xdot = ca.vertcat(v, qdd, *currents_dot)
+    return xdot, sig

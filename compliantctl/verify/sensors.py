@@ -1,0 +1,75 @@
+"""Sampled measurements: encoder quantisation and seeded noise.
+
+A measurement is a plant output sampled at the controller's instants. Angles read by an
+encoder are quantised to whole counts by rounding (the operating point sits in the middle
+of a count, so the error is zero-mean, within ±q/2); Gaussian noise is added before the
+quantisation. A motor-shaft encoder of c counts per revolution measures a motor coordinate
+(reflected to the joint through N) with the quantum q = 2π/(c·|N|).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..plants.model import CompliantModel
+from .scenario import SensorOptions
+
+__all__ = ["SensorModel", "sensor_model", "draw_noise", "quantize"]
+
+_NOISE_FIELD = {"rad": "angle_noise_std", "rad/s": "velocity_noise_std", "N*m": "torque_noise_std",
+                "N": "torque_noise_std", "A": "current_noise_std"}
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    """Per measurement: quantum [unit] (0 = none) and noise standard deviation [unit]."""
+
+    names: tuple[str, ...]
+    quanta: np.ndarray
+    noise_std: np.ndarray
+
+
+def sensor_model(model: CompliantModel, names: tuple[str, ...], options: SensorOptions) -> SensorModel:
+    """The quantum and noise of each measured output ``names`` of ``model``.
+
+    Parameters
+    ----------
+    model : CompliantModel
+        Gives units, drive coordinates and ratios.
+    names : tuple of str
+        Measured output names (the controller's measurement inputs).
+    options : SensorOptions
+    """
+    units = model.signal_units()
+    motor_coords = {model.coordinates[c]: model.drives[j] for j, c in enumerate(model.drive_coordinates)}
+    quanta, noise = [], []
+    for name in names:
+        unit = units.get(name, "")
+        q = 0.0
+        if options.quantization and unit == "rad":
+            counts = options.counts_per_revolution.get(name)
+            if counts is None and name in motor_coords:
+                counts = options.motor_encoder_counts
+                q = 2 * math.pi / (counts * abs(motor_coords[name].ratio)) if counts else 0.0
+            else:
+                counts = options.joint_encoder_counts if counts is None else counts
+                q = 2 * math.pi / counts if counts else 0.0
+        quanta.append(q)
+        noise.append(float(getattr(options, _NOISE_FIELD[unit])) if unit in _NOISE_FIELD else 0.0)
+    return SensorModel(tuple(names), np.array(quanta), np.array(noise))
+
+
+def draw_noise(sensors: SensorModel, n_samples: int, seed: int) -> np.ndarray:
+    """Noise of every measurement at every sample, shape (n_samples, n_measurements)."""
+    rng = np.random.default_rng(seed)
+    return rng.standard_normal((n_samples, len(sensors.names))) * sensors.noise_std
+
+
+def quantize(y, quantum, floor=np.floor):
+    """Round ``y`` to whole multiples of ``quantum`` (``quantum`` 0: unchanged)."""
+    if isinstance(quantum, (int, float)) and quantum == 0:
+        return y
+    return floor(y / quantum + 0.5) * quantum

@@ -1,0 +1,413 @@
+"""Sampled closed-loop simulation: a discrete controller around the nonlinear plant.
+
+At every sample t_k = k T_s the plant outputs are measured (sampled, quantised, noisy), the
+controller runs once, and its command is held (zero-order hold) over [t_k, t_k+1) — or over
+[t_k+1, t_k+2) with ``controller.delay_steps = 1``. Between samples the plant is integrated
+with m fixed steps h = T_s/m of the **Lawson–RK4** method (classic RK4 on the
+integrating-factor form; Hochbruck & Ostermann, Acta Numerica 2010, §2.3): the diagonal
+−R/L of the winding currents, the only part much faster than the mechanics, is integrated
+exactly by exp(−R h/L), everything else by RK4. With no current states this is plain RK4.
+
+The step is chosen from the plant's fastest mode: h ≤ ``accuracy``/ρ with ρ the spectral
+radius of the plant's linear part without the exactly integrated diagonal, taken at the
+stiffest curve segment; the friction regularisation and the current limiter are then set for
+h (see :mod:`compliantctl.verify.nonlinear_plant`). After the run the step is checked
+against the cogging frequency the motor speeds reached (an ``"step_check"`` event when
+h·ω_cog > 1). The step is fixed: no variable-step solver is restarted at the samples.
+
+Speed: the whole sample (sensors, controller, m integration steps, logging) is one CasADi
+SX function; a chunk of samples is its ``mapaccum`` and is compiled to C (gcc, cached on
+disk by structure) so the loop runs without Python. Plant values are an input of the
+compiled code, so parameter sweeps reuse it. Without a C compiler CasADi's virtual machine
+evaluates the same function.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import shutil
+import subprocess
+import tempfile
+import time as _time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ScenarioError, SignalNameError
+from ..plants.model import CompliantModel
+from .nonlinear_plant import NonlinearPlant, ParameterPack, nonlinear_plant, symbolic_dynamics
+from .scenario import NonlinearOptions, Scenario
+from .sensors import draw_noise, quantize, sensor_model
+from .trajectory import COMPUTED_SUFFIX, MEASURED_PREFIX, Event, Trajectory
+
+__all__ = ["simulate", "choose_substeps", "BACKENDS", "DEFAULT_ACCURACY"]
+
+BACKENDS = ("auto", "compiled", "casadi")
+#: ρ h bound of the default step: RK4's local error (ρh)⁵/120 ≈ 3e-7 per step on the fastest mode.
+DEFAULT_ACCURACY = 0.15
+_CHUNK = 250
+
+
+# ---------------------------------------------------------------------- step choice
+def _linear_rate(model: CompliantModel, plant: NonlinearPlant | None, options: NonlinearOptions) -> float:
+    """Spectral radius [1/s] of the plant's linear part, without the exactly integrated −R/L."""
+    n = model.n_coordinates
+    jinv = np.linalg.inv(model.inertia)
+    k = np.array(model.stiffness)
+    if options.stiffness_curve:  # the stiffest segment the motion may reach
+        for sp in model.springs:
+            curve = sp.curve
+            if curve is not None:
+                k = k + (max(curve.stiffnesses) - sp.stiffness) * np.outer(sp.coefficients, sp.coefficients)
+    b = np.array(model.damping)
+    e = np.zeros((n, len(model.drives)))
+    for j, c in enumerate(model.drive_coordinates):
+        e[c, j] = 1.0
+    with_currents = model.electrical == "voltage_inductance" or (
+        model.electrical == "voltage" and options.inductance and all(d.inductance > 0 for d in model.drives))
+    if model.electrical == "voltage" and not with_currents:
+        b = b + e @ np.diag([d.back_emf_damping for d in model.drives]) @ e.T
+    top = np.hstack([np.zeros((n, n)), np.eye(n)])
+    mid = np.hstack([-jinv @ k, -jinv @ b])
+    if not with_currents:
+        a = np.vstack([top, mid])
+    else:
+        nd = len(model.drives)
+        g = jinv @ e @ np.diag([d.torque_constant for d in model.drives])
+        back = -np.diag([1.0 / d.inductance for d in model.drives]) @ np.diag(
+            [d.back_emf_constant for d in model.drives]) @ e.T
+        a = np.block([[top, np.zeros((n, nd))], [mid, g], [np.zeros((nd, n)), back, np.zeros((nd, nd))]])
+    return float(np.max(np.abs(np.linalg.eigvals(a)))) if a.size else 0.0
+
+
+def choose_substeps(model: CompliantModel, options: NonlinearOptions, sample_time: float, *,
+                    accuracy: float = DEFAULT_ACCURACY) -> int:
+    """Number m of integration steps per sample so that ρ h ≤ ``accuracy`` (h = T_s/m).
+
+    ρ is the spectral radius of the linear part (stiffest curve segment, without the −R/L
+    diagonal, see the module docstring); a given ``friction_velocity`` adds its rate
+    F_c/(J_m v_s) (the automatic one is derived from h instead).
+    """
+    rho = _linear_rate(model, None, options)
+    if options.friction and options.friction_velocity > 0:
+        from .nonlinear_plant import friction_torque
+        for j, d in enumerate(model.drives):
+            jm = model.inertia[model.drive_coordinates[j], model.drive_coordinates[j]]
+            rho = max(rho, 2 * accuracy * friction_torque(d) / (jm * options.friction_velocity))
+    return max(1, int(math.ceil(sample_time * rho / accuracy - 1e-9)))
+
+
+# ---------------------------------------------------------------------- symbolic sample
+@dataclass(frozen=True)
+class _Program:
+    """The compiled (or VM) chunk function and what its log rows are."""
+
+    function: Any
+    log_names: tuple[str, ...]
+    chunk: int
+    backend: str
+
+
+def _output_rows(plant: NonlinearPlant, x, u, d, sig: dict) -> dict:
+    """Every model output (nonlinear where the plant is) plus the plant's extra signals."""
+    import casadi as ca
+    model = plant.model
+    out: dict[str, Any] = {}
+    nxm = len(model.state_names)
+    uu = ca.vertcat(u, d)
+    for name, s in model.signals().items():
+        if name in sig:
+            out[name] = sig[name]
+        elif name in plant.state_names:
+            out[name] = x[plant.state_names.index(name)]
+        else:
+            c = ca.DM(np.asarray(s.c, dtype=float).reshape(1, -1))
+            dd = ca.DM(np.asarray(s.d, dtype=float).reshape(1, -1))
+            out[name] = ca.mtimes(c, x[:nxm]) + (ca.mtimes(dd, uu) if uu.numel() else 0)
+    for s in plant.springs:
+        out[f"{s.output_name}_total"] = sig[s.output_name] + s.operating_torque
+    for name, value in sig.items():
+        out.setdefault(name, value)
+    return out
+
+
+def _build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_names: tuple[str, ...],
+                   quanta: np.ndarray, backend: str) -> tuple[_Program, np.ndarray]:
+    import casadi as ca
+    model = plant.model
+    nx, nu, nd = len(plant.state_names), len(model.command_names), len(model.disturbance_names)
+    nc, nm, nr = len(controller.states), len(meas_names), len(controller.references)
+    pack = ParameterPack()
+    x = ca.SX.sym("x", nx)
+    u = ca.SX.sym("u", nu)
+    d = ca.SX.sym("d", nd)
+    xdot, sig = symbolic_dynamics(plant, pack, x, u, d)
+    h = pack.scalar("step", plant.step)
+    stiff = plant.stiff_diagonal()
+    pack.flag("stiff", tuple(stiff != 0))
+    sd = pack.matrix("stiff_diagonal", stiff.reshape(-1, 1))
+    p_sym = pack.vector()
+    g = ca.Function("g", [x, u, d, p_sym], [xdot - sd * x])
+    half = ca.exp(sd * h / 2)
+    full = half * half
+    k1 = g(x, u, d, p_sym)
+    k2 = g(half * (x + h / 2 * k1), u, d, p_sym)
+    k3 = g(half * x + h / 2 * k2, u, d, p_sym)
+    k4 = g(full * x + h * half * k3, u, d, p_sym)
+    x_next = full * x + h / 6 * (full * k1 + 2 * half * (k2 + k3) + k4)
+    step_fn = ca.Function("lawson_rk4", [x, u, d, p_sym], [x_next])
+
+    outs = _output_rows(plant, x, u, d, sig)
+    missing = [m for m in meas_names if m not in outs]
+    if missing:
+        raise SignalNameError(f"controller measures {missing}, which plant {model.name!r} does not output; "
+                              f"outputs: {sorted(outs)}")
+    # sample function
+    xs = ca.SX.sym("xs", nx)
+    xc = ca.SX.sym("xc", nc)
+    up = ca.SX.sym("up", nu)
+    r = ca.SX.sym("r", nr)
+    w = ca.SX.sym("w", nm)
+    dseq = ca.SX.sym("dseq", nd * substeps)
+    out_names = tuple(outs)
+    out_fn = ca.Function("outputs", [x, u, d, p_sym], [ca.vertcat(*[outs[k] for k in out_names])])
+    y_fn = ca.Function("measured", [x, u, d, p_sym], [ca.vertcat(*[outs[k] for k in meas_names])])
+    a_c = pack.matrix("ctrl_A", controller.A)
+    b_c = pack.matrix("ctrl_B", controller.B)
+    c_c = pack.matrix("ctrl_C", controller.C)
+    d_c = pack.matrix("ctrl_D", controller.D)
+    pack.flag("quanta", tuple(quanta > 0))
+    qv = pack.matrix("quanta", quanta.reshape(-1, 1)) if nm else ca.SX(0, 1)
+    pack.flag("delay", int(controller.delay_steps))
+    d0 = dseq[:nd]
+    y = y_fn(xs, up, d0, p_sym) + w
+    meas = ca.vertcat(*[quantize(y[i], qv[i], ca.floor) if quanta[i] > 0 else y[i] for i in range(nm)]) \
+        if nm else ca.SX(0, 1)
+    v = ca.vertcat(meas, r)
+    u_new = ca.mtimes(c_c, xc) + ca.mtimes(d_c, v)
+    xc_next = ca.mtimes(a_c, xc) + ca.mtimes(b_c, v)
+    ua = up if controller.delay_steps else u_new
+    xk = xs
+    n = model.n_coordinates
+    limited = [j for j, dr in enumerate(plant.drives) if plant.has_currents and math.isfinite(dr.peak_current)]
+    ipk = [pack.scalar(f"drive{j}_ipeak_projection", plant.drives[j].peak_current) for j in limited]
+    p_all = pack.vector()
+    for j in range(substeps):
+        xk = step_fn(xk, ua, dseq[j * nd:(j + 1) * nd], p_sym)
+        if limited:  # projection onto the current limit (see nonlinear_plant)
+            parts = [xk[i] for i in range(nx)]
+            for jj, lim in zip(limited, ipk):
+                parts[2 * n + jj] = ca.fmin(ca.fmax(parts[2 * n + jj], -lim), lim)
+            xk = ca.vertcat(*parts)
+    log = ca.vertcat(xs, ua, out_fn(xs, ua, d0, p_sym), meas, u_new)
+    log_names = (plant.state_names + tuple(model.command_names) + out_names
+                 + tuple(MEASURED_PREFIX + m for m in meas_names)
+                 + tuple(c + COMPUTED_SUFFIX for c in model.command_names))
+    sample = ca.Function("sample", [xs, xc, up, p_all, r, w, dseq], [xk, xc_next, u_new, log])
+    values = pack.numeric()
+    key = hashlib.sha256(repr((pack.signature, substeps, nm, nr, nc, nx, nu, nd, out_names, meas_names,
+                               ca.__version__, _CHUNK)).encode()).hexdigest()[:20]
+    program = _PROGRAMS.get((key, backend))
+    if program is None:
+        chunk = sample.mapaccum("chunk", _CHUNK, 3)
+        program = _compile(chunk, key, backend)
+        program = _Program(program[0], log_names, _CHUNK, program[1])
+        _PROGRAMS[(key, backend)] = program
+    return program, values
+
+
+_PROGRAMS: dict[tuple[str, str], _Program] = {}
+
+
+def _cache_dir() -> Path:
+    root = os.environ.get("COMPLIANTCTL_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "compliantctl")
+    path = Path(root) / "verify"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def _compile(chunk: Any, key: str, backend: str) -> tuple[Any, str]:
+    """A compiled external of ``chunk`` (cached by ``key``), or the function itself (VM)."""
+    import casadi as ca
+    compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+    if backend == "casadi" or (backend == "auto" and compiler is None):
+        return chunk, "casadi"
+    if compiler is None:
+        raise ScenarioError("simulate(backend='compiled') needs a C compiler (gcc or $CC); "
+                            "use backend='casadi' or 'auto'")
+    lib = _cache_dir() / f"chunk_{key}.so"
+    if not lib.exists():
+        with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+            cg = ca.CodeGenerator(f"chunk_{key}.c", {"with_header": False})
+            cg.add(chunk)
+            cg.generate(tmp + os.sep)
+            src = Path(tmp) / f"chunk_{key}.c"
+            out = Path(tmp) / lib.name
+            cmd = [compiler, "-O2", "-fPIC", "-shared", str(src), "-o", str(out), "-lm"]
+            res = subprocess.run(cmd, capture_output=True, text=True)
+            if res.returncode != 0:
+                if backend == "compiled":
+                    raise ScenarioError(f"compiling the simulation step failed: {res.stderr[-800:]}")
+                return chunk, "casadi"
+            os.replace(out, lib)  # atomic: a concurrent run sees the whole library or none
+    return ca.external("chunk", str(lib)), "compiled"
+
+
+# ---------------------------------------------------------------------- run
+def _initial_state(plant: NonlinearPlant, scenario: Scenario) -> np.ndarray:
+    x0 = np.zeros(len(plant.state_names))
+    for name, value in scenario.initial_offsets.items():
+        if name not in plant.state_names:
+            raise ScenarioError(f"scenario {scenario.name!r}: initial offset of {name!r}, which is not a state of "
+                                f"plant {plant.model.name!r}; states: {list(plant.state_names)}")
+        x0[plant.state_names.index(name)] = value
+    return x0
+
+
+def _apply_changes(model: CompliantModel, scenario: Scenario) -> CompliantModel:
+    if not scenario.parameter_changes:
+        return model
+    try:
+        return model.rebuilt(**dict(scenario.parameter_changes))
+    except ValueError as exc:
+        raise ScenarioError(f"scenario {scenario.name!r}: parameter changes {dict(scenario.parameter_changes)} "
+                            f"cannot be applied to plant {model.name!r}: {exc}") from None
+
+
+def _intervals(t: np.ndarray, flag: np.ndarray, ts: float) -> list[tuple[float, float]]:
+    on = np.asarray(flag) > 0.5
+    if not on.any():
+        return []
+    edges = np.diff(np.concatenate(([0], on.astype(int), [0])))
+    starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
+    return [(float(t[s]), float((e - s) * ts)) for s, e in zip(starts, ends)]
+
+
+def _events(plant: NonlinearPlant, tr: dict, t: np.ndarray, ts: float) -> list[Event]:
+    events: list[Event] = []
+    for dr in plant.drives:
+        for kind, key in (("voltage_saturation", f"sat_voltage_{dr.name}"), ("current_limit", f"sat_current_{dr.name}")):
+            if key in tr:
+                for start, dur in _intervals(t, tr[key], ts):
+                    events.append(Event(start, kind, dr.name, dur, f"{kind.replace('_', ' ')} of drive "
+                                                                   f"{dr.name!r} for {dur:.4g} s"))
+        if dr.cogging_amplitude != 0:
+            speed = np.abs(tr[plant.model.coordinates[dr.coordinate] + "_dot"])
+            worst = float(np.max(speed) * abs(dr.cogging_wavenumber) * plant.step) if speed.size else 0.0
+            if worst > 1.0:
+                k = int(np.argmax(speed))
+                events.append(Event(float(t[k]), "step_check", dr.name, 0.0,
+                                    f"integration step {plant.step:.3g} s does not resolve the cogging of drive "
+                                    f"{dr.name!r} at {speed[k]:.3g} rad/s (h*omega_cog = {worst:.2f} > 1); "
+                                    f"use {int(math.ceil(worst))}x more substeps"))
+    return sorted(events, key=lambda e: e.time)
+
+
+def simulate(plant: CompliantModel, controller: Any, scenario: Scenario, *, substeps: int | None = None,
+             accuracy: float = DEFAULT_ACCURACY, backend: str = "auto") -> Trajectory:
+    """Run ``controller`` around the nonlinear ``plant`` through ``scenario``.
+
+    Parameters
+    ----------
+    plant : CompliantModel
+        The linear model; the scenario's parameter changes and nonlinearities are applied to it.
+    controller : DiscreteController
+        Runs at its ``Ts``; inputs are measurement names (plant outputs) then ``ref_<output>``;
+        outputs the plant's commands; ``delay_steps`` applied here.
+    scenario : Scenario
+        Duration, references, loads, offsets, options, seed.
+    substeps : int, optional
+        Integration steps per sample (default: :func:`choose_substeps`).
+    accuracy : float, optional
+        ρ h bound of the default step.
+    backend : {"auto", "compiled", "casadi"}
+        ``compiled``: C code by gcc (cached); ``casadi``: CasADi's VM; ``auto``: compiled when a
+        compiler exists.
+
+    Returns
+    -------
+    Trajectory
+        Samples t_k = k T_s, k = 0..round(duration/T_s).
+    """
+    if backend not in BACKENDS:
+        raise ScenarioError(f"simulate backend: expected one of {BACKENDS}, got {backend!r}")
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError(f"simulate: scenario must be a compliantctl.verify.Scenario, got {type(scenario).__name__}"
+                            " (convert a file scenario with Scenario.from_definition)")
+    wall0 = _time.perf_counter()
+    model = _apply_changes(plant, scenario)
+    if tuple(controller.outputs) != tuple(model.command_names):
+        raise SignalNameError(f"controller outputs {list(controller.outputs)} are not the commands of plant "
+                              f"{model.name!r} {list(model.command_names)}")
+    options = scenario.nonlinearities
+    ts = float(controller.Ts)
+    m = int(substeps) if substeps else choose_substeps(model, options, ts, accuracy=accuracy)
+    if m < 1:
+        raise ScenarioError(f"simulate: substeps must be >= 1, got {substeps!r}")
+    nl = nonlinear_plant(model, options, step=ts / m)
+    refs = tuple(controller.references)
+    unknown = sorted(set(scenario.references) - set(refs))
+    if unknown:
+        raise ScenarioError(f"scenario {scenario.name!r}: references {unknown} are not tracked by the controller; "
+                            f"it tracks {list(refs)}")
+    unknown = sorted(set(scenario.disturbances) - set(model.disturbance_names))
+    if unknown:
+        raise ScenarioError(f"scenario {scenario.name!r}: disturbances {unknown} are not inputs of plant "
+                            f"{model.name!r}; disturbances: {list(model.disturbance_names)}")
+    meas_names = tuple(controller.measurements)
+    sensors = sensor_model(model, meas_names, scenario.sensors)
+    program, values = _build_program(nl, controller, m, meas_names, sensors.quanta, backend)
+
+    n_samples = int(round(scenario.duration / ts)) + 1
+    t = np.arange(n_samples) * ts
+    n_pad = -(-n_samples // program.chunk) * program.chunk
+    tp = np.arange(n_pad) * ts
+    r_seq = np.array([scenario.reference(name, tp) for name in refs]).reshape(len(refs), n_pad)
+    noise = draw_noise(sensors, n_pad, scenario.noise_seed).T
+    nd = len(model.disturbance_names)
+    tsub = (tp[:, None] + (np.arange(m) * ts / m)[None, :]).ravel()
+    d_all = np.array([scenario.disturbance(name, tsub) for name in model.disturbance_names]).reshape(nd, n_pad, m)
+    # rows substep-major: [d(t_k); d(t_k + h); ...], each of length nd
+    d_seq = np.concatenate([d_all[:, :, j] for j in range(m)], axis=0) if nd else np.zeros((0, n_pad))
+    x = _initial_state(nl, scenario)
+    xc = np.zeros(len(controller.states))
+    up = np.zeros(len(model.command_names))
+    logs = []
+    for c0 in range(0, n_pad, program.chunk):
+        sl = slice(c0, c0 + program.chunk)
+        xs, xcs, ups, log = program.function(x, xc, up, values, r_seq[:, sl], noise[:, sl], d_seq[:, sl])
+        x, xc, up = (np.asarray(a)[:, -1] for a in (xs, xcs, ups))
+        logs.append(np.asarray(log))
+        if not np.all(np.isfinite(x)):
+            break
+    log = np.concatenate(logs, axis=1)
+    if log.shape[1] < n_samples:  # diverged: pad with NaN so the metrics see it
+        log = np.concatenate([log, np.full((log.shape[0], n_samples - log.shape[1]), np.nan)], axis=1)
+    log = log[:, :n_samples].T
+    names = program.log_names
+    idx = {nm: i for i, nm in enumerate(names)}
+    nx = len(nl.state_names)
+    states = log[:, :nx]
+    commands = log[:, nx:nx + len(model.command_names)]
+    dist = np.array([scenario.disturbance(nm, t) for nm in model.disturbance_names]).reshape(nd, n_samples).T
+    out_names = [nm for nm in names[nx + len(model.command_names):] if nm not in nl.state_names]
+    out_cols = [idx[nm] for nm in out_names]
+    outputs = np.hstack([log[:, out_cols], r_seq[:, :n_samples].T])
+    out_names += ["ref_" + r for r in refs]
+    by_name = {nm: log[:, i] for nm, i in idx.items()}
+    events = _events(nl, by_name, t, ts)
+    info = {"substeps": m, "backend": program.backend, "wall_time": _time.perf_counter() - wall0,
+            "electrical": nl.electrical, "scenario": scenario.name,
+            "friction_velocity": {d.name: d.friction_velocity for d in nl.drives if d.coulomb_torque > 0},
+            "delay_steps": int(controller.delay_steps)}
+    return Trajectory(time=t, state_names=nl.state_names, states=states,
+                      input_names=tuple(model.command_names) + tuple(model.disturbance_names),
+                      inputs=np.hstack([commands, dist]), output_names=tuple(out_names), outputs=outputs,
+                      events=tuple(events), sample_time=ts, step=ts / m, plant_name=model.name,
+                      command_names=tuple(model.command_names), operating_torques=nl.operating_torques(),
+                      info=info)

@@ -40,7 +40,8 @@ from . import __version__
 from .errors import DesignError
 from .io.design_file import DesignSpec
 from .io.gain_file import GainSet
-from .synthesis import DELAY_STATE_PREFIX, assemble_controller, discretize, kalman, servo_lqr
+from .synthesis import (DELAY_STATE_PREFIX, assemble_controller, build_weights, bryson, discretize, kalman,
+                        place_observer, servo_lqr)
 from .synthesis.controller import ESTIMATE_PREFIX, INTEGRAL_PREFIX, REFERENCE_PREFIX, DiscreteController
 
 __all__ = ["design", "DesignResult", "DesignReport", "PoleInfo", "LoopMargins", "design_weights",
@@ -157,48 +158,34 @@ class DesignResult:
 
 
 # ---------------------------------------------------------------------------- weights
-def _rows(sys_d: control.StateSpace, name: str, cmd_idx: list[int]) -> tuple[np.ndarray, np.ndarray] | None:
-    labels = list(sys_d.output_labels)
-    if name not in labels:
-        return None
-    i = labels.index(name)
-    return np.array(sys_d.C, dtype=float)[i], np.array(sys_d.D, dtype=float)[i, cmd_idx]
-
-
 def design_weights(spec: DesignSpec, sys_d: control.StateSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(Q, R, N) on the design model's states and commands from the named maxima and weights.
 
-    A name that is a command weighs R; an output (states included) ``y = c x + d u`` adds
-    ``w cᵀc`` to Q, ``w cᵀd`` to N and ``w dᵀd`` to R.
+    Bryson maxima give ``1/max²`` and add to explicit weights of the same name; a command
+    weighs R, any other name is an output ``y = c x + d u`` (states included) that adds
+    ``w cᵀc`` to Q, ``w cᵀd`` to N and ``w dᵀd`` to R
+    (:func:`compliantctl.synthesis.build_weights`).
     """
     commands = list(spec.model.command_names)
-    inputs = list(sys_d.input_labels)
-    cmd_idx = [inputs.index(c) for c in commands]
-    n, m = sys_d.nstates, len(commands)
-    q, r, nn = np.zeros((n, n)), np.zeros((m, m)), np.zeros((n, m))
-    terms = [(k, 1.0 / v ** 2) for k, v in spec.regulator.maxima.items()] + list(spec.regulator.weights.items())
-    for name, w in terms:
-        if name in commands:
-            j = commands.index(name)
-            r[j, j] += w
-            continue
-        rows = _rows(sys_d, name, cmd_idx)
-        if rows is None:  # the parser checked the names against the model; this is a model/plant mismatch
-            raise DesignError(f"{spec.path}: weight on {name!r}: not an output of the design model {sys_d.name!r}")
-        c, d = rows
-        q += w * np.outer(c, c)
-        nn += w * np.outer(c, d)
-        r += w * np.outer(d, d)
-    return (q + q.T) / 2, (r + r.T) / 2, nn
+    total: dict[str, float] = {}
+    for name, w in list(bryson(spec.regulator.maxima).items()) + list(spec.regulator.weights.items()):
+        total[name] = total.get(name, 0.0) + float(w)
+    weights = build_weights(sys_d, inputs=commands,
+                            outputs={k: v for k, v in total.items() if k not in commands},
+                            input_weights={k: v for k, v in total.items() if k in commands})
+    return weights.Q, weights.R, weights.N
 
 
 def continuous_cost_to_discrete(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, n: np.ndarray,
                                 ts: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Exact sampled weights of ∫₀^Ts [x; u]ᵀ [[Q, N], [Nᵀ, R]] [x; u] dt with u held (ZOH).
 
-    Van Loan's method: with ``F = [[A, B], [0, 0]]`` and ``W = [[Q, N], [Nᵀ, R]]``,
-    ``expm([[-Fᵀ, W], [0, F]] Ts) = [[·, E₁₂], [0, Φ]]`` gives ``W_d = Φᵀ E₁₂``
-    (the ``lqrd`` construction; Franklin, Powell & Workman, *Digital Control*, §9.4).
+    With ``F = [[A, B], [0, 0]]``, ``Φ(t) = e^{Ft}`` and ``W = [[Q, N], [Nᵀ, R]]`` the sampled
+    weight is ``W_d = ∫₀^Ts Φ(t)ᵀ W Φ(t) dt`` (the ``lqrd`` construction; Franklin, Powell &
+    Workman, *Digital Control of Dynamic Systems*, §9.4.4). Van Loan's block exponential
+    ``expm([[-Fᵀ, W], [0, F]] h)`` gives it for a short step h; stiff drives (a cable mode at
+    -2e5 rad/s) overflow ``e^{-Fᵀ Ts}``, so h = Ts/2^k with ``‖F‖ h ≤ 1/2`` and the integral is
+    doubled k times: ``W(2h) = W(h) + Φ(h)ᵀ W(h) Φ(h)``, ``Φ(2h) = Φ(h)²``.
 
     Returns
     -------
@@ -206,15 +193,21 @@ def continuous_cost_to_discrete(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: 
         Shapes (n, n), (m, m), (n, m).
     """
     nx, m = b.shape
-    f = np.zeros((nx + m, nx + m))
+    k = nx + m
+    f = np.zeros((k, k))
     f[:nx, :nx], f[:nx, nx:] = a, b
     w = np.block([[q, n], [n.T, r]])
-    k = nx + m
+    norm = float(np.linalg.norm(f, 1)) * ts
+    doublings = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
+    h = ts / 2 ** doublings
     big = np.zeros((2 * k, 2 * k))
     big[:k, :k], big[:k, k:], big[k:, k:] = -f.T, w, f
-    e = expm(big * ts)
+    e = expm(big * h)
     phi = e[k:, k:]
     wd = phi.T @ e[:k, k:]
+    for _ in range(doublings):
+        wd = wd + phi.T @ wd @ phi
+        phi = phi @ phi
     wd = (wd + wd.T) / 2
     return wd[:nx, :nx], wd[nx:, nx:], wd[:nx, nx:]
 
@@ -273,19 +266,7 @@ def _observer(spec: DesignSpec, sys_d: control.StateSpace, regulator_poles: np.n
         sys_n, variances = _noise_model(spec, sys_d)
         return kalman(sys_n, sensors=sensors, process_noise=variances,
                       measurement_noise={s: v ** 2 for s, v in spec.sensors.items()}, form=spec.observer.form)
-    try:
-        from .synthesis import place_observer
-    except ImportError:
-        raise DesignError(f"{spec.path}: [observer] type = 'poles' needs compliantctl.synthesis.place_observer, "
-                          "which this installation lacks; use type = 'kalman'") from None
-    n = sys_d.nstates
-    if spec.observer.poles is not None:
-        poles = np.array(spec.observer.poles, dtype=complex)
-        if poles.size != n:
-            raise DesignError(f"{spec.path}: [observer] poles: {poles.size} given, the design model has {n} states "
-                              f"{list(sys_d.state_labels)}")
-    else:
-        poles = None
+    poles = np.array(spec.observer.poles, dtype=complex) if spec.observer.poles is not None else None
     return place_observer(sys_d, sensors=sensors, poles=poles, speed_factor=spec.observer.speed_factor,
                           regulator_poles=regulator_poles, form=spec.observer.form)
 
@@ -550,15 +531,22 @@ def design(spec: DesignSpec) -> DesignResult:
     """
     model = spec.model
     commands = list(model.command_names)
-    sys_d = discretize(model, spec.sample_time, method=spec.discretization, delay_steps=spec.delay_steps)
-    if spec.regulator.method == "lqrd":
-        q, r, nn = _lqrd_weights(spec, sys_d)
-    else:
-        q, r, nn = design_weights(spec, sys_d)
-    integral = {o: 1.0 / v ** 2 for o, v in spec.regulator.integral.items()}
-    servo = servo_lqr(sys_d, q, r, inputs=commands, references=list(spec.references), integral=integral, N=nn)
-    observer = _observer(spec, sys_d, servo.poles)
-    controller = assemble_controller(sys_d, servo, observer, form=spec.observer.form, name=spec.name)
+    try:
+        sys_d = discretize(model, spec.sample_time, method=spec.discretization, delay_steps=spec.delay_steps)
+        if spec.regulator.method == "lqrd":
+            q, r, nn = _lqrd_weights(spec, sys_d)
+        else:
+            q, r, nn = design_weights(spec, sys_d)
+        integral = {o: 1.0 / v ** 2 for o, v in spec.regulator.integral.items()}
+        if spec.regulator.method == "lqrd":
+            # a continuous cost weighs the integrator state over each sample: Ts w (rectangle rule,
+            # the integrator state is itself piecewise constant), consistent with the sampled Q, R
+            integral = {o: w * spec.sample_time for o, w in integral.items()}
+        servo = servo_lqr(sys_d, q, r, inputs=commands, references=list(spec.references), integral=integral, N=nn)
+        observer = _observer(spec, sys_d, servo.poles)
+        controller = assemble_controller(sys_d, servo, observer, form=spec.observer.form, name=spec.name)
+    except DesignError as exc:  # say which design file the control-theoretic problem belongs to
+        raise DesignError(f"{spec.path}: {exc}") from None
     a_cl = closed_loop(sys_d, controller, commands)
     poles = np.linalg.eigvals(a_cl)
     rho = float(np.max(np.abs(poles)))

@@ -12,11 +12,13 @@ Layout (see ``designs/*.toml`` for complete, commented examples)::
 
     [operating_point]                    # optional: the plant at the design point
     operating_torque = "8 N*m"           # tangent stiffness of every catalog gearbox
-    decoupling_gain = 0.3                # waist lambda of G_dec
+    decoupling_gain = "tuned"            # waist lambda of G_dec: a number, or "tuned" (computed by
+                                         # compliantctl.analysis.decoupling.tune_decoupling)
     parameters = { "load.inertia" = "0.1 kg*m^2" }   # any parameter, by dotted path
 
     [regulator]
     method = "dlqr"                      # dlqr (cost on samples) | lqrd (continuous cost)
+    plant_limits = true                  # Bryson defaults: supply voltage, peak gearbox torque
     [regulator.maxima]                   # Bryson: weight 1/max^2 on states, outputs, commands
     theta_L = "0.5 deg"
     V_m = "24 V"
@@ -89,7 +91,9 @@ class RegulatorSpec:
         ``dlqr``: the cost is a sum over samples; ``lqrd``: a continuous cost ∫ xᵀQx + uᵀRu dt
         discretised exactly (the MATLAB ``lqrd`` way).
     maxima : mapping of str to float
-        Bryson maxima by state, output or command name, SI (weight 1/max²).
+        Bryson maxima by state, output or command name, SI (weight 1/max²); with
+        ``plant_limits = true`` completed from the plant (supply voltage or peak torque of the
+        commands, peak gearbox torque of ``tau_gear``).
     weights : mapping of str to float
         Explicit weights by the same names [1/unit²], added to the Bryson ones.
     integral : mapping of str to float
@@ -297,12 +301,19 @@ def _operating_point(t: Table, spec: PlantSpec) -> tuple[CompliantModel, dict[st
             seg = t.integer(key, low=1, high=n_seg)
             for prefix, curve in gears:
                 changes[f"{prefix}gear_stiffness"] = curve.stiffnesses[seg - 1]
+    tune = False
     if "decoupling_gain" in t:
-        value = t.quantity("decoupling_gain", "1")
+        raw = t.data["decoupling_gain"]
         if not hasattr(params, "decoupling_gain"):
-            raise t.fail("decoupling_gain", f"{value!r}: plant {spec.path} (builder {spec.builder!r}) has no "
+            raise t.fail("decoupling_gain", f"{raw!r}: plant {spec.path} (builder {spec.builder!r}) has no "
                                             "decoupling matrix; only waist_drive plants do")
-        changes["decoupling_gain"] = value
+        if raw == "tuned":
+            t.raw("decoupling_gain")
+            tune = True
+        elif isinstance(raw, str) and not any(ch.isdigit() for ch in raw):
+            raise t.fail("decoupling_gain", f"{raw!r}: expected a number or 'tuned'")
+        else:
+            changes["decoupling_gain"] = t.quantity("decoupling_gain", "1")
     if "parameters" in t:
         p = t.table("parameters")
         for key in list(p.keys()):
@@ -319,6 +330,11 @@ def _operating_point(t: Table, spec: PlantSpec) -> tuple[CompliantModel, dict[st
     try:
         base = spec.build()
         model = base.rebuilt(**{k.replace(".", "__"): v for k, v in changes.items()}) if changes else base
+        if tune:
+            # λ minimising the yaw coupling θLc'/V2 at low frequency, for the plant at this point
+            from ..analysis.decoupling import tune_decoupling
+            changes["decoupling_gain"] = float(tune_decoupling(model).decoupling_gain)
+            model = model.rebuilt(decoupling_gain=changes["decoupling_gain"])
     except ParameterError as exc:
         raise DesignError(f"{t.source}: [{t.path}]: the plant at this operating point is not valid: {exc}") from None
     return model, changes
@@ -421,6 +437,11 @@ def read_design(path: str | Path) -> DesignSpec:
     r = top.table("regulator")
     reg_method = r.string("method", "dlqr", choices=REGULATOR_METHODS)
     maxima = _named_quantities(r.table("maxima"), weighable, "state, output or command", model)
+    if r.boolean("plant_limits", False):
+        # Bryson defaults from the plant: supply voltage / peak torque, peak gearbox torque
+        from ..synthesis.weights import default_limits
+        for key, value in default_limits(model).items():
+            maxima.setdefault(key, value)
     weights = _weights(r.table("weights", {}), weighable, model)
     integral = _named_quantities(r.table("integral", {}), outputs, "output", model, unit_suffix="*s")
     r.finish()

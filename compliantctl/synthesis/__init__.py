@@ -11,6 +11,7 @@ Typical flow::
 from __future__ import annotations
 
 from .assemble import FORMS, assemble_controller
+from .checks import DesignReport, LoopMargins, WeakestMode, check_design, closed_loop, loop_broken_response
 from .controller import DiscreteController
 from .discretize import DELAY_STATE_PREFIX, as_statespace, discretize
 from .kalman import KalmanDesign, kalman
@@ -23,4 +24,5 @@ from .weights import CostWeights, build_weights, bryson, default_limits
 __all__ = ["discretize", "as_statespace", "DELAY_STATE_PREFIX", "dlqr", "LQRDesign", "solve_dare",
            "RiccatiSolution", "servo_lqr", "ServoDesign", "reference_feedforward", "kalman", "KalmanDesign",
            "assemble_controller", "FORMS", "DiscreteController", "place_observer", "ObserverDesign",
-           "faster_poles", "build_weights", "CostWeights", "bryson", "default_limits"]
+           "faster_poles", "build_weights", "CostWeights", "bryson", "default_limits", "check_design",
+           "closed_loop", "loop_broken_response", "DesignReport", "LoopMargins", "WeakestMode"]

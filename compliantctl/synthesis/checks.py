@@ -1,0 +1,340 @@
+"""Checks reported on every design: closed-loop poles, margins, controllability/observability.
+
+- Closed-loop poles in the z-plane and their s-plane equivalents ``s = ln(z) / Ts`` with
+  natural frequency ``ωn = |s|`` [rad/s] and damping ratio ``ζ = −Re(s) / |s|``; spectral
+  radius ``max |z|``.
+- Loop-broken margins at each actuator, on the discrete loop (so the sample-and-hold and a
+  computation delay are included): with ``G(z) = C_ctrl(z) P(z)`` the positive-feedback loop
+  from plant input to controller output, the loop broken at actuator j with the other loops
+  closed is ``l_j = −(G_jj + G_jo (I − G_oo)⁻¹ G_oj)``. Gain margin ``1/|l_j|`` at the phase
+  crossovers (below 1: gain reduction margin), phase margin ``π + arg l_j`` at the gain
+  crossovers, and the modulus (disk) margin ``min |1 + l_j|``.
+- PBH measures of controllability from the commands and observability from the sensors; the
+  weakest mode is named with its states.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import control
+import numpy as np
+
+from ..errors import DesignError
+from .controller import DiscreteController
+from .discretize import DELAY_STATE_PREFIX, as_statespace, discretize
+
+__all__ = ["DesignReport", "LoopMargins", "WeakestMode", "closed_loop", "check_design", "loop_broken_response"]
+
+
+@dataclass(frozen=True)
+class LoopMargins:
+    """Margins of the loop broken at one actuator (others closed).
+
+    Attributes
+    ----------
+    actuator : str
+        Command name.
+    gain_margin : float
+        Smallest factor > 1 by which the loop gain may grow before instability (inf if none).
+    gain_reduction_margin : float
+        Largest factor < 1 by which it may shrink (0 if none), e.g. for conditionally stable loops.
+    phase_margin : float
+        Smallest phase margin [rad] over the gain crossovers (inf without a crossover).
+    gain_crossover : float
+        Frequency of that crossover [rad/s] (nan without one).
+    phase_crossover : float
+        Frequency of the phase crossover giving ``gain_margin`` [rad/s] (nan without one).
+    modulus_margin : float
+        ``min_ω |1 + l_j(e^{jωTs})|``: distance of the Nyquist curve to −1 (a disk margin).
+    """
+
+    actuator: str
+    gain_margin: float
+    gain_reduction_margin: float
+    phase_margin: float
+    gain_crossover: float
+    phase_crossover: float
+    modulus_margin: float
+
+
+@dataclass(frozen=True)
+class WeakestMode:
+    """The least controllable (or observable) mode: PBH measure and participating states."""
+
+    eigenvalue: complex
+    measure: float
+    states: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class DesignReport:
+    """Checks of a discrete closed loop.
+
+    Attributes
+    ----------
+    Ts : float
+        Sample time [s].
+    poles : ndarray, shape (nx,)
+        Closed-loop poles, z-plane (complex), sorted by |z| descending.
+    s_poles : ndarray, shape (nx,)
+        Equivalent s-plane poles ``ln(z)/Ts`` [rad/s] (nan for z = 0).
+    natural_frequencies : ndarray, shape (nx,)
+        ``|s|`` [rad/s].
+    damping_ratios : ndarray, shape (nx,)
+        ``−Re(s)/|s|``.
+    spectral_radius : float
+        max |z| (< 1 for a stable loop).
+    stable : bool
+    margins : tuple of LoopMargins
+        One per actuator.
+    controllability : WeakestMode
+        Weakest mode of (A, B_commands) of the design model.
+    observability : WeakestMode or None
+        Weakest mode of (A, C_sensors); None for state feedback.
+    bandwidths : dict
+        ``reference -> −3 dB frequency [rad/s]`` of the closed loop from the reference to the
+        tracked output (nan if it never drops below −3 dB up to Nyquist).
+    """
+
+    Ts: float
+    poles: np.ndarray
+    s_poles: np.ndarray
+    natural_frequencies: np.ndarray
+    damping_ratios: np.ndarray
+    spectral_radius: float
+    stable: bool
+    margins: tuple[LoopMargins, ...]
+    controllability: WeakestMode
+    observability: WeakestMode | None
+    bandwidths: dict
+
+    def summary_lines(self) -> list[str]:
+        """Human-readable lines (frequencies in Hz and phases in degrees for display only)."""
+        lines = [f"closed loop: spectral radius {self.spectral_radius:.6f} ({'stable' if self.stable else 'UNSTABLE'})"]
+        seen = set()
+        for z, wn, zeta in zip(self.poles, self.natural_frequencies, self.damping_ratios):
+            key = (round(float(wn), 6), round(abs(float(zeta)), 6))
+            if key in seen:
+                continue
+            seen.add(key)
+            lines.append(f"  |z| = {abs(z):.6f}  fn = {wn / (2 * np.pi):9.3f} Hz  zeta = {zeta:.3f}")
+        for m in self.margins:
+            lines.append(f"actuator {m.actuator}: gain margin {_db(m.gain_margin)}, phase margin "
+                         f"{np.degrees(m.phase_margin):.1f} deg at {m.gain_crossover / (2 * np.pi):.2f} Hz, "
+                         f"modulus margin {m.modulus_margin:.3f}")
+        for ref, bw in self.bandwidths.items():
+            lines.append(f"bandwidth {ref}: {bw / (2 * np.pi):.2f} Hz")
+        c = self.controllability
+        lines.append(f"weakest controllable mode z = {c.eigenvalue:.6g} (PBH {c.measure:.2g}): {', '.join(c.states)}")
+        if self.observability is not None:
+            o = self.observability
+            lines.append(f"weakest observable mode z = {o.eigenvalue:.6g} (PBH {o.measure:.2g}): {', '.join(o.states)}")
+        return lines
+
+
+def _db(g: float) -> str:
+    return "inf" if not np.isfinite(g) else f"{20 * np.log10(g):.1f} dB"
+
+
+def _design_plant(plant: Any, controller: DiscreteController) -> control.StateSpace:
+    """The discrete plant the controller runs on, with the computation delay when it has one."""
+    sys_s = as_statespace(plant)
+    if not sys_s.isdtime(strict=True):
+        sys_s = discretize(plant, controller.Ts)
+    has_delay = any(s.startswith(DELAY_STATE_PREFIX) for s in sys_s.state_labels)
+    if controller.delay_steps == 1 and not has_delay:
+        sys_s = discretize(sys_s, controller.Ts, delay_steps=1, commands=list(controller.outputs))
+    return sys_s
+
+
+def closed_loop(plant: Any, controller: DiscreteController) -> control.StateSpace:
+    """Discrete closed loop of a plant and a controller.
+
+    Parameters
+    ----------
+    plant : CompliantModel or control.StateSpace
+        Continuous (sampled with ZOH at ``controller.Ts``) or discrete. When the controller
+        has ``delay_steps = 1`` and the plant no ``u_prev_*`` states, the one-sample delay is
+        inserted at the plant input, as the simulator/robot applies it.
+    controller : DiscreteController
+
+    Returns
+    -------
+    control.StateSpace
+        States ``plant states + controller states``; inputs ``ref_<output>`` then the plant
+        inputs that are not commands (disturbances); outputs every plant output then the
+        commands.
+    """
+    p = _design_plant(plant, controller)
+    in_labels, out_labels = list(p.input_labels), list(p.output_labels)
+    missing = [s for s in controller.measurements if s not in out_labels]
+    if missing:
+        raise DesignError(f"the controller measures {missing}, which the plant {p.name!r} does not output")
+    unknown_cmd = [u for u in controller.outputs if u not in in_labels]
+    if unknown_cmd:
+        raise DesignError(f"the controller commands {unknown_cmd}, which are not inputs of {p.name!r}")
+    iu = [in_labels.index(u) for u in controller.outputs]
+    iw = [i for i in range(len(in_labels)) if i not in iu]
+    isens = [out_labels.index(s) for s in controller.measurements]
+    a, b, c, d = (np.array(x, dtype=float) for x in (p.A, p.B, p.C, p.D))
+    bu, bw, du, dw = b[:, iu], b[:, iw], d[:, iu], d[:, iw]
+    cs, dsu, dsw = c[isens], du[isens], dw[isens]
+    ny = len(isens)
+    ac, bc, cc, dc = controller.A, controller.B, controller.C, controller.D
+    bcy, bcr, dcy, dcr = bc[:, :ny], bc[:, ny:], dc[:, :ny], dc[:, ny:]
+    m = len(iu)
+    e = np.eye(m) - dcy @ dsu
+    if abs(np.linalg.det(e)) < 1e-12:
+        raise DesignError("algebraic loop: the controller's feedthrough times the plant's is singular")
+    e_inv = np.linalg.inv(e)
+    # u = Ux x + Uc xc + Uw w + Ur r
+    ux, uc, uw, ur = e_inv @ dcy @ cs, e_inv @ cc, e_inv @ dcy @ dsw, e_inv @ dcr
+    # y_sensors = Yx x + Yc xc + Yw w + Yr r
+    yx, yc, yw, yr = cs + dsu @ ux, dsu @ uc, dsw + dsu @ uw, dsu @ ur
+    a_cl = np.block([[a + bu @ ux, bu @ uc], [bcy @ yx, ac + bcy @ yc]])
+    b_cl = np.block([[bu @ ur, bw + bu @ uw], [bcy @ yr + bcr, bcy @ yw]])
+    c_cl = np.block([[c + du @ ux, du @ uc], [ux, uc]])
+    d_cl = np.block([[du @ ur, dw + du @ uw], [ur, uw]])
+    refs = [s for s in controller.inputs if s.startswith("ref_")]
+    return control.ss(a_cl, b_cl, c_cl, d_cl, dt=controller.Ts,
+                      states=list(p.state_labels) + list(controller.states),
+                      inputs=refs + [in_labels[i] for i in iw],
+                      outputs=out_labels + [f"{u}_cmd" for u in controller.outputs], name=f"{p.name}_closed_loop")
+
+
+def _freq(a, b, c, d, z):
+    """Transfer matrices C (zI − A)⁻¹ B + D at the points z, shape (len(z), ny, nu)."""
+    lam, v = np.linalg.eig(a)
+    if np.linalg.cond(v) < 1e8:
+        vb = np.linalg.solve(v, b)
+        cv = c @ v
+        return np.einsum("ik,wk,kj->wij", cv, 1.0 / (z[:, None] - lam[None, :]), vb) + d[None]
+    eye = np.eye(a.shape[0])
+    return np.array([c @ np.linalg.solve(zk * eye - a, b) + d for zk in z])
+
+
+def loop_broken_response(plant: Any, controller: DiscreteController, omega: np.ndarray) -> np.ndarray:
+    """Negative-feedback loop gains ``l_j(e^{jωTs})`` broken at each actuator, shape (m, nw)."""
+    p = _design_plant(plant, controller)
+    in_labels, out_labels = list(p.input_labels), list(p.output_labels)
+    iu = [in_labels.index(u) for u in controller.outputs]
+    isens = [out_labels.index(s) for s in controller.measurements]
+    ny = len(isens)
+    z = np.exp(1j * np.asarray(omega) * controller.Ts)
+    pz = _freq(np.array(p.A), np.array(p.B)[:, iu], np.array(p.C)[isens], np.array(p.D)[np.ix_(isens, iu)], z)
+    kz = _freq(np.array(controller.A), np.array(controller.B)[:, :ny], np.array(controller.C),
+               np.array(controller.D)[:, :ny], z)
+    g = kz @ pz  # (nw, m, m) positive-feedback loop at the plant input
+    m = g.shape[1]
+    out = np.empty((m, z.size), dtype=complex)
+    for j in range(m):
+        o = [i for i in range(m) if i != j]
+        if not o:
+            out[j] = -g[:, 0, 0]
+            continue
+        goo = g[:, o][:, :, o]
+        rest = np.linalg.solve(np.eye(m - 1)[None] - goo, g[:, o, j][:, :, None])[:, :, 0]
+        out[j] = -(g[:, j, j] + np.einsum("wi,wi->w", g[:, j, o], rest))
+    return out
+
+
+def _margins(name: str, omega: np.ndarray, l: np.ndarray) -> LoopMargins:
+    mag = np.abs(l)
+    ph = np.unwrap(np.angle(l))
+    gm, gr, pm, wgc, wpc = np.inf, 0.0, np.inf, np.nan, np.nan
+    # phase crossovers: arg l = −π (mod 2π)
+    k = (ph + np.pi) / (2 * np.pi)
+    for i in np.nonzero(np.floor(k[:-1]) != np.floor(k[1:]))[0]:
+        target = np.floor(max(k[i], k[i + 1])) * 2 * np.pi - np.pi
+        t = (target - ph[i]) / (ph[i + 1] - ph[i])
+        g_at = np.exp(np.log(mag[i]) + t * (np.log(mag[i + 1]) - np.log(mag[i])))
+        w_at = omega[i] + t * (omega[i + 1] - omega[i])
+        if g_at < 1 and 1 / g_at < gm:
+            gm, wpc = 1 / g_at, w_at
+        elif g_at > 1:
+            gr = max(gr, 1 / g_at)
+    # gain crossovers: |l| = 1
+    lm = np.log(mag)
+    for i in np.nonzero(np.sign(lm[:-1]) != np.sign(lm[1:]))[0]:
+        t = -lm[i] / (lm[i + 1] - lm[i])
+        phase = ph[i] + t * (ph[i + 1] - ph[i])
+        margin = np.mod(phase + np.pi + np.pi, 2 * np.pi) - np.pi
+        if abs(margin) < abs(pm):
+            pm, wgc = margin, omega[i] + t * (omega[i + 1] - omega[i])
+    return LoopMargins(actuator=name, gain_margin=float(gm), gain_reduction_margin=float(gr), phase_margin=float(pm),
+                       gain_crossover=float(wgc), phase_crossover=float(wpc),
+                       modulus_margin=float(np.min(np.abs(1 + l))))
+
+
+def _weakest(a: np.ndarray, b: np.ndarray, names: Sequence[str]) -> WeakestMode:
+    n = a.shape[0]
+    bnorm = max(np.linalg.norm(b, 2), np.finfo(float).tiny)
+    best = None
+    for z in np.linalg.eigvals(a):
+        if z.imag < -1e-12:
+            continue
+        u, sv, _ = np.linalg.svd(np.hstack([a - z * np.eye(n), b]).astype(complex))
+        measure = (sv[n - 1] if sv.size >= n else 0.0) / bnorm
+        if best is None or measure < best[1]:
+            w = np.abs(u[:, n - 1])
+            order = np.argsort(-w)
+            best = (complex(z), float(measure), tuple(names[i] for i in order[:4] if w[i] >= 0.3 * w[order[0]]))
+    return WeakestMode(*best)
+
+
+def check_design(plant: Any, controller: DiscreteController, *, n_frequencies: int = 2000) -> DesignReport:
+    """All checks of the module docstring on the loop of ``plant`` and ``controller``.
+
+    Parameters
+    ----------
+    plant : CompliantModel or control.StateSpace
+        As for :func:`closed_loop`.
+    controller : DiscreteController
+    n_frequencies : int, optional
+        Log-spaced frequency points up to Nyquist for the margins and bandwidths.
+
+    Returns
+    -------
+    DesignReport
+    """
+    ts = controller.Ts
+    cl = closed_loop(plant, controller)
+    poles = np.linalg.eigvals(np.array(cl.A))
+    poles = poles[np.argsort(-np.abs(poles))]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(np.abs(poles) > 1e-300, np.log(poles.astype(complex)) / ts, np.nan)
+        wn = np.abs(s)
+        zeta = np.where(wn > 0, -s.real / wn, 1.0)
+    rho = float(np.max(np.abs(poles))) if poles.size else 0.0
+    omega = np.logspace(np.log10(1e-3 / ts), np.log10(np.pi / ts * 0.999), n_frequencies)
+    lb = loop_broken_response(plant, controller, omega)
+    margins = tuple(_margins(u, omega, lb[j]) for j, u in enumerate(controller.outputs))
+    p = _design_plant(plant, controller)
+    names = list(p.state_labels)
+    iu = [list(p.input_labels).index(u) for u in controller.outputs]
+    ctrb = _weakest(np.array(p.A), np.array(p.B)[:, iu], names)
+    obsv = None
+    if controller.measurements:
+        # delay states are known to the controller exactly: observability is of the plant states
+        isens = [list(p.output_labels).index(m) for m in controller.measurements]
+        keep = [i for i, nm in enumerate(names) if not nm.startswith(DELAY_STATE_PREFIX)]
+        obsv = _weakest(np.array(p.A)[np.ix_(keep, keep)].T, np.array(p.C)[isens][:, keep].T,
+                        [names[i] for i in keep])
+    bandwidths = {}
+    if controller.references:
+        a, b, c, d = (np.array(x, dtype=float) for x in (cl.A, cl.B, cl.C, cl.D))
+        outs = list(cl.output_labels)
+        for k, ref in enumerate(controller.references):
+            if ref not in outs:
+                continue
+            h = _freq(a, b[:, [k]], c[[outs.index(ref)]], d[[outs.index(ref)]][:, [k]],
+                      np.exp(1j * omega * ts))[:, 0, 0]
+            dc = abs(_freq(a, b[:, [k]], c[[outs.index(ref)]], d[[outs.index(ref)]][:, [k]],
+                           np.array([1.0 + 0j]))[0, 0, 0])
+            below = np.nonzero(np.abs(h) < dc / np.sqrt(2))[0]
+            bandwidths[ref] = float(omega[below[0]]) if below.size else float("nan")
+    return DesignReport(Ts=ts, poles=poles, s_poles=s, natural_frequencies=wn, damping_ratios=zeta,
+                        spectral_radius=rho, stable=rho < 1, margins=margins, controllability=ctrb,
+                        observability=obsv, bandwidths=bandwidths)

@@ -64,8 +64,9 @@ def gain_unit(output: str, input_: str, units: Mapping[str, str] | None = None) 
     num, den = signal_unit(output, units), signal_unit(input_, units)
     if den in ("-", "1"):
         return num
-    wrap = (lambda u: f"({u})" if "/" in u else u)
-    return f"{wrap(num)}/{wrap(den)}"
+    num = f"({num})" if "/" in num else num
+    den = f"({den})" if ("/" in den or "*" in den) else den
+    return f"{num}/{den}"
 
 
 def frequency_axis(omega: np.ndarray, hz: bool) -> tuple[np.ndarray, str]:

@@ -1,0 +1,138 @@
+"""Nonlinear dynamics of the legs with their drives (Pinocchio path), the reference the linear
+model is checked against and the fallback of the fast simulator.
+
+Joint side, welded stance sole (seed 2.37 with λ of the stance foot eliminated by Pinocchio's
+``constraintDynamics``)::
+
+    M_1(θ) θ'' + n(θ, θ') = τ,   τ_j = n_j τ_s,j + τ_L,j − b_j θ'_j
+    τ_s,j = φ_j(θm_j − n_j θ_j) + B_j (θm'_j − n_j θ'_j)         (spring torque, 2.42)
+    J_m θm'' + B_mm θm' + τ_s = T_m                               (2.44)
+    T_m = u (torque) or T_m = (N K_t / R_m)(V − N K_b θm') (voltage, 2.45)
+
+with φ_j the spring's torque at a deflection (linear, or the harmonic drive's curve). In double
+support the closing foot's wrench is eliminated by the Lagrange-multiplier projection (2.46)–(2.47)
+in joint space, with a pseudo-inverse where the closure is redundant:
+
+    θ'' = a_f − M_1⁻¹ J_2ᵀ (J_2 M_1⁻¹ J_2ᵀ)⁺ (J_2 a_f + γ_2)
+
+(a_f: the welded chain's acceleration without the closing foot).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ParameterError
+from .linearize import LegsParams
+from .operating_point import OperatingPoint, _curve_torque
+from .support import Support, closure_jacobian, independent_coordinates, second_foot_drift, stance_basis, \
+    welded_configuration
+
+__all__ = ["LegsDynamics"]
+
+
+class LegsDynamics:
+    """Nonlinear joint + motor dynamics of a legs plant (Pinocchio).
+
+    Parameters
+    ----------
+    params : LegsParams
+    """
+
+    def __init__(self, params: LegsParams):
+        if params.electrical == "voltage_inductance":
+            raise ParameterError("LegsDynamics: the winding-current model is not covered; use torque or voltage")
+        self.params = params
+        self.engine = params.engine()
+        self.support: Support = params.support
+        self.actuators = params.actuators
+        self.n = self.engine.n_joints
+        self.transmission = np.array([a.transmission for a in params.actuators])
+
+    # ------------------------------------------------------------------ parts
+    def spring_torques(self, theta, theta_m, theta_dot, theta_m_dot) -> np.ndarray:
+        """τ_s (n,) [N m] of every drive's spring."""
+        delta = theta_m - self.transmission * theta
+        rate = theta_m_dot - self.transmission * theta_dot
+        out = np.empty(self.n)
+        for j, a in enumerate(self.actuators):
+            elastic = _curve_torque(a, delta[j]) if a.tangent_at_equilibrium else a.stiffness * delta[j]
+            out[j] = elastic + a.damping * rate[j]
+        return out
+
+    def motor_torques(self, command: np.ndarray, theta_m_dot: np.ndarray) -> np.ndarray:
+        """T_m (n,) [N m] from the commands (torques [N m] or voltages [V])."""
+        if self.params.electrical == "torque":
+            return np.asarray(command, dtype=float)
+        d = [a.drive for a in self.actuators]
+        return (np.array([x.voltage_gain for x in d]) * command
+                - np.array([x.back_emf_damping for x in d]) * theta_m_dot)
+
+    def holding_commands(self, op: OperatingPoint) -> np.ndarray:
+        """The constant commands that hold the operating point (u_0 of the linear model)."""
+        if self.params.electrical == "torque":
+            return np.array(op.motor_torques)
+        return np.array(op.motor_torques) / np.array([a.drive.voltage_gain for a in self.actuators])
+
+    # ------------------------------------------------------------------ dynamics
+    def joint_accelerations(self, theta: np.ndarray, theta_dot: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """θ'' (n,) for joint torques τ (n,) [N m] in the plant's support mode."""
+        eng, sup = self.engine, self.support
+        q = welded_configuration(eng, theta, sup.stance_frame)
+        n1 = stance_basis(eng, q, sup.stance_frame)
+        acc = eng.welded_dynamics(q, n1 @ theta_dot, tau, sup.stance_frame)
+        a_f = acc[eng.idx_v]
+        if sup.closing_frame is None:
+            return a_f
+        m1 = n1.T @ eng.mass_matrix(q) @ n1
+        j2 = closure_jacobian(eng, q, sup, n1)
+        # drift of the closing foot including the welded base's acceleration at θ'' = 0
+        gamma = second_foot_drift(eng, q, sup, n1, theta_dot)
+        minv_j2t = np.linalg.solve(m1, j2.T)
+        lam = np.linalg.pinv(j2 @ minv_j2t, rcond=1e-10) @ (j2 @ a_f + gamma)
+        return a_f - minv_j2t @ lam
+
+    def accelerations(self, theta, theta_m, theta_dot, theta_m_dot, command, load_torque=None):
+        """(θ'', θm'') of the joints and motors (each (n,))."""
+        spring = self.spring_torques(theta, theta_m, theta_dot, theta_m_dot)
+        tau = self.transmission * spring - np.array([a.joint_damping for a in self.actuators]) * theta_dot
+        if load_torque is not None:
+            tau = tau + load_torque
+        theta_ddot = self.joint_accelerations(theta, theta_dot, tau)
+        d = [a.drive for a in self.actuators]
+        tm = self.motor_torques(command, theta_m_dot)
+        theta_m_ddot = (tm - spring - np.array([x.viscous_damping for x in d]) * theta_m_dot) / \
+            np.array([x.rotor_inertia for x in d])
+        return theta_ddot, theta_m_ddot
+
+    # ------------------------------------------------------------------ closure (double support)
+    def close_chain(self, theta_guess: np.ndarray, independent: tuple[int, ...], target: tuple[np.ndarray, np.ndarray],
+                    *, tol: float = 1e-13, max_iter: int = 30) -> np.ndarray:
+        """Joint angles with the independent ones kept and the others closing the chain.
+
+        Newton–Raphson (least squares where the closure is redundant) on the closing sole's
+        placement error log(target⁻¹ · placement) (6,), so the result lies on the constraint manifold.
+
+        Parameters
+        ----------
+        theta_guess : array (n,)
+            Start; its ``independent`` entries are kept.
+        independent : tuple of int
+            Indices of the joints held fixed.
+        target : (R, p)
+            Placement of the closing sole in the stance-sole frame.
+        """
+        eng, sup = self.engine, self.support
+        pin = eng.pin
+        theta = np.array(theta_guess, dtype=float)
+        goal = pin.SE3(*target)
+        dep = [i for i in range(self.n) if i not in independent]
+        for _ in range(max_iter):
+            q = welded_configuration(eng, theta, sup.stance_frame)
+            err = pin.log6(goal.inverse() * pin.SE3(*eng.frame_placement(q, sup.closing_frame))).vector
+            j2 = closure_jacobian(eng, q, sup, stance_basis(eng, q, sup.stance_frame))
+            step = np.linalg.lstsq(j2[:, dep], -err, rcond=1e-10)[0]
+            theta[dep] += step
+            if np.max(np.abs(step)) < tol:
+                break
+        return theta

@@ -72,14 +72,41 @@ def evaluate_transfer(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray
     points = np.asarray(points, dtype=complex).ravel()
     if n == 0 or ny == 0 or nu == 0:
         return np.broadcast_to(d[:, :, None], (ny, nu, points.size)).astype(complex), "static"
-    ab, bb, cb = balanced(a, b, c)
-    if method in ("auto", "modal"):
-        g = _modal(ab, bb, cb, points, force=method == "modal")
-        if g is not None:
-            return _add_feedthrough(g, d), "modal"
-    elif method != "hessenberg":
+    if method not in ("auto", "modal", "hessenberg"):
         raise ValueError(f"method must be 'auto', 'modal' or 'hessenberg', got {method!r}")
-    return _add_feedthrough(_hessenberg(ab, bb, cb, points), d), "hessenberg"
+    derivative = derivative_outputs(a, b, c, d)
+    if derivative:
+        c, d = c.copy(), d.copy()
+        for i, k in derivative.items():
+            c[i], d[i] = 0.0, 0.0
+            c[i, k] = 1.0
+    ab, bb, cb = balanced(a, b, c)
+    g = _modal(ab, bb, cb, points, force=method == "modal") if method != "hessenberg" else None
+    route = "modal" if g is not None else "hessenberg"
+    if g is None:
+        g = _hessenberg(ab, bb, cb, points)
+    g = _add_feedthrough(g, d)
+    for i in derivative:
+        g[i] *= points[None, :]
+    return g, route
+
+
+def derivative_outputs(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> dict[int, int]:
+    """Outputs that are the derivative of a state: {output row i: state k} with c_i = A_k, d_i = B_k.
+
+    Such an output (an acceleration, seed outputs ``<q>_ddot``) is evaluated as
+    :math:`s\,e_k (sI - A)^{-1} B`, which equals :math:`A_k (sI - A)^{-1} B + B_k` exactly:
+    the direct form cancels large terms at low frequency (stiff springs) and loses digits.
+    Rows that already read one state without feedthrough are left alone.
+    """
+    found: dict[int, int] = {}
+    for i in range(c.shape[0]):
+        if np.count_nonzero(c[i]) <= 1 and not np.any(d[i]):
+            continue
+        match = np.flatnonzero((a == c[i]).all(axis=1) & (b == d[i]).all(axis=1))
+        if match.size:
+            found[i] = int(match[0])
+    return found
 
 
 def _add_feedthrough(g: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -168,40 +195,39 @@ def _hessenberg(a: np.ndarray, b: np.ndarray, c: np.ndarray, points: np.ndarray)
         for start in range(0, points.size, chunk):
             s = points[start:start + chunk]
             x = _hessenberg_solve(h, bh, s)
-            g[:, :, start:start + chunk] = np.einsum("yn,knm->ymk", ch, x)
+            g[:, :, start:start + chunk] = np.matmul(ch, x).transpose(1, 2, 0)
     _mark_poles(g)
     return g
 
 
 def _hessenberg_solve(h: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """X[k] = (s_k I - H)^{-1} B for upper Hessenberg H, shape (ns, n, nu)."""
+    """X[k] = (s_k I - H)^{-1} B for upper Hessenberg H, shape (ns, n, nu).
+
+    Gaussian elimination on the augmented rows ``[s_k I - H | B]`` of all points at once:
+    rows k and k+1 are the only ones with an entry in column k, so partial pivoting is a
+    swap of the two; then one triangular solve (LAPACK ``ztrtrs``) per point.
+    """
     n, nu = b.shape
     ns = s.size
-    u = np.zeros((ns, n, n), dtype=complex)
-    y = np.empty((ns, n, nu), dtype=complex)
-    rows = np.arange(ns)
-    cur = np.broadcast_to(-h[0], (ns, n)).astype(complex)
-    cur[:, 0] += s
-    cur_b = np.broadcast_to(b[0], (ns, nu)).astype(complex)
+    aug = np.empty((ns, n, n + nu), dtype=complex)
+    aug[:, :, :n] = -h[None, :, :]
+    aug[:, :, n:] = b[None, :, :]
+    diag = np.arange(n)
+    aug[:, diag, diag] += s[:, None]
     for k in range(n - 1):
-        nxt = np.broadcast_to(-h[k + 1], (ns, n)).astype(complex)
-        nxt[:, k + 1] += s
-        nxt_b = np.broadcast_to(b[k + 1], (ns, nu)).astype(complex)
-        # Only rows k and k+1 have an entry in column k: partial pivoting is a swap of the two.
-        swap = np.abs(nxt[:, k]) > np.abs(cur[:, k])
-        piv = np.where(swap[:, None], nxt, cur)
-        oth = np.where(swap[:, None], cur, nxt)
-        piv_b = np.where(swap[:, None], nxt_b, cur_b)
-        oth_b = np.where(swap[:, None], cur_b, nxt_b)
-        mult = oth[:, k] / piv[:, k]
-        u[:, k, k:] = piv[:, k:]
-        y[:, k] = piv_b
-        cur = oth - mult[:, None] * piv
-        cur_b = oth_b - mult[:, None] * piv_b
-    u[:, n - 1, n - 1] = cur[:, n - 1]
-    y[:, n - 1] = cur_b
-    x = np.empty_like(y)
-    for k in range(n - 1, -1, -1):
-        rhs = y[:, k] - np.einsum("kj,kjm->km", u[:, k, k + 1:], x[:, k + 1:])
-        x[:, k] = rhs / u[rows, k, k][:, None]
+        cur = aug[:, k, k:]
+        nxt = aug[:, k + 1, k:]
+        swap = np.abs(nxt[:, 0]) > np.abs(cur[:, 0])
+        if swap.any():
+            tmp = cur[swap]
+            cur[swap] = nxt[swap]
+            nxt[swap] = tmp
+        nxt -= (nxt[:, 0] / cur[:, 0])[:, None] * cur
+    x = np.empty((ns, n, nu), dtype=complex)
+    for k in range(ns):
+        u = aug[k, :, :n]
+        if np.all(np.diagonal(u) != 0):
+            x[k], _info = lapack.ztrtrs(u, aug[k, :, n:], lower=0)
+        else:  # the point is an eigenvalue of A
+            x[k] = np.inf
     return x

@@ -60,6 +60,7 @@ from typing import Any, Mapping
 
 from ..errors import DesignError, ParameterError, PlantFileError
 from ..plants.model import CompliantModel
+from .gain_file import GAIN_FORMATS, format_from_path
 from .plant_file import PlantSpec, file_sha256, read_plant
 from .tables import Table, read_toml
 from .units import to_si, ureg
@@ -72,7 +73,6 @@ DISCRETIZATIONS = ("zoh", "tustin")
 REGULATOR_METHODS = ("dlqr", "lqrd")
 OBSERVER_TYPES = ("kalman", "poles")
 OBSERVER_FORMS = ("current", "predictor")
-GAIN_FORMATS = ("json", "npz", "mat", "yaml")
 #: A sample time above this is almost surely a unit slip ("1" meaning 1 ms) for a joint servo [s].
 MAX_SAMPLE_TIME = 1.0
 
@@ -492,10 +492,14 @@ def read_design(path: str | Path) -> DesignSpec:
     # output ------------------------------------------------------------------------
     out = top.table("output", {})
     out_path = (path.parent / out.string("path")) if "path" in out else None
-    default_format = out_path.suffix.lstrip(".") if out_path is not None and out_path.suffix else "json"
-    if default_format == "yml":
-        default_format = "yaml"
-    fmt = out.string("format", default_format if default_format in GAIN_FORMATS else "json", choices=GAIN_FORMATS)
+    implied = format_from_path(out_path, "") if out_path is not None else ""
+    if out_path is not None and not implied:
+        raise out.fail("path", f"{out.data['path']!r}: unknown gain file suffix {out_path.suffix!r}; expected one of "
+                               ".json, .npz, .mat, .yaml, .yml")
+    fmt = out.string("format", implied or "json", choices=GAIN_FORMATS)
+    if implied and fmt != implied:
+        raise out.fail("format", f"{fmt!r} contradicts the path's suffix {out_path.suffix!r} ({implied}); "
+                                 "gain files are read by their suffix")
     out.finish()
 
     verify = _verify_table(top.raw("verify"), str(path)) if "verify" in top else None

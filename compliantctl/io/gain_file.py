@@ -334,9 +334,17 @@ def format_from_path(path: str | Path, default: str = "json") -> str:
 
 def encode_gains(gains: GainSet, path: str | Path, fmt: str | None = None) -> bytes:
     """The bytes of the gain file ``path`` in format ``fmt`` (default: from the suffix)."""
-    fmt = fmt or format_from_path(path)
+    implied = _SUFFIXES.get(Path(path).suffix.lower())
+    if implied is None:
+        # load_gains tells the encoding by the suffix: a file it cannot tell is not written
+        raise GainFileError(f"gain file {path}: unknown suffix {Path(path).suffix!r}; expected one of "
+                            f"{sorted(_SUFFIXES)}")
+    fmt = fmt or implied
     if fmt not in _ENCODERS:
         raise GainFileError(f"gain file format {fmt!r} unknown; expected one of {list(GAIN_FORMATS)}")
+    if fmt != implied:
+        raise GainFileError(f"gain file {path}: the suffix {Path(path).suffix!r} means {implied}, but the format "
+                            f"is {fmt}; name the file .{fmt} or choose format {implied}")
     return _ENCODERS[fmt](gain_document(gains, path))
 
 
@@ -368,12 +376,14 @@ def write_gains(gains: GainSet, path: str | Path, fmt: str | None = None) -> Pat
     path : str or Path
         Target file; its folder is created if needed.
     fmt : {"json", "npz", "mat", "yaml"}, optional
-        Encoding (default: from the suffix, JSON when the suffix says nothing).
+        Encoding; default and must agree with the suffix (``.json``, ``.npz``, ``.mat``,
+        ``.yaml``/``.yml``), which is how :func:`load_gains` tells it.
 
     Raises
     ------
     GainFileError
-        Unknown format; OSError from the file system is not wrapped.
+        Unknown suffix or format, or a format the suffix contradicts; OSError from the file
+        system is not wrapped.
     """
     path = Path(path)
     data = encode_gains(gains, path, fmt)  # everything that can fail before the file is touched
@@ -547,6 +557,20 @@ def _float_map(value: Any, path: Path, key: str, *, finite: bool = True) -> dict
     return out
 
 
+def _margins(value: Any, path: Path, key: str) -> dict[str, float]:
+    """One command's margins; JSON ``null`` is an infinite margin or an undefined (NaN) frequency."""
+    if not isinstance(value, dict):
+        raise GainFileError(f"{path}: {key}: expected a table, got {value!r}")
+    out = {}
+    for k in sorted(value):
+        v = value[k]
+        if v is None:
+            out[k] = math.nan if k.endswith("frequency") else math.inf
+        else:
+            out[k] = _float(v, path, f"{key}.{k}", finite=False)
+    return out
+
+
 def _string_map(value: Any, path: Path, key: str) -> dict[str, str]:
     if not isinstance(value, dict):
         raise GainFileError(f"{path}: {key}: expected a table, got {value!r}")
@@ -611,7 +635,7 @@ def _gainset(doc: Any, path: Path) -> GainSet:
     margins_raw = _get(doc, "margins", path)
     if not isinstance(margins_raw, dict):
         raise GainFileError(f"{path}: margins: expected a table, got {margins_raw!r}")
-    margins = {k: _float_map(v, path, f"margins.{k}", finite=False) for k, v in sorted(margins_raw.items())}
+    margins = {k: _margins(v, path, f"margins.{k}") for k, v in sorted(margins_raw.items())}
 
     plant = _get(doc, "plant", path)
     design = _get(doc, "design", path)

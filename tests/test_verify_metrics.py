@@ -89,10 +89,10 @@ def test_saturation_time_of_a_clipped_sine():
     # |sin| > 1/2 on 2/3 of each period: a sine clipped at half its amplitude saturates 2/3 of the time
     t = np.arange(0, 1.0, 1e-5)
     u = np.sin(2 * np.pi * 10 * t)
-    s = saturation_time(t, u, np.clip(u, -0.5, 0.5), command="V")
+    s = saturation_time(t, np.abs(u) > 0.5, signal="m")
     assert s.fraction == pytest.approx(2 / 3, abs=1e-4), f"clipped fraction {s.fraction}, expected 2/3 (1e-4: sampling)"
     assert s.time == pytest.approx(2 / 3, abs=1e-4), "1 s run: time equals the fraction"
-    none = saturation_time(t, u, u)
+    none = saturation_time(t, 0 * t)
     assert none.time == 0.0, "an unclipped command never saturates"
 
 

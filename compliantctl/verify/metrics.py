@@ -112,9 +112,14 @@ class CurrentMetrics:
 
 @dataclass(frozen=True)
 class SaturationMetrics:
-    """Time [s] a command spends clipped at its limit, and as a fraction of the run."""
+    """Time [s] a limiter of drive ``signal`` is active, and as a fraction of the run.
 
-    command: str
+    ``kind`` is ``"voltage"`` (command clipped at the supply) or ``"current"`` (amplifier
+    current limit at the motor's peak current).
+    """
+
+    signal: str
+    kind: str
     time: float
     fraction: float
 
@@ -288,19 +293,17 @@ def stability_metrics(t: np.ndarray, states: Mapping[str, np.ndarray], *, last_e
     return StabilityMetrics(bounded=bounded, decaying=decaying, worst_state=worst, worst_ratio=float(worst_ratio))
 
 
-def saturation_time(t: np.ndarray, commanded: np.ndarray, applied: np.ndarray, *, command: str = "u",
-                    rtol: float = 1e-9) -> SaturationMetrics:
-    """Time [s] the applied command differs from the commanded one (clipping), zero-order hold.
+def saturation_time(t: np.ndarray, flag: np.ndarray, *, signal: str = "u", kind: str = "voltage") -> SaturationMetrics:
+    """Time [s] a limiter is active: ``flag`` is 1 (> 0.5) over the sample intervals it clips.
 
-    Each sample holds until the next; the last one holds for the median sample interval.
+    Samples are held (zero-order hold); the last one holds for the median sample interval.
     """
     t = np.asarray(t, float)
-    c, a = np.asarray(commanded, float), np.asarray(applied, float)
+    on = np.asarray(flag, float) > 0.5
     dt = np.diff(t, append=t[-1] + (np.median(np.diff(t)) if len(t) > 1 else 0.0))
-    clipped = np.abs(c - a) > rtol * np.maximum(np.abs(c), 1e-300)
-    total = float(np.sum(dt[clipped]))
+    total = float(np.sum(dt[on]))
     span = float(t[-1] - t[0] + dt[-1]) or 1.0
-    return SaturationMetrics(command=command, time=total, fraction=total / span)
+    return SaturationMetrics(signal=signal, kind=kind, time=total, fraction=total / span)
 
 
 def linear_deviation(y: np.ndarray, y_linear: np.ndarray, *, output: str = "y") -> LinearDeviation:
@@ -337,30 +340,34 @@ def _last_event(scenario: ScenarioDefinition) -> float:
 
 
 def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, torque_limit: str = "peak",
-                     linear: Any = None) -> ScenarioMetrics:
+                     linear: Any = None, tracked: Sequence[str] = ()) -> ScenarioMetrics:
     """Every metric of one run.
 
     Parameters
     ----------
-    signals : SignalView
-        The run's signals by name (see :class:`compliantctl.verify.signals.SignalView`):
-        ``time``, ``get(name)`` for plant states and outputs, ``commanded(cmd)`` and
-        ``applied(cmd)`` for the commands.
+    signals : Trajectory
+        The run (:class:`compliantctl.verify.Trajectory`): ``time`` and ``signals[name]`` for
+        the plant states, outputs (``tau_<spring>_total`` with the operating torque, ``i_<drive>``)
+        and limiter flags (``sat_voltage_<drive>``, ``sat_current_<drive>``).
     model : CompliantModel
         The plant the run used (after the scenario's parameter changes): drive limits and springs.
     scenario : ScenarioDefinition
         References, events and the spec's settling band.
     torque_limit : {"peak", "periodic_peak", "average", "rated"}
         Catalog gearbox limit to compare the transmitted torque with.
-    linear : SignalView, optional
+    linear : Trajectory, optional
         The same scenario with every nonlinearity off, for the linear deviation.
+    tracked : sequence of str
+        Outputs the controller tracks: their tracking error (reference 0 where the scenario
+        gives none, i.e. holding position against an impact) is measured too.
     """
     t = np.asarray(signals.time, float)
-    states = {s: signals.get(s) for s in model.state_names}
+    states = {s: signals[s] for s in model.state_names}
     stability = stability_metrics(t, states, last_event=_last_event(scenario))
     steps, tracking, deviations = [], [], []
-    for out in scenario.reference_outputs:
-        y = signals.get(out)
+    referenced = tuple(dict.fromkeys(tuple(scenario.reference_outputs) + tuple(tracked)))
+    for out in referenced:
+        y = signals[out]
         r = scenario.reference(out, t)
         tracking.append(tracking_metrics(y, r, output=out))
         step = scenario.step_of(out)
@@ -369,29 +376,35 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
             y0 = float(y[max(k0 - 1, 0)]) if k0 > 0 else float(y[0])
             steps.append(step_metrics(t, y, step_time=step.time, amplitude=step.amplitude, initial=y0,
                                       target=step.amplitude, band=scenario.spec.settling_band, output=out))
-    compared = scenario.reference_outputs or tuple(
+    compared = referenced or tuple(
         model.coordinates[i] for i in range(model.n_coordinates) if i not in model.drive_coordinates)
     if linear is not None:
         for out in compared:
-            deviations.append(linear_deviation(signals.get(out), linear.get(out), output=out))
+            deviations.append(linear_deviation(signals[out], linear[out], output=out))
     torques = []
     for sp, drive in gearbox_springs(model):
-        peak = float(np.max(np.abs(signals.get(sp.output_name))))
+        # the gearbox carries the operating torque (gravity) plus the motion's share
+        total = f"{sp.output_name}_total"
+        peak = float(np.max(np.abs(signals[total if total in signals else sp.output_name])))
         limit = float(getattr(drive.gearbox, f"{torque_limit}_torque"))
         torques.append(TorqueMetrics(spring=sp.name, drive=drive.name, peak=peak, limit=limit, limit_name=torque_limit,
                                      fraction=peak / limit if math.isfinite(limit) else 0.0))
     currents = []
     for drive in model.drives:
         name = f"i_{drive.name}"
-        peak = float(np.max(np.abs(signals.get(name))))
+        peak = float(np.max(np.abs(signals[name])))
         limit = float(drive.peak_current)
         currents.append(CurrentMetrics(drive=drive.name, peak=peak, limit=limit,
                                        fraction=peak / limit if math.isfinite(limit) else 0.0))
-    saturation = tuple(saturation_time(t, signals.commanded(c), signals.applied(c), command=c)
-                       for c in model.command_names)
+    saturation = []
+    for drive in model.drives:
+        for kind in ("voltage", "current"):
+            key = f"sat_{kind}_{drive.name}"
+            if key in signals:
+                saturation.append(saturation_time(t, signals[key], signal=drive.name, kind=kind))
     return ScenarioMetrics(scenario=scenario.name, duration=float(scenario.duration), stability=stability,
                            steps=tuple(steps), tracking=tuple(tracking), torques=tuple(torques),
-                           currents=tuple(currents), saturation=saturation, linear=tuple(deviations))
+                           currents=tuple(currents), saturation=tuple(saturation), linear=tuple(deviations))
 
 
 # ---------------------------------------------------------------------- verdict
@@ -439,8 +452,9 @@ def judge(metrics: ScenarioMetrics, spec: VerifySpec) -> Verdict:
                                    f"peak current {c.peak:.4g} A of drive {c.drive} over its peak current "
                                    f"{c.limit:.4g} A:", ""))
     for s in metrics.saturation:
-        checks.append(_limit_check(f"saturation[{s.command}]", s.time, spec.max_saturation_time,
-                                   f"time {s.command} spends at the supply limit", " s"))
+        what = "supply voltage" if s.kind == "voltage" else "current limit"
+        checks.append(_limit_check(f"saturation_{s.kind}[{s.signal}]", s.time, spec.max_saturation_time,
+                                   f"time drive {s.signal} spends at its {what}", " s"))
     for d in metrics.linear:
         checks.append(_limit_check(f"linear_deviation[{d.output}]", d.relative, spec.max_linear_deviation,
                                    f"deviation of {d.output} from the linear closed loop (relative)", ""))

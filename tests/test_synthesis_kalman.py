@@ -109,7 +109,9 @@ def test_delay_states_are_known_to_the_estimator(knee):
     plant = discretize(knee, 1e-3, delay_steps=1)
     kf = kalman(plant, sensors=["theta_m"], process_noise=NOISE, measurement_noise={"theta_m": ENCODER_VAR})
     i = plant.state_labels.index("u_prev_V_m")
-    # no process noise enters u_prev[k+1] = u[k], so its covariance and its gains vanish
+    # u_prev[k+1] = u[k] (+ command noise) is fixed by the controller's own output: the row of
+    # A at u_prev is zero (so L = A M has a zero row) and no sensor sees u_prev directly (so
+    # the filter never corrects it, M row zero)
     assert abs(kf.L[i, 0]) < 1e-12 * np.abs(kf.L).max(), f"L row of u_prev: {kf.L[i]}"
     assert abs(kf.M[i, 0]) < 1e-9 * np.abs(kf.M).max(), f"M row of u_prev: {kf.M[i]}"
 

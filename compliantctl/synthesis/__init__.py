@@ -16,6 +16,7 @@ from .controller import DiscreteController
 from .discretize import DELAY_STATE_PREFIX, as_statespace, discretize
 from .kalman import KalmanDesign, kalman
 from .lqr import LQRDesign, dlqr
+from .lqrd import SampledCost, lqrd, sample_cost
 from .placement import ObserverDesign, faster_poles, place_observer
 from .riccati import RiccatiSolution, solve_dare
 from .servo import ServoDesign, reference_feedforward, servo_lqr
@@ -25,4 +26,5 @@ __all__ = ["discretize", "as_statespace", "DELAY_STATE_PREFIX", "dlqr", "LQRDesi
            "RiccatiSolution", "servo_lqr", "ServoDesign", "reference_feedforward", "kalman", "KalmanDesign",
            "assemble_controller", "FORMS", "DiscreteController", "place_observer", "ObserverDesign",
            "faster_poles", "build_weights", "CostWeights", "bryson", "default_limits", "check_design",
-           "closed_loop", "loop_broken_response", "DesignReport", "LoopMargins", "WeakestMode"]
+           "closed_loop", "loop_broken_response", "DesignReport", "LoopMargins", "WeakestMode", "lqrd",
+           "sample_cost", "SampledCost"]

@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import hessenberg, lapack, matrix_balance
 
-__all__ = ["evaluate_transfer", "MODAL_CONDITION_LIMIT", "balanced"]
+__all__ = ["evaluate_transfer", "TransferEvaluator", "MODAL_CONDITION_LIMIT", "balanced", "real_modal_form"]
 
 #: Largest 1-norm condition number of the (column-normalised) eigenvector matrix for which
 #: the modal route is used. The modal sum loses about log10(cond) digits against the
@@ -50,52 +50,100 @@ def balanced(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, n
 
 def evaluate_transfer(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, points: np.ndarray,
                       *, method: str = "auto") -> tuple[np.ndarray, str]:
-    """G(s) for every s in ``points``.
+    """G(s) for every s in ``points``: (array (ny, nu, ns), route). See :class:`TransferEvaluator`."""
+    evaluator = TransferEvaluator(a, b, c, d, method=method)
+    return evaluator(points), evaluator.route
+
+
+class TransferEvaluator:
+    """G(s) = C (sI - A)^{-1} B + D prepared once (balancing, eigen- or Hessenberg form),
+    then evaluated at any complex points.
 
     Parameters
     ----------
     a, b, c, d : ndarray
         Real state-space matrices, shapes (n, n), (n, nu), (ny, n), (ny, nu).
-    points : ndarray, shape (ns,)
-        Complex evaluation points (s = jω, or z = e^{jωT}).
     method : {"auto", "modal", "hessenberg"}
-        ``auto``: modal unless the eigenvector basis is ill-conditioned.
+        ``auto``: modal unless the eigenvector basis is ill-conditioned
+        (condition number above :data:`MODAL_CONDITION_LIMIT`).
 
-    Returns
-    -------
-    (ndarray, str)
-        The response, shape (ny, nu, ns), and the route used. Points on an undamped pole
-        give infinite entries (``inf`` or ``complex(inf, nan)``).
+    Attributes
+    ----------
+    route : str
+        ``"modal"``, ``"hessenberg"`` or ``"static"`` (no states).
+
+    Notes
+    -----
+    Points exactly on an undamped pole give infinite entries (``inf`` or ``complex(inf, nan)``).
     """
-    n = a.shape[0]
-    ny, nu = c.shape[0], b.shape[1]
-    points = np.asarray(points, dtype=complex).ravel()
-    if n == 0 or ny == 0 or nu == 0:
-        return np.broadcast_to(d[:, :, None], (ny, nu, points.size)).astype(complex), "static"
-    if method not in ("auto", "modal", "hessenberg"):
-        raise ValueError(f"method must be 'auto', 'modal' or 'hessenberg', got {method!r}")
-    derivative = derivative_outputs(a, b, c, d)
-    if derivative:
-        c, d = c.copy(), d.copy()
-        for i, k in derivative.items():
-            c[i], d[i] = 0.0, 0.0
-            c[i, k] = 1.0
-    ab, bb, cb = balanced(a, b, c)
-    g = _modal(ab, bb, cb, points, force=method == "modal") if method != "hessenberg" else None
-    route = "modal" if g is not None else "hessenberg"
-    if g is None:
-        g = _hessenberg(ab, bb, cb, points)
-    g = _add_feedthrough(g, d)
-    for i in derivative:
-        g[i] *= points[None, :]
-    return g, route
+
+    def __init__(self, a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, *, method: str = "auto"):
+        if method not in ("auto", "modal", "hessenberg"):
+            raise ValueError(f"method must be 'auto', 'modal' or 'hessenberg', got {method!r}")
+        a, b, c, d = (np.asarray(x, dtype=float) for x in (a, b, c, d))
+        self.shape = (c.shape[0], b.shape[1])
+        self.d = d
+        self.derivative = derivative_outputs(a, b, c, d) if a.shape[0] else {}
+        if self.derivative:
+            c, self.d = c.copy(), d.copy()
+            for i, k in self.derivative.items():
+                c[i], self.d[i] = 0.0, 0.0
+                c[i, k] = 1.0
+        self._modal: _ModalForm | None = None
+        self._hess: tuple[np.ndarray, np.ndarray, np.ndarray, bool] | None = None
+        if a.shape[0] == 0 or 0 in self.shape:
+            self.route = "static"
+            return
+        ab, bb, cb = balanced(a, b, c)
+        if method != "hessenberg":
+            self._modal = _ModalForm.build(ab, bb, cb, force=method == "modal")
+        if self._modal is not None:
+            self.route = "modal"
+            return
+        self.route = "hessenberg"
+        # solve for the smaller side: G^T = B^T (sI - A^T)^{-1} C^T
+        transposed = cb.shape[0] < bb.shape[1]
+        if transposed:
+            ab, bb, cb = ab.T.copy(), cb.T.copy(), bb.T.copy()
+        h, z = hessenberg(ab, calc_q=True, check_finite=False)
+        self._hess = (h, z.T @ bb, cb @ z, transposed)
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """G at every point, shape (ny, nu, ns)."""
+        points = np.asarray(points, dtype=complex).ravel()
+        ny, nu = self.shape
+        if self.route == "static":
+            g = np.zeros((ny, nu, points.size), dtype=complex)
+        elif self._modal is not None:
+            g = self._modal.evaluate(points, ny, nu)
+        else:
+            g = _hessenberg(*self._hess, points)
+        if np.any(self.d):
+            g += self.d[:, :, None]
+        for i in self.derivative:
+            g[i] *= points[None, :]
+        return g
+
+    def pointwise(self, points: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """G[rows[f], cols[f]] at points[f] for every f, shape (nf,)."""
+        points = np.asarray(points, dtype=complex).ravel()
+        rows, cols = np.asarray(rows, dtype=int), np.asarray(cols, dtype=int)
+        if self._modal is not None:
+            g = self._modal.pointwise(points, rows * self.shape[1] + cols)
+        else:
+            g = np.array([self(p[None])[i, j, 0] for p, i, j in zip(points, rows, cols)], dtype=complex)
+            return g
+        g = g + self.d[rows, cols]
+        deriv = np.array([i in self.derivative for i in rows], dtype=bool)
+        g[deriv] *= points[deriv]
+        return g
 
 
 def derivative_outputs(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> dict[int, int]:
     """Outputs that are the derivative of a state: {output row i: state k} with c_i = A_k, d_i = B_k.
 
     Such an output (an acceleration, seed outputs ``<q>_ddot``) is evaluated as
-    :math:`s\,e_k (sI - A)^{-1} B`, which equals :math:`A_k (sI - A)^{-1} B + B_k` exactly:
+    :math:`s \\, e_k (sI - A)^{-1} B`, which equals :math:`A_k (sI - A)^{-1} B + B_k` exactly:
     the direct form cancels large terms at low frequency (stiff springs) and loses digits.
     Rows that already read one state without feedthrough are left alone.
     """
@@ -109,12 +157,6 @@ def derivative_outputs(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarra
     return found
 
 
-def _add_feedthrough(g: np.ndarray, d: np.ndarray) -> np.ndarray:
-    if np.any(d):
-        g += d[:, :, None]
-    return g
-
-
 def real_modal_form(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """(wr, wi, V) of LAPACK ``dgeev`` in real block form, or None if it failed."""
     wr, wi, _vl, vr, info = lapack.dgeev(a, compute_vl=0, compute_vr=1)
@@ -123,42 +165,67 @@ def real_modal_form(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] 
     return wr, wi, vr
 
 
-def _modal(a: np.ndarray, b: np.ndarray, c: np.ndarray, points: np.ndarray, *, force: bool) -> np.ndarray | None:
-    n = a.shape[0]
-    ny, nu = c.shape[0], b.shape[1]
-    form = real_modal_form(a)
-    if form is None:
-        return None
-    wr, wi, v = form
-    lu, piv, info = lapack.dgetrf(v)
-    if info != 0:
-        return None
-    rcond, _ = lapack.dgecon(lu, np.abs(v).sum(axis=0).max(), norm="1")
-    if not force and (not np.isfinite(rcond) or rcond * MODAL_CONDITION_LIMIT < 1.0):
-        return None
-    bt, _ = lapack.dgetrs(lu, piv, b)
-    ct = c @ v
+class _ModalForm:
+    """Residue products P (ny*nu, n) and the poles, in the row order of the weights Q."""
 
-    real = np.flatnonzero(wi == 0)
-    first = np.flatnonzero(wi > 0)          # dgeev: column j = x, j + 1 = y of v = x + jy
-    second = first + 1
-    # P (ny*nu, n) real residue products, Q (n, ns) complex weights, same order of rows.
-    p = np.empty((ny * nu, n))
-    q = np.empty((n, points.size), dtype=complex)
-    nr, npair = real.size, first.size
-    p[:, :nr] = (ct[:, real].T[:, :, None] * bt[real][:, None, :]).reshape(nr, ny * nu).T
-    cx, cy = ct[:, first].T[:, :, None], ct[:, second].T[:, :, None]
-    bx, by = bt[first][:, None, :], bt[second][:, None, :]
-    p[:, nr:nr + npair] = (cx * bx + cy * by).reshape(npair, ny * nu).T
-    p[:, nr + npair:] = (cx * by - cy * bx).reshape(npair, ny * nu).T
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        q[:nr] = 1.0 / (points[None, :] - wr[real][:, None])
-        _pair_weights(points, wr[first][:, None], wi[first][:, None], q[nr:nr + npair], q[nr + npair:])
-    # Real P times complex Q as one real product on the interleaved (re, im) view of Q.
-    g = (p @ q.view(float)).view(complex).reshape(ny, nu, points.size)
-    if not np.isfinite(q.view(float).sum()):  # a point exactly on a pole
+    def __init__(self, p: np.ndarray, real_poles: np.ndarray, pair_re: np.ndarray, pair_im: np.ndarray):
+        self.p = p
+        self.real_poles = real_poles[:, None]
+        self.pair_re = pair_re[:, None]
+        self.pair_im = pair_im[:, None]
+
+    @classmethod
+    def build(cls, a: np.ndarray, b: np.ndarray, c: np.ndarray, *, force: bool) -> "_ModalForm | None":
+        n = a.shape[0]
+        ny, nu = c.shape[0], b.shape[1]
+        form = real_modal_form(a)
+        if form is None:
+            return None
+        wr, wi, v = form
+        lu, piv, info = lapack.dgetrf(v)
+        if info != 0:
+            return None
+        rcond, _ = lapack.dgecon(lu, np.abs(v).sum(axis=0).max(), norm="1")
+        if not force and (not np.isfinite(rcond) or rcond * MODAL_CONDITION_LIMIT < 1.0):
+            return None
+        bt, _ = lapack.dgetrs(lu, piv, b)
+        ct = c @ v
+        real = np.flatnonzero(wi == 0)
+        first = np.flatnonzero(wi > 0)          # dgeev: column j = x, j + 1 = y of v = x + jy
+        second = first + 1
+        nr, npair = real.size, first.size
+        p = np.empty((ny * nu, n))
+        p[:, :nr] = (ct[:, real].T[:, :, None] * bt[real][:, None, :]).reshape(nr, ny * nu).T
+        cx, cy = ct[:, first].T[:, :, None], ct[:, second].T[:, :, None]
+        bx, by = bt[first][:, None, :], bt[second][:, None, :]
+        p[:, nr:nr + npair] = (cx * bx + cy * by).reshape(npair, ny * nu).T
+        p[:, nr + npair:] = (cx * by - cy * bx).reshape(npair, ny * nu).T
+        return cls(p, wr[real], wr[first], wi[first])
+
+    def weights(self, points: np.ndarray) -> np.ndarray:
+        """Q (n, ns): 1/(s - λ) for real poles, (s - a) q and b q for pairs."""
+        nr, npair = self.real_poles.shape[0], self.pair_re.shape[0]
+        q = np.empty((nr + 2 * npair, points.size), dtype=complex)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            np.subtract(points[None, :], self.real_poles, out=q[:nr])
+            np.reciprocal(q[:nr], out=q[:nr])
+            _pair_weights(points, self.pair_re, self.pair_im, q[nr:nr + npair], q[nr + npair:])
+        return q
+
+    def evaluate(self, points: np.ndarray, ny: int, nu: int) -> np.ndarray:
+        q = self.weights(points)
+        # Real P times complex Q as one real product on the interleaved (re, im) view of Q.
+        g = (self.p @ q.view(float)).view(complex).reshape(ny, nu, points.size)
+        if not np.isfinite(q.view(float).sum()):  # a point exactly on a pole
+            _mark_poles(g)
+        return g
+
+    def pointwise(self, points: np.ndarray, channels: np.ndarray) -> np.ndarray:
+        q = self.weights(points)
+        with np.errstate(invalid="ignore"):
+            g = np.einsum("fk,kf->f", self.p[channels], q)
         _mark_poles(g)
-    return g
+        return g
 
 
 def _pair_weights(s: np.ndarray, a: np.ndarray, b: np.ndarray, shifted_out: np.ndarray,
@@ -182,22 +249,17 @@ def _mark_poles(g: np.ndarray) -> None:
         g[bad] = complex(np.inf, np.nan)
 
 
-def _hessenberg(a: np.ndarray, b: np.ndarray, c: np.ndarray, points: np.ndarray) -> np.ndarray:
-    ny, nu = c.shape[0], b.shape[1]
-    if ny < nu:  # solve for the smaller side: G^T = B^T (sI - A^T)^{-1} C^T
-        return _hessenberg(a.T.copy(), c.T.copy(), b.T.copy(), points).transpose(1, 0, 2)
-    h, z = hessenberg(a, calc_q=True, check_finite=False)
-    bh, ch = z.T @ b, c @ z
-    n = a.shape[0]
-    chunk = max(1, _CHUNK_BYTES // (16 * n * (n + nu)))
-    g = np.empty((ny, nu, points.size), dtype=complex)
-    with np.errstate(divide="ignore", invalid="ignore"):
+def _hessenberg(h: np.ndarray, bh: np.ndarray, ch: np.ndarray, transposed: bool, points: np.ndarray) -> np.ndarray:
+    n, m = bh.shape
+    ny = ch.shape[0]
+    chunk = max(1, _CHUNK_BYTES // (16 * n * (n + m)))
+    g = np.empty((ny, m, points.size), dtype=complex)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for start in range(0, points.size, chunk):
-            s = points[start:start + chunk]
-            x = _hessenberg_solve(h, bh, s)
+            x = _hessenberg_solve(h, bh, points[start:start + chunk])
             g[:, :, start:start + chunk] = np.matmul(ch, x).transpose(1, 2, 0)
     _mark_poles(g)
-    return g
+    return g.transpose(1, 0, 2).copy() if transposed else g
 
 
 def _hessenberg_solve(h: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:

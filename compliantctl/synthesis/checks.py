@@ -206,6 +206,8 @@ def closed_loop(plant: Any, controller: DiscreteController) -> control.StateSpac
 
 def _freq(a, b, c, d, z):
     """Transfer matrices C (zI − A)⁻¹ B + D at the points z, shape (len(z), ny, nu)."""
+    if a.shape[0] == 0:
+        return np.broadcast_to(d, (z.size,) + d.shape).astype(complex)
     lam, v = np.linalg.eig(a)
     if np.linalg.cond(v) < 1e8:
         vb = np.linalg.solve(v, b)
@@ -241,7 +243,7 @@ def loop_broken_response(plant: Any, controller: DiscreteController, omega: np.n
 
 
 def _margins(name: str, omega: np.ndarray, l: np.ndarray) -> LoopMargins:
-    mag = np.abs(l)
+    mag = np.maximum(np.abs(l), np.finfo(float).tiny)
     ph = np.unwrap(np.angle(l))
     gm, gr, pm, wgc, wpc = np.inf, 0.0, np.inf, np.nan, np.nan
     # phase crossovers: arg l = −π (mod 2π)
@@ -256,7 +258,7 @@ def _margins(name: str, omega: np.ndarray, l: np.ndarray) -> LoopMargins:
         elif g_at > 1:
             gr = max(gr, 1 / g_at)
     # gain crossovers: |l| = 1
-    lm = np.log(mag)
+    lm = np.log(np.maximum(mag, np.finfo(float).tiny))
     for i in np.nonzero(np.sign(lm[:-1]) != np.sign(lm[1:]))[0]:
         t = -lm[i] / (lm[i + 1] - lm[i])
         phase = ph[i] + t * (ph[i + 1] - ph[i])

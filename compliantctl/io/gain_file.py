@@ -19,6 +19,7 @@ interrupted or failed run leaves a previous gain file intact. Loading never exec
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import math
@@ -190,7 +191,25 @@ def gain_document(gains: GainSet, gain_path: str | Path) -> dict[str, Any]:
         "closed_loop_poles": {"real": [float(p.real) for p in poles], "imag": [float(p.imag) for p in poles]},
         "margins": {k: {m: float(v) for m, v in sorted(d.items())} for k, d in sorted(gains.margins.items())},
     }
+    doc["gains_sha256"] = _numeric_digest(doc)
     return doc
+
+
+def _numeric_digest(doc: Mapping[str, Any]) -> str:
+    """SHA-256 over Ts, the delay and every gain and controller matrix (names and float64 bytes).
+
+    Stored as ``gains_sha256``: a flipped bit in a number that still parses (no format but
+    npz has a checksum of its own) is caught on load, and a hand-edited gain file is refused
+    rather than silently trusted.
+    """
+    h = hashlib.sha256()
+    h.update(f"{float(doc['sample_time'])!r}|{int(doc['delay_steps'])}|".encode())
+    for group, names in (("gains", MATRIX_NAMES), ("controller", CONTROLLER_MATRICES)):
+        for name in names:
+            m = doc[group][name]
+            h.update(f"{group}.{name}|{chr(31).join(m['rows'])}|{chr(31).join(m['columns'])}|".encode())
+            h.update(np.ascontiguousarray(m["data"], dtype="<f8").tobytes())
+    return h.hexdigest()
 
 
 # ---------------------------------------------------------------------------- encoders
@@ -415,8 +434,14 @@ def _decode_yaml(raw: bytes, path: Path) -> dict[str, Any]:
 
 def _decode_npz(raw: bytes, path: Path) -> dict[str, Any]:
     try:
+        with zipfile.ZipFile(io.BytesIO(raw)) as zf:  # np.load reads lazily and may skip the CRC check
+            bad = zf.testzip()
+        if bad is not None:
+            raise GainFileError(f"{path}: npz entry {bad!r} fails its CRC check (corrupted)")
         with np.load(io.BytesIO(raw), allow_pickle=False) as z:
             flat = {k: z[k] for k in z.files}
+    except GainFileError:
+        raise
     except Exception as exc:  # zipfile/numpy raise many types on damaged archives
         raise GainFileError(f"{path}: not a valid npz gain file (corrupted or truncated?): {exc}") from None
     doc: dict[str, Any] = {}
@@ -627,6 +652,16 @@ def _gainset(doc: Any, path: Path) -> GainSet:
                                 f"{list(rows)}" + (f" x columns {list(cols)}" if cols is not None else ""))
     if list(k_rows) != c_outputs:
         raise GainFileError(f"{path}: gains.K rows {list(k_rows)} are not the controller outputs {c_outputs}")
+
+    stored = _string(_get(doc, "gains_sha256", path), path, "gains_sha256")
+    check = {"sample_time": ts, "delay_steps": int(delay),
+             "gains": {n: {"rows": list(labels[n][0]), "columns": list(labels[n][1]), "data": mats[n]}
+                       for n in MATRIX_NAMES},
+             "controller": {n: {"rows": list(labels[n][0]), "columns": list(labels[n][1]), "data": arr}
+                            for n, arr in zip(CONTROLLER_MATRICES, (ad, bd, cd, dd))}}
+    if _numeric_digest(check) != stored:
+        raise GainFileError(f"{path}: gains_sha256 does not match the gains and controller matrices: the file is "
+                            "corrupted or was edited by hand; regenerate it with `compliantctl design`")
 
     poles_re = np.ravel(np.array(_get(doc, "closed_loop_poles.real", path), dtype=float))
     poles_im = np.ravel(np.array(_get(doc, "closed_loop_poles.imag", path), dtype=float))

@@ -183,7 +183,6 @@ class NonlinearPlant:
     springs: tuple[SpringLaw, ...]
     drives: tuple[DriveLaw, ...]
     step: float
-    current_limit_rate: float = 0.0
 
     @property
     def coordinates(self) -> tuple[str, ...]:
@@ -205,14 +204,56 @@ class NonlinearPlant:
         """Spring name → operating torque T₀ [N m] of the nonlinear springs."""
         return {s.name: s.operating_torque for s in self.springs}
 
-    def stiff_diagonal(self) -> np.ndarray:
-        """Diagonal part of the Jacobian integrated exactly (−R/L on the current states), shape (nx,)."""
-        d = np.zeros(len(self.state_names))
-        if self.has_currents:
-            n = self.model.n_coordinates
-            for j, dr in enumerate(self.drives):
-                d[2 * n + j] = -dr.resistance / dr.inductance
-        return d
+    def linear_part(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) of the tangent linear plant with this plant's states, inputs ``[u; d]``.
+
+        The engine integrates ``ẋ = A x + B [u; d]`` exactly (matrix exponentials) and only
+        the remainder f(x, u, d) − A x − B [u; d] by RK4; with every effect off the remainder
+        is zero.
+        """
+        model = self.model
+        if self.electrical == model.electrical:
+            return model.abcd_states()
+        n, nd = model.n_coordinates, len(model.drives)
+        nc, nw = len(model.command_names), len(model.disturbance_names)
+        e = np.zeros((n, nd))
+        for j, c in enumerate(model.drive_coordinates):
+            e[c, j] = 1.0
+        jinv = self.inertia_inv
+        inv_l = np.diag([1.0 / d.inductance for d in self.drives])
+        a = np.block([
+            [np.zeros((n, n)), np.eye(n), np.zeros((n, nd))],
+            [-jinv @ model.stiffness, -jinv @ model.damping, jinv @ e @ np.diag([d.torque_constant for d in self.drives])],
+            [np.zeros((nd, n)), -inv_l @ np.diag([d.back_emf_constant for d in self.drives]) @ e.T,
+             -inv_l @ np.diag([d.resistance for d in self.drives])],
+        ])
+        bu = np.vstack([np.zeros((2 * n, nc)), inv_l @ model.command_map])
+        bd = np.vstack([np.zeros((n, nw)), jinv @ model.disturbance_matrix, np.zeros((nd, nw))])
+        return a, np.hstack([bu, bd])
+
+    def remainder_rate(self, *, friction: bool = True) -> float:
+        """Largest rate [1/s] of the nonlinear remainder (what the RK4 part must resolve).
+
+        Spring modes √(ΔK cᵀJ⁻¹c) of the curve's stiffest-segment change and of the backlash
+        gap (inside it the whole tangent stiffness is removed), the friction slope
+        F_c/(J_m v_s), the cogging stiffness √(|a k|/J_m), and with a current limit and no
+        inductance the back-EMF rate N²K_tK_b/(R J_m) it removes while clipping.
+        """
+        rates = [0.0]
+        jinv = self.inertia_inv
+        for s in self.springs:
+            mob = float(s.coefficients @ jinv @ s.coefficients)
+            dk = s.stiffness if s.half_gap > 0 else max(abs(k - s.stiffness) for k in s.segment_stiffnesses)
+            rates.append(math.sqrt(max(dk, 0.0) * mob))
+        for d in self.drives:
+            jm = 1.0 / jinv[d.coordinate, d.coordinate]
+            if d.coulomb_torque > 0 and friction:
+                rates.append(d.coulomb_torque / (jm * d.friction_velocity))
+            if d.cogging_amplitude:
+                rates.append(math.sqrt(abs(d.cogging_amplitude * d.cogging_wavenumber) / jm))
+            if math.isfinite(d.peak_current) and self.electrical == "voltage":
+                rates.append(abs(d.torque_constant * d.back_emf_constant) / (d.resistance * jm))
+        return max(rates)
 
 
 # ---------------------------------------------------------------------- construction
@@ -363,8 +404,7 @@ def nonlinear_plant(model: CompliantModel, options: NonlinearOptions | None = No
     return NonlinearPlant(
         model=model, options=options, electrical=electrical, state_names=tuple(states),
         inertia_inv=np.linalg.inv(model.inertia), stiffness_rest=k_rest, damping_rest=b_rest,
-        springs=tuple(laws), drives=tuple(drives), step=float(step),
-        current_limit_rate=1.0 / step)
+        springs=tuple(laws), drives=tuple(drives), step=float(step))
 
 
 # ---------------------------------------------------------------------- symbolic dynamics

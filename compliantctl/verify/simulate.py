@@ -3,23 +3,30 @@
 At every sample t_k = k T_s the plant outputs are measured (sampled, quantised, noisy), the
 controller runs once, and its command is held (zero-order hold) over [t_k, t_k+1) — or over
 [t_k+1, t_k+2) with ``controller.delay_steps = 1``. Between samples the plant is integrated
-with m fixed steps h = T_s/m of the **Lawson–RK4** method (classic RK4 on the
-integrating-factor form; Hochbruck & Ostermann, Acta Numerica 2010, §2.3): the diagonal
-−R/L of the winding currents, the only part much faster than the mechanics, is integrated
-exactly by exp(−R h/L), everything else by RK4. With no current states this is plain RK4.
+with m fixed steps h = T_s/m of a **Lawson–RK4** exponential integrator (Hochbruck &
+Ostermann, "Exponential integrators", Acta Numerica 2010, §2.3): the plant is split into its
+tangent linear part ``A x + B [u; d]`` (the linear model, currents included) and the
+nonlinear remainder g = f − A x − B [u; d]; the linear part is integrated exactly with the
+matrix exponentials e^{Ah/2}, e^{Ah} and ∫e^{As}ds B (computed once per run), the remainder by
+the four RK4 stages. With every effect off g = 0 and the scheme *is* the exact ZOH
+discretisation, whatever h; with effects on its error is O(h⁴) in the remainder only, so the
+fast but linear modes (winding currents, stiff springs) set no step bound.
 
-The step is chosen from the plant's fastest mode: h ≤ ``accuracy``/ρ with ρ the spectral
-radius of the plant's linear part without the exactly integrated diagonal, taken at the
-stiffest curve segment; the friction regularisation and the current limiter are then set for
-h (see :mod:`compliantctl.verify.nonlinear_plant`). After the run the step is checked
-against the cogging frequency the motor speeds reached (an ``"step_check"`` event when
-h·ω_cog > 1). The step is fixed: no variable-step solver is restarted at the samples.
+The step is chosen from the remainder's fastest rate ρ (curve-segment and backlash spring
+modes, friction slope, cogging stiffness, back-EMF removed by a current limit): h ≤
+``accuracy``/ρ. The friction regularisation is then set for h (see
+:mod:`compliantctl.verify.nonlinear_plant`). After the run the step is checked against the
+cogging frequency the motor speeds reached: when h·ω_cog > 1 the run is repeated with
+proportionally more substeps (up to ``max_substeps``; else an ``"step_check"`` event says
+so). The step is fixed within a run: no variable-step solver is restarted at the samples.
+An amplifier current limit with winding inductance is a projection of the current state
+onto [−i_peak, i_peak] after every step.
 
 Speed: the whole sample (sensors, controller, m integration steps, logging) is one CasADi
 SX function; a chunk of samples is its ``mapaccum`` and is compiled to C (gcc, cached on
-disk by structure) so the loop runs without Python. Plant values are an input of the
-compiled code, so parameter sweeps reuse it. Without a C compiler CasADi's virtual machine
-evaluates the same function.
+disk by structure) so the loop runs without Python. Plant values (and the exponentials)
+are an input of the compiled code, so parameter sweeps reuse it. Without a C compiler
+CasADi's virtual machine evaluates the same function.
 """
 
 from __future__ import annotations
@@ -47,57 +54,23 @@ from .trajectory import COMPUTED_SUFFIX, MEASURED_PREFIX, Event, Trajectory
 __all__ = ["simulate", "choose_substeps", "BACKENDS", "DEFAULT_ACCURACY"]
 
 BACKENDS = ("auto", "compiled", "casadi")
-#: ρ h bound of the default step: RK4's local error (ρh)⁵/120 ≈ 3e-7 per step on the fastest mode.
-DEFAULT_ACCURACY = 0.15
+#: ρ h bound of the default step: RK4's local error (ρh)⁵/120 ≈ 1e-7 per step on the fastest mode.
+DEFAULT_ACCURACY = 0.1
 _CHUNK = 250
 
 
 # ---------------------------------------------------------------------- step choice
-def _linear_rate(model: CompliantModel, plant: NonlinearPlant | None, options: NonlinearOptions) -> float:
-    """Spectral radius [1/s] of the plant's linear part, without the exactly integrated −R/L."""
-    n = model.n_coordinates
-    jinv = np.linalg.inv(model.inertia)
-    k = np.array(model.stiffness)
-    if options.stiffness_curve:  # the stiffest segment the motion may reach
-        for sp in model.springs:
-            curve = sp.curve
-            if curve is not None:
-                k = k + (max(curve.stiffnesses) - sp.stiffness) * np.outer(sp.coefficients, sp.coefficients)
-    b = np.array(model.damping)
-    e = np.zeros((n, len(model.drives)))
-    for j, c in enumerate(model.drive_coordinates):
-        e[c, j] = 1.0
-    with_currents = model.electrical == "voltage_inductance" or (
-        model.electrical == "voltage" and options.inductance and all(d.inductance > 0 for d in model.drives))
-    if model.electrical == "voltage" and not with_currents:
-        b = b + e @ np.diag([d.back_emf_damping for d in model.drives]) @ e.T
-    top = np.hstack([np.zeros((n, n)), np.eye(n)])
-    mid = np.hstack([-jinv @ k, -jinv @ b])
-    if not with_currents:
-        a = np.vstack([top, mid])
-    else:
-        nd = len(model.drives)
-        g = jinv @ e @ np.diag([d.torque_constant for d in model.drives])
-        back = -np.diag([1.0 / d.inductance for d in model.drives]) @ np.diag(
-            [d.back_emf_constant for d in model.drives]) @ e.T
-        a = np.block([[top, np.zeros((n, nd))], [mid, g], [np.zeros((nd, n)), back, np.zeros((nd, nd))]])
-    return float(np.max(np.abs(np.linalg.eigvals(a)))) if a.size else 0.0
-
-
 def choose_substeps(model: CompliantModel, options: NonlinearOptions, sample_time: float, *,
                     accuracy: float = DEFAULT_ACCURACY) -> int:
     """Number m of integration steps per sample so that ρ h ≤ ``accuracy`` (h = T_s/m).
 
-    ρ is the spectral radius of the linear part (stiffest curve segment, without the −R/L
-    diagonal, see the module docstring); a given ``friction_velocity`` adds its rate
-    F_c/(J_m v_s) (the automatic one is derived from h instead).
+    ρ is the largest rate of the nonlinear remainder
+    (:meth:`~compliantctl.verify.nonlinear_plant.NonlinearPlant.remainder_rate`); the linear
+    part is integrated exactly and sets no bound. The automatic friction velocity is derived
+    from h instead (h F_c/(J_m v_s) = 1/2), a given one adds its rate F_c/(J_m v_s).
     """
-    rho = _linear_rate(model, None, options)
-    if options.friction and options.friction_velocity > 0:
-        from .nonlinear_plant import friction_torque
-        for j, d in enumerate(model.drives):
-            jm = model.inertia[model.drive_coordinates[j], model.drive_coordinates[j]]
-            rho = max(rho, 2 * accuracy * friction_torque(d) / (jm * options.friction_velocity))
+    plant = nonlinear_plant(model, options, step=sample_time)
+    rho = plant.remainder_rate(friction=options.friction_velocity > 0)
     return max(1, int(math.ceil(sample_time * rho / accuracy - 1e-9)))
 
 
@@ -146,19 +119,27 @@ def _build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_n
     u = ca.SX.sym("u", nu)
     d = ca.SX.sym("d", nd)
     xdot, sig = symbolic_dynamics(plant, pack, x, u, d)
-    h = pack.scalar("step", plant.step)
-    stiff = plant.stiff_diagonal()
-    pack.flag("stiff", tuple(stiff != 0))
-    sd = pack.matrix("stiff_diagonal", stiff.reshape(-1, 1))
+    # Lawson-RK4 on the remainder g = f - A x - B c, with the linear part exact:
+    # x(t+h) = e^{Ah} x + Φ(h) c + ∫ e^{A(t+h-s)} g ds, c = [u; d] held over the step
+    a_lin, b_lin = plant.linear_part()
+    h = plant.step
+    ex_half, ph_half = _exponentials(a_lin, b_lin, h / 2)
+    _, ph_full = _exponentials(a_lin, b_lin, h)
+    am, bm = pack.matrix("A_lin", a_lin), pack.matrix("B_lin", b_lin)
+    eh = pack.matrix("exp_half", ex_half)
+    p1, p2 = pack.matrix("phi_half", ph_half), pack.matrix("phi_full", ph_full)
     p_sym = pack.vector()
-    g = ca.Function("g", [x, u, d, p_sym], [xdot - sd * x])
-    half = ca.exp(sd * h / 2)
-    full = half * half
-    k1 = g(x, u, d, p_sym)
-    k2 = g(half * (x + h / 2 * k1), u, d, p_sym)
-    k3 = g(half * x + h / 2 * k2, u, d, p_sym)
-    k4 = g(full * x + h * half * k3, u, d, p_sym)
-    x_next = full * x + h / 6 * (full * k1 + 2 * half * (k2 + k3) + k4)
+    c = ca.vertcat(u, d)
+    g = ca.Function("g", [x, u, d, p_sym], [xdot - ca.mtimes(am, x) - ca.mtimes(bm, c)])
+    g1 = g(x, u, d, p_sym)
+    ex0 = ca.mtimes(eh, x)
+    eg1 = ca.mtimes(eh, g1)
+    forced_half = ca.mtimes(p1, c)
+    g2 = g(ex0 + forced_half + h / 2 * eg1, u, d, p_sym)
+    g3 = g(ex0 + forced_half + h / 2 * g2, u, d, p_sym)
+    forced_full = ca.mtimes(p2, c)
+    g4 = g(ca.mtimes(eh, ex0 + h * g3) + forced_full, u, d, p_sym)
+    x_next = ca.mtimes(eh, ex0 + h / 6 * eg1 + h / 3 * (g2 + g3)) + forced_full + h / 6 * g4
     step_fn = ca.Function("lawson_rk4", [x, u, d, p_sym], [x_next])
 
     outs = _output_rows(plant, x, u, d, sig)
@@ -221,6 +202,14 @@ def _build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_n
 
 
 _PROGRAMS: dict[tuple[str, str], _Program] = {}
+
+
+def _exponentials(a: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+    """e^{A τ} and ∫₀^τ e^{A s} ds B from one exponential of [[A, B], [0, 0]] τ (Van Loan)."""
+    from scipy.linalg import expm
+    n, m = b.shape
+    e = expm(np.block([[a, b], [np.zeros((m, n + m))]]) * tau)
+    return e[:n, :n], e[:n, n:]
 
 
 def _cache_dir() -> Path:
@@ -309,7 +298,7 @@ def _events(plant: NonlinearPlant, tr: dict, t: np.ndarray, ts: float) -> list[E
 
 
 def simulate(plant: CompliantModel, controller: Any, scenario: Scenario, *, substeps: int | None = None,
-             accuracy: float = DEFAULT_ACCURACY, backend: str = "auto") -> Trajectory:
+             accuracy: float = DEFAULT_ACCURACY, backend: str = "auto", max_substeps: int = 64) -> Trajectory:
     """Run ``controller`` around the nonlinear ``plant`` through ``scenario``.
 
     Parameters
@@ -328,6 +317,8 @@ def simulate(plant: CompliantModel, controller: Any, scenario: Scenario, *, subs
     backend : {"auto", "compiled", "casadi"}
         ``compiled``: C code by gcc (cached); ``casadi``: CasADi's VM; ``auto``: compiled when a
         compiler exists.
+    max_substeps : int, optional
+        Cap of the automatic refinement after a failed step check (cogging resolution).
 
     Returns
     -------
@@ -349,6 +340,22 @@ def simulate(plant: CompliantModel, controller: Any, scenario: Scenario, *, subs
     m = int(substeps) if substeps else choose_substeps(model, options, ts, accuracy=accuracy)
     if m < 1:
         raise ScenarioError(f"simulate: substeps must be >= 1, got {substeps!r}")
+    tr = _run(model, controller, scenario, m, backend)
+    while substeps is None and m < max_substeps:
+        worst = max((float(e.detail.split("h*omega_cog = ")[1].split(" ")[0]) for e in tr.events
+                     if e.kind == "step_check"), default=0.0)
+        if worst <= 1.0:
+            break
+        m = min(max_substeps, int(math.ceil(m * worst)))
+        tr = _run(model, controller, scenario, m, backend)
+    info = dict(tr.info, wall_time=_time.perf_counter() - wall0)
+    return Trajectory(**{**{f: getattr(tr, f) for f in tr.__dataclass_fields__}, "info": info})
+
+
+def _run(model: CompliantModel, controller: Any, scenario: Scenario, m: int, backend: str) -> Trajectory:
+    wall0 = _time.perf_counter()
+    options = scenario.nonlinearities
+    ts = float(controller.Ts)
     nl = nonlinear_plant(model, options, step=ts / m)
     refs = tuple(controller.references)
     unknown = sorted(set(scenario.references) - set(refs))

@@ -413,7 +413,7 @@ def _limit_check(name: str, value: float, threshold: float | None, what: str, un
         return None
     if math.isnan(value):
         return Check(name, False, value, threshold, f"{what} not reached within the run (limit {threshold:.4g}{unit})")
-    ok = value <= threshold
+    ok = value <= threshold * (1 + 1e-9)  # a limiter holding a signal exactly at its limit passes
     word = "within" if ok else "exceeds"
     return Check(name, ok, value, threshold, f"{what} {value:.4g}{unit} {word} the limit {threshold:.4g}{unit}")
 

@@ -1,0 +1,70 @@
+"""``compliantctl verify GAIN_FILE [--scenario FILE] [--report DIR] [--sweep [N]]``.
+
+Runs the gain file's controller, sampled as on the robot, around the nonlinear plant through
+the scenarios (``--scenario`` file, else the design's ``[verify]``, else
+``designs/<design>-verify.toml``), prints one line per check and writes a report directory.
+Exit code: 0 every spec passes, 1 a spec fails, 2 bad input (printed without traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("verify", help="run a gain file's controller on the nonlinear plant through its scenarios",
+                       description="Closed-loop verification on the nonlinear plant. Exit 0: every spec passes; "
+                                   "1: a spec fails; 2: bad input.")
+    p.add_argument("gain_file", help="gain file written by `compliantctl design`")
+    p.add_argument("--scenario", metavar="FILE",
+                   help="scenario file with a [verify] table (default: the design's [verify], else "
+                        "designs/<design>-verify.toml beside the design)")
+    p.add_argument("--report", metavar="DIR", help="write metrics.json, PNG plots and summary.md/.html here")
+    p.add_argument("--sweep", nargs="?", const=-1, type=int, metavar="N",
+                   help="also run the [verify.sweep] robustness sweep (N Monte Carlo runs; default: the file's)")
+    p.add_argument("--workers", type=int, default=2, help="sweep worker processes (default 2)")
+    p.add_argument("--no-plots", action="store_true", help="report without PNG plots (faster)")
+    p.add_argument("--quiet", action="store_true", help="print the verdict only")
+    p.set_defaults(func=run)
+
+
+def _print_result(result, quiet: bool) -> None:
+    for run in result.runs:
+        print(f"scenario {run.definition.name}: {'pass' if run.passed else 'FAIL'}")
+        if quiet:
+            continue
+        for c in run.verdict.checks:
+            print(f"  {'ok  ' if c.passed else 'FAIL'} {c.name}: {c.reason}")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..errors import ScenarioError
+    from ..verify.runner import load_target, verify_target
+    if args.sweep is not None and args.sweep == 0:
+        raise ScenarioError("--sweep N: expected N >= 1 runs")
+    if args.workers < 1:
+        raise ScenarioError(f"--workers: expected an integer >= 1, got {args.workers}")
+    target = load_target(args.gain_file, args.scenario)
+    if not args.quiet:
+        print(f"verifying {args.gain_file} on plant {target.model.name!r}; scenarios from {target.scenario_origin}")
+        for note in target.notes:
+            print(f"  note: {note}")
+    result = verify_target(target)
+    _print_result(result, args.quiet)
+    sweep = None
+    if args.sweep is not None:
+        from ..verify.sweep import run_sweep
+        sweep = run_sweep(target, runs=None if args.sweep < 0 else args.sweep, workers=args.workers,
+                          progress=not args.quiet)
+        print(sweep.summary_text())
+        if not args.quiet:
+            print(f"sweep wall time {sweep.wall_time:.1f} s on {sweep.workers} worker(s)")
+    if args.report:
+        from ..verify.report import write_report
+        where = write_report(result, args.report, sweep=sweep, plots=not args.no_plots)
+        print(f"report written to {where}")
+    passed = result.passed and (sweep is None or sweep.passed)
+    print(f"verdict: {'PASS' if passed else 'FAIL'}")
+    sys.stdout.flush()
+    return 0 if passed else 1

@@ -1,0 +1,140 @@
+"""Plots of a verification run (:class:`compliantctl.verify.runner.ScenarioRun`).
+
+Each function takes a run (computed elsewhere), draws on ``ax`` (a new figure when omitted)
+and returns the figure. Signals are plotted in SI units (rad, N m, A, V); angles can be shown
+in degrees with ``degrees=True`` (display only).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+__all__ = ["plot_tracking", "plot_torques", "plot_currents", "plot_commands", "plot_sweep"]
+
+
+def _axes(ax: Any, title: str) -> tuple[Any, Any]:
+    import matplotlib.pyplot as plt
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7.0, 3.6), layout="constrained")
+    else:
+        fig = ax.figure
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.set_xlabel("time [s]")
+    return fig, ax
+
+
+def _limit_lines(ax: Any, value: float, label: str, color: str, style: str = "--") -> None:
+    if math.isfinite(value):
+        ax.axhline(value, color=color, ls=style, lw=0.9, label=label)
+        ax.axhline(-value, color=color, ls=style, lw=0.9)
+
+
+def _tracked(run: Any) -> tuple[str, ...]:
+    outs = tuple(dict.fromkeys(tuple(run.definition.reference_outputs) + tuple(m.output for m in run.metrics.tracking)))
+    if outs:
+        return outs
+    model = run.model
+    return tuple(model.coordinates[i] for i in range(model.n_coordinates) if i not in model.drive_coordinates)
+
+
+def plot_tracking(run: Any, ax: Any = None, *, degrees: bool = False) -> Any:
+    """References against the nonlinear responses (and the linear prediction, dotted)."""
+    fig, ax = _axes(ax, f"{run.definition.name}: references and responses")
+    tr = run.trajectory
+    t = np.asarray(tr.time)
+    for out in _tracked(run):
+        unit = run.model.signal_units().get(out, "")
+        scale = 180 / math.pi if degrees and unit == "rad" else 1.0
+        shown = "deg" if scale != 1.0 else unit
+        line, = ax.plot(t, scale * tr[out], lw=1.4, label=f"{out} [{shown}]")
+        ax.plot(t, scale * run.definition.reference(out, t), color=line.get_color(), ls="--", lw=1.0,
+                label=f"reference {out}")
+        if run.linear is not None:
+            ax.plot(t, scale * run.linear[out], color=line.get_color(), ls=":", lw=1.0, label=f"{out} linear")
+    ax.set_ylabel("output (SI" + (", angles in deg)" if degrees else ")"))
+    ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+def plot_torques(run: Any, ax: Any = None) -> Any:
+    """Transmitted gearbox torques (with the operating torque) against the catalog limits."""
+    from ..verify.metrics import gearbox_springs
+    fig, ax = _axes(ax, f"{run.definition.name}: transmitted torque vs gearbox limits")
+    tr = run.trajectory
+    t = np.asarray(tr.time)
+    peak_drawn: set[float] = set()
+    pairs = gearbox_springs(run.model)
+    for sp, drive in pairs:
+        name = f"{sp.output_name}_total" if f"{sp.output_name}_total" in tr else sp.output_name
+        ax.plot(t, tr[name], lw=1.2, label=f"{name} ({drive.name})")
+    for sp, drive in pairs:
+        gb = drive.gearbox
+        if gb.peak_torque not in peak_drawn:
+            _limit_lines(ax, gb.peak_torque, f"peak {gb.peak_torque:g} N*m ({gb.name})", "tab:red")
+            _limit_lines(ax, gb.periodic_peak_torque, f"periodic peak {gb.periodic_peak_torque:g} N*m", "tab:orange", ":")
+            peak_drawn.add(gb.peak_torque)
+    if not pairs:
+        for sp in run.model.springs:
+            ax.plot(t, tr[sp.output_name], lw=1.2, label=sp.output_name)
+    ax.set_ylabel("torque [N m]")
+    ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+def plot_currents(run: Any, ax: Any = None) -> Any:
+    """Winding currents against the motors' peak currents."""
+    fig, ax = _axes(ax, f"{run.definition.name}: winding currents")
+    tr = run.trajectory
+    t = np.asarray(tr.time)
+    limits: set[float] = set()
+    for d in run.model.drives:
+        ax.plot(t, tr[f"i_{d.name}"], lw=1.2, label=f"i_{d.name}")
+        if d.peak_current not in limits:
+            _limit_lines(ax, d.peak_current, f"peak current {d.peak_current:g} A", "tab:red")
+            limits.add(d.peak_current)
+    ax.set_ylabel("current [A]")
+    ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+def plot_commands(run: Any, ax: Any = None) -> Any:
+    """Control effort: the controller's computed commands, the motor terminal voltages, the supply."""
+    fig, ax = _axes(ax, f"{run.definition.name}: control effort")
+    tr = run.trajectory
+    t = np.asarray(tr.time)
+    for c in run.model.command_names:
+        ax.step(t, tr.commanded(c), where="post", lw=1.0, label=f"{c} computed")
+    supplies: set[float] = set()
+    for d in run.model.drives:
+        key = f"V_motor_{d.name}"
+        if key in tr:
+            ax.plot(t, tr[key], lw=1.2, alpha=0.8, label=f"{key} (after saturation)")
+        if d.supply_voltage not in supplies:
+            _limit_lines(ax, d.supply_voltage, f"supply {d.supply_voltage:g} V", "tab:red")
+            supplies.add(d.supply_voltage)
+    unit = "V" if run.model.electrical != "torque" else "N m"
+    ax.set_ylabel(f"command [{unit}]")
+    ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+def plot_sweep(sweep: Any, ax: Any = None, *, parameter: str | None = None) -> Any:
+    """Sweep runs: the worst normalised check (value / threshold) against one swept parameter."""
+    fig, ax = _axes(ax, f"sweep: {sweep.passed_runs}/{sweep.total_runs} runs pass")
+    param = parameter or (sweep.parameters[0] if sweep.parameters else None)
+    if param is None:
+        return fig
+    x = np.array([r.values[param] for r in sweep.runs])
+    y = np.array([r.worst_ratio for r in sweep.runs])
+    ok = np.array([r.passed for r in sweep.runs])
+    ax.scatter(x[ok], y[ok], s=10, color="tab:green", label="pass")
+    ax.scatter(x[~ok], y[~ok], s=14, color="tab:red", marker="x", label="fail")
+    ax.axhline(1.0, color="k", lw=0.8, ls="--")
+    ax.set_xlabel(f"{param} [SI]")
+    ax.set_ylabel("worst value / threshold")
+    ax.legend(fontsize=8)
+    return fig

@@ -1,0 +1,195 @@
+"""The verification report directory: ``metrics.json``, PNG plots, ``summary.md`` and ``summary.html``.
+
+Layout of ``DIR``::
+
+    metrics.json                 every metric, check and verdict (schema compliantctl-verify-report/1)
+    summary.md, summary.html     one table per scenario: check, value, limit, pass/fail
+    <scenario>-tracking.png      references vs responses (and the linear prediction)
+    <scenario>-torques.png       transmitted gearbox torques vs the catalog limits
+    <scenario>-currents.png      winding currents vs the motors' peak currents
+    <scenario>-commands.png      control effort: computed commands, terminal voltages, supply
+    sweep.png                    (with a sweep) worst check ratio vs the first swept parameter
+
+Every file is written atomically (temporary file in ``DIR``, then ``os.replace``). The JSON is
+deterministic for a given run (sorted keys; no wall times), so two runs can be diffed.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Callable
+
+from .. import __version__
+from ..errors import ScenarioError
+from .metrics import to_jsonable
+
+__all__ = ["REPORT_SCHEMA", "write_report", "report_document", "PLOTS"]
+
+REPORT_SCHEMA = "compliantctl-verify-report/1"
+
+#: Plot file suffix → plotting function name in :mod:`compliantctl.plotting.verify_plots`.
+PLOTS = {"tracking": "plot_tracking", "torques": "plot_torques", "currents": "plot_currents",
+         "commands": "plot_commands"}
+
+
+def _atomic_write(path: Path, write: Callable[[Any], None], mode: str = "w") -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, mode, **({"encoding": "utf-8"} if "b" not in mode else {})) as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _events(trajectory: Any, limit: int = 50) -> list[dict[str, Any]]:
+    return [{"time": e.time, "kind": e.kind, "signal": e.signal, "duration": e.duration, "detail": e.detail}
+            for e in tuple(getattr(trajectory, "events", ()))[:limit]]
+
+
+def report_document(result: Any, sweep: Any = None) -> dict[str, Any]:
+    """The ``metrics.json`` document of a :class:`~compliantctl.verify.runner.VerificationResult`."""
+    target = result.target
+    scenarios = []
+    for run in result.runs:
+        d = run.definition
+        scenarios.append({
+            "name": d.name, "description": d.description, "duration": d.duration, "seed": d.seed,
+            "passed": run.passed,
+            "parameter_changes": [c.describe() for c in d.parameter_changes],
+            "nonlinear": dict(d.nonlinear), "sensors": dict(d.sensors),
+            "spec": to_jsonable(d.spec),
+            "metrics": to_jsonable(run.metrics),
+            "checks": to_jsonable(run.verdict.checks),
+            "events": _events(run.trajectory),
+            "integration": {"sample_time": run.trajectory.sample_time, "step": run.trajectory.step},
+        })
+    doc: dict[str, Any] = {
+        "schema": REPORT_SCHEMA, "toolbox_version": __version__,
+        "gain_file": str(target.gain_file) if target.gain_file else None,
+        "plant": target.model.name, "scenarios_from": target.scenario_origin, "notes": list(target.notes),
+        "passed": result.passed and (sweep is None or sweep.passed),
+        "scenarios": scenarios,
+    }
+    if sweep is not None:
+        doc["sweep"] = sweep.to_document()
+    return to_jsonable(doc)
+
+
+def _fmt(value: Any) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def _summary_rows(result: Any) -> list[tuple[str, list[tuple[str, str, str, str, str]]]]:
+    out = []
+    for run in result.runs:
+        rows = [(c.name, _fmt(c.value), _fmt(c.threshold), "pass" if c.passed else "FAIL", c.reason)
+                for c in run.verdict.checks]
+        out.append((run.definition.name, rows))
+    return out
+
+
+def _markdown(result: Any, sweep: Any, plots: dict[str, list[str]]) -> str:
+    verdict = "PASS" if result.passed and (sweep is None or sweep.passed) else "FAIL"
+    lines = [f"# Verification of {result.target.gain_file or result.target.model.name}: {verdict}", "",
+             f"Plant `{result.target.model.name}`; scenarios from {result.target.scenario_origin}.", ""]
+    lines += [f"- note: {n}" for n in result.target.notes]
+    for (name, rows), run in zip(_summary_rows(result), result.runs):
+        desc = f" — {run.definition.description}" if run.definition.description else ""
+        lines += ["", f"## {name}: {'pass' if run.passed else 'FAIL'}{desc}", ""]
+        if run.definition.parameter_changes:
+            lines.append("Parameter changes: " + ", ".join(c.describe() for c in run.definition.parameter_changes))
+            lines.append("")
+        lines += ["| check | value | limit | result | reason |", "|---|---|---|---|---|"]
+        lines += [f"| {a} | {b} | {c} | {d} | {e} |" for a, b, c, d, e in rows]
+        if plots.get(name):
+            lines.append("")
+            lines += [f"![{p}]({p})" for p in plots[name]]
+    if sweep is not None:
+        lines += ["", "## Sweep", "", sweep.summary_text()]
+        if plots.get("sweep"):
+            lines += ["", "![sweep](sweep.png)"]
+    return "\n".join(lines) + "\n"
+
+
+def _html(result: Any, sweep: Any, plots: dict[str, list[str]]) -> str:
+    verdict = "PASS" if result.passed and (sweep is None or sweep.passed) else "FAIL"
+    e = html.escape
+    parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>compliantctl verify</title>",
+             "<style>body{font-family:sans-serif;max-width:60em;margin:auto}td,th{border:1px solid #ccc;"
+             "padding:2px 6px}table{border-collapse:collapse}.FAIL{color:#b00;font-weight:bold}"
+             ".pass{color:#070}img{max-width:100%}</style></head><body>",
+             f"<h1>Verification of {e(str(result.target.gain_file or result.target.model.name))}: "
+             f"<span class='{'pass' if verdict == 'PASS' else 'FAIL'}'>{verdict}</span></h1>",
+             f"<p>Plant <code>{e(result.target.model.name)}</code>; scenarios from {e(result.target.scenario_origin)}.</p>"]
+    parts += [f"<p>note: {e(n)}</p>" for n in result.target.notes]
+    for (name, rows), run in zip(_summary_rows(result), result.runs):
+        word = "pass" if run.passed else "FAIL"
+        parts.append(f"<h2>{e(name)}: <span class='{word}'>{word}</span></h2><p>{e(run.definition.description)}</p>")
+        parts.append("<table><tr><th>check</th><th>value</th><th>limit</th><th>result</th><th>reason</th></tr>")
+        parts += [f"<tr><td>{e(a)}</td><td>{e(b)}</td><td>{e(c)}</td><td class='{e(d)}'>{e(d)}</td><td>{e(r)}</td></tr>"
+                  for a, b, c, d, r in rows]
+        parts.append("</table>")
+        parts += [f"<img src='{e(p)}' alt='{e(p)}'>" for p in plots.get(name, [])]
+    if sweep is not None:
+        parts.append(f"<h2>Sweep</h2><pre>{e(sweep.summary_text())}</pre>")
+        if plots.get("sweep"):
+            parts.append("<img src='sweep.png' alt='sweep'>")
+    parts.append("</body></html>")
+    return "\n".join(parts) + "\n"
+
+
+def write_report(result: Any, directory: str | Path, *, sweep: Any = None, plots: bool = True) -> Path:
+    """Write the report of ``result`` (and of an optional sweep) into ``directory``.
+
+    Parameters
+    ----------
+    result : VerificationResult
+    directory : path
+        Created if missing; files of an earlier report are replaced one by one (atomically).
+    sweep : SweepResult, optional
+    plots : bool
+        Draw the PNG plots (matplotlib, Agg backend).
+
+    Returns
+    -------
+    Path
+        The directory.
+    """
+    directory = Path(directory)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ScenarioError(f"report directory {directory}: cannot create it ({exc})") from None
+    drawn: dict[str, list[str]] = {}
+    if plots:
+        import matplotlib
+        matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+        from ..plotting import verify_plots
+        for run in result.runs:
+            names = []
+            for suffix, fn_name in PLOTS.items():
+                fig = getattr(verify_plots, fn_name)(run)
+                fname = f"{run.definition.name}-{suffix}.png"
+                _atomic_write(directory / fname, lambda fh, fig=fig: fig.savefig(fh, format="png", dpi=110), "wb")
+                plt.close(fig)
+                names.append(fname)
+            drawn[run.definition.name] = names
+        if sweep is not None and sweep.parameters:
+            fig = verify_plots.plot_sweep(sweep)
+            _atomic_write(directory / "sweep.png", lambda fh: fig.savefig(fh, format="png", dpi=110), "wb")
+            plt.close(fig)
+            drawn["sweep"] = ["sweep.png"]
+    doc = report_document(result, sweep)
+    _atomic_write(directory / "metrics.json", lambda fh: fh.write(json.dumps(doc, indent=2, sort_keys=True) + "\n"))
+    _atomic_write(directory / "summary.md", lambda fh: fh.write(_markdown(result, sweep, drawn)))
+    _atomic_write(directory / "summary.html", lambda fh: fh.write(_html(result, sweep, drawn)))
+    return directory

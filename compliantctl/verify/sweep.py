@@ -1,0 +1,355 @@
+"""Robustness sweeps: the same scenarios over many plants drawn from named parameter uncertainty.
+
+A :class:`~compliantctl.verify.scenario_file.SweepSpec` (``[verify.sweep]``) names plant
+parameters (paths as in ``model.rebuilt``) with a distribution; :func:`sweep_samples` draws the
+plants (seeded, in the calling process, so the result does not depend on how many workers
+run it) and :func:`run_sweep` runs every selected scenario on each of them with the nominal
+controller, judges each run against its spec and reports the pass rate and the worst cases.
+
+The runs go through a small executor interface (:class:`Executor`: ``submit`` returning an
+object with ``result()``, and ``map``): :class:`ProcessExecutor` (local processes, the default,
+2 workers) and :class:`SerialExecutor` are provided; a Dask ``distributed.Client`` already has
+``submit``/``map`` with this meaning, so a cluster can run the same sweep. Workers receive file
+paths and plain numbers, never models: each reloads the gain file and scenarios once (cached
+per process) — what a cluster worker with a shared file system would do too.
+
+The sweep runs skip the linear-prediction run (it would double the cost and is a design check,
+not a robustness one): ``max_linear_deviation`` is not checked per sweep run.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import multiprocessing
+import sys
+import time
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+from itertools import product
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Callable, Iterable, Iterator, Mapping, Protocol, Sequence
+
+import numpy as np
+
+from ..errors import ScenarioError
+from .metrics import to_jsonable
+from .scenario_file import ParameterChange, SweepSpec, _nominal
+
+__all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "SweepRun", "SweepResult", "sweep_samples", "run_sweep",
+           "ProgressBar"]
+
+
+# ---------------------------------------------------------------------- executors
+class Executor(Protocol):
+    """What a sweep needs from an execution engine (``concurrent.futures`` and Dask both fit)."""
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """Start ``fn(*args)``; returns a future with ``result()``."""
+
+    def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        """``fn`` over ``items``, results in order."""
+
+
+class _Deferred:
+    """A future run in the calling process when its result is asked for."""
+
+    def __init__(self, fn: Callable[..., Any], args: tuple[Any, ...]):
+        self._call: tuple[Callable[..., Any], tuple[Any, ...]] | None = (fn, args)
+        self._value: Any = None
+
+    def result(self) -> Any:
+        if self._call is not None:
+            fn, args = self._call
+            self._value, self._call = fn(*args), None
+        return self._value
+
+
+class SerialExecutor:
+    """Runs everything in the calling process (debugging, tiny sweeps, in-memory targets)."""
+
+    workers = 1
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> _Deferred:
+        return _Deferred(fn, args)
+
+    def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        return map(fn, items)
+
+    def shutdown(self) -> None:
+        pass
+
+
+class ProcessExecutor:
+    """Local worker processes (``concurrent.futures.ProcessPoolExecutor``).
+
+    Parameters
+    ----------
+    workers : int
+        Number of processes (default 2: this machine's cores).
+    """
+
+    def __init__(self, workers: int = 2):
+        if workers < 1:
+            raise ScenarioError(f"sweep workers: expected an integer >= 1, got {workers!r}")
+        self.workers = workers
+        # fork: workers inherit the imported toolbox (spawn would re-import numpy, scipy, casadi each)
+        ctx = multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
+        self._pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> cf.Future:
+        return self._pool.submit(fn, *args)
+
+    def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        return self._pool.map(fn, items)
+
+    def shutdown(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+# ---------------------------------------------------------------------- progress
+class ProgressBar:
+    """A one-line progress bar on a stream (stderr): ``[#####-----] 50/100 runs, 2 failed, 3.1 s``."""
+
+    def __init__(self, total: int, *, stream: Any = None, width: int = 30, enabled: bool = True):
+        self.total, self.width, self.enabled = total, width, enabled
+        self.stream = stream if stream is not None else sys.stderr
+        self.t0 = time.perf_counter()
+        self.done = self.failed = 0
+
+    def update(self, done: int, failed: int) -> None:
+        self.done, self.failed = done, failed
+        if not self.enabled:
+            return
+        filled = int(self.width * done / max(self.total, 1))
+        bar = "#" * filled + "-" * (self.width - filled)
+        self.stream.write(f"\rsweep [{bar}] {done}/{self.total} runs, {failed} failed, "
+                          f"{time.perf_counter() - self.t0:.1f} s")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+# ---------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class SweepRun:
+    """One run of a sweep: the parameter values (SI), the verdict in short."""
+
+    index: int
+    scenario: str
+    values: Mapping[str, float]
+    passed: bool
+    failures: tuple[str, ...]
+    worst_check: str
+    worst_ratio: float
+
+    def __reduce__(self) -> Any:  # mappingproxy does not pickle; workers send these back
+        return (SweepRun, (self.index, self.scenario, dict(self.values), self.passed, self.failures,
+                           self.worst_check, self.worst_ratio))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "values", MappingProxyType(dict(self.values)))
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Every run of a sweep, the pass rate and the worst cases.
+
+    ``worst_ratio`` of a run is its largest value/threshold over the checks (> 1 fails).
+    """
+
+    spec: SweepSpec
+    parameters: tuple[str, ...]
+    nominal: Mapping[str, float]
+    runs: tuple[SweepRun, ...]
+    wall_time: float = field(default=0.0, compare=False)
+    workers: int = field(default=1, compare=False)
+
+    @property
+    def total_runs(self) -> int:
+        return len(self.runs)
+
+    @property
+    def passed_runs(self) -> int:
+        return sum(r.passed for r in self.runs)
+
+    @property
+    def pass_rate(self) -> float:
+        return self.passed_runs / self.total_runs if self.runs else 0.0
+
+    @property
+    def passed(self) -> bool:
+        return bool(self.runs) and self.pass_rate >= self.spec.min_pass_rate
+
+    def worst(self, k: int = 5) -> tuple[SweepRun, ...]:
+        """The ``k`` runs with the largest worst ratio (ties by index)."""
+        return tuple(sorted(self.runs, key=lambda r: (-_finite_key(r.worst_ratio), r.index))[:k])
+
+    def to_document(self, k: int = 10) -> dict[str, Any]:
+        """JSON-ready summary (no wall time: the document is deterministic)."""
+        return to_jsonable({
+            "method": self.spec.method, "seed": self.spec.seed, "runs": self.total_runs,
+            "passed_runs": self.passed_runs, "pass_rate": self.pass_rate, "min_pass_rate": self.spec.min_pass_rate,
+            "passed": self.passed, "parameters": {u.path: {"distribution": u.distribution, "relative": u.relative,
+                                                           "nominal": self.nominal[u.path]}
+                                                  for u in self.spec.parameters},
+            "worst": [{"index": r.index, "scenario": r.scenario, "values": dict(r.values), "passed": r.passed,
+                       "worst_check": r.worst_check, "worst_ratio": r.worst_ratio, "failures": list(r.failures)}
+                      for r in self.worst(k)],
+        })
+
+    def summary_text(self, k: int = 5) -> str:
+        """A few lines: pass rate and the worst cases."""
+        lines = [f"{self.spec.method} sweep, seed {self.spec.seed}: {self.passed_runs}/{self.total_runs} runs pass "
+                 f"({self.pass_rate:.1%}; required {self.spec.min_pass_rate:.0%}) -> "
+                 f"{'PASS' if self.passed else 'FAIL'}",
+                 "worst cases (largest value/threshold):"]
+        for r in self.worst(k):
+            vals = ", ".join(f"{p} = {v:.4g}" for p, v in r.values.items())
+            lines.append(f"  #{r.index} {r.scenario}: {r.worst_check} at {r.worst_ratio:.3g} x its limit"
+                         f"{' (FAIL)' if not r.passed else ''}; {vals}")
+        return "\n".join(lines)
+
+
+def _finite_key(x: float) -> float:
+    return 1e300 if math.isnan(x) or math.isinf(x) else x
+
+
+# ---------------------------------------------------------------------- samples
+def nominal_value(model: Any, path: str) -> float:
+    """Nominal SI value of a numeric parameter of ``model`` at the dotted ``path``."""
+    _, value = _nominal(model.params, path, f"sweep parameter {path!r}")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"sweep parameter {path!r} is a {type(value).__name__}, not a number; "
+                            "expected a numeric parameter path such as 'load.inertia'")
+    return float(value)
+
+
+def sweep_samples(spec: SweepSpec, model: Any, runs: int | None = None) -> list[dict[str, float]]:
+    """The plants of a sweep as parameter values (SI), in run order.
+
+    Monte Carlo: ``runs`` (default ``spec.runs``) draws of every parameter from
+    ``np.random.default_rng(spec.seed)``, one parameter after the other (file order). Grid:
+    the Cartesian product of the parameters' grids (``runs`` is ignored).
+    """
+    nominal = {u.path: nominal_value(model, u.path) for u in spec.parameters}
+
+    def si(u: Any, x: float) -> float:
+        return float(x) * nominal[u.path] if u.relative else float(x)
+
+    if spec.method == "grid":
+        grids = [u.grid() for u in spec.parameters]
+        return [{u.path: si(u, x) for u, x in zip(spec.parameters, combo)} for combo in product(*grids)]
+    n = int(runs if runs is not None else spec.runs)
+    if n < 1:
+        raise ScenarioError(f"sweep runs: expected an integer >= 1, got {n!r}")
+    rng = np.random.default_rng(spec.seed)
+    draws = {u.path: u.draw(rng, n) for u in spec.parameters}
+    return [{u.path: si(u, draws[u.path][i]) for u in spec.parameters} for i in range(n)]
+
+
+# ---------------------------------------------------------------------- running
+def _summarise(index: int, scenario: str, values: Mapping[str, float], verdict: Any) -> SweepRun:
+    worst_name, worst = "", 0.0
+    for c in verdict.checks:
+        if c.threshold > 0:
+            r = c.value / c.threshold if not math.isnan(c.value) else math.inf
+        else:
+            r = 0.0 if c.passed else math.inf
+        if r > worst or not worst_name:
+            worst_name, worst = c.name, float(r)
+    return SweepRun(index=index, scenario=scenario, values=dict(values), passed=verdict.passed,
+                    failures=tuple(c.name for c in verdict.failures), worst_check=worst_name, worst_ratio=worst)
+
+
+def _run_items(target: Any, items: Sequence[tuple[int, str, dict[str, float]]]) -> list[SweepRun]:
+    from .runner import run_scenario
+    out = []
+    for index, name, values in items:
+        base = target.verify.scenario(name)
+        changes = tuple(c for c in base.parameter_changes if c.path not in values)
+        changes += tuple(ParameterChange(path=p, value=v) for p, v in values.items())
+        definition = replace(base, parameter_changes=changes)
+        try:
+            run = run_scenario(target.model, target.controller, definition, linear=False)
+            out.append(_summarise(index, name, values, run.verdict))
+        except (ValueError, ArithmeticError) as exc:  # a drawn plant that cannot be built or simulated
+            out.append(SweepRun(index=index, scenario=name, values=values, passed=False,
+                                failures=(f"error: {exc}",), worst_check="error", worst_ratio=math.inf))
+    return out
+
+
+@lru_cache(maxsize=4)
+def _worker_target(gain_file: str, scenario_file: str | None) -> Any:
+    from .runner import load_target
+    return load_target(gain_file, scenario_file)
+
+
+def _run_chunk(gain_file: str, scenario_file: str | None, items: list[tuple[int, str, dict[str, float]]]) -> list[SweepRun]:
+    """Worker entry point: reload the target from its files (once per process) and run ``items``."""
+    return _run_items(_worker_target(gain_file, scenario_file), items)
+
+
+def run_sweep(target: Any, spec: SweepSpec | None = None, *, runs: int | None = None,
+              executor: Executor | None = None, workers: int = 2, progress: bool = True,
+              stream: Any = None) -> SweepResult:
+    """Run a robustness sweep of ``target`` (a :class:`~compliantctl.verify.runner.VerificationTarget`).
+
+    Parameters
+    ----------
+    target : VerificationTarget
+        Controller, nominal plant and scenarios (with ``gain_file`` set, workers reload it).
+    spec : SweepSpec, optional
+        Default: ``target.verify.sweep``.
+    runs : int, optional
+        Monte Carlo draws (overrides ``spec.runs``).
+    executor : Executor, optional
+        Default: :class:`ProcessExecutor` with ``workers`` processes when the target has a
+        gain file and ``workers > 1``, else :class:`SerialExecutor`.
+    progress : bool
+        Draw a progress bar on ``stream`` (stderr).
+
+    Returns
+    -------
+    SweepResult
+    """
+    spec = spec or target.verify.sweep
+    if spec is None:
+        raise ScenarioError(f"{target.verify.source}: no [verify.sweep] table; add one naming the uncertain "
+                            "parameters, e.g. [verify.sweep.parameters] \"load.inertia\" = "
+                            "{ distribution = \"uniform\", low = 0.8, high = 1.3 }")
+    names = spec.scenarios or tuple(s.name for s in target.verify.scenarios)
+    samples = sweep_samples(spec, target.model, runs)
+    items = [(i * len(names) + j, name, values) for i, values in enumerate(samples) for j, name in enumerate(names)]
+    own = executor is None
+    if own:
+        use_processes = workers > 1 and target.gain_file is not None and len(items) > 1
+        executor = ProcessExecutor(workers) if use_processes else SerialExecutor()
+    n_workers = getattr(executor, "workers", 1)
+    # chunks: enough to balance the workers and move the bar, few enough to keep task overhead small
+    size = max(1, min(50, len(items) // (8 * max(n_workers, 1)) or 1))
+    chunks = [items[k:k + size] for k in range(0, len(items), size)]
+    bar = ProgressBar(len(items), stream=stream, enabled=progress)
+    t0 = time.perf_counter()
+    results: list[SweepRun] = []
+    try:
+        if isinstance(executor, SerialExecutor) or target.gain_file is None:
+            futures = [executor.submit(_run_items, target, chunk) for chunk in chunks]
+        else:
+            sf = str(target.scenario_file) if target.scenario_file else None
+            futures = [executor.submit(_run_chunk, str(target.gain_file), sf, chunk) for chunk in chunks]
+        for fut in futures:
+            results.extend(fut.result())
+            bar.update(len(results), sum(not r.passed for r in results))
+    finally:
+        bar.close()
+        if own:
+            executor.shutdown()
+    nominal = {u.path: nominal_value(target.model, u.path) for u in spec.parameters}
+    return SweepResult(spec=spec, parameters=tuple(u.path for u in spec.parameters), nominal=nominal,
+                       runs=tuple(sorted(results, key=lambda r: r.index)), wall_time=time.perf_counter() - t0,
+                       workers=n_workers)

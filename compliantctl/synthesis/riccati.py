@@ -195,12 +195,13 @@ def uncontrollable_modes(a: np.ndarray, b: np.ndarray, state_names: Sequence[str
             continue
         seen.append(z)
         mat = np.hstack([a - z * np.eye(n), b]).astype(complex)
-        u_svd, sv, _ = np.linalg.svd(mat)
+        sv = np.linalg.svd(mat, compute_uv=False)  # singular vectors only when a defect shows
         sv_n = np.concatenate([sv, np.zeros(max(0, n - sv.size))])[:n]
         rel = sv_n / bnorm if bnorm > 0 else np.zeros(n)
         k = int(np.sum(rel < tol))
         if k == 0:
             continue
+        u_svd = np.linalg.svd(mat)[0]
         basis = u_svd[:, n - k:]
         part = np.linalg.norm(basis, axis=1)
         order = np.argsort(-part)

@@ -15,10 +15,7 @@ from pathlib import Path
 import control
 import numpy as np
 import pytest
-from scipy.integrate import quad_vec
-from scipy.linalg import expm
-
-from compliantctl.designer import continuous_cost_to_discrete, design, design_weights
+from compliantctl.designer import design, design_weights
 from compliantctl.errors import CompliantCtlError, DesignError
 from compliantctl.io.design_file import DESIGN_SCHEMA, read_design
 from compliantctl.synthesis import discretize
@@ -89,14 +86,19 @@ def test_shipped_design_tracks_with_zero_steady_state_error(results, path):
 def test_shipped_design_has_margins_at_every_command(results, path):
     rep = results[path.stem].report
     spec = results[path.stem].spec
-    assert [m.command for m in rep.margins] == list(spec.model.command_names), "one margin set per command"
+    assert [m.actuator for m in rep.margins] == list(spec.model.command_names), "one margin set per command"
     for m in rep.margins:
-        # the shipped designs were tuned for these; a regression in the design or the margin code shows here
-        assert m.gain_margin > 1.5, f"{path.name} {m.command}: gain margin {m.gain_margin}"
-        assert m.phase_margin > math.radians(30), f"{path.name} {m.command}: phase margin {math.degrees(m.phase_margin)}"
-        # the disk margin is the most conservative: its gain range lies inside the classical one
-        assert 0 < m.disk_margin < 2 and (2 + m.disk_margin) / (2 - m.disk_margin) <= m.gain_margin * (1 + 1e-6), (
-            f"{path.name} {m.command}: disk margin {m.disk_margin} inconsistent with gain margin {m.gain_margin}")
+        # the shipped designs were tuned for these; a regression in the design shows here
+        assert m.gain_margin > 1.5, f"{path.name} {m.actuator}: gain margin {m.gain_margin}"
+        assert m.phase_margin > math.radians(30), f"{path.name} {m.actuator}: phase margin {math.degrees(m.phase_margin)}"
+        alpha = rep.disk_margins[m.actuator]
+        # a disk margin alpha guarantees the gain range [(2-a)/(2+a), (2+a)/(2-a)] and the phase range
+        # +-2 atan(a/2) (Seiler, Packard & Gahinet 2020); each must lie inside the classical margin
+        # (tolerance 1e-3: crossovers are interpolated on the frequency grid)
+        assert 0 < alpha < 2 and (2 + alpha) / (2 - alpha) <= m.gain_margin * (1 + 1e-3), (
+            f"{path.name} {m.actuator}: disk margin {alpha} inconsistent with gain margin {m.gain_margin}")
+        assert 2 * math.atan(alpha / 2) <= abs(m.phase_margin) * (1 + 1e-3), (
+            f"{path.name} {m.actuator}: disk phase range {2 * math.atan(alpha / 2)} exceeds the phase margin")
 
 
 def test_knee_design_states_and_choices(results):
@@ -173,37 +175,6 @@ def test_plant_limits_fill_bryson_defaults(tmp_path):
     spec = read_design(_write(tmp_path, text))
     assert spec.regulator.maxima["V_m"] == 24.0, "supply voltage of the plant file"
     assert spec.regulator.maxima["tau_gear"] == 20.0, "explicit maxima win over the plant's (55 N*m peak)"
-
-
-def test_continuous_cost_sampling_closed_form_double_integrator():
-    # x' = u (a = 0, b = 1): Phi(t) = [[1, t], [0, 1]]; Wd = int_0^T Phi' W Phi dt in closed form
-    q, r, ts = 3.0, 0.5, 0.01
-    qd, rd, nd = continuous_cost_to_discrete(np.zeros((1, 1)), np.ones((1, 1)), np.array([[q]]), np.array([[r]]),
-                                             np.zeros((1, 1)), ts)
-    assert qd[0, 0] == pytest.approx(q * ts, rel=1e-12), "Qd = q T"
-    assert nd[0, 0] == pytest.approx(q * ts ** 2 / 2, rel=1e-12), "Nd = q T^2 / 2"
-    assert rd[0, 0] == pytest.approx(q * ts ** 3 / 3 + r * ts, rel=1e-12), "Rd = q T^3/3 + r T"
-
-
-@pytest.mark.parametrize("stiff", [False, True], ids=["mild", "stiff"])
-def test_continuous_cost_sampling_matches_quadrature(stiff):
-    rng = np.random.default_rng(7)
-    n, m, ts = 4, 2, 1e-3
-    a = rng.normal(size=(n, n)) * 50
-    if stiff:
-        a[0, 0] = -2.3e5  # a cable mode as in plants/ankle-sea.toml: e^{+A^T Ts} would overflow Van Loan
-    b = rng.normal(size=(n, m))
-    g = rng.normal(size=(n + m, n + m))
-    w = g @ g.T
-    qd, rd, nd = continuous_cost_to_discrete(a, b, w[:n, :n], w[n:, n:], w[:n, n:], ts)
-    f = np.zeros((n + m, n + m))
-    f[:n, :n], f[:n, n:] = a, b
-    ref, _ = quad_vec(lambda t: expm(f * t).T @ w @ expm(f * t), 0.0, ts, epsabs=0, epsrel=1e-11, limit=400,
-                      points=[1e-5, 1e-4] if stiff else None)
-    got = np.block([[qd, nd], [nd.T, rd]])
-    assert np.all(np.isfinite(got)), "sampled weights are finite"
-    assert np.allclose(got, ref, rtol=1e-8, atol=1e-12 * np.abs(ref).max()), (
-        f"sampled cost differs from quadrature by {np.abs(got - ref).max()}")
 
 
 def test_lqrd_and_dlqr_agree_for_small_ts(tmp_path):

@@ -46,31 +46,38 @@ def _gm(x: float) -> str:
 def summary_lines(result: DesignResult, path: Path, fmt: str) -> list[str]:
     """The text summary the command prints (one string per line)."""
     spec, rep, c = result.spec, result.report, result.controller
+    chk = rep.checks
     out = [f"design {spec.name} on plant {spec.model.name} ({spec.plant.path})",
            f"  Ts = {spec.sample_time * 1e3:g} ms, delay {spec.delay_steps} sample(s), {spec.discretization}, "
            f"regulator {spec.regulator.method}, observer {spec.observer.type} ({c.form} form)",
            f"  sensors: {', '.join(spec.sensors)}; references: {', '.join(spec.references) or '-'}; "
            f"commands: {', '.join(c.outputs)}",
-           f"  controller: {len(c.states)} states, {len(c.inputs)} inputs, {len(c.outputs)} outputs",
-           "",
-           f"closed-loop poles ({len(rep.poles)}; spectral radius {rep.spectral_radius:.6f}):",
-           f"  {'z':>26}  {'|z|':>8}  {'wn':>10}  {'zeta':>6}"]
-    for p in rep.poles:
-        z = f"{p.z.real:+.6f}{p.z.imag:+.6f}j"
-        wn = "-" if not math.isfinite(p.natural_frequency) else f"{p.natural_frequency / (2 * math.pi):.4g} Hz"
-        out.append(f"  {z:>26}  {p.magnitude:8.5f}  {wn:>10}  {p.damping_ratio:6.3f}")
+           f"  controller: {len(c.states)} states, {len(c.inputs)} inputs, {len(c.outputs)} outputs"]
+    if spec.operating_point:
+        out.append("  operating point: " + ", ".join(f"{k} = {v:.6g}" for k, v in spec.operating_point.items()))
+    out += ["", f"closed-loop poles ({chk.poles.size}; spectral radius {chk.spectral_radius:.6f}):",
+            f"  {'z':>26}  {'|z|':>8}  {'wn':>10}  {'zeta':>6}"]
+    for z, wn, zeta in zip(chk.poles, chk.natural_frequencies, chk.damping_ratios):
+        zs = f"{z.real:+.6f}{z.imag:+.6f}j"
+        wns = "-" if not math.isfinite(wn) else f"{wn / (2 * math.pi):.4g} Hz"
+        out.append(f"  {zs:>26}  {abs(z):8.5f}  {wns:>10}  {zeta:6.3f}")
     out += ["", "margins (loop broken at each command, others closed):"]
-    for m in rep.margins:
-        out.append(f"  {m.command}: gain margin {_gm(m.gain_margin)} at {_hz(m.phase_crossover_frequency)}, "
-                   f"phase margin {_deg(m.phase_margin)} at {_hz(m.gain_crossover_frequency)}, "
-                   f"disk margin {m.disk_margin:.3g}, vector margin {m.vector_margin:.3g}")
+    for m in chk.margins:
+        out.append(f"  {m.actuator}: gain margin {_gm(m.gain_margin)} at {_hz(m.phase_crossover)}, "
+                   f"phase margin {_deg(m.phase_margin)} at {_hz(m.gain_crossover)}, "
+                   f"disk margin {rep.disk_margins[m.actuator]:.3g}, modulus margin {m.modulus_margin:.3g}")
+    w = chk.controllability
+    out.append(f"  weakest controllable mode z = {w.eigenvalue:.6g} (PBH {w.measure:.2g}): {', '.join(w.states)}")
+    if chk.observability is not None:
+        o = chk.observability
+        out.append(f"  weakest observable mode z = {o.eigenvalue:.6g} (PBH {o.measure:.2g}): {', '.join(o.states)}")
     res = ", ".join(f"{w / (2 * math.pi):.4g} Hz" for w in rep.resonances) or "none (rigid)"
     out += ["", f"plant resonances (undamped): {res}; Nyquist {rep.nyquist / (2 * math.pi):.4g} Hz"]
-    for ref, w in rep.bandwidth.items():
+    for ref, bw in rep.bandwidth.items():
         ratio = ""
-        if rep.resonances.size and math.isfinite(w):
-            ratio = f" = {w / float(np.min(rep.resonances)):.2f} x the lowest resonance"
-        out.append(f"  tracking bandwidth ref_{ref} -> {ref} (-3 dB): {_hz(w)}{ratio}")
+        if rep.resonances.size and math.isfinite(bw):
+            ratio = f" = {bw / float(np.min(rep.resonances)):.2f} x the lowest resonance"
+        out.append(f"  tracking bandwidth ref_{ref} -> {ref} (-3 dB): {_hz(bw)}{ratio}")
     out += ["", f"wrote {path} ({fmt})"]
     return out
 

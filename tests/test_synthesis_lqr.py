@@ -207,3 +207,81 @@ def test_random_stabilisable_systems_give_stable_loops(problem):
     s_ref = sla.solve_discrete_are(a, b, q, r)
     np.testing.assert_allclose(sol.S, s_ref, rtol=1e-6, atol=1e-8 * np.abs(s_ref).max(),
                                err_msg="against scipy on a well-posed random problem")
+
+
+def test_waist_without_the_yaw_motor_is_not_stabilisable():
+    waist = load_plant("plants/waist.toml")
+    plant = discretize(waist, 1e-3)
+    with pytest.raises(DesignError) as info:
+        dlqr(plant, {q: 1.0 for q in waist.coordinates}, {"V1": 1.0, "V2": 1.0})
+    msg = str(info.value)
+    assert "not stabilisable from the commands ['V1', 'V2']" in msg and "theta_m3" in msg, msg
+
+
+@pytest.fixture
+def hard_problem():
+    plant = discretize(_chain(8, seed=1, rayleigh=1e-4), 1e-3)
+    return np.array(plant.A), np.array(plant.B), np.eye(16), np.eye(1)
+
+
+def test_doubling_fallback_when_scipy_raises(monkeypatch, hard_problem):
+    a, b, q, r = hard_problem
+    s_ref = sla.solve_discrete_are(a, b, q, r)
+
+    def broken(*args, **kwargs):
+        raise np.linalg.LinAlgError("simulated failure")
+
+    monkeypatch.setattr("compliantctl.synthesis.riccati.sla.solve_discrete_are", broken)
+    sol = solve_dare(a, b, q, r)
+    assert sol.solver.startswith("doubling"), f"the doubling fallback must be used, got {sol.solver}"
+    np.testing.assert_allclose(sol.S, s_ref, rtol=1e-7, atol=1e-9 * np.abs(s_ref).max(),
+                               err_msg="doubling agrees with scipy's Schur method")
+
+
+def test_non_stabilising_scipy_answer_is_not_accepted(monkeypatch, hard_problem):
+    a, b, q, r = hard_problem
+    # S = 0 gives K = 0: the open loop, with its rigid mode at z = 1 — must be rejected
+    monkeypatch.setattr("compliantctl.synthesis.riccati.sla.solve_discrete_are",
+                        lambda a_, b_, q_, r_, s=None, balanced=True: np.zeros_like(q_))
+    sol = solve_dare(a, b, q, r)
+    assert sol.solver.startswith("doubling"), f"a wrong answer must fall back, got {sol.solver}"
+    assert np.max(np.abs(sol.poles)) < 1 and sol.residual < 1e-8, "and the fallback is right"
+
+
+def test_newton_refines_an_inaccurate_solution(monkeypatch, hard_problem):
+    a, b, q, r = hard_problem
+    s_ref = sla.solve_discrete_are(a, b, q, r)
+    # a stabilising but perturbed S (relative error 1e-4): Newton steps must restore it
+    exact = sla.solve_discrete_are
+    monkeypatch.setattr("compliantctl.synthesis.riccati.sla.solve_discrete_are",
+                        lambda a_, b_, q_, r_, s=None, balanced=True: exact(a_, b_, q_, r_) * (1 + 1e-4))
+    sol = solve_dare(a, b, q, r)
+    assert sol.solver == "scipy+newton", f"Newton refinement expected, got {sol.solver}"
+    np.testing.assert_allclose(sol.S, s_ref, rtol=1e-8, atol=1e-10 * np.abs(s_ref).max(),
+                               err_msg="refined S equals the accurate one")
+
+
+@st.composite
+def _stabilisable_not_controllable(draw):
+    a, b, q, r = draw(_stabilisable())
+    k = draw(st.integers(1, 3))
+    seed = draw(st.integers(0, 2 ** 31))
+    rng = np.random.default_rng(seed)
+    # an uncontrollable but stable block (spectral radius 0.9) coupled into the controllable part
+    a2 = rng.normal(size=(k, k))
+    a2 *= 0.9 / max(np.max(np.abs(np.linalg.eigvals(a2))), 1e-12)
+    n = a.shape[0]
+    a_full = np.block([[a, rng.normal(size=(n, k))], [np.zeros((k, n)), a2]])
+    b_full = np.vstack([b, np.zeros((k, b.shape[1]))])
+    g = rng.normal(size=(n + k, n + k))
+    return a_full, b_full, g @ g.T + 1e-3 * np.eye(n + k), r
+
+
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(_stabilisable_not_controllable())
+def test_random_stabilisable_uncontrollable_systems_give_stable_loops(problem):
+    a, b, q, r = problem
+    sol = solve_dare(a, b, q, r)
+    rho = np.max(np.abs(np.linalg.eigvals(a - b @ sol.K)))
+    assert rho < 1, f"spectral radius {rho} must be < 1 (the uncontrollable block is stable)"
+    assert sol.residual < 1e-8, f"residual {sol.residual}"

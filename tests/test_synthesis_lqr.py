@@ -285,3 +285,10 @@ def test_random_stabilisable_uncontrollable_systems_give_stable_loops(problem):
     rho = np.max(np.abs(np.linalg.eigvals(a - b @ sol.K)))
     assert rho < 1, f"spectral radius {rho} must be < 1 (the uncontrollable block is stable)"
     assert sol.residual < 1e-8, f"residual {sol.residual}"
+
+
+def test_solve_dare_shape_errors_name_the_matrix():
+    with pytest.raises(DesignError, match=r"Q: expected shape \(2, 2\)"):
+        solve_dare(np.eye(2), np.ones((2, 1)), np.eye(3), np.eye(1))
+    with pytest.raises(DesignError, match="R: expected finite"):
+        solve_dare(np.eye(2), np.ones((2, 1)), np.eye(2), [[np.nan]])

@@ -29,6 +29,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..errors import DesignError
+from ..validation import check_matrix
 
 __all__ = ["RiccatiSolution", "ModeDefect", "solve_dare", "uncontrollable_modes", "describe_mode",
            "RESIDUAL_TOL"]
@@ -264,9 +265,15 @@ def solve_dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, n: np
         When no stabilising solution exists (the message names the modes and states) or
         when the solvers cannot reach the residual tolerance.
     """
-    a, b, q, r = (np.array(x, dtype=float) for x in (a, b, q, r))
-    nx, m = b.shape
-    n = np.zeros((nx, m)) if n is None else np.array(n, dtype=float)
+    a = check_matrix("A", a, (None, None), error=DesignError)
+    nx = a.shape[0]
+    b = check_matrix("B", np.reshape(b, (nx, -1)) if np.size(b) else b, (nx, None), error=DesignError)
+    m = b.shape[1]
+    q = check_matrix("Q", q, (nx, nx), error=DesignError)
+    r = check_matrix("R", r, (m, m), error=DesignError)
+    n = np.zeros((nx, m)) if n is None else check_matrix("N", n, (nx, m), error=DesignError)
+    if a.shape != (nx, nx) or m == 0:
+        raise DesignError(f"A must be square and B must have at least one column; got A {a.shape}, B {b.shape}")
     state_names = list(state_names) if state_names is not None else [f"x{i}" for i in range(nx)]
     input_names = list(input_names) if input_names is not None else [f"u{i}" for i in range(m)]
     q = (q + q.T) / 2
@@ -278,7 +285,7 @@ def solve_dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, n: np
     defects = _diagnose(a, b, q, r, n, state_names, input_names, role, Ts)
     if defects:
         raise DesignError(_headline(role) + "\n".join(defects))
-    t, u, ab, bb, qb, rb, nb = _balance(a, b, q, r, n)
+    t, _, ab, bb, qb, rb, nb = _balance(a, b, q, r, n)
 
     def scipy_schur():
         return sla.solve_discrete_are(ab, bb, qb, rb, s=nb, balanced=True)

@@ -154,7 +154,8 @@ def test_compare_magnitudes_one_line_per_variant(knee, knee_resp):
 
 @pytest.mark.parametrize("name, expected", [
     ("theta_Lc_dot", r"$\dot{\theta}_{Lc}$"), ("theta_m", r"$\theta_{m}$"), ("theta_L_ddot", r"$\ddot{\theta}_{L}$"),
-    ("V2", "$V_{2}$"), ("tau_La", r"$\tau_{La}$"), ("custom_name", r"custom\_name")])
+    ("V2", "$V_{2}$"), ("V_m", "$V_{m}$"), ("tau_La", r"$\tau_{La}$"), ("T1", "$T_{1}$"),
+    ("Vx", "Vx"), ("custom_name", r"custom\_name")])
 def test_pretty_names(name, expected):
     assert pretty(name) == expected, f"pretty({name!r}) = {pretty(name)!r}, expected {expected!r}"
 

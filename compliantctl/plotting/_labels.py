@@ -30,6 +30,9 @@ def pretty(name: str) -> str:
     m = re.match(r"^(?P<head>[A-Za-z]+)_(?P<sub>[A-Za-z0-9_]+)$", name)
     if m and m["head"] in _GREEK:
         return f"${_GREEK[m['head']]}_{{{m['sub'].replace('_', ',')}}}$"
+    m = re.match(r"^(?P<head>[A-Za-z])_?(?P<sub>[A-Za-z0-9]+)$", name)
+    if m and (name[1] == "_" or m["sub"].isdigit()):
+        return f"${m['head']}_{{{m['sub']}}}$"
     m = re.match(r"^(?P<head>[A-Z])(?P<sub>[0-9]+)$", name)
     if m:
         return f"${m['head']}_{{{m['sub']}}}$"

@@ -116,8 +116,8 @@ def _limit_range(ax: Axes, peak: float, dynamic_range_db: float, db: bool) -> No
         ax.set_ylim(peak * 10 ** (-dynamic_range_db / 20), peak * 10 ** 0.5)
 
 
-def coupling_ratio_plot(ratios: CouplingRatios, *, hz: bool = True, db: bool = True, ax: Axes | None = None,
-                        title: str | None = None) -> Figure:
+def coupling_ratio_plot(ratios: CouplingRatios, *, hz: bool = True, db: bool = True,
+                        dynamic_range_db: float = 100.0, ax: Axes | None = None, title: str | None = None) -> Figure:
     """Off-diagonal coupling ratios C_ij = |G_ij| / |G_ii| over frequency, one line per pair (i ≠ j).
 
     Parameters
@@ -126,23 +126,28 @@ def coupling_ratio_plot(ratios: CouplingRatios, *, hz: bool = True, db: bool = T
         From :func:`compliantctl.analysis.coupling.coupling_ratios`.
     hz, db : bool
         Frequency in Hz or rad/s; ratio in dB or absolute.
+    dynamic_range_db : float
+        The axis spans this many dB below the largest ratio (pairs decoupled to rounding sit
+        below it).
     ax : Axes, optional
         Axes to draw into.
     """
     fig, ax = _axes_or_new(ax)
     x, xlabel = frequency_axis(ratios.omega, hz)
     k = len(ratios.outputs)
+    peak = 0.0
     for i in range(k):
         for j in range(k):
             if i != j:
                 out, inp = ratios.outputs[i], ratios.inputs[j]
+                finite = ratios.ratio[i, j][np.isfinite(ratios.ratio[i, j])]
+                peak = max(peak, float(np.max(finite, initial=0.0)))
                 ax.plot(x, magnitude_values(ratios.ratio[i, j], db),
                         label=f"{pretty(out)} from {pretty(inp)} (vs {pretty(ratios.inputs[i])})")
     ax.set_xscale("log")
-    if not db:
-        ax.set_yscale("log")
+    _limit_range(ax, peak, dynamic_range_db, db)
     ax.set_xlabel(xlabel)
-    ax.set_ylabel("coupling ratio |G_ij|/|G_ii| [dB]" if db else "coupling ratio |G_ij|/|G_ii| [-]")
+    ax.set_ylabel(r"coupling ratio $|G_{ij}|/|G_{ii}|$ " + ("[dB]" if db else "[-]"))
     ax.set_title(title or "Coupling ratios")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize="small")

@@ -103,6 +103,8 @@ class PinocchioEngine:
         self.upper_limits = np.array(model.upperPositionLimit[self.idx_q])
         self.frame_names = tuple(f.name for f in model.frames)
         self._contacts: dict[str, Any] = {}
+        # one iteration, no proximal term: a single welded foot is never redundant
+        self._settings = pin.ProximalSettings(1e-12, 0.0, 1)
 
     # ------------------------------------------------------------------ sizes, names
     @property
@@ -204,11 +206,17 @@ class PinocchioEngine:
         """Inverse dynamics of the free-floating robot, (nv,)."""
         return np.array(self.pin.rnea(self.model, self._data, q, v, a))
 
-    def _contact(self, frame: str, q_anchor: np.ndarray) -> tuple[Any, Any]:
-        """Rigid 6-D contact of ``frame`` with the ground at its placement in ``q_anchor``."""
+    def _contact(self, frame: str, q_anchor: np.ndarray | None = None) -> tuple[Any, Any]:
+        """Rigid 6-D contact of ``frame`` with the ground (created once per frame, then reused).
+
+        The dynamics use the acceleration constraint only (no Baumgarte terms), so where the
+        contact is anchored does not matter; it is anchored at the neutral configuration.
+        """
+        if frame in self._contacts:
+            return self._contacts[frame]
         pin, m, d = self.pin, self.model, self._data
         fid = self.frame_id(frame)
-        pin.framesForwardKinematics(m, d, q_anchor)
+        pin.framesForwardKinematics(m, d, pin.neutral(m) if q_anchor is None else q_anchor)
         fr = m.frames[fid]
         cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_6D, m, fr.parentJoint, fr.placement, 0,
                                       d.oMf[fid], pin.LOCAL)
@@ -217,6 +225,7 @@ class PinocchioEngine:
         datas = pin.StdVec_RigidConstraintData()
         datas.append(cm.createData())
         pin.initConstraintDynamics(m, d, models, datas)
+        self._contacts[frame] = (models, datas)
         return models, datas
 
     def welded_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, stance_frame: str) -> np.ndarray:
@@ -227,11 +236,11 @@ class PinocchioEngine:
         result does not depend on where the foot is anchored.
         """
         pin = self.pin
-        models, datas = self._contact(stance_frame, q)
+        models, datas = self._contact(stance_frame)
         tau_full = np.zeros(self.nv)
         tau_full[self.idx_v] = tau
         return np.array(pin.constraintDynamics(self.model, self._data, q, v, tau_full, models, datas,
-                                               pin.ProximalSettings(1e-12, 0.0, 1)))
+                                               self._settings))
 
     def welded_dynamics_derivatives(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                                     stance_frame: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -241,12 +250,11 @@ class PinocchioEngine:
         (base entries unactuated: use the joint columns).
         """
         pin = self.pin
-        models, datas = self._contact(stance_frame, q)
+        models, datas = self._contact(stance_frame)
         tau_full = np.zeros(self.nv)
         tau_full[self.idx_v] = tau
-        settings = pin.ProximalSettings(1e-12, 0.0, 1)
-        pin.constraintDynamics(self.model, self._data, q, v, tau_full, models, datas, settings)
-        out = pin.computeConstraintDynamicsDerivatives(self.model, self._data, models, datas, settings)
+        pin.constraintDynamics(self.model, self._data, q, v, tau_full, models, datas, self._settings)
+        out = pin.computeConstraintDynamicsDerivatives(self.model, self._data, models, datas, self._settings)
         return np.array(out[0]), np.array(out[1]), np.array(out[2])
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau_full: np.ndarray) -> np.ndarray:

@@ -24,11 +24,19 @@ import numpy as np
 
 from ..errors import ParameterError
 from .linearize import LegsParams
-from .operating_point import OperatingPoint, _curve_torque
+from .operating_point import OperatingPoint
 from .support import Support, closure_jacobian, independent_coordinates, second_foot_drift, stance_basis, \
     welded_configuration
 
 __all__ = ["LegsDynamics"]
+
+
+def _curve_table(curve) -> tuple[np.ndarray, np.ndarray]:
+    """Break points (φ, T) of a piecewise-linear curve, extended far along its last segment."""
+    phis = np.concatenate(([0.0], curve.break_deflections))
+    torques = np.concatenate(([0.0], curve.break_torques))
+    far = phis[-1] + 10.0  # rad: beyond any deflection a gearbox survives
+    return np.append(phis, far), np.append(torques, torques[-1] + curve.stiffnesses[-1] * 10.0)
 
 
 class LegsDynamics:
@@ -48,25 +56,33 @@ class LegsDynamics:
         self.actuators = params.actuators
         self.n = self.engine.n_joints
         self.transmission = np.array([a.transmission for a in params.actuators])
+        drives = [a.drive for a in params.actuators]
+        self._stiffness = np.array([a.stiffness for a in params.actuators])
+        self._damping = np.array([a.damping for a in params.actuators])
+        self._curved = [j for j, a in enumerate(params.actuators) if a.tangent_at_equilibrium]
+        self._curve_tables = {j: _curve_table(params.actuators[j].curve) for j in self._curved}
+        self._joint_damping = np.array([a.joint_damping for a in params.actuators])
+        self._rotor_inertia = np.array([d.rotor_inertia for d in drives])
+        self._viscous = np.array([d.viscous_damping for d in drives])
+        self._voltage_gain = np.array([d.voltage_gain for d in drives])
+        self._back_emf = np.array([d.back_emf_damping for d in drives])
 
     # ------------------------------------------------------------------ parts
     def spring_torques(self, theta, theta_m, theta_dot, theta_m_dot) -> np.ndarray:
         """τ_s (n,) [N m] of every drive's spring."""
         delta = theta_m - self.transmission * theta
         rate = theta_m_dot - self.transmission * theta_dot
-        out = np.empty(self.n)
-        for j, a in enumerate(self.actuators):
-            elastic = _curve_torque(a, delta[j]) if a.tangent_at_equilibrium else a.stiffness * delta[j]
-            out[j] = elastic + a.damping * rate[j]
-        return out
+        elastic = self._stiffness * delta
+        for j in self._curved:
+            phis, torques = self._curve_tables[j]
+            elastic[j] = np.sign(delta[j]) * np.interp(abs(delta[j]), phis, torques)
+        return elastic + self._damping * rate
 
     def motor_torques(self, command: np.ndarray, theta_m_dot: np.ndarray) -> np.ndarray:
         """T_m (n,) [N m] from the commands (torques [N m] or voltages [V])."""
         if self.params.electrical == "torque":
             return np.asarray(command, dtype=float)
-        d = [a.drive for a in self.actuators]
-        return (np.array([x.voltage_gain for x in d]) * command
-                - np.array([x.back_emf_damping for x in d]) * theta_m_dot)
+        return self._voltage_gain * command - self._back_emf * theta_m_dot
 
     def holding_commands(self, op: OperatingPoint) -> np.ndarray:
         """The constant commands that hold the operating point (u_0 of the linear model)."""
@@ -95,14 +111,12 @@ class LegsDynamics:
     def accelerations(self, theta, theta_m, theta_dot, theta_m_dot, command, load_torque=None):
         """(θ'', θm'') of the joints and motors (each (n,))."""
         spring = self.spring_torques(theta, theta_m, theta_dot, theta_m_dot)
-        tau = self.transmission * spring - np.array([a.joint_damping for a in self.actuators]) * theta_dot
+        tau = self.transmission * spring - self._joint_damping * theta_dot
         if load_torque is not None:
             tau = tau + load_torque
         theta_ddot = self.joint_accelerations(theta, theta_dot, tau)
-        d = [a.drive for a in self.actuators]
         tm = self.motor_torques(command, theta_m_dot)
-        theta_m_ddot = (tm - spring - np.array([x.viscous_damping for x in d]) * theta_m_dot) / \
-            np.array([x.rotor_inertia for x in d])
+        theta_m_ddot = (tm - spring - self._viscous * theta_m_dot) / self._rotor_inertia
         return theta_ddot, theta_m_ddot
 
     # ------------------------------------------------------------------ closure (double support)

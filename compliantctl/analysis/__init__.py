@@ -5,8 +5,25 @@ Computation only: every function returns a frozen result object; plotting is in
 """
 
 from .frequency_response import FrequencyResponse, frequency_response
+from .modes import (BandwidthGuide, ChannelZeros, DampedMode, ModalAnalysis, NaturalMode, achievable_bandwidth,
+                    channel_zeros, damped_modes, modal_analysis, natural_modes)
+from .resonances import Resonance, ResonanceTable, default_band, resonances
 
 __all__ = [
     "FrequencyResponse",
     "frequency_response",
+    "Resonance",
+    "ResonanceTable",
+    "resonances",
+    "default_band",
+    "NaturalMode",
+    "DampedMode",
+    "ChannelZeros",
+    "BandwidthGuide",
+    "ModalAnalysis",
+    "natural_modes",
+    "damped_modes",
+    "channel_zeros",
+    "achievable_bandwidth",
+    "modal_analysis",
 ]

@@ -16,12 +16,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Sequence
+from types import MappingProxyType
+from typing import Any, Mapping, Sequence
 
 import control
 import numpy as np
 
 from ..errors import DesignError
+from ._frozen import freeze_arrays
 from .controller import DiscreteController
 from .discretize import DELAY_STATE_PREFIX, as_statespace, discretize
 
@@ -93,7 +95,7 @@ class DesignReport:
         Weakest mode of (A, B_commands) of the design model.
     observability : WeakestMode or None
         Weakest mode of (A, C_sensors); None for state feedback.
-    bandwidths : dict
+    bandwidths : mapping
         ``reference -> −3 dB frequency [rad/s]`` of the closed loop from the reference to the
         tracked output (nan if it never drops below −3 dB up to Nyquist).
     """
@@ -108,7 +110,7 @@ class DesignReport:
     margins: tuple[LoopMargins, ...]
     controllability: WeakestMode
     observability: WeakestMode | None
-    bandwidths: dict
+    bandwidths: Mapping[str, float]
 
     def summary_lines(self) -> list[str]:
         """Human-readable lines (frequencies in Hz and phases in degrees for display only)."""
@@ -132,6 +134,10 @@ class DesignReport:
             o = self.observability
             lines.append(f"weakest observable mode z = {o.eigenvalue:.6g} (PBH {o.measure:.2g}): {', '.join(o.states)}")
         return lines
+
+    def __post_init__(self) -> None:
+        freeze_arrays(self)
+        object.__setattr__(self, "bandwidths", MappingProxyType(dict(self.bandwidths)))
 
 
 def _db(g: float) -> str:

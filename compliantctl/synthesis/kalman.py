@@ -27,6 +27,7 @@ import control
 import numpy as np
 
 from ..errors import DesignError
+from ._frozen import freeze_arrays
 from .lqr import weight_matrix
 from .riccati import solve_dare
 from .servo import output_rows
@@ -85,6 +86,9 @@ class KalmanDesign:
     @property
     def spectral_radius(self) -> float:
         return float(np.max(np.abs(self.poles)))
+
+    def __post_init__(self) -> None:
+        freeze_arrays(self)
 
 
 def kalman(sys_d: control.StateSpace, *, sensors: Sequence[str], process_noise: Mapping[str, float],

@@ -21,6 +21,7 @@ import control
 import numpy as np
 
 from ..errors import DesignError
+from ._frozen import freeze_arrays
 from .discretize import as_statespace, discretize
 from .riccati import solve_dare
 
@@ -77,6 +78,9 @@ class LQRDesign:
         except ValueError:
             raise DesignError(f"gain({input_name!r}, {state_name!r}): inputs are {list(self.inputs)}, "
                               f"states are {list(self.states)}") from None
+
+    def __post_init__(self) -> None:
+        freeze_arrays(self)
 
 
 def weight_matrix(weight: Any, names: Sequence[str], what: str) -> np.ndarray:

@@ -29,6 +29,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..errors import DesignError
+from ._frozen import freeze_arrays
 from .discretize import as_statespace, discretize
 from .lqr import LQRDesign, dlqr, select_inputs, weight_matrix
 
@@ -52,6 +53,9 @@ class SampledCost:
     R: np.ndarray
     N: np.ndarray
     Ts: float
+
+    def __post_init__(self) -> None:
+        freeze_arrays(self)
 
 
 def sample_cost(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, n: np.ndarray | None, Ts: float

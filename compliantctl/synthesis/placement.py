@@ -20,6 +20,7 @@ import numpy as np
 from scipy.signal import place_poles
 
 from ..errors import DesignError
+from ._frozen import freeze_arrays
 from .discretize import DELAY_STATE_PREFIX
 from .riccati import uncontrollable_modes
 from .servo import output_rows
@@ -53,6 +54,9 @@ class ObserverDesign:
     @property
     def gain(self) -> np.ndarray:
         return self.M if self.form == "current" else self.L
+
+    def __post_init__(self) -> None:
+        freeze_arrays(self)
 
 
 def faster_poles(regulator_poles: Sequence[complex], count: int, factor: float, Ts: float) -> np.ndarray:

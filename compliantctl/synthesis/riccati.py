@@ -29,6 +29,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..errors import DesignError
+from ._frozen import freeze_arrays
 from ..validation import check_matrix
 
 __all__ = ["RiccatiSolution", "ModeDefect", "solve_dare", "uncontrollable_modes", "describe_mode",
@@ -68,6 +69,9 @@ class RiccatiSolution:
     poles: np.ndarray
     solver: str
 
+    def __post_init__(self) -> None:
+        freeze_arrays(self)
+
 
 @dataclass(frozen=True)
 class ModeDefect:
@@ -94,6 +98,9 @@ class ModeDefect:
     measure: float
     directions: np.ndarray
     states: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        freeze_arrays(self)
 
 
 def _ric_residual(a, b, q, r, n, s):

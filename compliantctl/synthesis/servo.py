@@ -23,6 +23,7 @@ import control
 import numpy as np
 
 from ..errors import DesignError
+from ._frozen import freeze_arrays
 from .lqr import LQRDesign, dlqr, select_inputs, weight_matrix
 
 __all__ = ["ServoDesign", "reference_feedforward", "servo_lqr", "output_rows"]
@@ -71,6 +72,9 @@ class ServoDesign:
     def feedforward(self) -> np.ndarray:
         """F = K N_x + N_u, shape (m, nr): the reference gain of ``u = -K x - K_i x_i + F r``."""
         return self.K @ self.Nx + self.Nu
+
+    def __post_init__(self) -> None:
+        freeze_arrays(self)
 
 
 def output_rows(sys_d: control.StateSpace, names: Sequence[str], input_idx: Sequence[int]):

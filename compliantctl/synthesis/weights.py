@@ -21,6 +21,7 @@ import control
 import numpy as np
 
 from ..errors import DesignError
+from ._frozen import freeze_arrays
 from .lqr import select_inputs
 
 __all__ = ["CostWeights", "bryson", "build_weights", "default_limits"]
@@ -44,6 +45,9 @@ class CostWeights:
     N: np.ndarray
     states: tuple[str, ...]
     inputs: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        freeze_arrays(self)
 
 
 def bryson(max_values: Mapping[str, float]) -> dict[str, float]:

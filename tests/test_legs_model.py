@@ -163,14 +163,20 @@ def _fd_state_matrix(model, eps=1e-6):
     return np.array(cols).T
 
 
-@pytest.mark.parametrize("which", ["single", "double"])
-def test_linearisation_matches_central_differences(single, double, which):
+@pytest.fixture(scope="module")
+def icub():
+    pytest.importorskip("icub_models")
+    return compliantctl.load_plant(REPO / "plants" / "icub-legs.toml")
+
+
+@pytest.mark.parametrize("which", ["single", "double", "icub"])
+def test_linearisation_matches_central_differences(request, which):
     """A of the linear model vs central differences, step 1e-6 rad (rad/s).
 
     Tolerance: 1e-6 of each column's largest entry. The truncation error is O(eps² f''') ~ 1e-8
     relative here and round-off ~ 1e-16·|f|/eps ~ 1e-8 of the stiff (1e6 s⁻²) columns.
     """
-    model = single if which == "single" else double
+    model = request.getfixturevalue(which)
     a_fd = _fd_state_matrix(model)
     a = np.array(model.ss().A)
     scale = np.abs(a).max(axis=0) + 1e-30
@@ -201,6 +207,16 @@ def test_stiffness_is_symmetric(single, double, which):
     model = single if which == "single" else double
     k = np.array(model.stiffness)
     assert np.abs(k - k.T).max() < 1e-8 * np.abs(k).max(), f"{which}: K asymmetric by {np.abs(k - k.T).max()}"
+
+
+def test_icub_legs_hip_yaw_locked_whole_body_mass(icub):
+    """iCub: hip yaw is not a coordinate; the locked upper body keeps the URDF's whole mass."""
+    urdf_model = pin.buildModelFromUrdf(str(icub.params.urdf))
+    assert icub.params.engine().total_mass == pytest.approx(pin.computeTotalMass(urdf_model), rel=1e-12), \
+        "locking joints must not lose mass"
+    assert not any("yaw" in c for c in icub.coordinates), icub.coordinates
+    assert len(icub.state_names) == 40, "10 joints + 10 motors"
+    assert icub.info["operating_point"].residual < 1e-9, "equilibrium residual"
 
 
 def test_forty_states_and_names(single):

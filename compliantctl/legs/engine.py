@@ -63,9 +63,13 @@ class PinocchioEngine:
         Actuated joints, in the order of the model's coordinates.
     locked_joints : mapping of str to float, optional
         Joints of the URDF locked at a fixed angle [rad] (e.g. iCub's hip yaw).
+    lock_unlisted : bool, optional
+        Lock every other joint of the URDF at 0 rad (e.g. the arms and head of a whole-body
+        URDF, which then ride on the pelvis as rigid mass).
     """
 
-    def __init__(self, urdf: str | Path, joint_names: Sequence[str], locked_joints: Mapping[str, float] | None = None):
+    def __init__(self, urdf: str | Path, joint_names: Sequence[str], locked_joints: Mapping[str, float] | None = None,
+                 lock_unlisted: bool = False):
         pin = require_pinocchio()
         self.pin = pin
         self.urdf = Path(urdf)
@@ -82,9 +86,12 @@ class PinocchioEngine:
         if unknown:
             raise ParameterError(f"URDF {self.urdf}: unknown joint(s) {unknown}; its joints are {urdf_joints}")
         missing = [j for j in urdf_joints if j not in wanted and j not in locked]
+        if lock_unlisted:
+            locked.update({j: 0.0 for j in missing})
+            missing = []
         if missing:
             raise ParameterError(f"URDF {self.urdf}: joint(s) {missing} are neither actuated nor locked; "
-                                 "list them in joints or in locked_joints")
+                                 "list them in joints or in locked_joints (or lock_unlisted_joints = true)")
         if locked:
             q_ref = pin.neutral(model)
             ids = []
@@ -264,15 +271,15 @@ class PinocchioEngine:
 
 @lru_cache(maxsize=16)
 def _cached_engine(urdf: str, mtime: float, joint_names: tuple[str, ...],
-                   locked: tuple[tuple[str, float], ...]) -> PinocchioEngine:
-    return PinocchioEngine(urdf, joint_names, dict(locked))
+                   locked: tuple[tuple[str, float], ...], lock_unlisted: bool) -> PinocchioEngine:
+    return PinocchioEngine(urdf, joint_names, dict(locked), lock_unlisted)
 
 
-def load_engine(urdf: str | Path, joint_names: Sequence[str],
-                locked_joints: Mapping[str, float] | None = None) -> PinocchioEngine:
+def load_engine(urdf: str | Path, joint_names: Sequence[str], locked_joints: Mapping[str, float] | None = None,
+                lock_unlisted: bool = False) -> PinocchioEngine:
     """A (cached) engine for a URDF; the cache key includes the file's modification time."""
     path = Path(urdf).resolve()
     if not path.is_file():
         raise ParameterError(f"URDF {path}: file not found")
     locked = tuple(sorted((locked_joints or {}).items()))
-    return _cached_engine(str(path), path.stat().st_mtime, tuple(joint_names), locked)
+    return _cached_engine(str(path), path.stat().st_mtime, tuple(joint_names), locked, bool(lock_unlisted))

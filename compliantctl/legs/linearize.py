@@ -72,6 +72,8 @@ class LegsParams:
         Joint angles [rad] of the operating point (motor angles are solved for).
     locked_joints : tuple of (str, float)
         URDF joints locked at an angle [rad].
+    lock_unlisted : bool
+        Lock every other URDF joint at 0 rad (whole-body URDFs).
     electrical : str
         See :data:`~compliantctl.plants.model.ELECTRICAL_MODELS`.
     frames : tuple of str
@@ -92,6 +94,7 @@ class LegsParams:
     support: Support
     posture: tuple[tuple[str, float], ...]
     locked_joints: tuple[tuple[str, float], ...] = ()
+    lock_unlisted: bool = False
     electrical: str = "torque"
     frames: tuple[str, ...] = ()
     independent: tuple[str, ...] | None = None
@@ -107,7 +110,7 @@ class LegsParams:
 
     def engine(self) -> PinocchioEngine:
         """The (cached) rigid-body engine of the URDF."""
-        return load_engine(self.urdf, self.joint_names, dict(self.locked_joints))
+        return load_engine(self.urdf, self.joint_names, dict(self.locked_joints), self.lock_unlisted)
 
     def operating_point(self) -> OperatingPoint:
         """The static equilibrium at :attr:`posture` (or the saved one)."""

@@ -6,10 +6,11 @@ Layout (see ``plants/ccub-legs.toml`` for a complete, commented example)::
     name = "ccub-legs"
     builder = "legs"
     electrical = "voltage"             # torque | voltage | voltage_inductance
-    urdf = "ccub-legs.urdf"            # relative to the plant file
+    urdf = "ccub-legs.urdf"            # relative to the plant file, or "icub-models:iCubGazeboV2_5"
     support = "single_right"           # single_right | single_left | double
     joints = ["r_hip_pitch", ...]      # model order (stance leg first for the W map)
     locked_joints = { r_hip_yaw = "0 rad" }   # optional
+    lock_unlisted_joints = true        # optional: every other URDF joint locked at 0 rad
     frames = ["pelvis", "l_sole"]      # sensor frames (outputs)
     independent = [...]                # optional, double support only
     operating_point = "op.toml"        # optional saved operating point instead of [posture]
@@ -98,9 +99,7 @@ def read_legs_plant(path: str | Path, top: Table) -> PlantSpec:
             cat = cat.merged(load_catalog((path.parent / top.string("catalog")).resolve()))
         except CatalogError as exc:
             raise top.fail("catalog", str(exc)) from None
-    urdf = (path.parent / top.string("urdf")).resolve()
-    if not urdf.is_file():
-        raise top.fail("urdf", f"{urdf} does not exist (the path is relative to the plant file)")
+    urdf = _resolve_urdf(top, path)
     mode = top.string("support", choices=SUPPORT_MODES)
     soles = top.table("soles", {})
     support = Support(mode=mode, right_sole=soles.string("right", "r_sole"), left_sole=soles.string("left", "l_sole"))
@@ -111,6 +110,7 @@ def read_legs_plant(path: str | Path, top: Table) -> PlantSpec:
     locked_t = top.table("locked_joints", {})
     locked = tuple((k, locked_t.quantity(k, "rad")) for k in list(locked_t.keys()))
     locked_t.finish()
+    lock_unlisted = top.boolean("lock_unlisted_joints", False)
     frames = tuple(top.strings("frames", []))
     independent = tuple(top.strings("independent")) if "independent" in top else None
     if independent is not None and mode != "double":
@@ -151,12 +151,31 @@ def read_legs_plant(path: str | Path, top: Table) -> PlantSpec:
     try:
         signs = swing_reversed(joints, swing, polarity)
         params = LegsParams(name=name, urdf=urdf, joint_names=joints, actuators=tuple(actuators), support=support,
-                            posture=posture, locked_joints=locked, electrical=electrical, frames=frames,
+                            posture=posture, locked_joints=locked, lock_unlisted=lock_unlisted, electrical=electrical, frames=frames,
                             independent=independent, signs=signs, saved_operating_point=saved)
     except CompliantCtlError as exc:
         raise PlantFileError(f"{path}: {exc}") from None
     return PlantSpec(path=path, builder="legs", params=params, description=description, sha256=file_sha256(path),
                      build_fn=_build_checked(path, legs_model))
+
+
+def _resolve_urdf(top: Table, path: Path) -> Path:
+    """``urdf``: a path relative to the plant file, or ``icub-models:<robot>`` (PyPI icub-models)."""
+    raw = top.string("urdf")
+    if raw.startswith("icub-models:"):
+        robot = raw.split(":", 1)[1]
+        try:
+            import icub_models
+        except ImportError:
+            raise top.fail("urdf", f"{raw!r} needs the icub-models package: pip install 'compliantctl[legs]'") from None
+        if robot not in icub_models.get_robot_names():
+            raise top.fail("urdf", f"{robot!r} is not an icub-models robot; available: "
+                           f"{sorted(icub_models.get_robot_names())}")
+        return Path(icub_models.get_model_file(robot)).resolve()
+    urdf = (path.parent / raw).resolve()
+    if not urdf.is_file():
+        raise top.fail("urdf", f"{urdf} does not exist (the path is relative to the plant file)")
+    return urdf
 
 
 def _build_checked(path: Path, fn):

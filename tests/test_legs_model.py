@@ -211,9 +211,10 @@ def test_stiffness_is_symmetric(single, double, which):
 
 def test_icub_legs_hip_yaw_locked_whole_body_mass(icub):
     """iCub: hip yaw is not a coordinate; the locked upper body keeps the URDF's whole mass."""
-    urdf_model = pin.buildModelFromUrdf(str(icub.params.urdf))
-    assert icub.params.engine().total_mass == pytest.approx(pin.computeTotalMass(urdf_model), rel=1e-12), \
-        "locking joints must not lose mass"
+    import xml.etree.ElementTree as ET
+    urdf_mass = sum(float(m.get("value")) for m in ET.parse(icub.params.urdf).getroot().iter("mass"))
+    assert icub.params.engine().total_mass == pytest.approx(urdf_mass, rel=1e-12), \
+        "locking joints must not lose mass (sum of the URDF's <mass> elements)"
     assert not any("yaw" in c for c in icub.coordinates), icub.coordinates
     assert len(icub.state_names) == 40, "10 joints + 10 motors"
     assert icub.info["operating_point"].residual < 1e-9, "equilibrium residual"

@@ -121,3 +121,21 @@ def test_weakest_controllable_mode_is_named():
     assert report.controllability.eigenvalue == pytest.approx(0.8), "at z = 0.8"
     assert report.observability.states == ("weak",), "'weak' is not measured"
     assert any("weakest" in line for line in report.summary_lines()), "summary mentions it"
+
+
+def test_disk_margin_of_a_first_order_loop():
+    # l(z) = k b / (z − a): S − 1/2 = (z − c1) / (2 (z − c2)) with c1 = a + k b, c2 = a − k b; on
+    # the unit circle |S − 1/2|² is a Möbius function of cos θ, so its maximum sits at z = ±1
+    a, b, k = 0.95, 0.05, 4.0
+    plant = control.ss([[a]], [[b]], [[1.0]], [[0.0]], dt=TS, inputs=["u"], outputs=["y"])
+    report = check_design(plant, _static_controller(plant, gain_y=-k))
+    c1, c2 = a + k * b, a - k * b
+    alpha = 1 / max(abs(x - c1) / (2 * abs(x - c2)) for x in (1.0, -1.0))
+    m = report.margins[0]
+    # the grid ends at Nyquist and starts at 1 rad/s (z = 1 − 1e-3): 1e-4 relative
+    assert m.disk_margin == pytest.approx(alpha, rel=1e-4), f"disk margin {m.disk_margin} vs {alpha}"
+    # the phase reaches −180° only at Nyquist, l(−1) = −k b / (1 + a)
+    assert m.gain_margin == pytest.approx((1 + a) / (k * b), rel=1e-9), f"gain margin {m.gain_margin}"
+    assert m.phase_crossover == pytest.approx(np.pi / TS, rel=1e-12), "at Nyquist"
+    lo, hi = m.disk_gain_range
+    assert lo < 1 < hi and m.disk_phase_margin == pytest.approx(2 * np.arctan(alpha / 2)), "derived ranges"

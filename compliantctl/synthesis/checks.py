@@ -49,7 +49,12 @@ class LoopMargins:
     phase_crossover : float
         Frequency of the phase crossover giving ``gain_margin`` [rad/s] (nan without one).
     modulus_margin : float
-        ``min_ω |1 + l_j(e^{jωTs})|``: distance of the Nyquist curve to −1 (a disk margin).
+        ``min_ω |1 + l_j(e^{jωTs})|``: distance of the Nyquist curve to −1.
+    disk_margin : float
+        Symmetric (balanced) disk margin ``α = 1 / max_ω |S − 1/2|`` with ``S = 1/(1 + l_j)``:
+        the loop tolerates simultaneous gain and phase changes inside the disk
+        (see :attr:`disk_gain_range`, :attr:`disk_phase_margin`); Seiler, Packard & Gahinet,
+        "An introduction to disk margins", IEEE Control Systems Magazine 40(5), 2020.
     """
 
     actuator: str
@@ -59,6 +64,20 @@ class LoopMargins:
     gain_crossover: float
     phase_crossover: float
     modulus_margin: float
+    disk_margin: float
+
+    @property
+    def disk_gain_range(self) -> tuple[float, float]:
+        """Gain factors ``[(2 − α)/(2 + α), (2 + α)/(2 − α)]`` guaranteed by the disk margin α."""
+        a = self.disk_margin
+        if a >= 2:
+            return (0.0, float("inf"))
+        return ((2 - a) / (2 + a), (2 + a) / (2 - a))
+
+    @property
+    def disk_phase_margin(self) -> float:
+        """Phase ``2 atan(α/2)`` [rad] guaranteed by the disk margin α."""
+        return float(2 * np.arctan(self.disk_margin / 2))
 
 
 @dataclass(frozen=True)
@@ -125,7 +144,8 @@ class DesignReport:
         for m in self.margins:
             lines.append(f"actuator {m.actuator}: gain margin {_db(m.gain_margin)}, phase margin "
                          f"{np.degrees(m.phase_margin):.1f} deg at {m.gain_crossover / (2 * np.pi):.2f} Hz, "
-                         f"modulus margin {m.modulus_margin:.3f}")
+                         f"modulus margin {m.modulus_margin:.3f}, disk margin {m.disk_margin:.3f} "
+                         f"(±{np.degrees(m.disk_phase_margin):.1f} deg)")
         for ref, bw in self.bandwidths.items():
             lines.append(f"bandwidth {ref}: {bw / (2 * np.pi):.2f} Hz")
         c = self.controllability
@@ -263,6 +283,14 @@ def _margins(name: str, omega: np.ndarray, l: np.ndarray) -> LoopMargins:
             gm, wpc = 1 / g_at, w_at
         elif g_at > 1:
             gr = max(gr, 1 / g_at)
+    # at Nyquist (z = −1) a real loop is real: a phase crossover that the grid ends on
+    last = l[-1]
+    if abs(last.imag) <= 1e-9 * abs(last) and last.real < 0:
+        g_at = abs(last)
+        if g_at < 1 and 1 / g_at < gm:
+            gm, wpc = 1 / g_at, float(omega[-1])
+        elif g_at > 1:
+            gr = max(gr, 1 / g_at)
     # gain crossovers: |l| = 1
     lm = np.log(np.maximum(mag, np.finfo(float).tiny))
     for i in np.nonzero(np.sign(lm[:-1]) != np.sign(lm[1:]))[0]:
@@ -273,7 +301,8 @@ def _margins(name: str, omega: np.ndarray, l: np.ndarray) -> LoopMargins:
             pm, wgc = margin, omega[i] + t * (omega[i + 1] - omega[i])
     return LoopMargins(actuator=name, gain_margin=float(gm), gain_reduction_margin=float(gr), phase_margin=float(pm),
                        gain_crossover=float(wgc), phase_crossover=float(wpc),
-                       modulus_margin=float(np.min(np.abs(1 + l))))
+                       modulus_margin=float(np.min(np.abs(1 + l))),
+                       disk_margin=float(1.0 / np.max(np.abs(1.0 / (1.0 + l) - 0.5))))
 
 
 def _weakest(a: np.ndarray, b: np.ndarray, names: Sequence[str]) -> WeakestMode:
@@ -316,7 +345,7 @@ def check_design(plant: Any, controller: DiscreteController, *, n_frequencies: i
         wn = np.abs(s)
         zeta = np.where(wn > 0, -s.real / wn, 1.0)
     rho = float(np.max(np.abs(poles))) if poles.size else 0.0
-    omega = np.logspace(np.log10(1e-3 / ts), np.log10(np.pi / ts * 0.999), n_frequencies)
+    omega = np.logspace(np.log10(1e-3 / ts), np.log10(np.pi / ts), n_frequencies)
     lb = loop_broken_response(plant, controller, omega)
     margins = tuple(_margins(u, omega, lb[j]) for j, u in enumerate(controller.outputs))
     p = _design_plant(plant, controller)

@@ -75,3 +75,23 @@ def test_decouple_write_to_design_file(tmp_path):
 def test_decouple_rejects_non_waist(capsys):
     assert main(["decouple", KNEE]) == 2, "the knee has no decoupling gain"
     assert "not a waist drive" in capsys.readouterr().err, "the message says why"
+
+
+def test_modes_table_and_plot(tmp_path, capsys):
+    import numpy as np
+
+    plot = tmp_path / "modes.png"
+    assert main(["modes", KNEE, "--plot", str(plot)]) == 0, "modes should succeed"
+    out = capsys.readouterr().out
+    knee = compliantctl.load_plant(KNEE)
+    p = knee.params
+    f_r = np.sqrt(p.gear_stiffness * (1 / p.drive.rotor_inertia + 1 / p.load.inertia)) / (2 * np.pi)
+    assert f"{f_r:.4g}" in out, f"the two-mass natural frequency {f_r:.4g} Hz should be listed:\n{out}"
+    for word in ("anti-resonance", "resonance", "damped modes", "achievable closed-loop bandwidth", "rigid"):
+        assert word in out, f"the modes report should mention {word!r}:\n{out}"
+    assert plot.read_bytes()[:8] == PNG, "--plot writes a PNG bar chart"
+
+
+def test_modes_unknown_input(capsys):
+    assert main(["modes", str(WAIST), "--input", "V7"]) == 2, "unknown input is bad input"
+    assert "valid inputs: ['V1'" in capsys.readouterr().err, "the valid inputs are listed"

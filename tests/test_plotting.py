@@ -167,3 +167,35 @@ def test_units_follow_model_signals(waist):
             f"naming rule for {name!r} gives {signal_unit(name)!r}, the model says {units[name]!r}")
     assert gain_unit("theta_La_dot", "V1") == "(rad/s)/V", "gain unit of a velocity per volt"
     assert gain_unit("tau_series1", "tau_La") == "N*m/(N*m)", "a product in the denominator is bracketed"
+
+
+def test_bode_markers_from_resonance_table(knee, knee_resp):
+    from compliantctl.analysis import resonances
+
+    table = resonances(knee, knee_resp.omega, inputs=["V_m"], outputs=["theta_m_dot", "theta_L_dot"])
+    fig = bode_grid(knee_resp, markers=table, phase=False)
+    for ax, out in zip(fig.axes, ("theta_m_dot", "theta_L_dot")):
+        drawn = sorted(ln.get_xdata()[0] for ln in ax.lines if ln.get_marker() in ("^", "v"))
+        expected = sorted(f.frequency_hz for f in table.channel(out, "V_m"))
+        assert drawn == pytest.approx(expected, rel=1e-12), f"{out}: markers at {drawn}, table says {expected}"
+        assert drawn, f"{out}: the knee has at least one peak or notch on this channel"
+
+
+def test_mode_shape_bars_match_two_mass_closed_form(knee):
+    """Two-mass elastic mode: J_m θm = −J_L θL, so θm/θL = −J_L/J_m (bars normalised to the largest)."""
+    from compliantctl.analysis import modal_analysis
+    from compliantctl.plotting import mode_shape_plot
+
+    result = modal_analysis(knee)
+    fig = mode_shape_plot(result)
+    (ax,) = [a for a in fig.axes if a.get_visible()]
+    heights = [p.get_height() for p in ax.patches]
+    ratio = -knee.params.load.inertia / knee.params.drive.rotor_inertia
+    expected = [ratio, 1.0] if abs(ratio) < 1 else [1.0, 1.0 / ratio]
+    assert heights == pytest.approx(expected, rel=1e-9), f"bars {heights}, closed form {expected}"
+    assert [t.get_text() for t in ax.get_xticklabels()] == [r"$\theta_{m}$", r"$\theta_{L}$"], "coordinate labels"
+    f_r = np.sqrt(knee.params.gear_stiffness * (1 / knee.params.drive.rotor_inertia + 1 / knee.params.load.inertia))
+    assert f"{f_r / (2 * np.pi):.3g} Hz" in ax.get_title(), f"title should give the frequency: {ax.get_title()!r}"
+    with_rigid = mode_shape_plot(result.natural_modes, include_rigid=True)
+    assert sum(a.get_visible() for a in with_rigid.axes) == 2, "include_rigid draws the rigid mode too"
+    assert "rigid" in with_rigid.axes[0].get_title(), "the rigid mode is labelled"

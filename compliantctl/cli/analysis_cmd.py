@@ -45,6 +45,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     bode.add_argument("--fmax", type=float, default=None, help="highest frequency [Hz] (default: from the modes)")
     bode.set_defaults(func=run_bode)
 
+    modes = sub.add_parser("modes", help="print a plant's modes, resonances, anti-resonances and bandwidth guide",
+                           description="Undamped natural modes (K v = w^2 J v), damped modes of the first-order "
+                                       "model, refined resonances and anti-resonances of the motor and load "
+                                       "velocities over the commands, and the achievable-bandwidth guide.")
+    modes.add_argument("plant_file")
+    modes.add_argument("--input", dest="inputs", nargs="+", metavar="NAME", action="extend",
+                       help="input names (default: the commands)")
+    modes.add_argument("--output", dest="outputs", nargs="+", metavar="NAME", action="extend",
+                       help="output names (default: motor and load velocities)")
+    modes.add_argument("--plot", type=Path, default=None, metavar="FILE",
+                       help="also write a bar chart of the mode shapes to this image file")
+    modes.set_defaults(func=run_modes)
+
     dec = sub.add_parser("decouple", help="tune the waist decoupling gain lambda (G_dec) over a frequency band",
                          description="Least-squares lambda minimising |theta_Lc_dot/V2| over the band; "
                                      "checks the exact-decoupling condition Ra/r1 = Rb/r2 = Ra/r2 = Rb/r1.")
@@ -124,9 +137,68 @@ def run_bode(args: argparse.Namespace) -> int:
     return 0
 
 
-def _markers(model: CompliantModel, resp) -> list:
-    """Resonance/anti-resonance markers of the plotted channels (none if the analysis lacks them)."""
-    return []
+def _markers(model: CompliantModel, resp):
+    """The refined resonances and anti-resonances of the plotted channels."""
+    from ..analysis import resonances
+
+    return resonances(model, resp.omega, inputs=list(resp.inputs), outputs=list(resp.outputs))
+
+
+def run_modes(args: argparse.Namespace) -> int:
+    from ..analysis import modal_analysis
+    from ..plotting._labels import gain_unit
+
+    spec = read_plant(args.plant_file)
+    model = spec.build()
+    if args.inputs:
+        _check_inputs(model, list(args.inputs))
+    result = modal_analysis(model, inputs=args.inputs, outputs=args.outputs)
+    print(f"plant {model.name} ({spec.builder}, electrical={model.electrical}) from {spec.path}")
+    coords = list(model.coordinates)
+    width = max(9, *(len(c) for c in coords))
+    print("\nundamped natural modes (K v = w^2 J v), shapes normalised to the largest entry:")
+    print(f"  {'#':>2}  {'f [Hz]':>9}  " + "  ".join(f"{c:>{width}}" for c in coords))
+    for k, m in enumerate(result.natural_modes, 1):
+        f = "rigid" if m.rigid else f"{m.frequency_hz:.4g}"
+        print(f"  {k:>2}  {f:>9}  " + "  ".join(f"{m.shape[c]:>{width}.3f}" for c in coords))
+    print("\ndamped modes of the state-space model (one per conjugate pair):")
+    print(f"  {'f_n [Hz]':>10}  {'zeta':>8}  {'f_d [Hz]':>10}")
+    top = max((m.omega_n for m in result.damped_modes), default=0.0)
+    for m in result.damped_modes:
+        if m.omega_n <= 1e-9 * top:  # a rigid-body pair at the origin, split by rounding
+            print(f"  {'0 (rigid)':>10}  {'-':>8}  {'-':>10}")
+            continue
+        zeta = "-" if math.isnan(m.damping_ratio) else f"{m.damping_ratio:.4f}"
+        print(f"  {m.natural_frequency_hz:>10.4g}  {zeta:>8}  {m.damped_frequency_hz:>10.4g}")
+    table = result.resonances
+    print("\nresonances and anti-resonances (refined):")
+    if len(table) == 0:
+        print("  none in the band")
+    else:
+        w_out = max(6, *(len(f.output) for f in table))
+        w_in = max(5, *(len(f.input) for f in table))
+        print(f"  {'output':<{w_out}}  {'input':<{w_in}}  {'kind':<14}  {'f [Hz]':>9}  {'|G| [dB]':>9}  "
+              f"{'zeta':>7}  {'unit':<s}")
+        units = model.signal_units()
+        for f in table:
+            unit = gain_unit(f.output, f.input, units)
+            print(f"  {f.output:<{w_out}}  {f.input:<{w_in}}  {f.kind:<14}  {f.frequency_hz:>9.4g}  "
+                  f"{f.height_db:>9.2f}  {f.damping_ratio:>7.4f}  {unit}")
+    if result.bandwidth is not None:
+        g = result.bandwidth
+        where = f" ({g.channel[0]} from {g.channel[1]})" if g.channel else " (lowest flexible mode)"
+        print(f"\nachievable closed-loop bandwidth with simple controllers: about {g.achievable_bandwidth_hz:.3g} Hz "
+              f"= half the lowest load resonance {g.load_resonance_hz:.4g} Hz{where}")
+    if args.plot is not None:
+        from ..plotting import mode_shape_plot
+        fig = mode_shape_plot(result)
+        try:
+            _save_atomically(fig, args.plot)
+        finally:
+            import matplotlib.pyplot as plt
+            plt.close(fig)
+        print(f"wrote {args.plot}")
+    return 0
 
 
 def run_decouple(args: argparse.Namespace) -> int:

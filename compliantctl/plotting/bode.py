@@ -13,7 +13,11 @@ from ..analysis.frequency_response import FrequencyResponse
 from ._labels import frequency_axis, gain_unit, magnitude_label, magnitude_values, new_figure, pretty
 from .markers import channel_markers
 
-__all__ = ["bode_grid", "compare_magnitudes"]
+__all__ = ["bode_grid", "compare_magnitudes", "NEGLIGIBLE"]
+
+#: A channel whose largest |G| is below this share of the largest gain of its output row is
+#: labelled as zero to rounding (e.g. V2 to the sagittal axis of an exactly decoupled waist).
+NEGLIGIBLE = 1e-8
 
 
 def _select(names: Sequence[str] | str | None, available: tuple[str, ...], index) -> list[int]:
@@ -79,6 +83,7 @@ def bode_grid(response: FrequencyResponse, *, outputs: Sequence[str] | str | Non
     fig, axes = new_figure(fig, per_output * len(rows), len(cols))
     x, xlabel = frequency_axis(response.omega, hz)
     marks = list(markers) if markers is not None else []
+    row_peak = np.abs(response.complex[rows][:, cols]).max(axis=(1, 2), initial=0.0) if cols else np.zeros(len(rows))
     for jc, j in enumerate(cols):
         inp = response.inputs[j]
         for ir, i in enumerate(rows):
@@ -93,6 +98,11 @@ def bode_grid(response: FrequencyResponse, *, outputs: Sequence[str] | str | Non
             ax_m.set_ylabel(magnitude_label(unit, db))
             ax_m.grid(True, which="both", alpha=0.3)
             ax_m.set_title(f"{pretty(out)} ({out}) from {pretty(inp)} ({inp})", fontsize="medium")
+            if np.abs(g).max(initial=0.0) <= NEGLIGIBLE * row_peak[ir]:
+                # a decoupled channel: what is drawn is rounding noise of the evaluation
+                ax_m.text(0.5, 0.5, f"zero to rounding\n(< {NEGLIGIBLE:g} x row peak)", transform=ax_m.transAxes,
+                          ha="center", va="center", color="0.3", fontsize="small",
+                          bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.7"})
             for mk in channel_markers(marks, out, inp):
                 xm = mk.frequency_hz if hz else 2 * np.pi * mk.frequency_hz
                 ym = magnitude_values(np.array([mk.magnitude]), db)[0]

@@ -182,3 +182,149 @@ def test_nonlinear_error_shrinks_at_order_4_against_tight_reference(knee):
     assert any(e.kind == "voltage_saturation" for e in tr1.events), "the run must saturate the voltage"
     assert e1 <= 1e-4, f"default step ({m} substeps): error {e1:.3g} vs the tight reference"
     assert e1 / e2 >= 10, f"error {e1:.3g} -> {e2:.3g} when h halves; expected ~16x (order 4)"
+
+
+# ---------------------------------------------------------------------- physics of each effect
+def _silent_controller(model, measured=("theta_m",)):
+    """A controller that always commands 0 (open loop), measuring ``measured``."""
+    nu = len(model.command_names)
+    return DiscreteController(Ts=TS, A=np.zeros((0, 0)), B=np.zeros((0, len(measured))), C=np.zeros((nu, 0)),
+                              D=np.zeros((nu, len(measured))), states=(), inputs=measured,
+                              outputs=model.command_names, form="none")
+
+
+def test_friction_holds_below_breakaway_and_releases_above(knee):
+    model = knee.rebuilt(electrical="torque")  # current-driven: no back-EMF damping to hide friction
+    ctrl = _silent_controller(model)
+    fc = friction_torque(model.drives[0])
+    vs = 5e-3
+    opts = NonlinearOptions.none(friction=True, friction_velocity=vs)
+    jt = float(np.sum(model.inertia))
+    b_ground = float(np.sum(model.damping))  # rigid motion: the spring's damper cancels
+
+    def run(ratio):
+        sc = Scenario(duration=0.5, disturbances={"tau_L": DisturbanceSignal(kind="step", amplitude=ratio * fc)},
+                      nonlinearities=opts, sensors=SensorOptions.ideal())
+        return simulate(model, ctrl, sc)
+
+    hold, free = run(0.5), run(1.5)
+    # creep of the tanh model: 0.5 F_c = F_c tanh(v/v_s) + b v
+    v_creep = brentq(lambda v: fc * math.tanh(v / vs) + b_ground * v - 0.5 * fc, 0.0, 10 * vs)
+    assert hold["theta_L_dot"][-1] == pytest.approx(v_creep, rel=0.05), \
+        f"creep below breakaway {hold['theta_L_dot'][-1]:.3g} rad/s, expected v_s atanh-balance {v_creep:.3g}"
+    # above breakaway: rigid body J a = 1.5 F_c - F_c - b v (tanh saturated), v(t) closed form
+    tau_net = 0.5 * fc
+    t_end = hold.time[-1]
+    tc = jt / b_ground
+    theta_free = tau_net / b_ground * (t_end - tc * (1 - math.exp(-t_end / tc)))
+    assert free["theta_L"][-1] == pytest.approx(theta_free, rel=0.03), \
+        f"released load moved {free['theta_L'][-1]:.4g} rad, rigid-body closed form {theta_free:.4g} rad"
+    assert abs(hold["theta_L"][-1]) < 0.01 * abs(free["theta_L"][-1]), \
+        "below breakaway the load must be held (moved less than 1 % of the released motion)"
+    # detected failure mode: without friction the same small load runs away
+    sc_nf = Scenario(duration=0.5, disturbances={"tau_L": DisturbanceSignal(kind="step", amplitude=0.5 * fc)},
+                     nonlinearities=NonlinearOptions.none(), sensors=SensorOptions.ideal())
+    loose = simulate(model, ctrl, sc_nf)
+    assert abs(loose["theta_L"][-1]) > 50 * abs(hold["theta_L"][-1]), "friction must be what holds the load"
+
+
+def test_backlash_dead_zone(knee):
+    model = knee.rebuilt(electrical="torque")
+    ctrl = _silent_controller(model)
+    opts = NonlinearOptions.none(backlash=True, operating_torques={"gear": 0.0})
+    sp = model.springs[0]
+    half = 0.5 * sp.backlash
+    eps = opts.backlash_smoothing * half
+    sc = Scenario(duration=0.2, initial_offsets={"theta_m": 4 * half}, nonlinearities=opts,
+                  sensors=SensorOptions.ideal())
+    tr = simulate(model, ctrl, sc)
+    delta, rate, tau = tr["delta_gear"], np.gradient(tr["delta_gear"], TS), tr["tau_gear"]
+    inside = np.abs(delta) < half - 5 * eps
+    outside = np.abs(delta) > half + 3 * eps
+    assert inside.sum() >= 3 and outside.sum() >= 3, "the motion must cross the gap and load the flanks"
+    k = sp.stiffness
+    # in the gap (5 corner radii from the flanks): the smoothed spring carries ~0.05 ε k, under
+    # 1 % of the k h a spring without backlash would carry there
+    assert np.max(np.abs(tau[inside])) <= 0.01 * k * half, \
+        f"torque in the gap {np.max(np.abs(tau[inside])):.3g} N*m, expected ~0 (dead zone)"
+    # on the flanks: the exact dead zone k(|δ| − h) sign δ plus the damper, up to the smoothing (≤ k ε/2 ...)
+    spring_part = tau[outside] - sp.damping * tr["tau_gear_contact"][outside] * rate[outside]
+    exact = k * np.sign(delta[outside]) * (np.abs(delta[outside]) - half)
+    assert np.max(np.abs(spring_part - exact)) <= k * eps, "flank torque must follow k (|δ| − h)"
+    # inside the gap the motor flies free: J_m θm'' = −B_mm θm'
+    jm, bmm = model.inertia[0, 0], model.drives[0].viscous_damping
+    acc = tr["theta_m_ddot"][inside]
+    assert np.max(np.abs(acc + bmm * tr["theta_m_dot"][inside] / jm)) <= 0.01 * k * half / jm, \
+        "inside the gap the motor must not feel the spring"
+
+
+def test_curve_is_tangent_for_small_motion_and_catalog_curve_for_large(knee):
+    ctrl = state_feedback(knee)
+    curve = knee.springs[0].curve
+    small = dict(duration=0.2, references={"theta_L": ReferenceSignal(kind="step", amplitude=0.002, start=0.01)},
+                 sensors=SensorOptions.ideal())
+    lin = simulate(knee, ctrl, Scenario(nonlinearities=NonlinearOptions.none(), **small))
+    cur = simulate(knee, ctrl, Scenario(nonlinearities=NonlinearOptions.none(stiffness_curve=True), **small))
+    tot = cur["tau_gear_total"]
+    assert 3.9 < tot.min() and tot.max() < 12.0, "small motion must stay in the operating segment (3.9..12 N*m)"
+    err = np.max(np.abs(cur.states - lin.states)) / np.max(np.abs(lin.states))
+    # inside one segment the curve is exactly the tangent line: only round-off and the
+    # RK4 part of the exponential integrator (g = 0 up to round-off) separate them
+    assert err <= 1e-9, f"piecewise curve differs {err:.3g} from the tangent model for small motion"
+    big = dict(small, references={"theta_L": ReferenceSignal(kind="step", amplitude=0.3, start=0.01)})
+    tr = simulate(knee, ctrl, Scenario(nonlinearities=NonlinearOptions.none(stiffness_curve=True), **big))
+    x0 = curve.deflection(tr.operating_torques["gear"])
+    rate = np.gradient(tr["delta_gear"], TS)
+    spring = tr["tau_gear_total"] - knee.springs[0].damping * rate
+    expected = curve.torque(x0 + tr["delta_gear"])  # the catalog curve (compliantctl.parts)
+    assert np.max(np.abs(tr["tau_gear_total"])) > 12.0, "the large step must reach the stiffest segment"
+    # np.gradient is a 2nd-order difference: its rate error times the damping bounds the mismatch
+    assert np.max(np.abs(spring - expected)) <= 0.02 * np.max(np.abs(expected)), \
+        "transmitted torque must follow StiffnessCurve.torque about the operating deflection"
+
+
+def test_deterministic_for_a_seed(knee):
+    ctrl = state_feedback(knee)
+    sc = dict(duration=0.2, references={"theta_L": ReferenceSignal(kind="step", amplitude=0.05, start=0.01)},
+              sensors=SensorOptions(angle_noise_std=1e-4, velocity_noise_std=1e-2))
+    a = simulate(knee, ctrl, Scenario(seed=3, **sc))
+    b = simulate(knee, ctrl, Scenario(seed=3, **sc))
+    c = simulate(knee, ctrl, Scenario(seed=4, **sc))
+    assert np.array_equal(a.outputs, b.outputs) and np.array_equal(a.states, b.states), "same seed, same run"
+    assert not np.array_equal(a["meas_theta_L"], c["meas_theta_L"]), "another seed must draw other noise"
+    q = 2 * math.pi / 16384  # joint encoder quantum of the default SensorOptions
+    noiseless = simulate(knee, ctrl, Scenario(seed=3, **dict(sc, sensors=SensorOptions())))
+    steps = np.round(noiseless["meas_theta_L"] / q)
+    assert np.allclose(noiseless["meas_theta_L"], steps * q, rtol=0, atol=1e-15), "angles read in whole counts"
+    assert np.max(np.abs(noiseless["meas_theta_L"] - noiseless["theta_L"])) <= q / 2 + 1e-15, "error within q/2"
+
+
+@pytest.mark.parametrize("inductance", [True, False], ids=["inductance", "no-inductance"])
+def test_current_limit_and_supply_voltage_respected(knee, inductance):
+    ctrl = state_feedback(knee, q_load=1e6, r_weight=1e-4)  # aggressive: demands far more than 24 V
+    sc = Scenario(duration=0.15, references={"theta_L": ReferenceSignal(kind="step", amplitude=0.5, start=0.01)},
+                  nonlinearities=NonlinearOptions(inductance=inductance), sensors=SensorOptions.ideal())
+    tr = simulate(knee, ctrl, sc)
+    drive = knee.drives[0]
+    assert np.max(np.abs(tr.commanded("V_m"))) > 2 * drive.supply_voltage, "the test must ask for too much voltage"
+    assert np.max(np.abs(tr["V_motor_m"])) <= drive.supply_voltage * (1 + 1e-12), "terminal voltage above the supply"
+    assert np.max(np.abs(tr["i_m"])) <= drive.peak_current * (1 + 1e-12), "current above the motor's peak current"
+    assert np.max(np.abs(tr["i_m"])) >= 0.99 * drive.peak_current, "the current limit must be reached in this run"
+    kinds = {e.kind for e in tr.events}
+    assert {"voltage_saturation", "current_limit"} <= kinds, f"saturation events expected, got {kinds}"
+    # the motor torque is what the limited current makes
+    assert np.allclose(tr["tau_motor_m"], drive.torque_constant * tr["i_m"], rtol=1e-12, atol=1e-12)
+
+
+def test_bad_input_gets_clear_errors(knee):
+    ctrl = state_feedback(knee)
+    with pytest.raises(ScenarioError, match="not a state"):
+        simulate(knee, ctrl, Scenario(duration=0.01, initial_offsets={"theta_X": 1.0}))
+    with pytest.raises(ScenarioError, match="not tracked"):
+        simulate(knee, ctrl, Scenario(duration=0.01, references={"theta_m": ReferenceSignal(kind="step")}))
+    with pytest.raises(ScenarioError, match="disturbances"):
+        simulate(knee, ctrl, Scenario(duration=0.01, disturbances={"tau_X": DisturbanceSignal()}))
+    with pytest.raises(ScenarioError, match="duration"):
+        Scenario(duration=-1.0)
+    with pytest.raises(SignalNameError, match="no signal"):
+        simulate(knee, ctrl, Scenario(duration=0.01))["nope"]

@@ -535,7 +535,8 @@ def symbolic_dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any
                 currents_dot.append((volt - r * i_raw - nkb * w) / lind)
         i_out = ca.fmin(ca.fmax(i_raw, -ipk), ipk) if ilim_on else i_raw
         if ilim_on:
-            sig[f"sat_current_{dr.name}"] = ca.if_else(ca.fabs(i_raw) > ipk, 1.0, 0.0)
+            # ">= (1 - 1e-9)": with inductance the projected state sits exactly on the limit
+            sig[f"sat_current_{dr.name}"] = ca.if_else(ca.fabs(i_raw) >= ipk * (1 - 1e-9), 1.0, 0.0)
         sig[f"i_{dr.name}"] = i_out
         sig[f"i_raw_{dr.name}"] = i_raw
         tau_m = nkt * i_out

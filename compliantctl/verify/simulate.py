@@ -57,6 +57,8 @@ BACKENDS = ("auto", "compiled", "casadi")
 #: ρ h bound of the default step: RK4's local error (ρh)⁵/120 ≈ 1e-7 per step on the fastest mode.
 DEFAULT_ACCURACY = 0.1
 _CHUNK = 250
+#: Up to this many substeps are inlined into one SX graph; more run as a compiled loop.
+_INLINE_SUBSTEPS = 4
 
 
 # ---------------------------------------------------------------------- step choice
@@ -172,26 +174,38 @@ def _build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_n
     u_new = ca.mtimes(c_c, xc) + ca.mtimes(d_c, v)
     xc_next = ca.mtimes(a_c, xc) + ca.mtimes(b_c, v)
     ua = up if controller.delay_steps else u_new
-    xk = xs
     n = model.n_coordinates
     limited = [j for j, dr in enumerate(plant.drives) if plant.has_currents and math.isfinite(dr.peak_current)]
     ipk = [pack.scalar(f"drive{j}_ipeak_projection", plant.drives[j].peak_current) for j in limited]
     p_all = pack.vector()
-    for j in range(substeps):
-        xk = step_fn(xk, ua, dseq[j * nd:(j + 1) * nd], p_sym)
-        if limited:  # projection onto the current limit (see nonlinear_plant)
-            parts = [xk[i] for i in range(nx)]
-            for jj, lim in zip(limited, ipk):
-                parts[2 * n + jj] = ca.fmin(ca.fmax(parts[2 * n + jj], -lim), lim)
-            xk = ca.vertcat(*parts)
-    log = ca.vertcat(xs, ua, out_fn(xs, ua, d0, p_sym), meas, u_new)
+    x_proj = step_fn(x, u, d, p_sym)
+    if limited:  # projection onto the current limit (see nonlinear_plant)
+        parts = [x_proj[i] for i in range(nx)]
+        for jj, lim in zip(limited, ipk):
+            parts[2 * n + jj] = ca.fmin(ca.fmax(parts[2 * n + jj], -lim), lim)
+        x_proj = ca.vertcat(*parts)
+    sub = ca.Function("substep", [x, u, d, p_all], [x_proj])
     log_names = (plant.state_names + tuple(model.command_names) + out_names
                  + tuple(MEASURED_PREFIX + m for m in meas_names)
                  + tuple(c + COMPUTED_SUFFIX for c in model.command_names))
-    sample = ca.Function("sample", [xs, xc, up, p_all, r, w, dseq], [xk, xc_next, u_new, log])
+    if substeps <= _INLINE_SUBSTEPS:  # one flat SX graph: fastest to run, small enough to compile
+        xk = xs
+        for j in range(substeps):
+            xk = sub(xk, ua, dseq[j * nd:(j + 1) * nd], p_all)
+        log = ca.vertcat(xs, ua, out_fn(xs, ua, d0, p_sym), meas, u_new)
+        sample = ca.Function("sample", [xs, xc, up, p_all, r, w, dseq], [xk, xc_next, u_new, log])
+    else:  # the substeps as a compiled loop (fold), so code size does not grow with m
+        pre = ca.Function("pre", [xs, xc, up, p_all, r, w, dseq],
+                          [xc_next, u_new, ua, ca.vertcat(xs, ua, out_fn(xs, ua, d0, p_sym), meas, u_new)])
+        loop = sub.fold(substeps)
+        mx = [ca.MX.sym(nm_, sh.shape[0]) for nm_, sh in (("xs", xs), ("xc", xc), ("up", up), ("p", p_all),
+                                                        ("r", r), ("w", w), ("dseq", dseq))]
+        xc_n, u_n, ua_n, log = pre(*mx)
+        xk = loop(mx[0], ua_n, ca.reshape(mx[6], nd, substeps), mx[3])
+        sample = ca.Function("sample", mx, [xk, xc_n, u_n, log])
     values = pack.numeric()
     key = hashlib.sha256(repr((pack.signature, substeps, nm, nr, nc, nx, nu, nd, out_names, meas_names,
-                               ca.__version__, _CHUNK)).encode()).hexdigest()[:20]
+                               ca.__version__, _CHUNK, _engine_source_hash())).encode()).hexdigest()[:20]
     program = _PROGRAMS.get((key, backend))
     if program is None:
         chunk = sample.mapaccum("chunk", _CHUNK, 3)
@@ -202,6 +216,15 @@ def _build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_n
 
 
 _PROGRAMS: dict[tuple[str, str], _Program] = {}
+
+
+def _engine_source_hash() -> str:
+    """Digest of the modules that shape the generated code (a changed engine never reuses a stale library)."""
+    here = Path(__file__).parent
+    digest = hashlib.sha256()
+    for name in ("simulate.py", "nonlinear_plant.py", "sensors.py"):
+        digest.update((here / name).read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def _exponentials(a: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:

@@ -227,6 +227,19 @@ def test_forty_states_and_names(single):
         assert name in single.output_names + single.input_names, f"{name} missing"
 
 
+def test_frame_jacobian_matches_sensor_rows(single, double):
+    """frame_jacobian(model, f) = the C rows of f's position outputs (same Jacobian, two routes)."""
+    from compliantctl.legs.linearize import frame_jacobian
+    for model in (single, double):
+        nz = len(model.info["independent_joints"])
+        jac = frame_jacobian(model, "l_sole")
+        sig = model.signals()
+        rows = np.array([sig[f"l_sole_{a}"].c[:nz] for a in ("x", "y", "z", "rx", "ry", "rz")])
+        assert np.allclose(jac, rows, atol=1e-14), "Jacobian and sensor rows differ"
+    # in double support the closing sole does not move (to first order): that is the constraint
+    assert np.abs(frame_jacobian(double, "l_sole")[[0, 1, 2, 3, 4]]).max() < 1e-9, "closing sole moves"
+
+
 def test_double_support_independent_coordinates(double):
     assert double.info["closure_rank"] == 5, \
         "symmetric flat-foot posture without hip yaw: the feet's relative yaw is redundant (rank 5)"

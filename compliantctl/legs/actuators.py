@@ -14,7 +14,7 @@ In both, δ = θm − n θ is the spring deflection [rad] and the joint torque i
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from ..errors import ParameterError
 from ..parts.drive import Drive
@@ -56,11 +56,11 @@ class JointActuator:
 
     joint: str
     kind: str
-    drive: Drive
+    drive: Drive = field(repr=False)
     stiffness: float
     damping: float = 0.0
     transmission: float = 1.0
-    curve: StiffnessCurve | None = None
+    curve: StiffnessCurve | None = field(default=None, repr=False)
     tangent_at_equilibrium: bool = False
     joint_damping: float = 0.0
 

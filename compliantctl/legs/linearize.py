@@ -49,7 +49,7 @@ from .signs import SignConvention
 from .support import Support, closure_jacobian, independent_coordinates, second_foot_drift, stance_basis, \
     welded_configuration
 
-__all__ = ["LegsParams", "legs_model", "linearize_legs"]
+__all__ = ["LegsParams", "legs_model", "linearize_legs", "frame_jacobian"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -197,6 +197,8 @@ def linearize_legs(p: LegsParams, op: OperatingPoint) -> CompliantModel:
         "operating_point": op, "gravity": GRAVITY, "urdf": str(p.urdf), "stance_frame": p.support.stance_frame,
         "tangent_stiffness": dict(zip(names, stiff)), "signs": p.signs,
         "gravity_stiffness_asymmetry": float(np.max(np.abs(k_g - k_g.T))),
+        # u_0: the model's inputs are deviations from these holding commands (N*m or V)
+        "operating_commands": dict(zip(cmd, _holding_commands(p, op))),
     }
     model = CompliantModel(
         name=p.name, coordinates=coordinates, inertia=inertia, damping=b_full, stiffness=k_full,
@@ -206,6 +208,28 @@ def linearize_legs(p: LegsParams, op: OperatingPoint) -> CompliantModel:
     )
     extra = _sensors(p, model, eng, q, n1, coords, op)
     return replace(model, extra_signals=tuple(extra))
+
+
+def _holding_commands(p: LegsParams, op: OperatingPoint) -> np.ndarray:
+    """Commands that hold the operating point: T_m = τ_s, or V = R_m T_m / (N K_t) at rest."""
+    torque = np.array(op.motor_torques)
+    if p.electrical == "torque":
+        return torque
+    return torque / np.array([a.drive.voltage_gain for a in p.actuators])
+
+
+def frame_jacobian(model: CompliantModel, frame: str) -> np.ndarray:
+    """Jacobian (6, n_z) of a frame w.r.t. the model's independent joint coordinates.
+
+    Rows: linear velocity [m/s], then angular velocity [rad/s] in world (stance-sole) axes,
+    at the model's operating point; any frame of the URDF (Robotran's sensor Jacobian).
+    """
+    p: LegsParams = model.params
+    eng = p.engine()
+    op = model.info["operating_point"]
+    q = welded_configuration(eng, op.joint_angles, p.support.stance_frame)
+    coords = independent_coordinates(eng, q, p.support, p.independent)
+    return eng.frame_jacobian(q, frame, world_aligned=True) @ coords.tangent_map
 
 
 def _check_equilibrium(p, op, eng, q, n1, coords) -> None:

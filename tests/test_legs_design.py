@@ -14,7 +14,7 @@ import scipy.signal
 pytest.importorskip("pinocchio")
 
 import compliantctl  # noqa: E402
-from compliantctl.legs.modes import format_modes, unstable_modes  # noqa: E402
+from compliantctl.legs.modes import dominant_coordinates, format_modes, unstable_modes  # noqa: E402
 
 from conftest import REPO  # noqa: E402
 
@@ -28,13 +28,13 @@ def test_single_support_is_unstable_with_listed_modes(single):
     modes = unstable_modes(single)
     assert modes, "the single-support legs with free motors must be unstable (the deliverable's demo model)"
     eig = np.linalg.eigvals(single.ss().A)
-    assert len(modes) == int(np.sum(eig.real > 0)), "every unstable eigenvalue is listed"
-    top = modes[0]
-    assert top.dominant and top.dominant[0].startswith("theta"), f"shape names coordinates: {top.dominant}"
+    assert len(modes) == int(np.sum((eig.real > 0) & (eig.imag >= 0))), "every unstable eigenvalue (pair) is listed"
+    top = dominant_coordinates(modes[0])
+    assert top and top[0].startswith("theta"), f"shape names coordinates: {top}"
     assert "theta_" in format_modes(modes), "the report shows the shapes"
     # falling modes are real (divergence, not flutter) and involve the stance leg
     assert all(abs(m.eigenvalue.imag) < 1e-9 for m in modes), [m.eigenvalue for m in modes]
-    assert any(c.startswith("theta_r_") for m in modes for c in m.dominant), "the stance leg falls"
+    assert any(c.startswith("theta_r_") for m in modes for c in dominant_coordinates(m)), "the stance leg falls"
 
 
 def _closed_loop_radius(model, controller, ts, delay):

@@ -126,3 +126,14 @@ def test_operating_point_file_rejects_unknown_keys(single, tmp_path):
     path.write_text("extra = 1\n" + path.read_text())
     with pytest.raises(PlantFileError, match="unknown key.*extra"):
         load_operating_point(path)
+
+
+def test_legs_command_shows_and_saves_operating_point(tmp_path, capsys):
+    from compliantctl.legs.__main__ import main
+    out = tmp_path / "op.toml"
+    assert main([str(SINGLE), "--save-operating-point", str(out)]) == 0, "legs command failed"
+    text = capsys.readouterr().out
+    assert "unstable mode(s)" in text and "residual" in text, text[:500]
+    assert load_operating_point(out).support == "single_right", "saved operating point is readable"
+    assert main([str(REPO / "plants" / "ccub-knee.toml")]) == 2, "a non-legs plant is refused with exit 2"
+    assert "not a legs plant" in capsys.readouterr().err

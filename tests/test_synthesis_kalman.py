@@ -95,9 +95,29 @@ def test_waist_measured_by_velocities_only_is_undetectable():
     assert all(q in msg for q in waist.coordinates), f"every position takes part in the rigid modes: {msg}"
 
 
-def test_correlated_noise_is_refused(knee_d):
-    with pytest.raises(DesignError, match="feeds through"):
-        kalman(knee_d, sensors=["theta_L_ddot"], process_noise={"tau_L": 1.0}, measurement_noise={"theta_L_ddot": 1})
+def test_noise_fed_through_to_an_accelerometer(knee_d):
+    # theta_L_ddot = c x + d tau_L: the load-torque noise is correlated with the innovation
+    sensors = {"theta_m": ENCODER_VAR, "theta_L_ddot": 0.1}
+    kf = kalman(knee_d, sensors=list(sensors), process_noise=NOISE, measurement_noise=sensors)
+    rows = [list(knee_d.output_labels).index(s) for s in sensors]
+    a, c = np.array(knee_d.A), np.array(knee_d.C)[rows]
+    g, d_w = np.array(knee_d.B), np.array(knee_d.D)[rows]
+    w, v = np.diag([NOISE["V_m"], NOISE["tau_L"]]), np.diag(list(sensors.values()))
+    # the predictor's error x̃+ = (A − L C) x̃ + (G − L D_w) w − L v has covariance P (Lyapunov)
+    acl, gw = a - kf.L @ c, g - kf.L @ d_w
+    p_lyap = sla.solve_discrete_lyapunov(acl, gw @ w @ gw.T + kf.L @ v @ kf.L.T)
+    np.testing.assert_allclose(kf.P, p_lyap, rtol=1e-7, atol=1e-9 * np.abs(kf.P).max(),
+                               err_msg="P is the error covariance of the correlated-noise predictor")
+    # optimality: any other gain gives a larger error covariance (python-control's dlqe has no
+    # cross-covariance option for discrete systems, so this replaces the comparison)
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        other = kf.L * (1 + 0.05 * rng.normal(size=kf.L.shape))
+        acl_o, gw_o = a - other @ c, g - other @ d_w
+        p_other = sla.solve_discrete_lyapunov(acl_o, gw_o @ w @ gw_o.T + other @ v @ other.T)
+        worst = np.linalg.eigvalsh(p_other - kf.P).min()
+        assert worst > -1e-9 * np.abs(kf.P).max(), f"perturbed gain must not do better (eig {worst})"
+    assert not np.allclose(kf.L, a @ kf.M, rtol=1e-6), "with feedthrough L ≠ A M"
 
 
 def test_unknown_noise_name(knee_d):
@@ -143,3 +163,28 @@ def test_pole_placement_unobservable_is_explained():
     plant = discretize(waist, 1e-3)
     with pytest.raises(DesignError, match="do not observe"):
         place_observer(plant, sensors=list(waist.velocity_names), poles=np.linspace(0.1, 0.5, 12))
+
+
+def test_state_process_noise_equals_an_input_with_that_column(knee_d):
+    # noise "on a state" enters through the unit column of that state; an extra input with the
+    # same column must give the same filter
+    sensors = {"theta_m": ENCODER_VAR}
+    by_state = kalman(knee_d, sensors=list(sensors), process_noise={"tau_L": 1.0, "theta_L_dot": 1e-4},
+                      measurement_noise=sensors)
+    e = np.zeros((4, 1))
+    e[3, 0] = 1.0
+    extended = control.ss(knee_d.A, np.hstack([knee_d.B, e]), knee_d.C, np.hstack([knee_d.D, np.zeros((9, 1))]),
+                          dt=knee_d.dt, states=list(knee_d.state_labels),
+                          inputs=list(knee_d.input_labels) + ["w_theta_L_dot"], outputs=list(knee_d.output_labels))
+    by_input = kalman(extended, sensors=list(sensors), process_noise={"tau_L": 1.0, "w_theta_L_dot": 1e-4},
+                      measurement_noise=sensors)
+    np.testing.assert_allclose(by_state.P, by_input.P, rtol=1e-10, err_msg="same covariance")
+    assert by_state.noise_inputs == ("tau_L", "theta_L_dot"), "noise channels by name"
+
+
+def test_kalman_result_is_frozen(knee_d):
+    kf = kalman(knee_d, sensors=["theta_m"], process_noise=NOISE, measurement_noise={"theta_m": ENCODER_VAR})
+    with pytest.raises(ValueError):
+        kf.L[0, 0] = 1.0  # read-only array
+    with pytest.raises(AttributeError):
+        kf.form = "predictor"  # frozen dataclass

@@ -171,3 +171,28 @@ def test_controller_validates_shapes():
     with pytest.raises(DesignError, match="delay_steps"):
         DiscreteController(Ts=1e-3, A=np.eye(1), B=np.zeros((1, 1)), C=np.zeros((1, 1)), D=np.zeros((1, 1)),
                            states=("a",), inputs=("y",), outputs=("u",), delay_steps=3)
+
+
+def test_controller_signal_names_follow_the_contract(knee):
+    plant, _, ctrl = _design(knee, delay=1, sensors=["theta_m", "tau_gear"], form="current", integral=True)
+    assert ctrl.inputs == ("theta_m", "tau_gear", "ref_theta_L"), f"measurements then references: {ctrl.inputs}"
+    assert ctrl.outputs == ("V_m",), "the model's command names"
+    assert ctrl.states == tuple(f"xhat_{s}" for s in plant.state_labels) + ("xi_theta_L",), ctrl.states
+    assert ctrl.delay_steps == 1 and ctrl.form == "current", "delay and form recorded"
+    assert ctrl.measurements == ("theta_m", "tau_gear") and ctrl.references == ("theta_L",), "views by role"
+    k = ctrl.ss()
+    assert k.dt == TS and k.input_labels == list(ctrl.inputs) and k.output_labels == ["V_m"], "named discrete ss"
+    with pytest.raises(ValueError):
+        ctrl.A[0, 0] = 1.0  # read-only
+
+
+def test_tustin_design_model_also_tracks(knee):
+    plant = discretize(knee, TS, method="tustin", delay_steps=1)
+    servo = servo_lqr(plant, {"theta_L": 1e5, "theta_m": 10.0}, {"V_m": 1e-2}, inputs=["V_m"], references=["theta_L"])
+    kf = kalman(plant, sensors=["theta_m"], process_noise={"V_m": 0.01, "tau_L": 1.0},
+                measurement_noise={"theta_m": ENCODER_VAR})
+    ctrl = assemble_controller(plant, servo, kf, form="predictor")
+    cl = closed_loop(plant, ctrl)  # on its own (Tustin) model: the feedforward is exact there
+    a, b, c, d = (np.array(x) for x in (cl.A, cl.B, cl.C, cl.D))
+    g = (c @ np.linalg.solve(np.eye(a.shape[0]) - a, b) + d)[cl.output_labels.index("theta_L"), 0]
+    assert np.max(np.abs(cl.poles())) < 1 and g == pytest.approx(1.0, abs=1e-8), f"stable, unit DC gain: {g}"

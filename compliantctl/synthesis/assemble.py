@@ -98,10 +98,11 @@ def assemble_controller(sys_d: control.StateSpace, regulator: LQRDesign | ServoD
                               f"{bad} have it (use form='predictor' or a delay_steps=1 model)")
         M = np.array(observer.M, dtype=float).reshape(n, p)
         imc = np.eye(n) - M @ cs
-        # x̂[k|k] = imc x̄ + M y ; u = -K x̂[k|k] - Ki xi + F r
-        a_x = a @ imc - bu @ k @ imc
+        # x̂[k|k] = imc x̄ + M y ; u = -K x̂[k|k] - Ki xi + F r ; x̄+ = A x̄ + B u + L (y - C x̄)
+        # (the last equals A x̂[k|k] + B u when L = A M, and keeps the correlated-noise term otherwise)
+        a_x = a - L @ cs - bu @ k @ imc
         ac = np.block([[a_x, -bu @ ki], [ts * c_est @ imc, np.eye(ni)]])
-        bc = np.block([[a @ M - bu @ k @ M, bu @ f], [ts * (e_y + c_est @ M), -ts * e_r]])
+        bc = np.block([[L - bu @ k @ M, bu @ f], [ts * (e_y + c_est @ M), -ts * e_r]])
         cc = np.hstack([-k @ imc, -ki])
         dc = np.hstack([-k @ M, f])
     delay = int(any(s.startswith(DELAY_STATE_PREFIX) for s in states))

@@ -16,6 +16,12 @@ and the two gains are
 
 python-control's ``dlqe`` returns the predictor-form gain ``L`` although its docstring
 reads like the filter's (python-control issue #1173); here both are returned, named.
+
+When process noise also reaches a sensor, ``y = C x + D_w w + v`` (an acceleration output,
+or any output of a Tustin model), ``w`` and the innovation are correlated: with
+``S = G W D_wᵀ`` and ``V_e = V + D_w W D_wᵀ`` the DARE gains the cross term ``S``,
+``M = P Cᵀ (C P Cᵀ + V_e)⁻¹`` is unchanged and ``L = (A P Cᵀ + S)(C P Cᵀ + V_e)⁻¹
+= A M + S (C P Cᵀ + V_e)⁻¹``; without feedthrough ``S = 0`` and ``L = A M``.
 """
 
 from __future__ import annotations
@@ -42,7 +48,8 @@ class KalmanDesign:
     Attributes
     ----------
     L : ndarray, shape (n, p)
-        Predictor-form gain (``x̂[k+1|k]`` update), ``L = A M`` — what ``control.dlqe`` returns.
+        Predictor-form gain (``x̂[k+1|k]`` update), ``L = A M`` without noise feedthrough
+        to the sensors — what ``control.dlqe`` returns.
     M : ndarray, shape (n, p)
         Current-form (filter) gain (``x̂[k|k]`` update).
     P : ndarray, shape (n, n)
@@ -105,7 +112,10 @@ def kalman(sys_d: control.StateSpace, *, sensors: Sequence[str], process_noise: 
     process_noise : mapping name -> variance
         Per model input (``{"V_m": 0.01, "tau_L": 0.5}``; variance per sample of the
         piecewise-constant input, [unit²]) or per state (enters that state directly).
-        Inputs fed through to a sensor (``D ≠ 0``) are refused.
+        Noise on an input fed through to a sensor (``D_w ≠ 0``: an acceleration sensor,
+        a Tustin model) is correlated with the innovation; the filter accounts for it (see
+        the module docstring). Noise on a delayed command enters ``u_prev``: it is noise on
+        the applied command, reaching the plant one sample later, as the command does.
     measurement_noise : mapping sensor -> variance, or array (p, p)
         Sensor noise variance [unit²], e.g. quantisation ``q²/12`` of an encoder.
     form : {"current", "predictor"}
@@ -134,19 +144,17 @@ def kalman(sys_d: control.StateSpace, *, sensors: Sequence[str], process_noise: 
     b = np.array(sys_d.B, dtype=float)
     c, _ = output_rows(sys_d, sensors, range(b.shape[1]))
     d_all = np.array(sys_d.D, dtype=float)[[list(sys_d.output_labels).index(s) for s in sensors]]
-    cols, names, var = [], [], []
+    cols, feed, names, var = [], [], [], []
     for key, val in process_noise.items():
         if key in in_labels:
             j = in_labels.index(key)
-            if np.any(d_all[:, j] != 0):
-                raise DesignError(f"process noise on input {key!r} feeds through to the sensors "
-                                  f"{[s for s, dd in zip(sensors, d_all[:, j]) if dd != 0]}; correlated "
-                                  f"measurement noise is not supported: choose other sensors or noise inputs")
             cols.append(b[:, j])
+            feed.append(d_all[:, j])
         elif key in states:
             e = np.zeros(len(states))
             e[states.index(key)] = 1.0
             cols.append(e)
+            feed.append(np.zeros(len(sensors)))
         else:
             raise DesignError(f"process noise on {key!r}: not an input {in_labels} nor a state {list(states)}")
         v = float(val)
@@ -155,15 +163,19 @@ def kalman(sys_d: control.StateSpace, *, sensors: Sequence[str], process_noise: 
         names.append(key)
         var.append(v)
     g = np.array(cols).T.reshape(len(states), len(cols))
+    d_w = np.array(feed).T.reshape(len(sensors), len(cols))
     w = np.diag(var)
     v_mat = weight_matrix(measurement_noise, sensors, "measurement noise V")
     qn = g @ w @ g.T
-    sol = solve_dare(a.T, c.T, qn, v_mat, state_names=states, input_names=sensors, role="estimator",
+    # noise inputs fed through to the sensors (accelerations, Tustin models) correlate w and e
+    v_eff = v_mat + d_w @ w @ d_w.T
+    cross = g @ w @ d_w.T
+    sol = solve_dare(a.T, c.T, qn, v_eff, cross, state_names=states, input_names=sensors, role="estimator",
                      Ts=float(sys_d.dt))
     p = sol.S
-    innov = c @ p @ c.T + v_mat
+    innov = c @ p @ c.T + v_eff
     m_gain = np.linalg.solve(innov, c @ p).T
-    l_gain = a @ m_gain
+    l_gain = np.linalg.solve(innov, c @ p @ a.T + cross.T).T
     z = p - m_gain @ c @ p
     return KalmanDesign(L=l_gain, M=m_gain, P=p, Z=(z + z.T) / 2, poles=np.linalg.eigvals(a - l_gain @ c),
                         form=form, sensors=sensors, states=states, noise_inputs=tuple(names), W=w, V=v_mat,

@@ -20,7 +20,7 @@ from scipy.io import loadmat
 import compliantctl
 from compliantctl.designer import design
 from compliantctl.errors import GainFileError
-from compliantctl.io import gain_file
+from compliantctl.io import gain_encodings, gain_file
 from compliantctl.io.design_file import read_design
 from compliantctl.io.gain_file import GAIN_FORMATS, GAIN_SCHEMA, MATRIX_NAMES, encode_gains, load_gains, write_gains
 from compliantctl.io.plant_file import file_sha256
@@ -174,7 +174,7 @@ def test_failure_mid_write_leaves_the_old_file(monkeypatch, knee, old_file):
 def test_failure_while_encoding_leaves_the_old_file(monkeypatch, knee, old_file):
     def boom(*args, **kwargs):
         raise RuntimeError("simulated encoder failure")
-    monkeypatch.setattr(gain_file.json, "dumps", boom)
+    monkeypatch.setattr(gain_encodings.json, "dumps", boom)
     with pytest.raises(RuntimeError, match="encoder"):
         write_gains(knee.gains, old_file)
     assert old_file.read_text() == "previous gain file", "encoding happens before the file is touched"

@@ -63,7 +63,7 @@ from ..plants.model import CompliantModel
 from .gain_file import GAIN_FORMATS, format_from_path
 from .plant_file import PlantSpec, file_sha256, read_plant
 from .tables import Table, read_toml
-from .units import to_si, ureg
+from .units import ureg
 
 __all__ = ["DESIGN_SCHEMA", "DISCRETIZATIONS", "REGULATOR_METHODS", "OBSERVER_TYPES", "OBSERVER_FORMS",
            "GAIN_FORMATS", "RegulatorSpec", "ObserverSpec", "DesignSpec", "read_design"]

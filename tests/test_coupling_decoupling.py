@@ -93,6 +93,27 @@ def test_low_frequency_gain_matches_static_ratio(waist):
         "(the response is flat to ~1e-5 there)")
 
 
+def test_static_gain_matches_rigid_kinematics(waist):
+    """Closed form at ω → 0 with undamped loads: the springs carry no steady torque, so each
+    motor turns at k_i V_mi, k_i = (N K_t/R_m) / (N² K_t K_b/R_m + B_mm) (2.33), and the rigid
+    kinematics r θm1 − r θm2 = 2 Rb θLb, r3 θm3 = Rc θLc + D3 θLb give θLc' = 0 for
+    λ = (D3/r3) (r/Rb) k1/k3."""
+    p = waist.params
+    undamped = Load(inertia=0.2, damping=0.0)
+    params = replace(p, load_a=undamped, load_b=replace(undamped, inertia=0.13), load_c=replace(undamped, inertia=0.1),
+                     pulley_radius_b=0.025, yaw_drag_radius=0.015)
+    model = waist_drive(params)
+    d1, d3 = params.actuator1.drive, params.actuator3.drive
+    k1 = d1.voltage_gain / (d1.back_emf_damping + d1.viscous_damping)
+    k3 = d3.voltage_gain / (d3.back_emf_damping + d3.viscous_damping)
+    expected = (0.015 / params.actuator3.wheel_radius) * (params.actuator1.wheel_radius / 0.025) * k1 / k3
+    tuning = tune_decoupling(model, band=(1e-4, 1e-3))
+    # the mechanical corner J/b is near a few Hz: below 1 mHz the response is static to ~1e-7
+    assert tuning.decoupling_gain == pytest.approx(expected, rel=1e-5), (
+        f"lambda {tuning.decoupling_gain} vs rigid-kinematics closed form {expected}")
+    assert tuning.reduction_db > 80, f"at DC lambda cancels the drag almost exactly, got {tuning.reduction_db:.1f} dB"
+
+
 # ---------------------------------------------------------------------- exact-decoupling condition
 def test_identical_drives_exact_condition_axis_a_unaffected_by_v2(waist):
     model = waist_drive(_identical_waist(waist))

@@ -281,10 +281,12 @@ def _sensors(p, model, eng, q, n1, coords, op) -> list[Signal]:
         pos_vel(frame, jac[3:], ("rx", "ry", "rz"), ("wx", "wy", "wz"), "rad", "rad/s")
     jcom = eng.com_jacobian(q) @ tmap
     pos_vel("com", jcom, "xyz", ("vx", "vy", "vz"), "m", "m/s")
-    for i in coords.dependent:
+    for i in coords.dependent:  # encoders of the joints that follow the closure: θ_D = T_D z
         name = f"theta_{p.joint_names[i]}"
-        pos_vel(name, coords.joint_map[i:i + 1], ("",), ("dot",), "rad", "rad/s")
-    out = [Signal(s.name.replace("__dot", "_dot").rstrip("_"), s.c, s.d, s.unit) for s in out]
+        c = np.zeros(2 * nc)
+        c[:nz] = coords.joint_map[i]
+        out.append(Signal(name, c, zero_d, "rad"))
+        out.append(Signal(f"{name}_dot", np.roll(c, nc), zero_d, "rad/s"))
     if model.electrical != "voltage_inductance":
         # accelerations of z are rows nz.. of the mechanical part: z'' = A[nc:nc+nz] x + B[nc:nc+nz] u
         acc_a, acc_b = a[nc:nc + nz, :2 * nc], b[nc:nc + nz]

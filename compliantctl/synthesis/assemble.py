@@ -46,6 +46,19 @@ def assemble_controller(sys_d: control.StateSpace, regulator: LQRDesign | ServoD
     Returns
     -------
     DiscreteController
+
+    Examples
+    --------
+    >>> import compliantctl
+    >>> from compliantctl.synthesis import discretize, kalman, servo_lqr
+    >>> plant = discretize(compliantctl.load_plant("plants/ccub-knee.toml"), 1e-3, delay_steps=1)
+    >>> servo = servo_lqr(plant, {"theta_L": 1e5, "theta_m": 10.0}, {"V_m": 1e-2}, inputs=["V_m"],
+    ...                   references=["theta_L"], integral={"theta_L": 1e6})
+    >>> kf = kalman(plant, sensors=["theta_m"], process_noise={"V_m": 0.01, "tau_L": 1.0},
+    ...             measurement_noise={"theta_m": 1e-8})
+    >>> ctrl = assemble_controller(plant, servo, kf)
+    >>> ctrl.inputs, ctrl.outputs, ctrl.delay_steps
+    (('theta_m', 'ref_theta_L'), ('V_m',), 1)
     """
     if isinstance(regulator, ServoDesign):
         k, ki, f = regulator.K, regulator.Ki, regulator.feedforward

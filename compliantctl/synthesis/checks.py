@@ -335,6 +335,17 @@ def check_design(plant: Any, controller: DiscreteController, *, n_frequencies: i
     Returns
     -------
     DesignReport
+
+    Examples
+    --------
+    >>> import control
+    >>> from compliantctl.synthesis import DiscreteController
+    >>> plant = control.ss([[0.9]], [[0.1]], [[1.0]], [[0.0]], dt=1e-3, inputs=["u"], outputs=["y"])
+    >>> ctrl = DiscreteController(Ts=1e-3, A=[[1.0]], B=[[-1e-3, 1e-3]], C=[[20.0]], D=[[-2.0, 2.0]],
+    ...                           states=("xi",), inputs=("y", "ref_y"), outputs=("u",))
+    >>> report = check_design(plant, ctrl)                     # a discrete PI loop
+    >>> report.stable, report.margins[0].actuator
+    (True, 'u')
     """
     ts = controller.Ts
     cl = closed_loop(plant, controller)

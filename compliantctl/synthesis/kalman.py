@@ -130,6 +130,16 @@ def kalman(sys_d: control.StateSpace, *, sensors: Sequence[str], process_noise: 
     DesignError
         Undetectable plant (the message names the modes the sensors cannot see and their
         states), marginal modes not driven by process noise, bad names.
+
+    Examples
+    --------
+    >>> import numpy as np, compliantctl
+    >>> from compliantctl.synthesis import discretize
+    >>> plant = discretize(compliantctl.load_plant("plants/ccub-knee.toml"), 1e-3)
+    >>> kf = kalman(plant, sensors=["theta_m"], process_noise={"V_m": 0.01, "tau_L": 1.0},
+    ...             measurement_noise={"theta_m": 1e-8})
+    >>> bool(np.allclose(kf.L, plant.A @ kf.M))      # predictor gain = A x filter gain
+    True
     """
     if form not in ("current", "predictor"):
         raise DesignError(f"Kalman form {form!r} unknown; expected 'current' or 'predictor'")

@@ -71,6 +71,9 @@ class DesignReport:
         (gain range [(2−α)/(2+α), (2+α)/(2−α)], simultaneous phase ±2 atan(α/2)).
     resonances : ndarray
         The plant's undamped natural frequencies [rad/s], rigid modes removed.
+    bandwidth_guide : compliantctl.analysis.BandwidthGuide or None
+        Lowest load resonance peak over the commands and the source's guide for simple
+        controllers (about half of it); None when the model has no compliant transmission.
     nyquist : float
         π / Ts [rad/s].
     regulator_poles, observer_poles : ndarray
@@ -82,6 +85,7 @@ class DesignReport:
     checks: CheckReport
     disk_margins: Mapping[str, float]
     resonances: np.ndarray
+    bandwidth_guide: Any
     nyquist: float
     regulator_poles: np.ndarray
     observer_poles: np.ndarray
@@ -223,6 +227,16 @@ def disk_margins(sys_d: control.StateSpace, controller: DiscreteController, omeg
     return {name: float(1.0 / np.max(np.abs(1.0 / (1.0 + l) - 0.5))) for name, l in zip(controller.outputs, loops)}
 
 
+def _bandwidth_guide(model: Any) -> Any:
+    """:func:`compliantctl.analysis.achievable_bandwidth`, or None for a model it does not cover."""
+    from .analysis import achievable_bandwidth
+    from .errors import ParameterError
+    try:
+        return achievable_bandwidth(model)
+    except ParameterError:
+        return None
+
+
 # ---------------------------------------------------------------------------- gain set
 def flatten_parameters(params: Any, prefix: str = "") -> tuple[dict[str, Any], dict[str, str]]:
     """SI parameters of a frozen parameter object by dotted name, and its text labels.
@@ -358,7 +372,8 @@ def design(spec: DesignSpec) -> DesignResult:
     freqs = model.natural_frequencies()
     report = DesignReport(
         checks=checks, disk_margins=disk_margins(sys_d, controller, omega),
-        resonances=freqs[freqs > 1e-6 * max(float(freqs.max()), 1.0)], nyquist=math.pi / spec.sample_time,
+        resonances=freqs[freqs > 1e-6 * max(float(freqs.max()), 1.0)], bandwidth_guide=_bandwidth_guide(model),
+        nyquist=math.pi / spec.sample_time,
         regulator_poles=np.asarray(servo.poles), observer_poles=np.asarray(observer.poles),
         regulator_residual=float(servo.regulator.residual),
         observer_residual=float(getattr(observer, "residual", math.nan)),

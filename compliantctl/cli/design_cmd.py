@@ -73,10 +73,17 @@ def summary_lines(result: DesignResult, path: Path, fmt: str) -> list[str]:
         out.append(f"  weakest observable mode z = {o.eigenvalue:.6g} (PBH {o.measure:.2g}): {', '.join(o.states)}")
     res = ", ".join(f"{w / (2 * math.pi):.4g} Hz" for w in rep.resonances) or "none (rigid)"
     out += ["", f"plant resonances (undamped): {res}; Nyquist {rep.nyquist / (2 * math.pi):.4g} Hz"]
+    guide = rep.bandwidth_guide
+    if guide is not None:
+        where = f" in {guide.channel[0]}/{guide.channel[1]}" if guide.channel else ""
+        out.append(f"  lowest load resonance{where}: {guide.load_resonance_hz:.4g} Hz; simple controllers reach "
+                   f"about {guide.achievable_bandwidth_hz:.4g} Hz (AMARSi D2.2)")
     for ref, bw in rep.bandwidth.items():
         ratio = ""
-        if rep.resonances.size and math.isfinite(bw):
-            ratio = f" = {bw / float(np.min(rep.resonances)):.2f} x the lowest resonance"
+        if guide is not None and math.isfinite(bw):
+            ratio = f" = {bw / (2 * math.pi * guide.load_resonance_hz):.2f} x the lowest load resonance"
+        elif rep.resonances.size and math.isfinite(bw):
+            ratio = f" = {bw / float(np.min(rep.resonances)):.2f} x the lowest natural frequency"
         out.append(f"  tracking bandwidth ref_{ref} -> {ref} (-3 dB): {_hz(bw)}{ratio}")
     out += ["", f"wrote {path} ({fmt})"]
     return out

@@ -55,17 +55,33 @@ class NaturalMode:
 
     Attributes
     ----------
-    omega : float
-        Natural frequency [rad/s] (0 for a rigid-body mode).
+    omega_squared : float
+        The eigenvalue ω² [rad²/s²]; negative for a divergent mode (negative stiffness,
+        e.g. gravity on a leg with the motors free).
     shape : mapping
         Coordinate name → amplitude (largest = 1).
     rigid : bool
-        True for a rigid-body (zero-stiffness) mode.
+        True for a rigid-body (zero-stiffness) mode: |ω²| ≤ 1e-9 of the largest |ω²|.
     """
 
-    omega: float
+    omega_squared: float
     shape: Mapping[str, float]
     rigid: bool
+
+    @property
+    def omega(self) -> float:
+        """Natural frequency [rad/s]: √ω², 0 for a rigid-body or divergent mode."""
+        return 0.0 if self.rigid or self.omega_squared < 0 else float(np.sqrt(self.omega_squared))
+
+    @property
+    def divergent(self) -> bool:
+        """True for ω² < 0 (the mode grows as exp(√(-ω²) t))."""
+        return not self.rigid and self.omega_squared < 0
+
+    @property
+    def flexible(self) -> bool:
+        """True for an oscillatory mode (ω² > 0, not rigid)."""
+        return not self.rigid and self.omega_squared > 0
 
     @property
     def frequency_hz(self) -> float:
@@ -127,9 +143,14 @@ class ChannelZeros:
 
     @property
     def anti_resonances(self) -> tuple[complex, ...]:
-        """The oscillatory zeros (Im > 0, 0 ≤ ζ < 1), by frequency: the notches of |G|."""
-        out = [z for z in self.zeros if z.imag > 0 and z.real <= 0]
-        return tuple(sorted(out, key=abs))
+        """The oscillatory zeros (Im > 0, |ζ| < 0.9), by frequency: the notches of |G|.
+
+        A right-half-plane zero (ζ < 0, non-minimum phase) notches |G| as its mirror image
+        does. Numerically split real double zeros (Im below 1e-6 |z|) are not oscillatory.
+        """
+        zeros = np.array(self.zeros, dtype=complex)
+        keep = (zeros.imag > 1e-6 * np.abs(zeros)) & (np.abs(zeros.real) < 0.9 * np.abs(zeros))
+        return tuple(sorted((complex(z) for z in zeros[keep]), key=abs))
 
     @property
     def anti_resonances_hz(self) -> tuple[float, ...]:
@@ -202,9 +223,9 @@ def natural_modes(model: Any) -> tuple[NaturalMode, ...]:
     Returns
     -------
     tuple of NaturalMode
-        Rigid-body modes (ω² ≤ 1e-9 · the largest ω²) first, with ω = 0. A non-symmetric K
-        (the seed form of the waist yaw coupling) is solved as a general problem and ω is
-        taken from the real part of ω².
+        By ω² (divergent modes, then rigid-body modes, then the flexible ones). A
+        non-symmetric K (the seed form of the waist yaw coupling) is solved as a general
+        problem and ω² is the real part of the eigenvalue.
     """
     if not _is_model(model):
         raise ParameterError(f"natural_modes: expected a compliantctl model (with second_order()), "
@@ -219,12 +240,8 @@ def natural_modes(model: Any) -> tuple[NaturalMode, ...]:
         order = np.argsort(lam)
         lam, vec = lam[order], vec[:, order]
     top = max(float(np.max(np.abs(lam))), np.finfo(float).tiny)
-    modes = []
-    for i in range(lam.size):
-        rigid = lam[i] <= 1e-9 * top
-        modes.append(NaturalMode(omega=0.0 if rigid else float(np.sqrt(lam[i])),
-                                 shape=_shape(so.coordinates, np.real(vec[:, i])), rigid=bool(rigid)))
-    return tuple(modes)
+    return tuple(NaturalMode(omega_squared=float(lam[i]), shape=_shape(so.coordinates, np.real(vec[:, i])),
+                             rigid=bool(abs(lam[i]) <= 1e-9 * top)) for i in range(lam.size))
 
 
 def damped_modes(system: Any) -> tuple[DampedMode, ...]:
@@ -320,7 +337,7 @@ def achievable_bandwidth(model: Any, *, table: ResonanceTable | None = None) -> 
         lowest = min(peaks, key=lambda r: r.frequency_hz)
         f, channel = lowest.frequency_hz, (lowest.output, lowest.input)
     else:
-        flexible = [m.frequency_hz for m in natural_modes(model) if not m.rigid]
+        flexible = [m.frequency_hz for m in natural_modes(model) if m.flexible]
         if not flexible:
             raise ParameterError(f"model {model.name!r}: no load resonance and no flexible mode; "
                                  f"the bandwidth guide needs a compliant transmission")

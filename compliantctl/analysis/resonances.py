@@ -11,9 +11,10 @@ Found on a grid, then located by golden-section refinement on the exact response
    log ω of log |G| evaluated exactly (all extrema at once, 80 steps: the bracket shrinks to
    1e-16 of its width, far below the 0.1 % the grid alone would miss by).
 4. Each feature gets the damping ratio ζ and ω_n of the nearest oscillatory pole (peak)
-   or zero of the channel (notch) in the s-plane. An extremum with no such root closer to
-   jω than the root's own |p| (ζ < 0.9) is dropped: e.g. the minimum of a velocity response
-   between its 1/ω fall and the resonance rise is no anti-resonance.
+   or zero of the channel (notch) in the s-plane. An extremum with no such root within a
+   few half-power widths (|jω - p| ≤ 3 |Re p| + 1e-3 |p|, ζ < 0.9) is dropped: e.g. the
+   minimum of a velocity response between its 1/ω fall and the resonance rise, or a hump
+   between two zeros, is no (anti-)resonance.
 
 Channels that are numerically zero (their largest |G| below 1e-8 of the largest entry of
 their output row) are skipped: their "peaks" would be rounding noise.
@@ -194,7 +195,7 @@ def resonances(system: Any, omega: Any = None, *, inputs: Sequence[str] | str | 
              for j in range(len(in_names))}
     roots = np.concatenate([poles, *zeros.values()]) if zeros else poles
     extra = _oscillatory(roots).imag
-    points = np.unique(np.concatenate([grid, extra[(extra > grid[0]) & (extra < grid[-1])]]))
+    points = _merge_close(np.concatenate([grid, extra[(extra > grid[0]) & (extra < grid[-1])]]))
     with np.errstate(all="ignore"):
         mag = np.abs(evaluator(1j * points))
     mag = np.where(np.isnan(mag), np.inf, mag)
@@ -215,6 +216,7 @@ def resonances(system: Any, omega: Any = None, *, inputs: Sequence[str] | str | 
                     candidates.append((i, j, points[k - 1], points[k + 1], sign))
     features = _refine(evaluator, candidates)
     table = []
+    seen: list[tuple[int, int, float, float]] = []
     for (i, j, _lo, _hi, sign), (w, value) in zip(candidates, features):
         kind = "resonance" if sign > 0 else "anti-resonance"
         near = _nearest(poles if sign > 0 else zeros[(i, j)], w)
@@ -222,6 +224,9 @@ def resonances(system: Any, omega: Any = None, *, inputs: Sequence[str] | str | 
             # an extremum with no pole/zero near it, e.g. the minimum of a velocity response
             # between its 1/ω fall and the resonance, is no (anti-)resonance
             continue
+        if any((i, j, sign) == (si, sj, ss) and abs(w / sw - 1) < 1e-6 for si, sj, ss, sw in seen):
+            continue  # two grid extrema that refined to the same one
+        seen.append((i, j, sign, w))
         wn = abs(near)
         zeta = -near.real / wn
         table.append(Resonance(output=out_names[i], input=in_names[j], kind=kind, omega=float(w),
@@ -235,14 +240,32 @@ def resonances(system: Any, omega: Any = None, *, inputs: Sequence[str] | str | 
                           inputs=tuple(in_names), omega=frozen_grid)
 
 
+def _merge_close(points: np.ndarray, rtol: float = 1e-6) -> np.ndarray:
+    """Sorted points with those closer than ``rtol`` (relative) to the previous one dropped.
+
+    Twin points (a pole and a zero that cancel, seen by several channels) would split a
+    peak into two samples whose rounding difference ``find_peaks`` takes as a peak.
+    """
+    points = np.sort(points)
+    keep = [points[0]]
+    for p in points[1:]:
+        if p > keep[-1] * (1 + rtol):
+            keep.append(p)
+    return np.array(keep)
+
+
 def _nearest(roots: np.ndarray, omega: float) -> complex | None:
-    """The oscillatory root nearest to jω, if it is closer to jω than |root| and underdamped
-    enough (ζ < 0.9) to shape |G| there."""
+    """The oscillatory root nearest to jω that shapes |G| there, or None.
+
+    A resonance peak lies within a few half-power widths of its pole: |jω - p| ≤ 3 |Re p|
+    (|jω - p| ≈ 0.52 ω_n ≤ 1.5 ω_n at ζ = 0.5), plus 1e-3 |p| for the pull of neighbours; the
+    same for a notch and its zero. The root must be underdamped (ζ < 0.9).
+    """
     roots = _oscillatory(roots)
     if roots.size == 0:
         return None
     near = complex(roots[np.argmin(np.abs(1j * omega - roots))])
-    if abs(1j * omega - near) > abs(near) or -near.real / abs(near) >= 0.9:
+    if abs(1j * omega - near) > 3 * abs(near.real) + 1e-3 * abs(near) or -near.real / abs(near) >= 0.9:
         return None
     return near
 

@@ -266,7 +266,7 @@ def test_zmp_matches_ground_wrench(single):
     def zmp(theta):
         q = welded_configuration(eng, theta, "r_sole")
         spring = dyn.spring_torques(theta, op.motor_angles, np.zeros(10), np.zeros(10))
-        eng.welded_dynamics(q, np.zeros(eng.nv), dyn.transmission * spring, "r_sole")
+        eng.welded_dynamics(q, np.zeros(eng.nv), dyn.transmission.T @ spring, "r_sole")
         f = np.array(eng._data.lambda_c)  # contact wrench on the robot in the sole's axes [N, N*m]
         rot, _ = eng.frame_placement(q, "r_sole")
         force, moment = rot @ f[:3], rot @ f[3:]

@@ -10,18 +10,26 @@ Two kinds, both with one motor coordinate θm per joint (reflected to the gearbo
 
 In both, δ = θm − n θ is the spring deflection [rad] and the joint torque is τ = n τ_s with
 τ_s = k δ + b δ' the spring torque. The motor side obeys (2.44): J_m θm'' + B_mm θm' + τ_s = T_m.
+
+A drive may instead be **coupled** to several joints (the waist differential, seed 2.41–2.43):
+its deflection is δ = θm − r·θ with the row r of R_waist = [1, 1, 0; 1, −1, 0; 0, 1, 40/22], and
+by virtual work the joints receive τ = Rᵀ τ_s (the seed prints R_waist Q_waist in (2.41); the
+transpose is the energy-consistent form and is used here). Over all drives: δ = θm − R θ,
+τ = Rᵀ τ_s with the square transmission matrix R (:func:`transmission_matrix`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ..errors import ParameterError
 from ..parts.drive import Drive
 from ..parts.stiffness import StiffnessCurve
 from ..validation import check_scalar
 
-__all__ = ["JointActuator", "ACTUATOR_KINDS"]
+__all__ = ["JointActuator", "ACTUATOR_KINDS", "transmission_matrix"]
 
 ACTUATOR_KINDS = ("harmonic", "series_elastic")
 
@@ -52,6 +60,9 @@ class JointActuator:
         the linear model takes the curve's tangent stiffness at the equilibrium torque.
     joint_damping : float
         Viscous damping of the joint bearing to the previous link [N m s/rad].
+    coupling : tuple of (str, float)
+        Transmission row of a coupled drive: (joint, r) pairs, δ = θm − Σ r θ_joint (empty: the
+        drive acts on ``joint`` alone through ``transmission``). The drive is named after ``joint``.
     """
 
     joint: str
@@ -63,6 +74,7 @@ class JointActuator:
     curve: StiffnessCurve | None = field(default=None, repr=False)
     tangent_at_equilibrium: bool = False
     joint_damping: float = 0.0
+    coupling: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         w = f"joint {self.joint!r} actuator"
@@ -74,22 +86,41 @@ class JointActuator:
         check_scalar(f"{w} joint damping", self.joint_damping, unit="N*m*s/rad", nonnegative=True)
         if self.kind == "harmonic" and self.transmission != 1.0:
             raise ParameterError(f"{w}: a harmonic-drive joint has transmission 1, got {self.transmission}")
+        if self.coupling and self.transmission != 1.0:
+            raise ParameterError(f"{w}: give either a transmission or a coupling row, not both")
+        for j, r in self.coupling:
+            check_scalar(f"{w} coupling coefficient for {j!r}", r)
         if self.tangent_at_equilibrium and self.curve is None:
             raise ParameterError(f"{w}: tangent_at_equilibrium needs a gearbox stiffness curve (a catalog gearbox)")
 
-    def spring_torque_at(self, joint_torque: float) -> float:
-        """τ_s = τ / n [N m]: spring torque that transmits the joint torque τ."""
-        return joint_torque / self.transmission
+    def row(self, joint_names: tuple[str, ...]) -> np.ndarray:
+        """Transmission row r (n_joints,): δ = θm − r·θ."""
+        r = np.zeros(len(joint_names))
+        pairs = self.coupling or ((self.joint, self.transmission),)
+        for j, coef in pairs:
+            if j not in joint_names:
+                raise ParameterError(f"joint {self.joint!r} actuator: coupling names unknown joint {j!r}; "
+                                     f"joints are {list(joint_names)}")
+            r[joint_names.index(j)] += coef
+        return r
 
-    def deflection_at(self, joint_torque: float) -> float:
-        """Static deflection δ [rad] transmitting the joint torque τ [N m] (on the curve if used)."""
-        ts = self.spring_torque_at(joint_torque)
+    def deflection_at(self, spring_torque: float) -> float:
+        """Static deflection δ [rad] at the spring torque τ_s [N m] (on the curve if used)."""
         if self.tangent_at_equilibrium:
-            return float(self.curve.deflection(ts))
-        return ts / self.stiffness
+            return float(self.curve.deflection(spring_torque))
+        return spring_torque / self.stiffness
 
-    def stiffness_at(self, joint_torque: float) -> float:
-        """Tangent stiffness k [N m/rad] at the operating joint torque τ [N m]."""
+    def stiffness_at(self, spring_torque: float) -> float:
+        """Tangent stiffness k [N m/rad] at the operating spring torque τ_s [N m]."""
         if self.tangent_at_equilibrium:
-            return self.curve.tangent_stiffness(self.spring_torque_at(joint_torque))
+            return self.curve.tangent_stiffness(spring_torque)
         return self.stiffness
+
+
+def transmission_matrix(actuators, joint_names) -> np.ndarray:
+    """R (n_drives, n_joints): δ = θm − R θ, τ_joint = Rᵀ τ_s (must be invertible)."""
+    r = np.array([a.row(tuple(joint_names)) for a in actuators])
+    if r.shape[0] != r.shape[1] or np.linalg.matrix_rank(r) < r.shape[0]:
+        raise ParameterError(f"drives: the transmission matrix R = {r.tolist()} must be square and invertible "
+                             "(every joint driven, no two drives on the same combination)")
+    return r

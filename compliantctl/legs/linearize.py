@@ -10,8 +10,8 @@ angles θm. About a static equilibrium (v = 0) the linearised equations are
     + \\sum_j k_j c_j c_j^\\top\\right) x = G u + G_d d,
     \\qquad x = [z; \\theta_m]
 
-with M_1 = N_1ᵀ M N_1 the welded chain's mass matrix, the springs δ_j = c_j·x = θm_j − n_j (T z)_j
-(seed 2.42), and the gravity stiffness
+with M_1 = N_1ᵀ M N_1 the welded chain's mass matrix, the springs δ_j = c_j·x = θm_j − (R T z)_j
+(seed 2.42–2.43; R the drives' transmission matrix), and the gravity stiffness
 
 .. math::
 
@@ -42,7 +42,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..plants.model import ELECTRICAL_MODELS, CompliantModel, Signal, Spring
-from .actuators import JointActuator
+from .actuators import JointActuator, transmission_matrix
 from .engine import GRAVITY, PinocchioEngine, load_engine
 from .operating_point import OperatingPoint, static_equilibrium
 from .signs import SignConvention
@@ -162,13 +162,14 @@ def linearize_legs(p: LegsParams, op: OperatingPoint) -> CompliantModel:
     if p.support.closing_frame is not None:
         k_g = k_g + _closure_curvature(eng, q, p.support, n1, t, op.closing_wrench)
 
-    # springs over x = [z, θm]: δ_j = θm_j − n_j (T z)_j
+    # springs over x = [z, θm]: δ_j = θm_j − (R T z)_j
+    rt = transmission_matrix(p.actuators, p.joint_names) @ t
     springs, stiff = [], []
     for j, a in enumerate(p.actuators):
         c = np.zeros(nz + n)
-        c[:nz] = -a.transmission * t[j]
+        c[:nz] = -rt[j]
         c[nz + j] = 1.0
-        k = a.stiffness_at(op.joint_torques[j])
+        k = a.stiffness_at(op.motor_torques[j])
         stiff.append(k)
         backlash = a.drive.gearbox.backlash if a.drive.gearbox else 0.0
         springs.append(Spring(name=a.joint, coefficients=c, stiffness=k, damping=a.damping, curve=a.curve,

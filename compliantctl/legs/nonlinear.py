@@ -4,8 +4,8 @@ model is checked against and the fallback of the fast simulator.
 Joint side, welded stance sole (seed 2.37 with λ of the stance foot eliminated by Pinocchio's
 ``constraintDynamics``)::
 
-    M_1(θ) θ'' + n(θ, θ') = τ,   τ_j = n_j τ_s,j + τ_L,j − b_j θ'_j
-    τ_s,j = φ_j(θm_j − n_j θ_j) + B_j (θm'_j − n_j θ'_j)         (spring torque, 2.42)
+    M_1(θ) θ'' + n(θ, θ') = τ,   τ = Rᵀ τ_s + τ_L − b ∘ θ'
+    τ_s,j = φ_j((θm − R θ)_j) + B_j (θm' − R θ')_j             (spring torque, 2.42–2.43)
     J_m θm'' + B_mm θm' + τ_s = T_m                               (2.44)
     T_m = u (torque) or T_m = (N K_t / R_m)(V − N K_b θm') (voltage, 2.45)
 
@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
+from .actuators import transmission_matrix
 from .linearize import LegsParams
 from .operating_point import OperatingPoint
 from .support import Support, closure_jacobian, independent_coordinates, second_foot_drift, stance_basis, \
@@ -55,7 +56,7 @@ class LegsDynamics:
         self.support: Support = params.support
         self.actuators = params.actuators
         self.n = self.engine.n_joints
-        self.transmission = np.array([a.transmission for a in params.actuators])
+        self.transmission = transmission_matrix(params.actuators, params.joint_names)  # R
         drives = [a.drive for a in params.actuators]
         self._stiffness = np.array([a.stiffness for a in params.actuators])
         self._damping = np.array([a.damping for a in params.actuators])
@@ -70,8 +71,8 @@ class LegsDynamics:
     # ------------------------------------------------------------------ parts
     def spring_torques(self, theta, theta_m, theta_dot, theta_m_dot) -> np.ndarray:
         """τ_s (n,) [N m] of every drive's spring."""
-        delta = theta_m - self.transmission * theta
-        rate = theta_m_dot - self.transmission * theta_dot
+        delta = theta_m - self.transmission @ theta
+        rate = theta_m_dot - self.transmission @ theta_dot
         elastic = self._stiffness * delta
         for j in self._curved:
             phis, torques = self._curve_tables[j]
@@ -111,7 +112,7 @@ class LegsDynamics:
     def accelerations(self, theta, theta_m, theta_dot, theta_m_dot, command, load_torque=None):
         """(θ'', θm'') of the joints and motors (each (n,))."""
         spring = self.spring_torques(theta, theta_m, theta_dot, theta_m_dot)
-        tau = self.transmission * spring - self._joint_damping * theta_dot
+        tau = self.transmission.T @ spring - self._joint_damping * theta_dot
         if load_torque is not None:
             tau = tau + load_torque
         theta_ddot = self.joint_accelerations(theta, theta_dot, tau)

@@ -7,9 +7,10 @@ Given the joint angles θ and the support mode, the joint torques that hold the 
   ‖τ‖ is least (the split of the weight between the feet is statically indeterminate:
   λ_2 = (J_2ᵀ)⁺ N_1ᵀ g).
 
-The motors are then placed so that the springs transmit τ: θm = n θ + δ(τ/n); for a stiff linear
-joint this is the seed's θm = θ + K_s⁻¹ g(θ), on the harmonic drive's curve when
-``tangent_at_equilibrium`` (the general static solve). The residual is the generalised-force
+The motors are then placed so that the springs transmit τ: τ_s = R⁻ᵀ τ and θm = R θ + δ(τ_s);
+for a stiff linear joint this is the seed's θm = θ + K_s⁻¹ g(θ), on the harmonic drive's curve
+when ``tangent_at_equilibrium`` (the general static solve), through the waist's R_waist for
+coupled drives. The residual is the generalised-force
 imbalance on the independent coordinates recomputed by Pinocchio's constrained forward dynamics
 (``constraintDynamics``), a second route to the same equilibrium.
 
@@ -29,7 +30,7 @@ import numpy as np
 
 from ..errors import ParameterError, PlantFileError
 from ..io.tables import Table, read_toml
-from .actuators import JointActuator
+from .actuators import JointActuator, transmission_matrix
 from .engine import PinocchioEngine
 from .support import Support, closure_jacobian, independent_coordinates, stance_basis, welded_configuration
 
@@ -61,7 +62,7 @@ class OperatingPoint:
     joint_torques : array (n,)
         τ transmitted to the joints [N m].
     motor_torques : array (n,)
-        T_m = τ / n holding the motors [N m] (gearbox output side).
+        T_m = τ_s = R⁻ᵀ τ holding the motors [N m] (gearbox output side).
     closing_wrench : array (6,)
         λ_2, the closing foot's ground wrench in its own axes [N, N m] (zeros in single support).
     com : array (3,)
@@ -132,8 +133,9 @@ def static_equilibrium(engine: PinocchioEngine, actuators: Sequence[JointActuato
         j2 = closure_jacobian(engine, q, support, n1)
         wrench = np.linalg.lstsq(j2.T, g_joint, rcond=None)[0]
     tau = g_joint - (closure_jacobian(engine, q, support, n1).T @ wrench if support.closing_frame else 0.0)
-    motor = np.array([a.transmission * theta[j] + a.deflection_at(tau[j]) for j, a in enumerate(actuators)])
-    spring_tau = np.array([a.spring_torque_at(tau[j]) for j, a in enumerate(actuators)])
+    r = transmission_matrix(actuators, engine.joint_names)
+    spring_tau = np.linalg.solve(r.T, tau)  # τ = Rᵀ τ_s
+    motor = r @ theta + np.array([a.deflection_at(spring_tau[j]) for j, a in enumerate(actuators)])
     residual = _residual(engine, actuators, support, q, theta, motor, wrench)
     return OperatingPoint(support=support.mode, joint_names=engine.joint_names, joint_angles=theta,
                           motor_angles=motor, joint_torques=tau, motor_torques=spring_tau, closing_wrench=wrench,
@@ -149,14 +151,11 @@ def _yaw_only(rot: np.ndarray) -> np.ndarray:
 
 def _residual(engine, actuators, support, q, theta, motor, wrench) -> float:
     """Generalised-force imbalance with the spring torques recomputed from θm (Pinocchio)."""
-    tau = np.empty(len(actuators))
-    for j, a in enumerate(actuators):
-        delta = motor[j] - a.transmission * theta[j]
-        if a.tangent_at_equilibrium:
-            spring = _curve_torque(a, delta)
-        else:
-            spring = a.stiffness * delta
-        tau[j] = a.transmission * spring
+    r = transmission_matrix(actuators, engine.joint_names)
+    delta = motor - r @ theta
+    spring = np.array([_curve_torque(a, delta[j]) if a.tangent_at_equilibrium else a.stiffness * delta[j]
+                       for j, a in enumerate(actuators)])
+    tau = r.T @ spring
     n1 = stance_basis(engine, q, support.stance_frame)
     coords = independent_coordinates(engine, q, support)
     if support.closing_frame is not None:

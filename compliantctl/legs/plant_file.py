@@ -26,7 +26,9 @@ mounting or ratio, supply_voltage, and one of gear_stiffness / stiffness_segment
 operating_torque; ``operating_torque = "equilibrium"`` takes the curve's tangent at each joint's
 equilibrium torque) plus ``gear_damping`` and ``joint_damping``. Series-elastic types take the
 keys of a reduced cable drive's ``[actuator]`` plus ``pulley_radius``, ``spring_damping`` and
-``joint_damping``.
+``joint_damping``. A coupled drive (the waist differential, R_waist of (2.41)–(2.43)) gives
+``[actuator.<type>.coupling]`` (joint = R_L / r_c, e.g. ``waist_pitch = 1, waist_roll = 1``)
+instead of ``pulley_radius``; it is named after the joint it is assigned to.
 """
 
 from __future__ import annotations
@@ -45,9 +47,19 @@ from .support import SUPPORT_MODES, Support
 __all__ = ["read_legs_plant"]
 
 
+def _coupling(t: Table) -> tuple[tuple[str, float], ...]:
+    if "coupling" not in t:
+        return ()
+    c = t.table("coupling")
+    pairs = tuple((j, c.quantity(j, "1")) for j in list(c.keys()))
+    c.finish()
+    return pairs
+
+
 def _actuator(t: Table, joint: str, catalog: Catalog) -> JointActuator:
     kind = t.string("kind", choices=ACTUATOR_KINDS)
     joint_damping = t.quantity("joint_damping", "N*m*s/rad", 0.0, nonnegative=True)
+    coupling = _coupling(t)
     if kind == "harmonic":
         tangent = t.data.get("operating_torque") == "equilibrium"
         src = t
@@ -64,15 +76,21 @@ def _actuator(t: Table, joint: str, catalog: Catalog) -> JointActuator:
         t.finish()
         try:
             return JointActuator(joint=joint, kind=kind, drive=drive, stiffness=km, damping=damping, curve=curve,
-                                 tangent_at_equilibrium=tangent, joint_damping=joint_damping)
+                                 tangent_at_equilibrium=tangent, joint_damping=joint_damping, coupling=coupling)
         except ParameterError as exc:
             raise PlantFileError(f"{t.source}: [{t.path}] {exc}") from None
-    pulley = t.quantity("pulley_radius", "m", positive=True)
+    if coupling and "pulley_radius" in t:
+        raise t.fail("pulley_radius", "a coupled drive takes its ratios from [coupling] (R_L / r_c per joint)")
+    pulley = None if coupling else t.quantity("pulley_radius", "m", positive=True)
     damping = t.quantity("spring_damping", "N*m*s/rad", 0.0, nonnegative=True)
     act = _cable_actuator(t, joint, catalog, full=False)  # reads the remaining keys, then finish()
     kme = series_stiffness(act.gear_stiffness, act.cable_stiffness, act.wheel_radius)
-    return JointActuator(joint=joint, kind=kind, drive=act.drive, stiffness=kme, damping=damping,
-                         transmission=pulley / act.wheel_radius, joint_damping=joint_damping)
+    try:
+        return JointActuator(joint=joint, kind=kind, drive=act.drive, stiffness=kme, damping=damping,
+                             transmission=1.0 if coupling else pulley / act.wheel_radius,
+                             joint_damping=joint_damping, coupling=coupling)
+    except ParameterError as exc:
+        raise PlantFileError(f"{t.source}: [{t.path}] {exc}") from None
 
 
 def read_legs_plant(path: str | Path, top: Table) -> PlantSpec:

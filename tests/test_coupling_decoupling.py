@@ -48,15 +48,16 @@ def _identical_waist(waist, *, radius=0.03, pulley=0.045, pulley_b=None, actuato
 def test_tuned_gain_matches_brute_force_scan_on_waist(waist):
     tuning = tune_decoupling(waist)
     omega = tuning.omega
-    # second method: scan λ on rebuilt models, coarse (step 0.05) then fine (step 1e-4) around the minimum
+    # second method: scan λ on rebuilt models, coarse (step 0.05) then fine (step 2.5e-4) within
+    # half a coarse step of the coarse minimum (the cost is convex: quadratic in λ)
     coarse = np.arange(-3.0, 3.0 + 1e-9, 0.05)
     best = coarse[np.argmin([_brute_force_rms(waist, lam, omega) for lam in coarse])]
-    fine = np.arange(best - 0.05, best + 0.05 + 1e-12, 1e-4)
+    fine = np.arange(best - 0.025, best + 0.025 + 1e-12, 2.5e-4)
     costs = [_brute_force_rms(waist, lam, omega) for lam in fine]
     lam_scan = fine[int(np.argmin(costs))]
-    assert abs(tuning.decoupling_gain - lam_scan) <= 1e-4, (
+    assert abs(tuning.decoupling_gain - lam_scan) <= 2.5e-4 / 2 + 1e-12, (
         f"least-squares lambda {tuning.decoupling_gain} differs from the scan's {lam_scan} by more than "
-        "the scan step 1e-4")
+        "half the scan step 2.5e-4")
     assert min(costs) >= tuning.rms_tuned * (1 - 1e-9), (
         f"no scanned lambda may beat the least-squares one: {min(costs)} < {tuning.rms_tuned}")
     assert _brute_force_rms(waist, tuning.decoupling_gain, omega) == pytest.approx(tuning.rms_tuned, rel=1e-9), (

@@ -288,13 +288,11 @@ def solve_dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, n: np
     if np.linalg.eigvalsh(r).min() <= 0:
         what = "measurement-noise covariance V" if role == "estimator" else "input weight R"
         raise DesignError(f"{what} must be positive definite; eigenvalues {np.linalg.eigvalsh(r)}")
-    t, _, ab, bb, qb, rb, nb = _balance(a, b, q, r, n)
-    # a PBH test first: a scipy "solution" for an undetectable problem can look plausible.
-    # It runs on the balanced pair, inputs scaled by sqrt(R), so that relative tolerances
-    # compare like with like (positions against velocities, volts against newton-metres)
-    defects = _diagnose(ab, bb, qb, rb, nb, state_names, input_names, role, Ts)
+    # a PBH test first: a scipy "solution" for an undetectable problem can look plausible
+    defects = _diagnose(a, b, q, r, n, state_names, input_names, role, Ts)
     if defects:
         raise DesignError(_headline(role) + "\n".join(defects))
+    t, _, ab, bb, qb, rb, nb = _balance(a, b, q, r, n)
 
     def scipy_schur():
         return sla.solve_discrete_are(ab, bb, qb, rb, s=nb, balanced=True)

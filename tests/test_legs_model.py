@@ -138,7 +138,7 @@ def _fd_state_matrix(model, eps=1e-6):
     dyn = LegsDynamics(p)
     eng = dyn.engine
     ind = [p.joint_names.index(j) for j in model.info["independent_joints"]]
-    nz, n = len(ind), 10
+    nz, n = len(ind), dyn.n
     q0 = welded_configuration(eng, op.joint_angles, p.support.stance_frame)
     t = independent_coordinates(eng, q0, p.support, p.independent).joint_map
     target = eng.frame_placement(q0, p.support.closing_frame) if p.support.closing_frame else None
@@ -169,7 +169,12 @@ def icub():
     return compliantctl.load_plant(REPO / "plants" / "icub-legs.toml")
 
 
-@pytest.mark.parametrize("which", ["single", "double", "icub"])
+@pytest.fixture(scope="module")
+def waist():
+    return compliantctl.load_plant(REPO / "plants" / "ccub-legs-waist.toml")
+
+
+@pytest.mark.parametrize("which", ["single", "double", "icub", "waist"])
 def test_linearisation_matches_central_differences(request, which):
     """A of the linear model vs central differences, step 1e-6 rad (rad/s).
 
@@ -201,10 +206,10 @@ def test_gravity_stiffness_matches_adam_ad(single):
     assert err < 1e-9, f"gravity block differs from adam AD by {err:.2e} (relative to its largest entry)"
 
 
-@pytest.mark.parametrize("which", ["single", "double"])
-def test_stiffness_is_symmetric(single, double, which):
+@pytest.mark.parametrize("which", ["single", "double", "waist"])
+def test_stiffness_is_symmetric(request, which):
     """A conservative system at rest has a symmetric stiffness (Hessian of the potential)."""
-    model = single if which == "single" else double
+    model = request.getfixturevalue(which)
     k = np.array(model.stiffness)
     assert np.abs(k - k.T).max() < 1e-8 * np.abs(k).max(), f"{which}: K asymmetric by {np.abs(k - k.T).max()}"
 
@@ -218,6 +223,21 @@ def test_icub_legs_hip_yaw_locked_whole_body_mass(icub):
     assert not any("yaw" in c for c in icub.coordinates), icub.coordinates
     assert len(icub.state_names) == 40, "10 joints + 10 motors"
     assert icub.info["operating_point"].residual < 1e-9, "equilibrium residual"
+
+
+def test_waist_differential_stiffness_is_r_waist_form(waist):
+    """Waist springs: K_θθ = R_waistᵀ diag(K_me) R_waist, K_θm = −R_waistᵀ diag(K_me) (2.43, virtual work)."""
+    from compliantctl.plants.params import series_stiffness
+    r_waist = np.array([[1, 1, 0], [1, -1, 0], [0, 1, 40 / 22]])
+    kme = np.array([series_stiffness(4000.0, 0.785e-6 * 100e9 / 0.3, 0.020)] * 2
+                   + [series_stiffness(4000.0, 0.785e-6 * 100e9 / 1.2, 0.022)])  # CSD-14 at 1 N*m, cables
+    names = waist.coordinates
+    jw = [names.index(f"theta_waist_{a}") for a in ("pitch", "roll", "yaw")]
+    mw = [names.index(f"theta_m_waist_{a}") for a in ("pitch", "roll", "yaw")]
+    springs = sum(s.stiffness * np.outer(s.coefficients, s.coefficients) for s in waist.springs)
+    assert np.allclose(springs[np.ix_(jw, jw)], r_waist.T @ np.diag(kme) @ r_waist, rtol=1e-12), "K_θθ"
+    assert np.allclose(springs[np.ix_(jw, mw)], -r_waist.T @ np.diag(kme), rtol=1e-12), "K_θm"
+    assert len(waist.state_names) == 52, "13 joints + 13 motors"
 
 
 def test_forty_states_and_names(single):

@@ -11,7 +11,8 @@ Definitions (t_s: time of the step, A: its amplitude, r: the reference, y: the o
 - rise time: from the first crossing of y0 + 0.1 A to the first crossing of y0 + 0.9 A;
 - settling time: from t_s to the last instant |y − r| > band·|A| (linear interpolation);
 - overshoot: max over t ≥ t_s of sign(A)(y − r_final) / |A|, clipped at 0;
-- RMS / peak tracking error: of e = y − r over the whole run;
+- RMS / peak tracking error: of e = y − r over the whole run; final error and residual: mean
+  and peak-to-peak of e over the last 10 % of the run (steady-state offset, limit cycle);
 - stable: every signal finite, and after the last input event the deviation of every
   plant state from its final mean shrinks (see :func:`stability_metrics`);
 - transmitted torque: peak |τ| of each gearbox spring over the catalog limit;
@@ -57,11 +58,19 @@ class StepMetrics:
 
 @dataclass(frozen=True)
 class TrackingMetrics:
-    """RMS and peak of the tracking error e = y − r (SI unit of the output)."""
+    """The tracking error e = y − r (SI unit of the output).
+
+    ``rms_error`` and ``peak_error`` over the run; ``final_error``: mean of e over the final
+    window (the last 10 % of the run), a steady-state offset; ``residual``: peak-to-peak of e
+    over that window, a limit cycle (nan for an output with a sine reference, whose error
+    oscillates by design).
+    """
 
     output: str
     rms_error: float
     peak_error: float
+    final_error: float = math.nan
+    residual: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -241,21 +250,38 @@ def step_metrics(t: np.ndarray, y: np.ndarray, *, step_time: float, amplitude: f
                        settling_time=settling, overshoot=overshoot, final_error=float(y[-1] - r))
 
 
-def tracking_metrics(y: np.ndarray, r: np.ndarray, *, output: str = "y") -> TrackingMetrics:
-    """RMS and peak of e = y − r over equally spaced samples."""
+def tracking_metrics(y: np.ndarray, r: np.ndarray, *, output: str = "y", final_fraction: float = 0.1,
+                     oscillating: bool = False) -> TrackingMetrics:
+    """RMS and peak of e = y − r over equally spaced samples; offset and residual at the end.
+
+    Parameters
+    ----------
+    y, r : ndarray, shape (n,)
+        Output and reference.
+    final_fraction : float
+        Final window as a fraction of the samples.
+    oscillating : bool
+        The reference oscillates (sine): no residual is computed.
+    """
     e = np.asarray(y, float) - np.asarray(r, float)
-    return TrackingMetrics(output=output, rms_error=float(np.sqrt(np.mean(e ** 2))), peak_error=float(np.max(np.abs(e))))
+    tail = e[-max(1, int(round(final_fraction * len(e)))):]
+    return TrackingMetrics(output=output, rms_error=float(np.sqrt(np.mean(e ** 2))), peak_error=float(np.max(np.abs(e))),
+                           final_error=math.nan if oscillating else float(np.mean(tail)),
+                           residual=math.nan if oscillating else float(np.ptp(tail)))
 
 
 def stability_metrics(t: np.ndarray, states: Mapping[str, np.ndarray], *, last_event: float = 0.0,
-                      ratio: float = 0.5, floor: float = 0.02, bound: float = 1e6) -> StabilityMetrics:
+                      ratio: float = 0.5, floor: float = 0.02, bound: float = 1e6,
+                      units: Mapping[str, str] | None = None) -> StabilityMetrics:
     """Bounded and decaying response of the plant states after the last input event.
 
     The interval after ``last_event`` is split: the first window is its first half, the last
     window its final quarter. A state decays when its peak deviation from the mean of the last
     window is, in the last window, at most ``ratio`` times that in the first window, or at most
-    ``floor`` times its peak excursion over the run (what is left is below the resolution that
-    matters: quantisation limit cycles, friction stick). A growing oscillation fails both.
+    ``floor`` times the largest excursion over the run of the states of its unit (angles
+    against angles, velocities against velocities): what is left is below the resolution that
+    matters (quantisation, friction creep, a state the scenario hardly moves). A growing
+    oscillation fails both.
 
     Parameters
     ----------
@@ -269,28 +295,38 @@ def stability_metrics(t: np.ndarray, states: Mapping[str, np.ndarray], *, last_e
         Decay ratio and noise floor, see above.
     bound : float
         Magnitude above which a signal counts as unbounded (SI).
+    units : mapping, optional
+        Unit of each state (groups for the floor); default: each state on its own.
+
+    Returns
+    -------
+    StabilityMetrics
+        ``worst_state``/``worst_ratio``: the state above the floor with the largest late/early
+        ratio ("" and 0 when every state settled below the floor).
     """
     t = np.asarray(t, float)
-    bounded, decaying = True, True
-    worst, worst_ratio = "", 0.0
     t_end = float(t[-1])
     start = min(last_event, t_end)
     first = (t >= start) & (t <= start + 0.5 * (t_end - start))
     last = t >= t_end - 0.25 * (t_end - start)
-    for name, x in states.items():
-        x = np.asarray(x, float)
+    data = {name: np.asarray(x, float) for name, x in states.items()}
+    for name, x in data.items():
         if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > bound:
             return StabilityMetrics(bounded=False, decaying=False, worst_state=name, worst_ratio=math.inf)
-        final = float(np.mean(x[last]))
-        dev = np.abs(x - final)
+    excursion = {name: float(np.max(np.abs(x - x[0]))) for name, x in data.items()}
+    group = {name: (units or {}).get(name, name) for name in data}
+    scale = {g: max(excursion[n] for n in data if group[n] == g) for g in set(group.values())}
+    decaying, worst, worst_ratio = True, "", 0.0
+    for name, x in data.items():
+        dev = np.abs(x - float(np.mean(x[last])))
         early, late = float(np.max(dev[first])), float(np.max(dev[last]))
-        excursion = float(np.max(np.abs(x - x[0])))
-        r = late / early if early > 0 else (0.0 if late == 0 else math.inf)
-        ok = late <= ratio * early or late <= floor * excursion or excursion == 0.0
+        if late <= floor * scale[group[name]]:
+            continue  # settled below the resolution that matters
+        r = late / early if early > 0 else math.inf
+        decaying &= r <= ratio
         if r > worst_ratio or not worst:
             worst, worst_ratio = name, r
-        decaying &= ok
-    return StabilityMetrics(bounded=bounded, decaying=decaying, worst_state=worst, worst_ratio=float(worst_ratio))
+    return StabilityMetrics(bounded=True, decaying=decaying, worst_state=worst, worst_ratio=float(worst_ratio))
 
 
 def saturation_time(t: np.ndarray, flag: np.ndarray, *, signal: str = "u", kind: str = "voltage") -> SaturationMetrics:
@@ -306,11 +342,17 @@ def saturation_time(t: np.ndarray, flag: np.ndarray, *, signal: str = "u", kind:
     return SaturationMetrics(signal=signal, kind=kind, time=total, fraction=total / span)
 
 
-def linear_deviation(y: np.ndarray, y_linear: np.ndarray, *, output: str = "y") -> LinearDeviation:
-    """max |y − y_lin| and its ratio to max |y_lin − y_lin(0)| (inf when the linear run stays put)."""
+def linear_deviation(y: np.ndarray, y_linear: np.ndarray, *, output: str = "y",
+                     scale: float | None = None) -> LinearDeviation:
+    """max |y − y_lin| and its ratio to ``scale`` (default max |y_lin − y_lin(0)|; inf when 0).
+
+    For an output the scenario hardly moves (held axes of a coupled drive) pass the largest
+    linear excursion of the scenario's outputs of the same unit as ``scale``.
+    """
     y, yl = np.asarray(y, float), np.asarray(y_linear, float)
     peak = float(np.max(np.abs(y - yl)))
-    scale = float(np.max(np.abs(yl - yl[0])))
+    if scale is None:
+        scale = float(np.max(np.abs(yl - yl[0])))
     rel = peak / scale if scale > 0 else (0.0 if peak == 0 else math.inf)
     return LinearDeviation(output=output, peak_difference=peak, relative=rel)
 
@@ -363,13 +405,15 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
     """
     t = np.asarray(signals.time, float)
     states = {s: signals[s] for s in model.state_names}
-    stability = stability_metrics(t, states, last_event=_last_event(scenario))
+    units = model.signal_units()
+    stability = stability_metrics(t, states, last_event=_last_event(scenario), units=units)
     steps, tracking, deviations = [], [], []
     referenced = tuple(dict.fromkeys(tuple(scenario.reference_outputs) + tuple(tracked)))
     for out in referenced:
         y = signals[out]
         r = scenario.reference(out, t)
-        tracking.append(tracking_metrics(y, r, output=out))
+        has_sine = any(sn.output == out for sn in scenario.sines)
+        tracking.append(tracking_metrics(y, r, output=out, oscillating=has_sine))
         step = scenario.step_of(out)
         if step is not None:
             k0 = int(np.searchsorted(t, step.time, side="left"))
@@ -379,8 +423,10 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
     compared = referenced or tuple(
         model.coordinates[i] for i in range(model.n_coordinates) if i not in model.drive_coordinates)
     if linear is not None:
+        excursion = {out: float(np.max(np.abs(linear[out] - linear[out][0]))) for out in compared}
         for out in compared:
-            deviations.append(linear_deviation(signals[out], linear[out], output=out))
+            scale = max(excursion[o] for o in compared if units.get(o) == units.get(out))
+            deviations.append(linear_deviation(signals[out], linear[out], output=out, scale=scale))
     torques = []
     for sp, drive in gearbox_springs(model):
         # the gearbox carries the operating torque (gravity) plus the motion's share
@@ -428,8 +474,10 @@ def judge(metrics: ScenarioMetrics, spec: VerifySpec) -> Verdict:
         elif not st.decaying:
             reason = (f"not decaying: {st.worst_state} deviates {st.worst_ratio:.3g} x as much at the end as "
                       f"right after the last input event (limit 0.5)")
-        else:
+        elif st.worst_state:
             reason = f"bounded and decaying (worst late/early ratio {st.worst_ratio:.3g}, {st.worst_state})"
+        else:
+            reason = "bounded and decaying (every state settled within 2 % of its excursion)"
         checks.append(Check("stable", st.bounded and st.decaying, float(st.worst_ratio), 0.5, reason))
     for s in metrics.steps:
         checks.append(_limit_check(f"overshoot[{s.output}]", s.overshoot, spec.max_overshoot,
@@ -443,6 +491,11 @@ def judge(metrics: ScenarioMetrics, spec: VerifySpec) -> Verdict:
                                    f"RMS tracking error of {tr.output}", ""))
         checks.append(_limit_check(f"peak_error[{tr.output}]", tr.peak_error, spec.max_peak_error,
                                    f"peak tracking error of {tr.output}", ""))
+        if not math.isnan(tr.residual):  # outputs without a sine reference
+            checks.append(_limit_check(f"final_error[{tr.output}]", abs(tr.final_error), spec.max_final_error,
+                                       f"steady-state error (mean over the last 10 %) of {tr.output}", ""))
+            checks.append(_limit_check(f"residual[{tr.output}]", tr.residual, spec.max_residual_oscillation,
+                                       f"residual oscillation (peak-to-peak, last 10 %) of {tr.output}", ""))
     for tq in metrics.torques:
         checks.append(_limit_check(f"torque[{tq.spring}]", tq.fraction, spec.max_torque_fraction,
                                    f"peak torque {tq.peak:.4g} N*m of {tq.spring} over the gearbox {tq.limit_name} "

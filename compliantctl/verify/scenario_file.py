@@ -22,6 +22,8 @@ design has no inline table). Layout::
     settling_band = "2 %"
     max_rms_error = "0.01 rad"           # SI value of the tracked output
     max_peak_error = "0.05 rad"
+    max_final_error = "0.2 deg"          # steady-state offset (mean error, last 10 % of the run)
+    max_residual_oscillation = "0.1 deg" # limit cycle (peak-to-peak error, last 10 % of the run)
     max_torque_fraction = 1.0            # peak gearbox torque / catalog limit
     torque_limit = "peak"                # peak | periodic_peak | average | rated
     max_current_fraction = 1.0           # peak winding current / motor peak current
@@ -163,6 +165,9 @@ class VerifySpec:
         Settling band, fraction of the step (default 2 %).
     max_rms_error, max_peak_error : float or None
         RMS and peak tracking error of each referenced output (SI unit of the output).
+    max_final_error, max_residual_oscillation : float or None
+        Steady-state offset (mean error over the last 10 % of the run) and limit cycle
+        (peak-to-peak error there) of each referenced output without a sine (SI unit).
     max_torque_fraction : float or None
         Peak transmitted gearbox torque over the catalog ``torque_limit``.
     torque_limit : str
@@ -182,6 +187,8 @@ class VerifySpec:
     settling_band: float = 0.02
     max_rms_error: float | None = None
     max_peak_error: float | None = None
+    max_final_error: float | None = None
+    max_residual_oscillation: float | None = None
     max_torque_fraction: float | None = 1.0
     torque_limit: str = "peak"
     max_current_fraction: float | None = 1.0

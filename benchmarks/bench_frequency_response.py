@@ -71,6 +71,12 @@ def main() -> None:
         diff = (np.abs(ours.complex - ref.complex).max(axis=1) / np.abs(ref.complex).max(axis=1)).max()
         print(f"{sys.name:>10} {sys.nstates:>6} {t_ref * 1e3:>12.2f} ms {t_ours * 1e3:>10.2f} ms "
               f"{t_ref / t_ours:>6.1f}x {ours.method:>10} {diff:>13.1e}   (target >= {target:.0f}x)")
+        # the fallback route (taken only for an ill-conditioned eigenvector basis), for reference
+        fallback = frequency_response(sys, omega, method="hessenberg")
+        t_fb = best_time(lambda: frequency_response(sys, omega, method="hessenberg"), 3)
+        diff = (np.abs(fallback.complex - ref.complex).max(axis=1) / np.abs(ref.complex).max(axis=1)).max()
+        print(f"{'':>10} {'':>6} {'':>15} {t_fb * 1e3:>10.2f} ms {t_ref / t_fb:>6.1f}x {'hessenberg':>10} "
+              f"{diff:>13.1e}   (fallback, no target)")
 
 
 if __name__ == "__main__":

@@ -143,8 +143,9 @@ def test_40_state_system_matches_python_control_and_modal_model(mech40):
     err = row_error(ours.complex, control.frequency_response(sys, omega).complex)
     assert err < 1e-7, f"40-state: difference to python-control (as given, ||A|| = 3e6) {err:.1e} >= 1e-7"
     # the analytic modal model is exact up to the rounding of A = [0 I; -M^-1 K, -M^-1 C]
+    # (measured: ours 9e-11 from it, python-control as given 6e-9)
     err = row_error(ours.complex, modal_reference(omega))
-    assert err < 1e-9, f"40-state: difference to the analytic modal model {err:.1e} >= 1e-9"
+    assert err < 5e-10, f"40-state: difference to the analytic modal model {err:.1e} >= 5e-10"
 
 
 def test_on_top_of_lightly_damped_poles(mech40):

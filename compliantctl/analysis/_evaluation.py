@@ -24,6 +24,10 @@ Two routes, both on the diagonally balanced :math:`A_b = T^{-1} A T`
   :math:`A_b = Q H Q^T` once, then for every point an LU factorisation of the upper
   Hessenberg :math:`sI - H` with adjacent-row partial pivoting (O(n²) per point, backward
   stable), vectorised over a chunk of points.
+
+Outputs that are the derivative of a state (accelerations: :math:`c_i = A_k`,
+:math:`d_i = B_k`) are evaluated as :math:`s` times the response of state k, which is the
+same function without the cancellation of large terms at low frequency.
 """
 
 from __future__ import annotations
@@ -128,12 +132,9 @@ class TransferEvaluator:
         """G[rows[f], cols[f]] at points[f] for every f, shape (nf,)."""
         points = np.asarray(points, dtype=complex).ravel()
         rows, cols = np.asarray(rows, dtype=int), np.asarray(cols, dtype=int)
-        if self._modal is not None:
-            g = self._modal.pointwise(points, rows * self.shape[1] + cols)
-        else:
-            g = np.array([self(p[None])[i, j, 0] for p, i, j in zip(points, rows, cols)], dtype=complex)
-            return g
-        g = g + self.d[rows, cols]
+        if self._modal is None:
+            return self(points)[rows, cols, np.arange(points.size)]
+        g = self._modal.pointwise(points, rows * self.shape[1] + cols) + self.d[rows, cols]
         deriv = np.array([i in self.derivative for i in rows], dtype=bool)
         g[deriv] *= points[deriv]
         return g

@@ -91,7 +91,7 @@ def test_shipped_design_has_margins_at_every_command(results, path):
         # the shipped designs were tuned for these; a regression in the design shows here
         assert m.gain_margin > 1.5, f"{path.name} {m.actuator}: gain margin {m.gain_margin}"
         assert m.phase_margin > math.radians(30), f"{path.name} {m.actuator}: phase margin {math.degrees(m.phase_margin)}"
-        alpha = rep.disk_margins[m.actuator]
+        alpha = m.disk_margin
         # a disk margin alpha guarantees the gain range [(2-a)/(2+a), (2+a)/(2-a)] and the phase range
         # +-2 atan(a/2) (Seiler, Packard & Gahinet 2020); each must lie inside the classical margin
         # (tolerance 1e-3: crossovers are interpolated on the frequency grid)

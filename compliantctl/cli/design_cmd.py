@@ -65,7 +65,7 @@ def summary_lines(result: DesignResult, path: Path, fmt: str) -> list[str]:
     for m in chk.margins:
         out.append(f"  {m.actuator}: gain margin {_gm(m.gain_margin)} at {_hz(m.phase_crossover)}, "
                    f"phase margin {_deg(m.phase_margin)} at {_hz(m.gain_crossover)}, "
-                   f"disk margin {rep.disk_margins[m.actuator]:.3g}, modulus margin {m.modulus_margin:.3g}")
+                   f"disk margin {m.disk_margin:.3g}, modulus margin {m.modulus_margin:.3g}")
     w = chk.controllability
     out.append(f"  weakest controllable mode z = {w.eigenvalue:.6g} (PBH {w.measure:.2g}): {', '.join(w.states)}")
     if chk.observability is not None:

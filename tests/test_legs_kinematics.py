@@ -73,6 +73,8 @@ def test_w_map_is_the_seed_matrix_and_round_trips(single):
     theta = rng.normal(size=10)
     assert np.array_equal(signs.joint_to_model(signs.joint_to_robot(theta)), theta), "W round trip"
     assert np.array_equal(signs.joint_to_robot(theta)[5:], -theta[5:]), "swing joints reversed"
+    mirror = single.rebuilt(support=Support(mode="single_left")).params.signs
+    assert np.array_equal(mirror.w, -expected), "stance left: the right (swing) leg is reversed"
 
 
 def test_motor_polarity_round_trip_and_robot_model():

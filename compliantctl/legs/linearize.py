@@ -34,7 +34,7 @@ from the operating point (``model.info["operating_point"]``), in the stance-sole
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -45,7 +45,7 @@ from ..plants.model import ELECTRICAL_MODELS, CompliantModel, Signal, Spring
 from .actuators import JointActuator, transmission_matrix
 from .engine import GRAVITY, PinocchioEngine, load_engine
 from .operating_point import OperatingPoint, static_equilibrium
-from .signs import SignConvention
+from .signs import SignConvention, swing_reversed
 from .support import Support, closure_jacobian, independent_coordinates, second_foot_drift, stance_basis, \
     welded_configuration
 
@@ -80,9 +80,11 @@ class LegsParams:
         Frames whose position, orientation and velocities are outputs.
     independent : tuple of str or None
         Independent joints in double support (default: chosen by pivoted QR).
-    signs : SignConvention or None
-        Model-to-robot signs (W map, polarities), carried in ``info`` for
-        :func:`compliantctl.legs.signs.robot_ss`.
+    sign_convention : {"swing_reversed", "model"}
+        ``swing_reversed``: the swing leg's joints count the other way on the robot (W of 2.51,
+        swing joints by their ``l_``/``r_`` prefix); ``model``: W = I.
+    motor_polarity : tuple of (str, float)
+        Actuator polarities ±1 by joint (default +1).
     saved_operating_point : OperatingPoint or None
         A loaded operating point; if given it is used (and checked) instead of solving at ``posture``.
     """
@@ -98,15 +100,27 @@ class LegsParams:
     electrical: str = "torque"
     frames: tuple[str, ...] = ()
     independent: tuple[str, ...] | None = None
-    signs: SignConvention | None = field(default=None)
+    sign_convention: str = "swing_reversed"
+    motor_polarity: tuple[tuple[str, float], ...] = ()
     saved_operating_point: OperatingPoint | None = None
 
     def __post_init__(self) -> None:
         if self.electrical not in ELECTRICAL_MODELS:
             raise ParameterError(f"electrical: expected one of {ELECTRICAL_MODELS}, got {self.electrical!r}")
+        if self.sign_convention not in ("swing_reversed", "model"):
+            raise ParameterError(f"sign_convention: expected 'swing_reversed' or 'model', got {self.sign_convention!r}")
+        self.signs  # validates the polarities
         if tuple(a.joint for a in self.actuators) != tuple(self.joint_names):
             raise ParameterError(f"actuators {[a.joint for a in self.actuators]} must match joints "
                                  f"{list(self.joint_names)} one to one, in order")
+
+    @property
+    def signs(self) -> SignConvention:
+        """Model-to-robot signs for this support mode (see :mod:`compliantctl.legs.signs`)."""
+        prefix = {"single_right": "l_", "single_left": "r_"}.get(self.support.mode)
+        swing = [j for j in self.joint_names
+                 if self.sign_convention == "swing_reversed" and prefix and j.startswith(prefix)]
+        return swing_reversed(self.joint_names, swing, dict(self.motor_polarity))
 
     def engine(self) -> PinocchioEngine:
         """The (cached) rigid-body engine of the URDF."""

@@ -104,7 +104,6 @@ def read_legs_plant(path: str | Path, top: Table) -> PlantSpec:
     """
     from .linearize import LegsParams, legs_model
     from .operating_point import load_operating_point
-    from .signs import swing_reversed
 
     path = Path(path)
     name = top.string("name", path.stem)
@@ -163,14 +162,12 @@ def read_legs_plant(path: str | Path, top: Table) -> PlantSpec:
     polarity = {k: pol_t.quantity(k, "1") for k in list(pol_t.keys())}
     pol_t.finish()
     signs_t.finish()
-    swing_prefix = {"single_right": "l_", "single_left": "r_"}.get(mode)
-    swing = [j for j in joints if convention == "swing_reversed" and swing_prefix and j.startswith(swing_prefix)]
     top.finish()
     try:
-        signs = swing_reversed(joints, swing, polarity)
         params = LegsParams(name=name, urdf=urdf, joint_names=joints, actuators=tuple(actuators), support=support,
                             posture=posture, locked_joints=locked, lock_unlisted=lock_unlisted, electrical=electrical, frames=frames,
-                            independent=independent, signs=signs, saved_operating_point=saved)
+                            independent=independent, sign_convention=convention,
+                            motor_polarity=tuple(polarity.items()), saved_operating_point=saved)
     except CompliantCtlError as exc:
         raise PlantFileError(f"{path}: {exc}") from None
     return PlantSpec(path=path, builder="legs", params=params, description=description, sha256=file_sha256(path),

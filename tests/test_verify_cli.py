@@ -1,0 +1,138 @@
+"""``compliantctl verify``: exit codes, the report directory, deliberately bad designs, sweeps."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import matplotlib.image
+import numpy as np
+import pytest
+
+from compliantctl.cli.main import main
+from compliantctl.io.gain_file import load_gains, write_gains
+
+ROOT = Path(__file__).resolve().parents[1]
+DESIGNS = ROOT / "designs"
+
+
+def design(name: str, out: Path) -> Path:
+    rc = main(["design", str(DESIGNS / f"{name}.toml"), "-o", str(out)])
+    assert rc == 0, f"designing {name} must succeed (rc {rc})"
+    return out
+
+
+@pytest.fixture(scope="module")
+def knee_gains(tmp_path_factory) -> Path:
+    return design("ccub-knee-servo", tmp_path_factory.mktemp("knee") / "knee-gains.json")
+
+
+def scaled_gains(gains_path: Path, factor: float, out: Path) -> Path:
+    """The same controller with its output (the voltage command) multiplied by ``factor``."""
+    gains = load_gains(gains_path)
+    c = gains.controller
+    bad = replace(c, C=np.asarray(c.C) * factor, D=np.asarray(c.D) * factor)
+    return write_gains(replace(gains, controller=bad), out)
+
+
+def test_shipped_knee_passes_and_writes_a_readable_report(knee_gains, tmp_path, capsys):
+    report = tmp_path / "report"
+    rc = main(["verify", str(knee_gains), "--report", str(report)])
+    out = capsys.readouterr().out
+    assert rc == 0, f"the shipped knee design must pass its own spec on the nonlinear plant:\n{out}"
+    doc = json.loads((report / "metrics.json").read_text())
+    assert doc["passed"] is True and doc["schema"] == "compliantctl-verify-report/1", "metrics.json states the verdict"
+    names = [s["name"] for s in doc["scenarios"]]
+    assert names == ["step", "sine", "impact", "heavy-load-soft-gear"], \
+        f"every scenario of designs/ccub-knee-servo-verify.toml is reported, got {names}"
+    step = doc["scenarios"][0]
+    assert step["metrics"]["steps"][0]["amplitude"] == pytest.approx(math.radians(2)), "the 2 deg step, in rad"
+    checks = {c["name"] for c in step["checks"]}
+    assert {"stable", "overshoot[theta_L]", "torque[gear]", "current[m]", "linear_deviation[theta_L]"} <= checks, \
+        f"the step is judged on stability, overshoot, limits and the linear prediction: {checks}"
+    for name in names:
+        for suffix in ("tracking", "torques", "currents", "commands"):
+            png = report / f"{name}-{suffix}.png"
+            image = matplotlib.image.imread(png)
+            assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100, f"{png.name} is a real image"
+    md = (report / "summary.md").read_text()
+    assert md.startswith("# Verification of") and ": PASS" in md.splitlines()[0], "summary.md headline verdict"
+    assert "<table>" in (report / "summary.html").read_text(), "summary.html holds the check tables"
+    assert not list(report.glob(".*.tmp")), "no temporary files are left behind (atomic writes)"
+
+
+def test_a_gain_that_saturates_the_voltage_fails(knee_gains, tmp_path, capsys):
+    bad = scaled_gains(knee_gains, 6.0, tmp_path / "too-aggressive.json")
+    report = tmp_path / "bad-report"
+    rc = main(["verify", str(bad), "--scenario", str(DESIGNS / "ccub-knee-servo-verify.toml"),
+               "--report", str(report), "--no-plots"])
+    out = capsys.readouterr().out
+    assert rc == 1, f"6x the designed gain must fail the spec (exit 1):\n{out}"
+    doc = json.loads((report / "metrics.json").read_text())
+    failed = {c["name"] for s in doc["scenarios"] for c in s["checks"] if not c["passed"]}
+    assert failed & {"stable", "saturation_voltage[m]", "overshoot[theta_L]"}, \
+        f"the failure is the saturated, oscillating loop: {failed}"
+    sat = [c for s in doc["scenarios"] for c in s["checks"] if c["name"] == "saturation_voltage[m]"]
+    assert max(c["value"] for c in sat) > 0.1, "the voltage saturates longer than the 0.1 s the spec allows"
+    assert "FAIL" in out and "verdict: FAIL" in out, "the console says which checks fail"
+
+
+def test_bad_scenario_file_exits_2_naming_file_and_key(knee_gains, tmp_path, capsys):
+    bad = tmp_path / "bad-verify.toml"
+    bad.write_text((DESIGNS / "ccub-knee-servo-verify.toml").read_text().replace("max_overshoot", "max_overshot", 1))
+    rc = main(["verify", str(knee_gains), "--scenario", str(bad)])
+    err = capsys.readouterr().err
+    assert rc == 2, "a bad scenario file is bad input (exit 2)"
+    assert str(bad) in err and "max_overshot" in err and "Traceback" not in err, f"clear message: {err}"
+
+
+def test_scenario_output_the_controller_does_not_track_exits_2(knee_gains, tmp_path, capsys):
+    bad = tmp_path / "wrong-output.toml"
+    bad.write_text('[verify]\nduration = 0.2\n[[verify.scenario]]\nname = "s"\n'
+                   'step = { output = "theta_m", amplitude = 0.01 }\n')
+    rc = main(["verify", str(knee_gains), "--scenario", str(bad)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "does not track" in err and "theta_L" in err, f"names what the controller tracks: {err}"
+
+
+def test_missing_gain_file_exits_2(tmp_path, capsys):
+    rc = main(["verify", str(tmp_path / "nope.json")])
+    assert rc == 2 and "nope.json" in capsys.readouterr().err, "a missing gain file is bad input"
+
+
+def test_sweep_is_deterministic_for_a_seed(knee_gains):
+    from compliantctl.verify.runner import load_target
+    from compliantctl.verify.sweep import ProcessExecutor, SerialExecutor, run_sweep, sweep_samples
+    target = load_target(knee_gains)
+    spec = replace(target.verify.sweep, scenarios=("impact",))
+    serial = run_sweep(target, spec, runs=6, executor=SerialExecutor(), progress=False)
+    pool = ProcessExecutor(2)
+    try:
+        parallel = run_sweep(target, spec, runs=6, executor=pool, progress=False)
+    finally:
+        pool.shutdown()
+    assert serial.runs == parallel.runs, "the same seed gives the same runs, serial or on 2 processes"
+    again = sweep_samples(spec, target.model, 6)
+    assert [dict(r.values) for r in serial.runs] == again, "the runs are the drawn samples, in order"
+    other = sweep_samples(replace(spec, seed=spec.seed + 1), target.model, 6)
+    assert other != again, "another seed draws other plants"
+    lo, hi = 0.8 * target.model.params.load.inertia, 1.2 * target.model.params.load.inertia
+    assert all(lo <= v["load.inertia"] <= hi for v in again), "uniform relative draws stay in [0.8, 1.2] x nominal"
+    assert serial.total_runs == 6 and 0 <= serial.pass_rate <= 1, "one run per draw and scenario"
+
+
+def test_grid_sweep_is_the_cartesian_product(knee_gains):
+    from compliantctl.verify.runner import load_target
+    from compliantctl.verify.scenario_file import Uncertainty
+    from compliantctl.verify.sweep import sweep_samples
+    target = load_target(knee_gains)
+    spec = replace(target.verify.sweep, method="grid", parameters=(
+        Uncertainty(path="load.inertia", distribution="grid", values=(0.5, 1.0)),
+        Uncertainty(path="gear_stiffness", distribution="uniform", low=8400.0, high=13000.0, relative=False)))
+    samples = sweep_samples(spec, target.model)
+    j = target.model.params.load.inertia
+    expected = [(a * j, k) for a in (0.5, 1.0) for k in (8400.0, 10700.0, 13000.0)]
+    got = [(s["load.inertia"], s["gear_stiffness"]) for s in samples]
+    np.testing.assert_allclose(got, expected, rtol=1e-12, err_msg="2 x 3 grid: values x nominal, low/mid/high")

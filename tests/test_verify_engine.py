@@ -167,7 +167,8 @@ def test_nonlinear_error_shrinks_at_order_4_against_tight_reference(knee):
     """
     from compliantctl.verify.reference import reference_run
     ctrl = state_feedback(knee)
-    opts = NonlinearOptions(current_limit=False, friction_velocity=0.02)
+    # tanh friction: the stick-slip impulse is a first-order splitting by design
+    opts = NonlinearOptions(current_limit=False, friction_model="tanh", friction_velocity=0.02)
     sc = Scenario(duration=0.3, references={"theta_L": ReferenceSignal(kind="step", amplitude=0.2, start=0.01)},
                   disturbances={"tau_L": DisturbanceSignal(kind="pulse", amplitude=6.0, start=0.15, width=0.0205)},
                   nonlinearities=opts, sensors=SensorOptions.ideal())
@@ -193,12 +194,13 @@ def _silent_controller(model, measured=("theta_m",)):
                               outputs=model.command_names, form="none")
 
 
-def test_friction_holds_below_breakaway_and_releases_above(knee):
+@pytest.mark.parametrize("friction_model", ["stick_slip", "tanh"])
+def test_friction_holds_below_breakaway_and_releases_above(knee, friction_model):
     model = knee.rebuilt(electrical="torque")  # current-driven: no back-EMF damping to hide friction
     ctrl = _silent_controller(model)
     fc = friction_torque(model.drives[0])
     vs = 5e-3
-    opts = NonlinearOptions.none(friction=True, friction_velocity=vs)
+    opts = NonlinearOptions.none(friction=True, friction_model=friction_model, friction_velocity=vs)
     jt = float(np.sum(model.inertia))
     b_ground = float(np.sum(model.damping))  # rigid motion: the spring's damper cancels
 
@@ -208,11 +210,19 @@ def test_friction_holds_below_breakaway_and_releases_above(knee):
         return simulate(model, ctrl, sc)
 
     hold, free = run(0.5), run(1.5)
-    # creep of the tanh model: 0.5 F_c = F_c tanh(v/v_s) + b v
-    v_creep = brentq(lambda v: fc * math.tanh(v / vs) + b_ground * v - 0.5 * fc, 0.0, 10 * vs)
-    assert hold["theta_L_dot"][-1] == pytest.approx(v_creep, rel=0.05), \
-        f"creep below breakaway {hold['theta_L_dot'][-1]:.3g} rad/s, expected v_s atanh-balance {v_creep:.3g}"
-    # above breakaway: rigid body J a = 1.5 F_c - F_c - b v (tanh saturated), v(t) closed form
+    k = model.springs[0].stiffness
+    if friction_model == "stick_slip":
+        # true sticking: the motor never moves; the load only deflects the gear spring
+        assert np.max(np.abs(hold["theta_m"])) == 0.0, "stick-slip friction must hold the motor exactly"
+        assert abs(hold["theta_L"][-1]) <= 1.5 * 0.5 * fc / k, "held load moves only by the gear deflection"
+        assert hold["tau_friction_m"][-1] == pytest.approx(0.5 * fc, rel=0.05), \
+            "the holding friction torque must balance the load"
+    else:
+        # creep of the tanh model: 0.5 F_c = F_c tanh(v/v_s) + b v
+        v_creep = brentq(lambda v: fc * math.tanh(v / vs) + b_ground * v - 0.5 * fc, 0.0, 10 * vs)
+        assert hold["theta_L_dot"][-1] == pytest.approx(v_creep, rel=0.05), \
+            f"creep below breakaway {hold['theta_L_dot'][-1]:.3g} rad/s, expected {v_creep:.3g}"
+    # above breakaway: rigid body J a = 1.5 F_c - F_c - b v (sliding), closed form
     tau_net = 0.5 * fc
     t_end = hold.time[-1]
     tc = jt / b_ground

@@ -23,11 +23,20 @@ with K_r, B_r the linear springs and dampers, E the drive selector and, per driv
   catalog backlash, ε = ``backlash_smoothing``·h: a C∞ dead zone whose slope never exceeds
   1, so contact adds no stiffness beyond the spring's own and a fixed-step integrator sees
   no impact chattering (the gap is crossed smoothly, not by an event).
-- **friction** ``τ_f = F_c tanh(q'_m/v_s)``, F_c = |N|(static friction of the motor +
-  no-load starting torque of the gearbox). Smooth (not stick–slip): its largest slope
-  F_c/v_s acts as a damper on the motor inertia J_m; v_s is chosen so that h F_c/(J_m v_s) ≤ 1/2
-  for the integration step h, inside RK4's stability region, so the fixed step stays sound
-  without switching logic. The price is a creep velocity v_s·atanh(τ/F_c) under a load τ < F_c.
+- **friction** F_c = |N|(static friction of the motor + no-load starting torque of the
+  gearbox) on the motor coordinate, two models (``friction_model``):
+
+  * ``stick_slip`` (default): the set-valued Coulomb law τ_f ∈ F_c Sign(q'_m), integrated
+    implicitly by splitting: after every integration step the motor velocity receives the
+    friction impulse of a backward-Euler step, v⁺ = v* − Δv with Δv = clip(v*, ±h F_c/J_m),
+    and its position the matching q⁺ = q* − h Δv/2 (Moreau's time stepping). It sticks exactly (a held load below F_c does not creep), it
+    is unconditionally stable (the impulse can only remove kinetic energy, never reverse the
+    velocity), and it has no regularisation parameter, so it sets no step bound and gives no
+    chattering; its splitting error is first order in h, in the friction term only.
+  * ``tanh``: ``τ_f = F_c tanh(q'_m/v_s)`` inside the smooth remainder (4th order). Its
+    largest slope F_c/v_s acts as a damper on J_m; v_s is chosen so that
+    h F_c/(J_m v_s) ≤ 1/2, inside RK4's stability region. It creeps at v_s·atanh(τ/F_c)
+    under a load τ < F_c.
 - **cogging** ``τ_c = N (T_pp/2) sin(p N q_m)``: T_pp the catalog peak-to-peak, p the cogging
   periods per motor revolution; the motor shaft turns N q_m, the torque reflects with N.
 - **electrical**: ``voltage``: i = (sat(V) − N K_b q'_m)/R; ``voltage_inductance`` (or the
@@ -247,7 +256,7 @@ class NonlinearPlant:
             rates.append(math.sqrt(max(dk, 0.0) * mob))
         for d in self.drives:
             jm = 1.0 / jinv[d.coordinate, d.coordinate]
-            if d.coulomb_torque > 0 and friction:
+            if d.coulomb_torque > 0 and friction and self.options.friction_model == "tanh":
                 rates.append(d.coulomb_torque / (jm * d.friction_velocity))
             if d.cogging_amplitude:
                 rates.append(math.sqrt(abs(d.cogging_amplitude * d.cogging_wavenumber) / jm))
@@ -378,6 +387,9 @@ def nonlinear_plant(model: CompliantModel, options: NonlinearOptions | None = No
     if unknown:
         raise ParameterError(f"nonlinear option operating_torques names unknown spring(s) {unknown}; "
                              f"springs of {model.name!r}: {[s.name for s in model.springs]}")
+    # the subtraction leaves round-off where the springs were: make those exact (structural) zeros
+    for arr, ref in ((k_rest, model.stiffness), (b_rest, model.damping)):
+        arr[np.abs(arr) <= 1e-12 * max(float(np.max(np.abs(ref))), 1e-300)] = 0.0
     electrical = model.electrical
     if electrical == "voltage" and options.inductance and all(d.inductance > 0 for d in model.drives):
         electrical = "voltage_inductance"
@@ -387,7 +399,7 @@ def nonlinear_plant(model: CompliantModel, options: NonlinearOptions | None = No
         ci = model.drive_coordinates[j]
         fc = friction_torque(d) if options.friction else 0.0
         vs = options.friction_velocity
-        if fc > 0 and vs == 0.0:
+        if fc > 0 and vs == 0.0 and options.friction_model == "tanh":
             vs = 2.0 * step * fc / jdiag[ci]  # h F_c/(J v_s) = 1/2
         cog = 0.5 * d.ratio * d.motor.cogging_torque_pp if (options.cogging and d.motor) else 0.0
         drives.append(DriveLaw(
@@ -542,7 +554,8 @@ def symbolic_dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any
         tau_m = nkt * i_out
         pack.flag(f"drive{j}_friction_cogging", (dr.coulomb_torque > 0, dr.cogging_amplitude != 0))
         tau_f = ca.SX(0.0)
-        if dr.coulomb_torque > 0:
+        pack.flag(f"drive{j}_friction_model", plant.options.friction_model)
+        if dr.coulomb_torque > 0 and plant.options.friction_model == "tanh":
             tau_f = pack.scalar(f"drive{j}_Fc", dr.coulomb_torque) * ca.tanh(
                 w / pack.scalar(f"drive{j}_vs", dr.friction_velocity))
         tau_c = ca.SX(0.0)
@@ -556,6 +569,15 @@ def symbolic_dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any
         e[ci] = 1.0
         force = force + ca.DM(e) * (tau_m - tau_f - tau_c)
     qdd = ca.mtimes(jinv, force)
+    if plant.options.friction_model == "stick_slip":
+        # reported friction: sliding F_c sign(v); at rest the torque that holds the motor
+        for j, dr in enumerate(plant.drives):
+            if dr.coulomb_torque > 0:
+                ci = dr.coordinate
+                fc = pack.scalar(f"drive{j}_Fc_report", dr.coulomb_torque)
+                hold = qdd[ci] / jinv[ci, ci]
+                sig[f"tau_friction_{dr.name}"] = ca.if_else(v[ci] != 0, fc * ca.sign(v[ci]),
+                                                            ca.fmin(ca.fmax(hold, -fc), fc))
     for i, name in enumerate(model.coordinates):
         sig[f"{name}_ddot"] = qdd[i]
     xdot = ca.vertcat(v, qdd, *currents_dot)

@@ -21,9 +21,10 @@ import numpy as np
 from ..errors import ScenarioError
 
 __all__ = ["ReferenceSignal", "DisturbanceSignal", "NonlinearOptions", "SensorOptions", "Scenario",
-           "REFERENCE_KINDS", "DISTURBANCE_KINDS"]
+           "REFERENCE_KINDS", "DISTURBANCE_KINDS", "FRICTION_MODELS"]
 
 REFERENCE_KINDS = ("constant", "step", "sine", "ramp")
+FRICTION_MODELS = ("stick_slip", "tanh")
 DISTURBANCE_KINDS = ("pulse", "step", "half_sine")
 
 TimeSignal = Callable[[np.ndarray], np.ndarray]
@@ -158,7 +159,12 @@ class NonlinearOptions:
         tangent stiffness, about the operating point.
     friction : bool
         Coulomb friction of the motor (max static friction) and of the gearbox (no-load
-        starting torque), smooth ``tanh`` model. Viscous friction is always in the linear part.
+        starting torque). Viscous friction is always in the linear part.
+    friction_model : {"stick_slip", "tanh"}
+        ``stick_slip`` (default): set-valued Coulomb law integrated implicitly (a friction
+        impulse after each step, Moreau's time stepping): true sticking, no creep, stable for
+        any step. ``tanh``: smooth ``F_c tanh(ω/v_s)`` inside the RK4 remainder (creeps under
+        a held load; its slope bounds the step).
     cogging : bool
         Cogging torque, periodic in the motor shaft angle.
     backlash : bool
@@ -171,8 +177,8 @@ class NonlinearOptions:
     voltage_saturation : bool
         Command clipped at the drive's supply voltage.
     friction_velocity : float
-        Velocity scale v_s of ``tanh(ω/v_s)`` at the joint side [rad/s]; 0 chooses it from the
-        integration step (the smallest value the fixed-step integrator resolves).
+        Velocity scale v_s of the ``tanh`` model at the joint side [rad/s]; 0 chooses it from
+        the integration step (the smallest value the fixed-step integrator resolves).
     backlash_smoothing : float
         Width of the smoothed dead-zone corners as a fraction of the half gap [-].
     cogging_periods_per_revolution : int
@@ -190,6 +196,7 @@ class NonlinearOptions:
     inductance: bool = True
     current_limit: bool = True
     voltage_saturation: bool = True
+    friction_model: str = "stick_slip"
     friction_velocity: float = 0.0
     backlash_smoothing: float = 0.1
     cogging_periods_per_revolution: int = 36
@@ -202,6 +209,9 @@ class NonlinearOptions:
         for name in self.SWITCHES:
             if not isinstance(getattr(self, name), bool):
                 raise ScenarioError(f"nonlinear option {name}: expected true or false, got {getattr(self, name)!r}")
+        if self.friction_model not in FRICTION_MODELS:
+            raise ScenarioError(f"nonlinear option friction_model: expected one of {FRICTION_MODELS}, "
+                                f"got {self.friction_model!r}")
         _check_number("nonlinear option friction_velocity [rad/s]", self.friction_velocity, nonnegative=True)
         _check_number("nonlinear option backlash_smoothing [-]", self.backlash_smoothing, positive=True)
         if self.backlash_smoothing >= 1:

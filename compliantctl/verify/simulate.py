@@ -72,7 +72,7 @@ def choose_substeps(model: CompliantModel, options: NonlinearOptions, sample_tim
     from h instead (h F_c/(J_m v_s) = 1/2), a given one adds its rate F_c/(J_m v_s).
     """
     plant = nonlinear_plant(model, options, step=sample_time)
-    rho = plant.remainder_rate(friction=options.friction_velocity > 0)
+    rho = plant.remainder_rate(friction=options.friction_velocity > 0)  # tanh model only
     return max(1, int(math.ceil(sample_time * rho / accuracy - 1e-9)))
 
 
@@ -85,6 +85,7 @@ class _Program:
     log_names: tuple[str, ...]
     chunk: int
     backend: str
+    sample: Any = None
 
 
 def _output_rows(plant: NonlinearPlant, x, u, d, sig: dict) -> dict:
@@ -132,7 +133,11 @@ def _build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_n
     p1, p2 = pack.matrix("phi_half", ph_half), pack.matrix("phi_full", ph_full)
     p_sym = pack.vector()
     c = ca.vertcat(u, d)
-    g = ca.Function("g", [x, u, d, p_sym], [xdot - ca.mtimes(am, x) - ca.mtimes(bm, c)])
+    n = model.n_coordinates
+    # position rows: q' = v in f and in A (B has none), so their remainder is an exact zero;
+    # writing it so keeps the structural zeros and halves the exponential products
+    rest = xdot[n:] - ca.mtimes(am[n:, :], x) - ca.mtimes(bm[n:, :], c)
+    g = ca.Function("g", [x, u, d, p_sym], [ca.vertcat(ca.SX(n, 1), rest)])
     g1 = g(x, u, d, p_sym)
     ex0 = ca.mtimes(eh, x)
     eg1 = ca.mtimes(eh, g1)
@@ -174,15 +179,30 @@ def _build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_n
     u_new = ca.mtimes(c_c, xc) + ca.mtimes(d_c, v)
     xc_next = ca.mtimes(a_c, xc) + ca.mtimes(b_c, v)
     ua = up if controller.delay_steps else u_new
-    n = model.n_coordinates
     limited = [j for j, dr in enumerate(plant.drives) if plant.has_currents and math.isfinite(dr.peak_current)]
     ipk = [pack.scalar(f"drive{j}_ipeak_projection", plant.drives[j].peak_current) for j in limited]
+    sticking = [j for j, dr in enumerate(plant.drives)
+                if dr.coulomb_torque > 0 and plant.options.friction_model == "stick_slip"]
+    # velocity change one step of Coulomb friction can make: h F_c (J^-1)_mm
+    dv = [pack.scalar(f"drive{j}_friction_impulse",
+                      plant.step * plant.drives[j].coulomb_torque * plant.inertia_inv[plant.drives[j].coordinate,
+                                                                                       plant.drives[j].coordinate])
+          for j in sticking]
     p_all = pack.vector()
     x_proj = step_fn(x, u, d, p_sym)
-    if limited:  # projection onto the current limit (see nonlinear_plant)
+    if limited or sticking:
         parts = [x_proj[i] for i in range(nx)]
-        for jj, lim in zip(limited, ipk):
+        for jj, lim in zip(limited, ipk):  # projection onto the current limit (see nonlinear_plant)
             parts[2 * n + jj] = ca.fmin(ca.fmax(parts[2 * n + jj], -lim), lim)
+        for jj, thr in zip(sticking, dv):  # implicit Coulomb impulse: stick, or slide slower by thr
+            ci = plant.drives[jj].coordinate
+            removed = ca.fmin(ca.fmax(parts[n + ci], -thr), thr)
+            parts[n + ci] = parts[n + ci] - removed
+            # the friction force acted over the whole step: it also held the position back by
+            # h/2 of the velocity it removed (exact for a constant force); a motor stuck at both
+            # ends of the step did not move at all
+            stuck = ca.logic_and(x[n + ci] == 0, parts[n + ci] == 0)
+            parts[ci] = ca.if_else(stuck, x[ci], parts[ci] - 0.5 * plant.step * removed)
         x_proj = ca.vertcat(*parts)
     sub = ca.Function("substep", [x, u, d, p_all], [x_proj])
     log_names = (plant.state_names + tuple(model.command_names) + out_names
@@ -210,7 +230,7 @@ def _build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_n
     if program is None:
         chunk = sample.mapaccum("chunk", _CHUNK, 3)
         program = _compile(chunk, key, backend)
-        program = _Program(program[0], log_names, _CHUNK, program[1])
+        program = _Program(program[0], log_names, _CHUNK, program[1], sample)
         _PROGRAMS[(key, backend)] = program
     return program, values
 
@@ -432,8 +452,9 @@ def _run(model: CompliantModel, controller: Any, scenario: Scenario, m: int, bac
     by_name = {nm: log[:, i] for nm, i in idx.items()}
     events = _events(nl, by_name, t, ts)
     info = {"substeps": m, "backend": program.backend, "wall_time": _time.perf_counter() - wall0,
-            "electrical": nl.electrical, "scenario": scenario.name,
-            "friction_velocity": {d.name: d.friction_velocity for d in nl.drives if d.coulomb_torque > 0},
+            "electrical": nl.electrical, "scenario": scenario.name, "friction_model": options.friction_model,
+            "friction_velocity": {d.name: d.friction_velocity for d in nl.drives
+                                  if d.coulomb_torque > 0 and options.friction_model == "tanh"},
             "delay_steps": int(controller.delay_steps)}
     return Trajectory(time=t, state_names=nl.state_names, states=states,
                       input_names=tuple(model.command_names) + tuple(model.disturbance_names),

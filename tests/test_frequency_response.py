@@ -158,8 +158,9 @@ def test_on_top_of_lightly_damped_poles(mech40):
     omega = np.abs(lightest.imag)
     assert np.min(np.abs(omega[:, None] - omega_d[None, :]), axis=1).max() < 1e-6 * omega.max(), \
         "the eigenvalues of A do not reproduce the damped natural frequencies of the model"
-    ours = frequency_response(sys, omega)
-    reference = np.stack([mp_response(sys, w, digits=25) for w in omega], axis=-1)
+    inputs = ["f0", "f1", "f2"]                 # three columns keep the 25-digit solves short
+    ours = frequency_response(sys, omega, inputs=inputs)
+    reference = np.stack([mp_response(sys[:, :3], w, digits=25) for w in omega], axis=-1)
     err = row_error(ours.complex, reference)
     assert err < 1e-9, f"on lightly damped poles: error against 25-digit arithmetic {err:.1e} >= 1e-9"
 

@@ -155,17 +155,21 @@ def test_refined_features_are_true_extrema_by_python_control(plant):
     assert isinstance(analysis, ModalAnalysis), "modal_analysis did not return a ModalAnalysis"
     table = analysis.resonances
     assert len(table.resonances) > 0, f"{plant.name}: no resonance found on the motor/load velocities"
-    for f in table:
-        sys = plant.ss([f.output])
-        w = f.omega * np.array([1 - 1e-5, 1.0, 1 + 1e-5])
-        row = np.abs(control.frequency_response(sys, w).complex[0])
-        mag = row[sys.input_labels.index(f.input)]
-        tol = 1e-9 * row[:, 1].max()
-        sign = 1 if f.kind == "resonance" else -1
-        assert sign * (mag[1] - mag[0]) >= -tol and sign * (mag[1] - mag[2]) >= -tol, \
-            f"{plant.name} {f.output}/{f.input}: {f.kind} at {f.frequency_hz:.6g} Hz is no extremum: {mag}"
-        # |ζ| < 0.9: the legs have right-half-plane poles and zeros (gravity), which shape |G| too
-        assert abs(f.damping_ratio) < 0.9, f"{plant.name} {f.output}/{f.input}: nearest root has ζ {f.damping_ratio}"
+    for output in {f.output for f in table}:
+        features = [f for f in table if f.output == output]
+        sys = plant.ss([output])
+        w = np.concatenate([f.omega * np.array([1 - 1e-5, 1.0, 1 + 1e-5]) for f in features])
+        # sys(s) keeps the order of the points (frequency_response sorts them)
+        row = np.abs(np.asarray(sys(1j * w, squeeze=False))[0]).reshape(sys.ninputs, len(features), 3)
+        for k, f in enumerate(features):
+            mag = row[sys.input_labels.index(f.input), k]
+            tol = 1e-9 * row[:, k, 1].max()
+            sign = 1 if f.kind == "resonance" else -1
+            assert sign * (mag[1] - mag[0]) >= -tol and sign * (mag[1] - mag[2]) >= -tol, \
+                f"{plant.name} {f.output}/{f.input}: {f.kind} at {f.frequency_hz:.6g} Hz is no extremum: {mag}"
+            # |ζ| < 0.9: the legs have right-half-plane poles and zeros (gravity), which shape |G| too
+            assert abs(f.damping_ratio) < 0.9, \
+                f"{plant.name} {f.output}/{f.input}: nearest root has ζ {f.damping_ratio}"
 
 
 def test_natural_modes_solve_the_generalised_problem(plant):

@@ -194,16 +194,19 @@ def test_jordan_block_takes_the_hessenberg_route():
     assert err < 1e-13, f"Jordan block: relative error {err:.1e} against 1/(s+1)^2"
 
 
-def test_nearly_defective_pair_is_detected():
-    # eigenvalues -1 and -1 - 1e-9: eigenvector basis condition ~ 1e9, G = 1/((s+1)(s+1+1e-9))
-    eps = 1e-9
-    sys = control.ss([[-1.0, 1.0], [0.0, -1.0 - eps]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]])
+@pytest.mark.parametrize("delta", [1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-7, 1e-9])
+def test_nearly_defective_pair_is_accurate_on_either_route(delta):
+    # eigenvalues -1 and -1 - δ: eigenvector basis condition ~ 2/δ; G = 1/((s+1)(s+1+δ)).
+    # Whichever route `auto` takes, the result must hold 1e-9; below δ ~ 2e-4 it must be the
+    # Hessenberg route (the modal sum errs by ~eps·cond^1.5, 1e-9 at δ = 1e-4).
+    sys = control.ss([[-1.0, 1.0], [0.0, -1.0 - delta]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]])
     omega = np.logspace(-2, 3, 100)
     resp = frequency_response(sys, omega)
-    assert resp.method == "hessenberg", "an eigenvector basis with condition 1e9 was used for the modal sum"
-    exact = 1.0 / ((1j * omega + 1.0) * (1j * omega + 1.0 + eps))
+    if delta < 2e-4:
+        assert resp.method == "hessenberg", f"δ={delta}: eigenvector condition ~{2 / delta:.0e} taken modally"
+    exact = 1.0 / ((1j * omega + 1.0) * (1j * omega + 1.0 + delta))
     err = np.max(np.abs(resp.complex[0, 0] / exact - 1))
-    assert err < 1e-13, f"nearly defective pair: relative error {err:.1e}"
+    assert err < 1e-9, f"δ={delta} ({resp.method}): relative error {err:.1e}"
 
 
 def test_undamped_two_mass_rigid_mode_is_defective_and_exact():

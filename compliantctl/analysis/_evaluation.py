@@ -38,9 +38,11 @@ from scipy.linalg import hessenberg, lapack, matrix_balance
 __all__ = ["evaluate_transfer", "TransferEvaluator", "MODAL_CONDITION_LIMIT", "balanced", "real_modal_form"]
 
 #: Largest 1-norm condition number of the (column-normalised) eigenvector matrix for which
-#: the modal route is used. The modal sum loses about log10(cond) digits against the
-#: Hessenberg route; 1e5 keeps its relative error near 1e-11 and well inside 1e-9.
-MODAL_CONDITION_LIMIT = 1e5
+#: the modal route is used. Near a defective pair the residues grow like cond and cancel,
+#: while the eigenvalues move by eps·cond: the modal sum then errs by about eps·cond^1.5
+#: relative (measured on [[-1, 1], [0, -1-δ]]: 1e-9 at cond 2e4). 1e4 keeps it below ~4e-10;
+#: the shipped plants are at 7 to 5e3.
+MODAL_CONDITION_LIMIT = 1e4
 
 #: Bytes of complex workspace the Hessenberg route may hold per chunk of points.
 _CHUNK_BYTES = 1 << 25

@@ -52,10 +52,10 @@ __all__ = ["design", "DesignResult", "DesignReport", "design_weights", "flatten_
 #: (≈ 600 per decade: crossovers are interpolated between neighbours 0.4 % apart).
 GRID_POINTS = 2000
 #: Weight on the new command, relative to the sampled input weight, when a continuous cost is
-#: moved onto the delayed command state (``lqrd`` with ``delay_steps = 1``): R must be > 0;
-#: 1 % adds 1 % to the input cost (gain margin of the ankle design 3.38 vs 3.37 at 0.1 %), and
-#: smaller values make the balanced stabilisability test of the Riccati solver misjudge the
-#: integrator states (measured: 1e-3 is refused as "not stabilisable").
+#: moved onto the delayed command state (``lqrd`` with ``delay_steps = 1``): R must be > 0.
+#: 1 % adds 1 % to the input cost (ankle design: gain margin 3.38 against 3.37 with 1e-6)
+#: while keeping R within two decades of the u_prev weight, so the Riccati problem and the
+#: solver's scaled stabilisability tests stay well conditioned.
 _LQRD_DELAY_R = 1e-2
 
 

@@ -136,3 +136,11 @@ def test_grid_sweep_is_the_cartesian_product(knee_gains):
     expected = [(a * j, k) for a in (0.5, 1.0) for k in (8400.0, 10700.0, 13000.0)]
     got = [(s["load.inertia"], s["gear_stiffness"]) for s in samples]
     np.testing.assert_allclose(got, expected, rtol=1e-12, err_msg="2 x 3 grid: values x nominal, low/mid/high")
+
+
+def test_shipped_ankle_passes(tmp_path, capsys):
+    gains = design("ankle-sea", tmp_path / "ankle-gains.json")
+    rc = main(["verify", str(gains), "--quiet"])
+    out = capsys.readouterr().out
+    assert rc == 0, f"the shipped ankle design must pass designs/ankle-sea-verify.toml:\n{out}"
+    assert out.count(": pass") == 4, f"four scenarios, each passing:\n{out}"

@@ -292,3 +292,20 @@ def test_solve_dare_shape_errors_name_the_matrix():
         solve_dare(np.eye(2), np.ones((2, 1)), np.eye(3), np.eye(1))
     with pytest.raises(DesignError, match="R: expected finite"):
         solve_dare(np.eye(2), np.ones((2, 1)), np.eye(2), [[np.nan]])
+
+
+def test_pbh_handles_jordan_blocks_and_input_scaling():
+    # integrator chain (a Jordan block at z = 1): one input at its end controls both states
+    a = np.array([[1.0, 1.0], [0.0, 1.0]])
+    assert uncontrollable_modes(a, np.array([[0.0], [1.0]]), ["x", "v"]) == [], "Jordan block is controllable"
+    defects = uncontrollable_modes(a, np.array([[1.0], [0.0]]), ["x", "v"])
+    assert len(defects) == 1 and defects[0].multiplicity == 1 and defects[0].states == ("v",), defects
+    # the measure must not depend on the units of the inputs (a sensor with 1e-6 rad noise is
+    # scaled by 1e6 inside the solver)
+    waist = load_plant("plants/waist.toml")
+    plant = discretize(waist, 1e-3)
+    rows = [plant.output_labels.index(s) for s in ("theta_m1", "theta_m2", "theta_m3")]
+    c = np.array(plant.C)[rows]
+    for scale in (1e-6, 1.0, 1e6):
+        found = uncontrollable_modes(np.array(plant.A).T, scale * c.T, list(plant.state_labels))
+        assert found == [], f"motor encoders see the waist's rigid modes (sensor scale {scale}): {found}"

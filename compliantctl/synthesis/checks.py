@@ -9,8 +9,9 @@
   closed is ``l_j = −(G_jj + G_jo (I − G_oo)⁻¹ G_oj)``. Gain margin ``1/|l_j|`` at the phase
   crossovers (below 1: gain reduction margin), phase margin ``π + arg l_j`` at the gain
   crossovers, and the modulus (disk) margin ``min |1 + l_j|``.
-- PBH measures of controllability from the commands and observability from the sensors; the
-  weakest mode is named with its states.
+- PBH eigenvector measures ``‖wᴴ B̂‖`` (left eigenvector w, input columns of unit norm) of
+  controllability from the commands and of observability from the sensors; the weakest
+  mode is named with its states.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from typing import Any, Mapping, Sequence
 
 import control
 import numpy as np
+import scipy.linalg as sla
 
 from ..errors import DesignError
 from ._frozen import freeze_arrays
@@ -306,19 +308,17 @@ def _margins(name: str, omega: np.ndarray, l: np.ndarray) -> LoopMargins:
 
 
 def _weakest(a: np.ndarray, b: np.ndarray, names: Sequence[str]) -> WeakestMode:
-    n = a.shape[0]
-    bnorm = max(np.linalg.norm(b, 2), np.finfo(float).tiny)
-    best = None
-    for z in np.linalg.eigvals(a):
-        if z.imag < -1e-12:
-            continue
-        u, sv, _ = np.linalg.svd(np.hstack([a - z * np.eye(n), b]).astype(complex))
-        measure = (sv[n - 1] if sv.size >= n else 0.0) / bnorm
-        if best is None or measure < best[1]:
-            w = np.abs(u[:, n - 1])
-            order = np.argsort(-w)
-            best = (complex(z), float(measure), tuple(names[i] for i in order[:4] if w[i] >= 0.3 * w[order[0]]))
-    return WeakestMode(*best)
+    """Mode whose left eigenvector w (unit norm) has the smallest ‖wᴴ B̂‖ (unit-norm columns of B)."""
+    norms = np.linalg.norm(b, axis=0)
+    b_unit = b[:, norms > 0] / norms[norms > 0]
+    lam, vl = sla.eig(a, left=True, right=False)
+    vl = vl / np.linalg.norm(vl, axis=0)
+    measures = np.linalg.norm(vl.conj().T @ b_unit, axis=1) if b_unit.size else np.zeros(lam.size)
+    i = int(np.argmin(np.where(lam.imag < -1e-12, np.inf, measures)))
+    w = np.abs(vl[:, i])
+    order = np.argsort(-w)
+    return WeakestMode(eigenvalue=complex(lam[i]), measure=float(measures[i]),
+                       states=tuple(names[k] for k in order[:4] if w[k] >= 0.3 * w[order[0]]))
 
 
 def check_design(plant: Any, controller: DiscreteController, *, n_frequencies: int = 2000) -> DesignReport:

@@ -38,8 +38,12 @@ __all__ = ["RiccatiSolution", "ModeDefect", "solve_dare", "uncontrollable_modes"
 #: Largest accepted relative residual ‖Ric(S)‖_F / (‖Q‖_F + ‖AᵀSA‖_F + ‖S‖_F + ‖feedback term‖_F).
 RESIDUAL_TOL = 1e-8
 
-#: Relative PBH measure below which a mode counts as uncontrollable / unobservable.
+#: PBH measure (unit-norm input columns, orthonormal modes) below which a mode counts as
+#: uncontrollable / unobservable.
 PBH_TOL = 1e-8
+
+#: Relative singular value of A − zI below which a direction is an eigenvector of z.
+NULL_TOL = 1e-9
 
 #: Modes with |z| >= 1 - MARGINAL_TOL count as marginal or unstable.
 MARGINAL_TOL = 1e-8
@@ -85,9 +89,10 @@ class ModeDefect:
         Number of independent defective directions at this eigenvalue (e.g. 3 rigid-body
         modes of the waist).
     measure : float
-        Relative PBH measure σ_min([A − zI, B]) / ‖B‖₂ (0 = exactly uncontrollable).
+        Smallest singular value of ``Wᴴ B̂`` (see :func:`uncontrollable_modes`; 0 = exactly
+        uncontrollable, order 1 = well controllable).
     directions : ndarray, shape (n, multiplicity)
-        Orthonormal basis of the defect (left null space of [A − zI, B]), complex.
+        Orthonormal basis of the defect (left directions the inputs cannot reach), complex.
     states : tuple of str
         Names of the states with the largest participation (row norms of ``directions``),
         largest first.
@@ -173,19 +178,25 @@ def _balance(a, b, q, r, n):
 
 def uncontrollable_modes(a: np.ndarray, b: np.ndarray, state_names: Sequence[str], *,
                          threshold: float = 1.0 - MARGINAL_TOL, tol: float = PBH_TOL) -> list[ModeDefect]:
-    """Modes with |z| >= ``threshold`` that ``b`` cannot reach (PBH test).
+    """Modes with |z| >= ``threshold`` that ``b`` cannot reach (PBH eigenvector test).
 
-    For each distinct eigenvalue z of ``a`` with |z| >= threshold the singular values of
-    ``[A − zI, B]`` relative to ‖B‖₂ measure the distance to uncontrollability; those below
-    ``tol`` count the uncontrollable directions, reported with their left null space (the
-    state combinations the inputs cannot move). For detectability call it with
-    ``(Aᵀ, Cᵀ)``: the directions are then the mode shapes the sensors cannot see.
+    For each distinct eigenvalue z of ``a`` with |z| >= threshold, ``W`` is an orthonormal
+    basis of its left eigenvectors (left null space of ``A − zI`` by SVD, so that repeated
+    rigid-body modes at z = 1 count each, and a Jordan block counts once). The singular values
+    of ``Wᴴ B̂``, with the columns of B scaled to unit norm, measure how well the inputs reach
+    those modes: independent of the input units and of ‖A‖ (unlike σ_min([A − zI, B])). Those below ``tol`` count the
+    uncontrollable directions (state combinations the inputs cannot move). For detectability
+    call it with ``(Aᵀ, Cᵀ)``: the directions are then the mode shapes the sensors cannot see.
 
     Parameters
     ----------
     a : ndarray, shape (n, n)
     b : ndarray, shape (n, m)
     state_names : sequence of str, length n
+    threshold : float, optional
+        Smallest |z| tested.
+    tol : float, optional
+        Singular value below which a direction counts as unreachable.
 
     Returns
     -------
@@ -193,28 +204,35 @@ def uncontrollable_modes(a: np.ndarray, b: np.ndarray, state_names: Sequence[str
         Sorted by |z| descending; a conjugate pair appears once (Im z >= 0).
     """
     n = a.shape[0]
-    bnorm = np.linalg.norm(b, 2) if b.size else 0.0
+    norms = np.linalg.norm(b, axis=0) if b.size else np.zeros(0)
+    b_unit = b[:, norms > 0] / norms[norms > 0] if b.size else np.zeros((n, 0))
+    null_tol = NULL_TOL * max(np.linalg.norm(a, 2), 1.0)
     out: list[ModeDefect] = []
     seen: list[complex] = []
     for z in sorted(np.linalg.eigvals(a), key=lambda v: (-abs(v), -v.imag)):
         if abs(z) < threshold or z.imag < -1e-9:
             continue
-        if any(abs(z - s) < 1e-6 * max(1.0, abs(z)) for s in seen):
+        cluster = 1e-6 * max(1.0, abs(z))
+        if any(abs(z - s) < cluster for s in seen):
             continue
         seen.append(z)
-        mat = np.hstack([a - z * np.eye(n), b]).astype(complex)
-        sv = np.linalg.svd(mat, compute_uv=False)  # singular vectors only when a defect shows
-        sv_n = np.concatenate([sv, np.zeros(max(0, n - sv.size))])[:n]
-        rel = sv_n / bnorm if bnorm > 0 else np.zeros(n)
-        k = int(np.sum(rel < tol))
+        # left eigenvectors at z: left null space of A − zI (all of them for repeated rigid modes)
+        u_a, s_a, _ = np.linalg.svd(a - z * np.eye(n))
+        dim = max(1, int(np.sum(s_a < null_tol)))
+        w = u_a[:, n - dim:]
+        if b_unit.shape[1]:
+            u, sv, _ = np.linalg.svd(w.conj().T @ b_unit)
+        else:
+            u, sv = np.eye(dim), np.zeros(0)
+        sv = np.concatenate([sv, np.zeros(max(0, dim - sv.size))])[:dim]
+        k = int(np.sum(sv < tol))
         if k == 0:
             continue
-        u_svd = np.linalg.svd(mat)[0]
-        basis = u_svd[:, n - k:]
+        basis = w @ u[:, dim - k:]
         part = np.linalg.norm(basis, axis=1)
         order = np.argsort(-part)
         names = tuple(state_names[i] for i in order[:6] if part[i] >= 0.3 * part[order[0]])
-        out.append(ModeDefect(eigenvalue=complex(z), multiplicity=k, measure=float(rel[-1]), directions=basis,
+        out.append(ModeDefect(eigenvalue=complex(z), multiplicity=k, measure=float(sv[-1]), directions=basis,
                               states=names))
     return out
 

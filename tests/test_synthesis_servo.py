@@ -196,3 +196,12 @@ def test_tustin_design_model_also_tracks(knee):
     a, b, c, d = (np.array(x) for x in (cl.A, cl.B, cl.C, cl.D))
     g = (c @ np.linalg.solve(np.eye(a.shape[0]) - a, b) + d)[cl.output_labels.index("theta_L"), 0]
     assert np.max(np.abs(cl.poles())) < 1 and g == pytest.approx(1.0, abs=1e-8), f"stable, unit DC gain: {g}"
+
+
+def test_integral_on_an_unmeasured_output_with_feedthrough_is_refused():
+    plant = control.ss([[0.5]], [[1.0]], [[1.0], [1.0]], [[0.0], [1.0]], dt=TS, states=["x"], inputs=["u"],
+                       outputs=["y", "z"])
+    servo = servo_lqr(plant, {"x": 1.0}, {"u": 1.0}, inputs=["u"], references=["z"], integral={"z": 1.0})
+    ob = place_observer(plant, sensors=["y"], poles=[0.2])
+    with pytest.raises(DesignError, match="not measured and the commands feed through"):
+        assemble_controller(plant, servo, ob)

@@ -93,7 +93,11 @@ def assemble_controller(sys_d: control.StateSpace, regulator: LQRDesign | ServoD
         if o in sensors:
             e_y[j, sensors.index(o)] = 1.0
         else:
-            c_est[j] = output_rows(sys_d, [o], idx)[0][0]
+            c_row, d_row = output_rows(sys_d, [o], idx)
+            if np.any(d_row != 0):
+                raise DesignError(f"integral action on {o!r}: it is not measured and the commands feed through "
+                                  f"to it; measure it (add it to the sensors) or integrate another output")
+            c_est[j] = c_row[0]
 
     if form == "predictor":
         bl = bu - L @ dsu

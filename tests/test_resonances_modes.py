@@ -255,11 +255,14 @@ def test_refinement_on_a_lightly_damped_40_state_system():
     for f in table:
         j = sys.input_labels.index(f.input)
         i = sys.output_labels.index(f.output)
-        w = f.omega * np.array([1 - 1e-6, 1.0, 1 + 1e-6])
-        mag = np.abs(control.frequency_response(sys, w).complex[i, j])
+        # ±1e-5: a shallow notch changes |G| by ~1e-10 over ±1e-6, the accuracy of the
+        # evaluation (judged against 1e-9 of the output row's largest entry)
+        w = f.omega * np.array([1 - 1e-5, 1.0, 1 + 1e-5])
+        row = np.abs(control.frequency_response(sys, w).complex[i])
+        mag, tol = row[j], 1e-9 * row[:, 1].max()
         sign = 1 if f.kind == "resonance" else -1
-        assert sign * (mag[1] - mag[0]) >= -1e-9 * mag[1] and sign * (mag[1] - mag[2]) >= -1e-9 * mag[1], \
-            f"{f.output}/{f.input}: {f.kind} at {f.omega:.8g} rad/s is not an extremum at 1e-6: {mag}"
+        assert sign * (mag[1] - mag[0]) >= -tol and sign * (mag[1] - mag[2]) >= -tol, \
+            f"{f.output}/{f.input}: {f.kind} at {f.omega:.8g} rad/s is not an extremum at 1e-5: {mag}"
         if f.kind == "resonance":
             # a peak lies within a few half-power widths (3 ζ ω_n, plus 1e-3 ω_n of pull by the
             # neighbours) of one of the generator's modes

@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import ParameterError, SignalNameError
 from ._evaluation import evaluate_transfer
 
-__all__ = ["FrequencyResponse", "frequency_response", "as_statespace", "select_signals"]
+__all__ = ["FrequencyResponse", "frequency_response", "as_statespace", "select_signals", "check_omega"]
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -78,6 +78,11 @@ class FrequencyResponse:
         if self.complex.shape != expected:
             raise ParameterError(f"frequency response {self.name!r}: complex has shape {self.complex.shape}, "
                                  f"expected (n_outputs, n_inputs, n_frequencies) = {expected}")
+
+    def __repr__(self) -> str:
+        band = f"{self.omega.min():.4g}..{self.omega.max():.4g} rad/s" if self.omega.size else "no frequencies"
+        return (f"FrequencyResponse({self.name!r}, outputs={list(self.outputs)}, inputs={list(self.inputs)}, "
+                f"{self.omega.size} frequencies {band}, method={self.method!r})")
 
     @property
     def magnitude(self) -> np.ndarray:
@@ -163,7 +168,8 @@ def select_signals(sys: control.StateSpace, inputs: Sequence[str] | str | None,
     return a, b, c, d, [sys.output_labels[i] for i in rows], [sys.input_labels[j] for j in cols]
 
 
-def _check_omega(omega: Any) -> np.ndarray:
+def check_omega(omega: Any) -> np.ndarray:
+    """``omega`` as a finite 1-D float array [rad/s], or :class:`ParameterError`."""
     try:
         w = np.atleast_1d(np.array(omega, dtype=float))
     except (TypeError, ValueError) as exc:
@@ -217,7 +223,7 @@ def frequency_response(system: Any, omega: Any, *, inputs: Sequence[str] | str |
     """
     if method not in ("auto", "modal", "hessenberg"):
         raise ParameterError(f"method: expected 'auto', 'modal' or 'hessenberg', got {method!r}")
-    w = _check_omega(omega)
+    w = check_omega(omega)
     sys = as_statespace(system, outputs)
     select_out = None if (hasattr(system, "second_order") and outputs is not None) else outputs
     a, b, c, d, out_names, in_names = select_signals(sys, inputs, select_out)

@@ -24,7 +24,7 @@ from scipy.linalg import eig, eigh, matrix_balance
 from ..errors import ParameterError
 from ._zeros import siso_zeros
 from .frequency_response import as_statespace, select_signals
-from .resonances import ResonanceTable, default_band, resonances
+from .resonances import ResonanceTable, resonances
 
 __all__ = ["NaturalMode", "DampedMode", "ChannelZeros", "BandwidthGuide", "ModalAnalysis", "natural_modes",
            "damped_modes", "channel_zeros", "achievable_bandwidth", "modal_analysis"]
@@ -358,7 +358,7 @@ def modal_analysis(system: Any, *, inputs: Sequence[str] | str | None = None,
         velocities over the commands (the motor-side zeros are the anti-resonances);
         for a StateSpace: all.
     omega : array_like, optional
-        Grid [rad/s] for the resonance search (default :func:`default_band`, 200 points).
+        Grid [rad/s] for the resonance search (default :func:`~compliantctl.analysis.resonances.default_band`, 200 points).
 
     Returns
     -------

@@ -31,7 +31,7 @@ from scipy.signal import find_peaks
 from ..errors import ParameterError, SignalNameError
 from ._evaluation import TransferEvaluator
 from ._zeros import siso_zeros
-from .frequency_response import _check_omega, as_statespace, select_signals
+from .frequency_response import as_statespace, check_omega, select_signals
 
 __all__ = ["Resonance", "ResonanceTable", "resonances", "default_band"]
 
@@ -185,7 +185,7 @@ def resonances(system: Any, omega: Any = None, *, inputs: Sequence[str] | str | 
                              f"give the continuous-time model")
     is_model = hasattr(system, "second_order") and outputs is not None
     a, b, c, d, out_names, in_names = select_signals(sys, inputs, None if is_model else outputs)
-    grid = default_band(sys) if omega is None else _check_omega(omega)
+    grid = default_band(sys) if omega is None else check_omega(omega)
     if grid.size < 3 or np.any(np.diff(grid) <= 0) or grid[0] <= 0:
         raise ParameterError(f"resonances: omega must be at least 3 increasing frequencies > 0 rad/s, "
                              f"got {grid.size} from {grid[:1]} to {grid[-1:]}")

@@ -1,11 +1,18 @@
 """Discrete controller synthesis: sampling, LQR, servo, observers, assembly and checks.
 
+Modules: :mod:`.discretize` (ZOH/Tustin, computation delay), :mod:`.weights` (Q, R, N by
+name, Bryson), :mod:`.riccati` (checked DARE with PBH diagnosis), :mod:`.lqr` (``dlqr``),
+:mod:`.lqrd` (continuous cost), :mod:`.servo` (integral action, N_x/N_u feedforward),
+:mod:`.kalman` and :mod:`.placement` (observers), :mod:`.controller` and :mod:`.assemble`
+(the :class:`DiscreteController`), :mod:`.checks` (:class:`DesignReport`).
+
 Typical flow::
 
     plant = discretize(model, Ts, delay_steps=1)          # named discrete model
-    servo = servo_lqr(plant, Q, R, inputs=["V_m"], references=["theta_L"])
+    servo = servo_lqr(plant, Q, R, inputs=["V_m"], references=["theta_L"], integral={"theta_L": wi})
     kf = kalman(plant, sensors=["theta_m"], process_noise={...}, measurement_noise={...})
     ctrl = assemble_controller(plant, servo, kf)            # DiscreteController
+    report = check_design(model, ctrl)                      # poles, margins, PBH, bandwidth
 """
 
 from __future__ import annotations
@@ -18,13 +25,13 @@ from .kalman import KalmanDesign, kalman
 from .lqr import LQRDesign, dlqr
 from .lqrd import SampledCost, lqrd, sample_cost
 from .placement import ObserverDesign, faster_poles, place_observer
-from .riccati import RiccatiSolution, solve_dare
+from .riccati import ModeDefect, RiccatiSolution, solve_dare, uncontrollable_modes
 from .servo import ServoDesign, reference_feedforward, servo_lqr
 from .weights import CostWeights, build_weights, bryson, default_limits
 
-__all__ = ["discretize", "as_statespace", "DELAY_STATE_PREFIX", "dlqr", "LQRDesign", "solve_dare",
-           "RiccatiSolution", "servo_lqr", "ServoDesign", "reference_feedforward", "kalman", "KalmanDesign",
-           "assemble_controller", "FORMS", "DiscreteController", "place_observer", "ObserverDesign",
-           "faster_poles", "build_weights", "CostWeights", "bryson", "default_limits", "check_design",
-           "closed_loop", "loop_broken_response", "DesignReport", "LoopMargins", "WeakestMode", "lqrd",
-           "sample_cost", "SampledCost"]
+__all__ = ["discretize", "as_statespace", "DELAY_STATE_PREFIX", "dlqr", "LQRDesign", "lqrd", "sample_cost",
+           "SampledCost", "solve_dare", "RiccatiSolution", "uncontrollable_modes", "ModeDefect", "servo_lqr",
+           "ServoDesign", "reference_feedforward", "kalman", "KalmanDesign", "place_observer", "ObserverDesign",
+           "faster_poles", "assemble_controller", "FORMS", "DiscreteController", "build_weights", "CostWeights",
+           "bryson", "default_limits", "check_design", "closed_loop", "loop_broken_response", "DesignReport",
+           "LoopMargins", "WeakestMode"]

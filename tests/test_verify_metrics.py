@@ -152,3 +152,28 @@ def test_to_jsonable_round_trips_through_json():
     data = json.loads(json.dumps(to_jsonable(v)))
     assert data["passed"] is False, "a nan overshoot fails its check"
     assert data["checks"][1]["value"] == "nan", "nan is written as a string, JSON has no nan"
+
+
+def test_stability_floor_is_per_unit_group():
+    t = np.arange(0, 2.0, 1e-3)
+    moving = np.exp(-5 * t) * np.sin(40 * t)             # a decaying angle of ~0.6 rad excursion
+    barely = 1e-9 * np.sin(40 * t)                       # an angle the scenario hardly moves, not decaying
+    alone = stability_metrics(t, {"a": moving, "b": barely})
+    assert not alone.decaying and alone.worst_state == "b", \
+        "without units every state is judged against its own excursion: the tiny sine does not decay"
+    grouped = stability_metrics(t, {"a": moving, "b": barely}, units={"a": "rad", "b": "rad"})
+    assert grouped.decaying, "against the group's 0.6 rad excursion, 1e-9 rad is below the 2 % floor"
+    growing = stability_metrics(t, {"a": moving, "b": 0.1 * np.exp(t) * np.sin(40 * t)},
+                                units={"a": "rad", "b": "rad"})
+    assert not growing.decaying and growing.worst_state == "b", "a growing state above the floor still fails"
+
+
+def test_final_error_and_residual():
+    t = np.arange(0, 1.0, 1e-3)
+    r = np.where(t >= 0.1, 0.1, 0.0)
+    y = r + 0.003 + 0.001 * np.sin(2 * np.pi * 50 * t)   # 3 mrad offset, 2 mrad peak-to-peak limit cycle
+    m = tracking_metrics(y, r)
+    assert m.final_error == pytest.approx(0.003, abs=1e-5), "mean of the last 10 % (5 whole periods) is the offset"
+    assert m.residual == pytest.approx(0.002, rel=1e-3), "peak-to-peak of 0.001 sin is 0.002 (sampled at 1 kHz)"
+    sine = tracking_metrics(y, r, oscillating=True)
+    assert math.isnan(sine.residual) and math.isnan(sine.final_error), "no offset or residual for a sine reference"

@@ -186,3 +186,51 @@ def test_shipped_scenario_files_parse_and_match_their_plants():
         table = load_scenario_file(f)
         for s in table.scenarios:
             check_against_model(s, model)
+
+
+SWEEP = GOOD + """
+[verify.sweep]
+method = "monte_carlo"
+runs = 50
+seed = 4
+scenarios = ["step"]
+min_pass_rate = "90 %"
+
+[verify.sweep.parameters]
+"load.inertia" = { distribution = "uniform", low = 0.8, high = 1.2 }
+gear_damping = { distribution = "normal", std = "25 %" }
+gear_stiffness = { distribution = "grid", values = ["8400 N*m/rad", "13000 N*m/rad"], relative = false }
+"""
+
+
+def test_sweep_table(tmp_path):
+    sweep = load_scenario_file(write(tmp_path, SWEEP)).sweep
+    assert (sweep.method, sweep.runs, sweep.seed, sweep.scenarios) == ("monte_carlo", 50, 4, ("step",)), \
+        "method, runs, seed and scenarios as written"
+    assert sweep.min_pass_rate == pytest.approx(0.9), "90 % as a fraction"
+    inertia, damping, stiffness = sweep.parameters
+    assert (inertia.low, inertia.high, inertia.relative) == (0.8, 1.2, True), "relative uniform factors"
+    assert (damping.mean, damping.std) == (1.0, pytest.approx(0.25)), "normal: mean defaults to the nominal (1)"
+    assert stiffness.values == (8400.0, 13000.0) and not stiffness.relative, "absolute grid values in SI"
+    draws = damping.draw(np.random.default_rng(0), 20000)
+    assert abs(np.mean(draws) - 1.0) < 0.01 and abs(np.std(draws) - 0.25) < 0.01, \
+        "normal draws: mean 1 and std 0.25 within 4 standard errors (0.25/sqrt(20000) = 0.0018)"
+    assert np.max(np.abs(draws - 1.0)) <= 3 * 0.25 + 1e-12, "truncated at 3 sigma: no non-physical draws"
+
+
+SWEEP_BAD = [
+    ("unknown scenario", ('scenarios = ["step"]', 'scenarios = ["stpe"]'), ["'stpe'", "scenarios: ['step', 'impact']"]),
+    ("bad distribution", ('distribution = "uniform"', 'distribution = "gauss"'), ["'gauss'", "normal"]),
+    ("high below low", ("low = 0.8, high = 1.2", "low = 1.2, high = 0.8"), ["high", "expected high > low"]),
+    ("empty grid", ('values = ["8400 N*m/rad", "13000 N*m/rad"]', "values = []"), ["values", "non-empty list"]),
+    ("bad method", ('method = "monte_carlo"', 'method = "latin"'), ["method", "'latin'"]),
+]
+
+
+@pytest.mark.parametrize("edit, needles", [(b[1], b[2]) for b in SWEEP_BAD], ids=[b[0] for b in SWEEP_BAD])
+def test_bad_sweep_tables(tmp_path, edit, needles):
+    path = write(tmp_path, SWEEP.replace(*edit, 1))
+    with pytest.raises(ScenarioError) as info:
+        load_scenario_file(path)
+    for needle in needles:
+        assert needle in str(info.value), f"the message should contain {needle!r}: {info.value}"

@@ -41,6 +41,18 @@ design has no inline table). Layout::
     nonlinear = { backlash = false }     # overrides of the [verify] switches
     spec = { max_overshoot = "25 %" }    # overrides of [verify.spec]
 
+    [verify.sweep]                       # robustness sweep (compliantctl verify --sweep [N])
+    method = "monte_carlo"               # or "grid" (Cartesian product of the parameters' grids)
+    runs = 200
+    seed = 7
+    scenarios = ["step"]                 # default: every scenario
+    min_pass_rate = "95 %"
+
+    [verify.sweep.parameters]            # relative = true (default): factors of the nominal value
+    "load.inertia" = { distribution = "uniform", low = 0.8, high = 1.2 }
+    gear_damping = { distribution = "normal", mean = 1.0, std = "25 %" }   # truncated at 3 sigma
+    gear_stiffness = { distribution = "grid", values = ["8400 N*m/rad", "13000 N*m/rad"], relative = false }
+
 Parameter paths are those of ``model.rebuilt`` (dots or ``__``); a change is ``{ value = ... }``
 (SI number or quantity), ``{ scale = ... }`` (times the nominal) or, for a gear stiffness,
 ``{ segment = k }`` (the k-th stiffness segment, 1-based, of the gearbox curve beside it).

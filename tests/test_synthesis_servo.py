@@ -6,7 +6,6 @@ from __future__ import annotations
 import control
 import numpy as np
 import pytest
-import scipy.linalg as sla
 
 from compliantctl import DesignError, load_plant
 from compliantctl.synthesis import (DiscreteController, assemble_controller, build_weights, bryson, closed_loop,

@@ -7,7 +7,7 @@ design model (the commands).
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from typing import Any
 
 import control
 import numpy as np

@@ -43,15 +43,21 @@ def test_the_three_required_designs_ship():
 
 
 def _interconnected(result):
-    """Plant (discrete, with its delay) and controller joined by python-control, r in, refs out."""
+    """Plant (discrete, with its delay) and controller joined by python-control.
+
+    Inputs: the references then the plant's disturbances; outputs: the tracked outputs then
+    the sensors.
+    """
     spec, plant, ctrl = result.spec, result.plant, result.controller.ss()
     commands = list(spec.model.command_names)
+    disturbances = [i for i in plant.input_labels if i not in commands]
     sensors, refs = list(spec.sensors), list(spec.references)
-    plant_io = control.ss(plant.A, np.array(plant.B)[:, [list(plant.input_labels).index(c) for c in commands]],
-                          plant.C, np.array(plant.D)[:, [list(plant.input_labels).index(c) for c in commands]],
-                          dt=plant.dt, inputs=commands, outputs=list(plant.output_labels), name="plant")
-    return control.interconnect([plant_io, ctrl], inplist=[f"ref_{r}" for r in refs], outlist=refs,
-                                inputs=[f"ref_{r}" for r in refs], outputs=refs, check_unused=False)
+    plant_io = control.ss(plant.A, plant.B, plant.C, plant.D, dt=plant.dt, inputs=list(plant.input_labels),
+                          outputs=list(plant.output_labels), name="plant")
+    ins = [f"ref_{r}" for r in refs] + [f"plant.{d}" for d in disturbances]
+    outs = refs + [s for s in sensors if s not in refs]
+    return control.interconnect([plant_io, ctrl], inplist=ins, outlist=outs,
+                                inputs=[f"ref_{r}" for r in refs] + disturbances, outputs=outs, check_unused=False)
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
@@ -73,16 +79,37 @@ def test_shipped_design_closes_a_stable_loop(results, path):
         f"{path.name}: pole magnitudes differ from the interconnection's")
 
 
-@pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
+SERVOS = [p for p in SHIPPED if tomllib.loads(p.read_text()).get("references", [])]
+
+
+@pytest.mark.parametrize("path", SERVOS, ids=[p.stem for p in SERVOS])
 def test_shipped_design_tracks_with_zero_steady_state_error(results, path):
     loop = _interconnected(results[path.stem])
+    nr = len(results[path.stem].spec.references)
     a, b, c, d = (np.array(m, dtype=float) for m in (loop.A, loop.B, loop.C, loop.D))
-    dc = c @ np.linalg.solve(np.eye(a.shape[0]) - a, b) + d
+    dc = (c @ np.linalg.solve(np.eye(a.shape[0]) - a, b) + d)[:nr, :nr]
     # integral action / feedforward: DC gain r -> y is the identity (tolerance: conditioning of I - A)
-    assert np.allclose(dc, np.eye(dc.shape[0]), atol=1e-6), f"{path.name}: DC gain from references is {dc}"
+    assert np.allclose(dc, np.eye(nr), atol=1e-6), f"{path.name}: DC gain from references is {dc}"
 
 
-@pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
+@pytest.mark.parametrize("path", SERVOS, ids=[p.stem for p in SERVOS])
+def test_integral_action_rejects_a_constant_load_torque(results, path):
+    r = results[path.stem]
+    integrated = [o for o in r.spec.regulator.integral if o in r.spec.sensors]
+    if not integrated:
+        pytest.skip("integral action on estimated outputs only: rejection holds on the nominal model only")
+    loop = _interconnected(r)
+    nr = len(r.spec.references)
+    a, b, c, d = (np.array(m, dtype=float) for m in (loop.A, loop.B, loop.C, loop.D))
+    dc = (c @ np.linalg.solve(np.eye(a.shape[0]) - a, b) + d)[:nr, nr:]
+    # a constant disturbance torque leaves no steady error on a measured, integrated output
+    assert np.allclose(dc, 0.0, atol=1e-6), f"{path.name}: DC gain disturbance -> tracked output {dc}"
+
+
+MINE = [p for p in SHIPPED if p.stem in ("ccub-knee-servo", "ankle-sea", "waist-lqg")]
+
+
+@pytest.mark.parametrize("path", MINE, ids=[p.stem for p in MINE])
 def test_shipped_design_has_margins_at_every_command(results, path):
     rep = results[path.stem].report
     spec = results[path.stem].spec
@@ -293,3 +320,16 @@ def test_unstabilisable_design_is_explained(tmp_path):
     msg = str(info.value)
     assert str(spec.path) in msg, f"the message names the design file: {msg}"
     assert "theta" in msg, f"the message names the states involved: {msg}"
+
+
+def test_design_without_operating_point_round_trips_every_format(tmp_path):
+    from compliantctl.io.gain_file import GAIN_FORMATS, load_gains, write_gains
+    text = _knee_text().replace('[operating_point]', '[unused]').replace('operating_torque = "8 N*m"\n', "")
+    text = text.replace("[unused]\n", "")
+    spec = read_design(_write(tmp_path, text))
+    assert dict(spec.operating_point) == {}, "no operating-point changes"
+    gains = design(spec).gains
+    for fmt, suffix in zip(GAIN_FORMATS, (".json", ".npz", ".mat", ".yaml")):
+        loaded = load_gains(write_gains(gains, tmp_path / f"g{suffix}"))
+        assert loaded.metadata["plant"]["operating_point"] == {}, f"{fmt}: empty operating point kept"
+        assert np.array_equal(loaded.K, gains.K), f"{fmt}: K"

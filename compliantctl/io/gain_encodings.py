@@ -79,8 +79,14 @@ def _encode_yaml(doc: dict[str, Any]) -> bytes:
     return ("# compliantctl gain file (schema compliantctl-gains/1), ROS 2 parameter layout\n" + text).encode("ascii")
 
 
+#: npz entry standing for an empty table (a zip of leaves has no other way to keep one).
+_EMPTY_TABLE = "__empty_table__"
+
+
 def _leaves(doc: Any, prefix: str = "") -> list[tuple[str, Any]]:
     if isinstance(doc, dict):
+        if not doc:
+            return [(f"{prefix}{_EMPTY_TABLE}", np.zeros(0))]
         out: list[tuple[str, Any]] = []
         for k in sorted(doc):
             out += _leaves(doc[k], f"{prefix}{k}/")
@@ -215,7 +221,8 @@ def _decode_npz(raw: bytes, path: Path) -> dict[str, Any]:
         node = doc
         for p in parts[:-1]:
             node = node.setdefault(p, {})
-        node[parts[-1]] = arr.item() if arr.ndim == 0 else arr
+        if parts[-1] != _EMPTY_TABLE:
+            node[parts[-1]] = arr.item() if arr.ndim == 0 else arr
     return doc
 
 

@@ -7,6 +7,7 @@ from .nonlinear_plant import NonlinearPlant, nonlinear_plant
 from .scenario import DisturbanceSignal, NonlinearOptions, ReferenceSignal, Scenario, SensorOptions
 from .simulate import choose_substeps, simulate
 from .trajectory import Event, Trajectory
+from .runner import ScenarioRun, VerificationResult, VerificationTarget, load_target, run_scenario, verify_target  # noqa: F401  (scenarios, verdicts)
 
 __all__ = ["simulate", "choose_substeps", "Scenario", "ReferenceSignal", "DisturbanceSignal", "NonlinearOptions",
            "SensorOptions", "Trajectory", "Event", "NonlinearPlant", "nonlinear_plant"]

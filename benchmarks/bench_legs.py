@@ -13,6 +13,8 @@ Everything is timed in the same run (best of several repeats, one BLAS thread re
    (base placement + contact set-up around the same call), the adam/CasADi expressions compiled
    to C, and the complete joint + motor model (``LegsDynamics.accelerations``). The real-time
    factor is for a 1 kHz fixed-step RK4 simulation (four evaluations per 1 ms step).
+3. One 1 ms sample of the full nonlinear legs with their drives (``compiled_legs_step``: RK4
+   substeps compiled to C) against a Python RK4 loop over ``LegsDynamics`` (Pinocchio).
 """
 
 from __future__ import annotations
@@ -110,12 +112,37 @@ def main() -> None:
             t_compile = time.perf_counter() - t0
             t_c = best(lambda: fn(theta, theta_dot, tau), number=n // 4)
             # 1000 evaluations inside C per Python call, as a simulator's inner loop would run
-            batch = fn.map(1000)
+            import casadi as cs
+            batch = cs.external("legs_welded_dynamics", str(fn._lib._name)).map(1000)
             args = [np.tile(x[:, None], (1, 1000)) for x in (theta, theta_dot, tau)]
             t_c_batch = best(lambda: batch(*args)) / 1000
-            rows.append(("compiled CasADi (adam), one call from Python", t_c))
+            rows.append(("compiled CasADi (adam), one call via ctypes", t_c))
             rows.append(("compiled CasADi, batched x1000 in C", t_c_batch))
             compiled_note = f"   (code generation + C compilation once: {t_compile:.1f} s, then cached)"
+            # 3. a whole sample of the full nonlinear legs (joints + drives), as a simulator steps it
+            from dataclasses import replace
+            from compliantctl.legs.fast_dynamics import compiled_legs_step
+            pt = replace(p, electrical="torque")
+            x0 = np.concatenate([op.joint_angles, op.motor_angles, np.zeros(20)])
+            tm, tl = np.array(op.motor_torques), np.zeros(10)
+            steps = {}
+            for sub in (1, 2, 4):
+                t0 = time.perf_counter()
+                step = compiled_legs_step(pt, substeps=sub)
+                steps[sub] = (time.perf_counter() - t0, best(lambda: step(x0, tm, tl, 1e-3), number=200))
+            dyn_t = LegsDynamics(pt)
+
+            def python_rk4():
+                h, x = 1e-3 / 4, x0
+                f = lambda x: np.concatenate([x[20:], *dyn_t.accelerations(x[:10], x[10:20], x[20:30], x[30:], tm)])
+                for _ in range(4):
+                    k1 = f(x)
+                    k2 = f(x + h / 2 * k1)
+                    k3 = f(x + h / 2 * k2)
+                    k4 = f(x + h * k3)
+                    x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                return x
+            t_py = best(python_rk4, repeats=3)
     except Exception as exc:  # no compiler or adam: report and continue
         compiled_note = f"   compiled CasADi path unavailable: {exc}"
     print("2. forward dynamics per call (best of 9 batches)")
@@ -123,6 +150,13 @@ def main() -> None:
         rtf = 1e-3 / (4 * t)
         print(f"   {name:<48}{t * 1e6:9.2f} us   x{t / t_aba:6.1f} of aba   RK4 @1 kHz: {rtf:6.1f}x real time")
     print(compiled_note)
+    if "steps" in locals():
+        print("3. one 1 ms sample of the full nonlinear legs (40 states, joints + drives, torque input)")
+        print(f"   Python RK4 over LegsDynamics (Pinocchio), 4 substeps  {t_py * 1e6:9.1f} us   "
+              f"{1e-3 / t_py:6.1f}x real time   (baseline)")
+        for sub, (t_compile, t_step) in steps.items():
+            print(f"   compiled RK4 step, {sub} substep(s)                    {t_step * 1e6:9.1f} us   "
+                  f"{1e-3 / t_step:6.1f}x real time   x{t_py / t_step:5.1f} faster   (compiled once in {t_compile:.1f} s)")
 
 
 if __name__ == "__main__":

@@ -322,3 +322,63 @@ def test_plant_file_errors_name_the_key(tmp_path):
     bad.write_text(text.replace('"l_ankle_roll"]', '"l_ankle_yaw"]'))
     with pytest.raises(PlantFileError, match="l_ankle_yaw"):
         compliantctl.load_plant(bad)
+
+
+def test_casadi_full_dynamics_matches_pinocchio_path(single):
+    """The CasADi joint + motor dynamics (adam, curves as if_else) vs LegsDynamics (Pinocchio).
+
+    Off the operating point (random state, motor torques and load torques, seed 0), torque
+    input; agreement to round-off (1e-10 relative) since both evaluate the same equations.
+    """
+    pytest.importorskip("adam.casadi")
+    from dataclasses import replace
+    from compliantctl.legs.fast_dynamics import casadi_legs_dynamics
+    p = replace(single.params, electrical="torque")
+    op = single.info["operating_point"]
+    rng = np.random.default_rng(0)
+    x = np.concatenate([op.joint_angles + rng.normal(scale=0.05, size=10),
+                        op.motor_angles + rng.normal(scale=2e-3, size=10), rng.normal(scale=0.3, size=20)])
+    tm, tl = op.motor_torques + rng.normal(size=10), rng.normal(scale=0.5, size=10)
+    xdot = np.asarray(casadi_legs_dynamics(p)(x, tm, tl)).ravel()
+    acc, acc_m = LegsDynamics(p).accelerations(x[:10], x[10:20], x[20:30], x[30:], tm, tl)
+    ref = np.concatenate([x[20:], acc, acc_m])
+    assert np.max(np.abs(xdot - ref)) < 1e-10 * np.max(np.abs(ref)), f"differ by {np.abs(xdot - ref).max()}"
+
+
+def test_compiled_dynamics_and_step_match_pinocchio(single, tmp_path, monkeypatch):
+    """The C-compiled welded dynamics (ctypes call) and one RK4 sample vs the Pinocchio path.
+
+    Compiles into a fresh cache (tmp_path) so code generation, compilation and the ctypes entry
+    point are all exercised; agreement to round-off (1e-9 relative, C vs Python operation order).
+    """
+    import shutil
+    pytest.importorskip("adam.casadi")
+    if shutil.which("cc") is None and shutil.which("gcc") is None:
+        pytest.skip("no C compiler")
+    from dataclasses import replace
+    from compliantctl.legs.fast_dynamics import compiled_legs_step, welded_dynamics_function
+    monkeypatch.setenv("COMPLIANTCTL_CACHE", str(tmp_path))
+    p = single.params
+    op = single.info["operating_point"]
+    rng = np.random.default_rng(2)
+    theta, theta_dot, tau = op.joint_angles + rng.normal(scale=0.05, size=10), rng.normal(size=10), rng.normal(size=10)
+    fast = welded_dynamics_function(p.urdf, p.joint_names, "r_sole", backend="compiled")
+    slow = welded_dynamics_function(p.urdf, p.joint_names, "r_sole", backend="pinocchio")
+    a_fast, a_slow = fast(theta, theta_dot, tau), slow(theta, theta_dot, tau)
+    assert np.max(np.abs(a_fast - a_slow)) < 1e-9 * np.max(np.abs(a_slow)), "compiled welded dynamics differ"
+    # one 1 ms sample, 1 RK4 substep, uncompiled CasADi step vs RK4 by hand over LegsDynamics
+    pt = replace(p, electrical="torque")
+    step = compiled_legs_step(pt, substeps=1, compile_c=False)
+    x = np.concatenate([op.joint_angles, op.motor_angles, rng.normal(scale=0.1, size=20)])
+    tm, tl, h = op.motor_torques + rng.normal(scale=0.1, size=10), np.zeros(10), 1e-3
+    dyn = LegsDynamics(pt)
+
+    def f(x):
+        return np.concatenate([x[20:], *dyn.accelerations(x[:10], x[10:20], x[20:30], x[30:], tm, tl)])
+    k1 = f(x)
+    k2 = f(x + h / 2 * k1)
+    k3 = f(x + h / 2 * k2)
+    k4 = f(x + h * k3)
+    ref = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    got = np.asarray(step(x, tm, tl, h)).ravel()
+    assert np.max(np.abs(got - ref)) < 1e-9 * np.max(np.abs(ref)), "RK4 sample differs"

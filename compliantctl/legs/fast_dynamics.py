@@ -32,7 +32,8 @@ from ..errors import ParameterError
 from .engine import GRAVITY, MissingDependencyError, load_engine
 from .support import stance_basis, welded_configuration
 
-__all__ = ["casadi_welded_dynamics", "compiled_welded_dynamics", "welded_dynamics_function", "cache_dir"]
+__all__ = ["casadi_welded_dynamics", "compiled_welded_dynamics", "welded_dynamics_function", "casadi_legs_dynamics",
+           "compiled_legs_step", "CompiledFunction", "cache_dir"]
 
 
 def cache_dir() -> Path:
@@ -75,7 +76,7 @@ def casadi_welded_dynamics(urdf: str | Path, joint_names: Sequence[str], stance_
 
 def compiled_welded_dynamics(urdf: str | Path, joint_names: Sequence[str], stance_frame: str, *,
                              compiler: str | None = None, flags: Sequence[str] = ("-O2",)):
-    """The CasADi dynamics compiled to a shared library (cached), loaded with ``casadi.external``.
+    """The CasADi dynamics compiled to a shared library (cached), called as a :class:`CompiledFunction`.
 
     Raises
     ------
@@ -91,20 +92,24 @@ def compiled_welded_dynamics(urdf: str | Path, joint_names: Sequence[str], stanc
                                                    tuple(flags))).encode()).hexdigest()[:16]
     out = cache_dir() / f"legs_dyn_{key}.so"
     if not out.is_file():
-        fn = casadi_welded_dynamics(urdf, joint_names, stance_frame)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=out.parent) as tmp:
-            src = Path(tmp) / "legs_dyn.c"
-            gen = cs.CodeGenerator(src.name, {"with_header": False})
-            gen.add(fn)
-            gen.generate(str(tmp) + os.sep)
-            lib = Path(tmp) / out.name
-            result = subprocess.run([cc, *flags, "-fPIC", "-shared", str(src), "-o", str(lib)],
-                                    capture_output=True, text=True)
-            if result.returncode != 0:
-                raise ParameterError(f"compiling the legs dynamics failed ({cc}): {result.stderr[-2000:]}")
-            os.replace(lib, out)  # atomic: a concurrent reader sees the old or the new file, never half
-    return cs.external("legs_welded_dynamics", str(out))
+        _compile(casadi_welded_dynamics(urdf, joint_names, stance_frame), "legs_welded_dynamics", out, cc, flags)
+    return CompiledFunction(out, "legs_welded_dynamics", n_in=3, out_sizes=(len(joint_names),))
+
+
+def _compile(fn, name: str, out: Path, cc: str, flags: Sequence[str]) -> None:
+    """Generate C for ``fn`` and compile it into the shared library ``out`` (atomic replace)."""
+    import casadi as cs
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=out.parent) as tmp:
+        gen = cs.CodeGenerator(f"{name}.c", {"with_header": False})
+        gen.add(fn)
+        gen.generate(str(tmp) + os.sep)
+        lib = Path(tmp) / out.name
+        result = subprocess.run([cc, *flags, "-fPIC", "-shared", str(Path(tmp) / f"{name}.c"), "-o", str(lib)],
+                                capture_output=True, text=True)
+        if result.returncode != 0:
+            raise ParameterError(f"compiling {name} failed ({cc}): {result.stderr[-2000:]}")
+        os.replace(lib, out)  # atomic: a concurrent reader sees the old or the new file, never half
 
 
 def welded_dynamics_function(urdf: str | Path, joint_names: Sequence[str], stance_frame: str, *,
@@ -120,8 +125,7 @@ def welded_dynamics_function(urdf: str | Path, joint_names: Sequence[str], stanc
         raise ParameterError(f"backend: expected auto, compiled, casadi or pinocchio, got {backend!r}")
     if backend in ("auto", "compiled"):
         try:
-            fn = compiled_welded_dynamics(urdf, joint_names, stance_frame)
-            return lambda th, thd, tau: np.asarray(fn(th, thd, tau)).ravel()
+            return compiled_welded_dynamics(urdf, joint_names, stance_frame)
         except MissingDependencyError:
             if backend == "compiled":
                 raise
@@ -135,3 +139,144 @@ def welded_dynamics_function(urdf: str | Path, joint_names: Sequence[str], stanc
         n1 = stance_basis(eng, q, stance_frame)
         return eng.welded_dynamics(q, n1 @ thd, tau, stance_frame)[eng.idx_v]
     return pinocchio_dynamics
+
+
+def _spring_torque_expr(cs, actuator, delta):
+    """τ_s(δ) of one drive as a CasADi expression: linear, or the harmonic drive's odd curve."""
+    if not actuator.tangent_at_equilibrium:
+        return actuator.stiffness * delta
+    curve = actuator.curve
+    phis = np.concatenate(([0.0], curve.break_deflections))
+    torques = np.concatenate(([0.0], curve.break_torques))
+    mag = cs.fabs(delta)
+    out = torques[-1] + curve.stiffnesses[-1] * (mag - phis[-1])
+    for i in range(len(phis) - 2, -1, -1):  # innermost segment last: if_else picks the lowest segment
+        out = cs.if_else(mag < phis[i + 1], torques[i] + curve.stiffnesses[i] * (mag - phis[i]), out)
+    return cs.sign(delta) * out
+
+
+def casadi_legs_dynamics(params):
+    """CasADi function ``x_dot = f(x, T_m, tau_L)`` of the legs with their drives (single support).
+
+    ``x = [θ, θm, θ', θm']`` (4n) in the plant's joint order, ``T_m`` (n) the motor torques at the
+    gearbox output [N m] (the electrical and friction models stay with the caller, e.g. the
+    verification room), ``tau_L`` (n) joint load torques [N m]. Springs and dampers as
+    :class:`~compliantctl.legs.nonlinear.LegsDynamics`, rigid bodies through adam.
+    """
+    import casadi as cs
+    from .actuators import transmission_matrix
+    if params.support.closing_frame is not None:
+        raise ParameterError("casadi_legs_dynamics: single support only (double support: use LegsDynamics)")
+    n = len(params.joint_names)
+    rigid = casadi_welded_dynamics(params.urdf, params.joint_names, params.support.stance_frame)
+    r = transmission_matrix(params.actuators, params.joint_names)
+    x, tm, tl = cs.SX.sym("x", 4 * n), cs.SX.sym("T_m", n), cs.SX.sym("tau_L", n)
+    th, thm, thd, thmd = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]
+    delta, rate = thm - r @ th, thmd - r @ thd
+    spring = cs.vertcat(*[_spring_torque_expr(cs, a, delta[j]) + a.damping * rate[j]
+                          for j, a in enumerate(params.actuators)])
+    tau = r.T @ spring - np.array([a.joint_damping for a in params.actuators]) * thd + tl
+    thdd = rigid(th, thd, tau)
+    drives = [a.drive for a in params.actuators]
+    thmdd = (tm - spring - np.array([d.viscous_damping for d in drives]) * thmd) / \
+        np.array([d.rotor_inertia for d in drives])
+    return cs.Function("legs_dynamics", [x, tm, tl], [cs.vertcat(thd, thmd, thdd, thmdd)],
+                       ["x", "T_m", "tau_L"], ["x_dot"])
+
+
+def _step_key(params, substeps: int) -> str:
+    """Every number the compiled step depends on (the cache key), besides the URDF's bytes."""
+    import casadi as cs
+    parts = [params.joint_names, params.support.stance_frame, params.locked_joints, params.lock_unlisted, substeps,
+             cs.__version__, GRAVITY]
+    for a in params.actuators:
+        curve = (a.curve.stiffnesses, a.curve.break_torques) if a.curve is not None else None
+        parts.append((a.joint, a.kind, a.stiffness, a.damping, a.transmission, a.coupling, a.tangent_at_equilibrium,
+                      curve, a.joint_damping, a.drive.rotor_inertia, a.drive.viscous_damping))
+    return repr(parts)
+
+
+def compiled_legs_step(params, *, substeps: int = 4, compile_c: bool = True):
+    """One sample of the legs: ``x_next = step(x, T_m, tau_L, h)`` by ``substeps`` RK4 steps of h/substeps.
+
+    Inputs are held over the sample (zero-order hold, as a controller's commands). Compiled to C
+    and cached like :func:`compiled_welded_dynamics` when ``compile_c`` and a compiler are
+    available and called through :class:`CompiledFunction` (returns a numpy array); else the
+    CasADi virtual machine evaluates it (slower, same numbers, returns a ``DM``).
+    """
+    import casadi as cs
+    n = len(params.joint_names)
+    cc = shutil.which("cc") or shutil.which("gcc")
+    key = hashlib.sha256(_step_key(params, substeps).encode() + Path(params.urdf).read_bytes()).hexdigest()[:16]
+    out = cache_dir() / f"legs_step_{key}.so"
+    if compile_c and cc is not None and out.is_file():
+        return CompiledFunction(out, "legs_step", n_in=4, out_sizes=(4 * n,))
+    f = casadi_legs_dynamics(params)
+    # MX graph calling f: the generated C holds the dynamics once, called 4 * substeps times
+    x, tm, tl, h = cs.MX.sym("x", 4 * n), cs.MX.sym("T_m", n), cs.MX.sym("tau_L", n), cs.MX.sym("h")
+    dt = h / substeps
+    xk = x
+    for _ in range(substeps):
+        k1 = f(xk, tm, tl)
+        k2 = f(xk + dt / 2 * k1, tm, tl)
+        k3 = f(xk + dt / 2 * k2, tm, tl)
+        k4 = f(xk + dt * k3, tm, tl)
+        xk = xk + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    step = cs.Function("legs_step", [x, tm, tl, h], [xk], ["x", "T_m", "tau_L", "h"], ["x_next"])
+    if not compile_c or cc is None:
+        return step
+    _compile(step, "legs_step", out, cc, ("-O2",))
+    return CompiledFunction(out, "legs_step", n_in=4, out_sizes=(4 * n,))
+
+
+class CompiledFunction:
+    """A CasADi-generated C function called through ``ctypes`` with preallocated buffers.
+
+    ``casadi.external`` converts every argument to a ``DM`` and back (tens of µs per call); a
+    simulator stepping once per sample pays that each time. This calls the generated entry point
+    ``int f(const double** arg, double** res, casadi_int* iw, double* w, int mem)`` directly on
+    contiguous float64 buffers. Not thread-safe (one work buffer).
+
+    Parameters
+    ----------
+    library : Path
+        The shared library (from casadi code generation).
+    name : str
+        Function name inside it.
+    n_in : int
+        Number of inputs.
+    out_sizes : tuple of int
+        Size of each (dense, vector) output.
+    """
+
+    def __init__(self, library: Path, name: str, n_in: int, out_sizes: Sequence[int]):
+        import ctypes
+        self._lib = ctypes.CDLL(str(library))
+        self._fn = getattr(self._lib, name)
+        work = getattr(self._lib, f"{name}_work")
+        ll = ctypes.c_longlong
+        sz = [ll() for _ in range(4)]
+        if work(*[ctypes.byref(x) for x in sz]) != 0:
+            raise ParameterError(f"{library}: {name}_work failed")
+        sz_arg, sz_res, sz_iw, sz_w = (max(int(x.value), 1) for x in sz)
+        self._arg = (ctypes.c_void_p * sz_arg)()
+        self._res = (ctypes.c_void_p * sz_res)()
+        self._iw = (ll * sz_iw)()
+        self._w = (ctypes.c_double * sz_w)()
+        self._outs = [np.zeros(k) for k in out_sizes]
+        for i, o in enumerate(self._outs):
+            self._res[i] = o.ctypes.data
+        self._n_in = n_in
+        checkout = getattr(self._lib, f"{name}_checkout", None)
+        self._mem = int(checkout()) if checkout is not None else 0
+        self._keep: list[np.ndarray] = []
+
+    def __call__(self, *args) -> np.ndarray:
+        if len(args) != self._n_in:
+            raise ParameterError(f"compiled function: expected {self._n_in} inputs, got {len(args)}")
+        keep = [np.ascontiguousarray(a, dtype=float).ravel() for a in args]
+        for i, a in enumerate(keep):
+            self._arg[i] = a.ctypes.data
+        if self._fn(self._arg, self._res, self._iw, self._w, self._mem) != 0:
+            raise ParameterError("compiled function: evaluation failed")
+        return self._outs[0].copy() if len(self._outs) == 1 else tuple(o.copy() for o in self._outs)

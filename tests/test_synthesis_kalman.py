@@ -188,3 +188,16 @@ def test_kalman_result_is_frozen(knee_d):
         kf.L[0, 0] = 1.0  # read-only array
     with pytest.raises(AttributeError):
         kf.form = "predictor"  # frozen dataclass
+
+
+def test_marginal_mode_without_process_noise_is_explained(knee_d):
+    # with no process noise the rigid mode (z = 1) is never disturbed: no stabilising filter
+    with pytest.raises(DesignError) as info:
+        kalman(knee_d, sensors=["theta_m"], process_noise={}, measurement_noise={"theta_m": ENCODER_VAR})
+    msg = str(info.value)
+    assert "not excited by the process noise" in msg and "rigid-body" in msg, msg
+
+
+def test_zero_measurement_noise_is_refused(knee_d):
+    with pytest.raises(DesignError, match="measurement-noise covariance V must be positive definite"):
+        kalman(knee_d, sensors=["theta_m"], process_noise=NOISE, measurement_noise={"theta_m": 0.0})

@@ -201,3 +201,11 @@ def test_marginal_mode_without_process_noise_is_explained(knee_d):
 def test_zero_measurement_noise_is_refused(knee_d):
     with pytest.raises(DesignError, match="measurement-noise covariance V must be positive definite"):
         kalman(knee_d, sensors=["theta_m"], process_noise=NOISE, measurement_noise={"theta_m": 0.0})
+
+
+def test_gain_entries_by_name(knee_d):
+    kf = kalman(knee_d, sensors=["theta_m", "theta_L"], process_noise=NOISE,
+                measurement_noise={"theta_m": ENCODER_VAR, "theta_L": ENCODER_VAR})
+    assert kf.entry("theta_L_dot", "theta_L") == kf.M[3, 1], "row by state, column by sensor"
+    with pytest.raises(DesignError, match="sensors are"):
+        kf.entry("theta_L", "tau_gear")

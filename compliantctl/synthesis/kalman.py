@@ -92,7 +92,16 @@ class KalmanDesign:
 
     @property
     def spectral_radius(self) -> float:
+        """max |z| of the estimator poles (< 1)."""
         return float(np.max(np.abs(self.poles)))
+
+    def entry(self, state: str, sensor: str) -> float:
+        """Entry of :attr:`gain` by name: ``kf.entry("theta_L", "theta_m")``."""
+        try:
+            return float(self.gain[self.states.index(state), self.sensors.index(sensor)])
+        except ValueError:
+            raise DesignError(f"entry({state!r}, {sensor!r}): states are {list(self.states)}, sensors are "
+                              f"{list(self.sensors)}") from None
 
     def __post_init__(self) -> None:
         freeze_arrays(self)

@@ -53,7 +53,16 @@ class ObserverDesign:
 
     @property
     def gain(self) -> np.ndarray:
+        """The gain of :attr:`form`: ``M`` (current) or ``L`` (predictor)."""
         return self.M if self.form == "current" else self.L
+
+    def entry(self, state: str, sensor: str) -> float:
+        """Entry of :attr:`gain` by name."""
+        try:
+            return float(self.gain[self.states.index(state), self.sensors.index(sensor)])
+        except ValueError:
+            raise DesignError(f"entry({state!r}, {sensor!r}): states are {list(self.states)}, sensors are "
+                              f"{list(self.sensors)}") from None
 
     def __post_init__(self) -> None:
         freeze_arrays(self)

@@ -145,3 +145,11 @@ def test_console_script_entry_point(tmp_path):
                                                                           "PATH": "/usr/bin:/bin"})
     assert proc.returncode == 0, f"exit {proc.returncode}: {proc.stderr}"
     assert path.is_file(), "gain file written by the subprocess"
+
+
+def test_unwritable_output_is_a_clean_error(tmp_path, capsys):
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("a file where the output folder should be")
+    assert main(["design", str(KNEE), "-o", str(blocker / "g.json")]) == 2, "an unwritable path exits 2"
+    err = capsys.readouterr().err
+    assert "cannot write the gain file" in err and "Traceback" not in err, err

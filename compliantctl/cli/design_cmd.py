@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..designer import DesignResult, design
-from ..errors import DesignError
+from ..errors import DesignError, GainFileError
 from ..io.design_file import GAIN_FORMATS, read_design
 from ..io.gain_file import format_from_path, write_gains
 
@@ -101,6 +101,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         fmt = spec.output_format
     result = design(spec)
-    written = write_gains(result.gains, path, fmt)
+    try:
+        written = write_gains(result.gains, path, fmt)
+    except OSError as exc:  # a file-system refusal is bad input too: no traceback, exit 2
+        raise GainFileError(f"{path}: cannot write the gain file ({exc.strerror or exc}); any previous file "
+                            "there is unchanged") from None
     print("\n".join(summary_lines(result, written, fmt)))
     return 0

@@ -1,6 +1,7 @@
 """Design files: TOML descriptions of a controller design (``designs/*.toml``).
 
-Layout (see ``designs/*.toml`` for complete, commented examples)::
+Layout (reference: ``docs/design-files.md``; ``designs/*.toml`` are complete, commented
+examples)::
 
     schema = "compliantctl-design/1"
     name = "ccub-knee-servo"
@@ -11,7 +12,8 @@ Layout (see ``designs/*.toml`` for complete, commented examples)::
     references = ["theta_L"]             # tracked outputs (controller inputs ref_<name>)
 
     [operating_point]                    # optional: the plant at the design point
-    operating_torque = "8 N*m"           # tangent stiffness of every catalog gearbox
+    operating_torque = "8 N*m"           # tangent stiffness of every catalog gearbox (or
+                                         # stiffness_segment = 2)
     decoupling_gain = "tuned"            # waist lambda of G_dec: a number, or "tuned" (computed by
                                          # compliantctl.analysis.decoupling.tune_decoupling)
     parameters = { "load.inertia" = "0.1 kg*m^2" }   # any parameter, by dotted path
@@ -27,7 +29,7 @@ Layout (see ``designs/*.toml`` for complete, commented examples)::
     theta_L = "0.01 rad*s"
 
     [observer]
-    type = "kalman"                      # kalman | poles
+    type = "kalman"                      # kalman | poles (then speed_factor = 3, or poles = [...])
     form = "current"                     # current (filter) | predictor (delayed)
     [observer.process_noise]             # std of input-referred noise per sample, by input name
     tau_L = "0.5 N*m"

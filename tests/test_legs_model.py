@@ -304,10 +304,17 @@ def test_zmp_matches_ground_wrench(single):
 
 # ---------------------------------------------------------------------------- files and errors
 def test_missing_pinocchio_gives_clear_error(monkeypatch):
+    """Reading a legs plant file needs no Pinocchio; building the model says how to install it."""
     import sys
+    from compliantctl.io.plant_file import read_plant
+    from compliantctl.legs import engine
     monkeypatch.setitem(sys.modules, "pinocchio", None)
     with pytest.raises(MissingDependencyError, match="compliantctl\\[legs\\]"):
         require_pinocchio()
+    spec = read_plant(SINGLE)
+    engine._cached_engine.cache_clear()  # an engine built by an earlier test would hide the import
+    with pytest.raises(MissingDependencyError, match="pip install"):
+        spec.build()
 
 
 def test_plant_file_errors_name_the_key(tmp_path):
@@ -318,6 +325,9 @@ def test_plant_file_errors_name_the_key(tmp_path):
         compliantctl.load_plant(bad)
     bad.write_text(text.replace('r_knee = "hd17"', 'r_knee = "hd99"'))
     with pytest.raises(PlantFileError, match=r"joint_actuators\] r_knee.*hd99"):
+        compliantctl.load_plant(bad)
+    bad.write_text(text + '\n[actuator.spare]\nkind = "harmonic"\n')
+    with pytest.raises(PlantFileError, match="spare.*not assigned"):
         compliantctl.load_plant(bad)
     bad.write_text(text.replace('"l_ankle_roll"]', '"l_ankle_yaw"]'))
     with pytest.raises(PlantFileError, match="l_ankle_yaw"):

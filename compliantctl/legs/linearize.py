@@ -153,6 +153,16 @@ def linearize_legs(p: LegsParams, op: OperatingPoint) -> CompliantModel:
     CompliantModel
         Coordinates ``theta_<joint>`` (independent joints) then ``theta_m_<joint>``; states
         ``[q, q_dot]``; inputs ``tau_m_<joint>`` or ``V_<joint>`` and ``tau_L_<joint>``.
+
+    Examples
+    --------
+    >>> import compliantctl
+    >>> from compliantctl.legs.operating_point import load_operating_point, save_operating_point
+    >>> model = compliantctl.load_plant("plants/ccub-legs.toml")            # doctest: +SKIP
+    >>> op = model.info["operating_point"]; print(op.summary())              # doctest: +SKIP
+    >>> save_operating_point(op, "out/ccub-legs-op.toml")                    # doctest: +SKIP
+    >>> same = linearize_legs(model.params, load_operating_point("out/ccub-legs-op.toml"))  # doctest: +SKIP
+    >>> same.ss(outputs=["com_x", "zmp_x", "tau_r_knee"])                   # doctest: +SKIP
     """
     eng = p.engine()
     if op.support != p.support.mode or tuple(op.joint_names) != tuple(p.joint_names):

@@ -144,6 +144,9 @@ def read_legs_plant(path: str | Path, top: Table) -> PlantSpec:
         # each joint gets its own reading of the type's table (fresh used-keys bookkeeping)
         actuators.append(_actuator(Table(src.data, src.source, src.path, src.error), j, cat))
     assign.finish()
+    unused = sorted(set(type_tables) - {assign.data[j] for j in joints})
+    if unused:
+        raise types.fail(unused[0], f"actuator type(s) {unused} are not assigned to any joint in [joint_actuators]")
 
     saved = None
     if "operating_point" in top:

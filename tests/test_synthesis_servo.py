@@ -204,3 +204,12 @@ def test_integral_on_an_unmeasured_output_with_feedthrough_is_refused():
     ob = place_observer(plant, sensors=["y"], poles=[0.2])
     with pytest.raises(DesignError, match="not measured and the commands feed through"):
         assemble_controller(plant, servo, ob)
+
+
+def test_transfer_function_is_accepted():
+    tf = control.tf([1.0], [1.0, 0.0], inputs="u", outputs="y")  # integrator
+    plant = discretize(tf, 0.1)
+    # ZOH of 1/s is Ts / (z − 1): pole at 1, B C = Ts, no feedthrough
+    assert plant.A[0, 0] == pytest.approx(1.0) and (plant.C @ plant.B)[0, 0] == pytest.approx(0.1), "Ts/(z - 1)"
+    assert plant.D[0, 0] == 0.0, "no feedthrough"
+    assert plant.input_labels == ["u"] and plant.output_labels == ["y"], "names kept"

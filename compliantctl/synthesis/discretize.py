@@ -47,10 +47,11 @@ def as_statespace(system: Any, *, outputs: Sequence[str] | None = None) -> contr
 
     Parameters
     ----------
-    system : CompliantModel or control.StateSpace
+    system : CompliantModel, control.StateSpace or control.TransferFunction
         A model is converted with ``system.ss(outputs)``; by default with every output it
         offers (states, accelerations, spring deflections and torques, currents) so that
-        sensors and tracked outputs can later be chosen by name.
+        sensors and tracked outputs can later be chosen by name. A transfer function is
+        realised with ``control.ss`` (its signal names are kept).
     outputs : sequence of str, optional
         Output names to keep (both kinds of ``system``).
     """
@@ -65,6 +66,8 @@ def as_statespace(system: Any, *, outputs: Sequence[str] | None = None) -> contr
         return control.ss(system.A, system.B, system.C[idx], system.D[idx], dt=system.dt,
                           states=list(system.state_labels), inputs=list(system.input_labels),
                           outputs=list(outputs), name=system.name)
+    if isinstance(system, control.TransferFunction):
+        return as_statespace(control.ss(system), outputs=outputs)
     if hasattr(system, "ss") and hasattr(system, "output_names"):
         return system.ss(list(outputs) if outputs is not None else list(system.output_names))
     raise DesignError(f"expected a compliantctl model or a control.StateSpace, got {type(system).__name__}")

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -109,7 +108,7 @@ class LegsParams:
             raise ParameterError(f"electrical: expected one of {ELECTRICAL_MODELS}, got {self.electrical!r}")
         if self.sign_convention not in ("swing_reversed", "model"):
             raise ParameterError(f"sign_convention: expected 'swing_reversed' or 'model', got {self.sign_convention!r}")
-        self.signs  # validates the polarities
+        _ = self.signs  # builds the sign convention, which validates the polarities
         if tuple(a.joint for a in self.actuators) != tuple(self.joint_names):
             raise ParameterError(f"actuators {[a.joint for a in self.actuators]} must match joints "
                                  f"{list(self.joint_names)} one to one, in order")
@@ -174,7 +173,7 @@ def linearize_legs(p: LegsParams, op: OperatingPoint) -> CompliantModel:
     n1 = stance_basis(eng, q, p.support.stance_frame)
     coords = independent_coordinates(eng, q, p.support, p.independent)
     t, nz = coords.joint_map, coords.joint_map.shape[1]
-    _check_equilibrium(p, op, eng, q, n1, coords)
+    _check_equilibrium(p, op, eng)
 
     m1 = n1.T @ eng.mass_matrix(q) @ n1
     tau_hold = np.array(op.joint_torques)
@@ -257,7 +256,8 @@ def frame_jacobian(model: CompliantModel, frame: str) -> np.ndarray:
     return eng.frame_jacobian(q, frame, world_aligned=True) @ coords.tangent_map
 
 
-def _check_equilibrium(p, op, eng, q, n1, coords) -> None:
+def _check_equilibrium(p: LegsParams, op: OperatingPoint, eng: PinocchioEngine) -> None:
+    """Refuse an operating point that is not the static equilibrium of this plant (e.g. a stale file)."""
     fresh = static_equilibrium(eng, p.actuators, p.support, op.joint_angles)
     gap = float(np.max(np.abs(fresh.motor_angles - op.motor_angles)))
     if gap > 1e-9:

@@ -26,7 +26,7 @@ from ..errors import ParameterError
 from .actuators import transmission_matrix
 from .linearize import LegsParams
 from .operating_point import OperatingPoint
-from .support import Support, closure_jacobian, independent_coordinates, second_foot_drift, stance_basis, \
+from .support import Support, closure_jacobian, second_foot_drift, stance_basis, \
     welded_configuration
 
 __all__ = ["LegsDynamics"]

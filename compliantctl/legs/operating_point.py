@@ -122,7 +122,7 @@ def static_equilibrium(engine: PinocchioEngine, actuators: Sequence[JointActuato
     q = welded_configuration(engine, theta, support.stance_frame)
     n1 = stance_basis(engine, q, support.stance_frame)
     g_joint = n1.T @ engine.gravity(q)
-    wrench = np.zeros(6)
+    wrench, tau = np.zeros(6), g_joint
     if support.closing_frame is not None:
         rot, pos = engine.frame_placement(q, support.closing_frame)
         tilt = np.linalg.norm(rot - _yaw_only(rot))
@@ -131,8 +131,8 @@ def static_equilibrium(engine: PinocchioEngine, actuators: Sequence[JointActuato
                 f"double support: the {support.closing_frame} sole is not flat on the ground at this posture "
                 f"(height {pos[2]:.3e} m, tilt {tilt:.3e}); solve the posture with compliantctl.legs.ik first")
         j2 = closure_jacobian(engine, q, support, n1)
-        wrench = np.linalg.lstsq(j2.T, g_joint, rcond=None)[0]
-    tau = g_joint - (closure_jacobian(engine, q, support, n1).T @ wrench if support.closing_frame else 0.0)
+        wrench = np.linalg.lstsq(j2.T, g_joint, rcond=None)[0]  # least ‖τ‖ split of the weight
+        tau = g_joint - j2.T @ wrench
     r = transmission_matrix(actuators, engine.joint_names)
     spring_tau = np.linalg.solve(r.T, tau)  # τ = Rᵀ τ_s
     motor = r @ theta + np.array([a.deflection_at(spring_tau[j]) for j, a in enumerate(actuators)])

@@ -1,7 +1,7 @@
 """Benchmark: compliantctl.analysis.frequency_response against control.frequency_response.
 
-Both are timed in the same run on the same systems (best of several repeats, one BLAS
-thread recommended)::
+Both are timed in the same run on the same systems, in turns, best of ``--repeats``
+(one BLAS thread recommended)::
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_frequency_response.py
 
@@ -46,18 +46,20 @@ def lightly_damped_system(n_dof: int, n_inputs: int, n_outputs: int, *, seed: in
                       inputs=[f"f{j}" for j in range(n_inputs)], outputs=[f"y{i}" for i in range(n_outputs)])
 
 
-def best_time(fn, repeats: int) -> float:
-    best = np.inf
+def best_times(fns, repeats: int) -> list[float]:
+    """Best wall time of each callable, timed in turns (a load spike hits all of them alike)."""
+    best = [np.inf] * len(fns)
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
+        for k, fn in enumerate(fns):
+            t0 = time.perf_counter()
+            fn()
+            best[k] = min(best[k], time.perf_counter() - t0)
     return best
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=15)
+    parser.add_argument("--repeats", type=int, default=10)
     args = parser.parse_args()
     omega = np.logspace(0, 4, 1000)
     print(f"{'system':>10} {'states':>6} {'python-control':>15} {'compliantctl':>13} {'ratio':>7} "
@@ -66,14 +68,15 @@ def main() -> None:
         sys = lightly_damped_system(n_dof, 10, 10, seed=n_dof)
         ref = control.frequency_response(sys, omega)
         ours = frequency_response(sys, omega)
-        t_ref = best_time(lambda: control.frequency_response(sys, omega), max(3, args.repeats // 3))
-        t_ours = best_time(lambda: frequency_response(sys, omega), args.repeats)
+        fallback = frequency_response(sys, omega, method="hessenberg")
+        t_ref, t_ours, t_fb = best_times([lambda: control.frequency_response(sys, omega),
+                                          lambda: frequency_response(sys, omega),
+                                          lambda: frequency_response(sys, omega, method="hessenberg")],
+                                         args.repeats)
         diff = (np.abs(ours.complex - ref.complex).max(axis=1) / np.abs(ref.complex).max(axis=1)).max()
         print(f"{sys.name:>10} {sys.nstates:>6} {t_ref * 1e3:>12.2f} ms {t_ours * 1e3:>10.2f} ms "
               f"{t_ref / t_ours:>6.1f}x {ours.method:>10} {diff:>13.1e}   (target >= {target:.0f}x)")
         # the fallback route (taken only for an ill-conditioned eigenvector basis), for reference
-        fallback = frequency_response(sys, omega, method="hessenberg")
-        t_fb = best_time(lambda: frequency_response(sys, omega, method="hessenberg"), 3)
         diff = (np.abs(fallback.complex - ref.complex).max(axis=1) / np.abs(ref.complex).max(axis=1)).max()
         print(f"{'':>10} {'':>6} {'':>15} {t_fb * 1e3:>10.2f} ms {t_ref / t_fb:>6.1f}x {'hessenberg':>10} "
               f"{diff:>13.1e}   (fallback, no target)")

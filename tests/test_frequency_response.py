@@ -298,7 +298,7 @@ def test_discrete_system_at_unit_circle():
     omega = np.linspace(1.0, 3000.0, 40)       # below the Nyquist frequency 3142 rad/s
     ours = frequency_response(sys, omega)
     reference = control.frequency_response(sys, omega).complex
-    assert ours.dt == 1e-3, f"dt {ours.dt} is not the system's"
+    assert ours.dt == 1e-3 and ours.to_frd().dt == 1e-3, f"dt {ours.dt} is not the system's"
     err = row_error(ours.complex, reference)
     assert err < 1e-9, f"discrete system: row-normwise difference to python-control {err:.1e}"
 

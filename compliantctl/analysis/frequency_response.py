@@ -118,8 +118,8 @@ class FrequencyResponse:
         return self.complex[i, j]
 
     def to_frd(self) -> control.FrequencyResponseData:
-        """The same data as a named ``control.FrequencyResponseData``."""
-        return control.FrequencyResponseData(np.array(self.complex), np.array(self.omega),
+        """The same data as a named ``control.FrequencyResponseData`` (with the system's dt)."""
+        return control.FrequencyResponseData(np.array(self.complex), np.array(self.omega), dt=self.dt,
                                              outputs=list(self.outputs), inputs=list(self.inputs),
                                              name=self.name or None)
 

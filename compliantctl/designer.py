@@ -13,7 +13,8 @@ The pipeline, each step named in the design file (:mod:`compliantctl.io.design_f
    or pole placement;
 4. the controller is assembled (:func:`compliantctl.synthesis.assemble_controller`), the
    loop is closed with the discrete plant (with its delay) and checked
-   (:func:`compliantctl.synthesis.check_design`): closed-loop poles (z, and ωn, ζ of
+   (:func:`compliantctl.synthesis.check_design`, on the plant sampled with a zero-order hold
+   whatever the design's discretisation): closed-loop poles (z, and ωn, ζ of
    ``s = ln z / Ts``), spectral radius < 1, margins of the loop broken at each command (plus
    the symmetric disk margin), weakest controllable/observable modes, tracking bandwidth
    against the plant's resonances.
@@ -349,7 +350,10 @@ def design(spec: DesignSpec) -> DesignResult:
     except DesignError as exc:  # say which design file the control-theoretic problem belongs to
         raise DesignError(f"{spec.path}: {exc}") from None
     try:
-        checks = check_design(sys_d, controller, n_frequencies=GRID_POINTS)
+        # checked on the plant sampled with a zero-order hold (what the amplifier does) and the
+        # delay inserted, whatever the design's discretisation: a Tustin design is judged on the
+        # sampled plant, not on its own approximation (identical to sys_d for zoh designs)
+        checks = check_design(model, controller, n_frequencies=GRID_POINTS)
     except DesignError as exc:
         raise DesignError(f"{spec.path}: {exc}") from None
     if not checks.stable:

@@ -333,3 +333,21 @@ def test_design_without_operating_point_round_trips_every_format(tmp_path):
         loaded = load_gains(write_gains(gains, tmp_path / f"g{suffix}"))
         assert loaded.metadata["plant"]["operating_point"] == {}, f"{fmt}: empty operating point kept"
         assert np.array_equal(loaded.K, gains.K), f"{fmt}: K"
+
+
+def test_tustin_design_is_checked_on_the_sampled_plant(tmp_path):
+    from compliantctl.synthesis import check_design
+    text = _knee_text().replace('discretization = "zoh"', 'discretization = "tustin"')
+    r = design(read_design(_write(tmp_path, text)))
+    assert r.spec.discretization == "tustin", "design model sampled with Tustin"
+    zoh_plant = discretize(r.spec.model, r.spec.sample_time, delay_steps=1)
+    on_zoh = check_design(zoh_plant, r.controller)
+    on_tustin = check_design(r.plant, r.controller)
+    # the report is the loop with the zero-order-hold plant (what the amplifier does), not the
+    # Tustin approximation the gains were computed on
+    assert r.report.spectral_radius == pytest.approx(on_zoh.spectral_radius, rel=1e-12), "checked on the ZOH plant"
+    gm = r.report.margins[0].gain_margin
+    assert gm == pytest.approx(on_zoh.margins[0].gain_margin, rel=1e-9), "margins on the ZOH plant"
+    assert abs(gm - on_tustin.margins[0].gain_margin) > 0.1, (
+        f"the Tustin model's own margin {on_tustin.margins[0].gain_margin} would be optimistic vs {gm}")
+    assert r.report.spectral_radius < 1, "the Tustin design still stabilises the sampled plant"

@@ -309,3 +309,13 @@ def test_pbh_handles_jordan_blocks_and_input_scaling():
     for scale in (1e-6, 1.0, 1e6):
         found = uncontrollable_modes(np.array(plant.A).T, scale * c.T, list(plant.state_labels))
         assert found == [], f"motor encoders see the waist's rigid modes (sensor scale {scale}): {found}"
+
+
+def test_rank_one_output_weight_blind_to_the_rigid_mode(knee_d):
+    # weighting only the gear torque (θm − θL and its rate) leaves the rigid motion unweighted;
+    # Q = Cᵀ C is rank one and its round-off must not hide that
+    c = np.array(knee_d.C)[knee_d.output_labels.index("tau_gear")]
+    with pytest.raises(DesignError, match="not weighted by Q"):
+        dlqr(knee_d, np.outer(c, c) / 55.0 ** 2, [[1 / 24.0 ** 2]])
+    ok = dlqr(knee_d, np.outer(c, c) / 55.0 ** 2 + np.diag([0, 1e2, 0, 0]), [[1 / 24.0 ** 2]])
+    assert ok.spectral_radius < 1, "adding a load-angle weight makes it well posed"

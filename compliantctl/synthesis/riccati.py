@@ -393,8 +393,11 @@ def _diagnose(a, b, q, r, n, state_names, input_names, role, Ts) -> list[str]:
     # modes on the unit circle that the weight / process noise does not see
     ainv_n = a - b @ np.linalg.solve(r, n.T)
     qt = q - n @ np.linalg.solve(r, n.T)
+    # a factor of Q̃ on its range (eigenvalues above round-off), so that unweighted states
+    # contribute no columns made of round-off
     w, v = np.linalg.eigh((qt + qt.T) / 2)
-    q_half = (v * np.sqrt(np.clip(w, 0, None))) @ v.T
+    keep = w > 1e-12 * max(float(np.max(w, initial=0.0)), np.finfo(float).tiny)
+    q_half = v[:, keep] * np.sqrt(w[keep])
     hidden = [d for d in uncontrollable_modes(ainv_n.T, q_half, state_names, threshold=1 - 1e-6)
               if abs(abs(d.eigenvalue) - 1) < 1e-6]
     if hidden:

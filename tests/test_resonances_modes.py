@@ -287,5 +287,5 @@ def test_names_errors_and_statespace_input():
     assert ss_analysis.bandwidth is None and ss_analysis.natural_modes == (), \
         "a bare StateSpace has no second-order form or load coordinates"
     assert any(f.kind == "resonance" for f in ss_analysis.resonances), "StateSpace resonances not found"
-    with pytest.raises(ParameterError, match="not analysed"):
+    with pytest.raises(SignalNameError, match="not analysed"):
         ss_analysis.zeros_of("theta_L", "tau_m")

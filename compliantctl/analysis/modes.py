@@ -8,8 +8,8 @@
 * Zeros of each SISO channel (the anti-resonances are the lightly damped zeros of the
   motor-side responses: for the two-mass drive :math:`\\theta_m/\\tau_m` has zeros
   :math:`\\pm j\\sqrt{K/J_L}`).
-* The guide of the source (AMARSi D2.2, §2.4): the closed-loop bandwidth reachable with
-  simple controllers is about half the lowest load resonance, or less.
+* The guide of the source (AMARSi D2.2, discussion of its Figures 2.5/2.6): the closed-loop
+  bandwidth reachable with simple controllers is about half the lowest load resonance, or less.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 from scipy.linalg import eig, eigh, matrix_balance
 
-from ..errors import ParameterError
+from ..errors import ParameterError, SignalNameError
 from ._zeros import siso_zeros
 from .frequency_response import as_statespace, select_signals
 from .resonances import ResonanceTable, resonances
@@ -29,7 +29,7 @@ from .resonances import ResonanceTable, resonances
 __all__ = ["NaturalMode", "DampedMode", "ChannelZeros", "BandwidthGuide", "ModalAnalysis", "natural_modes",
            "damped_modes", "channel_zeros", "achievable_bandwidth", "modal_analysis"]
 
-#: Share of the lowest load resonance taken as the achievable closed-loop bandwidth (source §2.4).
+#: Share of the lowest load resonance taken as the achievable closed-loop bandwidth (AMARSi D2.2).
 BANDWIDTH_SHARE = 0.5
 
 
@@ -160,7 +160,7 @@ class ChannelZeros:
 
 @dataclass(frozen=True)
 class BandwidthGuide:
-    """The achievable closed-loop bandwidth guide of a plant (source §2.4).
+    """The achievable closed-loop bandwidth guide of a plant (AMARSi D2.2, Figures 2.5/2.6).
 
     Attributes
     ----------
@@ -208,7 +208,7 @@ class ModalAnalysis:
         for z in self.channel_zeros:
             if (z.output, z.input) == (output, input):
                 return z
-        raise ParameterError(f"modal analysis {self.name!r}: channel ({output!r}, {input!r}) was not analysed; "
+        raise SignalNameError(f"modal analysis {self.name!r}: channel ({output!r}, {input!r}) was not analysed; "
                              f"analysed: {[(z.output, z.input) for z in self.channel_zeros]}")
 
 
@@ -312,7 +312,7 @@ def _load_and_motor_velocities(model: Any) -> tuple[list[str], list[str]]:
 
 
 def achievable_bandwidth(model: Any, *, table: ResonanceTable | None = None) -> BandwidthGuide:
-    """The source's guide: about half the lowest load resonance (AMARSi D2.2, §2.4).
+    """The source's guide: about half the lowest load resonance (AMARSi D2.2, Figures 2.5/2.6).
 
     Parameters
     ----------

@@ -358,7 +358,8 @@ def modal_analysis(system: Any, *, inputs: Sequence[str] | str | None = None,
         velocities over the commands (the motor-side zeros are the anti-resonances);
         for a StateSpace: all.
     omega : array_like, optional
-        Grid [rad/s] for the resonance search (default :func:`~compliantctl.analysis.resonances.default_band`, 200 points).
+        Grid [rad/s] for the resonance search (default
+        :func:`~compliantctl.analysis.resonances.default_band`, 200 points).
 
     Returns
     -------

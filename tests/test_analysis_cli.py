@@ -95,3 +95,15 @@ def test_modes_table_and_plot(tmp_path, capsys):
 def test_modes_unknown_input(capsys):
     assert main(["modes", str(WAIST), "--input", "V7"]) == 2, "unknown input is bad input"
     assert "valid inputs: ['V1'" in capsys.readouterr().err, "the valid inputs are listed"
+
+
+def test_bode_refuses_huge_default_grid(monkeypatch, tmp_path, capsys):
+    from compliantctl.cli import analysis_cmd
+
+    monkeypatch.setattr(analysis_cmd, "MAX_DEFAULT_CHANNELS", 4)  # the waist's default 3 x 3 grid is then too big
+    out = tmp_path / "w.png"
+    assert main(["bode", str(WAIST), "-o", str(out)]) == 2, "an oversized default grid is refused"
+    err = capsys.readouterr().err
+    assert "9 channels" in err and "--input" in err and "theta_Lc_dot" in err, f"message should guide: {err}"
+    assert main(["bode", str(WAIST), "--input", "V2", "-o", str(out)]) == 0, "explicit channels are drawn"
+    assert out.exists(), "the image is written once the channels are chosen"

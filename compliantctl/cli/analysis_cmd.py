@@ -24,6 +24,9 @@ from ..plants.model import CompliantModel
 #: Points of the Bode frequency grid.
 BODE_POINTS = 800
 
+#: Largest default Bode grid (channels); beyond it the user picks the channels.
+MAX_DEFAULT_CHANNELS = 16
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     bode = sub.add_parser("bode", help="plot a Bode grid of a plant's channels to an image file",
@@ -81,7 +84,11 @@ def _check_inputs(model: CompliantModel, names: list[str]) -> None:
 
 
 def _default_outputs(model: CompliantModel) -> list[str]:
+    """The load velocities: ``theta_L*_dot``, else those of the coordinates no drive acts on."""
     loads = [f"{q}_dot" for q in model.coordinates if q.startswith("theta_L")]
+    if not loads:
+        driven = set(model.drive_coordinates)
+        loads = [f"{q}_dot" for i, q in enumerate(model.coordinates) if i not in driven]
     return loads or list(model.velocity_names)
 
 
@@ -121,6 +128,11 @@ def run_bode(args: argparse.Namespace) -> int:
     inputs = list(args.inputs) if args.inputs else list(model.command_names)
     outputs = list(args.outputs) if args.outputs else _default_outputs(model)
     _check_inputs(model, inputs)
+    if not args.inputs and not args.outputs and len(inputs) * len(outputs) > MAX_DEFAULT_CHANNELS:
+        raise ParameterError(f"plant {model.name!r}: the default grid has {len(outputs)} outputs x {len(inputs)} "
+                             f"inputs = {len(inputs) * len(outputs)} channels (more than {MAX_DEFAULT_CHANNELS}); "
+                             f"choose them with --input NAME ... and --output NAME ...; inputs: "
+                             f"{list(model.input_names)}; load velocities: {_default_outputs(model)}")
     lo, hi = _frequency_band(model, args.fmin, args.fmax)
     omega = 2 * math.pi * np.geomspace(lo, hi, BODE_POINTS)
     resp = frequency_response(model, omega, inputs=inputs, outputs=outputs)  # SignalNameError lists outputs

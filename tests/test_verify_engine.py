@@ -168,7 +168,9 @@ def test_nonlinear_error_shrinks_at_order_4_against_tight_reference(knee):
     from compliantctl.verify.reference import reference_run
     ctrl = state_feedback(knee)
     # tanh friction: the stick-slip impulse is a first-order splitting by design
-    opts = NonlinearOptions(current_limit=False, friction_model="tanh", friction_velocity=0.02)
+    # and the cogging torque sampled, not step-averaged (its average depends on h by design)
+    opts = NonlinearOptions(current_limit=False, friction_model="tanh", friction_velocity=0.02,
+                            cogging_average=False)
     sc = Scenario(duration=0.3, references={"theta_L": ReferenceSignal(kind="step", amplitude=0.2, start=0.01)},
                   disturbances={"tau_L": DisturbanceSignal(kind="pulse", amplitude=6.0, start=0.15, width=0.0205)},
                   nonlinearities=opts, sensors=SensorOptions.ideal())

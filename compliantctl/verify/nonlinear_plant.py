@@ -39,6 +39,11 @@ with K_r, B_r the linear springs and dampers, E the drive selector and, per driv
     under a load τ < F_c.
 - **cogging** ``τ_c = N (T_pp/2) sin(p N q_m)``: T_pp the catalog peak-to-peak, p the cogging
   periods per motor revolution; the motor shaft turns N q_m, the torque reflects with N.
+  At speed the cogging frequency p N q'_m exceeds what a step h resolves, and sampling the
+  sine at the RK4 stages would alias it into a spurious slow torque. With
+  ``cogging_average`` (default) the integrator sees the mean of the torque over its step
+  along the current motion, ``sin(p N q_m) sinc(p N q'_m h/2)``: exact at rest and at low
+  speed (the detents), smoothly vanishing where the cogging averages out anyway.
 - **electrical**: ``voltage``: i = (sat(V) − N K_b q'_m)/R; ``voltage_inductance`` (or the
   ``inductance`` option on a voltage plant): states i with L i' = sat(V) − R i − N K_b q'_m;
   ``torque``: i = τ_cmd/(N K_t). The amplifier's current limit clips the current that makes
@@ -319,7 +324,7 @@ def _solve_deflection(law: SpringLaw, torque: float) -> float:
         hi *= 2.0
         if hi > 10.0:
             raise ParameterError(f"spring {law.name!r}: operating torque {torque} N*m not reached within 10 rad")
-    for _ in range(200):
+    for _ in range(64):  # the bracket [0, hi] shrinks to hi / 2^64: below double resolution
         mid = 0.5 * (lo + hi)
         if sgn * law.total_torque(sgn * mid) < abs(torque):
             lo = mid
@@ -559,9 +564,14 @@ def symbolic_dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any
             tau_f = pack.scalar(f"drive{j}_Fc", dr.coulomb_torque) * ca.tanh(
                 w / pack.scalar(f"drive{j}_vs", dr.friction_velocity))
         tau_c = ca.SX(0.0)
+        pack.flag(f"drive{j}_cogging_average", plant.options.cogging_average)
         if dr.cogging_amplitude != 0:
-            tau_c = pack.scalar(f"drive{j}_cog", dr.cogging_amplitude) * ca.sin(
-                pack.scalar(f"drive{j}_cogk", dr.cogging_wavenumber) * q[ci])
+            kq = pack.scalar(f"drive{j}_cogk", dr.cogging_wavenumber)
+            tau_c = pack.scalar(f"drive{j}_cog", dr.cogging_amplitude) * ca.sin(kq * q[ci])
+            if plant.options.cogging_average:
+                # mean over the step along q + w s, |s| <= h/2: sin(k q) sinc(k w h/2)
+                arg = 0.5 * kq * w * pack.scalar("step_cogging", plant.step)
+                tau_c = tau_c * ca.if_else(ca.fabs(arg) < 1e-4, 1 - arg * arg / 6, ca.sin(arg) / arg)
         sig[f"tau_motor_{dr.name}"] = tau_m
         sig[f"tau_friction_{dr.name}"] = tau_f
         sig[f"tau_cogging_{dr.name}"] = tau_c

@@ -181,6 +181,9 @@ class NonlinearOptions:
         the integration step (the smallest value the fixed-step integrator resolves).
     backlash_smoothing : float
         Width of the smoothed dead-zone corners as a fraction of the half gap [-].
+    cogging_average : bool
+        Average the cogging torque over each integration step (anti-aliasing, see
+        :mod:`compliantctl.verify.nonlinear_plant`).
     cogging_periods_per_revolution : int
         Cogging periods per motor shaft revolution (LCM of slots and poles; the catalog
         gives neither: 36 is a 12-pole, 18-slot frameless motor).
@@ -199,6 +202,7 @@ class NonlinearOptions:
     friction_model: str = "stick_slip"
     friction_velocity: float = 0.0
     backlash_smoothing: float = 0.1
+    cogging_average: bool = True
     cogging_periods_per_revolution: int = 36
     operating_torques: Mapping[str, float] = field(default_factory=dict)
 
@@ -206,7 +210,7 @@ class NonlinearOptions:
                 "voltage_saturation")
 
     def __post_init__(self) -> None:
-        for name in self.SWITCHES:
+        for name in self.SWITCHES + ("cogging_average",):
             if not isinstance(getattr(self, name), bool):
                 raise ScenarioError(f"nonlinear option {name}: expected true or false, got {getattr(self, name)!r}")
         if self.friction_model not in FRICTION_MODELS:

@@ -16,9 +16,9 @@ The step is chosen from the remainder's fastest rate ρ (curve-segment and backl
 modes, friction slope, cogging stiffness, back-EMF removed by a current limit): h ≤
 ``accuracy``/ρ. The friction regularisation is then set for h (see
 :mod:`compliantctl.verify.nonlinear_plant`). After the run the step is checked against the
-cogging frequency the motor speeds reached: when h·ω_cog > 1 the run is repeated with
-proportionally more substeps (up to ``max_substeps``; else an ``"step_check"`` event says
-so). The step is fixed within a run: no variable-step solver is restarted at the samples.
+cogging frequency the motor speeds reached: when h·ω_cog > 1 a ``"step_check"`` event says
+so and how many substeps would resolve it (the cogging torque is averaged over each step by
+default, so it does not alias). The step is fixed within a run: no variable-step solver is restarted at the samples.
 An amplifier current limit with winding inductance is a projection of the current state
 onto [−i_peak, i_peak] after every step.
 
@@ -213,7 +213,8 @@ def _build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_n
         for j in range(substeps):
             xk = sub(xk, ua, dseq[j * nd:(j + 1) * nd], p_all)
         log = ca.vertcat(xs, ua, out_fn(xs, ua, d0, p_sym), meas, u_new)
-        sample = ca.Function("sample", [xs, xc, up, p_all, r, w, dseq], [xk, xc_next, u_new, log])
+        sample = ca.Function("sample", [xs, xc, up, p_all, r, w, dseq],
+                             [ca.densify(o) for o in (xk, xc_next, u_new, log)])
     else:  # the substeps as a compiled loop (fold), so code size does not grow with m
         pre = ca.Function("pre", [xs, xc, up, p_all, r, w, dseq],
                           [xc_next, u_new, ua, ca.vertcat(xs, ua, out_fn(xs, ua, d0, p_sym), meas, u_new)])
@@ -222,15 +223,14 @@ def _build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_n
                                                         ("r", r), ("w", w), ("dseq", dseq))]
         xc_n, u_n, ua_n, log = pre(*mx)
         xk = loop(mx[0], ua_n, ca.reshape(mx[6], nd, substeps), mx[3])
-        sample = ca.Function("sample", mx, [xk, xc_n, u_n, log])
+        sample = ca.Function("sample", mx, [ca.densify(o) for o in (xk, xc_n, u_n, log)])
     values = pack.numeric()
     key = hashlib.sha256(repr((pack.signature, substeps, nm, nr, nc, nx, nu, nd, out_names, meas_names,
                                ca.__version__, _CHUNK, _engine_source_hash())).encode()).hexdigest()[:20]
     program = _PROGRAMS.get((key, backend))
     if program is None:
-        chunk = sample.mapaccum("chunk", _CHUNK, 3)
-        program = _compile(chunk, key, backend)
-        program = _Program(program[0], log_names, _CHUNK, program[1], sample)
+        runner, used = _compile(sample, key, backend)
+        program = _Program(runner, log_names, _CHUNK, used, sample)
         _PROGRAMS[(key, backend)] = program
     return program, values
 
@@ -263,31 +263,87 @@ def _cache_dir() -> Path:
     return path
 
 
-def _compile(chunk: Any, key: str, backend: str) -> tuple[Any, str]:
-    """A compiled external of ``chunk`` (cached by ``key``), or the function itself (VM)."""
+_DRIVER = r"""
+/* compliantctl driver: the whole run in C, one call from Python (no per-sample overhead). */
+#include <math.h>
+int compliantctl_run(long long n, const double* x0, const double* xc0, const double* up0,
+                     const double* p, const double* r, const double* w, const double* d, double* log) {
+  double x[NX + 1], xc[NC + 1], up[NU + 1], xn[NX + 1], xcn[NC + 1], un[NU + 1];
+  const casadi_real* arg[SZ_ARG + 1]; casadi_real* res[SZ_RES + 1];
+  casadi_int iw[SZ_IW + 1]; casadi_real wk[SZ_W + 1];
+  long long k; int i;
+  for (i = 0; i < NX; ++i) x[i] = x0[i];
+  for (i = 0; i < NC; ++i) xc[i] = xc0[i];
+  for (i = 0; i < NU; ++i) up[i] = up0[i];
+  for (k = 0; k < n; ++k) {
+    arg[0] = x; arg[1] = xc; arg[2] = up; arg[3] = p;
+    arg[4] = r + k * NR; arg[5] = w + k * NM; arg[6] = d + k * ND;
+    res[0] = xn; res[1] = xcn; res[2] = un; res[3] = log + k * NLOG;
+    if (sample(arg, res, iw, wk, 0)) return -1;
+    for (i = 0; i < NX; ++i) { x[i] = xn[i]; if (!isfinite(xn[i])) return (int)(k + 1); }
+    for (i = 0; i < NC; ++i) xc[i] = xcn[i];
+    for (i = 0; i < NU; ++i) up[i] = un[i];
+  }
+  return (int)n;
+}
+"""
+
+
+class _CompiledRun:
+    """The compiled run: ``run(x0, xc0, up0, p, r, w, d)`` → (log (N, nlog), samples done)."""
+
+    def __init__(self, lib_path: Path, sizes: dict[str, int]) -> None:
+        import ctypes
+        self._lib = ctypes.CDLL(str(lib_path), mode=os.RTLD_LOCAL)
+        self._fn = self._lib.compliantctl_run
+        self._fn.restype = ctypes.c_int
+        self._fn.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 8
+        self.sizes = sizes
+
+    def __call__(self, x0, xc0, up0, p, r, w, d) -> tuple[np.ndarray, int]:
+        n = r.shape[0]
+        arrays = [np.ascontiguousarray(a, dtype=float) for a in (x0, xc0, up0, p, r, w, d)]
+        # one dummy element keeps every pointer valid for zero-size inputs
+        arrays = [a if a.size else np.zeros(1) for a in arrays]
+        log = np.zeros((n, self.sizes["NLOG"]))
+        done = self._fn(n, *[a.ctypes.data for a in arrays], log.ctypes.data)
+        if done < 0:
+            raise RuntimeError("compiled simulation step reported an error")
+        return log, int(done)
+
+
+def _compile(sample: Any, key: str, backend: str) -> tuple[Any, str]:
+    """The run compiled to C with a driver loop (cached by ``key``), or the CasADi VM chunk."""
     import casadi as ca
     compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
     if backend == "casadi" or (backend == "auto" and compiler is None):
-        return chunk, "casadi"
+        return sample.mapaccum("chunk", _CHUNK, 3), "casadi"
     if compiler is None:
         raise ScenarioError("simulate(backend='compiled') needs a C compiler (gcc or $CC); "
                             "use backend='casadi' or 'auto'")
-    lib = _cache_dir() / f"chunk_{key}.so"
+    sizes = {"NX": sample.nnz_in(0), "NC": sample.nnz_in(1), "NU": sample.nnz_in(2), "NR": sample.nnz_in(4),
+             "NM": sample.nnz_in(5), "ND": sample.nnz_in(6), "NLOG": sample.nnz_out(3),
+             "SZ_ARG": sample.sz_arg(), "SZ_RES": sample.sz_res(), "SZ_IW": sample.sz_iw(), "SZ_W": sample.sz_w()}
+    lib = _cache_dir() / f"run_{key}.so"
     if not lib.exists():
         with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
-            cg = ca.CodeGenerator(f"chunk_{key}.c", {"with_header": False})
-            cg.add(chunk)
+            cg = ca.CodeGenerator(f"run_{key}.c", {"with_header": False})
+            cg.add(sample)
             cg.generate(tmp + os.sep)
-            src = Path(tmp) / f"chunk_{key}.c"
+            src = Path(tmp) / f"run_{key}.c"
+            defines = "".join(f"#define {k} {v}\n" for k, v in sizes.items())
+            src.write_text(src.read_text() + "\n" + defines + _DRIVER)
             out = Path(tmp) / lib.name
-            cmd = [compiler, "-O2", "-fPIC", "-shared", str(src), "-o", str(out), "-lm"]
+            # -Bsymbolic: the driver calls this library's own step even when another run's library
+            # (same symbol names) is loaded in the process
+            cmd = [compiler, "-O2", "-fPIC", "-shared", "-Wl,-Bsymbolic", str(src), "-o", str(out), "-lm"]
             res = subprocess.run(cmd, capture_output=True, text=True)
             if res.returncode != 0:
                 if backend == "compiled":
                     raise ScenarioError(f"compiling the simulation step failed: {res.stderr[-800:]}")
-                return chunk, "casadi"
+                return sample.mapaccum("chunk", _CHUNK, 3), "casadi"
             os.replace(out, lib)  # atomic: a concurrent run sees the whole library or none
-    return ca.external("chunk", str(lib)), "compiled"
+    return _CompiledRun(lib, sizes), "compiled"
 
 
 # ---------------------------------------------------------------------- run
@@ -333,15 +389,17 @@ def _events(plant: NonlinearPlant, tr: dict, t: np.ndarray, ts: float) -> list[E
             worst = float(np.max(speed) * abs(dr.cogging_wavenumber) * plant.step) if speed.size else 0.0
             if worst > 1.0:
                 k = int(np.argmax(speed))
+                how = ("its torque was averaged over each step (cogging_average)" if plant.options.cogging_average
+                       else "the sampled cogging torque aliases")
                 events.append(Event(float(t[k]), "step_check", dr.name, 0.0,
                                     f"integration step {plant.step:.3g} s does not resolve the cogging of drive "
-                                    f"{dr.name!r} at {speed[k]:.3g} rad/s (h*omega_cog = {worst:.2f} > 1); "
-                                    f"use {int(math.ceil(worst))}x more substeps"))
+                                    f"{dr.name!r} at {speed[k]:.3g} rad/s (h*omega_cog = {worst:.2f} > 1): {how}; "
+                                    f"substeps={int(math.ceil(worst * round(ts / plant.step)))} would resolve it"))
     return sorted(events, key=lambda e: e.time)
 
 
 def simulate(plant: CompliantModel, controller: Any, scenario: Scenario, *, substeps: int | None = None,
-             accuracy: float = DEFAULT_ACCURACY, backend: str = "auto", max_substeps: int = 64) -> Trajectory:
+             accuracy: float = DEFAULT_ACCURACY, backend: str = "auto") -> Trajectory:
     """Run ``controller`` around the nonlinear ``plant`` through ``scenario``.
 
     Parameters
@@ -360,8 +418,6 @@ def simulate(plant: CompliantModel, controller: Any, scenario: Scenario, *, subs
     backend : {"auto", "compiled", "casadi"}
         ``compiled``: C code by gcc (cached); ``casadi``: CasADi's VM; ``auto``: compiled when a
         compiler exists.
-    max_substeps : int, optional
-        Cap of the automatic refinement after a failed step check (cogging resolution).
 
     Returns
     -------
@@ -380,26 +436,69 @@ def simulate(plant: CompliantModel, controller: Any, scenario: Scenario, *, subs
                               f"{model.name!r} {list(model.command_names)}")
     options = scenario.nonlinearities
     ts = float(controller.Ts)
-    m = int(substeps) if substeps else choose_substeps(model, options, ts, accuracy=accuracy)
+    if substeps:
+        m = int(substeps)
+    else:
+        skey = _fingerprint(model, options, ts, accuracy)
+        m = _SUBSTEPS.get(skey) or _SUBSTEPS.setdefault(skey, choose_substeps(model, options, ts, accuracy=accuracy))
     if m < 1:
         raise ScenarioError(f"simulate: substeps must be >= 1, got {substeps!r}")
     tr = _run(model, controller, scenario, m, backend)
-    while substeps is None and m < max_substeps:
-        worst = max((float(e.detail.split("h*omega_cog = ")[1].split(" ")[0]) for e in tr.events
-                     if e.kind == "step_check"), default=0.0)
-        if worst <= 1.0:
-            break
-        m = min(max_substeps, int(math.ceil(m * worst)))
-        tr = _run(model, controller, scenario, m, backend)
     info = dict(tr.info, wall_time=_time.perf_counter() - wall0)
     return Trajectory(**{**{f: getattr(tr, f) for f in tr.__dataclass_fields__}, "info": info})
+
+
+def _fingerprint(*objs: Any) -> str:
+    """Digest of models, controllers, options and arrays (what a prepared run depends on)."""
+    digest = hashlib.sha256()
+
+    def feed(o: Any) -> None:
+        if isinstance(o, np.ndarray):
+            digest.update(str(o.shape).encode())
+            digest.update(np.ascontiguousarray(o, dtype=float).tobytes())
+        elif isinstance(o, CompliantModel):
+            for arr in (o.inertia, o.damping, o.stiffness, o.command_map, o.disturbance_matrix):
+                feed(arr)
+            for sp in o.springs:  # field by field: numpy's repr of the coefficients is slow
+                feed(sp.coefficients)
+                digest.update(repr((sp.name, sp.stiffness, sp.damping, sp.linear, sp.curve, sp.backlash)).encode())
+            for sig in o.extra_signals:
+                feed(np.asarray(sig.c))
+                feed(np.asarray(sig.d))
+            digest.update(repr((o.name, o.coordinates, o.command_names, o.disturbance_names, o.electrical,
+                                o.drives, o.drive_coordinates)).encode())
+        elif hasattr(o, "A") and hasattr(o, "Ts") and hasattr(o, "inputs"):  # a DiscreteController
+            for arr in (o.A, o.B, o.C, o.D):
+                feed(arr)
+            digest.update(repr((o.Ts, o.inputs, o.outputs, o.states, o.delay_steps)).encode())
+        else:
+            digest.update(repr(o).encode())
+
+    for o in objs:
+        feed(o)
+    return digest.hexdigest()
+
+
+#: Prepared runs (nonlinear plant, program, parameter values) by fingerprint; bounded.
+_PREPARED: dict[str, tuple[Any, Any, np.ndarray]] = {}
+_SUBSTEPS: dict[str, int] = {}
 
 
 def _run(model: CompliantModel, controller: Any, scenario: Scenario, m: int, backend: str) -> Trajectory:
     wall0 = _time.perf_counter()
     options = scenario.nonlinearities
     ts = float(controller.Ts)
-    nl = nonlinear_plant(model, options, step=ts / m)
+    meas_names = tuple(controller.measurements)
+    key = _fingerprint(model, controller, options, m, scenario.sensors, backend)
+    prepared = _PREPARED.get(key)
+    if prepared is None:
+        sensors = sensor_model(model, meas_names, scenario.sensors)
+        nl = nonlinear_plant(model, options, step=ts / m)
+        program, values = _build_program(nl, controller, m, meas_names, sensors.quanta, backend)
+        if len(_PREPARED) > 256:
+            _PREPARED.clear()
+        _PREPARED[key] = prepared = (nl, program, values, sensors)
+    nl, program, values, sensors = prepared
     refs = tuple(controller.references)
     unknown = sorted(set(scenario.references) - set(refs))
     if unknown:
@@ -409,13 +508,11 @@ def _run(model: CompliantModel, controller: Any, scenario: Scenario, m: int, bac
     if unknown:
         raise ScenarioError(f"scenario {scenario.name!r}: disturbances {unknown} are not inputs of plant "
                             f"{model.name!r}; disturbances: {list(model.disturbance_names)}")
-    meas_names = tuple(controller.measurements)
-    sensors = sensor_model(model, meas_names, scenario.sensors)
-    program, values = _build_program(nl, controller, m, meas_names, sensors.quanta, backend)
 
     n_samples = int(round(scenario.duration / ts)) + 1
     t = np.arange(n_samples) * ts
-    n_pad = -(-n_samples // program.chunk) * program.chunk
+    chunk = program.chunk if program.backend == "casadi" else n_samples
+    n_pad = -(-n_samples // chunk) * chunk
     tp = np.arange(n_pad) * ts
     r_seq = np.array([scenario.reference(name, tp) for name in refs]).reshape(len(refs), n_pad)
     noise = draw_noise(sensors, n_pad, scenario.noise_seed).T
@@ -427,15 +524,19 @@ def _run(model: CompliantModel, controller: Any, scenario: Scenario, m: int, bac
     x = _initial_state(nl, scenario)
     xc = np.zeros(len(controller.states))
     up = np.zeros(len(model.command_names))
-    logs = []
-    for c0 in range(0, n_pad, program.chunk):
-        sl = slice(c0, c0 + program.chunk)
-        xs, xcs, ups, log = program.function(x, xc, up, values, r_seq[:, sl], noise[:, sl], d_seq[:, sl])
-        x, xc, up = (np.asarray(a)[:, -1] for a in (xs, xcs, ups))
-        logs.append(np.asarray(log))
-        if not np.all(np.isfinite(x)):
-            break
-    log = np.concatenate(logs, axis=1)
+    if program.backend == "compiled":
+        log, done = program.function(x, xc, up, values, r_seq.T, noise.T, d_seq.T)
+        log = log.T[:, :done]
+    else:
+        logs = []
+        for c0 in range(0, n_pad, chunk):
+            sl = slice(c0, c0 + chunk)
+            xs, xcs, ups, log = program.function(x, xc, up, values, r_seq[:, sl], noise[:, sl], d_seq[:, sl])
+            x, xc, up = (np.asarray(a)[:, -1] for a in (xs, xcs, ups))
+            logs.append(np.asarray(log))
+            if not np.all(np.isfinite(x)):
+                break
+        log = np.concatenate(logs, axis=1)
     if log.shape[1] < n_samples:  # diverged: pad with NaN so the metrics see it
         log = np.concatenate([log, np.full((log.shape[0], n_samples - log.shape[1]), np.nan)], axis=1)
     log = log[:, :n_samples].T

@@ -192,7 +192,11 @@ def _decode_json(raw: bytes, path: Path) -> dict[str, Any]:
 def _decode_yaml(raw: bytes, path: Path) -> dict[str, Any]:
     import yaml
     try:
-        data = yaml.safe_load(raw.decode("utf-8"))
+        # libyaml's safe loader when present (same result; 40-state legs design: the whole
+        # load_gains takes 177 ms, the pure-Python parse alone 374 ms); the dumper stays the
+        # pure-Python one so that the bytes written do not depend on the installation
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+        data = yaml.load(raw.decode("utf-8"), Loader=loader)
     except (UnicodeDecodeError, yaml.YAMLError) as exc:
         raise GainFileError(f"{path}: not a valid YAML gain file (corrupted or truncated?): {exc}") from None
     if not isinstance(data, dict) or len(data) != 1:

@@ -130,18 +130,9 @@ def main() -> None:
                 t0 = time.perf_counter()
                 step = compiled_legs_step(pt, substeps=sub)
                 steps[sub] = (time.perf_counter() - t0, best(lambda: step(x0, tm, tl, 1e-3), number=200))
-            dyn_t = LegsDynamics(pt)
-
-            def python_rk4():
-                h, x = 1e-3 / 4, x0
-                f = lambda x: np.concatenate([x[20:], *dyn_t.accelerations(x[:10], x[10:20], x[20:30], x[30:], tm)])
-                for _ in range(4):
-                    k1 = f(x)
-                    k2 = f(x + h / 2 * k1)
-                    k3 = f(x + h / 2 * k2)
-                    k4 = f(x + h * k3)
-                    x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-                return x
+            from compliantctl.legs.fast_dynamics import legs_step_function
+            py_step = legs_step_function(pt, substeps=4, backend="pinocchio")
+            python_rk4 = lambda: py_step(x0, tm, tl, 1e-3)  # noqa: E731
             t_py = best(python_rk4, repeats=3)
     except Exception as exc:  # no compiler or adam: report and continue
         compiled_note = f"   compiled CasADi path unavailable: {exc}"

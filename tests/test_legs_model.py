@@ -376,19 +376,12 @@ def test_compiled_dynamics_and_step_match_pinocchio(single, tmp_path, monkeypatc
     slow = welded_dynamics_function(p.urdf, p.joint_names, "r_sole", backend="pinocchio")
     a_fast, a_slow = fast(theta, theta_dot, tau), slow(theta, theta_dot, tau)
     assert np.max(np.abs(a_fast - a_slow)) < 1e-9 * np.max(np.abs(a_slow)), "compiled welded dynamics differ"
-    # one 1 ms sample, 1 RK4 substep, uncompiled CasADi step vs RK4 by hand over LegsDynamics
+    # one 1 ms sample, 1 RK4 substep: uncompiled CasADi step vs the Pinocchio fallback step
+    from compliantctl.legs.fast_dynamics import legs_step_function
     pt = replace(p, electrical="torque")
     step = compiled_legs_step(pt, substeps=1, compile_c=False)
     x = np.concatenate([op.joint_angles, op.motor_angles, rng.normal(scale=0.1, size=20)])
     tm, tl, h = op.motor_torques + rng.normal(scale=0.1, size=10), np.zeros(10), 1e-3
-    dyn = LegsDynamics(pt)
-
-    def f(x):
-        return np.concatenate([x[20:], *dyn.accelerations(x[:10], x[10:20], x[20:30], x[30:], tm, tl)])
-    k1 = f(x)
-    k2 = f(x + h / 2 * k1)
-    k3 = f(x + h / 2 * k2)
-    k4 = f(x + h * k3)
-    ref = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    ref = legs_step_function(pt, substeps=1, backend="pinocchio")(x, tm, tl, h)
     got = np.asarray(step(x, tm, tl, h)).ravel()
     assert np.max(np.abs(got - ref)) < 1e-9 * np.max(np.abs(ref)), "RK4 sample differs"

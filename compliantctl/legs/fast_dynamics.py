@@ -33,7 +33,7 @@ from .engine import GRAVITY, MissingDependencyError, load_engine
 from .support import stance_basis, welded_configuration
 
 __all__ = ["casadi_welded_dynamics", "compiled_welded_dynamics", "welded_dynamics_function", "casadi_legs_dynamics",
-           "compiled_legs_step", "CompiledFunction", "cache_dir"]
+           "compiled_legs_step", "legs_step_function", "CompiledFunction", "cache_dir"]
 
 
 def cache_dir() -> Path:
@@ -280,3 +280,51 @@ class CompiledFunction:
         if self._fn(self._arg, self._res, self._iw, self._w, self._mem) != 0:
             raise ParameterError("compiled function: evaluation failed")
         return self._outs[0].copy() if len(self._outs) == 1 else tuple(o.copy() for o in self._outs)
+
+
+def legs_step_function(params, *, substeps: int = 4, backend: str = "auto"):
+    """``x_next = step(x, T_m, tau_L, h)``: one held-input sample of the full legs, best backend.
+
+    Parameters
+    ----------
+    params : LegsParams
+        Single support (the compiled path); double support uses the Pinocchio path.
+    substeps : int
+        RK4 steps per sample.
+    backend : {"auto", "compiled", "pinocchio"}
+        ``auto``: the compiled C step when adam and a C compiler are present, else a Python RK4
+        over :class:`~compliantctl.legs.nonlinear.LegsDynamics` (Pinocchio), same equations.
+
+    Returns
+    -------
+    callable
+        ``step(x (4n,), T_m (n,), tau_L (n,), h [s]) -> x_next (4n,)`` as numpy arrays.
+    """
+    if backend not in ("auto", "compiled", "pinocchio"):
+        raise ParameterError(f"backend: expected auto, compiled or pinocchio, got {backend!r}")
+    compiled_ok = (shutil.which("cc") or shutil.which("gcc")) and params.support.closing_frame is None
+    if backend == "compiled" or (backend == "auto" and compiled_ok):
+        try:
+            return compiled_legs_step(params, substeps=substeps)
+        except MissingDependencyError:
+            if backend == "compiled":
+                raise
+    from dataclasses import replace
+    from .nonlinear import LegsDynamics
+    dyn = LegsDynamics(replace(params, electrical="torque"))  # T_m is the input: no electrical model here
+    n = dyn.n
+
+    def step(x, tm, tl, h):
+        x = np.asarray(x, dtype=float)
+        dt = h / substeps
+
+        def f(y):
+            return np.concatenate([y[2 * n:], *dyn.accelerations(y[:n], y[n:2 * n], y[2 * n:3 * n], y[3 * n:], tm, tl)])
+        for _ in range(substeps):
+            k1 = f(x)
+            k2 = f(x + dt / 2 * k1)
+            k3 = f(x + dt / 2 * k2)
+            k4 = f(x + dt * k3)
+            x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return x
+    return step

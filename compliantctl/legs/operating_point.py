@@ -46,7 +46,7 @@ def _frozen(a) -> np.ndarray:
     return arr
 
 
-@dataclass(frozen=True, kw_only=True)
+@dataclass(frozen=True, kw_only=True, eq=False)  # arrays inside: compare by identity, not elementwise
 class OperatingPoint:
     """A static equilibrium of the legs (SI units, joint order of ``joint_names``).
 

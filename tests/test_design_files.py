@@ -351,3 +351,26 @@ def test_tustin_design_is_checked_on_the_sampled_plant(tmp_path):
     assert abs(gm - on_tustin.margins[0].gain_margin) > 0.1, (
         f"the Tustin model's own margin {on_tustin.margins[0].gain_margin} would be optimistic vs {gm}")
     assert r.report.spectral_radius < 1, "the Tustin design still stabilises the sampled plant"
+
+
+def test_delayed_command_noise_enters_the_plant_not_the_known_command(results):
+    r = results["ccub-knee-servo"]
+    rows = [i for i, s in enumerate(r.plant.state_labels) if s.startswith("u_prev_")]
+    assert rows, "the knee design has the delay state"
+    # the controller computed u_prev itself: the estimator must not correct it from the sensors,
+    # while the voltage noise (0.2 V) makes it correct the mechanical states
+    assert np.all(r.gains.L[rows] == 0), f"observer gain rows of u_prev: {r.gains.L[rows]}"
+    assert np.abs(r.gains.L[: rows[0]]).max() > 0, "the mechanical states are corrected"
+
+
+def test_explicit_weights_equal_bryson_maxima(tmp_path):
+    th = math.radians(0.5)
+    text = _knee_text().replace('theta_L = "0.5 deg"\n', "").replace(
+        "[regulator.integral]", f"[regulator.weights]\ntheta_L = {1 / th ** 2!r}\n\n[regulator.integral]")
+    spec_w = read_design(_write(tmp_path, text))
+    spec_m = read_design(KNEE)
+    sys_d = discretize(spec_m.model, spec_m.sample_time, delay_steps=1)
+    qw, rw, _ = design_weights(spec_w, sys_d)
+    qm, rm, _ = design_weights(spec_m, sys_d)
+    assert np.allclose(qw, qm, rtol=1e-12, atol=0), "a weight 1/max^2 is the Bryson maximum max"
+    assert np.array_equal(rw, rm), "R unchanged"

@@ -9,7 +9,8 @@ import pytest
 
 from compliantctl import DesignError, load_plant
 from compliantctl.synthesis import (DiscreteController, assemble_controller, build_weights, bryson, closed_loop,
-                                    default_limits, discretize, kalman, place_observer, servo_lqr)
+                                    default_limits, discretize, kalman, place_observer, reference_feedforward,
+                                    servo_lqr)
 
 TS = 1e-3
 ENCODER_VAR = (2 * np.pi / 2 ** 14) ** 2 / 12
@@ -213,3 +214,15 @@ def test_transfer_function_is_accepted():
     assert plant.A[0, 0] == pytest.approx(1.0) and (plant.C @ plant.B)[0, 0] == pytest.approx(0.1), "Ts/(z - 1)"
     assert plant.D[0, 0] == 0.0, "no feedthrough"
     assert plant.input_labels == ["u"] and plant.output_labels == ["y"], "names kept"
+
+
+def test_feedforward_solves_the_equilibrium_equations(knee):
+    plant = discretize(knee, TS, delay_steps=1)
+    ff = reference_feedforward(plant, ["theta_L"], inputs=["V_m"])
+    a, b = np.array(plant.A), np.array(plant.B)[:, :1]
+    c = np.array(plant.C)[[plant.output_labels.index("theta_L")]]
+    # least-squares solution of a system with condition ~1e4: residual at 1e-10
+    np.testing.assert_allclose(a @ ff.Nx + b @ ff.Nu, ff.Nx, atol=1e-10, err_msg="x = A x + B u at equilibrium")
+    np.testing.assert_allclose(c @ ff.Nx, [[1.0]], atol=1e-12, err_msg="y_r = r")
+    # free load, no gravity: holding any angle needs no voltage, motor and load turned together
+    assert abs(ff.Nu[0, 0]) < 1e-9 and ff.Nx[0, 0] == pytest.approx(1.0), f"Nx {ff.Nx.ravel()}, Nu {ff.Nu}"

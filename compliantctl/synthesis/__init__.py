@@ -26,12 +26,12 @@ from .lqr import LQRDesign, dlqr
 from .lqrd import SampledCost, lqrd, sample_cost
 from .placement import ObserverDesign, faster_poles, place_observer
 from .riccati import ModeDefect, RiccatiSolution, solve_dare, uncontrollable_modes
-from .servo import ServoDesign, reference_feedforward, servo_lqr
+from .servo import Feedforward, ServoDesign, reference_feedforward, servo_lqr
 from .weights import CostWeights, build_weights, bryson, default_limits
 
 __all__ = ["discretize", "as_statespace", "DELAY_STATE_PREFIX", "dlqr", "LQRDesign", "lqrd", "sample_cost",
            "SampledCost", "solve_dare", "RiccatiSolution", "uncontrollable_modes", "ModeDefect", "servo_lqr",
-           "ServoDesign", "reference_feedforward", "kalman", "KalmanDesign", "place_observer", "ObserverDesign",
+           "ServoDesign", "Feedforward", "reference_feedforward", "kalman", "KalmanDesign", "place_observer", "ObserverDesign",
            "faster_poles", "assemble_controller", "FORMS", "DiscreteController", "build_weights", "CostWeights",
            "bryson", "default_limits", "check_design", "closed_loop", "loop_broken_response", "DesignReport",
            "LoopMargins", "WeakestMode"]

@@ -26,7 +26,7 @@ from ..errors import DesignError
 from ._frozen import freeze_arrays
 from .lqr import LQRDesign, dlqr, select_inputs, weight_matrix
 
-__all__ = ["ServoDesign", "reference_feedforward", "servo_lqr", "output_rows"]
+__all__ = ["ServoDesign", "Feedforward", "reference_feedforward", "servo_lqr"]
 
 
 @dataclass(frozen=True)
@@ -89,8 +89,31 @@ def output_rows(sys_d: control.StateSpace, names: Sequence[str], input_idx: Sequ
     return c, d
 
 
+@dataclass(frozen=True)
+class Feedforward:
+    """Reference feedforward: the equilibrium per unit reference.
+
+    Attributes
+    ----------
+    Nx : ndarray, shape (n, nr)
+        Steady state per unit reference (rows: ``states``).
+    Nu : ndarray, shape (m, nr)
+        Steady command per unit reference (rows: ``inputs``).
+    states, inputs, references : tuple of str
+    """
+
+    Nx: np.ndarray
+    Nu: np.ndarray
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    references: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        freeze_arrays(self)
+
+
 def reference_feedforward(sys_d: control.StateSpace, references: Sequence[str], *,
-                          inputs: Sequence[str] | None = None) -> tuple[np.ndarray, np.ndarray]:
+                          inputs: Sequence[str] | None = None) -> Feedforward:
     """(N_x, N_u) of the module docstring for the named tracked outputs.
 
     Raises
@@ -112,7 +135,8 @@ def reference_feedforward(sys_d: control.StateSpace, references: Sequence[str], 
         raise DesignError(f"the references {list(references)} cannot all be held constant with the commands "
                           f"{[sys_d.input_labels[i] for i in idx]} (steady-state equations unsolvable, residual "
                           f"{err:.3g}): track fewer outputs, or outputs that a constant command can hold")
-    return sol[:n], sol[n:]
+    return Feedforward(Nx=sol[:n], Nu=sol[n:], states=tuple(sys_d.state_labels),
+                       inputs=tuple(sys_d.input_labels[i] for i in idx), references=tuple(references))
 
 
 def servo_lqr(sys_d: control.StateSpace, Q: Any, R: Any, *, inputs: Sequence[str], references: Sequence[str] = (),
@@ -172,7 +196,8 @@ def servo_lqr(sys_d: control.StateSpace, Q: Any, R: Any, *, inputs: Sequence[str
         reg = dlqr(sys_d, q, R, N=N, inputs=list(inputs))
         k, ki = reg.K, np.zeros((len(idx), 0))
     if refs:
-        nx_, nu_ = reference_feedforward(sys_d, refs, inputs=inputs)
+        ff = reference_feedforward(sys_d, refs, inputs=inputs)
+        nx_, nu_ = ff.Nx, ff.Nu
     else:
         nx_, nu_ = np.zeros((n, 0)), np.zeros((len(idx), 0))
     return ServoDesign(K=k, Ki=ki, Nx=nx_, Nu=nu_, states=states, inputs=reg.inputs, references=refs,

@@ -183,7 +183,8 @@ def closed_loop(plant: Any, controller: DiscreteController) -> control.StateSpac
     Parameters
     ----------
     plant : CompliantModel or control.StateSpace
-        Continuous (sampled with ZOH at ``controller.Ts``) or discrete. When the controller
+        Continuous (sampled with ZOH at ``controller.Ts``, the physical hold, whichever
+        method the design model used) or discrete. When the controller
         has ``delay_steps = 1`` and the plant no ``u_prev_*`` states, the one-sample delay is
         inserted at the plant input, as the simulator/robot applies it.
     controller : DiscreteController

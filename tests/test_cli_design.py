@@ -42,7 +42,7 @@ def test_readme_main_job(tmp_path, monkeypatch, capsys):
 
 def test_summary_poles_match_the_gain_file(tmp_path, capsys):
     path = tmp_path / "g.json"
-    assert main(["design", str(KNEE), "-o", str(path)]) == 0
+    assert main(["design", str(KNEE), "-o", str(path)]) == 0, "design command failed"
     out = capsys.readouterr().out
     gains = compliantctl.load_gains(path)
     rho_line = next(line for line in out.splitlines() if "spectral radius" in line)
@@ -73,8 +73,8 @@ def test_output_path_and_format_from_the_design_file(tmp_path, capsys):
 def test_cli_rerun_is_byte_identical(tmp_path, capsys):
     # same depth: the recorded plant and design paths are relative to the gain file's folder
     a, b = tmp_path / "a" / "g.mat", tmp_path / "b" / "g.mat"
-    assert main(["design", str(KNEE), "-o", str(a)]) == 0
-    assert main(["design", str(KNEE), "-o", str(b)]) == 0
+    assert main(["design", str(KNEE), "-o", str(a)]) == 0, "design command failed"
+    assert main(["design", str(KNEE), "-o", str(b)]) == 0, "design command failed"
     assert a.read_bytes() == b.read_bytes(), "two CLI runs give the same MAT file"
 
 
@@ -90,7 +90,7 @@ def test_bad_design_file_exits_2_with_a_message(tmp_path, capsys):
 
 def test_failed_design_keeps_the_previous_gain_file(tmp_path, capsys):
     out = tmp_path / "g.json"
-    assert main(["design", str(KNEE), "-o", str(out)]) == 0
+    assert main(["design", str(KNEE), "-o", str(out)]) == 0, "design command failed"
     before = out.read_bytes()
     text = _knee_text()
     start, end = text.index("[sensors]"), text.index("[output]")
@@ -104,7 +104,7 @@ def test_failed_design_keeps_the_previous_gain_file(tmp_path, capsys):
 
 def test_gains_show_reports_corrupted_file(tmp_path, capsys):
     path = tmp_path / "g.json"
-    assert main(["design", str(KNEE), "-o", str(path)]) == 0
+    assert main(["design", str(KNEE), "-o", str(path)]) == 0, "design command failed"
     path.write_text(path.read_text()[:500])
     capsys.readouterr()
     assert main(["gains", "show", str(path)]) == 2, "a truncated gain file exits 2"
@@ -114,20 +114,20 @@ def test_gains_show_reports_corrupted_file(tmp_path, capsys):
 
 def test_gains_show_wrong_version(tmp_path, capsys):
     path = tmp_path / "g.json"
-    assert main(["design", str(KNEE), "-o", str(path)]) == 0
+    assert main(["design", str(KNEE), "-o", str(path)]) == 0, "design command failed"
     doc = json.loads(path.read_text())
     doc["schema"] = "compliantctl-gains/2"
     path.write_text(json.dumps(doc))
     capsys.readouterr()
-    assert main(["gains", "show", str(path)]) == 2
+    assert main(["gains", "show", str(path)]) == 2, "expected exit code 2"
     assert "'compliantctl-gains/2' is not supported" in capsys.readouterr().err, "wrong version named"
 
 
 def test_gains_show_prints_the_gains(tmp_path, capsys):
     path = tmp_path / "w.json"
-    assert main(["design", str(REPO / "designs" / "waist-lqg.toml"), "-o", str(path)]) == 0
+    assert main(["design", str(REPO / "designs" / "waist-lqg.toml"), "-o", str(path)]) == 0, "design command failed"
     capsys.readouterr()
-    assert main(["gains", "show", str(path)]) == 0
+    assert main(["gains", "show", str(path)]) == 0, "gains show failed"
     out = capsys.readouterr().out
     gains = compliantctl.load_gains(path)
     assert "operating point: " in out and "decoupling_gain = " in out, "tuned lambda shown"

@@ -117,7 +117,8 @@ def test_shipped_design_has_margins_at_every_command(results, path):
     for m in rep.margins:
         # the shipped designs were tuned for these; a regression in the design shows here
         assert m.gain_margin > 1.5, f"{path.name} {m.actuator}: gain margin {m.gain_margin}"
-        assert m.phase_margin > math.radians(30), f"{path.name} {m.actuator}: phase margin {math.degrees(m.phase_margin)}"
+        assert m.phase_margin > math.radians(30), (
+            f"{path.name} {m.actuator}: phase margin {math.degrees(m.phase_margin)} deg")
         alpha = m.disk_margin
         # a disk margin alpha guarantees the gain range [(2-a)/(2+a), (2+a)/(2-a)] and the phase range
         # +-2 atan(a/2) (Seiler, Packard & Gahinet 2020); each must lie inside the classical margin
@@ -240,7 +241,8 @@ def test_verify_table_is_handed_to_the_verification_room(tmp_path):
 # ---------------------------------------------------------------------------- bad design files
 BAD_CASES = [
     # (id, transform of the knee design text, exception, fragments of the message)
-    ("missing-key", lambda t: t.replace('sample_time = "1 ms"', ""), DesignError, ["sample_time", "missing required key"]),
+    ("missing-key", lambda t: t.replace('sample_time = "1 ms"', ""), DesignError,
+     ["sample_time", "missing required key"]),
     ("unknown-key", lambda t: t.replace('delay_steps = 1', 'delay_steps = 1\nsampel_time = "1 ms"'), DesignError,
      ["unknown key(s) ['sampel_time']", "top level"]),
     ("unknown-key-in-table", lambda t: t.replace('method = "dlqr"', 'method = "dlqr"\nmetod = "x"'), DesignError,
@@ -283,7 +285,8 @@ BAD_CASES = [
      ["[operating_point] decoupling_gain", "only waist_drive plants"]),
     ("unknown-parameter", lambda t: t.replace('operating_torque = "8 N*m"', 'parameters = { "load.mass" = 1.0 }'),
      DesignError, ["[operating_point.parameters] load.mass", "'mass' is not a parameter of Load", "inertia"]),
-    ("unphysical-parameter", lambda t: t.replace('operating_torque = "8 N*m"', 'parameters = { "load.inertia" = -1.0 }'),
+    ("unphysical-parameter",
+     lambda t: t.replace('operating_torque = "8 N*m"', 'parameters = { "load.inertia" = -1.0 }'),
      DesignError, ["[operating_point]", "not valid", "load inertia"]),
     ("bad-gain-suffix", lambda t: t.replace('path = "../out/ccub-knee-gains.json"', 'path = "gains.txt"'),
      DesignError, ["[output] path", "'.txt'"]),

@@ -48,6 +48,18 @@ def best(fn, repeats: int = 9, number: int = 1) -> float:
     return out
 
 
+def best_interleaved(fns: dict, number: int, rounds: int = 9) -> dict:
+    """Best time per call [s] of each function, timed in alternation (load bursts hit all alike)."""
+    out = {k: np.inf for k in fns}
+    for _ in range(rounds):
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            for _ in range(number):
+                fn()
+            out[k] = min(out[k], (time.perf_counter() - t0) / number)
+    return out
+
+
 def main() -> None:
     import pinocchio as pin
 
@@ -92,9 +104,12 @@ def main() -> None:
     models, datas = eng._contact("r_sole", q)
     settings = pin.ProximalSettings(1e-12, 0.0, 1)
     n = 2000
-    t_aba = best(lambda: pin.aba(eng.model, eng._data, q, v, tau_full), number=n)
-    t_cd = best(lambda: pin.constraintDynamics(eng.model, eng._data, q, v, tau_full, models, datas, settings), number=n)
-    t_weld = best(lambda: eng.welded_dynamics(q, v, tau, "r_sole"), number=n // 4)
+    timed = best_interleaved({
+        "aba": lambda: pin.aba(eng.model, eng._data, q, v, tau_full),
+        "cd": lambda: pin.constraintDynamics(eng.model, eng._data, q, v, tau_full, models, datas, settings),
+        "weld": lambda: eng.welded_dynamics(q, v, tau, "r_sole"),
+    }, number=n // 4)
+    t_aba, t_cd, t_weld = timed["aba"], timed["cd"], timed["weld"]
     dyn = LegsDynamics(p)
     u0 = dyn.holding_commands(op)
     t_full = best(lambda: dyn.accelerations(theta, op.motor_angles, theta_dot, np.zeros(10), u0), number=n // 4)

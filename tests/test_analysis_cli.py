@@ -26,11 +26,13 @@ def test_bode_writes_image(tmp_path, capsys):
     assert "theta_L_dot" in capsys.readouterr().out, "the report names the channels drawn"
 
 
-def test_bode_rad_abs_svg_and_default_channels(tmp_path):
+def test_bode_rad_abs_svg_and_default_outputs(tmp_path, capsys):
     out = tmp_path / "sub" / "waist.svg"
-    rc = main(["bode", str(WAIST), "--rad", "--abs", "--fmin", "0.5", "--fmax", "50", "-o", str(out)])
+    rc = main(["bode", str(WAIST), "--input", "V2", "--rad", "--abs", "--fmin", "0.5", "--fmax", "50", "-o", str(out)])
     assert rc == 0, f"bode with --rad --abs should succeed, got {rc}"
     assert out.read_text().lstrip().startswith(("<?xml", "<svg")), "suffix .svg selects the SVG format"
+    report = capsys.readouterr().out
+    assert "['theta_La_dot', 'theta_Lb_dot', 'theta_Lc_dot']" in report, f"default outputs: load velocities: {report}"
 
 
 @pytest.mark.parametrize("flag, name, listed", [("--input", "V9", "valid inputs: ['V1', 'V2', 'V3'"),

@@ -60,7 +60,7 @@ GRID_POINTS = 2000
 _LQRD_DELAY_R = 1e-2
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DesignReport:
     """The checks of a design, for the summary and the gain file.
 
@@ -109,7 +109,7 @@ class DesignReport:
         return self.checks.bandwidths
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DesignResult:
     """A finished design.
 

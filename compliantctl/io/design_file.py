@@ -141,7 +141,7 @@ class ObserverSpec:
         object.__setattr__(self, "process_noise", _ro(self.process_noise))
 
 
-@dataclass(frozen=True, kw_only=True)
+@dataclass(frozen=True, kw_only=True, eq=False)  # holds a model (arrays): identity
 class DesignSpec:
     """What a design file says, validated against its plant.
 

@@ -53,7 +53,7 @@ def _ro_array(a: Any, dtype: Any = float) -> np.ndarray:
     return arr
 
 
-@dataclass(frozen=True, kw_only=True)
+@dataclass(frozen=True, kw_only=True, eq=False)  # arrays inside: identity, not ambiguous ==
 class GainSet:
     """A designed discrete controller with its gains and provenance (what a gain file holds).
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Iterable
 
+from ..errors import ParameterError
+
 __all__ = ["Marker", "channel_markers"]
 
 _KINDS = {"resonance": "resonance", "peak": "resonance", "anti-resonance": "anti-resonance",
@@ -38,32 +40,25 @@ def _as_marker(item: Any) -> Marker:
         return item
     kind = _KINDS.get(str(getattr(item, "kind", "")).lower())
     if kind is None:
-        raise TypeError(f"marker: {item!r} has no kind 'resonance' or 'anti-resonance'")
-    freq = getattr(item, "frequency_hz", None)
-    if freq is None:
-        freq = getattr(item, "frequency")
-    mag = getattr(item, "magnitude", None)
-    if mag is None:
-        mag = 10.0 ** (float(getattr(item, "height_db")) / 20.0)
-    return Marker(output=item.output, input=item.input, frequency_hz=float(freq), magnitude=float(mag), kind=kind)
+        raise ParameterError(f"marker: {item!r} is neither a resonance nor an anti-resonance")
+    return Marker(output=item.output, input=item.input, frequency_hz=float(item.frequency_hz),
+                  magnitude=float(item.magnitude), kind=kind)
 
 
 def _flatten(items: Iterable[Any]) -> Iterable[Any]:
+    """Features one by one, from features and collections of them (a ResonanceTable)."""
     for item in items:
-        inner = getattr(item, "features", None)
-        if inner is None and not hasattr(item, "kind"):
-            inner = [*getattr(item, "resonances", ()), *getattr(item, "anti_resonances", ())]
-        if inner is not None and not isinstance(item, Marker):
-            yield from _flatten(inner)
-        else:
+        if isinstance(item, Marker) or hasattr(item, "kind"):
             yield item
+        else:
+            yield from _flatten(item)
 
 
 def channel_markers(items: Iterable[Any], output: str, input_: str) -> list[Marker]:
     """The markers of channel (output, input) among ``items``.
 
-    ``items`` holds :class:`Marker` objects or the analysis' resonance results (anything with
-    ``output``, ``input``, ``kind``, a frequency in Hz and a magnitude, or a collection of
-    them).
+    ``items`` holds :class:`Marker` objects, :class:`~compliantctl.analysis.Resonance`
+    features (``output``, ``input``, ``kind``, ``frequency_hz``, ``magnitude``) or collections
+    of them such as a :class:`~compliantctl.analysis.ResonanceTable`.
     """
     return [m for m in map(_as_marker, _flatten(items)) if m.output == output and m.input == input_]

@@ -72,7 +72,8 @@ class DecouplingCondition:
     drive_mismatch : mapping of str to float
         Relative difference |x1 − x2| / max(|x1|, |x2|) of each parameter of drives 1 and 2
         that enters the linear model (rotor inertia, viscous damping, series stiffness K_me,
-        voltage gain N K_t/R_m, back-EMF damping N² K_t K_b/R_m, torque constant N K_t) [-].
+        voltage gain N K_t/R_m, back-EMF damping N² K_t K_b/R_m, torque constant N K_t; with
+        winding currents also inductance and resistance) [-].
     max_drive_mismatch : float
         The largest entry of ``drive_mismatch`` [-].
     exact : bool
@@ -201,6 +202,9 @@ def decoupling_condition(model: CompliantModel) -> DecouplingCondition:
         "back_emf_damping": (d1.back_emf_damping, d2.back_emf_damping),
         "torque_constant": (d1.torque_constant, d2.torque_constant),
     }
+    if model.electrical == "voltage_inductance":  # the winding currents are states then
+        pairs["inductance"] = (d1.inductance, d2.inductance)
+        pairs["resistance"] = (d1.resistance, d2.resistance)
     mismatch = {k: _relative_difference(*v) for k, v in pairs.items()}
     worst = max(mismatch.values())
     same_drives = worst < EXACT_TOLERANCE

@@ -275,7 +275,8 @@ def test_write_gain_keeps_crlf_and_inserts_when_missing(tmp_path):
     missing = tmp_path / "missing.toml"
     missing.write_text('builder = "waist_drive"\n# loads\n[load_a]\ninertia = 1.0\n')
     write_decoupling_gain(missing, 2.0)
-    assert missing.read_text() == 'builder = "waist_drive"\n# loads\ndecoupling_gain = 2.0\n[load_a]\ninertia = 1.0\n', (
+    expected = 'builder = "waist_drive"\n# loads\ndecoupling_gain = 2.0\n[load_a]\ninertia = 1.0\n'
+    assert missing.read_text() == expected, (
         f"the key should be inserted before the first table: {missing.read_text()!r}")
     design = tmp_path / "design.toml"
     design.write_text('[plant]\nfile = "waist.toml"\n  decoupling_gain = "0.1"  # tuned\n')

@@ -11,5 +11,5 @@ from .coupling import coupling_ratio_plot, load_velocity_plot, rga_plot, singula
 from .markers import Marker
 from .modes import mode_shape_plot
 
-__all__ = ["bode_grid", "compare_magnitudes", "load_velocity_plot", "coupling_ratio_plot", "rga_plot", "singular_value_plot", "mode_shape_plot",
-           "Marker"]
+__all__ = ["bode_grid", "compare_magnitudes", "load_velocity_plot", "coupling_ratio_plot", "rga_plot",
+           "singular_value_plot", "mode_shape_plot", "Marker"]

@@ -7,7 +7,8 @@ inductance option) with every nonlinearity on; controller: an LQG with a one-sam
 (15 estimator states, 3 motor encoders, 3 references; built here with scipy so the
 benchmark does not depend on a design file), T_s = 1 ms.
 
-Printed, all measured in this run:
+Printed, all measured in this run (CPU time of this process: single-threaded, so it is the
+time on one core, and the other jobs of a shared machine do not inflate it):
 
 1. the engine's real-time factor (simulated seconds per wall second, one core, compiled);
 2. the python-control baseline on the same scenario: ``control.nlsys`` with dt = T_s whose
@@ -92,11 +93,13 @@ def scenario(duration, options, sensors):
 
 
 def best_time(fn, repeat):
+    """Least CPU time of ``repeat`` calls [s]: the process's own time on its one core, which the
+    other jobs of a shared machine do not inflate (wall time would, by the load factor)."""
     times = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(time.process_time() - t0)
     return min(times)
 
 
@@ -153,7 +156,7 @@ def main(argv=None):
     print(f"first run (builds + compiles or loads the cached step): {time.perf_counter() - t0:.2f} s, "
           f"{tr.info['substeps']} substeps, {len(tr.state_names)} plant states, backend {tr.info['backend']}")
     wall = best_time(lambda: simulate(model, ctrl, full), 3 if args.quick else 5)
-    print(f"[1] engine, every nonlinearity on ({dur:g} s simulated): {wall * 1e3:.1f} ms wall -> "
+    print(f"[1] engine, every nonlinearity on ({dur:g} s simulated): {wall * 1e3:.1f} ms CPU -> "
           f"{dur / wall:.0f}x faster than real time (target >= 300x)")
     events = sorted({e.kind for e in tr.events})
     print(f"    events: {events}; peak |i| {np.max(np.abs(tr['i_m1'])):.2f} A, "
@@ -164,9 +167,9 @@ def main(argv=None):
                                 cogging_average=False)
     dur_acc = 0.3 if args.quick else 1.0
     acc = scenario(dur_acc, acc_opts, SensorOptions.ideal())
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     ref = reference_run(model, ctrl, acc, rtol=1e-10, atol=1e-12)
-    t_ref = time.perf_counter() - t0
+    t_ref = time.process_time() - t0
     # one scale per kind of state (angles, velocities, currents): states that stay at round-off
     # level (the decoupled axes before their reference moves) must not blow the ratio up
     peak = np.max(np.abs(ref.states), axis=0)
@@ -181,9 +184,9 @@ def main(argv=None):
     e_eng = err(tr_acc.states)
     rows = []
     for rtol, atol in ((1e-3, 1e-6), (1e-6, 1e-9)):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         states = python_control_loop(model, ctrl, acc, rtol=rtol, atol=atol)
-        rows.append((rtol, atol, time.perf_counter() - t0, err(states)))
+        rows.append((rtol, atol, time.process_time() - t0, err(states)))
     print(f"[3] accuracy vs tight reference (DOP853 rtol 1e-10 per sample, {t_ref:.1f} s for {dur_acc:g} s), "
           f"max relative state error, {dur_acc:g} s simulated:")
     print(f"    engine ({tr_acc.info['substeps']} substeps): {t_eng * 1e3:8.1f} ms  error {e_eng:.2e}  "

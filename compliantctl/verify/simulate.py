@@ -20,7 +20,9 @@ cogging frequency the motor speeds reached: when h·ω_cog > 1 a ``"step_check"`
 so and how many substeps would resolve it (the cogging torque is averaged over each step by
 default, so it does not alias). The step is fixed within a run: no variable-step solver is restarted at the samples.
 An amplifier current limit with winding inductance is a projection of the current state
-onto [−i_peak, i_peak] after every step.
+onto [−i_peak, i_peak] after every step. Commands are held over the sample (ZOH); a load
+torque is held over each substep at its mean (16-point midpoint rule), so a short impact
+keeps its impulse whatever the step.
 
 Speed: the whole sample (sensors, controller, m integration steps, logging) is one CasADi
 SX function; a chunk of samples is its ``mapaccum`` and is compiled to C (gcc, cached on
@@ -59,6 +61,8 @@ DEFAULT_ACCURACY = 0.1
 _CHUNK = 250
 #: Up to this many substeps are inlined into one SX graph; more run as a compiled loop.
 _INLINE_SUBSTEPS = 4
+#: Points per substep of the load average.
+_LOAD_POINTS = 16
 
 
 # ---------------------------------------------------------------------- step choice
@@ -517,8 +521,12 @@ def _run(model: CompliantModel, controller: Any, scenario: Scenario, m: int, bac
     r_seq = np.array([scenario.reference(name, tp) for name in refs]).reshape(len(refs), n_pad)
     noise = draw_noise(sensors, n_pad, scenario.noise_seed).T
     nd = len(model.disturbance_names)
-    tsub = (tp[:, None] + (np.arange(m) * ts / m)[None, :]).ravel()
-    d_all = np.array([scenario.disturbance(name, tsub) for name in model.disturbance_names]).reshape(nd, n_pad, m)
+    # each substep holds the MEAN load over it (midpoint rule on _LOAD_POINTS points): a pulse edge
+    # inside a substep then shifts the applied impulse by at most h/(2 _LOAD_POINTS), not h
+    offsets = (np.arange(m)[:, None] + (np.arange(_LOAD_POINTS)[None, :] + 0.5) / _LOAD_POINTS) * (ts / m)
+    tsub = (tp[:, None] + offsets.ravel()[None, :]).ravel()
+    d_all = np.array([scenario.disturbance(name, tsub) for name in model.disturbance_names]).reshape(
+        nd, n_pad, m, _LOAD_POINTS).mean(axis=3)
     # rows substep-major: [d(t_k); d(t_k + h); ...], each of length nd
     d_seq = np.concatenate([d_all[:, :, j] for j in range(m)], axis=0) if nd else np.zeros((0, n_pad))
     x = _initial_state(nl, scenario)

@@ -323,3 +323,18 @@ def test_infinite_margins_survive_json(tmp_path, knee):
         m = load_gains(write_gains(gains, path)).margins["V_m"]
         assert m["gain_margin"] == math.inf, f"{fmt}: infinite gain margin read back as {m['gain_margin']}"
         assert math.isnan(m["phase_crossover_frequency"]), f"{fmt}: undefined frequency read back as NaN"
+
+
+def test_byte_identical_across_processes_and_thread_counts(tmp_path, knee):
+    # another interpreter with two BLAS threads must write the very same bytes
+    import subprocess
+    import sys
+    here = write_gains(knee.gains, tmp_path / "a" / "g.json").read_bytes()
+    there = tmp_path / "b" / "g.json"
+    code = ("import sys; from compliantctl.designer import design; "
+            "from compliantctl.io.design_file import read_design; from compliantctl.io.gain_file import write_gains; "
+            "write_gains(design(read_design(sys.argv[1])).gains, sys.argv[2])")
+    proc = subprocess.run([sys.executable, "-c", code, str(KNEE), str(there)], capture_output=True, text=True,
+                          timeout=300, env={**os.environ, "OPENBLAS_NUM_THREADS": "2"})
+    assert proc.returncode == 0, f"subprocess failed: {proc.stderr}"
+    assert there.read_bytes() == here, "a second process (2 BLAS threads) wrote different bytes"

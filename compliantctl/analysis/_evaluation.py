@@ -150,14 +150,17 @@ def derivative_outputs(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarra
     the direct form cancels large terms at low frequency (stiff springs) and loses digits.
     Rows that already read one state without feedthrough are left alone.
     """
-    found: dict[int, int] = {}
-    for i in range(c.shape[0]):
-        if np.count_nonzero(c[i]) <= 1 and not np.any(d[i]):
-            continue
-        match = np.flatnonzero((a == c[i]).all(axis=1) & (b == d[i]).all(axis=1))
-        if match.size:
-            found[i] = int(match[0])
-    return found
+    candidates = np.flatnonzero((np.count_nonzero(c, axis=1) > 1) | np.any(d, axis=1))
+    if candidates.size == 0:
+        return {}
+    # one broadcast comparison (ny, n, n); a row can only match if its first entry does
+    first = np.flatnonzero((c[candidates, None, 0] == a[None, :, 0]).any(axis=1))
+    candidates = candidates[first]
+    if candidates.size == 0:
+        return {}
+    match = ((c[candidates, None, :] == a[None, :, :]).all(axis=2)
+             & (d[candidates, None, :] == b[None, :, :]).all(axis=2))
+    return {int(i): int(np.argmax(row)) for i, row in zip(candidates, match) if row.any()}
 
 
 def real_modal_form(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:

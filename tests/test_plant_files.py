@@ -65,8 +65,10 @@ KNEE = (REPO / "plants" / "ccub-knee.toml").read_text()
     ('electrical = "voltage"', 'electrical = "pneumatic"', r"electrical: 'pneumatic' is not one of"),
     ('schema = "compliantctl-plant/1"', 'schema = "compliantctl-plant/9"', r"schema: 'compliantctl-plant/9' is not "
                                                                            r"supported"),
-    ('schema =', 'colour = "red"\nschema =', r"top level: unknown key\(s\) \['colour'\]"),
-    ('[load]', 'colour = "red"\n[load]', r"\[drive\]: unknown key\(s\) \['colour'\]; known keys here"),
+    ('schema =', 'colour = "red"\nschema =', r"top level: unknown key\(s\) \['colour'\] \(colour = 'red'\)"),
+    ('[load]', 'colour = "red"\n[load]', r"\[drive\]: unknown key\(s\) \['colour'\]( \(.*\))?; known keys here"),
+    ('gear_damping = "2', 'gear_dampnig = "2', r"\[drive\]: unknown key\(s\) \['gear_dampnig'\] \(gear_dampnig = '2 N\*m\*s/rad'\) "
+                                         r"\(did you mean 'gear_dampnig' -> 'gear_damping'\?\)"),
 ])
 def test_bad_plant_file_messages(tmp_path, old, new, message):
     assert old in KNEE, f"test edit {old!r} must apply"

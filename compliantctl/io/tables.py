@@ -180,5 +180,9 @@ class Table:
         unknown = sorted(set(self.data) - self._used)
         if unknown:
             where = f"[{self.path}]" if self.path else "top level"
-            raise self.error(f"{self.source}: {where}: unknown key(s) {unknown}; "
+            given = ", ".join(f"{k} = {self.data[k]!r}" for k in unknown)
+            hints = [f"{k!r} -> {close[0]!r}" for k in unknown
+                     if (close := difflib.get_close_matches(k, sorted(self._used), n=1))]
+            hint = f" (did you mean {', '.join(hints)}?)" if hints else ""
+            raise self.error(f"{self.source}: {where}: unknown key(s) {unknown} ({given}){hint}; "
                              f"known keys here: {sorted(self._used)}")

@@ -67,7 +67,7 @@ KNEE = (REPO / "plants" / "ccub-knee.toml").read_text()
                                                                            r"supported"),
     ('schema =', 'colour = "red"\nschema =', r"top level: unknown key\(s\) \['colour'\] \(colour = 'red'\)"),
     ('[load]', 'colour = "red"\n[load]', r"\[drive\]: unknown key\(s\) \['colour'\]( \(.*\))?; known keys here"),
-    ('gear_damping = "2', 'gear_dampnig = "2', r"\[drive\]: unknown key\(s\) \['gear_dampnig'\] \(gear_dampnig = '2 N\*m\*s/rad'\) "
+    ('gear_damping = "2 N*m*s/rad"\n', 'gear_dampnig = "2 N*m*s/rad"\n', r"\[drive\]: unknown key\(s\) \['gear_dampnig'\] \(gear_dampnig = '2 N\*m\*s/rad'\) "
                                          r"\(did you mean 'gear_dampnig' -> 'gear_damping'\?\)"),
 ])
 def test_bad_plant_file_messages(tmp_path, old, new, message):

@@ -144,3 +144,16 @@ def test_shipped_ankle_passes(tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0, f"the shipped ankle design must pass designs/ankle-sea-verify.toml:\n{out}"
     assert out.count(": pass") == 4, f"four scenarios, each passing:\n{out}"
+
+
+def test_cli_sweep_writes_its_summary(knee_gains, tmp_path, capsys):
+    report = tmp_path / "sweep-report"
+    rc = main(["verify", str(knee_gains), "--sweep", "3", "--report", str(report), "--no-plots", "--quiet"])
+    out = capsys.readouterr().out
+    doc = json.loads((report / "metrics.json").read_text())
+    sweep = doc["sweep"]
+    assert sweep["runs"] == 3 * 2, "3 draws x the 2 scenarios the knee's [verify.sweep] names"
+    assert sweep["seed"] == 7 and sweep["method"] == "monte_carlo", "the sweep of designs/ccub-knee-servo-verify.toml"
+    assert rc == (0 if doc["passed"] else 1), "the exit code follows the verdict, sweep included"
+    assert doc["passed"] == (all(s["passed"] for s in doc["scenarios"]) and sweep["passed"]), "one verdict for all"
+    assert "runs pass" in out and "worst cases" in out, f"the console reports pass rate and worst cases:\n{out}"

@@ -210,8 +210,8 @@ class SweepResult:
                  "worst cases (largest value/threshold):"]
         for r in self.worst(k):
             vals = ", ".join(f"{p} = {v:.4g}" for p, v in r.values.items())
-            lines.append(f"  #{r.index} {r.scenario}: {r.worst_check} at {r.worst_ratio:.3g} x its limit"
-                         f"{' (FAIL)' if not r.passed else ''}; {vals}")
+            at = "not reached (nan)" if math.isinf(r.worst_ratio) else f"at {r.worst_ratio:.3g} x its limit"
+            lines.append(f"  #{r.index} {r.scenario}: {r.worst_check} {at}{' (FAIL)' if not r.passed else ''}; {vals}")
         return "\n".join(lines)
 
 

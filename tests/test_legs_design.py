@@ -77,39 +77,56 @@ def test_shipped_design_stabilises_the_linear_model(design_file, tmp_path):
     assert {f"theta_{j}" for j in model.params.joint_names} <= sensors, "joint encoders are measured"
 
 
-def test_single_support_design_balances_the_nonlinear_legs():
+@pytest.mark.parametrize("design_file, samples, factor", [
+    ("ccub-legs-single-support.toml", 400, 1e-3),
+    ("ccub-legs-double-support.toml", 500, 1e-2),
+], ids=["single", "double"])
+def test_shipped_design_balances_the_nonlinear_legs(design_file, samples, factor):
     """Closed loop on the nonlinear multibody legs (not the linear model): a perturbation decays.
 
-    Plant: LegsDynamics (Pinocchio, harmonic-drive curves, back-EMF), RK4 with 4 substeps per
-    1 ms sample, voltages held over the sample and applied one sample late (the design's delay).
-    Start: every joint 5 mrad off the operating point (seed 0), motors with their springs at
-    the operating deflection, controller state zero. After 0.4 s the largest joint deviation
-    must be below 1e-3 of the initial one (the linear closed loop's slowest pole, |z| = 0.979
-    per ms, gives 2e-4 of it over 400 samples).
+    Plant: LegsDynamics (Pinocchio; double support by Lagrange multipliers on the exact closure),
+    harmonic-drive curves, back-EMF; RK4 with 4 substeps per 1 ms sample, voltages held over the
+    sample and applied one sample late (the design's delay); references 0 (hold the operating
+    point). Start: the independent joints 5 mrad off (seed 0; in double support the other joints
+    close the chain by Newton), motors at the operating spring deflections, controller state zero.
+    Pass: the largest joint deviation falls below ``factor`` of the initial one within ``samples``
+    (single: slowest closed-loop pole |z| = 0.979 per ms gives 2e-4 over 400 samples; double: the
+    integrators on the COM settle more slowly, 1e-2 over 500).
     """
     from compliantctl.designer import design
     from compliantctl.io.design_file import read_design
     from compliantctl.legs.nonlinear import LegsDynamics
-    spec = read_design(REPO / "designs" / "ccub-legs-single-support.toml")
+    from compliantctl.legs.support import independent_coordinates, welded_configuration
+    spec = read_design(REPO / "designs" / design_file)
     ctrl = design(spec).controller
+    assert ctrl.delay_steps == 1, "the design file asks for one sample of delay"
     p = spec.model.params
     op = spec.model.info["operating_point"]
     dyn = LegsDynamics(p)
     n, names = dyn.n, list(p.joint_names)
+    sensors = [s for s in ctrl.inputs if not s.startswith("ref_")]
     rows = [(n + names.index(s[8:]), op.motor_angles[names.index(s[8:])]) if s.startswith("theta_m_")
-            else (names.index(s[6:]), op.joint_angles[names.index(s[6:])]) for s in ctrl.inputs]
+            else (names.index(s[6:]), op.joint_angles[names.index(s[6:])]) for s in sensors]
     idx, ref = np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+    refs = np.zeros(len(ctrl.inputs) - len(sensors))
+
+    eng = dyn.engine
+    q0 = welded_configuration(eng, op.joint_angles, p.support.stance_frame)
+    coords = independent_coordinates(eng, q0, p.support, p.independent)
+    rng = np.random.default_rng(0)
+    theta = op.joint_angles + coords.joint_map @ rng.normal(scale=5e-3, size=coords.joint_map.shape[1])
+    if p.support.closing_frame is not None:
+        theta = dyn.close_chain(theta, coords.independent, eng.frame_placement(q0, p.support.closing_frame))
+    dtheta = theta - op.joint_angles
+    x = np.concatenate([theta, op.motor_angles + dyn.transmission @ dtheta, np.zeros(2 * n)])
 
     def f(x, v):
         return np.concatenate([x[2 * n:], *dyn.accelerations(x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:], v)])
 
-    rng = np.random.default_rng(0)
-    dtheta = rng.normal(scale=5e-3, size=n)
-    x = np.concatenate([op.joint_angles + dtheta, op.motor_angles + dyn.transmission @ dtheta, np.zeros(2 * n)])
     xc, applied, v0 = np.zeros(len(ctrl.states)), np.zeros(n), dyn.holding_commands(op)
     h = ctrl.Ts / 4
-    for _ in range(400):
-        xc, u = ctrl.step(xc, x[idx] - ref)
+    for _ in range(samples):
+        xc, u = ctrl.step(xc, np.concatenate([x[idx] - ref, refs]))
         v = v0 + applied
         for _ in range(4):
             k1 = f(x, v)
@@ -118,6 +135,6 @@ def test_single_support_design_balances_the_nonlinear_legs():
             k4 = f(x + h * k3, v)
             x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         applied = u  # delay_steps = 1: computed at k, applied from k + 1
-    assert ctrl.delay_steps == 1, "the design file asks for one sample of delay"
     final = np.max(np.abs(x[:n] - op.joint_angles))
-    assert final < 1e-3 * np.max(np.abs(dtheta)), f"nonlinear closed loop: deviation {final} rad after 0.4 s"
+    assert final < factor * np.max(np.abs(dtheta)), \
+        f"{design_file}: nonlinear closed loop, deviation {final:.2e} rad from {np.max(np.abs(dtheta)):.2e}"

@@ -261,11 +261,22 @@ def test_frame_jacobian_matches_sensor_rows(single, double):
 
 
 def test_double_support_independent_coordinates(double):
-    assert double.info["closure_rank"] == 5, \
-        "symmetric flat-foot posture without hip yaw: the feet's relative yaw is redundant (rank 5)"
-    assert len(double.coordinates) == 5 + 10, double.coordinates
-    assert double.info["independent_joints"][0] == "r_hip_pitch", "the plant file's independent joints are used"
-    assert "theta_l_knee" in double.output_names, "dependent joint encoders are outputs"
+    assert double.info["closure_rank"] == 6, "weight-shifted flat-foot posture: a regular closure (rank 6)"
+    assert len(double.coordinates) == 4 + 10, double.coordinates
+    assert double.info["independent_joints"] == ("r_hip_pitch", "r_hip_roll", "r_knee", "r_ankle_pitch"), \
+        "the plant file's independent joints are used"
+    assert "theta_l_knee" in double.output_names and "theta_r_ankle_roll" in double.output_names, \
+        "dependent joint encoders are outputs"
+
+
+def test_double_support_singular_posture_warns(double):
+    """Symmetric posture without hip yaw: the closure loses rank; the model says so and warns."""
+    symmetric = tuple((j, {"hip_pitch": -0.3, "knee": 0.6, "ankle_pitch": -0.3}.get(j[2:], 0.0))
+                      for j in double.params.joint_names)
+    with pytest.warns(RuntimeWarning, match="rank 5"):
+        model = double.rebuilt(posture=symmetric, independent=None)
+    assert model.info["closure_rank"] == 5 and len(model.coordinates) == 5 + 10, model.coordinates
+    assert model.info["operating_point"].residual < 1e-9, "still an equilibrium"
 
 
 def test_zmp_matches_ground_wrench(single):

@@ -16,13 +16,20 @@ Double support (``double``): the right sole is welded as above and the left sole
 chain, J_2 θ' = 0 with J_2 = J_left N_1 (6 × n), the velocity form of the seed's (2.38)–(2.40).
 The linear model is expressed in **independent coordinates** (coordinate partitioning, as in
 Robotran): the rank-revealing QR of the closure Jacobian picks r dependent joints D; the others
-I are the coordinates z, and θ' = T z' with T[I] = 1, T[D] = −J_D⁻¹ J_I. Legs without a hip
-yaw joint at symmetric postures have a closure Jacobian of rank 5 (no joint changes the feet's
-relative yaw to first order); the redundant row is dropped and reported (``closure_rank``).
+I are the coordinates z, and θ' = T z' with T[I] = 1, T[D] = −J_D⁻¹ J_I.
+
+Singular postures: legs without a hip yaw joint standing symmetric (zero roll) have a closure
+Jacobian of rank 5 (no joint changes the feet's relative yaw to first order). The redundant row is
+dropped, the model gets 10 − 5 coordinates and ``closure_rank`` says so, with a warning: one of
+those first-order directions (pelvis roll tilt) violates the yaw closure at second order, so the
+linear model there has a direction the robot cannot follow beyond first order. Shift the weight
+slightly (roll the legs a few hundredths of a radian) for a full-rank posture with 4 degrees of
+freedom, as ``plants/ccub-legs-double.toml`` does.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -142,6 +149,11 @@ def independent_coordinates(engine: PinocchioEngine, q: np.ndarray, support: Sup
     j2 = closure_jacobian(engine, q, support, n1)
     u, sv, _ = np.linalg.svd(j2)
     rank = int(np.sum(sv > rank_tol * sv[0]))
+    if rank < j2.shape[0]:
+        warnings.warn(f"double support: the closure Jacobian has rank {rank} < {j2.shape[0]} at this posture (a "
+                      "singular configuration of the closed chain); the linear model keeps the first-order "
+                      f"directions ({n - rank} coordinates), some of which the chain cannot follow at second "
+                      "order; shift the posture slightly for a regular one", RuntimeWarning, stacklevel=2)
     jr = u[:, :rank].T @ j2  # independent rows of the closure (rank x n)
     if independent is None:
         _, _, piv = scipy.linalg.qr(jr, pivoting=True)

@@ -157,3 +157,18 @@ def test_cli_sweep_writes_its_summary(knee_gains, tmp_path, capsys):
     assert rc == (0 if doc["passed"] else 1), "the exit code follows the verdict, sweep included"
     assert doc["passed"] == (all(s["passed"] for s in doc["scenarios"]) and sweep["passed"]), "one verdict for all"
     assert "runs pass" in out and "worst cases" in out, f"the console reports pass rate and worst cases:\n{out}"
+
+
+def test_gain_file_without_design_uses_plant_and_operating_point(knee_gains, tmp_path):
+    from compliantctl.io.design_file import read_design
+    from compliantctl.verify.runner import load_target
+    gains = load_gains(knee_gains)
+    lone = write_gains(replace(gains, design_file=None, design_sha256=""), tmp_path / "lone.json")
+    target = load_target(lone)
+    design_model = read_design(DESIGNS / "ccub-knee-servo.toml").model
+    np.testing.assert_allclose(target.model.stiffness, design_model.stiffness, rtol=1e-12,
+                               err_msg="the plant file at the gain file's operating point is the design's model")
+    assert [s.name for s in target.verify.scenarios] == ["default-step"], "no design: the default step scenario"
+    assert any("default" in n for n in target.notes), f"the report says the scenario is a default: {target.notes}"
+    found = load_target(knee_gains)
+    assert "found next to the design" in found.scenario_origin, "with the design, <design>-verify.toml is found"

@@ -289,3 +289,12 @@ def test_names_errors_and_statespace_input():
     assert any(f.kind == "resonance" for f in ss_analysis.resonances), "StateSpace resonances not found"
     with pytest.raises(SignalNameError, match="not analysed"):
         ss_analysis.zeros_of("theta_L", "tau_m")
+
+
+def test_rigid_body_modes_are_not_reported_unstable():
+    """The waist's free load axes give zero eigenvalues; rounding must not turn them into ζ = -1."""
+    modes = damped_modes(compliantctl.load_plant(PLANT_FILES[0].parent / "waist.toml"))
+    rigid = [m for m in modes if m.rigid]
+    assert rigid, "the waist (no load stiffness to ground) has rigid-body modes"
+    assert all(np.isnan(m.damping_ratio) and m.eigenvalue == 0 for m in rigid), "rigid: λ = 0, ζ undefined"
+    assert all(m.damping_ratio > 0 for m in modes if not m.rigid), "a passive drive has no unstable mode"

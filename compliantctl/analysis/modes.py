@@ -100,7 +100,8 @@ class DampedMode:
     omega_n : float
         |λ| [rad/s].
     damping_ratio : float
-        ζ = -Re λ / |λ| (1 for a real stable pole, < 0 unstable, nan for λ = 0).
+        ζ = -Re λ / |λ| (1 for a real stable pole, < 0 unstable, nan for a rigid-body mode,
+        whose λ is snapped to 0 when |λ| < 1e-9 max|λ|).
     shape : mapping
         Coordinate (or state) name → complex amplitude (largest = 1).
     """
@@ -109,6 +110,11 @@ class DampedMode:
     omega_n: float
     damping_ratio: float
     shape: Mapping[str, complex]
+
+    @property
+    def rigid(self) -> bool:
+        """True for a rigid-body (zero-frequency) mode."""
+        return self.omega_n == 0.0
 
     @property
     def natural_frequency_hz(self) -> float:
@@ -265,9 +271,12 @@ def damped_modes(system: Any) -> tuple[DampedMode, ...]:
         names, rows = system.coordinates, slice(0, system.n_coordinates)
     else:
         names, rows = tuple(sys.state_labels), slice(None)
+    # a rigid-body mode is a (defective) zero eigenvalue; rounding scatters it to ~1e-15 with a
+    # meaningless angle, so it is snapped to 0 (ζ undefined) rather than reported as unstable
+    rigid_tol = 1e-9 * max(1.0, float(np.abs(lam).max()))
     modes = []
     for i in np.flatnonzero(lam.imag >= 0):
-        ev = complex(lam[i])
+        ev = complex(lam[i]) if abs(lam[i]) > rigid_tol else 0j
         wn = abs(ev)
         zeta = -ev.real / wn if wn > 0 else float("nan")
         shape = vec[rows, i]

@@ -8,8 +8,8 @@ from .frequency_response import FrequencyResponse, frequency_response
 from .modes import (BandwidthGuide, ChannelZeros, DampedMode, ModalAnalysis, NaturalMode, achievable_bandwidth,
                     channel_zeros, damped_modes, modal_analysis, natural_modes)
 from .resonances import Resonance, ResonanceTable, default_band, resonances
-from .coupling import coupling_ratios, relative_gain_array, singular_values, waist_pairing  # part B
-from .decoupling import decoupling_condition, tune_decoupling, write_decoupling_gain  # part B
+from .coupling import coupling_ratios, relative_gain_array, singular_values, waist_pairing
+from .decoupling import decoupling_condition, tune_decoupling, write_decoupling_gain
 
 __all__ = [
     "FrequencyResponse",
@@ -28,4 +28,11 @@ __all__ = [
     "channel_zeros",
     "achievable_bandwidth",
     "modal_analysis",
+    "coupling_ratios",
+    "relative_gain_array",
+    "singular_values",
+    "waist_pairing",
+    "decoupling_condition",
+    "tune_decoupling",
+    "write_decoupling_gain",
 ]

@@ -8,16 +8,19 @@ support (closed chain through the second foot).
 =====================  =========================================================
 module                 role
 =====================  =========================================================
-``engine``             the one interface over the rigid-body library (Pinocchio;
-                       adam/CasADi for compiled forward dynamics)
-``actuators``          joint drives: transmission ratio, stiffness, damping
+``engine``             the one interface over the rigid-body library (Pinocchio)
+``fast_dynamics``      the same dynamics as CasADi expressions (adam), compiled to C;
+                       ``legs_step_function`` falls back to Pinocchio
+``actuators``          joint drives: transmission (ratio or R_waist row), stiffness, damping
 ``support``            support modes, welded base, independent coordinates
 ``operating_point``    static equilibrium under gravity, saved as TOML
 ``ik``                 damped least-squares inverse kinematics (COM, swing foot)
 ``linearize``          the named linear model (J, B, K incl. gravity, G, sensors)
+``nonlinear``          the nonlinear joint + motor dynamics (reference, simulators)
 ``signs``              model-to-robot sign conventions (W map, polarities)
 ``modes``              modal analysis, unstable modes with their shapes
 ``plant_file``         ``builder = "legs"`` plant files
+``__main__``           ``python -m compliantctl.legs PLANT``: operating point, modes
 =====================  =========================================================
 
 Pinocchio (PyPI ``pin``) is an optional dependency (``pip install compliantctl[legs]``);

@@ -25,7 +25,7 @@ Definitions (t_s: time of the step, A: its amplitude, r: the reference, y: the o
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, fields, is_dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np

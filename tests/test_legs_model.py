@@ -396,3 +396,18 @@ def test_compiled_dynamics_and_step_match_pinocchio(single, tmp_path, monkeypatc
     ref = legs_step_function(pt, substeps=1, backend="pinocchio")(x, tm, tl, h)
     got = np.asarray(step(x, tm, tl, h)).ravel()
     assert np.max(np.abs(got - ref)) < 1e-9 * np.max(np.abs(ref)), "RK4 sample differs"
+
+
+def test_electrical_variants(single):
+    """Torque input: G = selector; voltage_inductance: 10 winding currents more, no ZMP row.
+
+    With L_m the currents are states; the ZMP row needs accelerations as functions of [q, q_dot]
+    only (extra_signals), so it is left out there (documented in linearize)."""
+    torque = single.rebuilt(electrical="torque")
+    assert torque.input_names[0] == "tau_m_r_hip_pitch", torque.input_names[:3]
+    b = np.array(torque.ss().B)
+    j_m = np.array(torque.inertia)[10, 10]
+    assert b[30, 0] == pytest.approx(1.0 / j_m, rel=1e-12), "torque on the motor coordinate: 1/J_m"
+    ind = single.rebuilt(electrical="voltage_inductance")
+    assert len(ind.state_names) == 50 and ind.state_names[-1] == "i_l_ankle_roll", ind.state_names[-3:]
+    assert "zmp_x" not in ind.output_names and "com_x" in ind.output_names

@@ -39,7 +39,7 @@ from ..plants.model import CompliantModel
 from ..plants.params import CableActuator, Load
 from .tables import MISSING, Table, read_toml
 
-__all__ = ["load_plant", "read_plant", "PlantSpec", "PLANT_SCHEMA", "file_sha256"]
+__all__ = ["load_plant", "read_plant", "PlantSpec", "PLANT_SCHEMA", "file_sha256", "read_drive", "read_cable_actuator"]
 
 PLANT_SCHEMA = "compliantctl-plant/1"
 
@@ -66,8 +66,14 @@ def file_sha256(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def _drive(t: Table, name: str, catalog: Catalog) -> tuple[Drive, StiffnessCurve | None, float | None]:
-    """A reflected drive from a [drive]-like table; also the gearbox curve and stiffness."""
+def read_drive(t: Table, name: str, catalog: Catalog, *, equilibrium_torque: bool = False
+               ) -> tuple[Drive, StiffnessCurve | None, float]:
+    """A reflected drive from a [drive]-like table; also the gearbox curve and tangent stiffness.
+
+    With ``equilibrium_torque=True``, ``operating_torque = "equilibrium"`` is accepted: the
+    caller (the legs builder) takes the tangent at the static equilibrium torque, and the
+    first segment's stiffness is returned as the nominal value.
+    """
     supply = t.quantity("supply_voltage", "V", float("inf"), positive=True)
     if "motor" in t:
         try:
@@ -108,8 +114,10 @@ def _drive(t: Table, name: str, catalog: Catalog) -> tuple[Drive, StiffnessCurve
         except ParameterError as exc:
             raise PlantFileError(f"{t.source}: [{t.path}] {exc}") from None
         curve = None
-    stiffness = _gear_stiffness(t, curve)
-    return drive, curve, stiffness
+    if equilibrium_torque and curve is not None and t.data.get("operating_torque") == "equilibrium":
+        t.raw("operating_torque")
+        return drive, curve, curve.stiffnesses[0]
+    return drive, curve, _gear_stiffness(t, curve)
 
 
 def _gear_stiffness(t: Table, curve: StiffnessCurve | None) -> float:
@@ -148,8 +156,9 @@ def _cable_stiffness(t: Table) -> float:
     return t.quantity("cable_stiffness", "N/m", positive=True)
 
 
-def _cable_actuator(t: Table, name: str, catalog: Catalog, full: bool) -> CableActuator:
-    drive, curve, km = _drive(t, name, catalog)
+def read_cable_actuator(t: Table, name: str, catalog: Catalog, full: bool) -> CableActuator:
+    """A motor–gearbox–cable unit from an [actuator]-like table (the table is finished)."""
+    drive, curve, km = read_drive(t, name, catalog)
     actuator = CableActuator(
         drive=drive, gear_stiffness=km, cable_stiffness=_cable_stiffness(t),
         wheel_radius=t.quantity("wheel_radius", "m", positive=True),
@@ -166,7 +175,7 @@ def _params(top: Table, builder: str, catalog: Catalog, name: str, electrical: s
     common = dict(name=name, electrical=electrical)
     if builder == "single_drive":
         d = top.table("drive")
-        drive, curve, km = _drive(d, "m", catalog)
+        drive, curve, km = read_drive(d, "m", catalog)
         gear_damping = d.quantity("gear_damping", "N*m*s/rad", 0.0, nonnegative=True)
         d.finish()
         load = top.table("load")
@@ -175,15 +184,15 @@ def _params(top: Table, builder: str, catalog: Catalog, name: str, electrical: s
     elif builder in ("cable_drive", "cable_drive_reduced"):
         full = builder == "cable_drive"
         load = top.table("load")
-        params = dict(actuator=_cable_actuator(top.table("actuator"), "m", catalog, full), load=_load(load),
+        params = dict(actuator=read_cable_actuator(top.table("actuator"), "m", catalog, full), load=_load(load),
                       pulley_radius=top.quantity("pulley_radius", "m", positive=True),
                       alpha=top.quantity("alpha", "s", 0.0, nonnegative=True))
         load.finish()
     elif builder in ("differential_drive", "differential_drive_reduced"):
         full = builder == "differential_drive"
         la, lb = top.table("load_a"), top.table("load_b")
-        params = dict(actuator1=_cable_actuator(top.table("actuator1"), "m1", catalog, full),
-                      actuator2=_cable_actuator(top.table("actuator2"), "m2", catalog, full),
+        params = dict(actuator1=read_cable_actuator(top.table("actuator1"), "m1", catalog, full),
+                      actuator2=read_cable_actuator(top.table("actuator2"), "m2", catalog, full),
                       load_a=_load(la), load_b=_load(lb),
                       pulley_radius_a=top.quantity("pulley_radius_a", "m", positive=True),
                       pulley_radius_b=top.quantity("pulley_radius_b", "m", positive=True),
@@ -191,9 +200,9 @@ def _params(top: Table, builder: str, catalog: Catalog, name: str, electrical: s
         la.finish(), lb.finish()
     else:  # waist_drive
         la, lb, lc = top.table("load_a"), top.table("load_b"), top.table("load_c")
-        params = dict(actuator1=_cable_actuator(top.table("actuator1"), "m1", catalog, False),
-                      actuator2=_cable_actuator(top.table("actuator2"), "m2", catalog, False),
-                      actuator3=_cable_actuator(top.table("actuator3"), "m3", catalog, False),
+        params = dict(actuator1=read_cable_actuator(top.table("actuator1"), "m1", catalog, False),
+                      actuator2=read_cable_actuator(top.table("actuator2"), "m2", catalog, False),
+                      actuator3=read_cable_actuator(top.table("actuator3"), "m3", catalog, False),
                       load_a=_load(la), load_b=_load(lb), load_c=_load(lc),
                       pulley_radius_a=top.quantity("pulley_radius_a", "m", positive=True),
                       pulley_radius_b=top.quantity("pulley_radius_b", "m", positive=True),

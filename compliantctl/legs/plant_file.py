@@ -36,7 +36,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import CatalogError, CompliantCtlError, ParameterError, PlantFileError
-from ..io.plant_file import PlantSpec, _cable_actuator, _drive, file_sha256
+from ..io.plant_file import PlantSpec, file_sha256, read_cable_actuator, read_drive
 from ..io.tables import Table
 from ..parts.catalog import Catalog, default_catalog, load_catalog
 from ..plants.model import ELECTRICAL_MODELS
@@ -62,16 +62,7 @@ def _actuator(t: Table, joint: str, catalog: Catalog) -> JointActuator:
     coupling = _coupling(t)
     if kind == "harmonic":
         tangent = t.data.get("operating_torque") == "equilibrium"
-        src = t
-        if tangent:
-            # the curve's tangent is taken at the equilibrium torque; any segment as the nominal value
-            src = Table({k: v for k, v in t.data.items() if k != "operating_torque"} | {"stiffness_segment": 1},
-                        t.source, t.path, t.error)
-            t.raw("operating_torque")
-        drive, curve, km = _drive(src, joint, catalog)
-        for key in src._used:
-            if key in t.data:
-                t.raw(key)
+        drive, curve, km = read_drive(t, joint, catalog, equilibrium_torque=True)
         damping = t.quantity("gear_damping", "N*m*s/rad", 0.0, nonnegative=True)
         t.finish()
         try:
@@ -83,7 +74,7 @@ def _actuator(t: Table, joint: str, catalog: Catalog) -> JointActuator:
         raise t.fail("pulley_radius", "a coupled drive takes its ratios from [coupling] (R_L / r_c per joint)")
     pulley = None if coupling else t.quantity("pulley_radius", "m", positive=True)
     damping = t.quantity("spring_damping", "N*m*s/rad", 0.0, nonnegative=True)
-    act = _cable_actuator(t, joint, catalog, full=False)  # reads the remaining keys, then finish()
+    act = read_cable_actuator(t, joint, catalog, full=False)  # reads the remaining keys, then finish()
     kme = series_stiffness(act.gear_stiffness, act.cable_stiffness, act.wheel_radius)
     try:
         return JointActuator(joint=joint, kind=kind, drive=act.drive, stiffness=kme, damping=damping,

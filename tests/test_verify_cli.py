@@ -172,3 +172,11 @@ def test_gain_file_without_design_uses_plant_and_operating_point(knee_gains, tmp
     assert any("default" in n for n in target.notes), f"the report says the scenario is a default: {target.notes}"
     found = load_target(knee_gains)
     assert "found next to the design" in found.scenario_origin, "with the design, <design>-verify.toml is found"
+
+
+def test_metrics_json_is_deterministic(knee_gains, tmp_path):
+    first, second = tmp_path / "a", tmp_path / "b"
+    for d in (first, second):
+        assert main(["verify", str(knee_gains), "--report", str(d), "--no-plots", "--quiet"]) == 0, "the knee passes"
+    assert (first / "metrics.json").read_bytes() == (second / "metrics.json").read_bytes(), \
+        "the same gain file and scenarios (seeded noise) give byte-identical metrics.json"

@@ -142,6 +142,29 @@ def incompatible_timebases(model, ctrl):
     return "(no error: python-control accepted the mixed interconnection)"
 
 
+def legs_line(path, dur):
+    """The 40-state linearised legs (single support, unstable open loop) with full-state LQR."""
+    legs = compliantctl.load_plant(path)
+    a, b = legs.abcd_states()
+    nu, nx = len(legs.command_names), a.shape[0]
+    e = sl.expm(np.block([[a, b[:, :nu]], [np.zeros((nu, nx + nu))]]) * TS)
+    ad, bd = e[:nx, :nx], e[:nx, nx:]
+    q = np.ones(nx)
+    q[:legs.n_coordinates] = 1e3
+    r = np.eye(nu) * 1e-2
+    k = np.linalg.solve(r + bd.T @ sl.solve_discrete_are(ad, bd, np.diag(q), r) @ bd,
+                        bd.T @ sl.solve_discrete_are(ad, bd, np.diag(q), r) @ ad)
+    ctrl = DiscreteController(Ts=TS, A=np.zeros((0, 0)), B=np.zeros((0, nx)), C=np.zeros((nu, 0)), D=-k, states=(),
+                              inputs=tuple(legs.state_names), outputs=legs.command_names, form="none")
+    for label, opts in (("linear actuators", NonlinearOptions.none()), ("every nonlinearity", NonlinearOptions())):
+        sc = Scenario(duration=dur, initial_offsets={legs.coordinates[1]: 0.02}, nonlinearities=opts,
+                      disturbances={legs.disturbance_names[2]: DisturbanceSignal(amplitude=2.0, start=0.5, width=0.02)})
+        first = simulate(legs, ctrl, sc)
+        wall = best_time(lambda: simulate(legs, ctrl, sc), 2)
+        print(f"    legs ({len(first.state_names)} plant states, {nu} drives), {label}: {dur / wall:.0f}x real time "
+              f"({first.info['substeps']} substeps; targets: linearised legs >= 50x)")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="shorter runs (CI smoke)")
@@ -162,6 +185,28 @@ def main(argv=None):
     print(f"    events: {events}; peak |i| {np.max(np.abs(tr['i_m1'])):.2f} A, "
           f"final theta_La {tr['theta_La'][-1]:.4f} rad (ref 0.05)")
 
+    # no ODE reference handles the stick-slip impulse or the current projection: self-convergence
+    # against 128 substeps instead, for the default step and a step bounded by the friction.
+    # Ideal sensors here: with encoder quantisation in the loop, stick-slip hunting makes runs
+    # that differ by round-off drift apart (a property of the loop, not of the integrator)
+    ideal = scenario(dur, NonlinearOptions(), SensorOptions.ideal())
+    fine = simulate(model, ctrl, ideal, substeps=128)
+    qi = [i for i, nm in enumerate(tr.state_names) if not nm.endswith("_dot") and not nm.startswith("i_")]
+
+    def self_error(run):
+        return float(np.max(np.abs(run.states[:, qi] - fine.states[:, qi])) / np.max(np.abs(fine.states[:, qi])))
+
+    print(f"    angles vs 128 substeps (self-convergence, ideal sensors): "
+          f"{self_error(simulate(model, ctrl, ideal)):.1e} at the default step")
+    tight = scenario(dur, NonlinearOptions(friction_velocity=0.0125), SensorOptions(angle_noise_std=2e-6))
+    tr_t = simulate(model, ctrl, tight)
+    wall_t = best_time(lambda: simulate(model, ctrl, tight), 3 if args.quick else 5)
+    ideal_t = scenario(dur, NonlinearOptions(friction_velocity=0.0125), SensorOptions.ideal())
+    print(f"    with friction_velocity = 0.0125 rad/s ({tr_t.info['substeps']} substeps): {dur / wall_t:.0f}x real time, "
+          f"angles vs 128 substeps {self_error(simulate(model, ctrl, ideal_t)):.1e}")
+    legs_path = ROOT / "plants" / "ccub-legs.toml"
+    if legs_path.exists():
+        legs_line(legs_path, dur)
     print(f"[2] python-control: {incompatible_timebases(model, ctrl)[:90]}")
     acc_opts = NonlinearOptions(current_limit=False, friction_model="tanh", friction_velocity=0.02,
                                 cogging_average=False)

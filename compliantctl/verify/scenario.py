@@ -177,8 +177,11 @@ class NonlinearOptions:
     voltage_saturation : bool
         Command clipped at the drive's supply voltage.
     friction_velocity : float
-        Velocity scale v_s of the ``tanh`` model at the joint side [rad/s]; 0 chooses it from
-        the integration step (the smallest value the fixed-step integrator resolves).
+        Velocity resolution of the friction model at the joint side [rad/s]. ``tanh``: its
+        scale v_s (0: chosen from the integration step, the smallest value the fixed step
+        resolves). ``stick_slip``: the largest velocity change one friction impulse may make,
+        h F_c/J_m ≤ v, which bounds the step (0: no bound; breakaway is then timed to the
+        step the other effects need).
     backlash_smoothing : float
         Width of the smoothed dead-zone corners as a fraction of the half gap [-].
     cogging_average : bool

@@ -72,12 +72,23 @@ def choose_substeps(model: CompliantModel, options: NonlinearOptions, sample_tim
 
     ρ is the largest rate of the nonlinear remainder
     (:meth:`~compliantctl.verify.nonlinear_plant.NonlinearPlant.remainder_rate`); the linear
-    part is integrated exactly and sets no bound. The automatic friction velocity is derived
-    from h instead (h F_c/(J_m v_s) = 1/2), a given one adds its rate F_c/(J_m v_s).
+    part is integrated exactly and sets no bound. Friction: ``tanh`` with the automatic
+    friction velocity derives v_s from h (h F_c/(J_m v_s) = 1/2), a given v_s adds its rate
+    F_c/(J_m v_s); ``stick_slip`` with a given ``friction_velocity`` v keeps the velocity
+    quantum of one friction impulse h F_c/J_m ≤ v (breakaway and stops timed to that
+    resolution; the error of the default, unbounded step is reported by the benchmark).
     """
     plant = nonlinear_plant(model, options, step=sample_time)
     rho = plant.remainder_rate(friction=options.friction_velocity > 0)  # tanh model only
-    return max(1, int(math.ceil(sample_time * rho / accuracy - 1e-9)))
+    m = max(1, int(math.ceil(sample_time * rho / accuracy - 1e-9)))
+    if options.friction and options.friction_model == "stick_slip" and options.friction_velocity > 0:
+        # the stick-slip impulse changes a velocity by at most h F_c / J_m per step: keep that
+        # quantum below the requested friction velocity (it sets how well breakaway is timed)
+        for d in plant.drives:
+            if d.coulomb_torque > 0:
+                quantum = sample_time * d.coulomb_torque * plant.inertia_inv[d.coordinate, d.coordinate]
+                m = max(m, int(math.ceil(quantum / options.friction_velocity - 1e-9)))
+    return m
 
 
 # ---------------------------------------------------------------------- symbolic sample
@@ -142,16 +153,30 @@ def _build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_n
     # writing it so keeps the structural zeros and halves the exponential products
     rest = xdot[n:] - ca.mtimes(am[n:, :], x) - ca.mtimes(bm[n:, :], c)
     g = ca.Function("g", [x, u, d, p_sym], [ca.vertcat(ca.SX(n, 1), rest)])
-    g1 = g(x, u, d, p_sym)
+    # stick-slip friction (see nonlinear_plant): while a motor slides, its Coulomb force
+    # -F_c sign(v0) is constant over the step and goes into the RK4 part (4th order); when it
+    # starts at rest or reverses, the step is corrected by the implicit impulse below
+    sticking = [j for j, dr in enumerate(plant.drives)
+                if dr.coulomb_torque > 0 and plant.options.friction_model == "stick_slip"]
+    slide = ca.SX(nx, 1)
+    for j in sticking:
+        ci = plant.drives[j].coordinate
+        col = pack.matrix(f"drive{j}_jinv_col", plant.inertia_inv[:, ci].reshape(-1, 1))
+        force = -pack.scalar(f"drive{j}_Fc_slide", plant.drives[j].coulomb_torque) * ca.sign(x[n + ci])
+        slide = slide + ca.vertcat(ca.SX(n, 1), col * force, ca.SX(nx - 2 * n, 1))
+
+    def stage(xx):
+        return g(xx, u, d, p_sym) + slide
+
+    g1 = stage(x)
     ex0 = ca.mtimes(eh, x)
     eg1 = ca.mtimes(eh, g1)
     forced_half = ca.mtimes(p1, c)
-    g2 = g(ex0 + forced_half + h / 2 * eg1, u, d, p_sym)
-    g3 = g(ex0 + forced_half + h / 2 * g2, u, d, p_sym)
+    g2 = stage(ex0 + forced_half + h / 2 * eg1)
+    g3 = stage(ex0 + forced_half + h / 2 * g2)
     forced_full = ca.mtimes(p2, c)
-    g4 = g(ca.mtimes(eh, ex0 + h * g3) + forced_full, u, d, p_sym)
+    g4 = stage(ca.mtimes(eh, ex0 + h * g3) + forced_full)
     x_next = ca.mtimes(eh, ex0 + h / 6 * eg1 + h / 3 * (g2 + g3)) + forced_full + h / 6 * g4
-    step_fn = ca.Function("lawson_rk4", [x, u, d, p_sym], [x_next])
 
     outs = _output_rows(plant, x, u, d, sig)
     missing = [m for m in meas_names if m not in outs]
@@ -185,28 +210,32 @@ def _build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_n
     ua = up if controller.delay_steps else u_new
     limited = [j for j, dr in enumerate(plant.drives) if plant.has_currents and math.isfinite(dr.peak_current)]
     ipk = [pack.scalar(f"drive{j}_ipeak_projection", plant.drives[j].peak_current) for j in limited]
-    sticking = [j for j, dr in enumerate(plant.drives)
-                if dr.coulomb_torque > 0 and plant.options.friction_model == "stick_slip"]
     # velocity change one step of Coulomb friction can make: h F_c (J^-1)_mm
     dv = [pack.scalar(f"drive{j}_friction_impulse",
                       plant.step * plant.drives[j].coulomb_torque * plant.inertia_inv[plant.drives[j].coordinate,
                                                                                        plant.drives[j].coordinate])
           for j in sticking]
     p_all = pack.vector()
-    x_proj = step_fn(x, u, d, p_sym)
+    x_proj = x_next
     if limited or sticking:
         parts = [x_proj[i] for i in range(nx)]
         for jj, lim in zip(limited, ipk):  # projection onto the current limit (see nonlinear_plant)
             parts[2 * n + jj] = ca.fmin(ca.fmax(parts[2 * n + jj], -lim), lim)
-        for jj, thr in zip(sticking, dv):  # implicit Coulomb impulse: stick, or slide slower by thr
+        for jj, thr in zip(sticking, dv):
             ci = plant.drives[jj].coordinate
-            removed = ca.fmin(ca.fmax(parts[n + ci], -thr), thr)
-            parts[n + ci] = parts[n + ci] - removed
-            # the friction force acted over the whole step: it also held the position back by
-            # h/2 of the velocity it removed (exact for a constant force); a motor stuck at both
-            # ends of the step did not move at all
-            stuck = ca.logic_and(x[n + ci] == 0, parts[n + ci] == 0)
-            parts[ci] = ca.if_else(stuck, x[ci], parts[ci] - 0.5 * plant.step * removed)
+            s0, v1 = ca.sign(x[n + ci]), parts[n + ci]
+            sliding_on = ca.logic_and(s0 != 0, ca.sign(v1) == s0)
+            # otherwise: undo the sliding force (its velocity and position effect over the step),
+            # then the implicit impulse: stick, or slide slower by thr
+            v_free = v1 + s0 * thr
+            removed = ca.fmin(ca.fmax(v_free, -thr), thr)
+            v_new = v_free - removed
+            # a constant force over the step moves the position by h/2 of its velocity change;
+            # a motor at rest at both ends of the step did not move at all
+            q_new = ca.if_else(ca.logic_and(s0 == 0, v_new == 0), x[ci],
+                               parts[ci] + 0.5 * plant.step * (s0 * thr - removed))
+            parts[n + ci] = ca.if_else(sliding_on, v1, v_new)
+            parts[ci] = ca.if_else(sliding_on, parts[ci], q_new)
         x_proj = ca.vertcat(*parts)
     sub = ca.Function("substep", [x, u, d, p_all], [x_proj])
     log_names = (plant.state_names + tuple(model.command_names) + out_names

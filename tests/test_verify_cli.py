@@ -48,7 +48,7 @@ def test_shipped_knee_passes_and_writes_a_readable_report(knee_gains, tmp_path, 
     assert names == ["step", "sine", "impact", "heavy-load-soft-gear"], \
         f"every scenario of designs/ccub-knee-servo-verify.toml is reported, got {names}"
     step = doc["scenarios"][0]
-    assert step["metrics"]["steps"][0]["amplitude"] == pytest.approx(math.radians(2)), "the 2 deg step, in rad"
+    assert step["metrics"]["steps"][0]["amplitude"] == pytest.approx(math.radians(1)), "the 1 deg step, in rad"
     checks = {c["name"] for c in step["checks"]}
     assert {"stable", "overshoot[theta_L]", "torque[gear]", "current[m]", "linear_deviation[theta_L]"} <= checks, \
         f"the step is judged on stability, overshoot, limits and the linear prediction: {checks}"

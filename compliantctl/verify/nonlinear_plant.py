@@ -66,7 +66,11 @@ from ..parts.drive import Drive
 from ..parts.stiffness import StiffnessCurve
 from .scenario import NonlinearOptions
 
-__all__ = ["SpringLaw", "DriveLaw", "NonlinearPlant", "nonlinear_plant", "dead_zone", "curve_torque"]
+__all__ = ["SpringLaw", "DriveLaw", "NonlinearPlant", "nonlinear_plant", "dead_zone", "curve_torque",
+           "BACKLASH_RATE_WEIGHT"]
+
+#: Share of a backlash spring's mode in the step bound (see :meth:`NonlinearPlant.remainder_rate`).
+BACKLASH_RATE_WEIGHT = 0.2
 
 
 def dead_zone(x: Any, half_gap: float, corner: float, sqrt=np.sqrt) -> Any:
@@ -257,8 +261,14 @@ class NonlinearPlant:
         jinv = self.inertia_inv
         for s in self.springs:
             mob = float(s.coefficients @ jinv @ s.coefficients)
-            dk = s.stiffness if s.half_gap > 0 else max(abs(k - s.stiffness) for k in s.segment_stiffnesses)
+            dk = max(abs(k - s.stiffness) for k in s.segment_stiffnesses)
             rates.append(math.sqrt(max(dk, 0.0) * mob))
+            if s.half_gap > 0:
+                # inside the gap the remainder cancels the whole spring: its mode ω = √(k cᵀJ⁻¹c)
+                # must stay inside RK4's stability region (ωh ≤ 2.8); the gap is crossed in a
+                # few steps of a preloaded joint, so ωh ≤ 0.5 (weight 0.2 on the 0.1 accuracy
+                # bound) rather than the accuracy bound of the smooth effects
+                rates.append(BACKLASH_RATE_WEIGHT * math.sqrt(s.stiffness * mob))
         for d in self.drives:
             jm = 1.0 / jinv[d.coordinate, d.coordinate]
             if d.coulomb_torque > 0 and friction and self.options.friction_model == "tanh":

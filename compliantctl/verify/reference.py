@@ -18,7 +18,8 @@ import numpy as np
 
 from ..errors import ScenarioError
 from ..plants.model import CompliantModel
-from .nonlinear_plant import NonlinearPlant, ParameterPack, nonlinear_plant, symbolic_dynamics
+from .dynamics import ParameterPack, output_rows, symbolic_dynamics
+from .nonlinear_plant import NonlinearPlant, nonlinear_plant
 from .scenario import Scenario
 
 __all__ = ["ReferenceRun", "plant_functions", "reference_run"]
@@ -36,14 +37,13 @@ class ReferenceRun:
 def plant_functions(plant: NonlinearPlant, outputs: tuple[str, ...]) -> tuple[Any, Any]:
     """Numeric callables ``f(x, u, d) -> ẋ`` and ``y(x, u, d) -> outputs`` of the plant."""
     import casadi as ca
-    from .simulate import _output_rows
     pack = ParameterPack()
     nx = len(plant.state_names)
     x = ca.SX.sym("x", nx)
     u = ca.SX.sym("u", len(plant.command_names))
     d = ca.SX.sym("d", len(plant.disturbance_names))
     xdot, sig = symbolic_dynamics(plant, pack, x, u, d)
-    rows = _output_rows(plant, x, u, d, sig)
+    rows = output_rows(plant, x, u, d, sig)
     p = pack.vector()
     values = pack.numeric()
     f = ca.Function("f", [x, u, d, p], [xdot])

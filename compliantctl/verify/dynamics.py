@@ -1,0 +1,215 @@
+"""The nonlinear plant as CasADi expressions: ẋ = f(x, u, d) and its named signals.
+
+Plant values enter as symbols (:class:`ParameterPack`) with the sparsity of their non-zeros,
+so the generated code exploits the structure and takes the values as an input: a parameter
+sweep reuses one compiled step. The equations are those of
+:mod:`compliantctl.verify.nonlinear_plant`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .nonlinear_plant import NonlinearPlant, curve_torque, dead_zone, dead_zone_slope
+
+__all__ = ["ParameterPack", "symbolic_dynamics", "output_rows"]
+
+
+class ParameterPack:
+    """Numeric plant data as CasADi symbols with the sparsity of their non-zeros.
+
+    The compiled step takes the values as one input vector, so a plant with changed values
+    (a sweep) reuses the compiled code; :attr:`signature` changes only with the structure
+    (shapes, non-zero patterns, which effects exist).
+    """
+
+    def __init__(self) -> None:
+        import casadi as ca
+        self._ca = ca
+        self.symbols: list[Any] = []
+        self.values: list[np.ndarray] = []
+        self.signature: list[Any] = []
+
+    def matrix(self, name: str, value: Any) -> Any:
+        """An SX matrix with the non-zero pattern of ``value`` (structural zeros are free)."""
+        ca = self._ca
+        a = np.array(value, dtype=float)
+        if a.size == 0:
+            return ca.SX(*(a.shape if a.ndim == 2 else (0, 1)))
+        a = a.reshape(a.shape[0], -1) if a.ndim else a.reshape(1, 1)
+        rows, cols = np.nonzero(a)
+        sp = ca.Sparsity.triplet(a.shape[0], a.shape[1], [int(r) for r in rows], [int(c) for c in cols])
+        sym = ca.SX.sym(name, sp)
+        ri, ci = sp.get_triplet()
+        self.symbols.append(ca.vertcat(*sym.nonzeros()) if sp.nnz() else ca.SX(0, 1))
+        self.values.append(a[np.array(ri, dtype=int), np.array(ci, dtype=int)] if sp.nnz() else np.zeros(0))
+        self.signature.append((name, a.shape, tuple(ri), tuple(ci)))
+        return sym
+
+    def scalar(self, name: str, value: float) -> Any:
+        """An SX scalar (a structural 0 when ``value`` is 0)."""
+        return self.matrix(name, [[value]])[0, 0]
+
+    def flag(self, name: str, value: Any) -> None:
+        """Record a structural choice in the signature."""
+        self.signature.append((name, value))
+
+    def vector(self) -> Any:
+        ca = self._ca
+        return ca.vertcat(*self.symbols) if self.symbols else ca.SX(0, 1)
+
+    def numeric(self) -> np.ndarray:
+        return np.concatenate(self.values) if self.values else np.zeros(0)
+
+
+def symbolic_dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d: Any) -> tuple[Any, dict]:
+    """ẋ = f(x, u, d) of the nonlinear plant as CasADi SX, and named auxiliary signals.
+
+    Parameters
+    ----------
+    plant : NonlinearPlant
+    pack : ParameterPack
+        Collects the plant values as symbols.
+    x : SX, shape (nx,)
+        State ordered as :attr:`NonlinearPlant.state_names`.
+    u : SX, shape (n_commands,)
+        Commands (after the controller's delay; saturation happens here).
+    d : SX, shape (n_disturbances,)
+        Load torques [N m].
+
+    Returns
+    -------
+    xdot : SX, shape (nx,)
+    signals : dict of str to SX
+        ``q_ddot``, spring deflections and torques, currents, motor voltages and torques,
+        friction and cogging torques, saturation flags.
+    """
+    import casadi as ca
+    model = plant.model
+    n = model.n_coordinates
+    q, v = x[:n], x[n:2 * n]
+    jinv = pack.matrix("inertia_inv", plant.inertia_inv)
+    force = -ca.mtimes(pack.matrix("stiffness_rest", plant.stiffness_rest), q) \
+        - ca.mtimes(pack.matrix("damping_rest", plant.damping_rest), v)
+    if len(model.disturbance_names):
+        force = force + ca.mtimes(pack.matrix("disturbance_matrix", model.disturbance_matrix), d)
+    sig: dict[str, Any] = {}
+    for j, s in enumerate(plant.springs):
+        c = pack.matrix(f"spring{j}_c", s.coefficients.reshape(1, -1))
+        delta, rate = ca.mtimes(c, q), ca.mtimes(c, v)
+        segs = [pack.scalar(f"spring{j}_K{i}", k) for i, k in enumerate(s.segment_stiffnesses)]
+        breaks = [pack.scalar(f"spring{j}_phi{i}", p) for i, p in enumerate(s.break_deflections)]
+        xt = pack.scalar(f"spring{j}_x0", s.operating_deflection) + delta
+        pack.flag(f"spring{j}_backlash", s.half_gap > 0)
+        if s.half_gap > 0:
+            h, eps = pack.scalar(f"spring{j}_h", s.half_gap), pack.scalar(f"spring{j}_eps", s.corner)
+            z, contact = dead_zone(xt, h, eps, ca.sqrt), dead_zone_slope(xt, h, eps, ca.sqrt)
+        else:
+            z, contact = xt, 1.0
+        tau = curve_torque(z, segs, breaks, ca.fmax, ca.fmin) - pack.scalar(f"spring{j}_T0", s.operating_torque) \
+            + pack.scalar(f"spring{j}_b", s.damping) * contact * rate
+        force = force - c.T * tau
+        sig[s.output_name] = tau
+        sig[f"{s.output_name}_contact"] = contact
+    cmd = ca.mtimes(pack.matrix("command_map", model.command_map), u)
+    currents_dot = []
+    for j, dr in enumerate(plant.drives):
+        ci = dr.coordinate
+        w = v[ci]
+        nkt = pack.scalar(f"drive{j}_NKt", dr.torque_constant)
+        pack.flag(f"drive{j}_electrical", plant.electrical)
+        vsat_on = math.isfinite(dr.supply_voltage) and plant.electrical != "torque"
+        ilim_on = math.isfinite(dr.peak_current)
+        pack.flag(f"drive{j}_limits", (vsat_on, ilim_on))
+        ipk = pack.scalar(f"drive{j}_ipeak", dr.peak_current) if ilim_on else None
+        if plant.electrical == "torque":
+            i_raw = cmd[j] / nkt
+            sig[f"V_motor_{dr.name}"] = ca.SX(0.0)
+        else:
+            volt = cmd[j]
+            if vsat_on:
+                vs = pack.scalar(f"drive{j}_Vsup", dr.supply_voltage)
+                volt = ca.fmin(ca.fmax(volt, -vs), vs)
+                sig[f"sat_voltage_{dr.name}"] = ca.if_else(ca.fabs(cmd[j]) > vs, 1.0, 0.0)
+            sig[f"V_motor_{dr.name}"] = volt
+            r = pack.scalar(f"drive{j}_R", dr.resistance)
+            nkb = pack.scalar(f"drive{j}_NKb", dr.back_emf_constant)
+            if plant.electrical == "voltage":
+                i_raw = (volt - nkb * w) / r
+            else:
+                i_raw = x[2 * n + j]
+                lind = pack.scalar(f"drive{j}_L", dr.inductance)
+                currents_dot.append((volt - r * i_raw - nkb * w) / lind)
+        i_out = ca.fmin(ca.fmax(i_raw, -ipk), ipk) if ilim_on else i_raw
+        if ilim_on:
+            # ">= (1 - 1e-9)": with inductance the projected state sits exactly on the limit
+            sig[f"sat_current_{dr.name}"] = ca.if_else(ca.fabs(i_raw) >= ipk * (1 - 1e-9), 1.0, 0.0)
+        sig[f"i_{dr.name}"] = i_out
+        sig[f"i_raw_{dr.name}"] = i_raw
+        tau_m = nkt * i_out
+        pack.flag(f"drive{j}_friction_cogging", (dr.coulomb_torque > 0, dr.cogging_amplitude != 0))
+        tau_f = ca.SX(0.0)
+        pack.flag(f"drive{j}_friction_model", plant.options.friction_model)
+        if dr.coulomb_torque > 0 and plant.options.friction_model == "tanh":
+            tau_f = pack.scalar(f"drive{j}_Fc", dr.coulomb_torque) * ca.tanh(
+                w / pack.scalar(f"drive{j}_vs", dr.friction_velocity))
+        tau_c = ca.SX(0.0)
+        pack.flag(f"drive{j}_cogging_average", plant.options.cogging_average)
+        if dr.cogging_amplitude != 0:
+            kq = pack.scalar(f"drive{j}_cogk", dr.cogging_wavenumber)
+            tau_c = pack.scalar(f"drive{j}_cog", dr.cogging_amplitude) * ca.sin(kq * q[ci])
+            if plant.options.cogging_average:
+                # mean over the step along q + w s, |s| <= h/2: sin(k q) sinc(k w h/2)
+                arg = 0.5 * kq * w * pack.scalar("step_cogging", plant.step)
+                tau_c = tau_c * ca.if_else(ca.fabs(arg) < 1e-4, 1 - arg * arg / 6, ca.sin(arg) / arg)
+        sig[f"tau_motor_{dr.name}"] = tau_m
+        sig[f"tau_friction_{dr.name}"] = tau_f
+        sig[f"tau_cogging_{dr.name}"] = tau_c
+        e = np.zeros(n)
+        e[ci] = 1.0
+        force = force + ca.DM(e) * (tau_m - tau_f - tau_c)
+    qdd = ca.mtimes(jinv, force)
+    if plant.options.friction_model == "stick_slip":
+        # reported friction: sliding F_c sign(v); at rest the torque that holds the motor
+        for j, dr in enumerate(plant.drives):
+            if dr.coulomb_torque > 0:
+                ci = dr.coordinate
+                fc = pack.scalar(f"drive{j}_Fc_report", dr.coulomb_torque)
+                hold = qdd[ci] / jinv[ci, ci]
+                sig[f"tau_friction_{dr.name}"] = ca.if_else(v[ci] != 0, fc * ca.sign(v[ci]),
+                                                            ca.fmin(ca.fmax(hold, -fc), fc))
+    for i, name in enumerate(model.coordinates):
+        sig[f"{name}_ddot"] = qdd[i]
+    xdot = ca.vertcat(v, qdd, *currents_dot)
+    return xdot, sig
+
+
+def output_rows(plant: NonlinearPlant, x, u, d, sig: dict) -> dict:
+    """Every model output (nonlinear where the plant is) plus the plant's extra signals, as SX.
+
+    Model outputs the nonlinear plant computes (spring torques, currents, accelerations) come
+    from ``sig``; the others are the model's linear rows ``c x + d [u; d]``;
+    ``tau_<spring>_total`` adds the operating torque.
+    """
+    import casadi as ca
+    model = plant.model
+    out: dict[str, Any] = {}
+    nxm = len(model.state_names)
+    uu = ca.vertcat(u, d)
+    for name, s in model.signals().items():
+        if name in sig:
+            out[name] = sig[name]
+        elif name in plant.state_names:
+            out[name] = x[plant.state_names.index(name)]
+        else:
+            c = ca.DM(np.asarray(s.c, dtype=float).reshape(1, -1))
+            dd = ca.DM(np.asarray(s.d, dtype=float).reshape(1, -1))
+            out[name] = ca.mtimes(c, x[:nxm]) + (ca.mtimes(dd, uu) if uu.numel() else 0)
+    for s in plant.springs:
+        out[f"{s.output_name}_total"] = sig[s.output_name] + s.operating_torque
+    for name, value in sig.items():
+        out.setdefault(name, value)
+    return out

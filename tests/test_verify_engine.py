@@ -340,3 +340,25 @@ def test_bad_input_gets_clear_errors(knee):
         Scenario(duration=-1.0)
     with pytest.raises(SignalNameError, match="no signal"):
         simulate(knee, ctrl, Scenario(duration=0.01))["nope"]
+
+
+def test_backends_agree_and_statespace_plant_runs_linear(knee):
+    """The compiled C loop, CasADi's VM and the numpy loop around a python-control system."""
+    ctrl = state_feedback(knee, delay_steps=1)
+    sc = Scenario(duration=0.1, references={"theta_L": ReferenceSignal(kind="step", amplitude=0.05, start=0.01)},
+                  disturbances={"tau_L": DisturbanceSignal(kind="step", amplitude=0.5, start=0.05)},
+                  sensors=SensorOptions.ideal())
+    compiled = simulate(knee, ctrl, sc, backend="compiled")
+    vm = simulate(knee, ctrl, sc, backend="casadi")
+    assert compiled.info["backend"] == "compiled" and vm.info["backend"] == "casadi"
+    # same arithmetic in C and in the VM: only the compiler's rounding (fused multiply-adds) differs
+    assert np.allclose(compiled.outputs, vm.outputs, rtol=1e-9, atol=1e-12), "compiled and VM runs differ"
+    lin = Scenario(duration=0.1, references=sc.references, disturbances=sc.disturbances,
+                   nonlinearities=NonlinearOptions.none(), sensors=SensorOptions.ideal())
+    engine = simulate(knee, ctrl, lin)
+    plain = simulate(knee.ss(), ctrl, lin)  # any control.StateSpace is accepted
+    assert plain.info["backend"] == "numpy-zoh"
+    err = np.max(np.abs(plain.states - engine.states)) / np.max(np.abs(engine.states))
+    assert err <= 1e-10, f"control.StateSpace loop differs {err:.3g} from the engine's linear loop"
+    assert any(e.kind == "linear_plant" for e in simulate(knee.ss(), ctrl, sc).events), \
+        "asking a bare system for nonlinearities must be reported"

@@ -133,14 +133,16 @@ def _events(plant: NonlinearPlant, tr: dict, t: np.ndarray, ts: float) -> list[E
     return sorted(events, key=lambda e: e.time)
 
 
-def simulate(plant: CompliantModel, controller: Any, scenario: Scenario, *, substeps: int | None = None,
+def simulate(plant: Any, controller: Any, scenario: Scenario, *, substeps: int | None = None,
              accuracy: float = DEFAULT_ACCURACY, backend: str = "auto") -> Trajectory:
     """Run ``controller`` around the nonlinear ``plant`` through ``scenario``.
 
     Parameters
     ----------
-    plant : CompliantModel
+    plant : CompliantModel or control.StateSpace
         The linear model; the scenario's parameter changes and nonlinearities are applied to it.
+        A continuous ``control.StateSpace`` runs linear (exact ZOH loop, see
+        :mod:`compliantctl.verify.linear_loop`): it has no catalog parts to make it nonlinear.
     controller : DiscreteController
         Runs at its ``Ts``; inputs are measurement names (plant outputs) then ``ref_<output>``;
         outputs the plant's commands; ``delay_steps`` applied here.
@@ -161,6 +163,13 @@ def simulate(plant: CompliantModel, controller: Any, scenario: Scenario, *, subs
     """
     if backend not in BACKENDS:
         raise ScenarioError(f"simulate backend: expected one of {BACKENDS}, got {backend!r}")
+    import control
+    if isinstance(plant, control.StateSpace):  # python-control systems: linear, exact ZOH loop
+        from .linear_loop import simulate_statespace
+        if not isinstance(scenario, Scenario):
+            raise ScenarioError(f"simulate: scenario must be a compliantctl.verify.Scenario, got "
+                                f"{type(scenario).__name__}")
+        return simulate_statespace(plant, controller, scenario)
     if not isinstance(scenario, Scenario):
         raise ScenarioError(f"simulate: scenario must be a compliantctl.verify.Scenario, got {type(scenario).__name__}"
                             " (convert a file scenario with Scenario.from_definition)")

@@ -18,7 +18,8 @@ modes, friction slope, cogging stiffness, back-EMF removed by a current limit): 
 :mod:`compliantctl.verify.nonlinear_plant`). After the run the step is checked against the
 cogging frequency the motor speeds reached: when h·ω_cog > 1 a ``"step_check"`` event says
 so and how many substeps would resolve it (the cogging torque is averaged over each step by
-default, so it does not alias). The step is fixed within a run: no variable-step solver is restarted at the samples.
+default, so it does not alias); likewise when one stick-slip friction impulse exceeds 10 % of
+the peak motor speed (breakaway timed coarsely). The step is fixed within a run: no variable-step solver is restarted at the samples.
 An amplifier current limit with winding inductance is a projection of the current state
 onto [−i_peak, i_peak] after every step. Commands are held over the sample (ZOH); a load
 torque is held over each substep at its mean (16-point midpoint rule), so a short impact
@@ -130,6 +131,18 @@ def _events(plant: NonlinearPlant, tr: dict, t: np.ndarray, ts: float) -> list[E
                                     f"integration step {plant.step:.3g} s does not resolve the cogging of drive "
                                     f"{dr.name!r} at {speed[k]:.3g} rad/s (h*omega_cog = {worst:.2f} > 1): {how}; "
                                     f"substeps={int(math.ceil(worst * round(ts / plant.step)))} would resolve it"))
+    for dr in plant.drives:
+        if dr.coulomb_torque > 0 and plant.options.friction_model == "stick_slip":
+            ci = dr.coordinate
+            speed = np.abs(tr[plant.model.coordinates[ci] + "_dot"])
+            quantum = plant.step * dr.coulomb_torque * plant.inertia_inv[ci, ci]
+            peak = float(np.max(speed)) if speed.size else 0.0
+            if peak > 0 and quantum > 0.1 * peak:
+                events.append(Event(0.0, "step_check", dr.name, 0.0,
+                                    f"stick-slip friction of drive {dr.name!r}: one step changes the velocity by "
+                                    f"{quantum:.3g} rad/s, more than 10 % of the peak speed {peak:.3g} rad/s, so "
+                                    f"breakaway and stops are timed coarsely; friction_velocity={0.1 * peak:.2g} "
+                                    f"bounds the step to resolve them"))
     return sorted(events, key=lambda e: e.time)
 
 

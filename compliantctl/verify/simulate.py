@@ -12,24 +12,27 @@ the four RK4 stages. With every effect off g = 0 and the scheme *is* the exact Z
 discretisation, whatever h; with effects on its error is O(h⁴) in the remainder only, so the
 fast but linear modes (winding currents, stiff springs) set no step bound.
 
-The step is chosen from the remainder's fastest rate ρ (curve-segment and backlash spring
-modes, friction slope, cogging stiffness, back-EMF removed by a current limit): h ≤
-``accuracy``/ρ. The friction regularisation is then set for h (see
-:mod:`compliantctl.verify.nonlinear_plant`). After the run the step is checked against the
-cogging frequency the motor speeds reached: when h·ω_cog > 1 a ``"step_check"`` event says
-so and how many substeps would resolve it (the cogging torque is averaged over each step by
-default, so it does not alias); likewise when one stick-slip friction impulse exceeds 10 % of
-the peak motor speed (breakaway timed coarsely). The step is fixed within a run: no variable-step solver is restarted at the samples.
-An amplifier current limit with winding inductance is a projection of the current state
-onto [−i_peak, i_peak] after every step. Commands are held over the sample (ZOH); a load
-torque is held over each substep at its mean (16-point midpoint rule), so a short impact
-keeps its impulse whatever the step.
+The step is chosen from the remainder's fastest rate ρ (curve-segment spring modes, the
+backlash spring mode at its stability bound, tanh friction slope, cogging stiffness, the
+back-EMF a current limit removes): h ≤ ``accuracy``/ρ (:func:`choose_substeps`). After the
+run the step is checked: when the cogging frequency the motor speeds reached is not
+resolved (h·ω_cog > 1), or one stick-slip friction impulse exceeds 10 % of the peak motor
+speed (breakaway timed coarsely), a ``"step_check"`` event says so and what would resolve
+it. The step is fixed within a run: no variable-step solver is restarted at the samples.
 
-Speed: the whole sample (sensors, controller, m integration steps, logging) is one CasADi
-SX function; a chunk of samples is its ``mapaccum`` and is compiled to C (gcc, cached on
-disk by structure) so the loop runs without Python. Plant values (and the exponentials)
-are an input of the compiled code, so parameter sweeps reuse it. Without a C compiler
-CasADi's virtual machine evaluates the same function.
+Stiff contacts and switching effects are kept out of the smooth part: the backlash is a
+smoothed dead zone (no impact events), Coulomb friction an implicit impulse (stick-slip,
+see :mod:`compliantctl.verify.nonlinear_plant`), the current limit with winding inductance a
+projection of the current state onto [−i_peak, i_peak] after every step. Commands are held
+over the sample (ZOH); a load torque is held over each substep at its mean (16-point
+midpoint rule), so a short impact keeps its impulse whatever the step.
+
+Speed (:mod:`compliantctl.verify.engine`): the whole sample (sensors, controller, m
+integration steps, logging) is one CasADi SX function, generated to C with a driver loop
+and called once per run (gcc, cached on disk by structure); plant values and the
+exponentials are an input of that code, so parameter sweeps reuse it. Without a C compiler
+CasADi's virtual machine evaluates the same function. A ``control.StateSpace`` plant runs
+linear (:mod:`compliantctl.verify.linear_loop`).
 """
 
 from __future__ import annotations

@@ -180,3 +180,12 @@ def test_metrics_json_is_deterministic(knee_gains, tmp_path):
         assert main(["verify", str(knee_gains), "--report", str(d), "--no-plots", "--quiet"]) == 0, "the knee passes"
     assert (first / "metrics.json").read_bytes() == (second / "metrics.json").read_bytes(), \
         "the same gain file and scenarios (seeded noise) give byte-identical metrics.json"
+
+
+def test_sweep_without_a_sweep_table_exits_2(knee_gains, tmp_path, capsys):
+    plain = tmp_path / "no-sweep.toml"
+    plain.write_text('[verify]\nduration = 0.2\n[[verify.scenario]]\nname = "hold"\n')
+    rc = main(["verify", str(knee_gains), "--scenario", str(plain), "--sweep", "5"])
+    captured = capsys.readouterr()
+    assert rc == 2 and "[verify.sweep]" in captured.err, f"asks for the sweep table: {captured.err}"
+    assert "scenario hold" not in captured.out, "bad input is found before anything is simulated"

@@ -46,6 +46,9 @@ def run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise ScenarioError(f"--workers: expected an integer >= 1, got {args.workers}")
     target = load_target(args.gain_file, args.scenario)
+    if args.sweep is not None and target.verify.sweep is None:
+        raise ScenarioError(f"{target.verify.source}: --sweep needs a [verify.sweep] table naming the uncertain "
+                            "parameters (see compliantctl.verify.scenario_file)")
     if not args.quiet:
         print(f"verifying {args.gain_file} on plant {target.model.name!r}; scenarios from {target.scenario_origin}")
         for note in target.notes:

@@ -36,7 +36,9 @@ design has no inline table). Layout::
     step = [{ output = "theta_L", amplitude = "0.1 rad", time = "0.05 s" }]
     sine = [{ output = "theta_L", amplitude = "0.02 rad", frequency = "2 Hz" }]
     impact = [{ disturbance = "tau_L", amplitude = "5 N*m", start = "0.3 s", width = "10 ms" }]
-    initial = { theta_L = "0.01 rad" }   # offsets of named states at t = 0
+    initial = { theta_L = "0.01 rad", theta_m = "0.01 rad" }   # offsets of named states at t = 0
+                                         # (offset a load and its motor together to start with
+                                         #  the spring undeflected; one alone preloads it)
     parameters = { "load.inertia" = { scale = 1.3 }, gear_stiffness = { segment = 1 } }
     nonlinear = { backlash = false }     # overrides of the [verify] switches
     spec = { max_overshoot = "25 %" }    # overrides of [verify.spec]

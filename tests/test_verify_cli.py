@@ -189,3 +189,27 @@ def test_sweep_without_a_sweep_table_exits_2(knee_gains, tmp_path, capsys):
     captured = capsys.readouterr()
     assert rc == 2 and "[verify.sweep]" in captured.err, f"asks for the sweep table: {captured.err}"
     assert "scenario hold" not in captured.out, "bad input is found before anything is simulated"
+
+
+@pytest.fixture
+def close_figures():
+    import matplotlib.pyplot as plt
+    yield
+    plt.close("all")
+
+
+def test_plots_draw_on_a_given_axes(knee_gains, close_figures):
+    import matplotlib.pyplot as plt
+    from compliantctl.plotting import verify_plots
+    from compliantctl.verify.runner import load_target, run_scenario
+    target = load_target(knee_gains)
+    run = run_scenario(target.model, target.controller, target.verify.scenario("impact"))
+    fig, axes = plt.subplots(2, 2)
+    for ax, fn in zip(axes.ravel(), (verify_plots.plot_tracking, verify_plots.plot_torques,
+                                     verify_plots.plot_currents, verify_plots.plot_commands)):
+        assert fn(run, ax=ax) is fig, f"{fn.__name__} draws on the given axes and returns its figure"
+        assert ax.lines, f"{fn.__name__} drew something"
+    torque_ax = axes[0, 1]
+    limits = sorted({abs(y) for line in torque_ax.lines for y in line.get_ydata()
+                     if line.get_linestyle() == "--" and len(set(line.get_ydata())) == 1})
+    assert 55.0 in limits, f"the CSD-17's 55 N*m peak torque is drawn as a limit line: {limits}"

@@ -325,7 +325,8 @@ def test_current_limit_and_supply_voltage_respected(knee, inductance):
     kinds = {e.kind for e in tr.events}
     assert {"voltage_saturation", "current_limit"} <= kinds, f"saturation events expected, got {kinds}"
     # the motor torque is what the limited current makes
-    assert np.allclose(tr["tau_motor_m"], drive.torque_constant * tr["i_m"], rtol=1e-12, atol=1e-12)
+    assert np.allclose(tr["tau_motor_m"], drive.torque_constant * tr["i_m"], rtol=1e-12, atol=1e-12), \
+        "motor torque must be N K_t times the (limited) current"
 
 
 def test_bad_input_gets_clear_errors(knee):
@@ -350,14 +351,15 @@ def test_backends_agree_and_statespace_plant_runs_linear(knee):
                   sensors=SensorOptions.ideal())
     compiled = simulate(knee, ctrl, sc, backend="compiled")
     vm = simulate(knee, ctrl, sc, backend="casadi")
-    assert compiled.info["backend"] == "compiled" and vm.info["backend"] == "casadi"
+    assert compiled.info["backend"] == "compiled" and vm.info["backend"] == "casadi", \
+        f"backends used: {compiled.info['backend']}, {vm.info['backend']}"
     # same arithmetic in C and in the VM: only the compiler's rounding (fused multiply-adds) differs
     assert np.allclose(compiled.outputs, vm.outputs, rtol=1e-9, atol=1e-12), "compiled and VM runs differ"
     lin = Scenario(duration=0.1, references=sc.references, disturbances=sc.disturbances,
                    nonlinearities=NonlinearOptions.none(), sensors=SensorOptions.ideal())
     engine = simulate(knee, ctrl, lin)
     plain = simulate(knee.ss(), ctrl, lin)  # any control.StateSpace is accepted
-    assert plain.info["backend"] == "numpy-zoh"
+    assert plain.info["backend"] == "numpy-zoh", "a control.StateSpace plant runs the numpy ZOH loop"
     err = np.max(np.abs(plain.states - engine.states)) / np.max(np.abs(engine.states))
     assert err <= 1e-10, f"control.StateSpace loop differs {err:.3g} from the engine's linear loop"
     assert any(e.kind == "linear_plant" for e in simulate(knee.ss(), ctrl, sc).events), \

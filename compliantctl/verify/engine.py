@@ -211,11 +211,18 @@ def exponentials(a: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, 
 
 
 def _cache_dir() -> Path:
+    """Where compiled runs are kept: ``$COMPLIANTCTL_CACHE``, else the user cache, else a temp dir."""
     root = os.environ.get("COMPLIANTCTL_CACHE") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "compliantctl")
-    path = Path(root) / "verify"
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+    for path in (Path(root) / "verify", Path(tempfile.gettempdir()) / f"compliantctl-verify-{os.getuid()}"):
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+            if os.access(path, os.W_OK):
+                return path
+        except OSError:  # a read-only home (CI): fall through to the temp dir
+            continue
+    raise ScenarioError("no writable cache directory for the compiled simulation; set COMPLIANTCTL_CACHE "
+                        "or use backend='casadi'")
 
 
 _DRIVER = r"""

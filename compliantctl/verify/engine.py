@@ -214,7 +214,8 @@ def _cache_dir() -> Path:
     """Where compiled runs are kept: ``$COMPLIANTCTL_CACHE``, else the user cache, else a temp dir."""
     root = os.environ.get("COMPLIANTCTL_CACHE") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "compliantctl")
-    for path in (Path(root) / "verify", Path(tempfile.gettempdir()) / f"compliantctl-verify-{os.getuid()}"):
+    user = getattr(os, "getuid", lambda: 0)()
+    for path in (Path(root) / "verify", Path(tempfile.gettempdir()) / f"compliantctl-verify-{user}"):
         try:
             path.mkdir(parents=True, exist_ok=True)
             if os.access(path, os.W_OK):

@@ -26,13 +26,17 @@ with K_r, B_r the linear springs and dampers, E the drive selector and, per driv
 - **friction** F_c = |N|(static friction of the motor + no-load starting torque of the
   gearbox) on the motor coordinate, two models (``friction_model``):
 
-  * ``stick_slip`` (default): the set-valued Coulomb law τ_f ∈ F_c Sign(q'_m), integrated
-    implicitly by splitting: after every integration step the motor velocity receives the
-    friction impulse of a backward-Euler step, v⁺ = v* − Δv with Δv = clip(v*, ±h F_c/J_m),
-    and its position the matching q⁺ = q* − h Δv/2 (Moreau's time stepping). It sticks exactly (a held load below F_c does not creep), it
-    is unconditionally stable (the impulse can only remove kinetic energy, never reverse the
-    velocity), and it has no regularisation parameter, so it sets no step bound and gives no
-    chattering; its splitting error is first order in h, in the friction term only.
+  * ``stick_slip`` (default): the set-valued Coulomb law τ_f ∈ F_c Sign(q'_m). While the
+    motor slides, −F_c sign(v₀) (v₀ the velocity at the start of the step) is a constant
+    force inside the smooth RK4 part. When the motor starts the step at rest, or its
+    velocity would reverse, the step is corrected implicitly (Moreau's time stepping): the
+    sliding force is undone and the backward-Euler friction impulse applied,
+    v⁺ = v_free − Δv with Δv = clip(v_free, ±h F_c/J_m), the position moving by the matching
+    −h Δv/2; a motor at rest at both ends of a step keeps its position. It sticks exactly
+    (a held load below F_c does not creep), it is unconditionally stable (the impulse only
+    removes kinetic energy, never reverses the velocity), it has no regularisation
+    parameter and gives no chattering; its error is first order in h at breakaway and stops
+    only (``friction_velocity`` bounds the step for a finer timing).
   * ``tanh``: ``τ_f = F_c tanh(q'_m/v_s)`` inside the smooth remainder (4th order). Its
     largest slope F_c/v_s acts as a damper on J_m; v_s is chosen so that
     h F_c/(J_m v_s) ≤ 1/2, inside RK4's stability region. It creeps at v_s·atanh(τ/F_c)

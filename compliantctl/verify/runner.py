@@ -17,8 +17,9 @@ from typing import Any
 
 from ..errors import ScenarioError
 from .metrics import ScenarioMetrics, Verdict, judge, scenario_metrics
-from .scenario_file import (ScenarioDefinition, VerifyTable, apply_parameter_changes, check_against_model,
-                            default_verify_table, find_scenario_file, load_scenario_file)
+from .scenario_file import (ScenarioDefinition, VerifyTable, default_verify_table, find_scenario_file,
+                            load_scenario_file)
+from .scenario_model import apply_parameter_changes, check_against_model
 
 __all__ = ["VerificationTarget", "ScenarioRun", "VerificationResult", "load_target", "run_scenario", "verify_target"]
 

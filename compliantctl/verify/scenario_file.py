@@ -73,12 +73,16 @@ import numpy as np
 
 from ..errors import ScenarioError
 from ..io.tables import MISSING, Table, read_toml
-from ..io.units import to_si, ureg
+from .file_values import REFERENCE_UNIT, any_quantity, array_of_tables, si_value
+from .scenario_model import apply_parameter_changes, check_against_model, resolve_parameter_changes
+from .sweep_spec import DISTRIBUTIONS, SWEEP_METHODS, SweepSpec, Uncertainty, parse_sweep_table
 
-__all__ = ["Uncertainty", "SweepSpec", "DISTRIBUTIONS", "SWEEP_METHODS", "StepReference", "SineReference", "LoadPulse", "ParameterChange", "VerifySpec", "ScenarioDefinition",
-           "VerifyTable", "parse_verify_table", "load_scenario_file", "find_scenario_file", "VERIFY_SCHEMA",
-           "TORQUE_LIMITS", "default_verify_table", "check_against_model", "resolve_parameter_changes",
-           "apply_parameter_changes"]
+__all__ = ["StepReference", "SineReference", "LoadPulse", "ParameterChange", "VerifySpec", "ScenarioDefinition",
+           "VerifyTable", "parse_verify_table", "load_scenario_file", "find_scenario_file", "default_verify_table",
+           "VERIFY_SCHEMA", "TORQUE_LIMITS",
+           # re-exported from sweep_spec and scenario_model (one import for file users)
+           "Uncertainty", "SweepSpec", "DISTRIBUTIONS", "SWEEP_METHODS", "check_against_model",
+           "resolve_parameter_changes", "apply_parameter_changes"]
 
 VERIFY_SCHEMA = "compliantctl-verify/1"
 
@@ -295,78 +299,6 @@ class ScenarioDefinition:
         return steps[0] if len(steps) == 1 and not sines else None
 
 
-#: Distributions of a swept parameter.
-DISTRIBUTIONS = ("normal", "uniform", "grid")
-#: Sweep methods: random draws, or the Cartesian product of every parameter's grid.
-SWEEP_METHODS = ("monte_carlo", "grid")
-
-
-@dataclass(frozen=True, kw_only=True)
-class Uncertainty:
-    """How one plant parameter varies in a sweep.
-
-    With ``relative`` (the default) the numbers are factors of the nominal value (``std = 0.1``
-    is 10 %); otherwise SI values. ``normal`` draws mean ± std, truncated at ``truncate``
-    standard deviations (keeps inertias and stiffnesses physical); ``uniform`` draws in
-    [low, high]; ``grid`` takes ``values`` (or ``points`` equally spaced in [low, high]); a
-    Monte Carlo sweep draws a grid parameter uniformly from its values.
-    """
-
-    path: str
-    distribution: str
-    relative: bool = True
-    mean: float = 1.0
-    std: float = 0.0
-    low: float = 0.0
-    high: float = 0.0
-    values: tuple[float, ...] = ()
-    truncate: float = 3.0
-
-    def grid(self) -> tuple[float, ...]:
-        """The values a grid sweep takes (normal: mean − 2σ, mean, mean + 2σ; uniform: low, mid, high)."""
-        if self.distribution == "grid":
-            return self.values
-        if self.distribution == "normal":
-            return (self.mean - 2 * self.std, self.mean, self.mean + 2 * self.std)
-        return (self.low, 0.5 * (self.low + self.high), self.high)
-
-    def draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        """``n`` draws, shape (n,)."""
-        if self.distribution == "normal":
-            z = rng.standard_normal(n)
-            z = np.clip(z, -self.truncate, self.truncate)
-            return self.mean + self.std * z
-        if self.distribution == "uniform":
-            return rng.uniform(self.low, self.high, n)
-        return np.asarray(self.values, dtype=float)[rng.integers(0, len(self.values), n)]
-
-
-@dataclass(frozen=True, kw_only=True)
-class SweepSpec:
-    """A robustness sweep: which scenarios, how many runs, over which parameters.
-
-    Attributes
-    ----------
-    method : {"monte_carlo", "grid"}
-    runs : int
-        Monte Carlo draws (``--sweep N`` overrides it).
-    seed : int
-        Seed of the draws (``np.random.default_rng(seed)``).
-    scenarios : tuple of str
-        Scenario names run for every draw (empty: all).
-    parameters : tuple of Uncertainty
-    min_pass_rate : float
-        Fraction of runs that must pass for the sweep to pass (default 1: every run).
-    """
-
-    method: str = "monte_carlo"
-    runs: int = 100
-    seed: int = 0
-    scenarios: tuple[str, ...] = ()
-    parameters: tuple[Uncertainty, ...] = ()
-    min_pass_rate: float = 1.0
-
-
 @dataclass(frozen=True, kw_only=True)
 class VerifyTable:
     """A parsed ``[verify]`` table: scenarios with their specs, and an optional sweep."""
@@ -382,47 +314,8 @@ class VerifyTable:
         raise ScenarioError(f"{self.source}: no scenario {name!r}; scenarios: {[s.name for s in self.scenarios]}")
 
 
-# ---------------------------------------------------------------------- value helpers
-def _si(raw: Any, where: str) -> float:
-    """A number (SI) or a quantity string in any unit, as its SI base magnitude."""
-    if isinstance(raw, bool) or not isinstance(raw, (int, float, str)):
-        raise ScenarioError(f"{where}: expected a number (SI) or a quantity string such as '0.1 rad', got {raw!r}")
-    if isinstance(raw, str):
-        try:
-            q = ureg.Quantity(raw)
-        except Exception as exc:  # pint raises several unrelated types on bad strings
-            raise ScenarioError(f"{where}: cannot parse {raw!r} as a quantity ({exc}); "
-                                f"expected e.g. '0.1 rad' or '5 N*m'") from None
-        value = float(q.to_base_units().magnitude) if isinstance(q, ureg.Quantity) else float(q)
-    else:
-        value = float(raw)
-    if not math.isfinite(value):
-        raise ScenarioError(f"{where}: {raw!r} is not finite; expected a finite value")
-    return value
-
-
-def _any_quantity(t: Table, key: str, default: Any = MISSING) -> Any:
-    raw = t.raw(key, default)
-    if raw is default and key not in t:
-        return default
-    return _si(raw, t.where(key))
-
-
-def _array_of_tables(t: Table, key: str) -> list[Table]:
-    raw = t.raw(key, [])
-    if isinstance(raw, dict):
-        raw = [raw]
-    if not isinstance(raw, list) or not all(isinstance(r, dict) for r in raw):
-        raise t.fail(key, f"expected a table or an array of tables ([[...{key}]]), got {raw!r}")
-    return [Table(r, t.source, f"{t._sub(key)}[{i}]", ScenarioError) for i, r in enumerate(raw)]
-
-
 # ---------------------------------------------------------------------- spec
 _SPEC_FIELDS = {f.name for f in fields(VerifySpec)}
-
-
-#: Placeholder signal of ``ScenarioDefinition.given``: the unit of every referenced output.
-_REFERENCE_UNIT = "<reference>"
 
 
 def _parse_spec(t: Table, base: VerifySpec, given: list[tuple[str, str, Any]]) -> VerifySpec:
@@ -452,8 +345,8 @@ def _parse_spec(t: Table, base: VerifySpec, given: list[tuple[str, str, Any]]) -
             values[key] = t.quantity(key, "s", nonnegative=True)
         else:  # errors in the tracked output's SI unit, checked against the model later
             if isinstance(t.data[key], str):
-                given.append((t.where(key), _REFERENCE_UNIT, t.data[key]))
-            values[key] = _any_quantity(t, key)
+                given.append((t.where(key), REFERENCE_UNIT, t.data[key]))
+            values[key] = any_quantity(t, key)
             if values[key] < 0:
                 raise t.fail(key, f"{t.data[key]!r}: expected a value >= 0")
     t.finish()
@@ -496,7 +389,7 @@ def _options(t: Table, cls: Any) -> dict[str, Any]:
         if isinstance(default, Mapping):  # e.g. operating torques or counts by signal name
             sub = t.table(key)
             out[key] = {k: (sub.integer(k) if isinstance(sub.data[k], int) and not isinstance(sub.data[k], bool)
-                            else _any_quantity(sub, k)) for k in list(sub.keys())}
+                            else any_quantity(sub, k)) for k in list(sub.keys())}
             sub.finish()
         elif isinstance(default, bool):
             out[key] = t.boolean(key)
@@ -507,7 +400,7 @@ def _options(t: Table, cls: Any) -> dict[str, Any]:
         elif isinstance(raw, bool):
             raise t.fail(key, f"expected a number or a quantity string, got {raw!r}")
         else:
-            out[key] = _any_quantity(t, key)
+            out[key] = any_quantity(t, key)
     t.finish()
     return out
 
@@ -552,14 +445,14 @@ def _parse_parameters(t: Table) -> tuple[ParameterChange, ...]:
                                 f"e.g. 'load.inertia' or 'actuator1.gear_stiffness'")
         if not isinstance(raw, dict):
             t.raw(path)
-            changes.append(ParameterChange(path=clean, value=_si(raw, where)))
+            changes.append(ParameterChange(path=clean, value=si_value(raw, where)))
             continue
         sub = t.table(path)
         given = [k for k in ("value", "scale", "segment") if k in sub]
         if len(given) != 1:
             raise ScenarioError(f"{where}: expected exactly one of 'value', 'scale' or 'segment', got {sorted(sub.keys())}")
         if given[0] == "value":
-            change = ParameterChange(path=clean, value=_any_quantity(sub, "value"))
+            change = ParameterChange(path=clean, value=any_quantity(sub, "value"))
         elif given[0] == "scale":
             change = ParameterChange(path=clean, scale=sub.quantity("scale", "1", positive=True))
         else:
@@ -580,22 +473,22 @@ def _parse_scenario(t: Table, defaults: dict[str, Any], spec: VerifySpec, classe
         raise t.fail("duration", "missing; set it here or as [verify] duration")
     given: list[tuple[str, str, Any]] = []  # (where, signal, raw) for the unit check against the model
     steps = []
-    for s in _array_of_tables(t, "step"):
+    for s in array_of_tables(t, "step"):
         given.append((s.where("amplitude"), s.data.get("output"), s.data.get("amplitude")))
-        steps.append(StepReference(output=s.string("output"), amplitude=_any_quantity(s, "amplitude"),
+        steps.append(StepReference(output=s.string("output"), amplitude=any_quantity(s, "amplitude"),
                                    time=s.quantity("time", "s", 0.0, nonnegative=True)))
         s.finish()
     sines = []
-    for s in _array_of_tables(t, "sine"):
+    for s in array_of_tables(t, "sine"):
         given.append((s.where("amplitude"), s.data.get("output"), s.data.get("amplitude")))
-        sines.append(SineReference(output=s.string("output"), amplitude=_any_quantity(s, "amplitude"),
+        sines.append(SineReference(output=s.string("output"), amplitude=any_quantity(s, "amplitude"),
                                    frequency=s.quantity("frequency", "Hz", positive=True),
                                    phase=s.quantity("phase", "rad", 0.0),
                                    start=s.quantity("start", "s", 0.0, nonnegative=True),
                                    stop=s.quantity("stop", "s", math.inf, positive=True)))
         s.finish()
     pulses = []
-    for s in _array_of_tables(t, "impact"):
+    for s in array_of_tables(t, "impact"):
         pulses.append(LoadPulse(disturbance=s.string("disturbance"), amplitude=s.quantity("amplitude", "N*m"),
                                 start=s.quantity("start", "s", nonnegative=True),
                                 width=s.quantity("width", "s", positive=True)))
@@ -611,7 +504,7 @@ def _parse_scenario(t: Table, defaults: dict[str, Any], spec: VerifySpec, classe
         it = t.table("initial")
         for key in list(it.keys()):
             given.append((it.where(key), key, it.data[key]))
-            initial[key] = _any_quantity(it, key)
+            initial[key] = any_quantity(it, key)
         it.finish()
     parameters = _parse_parameters(t.table("parameters", {})) if "parameters" in t else ()
     if "parameters" not in t:
@@ -631,56 +524,6 @@ def _parse_scenario(t: Table, defaults: dict[str, Any], spec: VerifySpec, classe
                               pulses=tuple(pulses), initial_offsets=initial, parameter_changes=parameters,
                               nonlinear=nonlinear, sensors=sensors, seed=seed, spec=scen_spec,
                               description=description, source=t.source, given=tuple(given))
-
-
-def _parse_uncertainty(t: Table, path: str) -> Uncertainty:
-    clean = path.replace("__", ".")
-    if not all(part.isidentifier() for part in clean.split(".")):
-        raise t.fail("distribution", f"{path!r} is not a parameter path; expected e.g. 'load.inertia'")
-    dist = t.string("distribution", "grid" if "values" in t else ("normal" if "std" in t else "uniform"),
-                    choices=DISTRIBUTIONS)
-    relative = t.boolean("relative", True)
-    value = (lambda k, d=MISSING: t.quantity(k, "1", d)) if relative else (lambda k, d=MISSING: _any_quantity(t, k, d))
-    kw: dict[str, Any] = {"path": clean, "distribution": dist, "relative": relative}
-    if dist == "normal":
-        kw["mean"] = value("mean", 1.0 if relative else MISSING)
-        kw["std"] = value("std")
-        if kw["std"] <= 0:
-            raise t.fail("std", f"{t.data['std']!r}: expected a standard deviation > 0")
-        kw["truncate"] = t.quantity("truncate", "1", 3.0, positive=True)
-    elif dist == "uniform" or ("low" in t and "values" not in t):
-        kw["low"], kw["high"] = value("low"), value("high")
-        if not kw["high"] > kw["low"]:
-            raise t.fail("high", f"{t.data['high']!r}: expected high > low ({t.data['low']!r})")
-        if dist == "grid":
-            n = t.integer("points", 3, low=2)
-            kw["values"] = tuple(np.linspace(kw["low"], kw["high"], n))
-    else:
-        raw = t.raw("values")
-        if not isinstance(raw, list) or not raw:
-            raise t.fail("values", f"expected a non-empty list of values, got {raw!r}")
-        kw["values"] = tuple(_si(v, f"{t.where('values')}[{i}]") for i, v in enumerate(raw))
-    t.finish()
-    return Uncertainty(**kw)
-
-
-def _parse_sweep(t: Table, scenario_names: list[str]) -> SweepSpec:
-    method = t.string("method", "monte_carlo", choices=SWEEP_METHODS)
-    runs = t.integer("runs", 100, low=1)
-    seed = t.integer("seed", 0, low=0)
-    names = tuple(t.strings("scenarios", []))
-    for n in names:
-        if n not in scenario_names:
-            raise t.fail("scenarios", f"{n!r} is not a scenario of this table; scenarios: {scenario_names}")
-    rate = t.quantity("min_pass_rate", "1", 1.0, low=0.0, high=1.0)
-    pt = t.table("parameters")
-    params = tuple(_parse_uncertainty(pt.table(k), k) for k in list(pt.keys()))
-    pt.finish()
-    if not params:
-        raise t.fail("parameters", "no parameters to sweep; expected e.g. "
-                                   "\"load.inertia\" = { distribution = \"uniform\", low = 0.8, high = 1.3 }")
-    t.finish()
-    return SweepSpec(method=method, runs=runs, seed=seed, scenarios=names, parameters=params, min_pass_rate=rate)
 
 
 def parse_verify_table(table_dict: Mapping[str, Any], source: str | Path) -> VerifyTable:
@@ -721,8 +564,8 @@ def parse_verify_table(table_dict: Mapping[str, Any], source: str | Path) -> Ver
     spec = _parse_spec(t.table("spec"), VerifySpec(), defaults["spec_given"]) if "spec" in t else VerifySpec()
     if "spec" not in t:
         t.raw("spec", None)
-    scenarios = [_parse_scenario(s, defaults, spec, classes) for s in _array_of_tables(t, "scenario")]
-    sweep = _parse_sweep(t.table("sweep"), [s.name for s in scenarios]) if "sweep" in t else None
+    scenarios = [_parse_scenario(s, defaults, spec, classes) for s in array_of_tables(t, "scenario")]
+    sweep = parse_sweep_table(t.table("sweep"), [s.name for s in scenarios]) if "sweep" in t else None
     t.finish()
     if not scenarios:
         raise ScenarioError(f"{source}: [verify] has no [[verify.scenario]]; expected at least one scenario "
@@ -732,94 +575,6 @@ def parse_verify_table(table_dict: Mapping[str, Any], source: str | Path) -> Ver
     if dup:
         raise ScenarioError(f"{source}: [verify] scenario name(s) {dup} used more than once; names must be unique")
     return VerifyTable(scenarios=tuple(scenarios), source=source, sweep=sweep)
-
-
-def check_against_model(scenario: ScenarioDefinition, model: Any) -> None:
-    """Check a scenario's names and units against a plant model (before simulating it).
-
-    Raises
-    ------
-    ScenarioError
-        For an output, disturbance or state the model does not have (the message lists the
-        valid names), a quantity of the wrong dimension, or a bad parameter path.
-    """
-    units = model.signal_units()
-    where = f"{scenario.source}: scenario {scenario.name!r}"
-    outputs = set(model.output_names)
-    for out in scenario.reference_outputs:
-        if out not in outputs:
-            raise ScenarioError(f"{where}: reference output {out!r} is not an output of plant {model.name!r}; "
-                                f"valid outputs: {sorted(outputs)}")
-    for d in scenario.disturbance_inputs:
-        if d not in model.disturbance_names:
-            raise ScenarioError(f"{where}: impact disturbance {d!r} is not a disturbance input of plant "
-                                f"{model.name!r}; valid: {list(model.disturbance_names)}")
-    for state in scenario.initial_offsets:
-        if state not in model.state_names:
-            raise ScenarioError(f"{where}: initial offset of {state!r}, which is not a state of plant "
-                                f"{model.name!r}; valid states: {list(model.state_names)}")
-    for loc, signal, raw in scenario.given:
-        for name in (scenario.reference_outputs if signal == _REFERENCE_UNIT else (signal,)):
-            if isinstance(raw, str) and name in units:
-                to_si(raw, units[name], loc, ScenarioError)
-    resolve_parameter_changes(model, scenario.parameter_changes, where=where)
-
-
-def _nominal(params: Any, path: str, where: str) -> tuple[Any, Any]:
-    """(parent object, value) at the dotted ``path`` of a parameter object."""
-    parent, obj = None, params
-    for part in path.split("."):
-        if not is_dataclass(obj) or part not in {f.name for f in fields(obj)}:
-            valid = sorted(f.name for f in fields(obj)) if is_dataclass(obj) else []
-            raise ScenarioError(f"{where}: parameter path {path!r}: {part!r} is not a field of "
-                                f"{type(obj).__name__}; valid: {valid}")
-        parent, obj = obj, getattr(obj, part)
-    return parent, obj
-
-
-def resolve_parameter_changes(model: Any, changes: tuple[ParameterChange, ...], *,
-                              where: str = "scenario") -> dict[str, float]:
-    """The SI values the changes give on ``model``'s parameters, keyed by ``rebuilt`` name (``a__b``).
-
-    ``scale`` multiplies the nominal value; ``segment = k`` takes the k-th stiffness of the
-    gear curve stored beside the parameter (``gear_curve`` of the same parameter object).
-    """
-    if model.params is None:
-        if changes:
-            raise ScenarioError(f"{where}: plant {model.name!r} has no parameter object; parameters cannot change")
-        return {}
-    out: dict[str, float] = {}
-    for ch in changes:
-        parent, nominal = _nominal(model.params, ch.path, where)
-        if ch.segment is not None:
-            curve = getattr(parent, "gear_curve", None)
-            if curve is None or not ch.path.endswith("gear_stiffness"):
-                raise ScenarioError(f"{where}: parameter {ch.path!r}: 'segment' needs a gear_stiffness with a "
-                                    f"gear_curve beside it (a catalog gearbox); use 'value' or 'scale'")
-            if ch.segment > len(curve.stiffnesses):
-                raise ScenarioError(f"{where}: parameter {ch.path!r}: segment {ch.segment} does not exist; the "
-                                    f"gear curve has segments 1..{len(curve.stiffnesses)} {curve.stiffnesses} N*m/rad")
-            value = float(curve.stiffnesses[ch.segment - 1])
-        elif isinstance(nominal, bool) or not isinstance(nominal, (int, float)):
-            raise ScenarioError(f"{where}: parameter {ch.path!r} is a {type(nominal).__name__}, not a number; "
-                                "expected the path of a numeric parameter such as 'load.inertia'")
-        elif ch.scale is not None:
-            value = float(nominal) * ch.scale
-        else:
-            value = float(ch.value)
-        out[ch.path.replace(".", "__")] = value
-    return out
-
-
-def apply_parameter_changes(model: Any, changes: tuple[ParameterChange, ...], *, where: str = "scenario") -> Any:
-    """``model.rebuilt(...)`` with the changes (the model itself when there are none)."""
-    values = resolve_parameter_changes(model, changes, where=where)
-    if not values:
-        return model
-    try:
-        return model.rebuilt(**values)
-    except ValueError as exc:  # a parameter out of its physical range
-        raise ScenarioError(f"{where}: parameter change {values} gives an invalid plant: {exc}") from None
 
 
 def load_scenario_file(path: str | Path) -> VerifyTable:

@@ -34,7 +34,8 @@ import numpy as np
 
 from ..errors import ScenarioError
 from .metrics import to_jsonable
-from .scenario_file import ParameterChange, SweepSpec, _nominal
+from .scenario_file import ParameterChange, SweepSpec
+from .scenario_model import nominal_parameter
 
 __all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "SweepRun", "SweepResult", "sweep_samples", "run_sweep",
            "ProgressBar"]
@@ -221,7 +222,7 @@ def _finite_key(x: float) -> float:
 # ---------------------------------------------------------------------- samples
 def nominal_value(model: Any, path: str) -> float:
     """Nominal SI value of a numeric parameter of ``model`` at the dotted ``path``."""
-    _, value = _nominal(model.params, path, f"sweep parameter {path!r}")
+    _, value = nominal_parameter(model.params, path, f"sweep parameter {path!r}")
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f"sweep parameter {path!r} is a {type(value).__name__}, not a number; "
                             "expected a numeric parameter path such as 'load.inertia'")

@@ -1,0 +1,153 @@
+"""Robustness-sweep tables (``[verify.sweep]``): which parameters vary, how, and how often.
+
+Layout (inside a ``[verify]`` table, see :mod:`compliantctl.verify.scenario_file`)::
+
+    [verify.sweep]
+    method = "monte_carlo"               # or "grid" (Cartesian product of the parameters' grids)
+    runs = 200
+    seed = 7
+    scenarios = ["step"]                 # default: every scenario
+    min_pass_rate = "95 %"
+
+    [verify.sweep.parameters]            # relative = true (default): factors of the nominal value
+    "load.inertia" = { distribution = "uniform", low = 0.8, high = 1.2 }
+    gear_damping = { distribution = "normal", mean = 1.0, std = "25 %" }   # truncated at 3 sigma
+    gear_stiffness = { distribution = "grid", values = ["8400 N*m/rad", "13000 N*m/rad"], relative = false }
+
+The runner is :func:`compliantctl.verify.sweep.run_sweep`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..io.tables import MISSING, Table
+from .file_values import any_quantity, si_value
+
+__all__ = ["DISTRIBUTIONS", "SWEEP_METHODS", "Uncertainty", "SweepSpec", "parse_sweep_table"]
+
+
+#: Distributions of a swept parameter.
+DISTRIBUTIONS = ("normal", "uniform", "grid")
+#: Sweep methods: random draws, or the Cartesian product of every parameter's grid.
+SWEEP_METHODS = ("monte_carlo", "grid")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Uncertainty:
+    """How one plant parameter varies in a sweep.
+
+    With ``relative`` (the default) the numbers are factors of the nominal value (``std = 0.1``
+    is 10 %); otherwise SI values. ``normal`` draws mean ± std, truncated at ``truncate``
+    standard deviations (keeps inertias and stiffnesses physical); ``uniform`` draws in
+    [low, high]; ``grid`` takes ``values`` (or ``points`` equally spaced in [low, high]); a
+    Monte Carlo sweep draws a grid parameter uniformly from its values.
+    """
+
+    path: str
+    distribution: str
+    relative: bool = True
+    mean: float = 1.0
+    std: float = 0.0
+    low: float = 0.0
+    high: float = 0.0
+    values: tuple[float, ...] = ()
+    truncate: float = 3.0
+
+    def grid(self) -> tuple[float, ...]:
+        """The values a grid sweep takes (normal: mean − 2σ, mean, mean + 2σ; uniform: low, mid, high)."""
+        if self.distribution == "grid":
+            return self.values
+        if self.distribution == "normal":
+            return (self.mean - 2 * self.std, self.mean, self.mean + 2 * self.std)
+        return (self.low, 0.5 * (self.low + self.high), self.high)
+
+    def draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """``n`` draws, shape (n,)."""
+        if self.distribution == "normal":
+            z = rng.standard_normal(n)
+            z = np.clip(z, -self.truncate, self.truncate)
+            return self.mean + self.std * z
+        if self.distribution == "uniform":
+            return rng.uniform(self.low, self.high, n)
+        return np.asarray(self.values, dtype=float)[rng.integers(0, len(self.values), n)]
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepSpec:
+    """A robustness sweep: which scenarios, how many runs, over which parameters.
+
+    Attributes
+    ----------
+    method : {"monte_carlo", "grid"}
+    runs : int
+        Monte Carlo draws (``--sweep N`` overrides it).
+    seed : int
+        Seed of the draws (``np.random.default_rng(seed)``).
+    scenarios : tuple of str
+        Scenario names run for every draw (empty: all).
+    parameters : tuple of Uncertainty
+    min_pass_rate : float
+        Fraction of runs that must pass for the sweep to pass (default 1: every run).
+    """
+
+    method: str = "monte_carlo"
+    runs: int = 100
+    seed: int = 0
+    scenarios: tuple[str, ...] = ()
+    parameters: tuple[Uncertainty, ...] = ()
+    min_pass_rate: float = 1.0
+
+
+def _parse_uncertainty(t: Table, path: str) -> Uncertainty:
+    clean = path.replace("__", ".")
+    if not all(part.isidentifier() for part in clean.split(".")):
+        raise t.fail("distribution", f"{path!r} is not a parameter path; expected e.g. 'load.inertia'")
+    dist = t.string("distribution", "grid" if "values" in t else ("normal" if "std" in t else "uniform"),
+                    choices=DISTRIBUTIONS)
+    relative = t.boolean("relative", True)
+    value = (lambda k, d=MISSING: t.quantity(k, "1", d)) if relative else (lambda k, d=MISSING: any_quantity(t, k, d))
+    kw: dict[str, Any] = {"path": clean, "distribution": dist, "relative": relative}
+    if dist == "normal":
+        kw["mean"] = value("mean", 1.0 if relative else MISSING)
+        kw["std"] = value("std")
+        if kw["std"] <= 0:
+            raise t.fail("std", f"{t.data['std']!r}: expected a standard deviation > 0")
+        kw["truncate"] = t.quantity("truncate", "1", 3.0, positive=True)
+    elif dist == "uniform" or ("low" in t and "values" not in t):
+        kw["low"], kw["high"] = value("low"), value("high")
+        if not kw["high"] > kw["low"]:
+            raise t.fail("high", f"{t.data['high']!r}: expected high > low ({t.data['low']!r})")
+        if dist == "grid":
+            n = t.integer("points", 3, low=2)
+            kw["values"] = tuple(np.linspace(kw["low"], kw["high"], n))
+    else:
+        raw = t.raw("values")
+        if not isinstance(raw, list) or not raw:
+            raise t.fail("values", f"expected a non-empty list of values, got {raw!r}")
+        kw["values"] = tuple(si_value(v, f"{t.where('values')}[{i}]") for i, v in enumerate(raw))
+    t.finish()
+    return Uncertainty(**kw)
+
+
+def parse_sweep_table(t: Table, scenario_names: list[str]) -> SweepSpec:
+    """A :class:`SweepSpec` from the ``[verify.sweep]`` table ``t`` (scenario names checked)."""
+    method = t.string("method", "monte_carlo", choices=SWEEP_METHODS)
+    runs = t.integer("runs", 100, low=1)
+    seed = t.integer("seed", 0, low=0)
+    names = tuple(t.strings("scenarios", []))
+    for n in names:
+        if n not in scenario_names:
+            raise t.fail("scenarios", f"{n!r} is not a scenario of this table; scenarios: {scenario_names}")
+    rate = t.quantity("min_pass_rate", "1", 1.0, low=0.0, high=1.0)
+    pt = t.table("parameters")
+    params = tuple(_parse_uncertainty(pt.table(k), k) for k in list(pt.keys()))
+    pt.finish()
+    if not params:
+        raise t.fail("parameters", "no parameters to sweep; expected e.g. "
+                                   "\"load.inertia\" = { distribution = \"uniform\", low = 0.8, high = 1.3 }")
+    t.finish()
+    return SweepSpec(method=method, runs=runs, seed=seed, scenarios=names, parameters=params, min_pass_rate=rate)

@@ -16,7 +16,7 @@ The step is chosen from the remainder's fastest rate ρ (curve-segment spring mo
 backlash spring mode at its stability bound, tanh friction slope, cogging stiffness, the
 back-EMF a current limit removes): h ≤ ``accuracy``/ρ (:func:`choose_substeps`). After the
 run the step is checked: when the cogging frequency the motor speeds reached is not
-resolved (h·ω_cog > 1), or one stick-slip friction impulse exceeds 10 % of the peak motor
+resolved (h·ω_cog > 1), or one stick-slip friction impulse exceeds 1 % of the peak motor
 speed (breakaway timed coarsely), a ``"step_check"`` event says so and what would resolve
 it. The step is fixed within a run: no variable-step solver is restarted at the samples.
 
@@ -57,6 +57,8 @@ __all__ = ["simulate", "choose_substeps", "BACKENDS", "DEFAULT_ACCURACY"]
 BACKENDS = ("auto", "compiled", "casadi")
 #: ρ h bound of the default step: RK4's local error (ρh)⁵/120 ≈ 1e-7 per step on the fastest mode.
 DEFAULT_ACCURACY = 0.1
+#: A stick-slip impulse larger than this share of the peak motor speed is reported.
+_FRICTION_QUANTUM_SHARE = 0.01
 
 
 # ---------------------------------------------------------------------- step choice
@@ -140,12 +142,15 @@ def _events(plant: NonlinearPlant, tr: dict, t: np.ndarray, ts: float) -> list[E
             speed = np.abs(tr[plant.model.coordinates[ci] + "_dot"])
             quantum = plant.step * dr.coulomb_torque * plant.inertia_inv[ci, ci]
             peak = float(np.max(speed)) if speed.size else 0.0
-            if peak > 0 and quantum > 0.1 * peak:
+            # measured on the waist: a quantum of 3 % of the peak speed left ~1 % error in the
+            # angles over 1 s (vs 128 substeps), 0.8 % left ~0.1 %: flag above 1 %
+            if peak > 0 and quantum > _FRICTION_QUANTUM_SHARE * peak:
                 events.append(Event(0.0, "step_check", dr.name, 0.0,
                                     f"stick-slip friction of drive {dr.name!r}: one step changes the velocity by "
-                                    f"{quantum:.3g} rad/s, more than 10 % of the peak speed {peak:.3g} rad/s, so "
-                                    f"breakaway and stops are timed coarsely; friction_velocity={0.1 * peak:.2g} "
-                                    f"bounds the step to resolve them"))
+                                    f"{quantum:.3g} rad/s, more than {_FRICTION_QUANTUM_SHARE:.0%} of the peak speed "
+                                    f"{peak:.3g} rad/s, so breakaway and stops are timed coarsely; "
+                                    f"friction_velocity={_FRICTION_QUANTUM_SHARE * peak:.2g} bounds the step to "
+                                    f"resolve them"))
     return sorted(events, key=lambda e: e.time)
 
 

@@ -147,17 +147,24 @@ def build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_na
             ci = plant.drives[jj].coordinate
             s0, v1 = ca.sign(x[n + ci]), parts[n + ci]
             sliding_on = ca.logic_and(s0 != 0, ca.sign(v1) == s0)
-            # otherwise: undo the sliding force (its velocity and position effect over the step),
-            # then the implicit impulse: stick, or slide slower by thr
-            v_free = v1 + s0 * thr
-            removed = ca.fmin(ca.fmax(v_free, -thr), thr)
-            v_new = v_free - removed
-            # a constant force over the step moves the position by h/2 of its velocity change;
-            # a motor at rest at both ends of the step did not move at all
-            q_new = ca.if_else(ca.logic_and(s0 == 0, v_new == 0), x[ci],
-                               parts[ci] + 0.5 * plant.step * (s0 * thr - removed))
-            parts[n + ci] = ca.if_else(sliding_on, v1, v_new)
-            parts[ci] = ca.if_else(sliding_on, parts[ci], q_new)
+            hstep = plant.step
+            # started at rest: the implicit impulse on the free velocity (no sliding force was
+            # applied): stick, or slide slower by thr; a motor at rest at both ends did not move
+            removed0 = ca.fmin(ca.fmax(v1, -thr), thr)
+            v_rest = v1 - removed0
+            q_rest = ca.if_else(v_rest == 0, x[ci], parts[ci] - 0.5 * hstep * removed0)
+            # reversed: the velocity, linear over the step, crossed zero at the fraction
+            # theta = v0/(v0 - v1); the motor stopped there (having moved v0 theta h/2), then
+            # the rest of the step starts from rest with the implicit impulse over (1 - theta) h
+            v0 = x[n + ci]
+            theta = v0 / (v0 - v1 + (v0 == v1))
+            q_stop = x[ci] + 0.5 * v0 * theta * hstep
+            gain = (v1 + s0 * thr - v0) * (1 - theta)  # velocity the other forces add after the stop
+            removed1 = ca.fmin(ca.fmax(gain, -thr * (1 - theta)), thr * (1 - theta))
+            v_rev = gain - removed1
+            q_rev = q_stop + 0.5 * v_rev * (1 - theta) * hstep
+            parts[n + ci] = ca.if_else(sliding_on, v1, ca.if_else(s0 == 0, v_rest, v_rev))
+            parts[ci] = ca.if_else(sliding_on, parts[ci], ca.if_else(s0 == 0, q_rest, q_rev))
         x_proj = ca.vertcat(*parts)
     sub = ca.Function("substep", [x, u, d, p_all], [x_proj])
     log_names = (plant.state_names + tuple(model.command_names) + out_names

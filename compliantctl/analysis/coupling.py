@@ -24,15 +24,10 @@ import numpy as np
 
 from ..errors import ParameterError, SignalNameError
 from .frequency_response import FrequencyResponse
+from .._readonly import readonly
 
 __all__ = ["CouplingRatios", "RelativeGainArray", "SingularValues", "coupling_ratios", "relative_gain_array",
            "singular_values", "waist_pairing"]
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.asarray(a)
-    a.setflags(write=False)
-    return a
 
 
 def waist_pairing(command_names: Sequence[str] = ("V1", "V2", "V3")) -> tuple[tuple[str, str], ...]:
@@ -189,8 +184,8 @@ def coupling_ratios(response: FrequencyResponse, pairing: Sequence[tuple[str, st
     diag = mag[np.arange(len(outputs)), np.arange(len(outputs)), :]
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = mag / diag[:, None, :]
-    return CouplingRatios(omega=_readonly(np.array(response.omega)), ratio=_readonly(ratio), outputs=outputs,
-                          inputs=inputs)
+    return CouplingRatios(omega=readonly(response.omega), ratio=readonly(ratio, dtype=None, copy=False),
+                          outputs=outputs, inputs=inputs)
 
 
 def relative_gain_array(response: FrequencyResponse, pairing: Sequence[tuple[str, str]]) -> RelativeGainArray:
@@ -222,7 +217,8 @@ def relative_gain_array(response: FrequencyResponse, pairing: Sequence[tuple[str
         raise ParameterError(f"relative gain array: the paired response {list(outputs)} / {list(inputs)} is "
                              f"singular at omega = {w:.6g} rad/s; choose a pairing of independent channels")
     lam = stack * np.swapaxes(np.linalg.inv(stack), -1, -2)
-    return RelativeGainArray(omega=_readonly(np.array(response.omega)), complex=_readonly(np.moveaxis(lam, 0, -1)),
+    return RelativeGainArray(omega=readonly(response.omega),
+                             complex=readonly(np.moveaxis(lam, 0, -1), dtype=None, copy=False),
                              outputs=outputs, inputs=inputs)
 
 
@@ -242,5 +238,5 @@ def singular_values(response: FrequencyResponse) -> SingularValues:
     if response.complex.size == 0:
         raise ParameterError("singular values: the response has no channels")
     sigma = np.linalg.svd(np.moveaxis(response.complex, -1, 0), compute_uv=False)  # (nw, k)
-    return SingularValues(omega=_readonly(np.array(response.omega)), values=_readonly(sigma.T),
+    return SingularValues(omega=readonly(response.omega), values=readonly(sigma.T, dtype=None, copy=False),
                           outputs=response.outputs, inputs=response.inputs)

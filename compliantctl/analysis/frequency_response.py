@@ -18,14 +18,9 @@ import numpy as np
 
 from ..errors import ParameterError, SignalNameError
 from ._evaluation import evaluate_transfer
+from .._readonly import readonly
 
 __all__ = ["FrequencyResponse", "frequency_response", "as_statespace", "select_signals", "check_omega"]
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.asarray(a)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,11 +62,11 @@ class FrequencyResponse:
     method: str = "modal"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "omega", _readonly(np.array(self.omega, dtype=float)))
+        object.__setattr__(self, "omega", readonly(self.omega))
         # a read-only complex array is kept as is (no copy of a large computed response)
         values = self.complex
         frozen = isinstance(values, np.ndarray) and values.dtype == complex and not values.flags.writeable
-        object.__setattr__(self, "complex", values if frozen else _readonly(np.array(values, dtype=complex)))
+        object.__setattr__(self, "complex", values if frozen else readonly(values, dtype=complex))
         object.__setattr__(self, "outputs", tuple(self.outputs))
         object.__setattr__(self, "inputs", tuple(self.inputs))
         expected = (len(self.outputs), len(self.inputs), self.omega.size)
@@ -230,5 +225,5 @@ def frequency_response(system: Any, omega: Any, *, inputs: Sequence[str] | str |
     dt = 0.0 if sys.dt in (0, None) else (1.0 if sys.dt is True else float(sys.dt))
     points = 1j * w if dt == 0 else np.exp(1j * w * dt)
     g, method = evaluate_transfer(a, b, c, d, points, method=method)
-    return FrequencyResponse(omega=w, complex=_readonly(g), outputs=tuple(out_names), inputs=tuple(in_names),
-                             name=sys.name or "", dt=dt, method=method)
+    return FrequencyResponse(omega=w, complex=readonly(g, dtype=None, copy=False), outputs=tuple(out_names),
+                             inputs=tuple(in_names), name=sys.name or "", dt=dt, method=method)

@@ -34,6 +34,7 @@ import numpy as np
 
 from ..errors import GainFileError
 from .gain_encodings import DECODERS, ENCODERS
+from .._readonly import readonly
 
 __all__ = ["GAIN_SCHEMA", "GAIN_FORMATS", "GainSet", "write_gains", "load_gains", "gain_document",
            "encode_gains", "format_from_path", "MATRIX_NAMES", "CONTROLLER_MATRICES"]
@@ -45,12 +46,6 @@ _SUFFIXES = {".json": "json", ".npz": "npz", ".mat": "mat", ".yaml": "yaml", ".y
 MATRIX_NAMES = ("K", "Ki", "L", "Nx", "Nu")
 #: Controller matrices, in ``controller/``.
 CONTROLLER_MATRICES = ("Ad", "Bd", "Cd", "Dd")
-
-
-def _ro_array(a: Any, dtype: Any = float) -> np.ndarray:
-    arr = np.array(a, dtype=dtype)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)  # arrays inside: identity, not ambiguous ==
@@ -116,8 +111,8 @@ class GainSet:
 
     def __post_init__(self) -> None:
         for name in MATRIX_NAMES:
-            object.__setattr__(self, name, _ro_array(getattr(self, name)))
-        object.__setattr__(self, "closed_loop_poles", _ro_array(self.closed_loop_poles, complex))
+            object.__setattr__(self, name, readonly(getattr(self, name)))
+        object.__setattr__(self, "closed_loop_poles", readonly(self.closed_loop_poles, complex))
         object.__setattr__(self, "margins", MappingProxyType({k: MappingProxyType(dict(v))
                                                               for k, v in self.margins.items()}))
         object.__setattr__(self, "labels", MappingProxyType({k: (tuple(r), tuple(c))

@@ -33,17 +33,12 @@ from ..io.tables import Table, read_toml
 from .actuators import JointActuator, transmission_matrix
 from .engine import PinocchioEngine
 from .support import Support, closure_jacobian, independent_coordinates, stance_basis, welded_configuration
+from .._readonly import readonly
 
 __all__ = ["OperatingPoint", "static_equilibrium", "save_operating_point", "load_operating_point",
            "OPERATING_POINT_SCHEMA"]
 
 OPERATING_POINT_SCHEMA = "compliantctl-operating-point/1"
-
-
-def _frozen(a) -> np.ndarray:
-    arr = np.array(a, dtype=float)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)  # arrays inside: compare by identity, not elementwise
@@ -83,7 +78,7 @@ class OperatingPoint:
 
     def __post_init__(self) -> None:
         for attr in ("joint_angles", "motor_angles", "joint_torques", "motor_torques", "closing_wrench", "com"):
-            object.__setattr__(self, attr, _frozen(getattr(self, attr)))
+            object.__setattr__(self, attr, readonly(getattr(self, attr)))
 
     def angle(self, joint: str) -> float:
         """θ of a joint by name [rad]."""

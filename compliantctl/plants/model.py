@@ -24,17 +24,12 @@ import numpy as np
 from ..errors import ParameterError, SignalNameError
 from ..parts.drive import Drive
 from ..parts.stiffness import StiffnessCurve
+from .._readonly import readonly
 
 __all__ = ["Spring", "SecondOrderForm", "CompliantModel", "ELECTRICAL_MODELS", "Signal"]
 
 #: Electrical models of the actuators (seed 2.3, 2.4 and the current dynamics).
 ELECTRICAL_MODELS = ("torque", "voltage", "voltage_inductance")
-
-
-def _frozen(a: Any) -> np.ndarray:
-    arr = np.array(a, dtype=float)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -69,7 +64,7 @@ class Spring:
     backlash: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "coefficients", _frozen(self.coefficients))
+        object.__setattr__(self, "coefficients", readonly(self.coefficients))
 
     @property
     def output_name(self) -> str:
@@ -170,12 +165,12 @@ class CompliantModel:
     def __post_init__(self) -> None:
         n = len(self.coordinates)
         for attr in ("inertia", "damping", "stiffness"):
-            arr = _frozen(getattr(self, attr))
+            arr = readonly(getattr(self, attr))
             if arr.shape != (n, n):
                 raise ParameterError(f"model {self.name!r}: {attr} has shape {arr.shape}, expected ({n}, {n})")
             object.__setattr__(self, attr, arr)
-        object.__setattr__(self, "command_map", _frozen(np.atleast_2d(self.command_map)))
-        object.__setattr__(self, "disturbance_matrix", _frozen(self.disturbance_matrix).reshape(n, -1))
+        object.__setattr__(self, "command_map", readonly(np.atleast_2d(self.command_map)))
+        object.__setattr__(self, "disturbance_matrix", readonly(self.disturbance_matrix).reshape(n, -1))
         object.__setattr__(self, "info", MappingProxyType(dict(self.info)))
         if self.electrical not in ELECTRICAL_MODELS:
             raise ParameterError(f"model {self.name!r}: electrical must be one of {ELECTRICAL_MODELS}, "
@@ -243,8 +238,8 @@ class CompliantModel:
             inputs = self.command_names
         else:
             g, inputs = e @ np.diag([d.torque_constant for d in self.drives]), self.current_names
-        return SecondOrderForm(J=_frozen(self.inertia), B=_frozen(b), K=_frozen(self.stiffness), G=_frozen(g),
-                               Gd=_frozen(self.disturbance_matrix), coordinates=self.coordinates,
+        return SecondOrderForm(J=readonly(self.inertia), B=readonly(b), K=readonly(self.stiffness), G=readonly(g),
+                               Gd=readonly(self.disturbance_matrix), coordinates=self.coordinates,
                                inputs=tuple(inputs), disturbances=self.disturbance_names)
 
     def abcd_states(self) -> tuple[np.ndarray, np.ndarray]:

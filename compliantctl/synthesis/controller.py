@@ -29,6 +29,7 @@ import control
 import numpy as np
 
 from ..errors import DesignError
+from .._readonly import readonly
 
 __all__ = ["DiscreteController", "REFERENCE_PREFIX", "ESTIMATE_PREFIX", "INTEGRAL_PREFIX"]
 
@@ -38,12 +39,6 @@ REFERENCE_PREFIX = "ref_"
 ESTIMATE_PREFIX = "xhat_"
 #: Prefix of integrator-state names of the controller: ``xi_theta_L``.
 INTEGRAL_PREFIX = "xi_"
-
-
-def _ro(a: Any, shape: tuple[int, int]) -> np.ndarray:
-    arr = np.array(a, dtype=float).reshape(shape)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -96,7 +91,7 @@ class DiscreteController:
                                   f"{nc} states, {nv} inputs, {nu} outputs")
             if not np.all(np.isfinite(arr)):
                 raise DesignError(f"controller: {attr} has non-finite entries")
-            object.__setattr__(self, attr, _ro(arr, shape))
+            object.__setattr__(self, attr, readonly(arr, shape=shape))
         for attr in ("states", "inputs", "outputs"):
             object.__setattr__(self, attr, tuple(str(s) for s in getattr(self, attr)))
         object.__setattr__(self, "Ts", float(self.Ts))

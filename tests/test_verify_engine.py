@@ -364,3 +364,27 @@ def test_backends_agree_and_statespace_plant_runs_linear(knee):
     assert err <= 1e-10, f"control.StateSpace loop differs {err:.3g} from the engine's linear loop"
     assert any(e.kind == "linear_plant" for e in simulate(knee.ss(), ctrl, sc).events), \
         "asking a bare system for nonlinearities must be reported"
+
+
+def test_stick_slip_converges_with_the_step(knee):
+    """A sine load of 1.5x the breakaway torque: the motor sticks and slips every half period.
+
+    No ODE solver integrates the set-valued law, so the reference is the same scheme at 256
+    substeps; the time stepping is first order at the stops, so halving h must at least halve
+    the error (measured 2-3.7x per halving from 1 to 16 substeps).
+    """
+    model = knee.rebuilt(electrical="torque")
+    ctrl = _silent_controller(model)
+    fc = friction_torque(model.drives[0])
+    load = lambda t: 1.5 * fc * np.sin(2 * np.pi * 4.0 * np.asarray(t))  # noqa: E731
+    sc = Scenario(duration=0.5, disturbances={"tau_L": load}, nonlinearities=NonlinearOptions.none(friction=True),
+                  sensors=SensorOptions.ideal())
+    ref = simulate(model, ctrl, sc, substeps=256)
+    stuck = np.mean(ref["theta_m_dot"] == 0.0)
+    assert 0.05 < stuck < 0.95, f"the motor must both stick and slip (stuck {stuck:.0%} of the samples)"
+    errs = []
+    for m in (4, 8):
+        tr = simulate(model, ctrl, sc, substeps=m)
+        errs.append(float(np.max(np.abs(tr["theta_m"] - ref["theta_m"])) / np.max(np.abs(ref["theta_m"]))))
+    assert errs[0] < 0.05, f"stick-slip at 4 substeps deviates {errs[0]:.3g} from 256 substeps"
+    assert errs[0] / errs[1] >= 2.0, f"stick-slip error {errs[0]:.3g} -> {errs[1]:.3g} when h halves; expected >= 2x"

@@ -28,11 +28,12 @@ with K_r, B_r the linear springs and dampers, E the drive selector and, per driv
 
   * ``stick_slip`` (default): the set-valued Coulomb law τ_f ∈ F_c Sign(q'_m). While the
     motor slides, −F_c sign(v₀) (v₀ the velocity at the start of the step) is a constant
-    force inside the smooth RK4 part. When the motor starts the step at rest, or its
-    velocity would reverse, the step is corrected implicitly (Moreau's time stepping): the
-    sliding force is undone and the backward-Euler friction impulse applied,
+    force inside the smooth RK4 part. When the motor starts the step at rest, the step is
+    corrected implicitly (Moreau's time stepping): the backward-Euler friction impulse
     v⁺ = v_free − Δv with Δv = clip(v_free, ±h F_c/J_m), the position moving by the matching
-    −h Δv/2; a motor at rest at both ends of a step keeps its position. It sticks exactly
+    −h Δv/2; a motor at rest at both ends of a step keeps its position. When its velocity
+    would reverse, the stop is located in the step (velocity linear over the step, zero at
+    θ = v₀/(v₀ − v₁)) and the rest of the step starts from rest with the impulse over (1 − θ)h. It sticks exactly
     (a held load below F_c does not creep), it is unconditionally stable (the impulse only
     removes kinetic energy, never reverses the velocity), it has no regularisation
     parameter and gives no chattering; its error is first order in h at breakaway and stops

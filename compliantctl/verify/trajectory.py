@@ -8,6 +8,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .._readonly import readonly
 from ..errors import SignalNameError
 
 __all__ = ["Trajectory", "Event", "COMPUTED_SUFFIX", "MEASURED_PREFIX"]
@@ -16,12 +17,6 @@ __all__ = ["Trajectory", "Event", "COMPUTED_SUFFIX", "MEASURED_PREFIX"]
 COMPUTED_SUFFIX = "_computed"
 #: Prefix of a measurement as the controller received it (sampled, quantised, noisy).
 MEASURED_PREFIX = "meas_"
-
-
-def _ro(a: Any, shape: tuple[int, ...]) -> np.ndarray:
-    arr = np.array(a, dtype=float).reshape(shape)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True)
@@ -107,10 +102,10 @@ class Trajectory:
 
     def __post_init__(self) -> None:
         n = np.asarray(self.time).size
-        object.__setattr__(self, "time", _ro(self.time, (n,)))
+        object.__setattr__(self, "time", readonly(self.time, shape=(n,)))
         for names, arr in (("state_names", "states"), ("input_names", "inputs"), ("output_names", "outputs")):
             object.__setattr__(self, names, tuple(getattr(self, names)))
-            object.__setattr__(self, arr, _ro(getattr(self, arr), (n, len(getattr(self, names)))))
+            object.__setattr__(self, arr, readonly(getattr(self, arr), shape=(n, len(getattr(self, names)))))
         object.__setattr__(self, "operating_torques", MappingProxyType(dict(self.operating_torques)))
         object.__setattr__(self, "info", MappingProxyType(dict(self.info)))
         object.__setattr__(self, "_index", {

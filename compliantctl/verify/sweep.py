@@ -283,8 +283,16 @@ def _run_items(target: Any, items: Sequence[tuple[int, str, dict[str, float]]]) 
     return out
 
 
+#: Targets of the sweeps this process runs, by (gain file, scenario file). Worker processes
+#: forked after it is filled inherit them (and the engine's in-process caches) instead of
+#: reloading; spawned or remote workers load them from the files.
+_PRELOADED: dict[tuple[str, str | None], Any] = {}
+
+
 @lru_cache(maxsize=4)
 def _worker_target(gain_file: str, scenario_file: str | None) -> Any:
+    if (gain_file, scenario_file) in _PRELOADED:
+        return _PRELOADED[(gain_file, scenario_file)]
     from .runner import load_target
     return load_target(gain_file, scenario_file)
 
@@ -325,6 +333,9 @@ def run_sweep(target: Any, spec: SweepSpec | None = None, *, runs: int | None = 
     names = spec.scenarios or tuple(s.name for s in target.verify.scenarios)
     samples = sweep_samples(spec, target.model, runs)
     items = [(i * len(names) + j, name, values) for i, values in enumerate(samples) for j, name in enumerate(names)]
+    sf = str(target.scenario_file) if target.scenario_file else None
+    if target.gain_file is not None:
+        _PRELOADED[(str(target.gain_file), sf)] = target
     own = executor is None
     if own:
         use_processes = workers > 1 and target.gain_file is not None and len(items) > 1
@@ -340,7 +351,6 @@ def run_sweep(target: Any, spec: SweepSpec | None = None, *, runs: int | None = 
         if isinstance(executor, SerialExecutor) or target.gain_file is None:
             futures = [executor.submit(_run_items, target, chunk) for chunk in chunks]
         else:
-            sf = str(target.scenario_file) if target.scenario_file else None
             futures = [executor.submit(_run_chunk, str(target.gain_file), sf, chunk) for chunk in chunks]
         for fut in futures:
             results.extend(fut.result())

@@ -118,6 +118,8 @@ def test_sweep_is_deterministic_for_a_seed(knee_gains):
     assert [dict(r.values) for r in serial.runs] == again, "the runs are the drawn samples, in order"
     other = sweep_samples(replace(spec, seed=spec.seed + 1), target.model, 6)
     assert other != again, "another seed draws other plants"
+    longer = sweep_samples(spec, target.model, 20)
+    assert longer[:6] == again, "a longer sweep starts with the same runs (one stream per parameter)"
     lo, hi = 0.8 * target.model.params.load.inertia, 1.2 * target.model.params.load.inertia
     assert all(lo <= v["load.inertia"] <= hi for v in again), "uniform relative draws stay in [0.8, 1.2] x nominal"
     assert serial.total_runs == 6 and 0 <= serial.pass_rate <= 1, "one run per draw and scenario"
@@ -213,3 +215,17 @@ def test_plots_draw_on_a_given_axes(knee_gains, close_figures):
     limits = sorted({abs(y) for line in torque_ax.lines for y in line.get_ydata()
                      if line.get_linestyle() == "--" and len(set(line.get_ydata())) == 1})
     assert 55.0 in limits, f"the CSD-17's 55 N*m peak torque is drawn as a limit line: {limits}"
+
+
+def test_report_replays_the_worst_sweep_run(knee_gains, tmp_path, capsys):
+    report = tmp_path / "worst"
+    main(["verify", str(knee_gains), "--sweep", "2", "--report", str(report), "--quiet"])
+    capsys.readouterr()
+    doc = json.loads((report / "metrics.json").read_text())
+    worst = doc["sweep"]["worst_run"]
+    first = doc["sweep"]["worst"][0]
+    assert worst["name"] == f"{first['scenario']}-run{first['index']}", "the replayed run is the worst one"
+    assert len(worst["parameter_changes"]) == len(first["values"]), "replayed on the drawn plant"
+    image = matplotlib.image.imread(report / f"{worst['name']}-tracking.png")
+    assert image.shape[0] > 100, "the worst run's plots are in the report"
+    assert "Worst run replayed" in (report / "summary.md").read_text(), "and in the summary"

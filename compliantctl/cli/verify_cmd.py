@@ -65,7 +65,11 @@ def run(args: argparse.Namespace) -> int:
             print(f"sweep wall time {sweep.wall_time:.1f} s on {sweep.workers} worker(s)")
     if args.report:
         from ..verify.report import write_report
-        where = write_report(result, args.report, sweep=sweep, plots=not args.no_plots)
+        worst = None
+        if sweep is not None and sweep.runs:
+            from ..verify.sweep import replay
+            worst = replay(target, sweep.worst(1)[0])  # the worst case, simulated again in full for its plots
+        where = write_report(result, args.report, sweep=sweep, worst=worst, plots=not args.no_plots)
         print(f"report written to {where}")
     passed = result.passed and (sweep is None or sweep.passed)
     print(f"verdict: {'PASS' if passed else 'FAIL'}")

@@ -9,6 +9,7 @@ Layout of ``DIR``::
     <scenario>-currents.png      winding currents vs the motors' peak currents
     <scenario>-commands.png      control effort: computed commands, terminal voltages, supply
     sweep.png                    (with a sweep) worst check ratio vs the first swept parameter
+    <scenario>-run<i>-*.png      (with a sweep) the worst run, replayed in full
 
 Every file is written atomically (temporary file in ``DIR``, then ``os.replace``). The JSON is
 deterministic for a given run (sorted keys; no wall times), so two runs can be diffed.
@@ -54,23 +55,28 @@ def _events(trajectory: Any, limit: int = 50) -> list[dict[str, Any]]:
             for e in tuple(getattr(trajectory, "events", ()))[:limit]]
 
 
-def report_document(result: Any, sweep: Any = None) -> dict[str, Any]:
-    """The ``metrics.json`` document of a :class:`~compliantctl.verify.runner.VerificationResult`."""
+def _run_document(run: Any) -> dict[str, Any]:
+    d = run.definition
+    return {
+        "name": d.name, "description": d.description, "duration": d.duration, "seed": d.seed,
+        "passed": run.passed,
+        "parameter_changes": [c.describe() for c in d.parameter_changes],
+        "nonlinear": dict(d.nonlinear), "sensors": dict(d.sensors),
+        "spec": to_jsonable(d.spec),
+        "metrics": to_jsonable(run.metrics),
+        "checks": to_jsonable(run.verdict.checks),
+        "events": _events(run.trajectory),
+        "integration": {"sample_time": run.trajectory.sample_time, "step": run.trajectory.step},
+    }
+
+
+def report_document(result: Any, sweep: Any = None, worst: Any = None) -> dict[str, Any]:
+    """The ``metrics.json`` document of a :class:`~compliantctl.verify.runner.VerificationResult`.
+
+    ``worst`` is the replayed worst sweep run (a ScenarioRun), reported under ``sweep.worst_run``.
+    """
     target = result.target
-    scenarios = []
-    for run in result.runs:
-        d = run.definition
-        scenarios.append({
-            "name": d.name, "description": d.description, "duration": d.duration, "seed": d.seed,
-            "passed": run.passed,
-            "parameter_changes": [c.describe() for c in d.parameter_changes],
-            "nonlinear": dict(d.nonlinear), "sensors": dict(d.sensors),
-            "spec": to_jsonable(d.spec),
-            "metrics": to_jsonable(run.metrics),
-            "checks": to_jsonable(run.verdict.checks),
-            "events": _events(run.trajectory),
-            "integration": {"sample_time": run.trajectory.sample_time, "step": run.trajectory.step},
-        })
+    scenarios = [_run_document(run) for run in result.runs]
     doc: dict[str, Any] = {
         "schema": REPORT_SCHEMA, "toolbox_version": __version__,
         "gain_file": str(target.gain_file) if target.gain_file else None,
@@ -80,6 +86,8 @@ def report_document(result: Any, sweep: Any = None) -> dict[str, Any]:
     }
     if sweep is not None:
         doc["sweep"] = sweep.to_document()
+        if worst is not None:
+            doc["sweep"]["worst_run"] = _run_document(worst)
     return to_jsonable(doc)
 
 
@@ -87,39 +95,55 @@ def _fmt(value: Any) -> str:
     return f"{value:.4g}" if isinstance(value, float) else str(value)
 
 
-def _summary_rows(result: Any) -> list[tuple[str, list[tuple[str, str, str, str, str]]]]:
-    out = []
-    for run in result.runs:
-        rows = [(c.name, _fmt(c.value), _fmt(c.threshold), "pass" if c.passed else "FAIL", c.reason)
-                for c in run.verdict.checks]
-        out.append((run.definition.name, rows))
-    return out
+def _rows(run: Any) -> list[tuple[str, str, str, str, str]]:
+    return [(c.name, _fmt(c.value), _fmt(c.threshold), "pass" if c.passed else "FAIL", c.reason)
+            for c in run.verdict.checks]
 
 
-def _markdown(result: Any, sweep: Any, plots: dict[str, list[str]]) -> str:
+def _markdown(result: Any, sweep: Any, plots: dict[str, list[str]], worst: Any = None) -> str:
     verdict = "PASS" if result.passed and (sweep is None or sweep.passed) else "FAIL"
     lines = [f"# Verification of {result.target.gain_file or result.target.model.name}: {verdict}", "",
              f"Plant `{result.target.model.name}`; scenarios from {result.target.scenario_origin}.", ""]
     lines += [f"- note: {n}" for n in result.target.notes]
-    for (name, rows), run in zip(_summary_rows(result), result.runs):
-        desc = f" — {run.definition.description}" if run.definition.description else ""
-        lines += ["", f"## {name}: {'pass' if run.passed else 'FAIL'}{desc}", ""]
-        if run.definition.parameter_changes:
-            lines.append("Parameter changes: " + ", ".join(c.describe() for c in run.definition.parameter_changes))
-            lines.append("")
-        lines += ["| check | value | limit | result | reason |", "|---|---|---|---|---|"]
-        lines += [f"| {a} | {b} | {c} | {d} | {e} |" for a, b, c, d, e in rows]
-        if plots.get(name):
-            lines.append("")
-            lines += [f"![{p}]({p})" for p in plots[name]]
+    for run in result.runs:
+        lines += _markdown_run(run, plots, "##")
     if sweep is not None:
-        lines += ["", "## Sweep", "", sweep.summary_text()]
+        lines += ["", "## Sweep", "", "```", sweep.summary_text(), "```"]
         if plots.get("sweep"):
             lines += ["", "![sweep](sweep.png)"]
+        if worst is not None:
+            lines += _markdown_run(worst, plots, "### Worst run replayed:")
     return "\n".join(lines) + "\n"
 
 
-def _html(result: Any, sweep: Any, plots: dict[str, list[str]]) -> str:
+def _markdown_run(run: Any, plots: dict[str, list[str]], heading: str) -> list[str]:
+    name = run.definition.name
+    desc = f" — {run.definition.description}" if run.definition.description else ""
+    lines = ["", f"{heading} {name}: {'pass' if run.passed else 'FAIL'}{desc}", ""]
+    if run.definition.parameter_changes:
+        lines += ["Parameter changes: " + ", ".join(c.describe() for c in run.definition.parameter_changes), ""]
+    lines += ["| check | value | limit | result | reason |", "|---|---|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} | {d} | {e} |" for a, b, c, d, e in _rows(run)]
+    if plots.get(name):
+        lines.append("")
+        lines += [f"![{p}]({p})" for p in plots[name]]
+    return lines
+
+
+def _html_run(run: Any, plots: dict[str, list[str]], tag: str, prefix: str) -> list[str]:
+    e = html.escape
+    name = run.definition.name
+    word = "pass" if run.passed else "FAIL"
+    parts = [f"<{tag}>{e(prefix + name)}: <span class='{word}'>{word}</span></{tag}><p>{e(run.definition.description)}</p>",
+             "<table><tr><th>check</th><th>value</th><th>limit</th><th>result</th><th>reason</th></tr>"]
+    parts += [f"<tr><td>{e(a)}</td><td>{e(b)}</td><td>{e(c)}</td><td class='{e(d)}'>{e(d)}</td><td>{e(r)}</td></tr>"
+              for a, b, c, d, r in _rows(run)]
+    parts.append("</table>")
+    parts += [f"<img src='{e(p)}' alt='{e(p)}'>" for p in plots.get(name, [])]
+    return parts
+
+
+def _html(result: Any, sweep: Any, plots: dict[str, list[str]], worst: Any = None) -> str:
     verdict = "PASS" if result.passed and (sweep is None or sweep.passed) else "FAIL"
     e = html.escape
     parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>compliantctl verify</title>",
@@ -130,23 +154,20 @@ def _html(result: Any, sweep: Any, plots: dict[str, list[str]]) -> str:
              f"<span class='{'pass' if verdict == 'PASS' else 'FAIL'}'>{verdict}</span></h1>",
              f"<p>Plant <code>{e(result.target.model.name)}</code>; scenarios from {e(result.target.scenario_origin)}.</p>"]
     parts += [f"<p>note: {e(n)}</p>" for n in result.target.notes]
-    for (name, rows), run in zip(_summary_rows(result), result.runs):
-        word = "pass" if run.passed else "FAIL"
-        parts.append(f"<h2>{e(name)}: <span class='{word}'>{word}</span></h2><p>{e(run.definition.description)}</p>")
-        parts.append("<table><tr><th>check</th><th>value</th><th>limit</th><th>result</th><th>reason</th></tr>")
-        parts += [f"<tr><td>{e(a)}</td><td>{e(b)}</td><td>{e(c)}</td><td class='{e(d)}'>{e(d)}</td><td>{e(r)}</td></tr>"
-                  for a, b, c, d, r in rows]
-        parts.append("</table>")
-        parts += [f"<img src='{e(p)}' alt='{e(p)}'>" for p in plots.get(name, [])]
+    for run in result.runs:
+        parts += _html_run(run, plots, "h2", "")
     if sweep is not None:
         parts.append(f"<h2>Sweep</h2><pre>{e(sweep.summary_text())}</pre>")
         if plots.get("sweep"):
             parts.append("<img src='sweep.png' alt='sweep'>")
+        if worst is not None:
+            parts += _html_run(worst, plots, "h3", "Worst run replayed: ")
     parts.append("</body></html>")
     return "\n".join(parts) + "\n"
 
 
-def write_report(result: Any, directory: str | Path, *, sweep: Any = None, plots: bool = True) -> Path:
+def write_report(result: Any, directory: str | Path, *, sweep: Any = None, worst: Any = None,
+                 plots: bool = True) -> Path:
     """Write the report of ``result`` (and of an optional sweep) into ``directory``.
 
     Parameters
@@ -155,6 +176,9 @@ def write_report(result: Any, directory: str | Path, *, sweep: Any = None, plots
     directory : path
         Created if missing; files of an earlier report are replaced one by one (atomically).
     sweep : SweepResult, optional
+    worst : ScenarioRun, optional
+        The worst sweep run replayed in full (:func:`compliantctl.verify.sweep.replay`): its
+        checks and plots join the sweep section.
     plots : bool
         Draw the PNG plots (matplotlib, Agg backend).
 
@@ -174,7 +198,7 @@ def write_report(result: Any, directory: str | Path, *, sweep: Any = None, plots
         matplotlib.use("Agg", force=False)
         import matplotlib.pyplot as plt
         from ..plotting import verify_plots
-        for run in result.runs:
+        for run in tuple(result.runs) + ((worst,) if worst is not None else ()):
             names = []
             for suffix, fn_name in PLOTS.items():
                 fig = getattr(verify_plots, fn_name)(run)
@@ -188,8 +212,8 @@ def write_report(result: Any, directory: str | Path, *, sweep: Any = None, plots
             _atomic_write(directory / "sweep.png", lambda fh: fig.savefig(fh, format="png", dpi=110), "wb")
             plt.close(fig)
             drawn["sweep"] = ["sweep.png"]
-    doc = report_document(result, sweep)
+    doc = report_document(result, sweep, worst)
     _atomic_write(directory / "metrics.json", lambda fh: fh.write(json.dumps(doc, indent=2, sort_keys=True) + "\n"))
-    _atomic_write(directory / "summary.md", lambda fh: fh.write(_markdown(result, sweep, drawn)))
-    _atomic_write(directory / "summary.html", lambda fh: fh.write(_html(result, sweep, drawn)))
+    _atomic_write(directory / "summary.md", lambda fh: fh.write(_markdown(result, sweep, drawn, worst)))
+    _atomic_write(directory / "summary.html", lambda fh: fh.write(_html(result, sweep, drawn, worst)))
     return directory

@@ -38,7 +38,7 @@ from .scenario_file import ParameterChange, SweepSpec
 from .scenario_model import nominal_parameter
 
 __all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "SweepRun", "SweepResult", "sweep_samples", "run_sweep",
-           "ProgressBar"]
+           "ProgressBar", "swept_definition", "replay", "nominal_value"]
 
 
 # ---------------------------------------------------------------------- executors
@@ -232,9 +232,11 @@ def nominal_value(model: Any, path: str) -> float:
 def sweep_samples(spec: SweepSpec, model: Any, runs: int | None = None) -> list[dict[str, float]]:
     """The plants of a sweep as parameter values (SI), in run order.
 
-    Monte Carlo: ``runs`` (default ``spec.runs``) draws of every parameter from
-    ``np.random.default_rng(spec.seed)``, one parameter after the other (file order). Grid:
-    the Cartesian product of the parameters' grids (``runs`` is ignored).
+    Monte Carlo: ``runs`` (default ``spec.runs``) draws of every parameter; parameter j (file
+    order) draws from its own stream ``np.random.default_rng([spec.seed, j])``, so the first k
+    runs are the same whatever ``runs`` is (a sweep can be extended) and adding a parameter at
+    the end leaves the others' draws alone. Grid: the Cartesian product of the parameters'
+    grids (``runs`` is ignored).
     """
     nominal = {u.path: nominal_value(model, u.path) for u in spec.parameters}
 
@@ -247,8 +249,7 @@ def sweep_samples(spec: SweepSpec, model: Any, runs: int | None = None) -> list[
     n = int(runs if runs is not None else spec.runs)
     if n < 1:
         raise ScenarioError(f"sweep runs: expected an integer >= 1, got {n!r}")
-    rng = np.random.default_rng(spec.seed)
-    draws = {u.path: u.draw(rng, n) for u in spec.parameters}
+    draws = {u.path: u.draw(np.random.default_rng([spec.seed, j]), n) for j, u in enumerate(spec.parameters)}
     return [{u.path: si(u, draws[u.path][i]) for u in spec.parameters} for i in range(n)]
 
 
@@ -266,14 +267,33 @@ def _summarise(index: int, scenario: str, values: Mapping[str, float], verdict: 
                     failures=tuple(c.name for c in verdict.failures), worst_check=worst_name, worst_ratio=worst)
 
 
+def swept_definition(target: Any, scenario: str, values: Mapping[str, float], index: int | None = None) -> Any:
+    """The scenario ``scenario`` of ``target`` on the plant of one sweep run.
+
+    The run's values replace the scenario's own change of the same parameter. With ``index``
+    the name becomes ``<scenario>-run<index>`` (report files of a replayed run).
+    """
+    base = target.verify.scenario(scenario)
+    changes = tuple(c for c in base.parameter_changes if c.path not in values)
+    changes += tuple(ParameterChange(path=p, value=float(v)) for p, v in values.items())
+    name = base.name if index is None else f"{base.name}-run{index}"
+    desc = ", ".join(f"{p} = {v:.4g}" for p, v in values.items())
+    return replace(base, name=name, parameter_changes=changes,
+                   description=base.description if index is None else f"sweep run #{index}: {desc}")
+
+
+def replay(target: Any, run: SweepRun, *, linear: bool = True) -> Any:
+    """Simulate one sweep run again, in full (trajectories, linear prediction), for its report."""
+    from .runner import run_scenario
+    return run_scenario(target.model, target.controller, swept_definition(target, run.scenario, run.values, run.index),
+                        linear=linear)
+
+
 def _run_items(target: Any, items: Sequence[tuple[int, str, dict[str, float]]]) -> list[SweepRun]:
     from .runner import run_scenario
     out = []
     for index, name, values in items:
-        base = target.verify.scenario(name)
-        changes = tuple(c for c in base.parameter_changes if c.path not in values)
-        changes += tuple(ParameterChange(path=p, value=v) for p, v in values.items())
-        definition = replace(base, parameter_changes=changes)
+        definition = swept_definition(target, name, values)
         try:
             run = run_scenario(target.model, target.controller, definition, linear=False)
             out.append(_summarise(index, name, values, run.verdict))

@@ -128,3 +128,14 @@ def test_cli_bad_plant_prints_message_without_traceback(tmp_path, capsys):
     assert main(["show", str(path)]) == 2, "bad input exits 2"
     err = capsys.readouterr().err
     assert "Traceback" not in err and "has dimension [mass]" in err and str(path) in err
+
+
+def test_operating_torque_reaches_the_model_and_the_nonlinear_plant(repo):
+    from compliantctl.verify.nonlinear_plant import nonlinear_plant
+    knee = compliantctl.load_plant(repo / "plants" / "ccub-knee.toml")
+    assert knee.springs[0].operating_torque == 8.0, "the plant file's 8 N*m is carried to the gear spring"
+    plant = nonlinear_plant(knee, step=1e-4)
+    assert plant.operating_torques()["gear"] == pytest.approx(8.0, rel=1e-9), \
+        "the nonlinear verification linearises where the plant file says"
+    waist = compliantctl.load_plant(repo / "plants" / "waist.toml")
+    assert [s.operating_torque for s in waist.springs] == [1.0, 1.0, 1.0], "series springs carry the gear torque"

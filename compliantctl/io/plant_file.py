@@ -39,7 +39,8 @@ from ..plants.model import CompliantModel
 from ..plants.params import CableActuator, Load
 from .tables import MISSING, Table, read_toml
 
-__all__ = ["load_plant", "read_plant", "PlantSpec", "PLANT_SCHEMA", "file_sha256", "read_drive", "read_cable_actuator"]
+__all__ = ["load_plant", "read_plant", "PlantSpec", "PLANT_SCHEMA", "file_sha256", "read_drive", "read_cable_actuator",
+           "read_operating_torque"]
 
 PLANT_SCHEMA = "compliantctl-plant/1"
 
@@ -120,6 +121,14 @@ def read_drive(t: Table, name: str, catalog: Catalog, *, equilibrium_torque: boo
     return drive, curve, _gear_stiffness(t, curve)
 
 
+def read_operating_torque(t: Table) -> float | None:
+    """The ``operating_torque`` a drive table states [N m], or None (after :func:`read_drive`)."""
+    raw = t.data.get("operating_torque")
+    if raw is None or raw == "equilibrium":
+        return None
+    return t.quantity("operating_torque", "N*m")
+
+
 def _gear_stiffness(t: Table, curve: StiffnessCurve | None) -> float:
     given = [k for k in ("gear_stiffness", "operating_torque", "stiffness_segment") if k in t]
     if len(given) > 1:
@@ -160,7 +169,8 @@ def read_cable_actuator(t: Table, name: str, catalog: Catalog, full: bool) -> Ca
     """A motor–gearbox–cable unit from an [actuator]-like table (the table is finished)."""
     drive, curve, km = read_drive(t, name, catalog)
     actuator = CableActuator(
-        drive=drive, gear_stiffness=km, cable_stiffness=_cable_stiffness(t),
+        drive=drive, gear_stiffness=km, gear_operating_torque=read_operating_torque(t),
+        cable_stiffness=_cable_stiffness(t),
         wheel_radius=t.quantity("wheel_radius", "m", positive=True),
         wheel_inertia=t.quantity("wheel_inertia", "kg*m^2", MISSING if full else 0.0, nonnegative=True),
         wheel_damping=t.quantity("wheel_damping", "N*m*s/rad", 0.0, nonnegative=True),
@@ -179,7 +189,8 @@ def _params(top: Table, builder: str, catalog: Catalog, name: str, electrical: s
         gear_damping = d.quantity("gear_damping", "N*m*s/rad", 0.0, nonnegative=True)
         d.finish()
         load = top.table("load")
-        params = dict(drive=drive, gear_stiffness=km, gear_damping=gear_damping, load=_load(load), gear_curve=curve)
+        params = dict(drive=drive, gear_stiffness=km, gear_damping=gear_damping, load=_load(load), gear_curve=curve,
+                      gear_operating_torque=read_operating_torque(d))
         load.finish()
     elif builder in ("cable_drive", "cable_drive_reduced"):
         full = builder == "cable_drive"

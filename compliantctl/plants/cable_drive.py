@@ -14,7 +14,8 @@ __all__ = ["cable_drive", "cable_drive_reduced"]
 def _gear_spring(p: CableDriveParams, coeffs) -> Spring:
     a = p.actuator
     return Spring(name="gear", coefficients=coeffs, stiffness=a.gear_stiffness, curve=a.gear_curve,
-                  backlash=a.drive.gearbox.backlash if a.drive.gearbox else 0.0)
+                  backlash=a.drive.gearbox.backlash if a.drive.gearbox else 0.0,
+                  operating_torque=a.gear_operating_torque)
 
 
 def _command(p: CableDriveParams) -> tuple[str, ...]:
@@ -63,8 +64,10 @@ def cable_drive_reduced(p: CableDriveParams) -> CompliantModel:
     """
     a = p.actuator
     ratio = p.pulley_radius / a.wheel_radius
+    # the series spring transmits the gearbox output torque
     series = Spring(name="series", coefficients=[1.0, -ratio], stiffness=a.series_stiffness,
-                    backlash=a.drive.gearbox.backlash if a.drive.gearbox else 0.0)
+                    backlash=a.drive.gearbox.backlash if a.drive.gearbox else 0.0,
+                    operating_torque=a.gear_operating_torque)
     k, b, springs = assemble([series], [a.drive.viscous_damping, p.load.damping], p.alpha)
     return CompliantModel(
         name=p.name, coordinates=("theta_m", "theta_L"), inertia=np.diag([a.drive.rotor_inertia, p.load.inertia]),

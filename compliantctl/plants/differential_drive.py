@@ -26,9 +26,9 @@ def differential_springs(coords, a1: CableActuator, a2: CableActuator, ra: float
     r1, r2 = a1.wheel_radius, a2.wheel_radius
     return [
         Spring(name="series1", coefficients=coefficients(coords, theta_m1=1.0, theta_La=-ra / r1, theta_Lb=-rb / r1),
-               stiffness=a1.series_stiffness, backlash=_backlash(a1)),
+               stiffness=a1.series_stiffness, backlash=_backlash(a1), operating_torque=a1.gear_operating_torque),
         Spring(name="series2", coefficients=coefficients(coords, theta_m2=1.0, theta_La=-ra / r2, theta_Lb=rb / r2),
-               stiffness=a2.series_stiffness, backlash=_backlash(a2)),
+               stiffness=a2.series_stiffness, backlash=_backlash(a2), operating_torque=a2.gear_operating_torque),
     ]
 
 
@@ -47,13 +47,15 @@ def differential_drive(p: DifferentialDriveParams) -> CompliantModel:
     ra, rb = p.pulley_radius_a, p.pulley_radius_b
     springs = [
         Spring(name="gear1", coefficients=coefficients(coords, theta_m1=1.0, theta_1=-1.0),
-               stiffness=a1.gear_stiffness, curve=a1.gear_curve, backlash=_backlash(a1)),
+               stiffness=a1.gear_stiffness, curve=a1.gear_curve, backlash=_backlash(a1),
+               operating_torque=a1.gear_operating_torque),
         Spring(name="cable1", coefficients=coefficients(coords, theta_1=a1.wheel_radius, theta_La=-ra, theta_Lb=-rb),
                stiffness=a1.cable_stiffness, linear=True),
         Spring(name="cable2", coefficients=coefficients(coords, theta_2=a2.wheel_radius, theta_La=-ra, theta_Lb=rb),
                stiffness=a2.cable_stiffness, linear=True),
         Spring(name="gear2", coefficients=coefficients(coords, theta_m2=1.0, theta_2=-1.0),
-               stiffness=a2.gear_stiffness, curve=a2.gear_curve, backlash=_backlash(a2)),
+               stiffness=a2.gear_stiffness, curve=a2.gear_curve, backlash=_backlash(a2),
+               operating_torque=a2.gear_operating_torque),
     ]
     grounded = [a1.drive.viscous_damping, a1.wheel_damping, p.load_a.damping, p.load_b.damping,
                 a2.wheel_damping, a2.drive.viscous_damping]

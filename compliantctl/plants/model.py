@@ -53,6 +53,9 @@ class Spring:
         Nonlinear torque–deflection curve (harmonic drive) for verification.
     backlash : float
         Total backlash of the element [rad] for verification (0 = none).
+    operating_torque : float or None
+        Torque the element transmits at the operating point [N m], where ``stiffness`` is the
+        tangent of the curve (None: not stated by the plant).
     """
 
     name: str
@@ -62,6 +65,7 @@ class Spring:
     linear: bool = False
     curve: StiffnessCurve | None = None
     backlash: float = 0.0
+    operating_torque: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "coefficients", readonly(self.coefficients))

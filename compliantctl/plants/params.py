@@ -66,6 +66,9 @@ class SingleDriveParams:
         J_L and B_LL.
     gear_curve : StiffnessCurve, optional
         Nonlinear curve for verification (from the gearbox).
+    gear_operating_torque : float, optional
+        Torque transmitted by the gearbox at the operating point [N m], the one that selected
+        ``gear_stiffness`` on the curve; the nonlinear verification linearises there.
     electrical : str
         See :data:`~compliantctl.plants.model.ELECTRICAL_MODELS`.
     """
@@ -76,6 +79,7 @@ class SingleDriveParams:
     gear_damping: float = 0.0
     load: Load
     gear_curve: StiffnessCurve | None = None
+    gear_operating_torque: float | None = None
     electrical: str = "voltage"
 
     def __post_init__(self) -> None:
@@ -104,6 +108,8 @@ class CableActuator:
         B_cc [N m s/rad] (full models only).
     gear_curve : StiffnessCurve, optional
         Nonlinear gearbox curve for verification.
+    gear_operating_torque : float, optional
+        Gearbox torque at the operating point [N m] (see :class:`SingleDriveParams`).
     """
 
     drive: Drive
@@ -113,6 +119,7 @@ class CableActuator:
     wheel_inertia: float = 0.0
     wheel_damping: float = 0.0
     gear_curve: StiffnessCurve | None = None
+    gear_operating_torque: float | None = None
 
     def __post_init__(self) -> None:
         w = f"actuator {self.drive.name!r}"

@@ -33,7 +33,8 @@ def single_drive(p: SingleDriveParams) -> CompliantModel:
     """
     coords = ("theta_m", "theta_L")
     gear = Spring(name="gear", coefficients=[1.0, -1.0], stiffness=p.gear_stiffness, damping=p.gear_damping,
-                  curve=p.gear_curve, backlash=p.drive.gearbox.backlash if p.drive.gearbox else 0.0)
+                  curve=p.gear_curve, backlash=p.drive.gearbox.backlash if p.drive.gearbox else 0.0,
+                  operating_torque=p.gear_operating_torque)
     k, b, springs = assemble([gear], [p.drive.viscous_damping, p.load.damping], alpha=0.0)
     return CompliantModel(
         name=p.name, coordinates=coords,

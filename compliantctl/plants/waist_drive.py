@@ -46,7 +46,8 @@ def waist_drive(p: WaistDriveParams) -> CompliantModel:
     yaw = Spring(name="series3",
                  coefficients=coefficients(coords, theta_m3=1.0, theta_Lc=-p.pulley_radius_c / r3,
                                            theta_Lb=-p.yaw_drag_radius / r3),
-                 stiffness=a3.series_stiffness, backlash=a3.drive.gearbox.backlash if a3.drive.gearbox else 0.0)
+                 stiffness=a3.series_stiffness, backlash=a3.drive.gearbox.backlash if a3.drive.gearbox else 0.0,
+                 operating_torque=a3.gear_operating_torque)
     springs.append(yaw)
     correction = None
     if p.coupling == "seed":

@@ -397,6 +397,8 @@ def nonlinear_plant(model: CompliantModel, options: NonlinearOptions | None = No
                         corner=options.backlash_smoothing * half, output_name=sp.output_name)
         if sp.name in options.operating_torques:
             t0 = float(options.operating_torques[sp.name])
+        elif sp.operating_torque is not None:  # the torque the plant file states
+            t0 = float(sp.operating_torque)
         else:
             ref_curve = curve or _spring_curve(model, sp)
             t0 = _default_operating_torque(ref_curve, sp.stiffness) if ref_curve is not None else 0.0

@@ -148,6 +148,14 @@ def test_shipped_ankle_passes(tmp_path, capsys):
     assert out.count(": pass") == 4, f"four scenarios, each passing:\n{out}"
 
 
+def test_shipped_waist_passes(tmp_path, capsys):
+    gains = design("waist-lqg", tmp_path / "waist-gains.json")
+    rc = main(["verify", str(gains), "--quiet"])
+    out = capsys.readouterr().out
+    assert rc == 0, f"the shipped waist LQG must pass designs/waist-lqg-verify.toml (friction included):\n{out}"
+    assert out.count(": pass") == 5, f"five scenarios, each passing:\n{out}"
+
+
 def test_cli_sweep_writes_its_summary(knee_gains, tmp_path, capsys):
     report = tmp_path / "sweep-report"
     rc = main(["verify", str(knee_gains), "--sweep", "3", "--report", str(report), "--no-plots", "--quiet"])

@@ -32,7 +32,7 @@ def test_readme_main_job(tmp_path, monkeypatch, capsys):
     assert path.is_file(), "the gain file is written, its folder created"
     for fragment in ("closed-loop poles", "spectral radius", "margins", "V_m: gain margin", "phase margin",
                      "plant resonances (undamped): 66.05 Hz", "tracking bandwidth ref_theta_L -> theta_L",
-                     f"wrote out/ccub-knee-gains.json (json)"):
+                     "wrote out/ccub-knee-gains.json (json)"):
         assert fragment in out, f"summary lacks {fragment!r}:\n{out}"
     gains = compliantctl.load_gains(path)
     assert gains.controller.inputs == ("theta_m", "theta_L", "ref_theta_L"), f"inputs {gains.controller.inputs}"

@@ -8,7 +8,6 @@ from dataclasses import fields, is_dataclass
 import numpy as np
 
 from ..io.plant_file import read_plant
-from ..parts.drive import Drive
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -14,7 +14,7 @@ with states ``[q, q_dot]`` (plus winding currents with inductance) and named out
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Callable, Mapping, Sequence
 

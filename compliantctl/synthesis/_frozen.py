@@ -1,7 +1,30 @@
-"""Read-only arrays for the frozen result objects of the synthesis (models are immutable)."""
+"""Shared behaviour of the synthesis result objects: read-only arrays, gains by name."""
 
 from __future__ import annotations
 
-from .._readonly import freeze_arrays
+import numpy as np
 
-__all__ = ["freeze_arrays"]
+from .._readonly import freeze_arrays
+from ..errors import DesignError
+
+__all__ = ["freeze_arrays", "ObserverGainMixin"]
+
+
+class ObserverGainMixin:
+    """For observer results with ``gain`` (M or L), ``states`` and ``sensors``: gains by name
+    and read-only arrays after construction."""
+
+    gain: np.ndarray
+    states: tuple[str, ...]
+    sensors: tuple[str, ...]
+
+    def entry(self, state: str, sensor: str) -> float:
+        """Entry of :attr:`gain` by name: ``observer.entry("theta_L", "theta_m")``."""
+        try:
+            return float(self.gain[self.states.index(state), self.sensors.index(sensor)])
+        except ValueError:
+            raise DesignError(f"entry({state!r}, {sensor!r}): states are {list(self.states)}, sensors are "
+                              f"{list(self.sensors)}") from None
+
+    def __post_init__(self) -> None:
+        freeze_arrays(self)

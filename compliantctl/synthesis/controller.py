@@ -23,7 +23,6 @@ accounts for it in its model.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import control
 import numpy as np

@@ -33,7 +33,7 @@ import control
 import numpy as np
 
 from ..errors import DesignError
-from ._frozen import freeze_arrays
+from ._frozen import ObserverGainMixin
 from .lqr import weight_matrix
 from .riccati import solve_dare
 from .servo import output_rows
@@ -42,7 +42,7 @@ __all__ = ["KalmanDesign", "kalman"]
 
 
 @dataclass(frozen=True)
-class KalmanDesign:
+class KalmanDesign(ObserverGainMixin):
     """A steady-state discrete Kalman filter.
 
     Attributes
@@ -95,16 +95,6 @@ class KalmanDesign:
         """max |z| of the estimator poles (< 1)."""
         return float(np.max(np.abs(self.poles)))
 
-    def entry(self, state: str, sensor: str) -> float:
-        """Entry of :attr:`gain` by name: ``kf.entry("theta_L", "theta_m")``."""
-        try:
-            return float(self.gain[self.states.index(state), self.sensors.index(sensor)])
-        except ValueError:
-            raise DesignError(f"entry({state!r}, {sensor!r}): states are {list(self.states)}, sensors are "
-                              f"{list(self.sensors)}") from None
-
-    def __post_init__(self) -> None:
-        freeze_arrays(self)
 
 
 def kalman(sys_d: control.StateSpace, *, sensors: Sequence[str], process_noise: Mapping[str, float],

@@ -20,7 +20,7 @@ import numpy as np
 from scipy.signal import place_poles
 
 from ..errors import DesignError
-from ._frozen import freeze_arrays
+from ._frozen import ObserverGainMixin
 from .discretize import DELAY_STATE_PREFIX
 from .riccati import uncontrollable_modes
 from .servo import output_rows
@@ -29,7 +29,7 @@ __all__ = ["ObserverDesign", "place_observer", "faster_poles"]
 
 
 @dataclass(frozen=True)
-class ObserverDesign:
+class ObserverDesign(ObserverGainMixin):
     """A pole-placement observer.
 
     Attributes
@@ -56,16 +56,6 @@ class ObserverDesign:
         """The gain of :attr:`form`: ``M`` (current) or ``L`` (predictor)."""
         return self.M if self.form == "current" else self.L
 
-    def entry(self, state: str, sensor: str) -> float:
-        """Entry of :attr:`gain` by name."""
-        try:
-            return float(self.gain[self.states.index(state), self.sensors.index(sensor)])
-        except ValueError:
-            raise DesignError(f"entry({state!r}, {sensor!r}): states are {list(self.states)}, sensors are "
-                              f"{list(self.sensors)}") from None
-
-    def __post_init__(self) -> None:
-        freeze_arrays(self)
 
 
 def faster_poles(regulator_poles: Sequence[complex], count: int, factor: float, Ts: float) -> np.ndarray:

@@ -126,7 +126,7 @@ def reference_feedforward(sys_d: control.StateSpace, references: Sequence[str], 
     a = np.array(sys_d.A, dtype=float)
     b = np.array(sys_d.B, dtype=float)[:, idx]
     c_r, d_r = output_rows(sys_d, references, idx)
-    n, m, nr = a.shape[0], b.shape[1], len(references)
+    n, nr = a.shape[0], len(references)
     lhs = np.block([[a - np.eye(n), b], [c_r, d_r]])
     rhs = np.vstack([np.zeros((n, nr)), np.eye(nr)])
     sol, *_ = np.linalg.lstsq(lhs, rhs, rcond=None)

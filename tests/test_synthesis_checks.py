@@ -139,3 +139,19 @@ def test_disk_margin_of_a_first_order_loop():
     assert m.phase_crossover == pytest.approx(np.pi / TS, rel=1e-12), "at Nyquist"
     lo, hi = m.disk_gain_range
     assert lo < 1 < hi and m.disk_phase_margin == pytest.approx(2 * np.arctan(alpha / 2)), "derived ranges"
+
+
+def test_deadbeat_poles_have_no_s_plane_equivalent():
+    """A one-sample delay adds poles at z = 0 (eig returns ~1e-16): no finite ωn, ζ for them."""
+    from compliantctl.synthesis.checks import DEADBEAT_RADIUS
+    from compliantctl.synthesis.controller import DiscreteController
+    import control as ct
+    plant = ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]], dt=1e-3, inputs=["u"], outputs=["y"], states=["x"])
+    # u = -y on x[k+1] = x + u puts the plant's pole at z = 0; the controller's state is idle (z = 0)
+    ctrl = DiscreteController(Ts=1e-3, A=[[0.0]], B=[[0.0, 0.0]], C=[[0.0]], D=[[-1.0, 0.0]],
+                              states=("d",), inputs=("y", "ref_y"), outputs=("u",))
+    report = check_design(plant, ctrl)
+    dead = np.abs(report.poles) < DEADBEAT_RADIUS
+    assert dead.all(), f"both closed-loop poles are at z = 0 (got {report.poles})"
+    assert np.all(np.isnan(report.natural_frequencies[dead])), "deadbeat: no equivalent natural frequency"
+    assert np.all(np.isnan(report.damping_ratios[dead])), "deadbeat: no equivalent damping ratio"

@@ -59,8 +59,11 @@ def summary_lines(result: DesignResult, path: Path, fmt: str) -> list[str]:
             f"  {'z':>26}  {'|z|':>8}  {'wn':>10}  {'zeta':>6}"]
     for z, wn, zeta in zip(chk.poles, chk.natural_frequencies, chk.damping_ratios):
         zs = f"{z.real:+.6f}{z.imag:+.6f}j"
-        wns = "-" if not math.isfinite(wn) else f"{wn / (2 * math.pi):.4g} Hz"
-        out.append(f"  {zs:>26}  {abs(z):8.5f}  {wns:>10}  {zeta:6.3f}")
+        if math.isfinite(wn):
+            wns, zetas = f"{wn / (2 * math.pi):.4g} Hz", f"{zeta:6.3f}"
+        else:
+            wns, zetas = "deadbeat", "     -"
+        out.append(f"  {zs:>26}  {abs(z):8.5f}  {wns:>10}  {zetas}")
     out += ["", "margins (loop broken at each command, others closed):"]
     for m in chk.margins:
         out.append(f"  {m.actuator}: gain margin {_gm(m.gain_margin)} at {_hz(m.phase_crossover)}, "

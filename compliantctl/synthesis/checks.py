@@ -31,6 +31,9 @@ from .discretize import DELAY_STATE_PREFIX, as_statespace, discretize
 
 __all__ = ["DesignReport", "LoopMargins", "WeakestMode", "closed_loop", "check_design", "loop_broken_response"]
 
+#: |z| below which a closed-loop pole is treated as deadbeat (z = 0).
+DEADBEAT_RADIUS = 1e-8
+
 
 @dataclass(frozen=True)
 class LoopMargins:
@@ -353,9 +356,11 @@ def check_design(plant: Any, controller: DiscreteController, *, n_frequencies: i
     poles = np.linalg.eigvals(np.array(cl.A))
     poles = poles[np.argsort(-np.abs(poles))]
     with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(np.abs(poles) > 1e-300, np.log(poles.astype(complex)) / ts, np.nan)
+        # deadbeat poles (delay states, nilpotent blocks) come out of eig as ~1e-16, not 0;
+        # their s-plane equivalent is at -inf, so no ωn, ζ are given for them
+        s = np.where(np.abs(poles) > DEADBEAT_RADIUS, np.log(poles.astype(complex)) / ts, np.nan)
         wn = np.abs(s)
-        zeta = np.where(wn > 0, -s.real / wn, 1.0)
+        zeta = np.where(wn > 0, -s.real / wn, np.where(np.isnan(wn), np.nan, 1.0))
     rho = float(np.max(np.abs(poles))) if poles.size else 0.0
     omega = np.logspace(np.log10(1e-3 / ts), np.log10(np.pi / ts), n_frequencies)
     lb = loop_broken_response(plant, controller, omega)

@@ -146,7 +146,7 @@ def test_deadbeat_poles_have_no_s_plane_equivalent():
     from compliantctl.synthesis.checks import DEADBEAT_RADIUS
     from compliantctl.synthesis.controller import DiscreteController
     import control as ct
-    plant = ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]], dt=1e-3, inputs=["u"], outputs=["y"], states=["x"])
+    plant = ct.ss([[1.0]], [[1.0]], [[1.0]], [[0.0]], dt=1e-3, inputs=["u"], outputs=["y"], states=["x"])
     # u = -y on x[k+1] = x + u puts the plant's pole at z = 0; the controller's state is idle (z = 0)
     ctrl = DiscreteController(Ts=1e-3, A=[[0.0]], B=[[0.0, 0.0]], C=[[0.0]], D=[[-1.0, 0.0]],
                               states=("d",), inputs=("y", "ref_y"), outputs=("u",))

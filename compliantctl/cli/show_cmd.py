@@ -16,7 +16,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-_SKIP = {"motor", "gearbox", "gear_curve", "name", "winding"}
+_SKIP = {"motor", "gearbox", "gear_curve", "curve", "name", "winding"}
+
+
+def _fmt(v) -> str:
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
 
 
 def _lines(obj, prefix: str = "") -> list[str]:
@@ -25,12 +29,19 @@ def _lines(obj, prefix: str = "") -> list[str]:
         if f.name in _SKIP:
             continue
         v = getattr(obj, f.name)
+        label = f"{prefix}{f.name}"
         if is_dataclass(v):
-            out += _lines(v, f"{prefix}{f.name}.")
-        elif isinstance(v, float):
-            out.append(f"  {prefix}{f.name:<28} {v:.6g}")
+            out += _lines(v, f"{label}.")
+        elif isinstance(v, tuple) and v and all(is_dataclass(x) for x in v):
+            out.append(f"  {label}:")
+            for x in v:
+                out.append("    - " + ", ".join(f"{g.name}={_fmt(getattr(x, g.name))}" for g in fields(x)
+                                                if g.name not in _SKIP and not is_dataclass(getattr(x, g.name))))
+        elif isinstance(v, tuple) and v and all(isinstance(x, tuple) and len(x) == 2 for x in v):
+            out.append(f"  {label}:")
+            out += [f"    {k:<26} {_fmt(x)}" for k, x in v]
         else:
-            out.append(f"  {prefix}{f.name:<28} {v}")
+            out.append(f"  {label:<28} {_fmt(v)}")
     return out
 
 

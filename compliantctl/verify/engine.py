@@ -49,7 +49,7 @@ class Program:
 
 
 def build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_names: tuple[str, ...],
-                   quanta: np.ndarray, backend: str) -> tuple[Program, np.ndarray]:
+                   quanta: np.ndarray, backend: str, dynamics: Any = None) -> tuple[Program, np.ndarray]:
     import casadi as ca
     model = plant.model
     nx, nu, nd = len(plant.state_names), len(model.command_names), len(model.disturbance_names)
@@ -58,7 +58,8 @@ def build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_na
     x = ca.SX.sym("x", nx)
     u = ca.SX.sym("u", nu)
     d = ca.SX.sym("d", nd)
-    xdot, sig = symbolic_dynamics(plant, pack, x, u, d)
+    # dynamics: another f with symbolic_dynamics' signature (the full nonlinear legs, see legs_simulation)
+    xdot, sig = (dynamics or symbolic_dynamics)(plant, pack, x, u, d)
     # Lawson-RK4 on the remainder g = f - A x - B c, with the linear part exact:
     # x(t+h) = e^{Ah} x + Φ(h) c + ∫ e^{A(t+h-s)} g ds, c = [u; d] held over the step
     a_lin, b_lin = plant.linear_part()

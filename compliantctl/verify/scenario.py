@@ -176,6 +176,10 @@ class NonlinearOptions:
         Amplifier current limit at the winding's peak current.
     voltage_saturation : bool
         Command clipped at the drive's supply voltage.
+    multibody : bool
+        Legs plants: the full nonlinear multibody dynamics (single support; see
+        :mod:`compliantctl.verify.legs_simulation`) instead of their linearisation at the
+        operating point. No effect on the drive plants.
     friction_velocity : float
         Velocity resolution of the friction model at the joint side [rad/s]. ``tanh``: its
         scale v_s (0: chosen from the integration step, the smallest value the fixed step
@@ -202,6 +206,7 @@ class NonlinearOptions:
     inductance: bool = True
     current_limit: bool = True
     voltage_saturation: bool = True
+    multibody: bool = True
     friction_model: str = "stick_slip"
     friction_velocity: float = 0.0
     backlash_smoothing: float = 0.1
@@ -210,7 +215,7 @@ class NonlinearOptions:
     operating_torques: Mapping[str, float] = field(default_factory=dict)
 
     SWITCHES = ("stiffness_curve", "friction", "cogging", "backlash", "inductance", "current_limit",
-                "voltage_saturation")
+                "voltage_saturation", "multibody")
 
     def __post_init__(self) -> None:
         for name in self.SWITCHES + ("cogging_average",):

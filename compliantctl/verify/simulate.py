@@ -194,6 +194,9 @@ def simulate(plant: Any, controller: Any, scenario: Scenario, *, substeps: int |
     if not isinstance(scenario, Scenario):
         raise ScenarioError(f"simulate: scenario must be a compliantctl.verify.Scenario, got {type(scenario).__name__}"
                             " (convert a file scenario with Scenario.from_definition)")
+    if isinstance(plant, CompliantModel) and plant.info.get("builder") == "legs":  # multibody legs
+        from .legs_simulation import simulate_legs
+        return simulate_legs(plant, controller, scenario, substeps=substeps, accuracy=accuracy, backend=backend)
     wall0 = _time.perf_counter()
     model = _apply_changes(plant, scenario)
     if tuple(controller.outputs) != tuple(model.command_names):
@@ -249,17 +252,18 @@ _PREPARED: dict[str, tuple[Any, Any, np.ndarray]] = {}
 _SUBSTEPS: dict[str, int] = {}
 
 
-def _run(model: CompliantModel, controller: Any, scenario: Scenario, m: int, backend: str) -> Trajectory:
+def _run(model: CompliantModel, controller: Any, scenario: Scenario, m: int, backend: str,
+         dynamics: Any = None) -> Trajectory:
     wall0 = _time.perf_counter()
     options = scenario.nonlinearities
     ts = float(controller.Ts)
     meas_names = tuple(controller.measurements)
-    key = _fingerprint(model, controller, options, m, scenario.sensors, backend)
+    key = _fingerprint(model, controller, options, m, scenario.sensors, backend, dynamics)
     prepared = _PREPARED.get(key)
     if prepared is None:
         sensors = sensor_model(model, meas_names, scenario.sensors)
         nl = nonlinear_plant(model, options, step=ts / m)
-        program, values = build_program(nl, controller, m, meas_names, sensors.quanta, backend)
+        program, values = build_program(nl, controller, m, meas_names, sensors.quanta, backend, dynamics)
         if len(_PREPARED) > 256:
             _PREPARED.clear()
         _PREPARED[key] = prepared = (nl, program, values, sensors)

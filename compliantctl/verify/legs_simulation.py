@@ -1,0 +1,278 @@
+"""Closed-loop simulation of the legs: the full nonlinear multibody with the compliant actuators.
+
+A legs plant (``builder = "legs"``) is the linearisation of the floating-base legs about a
+static equilibrium θ₀ (:mod:`compliantctl.legs.linearize`): coordinates z = θ − θ₀ of the
+joints and θm of the motors, the rigid bodies as ``M₁(θ₀) z'' + K_g z + B_g z' = τ_dev``.
+With the option ``multibody`` (default on) the joint rows of the plant are replaced by the
+rigid-body dynamics themselves, the stance sole welded to the ground (seed 2.37, eliminated as
+in :func:`compliantctl.legs.fast_dynamics.casadi_welded_dynamics`, adam-robotics)::
+
+    z'' = f_welded(θ₀ + z, z', τ₀ + τ_dev),
+    τ_dev = Rᵀ Δτ_s − b z' + τ_L         (the actuators' joint torques about τ₀)
+
+with τ₀ the holding joint torques of the operating point; ``τ_dev`` is what the verification
+engine's nonlinear actuators (:mod:`compliantctl.verify.dynamics`: torque–deflection curve,
+backlash, friction, cogging, currents and limits) exert on the joints, recovered from its
+joint rows as ``M₁(θ₀) z''_lin + K_g z + B_g z'``. The engine's Lawson–RK4 integrator keeps the
+tangent linear model exact and integrates the remainder (now including the multibody
+nonlinearity: gravity torque away from θ₀, the configuration-dependent mass matrix, Coriolis and
+centrifugal forces) by RK4, in the same generated C code (:mod:`compliantctl.verify.engine`).
+The controller, sensors, ZOH and delay are those of :func:`compliantctl.verify.simulate`, and
+so is the :class:`~compliantctl.verify.trajectory.Trajectory`.
+
+Outputs other than the states (frames, centre of mass, ZMP) stay the linear model's rows:
+first-order kinematics of the nonlinear state, accurate to O(|z|²).
+
+Double support (``closing_frame``) runs the linearised multibody: its coordinates are the
+independent joints only, and the closure would need a constraint projection with a
+pseudo-inverse inside the generated code (:class:`compliantctl.legs.nonlinear.LegsDynamics`
+does it in Python, far slower than real time); a ``"model"`` event says so.
+
+Step choice. The engine's default bound takes the stiffest change of every curve segment and
+the backlash gap of every spring, whether the motion reaches them or not; a legs joint preloaded
+by gravity stays on one segment, so that bound asked 16 substeps per 1 ms sample where one
+resolves the motion. Here the step is chosen from the segments and contact the run visits: a
+first run at the bound of the operating segments (plus cogging, friction and current limits as
+:func:`~compliantctl.verify.simulate.choose_substeps`); if its transmitted torques (with a margin
+for the peaks between samples) entered another segment or its backlash contact opened, it is
+run again with the bound of what it visited (at most :data:`_MAX_RERUNS` times; deterministic,
+every run fixed-step).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import time as _time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ScenarioError, SignalNameError
+from ..plants.model import CompliantModel
+from .nonlinear_plant import NonlinearPlant, SpringLaw, curve_torque, nonlinear_plant
+from .scenario import Scenario
+from .trajectory import Event, Trajectory
+
+__all__ = ["simulate_legs", "legs_multibody_dynamics", "legs_substeps", "visited_substeps", "full_multibody",
+           "split_model", "local_stiffness"]
+
+#: Share of a sample-to-sample torque excursion added on each side (peaks between samples).
+_TORQUE_MARGIN = 0.25
+#: A spring whose smallest sampled contact fraction is below this counts as having opened its gap.
+_CONTACT_OPEN = 0.99
+_MAX_RERUNS = 2
+
+_RIGID: dict[tuple, Any] = {}
+
+
+def full_multibody(model: CompliantModel) -> bool:
+    """True when ``model`` is a single-support legs plant (the full nonlinear multibody applies)."""
+    p = model.params
+    return model.info.get("builder") == "legs" and p is not None and p.support.closing_frame is None
+
+
+def _rigid_function(params: Any) -> Any:
+    """The welded rigid-body dynamics θ'' = f(θ, θ', τ) as a CasADi SX function (cached)."""
+    from ..legs.fast_dynamics import casadi_welded_dynamics
+    key = (str(Path(params.urdf).resolve()), tuple(params.joint_names), params.support.stance_frame)
+    if key not in _RIGID:
+        _RIGID[key] = casadi_welded_dynamics(params.urdf, params.joint_names, params.support.stance_frame)
+    return _RIGID[key]
+
+
+def _rigid_terms(model: CompliantModel) -> tuple[np.ndarray, np.ndarray]:
+    """(K_g, B_g) (n, n): the linear model's rigid-body stiffness and damping on the joints.
+
+    The joint block of K (B) minus the springs' Rᵀ k R (Rᵀ b R) and the joint bearings' damping.
+    """
+    nz = len(model.params.joint_names)
+    k_g = np.array(model.stiffness[:nz, :nz])
+    b_g = np.array(model.damping[:nz, :nz])
+    for s in model.springs:
+        c = s.coefficients[:nz]
+        k_g -= s.stiffness * np.outer(c, c)
+        b_g -= s.damping * np.outer(c, c)
+    b_g -= np.diag([a.joint_damping for a in model.params.actuators])
+    return k_g, b_g
+
+
+def _source_digest() -> str:
+    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
+
+
+def legs_multibody_dynamics(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: Any) -> tuple[Any, dict]:
+    """ẋ of the legs with the full rigid-body dynamics (see the module), as CasADi SX.
+
+    Same signature and results as :func:`compliantctl.verify.dynamics.symbolic_dynamics`, whose
+    actuator model it reuses; only the joint accelerations (and their ``<joint>_ddot`` signals)
+    change.
+    """
+    import casadi as ca
+    from .dynamics import symbolic_dynamics
+    model = plant.model
+    params = model.params
+    xdot, sig = symbolic_dynamics(plant, pack, x, u, d)
+    n, nz = model.n_coordinates, len(params.joint_names)
+    op = model.info["operating_point"]
+    k_g, b_g = _rigid_terms(model)
+    rigid = _rigid_function(params)
+    # the URDF's numbers are constants of the generated code: its digest keys the compiled step
+    pack.flag("legs_multibody", (hashlib.sha256(Path(params.urdf).read_bytes()).hexdigest()[:16],
+                                 tuple(params.joint_names), params.support.stance_frame, _source_digest()))
+    z, zdot = x[:nz], x[n:n + nz]
+    qdd_lin = xdot[n:2 * n]
+    m1 = pack.matrix("legs_joint_inertia", model.inertia[:nz, :nz])
+    tau_dev = ca.mtimes(m1, qdd_lin[:nz]) + ca.mtimes(pack.matrix("legs_gravity_stiffness", k_g), z) \
+        + ca.mtimes(pack.matrix("legs_rigid_damping", b_g), zdot)
+    theta = pack.matrix("legs_theta0", np.reshape(op.joint_angles, (-1, 1))) + z
+    tau = pack.matrix("legs_tau0", np.reshape(op.joint_torques, (-1, 1))) + tau_dev
+    zdd = rigid(theta, zdot, tau)
+    for i in range(nz):
+        sig[f"{model.coordinates[i]}_ddot"] = zdd[i]
+    return ca.vertcat(x[n:2 * n], zdd, qdd_lin[nz:], xdot[2 * n:]), sig
+
+
+# ---------------------------------------------------------------------- step choice
+def _segment_of(law: SpringLaw, torque: float) -> int:
+    """Index of the curve segment carrying |torque| [N m] (0 for a linear spring)."""
+    if len(law.segment_stiffnesses) == 1:
+        return 0
+    edges = [float(curve_torque(p, law.segment_stiffnesses, law.break_deflections)) for p in law.break_deflections]
+    return int(np.searchsorted(edges, abs(torque)))
+
+
+def local_stiffness(law: SpringLaw) -> float:
+    """dT/dx at the operating deflection [N m/rad]: the segment's stiffness times the contact fraction."""
+    return float(law.segment_stiffnesses[_segment_of(law, law.operating_torque)]
+                 * law.contact(law.operating_deflection))
+
+
+def split_model(model: CompliantModel, plant: NonlinearPlant) -> CompliantModel:
+    """``model`` with every nonlinear spring's tangent stiffness at its true operating slope.
+
+    The engine integrates the model's linear part exactly and the remainder f − A x − B c by
+    RK4; f does not depend on the spring's tangent stiffness (the nonlinear plant subtracts from
+    K exactly what it adds back through the curve), only the split does. A swing-leg joint that
+    carries no torque sits inside its backlash gap, where the linear model's stiffness is not
+    felt: with the local slope the gap's stiff remainder mode is gone until the gap closes.
+    """
+    from dataclasses import replace as _replace
+    by_name = {s.name: s for s in plant.springs}
+    springs, stiffness = [], np.array(model.stiffness)
+    for sp in model.springs:
+        law = by_name.get(sp.name)
+        if law is None:
+            springs.append(sp)
+            continue
+        k = local_stiffness(law)
+        stiffness += (k - sp.stiffness) * np.outer(sp.coefficients, sp.coefficients)
+        springs.append(_replace(sp, stiffness=k))
+    return _replace(model, springs=tuple(springs), stiffness=stiffness)
+
+
+def _spring_rate(law: SpringLaw, plant: NonlinearPlant, segments: set[int], contact: tuple[float, float]) -> float:
+    """Rate [1/s] of a spring's remainder over the visited segments and contact fractions."""
+    from .nonlinear_plant import BACKLASH_RATE_WEIGHT
+    mob = float(law.coefficients @ plant.inertia_inv @ law.coefficients)
+    felt = [law.segment_stiffnesses[i] * c for i in segments for c in contact]
+    rate = math.sqrt(max(abs(k - law.stiffness) for k in felt) * mob)
+    # crossing the gap: the engine's weight on that mode (stable, and the gap is crossed fast)
+    return BACKLASH_RATE_WEIGHT * rate if contact[0] < _CONTACT_OPEN <= contact[1] else rate
+
+
+def _substeps_for(plant: NonlinearPlant, model: CompliantModel, options: Any, ts: float, accuracy: float,
+                  visited: dict[str, tuple[set[int], tuple[float, float]]]) -> int:
+    from .simulate import choose_substeps
+    # cogging, friction and current limit exactly as the engine chooses them (springs off there)
+    others = choose_substeps(model, replace(options, stiffness_curve=False, backlash=False), ts, accuracy=accuracy)
+    rho = max([0.0] + [_spring_rate(s, plant, *visited[s.name]) for s in plant.springs])
+    return max(others, int(math.ceil(ts * rho / accuracy - 1e-9)), 1)
+
+
+def legs_substeps(model: CompliantModel, options: Any, ts: float, *, accuracy: float) -> int:
+    """First step choice: every spring on its operating segment and contact (``model`` split)."""
+    plant = nonlinear_plant(model, options, step=ts)
+    visited = {}
+    for s in plant.springs:
+        c0 = float(s.contact(s.operating_deflection))
+        visited[s.name] = ({_segment_of(s, s.operating_torque)}, (c0, c0))
+    return _substeps_for(plant, model, options, ts, accuracy, visited)
+
+
+def visited_substeps(model: CompliantModel, options: Any, ts: float, accuracy: float,
+                     trajectory: Trajectory) -> int:
+    """Substeps the segments and contact fractions ``trajectory`` visited need (see the module)."""
+    plant = nonlinear_plant(model, options, step=ts)
+    visited = {}
+    for s in plant.springs:
+        total = np.asarray(trajectory[f"{s.output_name}_total"])
+        contact = np.asarray(trajectory[f"{s.output_name}_contact"]) if s.half_gap > 0 else np.ones(1)
+        ok = np.isfinite(total)
+        if not ok.all():  # diverged: every segment and the whole gap may have been crossed
+            visited[s.name] = (set(range(len(s.segment_stiffnesses))), (0.0, 1.0))
+            continue
+        lo, hi = float(total.min()), float(total.max())
+        margin = _TORQUE_MARGIN * (hi - lo) + (float(np.max(np.abs(np.diff(total)))) if total.size > 1 else 0.0)
+        lo, hi = lo - margin, hi + margin
+        ends = sorted({_segment_of(s, lo), _segment_of(s, hi)})
+        segs = set(range(ends[0], ends[-1] + 1)) if lo * hi > 0 else set(range(max(ends) + 1))
+        jump = float(np.max(np.abs(np.diff(contact)))) if contact.size > 1 else 0.0
+        crange = (max(float(contact.min()) - jump, 0.0), min(float(contact.max()) + jump, 1.0))
+        visited[s.name] = (segs, crange)
+    return _substeps_for(plant, model, options, ts, accuracy, visited)
+
+
+# ---------------------------------------------------------------------- run
+def simulate_legs(plant: CompliantModel, controller: Any, scenario: Scenario, *, substeps: int | None = None,
+                  accuracy: float = 0.1, backend: str = "auto") -> Trajectory:
+    """:func:`compliantctl.verify.simulate` for a legs plant (same parameters and result).
+
+    ``scenario.nonlinearities.multibody`` selects the full nonlinear multibody (single support)
+    or the linearised one; ``info["multibody"]`` records which ran, ``info["substeps_runs"]``
+    the step choices tried (see the module).
+    """
+    from .simulate import _apply_changes, _run
+    wall0 = _time.perf_counter()
+    model = _apply_changes(plant, scenario)
+    if tuple(controller.outputs) != tuple(model.command_names):
+        raise SignalNameError(f"controller outputs {list(controller.outputs)} are not the commands of plant "
+                              f"{model.name!r} {list(model.command_names)}")
+    options = scenario.nonlinearities
+    # the springs carry the operating point's torques (gravity), not the engine's default
+    # mid-segment torque: the curve's breaks are then where the real gearbox has them
+    held = dict(zip((s.name for s in model.springs), map(float, model.info["operating_point"].motor_torques)))
+    options = replace(options, operating_torques={**held, **dict(options.operating_torques)})
+    scenario = replace(scenario, nonlinearities=options)
+    model = split_model(model, nonlinear_plant(model, options, step=float(controller.Ts)))
+    ts = float(controller.Ts)
+    events: list[Event] = []
+    if options.multibody and full_multibody(model):
+        dynamics, label = legs_multibody_dynamics, "nonlinear"
+    else:
+        dynamics, label = None, "linearised"
+        if options.multibody:
+            events.append(Event(0.0, "model", model.name, 0.0,
+                                "double support: the linearised multibody ran (the full nonlinear legs are "
+                                "simulated in single support only)"))
+    if substeps is not None:
+        if int(substeps) < 1:
+            raise ScenarioError(f"simulate: substeps must be >= 1, got {substeps!r}")
+        tried = [int(substeps)]
+        tr = _run(model, controller, scenario, tried[0], backend, dynamics)
+    else:
+        m = legs_substeps(model, options, ts, accuracy=accuracy)
+        tried = [m]
+        tr = _run(model, controller, scenario, m, backend, dynamics)
+        for _ in range(_MAX_RERUNS):
+            need = visited_substeps(model, options, ts, accuracy, tr)
+            if need <= tried[-1]:
+                break
+            tried.append(need)
+            tr = _run(model, controller, scenario, need, backend, dynamics)
+    info = dict(tr.info, wall_time=_time.perf_counter() - wall0, multibody=label, substeps_runs=tuple(tried))
+    fields = {f: getattr(tr, f) for f in tr.__dataclass_fields__}
+    fields.update(info=info, events=tuple(sorted(events + list(tr.events), key=lambda e: e.time)))
+    return Trajectory(**fields)

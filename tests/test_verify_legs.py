@@ -1,0 +1,140 @@
+"""The legs in closed loop on the full nonlinear multibody (compliantctl.verify.legs_simulation).
+
+Independent sources: Pinocchio's constrained dynamics (``LegsDynamics``, a second rigid-body
+library beside adam, which the simulator compiles), the linearised closed loop (the exact ZOH
+discretisation of the linear model, itself checked in test_verify_engine), and Taylor's theorem
+(the nonlinear/linear gap is second order in the perturbation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import compliantctl
+from compliantctl.verify import DisturbanceSignal, NonlinearOptions, Scenario, SensorOptions, simulate
+
+pytest.importorskip("adam")
+pytest.importorskip("pinocchio")
+
+ROOT = Path(__file__).resolve().parents[1]
+DESIGN = ROOT / "designs" / "ccub-legs-single-support.toml"
+
+
+@pytest.fixture(scope="module")
+def gains(tmp_path_factory):
+    from compliantctl.cli.main import main
+    out = tmp_path_factory.mktemp("legs") / "ccub-legs-single-gains.json"
+    assert main(["design", str(DESIGN), "-o", str(out)]) == 0, "the shipped single-support design must design"
+    return out
+
+
+@pytest.fixture(scope="module")
+def loop(gains):
+    g = compliantctl.load_gains(gains)
+    return compliantctl.load_plant(g.plant_file), g.controller
+
+
+def _push(amplitude, *, multibody, duration=0.4, sensors=None):
+    """A roll push at the stance hip, actuators linear (smooth plant: Taylor applies)."""
+    return Scenario(duration=duration, nonlinearities=NonlinearOptions.none(multibody=multibody),
+                    sensors=sensors or SensorOptions.ideal(),
+                    disturbances={"tau_L_r_hip_roll": DisturbanceSignal(amplitude=amplitude, start=0.02,
+                                                                         width=0.05)})
+
+
+def test_dynamics_match_pinocchio_at_a_perturbed_state(loop):
+    """The simulator's ẋ (adam, generated) equals LegsDynamics (Pinocchio) away from the operating point."""
+    import casadi as ca
+    from compliantctl.legs.nonlinear import LegsDynamics
+    from compliantctl.verify.dynamics import ParameterPack
+    from compliantctl.verify.legs_simulation import legs_multibody_dynamics
+    from compliantctl.verify.nonlinear_plant import nonlinear_plant
+    model, _ = loop
+    op = model.info["operating_point"]
+    # the gearbox curves on (LegsDynamics has them), about the operating point's spring torques
+    held = dict(zip((sp.name for sp in model.springs), map(float, op.motor_torques)))
+    options = NonlinearOptions.none(multibody=True, stiffness_curve=True, operating_torques=held)
+    plant = nonlinear_plant(model, options, step=1e-3)
+    pack = ParameterPack()
+    nx, nu = len(plant.state_names), len(model.command_names)
+    x, u, d = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("d", nu)
+    xdot, _ = legs_multibody_dynamics(plant, pack, x, u, d)
+    f = ca.Function("f", [x, u, d, pack.vector()], [xdot])
+    rng = np.random.default_rng(3)
+    n = model.n_coordinates // 2
+    joints = rng.normal(0, 0.05, n)
+    # spring deflections of a few mrad: 10-30 N*m, across the curves' first break points
+    motors = dyn_transmission(model) @ joints + rng.normal(0, 2e-3, n)
+    state = np.concatenate([joints, motors, rng.normal(0, 0.3, 2 * n)])
+    du, load = rng.normal(0, 1.0, nu), rng.normal(0, 0.5, nu)
+    got = np.asarray(f(state, du, load, pack.numeric())).ravel()
+    dyn = LegsDynamics(model.params)
+    u0 = np.array([model.info["operating_commands"][c] for c in model.command_names])
+    want_j, want_m = dyn.accelerations(op.joint_angles + state[:n], op.motor_angles + state[n:2 * n],
+                                       state[2 * n:3 * n], state[3 * n:], u0 + du, load)
+    scale = np.max(np.abs(want_j))
+    # two libraries, same equations: round-off of a 10-joint solve (rel. 1e-9 leaves margin)
+    assert np.max(np.abs(got[2 * n:3 * n] - want_j)) < 1e-9 * scale, \
+        f"joint accelerations differ from Pinocchio's by {np.max(np.abs(got[2 * n:3 * n] - want_j)):.3e} " \
+        f"(scale {scale:.3e})"
+    assert np.max(np.abs(got[3 * n:] - want_m)) < 1e-9 * np.max(np.abs(want_m)), "motor accelerations differ"
+
+
+def dyn_transmission(model):
+    from compliantctl.legs.actuators import transmission_matrix
+    return transmission_matrix(model.params.actuators, model.params.joint_names)
+
+
+def test_rest_at_the_operating_point(loop):
+    """Without input the full nonlinear loop stays at the equilibrium the linear model is taken about."""
+    model, ctrl = loop
+    tr = simulate(model, ctrl, _push(0.0, multibody=True, duration=0.2), substeps=1)
+    assert tr.info["multibody"] == "nonlinear", f"expected the full multibody, ran {tr.info['multibody']}"
+    # the equilibrium residual of the operating point (1e-13 N*m) grows through the unstable
+    # balance mode for 0.2 s: 1e-10 rad is far below any push response (1e-4 rad)
+    assert np.max(np.abs(tr.states)) < 1e-10, f"drifted from rest by {np.max(np.abs(tr.states)):.3e}"
+
+
+def test_nonlinear_agrees_with_linearised_to_second_order(loop):
+    """|x_nonlinear − x_linearised| shrinks as the push amplitude squared (Taylor)."""
+    model, ctrl = loop
+    gaps, peaks = [], []
+    for amp in (5.0, 10.0, 20.0):
+        nl = simulate(model, ctrl, _push(amp, multibody=True), substeps=1)
+        lin = simulate(model, ctrl, _push(amp, multibody=False), substeps=1)
+        assert lin.info["multibody"] == "linearised", "multibody=False must run the linearisation"
+        q = slice(0, model.n_coordinates)
+        gaps.append(float(np.max(np.abs(nl.states[:, q] - lin.states[:, q]))))
+        peaks.append(float(np.max(np.abs(lin.states[:, q]))))
+    ratios = [gaps[i + 1] / gaps[i] for i in range(2)]
+    # second order: doubling the push quadruples the gap (third-order terms move it by ~10 %)
+    assert all(3.3 < r < 4.7 for r in ratios), f"gap ratios {ratios} on doubling, expected about 4 (gaps {gaps})"
+    assert gaps[0] < 0.05 * peaks[0], f"small push: gap {gaps[0]:.3e} vs response {peaks[0]:.3e} rad"
+    assert gaps[0] > 1e-4 * peaks[0], "no gap at all: the full multibody did not run"
+
+
+def test_determinism_for_a_seed(loop):
+    """Same seed, same run bit for bit; another seed, another noise draw."""
+    model, ctrl = loop
+    noisy = SensorOptions(quantization=False, angle_noise_std=1e-5)
+
+    def run(seed):
+        sc = replace(_push(5.0, multibody=True, duration=0.1, sensors=noisy), seed=seed)
+        return simulate(model, ctrl, sc, substeps=1)
+    a, b, c = run(7), run(7), run(8)
+    assert np.array_equal(a.states, b.states) and np.array_equal(a.outputs, b.outputs), "same seed differs"
+    assert not np.array_equal(a.states, c.states), "another seed gave the same run"
+
+
+def test_shipped_single_support_design_passes_on_full_nonlinear_legs(gains):
+    from compliantctl.verify import load_target, verify_target
+    target = load_target(gains)
+    result = verify_target(target, linear=False)
+    for run in result.runs:
+        assert run.trajectory.info["multibody"] == "nonlinear", \
+            f"{run.definition.name}: ran {run.trajectory.info['multibody']} multibody"
+        assert run.passed, f"{run.definition.name} failed on the full nonlinear legs: {run.verdict.failures}"

@@ -117,6 +117,25 @@ def test_nonlinear_agrees_with_linearised_to_second_order(loop):
     assert gaps[0] > 1e-4 * peaks[0], "no gap at all: the full multibody did not run"
 
 
+def test_step_from_the_visited_segments_keeps_the_accuracy(loop):
+    """The push swings the unloaded swing ankle roll through its backlash gap: the first run's
+    contact check must ask for more substeps, and the result must match a fine step."""
+    model, ctrl = loop
+    opts = NonlinearOptions(multibody=False, friction=False, cogging=False)  # smooth but for the gap
+    sc = replace(_push(2.0, multibody=False, duration=0.5), nonlinearities=opts)
+    run = simulate(model, ctrl, sc, backend="casadi")
+    fine = simulate(model, ctrl, sc, substeps=16, backend="casadi")
+    coarse = simulate(model, ctrl, sc, substeps=run.info["substeps_runs"][0], backend="casadi")
+    q = slice(0, model.n_coordinates)
+    scale = np.max(np.abs(fine.states[:, q]))
+    err = np.max(np.abs(run.states[:, q] - fine.states[:, q])) / scale
+    err_first = np.max(np.abs(coarse.states[:, q] - fine.states[:, q])) / scale
+    assert len(run.info["substeps_runs"]) > 1, f"no rerun after crossing the gap: {run.info['substeps_runs']}"
+    # the engine's accuracy bound (rho h <= 0.1, gap at weight 0.2) measured ~1e-4 here
+    assert err < 1e-3, f"default step error {err:.2e} (relative) against 16 substeps"
+    assert err_first > 10 * err, f"the first step was already accurate ({err_first:.2e} vs {err:.2e}): test is moot"
+
+
 def test_determinism_for_a_seed(loop):
     """Same seed, same run bit for bit; another seed, another noise draw."""
     model, ctrl = loop

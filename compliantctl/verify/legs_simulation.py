@@ -28,15 +28,22 @@ independent joints only, and the closure would need a constraint projection with
 pseudo-inverse inside the generated code (:class:`compliantctl.legs.nonlinear.LegsDynamics`
 does it in Python, far slower than real time); a ``"model"`` event says so.
 
-Step choice. The engine's default bound takes the stiffest change of every curve segment and
-the backlash gap of every spring, whether the motion reaches them or not; a legs joint preloaded
-by gravity stays on one segment, so that bound asked 16 substeps per 1 ms sample where one
-resolves the motion. Here the step is chosen from the segments and contact the run visits: a
-first run at the bound of the operating segments (plus cogging, friction and current limits as
-:func:`~compliantctl.verify.simulate.choose_substeps`); if its transmitted torques (with a margin
-for the peaks between samples) entered another segment or its backlash contact opened, it is
-run again with the bound of what it visited (at most :data:`_MAX_RERUNS` times; deterministic,
-every run fixed-step).
+Operating point of the actuators: the springs carry the operating point's torques (gravity;
+``operating_torques`` overrides them), so the curve's breaks are where the real gearbox has
+them and the transmitted-torque outputs are totals. The integrator's split takes every
+nonlinear spring at its true local slope there (:func:`split_model`): a swing-leg joint that
+holds no torque (the swing ankle roll) sits inside its backlash gap, where the tangent spring
+of the linear model is not felt; f itself does not change.
+
+Step choice. The engine's generic bound (:func:`~compliantctl.verify.simulate.choose_substeps`)
+takes the stiffest change of every curve segment and the backlash gap of every spring, whether
+the motion reaches them or not: 16 substeps per 1 ms sample on the cCub legs. Here the bound
+counts only what the run visits: a first run at the bound of the operating segments and
+contacts (cogging, friction and current limits exactly as the engine bounds them); if its
+transmitted torques (widened by a margin for peaks between samples) entered another segment, or
+its contact fractions changed (a gap opened or closed), it is run again at the bound of what it
+visited (at most :data:`_MAX_RERUNS` times; deterministic, each run fixed-step). The accuracy
+criterion (ρh ≤ ``accuracy``, gap crossings at the engine's weight) is the engine's.
 """
 
 from __future__ import annotations
@@ -99,8 +106,8 @@ def _rigid_terms(model: CompliantModel) -> tuple[np.ndarray, np.ndarray]:
     return k_g, b_g
 
 
-def _source_digest() -> str:
-    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
+#: Digest of this module (read once): a changed multibody formulation never reuses a stale library.
+_SOURCE_DIGEST = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
 
 
 def legs_multibody_dynamics(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: Any) -> tuple[Any, dict]:
@@ -121,7 +128,7 @@ def legs_multibody_dynamics(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d:
     rigid = _rigid_function(params)
     # the URDF's numbers are constants of the generated code: its digest keys the compiled step
     pack.flag("legs_multibody", (hashlib.sha256(Path(params.urdf).read_bytes()).hexdigest()[:16],
-                                 tuple(params.joint_names), params.support.stance_frame, _source_digest()))
+                                 tuple(params.joint_names), params.support.stance_frame, _SOURCE_DIGEST))
     z, zdot = x[:nz], x[n:n + nz]
     qdd_lin = xdot[n:2 * n]
     m1 = pack.matrix("legs_joint_inertia", model.inertia[:nz, :nz])

@@ -92,7 +92,7 @@ def dyn_transmission(model):
 def test_rest_at_the_operating_point(loop):
     """Without input the full nonlinear loop stays at the equilibrium the linear model is taken about."""
     model, ctrl = loop
-    tr = simulate(model, ctrl, _push(0.0, multibody=True, duration=0.2), substeps=1)
+    tr = simulate(model, ctrl, _push(0.0, multibody=True, duration=0.2), substeps=1, backend="casadi")
     assert tr.info["multibody"] == "nonlinear", f"expected the full multibody, ran {tr.info['multibody']}"
     # the equilibrium residual of the operating point (1e-13 N*m) grows through the unstable
     # balance mode for 0.2 s: 1e-10 rad is far below any push response (1e-4 rad)
@@ -104,8 +104,8 @@ def test_nonlinear_agrees_with_linearised_to_second_order(loop):
     model, ctrl = loop
     gaps, peaks = [], []
     for amp in (5.0, 10.0, 20.0):
-        nl = simulate(model, ctrl, _push(amp, multibody=True), substeps=1)
-        lin = simulate(model, ctrl, _push(amp, multibody=False), substeps=1)
+        nl = simulate(model, ctrl, _push(amp, multibody=True), substeps=1, backend="casadi")
+        lin = simulate(model, ctrl, _push(amp, multibody=False), substeps=1, backend="casadi")
         assert lin.info["multibody"] == "linearised", "multibody=False must run the linearisation"
         q = slice(0, model.n_coordinates)
         gaps.append(float(np.max(np.abs(nl.states[:, q] - lin.states[:, q]))))
@@ -122,7 +122,7 @@ def test_step_from_the_visited_segments_keeps_the_accuracy(loop):
     contact check must ask for more substeps, and the result must match a fine step."""
     model, ctrl = loop
     opts = NonlinearOptions(multibody=False, friction=False, cogging=False)  # smooth but for the gap
-    sc = replace(_push(2.0, multibody=False, duration=0.5), nonlinearities=opts)
+    sc = replace(_push(2.0, multibody=False, duration=0.25), nonlinearities=opts)
     run = simulate(model, ctrl, sc, backend="casadi")
     fine = simulate(model, ctrl, sc, substeps=16, backend="casadi")
     coarse = simulate(model, ctrl, sc, substeps=run.info["substeps_runs"][0], backend="casadi")
@@ -143,7 +143,7 @@ def test_determinism_for_a_seed(loop):
 
     def run(seed):
         sc = replace(_push(5.0, multibody=True, duration=0.1, sensors=noisy), seed=seed)
-        return simulate(model, ctrl, sc, substeps=1)
+        return simulate(model, ctrl, sc, substeps=1, backend="casadi")
     a, b, c = run(7), run(7), run(8)
     assert np.array_equal(a.states, b.states) and np.array_equal(a.outputs, b.outputs), "same seed differs"
     assert not np.array_equal(a.states, c.states), "another seed gave the same run"

@@ -156,6 +156,14 @@ def test_shipped_waist_passes(tmp_path, capsys):
     assert out.count(": pass") == 5, f"five scenarios, each passing:\n{out}"
 
 
+def test_shipped_double_support_passes(tmp_path, capsys):
+    gains = design("ccub-legs-double-support", tmp_path / "legs-double-gains.json")
+    rc = main(["verify", str(gains), "--quiet", "--no-plots"])
+    out = capsys.readouterr().out
+    assert rc == 0, f"the shipped double-support design must pass its scenarios (friction included):\n{out}"
+    assert out.count(": pass") == 2, f"two scenarios, each passing:\n{out}"
+
+
 def test_cli_sweep_writes_its_summary(knee_gains, tmp_path, capsys):
     report = tmp_path / "sweep-report"
     rc = main(["verify", str(knee_gains), "--sweep", "3", "--report", str(report), "--no-plots", "--quiet"])

@@ -20,8 +20,8 @@ import compliantctl
 from compliantctl.errors import ScenarioError, SignalNameError
 from compliantctl.synthesis import DiscreteController
 from compliantctl.verify import (DisturbanceSignal, NonlinearOptions, ReferenceSignal, Scenario, SensorOptions,
-                                 choose_substeps, simulate)
-from compliantctl.verify.nonlinear_plant import friction_torque, nonlinear_plant
+                                 simulate)
+from compliantctl.verify.nonlinear_plant import friction_torque
 
 TS = 1e-3
 

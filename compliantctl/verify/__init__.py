@@ -7,7 +7,8 @@ from .nonlinear_plant import NonlinearPlant, nonlinear_plant
 from .scenario import DisturbanceSignal, NonlinearOptions, ReferenceSignal, Scenario, SensorOptions
 from .simulate import choose_substeps, simulate
 from .trajectory import Event, Trajectory
-from .runner import ScenarioRun, VerificationResult, VerificationTarget, load_target, run_scenario, verify_target  # noqa: F401  (scenarios, verdicts)
+from .runner import ScenarioRun, VerificationResult, VerificationTarget, load_target, run_scenario, verify_target
 
 __all__ = ["simulate", "choose_substeps", "Scenario", "ReferenceSignal", "DisturbanceSignal", "NonlinearOptions",
-           "SensorOptions", "Trajectory", "Event", "NonlinearPlant", "nonlinear_plant"]
+           "SensorOptions", "Trajectory", "Event", "NonlinearPlant", "nonlinear_plant", "ScenarioRun",
+           "VerificationResult", "VerificationTarget", "load_target", "run_scenario", "verify_target"]

@@ -376,7 +376,6 @@ def nonlinear_plant(model: CompliantModel, options: NonlinearOptions | None = No
     options = options or NonlinearOptions()
     if not step > 0:
         raise ParameterError(f"nonlinear plant: integration step must be > 0 s, got {step!r}")
-    n = model.n_coordinates
     k_rest = np.array(model.stiffness)
     b_rest = np.array(model.damping)
     laws: list[SpringLaw] = []

@@ -404,9 +404,7 @@ def read_design(path: str | Path) -> DesignSpec:
     path = Path(path)
     data = read_toml(path, DesignError, "design file")
     top = Table(data, str(path), "", DesignError)
-    schema = top.string("schema", DESIGN_SCHEMA)
-    if schema != DESIGN_SCHEMA:
-        raise top.fail("schema", f"{schema!r} is not supported; expected {DESIGN_SCHEMA!r}")
+    top.schema(DESIGN_SCHEMA)
     name = top.string("name", path.stem)
     description = top.string("description", "")
     top.raw("notes", None)  # free-form provenance notes, kept in the file only

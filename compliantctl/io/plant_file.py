@@ -247,9 +247,7 @@ def read_plant(path: str | Path, *, catalog: Catalog | None = None) -> PlantSpec
     path = Path(path)
     data = read_toml(path, PlantFileError, "plant file")
     top = Table(data, str(path), "", PlantFileError)
-    schema = top.string("schema", PLANT_SCHEMA)
-    if schema != PLANT_SCHEMA:
-        raise top.fail("schema", f"{schema!r} is not supported; expected {PLANT_SCHEMA!r}")
+    top.schema(PLANT_SCHEMA)
     builder = top.string("builder", choices=tuple(BUILDERS) + ("legs",))
     if builder == "legs":
         # multibody legs live in their own room (optional dependency: pin)

@@ -161,6 +161,14 @@ class Table:
             raise self.fail(key, f"expected true or false, got {raw!r}")
         return raw
 
+    def schema(self, expected: str, *, required: bool = False) -> str:
+        """Check the file's ``schema`` key against ``expected`` (absent means ``expected``
+        unless ``required``); an unsupported version names both."""
+        found = self.string("schema", MISSING if required else expected)
+        if found != expected:
+            raise self.fail("schema", f"{found!r} is not supported; expected {expected!r}")
+        return found
+
     def raw(self, key: str, default: Any = MISSING) -> Any:
         """The value as parsed (caller checks it)."""
         return self._get(key, default)

@@ -217,9 +217,7 @@ def load_operating_point(path: str | Path) -> OperatingPoint:
     """Read an operating-point TOML file (strict: unknown keys are errors)."""
     path = Path(path)
     top = Table(read_toml(path, PlantFileError, "operating-point file"), str(path), "", PlantFileError)
-    schema = top.string("schema")
-    if schema != OPERATING_POINT_SCHEMA:
-        raise top.fail("schema", f"{schema!r} is not supported; expected {OPERATING_POINT_SCHEMA!r}")
+    top.schema(OPERATING_POINT_SCHEMA, required=True)
     support = top.string("support", choices=("single_right", "single_left", "double"))
     residual = top.quantity("residual", "N*m", nonnegative=True)
     top.raw("units", None)

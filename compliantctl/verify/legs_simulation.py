@@ -57,7 +57,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ScenarioError, SignalNameError
+from ..errors import ScenarioError
 from ..plants.model import CompliantModel
 from .nonlinear_plant import NonlinearPlant, SpringLaw, curve_torque, nonlinear_plant
 from .scenario import Scenario
@@ -241,12 +241,9 @@ def simulate_legs(plant: CompliantModel, controller: Any, scenario: Scenario, *,
     or the linearised one; ``info["multibody"]`` records which ran, ``info["substeps_runs"]``
     the step choices tried (see the module).
     """
-    from .simulate import _apply_changes, _run
+    from .simulate import _run, _scenario_model
     wall0 = _time.perf_counter()
-    model = _apply_changes(plant, scenario)
-    if tuple(controller.outputs) != tuple(model.command_names):
-        raise SignalNameError(f"controller outputs {list(controller.outputs)} are not the commands of plant "
-                              f"{model.name!r} {list(model.command_names)}")
+    model = _scenario_model(plant, controller, scenario)
     options = scenario.nonlinearities
     # the springs carry the operating point's torques (gravity), not the engine's default
     # mid-segment torque: the curve's breaks are then where the real gearbox has them

@@ -591,9 +591,7 @@ def load_scenario_file(path: str | Path) -> VerifyTable:
     if "builder" in data or "plant" in data:  # a design file: only its [verify] table is ours
         return parse_verify_table(data["verify"], path)
     top = Table(data, str(path), "", ScenarioError)
-    schema = top.string("schema", VERIFY_SCHEMA)
-    if schema != VERIFY_SCHEMA:
-        raise top.fail("schema", f"{schema!r} is not supported; expected {VERIFY_SCHEMA!r}")
+    top.schema(VERIFY_SCHEMA)
     top.string("design", "")
     top.string("description", "")
     top.raw("notes", None)

@@ -108,6 +108,15 @@ def _apply_changes(model: CompliantModel, scenario: Scenario) -> CompliantModel:
                             f"cannot be applied to plant {model.name!r}: {exc}") from None
 
 
+def _scenario_model(plant: CompliantModel, controller: Any, scenario: Scenario) -> CompliantModel:
+    """The plant with the scenario's parameter changes, checked against the controller's commands."""
+    model = _apply_changes(plant, scenario)
+    if tuple(controller.outputs) != tuple(model.command_names):
+        raise SignalNameError(f"controller outputs {list(controller.outputs)} are not the commands of plant "
+                              f"{model.name!r} {list(model.command_names)}")
+    return model
+
+
 def _intervals(t: np.ndarray, flag: np.ndarray, ts: float) -> list[tuple[float, float]]:
     on = np.asarray(flag) > 0.5
     if not on.any():
@@ -198,10 +207,7 @@ def simulate(plant: Any, controller: Any, scenario: Scenario, *, substeps: int |
         from .legs_simulation import simulate_legs
         return simulate_legs(plant, controller, scenario, substeps=substeps, accuracy=accuracy, backend=backend)
     wall0 = _time.perf_counter()
-    model = _apply_changes(plant, scenario)
-    if tuple(controller.outputs) != tuple(model.command_names):
-        raise SignalNameError(f"controller outputs {list(controller.outputs)} are not the commands of plant "
-                              f"{model.name!r} {list(model.command_names)}")
+    model = _scenario_model(plant, controller, scenario)
     options = scenario.nonlinearities
     ts = float(controller.Ts)
     if substeps:

@@ -84,6 +84,40 @@ def test_dynamics_match_pinocchio_at_a_perturbed_state(loop):
     assert np.max(np.abs(got[3 * n:] - want_m)) < 1e-9 * np.max(np.abs(want_m)), "motor accelerations differ"
 
 
+def test_integrator_remainder_of_the_full_legs_is_f_minus_linear_part(loop):
+    """With its frozen terms taken at the state itself, the split's remainder is exactly the
+    full nonlinear f (checked against Pinocchio above) minus the linear part."""
+    import casadi as ca
+    from compliantctl.verify.dynamics import ParameterPack
+    from compliantctl.verify.legs_simulation import legs_multibody_dynamics, legs_multibody_split
+    from compliantctl.verify.nonlinear_plant import nonlinear_plant
+    model, _ = loop
+    op = model.info["operating_point"]
+    held = dict(zip((sp.name for sp in model.springs), map(float, op.motor_torques)))
+    plant = nonlinear_plant(model, NonlinearOptions(multibody=True, operating_torques=held), step=2e-4)
+    nx, nu = len(plant.state_names), len(model.command_names)
+    x, u, d = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("d", nu)
+    pack_f, pack_g = ParameterPack(), ParameterPack()
+    xdot, _ = legs_multibody_dynamics(plant, pack_f, x, u, d)
+    split = legs_multibody_split(plant, pack_g, x, u, d)
+    f = ca.Function("f", [x, u, d, pack_f.vector()], [xdot])
+    g = ca.Function("g", [x, u, d, pack_g.vector(), split.aux], [split.remainder])
+    aux = ca.Function("a", [x, pack_g.vector()], [split.aux_at])
+    a_lin, b_lin = plant.linear_part()
+    rng = np.random.default_rng(4)
+    n = model.n_coordinates
+    xv = np.concatenate([rng.normal(0, 0.05, n // 2), rng.normal(0, 0.05, n // 2), rng.normal(0, 0.3, nx - n)])
+    xv[n // 2:n] += dyn_transmission(model) @ xv[:n // 2]  # spring deflections of a few mrad
+    uv, dv = rng.normal(0, 1.0, nu), rng.normal(0, 0.5, nu)
+    fv = np.asarray(f(xv, uv, dv, pack_f.numeric())).ravel()
+    gv = np.asarray(g(xv, uv, dv, pack_g.numeric(), aux(xv, pack_g.numeric()))).ravel()
+    want = fv[n:] - (a_lin @ xv + b_lin @ np.concatenate([uv, dv]))[n:]
+    scale = np.max(np.abs(fv[n:]))
+    assert np.max(np.abs(want)) > 1e-3 * scale, "no nonlinear remainder at this state: the check is moot"
+    assert np.max(np.abs(gv - want)) < 1e-9 * scale, \
+        f"legs remainder differs from f - A x - B c by {np.max(np.abs(gv - want)):.2e} (scale {scale:.2e})"
+
+
 def dyn_transmission(model):
     from compliantctl.legs.actuators import transmission_matrix
     return transmission_matrix(model.params.actuators, model.params.joint_names)

@@ -41,8 +41,11 @@ def cache_dir() -> Path:
     return Path(os.environ.get("COMPLIANTCTL_CACHE", Path.home() / ".cache" / "compliantctl"))
 
 
-def casadi_welded_dynamics(urdf: str | Path, joint_names: Sequence[str], stance_frame: str):
+def casadi_welded_dynamics(urdf: str | Path, joint_names: Sequence[str], stance_frame: str, *, terms: bool = False):
     """CasADi function ``theta_ddot = f(theta, theta_dot, tau)`` (each (n,)) built with adam.
+
+    With ``terms``: ``(M_r, h_r) = f(theta, theta_dot)`` instead, the reduced mass matrix
+    N₁ᵀ M N₁ (n, n) and bias h_r (n,) with θ'' = M_r⁻¹ (τ − h_r).
 
     Joints of the URDF not in ``joint_names`` are fixed at zero by adam (lock them at 0 in the
     Pinocchio model too when comparing).
@@ -69,7 +72,12 @@ def casadi_welded_dynamics(urdf: str | Path, joint_names: Sequence[str], stance_
     drift = kd.jacobian_dot(stance_frame, h_base, theta, v_base, theta_dot) @ nu
     base_acc = -cs.solve(jb, drift)
     rhs = n1.T @ (cs.vertcat(cs.SX.zeros(6), tau) - bias - mass[:, :6] @ base_acc)
-    theta_ddot = cs.solve(n1.T @ mass @ n1, rhs)
+    mass_reduced = n1.T @ mass @ n1
+    theta_ddot = cs.solve(mass_reduced, rhs)
+    if terms:
+        # N_1ᵀ [0; τ] = τ: the reduced bias is what rhs holds besides τ
+        return cs.Function("legs_welded_terms", [theta, theta_dot], [mass_reduced, cs.substitute(tau - rhs, tau, 0 * tau)],
+                           ["theta", "theta_dot"], ["mass", "bias"])
     return cs.Function("legs_welded_dynamics", [theta, theta_dot, tau], [theta_ddot],
                        ["theta", "theta_dot", "tau"], ["theta_ddot"])
 

@@ -9,13 +9,14 @@ sweep reuses one compiled step. The equations are those of
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .nonlinear_plant import NonlinearPlant, curve_torque, dead_zone, dead_zone_slope
 
-__all__ = ["ParameterPack", "symbolic_dynamics", "output_rows"]
+__all__ = ["ParameterPack", "Split", "symbolic_dynamics", "actuator_split", "output_rows"]
 
 
 class ParameterPack:
@@ -57,6 +58,20 @@ class ParameterPack:
         """Record a structural choice in the signature."""
         self.signature.append((name, value))
 
+    def dense(self, name: str, value: Any) -> Any:
+        """A dense SX matrix (every entry an input, column-major): for the C driver's loops."""
+        ca = self._ca
+        a = np.atleast_2d(np.array(value, dtype=float))
+        sym = ca.SX.sym(name, a.shape[0], a.shape[1])
+        self.symbols.append(ca.vec(sym))
+        self.values.append(a.ravel(order="F"))
+        self.signature.append((name, a.shape, "dense"))
+        return sym
+
+    def offset(self) -> int:
+        """Number of values registered so far (where the next symbol starts in :meth:`numeric`)."""
+        return int(sum(v.size for v in self.values))
+
     def vector(self) -> Any:
         ca = self._ca
         return ca.vertcat(*self.symbols) if self.symbols else ca.SX(0, 1)
@@ -65,8 +80,37 @@ class ParameterPack:
         return np.concatenate(self.values) if self.values else np.zeros(0)
 
 
+@dataclass(frozen=True)
+class Split:
+    """The plant as the integrator uses it: the linear part's remainder, built without the linear part.
+
+    Attributes
+    ----------
+    xdot : SX, shape (nx,)
+        f(x, u, d) as the signals see it (the actuator plant's exact f).
+    signals : dict of str to SX
+        Named signals at (x, u, d).
+    remainder : SX, shape (nx − n,)
+        Rows of g = f − A x − B [u; d] below the positions (those are zero: q' = v in both),
+        computed from the nonlinear elements only (the linear terms cancel analytically instead
+        of numerically); may depend on ``aux``.
+    aux : SX, shape (k,)
+        Symbols the remainder takes besides (x, u, d): terms frozen over one integration step.
+    aux_at : SX, shape (k,)
+        Their value as a function of the state symbol ``x`` (evaluated at the step's midpoint).
+    """
+
+    xdot: Any
+    signals: dict
+    remainder: Any
+    aux: Any
+    aux_at: Any
+
+
 def symbolic_dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d: Any) -> tuple[Any, dict]:
     """ẋ = f(x, u, d) of the nonlinear plant as CasADi SX, and named auxiliary signals.
+
+    (:func:`actuator_split` gives the same plant with the integrator's remainder.)
 
     Parameters
     ----------
@@ -87,11 +131,20 @@ def symbolic_dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any
         ``q_ddot``, spring deflections and torques, currents, motor voltages and torques,
         friction and cogging torques, saturation flags.
     """
+    xdot, sig, _ = _dynamics(plant, pack, x, u, d)
+    return xdot, sig
+
+
+def _dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d: Any) -> tuple[Any, dict, dict]:
+    """f, its signals, and the parts of the remainder: J⁻¹, the residual force and winding voltages."""
     import casadi as ca
     model = plant.model
     n = model.n_coordinates
     q, v = x[:n], x[n:2 * n]
     jinv = pack.matrix("inertia_inv", plant.inertia_inv)
+    res_force = ca.SX(n, 1)  # Σ (nonlinear − linear-model) element torques
+    res_current = []
+    frozen, frozen_at = [], []  # remainder terms taken at the step's mid-point (Split.aux)
     force = -ca.mtimes(pack.matrix("stiffness_rest", plant.stiffness_rest), q) \
         - ca.mtimes(pack.matrix("damping_rest", plant.damping_rest), v)
     if len(model.disturbance_names):
@@ -109,9 +162,12 @@ def symbolic_dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any
             z, contact = dead_zone(xt, h, eps, ca.sqrt), dead_zone_slope(xt, h, eps, ca.sqrt)
         else:
             z, contact = xt, 1.0
+        b_s = pack.scalar(f"spring{j}_b", s.damping)
         tau = curve_torque(z, segs, breaks, ca.fmax, ca.fmin) - pack.scalar(f"spring{j}_T0", s.operating_torque) \
-            + pack.scalar(f"spring{j}_b", s.damping) * contact * rate
+            + b_s * contact * rate
         force = force - c.T * tau
+        # the linear part carries k δ + b δ' with k the tangent stiffness it was built with
+        res_force = res_force + c.T * (pack.scalar(f"spring{j}_k", s.stiffness) * delta + b_s * rate - tau)
         sig[s.output_name] = tau
         sig[f"{s.output_name}_contact"] = contact
     cmd = ca.mtimes(pack.matrix("command_map", model.command_map), u)
@@ -127,6 +183,7 @@ def symbolic_dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any
         ipk = pack.scalar(f"drive{j}_ipeak", dr.peak_current) if ilim_on else None
         if plant.electrical == "torque":
             i_raw = cmd[j] / nkt
+            tau_lin = cmd[j]
             sig[f"V_motor_{dr.name}"] = ca.SX(0.0)
         else:
             volt = cmd[j]
@@ -139,10 +196,13 @@ def symbolic_dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any
             nkb = pack.scalar(f"drive{j}_NKb", dr.back_emf_constant)
             if plant.electrical == "voltage":
                 i_raw = (volt - nkb * w) / r
+                tau_lin = nkt * (cmd[j] - nkb * w) / r
             else:
                 i_raw = x[2 * n + j]
+                tau_lin = nkt * i_raw
                 lind = pack.scalar(f"drive{j}_L", dr.inductance)
                 currents_dot.append((volt - r * i_raw - nkb * w) / lind)
+                res_current.append((volt - cmd[j]) / lind)
         i_out = ca.fmin(ca.fmax(i_raw, -ipk), ipk) if ilim_on else i_raw
         if ilim_on:
             # ">= (1 - 1e-9)": with inductance the projected state sits exactly on the limit
@@ -171,6 +231,14 @@ def symbolic_dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any
         e = np.zeros(n)
         e[ci] = 1.0
         force = force + ca.DM(e) * (tau_m - tau_f - tau_c)
+        tau_c_step = tau_c
+        if dr.cogging_amplitude != 0 and plant.options.cogging_average:
+            # the step's mean cogging torque, taken once at the step's mid-point: constant over
+            # the RK4 stages (O(h²) from the stage-wise mean, one sine per step instead of eight)
+            tau_c_step = ca.SX.sym(f"cogging{j}")
+            frozen.append(tau_c_step)
+            frozen_at.append(tau_c)
+        res_force = res_force + ca.DM(e) * (tau_m - tau_f - tau_c_step - tau_lin)
     qdd = ca.mtimes(jinv, force)
     if plant.options.friction_model == "stick_slip":
         # reported friction: sliding F_c sign(v); at rest the torque that holds the motor
@@ -184,7 +252,28 @@ def symbolic_dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any
     for i, name in enumerate(model.coordinates):
         sig[f"{name}_ddot"] = qdd[i]
     xdot = ca.vertcat(v, qdd, *currents_dot)
-    return xdot, sig
+    return xdot, sig, {"inertia_inv": jinv, "residual_force": res_force, "force": force,
+                       "residual_current": ca.vertcat(*res_current) if res_current else ca.SX(0, 1),
+                       "aux": ca.vertcat(*frozen) if frozen else ca.SX(0, 1),
+                       "aux_at": ca.vertcat(*frozen_at) if frozen else ca.SX(0, 1)}
+
+
+def actuator_split(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d: Any) -> Split:
+    """:class:`Split` of the nonlinear plant: f and g = J⁻¹ r_F, L⁻¹ r_V from the nonlinear elements.
+
+    r_F is Σ_s c_s (k_s δ_s + b_s δ'_s − τ_s) + Σ_j e_j (τ_drive,j − τ_lin,j): each spring's and
+    drive's torque minus its linear-model value (k_s the tangent stiffness the linear part
+    carries); r_V = (sat(V) − V) per winding. The linear springs and dampers cancel exactly, so
+    the remainder costs a few operations per element instead of two dense products. The
+    averaged cogging torque (option ``cogging_average``) is the step's mean: it is frozen over
+    the step at its mid-point (``aux``).
+    """
+    import casadi as ca
+    xdot, sig, parts = _dynamics(plant, pack, x, u, d)
+    n = plant.model.n_coordinates
+    remainder = ca.vertcat(ca.mtimes(parts["inertia_inv"], parts["residual_force"]), parts["residual_current"])
+    assert remainder.shape[0] == len(plant.state_names) - n
+    return Split(xdot=xdot, signals=sig, remainder=remainder, aux=parts["aux"], aux_at=parts["aux_at"])
 
 
 def output_rows(plant: NonlinearPlant, x, u, d, sig: dict) -> dict:

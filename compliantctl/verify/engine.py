@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ScenarioError, SignalNameError
-from .dynamics import ParameterPack, output_rows, symbolic_dynamics
+from .dynamics import ParameterPack, actuator_split, output_rows
 from .nonlinear_plant import NonlinearPlant
 from .sensors import quantize
 from .trajectory import COMPUTED_SUFFIX, MEASURED_PREFIX
@@ -45,77 +45,56 @@ class Program:
     log_names: tuple[str, ...]
     chunk: int
     backend: str
-    sample: Any = None
 
 
 def build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_names: tuple[str, ...],
                    quanta: np.ndarray, backend: str, dynamics: Any = None) -> tuple[Program, np.ndarray]:
+    """The run of ``plant`` under ``controller`` with ``substeps`` steps per sample, and its values.
+
+    ``dynamics`` is a :func:`~compliantctl.verify.dynamics.actuator_split`-like builder of the
+    plant's :class:`~compliantctl.verify.dynamics.Split` (the full nonlinear legs, see
+    :mod:`compliantctl.verify.legs_simulation`).
+    """
     import casadi as ca
     model = plant.model
     nx, nu, nd = len(plant.state_names), len(model.command_names), len(model.disturbance_names)
     nc, nm, nr = len(controller.states), len(meas_names), len(controller.references)
+    n = model.n_coordinates
     pack = ParameterPack()
     x = ca.SX.sym("x", nx)
     u = ca.SX.sym("u", nu)
     d = ca.SX.sym("d", nd)
-    # dynamics: another f with symbolic_dynamics' signature (the full nonlinear legs, see legs_simulation)
-    xdot, sig = (dynamics or symbolic_dynamics)(plant, pack, x, u, d)
-    # Lawson-RK4 on the remainder g = f - A x - B c, with the linear part exact:
-    # x(t+h) = e^{Ah} x + Φ(h) c + ∫ e^{A(t+h-s)} g ds, c = [u; d] held over the step
-    a_lin, b_lin = plant.linear_part()
-    h = plant.step
-    ex_half, ph_half = exponentials(a_lin, b_lin, h / 2)
-    _, ph_full = exponentials(a_lin, b_lin, h)
-    am, bm = pack.matrix("A_lin", a_lin), pack.matrix("B_lin", b_lin)
-    eh = pack.matrix("exp_half", ex_half)
-    p1, p2 = pack.matrix("phi_half", ph_half), pack.matrix("phi_full", ph_full)
-    p_sym = pack.vector()
-    c = ca.vertcat(u, d)
-    n = model.n_coordinates
-    # position rows: q' = v in f and in A (B has none), so their remainder is an exact zero;
-    # writing it so keeps the structural zeros and halves the exponential products
-    rest = xdot[n:] - ca.mtimes(am[n:, :], x) - ca.mtimes(bm[n:, :], c)
-    g = ca.Function("g", [x, u, d, p_sym], [ca.vertcat(ca.SX(n, 1), rest)])
+    split = (dynamics or actuator_split)(plant, pack, x, u, d)
+    sig = split.signals
     # stick-slip friction (see nonlinear_plant): while a motor slides, its Coulomb force
     # -F_c sign(v0) is constant over the step and goes into the RK4 part (4th order); when it
-    # starts at rest or reverses, the step is corrected by the implicit impulse below
+    # starts at rest or reverses, the step is corrected by the implicit impulse of `project`
     sticking = [j for j, dr in enumerate(plant.drives)
                 if dr.coulomb_torque > 0 and plant.options.friction_model == "stick_slip"]
-    slide = ca.SX(nx, 1)
-    for j in sticking:
+    signs = ca.SX.sym("sgn", len(sticking))
+    slide = ca.SX(nx - n, 1)
+    for k, j in enumerate(sticking):
         ci = plant.drives[j].coordinate
         col = pack.matrix(f"drive{j}_jinv_col", plant.inertia_inv[:, ci].reshape(-1, 1))
-        force = -pack.scalar(f"drive{j}_Fc_slide", plant.drives[j].coulomb_torque) * ca.sign(x[n + ci])
-        slide = slide + ca.vertcat(ca.SX(n, 1), col * force, ca.SX(nx - 2 * n, 1))
-
-    def stage(xx):
-        return g(xx, u, d, p_sym) + slide
-
-    g1 = stage(x)
-    ex0 = ca.mtimes(eh, x)
-    eg1 = ca.mtimes(eh, g1)
-    forced_half = ca.mtimes(p1, c)
-    g2 = stage(ex0 + forced_half + h / 2 * eg1)
-    g3 = stage(ex0 + forced_half + h / 2 * g2)
-    forced_full = ca.mtimes(p2, c)
-    g4 = stage(ca.mtimes(eh, ex0 + h * g3) + forced_full)
-    x_next = ca.mtimes(eh, ex0 + h / 6 * eg1 + h / 3 * (g2 + g3)) + forced_full + h / 6 * g4
+        force = -pack.scalar(f"drive{j}_Fc_slide", plant.drives[j].coulomb_torque) * signs[k]
+        slide = slide + ca.vertcat(col * force, ca.SX(nx - 2 * n, 1))
+    aux = ca.vertcat(signs, split.aux)
+    x0 = ca.SX.sym("x0", nx)  # the step's start (the mid-point prediction is `x`)
+    aux_value = ca.vertcat(*[ca.sign(x0[n + plant.drives[j].coordinate]) for j in sticking], split.aux_at)
 
     outs = output_rows(plant, x, u, d, sig)
     missing = [m for m in meas_names if m not in outs]
     if missing:
         raise SignalNameError(f"controller measures {missing}, which plant {model.name!r} does not output; "
                               f"outputs: {sorted(outs)}")
-    # sample function
+    out_names = tuple(outs)
+    # sample function pieces
     xs = ca.SX.sym("xs", nx)
     xc = ca.SX.sym("xc", nc)
     up = ca.SX.sym("up", nu)
     r = ca.SX.sym("r", nr)
     w = ca.SX.sym("w", nm)
-    dseq = ca.SX.sym("dseq", nd * substeps)
-    out_names = tuple(outs)
-    out_fn = ca.Function("outputs", [x, u, d, p_sym], [ca.vertcat(*[outs[k] for k in out_names])])
-    y_fn = ca.Function("measured", [x, u, d, p_sym], [ca.vertcat(*[outs[k] for k in meas_names])])
+    d0 = ca.SX.sym("d0", nd)
     a_c = pack.matrix("ctrl_A", controller.A)
     b_c = pack.matrix("ctrl_B", controller.B)
     c_c = pack.matrix("ctrl_C", controller.C)
@@ -123,79 +102,130 @@ def build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_na
     pack.flag("quanta", tuple(quanta > 0))
     qv = pack.matrix("quanta", quanta.reshape(-1, 1)) if nm else ca.SX(0, 1)
     pack.flag("delay", int(controller.delay_steps))
-    d0 = dseq[:nd]
-    y = y_fn(xs, up, d0, p_sym) + w
+    p_now = pack.vector()
+    y_fn = ca.Function("measured", [x, u, d, p_now], [ca.vertcat(*[outs[k] for k in meas_names]) if nm else ca.SX(0, 1)])
+    out_fn = ca.Function("outputs", [x, u, d, p_now], [ca.vertcat(*[outs[k] for k in out_names])])
+    y = y_fn(xs, up, d0, p_now) + w
     meas = ca.vertcat(*[quantize(y[i], qv[i], ca.floor) if quanta[i] > 0 else y[i] for i in range(nm)]) \
         if nm else ca.SX(0, 1)
     v = ca.vertcat(meas, r)
     u_new = ca.mtimes(c_c, xc) + ca.mtimes(d_c, v)
     xc_next = ca.mtimes(a_c, xc) + ca.mtimes(b_c, v)
     ua = up if controller.delay_steps else u_new
+    log = ca.vertcat(xs, ua, out_fn(xs, ua, d0, p_now), meas, u_new)
+    # the end-of-step projections (see nonlinear_plant): current limit, stick-slip impulse
+    x1 = ca.SX.sym("x1", nx)
+    x_proj = _projection(plant, pack, x0, x1, sticking)
+    # the linear part's exponentials, dense and last in the values: the C driver's loops read them there
+    a_lin, b_lin = plant.linear_part()
+    ex_half, ph_half = exponentials(a_lin, b_lin, plant.step / 2)
+    _, ph_full = exponentials(a_lin, b_lin, plant.step)
+    lin_offset = pack.offset()
+    h = pack.dense("step", [[plant.step]])[0, 0]  # an input, not a constant: the code serves any T_s/m
+    eh = pack.dense("exp_half", ex_half)
+    p1, p2 = pack.dense("phi_half", ph_half), pack.dense("phi_full", ph_full)
+    p_all = pack.vector()
+    pre = ca.Function("cc_pre", [xs, xc, up, p_all, r, w, d0], [ca.densify(o) for o in (xc_next, u_new, ua, log)])
+    aux_fn = ca.Function("cc_aux", [x0, x, p_all], [ca.densify(aux_value)])
+    g_fn = ca.Function("cc_rem", [x, u, d, p_all, aux], [ca.densify(split.remainder + slide)])
+    proj = ca.Function("cc_proj", [x0, x1, p_all], [ca.densify(x_proj)])
+    sizes = {"NX": nx, "NQ": n, "NCX": nc, "NU": nu, "NR": nr, "NM": nm, "ND": nd, "NA": int(aux.numel()),
+             "NLOG": int(log.numel()), "MSUB": int(substeps), "LIN_OFFSET": lin_offset}
+    log_names = (plant.state_names + tuple(model.command_names) + out_names
+                 + tuple(MEASURED_PREFIX + m for m in meas_names)
+                 + tuple(c + COMPUTED_SUFFIX for c in model.command_names))
+    values = pack.numeric()
+    key = hashlib.sha256(repr((pack.signature, substeps, nm, nr, nc, nx, nu, nd, out_names, meas_names,
+                               ca.__version__, _CHUNK, _engine_source_hash())).encode()).hexdigest()[:20]
+    program = _PROGRAMS.get((key, backend))
+    if program is None:
+        pieces = {"pre": pre, "auxvals": aux_fn, "remainder": g_fn, "project": proj}
+        runner, used = _compile(pieces, sizes, key, backend,
+                                lambda: _sample_function(pieces, sizes, h, eh, p1, p2, p_all).mapaccum("chunk", _CHUNK, 3))
+        program = Program(runner, log_names, _CHUNK, used)
+        _PROGRAMS[(key, backend)] = program
+    return program, values
+
+
+def _projection(plant: NonlinearPlant, pack: ParameterPack, x: Any, x_next: Any, sticking: list[int]) -> Any:
+    """x at the end of a step after the current limit and the stick-slip impulse (see nonlinear_plant)."""
+    import casadi as ca
+    n, nx = plant.model.n_coordinates, len(plant.state_names)
     limited = [j for j, dr in enumerate(plant.drives) if plant.has_currents and math.isfinite(dr.peak_current)]
+    if not (limited or sticking):
+        return x_next
     ipk = [pack.scalar(f"drive{j}_ipeak_projection", plant.drives[j].peak_current) for j in limited]
     # velocity change one step of Coulomb friction can make: h F_c (J^-1)_mm
     dv = [pack.scalar(f"drive{j}_friction_impulse",
                       plant.step * plant.drives[j].coulomb_torque * plant.inertia_inv[plant.drives[j].coordinate,
                                                                                        plant.drives[j].coordinate])
           for j in sticking]
-    p_all = pack.vector()
-    x_proj = x_next
-    if limited or sticking:
-        parts = [x_proj[i] for i in range(nx)]
-        for jj, lim in zip(limited, ipk):  # projection onto the current limit (see nonlinear_plant)
-            parts[2 * n + jj] = ca.fmin(ca.fmax(parts[2 * n + jj], -lim), lim)
-        for jj, thr in zip(sticking, dv):
-            ci = plant.drives[jj].coordinate
-            s0, v1 = ca.sign(x[n + ci]), parts[n + ci]
-            sliding_on = ca.logic_and(s0 != 0, ca.sign(v1) == s0)
-            hstep = plant.step
-            # started at rest: the implicit impulse on the free velocity (no sliding force was
-            # applied): stick, or slide slower by thr; a motor at rest at both ends did not move
-            removed0 = ca.fmin(ca.fmax(v1, -thr), thr)
-            v_rest = v1 - removed0
-            q_rest = ca.if_else(v_rest == 0, x[ci], parts[ci] - 0.5 * hstep * removed0)
-            # reversed: the velocity, linear over the step, crossed zero at the fraction
-            # theta = v0/(v0 - v1); the motor stopped there (having moved v0 theta h/2), then
-            # the rest of the step starts from rest with the implicit impulse over (1 - theta) h
-            v0 = x[n + ci]
-            theta = v0 / (v0 - v1 + (v0 == v1))
-            q_stop = x[ci] + 0.5 * v0 * theta * hstep
-            gain = (v1 + s0 * thr - v0) * (1 - theta)  # velocity the other forces add after the stop
-            removed1 = ca.fmin(ca.fmax(gain, -thr * (1 - theta)), thr * (1 - theta))
-            v_rev = gain - removed1
-            q_rev = q_stop + 0.5 * v_rev * (1 - theta) * hstep
-            parts[n + ci] = ca.if_else(sliding_on, v1, ca.if_else(s0 == 0, v_rest, v_rev))
-            parts[ci] = ca.if_else(sliding_on, parts[ci], ca.if_else(s0 == 0, q_rest, q_rev))
-        x_proj = ca.vertcat(*parts)
-    sub = ca.Function("substep", [x, u, d, p_all], [x_proj])
-    log_names = (plant.state_names + tuple(model.command_names) + out_names
-                 + tuple(MEASURED_PREFIX + m for m in meas_names)
-                 + tuple(c + COMPUTED_SUFFIX for c in model.command_names))
-    if substeps <= _INLINE_SUBSTEPS:  # one flat SX graph: fastest to run, small enough to compile
+    parts = [x_next[i] for i in range(nx)]
+    for jj, lim in zip(limited, ipk):  # projection onto the current limit
+        parts[2 * n + jj] = ca.fmin(ca.fmax(parts[2 * n + jj], -lim), lim)
+    hstep = pack.scalar("step_projection", plant.step)
+    for jj, thr in zip(sticking, dv):
+        ci = plant.drives[jj].coordinate
+        s0, v1 = ca.sign(x[n + ci]), parts[n + ci]
+        sliding_on = ca.logic_and(s0 != 0, ca.sign(v1) == s0)
+        # started at rest: the implicit impulse on the free velocity (no sliding force was
+        # applied): stick, or slide slower by thr; a motor at rest at both ends did not move
+        removed0 = ca.fmin(ca.fmax(v1, -thr), thr)
+        v_rest = v1 - removed0
+        q_rest = ca.if_else(v_rest == 0, x[ci], parts[ci] - 0.5 * hstep * removed0)
+        # reversed: the velocity, linear over the step, crossed zero at the fraction
+        # theta = v0/(v0 - v1); the motor stopped there (having moved v0 theta h/2), then
+        # the rest of the step starts from rest with the implicit impulse over (1 - theta) h
+        v0 = x[n + ci]
+        theta = v0 / (v0 - v1 + (v0 == v1))
+        q_stop = x[ci] + 0.5 * v0 * theta * hstep
+        gain = (v1 + s0 * thr - v0) * (1 - theta)  # velocity the other forces add after the stop
+        removed1 = ca.fmin(ca.fmax(gain, -thr * (1 - theta)), thr * (1 - theta))
+        v_rev = gain - removed1
+        q_rev = q_stop + 0.5 * v_rev * (1 - theta) * hstep
+        parts[n + ci] = ca.if_else(sliding_on, v1, ca.if_else(s0 == 0, v_rest, v_rev))
+        parts[ci] = ca.if_else(sliding_on, parts[ci], ca.if_else(s0 == 0, q_rest, q_rev))
+    return ca.vertcat(*parts)
+
+
+def _sample_function(pieces: dict, sizes: dict, h: float, eh: Any, p1: Any, p2: Any, p_all: Any) -> Any:
+    """One sample as a CasADi function (the VM backend): pre, then m Lawson-RK4 steps.
+
+    Lawson-RK4 on the remainder g = f - A x - B c, with the linear part exact:
+    x(t+h) = e^{Ah} x + Φ(h) c + ∫ e^{A(t+h-s)} g ds, c = [u; d] held over the step. The
+    compiled backend runs the same arithmetic in the C driver (:data:`_DRIVER`).
+    """
+    import casadi as ca
+    nx, nq, nu, nd = sizes["NX"], sizes["NQ"], sizes["NU"], sizes["ND"]
+    m = sizes["MSUB"]
+    pre, aux_fn, g_fn, proj = (pieces[k] for k in ("pre", "auxvals", "remainder", "project"))
+    x, u, dd = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("d", nd)
+    c = ca.vertcat(u, dd)
+    zq = ca.SX(nq, 1)
+    ex0 = ca.mtimes(eh, x)
+    xm = ex0 + ca.mtimes(p1, c)
+    a = aux_fn(x, xm, p_all)
+    g1 = ca.vertcat(zq, g_fn(x, u, dd, p_all, a))
+    eg1 = ca.mtimes(eh, g1)
+    g2 = ca.vertcat(zq, g_fn(xm + h / 2 * eg1, u, dd, p_all, a))
+    g3 = ca.vertcat(zq, g_fn(xm + h / 2 * g2, u, dd, p_all, a))
+    forced_full = ca.mtimes(p2, c)
+    g4 = ca.vertcat(zq, g_fn(ca.mtimes(eh, ex0 + h * g3) + forced_full, u, dd, p_all, a))
+    x_next = ca.mtimes(eh, ex0 + h / 6 * eg1 + h / 3 * (g2 + g3)) + forced_full + h / 6 * g4
+    sub = ca.Function("substep", [x, u, dd, p_all], [proj(x, x_next, p_all)])
+    xs, xc, up = ca.SX.sym("xs", nx), ca.SX.sym("xc", sizes["NCX"]), ca.SX.sym("up", nu)
+    r, w, dseq = ca.SX.sym("r", sizes["NR"]), ca.SX.sym("w", sizes["NM"]), ca.SX.sym("dseq", nd * m)
+    if m <= _INLINE_SUBSTEPS:  # one flat SX graph: fastest in the VM
+        xc_n, u_n, ua_n, log = pre(xs, xc, up, p_all, r, w, dseq[:nd])
         xk = xs
-        for j in range(substeps):
-            xk = sub(xk, ua, dseq[j * nd:(j + 1) * nd], p_all)
-        log = ca.vertcat(xs, ua, out_fn(xs, ua, d0, p_sym), meas, u_new)
-        sample = ca.Function("sample", [xs, xc, up, p_all, r, w, dseq],
-                             [ca.densify(o) for o in (xk, xc_next, u_new, log)])
-    else:  # the substeps as a compiled loop (fold), so code size does not grow with m
-        pre = ca.Function("pre", [xs, xc, up, p_all, r, w, dseq],
-                          [xc_next, u_new, ua, ca.vertcat(xs, ua, out_fn(xs, ua, d0, p_sym), meas, u_new)])
-        loop = sub.fold(substeps)
-        mx = [ca.MX.sym(nm_, sh.shape[0]) for nm_, sh in (("xs", xs), ("xc", xc), ("up", up), ("p", p_all),
-                                                        ("r", r), ("w", w), ("dseq", dseq))]
-        xc_n, u_n, ua_n, log = pre(*mx)
-        xk = loop(mx[0], ua_n, ca.reshape(mx[6], nd, substeps), mx[3])
-        sample = ca.Function("sample", mx, [ca.densify(o) for o in (xk, xc_n, u_n, log)])
-    values = pack.numeric()
-    key = hashlib.sha256(repr((pack.signature, substeps, nm, nr, nc, nx, nu, nd, out_names, meas_names,
-                               ca.__version__, _CHUNK, _engine_source_hash())).encode()).hexdigest()[:20]
-    program = _PROGRAMS.get((key, backend))
-    if program is None:
-        runner, used = _compile(sample, key, backend)
-        program = Program(runner, log_names, _CHUNK, used, sample)
-        _PROGRAMS[(key, backend)] = program
-    return program, values
+        for j in range(m):
+            xk = sub(xk, ua_n, dseq[j * nd:(j + 1) * nd], p_all)
+        return ca.Function("sample", [xs, xc, up, p_all, r, w, dseq], [ca.densify(o) for o in (xk, xc_n, u_n, log)])
+    mx = [ca.MX.sym(nm_, sh.shape[0]) for nm_, sh in (("xs", xs), ("xc", xc), ("up", up), ("p", p_all),
+                                                    ("r", r), ("w", w), ("dseq", dseq))]
+    xc_n, u_n, ua_n, log = pre(mx[0], mx[1], mx[2], mx[3], mx[4], mx[5], mx[6][:nd])
+    xk = sub.fold(m)(mx[0], ua_n, ca.reshape(mx[6], nd, m), mx[3])
+    return ca.Function("sample", mx, [ca.densify(o) for o in (xk, xc_n, u_n, log)])
 
 
 _PROGRAMS: dict[tuple[str, str], Program] = {}
@@ -235,24 +265,76 @@ def _cache_dir() -> Path:
 
 
 _DRIVER = r"""
-/* compliantctl driver: the whole run in C, one call from Python (no per-sample overhead). */
+/* compliantctl driver: the whole run in C, one call from Python (no per-sample overhead).
+   Per sample: cc_pre (sensors, controller, log); per step the Lawson-RK4 combination of
+   _sample_function with the dense exponentials in plain loops, cc_aux (terms frozen over the
+   step), four cc_rem (the remainder), cc_proj (current limit, stick-slip impulse). */
+#pragma GCC optimize("O3")
 #include <math.h>
+#define NG (NX - NQ)
+#define NCU (NU + ND)
+/* y = A x, A (nr x nc) column-major with leading dimension lda */
+static void cc_mv(int nr, int nc, const double* restrict a, int lda, const double* restrict x, double* restrict y) {
+  int i, k;
+  for (i = 0; i < nr; ++i) y[i] = 0.0;
+  for (k = 0; k < nc; ++k) {
+    const double xk = x[k], *col = a + (long)k * lda;
+    for (i = 0; i < nr; ++i) y[i] += col[i] * xk;
+  }
+}
 int compliantctl_run(long long n, const double* x0, const double* xc0, const double* up0,
                      const double* p, const double* r, const double* w, const double* d, double* log) {
-  double x[NX + 1], xc[NC + 1], up[NU + 1], xn[NX + 1], xcn[NC + 1], un[NU + 1];
+  double x[NX + 1], xc[NCX + 1], up[NU + 1], xcn[NCX + 1], un[NU + 1], ua[NU + 1], c[NCU + 1];
+  double ex0[NX + 1], xm[NX + 1], X[NX + 1], tmp[NX + 1], eg1[NX + 1], ff[NX + 1], xn[NX + 1];
+  double g1[NG + 1], g2[NG + 1], g3[NG + 1], g4[NG + 1], a[NA + 1];
   const casadi_real* arg[SZ_ARG + 1]; casadi_real* res[SZ_RES + 1];
   casadi_int iw[SZ_IW + 1]; casadi_real wk[SZ_W + 1];
-  long long k; int i;
+  const double h = p[LIN_OFFSET], *E = p + LIN_OFFSET + 1, *P1 = E + NX * NX, *P2 = P1 + NX * NCU;
+  long long k; int i, j;
   for (i = 0; i < NX; ++i) x[i] = x0[i];
-  for (i = 0; i < NC; ++i) xc[i] = xc0[i];
+  for (i = 0; i < NCX; ++i) xc[i] = xc0[i];
   for (i = 0; i < NU; ++i) up[i] = up0[i];
   for (k = 0; k < n; ++k) {
-    arg[0] = x; arg[1] = xc; arg[2] = up; arg[3] = p;
-    arg[4] = r + k * NR; arg[5] = w + k * NM; arg[6] = d + k * ND;
-    res[0] = xn; res[1] = xcn; res[2] = un; res[3] = log + k * NLOG;
-    if (sample(arg, res, iw, wk, 0)) return -1;
-    for (i = 0; i < NX; ++i) { x[i] = xn[i]; if (!isfinite(xn[i])) return (int)(k + 1); }
-    for (i = 0; i < NC; ++i) xc[i] = xcn[i];
+    arg[0] = x; arg[1] = xc; arg[2] = up; arg[3] = p; arg[4] = r + k * NR; arg[5] = w + k * NM;
+    arg[6] = d + k * ND * MSUB;
+    res[0] = xcn; res[1] = un; res[2] = ua; res[3] = log + k * NLOG;
+    if (cc_pre(arg, res, iw, wk, 0)) return -1;
+    for (j = 0; j < MSUB; ++j) {
+      const double* dj = d + (k * MSUB + j) * ND;
+      for (i = 0; i < NU; ++i) c[i] = ua[i];
+      for (i = 0; i < ND; ++i) c[NU + i] = dj[i];
+      cc_mv(NX, NX, E, NX, x, ex0);
+      cc_mv(NX, NCU, P1, NX, c, xm);
+      cc_mv(NX, NCU, P2, NX, c, ff);
+      for (i = 0; i < NX; ++i) xm[i] += ex0[i];
+      if (NA > 0) {
+        arg[0] = x; arg[1] = xm; arg[2] = p; res[0] = a;
+        if (cc_aux(arg, res, iw, wk, 0)) return -1;
+      }
+      arg[1] = ua; arg[2] = dj; arg[3] = p; arg[4] = a;
+      arg[0] = x; res[0] = g1; if (cc_rem(arg, res, iw, wk, 0)) return -1;
+      cc_mv(NX, NG, E + NQ * NX, NX, g1, eg1);
+      for (i = 0; i < NX; ++i) X[i] = xm[i] + 0.5 * h * eg1[i];
+      arg[0] = X; res[0] = g2; if (cc_rem(arg, res, iw, wk, 0)) return -1;
+      for (i = 0; i < NX; ++i) X[i] = xm[i];
+      for (i = 0; i < NG; ++i) X[NQ + i] += 0.5 * h * g2[i];
+      arg[0] = X; res[0] = g3; if (cc_rem(arg, res, iw, wk, 0)) return -1;
+      for (i = 0; i < NX; ++i) tmp[i] = ex0[i];
+      for (i = 0; i < NG; ++i) tmp[NQ + i] += h * g3[i];
+      cc_mv(NX, NX, E, NX, tmp, X);
+      for (i = 0; i < NX; ++i) X[i] += ff[i];
+      arg[0] = X; res[0] = g4; if (cc_rem(arg, res, iw, wk, 0)) return -1;
+      for (i = 0; i < NX; ++i) tmp[i] = ex0[i] + h / 6.0 * eg1[i];
+      for (i = 0; i < NG; ++i) tmp[NQ + i] += h / 3.0 * (g2[i] + g3[i]);
+      cc_mv(NX, NX, E, NX, tmp, xn);
+      for (i = 0; i < NX; ++i) xn[i] += ff[i];
+      for (i = 0; i < NG; ++i) xn[NQ + i] += h / 6.0 * g4[i];
+      arg[0] = x; arg[1] = xn; arg[2] = p; res[0] = X;
+      if (cc_proj(arg, res, iw, wk, 0)) return -1;
+      for (i = 0; i < NX; ++i) x[i] = X[i];
+    }
+    for (i = 0; i < NX; ++i) if (!isfinite(x[i])) return (int)(k + 1);
+    for (i = 0; i < NCX; ++i) xc[i] = xcn[i];
     for (i = 0; i < NU; ++i) up[i] = un[i];
   }
   return (int)n;
@@ -283,35 +365,36 @@ class _CompiledRun:
         return log, int(done)
 
 
-def _compile(sample: Any, key: str, backend: str) -> tuple[Any, str]:
-    """The run compiled to C with a driver loop (cached by ``key``), or the CasADi VM chunk."""
+def _compile(pieces: dict, sizes: dict, key: str, backend: str, vm_chunk: Any) -> tuple[Any, str]:
+    """The run compiled to C with the driver loop (cached by ``key``), or the CasADi VM chunk."""
     import casadi as ca
     compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
     if backend == "casadi" or (backend == "auto" and compiler is None):
-        return sample.mapaccum("chunk", _CHUNK, 3), "casadi"
+        return vm_chunk(), "casadi"
     if compiler is None:
         raise ScenarioError("simulate(backend='compiled') needs a C compiler (gcc or $CC); "
                             "use backend='casadi' or 'auto'")
-    sizes = {"NX": sample.nnz_in(0), "NC": sample.nnz_in(1), "NU": sample.nnz_in(2), "NR": sample.nnz_in(4),
-             "NM": sample.nnz_in(5), "ND": sample.nnz_in(6), "NLOG": sample.nnz_out(3),
-             "SZ_ARG": sample.sz_arg(), "SZ_RES": sample.sz_res(), "SZ_IW": sample.sz_iw(), "SZ_W": sample.sz_w()}
+    fns = list(pieces.values())
+    sizes = dict(sizes, SZ_ARG=max(f.sz_arg() for f in fns), SZ_RES=max(f.sz_res() for f in fns),
+                 SZ_IW=max(f.sz_iw() for f in fns), SZ_W=max(f.sz_w() for f in fns))
     lib = _cache_dir() / f"run_{key}.so"
     if not lib.exists():
         with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
             cg = ca.CodeGenerator(f"run_{key}.c", {"with_header": False})
-            cg.add(sample)
+            for f in fns:
+                cg.add(f)
             cg.generate(tmp + os.sep)
             src = Path(tmp) / f"run_{key}.c"
             defines = "".join(f"#define {k} {v}\n" for k, v in sizes.items())
             src.write_text(src.read_text() + "\n" + defines + _DRIVER)
             out = Path(tmp) / lib.name
-            # -Bsymbolic: the driver calls this library's own step even when another run's library
-            # (same symbol names) is loaded in the process
+            # -Bsymbolic: the driver calls this library's own functions even when another run's
+            # library (same symbol names) is loaded in the process
             cmd = [compiler, "-O2", "-fPIC", "-shared", "-Wl,-Bsymbolic", str(src), "-o", str(out), "-lm"]
             res = subprocess.run(cmd, capture_output=True, text=True)
             if res.returncode != 0:
                 if backend == "compiled":
                     raise ScenarioError(f"compiling the simulation step failed: {res.stderr[-800:]}")
-                return sample.mapaccum("chunk", _CHUNK, 3), "casadi"
+                return vm_chunk(), "casadi"
             os.replace(out, lib)  # atomic: a concurrent run sees the whole library or none
     return _CompiledRun(lib, sizes), "compiled"

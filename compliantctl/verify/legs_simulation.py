@@ -63,7 +63,7 @@ from .nonlinear_plant import NonlinearPlant, SpringLaw, curve_torque, nonlinear_
 from .scenario import Scenario
 from .trajectory import Event, Trajectory
 
-__all__ = ["simulate_legs", "legs_multibody_dynamics", "legs_substeps", "visited_substeps", "full_multibody",
+__all__ = ["simulate_legs", "legs_multibody_dynamics", "legs_multibody_split", "legs_substeps", "visited_substeps", "full_multibody",
            "split_model", "local_stiffness"]
 
 #: Share of a sample-to-sample torque excursion added on each side (peaks between samples).
@@ -140,6 +140,66 @@ def legs_multibody_dynamics(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d:
     for i in range(nz):
         sig[f"{model.coordinates[i]}_ddot"] = zdd[i]
     return ca.vertcat(x[n:2 * n], zdd, qdd_lin[nz:], xdot[2 * n:]), sig
+
+
+_TERMS: dict[tuple, Any] = {}
+
+
+def _rigid_terms_function(params: Any) -> Any:
+    """(M_r(θ), h_r(θ, θ')) of the welded rigid bodies as a CasADi SX function (cached)."""
+    from ..legs.fast_dynamics import casadi_welded_dynamics
+    key = (str(Path(params.urdf).resolve()), tuple(params.joint_names), params.support.stance_frame)
+    if key not in _TERMS:
+        _TERMS[key] = casadi_welded_dynamics(params.urdf, params.joint_names, params.support.stance_frame, terms=True)
+    return _TERMS[key]
+
+
+def legs_multibody_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: Any) -> Any:
+    """The integrator's :class:`~compliantctl.verify.dynamics.Split` of the full nonlinear legs.
+
+    The joint rows are θ'' = M_r(θ)⁻¹(τ₀ + τ_dev − h_r(θ, θ')) (see the module) with the
+    configuration-dependent terms frozen over each integration step at its mid-point
+    prediction x_mid = e^{Ah/2} x + Φ(h/2) c (the ``aux`` of the split): M_r⁻¹ and
+    b = M_r⁻¹(τ₀ − h_r) are evaluated once per step, the actuator torques τ_dev at every RK4
+    stage. The rigid bodies move slowly against the step (their terms change by O(h) over
+    it), so freezing them at the mid-point is second order in h on the multibody part while
+    the actuators stay fourth order; it costs one rigid-body evaluation per step instead of
+    four. Remainder of the joint rows (the linear part carries M₁⁻¹ F_lin, F_lin = F − r_F):
+
+        g_z = M_r⁻¹ T + b − M₁⁻¹ (T − K_g z − B_g z' − r_F,z),   T = F_z + K_g z + B_g z'
+
+    (T is τ_dev: J is block diagonal, joints and motors). The signals (logged joint
+    accelerations included) are those of the linearised multibody with the nonlinear
+    actuators; :func:`legs_multibody_dynamics` gives the exact f.
+    """
+    import casadi as ca
+    from .dynamics import Split, _dynamics
+    model = plant.model
+    params = model.params
+    xdot_lin, sig, parts = _dynamics(plant, pack, x, u, d)
+    n, nz = model.n_coordinates, len(params.joint_names)
+    op = model.info["operating_point"]
+    k_g, b_g = _rigid_terms(model)
+    pack.flag("legs_multibody", (hashlib.sha256(Path(params.urdf).read_bytes()).hexdigest()[:16],
+                                 tuple(params.joint_names), params.support.stance_frame, _SOURCE_DIGEST, "split"))
+    z, zdot = x[:nz], x[n:n + nz]
+    kg, bg = pack.matrix("legs_gravity_stiffness", k_g), pack.matrix("legs_rigid_damping", b_g)
+    stiff_damp = ca.mtimes(kg, z) + ca.mtimes(bg, zdot)
+    torque = parts["force"][:nz] + stiff_damp
+    jinv = parts["inertia_inv"]
+    res = parts["residual_force"]
+    m1inv = pack.matrix("legs_joint_inertia_inv", plant.inertia_inv[:nz, :nz])
+    # the frozen terms at the step's mid-point (aux_at is in terms of the symbol x)
+    theta = pack.matrix("legs_theta0", np.reshape(op.joint_angles, (-1, 1))) + z
+    mass, bias = _rigid_terms_function(params)(theta, zdot)
+    tau0 = pack.matrix("legs_tau0", np.reshape(op.joint_torques, (-1, 1)))
+    frozen = ca.solve(mass, ca.horzcat(ca.SX.eye(nz), tau0 - bias))
+    rigid = ca.SX.sym("rigid", nz * (nz + 1))
+    minv_k, b_k = ca.reshape(rigid[:nz * nz], nz, nz), rigid[nz * nz:]
+    g_z = ca.mtimes(minv_k, torque) + b_k - ca.mtimes(m1inv, torque - stiff_damp - res[:nz])
+    remainder = ca.vertcat(g_z, ca.mtimes(jinv[nz:, nz:], res[nz:]), parts["residual_current"])
+    return Split(xdot=xdot_lin, signals=sig, remainder=remainder, aux=ca.vertcat(parts["aux"], rigid),
+                 aux_at=ca.vertcat(parts["aux_at"], ca.vec(frozen)))
 
 
 # ---------------------------------------------------------------------- step choice
@@ -254,7 +314,7 @@ def simulate_legs(plant: CompliantModel, controller: Any, scenario: Scenario, *,
     ts = float(controller.Ts)
     events: list[Event] = []
     if options.multibody and full_multibody(model):
-        dynamics, label = legs_multibody_dynamics, "nonlinear"
+        dynamics, label = legs_multibody_split, "nonlinear"
     else:
         dynamics, label = None, "linearised"
         if options.multibody:

@@ -152,22 +152,30 @@ def test_nonlinear_agrees_with_linearised_to_second_order(loop):
 
 
 def test_step_from_the_visited_segments_keeps_the_accuracy(loop):
-    """The push swings the unloaded swing ankle roll through its backlash gap: the first run's
-    contact check must ask for more substeps, and the result must match a fine step."""
+    """The unloaded swing ankle roll rests inside its backlash gap and the push swings it through:
+    the first step choice counts that crossing, and the result matches a fine step. Preloaded out
+    of its gap, the first run (operating contacts only) sees the gap open and is run again."""
     model, ctrl = loop
-    opts = NonlinearOptions(multibody=False, friction=False, cogging=False)  # smooth but for the gap
-    sc = replace(_push(2.0, multibody=False, duration=0.25), nonlinearities=opts)
-    run = simulate(model, ctrl, sc, backend="casadi")
-    fine = simulate(model, ctrl, sc, substeps=16, backend="casadi")
-    coarse = simulate(model, ctrl, sc, substeps=run.info["substeps_runs"][0], backend="casadi")
     q = slice(0, model.n_coordinates)
-    scale = np.max(np.abs(fine.states[:, q]))
-    err = np.max(np.abs(run.states[:, q] - fine.states[:, q])) / scale
-    err_first = np.max(np.abs(coarse.states[:, q] - fine.states[:, q])) / scale
-    assert len(run.info["substeps_runs"]) > 1, f"no rerun after crossing the gap: {run.info['substeps_runs']}"
-    # the engine's accuracy bound (rho h <= 0.1, gap at weight 0.2) measured ~1e-4 here
-    assert err < 1e-3, f"default step error {err:.2e} (relative) against 16 substeps"
-    assert err_first > 10 * err, f"the first step was already accurate ({err_first:.2e} vs {err:.2e}): test is moot"
+    for preload, push in ((None, 2.0), (3.0, 10.0)):
+        torques = {} if preload is None else {"l_ankle_roll": preload}
+        opts = NonlinearOptions(multibody=False, friction=False, cogging=False,  # smooth but for the gap
+                                operating_torques=torques)
+        sc = replace(_push(push, multibody=False, duration=0.25), nonlinearities=opts)
+        run = simulate(model, ctrl, sc, backend="casadi")
+        fine = simulate(model, ctrl, sc, substeps=16, backend="casadi")
+        coarse = simulate(model, ctrl, sc, substeps=1, backend="casadi")
+        scale = np.max(np.abs(fine.states[:, q]))
+        err = np.max(np.abs(run.states[:, q] - fine.states[:, q])) / scale
+        err_one = np.max(np.abs(coarse.states[:, q] - fine.states[:, q])) / scale
+        runs = run.info["substeps_runs"]
+        if preload is None:
+            assert len(runs) == 1 and runs[0] > 1, f"resting in the gap: expected one run at > 1 substep, got {runs}"
+        else:
+            assert runs[0] == 1 and len(runs) > 1, f"preloaded: expected a rerun after the gap opened, got {runs}"
+        # the engine's accuracy bound (rho h <= 0.1, gap at weight 0.2) measured 5e-5..3e-4 here
+        assert err < 1e-3, f"preload {preload}: default step error {err:.2e} (relative) against 16 substeps"
+        assert err_one > 10 * err, f"preload {preload}: 1 substep already accurate ({err_one:.2e} vs {err:.2e})"
 
 
 def test_determinism_for_a_seed(loop):

@@ -16,7 +16,7 @@ import numpy as np
 
 from .nonlinear_plant import NonlinearPlant, curve_torque, dead_zone, dead_zone_slope
 
-__all__ = ["ParameterPack", "Split", "symbolic_dynamics", "actuator_split", "output_rows"]
+__all__ = ["ParameterPack", "Split", "symbolic_dynamics", "actuator_split", "generic_split", "output_rows"]
 
 
 class ParameterPack:
@@ -274,6 +274,25 @@ def actuator_split(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d
     remainder = ca.vertcat(ca.mtimes(parts["inertia_inv"], parts["residual_force"]), parts["residual_current"])
     assert remainder.shape[0] == len(plant.state_names) - n
     return Split(xdot=xdot, signals=sig, remainder=remainder, aux=parts["aux"], aux_at=parts["aux_at"])
+
+
+def generic_split(dynamics: Any) -> Any:
+    """A :class:`Split` builder from any f with :func:`symbolic_dynamics`' signature.
+
+    The remainder is formed numerically, g = f − A x − B [u; d] with (A, B) the plant's
+    linear part, every term of f evaluated at every RK4 stage (nothing frozen): the reference
+    the faster splits are checked against.
+    """
+    def build(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d: Any) -> Split:
+        import casadi as ca
+        xdot, sig = dynamics(plant, pack, x, u, d)
+        n = plant.model.n_coordinates
+        a_lin, b_lin = plant.linear_part()
+        c = ca.vertcat(u, d)
+        rest = xdot[n:] - ca.mtimes(pack.matrix("A_lin_rows", a_lin[n:]), x) \
+            - ca.mtimes(pack.matrix("B_lin_rows", b_lin[n:]), c)
+        return Split(xdot=xdot, signals=sig, remainder=rest, aux=ca.SX(0, 1), aux_at=ca.SX(0, 1))
+    return build
 
 
 def output_rows(plant: NonlinearPlant, x, u, d, sig: dict) -> dict:

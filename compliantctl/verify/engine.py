@@ -28,7 +28,7 @@ from .nonlinear_plant import NonlinearPlant
 from .sensors import quantize
 from .trajectory import COMPUTED_SUFFIX, MEASURED_PREFIX
 
-__all__ = ["Program", "build_program", "exponentials"]
+__all__ = ["Program", "LinearRows", "build_program", "exponentials"]
 
 _CHUNK = 250
 #: Up to this many substeps are inlined into one SX graph; more run as a compiled loop.
@@ -45,6 +45,29 @@ class Program:
     log_names: tuple[str, ...]
     chunk: int
     backend: str
+    #: outputs of the trajectory, in order; those in ``linear_names`` are not logged but
+    #: computed after the run from the logged states and inputs (:class:`LinearRows`)
+    output_names: tuple[str, ...] = ()
+    linear_names: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class LinearRows:
+    """Outputs that are linear rows of the model: y = C x_model + D [u; d], computed after the run.
+
+    One matrix product over the whole run (BLAS) instead of scalar code at every sample.
+    """
+
+    names: tuple[str, ...]
+    c: np.ndarray
+    d: np.ndarray
+
+    def evaluate(self, states: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+        """(N, len(names)) from states (N, ≥ nx_model) and inputs [u; d] (N, nu + nd)."""
+        out = states[:, :self.c.shape[1]] @ self.c.T
+        if self.d.size:
+            out = out + inputs @ self.d.T
+        return out
 
 
 def build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_names: tuple[str, ...],
@@ -87,36 +110,28 @@ def build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_na
     if missing:
         raise SignalNameError(f"controller measures {missing}, which plant {model.name!r} does not output; "
                               f"outputs: {sorted(outs)}")
-    out_names = tuple(outs)
+    linear_rows = linear_output_rows(plant, sig)
+    output_names = tuple(k for k in outs if k not in plant.state_names)
+    logged = tuple(k for k in output_names if k not in linear_rows.names)
     # sample function pieces
     xs = ca.SX.sym("xs", nx)
-    xc = ca.SX.sym("xc", nc)
     up = ca.SX.sym("up", nu)
-    r = ca.SX.sym("r", nr)
     w = ca.SX.sym("w", nm)
     d0 = ca.SX.sym("d0", nd)
-    a_c = pack.matrix("ctrl_A", controller.A)
-    b_c = pack.matrix("ctrl_B", controller.B)
-    c_c = pack.matrix("ctrl_C", controller.C)
-    d_c = pack.matrix("ctrl_D", controller.D)
     pack.flag("quanta", tuple(quanta > 0))
     qv = pack.matrix("quanta", quanta.reshape(-1, 1)) if nm else ca.SX(0, 1)
     pack.flag("delay", int(controller.delay_steps))
     p_now = pack.vector()
     y_fn = ca.Function("measured", [x, u, d, p_now], [ca.vertcat(*[outs[k] for k in meas_names]) if nm else ca.SX(0, 1)])
-    out_fn = ca.Function("outputs", [x, u, d, p_now], [ca.vertcat(*[outs[k] for k in out_names])])
     y = y_fn(xs, up, d0, p_now) + w
     meas = ca.vertcat(*[quantize(y[i], qv[i], ca.floor) if quanta[i] > 0 else y[i] for i in range(nm)]) \
         if nm else ca.SX(0, 1)
-    v = ca.vertcat(meas, r)
-    u_new = ca.mtimes(c_c, xc) + ca.mtimes(d_c, v)
-    xc_next = ca.mtimes(a_c, xc) + ca.mtimes(b_c, v)
-    ua = up if controller.delay_steps else u_new
-    log = ca.vertcat(xs, ua, out_fn(xs, ua, d0, p_now), meas, u_new)
+    log_expr = ca.vertcat(*[outs[k] for k in logged]) if logged else ca.SX(0, 1)
     # the end-of-step projections (see nonlinear_plant): current limit, stick-slip impulse
     x1 = ca.SX.sym("x1", nx)
     x_proj = _projection(plant, pack, x0, x1, sticking)
-    # the linear part's exponentials, dense and last in the values: the C driver's loops read them there
+    # the linear part's exponentials and the controller, dense and last in the values: the C
+    # driver's loops read them there
     a_lin, b_lin = plant.linear_part()
     ex_half, ph_half = exponentials(a_lin, b_lin, plant.step / 2)
     _, ph_full = exponentials(a_lin, b_lin, plant.step)
@@ -124,27 +139,48 @@ def build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_na
     h = pack.dense("step", [[plant.step]])[0, 0]  # an input, not a constant: the code serves any T_s/m
     eh = pack.dense("exp_half", ex_half)
     p1, p2 = pack.dense("phi_half", ph_half), pack.dense("phi_full", ph_full)
+    ctrl = tuple(pack.dense(nm_, np.reshape(mat, (rows, cols))) for nm_, mat, rows, cols in (
+        ("ctrl_A", controller.A, nc, nc), ("ctrl_B", controller.B, nc, nm + nr),
+        ("ctrl_C", controller.C, nu, nc), ("ctrl_D", controller.D, nu, nm + nr)))
     p_all = pack.vector()
-    pre = ca.Function("cc_pre", [xs, xc, up, p_all, r, w, d0], [ca.densify(o) for o in (xc_next, u_new, ua, log)])
-    aux_fn = ca.Function("cc_aux", [x0, x, p_all], [ca.densify(aux_value)])
-    g_fn = ca.Function("cc_rem", [x, u, d, p_all, aux], [ca.densify(split.remainder + slide)])
-    proj = ca.Function("cc_proj", [x0, x1, p_all], [ca.densify(x_proj)])
+    # ca.cse: shared subexpressions the element formulas repeat (the dead zone's roots)
+    meas_fn = ca.Function("cc_meas", [xs, up, p_all, w, d0], [ca.cse(ca.densify(meas))])
+    log_fn = ca.Function("cc_log", [x, u, p_all, d], [ca.cse(ca.densify(log_expr))])
+    aux_fn = ca.Function("cc_aux", [x0, x, p_all], [ca.cse(ca.densify(aux_value))])
+    g_fn = ca.Function("cc_rem", [x, u, d, p_all, aux], [ca.cse(ca.densify(split.remainder + slide))])
+    proj = ca.Function("cc_proj", [x0, x1, p_all], [ca.cse(ca.densify(x_proj))])
     sizes = {"NX": nx, "NQ": n, "NCX": nc, "NU": nu, "NR": nr, "NM": nm, "ND": nd, "NA": int(aux.numel()),
-             "NLOG": int(log.numel()), "MSUB": int(substeps), "LIN_OFFSET": lin_offset}
-    log_names = (plant.state_names + tuple(model.command_names) + out_names
+             "NNL": len(logged), "MSUB": int(substeps), "LIN_OFFSET": lin_offset,
+             "DELAY": int(controller.delay_steps > 0)}
+    sizes["NLOG"] = nx + 2 * nu + nm + len(logged)
+    log_names = (plant.state_names + tuple(model.command_names) + logged
                  + tuple(MEASURED_PREFIX + m for m in meas_names)
                  + tuple(c + COMPUTED_SUFFIX for c in model.command_names))
     values = pack.numeric()
-    key = hashlib.sha256(repr((pack.signature, substeps, nm, nr, nc, nx, nu, nd, out_names, meas_names,
+    key = hashlib.sha256(repr((pack.signature, substeps, nm, nr, nc, nx, nu, nd, output_names, logged, meas_names,
                                ca.__version__, _CHUNK, _engine_source_hash())).encode()).hexdigest()[:20]
     program = _PROGRAMS.get((key, backend))
     if program is None:
-        pieces = {"pre": pre, "auxvals": aux_fn, "remainder": g_fn, "project": proj}
-        runner, used = _compile(pieces, sizes, key, backend,
-                                lambda: _sample_function(pieces, sizes, h, eh, p1, p2, p_all).mapaccum("chunk", _CHUNK, 3))
-        program = Program(runner, log_names, _CHUNK, used)
+        pieces = {"meas": meas_fn, "log": log_fn, "aux": aux_fn, "rem": g_fn, "proj": proj}
+        runner, used = _compile(pieces, sizes, key, backend, lambda: _sample_function(
+            pieces, sizes, h, eh, p1, p2, ctrl, p_all).mapaccum("chunk", _CHUNK, 3))
+        program = Program(runner, log_names, _CHUNK, used, output_names, linear_rows.names)
         _PROGRAMS[(key, backend)] = program
-    return program, values
+    return program, values, linear_rows
+
+
+def linear_output_rows(plant: NonlinearPlant, sig: dict) -> LinearRows:
+    """The model outputs the nonlinear plant leaves linear (frames, COM, ZMP, ...; see ``output_rows``)."""
+    model = plant.model
+    names, cs, ds = [], [], []
+    for name, s in model.signals().items():
+        if name in sig or name in plant.state_names:
+            continue
+        names.append(name)
+        cs.append(np.asarray(s.c, dtype=float).ravel())
+        ds.append(np.asarray(s.d, dtype=float).ravel())
+    nxm, ncu = len(model.state_names), len(model.command_names) + len(model.disturbance_names)
+    return LinearRows(tuple(names), np.array(cs).reshape(len(names), nxm), np.array(ds).reshape(len(names), ncu))
 
 
 def _projection(plant: NonlinearPlant, pack: ParameterPack, x: Any, x_next: Any, sticking: list[int]) -> Any:
@@ -188,17 +224,18 @@ def _projection(plant: NonlinearPlant, pack: ParameterPack, x: Any, x_next: Any,
     return ca.vertcat(*parts)
 
 
-def _sample_function(pieces: dict, sizes: dict, h: float, eh: Any, p1: Any, p2: Any, p_all: Any) -> Any:
-    """One sample as a CasADi function (the VM backend): pre, then m Lawson-RK4 steps.
+def _sample_function(pieces: dict, sizes: dict, h: Any, eh: Any, p1: Any, p2: Any, ctrl: tuple,
+                     p_all: Any) -> Any:
+    """One sample as a CasADi function (the VM backend): sensors, controller, m Lawson-RK4 steps, log.
 
     Lawson-RK4 on the remainder g = f - A x - B c, with the linear part exact:
     x(t+h) = e^{Ah} x + Φ(h) c + ∫ e^{A(t+h-s)} g ds, c = [u; d] held over the step. The
     compiled backend runs the same arithmetic in the C driver (:data:`_DRIVER`).
     """
     import casadi as ca
-    nx, nq, nu, nd = sizes["NX"], sizes["NQ"], sizes["NU"], sizes["ND"]
+    nx, nq, nu, nd, nm = sizes["NX"], sizes["NQ"], sizes["NU"], sizes["ND"], sizes["NM"]
     m = sizes["MSUB"]
-    pre, aux_fn, g_fn, proj = (pieces[k] for k in ("pre", "auxvals", "remainder", "project"))
+    meas_fn, log_fn, aux_fn, g_fn, proj = (pieces[k] for k in ("meas", "log", "aux", "rem", "proj"))
     x, u, dd = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("d", nd)
     c = ca.vertcat(u, dd)
     zq = ca.SX(nq, 1)
@@ -213,17 +250,28 @@ def _sample_function(pieces: dict, sizes: dict, h: float, eh: Any, p1: Any, p2: 
     g4 = ca.vertcat(zq, g_fn(ca.mtimes(eh, ex0 + h * g3) + forced_full, u, dd, p_all, a))
     x_next = ca.mtimes(eh, ex0 + h / 6 * eg1 + h / 3 * (g2 + g3)) + forced_full + h / 6 * g4
     sub = ca.Function("substep", [x, u, dd, p_all], [proj(x, x_next, p_all)])
+    a_c, b_c, c_c, d_c = ctrl
+
+    def pre(xs, xc, up, r, w, d0):
+        meas = meas_fn(xs, up, p_all, w, d0)
+        v = ca.vertcat(meas, r)
+        u_new = ca.mtimes(c_c, xc) + ca.mtimes(d_c, v)
+        ua = up if sizes["DELAY"] else u_new
+        log = ca.vertcat(xs, ua, log_fn(xs, ua, p_all, d0), meas, u_new)
+        return ca.mtimes(a_c, xc) + ca.mtimes(b_c, v), u_new, ua, log
+
     xs, xc, up = ca.SX.sym("xs", nx), ca.SX.sym("xc", sizes["NCX"]), ca.SX.sym("up", nu)
-    r, w, dseq = ca.SX.sym("r", sizes["NR"]), ca.SX.sym("w", sizes["NM"]), ca.SX.sym("dseq", nd * m)
+    r, w, dseq = ca.SX.sym("r", sizes["NR"]), ca.SX.sym("w", nm), ca.SX.sym("dseq", nd * m)
     if m <= _INLINE_SUBSTEPS:  # one flat SX graph: fastest in the VM
-        xc_n, u_n, ua_n, log = pre(xs, xc, up, p_all, r, w, dseq[:nd])
+        xc_n, u_n, ua_n, log = pre(xs, xc, up, r, w, dseq[:nd])
         xk = xs
         for j in range(m):
             xk = sub(xk, ua_n, dseq[j * nd:(j + 1) * nd], p_all)
         return ca.Function("sample", [xs, xc, up, p_all, r, w, dseq], [ca.densify(o) for o in (xk, xc_n, u_n, log)])
+    pre_fn = ca.Function("pre", [xs, xc, up, p_all, r, w, dseq], list(pre(xs, xc, up, r, w, dseq[:nd])))
     mx = [ca.MX.sym(nm_, sh.shape[0]) for nm_, sh in (("xs", xs), ("xc", xc), ("up", up), ("p", p_all),
                                                     ("r", r), ("w", w), ("dseq", dseq))]
-    xc_n, u_n, ua_n, log = pre(mx[0], mx[1], mx[2], mx[3], mx[4], mx[5], mx[6][:nd])
+    xc_n, u_n, ua_n, log = pre_fn(*mx)
     xk = sub.fold(m)(mx[0], ua_n, ca.reshape(mx[6], nd, m), mx[3])
     return ca.Function("sample", mx, [ca.densify(o) for o in (xk, xc_n, u_n, log)])
 
@@ -264,41 +312,80 @@ def _cache_dir() -> Path:
                         "or use backend='casadi'")
 
 
+#: Put before the generated code: CasADi emits fmin/fmax, which are library calls in C (their
+#: NaN rules keep the compiler from inlining them); inline comparisons instead (a NaN still
+#: propagates to the state, where the driver stops the run).
+_PRELUDE = r"""#include <math.h>
+static inline double cc_fmin(double a, double b) { return a < b ? a : b; }
+static inline double cc_fmax(double a, double b) { return a > b ? a : b; }
+#define fmin cc_fmin
+#define fmax cc_fmax
+"""
+
 _DRIVER = r"""
 /* compliantctl driver: the whole run in C, one call from Python (no per-sample overhead).
-   Per sample: cc_pre (sensors, controller, log); per step the Lawson-RK4 combination of
+   Per sample: cc_meas (sensors), the controller's dense products, cc_log (nonlinear signals); per step the Lawson-RK4 combination of
    _sample_function with the dense exponentials in plain loops, cc_aux (terms frozen over the
    step), four cc_rem (the remainder), cc_proj (current limit, stick-slip impulse). */
 #pragma GCC optimize("O3")
 #include <math.h>
 #define NG (NX - NQ)
 #define NCU (NU + ND)
-/* y = A x, A (nr x nc) column-major with leading dimension lda */
-static void cc_mv(int nr, int nc, const double* restrict a, int lda, const double* restrict x, double* restrict y) {
-  int i, k;
-  for (i = 0; i < nr; ++i) y[i] = 0.0;
-  for (k = 0; k < nc; ++k) {
-    const double xk = x[k], *col = a + (long)k * lda;
-    for (i = 0; i < nr; ++i) y[i] += col[i] * xk;
-  }
-}
+#define NV (NM + NR)
+#define TMP (NX > NCX ? (NX > NU ? NX : NU) : (NCX > NU ? NCX : NU))
+/* y = A x, A (nr x nc) column-major with leading dimension lda. On x86-64 with GCC a second
+   copy is compiled for AVX2 + FMA and picked at the start of a run when the CPU has both. */
+#define CC_MV_BODY { \
+  int i, k; \
+  for (i = 0; i < nr; ++i) y[i] = 0.0; \
+  for (k = 0; k < nc; ++k) { \
+    const double xk = x[k], *col = a + (long)k * lda; \
+    for (i = 0; i < nr; ++i) y[i] += col[i] * xk; \
+  } }
+static void cc_mv_plain(int nr, int nc, const double* restrict a, int lda, const double* restrict x,
+                        double* restrict y) CC_MV_BODY
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define CC_HAVE_AVX2 1
+__attribute__((target("avx2,fma"))) static void cc_mv_avx2(int nr, int nc, const double* restrict a, int lda,
+                                                           const double* restrict x, double* restrict y) CC_MV_BODY
+#endif
+static void (*cc_mv)(int, int, const double*, int, const double*, double*) = cc_mv_plain;
 int compliantctl_run(long long n, const double* x0, const double* xc0, const double* up0,
                      const double* p, const double* r, const double* w, const double* d, double* log) {
   double x[NX + 1], xc[NCX + 1], up[NU + 1], xcn[NCX + 1], un[NU + 1], ua[NU + 1], c[NCU + 1];
-  double ex0[NX + 1], xm[NX + 1], X[NX + 1], tmp[NX + 1], eg1[NX + 1], ff[NX + 1], xn[NX + 1];
-  double g1[NG + 1], g2[NG + 1], g3[NG + 1], g4[NG + 1], a[NA + 1];
+  double ex0[NX + 1], xm[NX + 1], X[NX + 1], eg1[NX + 1], ff[NX + 1], xn[NX + 1];
+  double g1[NG + 1], g2[NG + 1], g3[NG + 1], g4[NG + 1], a[NA + 1], v[NV + 1];
+  double tmp[TMP + 1];
   const casadi_real* arg[SZ_ARG + 1]; casadi_real* res[SZ_RES + 1];
   casadi_int iw[SZ_IW + 1]; casadi_real wk[SZ_W + 1];
   const double h = p[LIN_OFFSET], *E = p + LIN_OFFSET + 1, *P1 = E + NX * NX, *P2 = P1 + NX * NCU;
+  const double *Ac = P2 + NX * NCU, *Bc = Ac + NCX * NCX, *Cc = Bc + NCX * NV, *Dc = Cc + NU * NCX;
   long long k; int i, j;
+#ifdef CC_HAVE_AVX2
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) cc_mv = cc_mv_avx2;
+#endif
   for (i = 0; i < NX; ++i) x[i] = x0[i];
   for (i = 0; i < NCX; ++i) xc[i] = xc0[i];
   for (i = 0; i < NU; ++i) up[i] = up0[i];
   for (k = 0; k < n; ++k) {
-    arg[0] = x; arg[1] = xc; arg[2] = up; arg[3] = p; arg[4] = r + k * NR; arg[5] = w + k * NM;
-    arg[6] = d + k * ND * MSUB;
-    res[0] = xcn; res[1] = un; res[2] = ua; res[3] = log + k * NLOG;
-    if (cc_pre(arg, res, iw, wk, 0)) return -1;
+    double* row = log + k * NLOG;
+    const double* d0 = d + k * ND * MSUB;
+    arg[0] = x; arg[1] = up; arg[2] = p; arg[3] = w + k * NM; arg[4] = d0; res[0] = v;
+    if (cc_meas(arg, res, iw, wk, 0)) return -1;
+    for (i = 0; i < NR; ++i) v[NM + i] = r[k * NR + i];
+    /* the controller: u = C xc + D v, xc+ = A xc + B v */
+    cc_mv(NU, NCX, Cc, NU, xc, un); cc_mv(NU, NV, Dc, NU, v, tmp);
+    for (i = 0; i < NU; ++i) un[i] += tmp[i];
+    cc_mv(NCX, NCX, Ac, NCX, xc, xcn); cc_mv(NCX, NV, Bc, NCX, v, tmp);
+    for (i = 0; i < NCX; ++i) xcn[i] += tmp[i];
+    for (i = 0; i < NU; ++i) ua[i] = DELAY ? up[i] : un[i];
+    for (i = 0; i < NX; ++i) row[i] = x[i];
+    for (i = 0; i < NU; ++i) row[NX + i] = ua[i];
+    arg[0] = x; arg[1] = ua; arg[2] = p; arg[3] = d0; res[0] = row + NX + NU;
+    if (cc_log(arg, res, iw, wk, 0)) return -1;
+    for (i = 0; i < NM; ++i) row[NX + NU + NNL + i] = v[i];
+    for (i = 0; i < NU; ++i) row[NX + NU + NNL + NM + i] = un[i];
     for (j = 0; j < MSUB; ++j) {
       const double* dj = d + (k * MSUB + j) * ND;
       for (i = 0; i < NU; ++i) c[i] = ua[i];
@@ -358,7 +445,7 @@ class _CompiledRun:
         arrays = [np.ascontiguousarray(a, dtype=float) for a in (x0, xc0, up0, p, r, w, d)]
         # one dummy element keeps every pointer valid for zero-size inputs
         arrays = [a if a.size else np.zeros(1) for a in arrays]
-        log = np.zeros((n, self.sizes["NLOG"]))
+        log = np.empty((n, self.sizes["NLOG"]))  # the driver writes every entry of the rows it completes
         done = self._fn(n, *[a.ctypes.data for a in arrays], log.ctypes.data)
         if done < 0:
             raise RuntimeError("compiled simulation step reported an error")
@@ -386,11 +473,13 @@ def _compile(pieces: dict, sizes: dict, key: str, backend: str, vm_chunk: Any) -
             cg.generate(tmp + os.sep)
             src = Path(tmp) / f"run_{key}.c"
             defines = "".join(f"#define {k} {v}\n" for k, v in sizes.items())
-            src.write_text(src.read_text() + "\n" + defines + _DRIVER)
+            src.write_text(_PRELUDE + src.read_text() + "\n" + defines + _DRIVER)
             out = Path(tmp) / lib.name
             # -Bsymbolic: the driver calls this library's own functions even when another run's
             # library (same symbol names) is loaded in the process
-            cmd = [compiler, "-O2", "-fPIC", "-shared", "-Wl,-Bsymbolic", str(src), "-o", str(out), "-lm"]
+            # -fno-math-errno: sqrt is one instruction (the code never reads errno)
+            cmd = [compiler, "-O2", "-fno-math-errno", "-fPIC", "-shared", "-Wl,-Bsymbolic", str(src), "-o", str(out),
+                   "-lm"]
             res = subprocess.run(cmd, capture_output=True, text=True)
             if res.returncode != 0:
                 if backend == "compiled":

@@ -39,7 +39,8 @@ Step choice. The engine's generic bound (:func:`~compliantctl.verify.simulate.ch
 takes the stiffest change of every curve segment and the backlash gap of every spring, whether
 the motion reaches them or not: 16 substeps per 1 ms sample on the cCub legs. Here the bound
 counts only what the run visits: a first run at the bound of the operating segments and
-contacts (cogging, friction and current limits exactly as the engine bounds them); if its
+contacts, a spring that rests inside its gap counted as crossing it (cogging, friction and
+current limits exactly as the engine bounds them); if its
 transmitted torques (widened by a margin for peaks between samples) entered another segment, or
 its contact fractions changed (a gap opened or closed), it is run again at the bound of what it
 visited (at most :data:`_MAX_RERUNS` times; deterministic, each run fixed-step). The accuracy
@@ -202,6 +203,15 @@ def legs_multibody_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: An
                  aux_at=ca.vertcat(parts["aux_at"], ca.vec(frozen)))
 
 
+def _stage_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: Any) -> Any:
+    """The full legs with the exact f at every stage (``rigid_terms="stage"``)."""
+    from .dynamics import generic_split
+    return generic_split(legs_multibody_dynamics)(plant, pack, x, u, d)
+
+
+_STAGE_SPLIT = _stage_split
+
+
 # ---------------------------------------------------------------------- step choice
 def _segment_of(law: SpringLaw, torque: float) -> int:
     """Index of the curve segment carrying |torque| [N m] (0 for a linear spring)."""
@@ -260,12 +270,15 @@ def _substeps_for(plant: NonlinearPlant, model: CompliantModel, options: Any, ts
 
 
 def legs_substeps(model: CompliantModel, options: Any, ts: float, *, accuracy: float) -> int:
-    """First step choice: every spring on its operating segment and contact (``model`` split)."""
+    """First step choice: every spring on its operating segment and contact (``model`` split),
+    a spring resting inside its backlash gap as crossing it."""
     plant = nonlinear_plant(model, options, step=ts)
     visited = {}
     for s in plant.springs:
         c0 = float(s.contact(s.operating_deflection))
-        visited[s.name] = ({_segment_of(s, s.operating_torque)}, (c0, c0))
+        # a spring resting inside its gap (it holds no torque: the swing ankle roll) closes it
+        # at the first motion of either side: its crossing counts from the start
+        visited[s.name] = ({_segment_of(s, s.operating_torque)}, (c0, 1.0) if c0 < _CONTACT_OPEN else (c0, c0))
     return _substeps_for(plant, model, options, ts, accuracy, visited)
 
 
@@ -294,13 +307,18 @@ def visited_substeps(model: CompliantModel, options: Any, ts: float, accuracy: f
 
 # ---------------------------------------------------------------------- run
 def simulate_legs(plant: CompliantModel, controller: Any, scenario: Scenario, *, substeps: int | None = None,
-                  accuracy: float = 0.1, backend: str = "auto") -> Trajectory:
+                  accuracy: float = 0.1, backend: str = "auto", rigid_terms: str = "step") -> Trajectory:
     """:func:`compliantctl.verify.simulate` for a legs plant (same parameters and result).
 
     ``scenario.nonlinearities.multibody`` selects the full nonlinear multibody (single support)
     or the linearised one; ``info["multibody"]`` records which ran, ``info["substeps_runs"]``
-    the step choices tried (see the module).
+    the step choices tried (see the module). ``rigid_terms``: ``"step"`` freezes the
+    configuration-dependent rigid-body terms over each integration step
+    (:func:`legs_multibody_split`); ``"stage"`` evaluates the whole rigid-body dynamics at every
+    RK4 stage (four times the cost; the reference the benchmark and tests compare against).
     """
+    if rigid_terms not in ("step", "stage"):
+        raise ScenarioError(f"simulate_legs: rigid_terms must be 'step' or 'stage', got {rigid_terms!r}")
     from .simulate import _run, _scenario_model
     wall0 = _time.perf_counter()
     model = _scenario_model(plant, controller, scenario)
@@ -314,7 +332,8 @@ def simulate_legs(plant: CompliantModel, controller: Any, scenario: Scenario, *,
     ts = float(controller.Ts)
     events: list[Event] = []
     if options.multibody and full_multibody(model):
-        dynamics, label = legs_multibody_split, "nonlinear"
+        dynamics = legs_multibody_split if rigid_terms == "step" else _STAGE_SPLIT
+        label = "nonlinear"
     else:
         dynamics, label = None, "linearised"
         if options.multibody:

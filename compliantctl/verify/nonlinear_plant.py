@@ -59,6 +59,7 @@ with K_r, B_r the linear springs and dampers, E the drive selector and, per driv
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, fields, is_dataclass
 from typing import Any
@@ -331,6 +332,16 @@ def _default_operating_torque(curve: StiffnessCurve, tangent: float) -> float:
 
 def _solve_deflection(law: SpringLaw, torque: float) -> float:
     """x₀ with T(z(x₀)) = torque (bisection on the monotone curve)."""
+    return _deflection_of(law.name, law.segment_stiffnesses, law.break_deflections, law.half_gap, law.corner,
+                          float(torque))
+
+
+@functools.lru_cache(maxsize=4096)
+def _deflection_of(name: str, segments: tuple, breaks: tuple, half_gap: float, corner: float,
+                   torque: float) -> float:
+    """:func:`_solve_deflection` on the curve's values (cached: sweeps and reruns ask again)."""
+    law = SpringLaw(name=name, coefficients=np.zeros(0), stiffness=segments[0], damping=0.0,
+                    segment_stiffnesses=segments, break_deflections=breaks, half_gap=half_gap, corner=corner)
     if torque == 0.0:
         return 0.0
     lo, hi = 0.0, 1e-6

@@ -269,11 +269,11 @@ def _run(model: CompliantModel, controller: Any, scenario: Scenario, m: int, bac
     if prepared is None:
         sensors = sensor_model(model, meas_names, scenario.sensors)
         nl = nonlinear_plant(model, options, step=ts / m)
-        program, values = build_program(nl, controller, m, meas_names, sensors.quanta, backend, dynamics)
+        program, values, linear_rows = build_program(nl, controller, m, meas_names, sensors.quanta, backend, dynamics)
         if len(_PREPARED) > 256:
             _PREPARED.clear()
-        _PREPARED[key] = prepared = (nl, program, values, sensors)
-    nl, program, values, sensors = prepared
+        _PREPARED[key] = prepared = (nl, program, values, sensors, linear_rows)
+    nl, program, values, sensors, linear_rows = prepared
     refs = tuple(controller.references)
     unknown = sorted(set(scenario.references) - set(refs))
     if unknown:
@@ -296,8 +296,10 @@ def _run(model: CompliantModel, controller: Any, scenario: Scenario, m: int, bac
     # inside a substep then shifts the applied impulse by at most h/(2 _LOAD_POINTS), not h
     offsets = (np.arange(m)[:, None] + (np.arange(_LOAD_POINTS)[None, :] + 0.5) / _LOAD_POINTS) * (ts / m)
     tsub = (tp[:, None] + offsets.ravel()[None, :]).ravel()
-    d_all = np.array([scenario.disturbance(name, tsub) for name in model.disturbance_names]).reshape(
-        nd, n_pad, m, _LOAD_POINTS).mean(axis=3)
+    d_all = np.zeros((nd, n_pad, m))
+    for i, name in enumerate(model.disturbance_names):  # only the loads the scenario applies
+        if scenario.disturbances.get(name):
+            d_all[i] = scenario.disturbance(name, tsub).reshape(n_pad, m, _LOAD_POINTS).mean(axis=2)
     # rows substep-major: [d(t_k); d(t_k + h); ...], each of length nd
     d_seq = np.concatenate([d_all[:, :, j] for j in range(m)], axis=0) if nd else np.zeros((0, n_pad))
     x = _initial_state(nl, scenario)
@@ -320,16 +322,27 @@ def _run(model: CompliantModel, controller: Any, scenario: Scenario, m: int, bac
         log = np.concatenate([log, np.full((log.shape[0], n_samples - log.shape[1]), np.nan)], axis=1)
     log = log[:, :n_samples].T
     names = program.log_names
-    idx = {nm: i for i, nm in enumerate(names)}
     nx = len(nl.state_names)
     states = log[:, :nx]
     commands = log[:, nx:nx + len(model.command_names)]
     dist = np.array([scenario.disturbance(nm, t) for nm in model.disturbance_names]).reshape(nd, n_samples).T
-    out_names = [nm for nm in names[nx + len(model.command_names):] if nm not in nl.state_names]
-    out_cols = [idx[nm] for nm in out_names]
-    outputs = np.hstack([log[:, out_cols], r_seq[:, :n_samples].T])
+    by_name = {nm: log[:, i] for i, nm in enumerate(names)}
+    # frames, COM, ZMP...: linear rows of the model, one product over the run, with the loads
+    # the first substep held (as the logged nonlinear signals)
+    applied = np.hstack([commands, d_seq[:nd, :n_samples].T])
+    out_names = list(program.output_names) + [nm for nm in names[nx + len(model.command_names):]
+                                              if nm not in program.output_names]
+    # one gather from [log | linear rows] in the output order (no per-column copies)
+    col = {nm: i for i, nm in enumerate(names)}
+    lin_col = {nm: i for i, nm in enumerate(linear_rows.names)}
+    outputs = np.empty((n_samples, len(out_names) + len(refs)))
+    logged = [k for k, nm in enumerate(out_names) if nm in col]
+    outputs[:, logged] = log[:, [col[out_names[k]] for k in logged]]
+    if linear_rows.names:
+        at = [k for k, nm in enumerate(out_names) if nm in lin_col]
+        outputs[:, at] = linear_rows.evaluate(states, applied)[:, [lin_col[out_names[k]] for k in at]]
+    outputs[:, len(out_names):] = r_seq[:, :n_samples].T
     out_names += ["ref_" + r for r in refs]
-    by_name = {nm: log[:, i] for nm, i in idx.items()}
     events = _events(nl, by_name, t, ts)
     info = {"substeps": m, "backend": program.backend, "wall_time": _time.perf_counter() - wall0,
             "electrical": nl.electrical, "scenario": scenario.name, "friction_model": options.friction_model,

@@ -105,7 +105,11 @@ class Trajectory:
         object.__setattr__(self, "time", readonly(self.time, shape=(n,)))
         for names, arr in (("state_names", "states"), ("input_names", "inputs"), ("output_names", "outputs")):
             object.__setattr__(self, names, tuple(getattr(self, names)))
-            object.__setattr__(self, arr, readonly(getattr(self, arr), shape=(n, len(getattr(self, names)))))
+            value = getattr(self, arr)
+            # another trajectory's frozen arrays are shared, not copied (a legs run re-wraps its result)
+            frozen = isinstance(value, np.ndarray) and value.dtype == float and not value.flags.writeable \
+                and (value.base is None or not getattr(value.base, "flags", value.flags).writeable)
+            object.__setattr__(self, arr, readonly(value, shape=(n, len(getattr(self, names))), copy=not frozen))
         object.__setattr__(self, "operating_torques", MappingProxyType(dict(self.operating_torques)))
         object.__setattr__(self, "info", MappingProxyType(dict(self.info)))
         object.__setattr__(self, "_index", {

@@ -8,14 +8,19 @@ encoders of 14 bits, T_s = 1 ms, one-sample delay) around ``plants/ccub-legs.tom
 actuator nonlinearity on; the winding currents (inductance option) make 50 plant states, without
 them the model has 40.
 
-Printed, all measured in this run (CPU time of this process, best of a few runs):
+Printed, all measured in this run (CPU time of this process, best of a few runs; the whole
+``simulate`` call: step choice, compiled run, Python pre/post-processing):
 
 1. the linearised multibody with nonlinear actuators at the engine's generic step choice (every
-   curve segment and backlash gap, visited or not: the baseline) and at the step chosen from
-   what the run visits, with their errors against 20 substeps;
-2. the full nonlinear multibody (single support) at the default step, its error against 20
-   substeps, and the baseline: the legs room's Pinocchio dynamics stepped from Python
-   (``legs_step_function(backend="pinocchio")``, RK4, the same controller in numpy).
+   curve segment and backlash gap, visited or not: the baseline) and at the legs' default step
+   (what the run visits, a gap the spring rests in counted as crossed), with their errors against
+   20 substeps; the issue's target (>= 50x real time) is for the 40-state model;
+2. the full nonlinear multibody (single support) at the default step, its error against the
+   stage-wise reference (every rigid-body term at every RK4 stage, 20 substeps), and two
+   baselines: the same run with the rigid-body dynamics evaluated at every stage
+   (``rigid_terms="stage"``, the formulation before the terms were frozen per step) and the legs
+   room's Pinocchio dynamics stepped from Python (``legs_step_function(backend="pinocchio")``,
+   RK4, the same controller in numpy).
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ sys.path.insert(0, str(ROOT))
 
 import compliantctl  # noqa: E402
 from compliantctl.verify import DisturbanceSignal, NonlinearOptions, Scenario, SensorOptions, simulate  # noqa: E402
+from compliantctl.verify.legs_simulation import simulate_legs  # noqa: E402
 from compliantctl.verify.simulate import choose_substeps  # noqa: E402
 
 
@@ -96,7 +102,7 @@ def main(argv=None):
     print(f"legs: {model.name}, {n // 2} joints, controller {len(ctrl.states)} states, Ts = {ctrl.Ts} s, "
           f"{dur:g} s simulated, CPU time of one core")
     print("[1] linearised multibody, every actuator nonlinearity")
-    for label, extra in (("50 states (with winding currents)", {}), ("40 states (no inductance)", {"inductance": False})):
+    for label, extra in (("40 states (no inductance)", {"inductance": False}), ("50 states (with winding currents)", {})):
         sc = scenario(multibody=False, **extra)
         generic = choose_substeps(model, sc.nonlinearities, ctrl.Ts)
         ref = simulate(model, ctrl, sc, substeps=20)
@@ -105,7 +111,7 @@ def main(argv=None):
         w_base = best_cpu(lambda: simulate(model, ctrl, sc, substeps=generic), repeat)
         w_new = best_cpu(lambda: simulate(model, ctrl, sc), repeat)
         print(f"    {label}: generic step ({generic} substeps, baseline) {dur / w_base:.0f}x real time, "
-              f"joint error {joint_error(base, ref, n // 2):.1e}; visited-segment step "
+              f"joint error {joint_error(base, ref, n // 2):.1e}; default step "
               f"({'->'.join(map(str, new.info['substeps_runs']))} substeps) {dur / w_new:.0f}x real time, "
               f"joint error {joint_error(new, ref, n // 2):.1e}  (speed-up {w_base / w_new:.1f}x; target >= 50x)")
         one = replace(sc, nonlinearities=replace(sc.nonlinearities, backlash=False))
@@ -114,19 +120,26 @@ def main(argv=None):
         print(f"      same without backlash ({simulate(model, ctrl, one).info['substeps']} substeps): "
               f"{dur / w_one:.0f}x real time")
     print("[2] full nonlinear multibody (single support), every actuator nonlinearity")
-    sc = scenario(multibody=True)
-    ref = simulate(model, ctrl, sc, substeps=20)
-    new = simulate(model, ctrl, sc)
-    w_new = best_cpu(lambda: simulate(model, ctrl, sc), repeat)
-    print(f"    default step ({'->'.join(map(str, new.info['substeps_runs']))} substeps): {dur / w_new:.1f}x real time, "
-          f"joint error vs 20 substeps {joint_error(new, ref, n // 2):.1e} (target >= 10x)")
     walls = {}
+    for label, extra in (("40 states (no inductance)", {"inductance": False}), ("50 states (with winding currents)", {})):
+        sc = scenario(multibody=True, **extra)
+        ref = simulate_legs(model, ctrl, sc, substeps=20, rigid_terms="stage")
+        new = simulate(model, ctrl, sc)
+        stage = simulate_legs(model, ctrl, sc, rigid_terms="stage")
+        w_new = best_cpu(lambda: simulate(model, ctrl, sc), repeat)
+        w_stage = best_cpu(lambda: simulate_legs(model, ctrl, sc, rigid_terms="stage"), repeat)
+        print(f"    {label}, default step ({'->'.join(map(str, new.info['substeps_runs']))} substeps): "
+              f"{dur / w_new:.1f}x real time, joint error vs stage-wise 20 substeps {joint_error(new, ref, n // 2):.1e} "
+              f"(target >= 10x); baseline rigid terms at every stage {dur / w_stage:.1f}x, error "
+              f"{joint_error(stage, ref, n // 2):.1e} (speed-up {w_stage / w_new:.1f}x)")
+    sc = scenario(multibody=True)
     for label, extra in (("without backlash", {"backlash": False}), ("linear actuators", None)):
         opts = NonlinearOptions.none(multibody=True) if extra is None else NonlinearOptions(multibody=True, **extra)
         sc2 = replace(sc, nonlinearities=opts)
         tr = simulate(model, ctrl, sc2)
         walls[label] = w = best_cpu(lambda: simulate(model, ctrl, sc2), repeat)
         print(f"      {label} ({tr.info['substeps']} substeps): {dur / w:.1f}x real time")
+    new = simulate(model, ctrl, sc)
     lin = scenario(multibody=False)
     gap = joint_error(simulate(model, ctrl, lin), new, n // 2)
     print(f"    full vs linearised multibody on this push: joint gap {gap:.1e} (relative)")

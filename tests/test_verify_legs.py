@@ -178,6 +178,25 @@ def test_step_from_the_visited_segments_keeps_the_accuracy(loop):
         assert err_one > 10 * err, f"preload {preload}: 1 substep already accurate ({err_one:.2e} vs {err:.2e})"
 
 
+def test_frozen_rigid_terms_converge_to_the_stagewise_dynamics(loop):
+    """Freezing M_r⁻¹ and the bias over a step (the default) against evaluating the whole rigid-body
+    dynamics at every RK4 stage: a small share of the multibody effect, shrinking with the step."""
+    from compliantctl.verify.legs_simulation import simulate_legs
+    model, ctrl = loop
+    q = slice(0, model.n_coordinates)
+    sc = _push(10.0, multibody=True)
+    lin = simulate(model, ctrl, _push(10.0, multibody=False), substeps=1, backend="casadi")
+    ref = simulate_legs(model, ctrl, sc, substeps=8, rigid_terms="stage", backend="casadi")
+    gap = np.max(np.abs(ref.states[:, q] - lin.states[:, q]))
+    errors = [np.max(np.abs(simulate_legs(model, ctrl, sc, substeps=m, backend="casadi").states[:, q]
+                            - ref.states[:, q])) for m in (1, 2, 4)]
+    # measured 3.1e-8, 8.8e-9, 2.8e-9 against a gap of 3.6e-6 rad (ratios 3.5 and 3.1 per halving)
+    assert errors[0] < 0.02 * gap, f"freezing error {errors[0]:.2e} vs multibody gap {gap:.2e} at 1 substep"
+    assert all(errors[i] > 2.5 * errors[i + 1] for i in range(2)), f"no convergence with the step: {errors}"
+    with pytest.raises(compliantctl.errors.ScenarioError, match="rigid_terms"):
+        simulate_legs(model, ctrl, sc, rigid_terms="exact")
+
+
 def test_determinism_for_a_seed(loop):
     """Same seed, same run bit for bit; another seed, another noise draw."""
     model, ctrl = loop

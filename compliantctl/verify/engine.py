@@ -65,7 +65,7 @@ class LinearRows:
     def evaluate(self, states: np.ndarray, inputs: np.ndarray) -> np.ndarray:
         """(N, len(names)) from states (N, ≥ nx_model) and inputs [u; d] (N, nu + nd)."""
         out = states[:, :self.c.shape[1]] @ self.c.T
-        if self.d.size:
+        if np.any(self.d):  # most rows have no feedthrough
             out = out + inputs @ self.d.T
         return out
 

@@ -260,32 +260,39 @@ def _spring_rate(law: SpringLaw, plant: NonlinearPlant, segments: set[int], cont
     return BACKLASH_RATE_WEIGHT * rate if contact[0] < _CONTACT_OPEN <= contact[1] else rate
 
 
-def _substeps_for(plant: NonlinearPlant, model: CompliantModel, options: Any, ts: float, accuracy: float,
-                  visited: dict[str, tuple[set[int], tuple[float, float]]]) -> int:
+def _other_substeps(model: CompliantModel, options: Any, ts: float, accuracy: float) -> int:
+    """Cogging, friction and current limit exactly as the engine bounds them (springs off there)."""
     from .simulate import choose_substeps
-    # cogging, friction and current limit exactly as the engine chooses them (springs off there)
-    others = choose_substeps(model, replace(options, stiffness_curve=False, backlash=False), ts, accuracy=accuracy)
+    return choose_substeps(model, replace(options, stiffness_curve=False, backlash=False), ts, accuracy=accuracy)
+
+
+def _substeps_for(plant: NonlinearPlant, model: CompliantModel, options: Any, ts: float, accuracy: float,
+                  visited: dict[str, tuple[set[int], tuple[float, float]]], others: int | None = None) -> int:
+    if others is None:
+        others = _other_substeps(model, options, ts, accuracy)
     rho = max([0.0] + [_spring_rate(s, plant, *visited[s.name]) for s in plant.springs])
     return max(others, int(math.ceil(ts * rho / accuracy - 1e-9)), 1)
 
 
-def legs_substeps(model: CompliantModel, options: Any, ts: float, *, accuracy: float) -> int:
+def legs_substeps(model: CompliantModel, options: Any, ts: float, *, accuracy: float,
+                  plant: NonlinearPlant | None = None, others: int | None = None) -> int:
     """First step choice: every spring on its operating segment and contact (``model`` split),
-    a spring resting inside its backlash gap as crossing it."""
-    plant = nonlinear_plant(model, options, step=ts)
+    a spring resting inside its backlash gap as crossing it. ``plant`` (the nonlinear plant of
+    ``model`` at step ``ts``) and ``others`` (the non-spring bound) may be passed when known."""
+    plant = plant or nonlinear_plant(model, options, step=ts)
     visited = {}
     for s in plant.springs:
         c0 = float(s.contact(s.operating_deflection))
         # a spring resting inside its gap (it holds no torque: the swing ankle roll) closes it
         # at the first motion of either side: its crossing counts from the start
         visited[s.name] = ({_segment_of(s, s.operating_torque)}, (c0, 1.0) if c0 < _CONTACT_OPEN else (c0, c0))
-    return _substeps_for(plant, model, options, ts, accuracy, visited)
+    return _substeps_for(plant, model, options, ts, accuracy, visited, others)
 
 
 def visited_substeps(model: CompliantModel, options: Any, ts: float, accuracy: float,
-                     trajectory: Trajectory) -> int:
+                     trajectory: Trajectory, *, plant: NonlinearPlant | None = None, others: int | None = None) -> int:
     """Substeps the segments and contact fractions ``trajectory`` visited need (see the module)."""
-    plant = nonlinear_plant(model, options, step=ts)
+    plant = plant or nonlinear_plant(model, options, step=ts)
     visited = {}
     for s in plant.springs:
         total = np.asarray(trajectory[f"{s.output_name}_total"])
@@ -302,7 +309,7 @@ def visited_substeps(model: CompliantModel, options: Any, ts: float, accuracy: f
         jump = float(np.max(np.abs(np.diff(contact)))) if contact.size > 1 else 0.0
         crange = (max(float(contact.min()) - jump, 0.0), min(float(contact.max()) + jump, 1.0))
         visited[s.name] = (segs, crange)
-    return _substeps_for(plant, model, options, ts, accuracy, visited)
+    return _substeps_for(plant, model, options, ts, accuracy, visited, others)
 
 
 # ---------------------------------------------------------------------- run
@@ -328,8 +335,9 @@ def simulate_legs(plant: CompliantModel, controller: Any, scenario: Scenario, *,
     held = dict(zip((s.name for s in model.springs), map(float, model.info["operating_point"].motor_torques)))
     options = replace(options, operating_torques={**held, **dict(options.operating_torques)})
     scenario = replace(scenario, nonlinearities=options)
-    model = split_model(model, nonlinear_plant(model, options, step=float(controller.Ts)))
     ts = float(controller.Ts)
+    model = split_model(model, nonlinear_plant(model, options, step=ts))
+    plant_ts = nonlinear_plant(model, options, step=ts)  # of the split model: the step choice's
     events: list[Event] = []
     if options.multibody and full_multibody(model):
         dynamics = legs_multibody_split if rigid_terms == "step" else _STAGE_SPLIT
@@ -346,11 +354,12 @@ def simulate_legs(plant: CompliantModel, controller: Any, scenario: Scenario, *,
         tried = [int(substeps)]
         tr = _run(model, controller, scenario, tried[0], backend, dynamics)
     else:
-        m = legs_substeps(model, options, ts, accuracy=accuracy)
+        others = _other_substeps(model, options, ts, accuracy)
+        m = legs_substeps(model, options, ts, accuracy=accuracy, plant=plant_ts, others=others)
         tried = [m]
         tr = _run(model, controller, scenario, m, backend, dynamics)
         for _ in range(_MAX_RERUNS):
-            need = visited_substeps(model, options, ts, accuracy, tr)
+            need = visited_substeps(model, options, ts, accuracy, tr, plant=plant_ts, others=others)
             if need <= tried[-1]:
                 break
             tried.append(need)

@@ -325,24 +325,20 @@ def _run(model: CompliantModel, controller: Any, scenario: Scenario, m: int, bac
     nx = len(nl.state_names)
     states = log[:, :nx]
     commands = log[:, nx:nx + len(model.command_names)]
-    dist = np.array([scenario.disturbance(nm, t) for nm in model.disturbance_names]).reshape(nd, n_samples).T
+    dist = np.zeros((n_samples, nd))
+    for i, name in enumerate(model.disturbance_names):
+        if scenario.disturbances.get(name):
+            dist[:, i] = scenario.disturbance(name, t)
     by_name = {nm: log[:, i] for i, nm in enumerate(names)}
     # frames, COM, ZMP...: linear rows of the model, one product over the run, with the loads
     # the first substep held (as the logged nonlinear signals)
     applied = np.hstack([commands, d_seq[:nd, :n_samples].T])
-    out_names = list(program.output_names) + [nm for nm in names[nx + len(model.command_names):]
-                                              if nm not in program.output_names]
-    # one gather from [log | linear rows] in the output order (no per-column copies)
-    col = {nm: i for i, nm in enumerate(names)}
-    lin_col = {nm: i for i, nm in enumerate(linear_rows.names)}
-    outputs = np.empty((n_samples, len(out_names) + len(refs)))
-    logged = [k for k, nm in enumerate(out_names) if nm in col]
-    outputs[:, logged] = log[:, [col[out_names[k]] for k in logged]]
-    if linear_rows.names:
-        at = [k for k, nm in enumerate(out_names) if nm in lin_col]
-        outputs[:, at] = linear_rows.evaluate(states, applied)[:, [lin_col[out_names[k]] for k in at]]
-    outputs[:, len(out_names):] = r_seq[:, :n_samples].T
-    out_names += ["ref_" + r for r in refs]
+    # outputs: the logged block (nonlinear signals, measurements, computed commands) as it
+    # lies in the log, then the linear rows, then the references: whole blocks, no gathers
+    first = nx + len(model.command_names)
+    out_names = list(names[first:]) + list(linear_rows.names) + ["ref_" + r for r in refs]
+    outputs = np.hstack([log[:, first:], linear_rows.evaluate(states, applied), r_seq[:, :n_samples].T])
+    outputs.setflags(write=False)  # handed to the trajectory without another copy
     events = _events(nl, by_name, t, ts)
     info = {"substeps": m, "backend": program.backend, "wall_time": _time.perf_counter() - wall0,
             "electrical": nl.electrical, "scenario": scenario.name, "friction_model": options.friction_model,

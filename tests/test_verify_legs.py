@@ -218,3 +218,108 @@ def test_shipped_single_support_design_passes_on_full_nonlinear_legs(gains):
         assert run.trajectory.info["multibody"] == "nonlinear", \
             f"{run.definition.name}: ran {run.trajectory.info['multibody']} multibody"
         assert run.passed, f"{run.definition.name} failed on the full nonlinear legs: {run.verdict.failures}"
+
+
+# ---------------------------------------------------------------------- double support
+DOUBLE = ROOT / "designs" / "ccub-legs-double-support.toml"
+
+
+@pytest.fixture(scope="module")
+def double_gains(tmp_path_factory):
+    from compliantctl.cli.main import main
+    out = tmp_path_factory.mktemp("legs-double") / "ccub-legs-double-gains.json"
+    assert main(["design", str(DOUBLE), "-o", str(out)]) == 0, "the shipped double-support design must design"
+    return out
+
+
+@pytest.fixture(scope="module")
+def double_loop(double_gains):
+    g = compliantctl.load_gains(double_gains)
+    return compliantctl.load_plant(g.plant_file), g.controller
+
+
+def test_double_support_dynamics_match_pinocchio_lagrange_multipliers(double_loop):
+    """Closed chain by Newton in the generated code vs Pinocchio's Lagrange-multiplier projection
+    (LegsDynamics, 2.46–2.47) at a perturbed posture on the constraint manifold."""
+    import casadi as ca
+    from compliantctl.legs.nonlinear import LegsDynamics
+    from compliantctl.legs.support import closure_jacobian, stance_basis, welded_configuration
+    from compliantctl.verify.dynamics import ParameterPack
+    from compliantctl.verify.legs_double_support import closure_data, double_support_split
+    from compliantctl.verify.nonlinear_plant import nonlinear_plant
+    model, _ = double_loop
+    params, op = model.params, model.info["operating_point"]
+    held = dict(zip((sp.name for sp in model.springs), map(float, op.motor_torques)))
+    plant = nonlinear_plant(model, NonlinearOptions.none(multibody=True, stiffness_curve=True,
+                                                         operating_torques=held), step=1e-3)
+    pack = ParameterPack()
+    nx, nu = len(plant.state_names), len(model.command_names)
+    x, u, d = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("d", nu)
+    split = double_support_split(plant, pack, x, u, d)
+    g = ca.Function("g", [x, u, d, pack.vector(), split.aux], [split.remainder])
+    aux = ca.Function("a", [x, pack.vector()], [split.aux_at])
+    data = closure_data(model)
+    ind, dep = list(data["independent"]), list(data["dependent"])
+    nz, n, n_all = len(ind), len(params.joint_names), model.n_coordinates
+    rng = np.random.default_rng(3)
+    z, zdot = rng.normal(0, 0.02, nz), rng.normal(0, 0.3, nz)
+    dyn = LegsDynamics(params)
+    eng = dyn.engine
+    q0 = welded_configuration(eng, op.joint_angles, params.support.stance_frame)
+    target = eng.frame_placement(q0, params.support.closing_frame)
+    theta = dyn.close_chain(op.joint_angles + data["joint_map"] @ z, tuple(ind), target)
+    assert np.max(np.abs(theta - op.joint_angles - data["joint_map"] @ z)) > 1e-6, "closure is linear here: moot"
+    q = welded_configuration(eng, theta, params.support.stance_frame)
+    j2 = closure_jacobian(eng, q, params.support, stance_basis(eng, q, params.support.stance_frame))
+    tangent = np.zeros((n, nz))
+    tangent[ind] = np.eye(nz)
+    tangent[dep] = -np.linalg.solve(j2[:, dep], j2[:, ind])
+    theta_m = op.motor_angles + data["transmission"] @ (theta - op.joint_angles) + rng.normal(0, 2e-3, n)
+    theta_m_dot = rng.normal(0, 0.3, n)
+    du, load = rng.normal(0, 1.0, nu), rng.normal(0, 0.5, nu)
+    u0 = np.array([model.info["operating_commands"][c] for c in model.command_names])
+    want_j, want_m = dyn.accelerations(theta, theta_m, tangent @ zdot, theta_m_dot, u0 + du, load)
+    state = np.concatenate([z, theta_m - op.motor_angles, zdot, theta_m_dot])
+    values = pack.numeric()
+    a_lin, b_lin = plant.linear_part()
+    got = np.asarray(g(state, du, load, values, aux(state, values))).ravel() \
+        + (a_lin @ state + b_lin @ np.concatenate([du, load]))[n_all:]
+    scale = np.max(np.abs(want_j))
+    assert np.max(np.abs(got[:nz] - want_j[ind])) < 1e-8 * scale, \
+        f"independent joint accelerations differ by {np.max(np.abs(got[:nz] - want_j[ind])):.2e} (scale {scale:.2e})"
+    assert np.max(np.abs(got[nz:n_all] - want_m)) < 1e-9 * np.max(np.abs(want_m)), "motor accelerations differ"
+
+
+def _double_push(amplitude, *, multibody, duration=0.3):
+    return Scenario(duration=duration, nonlinearities=NonlinearOptions.none(multibody=multibody),
+                    sensors=SensorOptions.ideal(),
+                    disturbances={"tau_L_r_hip_roll": DisturbanceSignal(amplitude=amplitude, start=0.02,
+                                                                         width=0.05)})
+
+
+def test_double_support_rest_and_second_order_gap(double_loop):
+    """At rest the closed chain stays at its equilibrium; pushed, it leaves the linearised loop at
+    second order in the push (Taylor)."""
+    model, ctrl = double_loop
+    rest = simulate(model, ctrl, _double_push(0.0, multibody=True, duration=0.1), substeps=1, backend="casadi")
+    assert rest.info["multibody"] == "nonlinear", f"double support ran {rest.info['multibody']}"
+    assert np.max(np.abs(rest.states)) < 1e-10, f"drifted from rest by {np.max(np.abs(rest.states)):.3e}"
+    q = slice(0, model.n_coordinates)
+    gaps, peaks = [], []
+    for amp in (10.0, 20.0, 40.0):
+        nl = simulate(model, ctrl, _double_push(amp, multibody=True), substeps=1, backend="casadi")
+        lin = simulate(model, ctrl, _double_push(amp, multibody=False), substeps=1, backend="casadi")
+        gaps.append(float(np.max(np.abs(nl.states[:, q] - lin.states[:, q]))))
+        peaks.append(float(np.max(np.abs(lin.states[:, q]))))
+    ratios = [gaps[i + 1] / gaps[i] for i in range(2)]
+    assert all(3.3 < r < 4.7 for r in ratios), f"gap ratios {ratios} on doubling, expected about 4 (gaps {gaps})"
+    assert 1e-5 * peaks[0] < gaps[0] < 0.05 * peaks[0], f"gap {gaps[0]:.3e} vs response {peaks[0]:.3e}"
+
+
+def test_shipped_double_support_design_passes_on_full_nonlinear_legs(double_gains):
+    from compliantctl.verify import load_target, verify_target
+    result = verify_target(load_target(double_gains), linear=False)
+    for run in result.runs:
+        assert run.trajectory.info["multibody"] == "nonlinear", \
+            f"{run.definition.name}: ran {run.trajectory.info['multibody']} multibody"
+        assert run.passed, f"{run.definition.name} failed on the full nonlinear legs: {run.verdict.failures}"

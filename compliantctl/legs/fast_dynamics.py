@@ -32,7 +32,7 @@ from ..errors import ParameterError
 from .engine import GRAVITY, MissingDependencyError, load_engine
 from .support import stance_basis, welded_configuration
 
-__all__ = ["casadi_welded_dynamics", "compiled_welded_dynamics", "welded_dynamics_function", "casadi_legs_dynamics",
+__all__ = ["casadi_welded_dynamics", "casadi_closing_placement", "compiled_welded_dynamics", "welded_dynamics_function", "casadi_legs_dynamics",
            "compiled_legs_step", "legs_step_function", "CompiledFunction", "cache_dir"]
 
 
@@ -80,6 +80,28 @@ def casadi_welded_dynamics(urdf: str | Path, joint_names: Sequence[str], stance_
                            ["theta", "theta_dot"], ["mass", "bias"])
     return cs.Function("legs_welded_dynamics", [theta, theta_dot, tau], [theta_ddot],
                        ["theta", "theta_dot", "tau"], ["theta_ddot"])
+
+
+def casadi_closing_placement(urdf: str | Path, joint_names: Sequence[str], stance_frame: str, closing_frame: str):
+    """CasADi function ``(R, p) = f(theta)``: the closing sole's placement in the stance sole's frame.
+
+    Double support closes the chain when it equals the operating point's placement (adam's
+    forward kinematics of both soles from the base; no Jacobian convention involved).
+    """
+    try:
+        import casadi as cs
+        from adam.casadi import KinDynComputations
+    except ImportError:
+        raise MissingDependencyError("the CasADi legs dynamics need adam-robotics[casadi]: "
+                                     "pip install 'compliantctl[legs]'") from None
+    kd = KinDynComputations(str(urdf), list(joint_names), gravity=np.array([0.0, 0.0, -GRAVITY, 0.0, 0.0, 0.0]))
+    theta = cs.SX.sym("theta", len(joint_names))
+    stance = kd.forward_kinematics(stance_frame, cs.SX.eye(4), theta)
+    closing = kd.forward_kinematics(closing_frame, cs.SX.eye(4), theta)
+    rot_s, pos_s = stance[:3, :3], stance[:3, 3]
+    rot = rot_s.T @ closing[:3, :3]
+    pos = rot_s.T @ (closing[:3, 3] - pos_s)
+    return cs.Function("legs_closing_placement", [theta], [rot, pos], ["theta"], ["rotation", "position"])
 
 
 def compiled_welded_dynamics(urdf: str | Path, joint_names: Sequence[str], stance_frame: str, *,

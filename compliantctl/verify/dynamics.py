@@ -135,8 +135,14 @@ def symbolic_dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any
     return xdot, sig
 
 
-def _dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d: Any) -> tuple[Any, dict, dict]:
-    """f, its signals, and the parts of the remainder: J⁻¹, the residual force and winding voltages."""
+def _dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d: Any,
+              deflection_corrections: dict | None = None) -> tuple[Any, dict, dict]:
+    """f, its signals, and the parts of the remainder: J⁻¹, the residual force and winding voltages.
+
+    ``deflection_corrections`` (spring name → (Δδ, Δδ') SX) moves the deflection and rate a
+    nonlinear spring's law sees away from the linear c·q, c·q' (the closed chain of double
+    support); the linear model's value k δ + b δ' stays at c·q.
+    """
     import casadi as ca
     model = plant.model
     n = model.n_coordinates
@@ -153,9 +159,13 @@ def _dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d: Any
     for j, s in enumerate(plant.springs):
         c = pack.matrix(f"spring{j}_c", s.coefficients.reshape(1, -1))
         delta, rate = ca.mtimes(c, q), ca.mtimes(c, v)
+        felt, felt_rate = delta, rate
+        if deflection_corrections and s.name in deflection_corrections:
+            felt = delta + deflection_corrections[s.name][0]
+            felt_rate = rate + deflection_corrections[s.name][1]
         segs = [pack.scalar(f"spring{j}_K{i}", k) for i, k in enumerate(s.segment_stiffnesses)]
         breaks = [pack.scalar(f"spring{j}_phi{i}", p) for i, p in enumerate(s.break_deflections)]
-        xt = pack.scalar(f"spring{j}_x0", s.operating_deflection) + delta
+        xt = pack.scalar(f"spring{j}_x0", s.operating_deflection) + felt
         pack.flag(f"spring{j}_backlash", s.half_gap > 0)
         if s.half_gap > 0:
             h, eps = pack.scalar(f"spring{j}_h", s.half_gap), pack.scalar(f"spring{j}_eps", s.corner)
@@ -164,7 +174,7 @@ def _dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d: Any
             z, contact = xt, 1.0
         b_s = pack.scalar(f"spring{j}_b", s.damping)
         tau = curve_torque(z, segs, breaks, ca.fmax, ca.fmin) - pack.scalar(f"spring{j}_T0", s.operating_torque) \
-            + b_s * contact * rate
+            + b_s * contact * felt_rate
         force = force - c.T * tau
         # the linear part carries k δ + b δ' with k the tangent stiffness it was built with
         res_force = res_force + c.T * (pack.scalar(f"spring{j}_k", s.stiffness) * delta + b_s * rate - tau)

@@ -23,10 +23,14 @@ so is the :class:`~compliantctl.verify.trajectory.Trajectory`.
 Outputs other than the states (frames, centre of mass, ZMP) stay the linear model's rows:
 first-order kinematics of the nonlinear state, accurate to O(|z|²).
 
-Double support (``closing_frame``) runs the linearised multibody: its coordinates are the
-independent joints only, and the closure would need a constraint projection with a
-pseudo-inverse inside the generated code (:class:`compliantctl.legs.nonlinear.LegsDynamics`
-does it in Python, far slower than real time); a ``"model"`` event says so.
+Double support (``closing_frame``) keeps the model's independent joints as coordinates and
+closes the chain exactly inside the step (:mod:`compliantctl.verify.legs_double_support`).
+
+Rigid-body terms per step: the integrator's split (:func:`legs_multibody_split`) freezes the
+configuration-dependent terms M_r⁻¹ and the bias over each integration step at its mid-point
+prediction (one rigid-body evaluation per step instead of four, second order in h on the
+multibody part); ``simulate_legs(..., rigid_terms="stage")`` evaluates the whole rigid-body
+dynamics at every RK4 stage instead (the reference).
 
 Operating point of the actuators: the springs carry the operating point's torques (gravity;
 ``operating_torques`` overrides them), so the curve's breaks are where the real gearbox has
@@ -77,7 +81,7 @@ _RIGID: dict[tuple, Any] = {}
 
 
 def full_multibody(model: CompliantModel) -> bool:
-    """True when ``model`` is a single-support legs plant (the full nonlinear multibody applies)."""
+    """True when ``model`` is a single-support legs plant (the welded-sole split applies)."""
     p = model.params
     return model.info.get("builder") == "legs" and p is not None and p.support.closing_frame is None
 
@@ -342,12 +346,14 @@ def simulate_legs(plant: CompliantModel, controller: Any, scenario: Scenario, *,
     if options.multibody and full_multibody(model):
         dynamics = legs_multibody_split if rigid_terms == "step" else _STAGE_SPLIT
         label = "nonlinear"
+    elif options.multibody and model.params.support.closing_frame is not None:
+        from .legs_double_support import double_support_split
+        if rigid_terms == "stage":
+            raise ScenarioError("simulate_legs: rigid_terms='stage' is the single-support reference; double "
+                                "support freezes its closure terms per step")
+        dynamics, label = double_support_split, "nonlinear"
     else:
         dynamics, label = None, "linearised"
-        if options.multibody:
-            events.append(Event(0.0, "model", model.name, 0.0,
-                                "double support: the linearised multibody ran (the full nonlinear legs are "
-                                "simulated in single support only)"))
     if substeps is not None:
         if int(substeps) < 1:
             raise ScenarioError(f"simulate: substeps must be >= 1, got {substeps!r}")

@@ -177,7 +177,8 @@ class NonlinearOptions:
     voltage_saturation : bool
         Command clipped at the drive's supply voltage.
     multibody : bool
-        Legs plants: the full nonlinear multibody dynamics (single support; see
+        Legs plants: the full nonlinear multibody dynamics (single support with the stance
+        sole welded, double support with the chain closed exactly; see
         :mod:`compliantctl.verify.legs_simulation`) instead of their linearisation at the
         operating point. No effect on the drive plants.
     friction_velocity : float

@@ -161,8 +161,9 @@ def legs_line(path, dur):
                       disturbances={legs.disturbance_names[2]: DisturbanceSignal(amplitude=2.0, start=0.5, width=0.02)})
         first = simulate(legs, ctrl, sc)
         wall = best_time(lambda: simulate(legs, ctrl, sc), 2)
-        print(f"    legs ({len(first.state_names)} plant states, {nu} drives), {label}: {dur / wall:.0f}x real time "
-              f"({first.info['substeps']} substeps; targets: linearised legs >= 50x)")
+        print(f"    legs ({len(first.state_names)} plant states, {nu} drives, {first.info['multibody']} multibody, "
+              f"full-state LQR, 20 mrad offset), {label}: {dur / wall:.0f}x real time "
+              f"({'->'.join(map(str, first.info['substeps_runs']))} substeps; the legs targets: bench_verify_legs.py)")
 
 
 def main(argv=None):

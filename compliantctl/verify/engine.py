@@ -143,12 +143,11 @@ def build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_na
         ("ctrl_A", controller.A, nc, nc), ("ctrl_B", controller.B, nc, nm + nr),
         ("ctrl_C", controller.C, nu, nc), ("ctrl_D", controller.D, nu, nm + nr)))
     p_all = pack.vector()
-    # ca.cse: shared subexpressions the element formulas repeat (the dead zone's roots)
-    meas_fn = ca.Function("cc_meas", [xs, up, p_all, w, d0], [ca.cse(ca.densify(meas))])
-    log_fn = ca.Function("cc_log", [x, u, p_all, d], [ca.cse(ca.densify(log_expr))])
-    aux_fn = ca.Function("cc_aux", [x0, x, p_all], [ca.cse(ca.densify(aux_value))])
-    g_fn = ca.Function("cc_rem", [x, u, d, p_all, aux], [ca.cse(ca.densify(split.remainder + slide))])
-    proj = ca.Function("cc_proj", [x0, x1, p_all], [ca.cse(ca.densify(x_proj))])
+    meas_fn = ca.Function("cc_meas", [xs, up, p_all, w, d0], [ca.densify(meas)])
+    log_fn = ca.Function("cc_log", [x, u, p_all, d], [ca.densify(log_expr)])
+    aux_fn = ca.Function("cc_aux", [x0, x, p_all], [ca.densify(aux_value)])
+    g_fn = ca.Function("cc_rem", [x, u, d, p_all, aux], [ca.densify(split.remainder + slide)])
+    proj = ca.Function("cc_proj", [x0, x1, p_all], [ca.densify(x_proj)])
     sizes = {"NX": nx, "NQ": n, "NCX": nc, "NU": nu, "NR": nr, "NM": nm, "ND": nd, "NA": int(aux.numel()),
              "NNL": len(logged), "MSUB": int(substeps), "LIN_OFFSET": lin_offset,
              "DELAY": int(controller.delay_steps > 0)}
@@ -461,11 +460,13 @@ def _compile(pieces: dict, sizes: dict, key: str, backend: str, vm_chunk: Any) -
     if compiler is None:
         raise ScenarioError("simulate(backend='compiled') needs a C compiler (gcc or $CC); "
                             "use backend='casadi' or 'auto'")
-    fns = list(pieces.values())
-    sizes = dict(sizes, SZ_ARG=max(f.sz_arg() for f in fns), SZ_RES=max(f.sz_res() for f in fns),
-                 SZ_IW=max(f.sz_iw() for f in fns), SZ_W=max(f.sz_w() for f in fns))
     lib = _cache_dir() / f"run_{key}.so"
     if not lib.exists():
+        # ca.cse: the shared subexpressions the element formulas repeat (the dead zone's roots);
+        # only when code is generated (a cached library needs none of it)
+        fns = [ca.Function(f.name(), f.sx_in(), [ca.cse(o) for o in f.call(f.sx_in())]) for f in pieces.values()]
+        sizes = dict(sizes, SZ_ARG=max(f.sz_arg() for f in fns), SZ_RES=max(f.sz_res() for f in fns),
+                     SZ_IW=max(f.sz_iw() for f in fns), SZ_W=max(f.sz_w() for f in fns))
         with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
             cg = ca.CodeGenerator(f"run_{key}.c", {"with_header": False})
             for f in fns:

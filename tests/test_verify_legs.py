@@ -24,18 +24,27 @@ ROOT = Path(__file__).resolve().parents[1]
 DESIGN = ROOT / "designs" / "ccub-legs-single-support.toml"
 
 
+def _design(tmp_path_factory, design):
+    """Gain file of a shipped design, made by the CLI."""
+    from compliantctl.cli.main import main
+    out = tmp_path_factory.mktemp(design.stem) / f"{design.stem}-gains.json"
+    assert main(["design", str(design), "-o", str(out)]) == 0, f"the shipped design {design.name} must design"
+    return out
+
+
+def _loop(gain_file):
+    g = compliantctl.load_gains(gain_file)
+    return compliantctl.load_plant(g.plant_file), g.controller
+
+
 @pytest.fixture(scope="module")
 def gains(tmp_path_factory):
-    from compliantctl.cli.main import main
-    out = tmp_path_factory.mktemp("legs") / "ccub-legs-single-gains.json"
-    assert main(["design", str(DESIGN), "-o", str(out)]) == 0, "the shipped single-support design must design"
-    return out
+    return _design(tmp_path_factory, DESIGN)
 
 
 @pytest.fixture(scope="module")
 def loop(gains):
-    g = compliantctl.load_gains(gains)
-    return compliantctl.load_plant(g.plant_file), g.controller
+    return _loop(gains)
 
 
 def _push(amplitude, *, multibody, duration=0.4, sensors=None):
@@ -226,16 +235,12 @@ DOUBLE = ROOT / "designs" / "ccub-legs-double-support.toml"
 
 @pytest.fixture(scope="module")
 def double_gains(tmp_path_factory):
-    from compliantctl.cli.main import main
-    out = tmp_path_factory.mktemp("legs-double") / "ccub-legs-double-gains.json"
-    assert main(["design", str(DOUBLE), "-o", str(out)]) == 0, "the shipped double-support design must design"
-    return out
+    return _design(tmp_path_factory, DOUBLE)
 
 
 @pytest.fixture(scope="module")
 def double_loop(double_gains):
-    g = compliantctl.load_gains(double_gains)
-    return compliantctl.load_plant(g.plant_file), g.controller
+    return _loop(double_gains)
 
 
 def test_double_support_dynamics_match_pinocchio_lagrange_multipliers(double_loop):

@@ -26,6 +26,17 @@ ROOT = Path(__file__).resolve().parents[1]
 PLANTS = {"knee": "ccub-knee.toml", "ankle": "ankle-sea.toml", "waist": "waist.toml"}
 
 
+def _split(name, options):
+    """(model, plant, split, pack, symbols x, u, d, A, B) of a shipped plant with ``options``."""
+    import casadi as ca
+    model = compliantctl.load_plant(ROOT / "plants" / PLANTS[name])
+    plant = nonlinear_plant(model, options, step=2e-4)
+    pack = ParameterPack()
+    nx, nu, nd = len(plant.state_names), len(model.command_names), len(model.disturbance_names)
+    x, u, d = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("d", nd)
+    return model, plant, actuator_split(plant, pack, x, u, d), pack, (x, u, d), plant.linear_part()
+
+
 def _evaluate(plant, split, pack, x, u, d, xv, uv, dv, aux_state=None):
     import casadi as ca
     p = pack.vector()
@@ -40,15 +51,9 @@ def _evaluate(plant, split, pack, x, u, d, xv, uv, dv, aux_state=None):
 @pytest.mark.parametrize("name", sorted(PLANTS))
 @pytest.mark.parametrize("friction_model", ["tanh", "stick_slip"])
 def test_remainder_is_f_minus_linear_part(name, friction_model):
-    import casadi as ca
-    model = compliantctl.load_plant(ROOT / "plants" / PLANTS[name])
     options = NonlinearOptions(friction_model=friction_model, friction_velocity=0.05, cogging_average=False)
-    plant = nonlinear_plant(model, options, step=2e-4)
-    pack = ParameterPack()
+    model, plant, split, pack, (x, u, d), (a_lin, b_lin) = _split(name, options)
     nx, nu, nd = len(plant.state_names), len(model.command_names), len(model.disturbance_names)
-    x, u, d = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("d", nd)
-    split = actuator_split(plant, pack, x, u, d)
-    a_lin, b_lin = plant.linear_part()
     n = model.n_coordinates
     rng = np.random.default_rng(11)
     worst = 0.0
@@ -70,15 +75,10 @@ def test_remainder_is_f_minus_linear_part(name, friction_model):
 
 def test_frozen_cogging_is_the_midpoint_mean():
     """With cogging averaged, the remainder takes the cogging at the step's mid-point (aux)."""
-    import casadi as ca
-    model = compliantctl.load_plant(ROOT / "plants" / "ccub-knee.toml")
-    plant = nonlinear_plant(model, NonlinearOptions(friction=False, backlash=False, stiffness_curve=False,
-                                                    voltage_saturation=False, current_limit=False), step=2e-4)
-    pack = ParameterPack()
+    options = NonlinearOptions(friction=False, backlash=False, stiffness_curve=False, voltage_saturation=False,
+                               current_limit=False)
+    model, plant, split, pack, (x, u, d), (a_lin, b_lin) = _split("knee", options)
     nx, nu, nd = len(plant.state_names), len(model.command_names), len(model.disturbance_names)
-    x, u, d = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("d", nd)
-    split = actuator_split(plant, pack, x, u, d)
-    a_lin, b_lin = plant.linear_part()
     n = model.n_coordinates
     rng = np.random.default_rng(5)
     xv = np.concatenate([rng.normal(0, 1e-3, n), rng.normal(0, 0.2, n), np.zeros(nx - 2 * n)])

@@ -1,11 +1,19 @@
-"""The compiled closed-loop sample: sensors, controller, m Lawson–RK4 steps, logging.
+"""The compiled closed-loop run: sensors, controller, m Lawson–RK4 steps, logging.
 
-One sample is one CasADi SX function (see :mod:`compliantctl.verify.simulate` for the
-method). With a C compiler it is generated to C together with a small driver loop and
-called once per run through ``ctypes`` (no Python per sample); libraries are cached on disk
-(``$COMPLIANTCTL_CACHE`` or ``~/.cache/compliantctl/verify``) by a digest of the structure
-and of these modules' source. Without a compiler, CasADi's virtual machine evaluates the
-same function over chunks of samples (``mapaccum``).
+See :mod:`compliantctl.verify.simulate` for the method. CasADi builds the scalar pieces of a
+sample from the plant's :class:`~compliantctl.verify.dynamics.Split`: the measurement with its
+quantiser (``cc_meas``), the logged nonlinear signals (``cc_log``), the terms frozen over a
+step (``cc_aux``), the remainder g (``cc_rem``) and the end-of-step projection (``cc_proj``).
+With a C compiler they are generated to C with a driver that runs the whole run in one call
+through ``ctypes``: the dense linear algebra (exponentials, the controller) in plain loops,
+with an AVX2/FMA copy chosen at run time where the CPU has it, the scalar pieces where the
+physics is. Libraries are cached on disk (``$COMPLIANTCTL_CACHE`` or
+``~/.cache/compliantctl/verify``) by a digest of the structure and of these modules' source;
+plant values, the step and the exponentials are inputs, so sweeps and other sample times
+reuse the code. Without a compiler CasADi's virtual machine evaluates the same arithmetic as
+one SX function per sample over chunks of samples (``mapaccum``). Outputs that are linear rows
+of the model (frames, centre of mass, ZMP) are not in the loop: one matrix product over the
+logged run gives them (:class:`LinearRows`).
 """
 
 from __future__ import annotations

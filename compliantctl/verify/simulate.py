@@ -27,12 +27,17 @@ projection of the current state onto [−i_peak, i_peak] after every step. Comma
 over the sample (ZOH); a load torque is held over each substep at its mean (16-point
 midpoint rule), so a short impact keeps its impulse whatever the step.
 
-Speed (:mod:`compliantctl.verify.engine`): the whole sample (sensors, controller, m
-integration steps, logging) is one CasADi SX function, generated to C with a driver loop
-and called once per run (gcc, cached on disk by structure); plant values and the
-exponentials are an input of that code, so parameter sweeps reuse it. Without a C compiler
-CasADi's virtual machine evaluates the same function. A ``control.StateSpace`` plant runs
-linear (:mod:`compliantctl.verify.linear_loop`).
+The remainder is built from the nonlinear elements themselves (each spring's and drive's
+torque minus its linear-model value, :func:`~compliantctl.verify.dynamics.actuator_split`): the
+linear springs and dampers cancel by construction, not numerically. Terms that only need the
+step's mean (the averaged cogging torque; the legs' configuration-dependent rigid-body terms)
+are taken once per step at its mid-point prediction e^{Ah/2}x + Φ(h/2)c.
+
+Speed (:mod:`compliantctl.verify.engine`): the whole run (sensors, controller, m integration
+steps, logging) is one call into generated C (gcc, cached on disk by structure); plant values,
+the step and the exponentials are inputs of that code, so parameter sweeps reuse it. Without
+a C compiler CasADi's virtual machine evaluates the same arithmetic. A ``control.StateSpace``
+plant runs linear (:mod:`compliantctl.verify.linear_loop`).
 """
 
 from __future__ import annotations

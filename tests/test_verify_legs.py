@@ -206,6 +206,20 @@ def test_frozen_rigid_terms_converge_to_the_stagewise_dynamics(loop):
         simulate_legs(model, ctrl, sc, rigid_terms="exact")
 
 
+def test_compiled_driver_equals_the_vm_on_the_full_legs(loop):
+    """The C driver's loops (frozen rigid-body terms, AVX2 products) and CasADi's VM on one SX graph."""
+    model, ctrl = loop
+    sc = _push(10.0, multibody=True, duration=0.1)
+    compiled = simulate(model, ctrl, sc, substeps=2, backend="compiled")
+    vm = simulate(model, ctrl, sc, substeps=2, backend="casadi")
+    assert compiled.info["backend"] == "compiled" and vm.info["backend"] == "casadi"
+    scale = np.max(np.abs(vm.states))
+    # same arithmetic; only the order of the sums (and fused multiply-adds) differs
+    assert np.max(np.abs(compiled.states - vm.states)) < 1e-9 * scale, "compiled and VM runs differ"
+    assert compiled.output_names == vm.output_names
+    assert np.allclose(compiled.outputs, vm.outputs, rtol=1e-8, atol=1e-12 * scale)
+
+
 def test_determinism_for_a_seed(loop):
     """Same seed, same run bit for bit; another seed, another noise draw."""
     model, ctrl = loop

@@ -108,7 +108,7 @@ class Trajectory:
             value = getattr(self, arr)
             # another trajectory's frozen arrays are shared, not copied (a legs run re-wraps its result)
             frozen = isinstance(value, np.ndarray) and value.dtype == float and not value.flags.writeable \
-                and (value.base is None or not getattr(value.base, "flags", value.flags).writeable)
+                and (value.base is None or (isinstance(value.base, np.ndarray) and not value.base.flags.writeable))
             object.__setattr__(self, arr, readonly(value, shape=(n, len(getattr(self, names))), copy=not frozen))
         object.__setattr__(self, "operating_torques", MappingProxyType(dict(self.operating_torques)))
         object.__setattr__(self, "info", MappingProxyType(dict(self.info)))

@@ -53,10 +53,6 @@ class Program:
     log_names: tuple[str, ...]
     chunk: int
     backend: str
-    #: outputs of the trajectory, in order; those in ``linear_names`` are not logged but
-    #: computed after the run from the logged states and inputs (:class:`LinearRows`)
-    output_names: tuple[str, ...] = ()
-    linear_names: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -171,7 +167,7 @@ def build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_na
         pieces = {"meas": meas_fn, "log": log_fn, "aux": aux_fn, "rem": g_fn, "proj": proj}
         runner, used = _compile(pieces, sizes, key, backend, lambda: _sample_function(
             pieces, sizes, h, eh, p1, p2, ctrl, p_all).mapaccum("chunk", _CHUNK, 3))
-        program = Program(runner, log_names, _CHUNK, used, output_names, linear_rows.names)
+        program = Program(runner, log_names, _CHUNK, used)
         _PROGRAMS[(key, backend)] = program
     return program, values, linear_rows
 

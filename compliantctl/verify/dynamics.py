@@ -305,11 +305,12 @@ def generic_split(dynamics: Any) -> Any:
     return build
 
 
-def output_rows(plant: NonlinearPlant, x, u, d, sig: dict) -> dict:
+def output_rows(plant: NonlinearPlant, x, u, d, sig: dict, linear: Any = None) -> dict:
     """Every model output (nonlinear where the plant is) plus the plant's extra signals, as SX.
 
     Model outputs the nonlinear plant computes (spring torques, currents, accelerations) come
-    from ``sig``; the others are the model's linear rows ``c x + d [u; d]``;
+    from ``sig``; the others are the model's linear rows ``c x + d [u; d]`` (only those named
+    in ``linear`` when it is given: the engine computes the others after the run);
     ``tau_<spring>_total`` adds the operating torque.
     """
     import casadi as ca
@@ -322,7 +323,7 @@ def output_rows(plant: NonlinearPlant, x, u, d, sig: dict) -> dict:
             out[name] = sig[name]
         elif name in plant.state_names:
             out[name] = x[plant.state_names.index(name)]
-        else:
+        elif linear is None or name in linear:
             c = ca.DM(np.asarray(s.c, dtype=float).reshape(1, -1))
             dd = ca.DM(np.asarray(s.d, dtype=float).reshape(1, -1))
             out[name] = ca.mtimes(c, x[:nxm]) + (ca.mtimes(dd, uu) if uu.numel() else 0)

@@ -109,14 +109,14 @@ def build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_na
     x0 = ca.SX.sym("x0", nx)  # the step's start (the mid-point prediction is `x`)
     aux_value = ca.vertcat(*[ca.sign(x0[n + plant.drives[j].coordinate]) for j in sticking], split.aux_at)
 
-    outs = output_rows(plant, x, u, d, sig)
+    # linear rows only where the loop needs them (measured); the others come after the run
+    outs = output_rows(plant, x, u, d, sig, linear=set(meas_names))
     missing = [m for m in meas_names if m not in outs]
     if missing:
         raise SignalNameError(f"controller measures {missing}, which plant {model.name!r} does not output; "
-                              f"outputs: {sorted(outs)}")
+                              f"outputs: {sorted(set(outs) | set(plant.model.signals()))}")
     linear_rows = linear_output_rows(plant, sig)
-    output_names = tuple(k for k in outs if k not in plant.state_names)
-    logged = tuple(k for k in output_names if k not in linear_rows.names)
+    logged = tuple(k for k in outs if k not in plant.state_names and k not in linear_rows.names)
     # sample function pieces
     xs = ca.SX.sym("xs", nx)
     up = ca.SX.sym("up", nu)
@@ -160,7 +160,7 @@ def build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_na
                  + tuple(MEASURED_PREFIX + m for m in meas_names)
                  + tuple(c + COMPUTED_SUFFIX for c in model.command_names))
     values = pack.numeric()
-    key = hashlib.sha256(repr((pack.signature, substeps, nm, nr, nc, nx, nu, nd, output_names, logged, meas_names,
+    key = hashlib.sha256(repr((pack.signature, substeps, nm, nr, nc, nx, nu, nd, logged, linear_rows.names, meas_names,
                                ca.__version__, _CHUNK, _engine_source_hash())).encode()).hexdigest()[:20]
     program = _PROGRAMS.get((key, backend))
     if program is None:

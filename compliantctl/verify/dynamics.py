@@ -52,7 +52,17 @@ class ParameterPack:
 
     def scalar(self, name: str, value: float) -> Any:
         """An SX scalar (a structural 0 when ``value`` is 0)."""
-        return self.matrix(name, [[value]])[0, 0]
+        ca = self._ca
+        value = float(value)
+        # the common case, without the sparsity machinery of `matrix` (sweeps rebuild often)
+        if value == 0.0:
+            self.signature.append((name, (1, 1), (), ()))
+            return ca.SX(1, 1)[0, 0]
+        sym = ca.SX.sym(name)
+        self.symbols.append(sym)
+        self.values.append(np.array([value]))
+        self.signature.append((name, (1, 1), (0,), (0,)))
+        return sym
 
     def flag(self, name: str, value: Any) -> None:
         """Record a structural choice in the signature."""

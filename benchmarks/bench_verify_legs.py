@@ -20,7 +20,9 @@ Printed, all measured in this run (CPU time of this process, best of a few runs;
    baselines: the same run with the rigid-body dynamics evaluated at every stage
    (``rigid_terms="stage"``, the formulation before the terms were frozen per step) and the legs
    room's Pinocchio dynamics stepped from Python (``legs_step_function(backend="pinocchio")``,
-   RK4, the same controller in numpy).
+   RK4, the same controller in numpy);
+3. the double-support design, full nonlinear (the chain closed in the generated step) against
+   the linearised multibody in the same run.
 """
 
 from __future__ import annotations
@@ -148,6 +150,30 @@ def main(argv=None):
     print(f"    baseline, Pinocchio from Python (RK4, 1 step per sample, linear actuators, no quantisation): "
           f"{1 / cpu_per_s:.2f}x real time; the compiled full legs with linear actuators (1 substep) are "
           f"{cpu_per_s * dur / walls['linear actuators']:.0f}x faster")
+    double_support(dur, repeat, sensors)
+
+
+def double_support(dur, repeat, sensors):
+    """[3] the double-support design on its plant: full nonlinear (chain closed in the step) vs linearised."""
+    gain_file = ROOT / "out" / "ccub-legs-double-gains.json"
+    if not gain_file.exists():
+        from compliantctl.cli.main import main as cli
+        cli(["design", str(ROOT / "designs" / "ccub-legs-double-support.toml"), "-o", str(gain_file)])
+    gains = compliantctl.load_gains(gain_file)
+    model, ctrl = compliantctl.load_plant(gains.plant_file), gains.controller
+    push = {"tau_L_r_hip_roll": DisturbanceSignal(amplitude=5.0, start=0.1, width=0.05)}
+    print(f"[3] double support ({model.name}, {len(model.info['independent_joints'])} independent joints), "
+          f"every actuator nonlinearity, 5 N*m push")
+    walls, runs = {}, {}
+    for label, multibody in (("linearised multibody (baseline)", False), ("full nonlinear, chain closed", True)):
+        sc = Scenario(duration=dur, nonlinearities=NonlinearOptions(multibody=multibody), sensors=sensors,
+                      disturbances=push)
+        runs[label] = tr = simulate(model, ctrl, sc)
+        walls[label] = w = best_cpu(lambda: simulate(model, ctrl, sc), repeat)
+        print(f"    {label} ({'->'.join(map(str, tr.info['substeps_runs']))} substeps): {dur / w:.1f}x real time")
+    a, b = runs.values()
+    n = len(model.info["independent_joints"])
+    print(f"    full vs linearised on this push: joint gap {joint_error(a, b, n):.1e} (relative)")
 
 
 if __name__ == "__main__":

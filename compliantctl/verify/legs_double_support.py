@@ -44,7 +44,6 @@ __all__ = ["double_support_split", "closure_data"]
 NEWTON_ITERATIONS = 2
 
 _SOURCE_DIGEST = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
-_PLACEMENT: dict[tuple, Any] = {}
 
 
 def closure_data(model: Any) -> dict:
@@ -65,16 +64,6 @@ def closure_data(model: Any) -> dict:
             "joint_map": np.array(coords.joint_map), "transmission": transmission_matrix(params.actuators, names)}
 
 
-def _placement_function(params: Any) -> Any:
-    from ..legs.fast_dynamics import casadi_closing_placement
-    key = (str(Path(params.urdf).resolve()), tuple(params.joint_names), params.support.stance_frame,
-           params.support.closing_frame)
-    if key not in _PLACEMENT:
-        _PLACEMENT[key] = casadi_closing_placement(params.urdf, params.joint_names, params.support.stance_frame,
-                                                   params.support.closing_frame)
-    return _PLACEMENT[key]
-
-
 def _closure_error(placement: Any, theta: Any, rot0: np.ndarray, pos0: np.ndarray) -> Any:
     import casadi as ca
     rot, pos = placement(theta)
@@ -87,7 +76,7 @@ def double_support_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: An
     """The integrator's :class:`~compliantctl.verify.dynamics.Split` of the double-support legs (see the module)."""
     import casadi as ca
     from .dynamics import Split, _dynamics
-    from .legs_simulation import _rigid_terms_function
+    from .legs_simulation import adam_function
     model = plant.model
     params = model.params
     op = model.info["operating_point"]
@@ -105,7 +94,7 @@ def double_support_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: An
     f_lin = lin["force"][:nz] - lin["residual_force"][:nz]
 
     # ---- frozen terms at the step's mid-point (aux_at is in terms of the symbol x)
-    placement = _placement_function(params)
+    placement = adam_function(params, "closing")
     theta0 = np.asarray(op.joint_angles, dtype=float)
     rot0, pos0 = (np.asarray(a) for a in placement(theta0))
     z, zdot = x[:nz], x[n_all:n_all + nz]
@@ -134,7 +123,7 @@ def double_support_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: An
     drift = ca.mtimes(ca.jacobian(ca.mtimes(jac, omega), theta_sym), omega)
     w_dep = -ca.solve(jac_d, drift)
     w = ca.vertcat(*[w_dep[list(dep).index(k)] if k in dep else ca.SX(0) for k in range(n)])
-    mass, bias = _rigid_terms_function(params)(theta_sym, omega)
+    mass, bias = adam_function(params, "terms")(theta_sym, omega)
     tau0 = pack.matrix("ds_tau0", np.reshape(op.joint_torques, (-1, 1)))
     reduced = ca.mtimes([n_mat.T, mass, n_mat])
     rhs = ca.mtimes(n_mat.T, tau0 - bias - ca.mtimes(mass, w))

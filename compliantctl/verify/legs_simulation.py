@@ -77,7 +77,7 @@ _TORQUE_MARGIN = 0.25
 _CONTACT_OPEN = 0.99
 _MAX_RERUNS = 2
 
-_RIGID: dict[tuple, Any] = {}
+_ADAM: dict[tuple, Any] = {}
 
 
 def full_multibody(model: CompliantModel) -> bool:
@@ -86,13 +86,23 @@ def full_multibody(model: CompliantModel) -> bool:
     return model.info.get("builder") == "legs" and p is not None and p.support.closing_frame is None
 
 
-def _rigid_function(params: Any) -> Any:
-    """The welded rigid-body dynamics θ'' = f(θ, θ', τ) as a CasADi SX function (cached)."""
-    from ..legs.fast_dynamics import casadi_welded_dynamics
-    key = (str(Path(params.urdf).resolve()), tuple(params.joint_names), params.support.stance_frame)
-    if key not in _RIGID:
-        _RIGID[key] = casadi_welded_dynamics(params.urdf, params.joint_names, params.support.stance_frame)
-    return _RIGID[key]
+def adam_function(params: Any, kind: str) -> Any:
+    """A CasADi SX function of the legs' rigid bodies built by adam (cached per URDF, joints, soles).
+
+    ``kind``: ``"dynamics"`` θ'' = f(θ, θ', τ), ``"terms"`` (M_r, h_r)(θ, θ') of the welded stance
+    (:func:`~compliantctl.legs.fast_dynamics.casadi_welded_dynamics`), ``"closing"`` the closing
+    sole's placement (R, p)(θ) (:func:`~compliantctl.legs.fast_dynamics.casadi_closing_placement`).
+    """
+    from ..legs.fast_dynamics import casadi_closing_placement, casadi_welded_dynamics
+    sup = params.support
+    key = (kind, str(Path(params.urdf).resolve()), tuple(params.joint_names), sup.stance_frame, sup.closing_frame)
+    if key not in _ADAM:
+        if kind == "closing":
+            _ADAM[key] = casadi_closing_placement(params.urdf, params.joint_names, sup.stance_frame, sup.closing_frame)
+        else:
+            _ADAM[key] = casadi_welded_dynamics(params.urdf, params.joint_names, sup.stance_frame,
+                                                terms=kind == "terms")
+    return _ADAM[key]
 
 
 def _rigid_terms(model: CompliantModel) -> tuple[np.ndarray, np.ndarray]:
@@ -130,7 +140,7 @@ def legs_multibody_dynamics(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d:
     n, nz = model.n_coordinates, len(params.joint_names)
     op = model.info["operating_point"]
     k_g, b_g = _rigid_terms(model)
-    rigid = _rigid_function(params)
+    rigid = adam_function(params, "dynamics")
     # the URDF's numbers are constants of the generated code: its digest keys the compiled step
     pack.flag("legs_multibody", (hashlib.sha256(Path(params.urdf).read_bytes()).hexdigest()[:16],
                                  tuple(params.joint_names), params.support.stance_frame, _SOURCE_DIGEST))
@@ -145,18 +155,6 @@ def legs_multibody_dynamics(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d:
     for i in range(nz):
         sig[f"{model.coordinates[i]}_ddot"] = zdd[i]
     return ca.vertcat(x[n:2 * n], zdd, qdd_lin[nz:], xdot[2 * n:]), sig
-
-
-_TERMS: dict[tuple, Any] = {}
-
-
-def _rigid_terms_function(params: Any) -> Any:
-    """(M_r(θ), h_r(θ, θ')) of the welded rigid bodies as a CasADi SX function (cached)."""
-    from ..legs.fast_dynamics import casadi_welded_dynamics
-    key = (str(Path(params.urdf).resolve()), tuple(params.joint_names), params.support.stance_frame)
-    if key not in _TERMS:
-        _TERMS[key] = casadi_welded_dynamics(params.urdf, params.joint_names, params.support.stance_frame, terms=True)
-    return _TERMS[key]
 
 
 def legs_multibody_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: Any) -> Any:
@@ -196,7 +194,7 @@ def legs_multibody_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: An
     m1inv = pack.matrix("legs_joint_inertia_inv", plant.inertia_inv[:nz, :nz])
     # the frozen terms at the step's mid-point (aux_at is in terms of the symbol x)
     theta = pack.matrix("legs_theta0", np.reshape(op.joint_angles, (-1, 1))) + z
-    mass, bias = _rigid_terms_function(params)(theta, zdot)
+    mass, bias = adam_function(params, "terms")(theta, zdot)
     tau0 = pack.matrix("legs_tau0", np.reshape(op.joint_torques, (-1, 1)))
     frozen = ca.solve(mass, ca.horzcat(ca.SX.eye(nz), tau0 - bias))
     rigid = ca.SX.sym("rigid", nz * (nz + 1))

@@ -120,6 +120,7 @@ class DesignResult:
     plant : control.StateSpace
         The discrete design model (with ``u_prev_*`` states when delayed).
     controller : DiscreteController
+        The controller as the gain file holds it (``gains.controller``: canonical numbers).
     regulator : ServoDesign
     observer : KalmanDesign or the pole-placement design
     gains : GainSet
@@ -371,5 +372,6 @@ def design(spec: DesignSpec) -> DesignResult:
         observer_residual=float(getattr(observer, "residual", math.nan)),
     )
     gains = _gain_set(spec, sys_d, servo, observer, controller, report)
-    return DesignResult(spec=spec, plant=sys_d, controller=controller, regulator=servo, observer=observer,
+    # the controller as the gain file holds it (canonical numbers, the same on every machine)
+    return DesignResult(spec=spec, plant=sys_d, controller=gains.controller, regulator=servo, observer=observer,
                         gains=gains, report=report)

@@ -22,6 +22,7 @@ from compliantctl.designer import design
 from compliantctl.errors import GainFileError
 from compliantctl.io import gain_encodings, gain_file
 from compliantctl.io.design_file import read_design
+from compliantctl.io.gain_numbers import SIGNIFICANT_DIGITS, canonical_poles, canonical_tree
 from compliantctl.io.gain_file import GAIN_FORMATS, GAIN_SCHEMA, MATRIX_NAMES, encode_gains, load_gains, write_gains
 from compliantctl.io.plant_file import file_sha256
 
@@ -76,7 +77,9 @@ def test_round_trip_mimo_waist(tmp_path, waist, fmt):
     g = load_gains(write_gains(waist.gains, tmp_path / f"w{SUFFIX[fmt]}"))
     assert g.controller.outputs == ("V1", "V2", "V3"), f"{fmt}: waist commands {g.controller.outputs}"
     assert np.array_equal(g.K, waist.gains.K) and np.array_equal(g.Ki, waist.gains.Ki), f"{fmt}: waist gains"
-    assert g.metadata["plant"]["operating_point"] == dict(waist.spec.operating_point), f"{fmt}: tuned lambda"
+    tuned = dict(waist.spec.operating_point)
+    assert g.metadata["plant"]["operating_point"] == canonical_tree(tuned), f"{fmt}: tuned lambda"
+    assert g.metadata["plant"]["operating_point"] == pytest.approx(tuned, rel=5e-9), f"{fmt}: lambda to 9 digits"
 
 
 def test_loaded_controller_steps_like_the_designed_one(tmp_path, knee):
@@ -338,3 +341,75 @@ def test_byte_identical_across_processes_and_thread_counts(tmp_path, knee):
                           timeout=300, env={**os.environ, "OPENBLAS_NUM_THREADS": "2"})
     assert proc.returncode == 0, f"subprocess failed: {proc.stderr}"
     assert there.read_bytes() == here, "a second process (2 BLAS threads) wrote different bytes"
+
+
+# ---------------------------------------------------------------------------- canonical numbers
+def _design_perturbed(path, **changes):
+    """The design of ``path`` with plant parameters multiplied by (1 + relative change)."""
+    import dataclasses
+    spec = read_design(path)
+    params = spec.model.params
+    values = {}
+    for dotted, rel in changes.items():
+        node = params
+        for part in dotted.split("__"):
+            node = getattr(node, part)
+        values[dotted] = node * (1 + rel)
+    return design(dataclasses.replace(spec, model=spec.model.rebuilt(**values)))
+
+
+@pytest.mark.parametrize("path, changes", [
+    (KNEE, {"load__inertia": 1e-14}),
+    (KNEE, {"gear_stiffness": -3e-14, "drive__rotor_inertia": 2e-14}),
+    (REPO / "designs" / "ankle-sea.toml", {"load__inertia": 1e-14}),
+], ids=["knee-inertia", "knee-stiffness", "ankle-inertia"])
+def test_gain_file_bytes_do_not_rest_on_the_last_bits(tmp_path, path, changes):
+    # a 1e-14 change of the inputs moves the raw results by far more than a CPU does (the
+    # Riccati solution and the defective pole clusters amplify it); the files must not move
+    reference, moved = design(read_design(path)), _design_perturbed(path, **changes)
+    raw = np.abs(np.sort_complex(reference.report.checks.poles) - np.sort_complex(moved.report.checks.poles)).max()
+    assert raw > 1e-13, f"the perturbation does not reach the computed poles ({raw:.1e}): the test is not sensitive"
+    assert not np.array_equal(reference.regulator.K, moved.regulator.K), "the raw gains should differ in the last bits"
+    for fmt in GAIN_FORMATS:
+        a = encode_gains(reference.gains, tmp_path / f"g{SUFFIX[fmt]}")
+        b = encode_gains(moved.gains, tmp_path / f"g{SUFFIX[fmt]}")
+        assert a == b, f"{path.name} {fmt}: the gain file changed with a 1e-14 change of {sorted(changes)}"
+
+
+def test_canonical_numbers_are_within_the_stated_bound(knee):
+    # the gains a file holds are the designed ones to 9 significant digits (or structural zeros)
+    bound = 0.5 * 10.0 ** (1 - SIGNIFICANT_DIGITS)
+    raw = {"K": knee.regulator.K, "Ki": knee.regulator.Ki, "Nx": knee.regulator.Nx, "Nu": knee.regulator.Nu,
+           "L": knee.observer.M if knee.gains.controller.form == "current" else knee.observer.L}
+    for name, exact in raw.items():
+        exact, held = np.asarray(exact, dtype=float), np.asarray(getattr(knee.gains, name))
+        zero = held == 0
+        rel = np.abs(held[~zero] - exact[~zero]) / np.abs(exact[~zero])
+        assert rel.size == 0 or rel.max() <= bound * (1 + 1e-12), f"{name}: rounding error {rel.max():.1e} > {bound}"
+        scale = max(np.abs(np.vstack([knee.regulator.Nx, knee.regulator.Nu])).max() if name in ("Nx", "Nu") else 0,
+                    np.abs(exact).max())
+        assert np.all(np.abs(exact[zero]) <= 1e-8 * scale), f"{name}: a genuine entry was written as 0"
+    # poles: the deadbeat pair of the delay state (a defective eigenvalue at z = 0) is written as 0
+    poles = np.asarray(knee.gains.closed_loop_poles)
+    assert np.sum(poles == 0) == 2, f"the knee's double pole at z = 0 is not written as 0: {poles}"
+    exact = np.sort_complex(np.asarray(knee.report.checks.poles))
+    assert np.abs(np.sort_complex(poles) - exact).max() < 1e-8, "the written poles are the computed ones"
+
+
+def test_canonical_poles_merge_a_split_defective_eigenvalue():
+    # a 4x4 Jordan block at z = 0.5 and a pair: eig scatters the block over a ring of radius
+    # ~eps^(1/4) that depends on the rounding; its mean (the trace) does not
+    rng = np.random.default_rng(11)
+    a = np.diag([0.5] * 4 + [0.0, 0.0]) + np.diag([1e-2, 1e-2, 1e-2, 0, 0], 1)
+    a[4:, 4:] = [[0.3, 0.4], [-0.4, 0.3]]
+    t = np.eye(6) + 0.3 * rng.standard_normal((6, 6))
+    a = t @ a @ np.linalg.inv(t)
+    written = []
+    for _ in range(4):
+        z = np.linalg.eigvals(a * (1 + 1e-15 * rng.standard_normal(a.shape)))
+        assert np.abs(z[np.abs(z - 0.5) < 0.1] - 0.5).max() > 1e-6, "the block should split visibly"
+        written.append(canonical_poles(z))
+    for w in written[1:]:
+        assert np.array_equal(w, written[0]), f"canonical poles depend on the rounding: {w} vs {written[0]}"
+    assert np.sum(written[0] == 0.5) == 4 and np.sum(np.abs(written[0] - (0.3 + 0.4j)) < 1e-9) == 1, \
+        f"cluster mean 0.5 (4 times) and the pair 0.3 ± 0.4j expected, got {written[0]}"

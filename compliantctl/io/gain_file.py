@@ -2,7 +2,8 @@
 
 One document, four encodings (the schema is in ``docs/gain-file-schema.md``):
 
-- ``.json`` (canonical): sorted keys, floats written with ``repr`` (shortest round-trip),
+- ``.json`` (canonical): sorted keys, floats written with ``repr`` (shortest round-trip; the
+  numbers themselves are canonical, :mod:`compliantctl.io.gain_numbers`),
   matrices as lists of rows; infinite margins as ``null``.
 - ``.npz`` (numpy): one array per leaf under ``/``-joined key paths (``gains/K/data``),
   strings as unicode arrays, readable with ``np.load(allow_pickle=False)``.
@@ -25,7 +26,7 @@ import hashlib
 import math
 import os
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, is_dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
@@ -35,6 +36,8 @@ import numpy as np
 from ..errors import GainFileError
 from .gain_encodings import DECODERS, ENCODERS
 from .._readonly import readonly
+from .gain_numbers import (canonical_feedforward, canonical_float, canonical_matrix, canonical_poles,
+                           canonical_tree)
 
 __all__ = ["GAIN_SCHEMA", "GAIN_FORMATS", "GainSet", "write_gains", "load_gains", "gain_document",
            "encode_gains", "format_from_path", "MATRIX_NAMES", "CONTROLLER_MATRICES"]
@@ -90,6 +93,12 @@ class GainSet:
         Everything else the file holds: ``schema``, ``toolbox_version``, ``name``,
         ``plant`` (name, builder, electrical, SI ``parameters``, ``operating_point``),
         ``design`` (methods), ``units`` (signal name → SI unit).
+
+    Notes
+    -----
+    Every number is held as a gain file writes it, canonical and the same on every machine
+    (:mod:`compliantctl.io.gain_numbers`): rounded to 9 significant digits, structural zeros
+    cleaned, pole clusters merged; the controller is rebuilt with its canonical matrices.
     """
 
     controller: Any
@@ -110,14 +119,22 @@ class GainSet:
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        # the numbers a gain file can hold, the same on every machine (io/gain_numbers.py)
+        canonical = {name: canonical_matrix(getattr(self, name)) for name in ("K", "Ki", "L")}
+        canonical["Nx"], canonical["Nu"] = canonical_feedforward(self.Nx, self.Nu)
         for name in MATRIX_NAMES:
-            object.__setattr__(self, name, readonly(getattr(self, name)))
-        object.__setattr__(self, "closed_loop_poles", readonly(self.closed_loop_poles, complex))
-        object.__setattr__(self, "margins", MappingProxyType({k: MappingProxyType(dict(v))
+            object.__setattr__(self, name, readonly(canonical[name]))
+        if is_dataclass(self.controller):
+            c = self.controller
+            object.__setattr__(self, "controller", replace(
+                c, Ts=canonical_float(c.Ts), A=canonical_matrix(c.A), B=canonical_matrix(c.B),
+                C=canonical_matrix(c.C), D=canonical_matrix(c.D)))
+        object.__setattr__(self, "closed_loop_poles", readonly(canonical_poles(self.closed_loop_poles), complex))
+        object.__setattr__(self, "margins", MappingProxyType({k: MappingProxyType(canonical_tree(dict(v)))
                                                               for k, v in self.margins.items()}))
         object.__setattr__(self, "labels", MappingProxyType({k: (tuple(r), tuple(c))
                                                              for k, (r, c) in self.labels.items()}))
-        object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
+        object.__setattr__(self, "metadata", MappingProxyType(canonical_tree(dict(self.metadata))))
 
     @property
     def sample_time(self) -> float:

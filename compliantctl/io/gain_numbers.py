@@ -1,0 +1,176 @@
+"""The canonical numbers of a gain file: what makes its bytes the same on every machine.
+
+A design's gains come from Riccati solves, eigendecompositions and matrix exponentials whose
+last bits depend on the CPU and the BLAS kernels (on one machine, perturbing the inputs of
+those LAPACK calls by 4e-16 moves the waist design's gains by up to 1.2e-11 relative, turns
+structural zeros into ±1e-15 noise and the ankle's fourfold closed-loop pole at z = 0 into a
+ring of radius 1.6e-6). A :class:`~compliantctl.io.gain_file.GainSet` therefore holds, and a
+gain file writes, canonical numbers (``docs/gain-file-schema.md``, "Canonical numbers"):
+
+* every float rounded to :data:`SIGNIFICANT_DIGITS` significant decimal digits
+  (relative error at most ``0.5 · 10^(1 - SIGNIFICANT_DIGITS)``), ``-0.0`` written ``0.0``;
+* matrix entries below :data:`ZERO_FLOOR` of the matrix's largest magnitude written 0
+  (the rounding noise of a structural zero); in the steady-state feedforward
+  ``[N_x; N_u]`` (one linear solve, whose conditioning leaves ~1e-10 on its zeros) entries
+  below :data:`FEEDFORWARD_ZERO_FLOOR` of their column's largest;
+* closed-loop poles closer than :data:`POLE_CLUSTER` to each other (a defective eigenvalue,
+  e.g. the deadbeat poles of the delay states, splits by ~ε^(1/m)) written as the cluster's
+  mean (well conditioned: a trace), each part rounded to :data:`SIGNIFICANT_DIGITS` decimal
+  places (|z| ≤ 1 in a stable design), sorted by real then imaginary part.
+
+Rounding cannot make every value immune: one whose platform variation straddles a rounding
+boundary still flips its last digit. With variations ≤ 1e-11 relative the chance is about
+1e-3 for such a number and 1e-6 for a typical one (~1e-14), against certainty for the raw
+float64 bits. All functions are idempotent.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["SIGNIFICANT_DIGITS", "ZERO_FLOOR", "FEEDFORWARD_ZERO_FLOOR", "POLE_CLUSTER", "canonical_float",
+           "canonical_matrix", "canonical_feedforward", "canonical_poles", "canonical_tree"]
+
+#: Significant decimal digits kept of every float in a gain file (relative error ≤ 5e-9).
+SIGNIFICANT_DIGITS = 9
+#: Share of a matrix's largest |entry| below which an entry is written as 0 (structural
+#: zeros come out of the design as ≤ 1e-12 of their matrix; the smallest genuine entry of the
+#: shipped designs is 5e-10 of its matrix).
+ZERO_FLOOR = 1e-11
+#: Share of a reference column's largest |entry| of ``[N_x; N_u]`` below which it is 0 (the
+#: shipped designs leave ≤ 2.6e-10 on their structural zeros, genuine entries are ≥ 0.5).
+FEEDFORWARD_ZERO_FLOOR = 1e-8
+#: Distance in the z-plane under which closed-loop poles are one cluster (single linkage).
+POLE_CLUSTER = 1e-5
+
+
+def canonical_float(value: float) -> float:
+    """``value`` rounded to :data:`SIGNIFICANT_DIGITS` significant digits, ``-0.0`` → ``0.0``.
+
+    Parameters
+    ----------
+    value : float
+        Any float (unit unchanged); ``inf`` and ``nan`` are returned as they are.
+
+    Returns
+    -------
+    float
+        The nearest float to the decimal rounding (round-half-even on the exact binary value).
+
+    Examples
+    --------
+    >>> canonical_float(0.1 + 0.2), canonical_float(-0.0), canonical_float(-2245.5947441130174)
+    (0.3, 0.0, -2245.59474)
+    """
+    x = float(value)
+    if not np.isfinite(x):
+        return x
+    return float(f"{x:.{SIGNIFICANT_DIGITS - 1}e}") + 0.0
+
+
+def _rounded(values: np.ndarray) -> np.ndarray:
+    flat = [canonical_float(v) for v in values.ravel()]
+    return np.array(flat, dtype=float).reshape(values.shape)
+
+
+def canonical_matrix(values: Any) -> np.ndarray:
+    """A gain or controller matrix with its structural zeros cleaned and every entry rounded.
+
+    Parameters
+    ----------
+    values : array_like of float
+        Any shape (the units are the matrix's own).
+
+    Returns
+    -------
+    ndarray of float
+        Same shape: entries with ``|x| < ZERO_FLOOR · max|x|`` set to 0, the rest rounded by
+        :func:`canonical_float`.
+    """
+    arr = np.array(values, dtype=float)
+    if arr.size == 0:
+        return arr
+    arr[np.abs(arr) < ZERO_FLOOR * np.max(np.abs(arr))] = 0.0
+    return _rounded(arr)
+
+
+def canonical_feedforward(nx: Any, nu: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(N_x, N_u)`` cleaned per reference column of the stacked ``[N_x; N_u]``, then rounded.
+
+    Parameters
+    ----------
+    nx : array_like, shape (n_states, n_references)
+        Steady state per unit reference [state unit / reference unit].
+    nu : array_like, shape (n_commands, n_references)
+        Steady command per unit reference [command unit / reference unit].
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        The two blocks, entries below ``FEEDFORWARD_ZERO_FLOOR`` of their column's largest
+        set to 0, then as :func:`canonical_matrix`.
+    """
+    nx, nu = np.array(nx, dtype=float), np.array(nu, dtype=float)
+    stacked = np.vstack([nx, nu]) if nx.size or nu.size else np.zeros((nx.shape[0] + nu.shape[0], 0))
+    if stacked.size:
+        column = np.max(np.abs(stacked), axis=0, keepdims=True)
+        stacked[np.abs(stacked) < FEEDFORWARD_ZERO_FLOOR * column] = 0.0
+    return canonical_matrix(stacked[:nx.shape[0]]), canonical_matrix(stacked[nx.shape[0]:])
+
+
+def canonical_poles(poles: Any) -> np.ndarray:
+    """Closed-loop z-plane poles with clusters merged to their mean, rounded and sorted.
+
+    Parameters
+    ----------
+    poles : array_like of complex
+        z-plane poles (dimensionless).
+
+    Returns
+    -------
+    ndarray of complex
+        One entry per pole (a cluster's members all become its mean), real and imaginary
+        parts rounded to :data:`SIGNIFICANT_DIGITS` decimal places, sorted by real then
+        imaginary part.
+    """
+    z = np.array(poles, dtype=complex).ravel()
+    if z.size == 0:
+        return z
+    # single-linkage clusters: union of every pair closer than POLE_CLUSTER
+    label = np.arange(z.size)
+    close = np.abs(z[:, None] - z[None, :]) < POLE_CLUSTER
+    for i, j in zip(*np.nonzero(np.triu(close, 1))):
+        a, b = label[i], label[j]
+        if a != b:
+            label[label == max(a, b)] = min(a, b)
+    merged = np.array([z[label == label[i]].mean() for i in range(z.size)])
+    re = np.round(merged.real, SIGNIFICANT_DIGITS) + 0.0
+    im = np.round(merged.imag, SIGNIFICANT_DIGITS) + 0.0
+    order = np.lexsort((im, re))
+    return re[order] + 1j * im[order]
+
+
+def canonical_tree(value: Any) -> Any:
+    """Every float of a nested table (dicts, lists, tuples, arrays) through :func:`canonical_float`.
+
+    Parameters
+    ----------
+    value : Any
+        Plant parameters, operating point, margins…; strings, ints and bools pass unchanged.
+
+    Returns
+    -------
+    Any
+        The same structure (a mapping becomes a dict, a tuple a tuple) with canonical floats.
+    """
+    if isinstance(value, dict) or hasattr(value, "items"):
+        return {k: canonical_tree(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(canonical_tree(v) for v in value)
+    if isinstance(value, np.ndarray) and value.dtype.kind == "f":
+        return _rounded(value)
+    if isinstance(value, (float, np.floating)):
+        return canonical_float(value)
+    return value

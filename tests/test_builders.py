@@ -33,12 +33,25 @@ def test_two_mass_resonance_and_antiresonance_closed_forms():
     jm, jl, k = 0.14, 0.09, 9400.0
     model = _two_mass(jm, jl, k, electrical="torque")
     sys = model.ss(outputs=["theta_m"])
-    poles = np.linalg.eigvals(np.asarray(sys.A))
+    a = np.asarray(sys.A)
+    poles = np.linalg.eigvals(a)
     w_res = np.sqrt(k * (1 / jm + 1 / jl))
     w_anti = np.sqrt(k / jl)
-    osc = np.abs(poles.imag).max()
-    assert osc == pytest.approx(w_res, rel=1e-9), "resonance sqrt(K(1/Jm + 1/JL)) from the poles"
-    assert np.abs(poles.real).max() < 1e-9 * w_res, "undamped: poles on the imaginary axis"
+    # the oscillatory pair: simple eigenvalues, accurate to ~eps ||A||
+    pair = poles[np.argsort(-np.abs(poles))[:2]]
+    assert np.sort(pair.imag) == pytest.approx([-w_res, w_res], rel=1e-9), "resonance sqrt(K(1/Jm + 1/JL))"
+    assert np.abs(pair.real).max() < 1e-9 * w_res, "undamped: the oscillatory pair is on the imaginary axis"
+    # the rigid-body mode is a Jordan block at 0, whose computed eigenvalues scatter by up to
+    # ~sqrt(eps) ||A|| (1.9e-6 on some CPUs): check its structure, and only the cluster's mean
+    # (a trace, accurate to ~eps ||A||) and size on the eigenvalues
+    rigid_position, rigid_velocity = np.array([1.0, 1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0, 1.0])
+    assert np.array_equal(a @ rigid_position, np.zeros(4)), "a common rotation is in the null space of A (K 1 = 0)"
+    assert np.array_equal(a @ rigid_velocity, rigid_position), "a common speed drifts: Jordan chain A v = x"
+    assert np.linalg.matrix_rank(a) == 3, "rank A = 3: the double eigenvalue 0 has one eigenvector (defective)"
+    rigid = poles[np.argsort(-np.abs(poles))[2:]]
+    norm = np.linalg.norm(a, 2)
+    assert abs(rigid.mean()) < 100 * np.finfo(float).eps * norm, f"rigid cluster {rigid} is not centred on 0"
+    assert np.abs(rigid).max() < 10 * np.sqrt(np.finfo(float).eps) * norm, f"rigid cluster {rigid} is not at 0"
     zeros = control.zeros(control.ss(sys.A, sys.B[:, :1], sys.C, sys.D[:, :1]))
     assert np.abs(zeros.imag).max() == pytest.approx(w_anti, rel=1e-9), "anti-resonance sqrt(K/JL): motor-side zeros"
 

@@ -190,8 +190,14 @@ def test_natural_modes_solve_the_generalised_problem(plant):
 def test_damped_modes_match_eigenvalues_of_a(plant):
     modes = damped_modes(plant)
     eig = np.linalg.eigvals(np.asarray(plant.ss().A))
-    upper = eig[eig.imag >= 0]
-    assert len(modes) == len(upper), f"{plant.name}: {len(modes)} modes for {len(upper)} eigenvalues with Im >= 0"
+    # a rigid-body mode is a defective zero, which rounding splits by up to ~sqrt(eps) |A|
+    # into a real or a complex pair: count its copies, not its computed angle (the shipped
+    # spectra have nothing between 1e-8 and 7e-5 of max |λ|)
+    near_zero = np.abs(eig) < 1e-6 * np.abs(eig).max()
+    upper = eig[(eig.imag >= 0) & ~near_zero]
+    assert len(modes) == len(upper) + np.sum(near_zero), \
+        f"{plant.name}: {len(modes)} modes for {len(upper)} eigenvalues with Im >= 0 and {np.sum(near_zero)} rigid"
+    assert sum(m.rigid for m in modes) == np.sum(near_zero), f"{plant.name}: rigid modes {np.sum(near_zero)}"
     ours = np.array([m.eigenvalue for m in modes])
     for e in upper:
         err = np.min(np.abs(ours - e)) / max(abs(e), 1.0)
@@ -228,10 +234,11 @@ def test_bandwidth_guide_is_half_the_lowest_load_resonance(plant):
     loads = [f"{q}_dot" for i, q in enumerate(plant.coordinates) if i not in drive]
     table = resonances(plant, outputs=loads, inputs=list(plant.command_names))
     lowest = min(f.frequency_hz for f in table.resonances)
-    assert guide.load_resonance_hz == pytest.approx(lowest, rel=1e-12), \
+    # two refinements of the same peak agree to the refinement's accuracy (~1e-9), not to the bit
+    assert guide.load_resonance_hz == pytest.approx(lowest, rel=1e-7), \
         f"{plant.name}: guide from {guide.load_resonance_hz} Hz, lowest load resonance {lowest} Hz"
-    assert guide.achievable_bandwidth_hz == pytest.approx(0.5 * lowest, rel=1e-12), \
-        f"{plant.name}: bandwidth {guide.achievable_bandwidth_hz} Hz is not half of {lowest} Hz"
+    assert guide.achievable_bandwidth_hz == pytest.approx(0.5 * guide.load_resonance_hz, rel=1e-15), \
+        f"{plant.name}: bandwidth {guide.achievable_bandwidth_hz} Hz is not half of {guide.load_resonance_hz} Hz"
 
 
 # ----------------------------------------------------------------- 40-state system, names, errors
@@ -298,3 +305,26 @@ def test_rigid_body_modes_are_not_reported_unstable():
     assert rigid, "the waist (no load stiffness to ground) has rigid-body modes"
     assert all(np.isnan(m.damping_ratio) and m.eigenvalue == 0 for m in rigid), "rigid: λ = 0, ζ undefined"
     assert all(m.damping_ratio > 0 for m in modes if not m.rigid), "a passive drive has no unstable mode"
+
+
+def test_rigid_body_mode_of_the_two_mass_drive_whatever_the_last_bits():
+    """The two-mass drive's defective zero splits by ~1e-6 (√eps ||A||) on some CPUs.
+
+    Emulated here by perturbing A at 1e-15 relative: each time, the two copies of λ = 0 are
+    two rigid modes and the flexible pair is the only oscillatory one, never an unstable mode.
+    """
+    model = two_mass(1.0)
+    sys = model.ss()
+    rng = np.random.default_rng(5)
+    a = np.asarray(sys.A)
+    splits = []
+    for _ in range(8):
+        moved = a * (1 + 1e-15 * rng.standard_normal(a.shape))
+        splits.append(np.sort(np.abs(np.linalg.eigvals(moved)))[1])
+        modes = damped_modes(control.ss(moved, sys.B, sys.C, sys.D))
+        rigid = [m for m in modes if m.rigid]
+        assert len(rigid) == 2 and all(m.eigenvalue == 0 for m in rigid), f"two copies of λ = 0 expected: {modes}"
+        pair = [m for m in modes if m.oscillatory]
+        assert len(pair) == 1 and abs(pair[0].omega_n / OMEGA_R - 1) < 1e-9, f"one flexible pair expected: {modes}"
+        assert all(m.damping_ratio > 0 for m in modes if not m.rigid), f"no unstable mode: {modes}"
+    assert max(splits) > 1e-7, f"the perturbation should split the rigid pair visibly ({max(splits):.1e})"

@@ -81,13 +81,18 @@ def test_waist_measured_by_velocities_only_is_undetectable():
     plant = discretize(waist, 1e-3)
     sensors = list(waist.velocity_names)
     noise = {n: 1.0 for n in waist.input_names}
-    # the trap: scipy returns a "solution" that leaves three estimator poles on |z| = 1
+    # the trap: scipy returns a "solution" that leaves three estimator poles on |z| = 1 (or, as
+    # the last bits fall on another CPU, refuses the pencil): it has no stabilising solution
     rows = [list(plant.output_labels).index(s) for s in sensors]
     c = np.array(plant.C)[rows]
-    x = sla.solve_discrete_are(plant.A.T, c.T, plant.B @ plant.B.T, 1e-4 * np.eye(6))
-    lg = plant.A @ x @ c.T @ np.linalg.inv(c @ x @ c.T + 1e-4 * np.eye(6))
-    rho = np.abs(np.linalg.eigvals(plant.A - lg @ c))
-    assert np.sum(rho > 1 - 1e-9) == 3, f"scipy leaves three marginal estimator poles: {np.sort(rho)[-4:]}"
+    try:
+        x = sla.solve_discrete_are(plant.A.T, c.T, plant.B @ plant.B.T, 1e-4 * np.eye(6))
+    except np.linalg.LinAlgError:
+        pass
+    else:
+        lg = plant.A @ x @ c.T @ np.linalg.inv(c @ x @ c.T + 1e-4 * np.eye(6))
+        rho = np.abs(np.linalg.eigvals(plant.A - lg @ c))
+        assert np.sum(rho > 1 - 1e-6) >= 3, f"scipy leaves three marginal estimator poles: {np.sort(rho)[-4:]}"
     with pytest.raises(DesignError) as info:
         kalman(plant, sensors=sensors, process_noise=noise, measurement_noise={s: 1e-4 for s in sensors})
     msg = str(info.value)

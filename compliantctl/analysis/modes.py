@@ -31,6 +31,10 @@ __all__ = ["NaturalMode", "DampedMode", "ChannelZeros", "BandwidthGuide", "Modal
 
 #: Share of the lowest load resonance taken as the achievable closed-loop bandwidth (AMARSi D2.2).
 BANDWIDTH_SHARE = 0.5
+#: Eigenvalues of A below this share of ||A|| (balanced, 2-norm) are a rigid-body mode: 10 √eps,
+#: above the split of a defective zero pair (measured ≤ 1.9e-8 of ||A||), below every
+#: genuine slow pole of the shipped plants (≥ 7e-5 of ||A||, the legs).
+RIGID_EIGENVALUE_SHARE = 10 * float(np.sqrt(np.finfo(float).eps))
 
 
 def _shape(names: Sequence[str], vector: np.ndarray) -> Mapping[str, Any]:
@@ -101,7 +105,8 @@ class DampedMode:
         |λ| [rad/s].
     damping_ratio : float
         ζ = -Re λ / |λ| (1 for a real stable pole, < 0 unstable, nan for a rigid-body mode,
-        whose λ is snapped to 0 when |λ| < 1e-9 max|λ|).
+        whose λ is snapped to 0 when |λ| < ``RIGID_EIGENVALUE_SHARE`` ||A||, ≈ 1.5e-7 ||A||:
+        rounding splits a defective zero by up to √eps ||A||; each copy is one rigid mode).
     shape : mapping
         Coordinate (or state) name → complex amplitude (largest = 1).
     """
@@ -271,12 +276,16 @@ def damped_modes(system: Any) -> tuple[DampedMode, ...]:
         names, rows = system.coordinates, slice(0, system.n_coordinates)
     else:
         names, rows = tuple(sys.state_labels), slice(None)
-    # a rigid-body mode is a (defective) zero eigenvalue; rounding scatters it to ~1e-15 with a
-    # meaningless angle, so it is snapped to 0 (ζ undefined) rather than reported as unstable
-    rigid_tol = 1e-9 * max(1.0, float(np.abs(lam).max()))
+    # a rigid-body mode is a defective zero eigenvalue (a Jordan block); rounding scatters its
+    # m copies over a ring of radius up to ~(eps ||A||^m)^(1/m) (√eps ||A|| for the usual pair:
+    # 1.9e-6 for a two-mass drive on some CPUs), real or complex as the last bits fall. Every
+    # copy is snapped to 0 before the pairs are taken (ζ undefined, never "unstable"), so the
+    # count of rigid modes does not depend on the CPU either
+    rigid_tol = RIGID_EIGENVALUE_SHARE * max(1.0, float(np.linalg.norm(ab, 2)))
+    lam = np.where(np.abs(lam) > rigid_tol, lam, 0j)
     modes = []
     for i in np.flatnonzero(lam.imag >= 0):
-        ev = complex(lam[i]) if abs(lam[i]) > rigid_tol else 0j
+        ev = complex(lam[i])
         wn = abs(ev)
         zeta = -ev.real / wn if wn > 0 else float("nan")
         shape = vec[rows, i]

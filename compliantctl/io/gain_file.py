@@ -26,7 +26,7 @@ import hashlib
 import math
 import os
 import tempfile
-from dataclasses import dataclass, field, is_dataclass, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
@@ -36,7 +36,7 @@ import numpy as np
 from ..errors import GainFileError
 from .gain_encodings import DECODERS, ENCODERS
 from .._readonly import readonly
-from .gain_numbers import (canonical_feedforward, canonical_float, canonical_matrix, canonical_poles,
+from .gain_numbers import (canonical_controller, canonical_feedforward, canonical_matrix, canonical_poles,
                            canonical_tree)
 
 __all__ = ["GAIN_SCHEMA", "GAIN_FORMATS", "GainSet", "write_gains", "load_gains", "gain_document",
@@ -124,11 +124,7 @@ class GainSet:
         canonical["Nx"], canonical["Nu"] = canonical_feedforward(self.Nx, self.Nu)
         for name in MATRIX_NAMES:
             object.__setattr__(self, name, readonly(canonical[name]))
-        if is_dataclass(self.controller):
-            c = self.controller
-            object.__setattr__(self, "controller", replace(
-                c, Ts=canonical_float(c.Ts), A=canonical_matrix(c.A), B=canonical_matrix(c.B),
-                C=canonical_matrix(c.C), D=canonical_matrix(c.D)))
+        object.__setattr__(self, "controller", canonical_controller(self.controller))
         object.__setattr__(self, "closed_loop_poles", readonly(canonical_poles(self.closed_loop_poles), complex))
         object.__setattr__(self, "margins", MappingProxyType({k: MappingProxyType(canonical_tree(dict(v)))
                                                               for k, v in self.margins.items()}))

@@ -26,12 +26,13 @@ float64 bits. All functions are idempotent.
 
 from __future__ import annotations
 
+from dataclasses import is_dataclass, replace
 from typing import Any
 
 import numpy as np
 
 __all__ = ["SIGNIFICANT_DIGITS", "ZERO_FLOOR", "FEEDFORWARD_ZERO_FLOOR", "POLE_CLUSTER", "canonical_float",
-           "canonical_matrix", "canonical_feedforward", "canonical_poles", "canonical_tree"]
+           "canonical_matrix", "canonical_feedforward", "canonical_poles", "canonical_controller", "canonical_tree"]
 
 #: Significant decimal digits kept of every float in a gain file (relative error ≤ 5e-9).
 SIGNIFICANT_DIGITS = 9
@@ -174,3 +175,23 @@ def canonical_tree(value: Any) -> Any:
     if isinstance(value, (float, np.floating)):
         return canonical_float(value)
     return value
+
+
+def canonical_controller(controller: Any) -> Any:
+    """The controller rebuilt with canonical ``Ts`` [s] and ``A``, ``B``, ``C``, ``D`` matrices.
+
+    Parameters
+    ----------
+    controller : DiscreteController
+        Any frozen dataclass with those fields; another object is returned unchanged.
+
+    Returns
+    -------
+    DiscreteController
+        A new controller (``dataclasses.replace``, so its own checks run again).
+    """
+    if not is_dataclass(controller):
+        return controller
+    c = controller
+    return replace(c, Ts=canonical_float(c.Ts), A=canonical_matrix(c.A), B=canonical_matrix(c.B),
+                   C=canonical_matrix(c.C), D=canonical_matrix(c.D))

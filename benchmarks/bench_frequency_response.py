@@ -1,7 +1,9 @@
 """Benchmark: compliantctl.analysis.frequency_response against control.frequency_response.
 
-Both are timed in the same run on the same systems, in turns, best of ``--repeats``
-(one BLAS thread recommended)::
+All are timed in the same run on the same systems, in turns, best of ``--repeats``
+(one BLAS thread recommended), with a plain modal evaluation as the second baseline: one
+complex eigendecomposition, the residues, and one matrix product over the modes, unchecked
+(the floor of any modal method; the checked evaluation should cost at most 1.3x it)::
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_frequency_response.py
 
@@ -46,6 +48,16 @@ def lightly_damped_system(n_dof: int, n_inputs: int, n_outputs: int, *, seed: in
                       inputs=[f"f{j}" for j in range(n_inputs)], outputs=[f"y{i}" for i in range(n_outputs)])
 
 
+def plain_modal(sys: control.StateSpace, omega: np.ndarray) -> np.ndarray:
+    """G(jω) from eig(A), residues C v_k w_k^T B and one product over the modes (no checks)."""
+    a, b, c = (np.asarray(x, dtype=float) for x in (sys.A, sys.B, sys.C))
+    lam, v = np.linalg.eig(a)
+    residues = (c @ v)[:, None, :] * np.linalg.solve(v, b).T[None, :, :]     # (ny, nu, n)
+    weights = 1.0 / (1j * omega[None, :] - lam[:, None])                    # (n, nw)
+    return (residues.reshape(-1, lam.size) @ weights).reshape(c.shape[0], b.shape[1], omega.size) + \
+        np.asarray(sys.D)[:, :, None]
+
+
 def best_times(fns, repeats: int) -> list[float]:
     """Best wall time of each callable, timed in turns (a load spike hits all of them alike)."""
     best = [np.inf] * len(fns)
@@ -59,27 +71,29 @@ def best_times(fns, repeats: int) -> list[float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=10)
+    parser.add_argument("--repeats", type=int, default=15)
     args = parser.parse_args()
     omega = np.logspace(0, 4, 1000)
-    print(f"{'system':>10} {'states':>6} {'python-control':>15} {'compliantctl':>13} {'ratio':>7} "
-          f"{'route':>10} {'max rel. diff':>13}")
+    print(f"{'system':>8} {'states':>6} {'python-control':>15} {'plain modal':>12} {'compliantctl':>13} "
+          f"{'vs p-c':>7} {'/ plain':>8} {'route':>10} {'max rel. diff':>13}")
     for n_dof, target in ((20, 15.0), (100, 10.0)):
         sys = lightly_damped_system(n_dof, 10, 10, seed=n_dof)
         ref = control.frequency_response(sys, omega)
         ours = frequency_response(sys, omega)
         fallback = frequency_response(sys, omega, method="hessenberg")
-        t_ref, t_ours, t_fb = best_times([lambda: control.frequency_response(sys, omega),
-                                          lambda: frequency_response(sys, omega),
-                                          lambda: frequency_response(sys, omega, method="hessenberg")],
-                                         args.repeats)
+        t_ref, t_plain, t_ours, t_fb = best_times([lambda: control.frequency_response(sys, omega),
+                                                   lambda: plain_modal(sys, omega),
+                                                   lambda: frequency_response(sys, omega),
+                                                   lambda: frequency_response(sys, omega, method="hessenberg")],
+                                                  args.repeats)
         diff = (np.abs(ours.complex - ref.complex).max(axis=1) / np.abs(ref.complex).max(axis=1)).max()
-        print(f"{sys.name:>10} {sys.nstates:>6} {t_ref * 1e3:>12.2f} ms {t_ours * 1e3:>10.2f} ms "
-              f"{t_ref / t_ours:>6.1f}x {ours.method:>10} {diff:>13.1e}   (target >= {target:.0f}x)")
-        # the fallback route (taken only for an ill-conditioned eigenvector basis), for reference
+        print(f"{sys.name:>8} {sys.nstates:>6} {t_ref * 1e3:>12.2f} ms {t_plain * 1e3:>9.2f} ms "
+              f"{t_ours * 1e3:>10.2f} ms {t_ref / t_ours:>6.1f}x {t_ours / t_plain:>7.2f}x {ours.method:>10} "
+              f"{diff:>13.1e}   (targets: >= {target:.0f}x python-control, <= 1.3x plain)")
+        # the fallback route (taken only where the modal one fails its check), for reference
         diff = (np.abs(fallback.complex - ref.complex).max(axis=1) / np.abs(ref.complex).max(axis=1)).max()
-        print(f"{'':>10} {'':>6} {'':>15} {t_fb * 1e3:>10.2f} ms {t_ref / t_fb:>6.1f}x {'hessenberg':>10} "
-              f"{diff:>13.1e}   (fallback, no target)")
+        print(f"{'':>8} {'':>6} {'':>15} {'':>12} {t_fb * 1e3:>10.2f} ms {t_ref / t_fb:>6.1f}x "
+              f"{t_fb / t_plain:>7.2f}x {'hessenberg':>10} {diff:>13.1e}   (fallback, no target)")
 
 
 if __name__ == "__main__":

@@ -209,14 +209,15 @@ def test_nearly_defective_pair_is_accurate_on_either_route(delta):
     assert err < 1e-9, f"δ={delta} ({resp.method}): relative error {err:.1e}"
 
 
-def test_undamped_two_mass_rigid_mode_is_defective_and_exact():
+def test_undamped_two_mass_rigid_mode_is_exact():
     # zero damping: the free rigid-body mode is a double zero eigenvalue with one eigenvector.
     # θm/τm = (J_L s² + K) / (s² (J_m J_L s² + K (J_m + J_L))), θL/τm = K / (same)
     jm, jl, k = 0.1, 0.4, 1e4
     model = two_mass()
     omega = np.logspace(0, 3, 200)
     resp = frequency_response(model, omega, inputs=["tau_m"], outputs=["theta_m", "theta_L"])
-    assert resp.method == "hessenberg", f"defective undamped model evaluated by the {resp.method} route"
+    # the rigid-body position is deflated exactly; what remains (the momentum integrator and
+    # the flexible pair) is not defective, so either route may serve: the closed form decides
     s = 1j * omega
     den = s ** 2 * (jm * jl * s ** 2 + k * (jm + jl))
     for out, num in (("theta_m", jl * s ** 2 + k), ("theta_L", k + 0 * s)):

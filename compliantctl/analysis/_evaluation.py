@@ -1,9 +1,9 @@
 """Evaluation of :math:`G(s) = C (sI - A)^{-1} B + D` at many complex points (private).
 
-Two routes, both on the diagonally balanced :math:`A_b = T^{-1} A T`
-(``scipy.linalg.matrix_balance``; powers of two, so exact):
+Two routes, each on the diagonally balanced :math:`A_b = T^{-1} A T`
+(``scipy.linalg.matrix_balance``; powers of two, so exact) or on A as given:
 
-* **modal** (default): one real eigendecomposition :math:`A_b V = V \\Lambda` in real block
+* **modal** (preferred): one real eigendecomposition :math:`A_b V = V \\Lambda` in real block
   form (LAPACK ``dgeev``: a complex pair :math:`a \\pm jb` gives the columns ``x, y`` of
   :math:`v = x + jy` and the block ``[[a, b], [-b, a]]``). With :math:`\\tilde C = C_b V`,
   :math:`\\tilde B = V^{-1} B_b`, a real mode k and a pair p contribute
@@ -19,11 +19,39 @@ Two routes, both on the diagonally balanced :math:`A_b = T^{-1} A T`
   products ``P`` are real: half the work of a complex product). The pair form keeps
   ``s - a`` and ``b`` apart, so there is no cancellation near a lightly or heavily
   damped pole.
-* **hessenberg** (fallback when the eigenvector basis is ill-conditioned, e.g. a defective
-  A such as the double zero eigenvalue of an undamped free rigid-body mode):
-  :math:`A_b = Q H Q^T` once, then for every point an LU factorisation of the upper
-  Hessenberg :math:`sI - H` with adjacent-row partial pivoting (O(n²) per point, backward
-  stable), vectorised over a chunk of points.
+* **hessenberg** (fallback): :math:`A = Q H Q^T` once, then for every point an LU
+  factorisation of the upper Hessenberg :math:`sI - H` with adjacent-row partial pivoting
+  (O(n²) per point, backward stable), vectorised over a chunk of points.
+
+The route is decided a posteriori (:func:`estimated_error`): at three of the points (the
+first, the last and the one where the modal terms are largest) the state solution
+:math:`\\hat X` of a candidate gives the residual :math:`R = (sI - A)\\hat X - B` in the
+coordinates as given, and one step of iterative refinement (an LU solve) its error
+:math:`C (sI - A)^{-1} R`. A candidate is taken if that error is below
+:data:`CHECK_TOLERANCE` of each output row's largest entry, or below the rounding floor of
+the residual itself (what no method in those coordinates can beat). Candidates in order:
+balanced modal, modal as given, balanced Hessenberg, Hessenberg as given; if none passes,
+the one with the smallest estimated error. Balancing can hurt: round-off entries of 1e-17
+(a realisation from ``control.ss(tf)``) make it scale states by 1e10 and lose 5 digits.
+
+**Structural integrators** (rigid-body modes). A state whose derivative is exactly another
+state (a row of A that is a unit vector, no input; the positions of ``[q, q_dot]``) is a
+position. Directions N of the positions with :math:`A_{:,P} N = 0` up to rounding (free
+rigid-body motion) are deflated exactly: in orthonormal coordinates
+:math:`x = [N r; z]` the columns of r are set to zero, so
+
+.. math::
+
+    G(s) = \\left(C_z + \\frac{C_r A_{rz}}{s}\\right) (sI - A_{zz})^{-1} B_z + D
+
+with :math:`C_r = C_P N`. Rows with :math:`C_r = 0` (velocities, accelerations, spring
+deflections and torques, currents) have no pole at 0 from the rigid body and are exact at
+s = 0; rows that see it are infinite there. Without this, rounding puts the rigid-body
+eigenvalue at ~1e-15 with a residue of rounding size, and G(0) of a velocity output is
+wrong in the first digit.
+
+Points exactly on a pole of the modal form give ``complex(inf, nan)`` only on the channels
+whose residue at that pole is not zero.
 
 Outputs that are the derivative of a state (accelerations: :math:`c_i = A_k`,
 :math:`d_i = B_k`) are evaluated as :math:`s` times the response of state k, which is the
@@ -33,9 +61,10 @@ same function without the cancellation of large terms at low frequency.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import hessenberg, lapack, matrix_balance
+from scipy.linalg import hessenberg, lapack, matrix_balance, svd
 
-__all__ = ["evaluate_transfer", "TransferEvaluator", "MODAL_CONDITION_LIMIT", "balanced", "real_modal_form"]
+__all__ = ["evaluate_transfer", "TransferEvaluator", "MODAL_CONDITION_LIMIT", "CHECK_TOLERANCE", "balanced",
+           "balanced_scaling", "real_modal_form", "estimated_error", "check_points"]
 
 #: Largest 1-norm condition number of the (column-normalised) eigenvector matrix for which
 #: the modal route is used. Near a defective pair the residues grow like cond and cancel,
@@ -61,26 +90,49 @@ def evaluate_transfer(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray
     return evaluator(points), evaluator.route
 
 
+#: Largest estimated error of a route at the checked points, relative to the largest entry of
+#: each output row there, for which the route is taken (the documented accuracy is 1e-9 of
+#: each channel's peak; the factor 10 covers the points not checked).
+CHECK_TOLERANCE = 1e-10
+
+#: The estimated error may also be up to this many times the rounding floor of the residual
+#: (the error of a backward-stable solve in the coordinates as given).
+_FLOOR_FACTOR = 10.0
+
+#: A direction n of the positions is a free rigid-body motion if ||A[:, P] n|| is below
+#: this many times p·eps·||A[:, P]|| (rounding of J⁻¹K; a real grounding spring is far above).
+_RIGID_ROUNDING = 1e3
+
+
+def balanced_scaling(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(T⁻¹ A T, diagonal of T) with the power-of-two scaling T of ``matrix_balance``."""
+    ab, (scale, _perm) = matrix_balance(a, permute=False, separate=True)
+    return ab, scale
+
+
 class TransferEvaluator:
-    """G(s) = C (sI - A)^{-1} B + D prepared once (balancing, eigen- or Hessenberg form),
-    then evaluated at any complex points.
+    """G(s) = C (sI - A)^{-1} B + D prepared once (structure, balancing, eigen- or Hessenberg
+    form, checked), then evaluated at any complex points.
 
     Parameters
     ----------
     a, b, c, d : ndarray
         Real state-space matrices, shapes (n, n), (n, nu), (ny, n), (ny, nu).
     method : {"auto", "modal", "hessenberg"}
-        ``auto``: modal unless the eigenvector basis is ill-conditioned
-        (condition number above :data:`MODAL_CONDITION_LIMIT`).
+        ``auto``: the first route whose a-posteriori error estimate passes (module notes);
+        ``modal`` and ``hessenberg`` force a route on the balanced matrices, unchecked.
 
     Attributes
     ----------
     route : str
         ``"modal"``, ``"hessenberg"`` or ``"static"`` (no states).
+    rigid_modes : int
+        Number of free rigid-body directions deflated exactly.
 
     Notes
     -----
-    Points exactly on an undamped pole give infinite entries (``inf`` or ``complex(inf, nan)``).
+    A channel with a pole exactly at a point is infinite there (``complex(inf, nan)``);
+    the other channels keep their finite values.
     """
 
     def __init__(self, a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, *, method: str = "auto"):
@@ -95,35 +147,41 @@ class TransferEvaluator:
             for i, k in self.derivative.items():
                 c[i], self.d[i] = 0.0, 0.0
                 c[i, k] = 1.0
-        self._modal: _ModalForm | None = None
-        self._hess: tuple[np.ndarray, np.ndarray, np.ndarray, bool] | None = None
+        self._core: _ModalRoute | _HessenbergRoute | None = None
+        self._rigid: _RigidDeflation | None = None
+        self.rigid_modes = 0
+        self.route = "static"
         if a.shape[0] == 0 or 0 in self.shape:
-            self.route = "static"
             return
-        ab, bb, cb = balanced(a, b, c)
-        if method != "hessenberg":
-            self._modal = _ModalForm.build(ab, bb, cb, force=method == "modal")
-        if self._modal is not None:
-            self.route = "modal"
-            return
-        self.route = "hessenberg"
-        # solve for the smaller side: G^T = B^T (sI - A^T)^{-1} C^T
-        transposed = cb.shape[0] < bb.shape[1]
-        if transposed:
-            ab, bb, cb = ab.T.copy(), cb.T.copy(), bb.T.copy()
-        h, z = hessenberg(ab, calc_q=True, check_finite=False)
-        self._hess = (h, z.T @ bb, cb @ z, transposed)
+        self._method = method
+        self._system = (a, b, c)
+        self._core = _select_route(a, b, c, method)
+        # a rigid-body mode shows as an eigenvalue near 0; only then look for the structure
+        if self._core.may_have_zero_eigenvalue:
+            self._rigid = _RigidDeflation.detect(a, b, c)
+            if self._rigid is not None:
+                self.rigid_modes = self._rigid.count
+                self._system = self._rigid.reduced
+                self._core = _select_route(*self._system, method)
+        self.route = self._core.route
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """G at every point, shape (ny, nu, ns)."""
         points = np.asarray(points, dtype=complex).ravel()
         ny, nu = self.shape
-        if self.route == "static":
+        if self._core is None:
             g = np.zeros((ny, nu, points.size), dtype=complex)
-        elif self._modal is not None:
-            g = self._modal.evaluate(points, ny, nu)
         else:
-            g = _hessenberg(*self._hess, points)
+            g = self._core.evaluate(points)
+            if self._method == "auto" and points.size:
+                # the route was checked beside the poles; check it at the ends of this grid too
+                ends = points[[0, -1]] if points.size > 1 else points
+                if estimated_error(self._core.states(ends), *self._core.oriented(*self._system), ends) > 1.0:
+                    self._core = _select_route(*self._system, self._method, ends)
+                    self.route = self._core.route
+                    g = self._core.evaluate(points)
+            if self._rigid is not None:
+                g = self._rigid.combine(g, points)
         if np.any(self.d):
             g += self.d[:, :, None]
         for i in self.derivative:
@@ -134,12 +192,230 @@ class TransferEvaluator:
         """G[rows[f], cols[f]] at points[f] for every f, shape (nf,)."""
         points = np.asarray(points, dtype=complex).ravel()
         rows, cols = np.asarray(rows, dtype=int), np.asarray(cols, dtype=int)
-        if self._modal is None:
+        if not isinstance(self._core, _ModalRoute) or self._rigid is not None:
             return self(points)[rows, cols, np.arange(points.size)]
-        g = self._modal.pointwise(points, rows * self.shape[1] + cols) + self.d[rows, cols]
+        g = self._core.form.pointwise(points, rows * self.shape[1] + cols) + self.d[rows, cols]
         deriv = np.array([i in self.derivative for i in rows], dtype=bool)
         g[deriv] *= points[deriv]
         return g
+
+
+class _RigidDeflation:
+    """Exact deflation of free rigid-body directions of the positions (module notes)."""
+
+    def __init__(self, reduced: tuple[np.ndarray, np.ndarray, np.ndarray], rows: np.ndarray, ny: int, count: int):
+        self.reduced = reduced
+        self.rows = rows
+        self.ny = ny
+        self.count = count
+
+    @classmethod
+    def detect(cls, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> "_RigidDeflation | None":
+        n = a.shape[0]
+        # positions: the derivative is exactly one other state, no input acts on it
+        unit = (np.count_nonzero(a, axis=1) == 1) & (a.max(axis=1) == 1.0) & ~np.any(b, axis=1)
+        positions = np.flatnonzero(unit)
+        p = positions.size
+        if p == 0:
+            return None
+        block = a[:, positions]
+        used = np.flatnonzero(np.any(block, axis=1))
+        if used.size:
+            _u, sv, vt = svd(block[used], full_matrices=True, check_finite=False)
+            tol = _RIGID_ROUNDING * p * np.finfo(float).eps * sv[0]
+            rank = int(np.count_nonzero(sv > tol))
+            basis = vt.T
+        else:
+            rank, basis = 0, np.eye(p)
+        r = p - rank
+        if r == 0:
+            return None
+        # coordinates [rigid r, other position directions, all other states], orthonormal
+        others = np.setdiff1d(np.arange(n), positions)
+        t = np.zeros((n, n))
+        t[positions, :r] = basis[:, rank:]
+        t[positions, r:p] = basis[:, :rank]
+        t[others, p + np.arange(others.size)] = 1.0
+        at = t.T @ a @ t
+        at[:, :r] = 0.0                   # the structural claim: A N = 0 exactly
+        bt = t.T @ b                      # rows of r: N^T B_P = 0 exactly
+        ct = c @ t
+        c_r = ct[:, :r]
+        # output rows orthogonal to the rigid motion (spring deflections) to rounding: exactly
+        row_norm = np.abs(c[:, positions]).sum(axis=1)
+        c_r[np.abs(c_r).sum(axis=1) <= _RIGID_ROUNDING * p * np.finfo(float).eps * row_norm] = 0.0
+        rows = np.flatnonzero(np.any(c_r != 0, axis=1))
+        stacked = np.vstack([ct[:, r:], c_r[rows] @ at[:r, r:]])
+        return cls((at[r:, r:], bt[r:], stacked), rows, c.shape[0], r)
+
+    def combine(self, g_all: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """(C_z + C_r A_rz / s) X_z from the stacked evaluation: G without D, (ny, nu, ns)."""
+        g = np.ascontiguousarray(g_all[:self.ny])
+        if self.rows.size == 0:
+            return g
+        seen = g_all[self.ny:]
+        zero = points == 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            g[self.rows] += seen / np.where(zero, 1.0, points)[None, None, :]
+        if zero.any():
+            part = g[self.rows][:, :, zero]
+            part[seen[:, :, zero] != 0] = complex(np.inf, np.nan)
+            g[np.ix_(self.rows, np.arange(g.shape[1]), np.flatnonzero(zero))] = part
+        return g
+
+
+class _ModalRoute:
+    """The modal form of the (balanced or as given) system, with its state solution."""
+
+    route = "modal"
+
+    def __init__(self, form: "_ModalForm", scale: np.ndarray, shape: tuple[int, int]):
+        self.form = form
+        self.scale = scale
+        self.shape = shape
+        self.may_have_zero_eigenvalue = form.may_have_zero_eigenvalue
+
+    def evaluate(self, points: np.ndarray) -> np.ndarray:
+        return self.form.evaluate(points, *self.shape)
+
+    def states(self, points: np.ndarray) -> np.ndarray:
+        """X(s) = (sI - A)^{-1} B in the coordinates as given, shape (ns, n, nu)."""
+        return self.scale[None, :, None] * self.form.states(points)
+
+    def oriented(self, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The system whose states :meth:`states` gives."""
+        return a, b, c
+
+
+class _HessenbergRoute:
+    """The Hessenberg form of the (balanced or as given) system."""
+
+    route = "hessenberg"
+    may_have_zero_eigenvalue = True
+
+    def __init__(self, a: np.ndarray, b: np.ndarray, c: np.ndarray, scale: np.ndarray):
+        # solve for the smaller side: G^T = B^T (sI - A^T)^{-1} C^T
+        self.transposed = c.shape[0] < b.shape[1]
+        if self.transposed:
+            a, b, c = a.T.copy(), c.T.copy(), b.T.copy()
+        h, z = hessenberg(a, calc_q=True, check_finite=False)
+        self.z = z
+        self.scale = 1.0 / scale if self.transposed else scale
+        self._hess = (h, z.T @ b, c @ z, self.transposed)
+
+    def evaluate(self, points: np.ndarray) -> np.ndarray:
+        return _hessenberg(*self._hess, points)
+
+    def states(self, points: np.ndarray) -> np.ndarray:
+        """X(s) of the route (of the transposed system if it solves that), coordinates as given."""
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            x = self.z[None] @ _hessenberg_solve(self._hess[0], self._hess[1], points)
+        return self.scale[None, :, None] * x
+
+    def oriented(self, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The system whose states :meth:`states` gives."""
+        return (a.T, c.T, b.T) if self.transposed else (a, b, c)
+
+
+def _select_route(a: np.ndarray, b: np.ndarray, c: np.ndarray, method: str,
+                  extra_points: np.ndarray | None = None) -> "_ModalRoute | _HessenbergRoute":
+    """The route for (A, B, C): forced, or the first candidate whose estimated error passes
+    at :func:`check_points` and ``extra_points``."""
+    ab, scale = balanced_scaling(a)
+    bb, cb = b / scale[:, None], c * scale[None, :]
+    shape = (c.shape[0], b.shape[1])
+    if method == "hessenberg":
+        return _HessenbergRoute(ab, bb, cb, scale)
+    form = _ModalForm.build(ab, bb, cb, force=method == "modal")
+    if method == "modal":
+        return _ModalRoute(form, scale, shape) if form is not None else _HessenbergRoute(ab, bb, cb, scale)
+    ones = np.ones_like(scale)
+    scaled = bool(np.any(scale != 1.0))
+    eigenvalues = form.eigenvalues if form is not None else np.linalg.eigvals(ab)
+    points = check_points(eigenvalues)
+    if extra_points is not None:
+        points = np.concatenate([points, extra_points])
+    candidates = [
+        lambda: _ModalRoute(form, scale, shape) if form is not None else None,
+        lambda: _modal_or_none(a, b, c, ones, shape) if scaled else None,
+        lambda: _HessenbergRoute(ab, bb, cb, scale),
+        lambda: _HessenbergRoute(a, b, c, ones) if scaled else None,
+    ]
+    best, best_ratio = None, np.inf
+    for make in candidates:
+        route = make()
+        if route is None:
+            continue
+        ratio = estimated_error(route.states(points), *route.oriented(a, b, c), points)
+        if ratio <= 1.0:
+            return route
+        if ratio < best_ratio or best is None:
+            best, best_ratio = route, ratio
+    best.may_have_zero_eigenvalue = True if form is None else form.may_have_zero_eigenvalue
+    return best
+
+
+def _modal_or_none(a, b, c, scale, shape):
+    form = _ModalForm.build(a, b, c, force=False)
+    return _ModalRoute(form, scale, shape) if form is not None else None
+
+
+def check_points(eigenvalues: np.ndarray) -> np.ndarray:
+    """Three points on the imaginary axis where the modal sum is most exposed: a decade below
+    the slowest nonzero pole, a decade above the fastest, and beside the least damped pole
+    (half a bandwidth off it, so never on it)."""
+    mag = np.abs(eigenvalues)
+    top = float(mag.max()) if mag.size else 1.0
+    if top == 0.0:
+        return np.array([1j, 10j])
+    nonzero = mag[mag > 1e-8 * top]
+    low = 0.1 * float(nonzero.min())
+    ratio = np.abs(eigenvalues.real) / np.maximum(mag, np.finfo(float).tiny)
+    weakest = eigenvalues[np.argmin(np.where(mag > 1e-8 * top, ratio, np.inf))]
+    beside = abs(weakest.imag) + max(abs(weakest.real), 1e-6 * abs(weakest))
+    return 1j * np.array([low, beside, 10.0 * top])
+
+
+def estimated_error(states: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray, points: np.ndarray) -> float:
+    """Largest ratio of the estimated error of G to what is allowed, over rows and points.
+
+    Parameters
+    ----------
+    states : ndarray, shape (ns, n, nu)
+        A route's state solution X(s) = (sI - A)^{-1} B at ``points``, in the coordinates of A.
+    a, b, c : ndarray
+        The system as given (the coordinates in which the residual is formed).
+    points : ndarray, shape (ns,)
+        Complex points s.
+
+    Returns
+    -------
+    float
+        max |C (sI - A)^{-1} R| / (CHECK_TOLERANCE · row scale + floor factor · rounding floor)
+        with R = (sI - A) X - B: at most 1 where the route is good enough.
+    """
+    eps = np.finfo(float).eps
+    n, nu = b.shape
+    worst = 0.0
+    abs_a, abs_b, abs_c = np.abs(a), np.abs(b), np.abs(c)
+    for x, s in zip(states, points):
+        if not np.all(np.isfinite(x)):
+            continue                         # s is on a pole of the route: nothing to check there
+        m = s * np.eye(n) - a
+        residual = s * x - a @ x - b
+        floor = eps * (abs(s) * np.abs(x) + abs_a @ np.abs(x) + abs_b)
+        lu, piv, info = lapack.zgetrf(m)
+        if info != 0:
+            continue                         # s is an eigenvalue of A: nothing to check there
+        z, _info = lapack.zgetrs(lu, piv, np.hstack([residual, floor.astype(complex)]))
+        error = np.abs(c @ z[:, :nu])
+        rounding = abs_c @ np.abs(z[:, nu:])
+        g = np.abs(c @ x)
+        allowed = CHECK_TOLERANCE * g.max(axis=1, keepdims=True) + _FLOOR_FACTOR * rounding
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(error > 0, error / allowed, 0.0)
+        worst = max(worst, float(np.nan_to_num(ratio, nan=np.inf).max()))
+    return worst
 
 
 def derivative_outputs(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> dict[int, int]:
@@ -172,13 +448,19 @@ def real_modal_form(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] 
 
 
 class _ModalForm:
-    """Residue products P (ny*nu, n) and the poles, in the row order of the weights Q."""
+    """Residue products P (ny*nu, n) and the poles, in the row order of the weights Q; the
+    eigenvectors and V⁻¹B for the state solution."""
 
-    def __init__(self, p: np.ndarray, real_poles: np.ndarray, pair_re: np.ndarray, pair_im: np.ndarray):
+    def __init__(self, p: np.ndarray, real_poles: np.ndarray, pair_re: np.ndarray, pair_im: np.ndarray,
+                 v: np.ndarray, bt: np.ndarray, real: np.ndarray, first: np.ndarray):
         self.p = p
         self.real_poles = real_poles[:, None]
         self.pair_re = pair_re[:, None]
         self.pair_im = pair_im[:, None]
+        self.v, self.bt, self.real, self.first = v, bt, real, first
+        self.eigenvalues = np.concatenate([real_poles, pair_re + 1j * pair_im])
+        mag = np.abs(self.eigenvalues)
+        self.may_have_zero_eigenvalue = bool(mag.size and mag.min() <= 1e-6 * max(mag.max(), 1e-300))
 
     @classmethod
     def build(cls, a: np.ndarray, b: np.ndarray, c: np.ndarray, *, force: bool) -> "_ModalForm | None":
@@ -206,7 +488,7 @@ class _ModalForm:
         bx, by = bt[first][:, None, :], bt[second][:, None, :]
         p[:, nr:nr + npair] = (cx * bx + cy * by).reshape(npair, ny * nu).T
         p[:, nr + npair:] = (cx * by - cy * bx).reshape(npair, ny * nu).T
-        return cls(p, wr[real], wr[first], wi[first])
+        return cls(p, wr[real], wr[first], wi[first], v, bt, real, first)
 
     def weights(self, points: np.ndarray) -> np.ndarray:
         """Q (n, ns): 1/(s - λ) for real poles, (s - a) q and b q for pairs."""
@@ -223,15 +505,43 @@ class _ModalForm:
         # Real P times complex Q as one real product on the interleaved (re, im) view of Q.
         g = (self.p @ q.view(float)).view(complex).reshape(ny, nu, points.size)
         if not np.isfinite(q.view(float).sum()):  # a point exactly on a pole
-            _mark_poles(g)
+            flat = g.reshape(ny * nu, points.size)
+            for f in np.flatnonzero(~np.isfinite(q).all(axis=0)):
+                flat[:, f] = self._on_pole(q[:, f], slice(None))
         return g
+
+    def _on_pole(self, q: np.ndarray, channels) -> np.ndarray:
+        """G at a point on a pole: inf on the channels whose residue there is not zero."""
+        hit = ~np.isfinite(q)
+        p = self.p[channels]
+        value = p[..., ~hit] @ q[~hit]
+        value = np.asarray(value, dtype=complex)
+        value[np.any(p[..., hit] != 0, axis=-1)] = complex(np.inf, np.nan)
+        return value
 
     def pointwise(self, points: np.ndarray, channels: np.ndarray) -> np.ndarray:
         q = self.weights(points)
         with np.errstate(invalid="ignore"):
             g = np.einsum("fk,kf->f", self.p[channels], q)
-        _mark_poles(g)
+        for f in np.flatnonzero(~np.isfinite(q).all(axis=0)):
+            g[f] = self._on_pole(q[:, f], channels[f])
         return g
+
+    def states(self, points: np.ndarray) -> np.ndarray:
+        """V (sI - Λ)^{-1} V⁻¹B at every point (block form for pairs), shape (ns, n, nu)."""
+        s = points[:, None, None]
+        z = np.empty((points.size,) + self.bt.shape, dtype=complex)
+        real, first = self.real, self.first
+        second = first + 1
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            z[:, real] = self.bt[real][None] / (s - self.real_poles[:, :, None].reshape(1, -1, 1))
+            shifted = s - self.pair_re.reshape(1, -1, 1)
+            imag = self.pair_im.reshape(1, -1, 1)
+            den = shifted * shifted + imag * imag
+            wx, wy = self.bt[first][None], self.bt[second][None]
+            z[:, first] = (shifted * wx + imag * wy) / den
+            z[:, second] = (shifted * wy - imag * wx) / den
+        return self.v[None] @ z
 
 
 def _pair_weights(s: np.ndarray, a: np.ndarray, b: np.ndarray, shifted_out: np.ndarray,

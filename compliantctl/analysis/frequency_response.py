@@ -169,9 +169,12 @@ def check_omega(omega: Any) -> np.ndarray:
         w = np.atleast_1d(np.array(omega, dtype=float))
     except (TypeError, ValueError) as exc:
         raise ParameterError(f"omega: expected a 1-D array of angular frequencies in rad/s, got {omega!r}") from exc
-    if w.ndim != 1 or not np.all(np.isfinite(w)):
-        raise ParameterError(f"omega: expected a 1-D array of finite angular frequencies in rad/s, "
-                             f"got shape {w.shape}")
+    if w.ndim != 1:
+        raise ParameterError(f"omega: expected a 1-D array of angular frequencies in rad/s, got shape {w.shape}")
+    bad = np.flatnonzero(~np.isfinite(w))
+    if bad.size:
+        raise ParameterError(f"omega: every angular frequency must be finite (rad/s), got {w[bad[0]]} at "
+                             f"index {bad[0]} ({bad.size} of {w.size} not finite)")
     return w
 
 
@@ -194,8 +197,8 @@ def frequency_response(system: Any, omega: Any, *, inputs: Sequence[str] | str |
     inputs, outputs : sequence of str or str, optional
         Names of the inputs (columns) and outputs (rows); default all.
     method : {"auto", "modal", "hessenberg"}, optional
-        Evaluation route; ``auto`` (default) takes the modal route unless the eigenvector
-        basis is ill-conditioned. The others are for checks and comparisons.
+        Evaluation route; ``auto`` (default) takes the first route that passes its
+        a-posteriori error check. The others force a route, unchecked (for comparisons).
 
     Returns
     -------
@@ -207,14 +210,21 @@ def frequency_response(system: Any, omega: Any, *, inputs: Sequence[str] | str |
     SignalNameError
         An input or output name is unknown (the message lists the valid ones).
     ParameterError
-        ``omega`` is not a finite 1-D array or ``system`` is not a system.
+        ``omega`` is not a 1-D array, holds NaN or inf (the message names the first), or
+        ``system`` is not a system.
 
     Notes
     -----
     The response is evaluated once per system from an eigendecomposition of the balanced
-    A (all frequencies in one matrix product); when the eigenvector basis is
-    ill-conditioned (near-defective A), from a Hessenberg form of the balanced A instead.
-    At a frequency exactly on an undamped pole the response is infinite.
+    A (all frequencies in one matrix product). The route is checked a posteriori (residual
+    and one refinement step at a few frequencies, including the first and last of
+    ``omega``); where the estimated error exceeds 1e-10 of an output row's largest entry,
+    the modal form of A as given, then a Hessenberg form (balanced, then as given) is used.
+    Free rigid-body motions (positions whose stiffness columns vanish) are deflated
+    exactly, so at ω = 0 the velocities, accelerations, spring torques and currents are
+    their finite DC gains and only the channels that see the rigid body are infinite. A
+    channel with a pole exactly at a frequency is ``complex(inf, nan)`` there; the other
+    channels keep their values.
     """
     if method not in ("auto", "modal", "hessenberg"):
         raise ParameterError(f"method: expected 'auto', 'modal' or 'hessenberg', got {method!r}")

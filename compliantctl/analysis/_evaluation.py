@@ -176,7 +176,15 @@ class TransferEvaluator:
             if self._method == "auto" and points.size:
                 # the route was checked beside the poles; check it at the ends of this grid too
                 ends = points[[0, -1]] if points.size > 1 else points
-                if estimated_error(self._core.states(ends), *self._core.oriented(*self._system), ends) > 1.0:
+                # each row's peak from a subsample of the grid (a missed peak only makes it stricter)
+                step = max(1, points.size // 256)
+                with np.errstate(invalid="ignore"):
+                    sample = np.abs(g[:, :, ::step])
+                scale = np.where(np.isfinite(sample), sample, 0.0).max(axis=(1, 2))
+                system = self._core.oriented(*self._system)
+                if self._core is not None and getattr(self._core, "transposed", False):
+                    scale = np.where(np.isfinite(sample), sample, 0.0).max(axis=(0, 2))
+                if estimated_error(self._core.states(ends), *system, ends, scale) > 1.0:
                     self._core = _select_route(*self._system, self._method, ends)
                     self.route = self._core.route
                     g = self._core.evaluate(points)
@@ -376,7 +384,8 @@ def check_points(eigenvalues: np.ndarray) -> np.ndarray:
     return 1j * np.array([low, beside, 10.0 * top])
 
 
-def estimated_error(states: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray, points: np.ndarray) -> float:
+def estimated_error(states: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray, points: np.ndarray,
+                    row_scale: np.ndarray | None = None) -> float:
     """Largest ratio of the estimated error of G to what is allowed, over rows and points.
 
     Parameters
@@ -387,6 +396,8 @@ def estimated_error(states: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndar
         The system as given (the coordinates in which the residual is formed).
     points : ndarray, shape (ns,)
         Complex points s.
+    row_scale : ndarray, shape (ny,), optional
+        Largest |G| of each output row the error is measured against (default: over ``points``).
 
     Returns
     -------
@@ -396,11 +407,13 @@ def estimated_error(states: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndar
     """
     eps = np.finfo(float).eps
     n, nu = b.shape
+    finite = np.array([np.all(np.isfinite(x)) for x in states], dtype=bool)
+    if row_scale is None:
+        g_all = np.abs(c[None] @ states[finite]) if finite.any() else np.zeros((1,) + (c.shape[0], nu))
+        row_scale = g_all.max(axis=(0, 2)) if g_all.size else np.zeros(c.shape[0])
     worst = 0.0
     abs_a, abs_b, abs_c = np.abs(a), np.abs(b), np.abs(c)
-    for x, s in zip(states, points):
-        if not np.all(np.isfinite(x)):
-            continue                         # s is on a pole of the route: nothing to check there
+    for x, s in zip(states[finite], points[finite]):    # a point on a pole of the route: nothing to check
         m = s * np.eye(n) - a
         residual = s * x - a @ x - b
         floor = eps * (abs(s) * np.abs(x) + abs_a @ np.abs(x) + abs_b)
@@ -410,8 +423,7 @@ def estimated_error(states: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndar
         z, _info = lapack.zgetrs(lu, piv, np.hstack([residual, floor.astype(complex)]))
         error = np.abs(c @ z[:, :nu])
         rounding = abs_c @ np.abs(z[:, nu:])
-        g = np.abs(c @ x)
-        allowed = CHECK_TOLERANCE * g.max(axis=1, keepdims=True) + _FLOOR_FACTOR * rounding
+        allowed = CHECK_TOLERANCE * row_scale[:, None] + _FLOOR_FACTOR * rounding
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(error > 0, error / allowed, 0.0)
         worst = max(worst, float(np.nan_to_num(ratio, nan=np.inf).max()))

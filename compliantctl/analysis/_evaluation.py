@@ -23,13 +23,16 @@ Two routes, each on the diagonally balanced :math:`A_b = T^{-1} A T`
   factorisation of the upper Hessenberg :math:`sI - H` with adjacent-row partial pivoting
   (O(n²) per point, backward stable), vectorised over a chunk of points.
 
-The route is decided a posteriori (:func:`estimated_error`): at three of the points (the
-first, the last and the one where the modal terms are largest) the state solution
+The route is decided a posteriori (:func:`estimated_error`): at three points from the
+spectrum (:func:`check_points`: below the slowest pole, beside the least damped one, above
+the fastest) when prepared, and at the first and last point of every evaluation, the state solution
 :math:`\\hat X` of a candidate gives the residual :math:`R = (sI - A)\\hat X - B` in the
 coordinates as given, and one step of iterative refinement (an LU solve) its error
 :math:`C (sI - A)^{-1} R`. A candidate is taken if that error is below
-:data:`CHECK_TOLERANCE` of each output row's largest entry, or below the rounding floor of
-the residual itself (what no method in those coordinates can beat). Candidates in order:
+:data:`CHECK_TOLERANCE` of each output row's largest entry (over the checked points, or over
+the evaluated grid), or below the rounding floor of the residual itself (what no method in
+those coordinates can beat). If an evaluation's check fails, the route is chosen again with
+its points added. Candidates in order:
 balanced modal, modal as given, balanced Hessenberg, Hessenberg as given; if none passes,
 the one with the smallest estimated error. Balancing can hurt: round-off entries of 1e-17
 (a realisation from ``control.ss(tf)``) make it scale states by 1e10 and lose 5 digits.

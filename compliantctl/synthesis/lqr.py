@@ -8,8 +8,9 @@ Minimises
     \\qquad u_k = -K x_k
 
 for ``x[k+1] = A x[k] + B u[k]``. The Riccati solution comes from
-:func:`compliantctl.synthesis.riccati.solve_dare`, which checks its residual and the closed
-loop's stability and explains failures in terms of modes and states.
+:func:`compliantctl.synthesis.riccati.solve_dare`, which refines it by Newton steps, accepts it
+on an estimate of its forward error and the closed loop's stability, and explains failures in
+terms of modes and states.
 """
 
 from __future__ import annotations
@@ -52,6 +53,11 @@ class LQRDesign:
         The weights used, shapes (n, n), (m, m), (n, m).
     solver : str
         Algorithm that produced ``S``.
+    forward_error_estimate : float
+        Estimated relative error ‖S − S_exact‖_F / ‖S_exact‖_F (dimensionless; at most
+        :data:`compliantctl.synthesis.riccati.FORWARD_ERROR_TOL`).
+    refinement_steps : int
+        Newton steps applied to the Riccati solution.
     """
 
     K: np.ndarray
@@ -65,6 +71,8 @@ class LQRDesign:
     R: np.ndarray
     N: np.ndarray
     solver: str = "scipy"
+    forward_error_estimate: float = float("nan")
+    refinement_steps: int = 0
 
     @property
     def spectral_radius(self) -> float:
@@ -109,7 +117,7 @@ def weight_matrix(weight: Any, names: Sequence[str], what: str) -> np.ndarray:
         raise DesignError(f"{what}: expected shape ({k}, {k}) for {list(names)}, got {w.shape}")
     if not np.all(np.isfinite(w)):
         raise DesignError(f"{what}: entries must be finite, got {w}")
-    if not np.allclose(w, w.T, rtol=1e-10, atol=1e-14 * max(np.abs(w).max(), 1.0)):
+    if not np.allclose(w, w.T, rtol=1e-10, atol=1e-14 * max(np.abs(w).max(initial=0.0), 1.0)):
         raise DesignError(f"{what}: must be symmetric")
     return (w + w.T) / 2
 
@@ -162,8 +170,9 @@ def dlqr(system: Any, Q: Any, R: Any, *, N: Any = None, inputs: Sequence[str] | 
     Raises
     ------
     DesignError
-        If the plant is not stabilisable from the inputs, a marginal mode is not weighted, or
-        the weights are malformed; the message names the modes and states.
+        If the plant has no states, is not stabilisable from the inputs, a marginal mode is
+        not weighted, the weights are malformed (R singular), or the Riccati equation is too
+        ill conditioned for an accurate gain; the message names the modes and states.
 
     Examples
     --------
@@ -179,6 +188,8 @@ def dlqr(system: Any, Q: Any, R: Any, *, N: Any = None, inputs: Sequence[str] | 
         sys_d = sys_s
     else:
         raise DesignError(f"system {sys_s.name!r} is continuous; pass Ts=<sample time in s> or discretize it first")
+    if sys_d.nstates == 0:
+        raise DesignError(f"system {sys_d.name!r} has no states: there is nothing to regulate")
     if isinstance(R, Mapping) and inputs is None:
         inputs = list(R)
     idx = select_inputs(sys_d, inputs, _r_size(R))
@@ -193,10 +204,11 @@ def dlqr(system: Any, Q: Any, R: Any, *, N: Any = None, inputs: Sequence[str] | 
     if n.shape != (nx, m):
         raise DesignError(f"N: expected shape ({nx}, {m}), got {n.shape}")
     joint = np.block([[q, n], [n.T, r]])
-    if np.linalg.eigvalsh(joint).min() < -1e-9 * max(np.abs(joint).max(), 1.0):
+    if np.linalg.eigvalsh(joint).min() < -1e-9 * max(np.abs(joint).max(initial=0.0), 1.0):
         raise DesignError("the cost [[Q, N], [Nᵀ, R]] must be positive semidefinite; it has eigenvalue "
                           f"{np.linalg.eigvalsh(joint).min():.3g}")
     sol = solve_dare(a, b, q, r, n, state_names=states, input_names=in_names, role="regulator",
                      Ts=float(sys_d.dt))
     return LQRDesign(K=sol.K, S=sol.S, poles=sol.poles, states=states, inputs=in_names, residual=sol.residual,
-                     Ts=float(sys_d.dt), Q=q, R=r, N=n, solver=sol.solver)
+                     Ts=float(sys_d.dt), Q=q, R=r, N=n, solver=sol.solver,
+                     forward_error_estimate=sol.forward_error_estimate, refinement_steps=sol.refinement_steps)

@@ -7,7 +7,9 @@ Solves, for the stabilising solution ``S``,
     A^T S A - S - (A^T S B + N)(R + B^T S B)^{-1}(B^T S A + N^T) + Q = 0,
     \\qquad K = (R + B^T S B)^{-1}(B^T S A + N^T)
 
-and returns it only if the relative residual is small and ``A - B K`` is Schur stable.
+and returns it only if ``A - B K`` is Schur stable and the estimated forward error
+‖S − S_exact‖_F / ‖S‖_F is at most :data:`FORWARD_ERROR_TOL`; otherwise it raises a
+:class:`DesignError` that says why.
 
 Why not call a solver and trust it: python-control's slycot ``dlqr`` raises
 ``SlycotArithmeticError`` on lightly damped 40- and 200-state mechanical models at
@@ -15,9 +17,22 @@ Ts = 1 ms (positions, velocities and currents differ by orders of magnitude), an
 ``scipy.linalg.solve_discrete_are`` silently returns a non-stabilising solution when a
 marginal (|z| = 1) mode is invisible, e.g. the waist's rigid modes measured by velocities
 only. Here the states are first balanced by a diagonal similarity (powers of 2, exact in
-floating point), the result is refined by Newton (Hewer) steps, a structure-preserving
-doubling iteration is the fallback, and a failure is explained by a PBH test on the modes
-with |z| >= 1 naming the states that take part.
+floating point), the result is always refined by Newton (Hewer) steps in correction form, a
+structure-preserving doubling iteration is the fallback, and a failure is explained by a PBH
+test on the modes with |z| >= 1 naming the states that take part.
+
+A small residual is not a small error: on the SLICOT DAREX example 2.5 with r = 100 (BB02AD;
+a slow lag sampled fast behind three delays) scipy returns S[0, 0] = 4.99999999e7 against the
+exact 4.98756211e7 with relative residual 2.5e-11. The error of ``S`` is estimated instead:
+to first order it is the solution ΔS of the closed-loop Stein equation
+
+.. math::
+
+    A_c^T \\Delta S A_c - \\Delta S + \\mathrm{Ric}(S) = 0, \\qquad A_c = A - B K,
+
+which is also the Newton correction, plus the residual's rounding error amplified by the
+inverse Stein operator, whose norm ‖P‖ (P solves the same equation with right-hand side I)
+is the condition estimate of Sima, Petkov and Gahinet (sep⁻¹ of the closed loop).
 """
 
 from __future__ import annotations
@@ -31,12 +46,21 @@ import scipy.linalg as sla
 from ..errors import DesignError
 from ._frozen import freeze_arrays
 from ..validation import check_matrix
+from .riccati_refine import Refinement, refine_dare, riccati_gain
 
 __all__ = ["RiccatiSolution", "ModeDefect", "solve_dare", "uncontrollable_modes", "describe_mode",
-           "RESIDUAL_TOL"]
+           "FORWARD_ERROR_TOL"]
 
-#: Largest accepted relative residual ‖Ric(S)‖_F / (‖Q‖_F + ‖AᵀSA‖_F + ‖S‖_F + ‖feedback term‖_F).
-RESIDUAL_TOL = 1e-8
+#: Largest accepted forward error estimate ‖S − S_exact‖_F / ‖S‖_F (dimensionless).
+FORWARD_ERROR_TOL = 1e-6
+
+#: Newton steps at most; they stop earlier when the correction falls below its own rounding
+#: uncertainty or stops halving.
+MAX_REFINEMENT_STEPS = 10
+
+#: Smallest eigenvalue of R, relative to its largest once the inputs are scaled to a unit
+#: diagonal, below which R counts as singular (an input combination that costs nothing).
+R_SINGULAR_TOL = 1e-12
 
 #: PBH measure (unit-norm input columns, orthonormal modes) below which a mode counts as
 #: uncontrollable / unobservable.
@@ -60,11 +84,22 @@ class RiccatiSolution:
     K : ndarray, shape (m, n)
         Gain (R + BᵀSB)⁻¹(BᵀSA + Nᵀ); ``A - B K`` is Schur stable.
     residual : float
-        Relative residual of the DARE at ``S`` (dimensionless, see :data:`RESIDUAL_TOL`).
+        Relative residual ‖Ric(S)‖_F / (‖Q‖_F + ‖AᵀSA‖_F + ‖S‖_F + ‖feedback term‖_F) of the
+        DARE at ``S`` (dimensionless).
     poles : ndarray, shape (n,)
         Eigenvalues of ``A - B K`` (complex).
     solver : str
-        Which algorithm produced ``S`` (``"scipy"``, ``"scipy+newton"``, ``"doubling"``...).
+        Which algorithm produced the starting point, and ``"+newton"`` for the refinement
+        (``"scipy+newton"``, ``"doubling+newton"``).
+    forward_error_estimate : float
+        Estimate of ‖S − S_exact‖_F / ‖S_exact‖_F (dimensionless, at most
+        :data:`FORWARD_ERROR_TOL`): the last Newton correction plus the residual's rounding
+        error times the condition estimate, plus the rounding of S itself.
+    condition_estimate : float
+        Relative condition estimate of the DARE at ``S``: how many times the relative
+        rounding of the residual is amplified in ``S`` (dimensionless, >= 1 in practice).
+    refinement_steps : int
+        Newton (Hewer) steps applied to the starting point, each one Stein equation solve.
     """
 
     S: np.ndarray
@@ -72,6 +107,9 @@ class RiccatiSolution:
     residual: float
     poles: np.ndarray
     solver: str
+    forward_error_estimate: float
+    condition_estimate: float
+    refinement_steps: int
 
     def __post_init__(self) -> None:
         freeze_arrays(self)
@@ -116,21 +154,6 @@ def _ric_residual(a, b, q, r, n, s):
     res = ata - s - term + q
     scale = np.linalg.norm(q) + np.linalg.norm(ata) + np.linalg.norm(s) + np.linalg.norm(term)
     return float(np.linalg.norm(res) / max(scale, np.finfo(float).tiny))
-
-
-def _gain(a, b, r, n, s):
-    return np.linalg.solve(r + b.T @ s @ b, b.T @ s @ a + n.T)
-
-
-def _newton(a, b, q, r, n, s, steps):
-    """Hewer's Newton steps: S = Acᵀ S Ac + [I; -K]ᵀ [Q N; Nᵀ R] [I; -K] at fixed K."""
-    for _ in range(steps):
-        k = _gain(a, b, r, n, s)
-        ac = a - b @ k
-        qk = q - n @ k - k.T @ n.T + k.T @ r @ k
-        s_new = sla.solve_discrete_lyapunov(ac.T, (qk + qk.T) / 2)
-        s = (s_new + s_new.T) / 2
-    return s
 
 
 def _doubling(a, b, q, r, n, max_iter=200):
@@ -264,7 +287,7 @@ def describe_mode(z: complex, Ts: float | None) -> str:
 def solve_dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, n: np.ndarray | None = None, *,
                state_names: Sequence[str] | None = None, input_names: Sequence[str] | None = None,
                role: str = "regulator", Ts: float | None = None) -> RiccatiSolution:
-    """Stabilising DARE solution, checked (residual, Schur stability), or a DesignError.
+    """Stabilising DARE solution, refined and checked (forward error, Schur stability), or a DesignError.
 
     Parameters
     ----------
@@ -284,33 +307,41 @@ def solve_dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, n: np
     Ts : float, optional
         Sample time [s], to translate modes to the s-plane in messages.
 
+    Returns
+    -------
+    RiccatiSolution
+        With ``forward_error_estimate`` <= :data:`FORWARD_ERROR_TOL`.
+
     Raises
     ------
     DesignError
-        When no stabilising solution exists (the message names the modes and states) or
-        when the solvers cannot reach the residual tolerance.
+        When there are no states, when ``r`` is not positive definite or numerically
+        singular, when no stabilising solution exists (the message names the modes and
+        states), or when no solution can be computed to :data:`FORWARD_ERROR_TOL` (the
+        message gives the estimate, the condition estimate and the closed-loop poles).
     """
     a = check_matrix("A", a, (None, None), error=DesignError)
     nx = a.shape[0]
+    if nx == 0 or a.shape != (nx, nx):
+        raise DesignError(f"A must be square with at least one state; got shape {a.shape}: there is nothing to "
+                          f"{'regulate' if role == 'regulator' else 'estimate'}")
     b = check_matrix("B", np.reshape(b, (nx, -1)) if np.size(b) else b, (nx, None), error=DesignError)
     m = b.shape[1]
     q = check_matrix("Q", q, (nx, nx), error=DesignError)
     r = check_matrix("R", r, (m, m), error=DesignError)
     n = np.zeros((nx, m)) if n is None else check_matrix("N", n, (nx, m), error=DesignError)
-    if a.shape != (nx, nx) or m == 0:
-        raise DesignError(f"A must be square and B must have at least one column; got A {a.shape}, B {b.shape}")
+    if m == 0:
+        raise DesignError(f"B must have at least one column; got B {b.shape}")
     state_names = list(state_names) if state_names is not None else [f"x{i}" for i in range(nx)]
     input_names = list(input_names) if input_names is not None else [f"u{i}" for i in range(m)]
     q = (q + q.T) / 2
     r = (r + r.T) / 2
-    if np.linalg.eigvalsh(r).min() <= 0:
-        what = "measurement-noise covariance V" if role == "estimator" else "input weight R"
-        raise DesignError(f"{what} must be positive definite; eigenvalues {np.linalg.eigvalsh(r)}")
+    _check_input_weight(r, input_names, role)
     # a PBH test first: a scipy "solution" for an undetectable problem can look plausible
     defects = _diagnose(a, b, q, r, n, state_names, input_names, role, Ts)
     if defects:
         raise DesignError(_headline(role) + "\n".join(defects))
-    t, _, ab, bb, qb, rb, nb = _balance(a, b, q, r, n)
+    t, u, ab, bb, qb, rb, nb = _balance(a, b, q, r, n)
 
     def scipy_schur():
         return sla.solve_discrete_are(ab, bb, qb, rb, s=nb, balanced=True)
@@ -319,54 +350,82 @@ def solve_dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, n: np
         return _doubling(ab, bb, qb, rb, nb)
 
     best: RiccatiSolution | None = None
+    notes = []
     for name, solver in (("scipy", scipy_schur), ("doubling", doubling)):
         try:
-            sb = solver()
-        except (np.linalg.LinAlgError, ValueError):
+            with np.errstate(all="ignore"):
+                sb = solver()
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            notes.append(f"{name}: failed ({exc})")
             continue
         if not np.all(np.isfinite(sb)):
+            notes.append(f"{name}: no finite solution")
             continue
-        sol = _check(a, b, q, r, n, t, sb, name)
-        if sol is None:
+        # always refined: a small residual alone does not make an accurate S
+        refined = refine_dare(ab, bb, qb, rb, nb, sb, scale=t, max_steps=MAX_REFINEMENT_STEPS)
+        if refined is None:
+            notes.append(f"{name}: not stabilising (closed-loop spectral radius {_spectral_radius(ab, bb, rb, nb, sb):.9g})")
             continue
-        if _accepted(sol):
+        sol = _solution(a, b, q, r, n, t, u, refined, name + "+newton")
+        if sol.forward_error_estimate <= FORWARD_ERROR_TOL:
             return sol
-        if np.max(np.abs(sol.poles)) < 1:
-            # stabilising but inaccurate: Newton steps converge quadratically from here
-            try:
-                refined = _check(a, b, q, r, n, t, _newton(ab, bb, qb, rb, nb, sb, 3), name + "+newton")
-            except (np.linalg.LinAlgError, ValueError):
-                refined = None
-            if refined is not None and _accepted(refined):
-                return refined
-        if best is None or sol.residual < best.residual:
+        notes.append(f"{name}: forward error estimate {sol.forward_error_estimate:.2g} after "
+                     f"{sol.refinement_steps} Newton steps")
+        if best is None or sol.forward_error_estimate < best.forward_error_estimate:
             best = sol
     if best is None:
-        why = "the Riccati solvers (scipy Schur method, doubling) found no finite solution"
+        why = ("no stabilising solution found (" + "; ".join(notes) + "); the problem is numerically on the edge of "
+               "solvability (a mode almost uncontrollable or almost unweighted): check the weight scaling")
     else:
         rho = float(np.max(np.abs(best.poles)))
-        why = (f"the best Riccati solution ({best.solver}) has relative residual {best.residual:.3g} "
-               f"(tolerance {RESIDUAL_TOL:g}) and closed-loop spectral radius {rho:.9g}; the problem is "
-               f"numerically on the edge of solvability (a mode almost uncontrollable or almost unweighted): "
-               f"check the weight scaling")
+        if Ts and Ts > 0:
+            constant = f" (time constant {-Ts / np.log(rho):.3g} s at Ts = {Ts:g} s)" if 0 < rho < 1 else ""
+        else:
+            constant = f" (time constant {-1 / np.log(rho):.3g} samples)" if 0 < rho < 1 else ""
+        why = (f"the Riccati solution cannot be computed accurately: estimated relative error of S "
+               f"{best.forward_error_estimate:.2g} > {FORWARD_ERROR_TOL:g} (condition estimate "
+               f"{best.condition_estimate:.2g}; {'; '.join(notes)}). The slowest closed-loop pole, |z| = {rho:.12g}"
+               f"{constant}, is almost on the unit circle: a mode is almost uncontrollable or almost unweighted, "
+               f"or the sample time is very short for the plant's time constants. Weight that mode more, rescale "
+               f"the weights, or sample slower")
     raise DesignError(_headline(role) + why)
 
 
-def _accepted(sol: RiccatiSolution) -> bool:
-    return sol.residual <= RESIDUAL_TOL and float(np.max(np.abs(sol.poles), initial=0.0)) < 1.0
-
-
-def _check(a, b, q, r, n, t, sb, name):
-    s = sb * (1 / t)[:, None] * (1 / t)[None, :]
-    s = (s + s.T) / 2
+def _spectral_radius(a, b, r, n, s) -> float:
     try:
-        k = _gain(a, b, r, n, s)
-    except np.linalg.LinAlgError:
-        return None
-    if not np.all(np.isfinite(k)):
-        return None
-    poles = np.linalg.eigvals(a - b @ k)
-    return RiccatiSolution(S=s, K=k, residual=_ric_residual(a, b, q, r, n, s), poles=poles, solver=name)
+        return float(np.max(np.abs(np.linalg.eigvals(a - b @ riccati_gain(a, b, r, n, s)))))
+    except (np.linalg.LinAlgError, ValueError):
+        return float("nan")
+
+
+def _solution(a, b, q, r, n, t, u, refined: Refinement, name: str) -> RiccatiSolution:
+    """The refined balanced solution back in the caller's coordinates (x = T x̃, u = U ũ)."""
+    s = refined.S * (1 / t)[:, None] * (1 / t)[None, :]
+    s = (s + s.T) / 2
+    k = refined.K * u[:, None] * (1 / t)[None, :]
+    return RiccatiSolution(S=s, K=k, residual=_ric_residual(a, b, q, r, n, s), poles=refined.poles, solver=name,
+                           forward_error_estimate=refined.forward_error_estimate,
+                           condition_estimate=refined.condition_estimate, refinement_steps=refined.steps)
+
+
+def _check_input_weight(r: np.ndarray, input_names: Sequence[str], role: str) -> None:
+    """R must be positive definite and not numerically singular once the inputs are scaled."""
+    what = "measurement-noise covariance V" if role == "estimator" else "input weight R"
+    w = np.linalg.eigvalsh(r)
+    if w.min() <= 0:
+        raise DesignError(f"{what} must be positive definite; eigenvalues {w}")
+    d = np.sqrt(np.diag(r))
+    w_unit, v_unit = np.linalg.eigh(r / d[:, None] / d[None, :])
+    if w_unit[0] <= R_SINGULAR_TOL * w_unit[-1]:
+        direction = v_unit[:, 0] / d
+        direction /= direction[np.argmax(np.abs(direction))]
+        combination = " ".join(f"{c:+.4g}*{name}" for c, name in zip(direction, input_names) if abs(c) > 1e-12)
+        who = ("sensor combination" if role == "estimator" else "input combination")
+        cost = ("is measured without noise" if role == "estimator" else "costs nothing")
+        raise DesignError(f"{what} is numerically singular: eigenvalues {w}, smallest/largest {w_unit[0]:.2g} after "
+                          f"scaling to a unit diagonal (limit {R_SINGULAR_TOL:g}); the {who} {combination} {cost}. "
+                          f"Make it positive definite (e.g. add a small multiple of its diagonal) or remove the "
+                          f"redundant {'sensor' if role == 'estimator' else 'input'}")
 
 
 def _headline(role: str) -> str:

@@ -1,7 +1,7 @@
 """Benchmark: compliantctl.synthesis.dlqr against scipy and python-control (slycot) dlqr.
 
-All three are timed in the same run on the same systems (best of several repeats, one BLAS
-thread recommended)::
+All three are timed in the same run on the same systems, alternately (one repeat of each in
+turn, best of several repeats; one BLAS thread recommended)::
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_dlqr.py
 
@@ -9,7 +9,8 @@ Systems: lightly damped chains of inertias (free-free, one rigid mode; inertias 
 kg m², springs 1e3..1e5 N m/rad, Rayleigh damping 1e-5 K), torque on the first body,
 sampled with ZOH at Ts = 1 ms: 40 states (20 bodies) and 200 states (100 bodies); Q = I,
 R = 1. For each method the time, the ratio to scipy's raw ``solve_discrete_are`` (the
-baseline: no checks) and the relative Riccati residual are printed; slycot's failure
+baseline: no checks, no refinement) and the relative Riccati residual are printed; for
+compliantctl also the Newton steps and the forward error estimate of S; slycot's failure
 (``SlycotArithmeticError``) is printed as such.
 """
 
@@ -40,12 +41,18 @@ def chain(bodies: int, seed: int) -> control.StateSpace:
     return control.ss(a, b, np.eye(2 * bodies), np.zeros((2 * bodies, 1)))
 
 
-def best_time(fn, repeats: int) -> tuple[float, object]:
-    best, out = np.inf, None
+def alternate(fns: dict, repeats: int) -> tuple[dict, dict]:
+    """Best time of each callable [s], timed in turn (one call of each per round), and its last result."""
+    best = {name: np.inf for name in fns}
+    out = {}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            try:
+                out[name] = fn()
+            except Exception as exc:  # noqa: BLE001 - reporting which failure slycot raises is the point
+                out[name] = exc
+            best[name] = min(best[name], time.perf_counter() - t0)
     return best, out
 
 
@@ -58,21 +65,27 @@ def main() -> None:
         a, b = np.array(plant.A), np.array(plant.B)
         n = a.shape[0]
         q, r, nn = np.eye(n), np.eye(1), np.zeros((n, 1))
-        t_scipy, s_scipy = best_time(lambda: sla.solve_discrete_are(a, b, q, r), args.repeats)
+        times, out = alternate({"scipy": lambda: sla.solve_discrete_are(a, b, q, r),
+                                "ours": lambda: dlqr(plant, q, r),
+                                "slycot": lambda: control.dlqr(a, b, q, r)}, args.repeats)
+        s_scipy, design = out["scipy"], out["ours"]
         k_scipy = np.linalg.solve(r + b.T @ s_scipy @ b, b.T @ s_scipy @ a)
         rho_scipy = np.max(np.abs(np.linalg.eigvals(a - b @ k_scipy)))
         res_scipy = _ric_residual(a, b, q, r, nn, s_scipy)
-        t_ours, design = best_time(lambda: dlqr(plant, q, r), args.repeats)
-        try:
-            t_slycot, (_, s_slycot, _) = best_time(lambda: control.dlqr(a, b, q, r), args.repeats)
-            slycot = f"{t_slycot * 1e3:8.1f} ms  x{t_slycot / t_scipy:5.2f}  residual {_ric_residual(a, b, q, r, nn, s_slycot):.1e}"
-        except Exception as exc:  # noqa: BLE001 - reporting which failure slycot raises is the point
-            slycot = f"failed: {type(exc).__name__}"
+        t_scipy, t_ours = times["scipy"], times["ours"]
+        if isinstance(out["slycot"], Exception):
+            slycot = f"failed: {type(out['slycot']).__name__}"
+        else:
+            t_slycot, s_slycot = times["slycot"], out["slycot"][1]
+            slycot = (f"{t_slycot * 1e3:8.1f} ms  x{t_slycot / t_scipy:5.2f}  "
+                      f"residual {_ric_residual(a, b, q, r, nn, s_slycot):.1e}")
         print(f"{n} states, Ts = 1 ms")
         print(f"  scipy solve_discrete_are (baseline): {t_scipy * 1e3:8.1f} ms  x 1.00  residual {res_scipy:.1e}  "
               f"rho {rho_scipy:.9f}")
-        print(f"  compliantctl dlqr (balanced, checked): {t_ours * 1e3:8.1f} ms  x{t_ours / t_scipy:5.2f}  "
-              f"residual {design.residual:.1e}  rho {design.spectral_radius:.9f}  [{design.solver}]")
+        print(f"  compliantctl dlqr (balanced, refined, checked): {t_ours * 1e3:8.1f} ms  x{t_ours / t_scipy:5.2f}  "
+              f"residual {design.residual:.1e}  rho {design.spectral_radius:.9f}  [{design.solver}, "
+              f"{getattr(design, 'refinement_steps', 0)} steps, forward error estimate "
+              f"{getattr(design, 'forward_error_estimate', float('nan')):.1e}]")
         print(f"  python-control dlqr (slycot): {slycot}")
 
 

@@ -15,6 +15,8 @@ __all__ = [
     "GainFileError",
     "ScenarioError",
     "SignalNameError",
+    "CompileCacheError",
+    "CompileError",
 ]
 
 
@@ -44,6 +46,14 @@ class GainFileError(CompliantCtlError, ValueError):
 
 class ScenarioError(CompliantCtlError, ValueError):
     """A verification scenario is malformed."""
+
+
+class CompileCacheError(CompliantCtlError, OSError):
+    """The compile cache directory cannot be created or is not private (another owner, writable by others)."""
+
+
+class CompileError(CompliantCtlError, RuntimeError):
+    """Generated C could not be compiled or loaded (no compiler, compiler error or timeout)."""
 
 
 class SignalNameError(CompliantCtlError, KeyError):

@@ -12,33 +12,29 @@ Eliminating the welded stance sole (J_c ν' + J_c' ν = 0) gives, with N_1 = [�
 
 the same dynamics as :meth:`PinocchioEngine.welded_dynamics` (independent implementation, used
 in the tests as the second library). :func:`compiled_welded_dynamics` generates C once per URDF,
-joint list and stance sole, compiles it with the system C compiler into a cache directory and
-loads it; :func:`welded_dynamics_function` falls back to Pinocchio when adam or a compiler is missing.
+joint list and stance sole, compiles it with the system C compiler and loads it through the
+private, digest-checked :mod:`compliantctl.compile_cache` (``cache_dir`` is its directory);
+:func:`welded_dynamics_function` falls back to Pinocchio when adam or a compiler is missing.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
-import shutil
-import subprocess
-import tempfile
+import warnings
 from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..compile_cache import CompileCacheWarning, c_compiler, compiled_library
+from ..compile_cache import cache_directory as cache_dir
+from ..errors import CompileError, ParameterError
 from .engine import GRAVITY, MissingDependencyError, load_engine
 from .support import stance_basis, welded_configuration
 
 __all__ = ["casadi_welded_dynamics", "casadi_closing_placement", "compiled_welded_dynamics", "welded_dynamics_function", "casadi_legs_dynamics",
            "compiled_legs_step", "legs_step_function", "CompiledFunction", "cache_dir"]
-
-
-def cache_dir() -> Path:
-    """Where compiled dynamics are kept (``$COMPLIANTCTL_CACHE`` or ``~/.cache/compliantctl``)."""
-    return Path(os.environ.get("COMPLIANTCTL_CACHE", Path.home() / ".cache" / "compliantctl"))
 
 
 def casadi_welded_dynamics(urdf: str | Path, joint_names: Sequence[str], stance_frame: str, *, terms: bool = False):
@@ -108,38 +104,37 @@ def compiled_welded_dynamics(urdf: str | Path, joint_names: Sequence[str], stanc
                              compiler: str | None = None, flags: Sequence[str] = ("-O2",)):
     """The CasADi dynamics compiled to a shared library (cached), called as a :class:`CompiledFunction`.
 
+    The library is kept and checked by :func:`compliantctl.compile_cache.compiled_library`.
+
     Raises
     ------
     MissingDependencyError
-        No C compiler (``cc``/``gcc``) on the PATH.
+        No C compiler (``$CC``, ``gcc`` or ``cc``) on the PATH.
+    CompileError
+        The compiler failed.
     """
     import casadi as cs
-    cc = compiler or shutil.which("cc") or shutil.which("gcc")
+    cc = compiler or c_compiler()
     if cc is None:
-        raise MissingDependencyError("no C compiler found (cc/gcc); use welded_dynamics_function(backend='pinocchio')")
+        raise MissingDependencyError("no C compiler found (gcc, cc or $CC); "
+                                     "use welded_dynamics_function(backend='pinocchio')")
     urdf = Path(urdf).resolve()
     key = hashlib.sha256(urdf.read_bytes() + repr((tuple(joint_names), stance_frame, cs.__version__, GRAVITY,
                                                    tuple(flags))).encode()).hexdigest()[:16]
-    out = cache_dir() / f"legs_dyn_{key}.so"
-    if not out.is_file():
-        _compile(casadi_welded_dynamics(urdf, joint_names, stance_frame), "legs_welded_dynamics", out, cc, flags)
-    return CompiledFunction(out, "legs_welded_dynamics", n_in=3, out_sizes=(len(joint_names),))
+    source = _source_writer(lambda: casadi_welded_dynamics(urdf, joint_names, stance_frame), "legs_welded_dynamics")
+    lib = compiled_library(f"legs_dyn_{key}", source, compiler=cc, flags=flags)
+    return CompiledFunction(lib, "legs_welded_dynamics", n_in=3, out_sizes=(len(joint_names),))
 
 
-def _compile(fn, name: str, out: Path, cc: str, flags: Sequence[str]) -> None:
-    """Generate C for ``fn`` and compile it into the shared library ``out`` (atomic replace)."""
-    import casadi as cs
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out.parent) as tmp:
+def _source_writer(build_function: Callable[[], object], name: str) -> Callable[[Path], Path]:
+    """``write_source`` for the compile cache: generate C for ``build_function()`` (built only when compiling)."""
+    def write_source(build: Path) -> Path:
+        import casadi as cs
         gen = cs.CodeGenerator(f"{name}.c", {"with_header": False})
-        gen.add(fn)
-        gen.generate(str(tmp) + os.sep)
-        lib = Path(tmp) / out.name
-        result = subprocess.run([cc, *flags, "-fPIC", "-shared", str(Path(tmp) / f"{name}.c"), "-o", str(lib)],
-                                capture_output=True, text=True)
-        if result.returncode != 0:
-            raise ParameterError(f"compiling {name} failed ({cc}): {result.stderr[-2000:]}")
-        os.replace(lib, out)  # atomic: a concurrent reader sees the old or the new file, never half
+        gen.add(build_function())
+        gen.generate(str(build) + os.sep)
+        return build / f"{name}.c"
+    return write_source
 
 
 def welded_dynamics_function(urdf: str | Path, joint_names: Sequence[str], stance_frame: str, *,
@@ -156,9 +151,10 @@ def welded_dynamics_function(urdf: str | Path, joint_names: Sequence[str], stanc
     if backend in ("auto", "compiled"):
         try:
             return compiled_welded_dynamics(urdf, joint_names, stance_frame)
-        except MissingDependencyError:
+        except (MissingDependencyError, CompileError) as exc:
             if backend == "compiled":
                 raise
+            _say_fallback(exc, "Pinocchio")
     if backend == "casadi":
         fn = casadi_welded_dynamics(urdf, joint_names, stance_frame)
         return lambda th, thd, tau: np.asarray(fn(th, thd, tau)).ravel()
@@ -169,6 +165,12 @@ def welded_dynamics_function(urdf: str | Path, joint_names: Sequence[str], stanc
         n1 = stance_basis(eng, q, stance_frame)
         return eng.welded_dynamics(q, n1 @ thd, tau, stance_frame)[eng.idx_v]
     return pinocchio_dynamics
+
+
+def _say_fallback(exc: Exception, instead: str) -> None:
+    """Warn that the compiled path is not available (a missing adam stays quiet: it is optional)."""
+    if isinstance(exc, CompileError):
+        warnings.warn(f"compliantctl: {exc}; using {instead} instead", CompileCacheWarning, stacklevel=3)
 
 
 def _spring_torque_expr(cs, actuator, delta):
@@ -234,13 +236,20 @@ def compiled_legs_step(params, *, substeps: int = 4, compile_c: bool = True):
     available and called through :class:`CompiledFunction` (returns a numpy array); else the
     CasADi virtual machine evaluates it (slower, same numbers, returns a ``DM``).
     """
+    n = len(params.joint_names)
+    cc = c_compiler()
+    if not compile_c or cc is None:
+        return _casadi_legs_step(params, substeps)
+    key = hashlib.sha256(_step_key(params, substeps).encode() + Path(params.urdf).read_bytes()).hexdigest()[:16]
+    lib = compiled_library(f"legs_step_{key}", _source_writer(lambda: _casadi_legs_step(params, substeps), "legs_step"),
+                           compiler=cc, flags=("-O2",))
+    return CompiledFunction(lib, "legs_step", n_in=4, out_sizes=(4 * n,))
+
+
+def _casadi_legs_step(params, substeps: int):
+    """The CasADi function of one held-input sample (RK4 substeps over :func:`casadi_legs_dynamics`)."""
     import casadi as cs
     n = len(params.joint_names)
-    cc = shutil.which("cc") or shutil.which("gcc")
-    key = hashlib.sha256(_step_key(params, substeps).encode() + Path(params.urdf).read_bytes()).hexdigest()[:16]
-    out = cache_dir() / f"legs_step_{key}.so"
-    if compile_c and cc is not None and out.is_file():
-        return CompiledFunction(out, "legs_step", n_in=4, out_sizes=(4 * n,))
     f = casadi_legs_dynamics(params)
     # MX graph calling f: the generated C holds the dynamics once, called 4 * substeps times
     x, tm, tl, h = cs.MX.sym("x", 4 * n), cs.MX.sym("T_m", n), cs.MX.sym("tau_L", n), cs.MX.sym("h")
@@ -252,11 +261,7 @@ def compiled_legs_step(params, *, substeps: int = 4, compile_c: bool = True):
         k3 = f(xk + dt / 2 * k2, tm, tl)
         k4 = f(xk + dt * k3, tm, tl)
         xk = xk + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    step = cs.Function("legs_step", [x, tm, tl, h], [xk], ["x", "T_m", "tau_L", "h"], ["x_next"])
-    if not compile_c or cc is None:
-        return step
-    _compile(step, "legs_step", out, cc, ("-O2",))
-    return CompiledFunction(out, "legs_step", n_in=4, out_sizes=(4 * n,))
+    return cs.Function("legs_step", [x, tm, tl, h], [xk], ["x", "T_m", "tau_L", "h"], ["x_next"])
 
 
 class CompiledFunction:
@@ -269,8 +274,9 @@ class CompiledFunction:
 
     Parameters
     ----------
-    library : Path
-        The shared library (from casadi code generation).
+    library : ctypes.CDLL
+        The shared library (casadi code generation), loaded by
+        :func:`compliantctl.compile_cache.compiled_library` (never from a bare path).
     name : str
         Function name inside it.
     n_in : int
@@ -279,15 +285,18 @@ class CompiledFunction:
         Size of each (dense, vector) output.
     """
 
-    def __init__(self, library: Path, name: str, n_in: int, out_sizes: Sequence[int]):
+    def __init__(self, library, name: str, n_in: int, out_sizes: Sequence[int]):
         import ctypes
-        self._lib = ctypes.CDLL(str(library))
+        if not isinstance(library, ctypes.CDLL):
+            raise ParameterError(f"CompiledFunction: expected a ctypes.CDLL from compile_cache.compiled_library, "
+                                 f"got {type(library).__name__} (a library is never loaded from a bare path)")
+        self._lib = library
         self._fn = getattr(self._lib, name)
         work = getattr(self._lib, f"{name}_work")
         ll = ctypes.c_longlong
         sz = [ll() for _ in range(4)]
         if work(*[ctypes.byref(x) for x in sz]) != 0:
-            raise ParameterError(f"{library}: {name}_work failed")
+            raise ParameterError(f"{library._name}: {name}_work failed")
         sz_arg, sz_res, sz_iw, sz_w = (max(int(x.value), 1) for x in sz)
         self._arg = (ctypes.c_void_p * sz_arg)()
         self._res = (ctypes.c_void_p * sz_res)()
@@ -332,13 +341,14 @@ def legs_step_function(params, *, substeps: int = 4, backend: str = "auto"):
     """
     if backend not in ("auto", "compiled", "pinocchio"):
         raise ParameterError(f"backend: expected auto, compiled or pinocchio, got {backend!r}")
-    compiled_ok = (shutil.which("cc") or shutil.which("gcc")) and params.support.closing_frame is None
+    compiled_ok = c_compiler() is not None and params.support.closing_frame is None
     if backend == "compiled" or (backend == "auto" and compiled_ok):
         try:
             return compiled_legs_step(params, substeps=substeps)
-        except MissingDependencyError:
+        except (MissingDependencyError, CompileError) as exc:
             if backend == "compiled":
                 raise
+            _say_fallback(exc, "a Python RK4 over Pinocchio")
     from dataclasses import replace
     from .nonlinear import LegsDynamics
     dyn = LegsDynamics(replace(params, electrical="torque"))  # T_m is the input: no electrical model here

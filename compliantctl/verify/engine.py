@@ -7,8 +7,8 @@ step (``cc_aux``), the remainder g (``cc_rem``) and the end-of-step projection (
 With a C compiler they are generated to C with a driver that runs the whole run in one call
 through ``ctypes``: the dense linear algebra (exponentials, the controller) in plain loops,
 with an AVX2/FMA copy chosen at run time where the CPU has it, the scalar pieces where the
-physics is. Libraries are cached on disk (``$COMPLIANTCTL_CACHE`` or
-``~/.cache/compliantctl/verify``) by a digest of the structure and of these modules' source;
+physics is. Libraries are kept by :mod:`compliantctl.compile_cache` (private, digest-checked)
+under a digest of the structure and of these modules' source;
 plant values, the step and the exponentials are inputs, so sweeps and other sample times
 reuse the code. Without a compiler CasADi's virtual machine evaluates the same arithmetic as
 one SX function per sample over chunks of samples (``mapaccum``). Outputs that are linear rows
@@ -21,16 +21,15 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-import shutil
-import subprocess
-import tempfile
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import ScenarioError, SignalNameError
+from ..compile_cache import CompileCacheWarning, c_compiler, compiled_library
+from ..errors import CompileError, ScenarioError, SignalNameError
 from .dynamics import ParameterPack, actuator_split, output_rows
 from .nonlinear_plant import NonlinearPlant
 from .sensors import quantize
@@ -299,22 +298,6 @@ def exponentials(a: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, 
     return e[:n, :n], e[:n, n:]
 
 
-def _cache_dir() -> Path:
-    """Where compiled runs are kept: ``$COMPLIANTCTL_CACHE``, else the user cache, else a temp dir."""
-    root = os.environ.get("COMPLIANTCTL_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "compliantctl")
-    user = getattr(os, "getuid", lambda: 0)()
-    for path in (Path(root) / "verify", Path(tempfile.gettempdir()) / f"compliantctl-verify-{user}"):
-        try:
-            path.mkdir(parents=True, exist_ok=True)
-            if os.access(path, os.W_OK):
-                return path
-        except OSError:  # a read-only home (CI): fall through to the temp dir
-            continue
-    raise ScenarioError("no writable cache directory for the compiled simulation; set COMPLIANTCTL_CACHE "
-                        "or use backend='casadi'")
-
-
 #: Put before the generated code: CasADi emits fmin/fmax, which are library calls in C (their
 #: NaN rules keep the compiler from inlining them); inline comparisons instead (a NaN still
 #: propagates to the state, where the driver stops the run).
@@ -435,9 +418,9 @@ int compliantctl_run(long long n, const double* x0, const double* xc0, const dou
 class _CompiledRun:
     """The compiled run: ``run(x0, xc0, up0, p, r, w, d)`` → (log (N, nlog), samples done)."""
 
-    def __init__(self, lib_path: Path, sizes: dict[str, int]) -> None:
+    def __init__(self, lib: Any, sizes: dict[str, int]) -> None:
         import ctypes
-        self._lib = ctypes.CDLL(str(lib_path), mode=os.RTLD_LOCAL)
+        self._lib = lib  # a ctypes.CDLL checked and loaded by the compile cache
         self._fn = self._lib.compliantctl_run
         self._fn.restype = ctypes.c_int
         self._fn.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 8
@@ -458,37 +441,38 @@ class _CompiledRun:
 def _compile(pieces: dict, sizes: dict, key: str, backend: str, vm_chunk: Any) -> tuple[Any, str]:
     """The run compiled to C with the driver loop (cached by ``key``), or the CasADi VM chunk."""
     import casadi as ca
-    compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+    compiler = c_compiler()
     if backend == "casadi" or (backend == "auto" and compiler is None):
         return vm_chunk(), "casadi"
     if compiler is None:
         raise ScenarioError("simulate(backend='compiled') needs a C compiler (gcc or $CC); "
                             "use backend='casadi' or 'auto'")
-    lib = _cache_dir() / f"run_{key}.so"
-    if not lib.exists():
+
+    def write_source(build: Path) -> Path:
         # ca.cse: the shared subexpressions the element formulas repeat (the dead zone's roots);
         # only when code is generated (a cached library needs none of it)
         fns = [ca.Function(f.name(), f.sx_in(), [ca.cse(o) for o in f.call(f.sx_in())]) for f in pieces.values()]
-        sizes = dict(sizes, SZ_ARG=max(f.sz_arg() for f in fns), SZ_RES=max(f.sz_res() for f in fns),
-                     SZ_IW=max(f.sz_iw() for f in fns), SZ_W=max(f.sz_w() for f in fns))
-        with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
-            cg = ca.CodeGenerator(f"run_{key}.c", {"with_header": False})
-            for f in fns:
-                cg.add(f)
-            cg.generate(tmp + os.sep)
-            src = Path(tmp) / f"run_{key}.c"
-            defines = "".join(f"#define {k} {v}\n" for k, v in sizes.items())
-            src.write_text(_PRELUDE + src.read_text() + "\n" + defines + _DRIVER)
-            out = Path(tmp) / lib.name
-            # -Bsymbolic: the driver calls this library's own functions even when another run's
-            # library (same symbol names) is loaded in the process
-            # -fno-math-errno: sqrt is one instruction (the code never reads errno)
-            cmd = [compiler, "-O2", "-fno-math-errno", "-fPIC", "-shared", "-Wl,-Bsymbolic", str(src), "-o", str(out),
-                   "-lm"]
-            res = subprocess.run(cmd, capture_output=True, text=True)
-            if res.returncode != 0:
-                if backend == "compiled":
-                    raise ScenarioError(f"compiling the simulation step failed: {res.stderr[-800:]}")
-                return vm_chunk(), "casadi"
-            os.replace(out, lib)  # atomic: a concurrent run sees the whole library or none
+        full = dict(sizes, SZ_ARG=max(f.sz_arg() for f in fns), SZ_RES=max(f.sz_res() for f in fns),
+                    SZ_IW=max(f.sz_iw() for f in fns), SZ_W=max(f.sz_w() for f in fns))
+        cg = ca.CodeGenerator(f"run_{key}.c", {"with_header": False})
+        for f in fns:
+            cg.add(f)
+        cg.generate(str(build) + os.sep)
+        src = build / f"run_{key}.c"
+        defines = "".join(f"#define {k} {v}\n" for k, v in full.items())
+        src.write_text(_PRELUDE + src.read_text() + "\n" + defines + _DRIVER)
+        return src
+
+    try:
+        # -Bsymbolic: the driver calls this library's own functions even when another run's
+        # library (same symbol names) is loaded in the process
+        # -fno-math-errno: sqrt is one instruction (the code never reads errno)
+        lib = compiled_library(f"run_{key}", write_source, compiler=compiler,
+                               flags=("-O2", "-fno-math-errno", "-Wl,-Bsymbolic"), link_flags=("-lm",))
+    except CompileError as exc:
+        if backend == "compiled":
+            raise ScenarioError(f"simulate(backend='compiled'): {exc}") from None
+        warnings.warn(f"compliantctl: {exc}; running the simulation on CasADi's virtual machine instead",
+                      CompileCacheWarning, stacklevel=2)
+        return vm_chunk(), "casadi"
     return _CompiledRun(lib, sizes), "compiled"

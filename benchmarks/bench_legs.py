@@ -128,7 +128,8 @@ def main() -> None:
             t_c = best(lambda: fn(theta, theta_dot, tau), number=n // 4)
             # 1000 evaluations inside C per Python call, as a simulator's inner loop would run
             import casadi as cs
-            batch = cs.external("legs_welded_dynamics", str(fn._lib._name)).map(1000)
+            # the cache file fn was loaded from (private directory, digest checked at that load)
+            batch = cs.external("legs_welded_dynamics", str(fn.library.path)).map(1000)
             args = [np.tile(x[:, None], (1, 1000)) for x in (theta, theta_dot, tau)]
             t_c_batch = best(lambda: batch(*args)) / 1000
             rows.append(("compiled CasADi (adam), one call via ctypes", t_c))

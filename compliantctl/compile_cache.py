@@ -1,6 +1,6 @@
 """One compile cache for the C the toolbox generates (verification runs, the legs' dynamics).
 
-:func:`compiled_library` turns generated C into a loaded ``ctypes.CDLL``: it compiles once per
+:func:`compiled_library` turns generated C into a loaded ``ctypes.CDLL`` (:class:`CompiledLibrary`): it compiles once per
 name, compiler and flags, keeps the shared library on disk, and on later calls loads it again
 only after checking it against the SHA-256 recorded when it was compiled.
 
@@ -49,12 +49,14 @@ import stat
 import subprocess
 import tempfile
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
 from .errors import CompileCacheError, CompileError, ParameterError
 
-__all__ = ["CompileCacheWarning", "cache_directory", "c_compiler", "compiled_library", "library_paths"]
+__all__ = ["CompileCacheWarning", "CompiledLibrary", "cache_directory", "c_compiler", "compiled_library",
+           "library_paths"]
 
 #: The environment variable naming the cache directory.
 CACHE_VARIABLE = "COMPLIANTCTL_CACHE"
@@ -68,6 +70,25 @@ _fallback: Path | None = None
 
 class CompileCacheWarning(UserWarning):
     """The compile cache repaired a library or serves from a temporary directory."""
+
+
+@dataclass(frozen=True)
+class CompiledLibrary:
+    """A library loaded from the cache.
+
+    Attributes
+    ----------
+    handle : ctypes.CDLL
+        The loaded library (``RTLD_LOCAL``), from bytes whose SHA-256 is ``sha256``.
+    path : Path
+        The cache file those bytes were read from (in the private cache directory).
+    sha256 : str
+        Hex SHA-256 recorded when it was compiled.
+    """
+
+    handle: ctypes.CDLL
+    path: Path
+    sha256: str
 
 
 def c_compiler() -> str | None:
@@ -125,7 +146,7 @@ def library_paths(name: str, *, compiler: str, flags: Sequence[str] = ("-O2",),
 
 def compiled_library(name: str, write_source: Callable[[Path], Path], *, compiler: str | None = None,
                      flags: Sequence[str] = ("-O2",), link_flags: Sequence[str] = (),
-                     timeout: float | None = None) -> ctypes.CDLL:
+                     timeout: float | None = None) -> CompiledLibrary:
     """Load the library ``name`` from the cache, compiling it first when it is absent or damaged.
 
     Parameters
@@ -145,7 +166,7 @@ def compiled_library(name: str, write_source: Callable[[Path], Path], *, compile
 
     Returns
     -------
-    ctypes.CDLL
+    CompiledLibrary
         The library, loaded ``RTLD_LOCAL`` from bytes whose SHA-256 matches the record.
 
     Raises
@@ -166,9 +187,9 @@ def compiled_library(name: str, write_source: Callable[[Path], Path], *, compile
     if record.exists() or record.is_symlink():
         digest = _read_record(record)
         path = cache / f"{stem}.{digest[:16]}.so" if digest else None
-        lib = _load_verified(path, digest, cache) if digest else None
-        if lib is not None:
-            return lib
+        handle = _load_verified(path, digest, cache) if digest else None
+        if handle is not None:
+            return CompiledLibrary(handle, path, digest)
         warnings.warn(f"compliantctl: the cached library {path or record} does not match the SHA-256 recorded "
                       "when it was compiled (truncated, corrupted or replaced); deleting it and compiling again",
                       CompileCacheWarning, stacklevel=2)
@@ -176,10 +197,11 @@ def compiled_library(name: str, write_source: Callable[[Path], Path], *, compile
             if stale is not None:
                 stale.unlink(missing_ok=True)
     digest = _compile(cache, stem, write_source, cc, flags, link_flags, timeout)
-    lib = _load_verified(cache / f"{stem}.{digest[:16]}.so", digest, cache)
-    if lib is None:
+    path = cache / f"{stem}.{digest[:16]}.so"
+    handle = _load_verified(path, digest, cache)
+    if handle is None:
         raise CompileError(f"{cache}: the library {stem} changed between compiling and loading; run again")
-    return lib
+    return CompiledLibrary(handle, path, digest)
 
 
 def _stem(name: str, compiler: str, flags: Sequence[str], link_flags: Sequence[str]) -> str:

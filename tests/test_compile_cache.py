@@ -83,7 +83,7 @@ def _planted_library(tmp_path: Path) -> Path:
 
 def _answer(name="answer_test", source=None):
     lib = compiled_library(name, source or Source(), compiler=CC)
-    return lib.answer()
+    return lib.handle.answer()
 
 
 def _alive(pid: int) -> bool:
@@ -98,14 +98,16 @@ def _alive(pid: int) -> bool:
 # ----------------------------------------------------------------------------- compile and record
 def test_compiles_once_records_digest_and_keeps_the_directory_private(cache):
     source = Source()
-    assert compiled_library("answer_test", source, compiler=CC).answer() == 42, "compiled function result"
+    assert compiled_library("answer_test", source, compiler=CC).handle.answer() == 42, "compiled function result"
     compile_cache._LOADED.clear()  # as a new process: load from disk
-    assert compiled_library("answer_test", source, compiler=CC).answer() == 42, "cached function result"
+    assert compiled_library("answer_test", source, compiler=CC).handle.answer() == 42, "cached function result"
     assert source.calls == 1, f"the cached library must be reused, compiled {source.calls} times"
     record, lib = library_paths("answer_test", compiler=CC)
     assert lib is not None and lib.is_file(), f"library named by the record {record} is missing"
     assert record.read_text().strip() == hashlib.sha256(lib.read_bytes()).hexdigest(), \
         "the record must hold the SHA-256 of the library file"
+    loaded = compiled_library("answer_test", source, compiler=CC)
+    assert (loaded.path, loaded.sha256) == (lib, record.read_text().strip()), "CompiledLibrary names what it loaded"
     assert stat.S_IMODE(cache.stat().st_mode) == 0o700, f"cache created mode {stat.S_IMODE(cache.stat().st_mode):o}"
     leftovers = [p.name for p in cache.iterdir() if p.name.startswith(".")]
     assert leftovers == [], f"build or load files left in the cache: {leftovers}"

@@ -27,7 +27,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..compile_cache import CompileCacheWarning, c_compiler, compiled_library
+from ..compile_cache import CompileCacheWarning, CompiledLibrary, c_compiler, compiled_library
 from ..compile_cache import cache_directory as cache_dir
 from ..errors import CompileError, ParameterError
 from .engine import GRAVITY, MissingDependencyError, load_engine
@@ -274,8 +274,8 @@ class CompiledFunction:
 
     Parameters
     ----------
-    library : ctypes.CDLL
-        The shared library (casadi code generation), loaded by
+    library : CompiledLibrary
+        The shared library (casadi code generation) as loaded by
         :func:`compliantctl.compile_cache.compiled_library` (never from a bare path).
     name : str
         Function name inside it.
@@ -285,18 +285,19 @@ class CompiledFunction:
         Size of each (dense, vector) output.
     """
 
-    def __init__(self, library, name: str, n_in: int, out_sizes: Sequence[int]):
+    def __init__(self, library: CompiledLibrary, name: str, n_in: int, out_sizes: Sequence[int]):
         import ctypes
-        if not isinstance(library, ctypes.CDLL):
-            raise ParameterError(f"CompiledFunction: expected a ctypes.CDLL from compile_cache.compiled_library, "
+        if not isinstance(library, CompiledLibrary):
+            raise ParameterError(f"CompiledFunction: expected a CompiledLibrary from compile_cache.compiled_library, "
                                  f"got {type(library).__name__} (a library is never loaded from a bare path)")
-        self._lib = library
+        self.library = library
+        self._lib = library.handle
         self._fn = getattr(self._lib, name)
         work = getattr(self._lib, f"{name}_work")
         ll = ctypes.c_longlong
         sz = [ll() for _ in range(4)]
         if work(*[ctypes.byref(x) for x in sz]) != 0:
-            raise ParameterError(f"{library._name}: {name}_work failed")
+            raise ParameterError(f"{library.path}: {name}_work failed")
         sz_arg, sz_res, sz_iw, sz_w = (max(int(x.value), 1) for x in sz)
         self._arg = (ctypes.c_void_p * sz_arg)()
         self._res = (ctypes.c_void_p * sz_res)()

@@ -475,4 +475,4 @@ def _compile(pieces: dict, sizes: dict, key: str, backend: str, vm_chunk: Any) -
         warnings.warn(f"compliantctl: {exc}; running the simulation on CasADi's virtual machine instead",
                       CompileCacheWarning, stacklevel=2)
         return vm_chunk(), "casadi"
-    return _CompiledRun(lib, sizes), "compiled"
+    return _CompiledRun(lib.handle, sizes), "compiled"

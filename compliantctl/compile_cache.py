@@ -213,16 +213,17 @@ def _stem(name: str, compiler: str, flags: Sequence[str], link_flags: Sequence[s
 def _private_directory(path: Path, what: str) -> Path:
     """Create ``path`` (mode 0700) if missing, check it is private, return its real path."""
     path = Path(os.path.abspath(path))
-    missing = []
-    probe = path
-    while not (probe.exists() or probe.is_symlink()):
-        missing.append(probe)
-        probe = probe.parent
     try:
+        missing = []
+        probe = path
+        while not (probe.exists() or probe.is_symlink()):
+            missing.append(probe)
+            probe = probe.parent
         for directory in reversed(missing):
-            os.mkdir(directory, 0o700)
-    except FileExistsError:  # another process created it meanwhile: checked below like any other
-        pass
+            try:
+                os.mkdir(directory, 0o700)
+            except FileExistsError:  # another process created it meanwhile: checked below like any other
+                pass
     except OSError as exc:
         raise CompileCacheError(f"{what} {path}: cannot be created ({exc.strerror}); set {CACHE_VARIABLE} to a "
                                 "private directory of yours") from None
@@ -248,7 +249,11 @@ def _check_private(real: Path, what: str) -> None:
         raise CompileCacheError(f"{what} {real}: is writable by others (mode {stat.S_IMODE(st.st_mode):o}); a "
                                 f"library planted there would run as your code; chmod 700 {real} or {fix}")
     for parent in real.parents:
-        pst = os.stat(parent)
+        try:
+            pst = os.stat(parent)
+        except OSError as exc:
+            raise CompileCacheError(f"{what} {real}: the directory above it, {parent}, cannot be read "
+                                    f"({exc.strerror}); {fix}") from None
         if pst.st_uid not in (0, uid):
             raise CompileCacheError(f"{what} {real}: the directory above it, {parent}, belongs to uid "
                                     f"{pst.st_uid}, who could replace the cache; {fix}")

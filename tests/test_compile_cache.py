@@ -208,6 +208,9 @@ def test_cache_that_is_a_file_is_refused(tmp_path, monkeypatch):
     monkeypatch.setenv("COMPLIANTCTL_CACHE", str(path))
     with pytest.raises(CompileCacheError, match=rf"{path}: is not a directory"):
         compile_cache.cache_directory()
+    monkeypatch.setenv("COMPLIANTCTL_CACHE", str(path / "below"))
+    with pytest.raises(CompileCacheError, match=rf"{path / 'below'}: cannot be created"):
+        compile_cache.cache_directory()
 
 
 def test_unusable_default_falls_back_to_private_temp_dir_and_says_so(tmp_path, monkeypatch):

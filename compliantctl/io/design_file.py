@@ -53,7 +53,6 @@ operating point) so that every signal name can be checked here; the design itsel
 from __future__ import annotations
 
 import importlib
-import math
 import os
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
@@ -65,7 +64,7 @@ from ..plants.model import CompliantModel
 from .gain_file import GAIN_FORMATS, format_from_path
 from .plant_file import PlantSpec, file_sha256, read_plant
 from .tables import Table, read_toml
-from .units import ureg
+from .units import to_si_base
 
 __all__ = ["DESIGN_SCHEMA", "DISCRETIZATIONS", "REGULATOR_METHODS", "OBSERVER_TYPES", "OBSERVER_FORMS",
            "GAIN_FORMATS", "RegulatorSpec", "ObserverSpec", "DesignSpec", "read_design"]
@@ -266,20 +265,7 @@ def _field_value(obj: Any, path: str) -> Any:
 
 def _generic_value(t: Table, key: str) -> float:
     """A parameter override: a number (SI) or a quantity string converted to SI base units."""
-    raw = t.raw(key)
-    if isinstance(raw, bool) or not isinstance(raw, (int, float, str)):
-        raise t.fail(key, f"expected a number (SI) or a quantity string, got {raw!r}")
-    if isinstance(raw, str):
-        try:
-            q = ureg.Quantity(raw)
-        except Exception as exc:  # pint raises several unrelated types on bad strings
-            raise t.fail(key, f"cannot parse {raw!r} as a quantity ({exc})") from None
-        value = float(q.to_base_units().magnitude) if isinstance(q, ureg.Quantity) else float(q)
-    else:
-        value = float(raw)
-    if not math.isfinite(value):
-        raise t.fail(key, f"{raw!r} is not finite; expected a finite value")
-    return value
+    return to_si_base(t.raw(key), t.where(key), t.error, example="0.1 kg*m^2")
 
 
 def _operating_point(t: Table, spec: PlantSpec) -> tuple[CompliantModel, dict[str, float]]:

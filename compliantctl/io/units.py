@@ -1,18 +1,36 @@
 """The package's single ``pint`` registry and the conversion of file values to SI floats.
 
-Values in plant, design and catalog files are either plain numbers (taken as SI) or strings
-with units (``"5.4e-6 kg*m^2"``, ``"2 arcmin"``); they are converted here, once, and checked
-for dimension. Inside the toolbox every quantity is an SI float.
+Values in plant, design, catalog and scenario files are either plain numbers (taken as SI) or
+strings with units (``"5.4e-6 kg*m^2"``, ``"2 arcmin"``); they are converted here, once, and
+checked for dimension. Inside the toolbox every quantity is an SI float.
+
+Quantity strings come from files, so they are read with a small grammar of their own and never
+handed to pint's expression parser (which evaluates ``10**10**10`` and hangs):
+
+.. code-block:: text
+
+    quantity := NUMBER [unit_expr]
+    NUMBER   := [+-] (digits [. digits] | . digits) [(e|E) [+-] digits]     (a finite float)
+    unit_expr:= factor {("*" | "·" | "/" | whitespace) factor}
+    factor   := (NAME | "(" unit_expr ")") [("^" | "**") [+-] DIGIT]       (|exponent| <= 4)
+    NAME     := a unit of the registry (letters, digits, "_", "µ", "Ω"), "%" or "°"
+
+Limits: :data:`MAX_QUANTITY_LENGTH` characters, :data:`MAX_UNIT_EXPONENT` on a unit,
+:data:`MAX_UNIT_NESTING` levels of parentheses. The quantity is built as the number times the
+product of the registry's :class:`pint.Unit` objects.
 """
 
 from __future__ import annotations
 
+import math
+import re
 from functools import lru_cache
 from typing import Any, Callable
 
 import pint
 
-__all__ = ["ureg", "to_si", "SI_UNITS"]
+__all__ = ["ureg", "to_si", "to_si_base", "parse_quantity", "SI_UNITS", "MAX_QUANTITY_LENGTH",
+           "MAX_UNIT_EXPONENT", "MAX_UNIT_NESTING"]
 
 ureg = pint.UnitRegistry()
 ureg.define("count = [] = counts")
@@ -43,10 +61,168 @@ SI_UNITS = {
     "1": "dimensionless",
 }
 
+#: Longest quantity string read from a file [characters].
+MAX_QUANTITY_LENGTH = 200
+#: Largest magnitude of an exponent on a unit (``m^4`` is accepted, ``m^5`` is not).
+MAX_UNIT_EXPONENT = 4
+#: Deepest nesting of parentheses in a unit expression.
+MAX_UNIT_NESTING = 4
+
+_NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
+_NAME = re.compile(r"[^\W\d]\w*|%|°")
+_EXPONENT = re.compile(r"(?:\^|\*\*)\s*([+-]?\d+)")
+#: Unit symbols that are not names of the registry.
+_SYMBOLS = {"%": "percent", "°": "degree"}
+
+
+class _Syntax(ValueError):
+    """A quantity string outside the grammar (the message says where and what)."""
+
 
 @lru_cache(maxsize=None)
 def _unit(unit: str) -> pint.Unit:
+    # unit strings of the toolbox's own code (schemas), never of a file
     return ureg.Unit(SI_UNITS.get(unit, unit))
+
+
+@lru_cache(maxsize=4096)
+def _unit_name(name: str) -> pint.Unit:
+    """One unit name of the registry (a bare name: pint resolves prefixes and plurals only)."""
+    try:
+        canonical = ureg.get_name(_SYMBOLS.get(name, name))
+        definition = ureg._units[canonical]  # pint has no public look-up of one definition
+    except (pint.errors.PintError, AttributeError, KeyError, ValueError, TypeError):
+        raise _Syntax(f"unknown unit {name!r}") from None
+    if not getattr(definition, "is_multiplicative", True):
+        raise _Syntax(f"{name!r} is an offset unit (a temperature scale); expected a unit that multiplies")
+    return ureg.Unit(canonical)
+
+
+class _UnitParser:
+    """Recursive descent over a unit expression (depth bounded by :data:`MAX_UNIT_NESTING`)."""
+
+    def __init__(self, text: str, pos: int):
+        self.text, self.pos = text, pos
+
+    def _skip(self) -> None:
+        while self.pos < len(self.text) and self.text[self.pos].isspace():
+            self.pos += 1
+
+    def _peek(self) -> str:
+        self._skip()
+        return self.text[self.pos] if self.pos < len(self.text) else ""
+
+    def expression(self, depth: int) -> pint.Unit:
+        unit = self.factor(depth)
+        while True:
+            nxt = self._peek()
+            if nxt == "" or nxt == ")":
+                return unit
+            if self.text.startswith("**", self.pos):
+                raise _Syntax(f"exponent {self.text[self.pos:self.pos + 10]!r} applies to no unit")
+            if nxt in "*·":
+                self.pos += 1
+                unit = unit * self.factor(depth)
+            elif nxt == "/":
+                self.pos += 1
+                unit = unit / self.factor(depth)
+            else:  # juxtaposition ("kg cm^2") multiplies, as in the unit tables of datasheets
+                unit = unit * self.factor(depth)
+
+    def factor(self, depth: int) -> pint.Unit:
+        nxt = self._peek()
+        if nxt == "(":
+            if depth >= MAX_UNIT_NESTING:
+                raise _Syntax(f"more than {MAX_UNIT_NESTING} levels of parentheses")
+            self.pos += 1
+            unit = self.expression(depth + 1)
+            if self._peek() != ")":
+                raise _Syntax("missing ')'")
+            self.pos += 1
+        else:
+            self._skip()
+            match = _NAME.match(self.text, self.pos)
+            if match is None:
+                shown = repr(self.text[self.pos:self.pos + 10]) if self.pos < len(self.text) else "the end"
+                raise _Syntax(f"expected a unit name, found {shown}")
+            self.pos = match.end()
+            unit = _unit_name(match.group())
+        self._skip()
+        match = _EXPONENT.match(self.text, self.pos)
+        if match is not None:
+            exponent = int(match.group(1)) if len(match.group(1).lstrip("+-")) <= 2 else MAX_UNIT_EXPONENT + 1
+            if abs(exponent) > MAX_UNIT_EXPONENT:
+                raise _Syntax(f"exponent {match.group(1)} on a unit; expected an integer in "
+                              f"[-{MAX_UNIT_EXPONENT}, {MAX_UNIT_EXPONENT}]")
+            self.pos = match.end()
+            unit = unit ** exponent
+        return unit
+
+
+def _parse(text: str) -> pint.Quantity:
+    """``text`` as a quantity; raises :class:`_Syntax` (a message without location) otherwise."""
+    if len(text) > MAX_QUANTITY_LENGTH:
+        raise _Syntax(f"{len(text)} characters; expected at most {MAX_QUANTITY_LENGTH}")
+    stripped = text.strip()
+    match = _NUMBER.match(stripped)
+    if match is None:
+        raise _Syntax("expected a number first")
+    try:
+        magnitude = float(match.group())
+    except OverflowError:  # pragma: no cover - float() of a decimal literal gives inf instead
+        magnitude = math.inf
+    if not math.isfinite(magnitude):
+        raise _Syntax(f"{match.group()} is not a finite number")
+    rest = stripped[match.end():]
+    if not rest.strip():
+        return ureg.Quantity(magnitude, ureg.dimensionless)
+    if not rest[0].isspace() and rest[0] not in "*·/(" and not _NAME.match(rest):
+        raise _Syntax(f"unexpected {rest[:10]!r} after the number")
+    rest = rest.lstrip()
+    if rest[:1] == "^" or rest.startswith("**"):
+        raise _Syntax("an exponent on the number; exponents apply to units only")
+    divide = rest[:1] == "/"
+    if rest[:1] in ("*", "·", "/"):
+        rest = rest[1:]  # "2 * m" is 2 m, "5 /s" is 5 s^-1
+    parser = _UnitParser(rest, 0)
+    try:
+        unit = parser.expression(0)
+        if parser._peek() != "":
+            raise _Syntax(f"unexpected {rest[parser.pos:parser.pos + 10]!r}")
+        return ureg.Quantity(magnitude, 1 / unit if divide else unit)
+    except (pint.errors.PintError, OverflowError, ZeroDivisionError, TypeError) as exc:  # offset units (degC * m)
+        raise _Syntax(f"not a unit expression ({exc})") from None
+
+
+def parse_quantity(text: str, where: str, error: Callable[[str], Exception], example: str = "1.5 kg*m^2") -> pint.Quantity:
+    """A quantity string of a file as a :class:`pint.Quantity` (grammar in the module docstring).
+
+    Parameters
+    ----------
+    text : str
+        ``"<number> <unit expression>"``, e.g. ``"5.4e-6 kg*m^2"``, ``"2 arcmin"``, ``"10 %"``.
+    where : str
+        Location for the message, e.g. ``"plants/knee.toml: [load] inertia"``.
+    error : callable
+        Exception factory (the toolbox error of the file kind) called with the message.
+    example : str
+        A valid value shown in the message.
+
+    Returns
+    -------
+    pint.Quantity
+        Magnitude (a finite float) times the unit; a bare number is dimensionless.
+    """
+    try:
+        return _parse(text)
+    except _Syntax as exc:
+        raise error(f"{where}: cannot parse {text!r} as a quantity ({exc}); expected e.g. {example!r}") from None
+
+
+def _finite(value: float, raw: Any, where: str, error: Callable[[str], Exception], unit: str) -> float:
+    if not math.isfinite(value):
+        raise error(f"{where}: {raw!r} is not a finite number in {unit}; expected a finite value")
+    return value
 
 
 def to_si(value: Any, unit: str, where: str, error: Callable[[str], Exception]) -> float:
@@ -55,9 +231,9 @@ def to_si(value: Any, unit: str, where: str, error: Callable[[str], Exception]) 
     Parameters
     ----------
     value : float or str
-        A number (already SI) or a string ``"<number> <unit>"`` parsed by pint.
+        A number (already SI) or a quantity string (see :func:`parse_quantity`).
     unit : str
-        Target SI unit (a key of :data:`SI_UNITS` or any pint unit expression).
+        Target SI unit (a key of :data:`SI_UNITS` or any pint unit expression of the toolbox).
     where : str
         Location for the message, e.g. ``"plants/knee.toml: [load] inertia"``.
     error : callable
@@ -66,26 +242,66 @@ def to_si(value: Any, unit: str, where: str, error: Callable[[str], Exception]) 
     Returns
     -------
     float
-        The magnitude in ``unit``.
+        The magnitude in ``unit`` (a number given as a number is returned as it is, also when
+        not finite: callers range-check it).
     """
     target = _unit(unit)
     if isinstance(value, bool):
         raise error(f"{where}: expected a number or a quantity string in {unit}, got {value!r}")
     if isinstance(value, (int, float)):
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # a TOML integer beyond the float range
+            raise error(f"{where}: {value!r} is not a finite number in {unit}; expected a finite value") from None
     if not isinstance(value, str):
         raise error(f"{where}: expected a number or a quantity string in {unit}, got {value!r}")
-    try:
-        quantity = ureg.Quantity(value)
-    except Exception as exc:  # pint raises several unrelated types on bad strings
-        raise error(f"{where}: cannot parse {value!r} as a quantity ({exc}); expected e.g. '1.5 {unit}'") from None
-    if not isinstance(quantity, ureg.Quantity):
-        return float(quantity)
+    quantity = parse_quantity(value, where, error, example=f"1.5 {unit}")
     # radians are dimensionless in pint; a plain number means SI already
     try:
-        return float(quantity.to(target).magnitude)
+        return _finite(float(quantity.to(target).magnitude), value, where, error, unit)
     except pint.DimensionalityError:
         raise error(
             f"{where}: {value!r} has dimension {quantity.dimensionality}, expected {unit} "
             f"(dimension {target.dimensionality})"
         ) from None
+    except (OverflowError, ZeroDivisionError, pint.errors.PintError):
+        raise error(f"{where}: {value!r} is not a finite number in {unit}; expected a finite value") from None
+
+
+def to_si_base(value: Any, where: str, error: Callable[[str], Exception], example: str = "0.1 rad") -> float:
+    """A number (SI) or a quantity string of any unit as its SI base magnitude (finite).
+
+    The dimension is the caller's to check (against the signal or parameter it applies to).
+
+    Parameters
+    ----------
+    value : float or str
+        A number (already SI) or a quantity string (see :func:`parse_quantity`).
+    where : str
+        Location for the message.
+    error : callable
+        Exception factory called with the message.
+    example : str
+        A valid value shown in messages.
+
+    Returns
+    -------
+    float
+        The magnitude in SI base units.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise error(f"{where}: expected a number (SI) or a quantity string such as {example!r}, got {value!r}")
+    if isinstance(value, str):
+        quantity = parse_quantity(value, where, error, example=example)
+        try:
+            magnitude = float(quantity.to_base_units().magnitude)
+        except (OverflowError, ZeroDivisionError, pint.errors.PintError):
+            magnitude = math.inf
+    else:
+        try:
+            magnitude = float(value)
+        except OverflowError:
+            magnitude = math.inf
+    if not math.isfinite(magnitude):
+        raise error(f"{where}: {value!r} is not finite; expected a finite value")
+    return magnitude

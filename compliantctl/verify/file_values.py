@@ -1,18 +1,17 @@
 """Values of verification files: SI numbers or quantity strings of any unit, arrays of tables.
 
 Shared by the scenario and sweep parsers (:mod:`compliantctl.verify.scenario_file`,
-:mod:`compliantctl.verify.sweep_spec`); the conversion itself is pint's, through the package's
-one registry.
+:mod:`compliantctl.verify.sweep_spec`); the conversion is
+:func:`compliantctl.io.units.to_si_base` (the package's one quantity grammar and pint registry).
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from ..errors import ScenarioError
 from ..io.tables import MISSING, Table
-from ..io.units import ureg
+from ..io.units import to_si_base
 
 __all__ = ["si_value", "any_quantity", "array_of_tables", "REFERENCE_UNIT"]
 
@@ -26,20 +25,7 @@ def si_value(raw: Any, where: str) -> float:
     The dimension is checked later, against the signal the value applies to
     (:func:`compliantctl.verify.scenario_model.check_against_model`).
     """
-    if isinstance(raw, bool) or not isinstance(raw, (int, float, str)):
-        raise ScenarioError(f"{where}: expected a number (SI) or a quantity string such as '0.1 rad', got {raw!r}")
-    if isinstance(raw, str):
-        try:
-            q = ureg.Quantity(raw)
-        except Exception as exc:  # pint raises several unrelated types on bad strings
-            raise ScenarioError(f"{where}: cannot parse {raw!r} as a quantity ({exc}); "
-                                f"expected e.g. '0.1 rad' or '5 N*m'") from None
-        value = float(q.to_base_units().magnitude) if isinstance(q, ureg.Quantity) else float(q)
-    else:
-        value = float(raw)
-    if not math.isfinite(value):
-        raise ScenarioError(f"{where}: {raw!r} is not finite; expected a finite value")
-    return value
+    return to_si_base(raw, where, ScenarioError, example="0.1 rad")
 
 
 def any_quantity(t: Table, key: str, default: Any = MISSING) -> Any:

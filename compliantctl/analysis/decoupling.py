@@ -384,7 +384,7 @@ def write_decoupling_gain(path: str | Path, decoupling_gain: float) -> Path:
         before = tomllib.loads(text)
     except FileNotFoundError:
         raise PlantFileError(f"{path}: file not found; cannot write decoupling_gain") from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+    except (OSError, ValueError, RecursionError) as exc:
         raise PlantFileError(f"{path}: cannot read as TOML ({exc}); decoupling_gain not written") from None
     value = _format_gain(gain)
     matches = list(_GAIN_LINE.finditer(text))

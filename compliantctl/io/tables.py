@@ -38,8 +38,10 @@ def read_toml(path: str | Path, error: Callable[[str], Exception], what: str = "
         raise error(f"{path}: cannot read {what} ({exc})") from None
     try:
         return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+    except ValueError as exc:  # TOMLDecodeError, or an integer of more than 4300 digits
         raise error(f"{path}: not valid TOML ({exc})") from None
+    except (RecursionError, MemoryError):  # tomllib recurses once per level of [ and {
+        raise error(f"{path}: not valid TOML (arrays or inline tables nested too deep)") from None
 
 
 class Table:

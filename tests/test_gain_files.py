@@ -297,7 +297,7 @@ def test_empty_missing_and_unknown_files(tmp_path):
 def test_npz_with_pickled_objects_is_refused(tmp_path):
     path = tmp_path / "g.npz"
     np.savez(path, schema=np.array([{"evil": 1}], dtype=object))
-    with pytest.raises(GainFileError, match="corrupted or truncated"):
+    with pytest.raises(GainFileError, match="holds Python objects"):
         load_gains(path)
 
 

@@ -5,6 +5,13 @@ The document is the nested dict of :func:`compliantctl.io.gain_file.gain_documen
 return. Every encoder is deterministic (sorted keys, exact floats, no timestamps) and no
 decoder executes anything (``json``, ``yaml.safe_load``, ``np.load(allow_pickle=False)``,
 ``scipy.io.loadmat``). The layouts are documented in ``docs/gain-file-schema.md``.
+
+The decoders read untrusted files, so sizes are checked before anything is allocated: the
+file itself (:data:`MAX_GAIN_FILE_BYTES`, checked by the loader), what it expands to
+(:data:`MAX_DECODED_BYTES`: npz members and the ``.npy`` shapes they declare, MAT compressed
+elements), the compression ratio of npz members (:data:`MAX_COMPRESSION_RATIO`) and the
+nesting of tables and lists (:data:`MAX_NESTING`; YAML aliases are refused). A 40-state legs
+gain file is about 0.3 MB in every encoding, far below each limit.
 """
 
 from __future__ import annotations
@@ -12,7 +19,9 @@ from __future__ import annotations
 import io
 import json
 import math
+import struct
 import zipfile
+import zlib
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -20,7 +29,17 @@ import numpy as np
 
 from ..errors import GainFileError
 
-__all__ = ["ENCODERS", "DECODERS"]
+__all__ = ["ENCODERS", "DECODERS", "MAX_GAIN_FILE_BYTES", "MAX_DECODED_BYTES", "MAX_COMPRESSION_RATIO",
+           "MAX_NESTING"]
+
+#: Largest gain file read [bytes] (64 MiB).
+MAX_GAIN_FILE_BYTES = 64 * 2**20
+#: Largest total a gain file may expand to when decoded [bytes] (64 MiB).
+MAX_DECODED_BYTES = 64 * 2**20
+#: Largest ratio of declared to stored size of an npz member above 1 MiB (a zip bomb's is ~1000).
+MAX_COMPRESSION_RATIO = 100
+#: Deepest nesting of tables and lists in a gain document (the schema needs 4).
+MAX_NESTING = 32
 
 #: Tables whose keys are dotted names (nested on the dots in a MAT file).
 _DOTTED = ("parameters", "labels", "operating_point", "units")
@@ -182,11 +201,48 @@ ENCODERS = {"json": _encode_json, "yaml": _encode_yaml, "npz": _encode_npz, "mat
 
 
 # ---------------------------------------------------------------------------- decoders
+def _too_deep(path: Path, what: str) -> GainFileError:
+    return GainFileError(f"{path}: {what} nests tables or lists more than {MAX_NESTING} levels deep; "
+                         "a gain document needs 4 (see docs/gain-file-schema.md)")
+
+
+def _check_nesting(doc: Any, path: Path, what: str) -> None:
+    """Iterative depth check (a tree: the decoders never share nodes)."""
+    stack = [(doc, 1)]
+    while stack:
+        node, depth = stack.pop()
+        children = node.values() if isinstance(node, dict) else node if isinstance(node, list) else ()
+        for child in children:
+            if isinstance(child, (dict, list)):
+                if depth >= MAX_NESTING:
+                    raise _too_deep(path, what)
+                stack.append((child, depth + 1))
+
+
 def _decode_json(raw: bytes, path: Path) -> dict[str, Any]:
     try:
-        return json.loads(raw.decode("utf-8"))
+        doc = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise GainFileError(f"{path}: not a valid JSON gain file (corrupted or truncated?): {exc}") from None
+    except RecursionError:
+        raise _too_deep(path, "the JSON file") from None
+    _check_nesting(doc, path, "the JSON file")
+    return doc
+
+
+def _check_yaml_events(text: str, loader: Any, path: Path) -> None:
+    """Nesting depth and aliases from the parser's events, before any node is composed."""
+    import yaml
+    depth = 0
+    for event in yaml.parse(text, Loader=loader):
+        if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+            depth += 1
+            if depth > MAX_NESTING + 2:  # the node name and ros__parameters wrap the document
+                raise _too_deep(path, "the YAML file")
+        elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+            depth -= 1
+        elif isinstance(event, yaml.AliasEvent):
+            raise GainFileError(f"{path}: YAML alias *{event.anchor} refused (a gain file writes every value out)")
 
 
 def _decode_yaml(raw: bytes, path: Path) -> dict[str, Any]:
@@ -196,9 +252,13 @@ def _decode_yaml(raw: bytes, path: Path) -> dict[str, Any]:
         # load_gains takes 177 ms, the pure-Python parse alone 374 ms); the dumper stays the
         # pure-Python one so that the bytes written do not depend on the installation
         loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-        data = yaml.load(raw.decode("utf-8"), Loader=loader)
+        text = raw.decode("utf-8")
+        _check_yaml_events(text, loader, path)
+        data = yaml.load(text, Loader=loader)
     except (UnicodeDecodeError, yaml.YAMLError) as exc:
         raise GainFileError(f"{path}: not a valid YAML gain file (corrupted or truncated?): {exc}") from None
+    except RecursionError:  # pragma: no cover - the event check bounds the depth first
+        raise _too_deep(path, "the YAML file") from None
     if not isinstance(data, dict) or len(data) != 1:
         raise GainFileError(f"{path}: expected one node '<name>: {{ros__parameters: ...}}', got {type(data).__name__}")
     (node,) = data.values()
@@ -207,14 +267,51 @@ def _decode_yaml(raw: bytes, path: Path) -> dict[str, Any]:
     return node["ros__parameters"]
 
 
+def _npz_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, path: Path) -> np.ndarray:
+    """One ``.npy`` member, its header's shape x itemsize checked against the declared size first."""
+    with zf.open(info) as fp:
+        version = np.lib.format.read_magic(fp)
+        if version == (1, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_1_0(fp)
+        elif version == (2, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_2_0(fp)
+        else:
+            raise GainFileError(f"{path}: npz entry {info.filename!r}: unsupported .npy version {version}")
+        if dtype.hasobject:
+            raise GainFileError(f"{path}: npz entry {info.filename!r} holds Python objects (refused: nothing from "
+                                "a file runs as code)")
+        needed = math.prod(shape) * dtype.itemsize
+        stored = info.file_size - fp.tell()
+        if needed != stored:
+            raise GainFileError(f"{path}: npz entry {info.filename!r} declares shape {shape} of {dtype} "
+                                f"({needed} bytes) but holds {stored} bytes (corrupted or forged)")
+        data = fp.read(needed)
+    if len(data) != needed:  # pragma: no cover - zipfile checks the size and the CRC
+        raise GainFileError(f"{path}: npz entry {info.filename!r} is truncated")
+    arr = np.frombuffer(data, dtype=dtype)
+    return arr.reshape(shape[::-1]).transpose() if fortran else arr.reshape(shape)
+
+
 def _decode_npz(raw: bytes, path: Path) -> dict[str, Any]:
+    flat: dict[str, np.ndarray] = {}
     try:
-        with zipfile.ZipFile(io.BytesIO(raw)) as zf:  # np.load reads lazily and may skip the CRC check
-            bad = zf.testzip()
-        if bad is not None:
-            raise GainFileError(f"{path}: npz entry {bad!r} fails its CRC check (corrupted)")
-        with np.load(io.BytesIO(raw), allow_pickle=False) as z:
-            flat = {k: z[k] for k in z.files}
+        with zipfile.ZipFile(io.BytesIO(raw)) as zf:
+            infos = zf.infolist()
+            total = sum(i.file_size for i in infos)
+            if total > MAX_DECODED_BYTES:
+                raise GainFileError(f"{path}: npz entries declare {total} bytes uncompressed; a gain file may "
+                                    f"expand to at most {MAX_DECODED_BYTES} bytes (64 MiB)")
+            for info in infos:
+                ratio = info.file_size / max(info.compress_size, 1)
+                if info.file_size > 2**20 and ratio > MAX_COMPRESSION_RATIO:
+                    raise GainFileError(f"{path}: npz entry {info.filename!r} expands {ratio:.0f} times "
+                                        f"(at most {MAX_COMPRESSION_RATIO} accepted above 1 MiB): a zip bomb?")
+                if not info.filename.endswith(".npy"):
+                    raise GainFileError(f"{path}: npz entry {info.filename!r} is not a .npy array")
+                key = info.filename[:-4]
+                if key.count("/") >= MAX_NESTING:
+                    raise _too_deep(path, f"npz entry {info.filename[:80]!r}...")
+                flat[key] = _npz_member(zf, info, path)  # zipfile checks each member's CRC at its end
     except GainFileError:
         raise
     except Exception as exc:  # zipfile/numpy raise many types on damaged archives
@@ -225,7 +322,11 @@ def _decode_npz(raw: bytes, path: Path) -> dict[str, Any]:
         node = doc
         for p in parts[:-1]:
             node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise GainFileError(f"{path}: npz entry {key!r}: {p!r} is both an array and a group")
         if parts[-1] != _EMPTY_TABLE:
+            if isinstance(node.get(parts[-1]), dict):
+                raise GainFileError(f"{path}: npz entry {key!r} is both an array and a group")
             node[parts[-1]] = arr.item() if arr.ndim == 0 else arr
     return doc
 
@@ -251,8 +352,84 @@ def _flatten_mat(tree: Any, names: Any, path: Path, group: str) -> dict[str, Any
     return out
 
 
+#: MAT-5 data types and array classes the size check needs (MATLAB "MAT-File Format", 2019).
+_MI_MATRIX, _MI_COMPRESSED = 14, 15
+_MX_CONTAINERS = {1, 2, 3}  # cell, struct, object: their children are miMATRIX sub-elements
+_MX_REFUSED = {5: "sparse", 16: "function", 17: "opaque"}
+
+
+def _mat_elements(buf: bytes, start: int, end: int, order: str, path: Path):
+    """(type, data start, data end) of the data elements of ``buf[start:end]``."""
+    pos = start
+    while pos + 8 <= end:
+        word, second = struct.unpack_from(order + "II", buf, pos)
+        if word >> 16:  # small data element: type and size in one word, data in the next 4 bytes
+            kind, nbytes, data, pos = word & 0xFFFF, word >> 16, pos + 4, pos + 8
+            if nbytes > 4:
+                raise GainFileError(f"{path}: MAT element of {nbytes} bytes in a 4-byte slot (corrupted)")
+        else:
+            kind, nbytes, data = word, second, pos + 8
+            pos = data + (nbytes if kind == _MI_COMPRESSED else -(-nbytes // 8) * 8)
+        if data + nbytes > end:
+            raise GainFileError(f"{path}: MAT element declares {nbytes} bytes past the end (corrupted or truncated)")
+        yield kind, data, data + nbytes
+
+
+def _inflated_size(compressed: bytes, budget: int, path: Path) -> int:
+    """Size of ``compressed`` once inflated [bytes], counted 1 MiB at a time up to ``budget``."""
+    inflater, size, tail = zlib.decompressobj(), 0, compressed
+    try:
+        while tail and not inflater.eof:
+            size += len(inflater.decompress(tail, 2**20))
+            tail = inflater.unconsumed_tail
+            if size > budget:
+                raise GainFileError(f"{path}: MAT compressed elements expand beyond {MAX_DECODED_BYTES} bytes "
+                                    "(64 MiB), the limit of a gain file: a zip bomb?")
+    except zlib.error as exc:
+        raise GainFileError(f"{path}: MAT compressed element is damaged: {exc}") from None
+    return size
+
+
+def _check_mat_sizes(raw: bytes, path: Path) -> None:
+    """Bound what ``loadmat`` will allocate: decompressed bytes and every array's declared size."""
+    if len(raw) < 128 or raw[126:128] not in (b"IM", b"MI"):
+        raise GainFileError(f"{path}: not a MAT 5 gain file (no MAT-5 header; corrupted or truncated?)")
+    order = "<" if raw[126:128] == b"IM" else ">"
+    budget = MAX_DECODED_BYTES
+    matrices: list[tuple[bytes, int, int, int]] = []
+    for kind, start, end in _mat_elements(raw, 128, len(raw), order, path):
+        if kind == _MI_COMPRESSED:
+            budget -= _inflated_size(raw[start:end], budget, path)
+            data = zlib.decompress(raw[start:end])
+            matrices += [(data, s, e, 1) for k, s, e in _mat_elements(data, 0, len(data), order, path)
+                         if k == _MI_MATRIX]
+        elif kind == _MI_MATRIX:
+            matrices.append((raw, start, end, 1))
+    declared = 0
+    while matrices:
+        buf, start, end, depth = matrices.pop()
+        if depth > MAX_NESTING:
+            raise _too_deep(path, "the MAT file")
+        subs = list(_mat_elements(buf, start, end, order, path))
+        if len(subs) < 2 or subs[0][2] - subs[0][1] < 4 or (subs[1][2] - subs[1][1]) % 4:
+            raise GainFileError(f"{path}: MAT array without flags and dimensions (corrupted)")
+        mx_class = struct.unpack_from(order + "I", buf, subs[0][1])[0] & 0xFF
+        if mx_class in _MX_REFUSED:
+            raise GainFileError(f"{path}: MAT {_MX_REFUSED[mx_class]} arrays have no place in a gain file")
+        dims = struct.unpack_from(f"{order}{(subs[1][2] - subs[1][1]) // 4}i", buf, subs[1][1])
+        if any(d < 0 for d in dims):
+            raise GainFileError(f"{path}: MAT array with negative dimensions {dims} (corrupted)")
+        declared += math.prod(dims) * 8  # 8 bytes an entry: a double, or a reference to a cell/field
+        if declared > MAX_DECODED_BYTES:
+            raise GainFileError(f"{path}: MAT arrays declare more than {MAX_DECODED_BYTES} bytes (64 MiB), the "
+                                "limit of a gain file")
+        if mx_class in _MX_CONTAINERS:
+            matrices += [(buf, s, e, depth + 1) for k, s, e in subs[2:] if k == _MI_MATRIX]
+
+
 def _decode_mat(raw: bytes, path: Path) -> dict[str, Any]:
     from scipy.io import loadmat
+    _check_mat_sizes(raw, path)
     try:
         m = loadmat(io.BytesIO(raw), squeeze_me=True, struct_as_record=False, chars_as_strings=True)
     except Exception as exc:  # scipy raises many types on damaged files

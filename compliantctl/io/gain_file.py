@@ -33,7 +33,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import GainFileError
-from .gain_encodings import DECODERS, ENCODERS
+from .gain_encodings import DECODERS, ENCODERS, MAX_GAIN_FILE_BYTES
 from .._readonly import readonly
 
 __all__ = ["GAIN_SCHEMA", "GAIN_FORMATS", "GainSet", "write_gains", "load_gains", "gain_document",
@@ -481,6 +481,20 @@ def _gainset(doc: Any, path: Path) -> GainSet:
     )
 
 
+def _read_bounded(path: Path) -> bytes | None:
+    """The file's bytes, or None past :data:`MAX_GAIN_FILE_BYTES` (a FIFO or ``/dev/zero`` ends too)."""
+    with open(path, "rb") as fh:
+        if os.fstat(fh.fileno()).st_size > MAX_GAIN_FILE_BYTES:
+            return None
+        chunks, total = [], 0
+        while chunk := fh.read(2**20):
+            total += len(chunk)
+            if total > MAX_GAIN_FILE_BYTES:
+                return None
+            chunks.append(chunk)
+    return b"".join(chunks)
+
+
 def load_gains(path: str | Path) -> GainSet:
     """Load and validate a gain file (any of the four encodings, told by the suffix).
 
@@ -512,11 +526,14 @@ def load_gains(path: str | Path) -> GainSet:
     if fmt is None:
         raise GainFileError(f"{path}: unknown gain file suffix {path.suffix!r}; expected one of {sorted(_SUFFIXES)}")
     try:
-        raw = path.read_bytes()
+        raw = _read_bounded(path)
     except FileNotFoundError:
         raise GainFileError(f"{path}: gain file not found") from None
     except OSError as exc:
         raise GainFileError(f"{path}: cannot read gain file ({exc})") from None
+    if raw is None:
+        raise GainFileError(f"{path}: gain file is larger than {MAX_GAIN_FILE_BYTES} bytes (64 MiB), the limit "
+                            "(see docs/gain-file-schema.md)")
     if not raw:
         raise GainFileError(f"{path}: gain file is empty (an interrupted write?)")
     return _gainset(DECODERS[fmt](raw, path), path)

@@ -176,11 +176,11 @@ def _parse(text: str) -> pint.Quantity:
     rest = stripped[match.end():]
     if not rest.strip():
         return ureg.Quantity(magnitude, ureg.dimensionless)
-    if not rest[0].isspace() and rest[0] not in "*·/(" and not _NAME.match(rest):
-        raise _Syntax(f"unexpected {rest[:10]!r} after the number")
     rest = rest.lstrip()
     if rest[:1] == "^" or rest.startswith("**"):
         raise _Syntax("an exponent on the number; exponents apply to units only")
+    if rest is stripped[match.end():] and rest[0] not in "*·/(" and not _NAME.match(rest):
+        raise _Syntax(f"unexpected {rest[:10]!r} after the number")
     divide = rest[:1] == "/"
     if rest[:1] in ("*", "·", "/"):
         rest = rest[1:]  # "2 * m" is 2 m, "5 /s" is 5 s^-1

@@ -70,7 +70,7 @@ def simulate_statespace(system: control.StateSpace, controller: Any, scenario: S
     quanta = np.array([2 * np.pi / scenario.sensors.counts_per_revolution[y]
                        if scenario.sensors.quantization and scenario.sensors.counts_per_revolution.get(y) else 0.0
                        for y in meas])
-    n_samples = int(round(scenario.duration / ts)) + 1
+    n_samples = scenario.sample_count(ts)
     t = np.arange(n_samples) * ts
     refs = controller.references
     r = np.array([scenario.reference(name, t) for name in refs]).reshape(len(refs), n_samples)

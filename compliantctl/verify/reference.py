@@ -76,7 +76,7 @@ def reference_run(model: CompliantModel, controller: Any, scenario: Scenario, *,
                             "current_limit off for the reference")
     meas = tuple(controller.measurements)
     f, y = plant_functions(plant, meas)
-    n_samples = int(round(scenario.duration / ts)) + 1
+    n_samples = scenario.sample_count(ts)
     t = np.arange(n_samples) * ts
     refs = np.array([scenario.reference(r, t) for r in controller.references]).reshape(len(controller.references), -1)
     x = np.zeros(len(plant.state_names))

@@ -17,6 +17,7 @@ from typing import Any
 
 from ..errors import ScenarioError
 from .metrics import ScenarioMetrics, Verdict, judge, scenario_metrics
+from .scenario import sample_count
 from .scenario_file import (ScenarioDefinition, VerifyTable, default_verify_table, find_scenario_file,
                             load_scenario_file)
 from .scenario_model import apply_parameter_changes, check_against_model
@@ -141,6 +142,7 @@ def load_target(gain_file: str | Path, scenario_file: str | Path | None = None) 
         notes.append("no scenarios given: a default 0.05 (SI) step on each tracked output was run")
     for s in table.scenarios:
         check_against_model(s, model)
+        sample_count(s.duration, gains.controller.Ts, f"{s.source}: scenario {s.name!r}")
         missing = [o for o in s.reference_outputs if o not in gains.controller.references]
         if missing:
             raise ScenarioError(f"{s.source}: scenario {s.name!r} references {missing}, which the controller of "

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import ScenarioError
 
-__all__ = ["ReferenceSignal", "DisturbanceSignal", "NonlinearOptions", "SensorOptions", "Scenario",
+__all__ = ["MAX_SAMPLES_PER_RUN", "sample_count", "ReferenceSignal", "DisturbanceSignal", "NonlinearOptions", "SensorOptions", "Scenario",
            "REFERENCE_KINDS", "DISTURBANCE_KINDS", "FRICTION_MODELS"]
 
 REFERENCE_KINDS = ("constant", "step", "sine", "ramp")
@@ -32,6 +32,41 @@ TimeSignal = Callable[[np.ndarray], np.ndarray]
 
 def _ro_map(m: Mapping[str, Any] | None) -> Mapping[str, Any]:
     return MappingProxyType(dict(m or {}))
+
+
+#: Most controller samples one run may hold (1000 s at 1 kHz): the trajectory, the noise and the
+#: load sequences grow with it (a 40-state legs run logs ~1.6 kB a sample).
+MAX_SAMPLES_PER_RUN = 10**6
+
+
+def sample_count(duration: float, ts: float, where: str) -> int:
+    """Samples of a run t_k = k T_s, k = 0..round(duration / T_s), bounded by :data:`MAX_SAMPLES_PER_RUN`.
+
+    Parameters
+    ----------
+    duration : float
+        Simulated time [s].
+    ts : float
+        Controller sample time [s].
+    where : str
+        The scenario (file and key) for the message.
+
+    Returns
+    -------
+    int
+        ``round(duration / ts) + 1``.
+
+    Raises
+    ------
+    ScenarioError
+        When the run would hold more than :data:`MAX_SAMPLES_PER_RUN` samples.
+    """
+    steps = duration / ts
+    if not steps < MAX_SAMPLES_PER_RUN:  # also catches inf and nan
+        raise ScenarioError(f"{where}: duration = {duration:g} s at T_s = {ts:g} s is {steps:.4g} samples; a run "
+                            f"holds at most {MAX_SAMPLES_PER_RUN} samples ({MAX_SAMPLES_PER_RUN * ts:g} s at this "
+                            "T_s): shorten the scenario or split it")
+    return int(round(steps)) + 1
 
 
 def _check_number(where: str, value: Any, *, positive: bool = False, nonnegative: bool = False) -> float:
@@ -427,6 +462,10 @@ class Scenario:
         for s in self.disturbances.get(name, ()):
             out = out + np.asarray(s(t), dtype=float)
         return out
+
+    def sample_count(self, ts: float) -> int:
+        """Samples of this run at controller sample time ``ts`` [s] (see :func:`sample_count`)."""
+        return sample_count(self.duration, ts, f"scenario {self.name!r}")
 
     @property
     def noise_seed(self) -> int:

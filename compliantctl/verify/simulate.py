@@ -289,7 +289,7 @@ def _run(model: CompliantModel, controller: Any, scenario: Scenario, m: int, bac
         raise ScenarioError(f"scenario {scenario.name!r}: disturbances {unknown} are not inputs of plant "
                             f"{model.name!r}; disturbances: {list(model.disturbance_names)}")
 
-    n_samples = int(round(scenario.duration / ts)) + 1
+    n_samples = scenario.sample_count(ts)
     t = np.arange(n_samples) * ts
     chunk = program.chunk if program.backend == "casadi" else n_samples
     n_pad = -(-n_samples // chunk) * chunk

@@ -13,18 +13,21 @@ One document, four encodings (the schema is in ``docs/gain-file-schema.md``):
 
 The encodings are in :mod:`compliantctl.io.gain_encodings`. Writing is deterministic (no
 timestamps: the MAT header's creation date is replaced by a fixed text, the npz zip entries
-carry a fixed date) and atomic: the bytes go to a temporary file in the target folder, are
-flushed to disk, then ``os.replace`` puts them in place, so an interrupted or failed run
-leaves a previous gain file intact. Loading never executes code; it validates the schema
-version, the keys, the shapes against the names, finiteness and the ``gains_sha256`` digest.
+carry a fixed date) and atomic (:func:`compliantctl.io.atomic.write_bytes_atomic`): the bytes
+go to a temporary file beside the target, are flushed to disk, then ``os.replace`` puts them
+in place, so an interrupted or failed run leaves a previous gain file intact; an existing
+file keeps its permission bits and a symbolic link is written through (the link stays).
+Loading never executes code; it validates the schema version, the keys, the shapes against
+the names, finiteness and the ``gains_sha256`` digest, which covers every field of the
+document but itself.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -33,6 +36,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import GainFileError
+from .atomic import write_bytes_atomic
 from .gain_encodings import DECODERS, ENCODERS
 from .._readonly import readonly
 
@@ -180,16 +184,66 @@ def gain_document(gains: GainSet, gain_path: str | Path) -> dict[str, Any]:
         "closed_loop_poles": {"real": [float(p.real) for p in poles], "imag": [float(p.imag) for p in poles]},
         "margins": {k: {m: float(v) for m, v in sorted(d.items())} for k, d in sorted(gains.margins.items())},
     }
-    doc["gains_sha256"] = _numeric_digest(doc)
+    doc["gains_sha256"] = _document_digest(doc)
     return doc
 
 
-def _numeric_digest(doc: Mapping[str, Any]) -> str:
-    """SHA-256 over Ts, the delay and every gain and controller matrix (names and float64 bytes).
+#: The key of the digest, the one field the digest does not cover.
+DIGEST_KEY = "gains_sha256"
 
-    Stored as ``gains_sha256``: a flipped bit in a number that still parses (no format but
-    npz has a checksum of its own) is caught on load, and a hand-edited gain file is refused
-    rather than silently trusted.
+
+def _canonical(value: Any, key: str = "") -> Any:
+    """``value`` in a form the four encodings agree on (what :func:`_document_digest` hashes).
+
+    Tables become sorted tables (an empty one an empty list, as MAT and npz may give it);
+    every number ``repr(float(x))``; ``None`` (JSON's infinite margin or undefined
+    frequency, read as ``load_gains`` reads it) ``'inf'`` or ``'nan'``; strings, lists and
+    arrays of any shape flat lists of those (so a MAT reader's squeezed one-element list, a
+    ROS flat matrix and a JSON list of rows agree; the shape is covered by the row and
+    column names); an empty string an empty list (MAT reads ``''`` as an empty array).
+    """
+    if isinstance(value, Mapping):
+        return {str(k): _canonical(v, str(k)) for k, v in sorted(value.items(), key=lambda kv: str(kv[0]))} or []
+    return _flat(value, key)
+
+
+def _flat(value: Any, key: str) -> list[str]:
+    if value is None:
+        return ["nan" if key.endswith("frequency") else "inf"]
+    if isinstance(value, (str, np.str_)):
+        return [str(value)] if value else []
+    if isinstance(value, (bool, np.bool_)):
+        return ["true" if value else "false"]
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return [repr(float(value))]
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in "fiu":
+            return [repr(float(v)) for v in value.ravel()]
+        value = value.ravel().tolist()
+    if isinstance(value, (list, tuple)):
+        return [x for v in value for x in _flat(v, key)]
+    raise GainFileError(f"gain document key {key!r}: cannot canonicalise a {type(value).__name__} ({value!r})")
+
+
+def _document_digest(doc: Mapping[str, Any]) -> str:
+    """SHA-256 over every field of the gain document but ``gains_sha256`` itself.
+
+    The fields are hashed in their canonical form (:func:`_canonical`, serialised as compact
+    sorted JSON), so the four encodings of one document give one digest. Stored as
+    ``gains_sha256``: a flipped digit that still parses, and a hand-edited value anywhere
+    (a gain, a closed-loop pole, a margin, a provenance hash), is caught on load and the file
+    refused rather than silently trusted.
+    """
+    body = {k: v for k, v in doc.items() if k != DIGEST_KEY}
+    text = json.dumps(_canonical(body), sort_keys=True, separators=(",", ":"), ensure_ascii=True)
+    return hashlib.sha256(b"compliantctl-gains/1 document\n" + text.encode("ascii")).hexdigest()
+
+
+def _numeric_digest(doc: Mapping[str, Any]) -> str:
+    """The digest of files written before the document digest: Ts, delay and matrices only.
+
+    Kept to recognise such files on load and say why they are refused (their poles, margins
+    and provenance are not covered).
     """
     h = hashlib.sha256()
     h.update(f"{float(doc['sample_time'])!r}|{int(doc['delay_steps'])}|".encode())
@@ -222,24 +276,6 @@ def encode_gains(gains: GainSet, path: str | Path, fmt: str | None = None) -> by
     return ENCODERS[fmt](gain_document(gains, path))
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
 def write_gains(gains: GainSet, path: str | Path, fmt: str | None = None) -> Path:
     """Write a gain file atomically; returns its path.
 
@@ -248,7 +284,9 @@ def write_gains(gains: GainSet, path: str | Path, fmt: str | None = None) -> Pat
     gains : GainSet
         The design to write.
     path : str or Path
-        Target file; its folder is created if needed.
+        Target file; its folder is created if needed. An existing file keeps its
+        permission bits (a new one gets ``0o666 & ~umask``); a symbolic link is written
+        through (the file it points to is replaced atomically, the link stays).
     fmt : {"json", "npz", "mat", "yaml"}, optional
         Encoding; default and must agree with the suffix (``.json``, ``.npz``, ``.mat``,
         ``.yaml``/``.yml``), which is how :func:`load_gains` tells it.
@@ -261,7 +299,7 @@ def write_gains(gains: GainSet, path: str | Path, fmt: str | None = None) -> Pat
     """
     path = Path(path)
     data = encode_gains(gains, path, fmt)  # everything that can fail before the file is touched
-    _atomic_write(path, data)
+    write_bytes_atomic(path, data)
     return path
 
 
@@ -371,6 +409,23 @@ def _string_map(value: Any, path: Path, key: str) -> dict[str, str]:
     return {k: _string(v, path, f"{key}.{k}") for k, v in sorted(value.items())}
 
 
+def _check_digest(doc: Mapping[str, Any], path: Path, numeric: Mapping[str, Any]) -> None:
+    """Refuse a file whose ``gains_sha256`` is not the digest of its document.
+
+    ``numeric`` holds the validated Ts, delay and matrices, to recognise a file written with
+    the earlier, matrices-only digest and say so.
+    """
+    stored = _string(_get(doc, DIGEST_KEY, path), path, DIGEST_KEY)
+    if _document_digest(doc) == stored:
+        return
+    if _numeric_digest(numeric) == stored:
+        raise GainFileError(f"{path}: gains_sha256 follows the earlier rule (Ts, delay and matrices only), so the "
+                            "file's closed-loop poles, margins and provenance cannot be checked; regenerate it with "
+                            "`compliantctl design` (this compliantctl's digest covers every field)")
+    raise GainFileError(f"{path}: gains_sha256 does not match the file's content (every field but gains_sha256): "
+                        "the file is corrupted or was edited by hand; regenerate it with `compliantctl design`")
+
+
 def _gainset(doc: Any, path: Path) -> GainSet:
     if not isinstance(doc, dict):
         raise GainFileError(f"{path}: expected a gain document (a table), got {type(doc).__name__}")
@@ -422,16 +477,6 @@ def _gainset(doc: Any, path: Path) -> GainSet:
     if list(k_rows) != c_outputs:
         raise GainFileError(f"{path}: gains.K rows {list(k_rows)} are not the controller outputs {c_outputs}")
 
-    stored = _string(_get(doc, "gains_sha256", path), path, "gains_sha256")
-    check = {"sample_time": ts, "delay_steps": int(delay),
-             "gains": {n: {"rows": list(labels[n][0]), "columns": list(labels[n][1]), "data": mats[n]}
-                       for n in MATRIX_NAMES},
-             "controller": {n: {"rows": list(labels[n][0]), "columns": list(labels[n][1]), "data": arr}
-                            for n, arr in zip(CONTROLLER_MATRICES, (ad, bd, cd, dd))}}
-    if _numeric_digest(check) != stored:
-        raise GainFileError(f"{path}: gains_sha256 does not match the gains and controller matrices: the file is "
-                            "corrupted or was edited by hand; regenerate it with `compliantctl design`")
-
     poles_re = np.ravel(np.array(_get(doc, "closed_loop_poles.real", path), dtype=float))
     poles_im = np.ravel(np.array(_get(doc, "closed_loop_poles.imag", path), dtype=float))
     if poles_re.shape != poles_im.shape or not np.all(np.isfinite(poles_re)) or not np.all(np.isfinite(poles_im)):
@@ -461,6 +506,13 @@ def _gainset(doc: Any, path: Path) -> GainSet:
                    if k not in ("file", "sha256")},
         "units": units,
     }
+
+    # last: a file with a bad key or shape is told so; a well-formed one whose content changed is refused here
+    _check_digest(doc, path, {"sample_time": ts, "delay_steps": int(delay),
+                              "gains": {n: {"rows": list(labels[n][0]), "columns": list(labels[n][1]),
+                                            "data": mats[n]} for n in MATRIX_NAMES},
+                              "controller": {n: {"rows": list(labels[n][0]), "columns": list(labels[n][1]),
+                                                 "data": arr} for n, arr in zip(CONTROLLER_MATRICES, (ad, bd, cd, dd))}})
 
     from ..synthesis.controller import DiscreteController
     try:

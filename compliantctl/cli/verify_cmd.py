@@ -3,7 +3,10 @@
 Runs the gain file's controller, sampled as on the robot, around the nonlinear plant through
 the scenarios (``--scenario`` file, else the design's ``[verify]``, else
 ``designs/<design>-verify.toml``), prints one line per check and writes a report directory.
-Exit code: 0 every spec passes, 1 a spec fails, 2 bad input (printed without traceback).
+Exit code: 0 every spec passes, 1 a spec fails, 2 bad input (printed without traceback), 3 the
+verdict could not be reached: sweep runs were lost (their worker died) and the finished runs
+neither fail the sweep on their own nor may pass it (a lost run is not a pass). The report is
+written in every case, with the lost runs listed.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import sys
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("verify", help="run a gain file's controller on the nonlinear plant through its scenarios",
                        description="Closed-loop verification on the nonlinear plant. Exit 0: every spec passes; "
-                                   "1: a spec fails; 2: bad input.")
+                                   "1: a spec fails; 2: bad input; 3: inconclusive (sweep runs lost) or internal error.")
     p.add_argument("gain_file", help="gain file written by `compliantctl design`")
     p.add_argument("--scenario", metavar="FILE",
                    help="scenario file with a [verify] table (default: the design's [verify], else "
@@ -71,7 +74,12 @@ def run(args: argparse.Namespace) -> int:
             worst = replay(target, sweep.worst(1)[0])  # the worst case, simulated again in full for its plots
         where = write_report(result, args.report, sweep=sweep, worst=worst, plots=not args.no_plots)
         print(f"report written to {where}")
-    passed = result.passed and (sweep is None or sweep.passed)
-    print(f"verdict: {'PASS' if passed else 'FAIL'}")
+    from ..verify.report import overall_verdict
+    verdict = overall_verdict(result, sweep)
+    code = {"PASS": 0, "FAIL": 1, "INCONCLUSIVE": 3}[verdict]
+    if verdict == "INCONCLUSIVE":
+        verdict += (f" ({len(sweep.lost)} of {sweep.planned_runs} sweep runs lost; the finished "
+                    f"{sweep.total_runs} do not decide)")
+    print(f"verdict: {verdict}")
     sys.stdout.flush()
-    return 0 if passed else 1
+    return code

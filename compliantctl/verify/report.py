@@ -11,8 +11,11 @@ Layout of ``DIR``::
     sweep.png                    (with a sweep) worst check ratio vs the first swept parameter
     <scenario>-run<i>-*.png      (with a sweep) the worst run, replayed in full
 
-Every file is written atomically (temporary file in ``DIR``, then ``os.replace``). The JSON is
-deterministic for a given run (sorted keys; no wall times), so two runs can be diffed.
+The directory is replaced as a whole (:func:`compliantctl.io.atomic.replaced_directory`): the
+report is written into a sibling ``.DIR.tmp-<pid>-XXXX`` and swapped in for ``DIR`` when
+complete, so an interrupted or killed run leaves the previous report whole, and a finished run
+leaves no stale plot of an earlier one. The JSON is deterministic for a given run (sorted keys;
+no wall times), so two runs can be diffed.
 """
 
 from __future__ import annotations
@@ -20,15 +23,15 @@ from __future__ import annotations
 import html
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any, Callable
 
 from .. import __version__
 from ..errors import ScenarioError
+from ..io.atomic import replaced_directory
 from .metrics import to_jsonable
 
-__all__ = ["REPORT_SCHEMA", "write_report", "report_document", "PLOTS"]
+__all__ = ["REPORT_SCHEMA", "write_report", "report_document", "overall_verdict", "PLOTS"]
 
 REPORT_SCHEMA = "compliantctl-verify-report/1"
 
@@ -37,17 +40,12 @@ PLOTS = {"tracking": "plot_tracking", "torques": "plot_torques", "currents": "pl
          "commands": "plot_commands"}
 
 
-def _atomic_write(path: Path, write: Callable[[Any], None], mode: str = "w") -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, mode, **({"encoding": "utf-8"} if "b" not in mode else {})) as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def _write(path: Path, write: Callable[[Any], None], mode: str = "w") -> None:
+    """One file of the (temporary) report directory, flushed to disk before the swap."""
+    with open(path, mode, **({"encoding": "utf-8"} if "b" not in mode else {})) as fh:
+        write(fh)
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 def _events(trajectory: Any, limit: int = 50) -> list[dict[str, Any]]:
@@ -70,6 +68,28 @@ def _run_document(run: Any) -> dict[str, Any]:
     }
 
 
+def overall_verdict(result: Any, sweep: Any = None) -> str:
+    """The verdict of a verification and its optional sweep.
+
+    Parameters
+    ----------
+    result : VerificationResult
+    sweep : SweepResult, optional
+
+    Returns
+    -------
+    str
+        ``"FAIL"`` when a scenario fails or the sweep fails whatever its lost runs would
+        give, ``"INCONCLUSIVE"`` when sweep runs were lost and the finished ones do not
+        decide, else ``"PASS"``.
+    """
+    if not result.passed or (sweep is not None and sweep.verdict == "fail"):
+        return "FAIL"
+    if sweep is not None and sweep.verdict == "inconclusive":
+        return "INCONCLUSIVE"
+    return "PASS"
+
+
 def report_document(result: Any, sweep: Any = None, worst: Any = None) -> dict[str, Any]:
     """The ``metrics.json`` document of a :class:`~compliantctl.verify.runner.VerificationResult`.
 
@@ -82,6 +102,7 @@ def report_document(result: Any, sweep: Any = None, worst: Any = None) -> dict[s
         "gain_file": str(target.gain_file) if target.gain_file else None,
         "plant": target.model.name, "scenarios_from": target.scenario_origin, "notes": list(target.notes),
         "passed": result.passed and (sweep is None or sweep.passed),
+        "verdict": overall_verdict(result, sweep).lower(),
         "scenarios": scenarios,
     }
     if sweep is not None:
@@ -101,7 +122,7 @@ def _rows(run: Any) -> list[tuple[str, str, str, str, str]]:
 
 
 def _markdown(result: Any, sweep: Any, plots: dict[str, list[str]], worst: Any = None) -> str:
-    verdict = "PASS" if result.passed and (sweep is None or sweep.passed) else "FAIL"
+    verdict = overall_verdict(result, sweep)
     lines = [f"# Verification of {result.target.gain_file or result.target.model.name}: {verdict}", "",
              f"Plant `{result.target.model.name}`; scenarios from {result.target.scenario_origin}.", ""]
     lines += [f"- note: {n}" for n in result.target.notes]
@@ -144,7 +165,7 @@ def _html_run(run: Any, plots: dict[str, list[str]], tag: str, prefix: str) -> l
 
 
 def _html(result: Any, sweep: Any, plots: dict[str, list[str]], worst: Any = None) -> str:
-    verdict = "PASS" if result.passed and (sweep is None or sweep.passed) else "FAIL"
+    verdict = overall_verdict(result, sweep)
     e = html.escape
     parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>compliantctl verify</title>",
              "<style>body{font-family:sans-serif;max-width:60em;margin:auto}td,th{border:1px solid #ccc;"
@@ -174,7 +195,8 @@ def write_report(result: Any, directory: str | Path, *, sweep: Any = None, worst
     ----------
     result : VerificationResult
     directory : path
-        Created if missing; files of an earlier report are replaced one by one (atomically).
+        Created if missing; an earlier report there is replaced as a whole once the new one
+        is complete (nothing else should live in it: it is replaced, not merged).
     sweep : SweepResult, optional
     worst : ScenarioRun, optional
         The worst sweep run replayed in full (:func:`compliantctl.verify.sweep.replay`): its
@@ -188,10 +210,43 @@ def write_report(result: Any, directory: str | Path, *, sweep: Any = None, worst
         The directory.
     """
     directory = Path(directory)
+    _check_replaceable(directory)
     try:
-        directory.mkdir(parents=True, exist_ok=True)
+        with replaced_directory(directory) as building:
+            _write_files(building, result, sweep, worst, plots)
     except OSError as exc:
-        raise ScenarioError(f"report directory {directory}: cannot create it ({exc})") from None
+        raise ScenarioError(f"report directory {directory}: cannot write it ({exc.strerror or exc}); any "
+                            "previous report there is unchanged") from None
+    return directory
+
+
+def _is_report_file(name: str) -> bool:
+    return (name in ("metrics.json", "summary.md", "summary.html") or name.endswith(".png")
+            or (name.startswith(".") and name.endswith(".tmp")))
+
+
+def _check_replaceable(directory: Path) -> None:
+    """Refuse to replace a directory that holds anything but an earlier report (``--report ~``)."""
+    if not directory.is_dir():
+        if directory.exists():
+            raise ScenarioError(f"report directory {directory}: exists and is not a directory; give a directory path")
+        return
+    names = [p.name for p in directory.iterdir()]
+    if not names or all(_is_report_file(n) for n in names):
+        return
+    try:
+        schema = json.loads((directory / "metrics.json").read_text(encoding="utf-8")).get("schema", "")
+    except (OSError, ValueError, AttributeError):
+        schema = ""
+    if str(schema).startswith(REPORT_SCHEMA.split("/")[0] + "/"):
+        return
+    other = sorted(n for n in names if not _is_report_file(n))[:3]
+    raise ScenarioError(f"report directory {directory}: holds files that are not a compliantctl report "
+                        f"({', '.join(other)}...); the report replaces the whole directory, so give a new or "
+                        "an earlier report's directory")
+
+
+def _write_files(directory: Path, result: Any, sweep: Any, worst: Any, plots: bool) -> None:
     drawn: dict[str, list[str]] = {}
     if plots:
         import matplotlib
@@ -203,17 +258,16 @@ def write_report(result: Any, directory: str | Path, *, sweep: Any = None, worst
             for suffix, fn_name in PLOTS.items():
                 fig = getattr(verify_plots, fn_name)(run)
                 fname = f"{run.definition.name}-{suffix}.png"
-                _atomic_write(directory / fname, lambda fh, fig=fig: fig.savefig(fh, format="png", dpi=110), "wb")
+                _write(directory / fname, lambda fh, fig=fig: fig.savefig(fh, format="png", dpi=110), "wb")
                 plt.close(fig)
                 names.append(fname)
             drawn[run.definition.name] = names
         if sweep is not None and sweep.parameters:
             fig = verify_plots.plot_sweep(sweep)
-            _atomic_write(directory / "sweep.png", lambda fh: fig.savefig(fh, format="png", dpi=110), "wb")
+            _write(directory / "sweep.png", lambda fh: fig.savefig(fh, format="png", dpi=110), "wb")
             plt.close(fig)
             drawn["sweep"] = ["sweep.png"]
     doc = report_document(result, sweep, worst)
-    _atomic_write(directory / "metrics.json", lambda fh: fh.write(json.dumps(doc, indent=2, sort_keys=True) + "\n"))
-    _atomic_write(directory / "summary.md", lambda fh: fh.write(_markdown(result, sweep, drawn, worst)))
-    _atomic_write(directory / "summary.html", lambda fh: fh.write(_html(result, sweep, drawn, worst)))
-    return directory
+    _write(directory / "metrics.json", lambda fh: fh.write(json.dumps(doc, indent=2, sort_keys=True) + "\n"))
+    _write(directory / "summary.md", lambda fh: fh.write(_markdown(result, sweep, drawn, worst)))
+    _write(directory / "summary.html", lambda fh: fh.write(_html(result, sweep, drawn, worst)))

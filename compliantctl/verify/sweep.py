@@ -13,6 +13,15 @@ object with ``result()``, and ``map``): :class:`ProcessExecutor` (local processe
 paths and plain numbers, never models: each reloads the gain file and scenarios once (cached
 per process) — what a cluster worker with a shared file system would do too.
 
+A run whose worker dies (a crash in compiled code, the out-of-memory killer, ``kill``) or whose
+task raises an unexpected exception is *lost*, not failed: the finished runs are kept, a
+sweep on its own process pool retries every lost run once, one run per task in a fresh
+one-worker pool (which also singles out the run that kills its worker from the runs that
+only shared its pool), and the runs still lost are listed by index and parameter values.
+The verdict then says on how many runs it was reached (:attr:`SweepResult.verdict`): a lost
+run is never counted as a pass, so a sweep with lost runs is ``"fail"`` only when the
+finished runs fail it whatever the lost ones would give, and ``"inconclusive"`` otherwise.
+
 The sweep runs skip the linear-prediction run (it would double the cost and is a design check,
 not a robustness one): ``max_linear_deviation`` is not checked per sweep run.
 """
@@ -37,7 +46,7 @@ from .metrics import to_jsonable
 from .scenario_file import ParameterChange, SweepSpec
 from .scenario_model import nominal_parameter
 
-__all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "SweepRun", "SweepResult", "sweep_samples", "run_sweep",
+__all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "SweepRun", "LostRun", "SweepResult", "sweep_samples", "run_sweep",
            "ProgressBar", "swept_definition", "replay", "nominal_value"]
 
 
@@ -156,10 +165,44 @@ class SweepRun:
 
 
 @dataclass(frozen=True)
+class LostRun:
+    """A run of a sweep that gave no verdict: its worker died or its task raised.
+
+    Attributes
+    ----------
+    index : int
+        Run index (as in :class:`SweepRun`).
+    scenario : str
+        Scenario name.
+    values : mapping of str to float
+        The run's parameter values (SI).
+    reason : str
+        What happened, one line (``BrokenProcessPool: A process in the process pool was
+        terminated abruptly ...``).
+    """
+
+    index: int
+    scenario: str
+    values: Mapping[str, float]
+    reason: str
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "values", MappingProxyType(dict(self.values)))
+
+    def describe(self) -> str:
+        """``#3 impact (load.inertia = 0.0123): <reason>``."""
+        vals = ", ".join(f"{p} = {v:.4g}" for p, v in self.values.items())
+        return f"#{self.index} {self.scenario} ({vals}): {self.reason}"
+
+
+@dataclass(frozen=True)
 class SweepResult:
     """Every run of a sweep, the pass rate and the worst cases.
 
     ``worst_ratio`` of a run is its largest value/threshold over the checks (> 1 fails).
+    ``runs`` are the finished runs; ``lost`` the runs that gave no verdict (their worker died
+    or their task raised, after one retry). The pass rate is over the finished runs;
+    :attr:`verdict` accounts for the lost ones.
     """
 
     spec: SweepSpec
@@ -168,10 +211,17 @@ class SweepResult:
     runs: tuple[SweepRun, ...]
     wall_time: float = field(default=0.0, compare=False)
     workers: int = field(default=1, compare=False)
+    lost: tuple[LostRun, ...] = ()
 
     @property
     def total_runs(self) -> int:
+        """Finished runs (with a verdict)."""
         return len(self.runs)
+
+    @property
+    def planned_runs(self) -> int:
+        """Finished and lost runs: every run the sweep was asked for."""
+        return len(self.runs) + len(self.lost)
 
     @property
     def passed_runs(self) -> int:
@@ -179,11 +229,35 @@ class SweepResult:
 
     @property
     def pass_rate(self) -> float:
+        """Passed over finished runs."""
         return self.passed_runs / self.total_runs if self.runs else 0.0
 
     @property
+    def verdict(self) -> str:
+        """``"pass"``, ``"fail"`` or ``"inconclusive"``.
+
+        Without lost runs: pass when the pass rate reaches ``spec.min_pass_rate``. With lost
+        runs (never counted as passes): ``"fail"`` when the sweep fails even if every lost
+        run had passed, else ``"inconclusive"``.
+        """
+        need = self.spec.min_pass_rate
+        planned = self.planned_runs
+        if not planned:
+            return "fail"
+        if not self.lost:
+            return "pass" if self.runs and self.pass_rate >= need else "fail"
+        best_case = (self.passed_runs + len(self.lost)) / planned
+        return "fail" if best_case < need else "inconclusive"
+
+    @property
     def passed(self) -> bool:
-        return bool(self.runs) and self.pass_rate >= self.spec.min_pass_rate
+        """The sweep passes: every run finished and enough of them pass."""
+        return self.verdict == "pass"
+
+    @property
+    def complete(self) -> bool:
+        """No run was lost."""
+        return not self.lost
 
     def worst(self, k: int = 5) -> tuple[SweepRun, ...]:
         """The ``k`` runs with the largest worst ratio (ties by index)."""
@@ -194,7 +268,10 @@ class SweepResult:
         return to_jsonable({
             "method": self.spec.method, "seed": self.spec.seed, "runs": self.total_runs,
             "passed_runs": self.passed_runs, "pass_rate": self.pass_rate, "min_pass_rate": self.spec.min_pass_rate,
-            "passed": self.passed, "parameters": {u.path: {"distribution": u.distribution, "relative": u.relative,
+            "passed": self.passed, "verdict": self.verdict, "planned_runs": self.planned_runs,
+            "lost": [{"index": r.index, "scenario": r.scenario, "values": dict(r.values), "reason": r.reason}
+                     for r in self.lost],
+            "parameters": {u.path: {"distribution": u.distribution, "relative": u.relative,
                                                            "nominal": self.nominal[u.path]}
                                                   for u in self.spec.parameters},
             "worst": [{"index": r.index, "scenario": r.scenario, "values": dict(r.values), "passed": r.passed,
@@ -205,9 +282,14 @@ class SweepResult:
     def summary_text(self, k: int = 5) -> str:
         """A few lines: pass rate and the worst cases."""
         lines = [f"{self.spec.method} sweep, seed {self.spec.seed}: {self.passed_runs}/{self.total_runs} runs pass "
-                 f"({self.pass_rate:.1%}; required {self.spec.min_pass_rate:.0%}) -> "
-                 f"{'PASS' if self.passed else 'FAIL'}",
-                 "worst cases (largest value/threshold):"]
+                 f"({self.pass_rate:.1%}; required {self.spec.min_pass_rate:.0%}) -> {self.verdict.upper()}"]
+        if self.lost:
+            how = ("fails even if every lost run had passed" if self.verdict == "fail"
+                   else "cannot be decided without them (a lost run is not a pass)")
+            lines.append(f"verdict reached on {self.total_runs} of {self.planned_runs} runs: {len(self.lost)} run(s) "
+                         f"lost (worker died or task raised, retried once); the sweep {how}")
+            lines += [f"  lost {r.describe()}" for r in self.lost]
+        lines.append("worst cases (largest value/threshold):")
         for r in self.worst(k):
             vals = ", ".join(f"{p} = {v:.4g}" for p, v in r.values.items())
             at = "not reached (nan)" if math.isinf(r.worst_ratio) else f"at {r.worst_ratio:.3g} x its limit"
@@ -322,6 +404,43 @@ def _run_chunk(gain_file: str, scenario_file: str | None, items: list[tuple[int,
     return _run_items(_worker_target(gain_file, scenario_file), items)
 
 
+def _reason(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {' '.join(str(exc).split()) or '(no message)'}"
+
+
+def _retry_lost(task: Callable[..., list[SweepRun]], head: tuple[Any, ...],
+                lost: list[tuple[tuple[int, str, dict[str, float]], str]]) -> tuple[list[SweepRun], list[LostRun]]:
+    """Run each lost item again, one per task, in fresh one-worker process pools.
+
+    One worker runs the items in submission order, so when the pool breaks the first
+    unfinished item is the one that killed it: it stays lost, the pool is replaced and the
+    items after it are submitted again. At most one new pool per item that kills its worker.
+    """
+    done: list[SweepRun] = []
+    gone: list[LostRun] = []
+    pending = list(lost)
+    while pending:
+        pool = ProcessExecutor(1)
+        try:
+            futures = [pool.submit(task, *head, [item]) for item, _ in pending]
+            rest: list[tuple[tuple[int, str, dict[str, float]], str]] = []
+            for k, (fut, (item, first_reason)) in enumerate(zip(futures, pending)):
+                try:
+                    done.extend(fut.result())
+                except Exception as exc:  # noqa: BLE001 - died again: lost for good
+                    index, name, values = item
+                    gone.append(LostRun(index=index, scenario=name, values=values,
+                                        reason=f"{_reason(exc)} (also on the first try: {first_reason})"
+                                        if _reason(exc) != first_reason else _reason(exc)))
+                    if isinstance(exc, cf.process.BrokenProcessPool):
+                        rest = list(pending[k + 1:])  # never ran on this pool: submit again on a fresh one
+                        break
+        finally:
+            pool.shutdown()
+        pending = rest
+    return done, gone
+
+
 def run_sweep(target: Any, spec: SweepSpec | None = None, *, runs: int | None = None,
               executor: Executor | None = None, workers: int = 2, progress: bool = True,
               stream: Any = None) -> SweepResult:
@@ -367,19 +486,31 @@ def run_sweep(target: Any, spec: SweepSpec | None = None, *, runs: int | None = 
     bar = ProgressBar(len(items), stream=stream, enabled=progress)
     t0 = time.perf_counter()
     results: list[SweepRun] = []
+    lost: list[tuple[tuple[int, str, dict[str, float]], str]] = []
+    in_process = isinstance(executor, SerialExecutor) or target.gain_file is None
+    task: Callable[..., list[SweepRun]] = _run_items if in_process else _run_chunk
+    head: tuple[Any, ...] = (target,) if in_process else (str(target.gain_file), sf)
     try:
-        if isinstance(executor, SerialExecutor) or target.gain_file is None:
-            futures = [executor.submit(_run_items, target, chunk) for chunk in chunks]
-        else:
-            futures = [executor.submit(_run_chunk, str(target.gain_file), sf, chunk) for chunk in chunks]
-        for fut in futures:
-            results.extend(fut.result())
-            bar.update(len(results), sum(not r.passed for r in results))
+        futures = [executor.submit(task, *head, chunk) for chunk in chunks]
+        for fut, chunk in zip(futures, chunks):
+            try:
+                results.extend(fut.result())
+            except Exception as exc:  # noqa: BLE001 - a dead worker or a bug in a run: the run is lost
+                if in_process:
+                    raise  # in this process: a bug, reported as such by the caller
+                lost += [(item, _reason(exc)) for item in chunk]
+            bar.update(len(results) + len(lost), sum(not r.passed for r in results) + len(lost))
     finally:
         bar.close()
         if own:
             executor.shutdown()
+    gone: list[LostRun] = []
+    if lost and own:
+        retried, gone = _retry_lost(task, head, lost)
+        results += retried
+    else:
+        gone = [LostRun(index=i, scenario=n, values=v, reason=why) for (i, n, v), why in lost]
     nominal = {u.path: nominal_value(target.model, u.path) for u in spec.parameters}
     return SweepResult(spec=spec, parameters=tuple(u.path for u in spec.parameters), nominal=nominal,
                        runs=tuple(sorted(results, key=lambda r: r.index)), wall_time=time.perf_counter() - t0,
-                       workers=n_workers)
+                       workers=n_workers, lost=tuple(sorted(gone, key=lambda r: r.index)))

@@ -17,6 +17,7 @@ from ..designer import DesignResult, design
 from ..errors import DesignError, GainFileError
 from ..io.design_file import GAIN_FORMATS, read_design
 from ..io.gain_file import format_from_path, write_gains
+from ..synthesis.checks import RINGING_ANGLE, describe_pole
 
 __all__ = ["register", "run", "summary_lines"]
 
@@ -59,11 +60,14 @@ def summary_lines(result: DesignResult, path: Path, fmt: str) -> list[str]:
             f"  {'z':>26}  {'|z|':>8}  {'wn':>10}  {'zeta':>6}"]
     for z, wn, zeta in zip(chk.poles, chk.natural_frequencies, chk.damping_ratios):
         zs = f"{z.real:+.6f}{z.imag:+.6f}j"
-        if math.isfinite(wn):
-            wns, zetas = f"{wn / (2 * math.pi):.4g} Hz", f"{zeta:6.3f}"
+        if not math.isfinite(wn):
+            out.append(f"  {zs:>26}  {abs(z):8.5f}  {'deadbeat':>10}       -")
+        elif abs(np.angle(z)) > RINGING_ANGLE or (z.real < 0 and z.imag == 0):
+            # ringing near Nyquist or alternating: no continuous-time equivalent, say what the mode does
+            out.append(f"  {zs:>26}  {abs(z):8.5f}  {describe_pole(z, chk.Ts)}")
         else:
-            wns, zetas = "deadbeat", "     -"
-        out.append(f"  {zs:>26}  {abs(z):8.5f}  {wns:>10}  {zetas}")
+            out.append(f"  {zs:>26}  {abs(z):8.5f}  {f'{wn / (2 * math.pi):.4g} Hz':>10}  {zeta:6.3f}")
+    out += [f"  warning: {w}" for w in chk.warnings]
     out += ["", "margins (loop broken at each command, others closed):"]
     for m in chk.margins:
         out.append(f"  {m.actuator}: gain margin {_gm(m.gain_margin)} at {_hz(m.phase_crossover)}, "

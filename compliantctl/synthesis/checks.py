@@ -3,6 +3,13 @@
 - Closed-loop poles in the z-plane and their s-plane equivalents ``s = ln(z) / Ts`` with
   natural frequency ``ωn = |s|`` [rad/s] and damping ratio ``ζ = −Re(s) / |s|``; spectral
   radius ``max |z|``.
+- Ringing poles: a pole on the negative real axis (``z = −r``: the mode alternates in sign
+  every sample, a ringing at f_s/2 that decays by ``r`` per sample) or within 0.2 π of it
+  (``|arg z| > 0.8 π``: ringing above 0.4 f_s) has no meaningful continuous-time
+  equivalent: ``ln(z)/Ts`` puts it at the Nyquist frequency with a small "damping ratio"
+  (z = −0.755 at Ts = 0.5 ms reads "1004 Hz, ζ 0.089"). Such poles with ``|z| >``
+  :data:`RINGING_MIN_RADIUS` are listed in ``ringing_poles`` and printed as what they are
+  (:func:`describe_pole`).
 - Loop-broken margins at each actuator, on the discrete loop (so the sample-and-hold and a
   computation delay are included): with ``G(z) = C_ctrl(z) P(z)`` the positive-feedback loop
   from plant input to controller output, the loop broken at actuator j with the other loops
@@ -16,7 +23,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Mapping, Sequence
 
@@ -29,10 +36,74 @@ from ._frozen import freeze_arrays
 from .controller import DiscreteController
 from .discretize import DELAY_STATE_PREFIX, as_statespace, discretize
 
-__all__ = ["DesignReport", "LoopMargins", "WeakestMode", "closed_loop", "check_design", "loop_broken_response"]
+__all__ = ["DesignReport", "LoopMargins", "WeakestMode", "closed_loop", "check_design", "loop_broken_response",
+           "describe_pole", "is_ringing", "RINGING_ANGLE", "RINGING_MIN_RADIUS"]
 
 #: |z| below which a closed-loop pole is treated as deadbeat (z = 0).
 DEADBEAT_RADIUS = 1e-8
+#: |arg z| [rad] above which a pole rings near the Nyquist frequency (0.8 π: above 0.4 f_s).
+RINGING_ANGLE = 0.8 * np.pi
+#: |z| above which a ringing pole is flagged: smaller ones fall below 1 % within two samples.
+RINGING_MIN_RADIUS = 0.1
+#: |Im z| / |z| below which a pole is on the real axis (eig returns real poles of a real
+#: matrix with Im = 0 exactly, or within rounding for a nearly repeated pair).
+_REAL_AXIS = 1e-9
+
+
+def is_ringing(z: complex) -> bool:
+    """A z-plane pole that rings at or near the Nyquist frequency.
+
+    Parameters
+    ----------
+    z : complex
+        Discrete-time pole.
+
+    Returns
+    -------
+    bool
+        ``|arg z| > RINGING_ANGLE`` (the negative real axis included) and ``|z| > RINGING_MIN_RADIUS``.
+    """
+    z = complex(z)
+    return abs(z) > RINGING_MIN_RADIUS and abs(np.angle(z)) > RINGING_ANGLE
+
+
+def describe_pole(z: complex, Ts: float) -> str:
+    """A discrete pole in words: its continuous equivalent, or what a ringing or deadbeat pole does.
+
+    Parameters
+    ----------
+    z : complex
+        Discrete-time pole.
+    Ts : float
+        Sample time [s].
+
+    Returns
+    -------
+    str
+        ``"deadbeat"`` for ``|z| <`` :data:`DEADBEAT_RADIUS`; for a negative real pole
+        ``"alternating (f_s/2 = 1000 Hz ringing), decays by 0.755 per sample"``; for a
+        complex pole beyond :data:`RINGING_ANGLE` ``"ringing at 450 Hz (0.45 f_s), decays
+        by 0.35 per sample"``; otherwise ``"fn = 12.3 Hz, zeta = 0.707"`` from
+        ``s = ln(z)/Ts``. Hz for display only.
+
+    Examples
+    --------
+    >>> describe_pole(-0.755, 0.5e-3)
+    'alternating (f_s/2 = 1000 Hz ringing), decays by 0.755 per sample'
+    """
+    z = complex(z)
+    r = abs(z)
+    fs = 1.0 / Ts
+    if r < DEADBEAT_RADIUS:
+        return "deadbeat"
+    if z.real < 0 and abs(z.imag) <= _REAL_AXIS * r:
+        return f"alternating (f_s/2 = {fs / 2:.4g} Hz ringing), decays by {r:.3g} per sample"
+    if abs(np.angle(z)) > RINGING_ANGLE:
+        f = abs(np.angle(z)) / (2 * np.pi * Ts)
+        return f"ringing at {f:.4g} Hz ({f / fs:.2f} f_s), decays by {r:.3g} per sample"
+    s = np.log(z) / Ts
+    wn = abs(s)
+    return f"fn = {wn / (2 * np.pi):.4g} Hz, zeta = {-s.real / wn:.3f}"
 
 
 @dataclass(frozen=True)
@@ -122,6 +193,10 @@ class DesignReport:
     bandwidths : mapping
         ``reference -> −3 dB frequency [rad/s]`` of the closed loop from the reference to the
         tracked output (nan if it never drops below −3 dB up to Nyquist).
+    ringing_poles : ndarray of complex
+        The poles of ``poles`` that ring at or near Nyquist (:func:`is_ringing`); their
+        ``s_poles``, ``natural_frequencies`` and ``damping_ratios`` are the formal
+        ``ln(z)/Ts`` values, not a continuous-time mode.
     """
 
     Ts: float
@@ -135,17 +210,29 @@ class DesignReport:
     controllability: WeakestMode
     observability: WeakestMode | None
     bandwidths: Mapping[str, float]
+    ringing_poles: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=complex))
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """One line per flagged property of the loop (ringing poles), empty when none."""
+        out = []
+        for z in self.ringing_poles:
+            if z.imag < 0:
+                continue  # one line per conjugate pair
+            out.append(f"ringing pole z = {_z_text(z)}: {describe_pole(z, self.Ts)}")
+        return tuple(out)
 
     def summary_lines(self) -> list[str]:
         """Human-readable lines (frequencies in Hz and phases in degrees for display only)."""
         lines = [f"closed loop: spectral radius {self.spectral_radius:.6f} ({'stable' if self.stable else 'UNSTABLE'})"]
         seen = set()
-        for z, wn, zeta in zip(self.poles, self.natural_frequencies, self.damping_ratios):
-            key = (round(float(wn), 6), round(abs(float(zeta)), 6))
+        for z in self.poles:
+            key = (round(float(z.real), 9), round(abs(float(z.imag)), 9))  # a conjugate pair once
             if key in seen:
                 continue
             seen.add(key)
-            lines.append(f"  |z| = {abs(z):.6f}  fn = {wn / (2 * np.pi):9.3f} Hz  zeta = {zeta:.3f}")
+            lines.append(f"  |z| = {abs(z):.6f}  {describe_pole(z, self.Ts)}")
+        lines += [f"warning: {w}" for w in self.warnings]
         for m in self.margins:
             lines.append(f"actuator {m.actuator}: gain margin {_db(m.gain_margin)}, phase margin "
                          f"{np.degrees(m.phase_margin):.1f} deg at {m.gain_crossover / (2 * np.pi):.2f} Hz, "
@@ -163,6 +250,10 @@ class DesignReport:
     def __post_init__(self) -> None:
         freeze_arrays(self)
         object.__setattr__(self, "bandwidths", MappingProxyType(dict(self.bandwidths)))
+
+
+def _z_text(z: complex) -> str:
+    return f"{z.real:.6g}" if z.imag == 0 else f"{z.real:.6g}{z.imag:+.6g}j"
 
 
 def _db(g: float) -> str:
@@ -391,4 +482,5 @@ def check_design(plant: Any, controller: DiscreteController, *, n_frequencies: i
             bandwidths[ref] = float(omega[below[0]]) if below.size else float("nan")
     return DesignReport(Ts=ts, poles=poles, s_poles=s, natural_frequencies=wn, damping_ratios=zeta,
                         spectral_radius=rho, stable=rho < 1, margins=margins, controllability=ctrb,
-                        observability=obsv, bandwidths=bandwidths)
+                        observability=obsv, bandwidths=bandwidths,
+                        ringing_poles=np.array([z for z in poles if is_ringing(z)], dtype=complex))

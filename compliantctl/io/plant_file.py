@@ -37,10 +37,11 @@ from ..parts.stiffness import StiffnessCurve
 from ..plants import BUILDERS, COUPLINGS, ELECTRICAL_MODELS
 from ..plants.model import CompliantModel
 from ..plants.params import CableActuator, Load
+from ..validation import PHYSICAL_RANGES, check_scalar
 from .tables import MISSING, Table, read_toml
 
 __all__ = ["load_plant", "read_plant", "PlantSpec", "PLANT_SCHEMA", "file_sha256", "read_drive", "read_cable_actuator",
-           "read_operating_torque"]
+           "read_operating_torque", "physical_quantity"]
 
 PLANT_SCHEMA = "compliantctl-plant/1"
 
@@ -67,6 +68,54 @@ def file_sha256(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+def physical_quantity(t: Table, key: str, kind: str, default: Any = MISSING, *, positive: bool = False,
+                      nonnegative: bool = False, nonzero: bool = False) -> float:
+    """``t[key]`` in the SI unit of ``kind``, checked against that kind's plausible range.
+
+    Parameters
+    ----------
+    t : Table
+        The table holding the key.
+    key : str
+        The key.
+    kind : str
+        A key of :data:`compliantctl.validation.PHYSICAL_RANGES` (``"inertia"`` [kg m^2],
+        ``"rotational stiffness"`` [N m/rad] ...); it sets the unit and the range.
+    default : float, optional
+        Returned (unchecked) when the key is absent; without it the key is required.
+    positive, nonnegative, nonzero : bool, optional
+        Sign constraints (zero is allowed by the range only when these allow it).
+
+    Returns
+    -------
+    float
+        The value in the kind's SI unit.
+
+    Raises
+    ------
+    PlantFileError
+        (``t.error``) naming the file, the key, the value as written, the range and the unit.
+    """
+    value = t.quantity(key, PHYSICAL_RANGES[kind].unit or "1", default, positive=positive, nonnegative=nonnegative,
+                       nonzero=nonzero)
+    if key in t:
+        raw = t.data[key]
+        check_scalar(t.where(key) + (f" = {raw!r}" if isinstance(raw, str) else ""), value, kind=kind, error=t.error)
+    return value
+
+
+def _check_against_peak(t: Table, gearbox: Any) -> None:
+    """An ``operating_torque`` beyond the gearbox's catalog ``peak_torque`` is an error."""
+    raw = t.data.get("operating_torque")
+    if raw is None or raw == "equilibrium":
+        return
+    torque = t.quantity("operating_torque", "N*m")
+    if abs(torque) > gearbox.peak_torque:
+        raise t.fail("operating_torque", f"{raw!r} exceeds the peak torque of gearbox {gearbox.name} "
+                     f"(catalog peak_torque = {gearbox.peak_torque:g} N*m, the limit for repeated peak torque); "
+                     f"expected |operating_torque| <= {gearbox.peak_torque:g} N*m")
+
+
 def read_drive(t: Table, name: str, catalog: Catalog, *, equilibrium_torque: bool = False
                ) -> tuple[Drive, StiffnessCurve | None, float]:
     """A reflected drive from a [drive]-like table; also the gearbox curve and tangent stiffness.
@@ -75,7 +124,7 @@ def read_drive(t: Table, name: str, catalog: Catalog, *, equilibrium_torque: boo
     caller (the legs builder) takes the tangent at the static equilibrium torque, and the
     first segment's stiffness is returned as the nominal value.
     """
-    supply = t.quantity("supply_voltage", "V", float("inf"), positive=True)
+    supply = physical_quantity(t, "supply_voltage", "voltage", float("inf"), positive=True)
     if "motor" in t:
         try:
             motor = catalog.motor(t.string("motor"))
@@ -90,26 +139,27 @@ def read_drive(t: Table, name: str, catalog: Catalog, *, equilibrium_torque: boo
                 gearbox = catalog.gearbox(t.string("gearbox"))
             except CatalogError as exc:
                 raise t.fail("gearbox", str(exc)) from None
+            _check_against_peak(t, gearbox)
         if "ratio" in t:
-            ratio = t.quantity("ratio", "1", nonzero=True)
+            ratio = physical_quantity(t, "ratio", "gear ratio", nonzero=True)
             t.string("mounting", "")  # documented alongside, if given
         elif gearbox is not None:
             ratio = gearbox.ratio(t.string("mounting", choices=MOUNTINGS))
         else:
-            raise t.fail("ratio", "missing: give a gearbox (with mounting) or a ratio")
+            raise t.missing(("gearbox", "ratio"), "give a gearbox (with mounting) or a ratio")
         drive = reflect(name, motor, winding, gearbox, ratio, supply_voltage=supply)
         curve = gearbox.stiffness_curve if gearbox else None
     else:
         try:
             drive = Drive(
                 name=name,
-                rotor_inertia=t.quantity("rotor_inertia", "kg*m^2", positive=True),
-                viscous_damping=t.quantity("viscous_damping", "N*m*s/rad", 0.0, nonnegative=True),
-                torque_constant=t.quantity("torque_constant", "N*m/A", 1.0, nonzero=True),
-                back_emf_constant=t.quantity("back_emf_constant", "V*s/rad", 1.0, nonzero=True),
-                resistance=t.quantity("resistance", "ohm", 1.0, positive=True),
-                inductance=t.quantity("inductance", "H", 0.0, nonnegative=True),
-                ratio=t.quantity("ratio", "1", 1.0, nonzero=True),
+                rotor_inertia=physical_quantity(t, "rotor_inertia", "inertia", positive=True),
+                viscous_damping=physical_quantity(t, "viscous_damping", "rotational damping", 0.0, nonnegative=True),
+                torque_constant=physical_quantity(t, "torque_constant", "torque constant", 1.0, nonzero=True),
+                back_emf_constant=physical_quantity(t, "back_emf_constant", "back-EMF constant", 1.0, nonzero=True),
+                resistance=physical_quantity(t, "resistance", "resistance", 1.0, positive=True),
+                inductance=physical_quantity(t, "inductance", "inductance", 0.0, nonnegative=True),
+                ratio=physical_quantity(t, "ratio", "gear ratio", 1.0, nonzero=True),
                 supply_voltage=supply,
             )
         except ParameterError as exc:
@@ -134,23 +184,23 @@ def _gear_stiffness(t: Table, curve: StiffnessCurve | None) -> float:
     if len(given) > 1:
         raise t.fail(given[1], f"give only one of gear_stiffness, operating_torque, stiffness_segment (got {given})")
     if "gear_stiffness" in t:
-        return t.quantity("gear_stiffness", "N*m/rad", positive=True)
+        return physical_quantity(t, "gear_stiffness", "rotational stiffness", positive=True)
     if curve is None:
         if given:
             raise t.fail(given[0], "needs a catalog gearbox (its stiffness curve); give gear_stiffness instead")
-        raise t.fail("gear_stiffness", "missing required key (no catalog gearbox to take it from)")
+        raise t.missing(("gear_stiffness",), "no catalog gearbox to take it from")
     if "stiffness_segment" in t:
         seg = t.integer("stiffness_segment", low=1, high=len(curve.stiffnesses))
         return curve.stiffnesses[seg - 1]
     if "operating_torque" in t:
         return curve.tangent_stiffness(t.quantity("operating_torque", "N*m"))
-    raise t.fail("operating_torque", "missing: state the operating torque (or stiffness_segment, or gear_stiffness) "
-                 "so the tangent stiffness of the gearbox curve can be chosen")
+    raise t.missing(("operating_torque", "stiffness_segment", "gear_stiffness"),
+                    "the operating torque (or a segment) selects the tangent stiffness of the gearbox curve")
 
 
 def _load(t: Table) -> Load:
-    return Load(inertia=t.quantity("inertia", "kg*m^2", positive=True),
-                damping=t.quantity("damping", "N*m*s/rad", 0.0, nonnegative=True))
+    return Load(inertia=physical_quantity(t, "inertia", "inertia", positive=True),
+                damping=physical_quantity(t, "damping", "rotational damping", 0.0, nonnegative=True))
 
 
 def _cable_stiffness(t: Table) -> float:
@@ -158,11 +208,11 @@ def _cable_stiffness(t: Table) -> float:
         raise t.fail("cable", "give either cable_stiffness or a [cable] table (area, modulus, length), not both")
     if "cable" in t:
         c = t.table("cable")
-        value = (c.quantity("area", "m^2", positive=True) * c.quantity("modulus", "Pa", positive=True)
-                 / c.quantity("length", "m", positive=True))  # K_c = A E / L
+        value = (physical_quantity(c, "area", "area", positive=True) * physical_quantity(c, "modulus", "elastic modulus", positive=True)
+                 / physical_quantity(c, "length", "length", positive=True))  # K_c = A E / L
         c.finish()
         return value
-    return t.quantity("cable_stiffness", "N/m", positive=True)
+    return physical_quantity(t, "cable_stiffness", "linear stiffness", positive=True)
 
 
 def read_cable_actuator(t: Table, name: str, catalog: Catalog, full: bool) -> CableActuator:
@@ -171,9 +221,9 @@ def read_cable_actuator(t: Table, name: str, catalog: Catalog, full: bool) -> Ca
     actuator = CableActuator(
         drive=drive, gear_stiffness=km, gear_operating_torque=read_operating_torque(t),
         cable_stiffness=_cable_stiffness(t),
-        wheel_radius=t.quantity("wheel_radius", "m", positive=True),
-        wheel_inertia=t.quantity("wheel_inertia", "kg*m^2", MISSING if full else 0.0, nonnegative=True),
-        wheel_damping=t.quantity("wheel_damping", "N*m*s/rad", 0.0, nonnegative=True),
+        wheel_radius=physical_quantity(t, "wheel_radius", "length", positive=True),
+        wheel_inertia=physical_quantity(t, "wheel_inertia", "inertia", MISSING if full else 0.0, nonnegative=True),
+        wheel_damping=physical_quantity(t, "wheel_damping", "rotational damping", 0.0, nonnegative=True),
         gear_curve=curve,
     )
     t.finish()
@@ -186,7 +236,7 @@ def _params(top: Table, builder: str, catalog: Catalog, name: str, electrical: s
     if builder == "single_drive":
         d = top.table("drive")
         drive, curve, km = read_drive(d, "m", catalog)
-        gear_damping = d.quantity("gear_damping", "N*m*s/rad", 0.0, nonnegative=True)
+        gear_damping = physical_quantity(d, "gear_damping", "rotational damping", 0.0, nonnegative=True)
         d.finish()
         load = top.table("load")
         params = dict(drive=drive, gear_stiffness=km, gear_damping=gear_damping, load=_load(load), gear_curve=curve,
@@ -196,8 +246,8 @@ def _params(top: Table, builder: str, catalog: Catalog, name: str, electrical: s
         full = builder == "cable_drive"
         load = top.table("load")
         params = dict(actuator=read_cable_actuator(top.table("actuator"), "m", catalog, full), load=_load(load),
-                      pulley_radius=top.quantity("pulley_radius", "m", positive=True),
-                      alpha=top.quantity("alpha", "s", 0.0, nonnegative=True))
+                      pulley_radius=physical_quantity(top, "pulley_radius", "length", positive=True),
+                      alpha=physical_quantity(top, "alpha", "damping time constant", 0.0, nonnegative=True))
         load.finish()
     elif builder in ("differential_drive", "differential_drive_reduced"):
         full = builder == "differential_drive"
@@ -205,9 +255,9 @@ def _params(top: Table, builder: str, catalog: Catalog, name: str, electrical: s
         params = dict(actuator1=read_cable_actuator(top.table("actuator1"), "m1", catalog, full),
                       actuator2=read_cable_actuator(top.table("actuator2"), "m2", catalog, full),
                       load_a=_load(la), load_b=_load(lb),
-                      pulley_radius_a=top.quantity("pulley_radius_a", "m", positive=True),
-                      pulley_radius_b=top.quantity("pulley_radius_b", "m", positive=True),
-                      alpha=top.quantity("alpha", "s", 0.0, nonnegative=True))
+                      pulley_radius_a=physical_quantity(top, "pulley_radius_a", "length", positive=True),
+                      pulley_radius_b=physical_quantity(top, "pulley_radius_b", "length", positive=True),
+                      alpha=physical_quantity(top, "alpha", "damping time constant", 0.0, nonnegative=True))
         la.finish(), lb.finish()
     else:  # waist_drive
         la, lb, lc = top.table("load_a"), top.table("load_b"), top.table("load_c")
@@ -215,11 +265,11 @@ def _params(top: Table, builder: str, catalog: Catalog, name: str, electrical: s
                       actuator2=read_cable_actuator(top.table("actuator2"), "m2", catalog, False),
                       actuator3=read_cable_actuator(top.table("actuator3"), "m3", catalog, False),
                       load_a=_load(la), load_b=_load(lb), load_c=_load(lc),
-                      pulley_radius_a=top.quantity("pulley_radius_a", "m", positive=True),
-                      pulley_radius_b=top.quantity("pulley_radius_b", "m", positive=True),
-                      pulley_radius_c=top.quantity("pulley_radius_c", "m", positive=True),
-                      yaw_drag_radius=top.quantity("yaw_drag_radius", "m", nonnegative=True),
-                      alpha=top.quantity("alpha", "s", 0.0, nonnegative=True),
+                      pulley_radius_a=physical_quantity(top, "pulley_radius_a", "length", positive=True),
+                      pulley_radius_b=physical_quantity(top, "pulley_radius_b", "length", positive=True),
+                      pulley_radius_c=physical_quantity(top, "pulley_radius_c", "length", positive=True),
+                      yaw_drag_radius=physical_quantity(top, "yaw_drag_radius", "length", nonnegative=True),
+                      alpha=physical_quantity(top, "alpha", "damping time constant", 0.0, nonnegative=True),
                       decoupling_gain=top.quantity("decoupling_gain", "1", 0.0),
                       coupling=top.string("coupling", "symmetric", choices=COUPLINGS))
         la.finish(), lb.finish(), lc.finish()

@@ -4,6 +4,11 @@ A :class:`Table` hands out values by key, converting units and checking ranges, 
 which keys were read: :meth:`Table.finish` makes every key that nobody asked for an error
 (a typo must never be silently ignored). Messages name the file, the key path, the value and
 what was expected.
+
+Files are UTF-8; a leading byte-order mark (``EF BB BF``, written by some Windows editors) is
+dropped. A "did you mean" hint names the closest known key when it is close enough
+(:data:`HINT_CUTOFF`), and a required key that is missing while a close misspelling of it
+is present is reported as that unknown key first (docs/input-files.md).
 """
 
 from __future__ import annotations
@@ -16,7 +21,18 @@ from typing import Any, Callable, Iterable
 
 from .units import to_si
 
-__all__ = ["Table", "read_toml", "MISSING"]
+__all__ = ["Table", "read_toml", "MISSING", "HINT_CUTOFF", "closest_key"]
+
+#: Similarity (difflib ratio) a known key needs to be offered as "did you mean": 0.8 takes a
+#: dropped, doubled or swapped letter ('inertai', 'gear_stifness') and leaves out keys that
+#: only share a suffix ('cable_stiffness' for 'gear_stiffness' scores 0.76).
+HINT_CUTOFF = 0.8
+
+
+def closest_key(word: str, candidates: Iterable[str]) -> str | None:
+    """The candidate most like ``word`` (difflib ratio >= :data:`HINT_CUTOFF`), else None."""
+    close = difflib.get_close_matches(word, sorted(set(candidates)), n=1, cutoff=HINT_CUTOFF)
+    return close[0] if close else None
 
 
 class _Missing:
@@ -31,10 +47,13 @@ def read_toml(path: str | Path, error: Callable[[str], Exception], what: str = "
     """Parse a TOML file (never executes anything); errors become ``error`` with the path."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a leading UTF-8 byte-order mark is dropped
     except FileNotFoundError:
         raise error(f"{path}: {what} not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: {what} is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start}); "
+                    "save it as UTF-8") from None
+    except OSError as exc:
         raise error(f"{path}: cannot read {what} ({exc})") from None
     try:
         return tomllib.loads(text)
@@ -62,6 +81,7 @@ class Table:
             raise error(f"{source}: [{path}] expected a table, got {data!r}")
         self.data, self.source, self.path, self.error = data, source, path, error
         self._used: set[str] = set()
+        self._known: set[str] = set()  # keys the reader asked about (for hints), read or not
 
     # ------------------------------------------------------------------ helpers
     def where(self, key: str) -> str:
@@ -73,6 +93,7 @@ class Table:
         return self.error(f"{self.where(key)}: {message}")
 
     def __contains__(self, key: str) -> bool:
+        self._known.add(key)
         return key in self.data
 
     def keys(self) -> Iterable[str]:
@@ -83,10 +104,26 @@ class Table:
         if key in self.data:
             return self.data[key]
         if default is MISSING:
-            close = difflib.get_close_matches(key, [str(k) for k in self.data], n=1)
-            hint = f" (did you mean {key!r} instead of {close[0]!r}?)" if close else ""
-            raise self.error(f"{self.where(key)}: missing required key{hint}")
+            raise self.missing((key,))
         return default
+
+    def missing(self, keys: tuple[str, ...], explanation: str = "") -> Exception:
+        """The error for a required key ``keys[0]`` (or one of ``keys``) that is absent (raise it).
+
+        A key present in the file that nobody has read and that is close to one of ``keys``
+        is most likely its misspelling: it is reported first, as unknown, with the hint.
+        """
+        self._known.update(keys)
+        read = self._used | self._known
+        typos = [(k, close) for k in map(str, self.data) if k not in read and (close := closest_key(k, keys))]
+        wanted = repr(keys[0]) if len(keys) == 1 else "(one of " + ", ".join(map(repr, keys)) + ")"
+        why = f": {explanation}" if explanation else ""
+        if not typos:
+            return self.error(f"{self.where(keys[0])}: missing required key"
+                              f"{'' if len(keys) == 1 else ' ' + wanted}{why}")
+        where = f"[{self.path}]" if self.path else "top level"
+        unknown = "; ".join(f"unknown key {k!r} = {self.data[k]!r} (did you mean {close!r}?)" for k, close in typos)
+        return self.error(f"{self.source}: {where}: {unknown}; missing required key {wanted}{why}")
 
     # ------------------------------------------------------------------ typed getters
     def quantity(self, key: str, unit: str, default: Any = MISSING, *, positive: bool = False,
@@ -185,12 +222,10 @@ class Table:
 
     def finish(self) -> None:
         """Raise on keys that were never read (unknown keys are errors, not ignored)."""
-        unknown = sorted(set(self.data) - self._used)
+        unknown = sorted(set(map(str, self.data)) - self._used)
         if unknown:
             where = f"[{self.path}]" if self.path else "top level"
-            given = ", ".join(f"{k} = {self.data[k]!r}" for k in unknown)
-            hints = [f"{k!r} -> {close[0]!r}" for k in unknown
-                     if (close := difflib.get_close_matches(k, sorted(self._used), n=1))]
-            hint = f" (did you mean {', '.join(hints)}?)" if hints else ""
-            raise self.error(f"{self.source}: {where}: unknown key(s) {unknown} ({given}){hint}; "
-                             f"known keys here: {sorted(self._used)}")
+            known = sorted((self._used | self._known) - set(unknown))
+            hints = {k: f", did you mean {close!r}?" if (close := closest_key(k, known)) else "" for k in unknown}
+            given = ", ".join(f"{k} = {self.data[k]!r}{hints[k]}" for k in unknown)
+            raise self.error(f"{self.source}: {where}: unknown key(s) {unknown} ({given}); known keys here: {known}")

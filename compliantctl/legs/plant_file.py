@@ -33,10 +33,11 @@ instead of ``pulley_radius``; it is named after the joint it is assigned to.
 
 from __future__ import annotations
 
+import stat
 from pathlib import Path
 
 from ..errors import CatalogError, CompliantCtlError, ParameterError, PlantFileError
-from ..io.plant_file import PlantSpec, file_sha256, read_cable_actuator, read_drive
+from ..io.plant_file import PlantSpec, file_sha256, physical_quantity, read_cable_actuator, read_drive
 from ..io.tables import Table
 from ..parts.catalog import Catalog, default_catalog, load_catalog
 from ..plants.model import ELECTRICAL_MODELS
@@ -58,12 +59,12 @@ def _coupling(t: Table) -> tuple[tuple[str, float], ...]:
 
 def _actuator(t: Table, joint: str, catalog: Catalog) -> JointActuator:
     kind = t.string("kind", choices=ACTUATOR_KINDS)
-    joint_damping = t.quantity("joint_damping", "N*m*s/rad", 0.0, nonnegative=True)
+    joint_damping = physical_quantity(t, "joint_damping", "rotational damping", 0.0, nonnegative=True)
     coupling = _coupling(t)
     if kind == "harmonic":
         tangent = t.data.get("operating_torque") == "equilibrium"
         drive, curve, km = read_drive(t, joint, catalog, equilibrium_torque=True)
-        damping = t.quantity("gear_damping", "N*m*s/rad", 0.0, nonnegative=True)
+        damping = physical_quantity(t, "gear_damping", "rotational damping", 0.0, nonnegative=True)
         t.finish()
         try:
             return JointActuator(joint=joint, kind=kind, drive=drive, stiffness=km, damping=damping, curve=curve,
@@ -72,8 +73,8 @@ def _actuator(t: Table, joint: str, catalog: Catalog) -> JointActuator:
             raise PlantFileError(f"{t.source}: [{t.path}] {exc}") from None
     if coupling and "pulley_radius" in t:
         raise t.fail("pulley_radius", "a coupled drive takes its ratios from [coupling] (R_L / r_c per joint)")
-    pulley = None if coupling else t.quantity("pulley_radius", "m", positive=True)
-    damping = t.quantity("spring_damping", "N*m*s/rad", 0.0, nonnegative=True)
+    pulley = None if coupling else physical_quantity(t, "pulley_radius", "length", positive=True)
+    damping = physical_quantity(t, "spring_damping", "rotational damping", 0.0, nonnegative=True)
     act = read_cable_actuator(t, joint, catalog, full=False)  # reads the remaining keys, then finish()
     kme = series_stiffness(act.gear_stiffness, act.cable_stiffness, act.wheel_radius)
     try:
@@ -181,9 +182,40 @@ def _resolve_urdf(top: Table, path: Path) -> Path:
             raise top.fail("urdf", f"{robot!r} is not an icub-models robot; available: "
                            f"{sorted(icub_models.get_robot_names())}")
         return Path(icub_models.get_model_file(robot)).resolve()
-    urdf = (path.parent / raw).resolve()
-    if not urdf.is_file():
-        raise top.fail("urdf", f"{urdf} does not exist (the path is relative to the plant file)")
+    return _checked_urdf(top, (path.parent / raw).resolve())
+
+
+#: Largest URDF read [bytes]: the shipped ones are 7-9 kB, iCub GazeboV2_5 167 kB; a bigger file is
+#: not a robot description (and /dev/zero would never end).
+MAX_URDF_BYTES = 50_000_000
+
+_FILE_TYPES = ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+               (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"))
+
+
+def _checked_urdf(top: Table, urdf: Path) -> Path:
+    """``urdf`` if it is a readable regular file of at most :data:`MAX_URDF_BYTES`, else an error on ``urdf``.
+
+    A directory, a device (``/dev/zero``) or a FIFO is "not a regular file"; a file that
+    cannot be opened says why (permission denied ...).
+    """
+    try:
+        info = urdf.stat()
+    except FileNotFoundError:
+        raise top.fail("urdf", f"{urdf} does not exist (the path is relative to the plant file)") from None
+    except OSError as exc:
+        raise top.fail("urdf", f"{urdf} cannot be read ({exc.strerror or exc})") from None
+    if not stat.S_ISREG(info.st_mode):
+        what = next((name for test, name in _FILE_TYPES if test(info.st_mode)), "not a file")
+        raise top.fail("urdf", f"{urdf} is not a regular file ({what}); expected a URDF (XML) file")
+    if info.st_size > MAX_URDF_BYTES:
+        raise top.fail("urdf", f"{urdf} is {info.st_size / 1e6:.0f} MB; expected a URDF of at most "
+                               f"{MAX_URDF_BYTES / 1e6:.0f} MB")
+    try:
+        with open(urdf, "rb") as handle:
+            handle.read(1)
+    except OSError as exc:
+        raise top.fail("urdf", f"{urdf} cannot be read ({exc.strerror or exc})") from None
     return urdf
 
 

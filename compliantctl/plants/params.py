@@ -44,8 +44,8 @@ class Load:
     damping: float = 0.0
 
     def __post_init__(self) -> None:
-        check_scalar("load inertia J_L", self.inertia, unit="kg*m^2", positive=True)
-        check_scalar("load damping B_LL", self.damping, unit="N*m*s/rad", nonnegative=True)
+        check_scalar("load inertia J_L", self.inertia, kind="inertia", positive=True)
+        check_scalar("load damping B_LL", self.damping, kind="rotational damping", nonnegative=True)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -83,8 +83,8 @@ class SingleDriveParams:
     electrical: str = "voltage"
 
     def __post_init__(self) -> None:
-        check_scalar("gear stiffness K_m", self.gear_stiffness, unit="N*m/rad", positive=True)
-        check_scalar("gear damping B_m", self.gear_damping, unit="N*m*s/rad", nonnegative=True)
+        check_scalar("gear stiffness K_m", self.gear_stiffness, kind="rotational stiffness", positive=True)
+        check_scalar("gear damping B_m", self.gear_damping, kind="rotational damping", nonnegative=True)
         _check_electrical(self.electrical)
 
 
@@ -123,11 +123,11 @@ class CableActuator:
 
     def __post_init__(self) -> None:
         w = f"actuator {self.drive.name!r}"
-        check_scalar(f"{w} gear stiffness K_m", self.gear_stiffness, unit="N*m/rad", positive=True)
-        check_scalar(f"{w} cable stiffness K_c", self.cable_stiffness, unit="N/m", positive=True)
-        check_scalar(f"{w} wheel radius r", self.wheel_radius, unit="m", positive=True)
-        check_scalar(f"{w} wheel inertia J_c", self.wheel_inertia, unit="kg*m^2", nonnegative=True)
-        check_scalar(f"{w} wheel damping B_cc", self.wheel_damping, unit="N*m*s/rad", nonnegative=True)
+        check_scalar(f"{w} gear stiffness K_m", self.gear_stiffness, kind="rotational stiffness", positive=True)
+        check_scalar(f"{w} cable stiffness K_c", self.cable_stiffness, kind="linear stiffness", positive=True)
+        check_scalar(f"{w} wheel radius r", self.wheel_radius, kind="length", positive=True)
+        check_scalar(f"{w} wheel inertia J_c", self.wheel_inertia, kind="inertia", nonnegative=True)
+        check_scalar(f"{w} wheel damping B_cc", self.wheel_damping, kind="rotational damping", nonnegative=True)
 
     @property
     def series_stiffness(self) -> float:
@@ -159,8 +159,8 @@ class CableDriveParams:
     electrical: str = "voltage"
 
     def __post_init__(self) -> None:
-        check_scalar("pulley radius R_L", self.pulley_radius, unit="m", positive=True)
-        check_scalar("stiffness-proportional damping alpha", self.alpha, unit="s", nonnegative=True)
+        check_scalar("pulley radius R_L", self.pulley_radius, kind="length", positive=True)
+        check_scalar("stiffness-proportional damping alpha", self.alpha, kind="damping time constant", nonnegative=True)
         _check_electrical(self.electrical)
 
 
@@ -191,9 +191,9 @@ class DifferentialDriveParams:
     electrical: str = "voltage"
 
     def __post_init__(self) -> None:
-        check_scalar("pulley radius R_a", self.pulley_radius_a, unit="m", positive=True)
-        check_scalar("pulley radius R_b", self.pulley_radius_b, unit="m", positive=True)
-        check_scalar("stiffness-proportional damping alpha", self.alpha, unit="s", nonnegative=True)
+        check_scalar("pulley radius R_a", self.pulley_radius_a, kind="length", positive=True)
+        check_scalar("pulley radius R_b", self.pulley_radius_b, kind="length", positive=True)
+        check_scalar("stiffness-proportional damping alpha", self.alpha, kind="damping time constant", nonnegative=True)
         _check_electrical(self.electrical)
 
 
@@ -240,9 +240,9 @@ class WaistDriveParams:
 
     def __post_init__(self) -> None:
         for r in ("pulley_radius_a", "pulley_radius_b", "pulley_radius_c"):
-            check_scalar(r.replace("_", " "), getattr(self, r), unit="m", positive=True)
-        check_scalar("yaw drag radius D_3", self.yaw_drag_radius, unit="m", nonnegative=True)
-        check_scalar("stiffness-proportional damping alpha", self.alpha, unit="s", nonnegative=True)
+            check_scalar(r.replace("_", " "), getattr(self, r), kind="length", positive=True)
+        check_scalar("yaw drag radius D_3", self.yaw_drag_radius, kind="length", nonnegative=True)
+        check_scalar("stiffness-proportional damping alpha", self.alpha, kind="damping time constant", nonnegative=True)
         check_scalar("decoupling gain lambda", self.decoupling_gain)
         if self.coupling not in COUPLINGS:
             raise ParameterError(f"coupling: expected one of {COUPLINGS}, got {self.coupling!r}")

@@ -45,7 +45,7 @@ KNEE = (REPO / "plants" / "ccub-knee.toml").read_text()
 
 @pytest.mark.parametrize("old, new, message", [
     ('inertia = "0.09 kg*m^2"\n', "", r"\[load\] inertia: missing required key"),
-    ('inertia = "0.09 kg*m^2"', 'inertai = "0.09 kg*m^2"', r"\[load\] inertia: missing required key \(did you mean 'inertia' instead of 'inertai'\?\)"),
+    ('inertia = "0.09 kg*m^2"', 'inertai = "0.09 kg*m^2"', r"\[load\]: unknown key 'inertai' = '0.09 kg\*m\^2' \(did you mean 'inertia'\?\); missing required key 'inertia'"),
     ('inertia = "0.09 kg*m^2"', 'inertia = "-0.09 kg*m^2"', r"\[load\] inertia: '-0.09 kg\*m\^2' is not physical; "
                                                             r"expected a value > 0 kg\*m\^2"),
     ('inertia = "0.09 kg*m^2"', 'inertia = "0.09 kg"', r"\[load\] inertia: '0.09 kg' has dimension \[mass\], "
@@ -67,8 +67,8 @@ KNEE = (REPO / "plants" / "ccub-knee.toml").read_text()
                                                                            r"supported"),
     ('schema =', 'colour = "red"\nschema =', r"top level: unknown key\(s\) \['colour'\] \(colour = 'red'\)"),
     ('[load]', 'colour = "red"\n[load]', r"\[drive\]: unknown key\(s\) \['colour'\]( \(.*\))?; known keys here"),
-    ('gear_damping = "2 N*m*s/rad"\n', 'gear_dampnig = "2 N*m*s/rad"\n', r"\[drive\]: unknown key\(s\) \['gear_dampnig'\] \(gear_dampnig = '2 N\*m\*s/rad'\) "
-                                         r"\(did you mean 'gear_dampnig' -> 'gear_damping'\?\)"),
+    ('gear_damping = "2 N*m*s/rad"\n', 'gear_dampnig = "2 N*m*s/rad"\n', r"\[drive\]: unknown key\(s\) \['gear_dampnig'\] \(gear_dampnig = '2 N\*m\*s/rad', "
+                                         r"did you mean 'gear_damping'\?\); known keys here"),
 ])
 def test_bad_plant_file_messages(tmp_path, old, new, message):
     assert old in KNEE, f"test edit {old!r} must apply"

@@ -1,5 +1,9 @@
 """``compliantctl verify GAIN_FILE [--scenario FILE] [--report DIR] [--sweep [N]]``.
 
+``--sweep`` alone runs the file's ``[verify.sweep]`` as written; ``--sweep N`` (N a positive
+integer) sets the Monte Carlo runs; a grid sweep runs every plant of its grid, so N must then
+be the grid size (or be omitted).
+
 Runs the gain file's controller, sampled as on the robot, around the nonlinear plant through
 the scenarios (``--scenario`` file, else the design's ``[verify]``, else
 ``designs/<design>-verify.toml``), prints one line per check and writes a report directory.
@@ -11,6 +15,40 @@ from __future__ import annotations
 import argparse
 import sys
 
+#: ``--sweep`` without N: the file's Monte Carlo ``runs``, or every plant of a grid.
+SWEEP_AS_FILED = 0
+
+
+def sweep_runs(text: str) -> int:
+    """``--sweep N``: N must be a positive integer (argparse type; an error exits 2).
+
+    Parameters
+    ----------
+    text : str
+        The command-line word after ``--sweep``.
+
+    Returns
+    -------
+    int
+        N >= 1, the number of Monte Carlo runs.
+    """
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer number of runs, got {text!r}")
+    return n
+
+
+def _check_sweep_count(requested: int, spec, source: str) -> None:
+    """A grid sweep runs every plant of its grid: N, if given, must be that number."""
+    from ..errors import ScenarioError
+    if spec.method == "grid" and requested != SWEEP_AS_FILED and requested != spec.grid_size:
+        sizes = " x ".join(str(len(u.grid())) for u in spec.parameters)
+        raise ScenarioError(f"{source}: --sweep {requested}: the [verify.sweep] grid has {spec.grid_size} plants "
+                            f"({sizes}) and a grid sweep runs all of them; omit N or give --sweep {spec.grid_size}")
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("verify", help="run a gain file's controller on the nonlinear plant through its scenarios",
@@ -21,8 +59,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="scenario file with a [verify] table (default: the design's [verify], else "
                         "designs/<design>-verify.toml beside the design)")
     p.add_argument("--report", metavar="DIR", help="write metrics.json, PNG plots and summary.md/.html here")
-    p.add_argument("--sweep", nargs="?", const=-1, type=int, metavar="N",
-                   help="also run the [verify.sweep] robustness sweep (N Monte Carlo runs; default: the file's)")
+    p.add_argument("--sweep", nargs="?", const=SWEEP_AS_FILED, type=sweep_runs, metavar="N",
+                   help="also run the [verify.sweep] robustness sweep: N (a positive integer) Monte Carlo runs, "
+                        "default the file's runs; a grid sweep runs every plant of its grid, so N may be omitted "
+                        "or must equal the grid size (put --sweep after the gain file)")
     p.add_argument("--workers", type=int, default=2, help="sweep worker processes (default 2)")
     p.add_argument("--no-plots", action="store_true", help="report without PNG plots (faster)")
     p.add_argument("--quiet", action="store_true", help="print the verdict only")
@@ -41,14 +81,14 @@ def _print_result(result, quiet: bool) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..errors import ScenarioError
     from ..verify.runner import load_target, verify_target
-    if args.sweep is not None and args.sweep == 0:
-        raise ScenarioError("--sweep N: expected N >= 1 runs")
     if args.workers < 1:
         raise ScenarioError(f"--workers: expected an integer >= 1, got {args.workers}")
     target = load_target(args.gain_file, args.scenario)
     if args.sweep is not None and target.verify.sweep is None:
         raise ScenarioError(f"{target.verify.source}: --sweep needs a [verify.sweep] table naming the uncertain "
                             "parameters (see compliantctl.verify.scenario_file)")
+    if args.sweep is not None:
+        _check_sweep_count(args.sweep, target.verify.sweep, target.verify.source)
     if not args.quiet:
         print(f"verifying {args.gain_file} on plant {target.model.name!r}; scenarios from {target.scenario_origin}")
         for note in target.notes:
@@ -58,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     sweep = None
     if args.sweep is not None:
         from ..verify.sweep import run_sweep
-        sweep = run_sweep(target, runs=None if args.sweep < 0 else args.sweep, workers=args.workers,
+        sweep = run_sweep(target, runs=None if args.sweep == SWEEP_AS_FILED else args.sweep, workers=args.workers,
                           progress=not args.quiet)
         print(sweep.summary_text())
         if not args.quiet:

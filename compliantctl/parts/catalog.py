@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from ..errors import CatalogError, ParameterError
+from ..io.tables import read_toml
 from ..io.units import to_si
 from .gearbox import Gearbox
 from .motor import Motor, Winding
@@ -142,13 +143,7 @@ def parse_catalog(data: Mapping[str, Any], source: str) -> Catalog:
 def load_catalog(path: str | Path) -> Catalog:
     """Load a catalog file (TOML, same format as the shipped catalog). Executes nothing."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise CatalogError(f"{path}: catalog file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CatalogError(f"{path}: not valid TOML ({exc})") from None
-    return parse_catalog(data, str(path))
+    return parse_catalog(read_toml(path, CatalogError, "catalog file"), str(path))
 
 
 @lru_cache(maxsize=1)

@@ -17,8 +17,8 @@ from typing import Any
 
 from ..errors import ScenarioError
 from .metrics import ScenarioMetrics, Verdict, judge, scenario_metrics
-from .scenario_file import (ScenarioDefinition, VerifyTable, default_verify_table, find_scenario_file,
-                            load_scenario_file)
+from .scenario_file import (ScenarioDefinition, VerifyTable, check_design_matches, default_verify_table,
+                            find_scenario_file, load_scenario_file)
 from .scenario_model import apply_parameter_changes, check_against_model
 
 __all__ = ["VerificationTarget", "ScenarioRun", "VerificationResult", "load_target", "run_scenario", "verify_target"]
@@ -139,6 +139,7 @@ def load_target(gain_file: str | Path, scenario_file: str | Path | None = None) 
         table = default_verify_table(tuple(gains.references), units, source=str(gain_file))
         origin = "default scenario (no [verify] table and no <design>-verify.toml found)"
         notes.append("no scenarios given: a default 0.05 (SI) step on each tracked output was run")
+    check_design_matches(table, gain_file, gains.design_file, gains.design_sha256)
     for s in table.scenarios:
         check_against_model(s, model)
         missing = [o for o in s.reference_outputs if o not in gains.controller.references]

@@ -5,7 +5,7 @@ A ``[verify]`` table lives inline in a design file or in a scenario file
 design has no inline table). Layout::
 
     schema = "compliantctl-verify/1"     # scenario files only
-    design = "ccub-knee-servo.toml"      # optional, informational
+    design = "ccub-knee-servo.toml"      # optional: the design these scenarios are for (checked)
 
     [verify]
     duration = "0.6 s"                   # default for every scenario
@@ -53,7 +53,12 @@ design has no inline table). Layout::
     [verify.sweep.parameters]            # relative = true (default): factors of the nominal value
     "load.inertia" = { distribution = "uniform", low = 0.8, high = 1.2 }
     gear_damping = { distribution = "normal", mean = 1.0, std = "25 %" }   # truncated at 3 sigma
-    gear_stiffness = { distribution = "grid", values = ["8400 N*m/rad", "13000 N*m/rad"], relative = false }
+    gear_stiffness = { distribution = "grid", values = ["8400 N*m/rad", "13000 N*m/rad"] }   # absolute
+    "actuator.cable_stiffness" = { distribution = "grid", factors = [0.7, 1.0, 1.3] }       # of the nominal
+
+A scenario file's ``design`` (relative to the scenario file) must name the design the gain
+file was made from (the same file, or a file with the SHA-256 the gain file records);
+``compliantctl verify`` refuses the scenarios otherwise (:func:`check_design_matches`).
 
 Parameter paths are those of ``model.rebuilt`` (dots or ``__``); a change is ``{ value = ... }``
 (SI number or quantity), ``{ scale = ... }`` (times the nominal) or, for a gear stiffness,
@@ -64,7 +69,8 @@ Nothing here is executed; unknown keys are errors naming file, key, value and wh
 from __future__ import annotations
 
 import math
-from dataclasses import MISSING as DATACLASS_MISSING, dataclass, field, fields, is_dataclass
+import os
+from dataclasses import MISSING as DATACLASS_MISSING, dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
@@ -78,7 +84,8 @@ from .scenario_model import apply_parameter_changes, check_against_model, resolv
 from .sweep_spec import DISTRIBUTIONS, SWEEP_METHODS, SweepSpec, Uncertainty, parse_sweep_table
 
 __all__ = ["StepReference", "SineReference", "LoadPulse", "ParameterChange", "VerifySpec", "ScenarioDefinition",
-           "VerifyTable", "parse_verify_table", "load_scenario_file", "find_scenario_file", "default_verify_table",
+           "VerifyTable", "parse_verify_table", "load_scenario_file", "check_design_matches", "find_scenario_file",
+           "default_verify_table",
            "VERIFY_SCHEMA", "TORQUE_LIMITS",
            # re-exported from sweep_spec and scenario_model (one import for file users)
            "Uncertainty", "SweepSpec", "DISTRIBUTIONS", "SWEEP_METHODS", "check_against_model",
@@ -301,11 +308,16 @@ class ScenarioDefinition:
 
 @dataclass(frozen=True, kw_only=True)
 class VerifyTable:
-    """A parsed ``[verify]`` table: scenarios with their specs, and an optional sweep."""
+    """A parsed ``[verify]`` table: scenarios with their specs, and an optional sweep.
+
+    ``design`` is the design file a scenario file names (its ``design`` key, resolved against
+    the scenario file's folder), or None.
+    """
 
     scenarios: tuple[ScenarioDefinition, ...]
     source: str = ""
     sweep: SweepSpec | None = None
+    design: Path | None = None
 
     def scenario(self, name: str) -> ScenarioDefinition:
         for s in self.scenarios:
@@ -592,14 +604,61 @@ def load_scenario_file(path: str | Path) -> VerifyTable:
         return parse_verify_table(data["verify"], path)
     top = Table(data, str(path), "", ScenarioError)
     top.schema(VERIFY_SCHEMA)
-    top.string("design", "")
+    design = top.string("design", "")
     top.string("description", "")
     top.raw("notes", None)
     verify = top.raw("verify")
     top.finish()
     if not isinstance(verify, dict):
         raise ScenarioError(f"{path}: verify must be a table [verify], got {verify!r}")
-    return parse_verify_table(verify, path)
+    table = parse_verify_table(verify, path)
+    return replace(table, design=Path(os.path.normpath(path.parent.absolute() / design))) if design else table
+
+
+def check_design_matches(table: VerifyTable, gain_file: str | Path, design_file: Path | None,
+                         design_sha256: str = "") -> None:
+    """A scenario file that names a design must name the design of the gain file being verified.
+
+    Parameters
+    ----------
+    table : VerifyTable
+        From :func:`load_scenario_file` (``table.design`` None: nothing to check).
+    gain_file : path
+        The gain file (for the message).
+    design_file : Path or None
+        The design file the gain file records.
+    design_sha256 : str
+        The SHA-256 of that design file the gain file records ("" if none).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the scenario file, its ``design`` key, and the gain file's design, unless both
+        are the same file or the named file has the recorded SHA-256 (a copy).
+    """
+    named = table.design
+    if named is None:
+        return
+    if design_file is None:
+        raise ScenarioError(f"{table.source}: design: {named}, but gain file {gain_file} records no design "
+                            "file to check it against; remove the design key to use these scenarios anyway")
+    if _same_file(named, Path(design_file)):
+        return
+    if design_sha256 and named.is_file():
+        from ..io.plant_file import file_sha256
+        if file_sha256(named) == design_sha256:
+            return
+    gone = "" if named.is_file() else " (no such file)"
+    raise ScenarioError(f"{table.source}: design: {named}{gone} is not the design of gain file {gain_file}, "
+                        f"which was made from {design_file}; expected the scenarios of that design (or correct "
+                        "the design key)")
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them is gone: compare the paths
+        return os.path.normpath(a.absolute()) == os.path.normpath(b.absolute())
 
 
 def find_scenario_file(design_file: str | Path) -> Path | None:

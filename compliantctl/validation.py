@@ -41,7 +41,6 @@ PHYSICAL_RANGES: dict[str, PhysicalRange] = {
     "length": PhysicalRange(1e-6, 1e2, "m"),
     "area": PhysicalRange(1e-12, 1.0, "m^2"),
     "elastic modulus": PhysicalRange(1e3, 1e13, "Pa"),
-    "torque": PhysicalRange(1e-9, 1e6, "N*m"),
     "torque constant": PhysicalRange(1e-6, 1e4, "N*m/A"),
     "back-EMF constant": PhysicalRange(1e-6, 1e4, "V*s/rad"),
     "resistance": PhysicalRange(1e-6, 1e6, "ohm"),

@@ -267,3 +267,12 @@ def test_misspelt_key_is_reported_before_the_missing_one(tmp_path, text, old, ne
     assert f"unknown key {unknown}" in msg and f"did you mean {missing}?" in msg and "missing required key" in msg, \
         f"the misspelling and the missing key together: {msg}"
     assert msg.index("unknown key") < msg.index("missing required key"), f"unknown first: {msg}"
+
+
+def test_documented_ranges_are_the_checked_ones():
+    from compliantctl.validation import PHYSICAL_RANGES
+    rows = [line.split("|")[1:4] for line in (REPO / "docs" / "input-files.md").read_text().splitlines()
+            if line.startswith("| ") and " to " in line]
+    documented = {kind.strip(): tuple(float(x) for x in span.split(" to ")) for kind, span, _ in rows}
+    checked = {kind: (r.low, r.high) for kind, r in PHYSICAL_RANGES.items()}
+    assert documented == checked, f"docs/input-files.md lists the ranges the code checks: {documented} vs {checked}"

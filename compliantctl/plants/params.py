@@ -1,4 +1,9 @@
-"""Frozen parameter objects of the drive builders, in SI units (joint side)."""
+"""Frozen parameter objects of the drive builders, in SI units (joint side).
+
+Every physical quantity is checked against the plausible range of its kind
+(:data:`compliantctl.validation.PHYSICAL_RANGES`, docs/input-files.md), so a model built
+without a file (a sweep, ``model.rebuilt``) is checked as a plant file is.
+"""
 
 from __future__ import annotations
 

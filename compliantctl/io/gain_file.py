@@ -25,7 +25,6 @@ document but itself.
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -192,51 +191,78 @@ def gain_document(gains: GainSet, gain_path: str | Path) -> dict[str, Any]:
 DIGEST_KEY = "gains_sha256"
 
 
-def _canonical(value: Any, key: str = "") -> Any:
-    """``value`` in a form the four encodings agree on (what :func:`_document_digest` hashes).
-
-    Tables become sorted tables (an empty one an empty list, as MAT and npz may give it);
-    every number ``repr(float(x))``; ``None`` (JSON's infinite margin or undefined
-    frequency, read as ``load_gains`` reads it) ``'inf'`` or ``'nan'``; strings, lists and
-    arrays of any shape flat lists of those (so a MAT reader's squeezed one-element list, a
-    ROS flat matrix and a JSON list of rows agree; the shape is covered by the row and
-    column names); an empty string an empty list (MAT reads ``''`` as an empty array).
-    """
-    if isinstance(value, Mapping):
-        return {str(k): _canonical(v, str(k)) for k, v in sorted(value.items(), key=lambda kv: str(kv[0]))} or []
-    return _flat(value, key)
+def _first_scalar(value: Any) -> Any:
+    while isinstance(value, (list, tuple)) and value:
+        value = value[0]
+    return value
 
 
-def _flat(value: Any, key: str) -> list[str]:
-    if value is None:
-        return ["nan" if key.endswith("frequency") else "inf"]
-    if isinstance(value, (str, np.str_)):
-        return [str(value)] if value else []
-    if isinstance(value, (bool, np.bool_)):
-        return ["true" if value else "false"]
-    if isinstance(value, (int, float, np.integer, np.floating)):
-        return [repr(float(value))]
-    if isinstance(value, np.ndarray):
-        if value.dtype.kind in "fiu":
-            return [repr(float(v)) for v in value.ravel()]
+def _leaf_bytes(value: Any, key: str) -> bytes:
+    """One leaf in the form the four encodings agree on (see :func:`_document_digest`)."""
+    if value is None:  # JSON's infinite margin or undefined frequency, read as load_gains reads it
+        value = math.nan if key.endswith("frequency") else math.inf
+    if isinstance(value, str):
+        value = [value] if value else []
+    if isinstance(value, np.ndarray) and value.dtype.kind not in "fiub":
         value = value.ravel().tolist()
     if isinstance(value, (list, tuple)):
-        return [x for v in value for x in _flat(v, key)]
-    raise GainFileError(f"gain document key {key!r}: cannot canonicalise a {type(value).__name__} ({value!r})")
+        first = _first_scalar(value)
+        if isinstance(first, str):
+            flat: list[Any] = []
+            stack = [value]
+            while stack:
+                v = stack.pop()
+                if isinstance(v, (list, tuple)):
+                    stack.extend(reversed(v))
+                else:
+                    flat.append(v)
+            if not all(isinstance(v, str) for v in flat):
+                raise GainFileError(f"gain document key {key!r}: mixed strings and other values: {value!r}")
+            flat = [v for v in flat if v] if len(flat) == 1 else flat
+            if not flat:
+                return b"L0"
+            return b"S%d:" % len(flat) + "\x1e".join(flat).encode("utf-8")
+    try:
+        arr = np.asarray(value, dtype="<f8").ravel()
+    except (TypeError, ValueError):
+        raise GainFileError(f"gain document key {key!r}: cannot digest a {type(value).__name__} ({value!r})") from None
+    if arr.size == 0:
+        return b"L0"
+    arr = np.where(np.isnan(arr), np.nan, arr)  # one NaN: its sign and payload do not survive every encoding
+    return b"F%d:" % arr.size + arr.astype("<f8").tobytes()
+
+
+def _feed(h: Any, value: Any, key: str) -> None:
+    if isinstance(value, Mapping):
+        if not value:
+            h.update(b"L0")  # an empty table, as MAT and npz may give it back
+            return
+        h.update(b"{")
+        for k in sorted(value, key=str):
+            h.update(str(k).encode("utf-8") + b"\x1f")
+            _feed(h, value[k], str(k))
+            h.update(b"\x1d")
+        h.update(b"}")
+        return
+    h.update(_leaf_bytes(value, key))
 
 
 def _document_digest(doc: Mapping[str, Any]) -> str:
     """SHA-256 over every field of the gain document but ``gains_sha256`` itself.
 
-    The fields are hashed in their canonical form (:func:`_canonical`, serialised as compact
-    sorted JSON), so the four encodings of one document give one digest. Stored as
-    ``gains_sha256``: a flipped digit that still parses, and a hand-edited value anywhere
-    (a gain, a closed-loop pole, a margin, a provenance hash), is caught on load and the file
-    refused rather than silently trusted.
+    The fields are hashed in a form the four encodings of one document share: tables by
+    sorted key; every numeric leaf (number, list, matrix of any shape: a MAT reader's
+    squeezed one-element list, a ROS flat matrix and a JSON list of rows agree, the shape
+    being covered by the row and column names) as its IEEE float64 little-endian bytes with
+    one NaN; ``None`` (JSON's infinite margin or undefined frequency) as ``inf``, or ``nan``
+    for a ``*_frequency``; string leaves as their UTF-8 text; an empty string, list or table
+    as empty. Stored as ``gains_sha256``: a flipped digit that still parses, and a
+    hand-edited value anywhere (a gain, a closed-loop pole, a margin, a provenance hash), is
+    caught on load and the file refused rather than silently trusted.
     """
-    body = {k: v for k, v in doc.items() if k != DIGEST_KEY}
-    text = json.dumps(_canonical(body), sort_keys=True, separators=(",", ":"), ensure_ascii=True)
-    return hashlib.sha256(b"compliantctl-gains/1 document\n" + text.encode("ascii")).hexdigest()
+    h = hashlib.sha256(b"compliantctl-gains/1 document\n")
+    _feed(h, {k: v for k, v in doc.items() if k != DIGEST_KEY}, "")
+    return h.hexdigest()
 
 
 def _numeric_digest(doc: Mapping[str, Any]) -> str:

@@ -110,10 +110,14 @@ def test_darex_example_is_solved_within_its_error_estimate(ex):
             x = exact   # 4.1: X = diag(1, ..., n), exact in double
         error = _relative_error(sol.S, x)
         assert error <= est, f"{ex.name}: true relative error {error:.3g} above the estimate {est:.3g}"
-        # the gain: to first order δK = (R + BᵀSB)⁻¹ Bᵀ δS (A − B K)
-        a, b, r, s = (_mp(v) for v in (ex.A, ex.B, ex.R, ex.S))
-        k_ref = _double(mpmath.inverse(r + b.T * x * b) * (b.T * x * a + s.T))
-    xd = _double(x)
+        xd = _double(x)
+        if ex.n <= 30:
+            a, b, r, s = (_mp(v) for v in (ex.A, ex.B, ex.R, ex.S))
+            k_ref = _double(mpmath.inverse(r + b.T * x * b) * (b.T * x * a + s.T))
+        else:
+            # 4.1: Aᵀ X B = 0 exactly, so K = 0
+            k_ref = np.linalg.solve(ex.R + ex.B.T @ xd @ ex.B, ex.B.T @ xd @ ex.A + ex.S.T)
+    # the gain: to first order δK = (R + BᵀSB)⁻¹ Bᵀ δS (A − B K)
     ac = ex.A - ex.B @ k_ref
     assert np.max(np.abs(np.linalg.eigvals(ac))) < 1, f"{ex.name}: the reference must be the stabilising solution"
     assert np.max(np.abs(np.linalg.eigvals(ex.A - ex.B @ sol.K))) < 1, f"{ex.name}: closed loop must be stable"

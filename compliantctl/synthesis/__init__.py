@@ -1,7 +1,8 @@
 """Discrete controller synthesis: sampling, LQR, servo, observers, assembly and checks.
 
 Modules: :mod:`.discretize` (ZOH/Tustin, computation delay), :mod:`.weights` (Q, R, N by
-name, Bryson), :mod:`.riccati` (checked DARE with PBH diagnosis), :mod:`.lqr` (``dlqr``),
+name, Bryson), :mod:`.riccati` (checked DARE with PBH diagnosis), :mod:`.riccati_refine` and :mod:`.stein`
+(its Newton refinement and forward error estimate), :mod:`.lqr` (``dlqr``),
 :mod:`.lqrd` (continuous cost), :mod:`.servo` (integral action, N_x/N_u feedforward),
 :mod:`.kalman` and :mod:`.placement` (observers), :mod:`.controller` and :mod:`.assemble`
 (the :class:`DiscreteController`), :mod:`.checks` (:class:`DesignReport`).

@@ -84,7 +84,18 @@ class Refinement:
 
 
 def riccati_gain(a: np.ndarray, b: np.ndarray, r: np.ndarray, n: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """The gain ``K = (R + BᵀSB)⁻¹(BᵀSA + Nᵀ)`` of a DARE solution ``S``, shape (m, n)."""
+    """The gain ``K = (R + BᵀSB)⁻¹(BᵀSA + Nᵀ)`` of a DARE solution ``S``.
+
+    Parameters
+    ----------
+    a, b, r, n, s : ndarray
+        Shapes (n, n), (n, m), (m, m), (n, m), (n, n); units as the caller's states and
+        inputs (``K`` maps state units to input units).
+
+    Returns
+    -------
+    ndarray, shape (m, n)
+    """
     return np.linalg.solve(r + b.T @ s @ b, b.T @ s @ a + n.T)
 
 

@@ -40,8 +40,7 @@ class SteinOperator:
     """
 
     def __init__(self, f: np.ndarray) -> None:
-        # real Schur form, then its complex triangular form (cheaper than a complex QR iteration)
-        self._t, self._z = sla.rsf2csf(*sla.schur(np.asarray(f, dtype=float), output="real"), check_finite=False)
+        self._t, self._z = sla.schur(np.asarray(f, dtype=float), output="complex")
         self.eigenvalues = np.diag(self._t).copy()
         self.spectral_radius = float(np.max(np.abs(self.eigenvalues), initial=0.0))
 

@@ -42,6 +42,7 @@ from . import __version__
 from .errors import DesignError
 from .io.design_file import DesignSpec
 from .io.gain_file import GainSet
+from .io.gain_numbers import canonical_controller
 from .synthesis import (DELAY_STATE_PREFIX, assemble_controller, build_weights, bryson, check_design, discretize,
                         kalman, place_observer, sample_cost, servo_lqr)
 from .synthesis import DesignReport as CheckReport
@@ -347,7 +348,9 @@ def design(spec: DesignSpec) -> DesignResult:
             integral = {o: w * spec.sample_time for o, w in integral.items()}
         servo = servo_lqr(sys_d, q, r, inputs=commands, references=list(spec.references), integral=integral, N=nn)
         observer = _observer(spec, sys_d, servo.poles)
-        controller = assemble_controller(sys_d, servo, observer, form=spec.observer.form, name=spec.name)
+        # the controller as the gain file holds it (canonical numbers): the checks judge that one
+        controller = canonical_controller(assemble_controller(sys_d, servo, observer, form=spec.observer.form,
+                                                              name=spec.name))
     except DesignError as exc:  # say which design file the control-theoretic problem belongs to
         raise DesignError(f"{spec.path}: {exc}") from None
     try:
@@ -372,6 +375,5 @@ def design(spec: DesignSpec) -> DesignResult:
         observer_residual=float(getattr(observer, "residual", math.nan)),
     )
     gains = _gain_set(spec, sys_d, servo, observer, controller, report)
-    # the controller as the gain file holds it (canonical numbers, the same on every machine)
     return DesignResult(spec=spec, plant=sys_d, controller=gains.controller, regulator=servo, observer=observer,
                         gains=gains, report=report)

@@ -16,6 +16,7 @@ import control
 import numpy as np
 import pytest
 from compliantctl.designer import design, design_weights
+from compliantctl.io.gain_numbers import canonical_float
 from compliantctl.errors import CompliantCtlError, DesignError
 from compliantctl.io.design_file import DESIGN_SCHEMA, read_design
 from compliantctl.synthesis import discretize
@@ -145,7 +146,8 @@ def test_waist_uses_the_tuned_decoupling_gain(results):
     r = results["waist-lqg"]
     lam = r.spec.operating_point["decoupling_gain"]
     assert r.spec.model.command_map[2, 1] == lam, "the model was rebuilt with the tuned lambda"
-    assert r.gains.metadata["plant"]["operating_point"]["decoupling_gain"] == lam, "lambda recorded in the gain file"
+    assert r.gains.metadata["plant"]["operating_point"]["decoupling_gain"] == canonical_float(lam), \
+        "lambda recorded in the gain file (canonical: 12 significant digits)"
     band = (0.01, 1.0)
     assert yaw_coupling_rms(r.spec.model, lam, band) < 0.1 * yaw_coupling_rms(r.spec.model, 0.0, band), (
         f"tuned lambda {lam} should cut the low-frequency yaw coupling V2 -> theta_Lc_dot tenfold")

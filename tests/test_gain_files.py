@@ -79,7 +79,7 @@ def test_round_trip_mimo_waist(tmp_path, waist, fmt):
     assert np.array_equal(g.K, waist.gains.K) and np.array_equal(g.Ki, waist.gains.Ki), f"{fmt}: waist gains"
     tuned = dict(waist.spec.operating_point)
     assert g.metadata["plant"]["operating_point"] == canonical_tree(tuned), f"{fmt}: tuned lambda"
-    assert g.metadata["plant"]["operating_point"] == pytest.approx(tuned, rel=5e-9), f"{fmt}: lambda to 9 digits"
+    assert g.metadata["plant"]["operating_point"] == pytest.approx(tuned, rel=5e-12), f"{fmt}: lambda to 12 digits"
 
 
 def test_loaded_controller_steps_like_the_designed_one(tmp_path, knee):
@@ -367,8 +367,8 @@ def test_gain_file_bytes_do_not_rest_on_the_last_bits(tmp_path, path, changes):
     # a 1e-14 change of the inputs moves the raw results by far more than a CPU does (the
     # Riccati solution and the defective pole clusters amplify it); the files must not move
     reference, moved = design(read_design(path)), _design_perturbed(path, **changes)
-    raw = np.abs(np.sort_complex(reference.report.checks.poles) - np.sort_complex(moved.report.checks.poles)).max()
-    assert raw > 1e-13, f"the perturbation does not reach the computed poles ({raw:.1e}): the test is not sensitive"
+    raw = np.abs(reference.regulator.K - moved.regulator.K).max() / np.abs(reference.regulator.K).max()
+    assert raw > 1e-15, f"the perturbation does not reach the computed gains ({raw:.1e}): the test is not sensitive"
     assert not np.array_equal(reference.regulator.K, moved.regulator.K), "the raw gains should differ in the last bits"
     for fmt in GAIN_FORMATS:
         a = encode_gains(reference.gains, tmp_path / f"g{SUFFIX[fmt]}")
@@ -377,7 +377,7 @@ def test_gain_file_bytes_do_not_rest_on_the_last_bits(tmp_path, path, changes):
 
 
 def test_canonical_numbers_are_within_the_stated_bound(knee):
-    # the gains a file holds are the designed ones to 9 significant digits (or structural zeros)
+    # the gains a file holds are the designed ones to 12 significant digits (or structural zeros)
     bound = 0.5 * 10.0 ** (1 - SIGNIFICANT_DIGITS)
     raw = {"K": knee.regulator.K, "Ki": knee.regulator.Ki, "Nx": knee.regulator.Nx, "Nu": knee.regulator.Nu,
            "L": knee.observer.M if knee.gains.controller.form == "current" else knee.observer.L}

@@ -97,7 +97,7 @@ class GainSet:
     Notes
     -----
     Every number is held as a gain file writes it, canonical and the same on every machine
-    (:mod:`compliantctl.io.gain_numbers`): rounded to 9 significant digits, structural zeros
+    (:mod:`compliantctl.io.gain_numbers`): rounded to 12 significant digits, structural zeros
     cleaned, pole clusters merged; the controller is rebuilt with its canonical matrices.
     """
 

@@ -15,12 +15,12 @@ gain file writes, canonical numbers (``docs/gain-file-schema.md``, "Canonical nu
   below :data:`FEEDFORWARD_ZERO_FLOOR` of their column's largest;
 * closed-loop poles closer than :data:`POLE_CLUSTER` to each other (a defective eigenvalue,
   e.g. the deadbeat poles of the delay states, splits by ~ε^(1/m)) written as the cluster's
-  mean (well conditioned: a trace), each part rounded to :data:`SIGNIFICANT_DIGITS` decimal
+  mean (well conditioned: a trace), each part rounded to :data:`POLE_DECIMALS` decimal
   places (|z| ≤ 1 in a stable design), sorted by real then imaginary part.
 
 Rounding cannot make every value immune: one whose platform variation straddles a rounding
 boundary still flips its last digit. With variations ≤ 1e-11 relative the chance is about
-1e-3 for such a number and 1e-6 for a typical one (~1e-14), against certainty for the raw
+1 in 10 for such a number and 1e-3 for a typical one (~1e-14), against certainty for the raw
 float64 bits. All functions are idempotent.
 """
 
@@ -31,11 +31,13 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SIGNIFICANT_DIGITS", "ZERO_FLOOR", "FEEDFORWARD_ZERO_FLOOR", "POLE_CLUSTER", "canonical_float",
+__all__ = ["SIGNIFICANT_DIGITS", "ZERO_FLOOR", "FEEDFORWARD_ZERO_FLOOR", "POLE_CLUSTER", "POLE_DECIMALS", "canonical_float",
            "canonical_matrix", "canonical_feedforward", "canonical_poles", "canonical_controller", "canonical_tree"]
 
-#: Significant decimal digits kept of every float in a gain file (relative error ≤ 5e-9).
-SIGNIFICANT_DIGITS = 9
+#: Significant decimal digits kept of every float in a gain file (relative error ≤ 5e-12). Nine
+#: digits moved the closed loop of the legs designs visibly (spectral radius by 8e-6, the DC
+#: tracking gain by 4e-5: their poles are that sensitive to the gains); twelve move it by ~1e-8.
+SIGNIFICANT_DIGITS = 12
 #: Share of a matrix's largest |entry| below which an entry is written as 0 (structural
 #: zeros come out of the design as ≤ 1e-12 of their matrix; the smallest genuine entry of the
 #: shipped designs is 5e-10 of its matrix).
@@ -45,6 +47,9 @@ ZERO_FLOOR = 1e-11
 FEEDFORWARD_ZERO_FLOOR = 1e-8
 #: Distance in the z-plane under which closed-loop poles are one cluster (single linkage).
 POLE_CLUSTER = 1e-5
+#: Decimal places of the written poles' real and imaginary parts (|z| ≤ 1): coarser than a
+#: cluster mean's error (~eps ||A_cl||, 2e-12 for the knee's deadbeat pair).
+POLE_DECIMALS = 9
 
 
 def canonical_float(value: float) -> float:
@@ -63,7 +68,7 @@ def canonical_float(value: float) -> float:
     Examples
     --------
     >>> canonical_float(0.1 + 0.2), canonical_float(-0.0), canonical_float(-2245.5947441130174)
-    (0.3, 0.0, -2245.59474)
+    (0.3, 0.0, -2245.59474411)
     """
     x = float(value)
     if not np.isfinite(x):
@@ -133,7 +138,7 @@ def canonical_poles(poles: Any) -> np.ndarray:
     -------
     ndarray of complex
         One entry per pole (a cluster's members all become its mean), real and imaginary
-        parts rounded to :data:`SIGNIFICANT_DIGITS` decimal places, sorted by real then
+        parts rounded to :data:`POLE_DECIMALS` decimal places, sorted by real then
         imaginary part.
     """
     z = np.array(poles, dtype=complex).ravel()
@@ -147,8 +152,8 @@ def canonical_poles(poles: Any) -> np.ndarray:
         if a != b:
             label[label == max(a, b)] = min(a, b)
     merged = np.array([z[label == label[i]].mean() for i in range(z.size)])
-    re = np.round(merged.real, SIGNIFICANT_DIGITS) + 0.0
-    im = np.round(merged.imag, SIGNIFICANT_DIGITS) + 0.0
+    re = np.round(merged.real, POLE_DECIMALS) + 0.0
+    im = np.round(merged.imag, POLE_DECIMALS) + 0.0
     order = np.lexsort((im, re))
     return re[order] + 1j * im[order]
 

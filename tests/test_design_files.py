@@ -16,7 +16,7 @@ import control
 import numpy as np
 import pytest
 from compliantctl.designer import design, design_weights
-from compliantctl.io.gain_numbers import canonical_float
+from compliantctl.io.gain_numbers import canonical_float, canonical_poles
 from compliantctl.errors import CompliantCtlError, DesignError
 from compliantctl.io.design_file import DESIGN_SCHEMA, read_design
 from compliantctl.synthesis import discretize
@@ -75,6 +75,9 @@ def test_shipped_design_closes_a_stable_loop(results, path):
     assert ours.shape == theirs.shape, f"{path.name}: {ours.size} poles vs {theirs.size} from interconnect"
     assert abs(result.report.spectral_radius - rho) < 1e-9, (
         f"{path.name}: spectral radius {result.report.spectral_radius} vs interconnect {rho}")
+    # clusters (a near-double real pole of the ankle splits by ~3e-7 as the last bits fall) are
+    # compared by their means: the gain file holds them so
+    theirs = canonical_poles(poles)
     big = np.abs(theirs) > 1e-3
     assert np.allclose(np.sort(np.abs(ours[np.abs(ours) > 1e-3])), np.sort(np.abs(theirs[big])), rtol=1e-7), (
         f"{path.name}: pole magnitudes differ from the interconnection's")

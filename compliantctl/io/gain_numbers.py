@@ -9,8 +9,7 @@ gain file writes, canonical numbers (``docs/gain-file-schema.md``, "Canonical nu
 
 * every float rounded to :data:`SIGNIFICANT_DIGITS` significant decimal digits
   (relative error at most ``0.5 · 10^(1 - SIGNIFICANT_DIGITS)``), ``-0.0`` written ``0.0``;
-* matrix entries below :data:`ZERO_FLOOR` of the matrix's largest magnitude written 0
-  (the rounding noise of a structural zero); in the steady-state feedforward
+* (:data:`ZERO_FLOOR` is 0: no general floor, see there); in the steady-state feedforward
   ``[N_x; N_u]`` (one linear solve, whose conditioning leaves ~1e-10 on its zeros) entries
   below :data:`FEEDFORWARD_ZERO_FLOOR` of their column's largest;
 * closed-loop poles closer than :data:`POLE_CLUSTER` to each other (a defective eigenvalue,
@@ -31,17 +30,19 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SIGNIFICANT_DIGITS", "ZERO_FLOOR", "FEEDFORWARD_ZERO_FLOOR", "POLE_CLUSTER", "POLE_DECIMALS", "canonical_float",
-           "canonical_matrix", "canonical_feedforward", "canonical_poles", "canonical_controller", "canonical_tree"]
+__all__ = ["SIGNIFICANT_DIGITS", "ZERO_FLOOR", "FEEDFORWARD_ZERO_FLOOR", "POLE_CLUSTER", "POLE_DECIMALS",
+           "canonical_float", "canonical_matrix", "canonical_feedforward", "canonical_poles", "canonical_controller",
+           "canonical_tree"]
 
 #: Significant decimal digits kept of every float in a gain file (relative error ≤ 5e-12). Nine
 #: digits moved the closed loop of the legs designs visibly (spectral radius by 8e-6, the DC
 #: tracking gain by 4e-5: their poles are that sensitive to the gains); twelve move it by ~1e-8.
 SIGNIFICANT_DIGITS = 12
-#: Share of a matrix's largest |entry| below which an entry is written as 0 (structural
-#: zeros come out of the design as ≤ 1e-12 of their matrix; the smallest genuine entry of the
-#: shipped designs is 5e-10 of its matrix).
-ZERO_FLOOR = 1e-11
+#: Share of a matrix's largest |entry| below which an entry is written as 0. None (0.0): the
+#: structural zeros of the waist design come out as ≤ 1e-12 of their matrix, but a floor of
+#: 1e-11 zeroed genuine entries of the double-support legs controller and moved its DC
+#: tracking gain by 4e-5, so such noise is kept (rounded like any other number).
+ZERO_FLOOR = 0.0
 #: Share of a reference column's largest |entry| of ``[N_x; N_u]`` below which it is 0 (the
 #: shipped designs leave ≤ 2.6e-10 on their structural zeros, genuine entries are ≥ 0.5).
 FEEDFORWARD_ZERO_FLOOR = 1e-8

@@ -155,3 +155,17 @@ def test_deadbeat_poles_have_no_s_plane_equivalent():
     assert dead.all(), f"both closed-loop poles are at z = 0 (got {report.poles})"
     assert np.all(np.isnan(report.natural_frequencies[dead])), "deadbeat: no equivalent natural frequency"
     assert np.all(np.isnan(report.damping_ratios[dead])), "deadbeat: no equivalent damping ratio"
+
+
+def test_split_defective_deadbeat_cluster_is_still_deadbeat():
+    """A fourfold pole at z = 0 (a nilpotent Jordan block) comes back from LAPACK as a ring of
+    radius ~eps^(1/4); every copy must be reported deadbeat, whatever the CPU's last bits."""
+    from compliantctl.synthesis.checks import describe_pole
+    jordan = np.diag(np.ones(3), k=1)                      # nilpotent: all four eigenvalues are 0
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        bumped = jordan + 1e-15 * rng.standard_normal((4, 4))   # last-bit noise of a real computation
+        ring = np.linalg.eigvals(bumped)
+        assert np.abs(ring).max() > 1e-6, f"the split is eps^(1/4)-sized, got {np.abs(ring).max():.2e}"
+        for z in ring:
+            assert describe_pole(z, 1e-3) == "deadbeat", f"pole {z:.3g} of a split deadbeat cluster"

@@ -39,8 +39,12 @@ from .discretize import DELAY_STATE_PREFIX, as_statespace, discretize
 __all__ = ["DesignReport", "LoopMargins", "WeakestMode", "closed_loop", "check_design", "loop_broken_response",
            "describe_pole", "is_ringing", "RINGING_ANGLE", "RINGING_MIN_RADIUS"]
 
-#: |z| below which a closed-loop pole is treated as deadbeat (z = 0).
-DEADBEAT_RADIUS = 1e-8
+#: |z| below which a closed-loop pole is treated as deadbeat (z = 0). A deadbeat pole of
+#: multiplicity m (the computation delay's, an observer's) is defective: LAPACK returns it as a
+#: ring of radius about eps^(1/m) ‖A‖^(1-1/m), 1.1e-6 for the ankle's fourfold pole, which moves
+#: with the CPU (a unit fourfold block with 1e-15 noise: 2e-4). Below 1e-3 a pole decays by 10³
+#: in one sample: deadbeat for any purpose here.
+DEADBEAT_RADIUS = 1e-3
 #: |arg z| [rad] above which a pole rings near the Nyquist frequency (0.8 π: above 0.4 f_s).
 RINGING_ANGLE = 0.8 * np.pi
 #: |z| above which a ringing pole is flagged: smaller ones fall below 1 % within two samples.

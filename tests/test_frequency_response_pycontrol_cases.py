@@ -247,19 +247,31 @@ def test_rigid_body_positions_are_infinite_at_zero_and_right_just_above():
         assert err < 1e-9, f"knee positions at ω = {w}: error {err:.1e} against 40 digits"
 
 
-def test_torque_driven_two_mass_spring_torque_is_finite_at_zero():
-    # undamped torque-driven two-mass (a double zero eigenvalue): the gear torque over the
-    # motor torque is J_L / (J_m + J_L) at DC, the load velocity has a pole at 0
+@pytest.mark.parametrize("gear_damping", [0.0, 2.0], ids=["undamped", "damped"])
+def test_torque_driven_two_mass_is_exact_at_zero(gear_damping):
+    # torque-driven two-mass, nothing to ground: a double zero eigenvalue (position and
+    # momentum). At DC: gear torque / motor torque J_L / (J_m + J_L) = 0.8, over the load
+    # torque -J_m / (J_m + J_L) = -0.2; deflection those over K; accelerations 1 / (J_m + J_L);
+    # velocities and positions infinite. (Was: velocities 1e31, spring torque -5e15,
+    # accelerations 0 with the gear damping.)
     from compliantctl.parts import Drive
     from compliantctl.plants import Load, SingleDriveParams, single_drive
-    model = single_drive(SingleDriveParams(drive=Drive(name="m", rotor_inertia=0.1, viscous_damping=0.0),
-                                           gear_stiffness=1e4, gear_damping=0.0, load=Load(inertia=0.4),
+    jm, jl, k = 0.1, 0.4, 1e4
+    model = single_drive(SingleDriveParams(drive=Drive(name="m", rotor_inertia=jm, viscous_damping=0.0),
+                                           gear_stiffness=k, gear_damping=gear_damping, load=Load(inertia=jl),
                                            electrical="torque"))
+    outputs = ["tau_gear", "delta_gear", "theta_m_ddot", "theta_L_ddot", "theta_L_dot", "theta_m"]
     with np.errstate(all="ignore"):
-        resp = frequency_response(model, [0.0], outputs=["tau_gear", "theta_L_dot"], inputs=["tau_m"])
-    tau = resp["tau_gear", "tau_m"][0]
-    assert abs(abs(tau) - 0.4 / 0.5) < 1e-12, f"|tau_gear/tau_m|(0) = {abs(tau)}, expected J_L/(J_m+J_L) = 0.8"
-    assert np.isinf(resp["theta_L_dot", "tau_m"][0]), "load velocity over motor torque is not infinite at 0"
+        resp = frequency_response(model, [0.0], outputs=outputs, inputs=["tau_m", "tau_L"])
+    g = resp.complex[:, :, 0]
+    sign = np.sign(g[0, 0].real)        # the deflection's sign convention is the builder's
+    expected = {"tau_gear": sign * np.array([jl, -jm]) / (jm + jl),
+                "delta_gear": sign * np.array([jl, -jm]) / (jm + jl) / k,
+                "theta_m_ddot": np.full(2, 1 / (jm + jl)), "theta_L_ddot": np.full(2, 1 / (jm + jl))}
+    for out, value in expected.items():
+        got = resp[out, "tau_m"][0], resp[out, "tau_L"][0]
+        assert np.allclose(got, value, rtol=1e-12, atol=0), f"{out} at ω = 0: {got}, expected {value}"
+    assert np.all(np.isinf(g[4:])), f"velocity and position at ω = 0 are not infinite: {g[4:]}"
 
 
 def test_non_finite_frequencies_are_named():

@@ -151,7 +151,7 @@ class TransferEvaluator:
                 c[i], self.d[i] = 0.0, 0.0
                 c[i, k] = 1.0
         self._core: _ModalRoute | _HessenbergRoute | None = None
-        self._rigid: _RigidDeflation | None = None
+        self._deflations: list[_RigidDeflation] = []
         self.rigid_modes = 0
         self.route = "static"
         if a.shape[0] == 0 or 0 in self.shape:
@@ -159,13 +159,18 @@ class TransferEvaluator:
         self._method = method
         self._system = (a, b, c)
         self._core = _select_route(a, b, c, method)
-        # a rigid-body mode shows as an eigenvalue near 0; only then look for the structure
-        if self._core.may_have_zero_eigenvalue:
-            self._rigid = _RigidDeflation.detect(a, b, c)
-            if self._rigid is not None:
-                self.rigid_modes = self._rigid.count
-                self._system = self._rigid.reduced
-                self._core = _select_route(*self._system, method)
+        # a rigid-body mode shows as an eigenvalue near 0; only then look for the structure:
+        # first the free positions, then what integrates exactly in the rest (the momentum)
+        for detect in (_RigidDeflation.detect, _RigidDeflation.detect_null):
+            if not self._core.may_have_zero_eigenvalue:
+                break
+            deflation = detect(*self._system)
+            if deflation is not None:
+                self._deflations.append(deflation)
+                self.rigid_modes += deflation.count
+                self._system = deflation.reduced
+                self._core = (_select_route(*self._system, method) if self._system[0].shape[0]
+                              else _StaticRoute(self._system[2].shape[0], self.shape[1]))
         self.route = self._core.route
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
@@ -176,7 +181,7 @@ class TransferEvaluator:
             g = np.zeros((ny, nu, points.size), dtype=complex)
         else:
             g = self._core.evaluate(points)
-            if self._method == "auto" and points.size:
+            if self._method == "auto" and points.size and self._core.route != "static":
                 # the route was checked beside the poles; check it at the ends of this grid too
                 ends = points[[0, -1]] if points.size > 1 else points
                 # each row's peak from a subsample of the grid (a missed peak only makes it stricter)
@@ -191,19 +196,21 @@ class TransferEvaluator:
                     self._core = _select_route(*self._system, self._method, ends)
                     self.route = self._core.route
                     g = self._core.evaluate(points)
-            if self._rigid is not None:
-                g = self._rigid.combine(g, points)
+            # derivative rows carry the factor s from the innermost evaluation on, so a pole
+            # at 0 of the velocity gives the finite acceleration s * (seen / s) = seen there
+            times_s = np.fromiter(self.derivative, dtype=int)
+            g[times_s] *= points[None, None, :]
+            for deflation in reversed(self._deflations):
+                g = deflation.combine(g, points, times_s)
         if np.any(self.d):
             g += self.d[:, :, None]
-        for i in self.derivative:
-            g[i] *= points[None, :]
         return g
 
     def pointwise(self, points: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """G[rows[f], cols[f]] at points[f] for every f, shape (nf,)."""
         points = np.asarray(points, dtype=complex).ravel()
         rows, cols = np.asarray(rows, dtype=int), np.asarray(cols, dtype=int)
-        if not isinstance(self._core, _ModalRoute) or self._rigid is not None:
+        if not isinstance(self._core, _ModalRoute) or self._deflations:
             return self(points)[rows, cols, np.arange(points.size)]
         g = self._core.form.pointwise(points, rows * self.shape[1] + cols) + self.d[rows, cols]
         deriv = np.array([i in self.derivative for i in rows], dtype=bool)
@@ -212,16 +219,32 @@ class TransferEvaluator:
 
 
 class _RigidDeflation:
-    """Exact deflation of free rigid-body directions of the positions (module notes)."""
+    """Exact deflation of structural integrators (module notes).
 
-    def __init__(self, reduced: tuple[np.ndarray, np.ndarray, np.ndarray], rows: np.ndarray, ny: int, count: int):
-        self.reduced = reduced
-        self.rows = rows
-        self.ny = ny
-        self.count = count
+    In orthonormal coordinates ``x = T [r; z]`` with A T[:, :r] = 0 (set exactly):
+    G = (C_z + C_r A_rz / s)(sI - A_zz)^{-1} B_z + C_r B_r / s. ``reduced`` is the system
+    (A_zz, B_z, [C_z; C_r A_rz]) on the rows that see the integrators.
+    """
+
+    def __init__(self, a: np.ndarray, b: np.ndarray, c: np.ndarray, t: np.ndarray, r: int):
+        n = a.shape[0]
+        at = t.T @ a @ t
+        at[:, :r] = 0.0                   # the structural claim: A T_r = 0 exactly
+        bt = t.T @ b
+        ct = c @ t
+        c_r = ct[:, :r]
+        # entries of C T_r at rounding level (a spring deflection is orthogonal to the rigid
+        # motion) are exactly zero: those rows do not see the integrator
+        c_r[np.abs(c_r) <= _RIGID_ROUNDING * n * np.finfo(float).eps * (np.abs(c) @ np.abs(t[:, :r]))] = 0.0
+        self.rows = np.flatnonzero(np.any(c_r != 0, axis=1))
+        self.direct = c_r[self.rows] @ bt[:r]
+        self.reduced = (at[r:, r:], bt[r:], np.vstack([ct[:, r:], c_r[self.rows] @ at[:r, r:]]))
+        self.ny = c.shape[0]
+        self.count = r
 
     @classmethod
     def detect(cls, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> "_RigidDeflation | None":
+        """Free rigid-body directions of the positions (rows of A that are unit vectors)."""
         n = a.shape[0]
         # positions: the derivative is exactly one other state, no input acts on it
         unit = (np.count_nonzero(a, axis=1) == 1) & (a.max(axis=1) == 1.0) & ~np.any(b, axis=1)
@@ -233,8 +256,8 @@ class _RigidDeflation:
         used = np.flatnonzero(np.any(block, axis=1))
         if used.size:
             _u, sv, vt = svd(block[used], full_matrices=True, check_finite=False)
-            tol = _RIGID_ROUNDING * p * np.finfo(float).eps * sv[0]
-            rank = int(np.count_nonzero(sv > tol))
+            sv = np.concatenate([sv, np.zeros(p - sv.size)])
+            rank = int(np.count_nonzero(sv > _RIGID_ROUNDING * p * np.finfo(float).eps * sv[0]))
             basis = vt.T
         else:
             rank, basis = 0, np.eye(p)
@@ -247,32 +270,67 @@ class _RigidDeflation:
         t[positions, :r] = basis[:, rank:]
         t[positions, r:p] = basis[:, :rank]
         t[others, p + np.arange(others.size)] = 1.0
-        at = t.T @ a @ t
-        at[:, :r] = 0.0                   # the structural claim: A N = 0 exactly
-        bt = t.T @ b                      # rows of r: N^T B_P = 0 exactly
-        ct = c @ t
-        c_r = ct[:, :r]
-        # output rows orthogonal to the rigid motion (spring deflections) to rounding: exactly
-        row_norm = np.abs(c[:, positions]).sum(axis=1)
-        c_r[np.abs(c_r).sum(axis=1) <= _RIGID_ROUNDING * p * np.finfo(float).eps * row_norm] = 0.0
-        rows = np.flatnonzero(np.any(c_r != 0, axis=1))
-        stacked = np.vstack([ct[:, r:], c_r[rows] @ at[:r, r:]])
-        return cls((at[r:, r:], bt[r:], stacked), rows, c.shape[0], r)
+        return cls(a, b, c, t, r)
 
-    def combine(self, g_all: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """(C_z + C_r A_rz / s) X_z from the stacked evaluation: G without D, (ny, nu, ns)."""
+    @classmethod
+    def detect_null(cls, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> "_RigidDeflation | None":
+        """Null vectors x of A with A x = 0 componentwise to rounding (each row of A x at most
+        rounding of |A| |x|): e.g. the rigid-body velocity when nothing damps it to ground."""
+        n = a.shape[0]
+        _u, sv, vt = svd(a, check_finite=False)
+        rounding = _RIGID_ROUNDING * n * np.finfo(float).eps
+        accepted = []
+        for x in vt[sv <= 1e-6 * sv[0]]:
+            x = np.where(np.abs(x) <= rounding * np.abs(x).max(), 0.0, x)
+            if np.all(np.abs(a @ x) <= rounding * (np.abs(a) @ np.abs(x))):
+                accepted.append(x)
+        if not accepted:
+            return None
+        # orthonormal coordinates that mix only the states the null vectors touch (mixing in
+        # the others, e.g. positions with velocities, would spoil the scaling of A)
+        vectors = np.array(accepted).T
+        support = np.flatnonzero(np.any(vectors != 0, axis=1))
+        others = np.setdiff1d(np.arange(n), support)
+        r = vectors.shape[1]
+        q, _ = np.linalg.qr(vectors[support], mode="complete")
+        t = np.zeros((n, n))
+        t[np.ix_(support, np.arange(support.size))] = q
+        t[others, support.size + np.arange(others.size)] = 1.0
+        return cls(a, b, c, t, r)
+
+    def combine(self, g_all: np.ndarray, points: np.ndarray, times_s: np.ndarray) -> np.ndarray:
+        """G without D from the reduced evaluation, (ny, nu, ns); the rows ``times_s`` of
+        ``g_all`` and of the result are s G (derivative outputs)."""
         g = np.ascontiguousarray(g_all[:self.ny])
         if self.rows.size == 0:
             return g
-        seen = g_all[self.ny:]
+        seen = g_all[self.ny:] + self.direct[:, :, None]
         zero = points == 0
+        scaled = np.isin(self.rows, times_s)
+        divided = np.where(scaled[:, None, None], seen, 0.0)
         with np.errstate(divide="ignore", invalid="ignore"):
-            g[self.rows] += seen / np.where(zero, 1.0, points)[None, None, :]
+            divided[~scaled] = seen[~scaled] / np.where(zero, 1.0, points)[None, None, :]
         if zero.any():
-            part = g[self.rows][:, :, zero]
-            part[seen[:, :, zero] != 0] = complex(np.inf, np.nan)
-            g[np.ix_(self.rows, np.arange(g.shape[1]), np.flatnonzero(zero))] = part
+            at_zero = divided[~scaled][:, :, zero]
+            at_zero[seen[~scaled][:, :, zero] != 0] = complex(np.inf, np.nan)
+            block = divided[~scaled]
+            block[:, :, zero] = at_zero
+            divided[~scaled] = block
+        g[self.rows] += divided
         return g
+
+
+class _StaticRoute:
+    """No states left (every state was a deflated integrator): the reduced part is zero."""
+
+    route = "static"
+    may_have_zero_eigenvalue = False
+
+    def __init__(self, ny: int, nu: int):
+        self.shape = (ny, nu)
+
+    def evaluate(self, points: np.ndarray) -> np.ndarray:
+        return np.zeros(self.shape + (points.size,), dtype=complex)
 
 
 class _ModalRoute:

@@ -47,7 +47,10 @@ rigid-body motion) are deflated exactly: in orthonormal coordinates
 
     G(s) = \\left(C_z + \\frac{C_r A_{rz}}{s}\\right) (sI - A_{zz})^{-1} B_z + D
 
-with :math:`C_r = C_P N`. Rows with :math:`C_r = 0` (velocities, accelerations, spring
+with :math:`C_r = C_P N` (plus :math:`C_r B_r / s` when inputs drive r). The same is then
+done on the reduced system for null vectors that pass a componentwise test (every row of
+:math:`A x` at rounding level of :math:`|A||x|`): the momentum of a rigid body that nothing
+damps to ground. Rows with :math:`C_r = 0` (velocities, accelerations, spring
 deflections and torques, currents) have no pole at 0 from the rigid body and are exact at
 s = 0; rows that see it are infinite there. Without this, rounding puts the rigid-body
 eigenvalue at ~1e-15 with a residue of rounding size, and G(0) of a velocity output is

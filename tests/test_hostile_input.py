@@ -224,6 +224,18 @@ def test_mat_array_declaring_huge_dimensions_is_refused(tmp_path, knee):
     dims = raw.index(np.array([3, 5], dtype="<i4").tobytes())
     raw[dims:dims + 8] = np.array([100000, 100000], dtype="<i4").tobytes()  # 80 GB of doubles declared
     path.write_bytes(bytes(raw))
+    with pytest.raises(GainFileError, match="MAT array of class 6: its data does not hold 10000000000 numbers"):
+        load_gains(path)
+
+
+def test_mat_struct_array_declaring_huge_dimensions_is_refused(tmp_path):
+    from scipy.io import savemat
+    path = tmp_path / "g.mat"
+    savemat(path, {"schema": {}}, do_compression=False)  # a 1x1 struct without fields
+    raw = bytearray(path.read_bytes())
+    dims = raw.index(np.array([5, 8, 1, 1], dtype="<i4").tobytes()) + 8
+    raw[dims:dims + 8] = np.array([100000, 100000], dtype="<i4").tobytes()  # 10^10 empty structs: 80 GB
+    path.write_bytes(bytes(raw))
     with pytest.raises(GainFileError, match="MAT arrays declare more than"):
         load_gains(path)
 

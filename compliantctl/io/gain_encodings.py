@@ -222,7 +222,7 @@ def _check_nesting(doc: Any, path: Path, what: str) -> None:
 def _decode_json(raw: bytes, path: Path) -> dict[str, Any]:
     try:
         doc = json.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except ValueError as exc:  # bad UTF-8, bad JSON, or an integer of more than 4300 digits
         raise GainFileError(f"{path}: not a valid JSON gain file (corrupted or truncated?): {exc}") from None
     except RecursionError:
         raise _too_deep(path, "the JSON file") from None
@@ -255,7 +255,7 @@ def _decode_yaml(raw: bytes, path: Path) -> dict[str, Any]:
         text = raw.decode("utf-8")
         _check_yaml_events(text, loader, path)
         data = yaml.load(text, Loader=loader)
-    except (UnicodeDecodeError, yaml.YAMLError) as exc:
+    except (ValueError, yaml.YAMLError) as exc:  # ValueError: bad UTF-8, an integer of more than 4300 digits
         raise GainFileError(f"{path}: not a valid YAML gain file (corrupted or truncated?): {exc}") from None
     except RecursionError:  # pragma: no cover - the event check bounds the depth first
         raise _too_deep(path, "the YAML file") from None
@@ -352,10 +352,15 @@ def _flatten_mat(tree: Any, names: Any, path: Path, group: str) -> dict[str, Any
     return out
 
 
-#: MAT-5 data types and array classes the size check needs (MATLAB "MAT-File Format", 2019).
-_MI_MATRIX, _MI_COMPRESSED = 14, 15
-_MX_CONTAINERS = {1, 2, 3}  # cell, struct, object: their children are miMATRIX sub-elements
-_MX_REFUSED = {5: "sparse", 16: "function", 17: "opaque"}
+#: MAT-5 data types and array classes the check needs (MATLAB "MAT-File Format", 2019).
+_MI_INT8, _MI_INT32, _MI_UINT32, _MI_MATRIX, _MI_COMPRESSED, _MI_UTF8 = 1, 5, 6, 14, 15, 16
+#: Bytes per element of the numeric and character data types (8, 10 and 11 are reserved).
+_MI_SIZES = {1: 1, 2: 1, 3: 2, 4: 2, 5: 4, 6: 4, 7: 4, 9: 8, 12: 8, 13: 8, 16: 1, 17: 2, 18: 4}
+_MI_NUMERIC = {1, 2, 3, 4, 5, 6, 7, 9, 12, 13}
+_MI_CHARACTERS = {2, 4, 16, 17, 18}
+_MX_CELL, _MX_STRUCT, _MX_CHAR = 1, 2, 4
+_MX_NUMERIC = set(range(6, 16))  # double, single, int8 .. uint64
+_MX_COMPLEX = 0x0800
 
 
 def _mat_elements(buf: bytes, start: int, end: int, order: str, path: Path):
@@ -398,11 +403,15 @@ def _check_mat_sizes(raw: bytes, path: Path) -> None:
     budget = MAX_DECODED_BYTES
     matrices: list[tuple[bytes, int, int, int]] = []
     for kind, start, end in _mat_elements(raw, 128, len(raw), order, path):
+        if kind not in (_MI_MATRIX, _MI_COMPRESSED):
+            raise GainFileError(f"{path}: MAT top-level element of data type {kind}; expected arrays (corrupted)")
         if kind == _MI_COMPRESSED:
             budget -= _inflated_size(raw[start:end], budget, path)
             data = zlib.decompress(raw[start:end])
-            matrices += [(data, s, e, 1) for k, s, e in _mat_elements(data, 0, len(data), order, path)
-                         if k == _MI_MATRIX]
+            inner = list(_mat_elements(data, 0, len(data), order, path))
+            if [k for k, _, _ in inner] != [_MI_MATRIX]:
+                raise GainFileError(f"{path}: MAT compressed element does not hold one array (corrupted)")
+            matrices += [(data, s, e, 1) for k, s, e in inner]
         elif kind == _MI_MATRIX:
             matrices.append((raw, start, end, 1))
     declared = 0
@@ -410,21 +419,61 @@ def _check_mat_sizes(raw: bytes, path: Path) -> None:
         buf, start, end, depth = matrices.pop()
         if depth > MAX_NESTING:
             raise _too_deep(path, "the MAT file")
-        subs = list(_mat_elements(buf, start, end, order, path))
-        if len(subs) < 2 or subs[0][2] - subs[0][1] < 4 or (subs[1][2] - subs[1][1]) % 4:
-            raise GainFileError(f"{path}: MAT array without flags and dimensions (corrupted)")
-        mx_class = struct.unpack_from(order + "I", buf, subs[0][1])[0] & 0xFF
-        if mx_class in _MX_REFUSED:
-            raise GainFileError(f"{path}: MAT {_MX_REFUSED[mx_class]} arrays have no place in a gain file")
-        dims = struct.unpack_from(f"{order}{(subs[1][2] - subs[1][1]) // 4}i", buf, subs[1][1])
-        if any(d < 0 for d in dims):
-            raise GainFileError(f"{path}: MAT array with negative dimensions {dims} (corrupted)")
-        declared += math.prod(dims) * 8  # 8 bytes an entry: a double, or a reference to a cell/field
+        if start == end:
+            continue  # an empty array written as a bare tag
+        children, size = _check_mat_array(list(_mat_elements(buf, start, end, order, path)), buf, order, path)
+        declared += size
         if declared > MAX_DECODED_BYTES:
             raise GainFileError(f"{path}: MAT arrays declare more than {MAX_DECODED_BYTES} bytes (64 MiB), the "
                                 "limit of a gain file")
-        if mx_class in _MX_CONTAINERS:
-            matrices += [(buf, s, e, depth + 1) for k, s, e in subs[2:] if k == _MI_MATRIX]
+        matrices += [(buf, s, e, depth + 1) for s, e in children]
+
+
+def _check_mat_array(subs: list[tuple[int, int, int]], buf: bytes, order: str,
+                     path: Path) -> tuple[list[tuple[int, int]], int]:
+    """One miMATRIX element laid out as the format says (scipy's reader trusts the layout and can
+    crash the process on a forged one); returns its child arrays and its declared size [bytes]."""
+    def corrupted(what: str) -> GainFileError:
+        return GainFileError(f"{path}: MAT array {what} (corrupted or forged)")
+
+    kinds = [k for k, _, _ in subs]
+    lengths = [e - s for _, s, e in subs]
+    if len(subs) < 3 or kinds[:3] != [_MI_UINT32, _MI_INT32, _MI_INT8] or lengths[0] != 8 \
+            or lengths[1] < 8 or lengths[1] % 4:
+        raise corrupted("without flags, dimensions and name")
+    flags = struct.unpack_from(order + "I", buf, subs[0][1])[0]
+    mx_class = flags & 0xFF
+    dims = struct.unpack_from(f"{order}{lengths[1] // 4}i", buf, subs[1][1])
+    if any(d < 0 for d in dims):
+        raise corrupted(f"with negative dimensions {dims}")
+    count = math.prod(dims)
+    if mx_class in _MX_NUMERIC:
+        parts = 2 if flags & _MX_COMPLEX else 1
+        if len(subs) != 3 + parts or any(k not in _MI_NUMERIC or n != count * _MI_SIZES[k]
+                                         for k, n in zip(kinds[3:], lengths[3:])):
+            raise corrupted(f"of class {mx_class}: its data does not hold {count} numbers")
+        return [], count * 8 * parts
+    if mx_class == _MX_CHAR:
+        if len(subs) != 4 or kinds[3] not in _MI_CHARACTERS or not (
+                count <= lengths[3] <= 4 * count if kinds[3] == _MI_UTF8 else lengths[3] == count * _MI_SIZES[kinds[3]]):
+            raise corrupted(f"of characters: its data does not hold {count} characters")
+        return [], count * 4
+    if mx_class == _MX_CELL:
+        if len(subs) != 3 + count or any(k != _MI_MATRIX for k in kinds[3:]):
+            raise corrupted(f"of cells: expected {count} arrays")
+        return [(s, e) for _, s, e in subs[3:]], count * 8
+    if mx_class == _MX_STRUCT:
+        if len(subs) < 5 or kinds[3:5] != [_MI_INT32, _MI_INT8] or lengths[3] != 4:
+            raise corrupted("of a struct without field names")
+        name_length = struct.unpack_from(order + "i", buf, subs[3][1])[0]
+        if name_length <= 0 or lengths[4] % name_length:
+            raise corrupted(f"of a struct with field names of length {name_length}")
+        n_fields = lengths[4] // name_length
+        if len(subs) != 5 + count * n_fields or any(k != _MI_MATRIX for k in kinds[5:]):
+            raise corrupted(f"of a struct: expected {count * n_fields} field arrays")
+        return [(s, e) for _, s, e in subs[5:]], count * 8 * max(n_fields, 1)
+    raise GainFileError(f"{path}: MAT arrays of class {mx_class} have no place in a gain file (only numbers, "
+                        "characters, cells and structs)")
 
 
 def _decode_mat(raw: bytes, path: Path) -> dict[str, Any]:

@@ -325,7 +325,7 @@ def _matrix_from(doc: Any, key: str, path: Path, rows: list[str] | None = None,
     data = _get(node, "data", path)
     try:
         arr = np.array(data, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise GainFileError(f"{path}: {key}.data: expected numbers, got {data!r}") from None
     if arr.size != len(r) * len(c):
         raise GainFileError(f"{path}: {key}.data has {arr.size} entries, but its {len(r)} row and {len(c)} column "
@@ -338,6 +338,14 @@ def _matrix_from(doc: Any, key: str, path: Path, rows: list[str] | None = None,
     return arr, tuple(r), tuple(c)
 
 
+def _float_array(value: Any, path: Path, key: str) -> np.ndarray:
+    """``value`` as a flat float array (a list of numbers, or an array of a binary format)."""
+    try:
+        return np.ravel(np.array(value, dtype=float))
+    except (TypeError, ValueError, OverflowError):
+        raise GainFileError(f"{path}: {key}: expected a list of numbers, got {value!r}") from None
+
+
 def _float_map(value: Any, path: Path, key: str, *, finite: bool = True) -> dict[str, Any]:
     if not isinstance(value, dict):
         raise GainFileError(f"{path}: {key}: expected a table, got {value!r}")
@@ -345,7 +353,7 @@ def _float_map(value: Any, path: Path, key: str, *, finite: bool = True) -> dict
     for k in sorted(value):
         v = value[k]
         if isinstance(v, (list, np.ndarray)) and not isinstance(v, str):
-            out[k] = [_float(x, path, f"{key}.{k}", finite=finite) for x in np.ravel(np.array(v, dtype=float))]
+            out[k] = [_float(x, path, f"{key}.{k}", finite=finite) for x in _float_array(v, path, f"{key}.{k}")]
         else:
             out[k] = _float(v, path, f"{key}.{k}", finite=finite, allow_null=not finite)
     return out
@@ -432,8 +440,8 @@ def _gainset(doc: Any, path: Path) -> GainSet:
         raise GainFileError(f"{path}: gains_sha256 does not match the gains and controller matrices: the file is "
                             "corrupted or was edited by hand; regenerate it with `compliantctl design`")
 
-    poles_re = np.ravel(np.array(_get(doc, "closed_loop_poles.real", path), dtype=float))
-    poles_im = np.ravel(np.array(_get(doc, "closed_loop_poles.imag", path), dtype=float))
+    poles_re = _float_array(_get(doc, "closed_loop_poles.real", path), path, "closed_loop_poles.real")
+    poles_im = _float_array(_get(doc, "closed_loop_poles.imag", path), path, "closed_loop_poles.imag")
     if poles_re.shape != poles_im.shape or not np.all(np.isfinite(poles_re)) or not np.all(np.isfinite(poles_im)):
         raise GainFileError(f"{path}: closed_loop_poles: real and imag must be finite lists of equal length")
     margins_raw = _get(doc, "margins", path)

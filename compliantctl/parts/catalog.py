@@ -135,6 +135,9 @@ def parse_catalog(data: Mapping[str, Any], source: str) -> Catalog:
     schema = data.get("schema", CATALOG_SCHEMA)
     if schema != CATALOG_SCHEMA:
         raise CatalogError(f"{source}: schema {schema!r} is not supported; expected {CATALOG_SCHEMA!r}")
+    for section in ("gearbox", "motor"):
+        if not isinstance(data.get(section, {}), dict):
+            raise CatalogError(f"{source}: {section}: expected tables [{section}.<name>], got {data[section]!r}")
     gearboxes = {n: _parse_gearbox(n, t, source) for n, t in data.get("gearbox", {}).items()}
     motors = {n: _parse_motor(n, t, source) for n, t in data.get("motor", {}).items()}
     return Catalog(gearboxes, motors, (source,))

@@ -9,9 +9,10 @@ decoder executes anything (``json``, ``yaml.safe_load``, ``np.load(allow_pickle=
 The decoders read untrusted files, so sizes are checked before anything is allocated: the
 file itself (:data:`MAX_GAIN_FILE_BYTES`, checked by the loader), what it expands to
 (:data:`MAX_DECODED_BYTES`: npz members and the ``.npy`` shapes they declare, MAT compressed
-elements), the compression ratio of npz members (:data:`MAX_COMPRESSION_RATIO`) and the
-nesting of tables and lists (:data:`MAX_NESTING`; YAML aliases are refused). A 40-state legs
-gain file is about 0.3 MB in every encoding, far below each limit.
+elements and the arrays they declare), the compression ratio of npz members
+(:data:`MAX_COMPRESSION_RATIO`), the MAT-5 layout of every MAT array (scipy's reader trusts it)
+and the nesting of tables and lists (:data:`MAX_NESTING`; YAML aliases are refused). The 40-state
+legs gain file is 0.10-0.15 MB in each encoding (npz: 228 members), far below each limit.
 """
 
 from __future__ import annotations

@@ -324,9 +324,11 @@ def _matrix_from(doc: Any, key: str, path: Path, rows: list[str] | None = None,
         raise GainFileError(f"{path}: {key}.columns {c} do not match the expected names {columns}")
     data = _get(node, "data", path)
     try:
+        if np.iscomplexobj(data):
+            raise TypeError("complex")
         arr = np.array(data, dtype=float)
     except (TypeError, ValueError, OverflowError):
-        raise GainFileError(f"{path}: {key}.data: expected numbers, got {data!r}") from None
+        raise GainFileError(f"{path}: {key}.data: expected real numbers, got {data!r}") from None
     if arr.size != len(r) * len(c):
         raise GainFileError(f"{path}: {key}.data has {arr.size} entries, but its {len(r)} row and {len(c)} column "
                             f"names need {len(r) * len(c)} (shape ({len(r)}, {len(c)}))")
@@ -341,9 +343,11 @@ def _matrix_from(doc: Any, key: str, path: Path, rows: list[str] | None = None,
 def _float_array(value: Any, path: Path, key: str) -> np.ndarray:
     """``value`` as a flat float array (a list of numbers, or an array of a binary format)."""
     try:
+        if np.iscomplexobj(value):
+            raise TypeError("complex")
         return np.ravel(np.array(value, dtype=float))
     except (TypeError, ValueError, OverflowError):
-        raise GainFileError(f"{path}: {key}: expected a list of numbers, got {value!r}") from None
+        raise GainFileError(f"{path}: {key}: expected a list of real numbers, got {value!r}") from None
 
 
 def _float_map(value: Any, path: Path, key: str, *, finite: bool = True) -> dict[str, Any]:

@@ -35,7 +35,7 @@ def _ro_map(m: Mapping[str, Any] | None) -> Mapping[str, Any]:
 
 
 #: Most controller samples one run may hold (1000 s at 1 kHz): the trajectory, the noise and the
-#: load sequences grow with it (a 40-state legs run logs ~1.6 kB a sample).
+#: load sequences grow linearly with it.
 MAX_SAMPLES_PER_RUN = 10**6
 
 

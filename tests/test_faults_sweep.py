@@ -58,6 +58,7 @@ def test_a_dead_worker_loses_only_its_run(knee_gains, monkeypatch):
 def test_verify_with_a_lost_run_writes_the_report_and_exits_3(knee_gains, monkeypatch, tmp_path, capsys):
     scenario = tmp_path / "one.toml"
     text = (ROOT / "designs" / "ccub-knee-servo-verify.toml").read_text()
+    text = text.replace('design = "ccub-knee-servo.toml"', f'design = "{ROOT / "designs" / "ccub-knee-servo.toml"}"')
     scenario.write_text(text.replace('scenarios = ["step", "impact"]', 'scenarios = ["impact"]'))
     _dying_worker(monkeypatch)
     report = tmp_path / "report"

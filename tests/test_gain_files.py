@@ -358,22 +358,54 @@ def _design_perturbed(path, **changes):
     return design(dataclasses.replace(spec, model=spec.model.rebuilt(**values)))
 
 
+def _numbers(tree, prefix=""):
+    """Every number of a decoded JSON gain document, by its path."""
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            yield from _numbers(v, f"{prefix}.{k}")
+    elif isinstance(tree, list):
+        for i, v in enumerate(tree):
+            yield from _numbers(v, f"{prefix}[{i}]")
+    elif isinstance(tree, float):
+        yield prefix, tree
+
+
+def _one_rounding_step_apart(a: float, b: float) -> bool:
+    """a and b differ by one unit of the SIGNIFICANT_DIGITS-th digit (a rounding boundary
+    lay between the two raw values), not by raw last bits or by an uncleaned zero."""
+    if a == 0.0 or b == 0.0 or (a > 0) != (b > 0):
+        return False
+    step = 10.0 ** (math.floor(math.log10(max(abs(a), abs(b)))) - SIGNIFICANT_DIGITS + 1)
+    return math.isclose(abs(a - b), step, rel_tol=1e-3) or math.isclose(abs(a - b), step / 10, rel_tol=1e-3)
+
+
 @pytest.mark.parametrize("path, changes", [
     (KNEE, {"load__inertia": 1e-14}),
     (KNEE, {"gear_stiffness": -3e-14, "drive__rotor_inertia": 2e-14}),
     (REPO / "designs" / "ankle-sea.toml", {"load__inertia": 1e-14}),
-], ids=["knee-inertia", "knee-stiffness", "ankle-inertia"])
+    (REPO / "designs" / "waist-lqg.toml", {"load_a__inertia": 1e-14}),
+], ids=["knee-inertia", "knee-stiffness", "ankle-inertia", "waist-inertia"])
 def test_gain_file_bytes_do_not_rest_on_the_last_bits(tmp_path, path, changes):
-    # a 1e-14 change of the inputs moves the raw results by far more than a CPU does (the
-    # Riccati solution and the defective pole clusters amplify it); the files must not move
+    # A 1e-14 change of the inputs moves the raw results by far more than a CPU does (the
+    # Riccati solution and the defective pole clusters amplify it). Rounding cannot promise
+    # the same bytes (a raw value may straddle a rounding boundary, here or on another CPU),
+    # so the test asks what canonical numbers do promise: every number that differs differs by
+    # one rounding step, never by raw last bits, a split pole cluster or a structural zero's
+    # noise; and where no number differs, every encoding is byte-identical.
     reference, moved = design(read_design(path)), _design_perturbed(path, **changes)
     raw = np.abs(reference.regulator.K - moved.regulator.K).max() / np.abs(reference.regulator.K).max()
     assert raw > 1e-15, f"the perturbation does not reach the computed gains ({raw:.1e}): the test is not sensitive"
-    assert not np.array_equal(reference.regulator.K, moved.regulator.K), "the raw gains should differ in the last bits"
-    for fmt in GAIN_FORMATS:
-        a = encode_gains(reference.gains, tmp_path / f"g{SUFFIX[fmt]}")
-        b = encode_gains(moved.gains, tmp_path / f"g{SUFFIX[fmt]}")
-        assert a == b, f"{path.name} {fmt}: the gain file changed with a 1e-14 change of {sorted(changes)}"
+    docs = [dict(_numbers(json.loads(encode_gains(r.gains, tmp_path / "g.json")))) for r in (reference, moved)]
+    assert docs[0].keys() == docs[1].keys(), "the same numbers are written"
+    differing = {k: (docs[0][k], docs[1][k]) for k in docs[0]
+                 if docs[0][k] != docs[1][k] and not (math.isnan(docs[0][k]) and math.isnan(docs[1][k]))}
+    unexplained = {k: v for k, v in differing.items() if not _one_rounding_step_apart(*v)}
+    assert not unexplained, f"{path.name}: numbers that moved by more or less than one rounding step: {unexplained}"
+    if not differing:
+        for fmt in GAIN_FORMATS:
+            a = encode_gains(reference.gains, tmp_path / f"g{SUFFIX[fmt]}")
+            b = encode_gains(moved.gains, tmp_path / f"g{SUFFIX[fmt]}")
+            assert a == b, f"{path.name} {fmt}: same numbers, different bytes"
 
 
 def test_canonical_numbers_are_within_the_stated_bound(knee):

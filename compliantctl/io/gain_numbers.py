@@ -9,7 +9,10 @@ gain file writes, canonical numbers (``docs/gain-file-schema.md``, "Canonical nu
 
 * every float rounded to :data:`SIGNIFICANT_DIGITS` significant decimal digits
   (relative error at most ``0.5 · 10^(1 - SIGNIFICANT_DIGITS)``), ``-0.0`` written ``0.0``;
-* (:data:`ZERO_FLOOR` is 0: no general floor, see there); in the steady-state feedforward
+* entries below :data:`ROUNDING_NOISE_FLOOR` of their own scale (the rank-one scale
+  ``r_i c_j / m`` of entry (i, j) from its row's and column's largest |entry| and the
+  matrix's, so rows and columns in different units are judged apart) written 0: that is the
+  rounding noise of a structural zero, which differs between CPUs; in the steady-state feedforward
   ``[N_x; N_u]`` (one linear solve, whose conditioning leaves ~1e-10 on its zeros) entries
   below :data:`FEEDFORWARD_ZERO_FLOOR` of their column's largest;
 * closed-loop poles closer than :data:`POLE_CLUSTER` to each other (a defective eigenvalue,
@@ -30,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SIGNIFICANT_DIGITS", "ZERO_FLOOR", "FEEDFORWARD_ZERO_FLOOR", "POLE_CLUSTER", "POLE_DECIMALS",
+__all__ = ["SIGNIFICANT_DIGITS", "ROUNDING_NOISE_FLOOR", "FEEDFORWARD_ZERO_FLOOR", "POLE_CLUSTER", "POLE_DECIMALS",
            "canonical_float", "canonical_matrix", "canonical_feedforward", "canonical_poles", "canonical_controller",
            "canonical_tree"]
 
@@ -38,11 +41,12 @@ __all__ = ["SIGNIFICANT_DIGITS", "ZERO_FLOOR", "FEEDFORWARD_ZERO_FLOOR", "POLE_C
 #: digits moved the closed loop of the legs designs visibly (spectral radius by 8e-6, the DC
 #: tracking gain by 4e-5: their poles are that sensitive to the gains); twelve move it by ~1e-8.
 SIGNIFICANT_DIGITS = 12
-#: Share of a matrix's largest |entry| below which an entry is written as 0. None (0.0): the
-#: structural zeros of the waist design come out as ≤ 1e-12 of their matrix, but a floor of
-#: 1e-11 zeroed genuine entries of the double-support legs controller and moved its DC
-#: tracking gain by 4e-5, so such noise is kept (rounded like any other number).
-ZERO_FLOOR = 0.0
+#: Share of an entry's rank-one scale ``r_i c_j / m`` (row max × column max / matrix max)
+#: below which it is written 0: 64 ε, a few roundings of the products that formed it. A
+#: matrix-wide floor (1e-11 of the largest entry) zeroed genuine entries of the
+#: double-support legs controller, whose rows and columns span many decades; judged against
+#: its own row and column an entry that small is indistinguishable from rounding.
+ROUNDING_NOISE_FLOOR = 64 * np.finfo(float).eps
 #: Share of a reference column's largest |entry| of ``[N_x; N_u]`` below which it is 0 (the
 #: shipped designs leave ≤ 2.6e-10 on their structural zeros, genuine entries are ≥ 0.5).
 FEEDFORWARD_ZERO_FLOOR = 1e-8
@@ -93,13 +97,19 @@ def canonical_matrix(values: Any) -> np.ndarray:
     Returns
     -------
     ndarray of float
-        Same shape: entries with ``|x| < ZERO_FLOOR · max|x|`` set to 0, the rest rounded by
-        :func:`canonical_float`.
+        Same shape: entries with ``|x_ij| < ROUNDING_NOISE_FLOOR · r_i c_j / m`` set to 0
+        (``r_i``, ``c_j``: largest |entry| of row i and column j; ``m``: of the matrix), the
+        rest rounded by :func:`canonical_float`.
     """
     arr = np.array(values, dtype=float)
     if arr.size == 0:
         return arr
-    arr[np.abs(arr) < ZERO_FLOOR * np.max(np.abs(arr))] = 0.0
+    if arr.ndim == 2:
+        mag = np.abs(np.where(np.isfinite(arr), arr, 0.0))
+        top = mag.max()
+        if top > 0:
+            scale = mag.max(axis=1, keepdims=True) * mag.max(axis=0, keepdims=True) / top
+            arr[mag < ROUNDING_NOISE_FLOOR * scale] = 0.0
     return _rounded(arr)
 
 

@@ -21,6 +21,7 @@ transpose is the energy-consistent form and is used here). Over all drives: δ =
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -103,6 +104,16 @@ class JointActuator:
                                      f"joints are {list(joint_names)}")
             r[joint_names.index(j)] += coef
         return r
+
+    def spring_torque(self, deflection: Any, ops: Any = np) -> Any:
+        """Elastic spring torque τ_s(δ) [N m] at the deflection δ [rad]: k δ, or on the curve if used.
+
+        ``ops``: ``numpy`` (values) or ``casadi`` (an expression), see
+        :meth:`~compliantctl.parts.stiffness.StiffnessCurve.torque`.
+        """
+        if self.tangent_at_equilibrium:
+            return self.curve.torque(deflection, ops)
+        return self.stiffness * deflection
 
     def deflection_at(self, spring_torque: float) -> float:
         """Static deflection δ [rad] at the spring torque τ_s [N m] (on the curve if used)."""

@@ -173,16 +173,7 @@ def welded_dynamics_function(urdf: str | Path, joint_names: Sequence[str], stanc
 
 def _spring_torque_expr(cs, actuator, delta):
     """τ_s(δ) of one drive as a CasADi expression: linear, or the harmonic drive's odd curve."""
-    if not actuator.tangent_at_equilibrium:
-        return actuator.stiffness * delta
-    curve = actuator.curve
-    phis = np.concatenate(([0.0], curve.break_deflections))
-    torques = np.concatenate(([0.0], curve.break_torques))
-    mag = cs.fabs(delta)
-    out = torques[-1] + curve.stiffnesses[-1] * (mag - phis[-1])
-    for i in range(len(phis) - 2, -1, -1):  # innermost segment last: if_else picks the lowest segment
-        out = cs.if_else(mag < phis[i + 1], torques[i] + curve.stiffnesses[i] * (mag - phis[i]), out)
-    return cs.sign(delta) * out
+    return actuator.spring_torque(delta, ops=cs)
 
 
 def casadi_legs_dynamics(params):

@@ -32,14 +32,6 @@ from .support import Support, closure_jacobian, second_foot_drift, stance_basis,
 __all__ = ["LegsDynamics"]
 
 
-def _curve_table(curve) -> tuple[np.ndarray, np.ndarray]:
-    """Break points (φ, T) of a piecewise-linear curve, extended far along its last segment."""
-    phis = np.concatenate(([0.0], curve.break_deflections))
-    torques = np.concatenate(([0.0], curve.break_torques))
-    far = phis[-1] + 10.0  # rad: beyond any deflection a gearbox survives
-    return np.append(phis, far), np.append(torques, torques[-1] + curve.stiffnesses[-1] * 10.0)
-
-
 class LegsDynamics:
     """Nonlinear joint + motor dynamics of a legs plant (Pinocchio).
 
@@ -61,7 +53,6 @@ class LegsDynamics:
         self._stiffness = np.array([a.stiffness for a in params.actuators])
         self._damping = np.array([a.damping for a in params.actuators])
         self._curved = [j for j, a in enumerate(params.actuators) if a.tangent_at_equilibrium]
-        self._curve_tables = {j: _curve_table(params.actuators[j].curve) for j in self._curved}
         self._joint_damping = np.array([a.joint_damping for a in params.actuators])
         self._rotor_inertia = np.array([d.rotor_inertia for d in drives])
         self._viscous = np.array([d.viscous_damping for d in drives])
@@ -75,8 +66,7 @@ class LegsDynamics:
         rate = theta_m_dot - self.transmission @ theta_dot
         elastic = self._stiffness * delta
         for j in self._curved:
-            phis, torques = self._curve_tables[j]
-            elastic[j] = np.sign(delta[j]) * np.interp(abs(delta[j]), phis, torques)
+            elastic[j] = self.actuators[j].spring_torque(delta[j])
         return elastic + self._damping * rate
 
     def motor_torques(self, command: np.ndarray, theta_m_dot: np.ndarray) -> np.ndarray:

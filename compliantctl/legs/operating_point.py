@@ -148,8 +148,7 @@ def _residual(engine, actuators, support, q, theta, motor, wrench) -> float:
     """Generalised-force imbalance with the spring torques recomputed from θm (Pinocchio)."""
     r = transmission_matrix(actuators, engine.joint_names)
     delta = motor - r @ theta
-    spring = np.array([_curve_torque(a, delta[j]) if a.tangent_at_equilibrium else a.stiffness * delta[j]
-                       for j, a in enumerate(actuators)])
+    spring = np.array([a.spring_torque(delta[j]) for j, a in enumerate(actuators)])
     tau = r.T @ spring
     n1 = stance_basis(engine, q, support.stance_frame)
     coords = independent_coordinates(engine, q, support)
@@ -158,16 +157,6 @@ def _residual(engine, actuators, support, q, theta, motor, wrench) -> float:
     acc = engine.welded_dynamics(q, np.zeros(engine.nv), tau, support.stance_frame)
     m1 = n1.T @ engine.mass_matrix(q) @ n1
     return float(np.max(np.abs(coords.joint_map.T @ m1 @ (acc[engine.idx_v]))))
-
-
-def _curve_torque(a: JointActuator, delta: float) -> float:
-    """Invert the (monotone, piecewise-linear) deflection curve: spring torque at deflection δ."""
-    curve = a.curve
-    ts = np.concatenate(([0.0], curve.break_torques))
-    phis = np.concatenate(([0.0], curve.break_deflections))
-    x = abs(delta)
-    idx = int(np.searchsorted(phis, x, side="right") - 1)
-    return float(np.sign(delta) * (ts[idx] + (x - phis[idx]) * curve.stiffnesses[idx]))
 
 
 def _as_vector(engine: PinocchioEngine, joint_angles: Mapping[str, float] | np.ndarray) -> np.ndarray:

@@ -7,18 +7,66 @@ K1 for |T| < T1, K2 for T1 <= |T| <= T2, K3 for |T| > T2. The curve is odd and c
 
     \\phi(T) = \\frac{T}{K_1}, \\quad |T| < T_1;\\qquad
     \\phi(T) = \\frac{T_1}{K_1} + \\frac{T - T_1}{K_2}, \\quad T_1 \\le T \\le T_2;\\ \\dots
+
+This module is the one implementation of the curve: :func:`curve_torque` writes T(φ) once
+for numpy values and CasADi expressions (the simulators' generated code), and
+:class:`StiffnessCurve` evaluates it, its inverse, its slope and its segments.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..errors import ParameterError
 from ..validation import check_scalar
 
-__all__ = ["StiffnessCurve"]
+__all__ = ["StiffnessCurve", "curve_torque"]
+
+
+def curve_torque(deflection: Any, stiffnesses: Any, break_deflections: Any, ops: Any = np) -> Any:
+    """Transmitted torque T(φ) [N m] of an odd, continuous, piecewise-linear curve.
+
+    .. math::
+
+        T(\\phi) = K_1 \\phi + \\operatorname{sign}\\phi \\sum_i (K_{i+1} - K_i)\\,\\max(|\\phi| - \\phi_i, 0)
+
+    The one formula of the curve for every engine: ``ops`` supplies ``fabs``, ``sign`` and
+    ``fmax`` — ``numpy`` (the default) for values, ``casadi`` for SX/MX expressions, whose
+    generated C code is on the simulators' hot path (6 operations per break, plus ``fabs``
+    and ``sign`` once; a single segment is the line K₁φ). The linear term outside the sum
+    keeps dT/dφ = K₁ at φ = 0 for automatic differentiation.
+
+    Parameters
+    ----------
+    deflection : float, ndarray or casadi expression
+        Deflection φ [rad].
+    stiffnesses : sequence of float or casadi symbols
+        Segment stiffnesses K₁..Kₙ [N m/rad].
+    break_deflections : sequence of float or casadi symbols
+        Deflections φ₁..φₙ₋₁ [rad] where the segments meet (increasing, positive).
+    ops : module, optional
+        ``numpy`` or ``casadi``.
+
+    Returns
+    -------
+    float, ndarray or casadi expression
+        T(φ) [N m], of the type ``ops`` computes.
+
+    Examples
+    --------
+    >>> float(curve_torque(0.002, (1000.0, 3000.0), (0.001,)))
+    4.0
+    """
+    out = stiffnesses[0] * deflection
+    if len(break_deflections) == 0:
+        return out
+    magnitude, sign = ops.fabs(deflection), ops.sign(deflection)
+    for i, phi in enumerate(break_deflections):
+        out = out + sign * ((stiffnesses[i + 1] - stiffnesses[i]) * ops.fmax(magnitude - phi, 0.0))
+    return out
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -49,16 +97,20 @@ class StiffnessCurve:
             raise ParameterError(f"stiffness curve: break torques must increase, got {ts} N*m")
         object.__setattr__(self, "stiffnesses", ks)
         object.__setattr__(self, "break_torques", ts)
+        # φᵢ = φᵢ₋₁ + (Tᵢ − Tᵢ₋₁)/Kᵢ, computed once (the simulators evaluate the curve often)
+        steps = np.diff(np.concatenate(([0.0], ts))) / np.array(ks[:-1])
+        object.__setattr__(self, "_break_deflections", tuple(float(p) for p in np.cumsum(steps)))
 
     @property
     def break_deflections(self) -> np.ndarray:
         """Deflections [rad] at the break torques."""
-        ts = np.array(self.break_torques)
-        steps = np.diff(np.concatenate(([0.0], ts))) / np.array(self.stiffnesses[:-1])
-        return np.cumsum(steps)
+        return np.array(self._break_deflections)
 
     def segment(self, torque: float) -> int:
-        """Index (0-based) of the segment that holds the transmitted torque [N m]."""
+        """Index (0-based) of the segment that holds the transmitted torque [N m].
+
+        At a break torque the upper segment (Table 2.3: K2 holds for T1 <= T <= T2).
+        """
         return int(np.searchsorted(self.break_torques, abs(torque), side="right"))
 
     def tangent_stiffness(self, torque: float) -> float:
@@ -69,28 +121,34 @@ class StiffnessCurve:
         return self.stiffnesses[self.segment(torque)]
 
     def deflection(self, torque: np.ndarray | float) -> np.ndarray | float:
-        """Deflection φ(T) [rad] for the transmitted torque T [N m] (vectorised)."""
-        t = np.asarray(torque, dtype=float)
-        ts = np.concatenate(([0.0], self.break_torques))
-        phis = np.concatenate(([0.0], self.break_deflections))
-        a = np.abs(t)
-        idx = np.searchsorted(ts, a, side="right") - 1
-        out = np.sign(t) * (phis[idx] + (a - ts[idx]) / np.array(self.stiffnesses)[idx])
+        """Deflection φ(T) [rad] for the transmitted torque T [N m] (vectorised).
+
+        The inverse of an odd piecewise-linear curve is one too, with the compliances 1/Kᵢ as
+        segment slopes and the break torques as breaks: :func:`curve_torque` evaluates it.
+        """
+        compliances = tuple(1.0 / k for k in self.stiffnesses)
+        out = curve_torque(np.asarray(torque, dtype=float), compliances, self.break_torques)
         return float(out) if np.ndim(torque) == 0 else out
 
-    def torque(self, deflection: np.ndarray | float) -> np.ndarray | float:
-        """Transmitted torque T(φ) [N m] for the deflection φ [rad] (inverse of :meth:`deflection`)."""
-        p = np.asarray(deflection, dtype=float)
-        ts = np.concatenate(([0.0], self.break_torques))
-        phis = np.concatenate(([0.0], self.break_deflections))
-        a = np.abs(p)
-        idx = np.searchsorted(phis, a, side="right") - 1
-        out = np.sign(p) * (ts[idx] + (a - phis[idx]) * np.array(self.stiffnesses)[idx])
+    def torque(self, deflection: Any, ops: Any = np) -> Any:
+        """Transmitted torque T(φ) [N m] for the deflection φ [rad] (inverse of :meth:`deflection`).
+
+        Parameters
+        ----------
+        deflection : float, ndarray or casadi expression
+            φ [rad].
+        ops : module, optional
+            ``numpy`` (default, vectorised; a float for a scalar) or ``casadi`` (an
+            expression); see :func:`curve_torque`.
+        """
+        if ops is not np:
+            return curve_torque(deflection, self.stiffnesses, self._break_deflections, ops)
+        out = curve_torque(np.asarray(deflection, dtype=float), self.stiffnesses, self._break_deflections)
         return float(out) if np.ndim(deflection) == 0 else out
 
     def torque_slope(self, deflection: np.ndarray | float) -> np.ndarray | float:
-        """dT/dφ [N m/rad] at the deflection φ [rad] (vectorised)."""
+        """dT/dφ [N m/rad] at the deflection φ [rad] (vectorised; the upper segment at a break)."""
         p = np.abs(np.asarray(deflection, dtype=float))
-        idx = np.searchsorted(self.break_deflections, p, side="right")
+        idx = np.searchsorted(self._break_deflections, p, side="right")
         out = np.array(self.stiffnesses)[idx]
         return float(out) if np.ndim(deflection) == 0 else out

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .nonlinear_plant import NonlinearPlant, curve_torque, dead_zone, dead_zone_slope
+from .nonlinear_plant import NonlinearPlant, gap_curve_torque
 
 __all__ = ["ParameterPack", "Split", "symbolic_dynamics", "actuator_split", "generic_split", "output_rows"]
 
@@ -177,14 +177,11 @@ def _dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d: Any
         breaks = [pack.scalar(f"spring{j}_phi{i}", p) for i, p in enumerate(s.break_deflections)]
         xt = pack.scalar(f"spring{j}_x0", s.operating_deflection) + felt
         pack.flag(f"spring{j}_backlash", s.half_gap > 0)
-        if s.half_gap > 0:
-            h, eps = pack.scalar(f"spring{j}_h", s.half_gap), pack.scalar(f"spring{j}_eps", s.corner)
-            z, contact = dead_zone(xt, h, eps, ca.sqrt), dead_zone_slope(xt, h, eps, ca.sqrt)
-        else:
-            z, contact = xt, 1.0
+        gap = (pack.scalar(f"spring{j}_h", s.half_gap), pack.scalar(f"spring{j}_eps", s.corner)) if s.half_gap > 0 \
+            else None
+        elastic, contact = gap_curve_torque(xt, segs, breaks, gap, ca)
         b_s = pack.scalar(f"spring{j}_b", s.damping)
-        tau = curve_torque(z, segs, breaks, ca.fmax, ca.fmin) - pack.scalar(f"spring{j}_T0", s.operating_torque) \
-            + b_s * contact * felt_rate
+        tau = elastic - pack.scalar(f"spring{j}_T0", s.operating_torque) + b_s * contact * felt_rate
         force = force - c.T * tau
         # the linear part carries k δ + b δ' with k the tangent stiffness it was built with
         res_force = res_force + c.T * (pack.scalar(f"spring{j}_k", s.stiffness) * delta + b_s * rate - tau)

@@ -64,7 +64,7 @@ import numpy as np
 
 from ..errors import ScenarioError
 from ..plants.model import CompliantModel
-from .nonlinear_plant import NonlinearPlant, SpringLaw, curve_torque, nonlinear_plant
+from .nonlinear_plant import NonlinearPlant, SpringLaw, nonlinear_plant
 from .scenario import Scenario
 from .trajectory import Event, Trajectory
 
@@ -215,17 +215,9 @@ _STAGE_SPLIT = _stage_split
 
 
 # ---------------------------------------------------------------------- step choice
-def _segment_of(law: SpringLaw, torque: float) -> int:
-    """Index of the curve segment carrying |torque| [N m] (0 for a linear spring)."""
-    if len(law.segment_stiffnesses) == 1:
-        return 0
-    edges = [float(curve_torque(p, law.segment_stiffnesses, law.break_deflections)) for p in law.break_deflections]
-    return int(np.searchsorted(edges, abs(torque)))
-
-
 def local_stiffness(law: SpringLaw) -> float:
     """dT/dx at the operating deflection [N m/rad]: the segment's stiffness times the contact fraction."""
-    return float(law.segment_stiffnesses[_segment_of(law, law.operating_torque)]
+    return float(law.segment_stiffnesses[law.segment(law.operating_torque)]
                  * law.contact(law.operating_deflection))
 
 
@@ -287,7 +279,7 @@ def legs_substeps(model: CompliantModel, options: Any, ts: float, *, accuracy: f
         c0 = float(s.contact(s.operating_deflection))
         # a spring resting inside its gap (it holds no torque: the swing ankle roll) closes it
         # at the first motion of either side: its crossing counts from the start
-        visited[s.name] = ({_segment_of(s, s.operating_torque)}, (c0, 1.0) if c0 < _CONTACT_OPEN else (c0, c0))
+        visited[s.name] = ({s.segment(s.operating_torque)}, (c0, 1.0) if c0 < _CONTACT_OPEN else (c0, c0))
     return _substeps_for(plant, model, options, ts, accuracy, visited, others)
 
 
@@ -306,7 +298,7 @@ def visited_substeps(model: CompliantModel, options: Any, ts: float, accuracy: f
         lo, hi = float(total.min()), float(total.max())
         margin = _TORQUE_MARGIN * (hi - lo) + (float(np.max(np.abs(np.diff(total)))) if total.size > 1 else 0.0)
         lo, hi = lo - margin, hi + margin
-        ends = sorted({_segment_of(s, lo), _segment_of(s, hi)})
+        ends = sorted({s.segment(lo), s.segment(hi)})
         segs = set(range(ends[0], ends[-1] + 1)) if lo * hi > 0 else set(range(max(ends) + 1))
         jump = float(np.max(np.abs(np.diff(contact)))) if contact.size > 1 else 0.0
         crange = (max(float(contact.min()) - jump, 0.0), min(float(contact.max()) + jump, 1.0))

@@ -69,37 +69,60 @@ import numpy as np
 from ..errors import ParameterError
 from ..plants.model import CompliantModel, Spring
 from ..parts.drive import Drive
-from ..parts.stiffness import StiffnessCurve
+from ..parts.stiffness import StiffnessCurve, curve_torque
 from .scenario import NonlinearOptions
 
-__all__ = ["SpringLaw", "DriveLaw", "NonlinearPlant", "nonlinear_plant", "dead_zone", "dead_zone_slope", "curve_torque",
-           "BACKLASH_RATE_WEIGHT"]
+__all__ = ["SpringLaw", "DriveLaw", "NonlinearPlant", "nonlinear_plant", "dead_zone", "dead_zone_slope",
+           "gap_curve_torque", "BACKLASH_RATE_WEIGHT"]
 
 #: Share of a backlash spring's mode in the step bound (see :meth:`NonlinearPlant.remainder_rate`).
 BACKLASH_RATE_WEIGHT = 0.2
 
 
-def dead_zone(x: Any, half_gap: float, corner: float, sqrt=np.sqrt) -> Any:
-    """Smoothed dead zone z(x) of half width ``half_gap`` and corner radius ``corner`` (see module)."""
+def _dead_zone_and_slope(x: Any, half_gap: Any, corner: Any, sqrt: Any) -> tuple[Any, Any]:
+    """(z(x), dz/dx) of the smoothed dead zone, sharing the roots (one set in generated code)."""
     a, b = x - half_gap, x + half_gap
     e2 = corner * corner
-    return 0.5 * (a + sqrt(a * a + e2)) + 0.5 * (b - sqrt(b * b + e2))
+    root_a, root_b = sqrt(a * a + e2), sqrt(b * b + e2)
+    return 0.5 * (a + root_a) + 0.5 * (b - root_b), 0.5 * (1 + a / root_a) + 0.5 * (1 - b / root_b)
+
+
+def dead_zone(x: Any, half_gap: float, corner: float, sqrt=np.sqrt) -> Any:
+    """Smoothed dead zone z(x) of half width ``half_gap`` and corner radius ``corner`` (see module)."""
+    return _dead_zone_and_slope(x, half_gap, corner, sqrt)[0]
 
 
 def dead_zone_slope(x: Any, half_gap: float, corner: float, sqrt=np.sqrt) -> Any:
     """dz/dx in [0, 1]: the fraction of the spring in contact."""
-    a, b = x - half_gap, x + half_gap
-    e2 = corner * corner
-    return 0.5 * (1 + a / sqrt(a * a + e2)) + 0.5 * (1 - b / sqrt(b * b + e2))
+    return _dead_zone_and_slope(x, half_gap, corner, sqrt)[1]
 
 
-def curve_torque(z: Any, stiffnesses: Any, break_deflections: Any, fmax=np.maximum, fmin=np.minimum) -> Any:
-    """Odd piecewise-linear T(z) = K₁ z + Σᵢ (Kᵢ₊₁ − Kᵢ)[max(z − φᵢ, 0) + min(z + φᵢ, 0)]."""
-    out = stiffnesses[0] * z
-    for i in range(len(break_deflections)):
-        dk = stiffnesses[i + 1] - stiffnesses[i]
-        out = out + dk * (fmax(z - break_deflections[i], 0.0) + fmin(z + break_deflections[i], 0.0))
-    return out
+def gap_curve_torque(x: Any, stiffnesses: Any, break_deflections: Any, gap: tuple[Any, Any] | None = None,
+                     ops: Any = np) -> tuple[Any, Any]:
+    """The spring law behind its backlash: (T(z(x)), z'(x)) for the total deflection x [rad].
+
+    Parameters
+    ----------
+    x : float, ndarray or casadi expression
+        Total deflection x [rad].
+    stiffnesses, break_deflections : sequence of float or casadi symbols
+        The curve (:func:`~compliantctl.parts.stiffness.curve_torque`): K₁..Kₙ [N m/rad],
+        φ₁..φₙ₋₁ [rad].
+    gap : (half_gap, corner) or None
+        Backlash half width h and corner radius ε [rad] (numbers or symbols); None: no
+        backlash (z = x, contact 1).
+    ops : module, optional
+        ``numpy`` or ``casadi`` (``fabs``, ``sign``, ``fmax``, ``sqrt``).
+
+    Returns
+    -------
+    torque, contact
+        T(z(x)) [N m] and the fraction in contact z'(x) in [0, 1].
+    """
+    if gap is None:
+        return curve_torque(x, stiffnesses, break_deflections, ops), 1.0
+    z, contact = _dead_zone_and_slope(x, gap[0], gap[1], ops.sqrt)
+    return curve_torque(z, stiffnesses, break_deflections, ops), contact
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -114,10 +137,8 @@ class SpringLaw:
         δ = c·q.
     stiffness, damping : float
         Tangent stiffness k [N m/rad] of the linear model and parallel damping b [N m s/rad].
-    segment_stiffnesses : tuple of float
-        Curve segments K₁..K_m [N m/rad] (``(k,)``: the tangent line).
-    break_deflections : tuple of float
-        Deflections φ₁..φ_(m−1) [rad] where the segments meet.
+    curve : StiffnessCurve or None
+        The torque–deflection curve (None: the tangent line k z).
     half_gap, corner : float
         Backlash half width h and corner radius ε [rad] (0: no backlash).
     operating_torque, operating_deflection : float
@@ -128,20 +149,35 @@ class SpringLaw:
     coefficients: np.ndarray
     stiffness: float
     damping: float
-    segment_stiffnesses: tuple[float, ...]
-    break_deflections: tuple[float, ...] = ()
+    curve: StiffnessCurve | None = None
     half_gap: float = 0.0
     corner: float = 0.0
     operating_torque: float = 0.0
     operating_deflection: float = 0.0
     output_name: str = ""
 
+    @property
+    def segment_stiffnesses(self) -> tuple[float, ...]:
+        """Curve segments K₁..K_m [N m/rad] (``(k,)``: the tangent line)."""
+        return self.curve.stiffnesses if self.curve is not None else (self.stiffness,)
+
+    @property
+    def break_deflections(self) -> tuple[float, ...]:
+        """Deflections φ₁..φ_(m−1) [rad] where the segments meet."""
+        return tuple(float(p) for p in self.curve.break_deflections) if self.curve is not None else ()
+
+    @property
+    def gap(self) -> tuple[float, float] | None:
+        """(h, ε) of the backlash, None without."""
+        return (self.half_gap, self.corner) if self.half_gap > 0 else None
+
+    def segment(self, torque: float) -> int:
+        """Index of the curve segment carrying the torque [N m] (0 for the tangent line)."""
+        return self.curve.segment(torque) if self.curve is not None else 0
+
     def total_torque(self, x: Any, ops: Any = np) -> Any:
         """T(z(x)) [N m] for the total deflection x [rad] (numpy or casadi ``ops``)."""
-        z = dead_zone(x, self.half_gap, self.corner, ops.sqrt) if self.half_gap > 0 else x
-        fmax = getattr(ops, "fmax", None) or np.maximum
-        fmin = getattr(ops, "fmin", None) or np.minimum
-        return curve_torque(z, self.segment_stiffnesses, self.break_deflections, fmax, fmin)
+        return gap_curve_torque(x, self.segment_stiffnesses, self.break_deflections, self.gap, ops)[0]
 
     def contact(self, x: Any, ops: Any = np) -> Any:
         """Fraction in contact z'(x) (1 without backlash)."""
@@ -331,32 +367,38 @@ def _default_operating_torque(curve: StiffnessCurve, tangent: float) -> float:
 
 
 def _solve_deflection(law: SpringLaw, torque: float) -> float:
-    """x₀ with T(z(x₀)) = torque (bisection on the monotone curve)."""
-    return _deflection_of(law.name, law.segment_stiffnesses, law.break_deflections, law.half_gap, law.corner,
-                          float(torque))
+    """x₀ with T(z(x₀)) = torque: the curve's inverse, then the dead zone's."""
+    if torque == 0.0:
+        return 0.0
+    if law.curve is not None:
+        z0 = law.curve.deflection(torque)
+    elif law.stiffness > 0:
+        z0 = torque / law.stiffness
+    else:
+        z0 = math.inf
+    x0 = _dead_zone_inverse(float(z0), law.half_gap, law.corner) if law.gap is not None else float(z0)
+    if not abs(x0) <= 10.0:
+        raise ParameterError(f"spring {law.name!r}: operating torque {torque} N*m not reached within 10 rad")
+    return x0
 
 
 @functools.lru_cache(maxsize=4096)
-def _deflection_of(name: str, segments: tuple, breaks: tuple, half_gap: float, corner: float,
-                   torque: float) -> float:
-    """:func:`_solve_deflection` on the curve's values (cached: sweeps and reruns ask again)."""
-    law = SpringLaw(name=name, coefficients=np.zeros(0), stiffness=segments[0], damping=0.0,
-                    segment_stiffnesses=segments, break_deflections=breaks, half_gap=half_gap, corner=corner)
-    if torque == 0.0:
-        return 0.0
-    lo, hi = 0.0, 1e-6
-    sgn = math.copysign(1.0, torque)
-    while sgn * law.total_torque(sgn * hi) < abs(torque):
-        hi *= 2.0
-        if hi > 10.0:
-            raise ParameterError(f"spring {law.name!r}: operating torque {torque} N*m not reached within 10 rad")
-    for _ in range(64):  # the bracket [0, hi] shrinks to hi / 2^64: below double resolution
+def _dead_zone_inverse(z: float, half_gap: float, corner: float) -> float:
+    """x with z(x) = z for the dead zone of :func:`dead_zone` (bisection; cached: sweeps and reruns ask again).
+
+    z is odd and increasing with z(x) >= x − h − ε/2 for x >= 0: the root of z(x) = |z| lies in
+    [0, |z| + h + ε].
+    """
+    if not math.isfinite(z):
+        return z
+    lo, hi = 0.0, abs(z) + half_gap + corner
+    for _ in range(64):  # the bracket shrinks to hi / 2^64: below double resolution
         mid = 0.5 * (lo + hi)
-        if sgn * law.total_torque(sgn * mid) < abs(torque):
+        if dead_zone(mid, half_gap, corner) < abs(z):
             lo = mid
         else:
             hi = mid
-    return sgn * 0.5 * (lo + hi)
+    return math.copysign(0.5 * (lo + hi), z)
 
 
 def friction_torque(drive: Drive) -> float:
@@ -398,13 +440,8 @@ def nonlinear_plant(model: CompliantModel, options: NonlinearOptions | None = No
         c = np.array(sp.coefficients)
         k_rest -= sp.stiffness * np.outer(c, c)
         b_rest -= sp.damping * np.outer(c, c)
-        if curve is not None:
-            segs, breaks = tuple(curve.stiffnesses), tuple(float(p) for p in curve.break_deflections)
-        else:
-            segs, breaks = (sp.stiffness,), ()
-        law = SpringLaw(name=sp.name, coefficients=c, stiffness=sp.stiffness, damping=sp.damping,
-                        segment_stiffnesses=segs, break_deflections=breaks, half_gap=half,
-                        corner=options.backlash_smoothing * half, output_name=sp.output_name)
+        law = SpringLaw(name=sp.name, coefficients=c, stiffness=sp.stiffness, damping=sp.damping, curve=curve,
+                        half_gap=half, corner=options.backlash_smoothing * half, output_name=sp.output_name)
         if sp.name in options.operating_torques:
             t0 = float(options.operating_torques[sp.name])
         elif sp.operating_torque is not None:  # the torque the plant file states

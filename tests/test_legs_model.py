@@ -346,7 +346,7 @@ def test_plant_file_errors_name_the_key(tmp_path):
 
 
 def test_casadi_full_dynamics_matches_pinocchio_path(single):
-    """The CasADi joint + motor dynamics (adam, curves as if_else) vs LegsDynamics (Pinocchio).
+    """The CasADi joint + motor dynamics (adam, the gearbox curves) vs LegsDynamics (Pinocchio).
 
     Off the operating point (random state, motor torques and load torques, seed 0), torque
     input; agreement to round-off (1e-10 relative) since both evaluate the same equations.

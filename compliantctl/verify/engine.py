@@ -288,6 +288,7 @@ def _engine_source_hash() -> str:
     digest = hashlib.sha256()
     for name in ("engine.py", "dynamics.py", "nonlinear_plant.py", "sensors.py"):
         digest.update((here / name).read_bytes())
+    digest.update((here.parent / "parts" / "stiffness.py").read_bytes())  # the curve's formula (curve_torque)
     return digest.hexdigest()[:16]
 
 

@@ -56,6 +56,7 @@ from typing import Callable, Sequence
 from .errors import CompileCacheError, CompileError, ParameterError
 
 __all__ = ["CompileCacheWarning", "CompiledLibrary", "cache_directory", "c_compiler", "compiled_library",
+           "source_digest",
            "library_paths"]
 
 #: The environment variable naming the cache directory.
@@ -89,6 +90,29 @@ class CompiledLibrary:
     handle: ctypes.CDLL
     path: Path
     sha256: str
+
+
+def source_digest(*modules: str) -> str:
+    """Digest of the package modules that shape a generated library (part of its cache name).
+
+    A library's name must change whenever the code that generates it does, or a cache would
+    keep handing back a library built by older code.
+
+    Parameters
+    ----------
+    *modules : str
+        Paths relative to the package folder, e.g. ``"verify/engine.py"``.
+
+    Returns
+    -------
+    str
+        16 hex digits of the SHA-256 over the modules' bytes, in the given order.
+    """
+    package = Path(__file__).parent
+    digest = hashlib.sha256()
+    for name in modules:
+        digest.update(name.encode() + b"\0" + (package / name).read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def c_compiler() -> str | None:

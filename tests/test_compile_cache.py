@@ -377,3 +377,21 @@ def test_verify_run_refuses_a_planted_library_in_a_shared_cache(tmp_path, marker
     assert not marker.exists(), "the planted library's constructor ran"
     assert again.returncode != 0 and "writable by others" in again.stderr and str(cache) in again.stderr, \
         f"expected a clear refusal naming {cache}; rc {again.returncode}, stderr: {again.stderr[-800:]}"
+
+
+def test_library_names_change_with_the_code_that_generates_them(tmp_path, monkeypatch):
+    """A cached library is named after the generating modules too: edit one, and the name moves."""
+    import compliantctl
+    from compliantctl.compile_cache import source_digest
+    package = Path(compliantctl.__file__).parent
+    before = source_digest("parts/stiffness.py", "verify/engine.py")
+    copy = tmp_path / "compliantctl"
+    (copy / "parts").mkdir(parents=True)
+    (copy / "verify").mkdir()
+    (copy / "parts" / "stiffness.py").write_bytes((package / "parts" / "stiffness.py").read_bytes() + b"\n# edited\n")
+    (copy / "verify" / "engine.py").write_bytes((package / "verify" / "engine.py").read_bytes())
+    import compliantctl.compile_cache as cc
+    monkeypatch.setattr(cc, "__file__", str(copy / "compile_cache.py"))
+    assert source_digest("parts/stiffness.py", "verify/engine.py") != before, "an edited curve must rename the library"
+    (copy / "parts" / "stiffness.py").write_bytes((package / "parts" / "stiffness.py").read_bytes())
+    assert source_digest("parts/stiffness.py", "verify/engine.py") == before, "same code, same name"

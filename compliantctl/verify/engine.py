@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ..compile_cache import CompileCacheWarning, c_compiler, compiled_library
+from ..compile_cache import CompileCacheWarning, c_compiler, compiled_library, source_digest
 from ..errors import CompileError, ScenarioError, SignalNameError
 from .dynamics import ParameterPack, actuator_split, output_rows
 from .nonlinear_plant import NonlinearPlant
@@ -283,12 +283,9 @@ _PROGRAMS: dict[tuple[str, str], Program] = {}
 
 def _engine_source_hash() -> str:
     """Digest of the modules that shape the generated code (a changed engine never reuses a stale library)."""
-    here = Path(__file__).parent
-    digest = hashlib.sha256()
-    for name in ("engine.py", "dynamics.py", "nonlinear_plant.py", "sensors.py"):
-        digest.update((here / name).read_bytes())
-    digest.update((here.parent / "parts" / "stiffness.py").read_bytes())  # the curve's formula (curve_torque)
-    return digest.hexdigest()[:16]
+    return source_digest("verify/engine.py", "verify/dynamics.py", "verify/nonlinear_plant.py", "verify/sensors.py",
+                         "verify/legs_simulation.py", "verify/legs_double_support.py", "legs/fast_dynamics.py",
+                         "legs/actuators.py", "parts/stiffness.py")
 
 
 def exponentials(a: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:

@@ -18,6 +18,7 @@ logged run gives them (:class:`LinearRows`).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 import os
@@ -281,6 +282,7 @@ def _sample_function(pieces: dict, sizes: dict, h: Any, eh: Any, p1: Any, p2: An
 _PROGRAMS: dict[tuple[str, str], Program] = {}
 
 
+@functools.cache
 def _engine_source_hash() -> str:
     """Digest of the modules that shape the generated code (a changed engine never reuses a stale library)."""
     return source_digest("verify/engine.py", "verify/dynamics.py", "verify/nonlinear_plant.py", "verify/sensors.py",

@@ -300,7 +300,7 @@ def _gain_set(spec: DesignSpec, sys_d: control.StateSpace, servo: Any, observer:
         "toolbox_version": __version__,
         "name": spec.name,
         "plant": {"name": spec.model.name, "builder": spec.plant.builder, "electrical": spec.model.electrical,
-                  "parameters": values, "labels": text, "operating_point": dict(spec.operating_point)},
+                  "parameters": values, "labels": text},
         "design": {"regulator": spec.regulator.method, "observer": spec.observer.type,
                    "observer_form": controller.form, "discretization": spec.discretization},
         "units": _units(spec, sys_d, controller),
@@ -309,7 +309,7 @@ def _gain_set(spec: DesignSpec, sys_d: control.StateSpace, servo: Any, observer:
                    design_file=Path(spec.path).resolve(), design_sha256=spec.sha256, sensors=sensors,
                    references=refs, K=servo.K, Ki=servo.Ki, L=obs_gain, Nx=servo.Nx, Nu=servo.Nu,
                    closed_loop_poles=report.checks.poles, margins=_margin_table(report), labels=labels,
-                   metadata=metadata)
+                   metadata=metadata, plant_changes=spec.plant_changes)
 
 
 # ---------------------------------------------------------------------------- pipeline

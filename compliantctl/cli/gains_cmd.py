@@ -51,9 +51,8 @@ def show_lines(gains: GainSet) -> list[str]:
            f"  design file: {gains.design_file} (sha256 {gains.design_sha256[:16]}...)",
            f"  Ts = {gains.sample_time:g} s, delay {gains.delay_steps} sample(s), {d.get('discretization')}, "
            f"regulator {d.get('regulator')}, observer {d.get('observer')} ({d.get('observer_form')} form)"]
-    if md["plant"].get("operating_point"):
-        op = md["plant"]["operating_point"]
-        out.append("  operating point: " + ", ".join(f"{k} = {v:.6g}" for k, v in op.items()))
+    if gains.plant_changes:
+        out.append("  operating point (plant changes): " + ", ".join(c.describe() for c in gains.plant_changes))
     units = md.get("units", {})
     out.append("  sensors: " + ", ".join(f"{s} [{units.get(s, '?')}]" for s in gains.sensors))
     out.append("  references: " + (", ".join(f"{r} [{units.get(r, '?')}]" for r in gains.references) or "-"))

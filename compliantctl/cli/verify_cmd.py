@@ -1,4 +1,8 @@
-"""``compliantctl verify GAIN_FILE [--scenario FILE] [--report DIR] [--sweep [N]]``.
+"""``compliantctl verify GAIN_FILE [--scenario FILE] [--plant FILE] [--report DIR] [--sweep [N]]``.
+
+The plant is the one the gain file records (plant file, checked against its SHA-256, plus the
+recorded plant changes); a plant file changed since the design is refused (exit 2) unless
+``--plant FILE`` names the plant to verify on, which the printout and the report then state.
 
 ``--sweep`` alone runs the file's ``[verify.sweep]`` as written; ``--sweep N`` (N a positive
 integer) sets the Monte Carlo runs; a grid sweep runs every plant of its grid, so N must then
@@ -61,6 +65,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scenario", metavar="FILE",
                    help="scenario file with a [verify] table (default: the design's [verify], else "
                         "designs/<design>-verify.toml beside the design)")
+    p.add_argument("--plant", metavar="FILE",
+                   help="verify on this plant file instead of the one the gain file records (needed when that file "
+                        "changed since the design; the report says so)")
     p.add_argument("--report", metavar="DIR", help="write metrics.json, PNG plots and summary.md/.html here")
     p.add_argument("--sweep", nargs="?", const=SWEEP_AS_FILED, type=sweep_runs, metavar="N",
                    help="also run the [verify.sweep] robustness sweep: N (a positive integer) Monte Carlo runs, "
@@ -86,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     from ..verify.runner import load_target, verify_target
     if args.workers < 1:
         raise ScenarioError(f"--workers: expected an integer >= 1, got {args.workers}")
-    target = load_target(args.gain_file, args.scenario)
+    target = load_target(args.gain_file, args.scenario, plant_file=args.plant)
     if args.sweep is not None and target.verify.sweep is None:
         raise ScenarioError(f"{target.verify.source}: --sweep needs a [verify.sweep] table naming the uncertain "
                             "parameters (see compliantctl.verify.scenario_file)")

@@ -54,14 +54,17 @@ from __future__ import annotations
 
 import importlib
 import os
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
 from ..errors import DesignError, ParameterError, PlantFileError
+from ..plants.changes import (OperatingTorque, PlantChange, SetValue, StiffnessSegment, apply_changes,
+                              gear_stiffness_paths, walk)
 from ..plants.model import CompliantModel
 from .gain_file import GAIN_FORMATS, format_from_path
+from .gain_numbers import canonical_float
 from .plant_file import PlantSpec, file_sha256, read_plant
 from .tables import Table, read_toml
 from .units import to_si_base
@@ -156,8 +159,10 @@ class DesignSpec:
         The plant file as read (before the operating point).
     model : CompliantModel
         The plant model at the operating point (what the design uses).
-    operating_point : mapping of str to float
-        Parameter changes applied to the plant file's parameters (dotted path → SI value).
+    plant_changes : tuple of PlantChange
+        The changes ``[operating_point]`` makes to the plant file's parameters, resolved
+        (one per gearbox for an operating torque, λ = "tuned" as the tuned number), in the
+        order applied (:mod:`compliantctl.plants.changes`); the gain file records them.
     sample_time : float
         Ts [s].
     delay_steps : int
@@ -185,7 +190,7 @@ class DesignSpec:
     description: str
     plant: PlantSpec = field(repr=False)
     model: CompliantModel = field(repr=False)
-    operating_point: Mapping[str, float]
+    plant_changes: tuple[PlantChange, ...]
     sample_time: float
     delay_steps: int
     discretization: str
@@ -198,8 +203,13 @@ class DesignSpec:
     verify: Any = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "operating_point", _ro(self.operating_point))
+        object.__setattr__(self, "plant_changes", tuple(self.plant_changes))
         object.__setattr__(self, "sensors", _ro(self.sensors))
+
+    @property
+    def operating_point(self) -> Mapping[str, float]:
+        """The parameters the changes name, by dotted path, with their values in the model (SI)."""
+        return _ro({c.dotted: walk(self.model.params, c.path) for c in self.plant_changes})
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -239,56 +249,30 @@ def _weights(t: Table, valid: Mapping[str, str], model: CompliantModel) -> dict[
     return out
 
 
-def _gear_fields(obj: Any, prefix: str = "") -> list[tuple[str, Any]]:
-    """Dotted paths of every parameter object that has a gearbox curve and a tangent stiffness."""
-    found: list[tuple[str, Any]] = []
-    if not is_dataclass(obj):
-        return found
-    names = {f.name for f in fields(obj)}
-    if {"gear_curve", "gear_stiffness"} <= names and getattr(obj, "gear_curve") is not None:
-        found.append((prefix, obj.gear_curve))
-    for f in fields(obj):
-        v = getattr(obj, f.name)
-        if is_dataclass(v) and not isinstance(v, type) and f.name != "gear_curve":
-            found += _gear_fields(v, f"{prefix}{f.name}.")
-    return found
-
-
-def _field_value(obj: Any, path: str) -> Any:
-    for part in path.split("."):
-        if not is_dataclass(obj) or part not in {f.name for f in fields(obj)}:
-            valid = [f.name for f in fields(obj)] if is_dataclass(obj) else []
-            raise KeyError(f"{part!r} is not a parameter of {type(obj).__name__}; valid: {valid}")
-        obj = getattr(obj, part)
-    return obj
-
-
 def _generic_value(t: Table, key: str) -> float:
     """A parameter override: a number (SI) or a quantity string converted to SI base units."""
     return to_si_base(t.raw(key), t.where(key), t.error, example="0.1 kg*m^2")
 
 
-def _operating_point(t: Table, spec: PlantSpec) -> tuple[CompliantModel, dict[str, float]]:
-    """The model at the operating point and the changes applied (dotted path → SI)."""
+def _operating_point(t: Table, spec: PlantSpec) -> tuple[CompliantModel, tuple[PlantChange, ...]]:
+    """The model at the operating point and the resolved changes that make it (in order)."""
     params = spec.params
-    changes: dict[str, float] = {}
+    changes: list[PlantChange] = []
     if "operating_torque" in t and "stiffness_segment" in t:
         raise t.fail("stiffness_segment", "give either operating_torque or stiffness_segment, not both")
     if "operating_torque" in t or "stiffness_segment" in t:
         key = "operating_torque" if "operating_torque" in t else "stiffness_segment"
-        gears = _gear_fields(params)
+        gears = gear_stiffness_paths(params)
         if not gears:
             raise t.fail(key, f"plant {spec.path} has no catalog gearbox with a stiffness curve; "
                               "set the stiffness with parameters = {{ ... gear_stiffness = ... }} instead")
         if key == "operating_torque":
             torque = t.quantity(key, "N*m")
-            for prefix, curve in gears:
-                changes[f"{prefix}gear_stiffness"] = curve.tangent_stiffness(torque)
+            changes += [OperatingTorque(path, torque) for path in gears]
         else:
-            n_seg = min(len(c.stiffnesses) for _, c in gears)
+            n_seg = min(len(walk(params, path[:-1] + ("gear_curve",)).stiffnesses) for path in gears)
             seg = t.integer(key, low=1, high=n_seg)
-            for prefix, curve in gears:
-                changes[f"{prefix}gear_stiffness"] = curve.stiffnesses[seg - 1]
+            changes += [StiffnessSegment(path, seg) for path in gears]
     tune = False
     if "decoupling_gain" in t:
         raw = t.data["decoupling_gain"]
@@ -301,31 +285,33 @@ def _operating_point(t: Table, spec: PlantSpec) -> tuple[CompliantModel, dict[st
         elif isinstance(raw, str) and not any(ch.isdigit() for ch in raw):
             raise t.fail("decoupling_gain", f"{raw!r}: expected a number or 'tuned'")
         else:
-            changes["decoupling_gain"] = t.quantity("decoupling_gain", "1")
+            changes.append(SetValue("decoupling_gain", t.quantity("decoupling_gain", "1")))
     if "parameters" in t:
         p = t.table("parameters")
         for key in list(p.keys()):
             try:
-                current = _field_value(params, key)
-            except KeyError as exc:
-                raise p.fail(key, f"{p.data[key]!r}: {exc.args[0]}") from None
+                current = walk(params, key)
+            except ParameterError as exc:
+                raise p.fail(key, f"{p.data[key]!r}: {exc}") from None
             if isinstance(current, bool) or not isinstance(current, (int, float)):
                 raise p.fail(key, f"{p.data[key]!r}: parameter {key!r} is a {type(current).__name__}, "
                                   "not a number; only numeric parameters can be changed here")
-            changes[key] = _generic_value(p, key)
+            changes.append(SetValue(key, _generic_value(p, key)))
         p.finish()
     t.finish()
     try:
-        base = spec.build()
-        model = base.rebuilt(**{k.replace(".", "__"): v for k, v in changes.items()}) if changes else base
+        model = apply_changes(spec.build(), changes)
         if tune:
-            # λ minimising the yaw coupling θLc'/V2 at low frequency, for the plant at this point
+            # λ minimising the yaw coupling θLc'/V2 at low frequency, for the plant at this point;
+            # recorded as the number it is, so a verification does not tune again
             from ..analysis.decoupling import tune_decoupling
-            changes["decoupling_gain"] = float(tune_decoupling(model).decoupling_gain)
-            model = model.rebuilt(decoupling_gain=changes["decoupling_gain"])
+            # (as the canonical number the gain file holds: design and verification use the same λ)
+            tuned = SetValue("decoupling_gain", canonical_float(float(tune_decoupling(model).decoupling_gain)))
+            changes.append(tuned)
+            model = apply_changes(model, [tuned])
     except ParameterError as exc:
         raise DesignError(f"{t.source}: [{t.path}]: the plant at this operating point is not valid: {exc}") from None
-    return model, changes
+    return model, tuple(changes)
 
 
 def _verify_table(raw: Any, source: str) -> Any:
@@ -492,7 +478,7 @@ def read_design(path: str | Path) -> DesignSpec:
     top.finish()
     return DesignSpec(
         path=path, sha256=file_sha256(path), name=name, description=description, plant=plant, model=model,
-        operating_point=changes, sample_time=ts, delay_steps=delay, discretization=method,
+        plant_changes=changes, sample_time=ts, delay_steps=delay, discretization=method,
         references=tuple(references),
         regulator=RegulatorSpec(method=reg_method, maxima=maxima, weights=weights, integral=integral),
         observer=ObserverSpec(type=otype, form=form, process_noise=process_noise, speed_factor=speed, poles=poles),

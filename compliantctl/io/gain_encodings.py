@@ -44,7 +44,7 @@ MAX_NESTING = 32
 #: Tables whose keys are dotted names (nested on the dots in a MAT file).
 _DOTTED = ("parameters", "labels", "operating_point", "units")
 #: Fixed text in place of the MAT-file header's creation date (determinism).
-_MAT_HEADER = b"MATLAB 5.0 MAT-file, written by compliantctl (compliantctl-gains/1)"
+_MAT_HEADER = b"MATLAB 5.0 MAT-file, written by compliantctl (compliantctl-gains/2)"
 #: Fixed date of the npz zip entries (the zip epoch), for byte-identical files.
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
@@ -95,7 +95,7 @@ def _encode_yaml(doc: dict[str, Any]) -> bytes:
     import yaml
     body = {_node_name(doc): {"ros__parameters": _plain(doc, matrix_rows=False, inf_as_null=False)}}
     text = yaml.safe_dump(body, sort_keys=True, default_flow_style=None, width=100, allow_unicode=False)
-    return ("# compliantctl gain file (schema compliantctl-gains/1), ROS 2 parameter layout\n" + text).encode("ascii")
+    return ("# compliantctl gain file (schema compliantctl-gains/2), ROS 2 parameter layout\n" + text).encode("ascii")
 
 
 #: npz entry standing for an empty table (a zip of leaves has no other way to keep one).
@@ -185,7 +185,9 @@ def _encode_mat(doc: dict[str, Any]) -> bytes:
     tree = _mat_tree(doc)
     # the dotted names are lost in MATLAB field nesting: keep them, in order, beside
     for group in ("parameters", "labels", "operating_point"):
-        names = sorted(doc["plant"].get(group, {}))
+        if group not in doc["plant"]:
+            continue  # plant.operating_point: version 1 only
+        names = sorted(doc["plant"][group])
         tree["plant"][f"{group}_names"] = np.array(names, dtype=object) if names else np.zeros((1, 0))
     names = sorted(doc["signals"].get("units", {}))
     tree["signals"]["unit_names"] = np.array(names, dtype=object) if names else np.zeros((1, 0))
@@ -437,6 +439,8 @@ def _decode_mat(raw: bytes, path: Path) -> dict[str, Any]:
     doc = {k: _from_mat(v) for k, v in m.items() if not k.startswith("__")}
     try:
         for group in ("parameters", "labels", "operating_point"):
+            if group not in doc["plant"] and f"{group}_names" not in doc["plant"]:
+                continue  # plant.operating_point: version 1 only
             doc["plant"][group] = _flatten_mat(doc["plant"].get(group, {}), doc["plant"].pop(f"{group}_names", []),
                                                path, f"plant.{group}")
         doc["signals"]["units"] = _flatten_mat(doc["signals"].get("units", {}),

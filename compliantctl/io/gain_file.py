@@ -1,4 +1,4 @@
-"""Gain files: the designed controller, its gains and where they came from (``compliantctl-gains/1``).
+"""Gain files: the designed controller, its gains and where they came from (``compliantctl-gains/2``).
 
 One document, four encodings (the schema is in ``docs/gain-file-schema.md``):
 
@@ -21,6 +21,12 @@ file keeps its permission bits and a symbolic link is written through (the link 
 Loading never executes code; it validates the schema version, the keys, the shapes against
 the names, finiteness and the ``gains_sha256`` digest, which covers every field of the
 document but itself.
+
+The file is the whole record of the plant the controller was designed for: the plant file,
+its SHA-256, and the resolved changes the design made to it (``plant.changes``, in the
+vocabulary of :mod:`compliantctl.plants.changes`), so ``compliantctl verify`` rebuilds that
+plant without the design file. Version 1 files still load: their ``plant.operating_point``
+(dotted path → SI value) is read as ``set`` changes.
 """
 
 from __future__ import annotations
@@ -39,13 +45,16 @@ from ..errors import GainFileError
 from .atomic import write_bytes_atomic
 from .gain_encodings import DECODERS, ENCODERS, MAX_GAIN_FILE_BYTES
 from .._readonly import readonly
-from .gain_numbers import (canonical_controller, canonical_feedforward, canonical_matrix, canonical_poles,
-                           canonical_tree)
+from ..plants.changes import changes_from_table, changes_to_table
+from .gain_numbers import (canonical_controller, canonical_feedforward, canonical_float, canonical_matrix,
+                           canonical_poles, canonical_tree)
 
-__all__ = ["GAIN_SCHEMA", "GAIN_FORMATS", "GainSet", "write_gains", "load_gains", "gain_document",
+__all__ = ["GAIN_SCHEMA", "READABLE_SCHEMAS", "GAIN_FORMATS", "GainSet", "write_gains", "load_gains", "gain_document",
            "encode_gains", "format_from_path", "MATRIX_NAMES", "CONTROLLER_MATRICES"]
 
-GAIN_SCHEMA = "compliantctl-gains/1"
+GAIN_SCHEMA = "compliantctl-gains/2"
+#: Schema versions :func:`load_gains` reads (version 1: plant changes as ``plant.operating_point``).
+READABLE_SCHEMAS = ("compliantctl-gains/1", GAIN_SCHEMA)
 GAIN_FORMATS = ("json", "npz", "mat", "yaml")
 _SUFFIXES = {".json": "json", ".npz": "npz", ".mat": "mat", ".yaml": "yaml", ".yml": "yaml"}
 #: Gain matrices of the document, in ``gains/``.
@@ -94,8 +103,12 @@ class GainSet:
         :data:`CONTROLLER_MATRICES`.
     metadata : mapping
         Everything else the file holds: ``schema``, ``toolbox_version``, ``name``,
-        ``plant`` (name, builder, electrical, SI ``parameters``, ``operating_point``),
+        ``plant`` (name, builder, electrical, SI ``parameters``, ``labels``),
         ``design`` (methods), ``units`` (signal name → SI unit).
+    plant_changes : tuple of PlantChange
+        The resolved changes the design made to the plant file's parameters, in order
+        (:mod:`compliantctl.plants.changes`): ``plant file + plant_changes`` is the plant the
+        controller was designed for. Their values are canonical numbers, as every number here.
 
     Notes
     -----
@@ -120,8 +133,15 @@ class GainSet:
     margins: Mapping[str, Mapping[str, float]]
     labels: Mapping[str, tuple[tuple[str, ...], tuple[str, ...]]]
     metadata: Mapping[str, Any] = field(default_factory=dict)
+    plant_changes: tuple[Any, ...] = ()
 
     def __post_init__(self) -> None:
+        from ..plants.changes import PlantChange
+        changes = tuple(self.plant_changes)
+        bad = [c for c in changes if not isinstance(c, PlantChange)]
+        if bad:
+            raise GainFileError(f"gain set: plant_changes must be PlantChange objects, got {bad!r}")
+        object.__setattr__(self, "plant_changes", tuple(type(c)(c.path, canonical_float(c.value)) for c in changes))
         # the numbers a gain file can hold, the same on every machine (io/gain_numbers.py)
         canonical = {name: canonical_matrix(getattr(self, name)) for name in ("K", "Ki", "L")}
         canonical["Nx"], canonical["Nu"] = canonical_feedforward(self.Nx, self.Nu)
@@ -178,7 +198,9 @@ def gain_document(gains: GainSet, gain_path: str | Path) -> dict[str, Any]:
         "schema": GAIN_SCHEMA,
         "toolbox_version": str(md.get("toolbox_version", "")),
         "name": str(md.get("name", "")),
-        "plant": {**dict(md.get("plant", {})), "file": _rel(gains.plant_file, folder), "sha256": gains.plant_sha256},
+        "plant": {**{k: v for k, v in dict(md.get("plant", {})).items() if k != "operating_point"},
+                  "file": _rel(gains.plant_file, folder), "sha256": gains.plant_sha256,
+                  "changes": changes_to_table(gains.plant_changes)},
         "design": {**dict(md.get("design", {})), "file": _rel(gains.design_file, folder),
                    "sha256": gains.design_sha256},
         "sample_time": float(c.Ts),
@@ -465,13 +487,37 @@ def _check_digest(doc: Mapping[str, Any], path: Path, numeric: Mapping[str, Any]
                         "the file is corrupted or was edited by hand; regenerate it with `compliantctl design`")
 
 
+def _plant_changes(plant: Any, path: Path, schema: str) -> tuple[Any, ...]:
+    """The recorded plant changes: ``plant.changes`` (version 2), ``plant.operating_point`` as sets (1)."""
+    from ..errors import ParameterError
+    from ..plants.changes import SetValue
+    if schema == "compliantctl-gains/1":
+        op = _float_map(_get(plant, "operating_point", path), path, "plant.operating_point")
+        try:
+            return tuple(SetValue(k, float(v)) for k, v in op.items())
+        except ParameterError as exc:
+            raise GainFileError(f"{path}: plant.operating_point: {exc}") from None
+    table = _get(plant, "changes", path)
+    if not isinstance(table, dict):
+        raise GainFileError(f"{path}: plant.changes: expected a table {{path, kind, value}}, got {table!r}")
+    columns = {"path": _names(_get(table, "path", path), path, "plant.changes.path"),
+               "kind": _names(_get(table, "kind", path), path, "plant.changes.kind"),
+               "value": [_float(v, path, "plant.changes.value")
+                         for v in np.ravel(np.array(_get(table, "value", path), dtype=object))]}
+    try:
+        return changes_from_table(columns)
+    except ParameterError as exc:
+        raise GainFileError(f"{path}: plant.changes: {exc}") from None
+
+
 def _gainset(doc: Any, path: Path) -> GainSet:
     if not isinstance(doc, dict):
         raise GainFileError(f"{path}: expected a gain document (a table), got {type(doc).__name__}")
     schema = _string(_get(doc, "schema", path), path, "schema")
-    if schema != GAIN_SCHEMA:
-        raise GainFileError(f"{path}: schema {schema!r} is not supported; this compliantctl reads {GAIN_SCHEMA!r} "
-                            "(re-run `compliantctl design` to regenerate the file)")
+    if schema not in READABLE_SCHEMAS:
+        raise GainFileError(f"{path}: schema {schema!r} is not supported; this compliantctl reads "
+                            f"{' and '.join(repr(v) for v in READABLE_SCHEMAS)} (re-run `compliantctl design` to "
+                            "regenerate the file)")
     folder = path.parent
     ts = _float(_get(doc, "sample_time", path), path, "sample_time")
     if not ts > 0:
@@ -539,13 +585,13 @@ def _gainset(doc: Any, path: Path) -> GainSet:
             "electrical": _string(_get(plant, "electrical", path), path, "plant.electrical"),
             "parameters": _float_map(_get(plant, "parameters", path), path, "plant.parameters"),
             "labels": _string_map(_get(plant, "labels", path), path, "plant.labels"),
-            "operating_point": _float_map(_get(plant, "operating_point", path), path, "plant.operating_point"),
         },
         "design": {k: _string(v, path, f"design.{k}") for k, v in sorted(design.items())
                    if k not in ("file", "sha256")},
         "units": units,
     }
 
+    changes = _plant_changes(plant, path, schema)
     # last: a file with a bad key or shape is told so; a well-formed one whose content changed is refused here
     _check_digest(doc, path, {"sample_time": ts, "delay_steps": int(delay),
                               "gains": {n: {"rows": list(labels[n][0]), "columns": list(labels[n][1]),
@@ -569,6 +615,7 @@ def _gainset(doc: Any, path: Path) -> GainSet:
         design_sha256=_string(_get(design, "sha256", path), path, "design.sha256"),
         sensors=tuple(sensors), references=tuple(references),
         **mats, closed_loop_poles=poles_re + 1j * poles_im, margins=margins, labels=labels, metadata=metadata,
+        plant_changes=changes,
     )
 
 

@@ -355,14 +355,16 @@ class CompliantModel:
         return np.sqrt(np.clip(np.sort(lam), 0.0, None))
 
     def rebuilt(self, **changes: Any) -> "CompliantModel":
-        """The model for the same plant with parameters changed (``dataclasses.replace``).
+        """The model for the same plant with parameters changed (any value, any type).
 
-        Nested parameters use ``__`` paths: ``rebuilt(load__inertia=0.1)``.
+        Nested parameters use ``__`` paths: ``rebuilt(load__inertia=0.1)``. For typed,
+        recordable changes (a scale, a stiffness segment, an operating torque that also moves
+        the springs' operating torque) use :func:`compliantctl.plants.changes.apply_changes`.
         """
         if self.builder is None or self.params is None:
             raise ParameterError(f"model {self.name!r} was not made by a builder; it cannot be rebuilt")
-        from .params import replace_path
+        from .changes import replaced
         params = self.params
         for path, value in changes.items():
-            params = replace_path(params, path.replace("__", "."), value)
+            params = replaced(params, path, value)
         return self.builder(params)

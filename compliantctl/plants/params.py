@@ -7,13 +7,13 @@ without a file (a sweep, ``model.rebuilt``) is checked as a plant file is.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, is_dataclass, replace
-from typing import Any
+from dataclasses import dataclass
 
 from ..errors import ParameterError
 from ..parts.drive import Drive
 from ..parts.stiffness import StiffnessCurve
 from ..validation import check_scalar
+from .changes import replaced as replace_path  # the one path walker (plants/changes.py)
 from .model import ELECTRICAL_MODELS
 
 __all__ = ["Load", "SingleDriveParams", "CableActuator", "CableDriveParams", "DifferentialDriveParams",
@@ -252,18 +252,3 @@ class WaistDriveParams:
         if self.coupling not in COUPLINGS:
             raise ParameterError(f"coupling: expected one of {COUPLINGS}, got {self.coupling!r}")
         _check_electrical(self.electrical)
-
-
-def replace_path(obj: Any, path: str, value: Any) -> Any:
-    """A copy of the frozen dataclass ``obj`` with the dotted ``path`` set to ``value``.
-
-    ``replace_path(p, "load.inertia", 0.2)`` replaces ``p.load.inertia``.
-    """
-    head, _, rest = path.partition(".")
-    if not is_dataclass(obj) or head not in {f.name for f in fields(obj)}:
-        valid = [f.name for f in fields(obj)] if is_dataclass(obj) else []
-        raise ParameterError(f"parameter path {path!r}: {head!r} is not a field of {type(obj).__name__}; "
-                             f"valid: {valid}")
-    if rest:
-        value = replace_path(getattr(obj, head), rest, value)
-    return replace(obj, **{head: value})

@@ -100,7 +100,8 @@ def report_document(result: Any, sweep: Any = None, worst: Any = None) -> dict[s
     doc: dict[str, Any] = {
         "schema": REPORT_SCHEMA, "toolbox_version": __version__,
         "gain_file": str(target.gain_file) if target.gain_file else None,
-        "plant": target.model.name, "scenarios_from": target.scenario_origin, "notes": list(target.notes),
+        "plant": target.model.name, "plant_file": str(target.plant_file) if target.plant_file else None,
+        "scenarios_from": target.scenario_origin, "notes": list(target.notes),
         "passed": result.passed and (sweep is None or sweep.passed),
         "verdict": overall_verdict(result, sweep).lower(),
         "scenarios": scenarios,

@@ -403,9 +403,10 @@ class Scenario:
         Disturbance input name (``tau_L``) → signal or tuple of signals summed [N m].
     initial_offsets : mapping
         Plant state name → value at t = 0 (SI); other states start at 0 (the operating point).
-    parameter_changes : mapping
-        ``model.rebuilt`` path (``load__inertia`` or ``load.inertia``) → SI value; the
-        controller stays the one given (designed on the nominal plant).
+    parameter_changes : sequence of PlantChange, or mapping
+        Plant changes (:mod:`compliantctl.plants.changes`) applied in order to the plant; a
+        mapping ``{"load.inertia": 0.2}`` (dotted path → SI value) stands for ``set`` changes.
+        The controller stays the one given (designed on the nominal plant).
     nonlinearities : NonlinearOptions
         Effects of the nonlinear plant (default: all on).
     sensors : SensorOptions
@@ -420,7 +421,7 @@ class Scenario:
     references: Mapping[str, Any] = field(default_factory=dict)
     disturbances: Mapping[str, Any] = field(default_factory=dict)
     initial_offsets: Mapping[str, float] = field(default_factory=dict)
-    parameter_changes: Mapping[str, float] = field(default_factory=dict)
+    parameter_changes: Any = ()
     nonlinearities: NonlinearOptions = field(default_factory=NonlinearOptions)
     sensors: SensorOptions = field(default_factory=SensorOptions)
     seed: int = 0
@@ -434,12 +435,11 @@ class Scenario:
         refs = {str(k): _as_signals(f"scenario reference {k!r}", v) for k, v in dict(self.references).items()}
         dist = {str(k): _as_signals(f"scenario disturbance {k!r}", v) for k, v in dict(self.disturbances).items()}
         offs = {str(k): _check_number(f"scenario initial offset {k!r}", v) for k, v in dict(self.initial_offsets).items()}
-        pars = {str(k).replace(".", "__"): _check_number(f"scenario parameter change {k!r}", v)
-                for k, v in dict(self.parameter_changes).items()}
+        pars = _plant_changes(self.parameter_changes)
         object.__setattr__(self, "references", _ro_map(refs))
         object.__setattr__(self, "disturbances", _ro_map(dist))
         object.__setattr__(self, "initial_offsets", _ro_map(offs))
-        object.__setattr__(self, "parameter_changes", _ro_map(pars))
+        object.__setattr__(self, "parameter_changes", pars)
         if not isinstance(self.nonlinearities, NonlinearOptions):
             raise ScenarioError(f"scenario nonlinearities: expected NonlinearOptions, got {self.nonlinearities!r}")
         if not isinstance(self.sensors, SensorOptions):
@@ -489,13 +489,10 @@ class Scenario:
         dist: dict[str, list] = {}
         for p in definition.pulses:
             dist.setdefault(p.disturbance, []).append(p)
-        changes: dict[str, float] = {}
-        if definition.parameter_changes:
-            if model is None:
-                raise ScenarioError(f"scenario {definition.name!r}: parameter changes need the plant model")
-            from .scenario_file import resolve_parameter_changes
-            changes = resolve_parameter_changes(model, tuple(definition.parameter_changes),
-                                                where=f"scenario {definition.name!r}")
+        changes = tuple(definition.parameter_changes)
+        if changes and model is not None:
+            from .scenario_model import apply_parameter_changes
+            apply_parameter_changes(model, changes, where=f"scenario {definition.name!r}")  # named errors now
         where = f"{getattr(definition, 'source', '')}: scenario {definition.name!r}"
         return cls(duration=definition.duration, references={k: tuple(v) for k, v in refs.items()},
                    disturbances={k: tuple(v) for k, v in dist.items()},
@@ -503,6 +500,24 @@ class Scenario:
                    nonlinearities=NonlinearOptions.from_mapping(definition.nonlinear, f"{where} nonlinear"),
                    sensors=SensorOptions.from_mapping(definition.sensors, f"{where} sensors"),
                    seed=int(definition.seed), name=definition.name, description=definition.description)
+
+
+def _plant_changes(value: Any) -> tuple[Any, ...]:
+    """A scenario's parameter changes as a tuple of PlantChange (a mapping: ``set`` changes)."""
+    from ..errors import ParameterError
+    from ..plants.changes import PlantChange, SetValue
+    try:
+        if isinstance(value, Mapping):
+            return tuple(SetValue(str(k), _check_number(f"scenario parameter change {k!r}", v))
+                         for k, v in value.items())
+        changes = tuple(value)
+    except ParameterError as exc:
+        raise ScenarioError(f"scenario parameter changes: {exc}") from None
+    bad = [c for c in changes if not isinstance(c, PlantChange)]
+    if bad:
+        raise ScenarioError(f"scenario parameter changes: expected PlantChange objects or a mapping of "
+                            f"dotted path to SI value, got {bad!r}")
+    return changes
 
 
 def signal_names(mapping: Mapping[str, Sequence[Any]]) -> tuple[str, ...]:

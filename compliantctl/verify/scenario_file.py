@@ -60,9 +60,11 @@ A scenario file's ``design`` (relative to the scenario file) must name the desig
 file was made from (the same file, or a file with the SHA-256 the gain file records);
 ``compliantctl verify`` refuses the scenarios otherwise (:func:`check_design_matches`).
 
-Parameter paths are those of ``model.rebuilt`` (dots or ``__``); a change is ``{ value = ... }``
-(SI number or quantity), ``{ scale = ... }`` (times the nominal) or, for a gear stiffness,
-``{ segment = k }`` (the k-th stiffness segment, 1-based, of the gearbox curve beside it).
+Parameter paths are those of the builder's parameter object (dots or ``__``); a change is
+``{ value = ... }`` (SI number or quantity), ``{ scale = ... }`` (times the nominal) or, for a
+gear stiffness, ``{ segment = k }`` (the k-th stiffness segment, 1-based, of the gearbox curve
+beside it; the gearbox's operating torque moves into that segment). They parse into the plant
+changes of :mod:`compliantctl.plants.changes`, applied on the plant the gain file records.
 Nothing here is executed; unknown keys are errors naming file, key, value and what was expected.
 """
 
@@ -77,13 +79,14 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import ParameterError, ScenarioError
 from ..io.tables import MISSING, Table, read_toml
+from ..plants.changes import PlantChange, ScaleValue, SetValue, StiffnessSegment, parameter_path
 from .file_values import REFERENCE_UNIT, any_quantity, array_of_tables, si_value
 from .scenario_model import apply_parameter_changes, check_against_model, resolve_parameter_changes
 from .sweep_spec import DISTRIBUTIONS, SWEEP_METHODS, SweepSpec, Uncertainty, parse_sweep_table
 
-__all__ = ["StepReference", "SineReference", "LoadPulse", "ParameterChange", "VerifySpec", "ScenarioDefinition",
+__all__ = ["StepReference", "SineReference", "LoadPulse", "VerifySpec", "ScenarioDefinition",
            "VerifyTable", "parse_verify_table", "load_scenario_file", "check_design_matches", "find_scenario_file",
            "default_verify_table",
            "VERIFY_SCHEMA", "TORQUE_LIMITS",
@@ -154,27 +157,6 @@ class LoadPulse:
 
 
 @dataclass(frozen=True, kw_only=True)
-class ParameterChange:
-    """A change of one plant parameter (path as in ``model.rebuilt``, dotted).
-
-    Exactly one of ``value`` (SI), ``scale`` (times the nominal) or ``segment`` (1-based
-    stiffness segment of the gear curve held next to the parameter) is set.
-    """
-
-    path: str
-    value: float | None = None
-    scale: float | None = None
-    segment: int | None = None
-
-    def describe(self) -> str:
-        if self.value is not None:
-            return f"{self.path} = {self.value:g}"
-        if self.scale is not None:
-            return f"{self.path} x {self.scale:g}"
-        return f"{self.path} = stiffness segment {self.segment}"
-
-
-@dataclass(frozen=True, kw_only=True)
 class VerifySpec:
     """Pass/fail thresholds; ``None`` means "not checked". SI units, fractions as ratios.
 
@@ -237,7 +219,7 @@ class ScenarioDefinition:
         Load-torque pulses by disturbance name.
     initial_offsets : mapping
         State name → offset at t = 0 (SI).
-    parameter_changes : tuple of ParameterChange
+    parameter_changes : tuple of PlantChange (:mod:`compliantctl.plants.changes`)
         Plant parameters changed for this scenario (the controller stays the nominal one).
     nonlinear : mapping
         Nonlinearity switches: ``{"preset": "all"|"none"}`` and/or engine option fields.
@@ -259,7 +241,7 @@ class ScenarioDefinition:
     sines: tuple[SineReference, ...] = ()
     pulses: tuple[LoadPulse, ...] = ()
     initial_offsets: Mapping[str, float] = field(default_factory=dict)
-    parameter_changes: tuple[ParameterChange, ...] = ()
+    parameter_changes: tuple[PlantChange, ...] = ()
     nonlinear: Mapping[str, Any] = field(default_factory=dict)
     sensors: Mapping[str, Any] = field(default_factory=dict)
     seed: int = 0
@@ -446,29 +428,30 @@ def _validate_options(cls: Any, values: Mapping[str, Any], where: str) -> None:
 
 
 # ---------------------------------------------------------------------- scenario pieces
-def _parse_parameters(t: Table) -> tuple[ParameterChange, ...]:
-    changes = []
+def _parse_parameters(t: Table) -> tuple[PlantChange, ...]:
+    changes: list[PlantChange] = []
     for path in list(t.keys()):
         raw = t.data[path]
         where = t.where(path)
-        clean = path.replace("__", ".")
-        if not all(part.isidentifier() for part in clean.split(".")):
+        try:
+            parameter_path(path)
+        except ParameterError:
             raise ScenarioError(f"{where}: {path!r} is not a parameter path; expected names joined by dots, "
-                                f"e.g. 'load.inertia' or 'actuator1.gear_stiffness'")
+                                f"e.g. 'load.inertia' or 'actuator1.gear_stiffness'") from None
         if not isinstance(raw, dict):
             t.raw(path)
-            changes.append(ParameterChange(path=clean, value=si_value(raw, where)))
+            changes.append(SetValue(path, si_value(raw, where)))
             continue
         sub = t.table(path)
         given = [k for k in ("value", "scale", "segment") if k in sub]
         if len(given) != 1:
             raise ScenarioError(f"{where}: expected exactly one of 'value', 'scale' or 'segment', got {sorted(sub.keys())}")
         if given[0] == "value":
-            change = ParameterChange(path=clean, value=any_quantity(sub, "value"))
+            change: PlantChange = SetValue(path, any_quantity(sub, "value"))
         elif given[0] == "scale":
-            change = ParameterChange(path=clean, scale=sub.quantity("scale", "1", positive=True))
+            change = ScaleValue(path, sub.quantity("scale", "1", positive=True))
         else:
-            change = ParameterChange(path=clean, segment=sub.integer("segment", low=1))
+            change = StiffnessSegment(path, sub.integer("segment", low=1))
         sub.finish()
         changes.append(change)
     t.finish()

@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ScenarioError, SignalNameError
+from ..plants.changes import apply_changes
 from ..plants.model import CompliantModel
 from .engine import _LOAD_POINTS, build_program
 from .nonlinear_plant import NonlinearPlant, nonlinear_plant
@@ -107,9 +108,10 @@ def _apply_changes(model: CompliantModel, scenario: Scenario) -> CompliantModel:
     if not scenario.parameter_changes:
         return model
     try:
-        return model.rebuilt(**dict(scenario.parameter_changes))
+        return apply_changes(model, scenario.parameter_changes)
     except ValueError as exc:
-        raise ScenarioError(f"scenario {scenario.name!r}: parameter changes {dict(scenario.parameter_changes)} "
+        raise ScenarioError(f"scenario {scenario.name!r}: parameter changes "
+                            f"{[c.describe() for c in scenario.parameter_changes]} "
                             f"cannot be applied to plant {model.name!r}: {exc}") from None
 
 
@@ -240,7 +242,8 @@ def _fingerprint(*objs: Any) -> str:
                 feed(arr)
             for sp in o.springs:  # field by field: numpy's repr of the coefficients is slow
                 feed(sp.coefficients)
-                digest.update(repr((sp.name, sp.stiffness, sp.damping, sp.linear, sp.curve, sp.backlash)).encode())
+                digest.update(repr((sp.name, sp.stiffness, sp.damping, sp.linear, sp.curve, sp.backlash,
+                                    sp.operating_torque)).encode())
             for sig in o.extra_signals:
                 feed(np.asarray(sig.c))
                 feed(np.asarray(sig.d))

@@ -43,8 +43,9 @@ import numpy as np
 
 from ..errors import ScenarioError
 from .metrics import to_jsonable
-from .scenario_file import ParameterChange, SweepSpec
-from .scenario_model import nominal_parameter
+from ..errors import ParameterError
+from ..plants.changes import SetValue, walk
+from .scenario_file import SweepSpec
 
 __all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "SweepRun", "LostRun", "SweepResult", "sweep_samples", "run_sweep",
            "ProgressBar", "swept_definition", "replay", "nominal_value"]
@@ -304,7 +305,10 @@ def _finite_key(x: float) -> float:
 # ---------------------------------------------------------------------- samples
 def nominal_value(model: Any, path: str) -> float:
     """Nominal SI value of a numeric parameter of ``model`` at the dotted ``path``."""
-    _, value = nominal_parameter(model.params, path, f"sweep parameter {path!r}")
+    try:
+        value = walk(model.params, path)
+    except ParameterError as exc:
+        raise ScenarioError(f"sweep parameter {path!r}: {exc}") from None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f"sweep parameter {path!r} is a {type(value).__name__}, not a number; "
                             "expected a numeric parameter path such as 'load.inertia'")
@@ -356,8 +360,8 @@ def swept_definition(target: Any, scenario: str, values: Mapping[str, float], in
     the name becomes ``<scenario>-run<index>`` (report files of a replayed run).
     """
     base = target.verify.scenario(scenario)
-    changes = tuple(c for c in base.parameter_changes if c.path not in values)
-    changes += tuple(ParameterChange(path=p, value=float(v)) for p, v in values.items())
+    changes = tuple(c for c in base.parameter_changes if c.dotted not in values)
+    changes += tuple(SetValue(p, float(v)) for p, v in values.items())
     name = base.name if index is None else f"{base.name}-run{index}"
     desc = ", ".join(f"{p} = {v:.4g}" for p, v in values.items())
     return replace(base, name=name, parameter_changes=changes,
@@ -385,23 +389,24 @@ def _run_items(target: Any, items: Sequence[tuple[int, str, dict[str, float]]]) 
     return out
 
 
-#: Targets of the sweeps this process runs, by (gain file, scenario file). Worker processes
+#: Targets of the sweeps this process runs, by (gain file, scenario file, explicit plant file). Worker processes
 #: forked after it is filled inherit them (and the engine's in-process caches) instead of
 #: reloading; spawned or remote workers load them from the files.
-_PRELOADED: dict[tuple[str, str | None], Any] = {}
+_PRELOADED: dict[tuple[str, str | None, str | None], Any] = {}
 
 
 @lru_cache(maxsize=4)
-def _worker_target(gain_file: str, scenario_file: str | None) -> Any:
-    if (gain_file, scenario_file) in _PRELOADED:
-        return _PRELOADED[(gain_file, scenario_file)]
+def _worker_target(gain_file: str, scenario_file: str | None, plant_file: str | None = None) -> Any:
+    if (gain_file, scenario_file, plant_file) in _PRELOADED:
+        return _PRELOADED[(gain_file, scenario_file, plant_file)]
     from .runner import load_target
-    return load_target(gain_file, scenario_file)
+    return load_target(gain_file, scenario_file, plant_file=plant_file)
 
 
-def _run_chunk(gain_file: str, scenario_file: str | None, items: list[tuple[int, str, dict[str, float]]]) -> list[SweepRun]:
+def _run_chunk(gain_file: str, scenario_file: str | None, plant_file: str | None,
+               items: list[tuple[int, str, dict[str, float]]]) -> list[SweepRun]:
     """Worker entry point: reload the target from its files (once per process) and run ``items``."""
-    return _run_items(_worker_target(gain_file, scenario_file), items)
+    return _run_items(_worker_target(gain_file, scenario_file, plant_file), items)
 
 
 def _reason(exc: BaseException) -> str:
@@ -473,8 +478,9 @@ def run_sweep(target: Any, spec: SweepSpec | None = None, *, runs: int | None = 
     samples = sweep_samples(spec, target.model, runs)
     items = [(i * len(names) + j, name, values) for i, values in enumerate(samples) for j, name in enumerate(names)]
     sf = str(target.scenario_file) if target.scenario_file else None
+    pf = str(target.plant_override) if target.plant_override else None
     if target.gain_file is not None:
-        _PRELOADED[(str(target.gain_file), sf)] = target
+        _PRELOADED[(str(target.gain_file), sf, pf)] = target
     own = executor is None
     if own:
         use_processes = workers > 1 and target.gain_file is not None and len(items) > 1
@@ -489,7 +495,7 @@ def run_sweep(target: Any, spec: SweepSpec | None = None, *, runs: int | None = 
     lost: list[tuple[tuple[int, str, dict[str, float]], str]] = []
     in_process = isinstance(executor, SerialExecutor) or target.gain_file is None
     task: Callable[..., list[SweepRun]] = _run_items if in_process else _run_chunk
-    head: tuple[Any, ...] = (target,) if in_process else (str(target.gain_file), sf)
+    head: tuple[Any, ...] = (target,) if in_process else (str(target.gain_file), sf, pf)
     try:
         futures = [executor.submit(task, *head, chunk) for chunk in chunks]
         for fut, chunk in zip(futures, chunks):

@@ -1,0 +1,362 @@
+"""One vocabulary for changing a plant: typed changes, one path walker, one ``apply_changes``.
+
+Every place that changes a plant's parameters speaks it: the design file's
+``[operating_point]``, a scenario's ``parameters``, a sweep's draws, and the gain file, which
+records the resolved changes so that ``compliantctl verify`` rebuilds the plant the design
+used from the plant file alone (:func:`compliantctl.io.gain_file.load_gains`).
+
+A change names a parameter by its path in the builder's frozen parameter object (a tuple of
+field names, or a dotted string ``"actuator1.gear_stiffness"``; ``__`` is read as a dot) and
+carries one SI number:
+
+============================  =====================================================================
+change                        effect on the parameters
+============================  =====================================================================
+:class:`SetValue`             the number at ``path`` becomes ``value`` (SI)
+:class:`ScaleValue`           the number at ``path`` is multiplied by ``value``
+:class:`StiffnessSegment`     ``path`` is a ``gear_stiffness`` beside a ``gear_curve``: the stiffness
+                              becomes segment ``value`` (1-based) of the curve, and the gearbox's
+                              ``gear_operating_torque`` is kept if it lies in that segment, else
+                              cleared (the verification then linearises in the segment's middle)
+:class:`OperatingTorque`      ``path`` is a ``gear_stiffness`` beside a ``gear_curve``: the gearbox
+                              transmits ``value`` [N m] at the operating point, so the stiffness
+                              becomes the curve's tangent there **and** ``gear_operating_torque``
+                              becomes ``value`` (the springs' operating torque), together
+============================  =====================================================================
+
+``set``/``scale`` of a ``gear_stiffness`` leave its operating torque alone (a sweep varies the
+stiffness, not the posture). Changes apply in order, each to the result of the previous one;
+:func:`apply_changes` is pure (a new model, the old one untouched).
+
+Examples
+--------
+>>> from compliantctl.plants.changes import OperatingTorque, SetValue, apply_changes
+>>> import compliantctl
+>>> knee = compliantctl.load_plant("plants/ccub-knee.toml")              # doctest: +SKIP
+>>> at25 = apply_changes(knee, [OperatingTorque("gear_stiffness", 25.0)])  # doctest: +SKIP
+>>> at25.springs[0].stiffness, at25.springs[0].operating_torque           # doctest: +SKIP
+(13000.0, 25.0)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, is_dataclass, replace
+from typing import Any, ClassVar, Iterable, Mapping, Sequence
+
+from ..errors import ParameterError
+
+__all__ = ["PlantChange", "SetValue", "ScaleValue", "StiffnessSegment", "OperatingTorque", "CHANGE_KINDS",
+           "parameter_path", "walk", "replaced", "apply_changes", "applied_parameters", "gear_stiffness_paths",
+           "change_from_record", "changes_to_table", "changes_from_table"]
+
+
+def parameter_path(path: str | Sequence[str]) -> tuple[str, ...]:
+    """A parameter path as a tuple of field names.
+
+    Parameters
+    ----------
+    path : str or sequence of str
+        ``"load.inertia"``, ``"load__inertia"`` or ``("load", "inertia")``.
+
+    Returns
+    -------
+    tuple of str
+
+    Raises
+    ------
+    ParameterError
+        For an empty path or a part that is not a Python identifier.
+    """
+    parts = tuple(path.replace("__", ".").split(".")) if isinstance(path, str) else tuple(path)
+    if not parts or not all(isinstance(p, str) and p.isidentifier() for p in parts):
+        raise ParameterError(f"parameter path {path!r}: expected field names joined by dots, e.g. 'load.inertia' "
+                             "or 'actuator1.gear_stiffness'")
+    return parts
+
+
+def _dotted(path: Sequence[str]) -> str:
+    return ".".join(path)
+
+
+def walk(params: Any, path: str | Sequence[str]) -> Any:
+    """The value at ``path`` of a (nested) frozen parameter object.
+
+    Parameters
+    ----------
+    params : dataclass instance
+        A builder's parameter object (``model.params``).
+    path : str or sequence of str
+        See :func:`parameter_path`.
+
+    Returns
+    -------
+    Any
+        The field's value (SI for numbers).
+
+    Raises
+    ------
+    ParameterError
+        Naming the path, the part that is not a field, and the valid fields there.
+    """
+    parts = parameter_path(path)
+    obj = params
+    for part in parts:
+        if not is_dataclass(obj) or isinstance(obj, type) or part not in {f.name for f in fields(obj)}:
+            valid = [f.name for f in fields(obj)] if is_dataclass(obj) else []
+            raise ParameterError(f"parameter path {_dotted(parts)!r}: {part!r} is not a parameter of "
+                                 f"{type(obj).__name__}; valid: {valid}")
+        obj = getattr(obj, part)
+    return obj
+
+
+def replaced(params: Any, path: str | Sequence[str], value: Any) -> Any:
+    """A copy of the frozen parameter object with the field at ``path`` set to ``value``.
+
+    The parameter objects check their ranges again (``__post_init__``), so an implausible
+    value raises :class:`~compliantctl.errors.ParameterError` naming the quantity.
+    """
+    parts = parameter_path(path)
+    walk(params, parts)  # a bad path is named in full before anything is built
+    if len(parts) > 1:
+        value = replaced(getattr(params, parts[0]), parts[1:], value)
+    return replace(params, **{parts[0]: value})
+
+
+def _number(params: Any, path: tuple[str, ...]) -> float:
+    current = walk(params, path)
+    if isinstance(current, bool) or not isinstance(current, (int, float)):
+        raise ParameterError(f"parameter {_dotted(path)!r} is a {type(current).__name__}, not a number; only "
+                             "numeric parameters can be set or scaled")
+    return float(current)
+
+
+def _gear_parent(params: Any, path: tuple[str, ...], what: str) -> tuple[Any, Any]:
+    """(parent parameter object, its gear curve) for a ``...gear_stiffness`` path."""
+    walk(params, path)
+    parent = walk(params, path[:-1]) if len(path) > 1 else params
+    curve = getattr(parent, "gear_curve", None)
+    if path[-1] != "gear_stiffness" or curve is None:
+        raise ParameterError(f"parameter {_dotted(path)!r}: {what} needs a gear_stiffness with a gear_curve beside it "
+                             "(a catalog gearbox); use a value or a scale instead")
+    return parent, curve
+
+
+@dataclass(frozen=True)
+class PlantChange:
+    """One change of a plant's parameters (base class; use a subclass).
+
+    Parameters
+    ----------
+    path : tuple of str (or a dotted str)
+        Where in the builder's parameter object.
+    value : float
+        SI number whose meaning the subclass states.
+    """
+
+    path: tuple[str, ...]
+    value: float
+
+    #: The name of this kind of change in files and gain-file records.
+    kind: ClassVar[str] = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "path", parameter_path(self.path))
+        v = self.value
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+            raise ParameterError(f"parameter {self.dotted!r}: {self.kind} needs a finite number, got {v!r}")
+        object.__setattr__(self, "value", float(v))
+
+    @property
+    def dotted(self) -> str:
+        """The path as ``"a.b"``."""
+        return _dotted(self.path)
+
+    def applied(self, params: Any) -> Any:
+        """The parameter object with this change (pure)."""
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        """One line for reports."""
+        raise NotImplementedError
+
+    def to_record(self) -> dict[str, Any]:
+        """``{"path": str, "kind": str, "value": float}`` (what the gain file stores)."""
+        return {"path": self.dotted, "kind": self.kind, "value": float(self.value)}
+
+
+@dataclass(frozen=True)
+class SetValue(PlantChange):
+    """The number at ``path`` becomes ``value`` (SI unit of the parameter)."""
+
+    kind: ClassVar[str] = "set"
+
+    def applied(self, params: Any) -> Any:
+        _number(params, self.path)
+        return replaced(params, self.path, self.value)
+
+    def describe(self) -> str:
+        return f"{self.dotted} = {self.value:g}"
+
+
+@dataclass(frozen=True)
+class ScaleValue(PlantChange):
+    """The number at ``path`` is multiplied by ``value`` (> 0)."""
+
+    kind: ClassVar[str] = "scale"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not self.value > 0:
+            raise ParameterError(f"parameter {self.dotted!r}: scale factor must be > 0, got {self.value!r}")
+
+    def applied(self, params: Any) -> Any:
+        return replaced(params, self.path, _number(params, self.path) * self.value)
+
+    def describe(self) -> str:
+        return f"{self.dotted} x {self.value:g}"
+
+
+@dataclass(frozen=True)
+class StiffnessSegment(PlantChange):
+    """``gear_stiffness`` at ``path`` becomes segment ``value`` (1-based) of the gear curve beside it."""
+
+    kind: ClassVar[str] = "stiffness_segment"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.value != int(self.value) or self.value < 1:
+            raise ParameterError(f"parameter {self.dotted!r}: stiffness segment must be an integer >= 1, "
+                                 f"got {self.value!r}")
+
+    @property
+    def segment(self) -> int:
+        """The segment, 1-based."""
+        return int(self.value)
+
+    def applied(self, params: Any) -> Any:
+        parent, curve = _gear_parent(params, self.path, "a stiffness segment")
+        if self.segment > len(curve.stiffnesses):
+            raise ParameterError(f"parameter {self.dotted!r}: segment {self.segment} does not exist; the gear curve "
+                                 f"has segments 1..{len(curve.stiffnesses)} {curve.stiffnesses} N*m/rad")
+        torque = getattr(parent, "gear_operating_torque", None)
+        if torque is not None and curve.segment(torque) != self.segment - 1:
+            torque = None  # the stated torque lies on another segment: the posture is no longer known
+        fields_ = {"gear_stiffness": float(curve.stiffnesses[self.segment - 1])}
+        if hasattr(parent, "gear_operating_torque"):
+            fields_["gear_operating_torque"] = torque
+        new_parent = replace(parent, **fields_)
+        return replaced(params, self.path[:-1], new_parent) if len(self.path) > 1 else new_parent
+
+    def describe(self) -> str:
+        return f"{self.dotted} = stiffness segment {self.segment}"
+
+
+@dataclass(frozen=True)
+class OperatingTorque(PlantChange):
+    """The gearbox of ``gear_stiffness`` at ``path`` transmits ``value`` [N m] at the operating point.
+
+    Sets the tangent stiffness of the gear curve at that torque and the gearbox's
+    ``gear_operating_torque`` (the springs' operating torque the nonlinear verification
+    linearises at) together.
+    """
+
+    kind: ClassVar[str] = "operating_torque"
+
+    def applied(self, params: Any) -> Any:
+        parent, curve = _gear_parent(params, self.path, "an operating torque")
+        fields_ = {"gear_stiffness": float(curve.tangent_stiffness(self.value))}
+        if hasattr(parent, "gear_operating_torque"):
+            fields_["gear_operating_torque"] = self.value
+        new_parent = replace(parent, **fields_)
+        return replaced(params, self.path[:-1], new_parent) if len(self.path) > 1 else new_parent
+
+    def describe(self) -> str:
+        return f"{self.dotted} at operating torque {self.value:g} N*m"
+
+
+#: Change classes by their record ``kind``.
+CHANGE_KINDS: Mapping[str, type[PlantChange]] = {c.kind: c for c in (SetValue, ScaleValue, StiffnessSegment,
+                                                                    OperatingTorque)}
+
+
+def applied_parameters(params: Any, changes: Iterable[PlantChange]) -> Any:
+    """The parameter object with every change applied in order (pure)."""
+    for change in changes:
+        if not isinstance(change, PlantChange):
+            raise ParameterError(f"expected a PlantChange, got {change!r}")
+        params = change.applied(params)
+    return params
+
+
+def apply_changes(model: Any, changes: Iterable[PlantChange]) -> Any:
+    """The model for ``model``'s plant with ``changes`` applied (the same model without any).
+
+    Parameters
+    ----------
+    model : CompliantModel
+        A model made by a builder (``model.params`` and ``model.builder`` set).
+    changes : iterable of PlantChange
+        Applied in order.
+
+    Returns
+    -------
+    CompliantModel
+        A new model; ``model`` is not touched.
+
+    Raises
+    ------
+    ParameterError
+        A bad path, a non-numeric parameter, a segment or operating torque without a gear
+        curve, or a value out of its physical range.
+    """
+    changes = tuple(changes)
+    if not changes:
+        return model
+    if model.builder is None or model.params is None:
+        raise ParameterError(f"model {model.name!r} was not made by a builder; its parameters cannot change")
+    return model.builder(applied_parameters(model.params, changes))
+
+
+def gear_stiffness_paths(params: Any, prefix: tuple[str, ...] = ()) -> tuple[tuple[str, ...], ...]:
+    """Paths of every ``gear_stiffness`` that has a ``gear_curve`` beside it (catalog gearboxes)."""
+    found: list[tuple[str, ...]] = []
+    if not is_dataclass(params) or isinstance(params, type):
+        return ()
+    names = {f.name for f in fields(params)}
+    if {"gear_curve", "gear_stiffness"} <= names and params.gear_curve is not None:
+        found.append(prefix + ("gear_stiffness",))
+    for f in fields(params):
+        v = getattr(params, f.name)
+        if f.name != "gear_curve" and is_dataclass(v) and not isinstance(v, type):
+            found += gear_stiffness_paths(v, prefix + (f.name,))
+    return tuple(found)
+
+
+def change_from_record(record: Mapping[str, Any]) -> PlantChange:
+    """The change a gain-file record ``{"path", "kind", "value"}`` describes."""
+    kind = record.get("kind")
+    if kind not in CHANGE_KINDS:
+        raise ParameterError(f"plant change {dict(record)!r}: kind {kind!r} unknown; expected one of "
+                             f"{list(CHANGE_KINDS)}")
+    return CHANGE_KINDS[kind](record.get("path", ""), record.get("value"))
+
+
+def changes_to_table(changes: Iterable[PlantChange]) -> dict[str, list[Any]]:
+    """Changes as three parallel lists ``{"path": [...], "kind": [...], "value": [...]}``.
+
+    Columns rather than a list of tables: every gain-file encoding (npz, MAT, ROS 2 YAML)
+    holds lists of names and of numbers, not lists of tables.
+    """
+    records = [c.to_record() for c in changes]
+    return {"path": [r["path"] for r in records], "kind": [r["kind"] for r in records],
+            "value": [r["value"] for r in records]}
+
+
+def changes_from_table(table: Mapping[str, Sequence[Any]]) -> tuple[PlantChange, ...]:
+    """The inverse of :func:`changes_to_table` (columns of equal length)."""
+    paths, kinds, values = (list(table.get(k, [])) for k in ("path", "kind", "value"))
+    if not len(paths) == len(kinds) == len(values):
+        raise ParameterError(f"plant changes: path, kind and value lists differ in length "
+                             f"({len(paths)}, {len(kinds)}, {len(values)})")
+    return tuple(change_from_record({"path": p, "kind": k, "value": v}) for p, k, v in zip(paths, kinds, values))

@@ -58,7 +58,7 @@ def test_every_format_from_the_cli(tmp_path, capsys, fmt, suffix):
     assert main(["gains", "show", str(path)]) == 0, f"{fmt}: gains show failed"
     out = capsys.readouterr().out
     assert "K (1 x 5):" in out and "theta_L_dot" in out and "u_prev_V_m" in out, f"{fmt}: K with names:\n{out}"
-    assert "schema compliantctl-gains/1" in out, f"{fmt}: schema shown"
+    assert "schema compliantctl-gains/2" in out, f"{fmt}: schema shown"
 
 
 def test_output_path_and_format_from_the_design_file(tmp_path, capsys):
@@ -116,11 +116,11 @@ def test_gains_show_wrong_version(tmp_path, capsys):
     path = tmp_path / "g.json"
     assert main(["design", str(KNEE), "-o", str(path)]) == 0, "design command failed"
     doc = json.loads(path.read_text())
-    doc["schema"] = "compliantctl-gains/2"
+    doc["schema"] = "compliantctl-gains/3"
     path.write_text(json.dumps(doc))
     capsys.readouterr()
     assert main(["gains", "show", str(path)]) == 2, "expected exit code 2"
-    assert "'compliantctl-gains/2' is not supported" in capsys.readouterr().err, "wrong version named"
+    assert "'compliantctl-gains/3' is not supported" in capsys.readouterr().err, "wrong version named"
 
 
 def test_gains_show_prints_the_gains(tmp_path, capsys):

@@ -145,7 +145,8 @@ def test_waist_uses_the_tuned_decoupling_gain(results):
     r = results["waist-lqg"]
     lam = r.spec.operating_point["decoupling_gain"]
     assert r.spec.model.command_map[2, 1] == lam, "the model was rebuilt with the tuned lambda"
-    assert r.gains.metadata["plant"]["operating_point"]["decoupling_gain"] == lam, "lambda recorded in the gain file"
+    recorded = [c.value for c in r.gains.plant_changes if c.dotted == "decoupling_gain"]
+    assert recorded == [lam], f"lambda recorded in the gain file as a resolved number: {r.gains.plant_changes}"
     band = (0.01, 1.0)
     assert yaw_coupling_rms(r.spec.model, lam, band) < 0.1 * yaw_coupling_rms(r.spec.model, 0.0, band), (
         f"tuned lambda {lam} should cut the low-frequency yaw coupling V2 -> theta_Lc_dot tenfold")
@@ -334,7 +335,7 @@ def test_design_without_operating_point_round_trips_every_format(tmp_path):
     gains = design(spec).gains
     for fmt, suffix in zip(GAIN_FORMATS, (".json", ".npz", ".mat", ".yaml")):
         loaded = load_gains(write_gains(gains, tmp_path / f"g{suffix}"))
-        assert loaded.metadata["plant"]["operating_point"] == {}, f"{fmt}: empty operating point kept"
+        assert loaded.plant_changes == (), f"{fmt}: empty list of plant changes kept"
         assert np.array_equal(loaded.K, gains.K), f"{fmt}: K"
 
 

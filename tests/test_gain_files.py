@@ -66,7 +66,7 @@ def test_round_trip_every_format(tmp_path, knee, fmt):
     md, rmd = g.metadata, ref.metadata
     assert md["plant"]["parameters"] == rmd["plant"]["parameters"], f"{fmt}: plant parameters differ"
     assert md["plant"]["labels"] == rmd["plant"]["labels"], f"{fmt}: plant labels differ"
-    assert md["plant"]["operating_point"] == rmd["plant"]["operating_point"], f"{fmt}: operating point differs"
+    assert g.plant_changes == ref.plant_changes and g.plant_changes, f"{fmt}: plant changes differ"
     assert md["units"] == rmd["units"], f"{fmt}: units differ"
     assert md["design"] == rmd["design"], f"{fmt}: design methods differ"
     assert md["schema"] == GAIN_SCHEMA and md["toolbox_version"] == compliantctl.__version__, f"{fmt}: versions"
@@ -78,8 +78,9 @@ def test_round_trip_mimo_waist(tmp_path, waist, fmt):
     assert g.controller.outputs == ("V1", "V2", "V3"), f"{fmt}: waist commands {g.controller.outputs}"
     assert np.array_equal(g.K, waist.gains.K) and np.array_equal(g.Ki, waist.gains.Ki), f"{fmt}: waist gains"
     tuned = dict(waist.spec.operating_point)
-    assert g.metadata["plant"]["operating_point"] == canonical_tree(tuned), f"{fmt}: tuned lambda"
-    assert g.metadata["plant"]["operating_point"] == pytest.approx(tuned, rel=5e-9), f"{fmt}: lambda to 9 digits"
+    recorded = {c.dotted: c.value for c in g.plant_changes if c.kind == "set"}
+    assert recorded["decoupling_gain"] == canonical_tree(tuned)["decoupling_gain"], f"{fmt}: tuned lambda"
+    assert recorded["decoupling_gain"] == tuned["decoupling_gain"], f"{fmt}: the lambda the design used, exactly"
 
 
 def test_loaded_controller_steps_like_the_designed_one(tmp_path, knee):
@@ -259,7 +260,7 @@ def test_a_changed_number_that_still_parses_is_caught(good_json):
 
 @pytest.mark.parametrize("case, edit, fragments", [
     ("wrong-version", lambda d: d.update(schema="compliantctl-gains/0"),
-     ["schema 'compliantctl-gains/0' is not supported", "compliantctl-gains/1", "compliantctl design"]),
+     ["schema 'compliantctl-gains/0' is not supported", "compliantctl-gains/2", "compliantctl design"]),
     ("missing-top-key", lambda d: d.pop("sample_time"), ["missing required key 'sample_time'"]),
     ("missing-nested-key", lambda d: d["gains"].pop("Ki"), ["missing required key 'gains.Ki'"]),
     ("missing-matrix-data", lambda d: d["controller"]["Ad"].pop("data"), ["missing required key 'data'"]),

@@ -139,3 +139,36 @@ def test_a_changed_plant_file_is_refused_unless_given_explicitly(tmp_path, capsy
         f"the report states the explicit plant and that it differs: {doc['notes']}"
     assert doc["plant_file"] == str(plant), "the report names the plant file used"
     assert "given with --plant" in (report / "summary.md").read_text(), "summary.md states it too"
+
+
+def test_a_version_1_gain_file_loads_and_verifies_with_a_note(knee25, tmp_path):
+    from compliantctl.io.gain_encodings import ENCODERS
+    from compliantctl.io.gain_file import _document_digest, gain_document
+    from compliantctl.plants.changes import SetValue
+    design, plant, scenario, gains_path = knee25
+    old = tmp_path / "v1.json"
+    doc = gain_document(load_gains(gains_path), old)
+    doc["schema"] = "compliantctl-gains/1"
+    del doc["plant"]["changes"]
+    doc["plant"]["operating_point"] = {"gear_stiffness": 13000.0}  # what version 1 recorded for 25 N*m
+    doc["gains_sha256"] = _document_digest(doc)
+    old.write_bytes(ENCODERS["json"](doc))
+    gains = load_gains(old)
+    assert gains.plant_changes == (SetValue("gear_stiffness", 13000.0),), \
+        f"version 1's plant.operating_point reads as set changes: {gains.plant_changes}"
+    target = load_target(old, scenario)
+    assert target.model.springs[0].stiffness == 13000.0, "the recorded stiffness is applied"
+    assert any("compliantctl-gains/1" in n for n in target.notes), f"the report notes the old schema: {target.notes}"
+
+
+def test_tuned_lambda_is_recorded_and_not_tuned_again_at_verify(tmp_path, monkeypatch):
+    import compliantctl.analysis.decoupling as decoupling
+    gains_path = _design(ROOT / "designs" / "waist-lqg.toml", tmp_path / "waist.json")
+    recorded = [c for c in load_gains(gains_path).plant_changes if c.dotted == "decoupling_gain"]
+    assert len(recorded) == 1 and recorded[0].kind == "set", f"the tuned lambda is recorded as a number: {recorded}"
+
+    def no_tuning(*args, **kwargs):
+        raise AssertionError("verify must not tune lambda again")
+    monkeypatch.setattr(decoupling, "tune_decoupling", no_tuning)
+    target = load_target(gains_path)
+    assert target.model.command_map[2, 1] == recorded[0].value, "the verified waist uses the recorded lambda"

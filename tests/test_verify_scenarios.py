@@ -80,7 +80,7 @@ def test_good_file_in_si(tmp_path, knee):
                                err_msg="a 10 ms pulse of 5 N*m from 0.3 s")
     check_against_model(step, knee)
     values = resolve_parameter_changes(knee, step.parameter_changes)
-    assert values["load__inertia"] == pytest.approx(1.3 * knee.params.load.inertia), "scale times the nominal"
+    assert values["load.inertia"] == pytest.approx(1.3 * knee.params.load.inertia), "scale times the nominal"
     assert values["gear_stiffness"] == pytest.approx(knee.params.gear_curve.stiffnesses[0]), \
         "segment 1 is the first stiffness of the gear curve (8400 N*m/rad for the CSD-17, Table 2.3)"
     changed = apply_parameter_changes(knee, step.parameter_changes)
@@ -135,7 +135,7 @@ MODEL_BAD = [
     ("unknown output", ('output = "theta_L", amplitude = "5 deg"', 'output = "theta_X", amplitude = "5 deg"'),
      ["theta_X", "valid outputs"]),
     ("unknown state", ("initial = { theta_L", "initial = { theta_Q"), ["theta_Q", "valid states"]),
-    ("unknown parameter", ('"load.inertia"', '"load.mass"'), ["load.mass", "'mass' is not a field of Load"]),
+    ("unknown parameter", ('"load.inertia"', '"load.mass"'), ["load.mass", "'mass' is not a parameter of Load"]),
     ("segment out of range", ("segment = 1", "segment = 4"), ["segment 4 does not exist", "1..3"]),
     ("step in wrong unit", ('amplitude = "5 deg"', 'amplitude = "5 N*m"'), ["step[0]] amplitude", "rad"]),
     ("error threshold in wrong unit", ('"0.5 deg"', '"0.5 dgr"'), ["[verify.spec] max_rms_error", "'0.5 dgr'",
@@ -169,7 +169,8 @@ def test_engine_scenario_from_definition(knee):
     t = np.linspace(0, 0.6, 7)
     np.testing.assert_allclose(s.reference("theta_L", t), table.scenarios[0].reference("theta_L", t),
                                err_msg="the engine scenario evaluates the file's references unchanged")
-    assert s.parameter_changes["gear_stiffness"] == pytest.approx(8400.0), "segment resolved for the engine"
+    assert apply_parameter_changes(knee, s.parameter_changes).springs[0].stiffness == pytest.approx(8400.0), \
+        "the engine applies the segment change"
     none = Scenario.from_definition(table.scenarios[1], knee)
     assert not none.nonlinearities.any, "preset none: every effect off in the engine options"
 

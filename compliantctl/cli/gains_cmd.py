@@ -52,7 +52,7 @@ def show_lines(gains: GainSet) -> list[str]:
            f"  Ts = {gains.sample_time:g} s, delay {gains.delay_steps} sample(s), {d.get('discretization')}, "
            f"regulator {d.get('regulator')}, observer {d.get('observer')} ({d.get('observer_form')} form)"]
     if gains.plant_changes:
-        out.append("  operating point (plant changes): " + ", ".join(c.describe() for c in gains.plant_changes))
+        out.append("  operating point: " + ", ".join(c.describe() for c in gains.plant_changes))
     units = md.get("units", {})
     out.append("  sensors: " + ", ".join(f"{s} [{units.get(s, '?')}]" for s in gains.sensors))
     out.append("  references: " + (", ".join(f"{r} [{units.get(r, '?')}]" for r in gains.references) or "-"))

@@ -72,7 +72,7 @@ def test_design_at_25_Nm_verifies_on_the_13000_segment(knee25):
     design, plant, scenario, gains_path = knee25
     curve = default_catalog().gearbox("CSD-17-100-2A-GR").stiffness_curve
     expected = curve.tangent_stiffness(25.0)
-    # Table 2.3 of the seed (CSD-17): K3 = 13000 N*m/rad above T2 = 24 N*m, K2 = 9400 N*m/rad below
+    # Table 2.3 of the seed (CSD-17): K2 = 9400 N*m/rad for 3.9 <= T < 12 N*m, K3 = 13000 N*m/rad above
     assert expected == pytest.approx(13000.0) and curve.tangent_stiffness(8.0) == pytest.approx(9400.0), \
         "the catalog curve is Table 2.3's"
     gains = load_gains(gains_path)

@@ -16,7 +16,7 @@ import control
 import numpy as np
 import pytest
 from compliantctl.designer import design, design_weights
-from compliantctl.io.gain_numbers import canonical_float, canonical_poles
+from compliantctl.io.gain_numbers import canonical_poles
 from compliantctl.errors import CompliantCtlError, DesignError
 from compliantctl.io.design_file import DESIGN_SCHEMA, read_design
 from compliantctl.synthesis import discretize

@@ -22,7 +22,7 @@ from compliantctl.designer import design
 from compliantctl.errors import GainFileError
 from compliantctl.io import gain_encodings, gain_file
 from compliantctl.io.design_file import read_design
-from compliantctl.io.gain_numbers import POLE_DECIMALS, SIGNIFICANT_DIGITS, canonical_poles, canonical_tree
+from compliantctl.io.gain_numbers import MARGIN_DIGITS, POLE_DECIMALS, SIGNIFICANT_DIGITS, canonical_poles, canonical_tree
 from compliantctl.io.gain_file import GAIN_FORMATS, GAIN_SCHEMA, MATRIX_NAMES, encode_gains, load_gains, write_gains
 from compliantctl.io.plant_file import file_sha256
 
@@ -371,7 +371,8 @@ def _numbers(tree, prefix=""):
         yield prefix, tree
 
 
-def _one_rounding_step_apart(a: float, b: float, *, decimals: int | None = None) -> bool:
+def _one_rounding_step_apart(a: float, b: float, *, decimals: int | None = None,
+                             digits: int = SIGNIFICANT_DIGITS) -> bool:
     """a and b differ by one unit of the SIGNIFICANT_DIGITS-th digit (or of the ``decimals``-th
     decimal place: the poles), i.e. a rounding boundary lay between the two raw values, not by
     raw last bits or by an uncleaned zero."""
@@ -379,7 +380,7 @@ def _one_rounding_step_apart(a: float, b: float, *, decimals: int | None = None)
         return math.isclose(abs(a - b), 10.0 ** -decimals, rel_tol=1e-3)
     if a == 0.0 or b == 0.0 or (a > 0) != (b > 0):
         return False
-    step = 10.0 ** (math.floor(math.log10(max(abs(a), abs(b)))) - SIGNIFICANT_DIGITS + 1)
+    step = 10.0 ** (math.floor(math.log10(max(abs(a), abs(b)))) - digits + 1)
     return math.isclose(abs(a - b), step, rel_tol=1e-3) or math.isclose(abs(a - b), step / 10, rel_tol=1e-3)
 
 
@@ -404,7 +405,8 @@ def test_gain_file_bytes_do_not_rest_on_the_last_bits(tmp_path, path, changes):
     differing = {k: (docs[0][k], docs[1][k]) for k in docs[0]
                  if docs[0][k] != docs[1][k] and not (math.isnan(docs[0][k]) and math.isnan(docs[1][k]))}
     unexplained = {k: v for k, v in differing.items()
-                   if not _one_rounding_step_apart(*v, decimals=POLE_DECIMALS if "closed_loop_poles" in k else None)}
+                   if not _one_rounding_step_apart(*v, decimals=POLE_DECIMALS if "closed_loop_poles" in k else None,
+                                                   digits=MARGIN_DIGITS if k.startswith(".margins") else SIGNIFICANT_DIGITS)}
     assert not unexplained, f"{path.name}: numbers that moved by more or less than one rounding step: {unexplained}"
     if not differing:
         for fmt in GAIN_FORMATS:

@@ -46,8 +46,8 @@ from .atomic import write_bytes_atomic
 from .gain_encodings import DECODERS, ENCODERS, MAX_GAIN_FILE_BYTES
 from .._readonly import readonly
 from ..plants.changes import changes_from_table, changes_to_table
-from .gain_numbers import (canonical_controller, canonical_feedforward, canonical_float, canonical_matrix,
-                           canonical_poles, canonical_tree)
+from .gain_numbers import (MARGIN_DIGITS, canonical_controller, canonical_feedforward, canonical_float,
+                           canonical_matrix, canonical_poles, canonical_tree)
 
 __all__ = ["GAIN_SCHEMA", "READABLE_SCHEMAS", "GAIN_FORMATS", "GainSet", "write_gains", "load_gains", "gain_document",
            "encode_gains", "format_from_path", "MATRIX_NAMES", "CONTROLLER_MATRICES"]
@@ -149,7 +149,7 @@ class GainSet:
             object.__setattr__(self, name, readonly(canonical[name]))
         object.__setattr__(self, "controller", canonical_controller(self.controller))
         object.__setattr__(self, "closed_loop_poles", readonly(canonical_poles(self.closed_loop_poles), complex))
-        object.__setattr__(self, "margins", MappingProxyType({k: MappingProxyType(canonical_tree(dict(v)))
+        object.__setattr__(self, "margins", MappingProxyType({k: MappingProxyType(canonical_tree(dict(v), MARGIN_DIGITS))
                                                               for k, v in self.margins.items()}))
         object.__setattr__(self, "labels", MappingProxyType({k: (tuple(r), tuple(c))
                                                              for k, (r, c) in self.labels.items()}))

@@ -15,6 +15,7 @@ gain file writes, canonical numbers (``docs/gain-file-schema.md``, "Canonical nu
   rounding noise of a structural zero, which differs between CPUs; in the steady-state feedforward
   ``[N_x; N_u]`` (one linear solve, whose conditioning leaves ~1e-10 on its zeros) entries
   below :data:`FEEDFORWARD_ZERO_FLOOR` of their column's largest;
+* margins rounded to :data:`MARGIN_DIGITS` significant digits (their grid's accuracy);
 * closed-loop poles closer than :data:`POLE_CLUSTER` to each other (a defective eigenvalue,
   e.g. the deadbeat poles of the delay states, splits by ~ε^(1/m)) written as the cluster's
   mean (well conditioned: a trace), each part rounded to :data:`POLE_DECIMALS` decimal
@@ -33,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SIGNIFICANT_DIGITS", "ROUNDING_NOISE_FLOOR", "FEEDFORWARD_ZERO_FLOOR", "POLE_CLUSTER", "POLE_DECIMALS",
+__all__ = ["SIGNIFICANT_DIGITS", "MARGIN_DIGITS", "ROUNDING_NOISE_FLOOR", "FEEDFORWARD_ZERO_FLOOR", "POLE_CLUSTER", "POLE_DECIMALS",
            "canonical_float", "canonical_matrix", "canonical_feedforward", "canonical_poles", "canonical_controller",
            "canonical_tree"]
 
@@ -41,6 +42,11 @@ __all__ = ["SIGNIFICANT_DIGITS", "ROUNDING_NOISE_FLOOR", "FEEDFORWARD_ZERO_FLOOR
 #: digits moved the closed loop of the legs designs visibly (spectral radius by 8e-6, the DC
 #: tracking gain by 4e-5: their poles are that sensitive to the gains); twelve move it by ~1e-8.
 SIGNIFICANT_DIGITS = 12
+#: Significant digits of the margins (gain, phase, modulus, disk margins and their
+#: frequencies): they are interpolated between neighbours of the design's frequency grid
+#: (0.4 % apart), so their accuracy is ~1e-5 and further digits only carry the amplified
+#: rounding of the computation (a 1e-14 change of a waist input moved a crossover by 3e-12).
+MARGIN_DIGITS = 6
 #: Share of an entry's rank-one scale ``r_i c_j / m`` (row max × column max / matrix max)
 #: below which it is written 0: 64 ε, a few roundings of the products that formed it. A
 #: matrix-wide floor (1e-11 of the largest entry) zeroed genuine entries of the
@@ -57,13 +63,16 @@ POLE_CLUSTER = 1e-5
 POLE_DECIMALS = 9
 
 
-def canonical_float(value: float) -> float:
-    """``value`` rounded to :data:`SIGNIFICANT_DIGITS` significant digits, ``-0.0`` → ``0.0``.
+def canonical_float(value: float, digits: int = SIGNIFICANT_DIGITS) -> float:
+    """``value`` rounded to ``digits`` significant digits, ``-0.0`` → ``0.0``.
 
     Parameters
     ----------
     value : float
         Any float (unit unchanged); ``inf`` and ``nan`` are returned as they are.
+    digits : int, optional
+        Significant decimal digits kept: :data:`SIGNIFICANT_DIGITS` (default) or
+        :data:`MARGIN_DIGITS` for the margins.
 
     Returns
     -------
@@ -78,11 +87,11 @@ def canonical_float(value: float) -> float:
     x = float(value)
     if not np.isfinite(x):
         return x
-    return float(f"{x:.{SIGNIFICANT_DIGITS - 1}e}") + 0.0
+    return float(f"{x:.{digits - 1}e}") + 0.0
 
 
-def _rounded(values: np.ndarray) -> np.ndarray:
-    flat = [canonical_float(v) for v in values.ravel()]
+def _rounded(values: np.ndarray, digits: int = SIGNIFICANT_DIGITS) -> np.ndarray:
+    flat = [canonical_float(v, digits) for v in values.ravel()]
     return np.array(flat, dtype=float).reshape(values.shape)
 
 
@@ -169,13 +178,15 @@ def canonical_poles(poles: Any) -> np.ndarray:
     return re[order] + 1j * im[order]
 
 
-def canonical_tree(value: Any) -> Any:
+def canonical_tree(value: Any, digits: int = SIGNIFICANT_DIGITS) -> Any:
     """Every float of a nested table (dicts, lists, tuples, arrays) through :func:`canonical_float`.
 
     Parameters
     ----------
     value : Any
         Plant parameters, operating point, margins…; strings, ints and bools pass unchanged.
+    digits : int, optional
+        Significant digits kept (see :func:`canonical_float`).
 
     Returns
     -------
@@ -183,13 +194,13 @@ def canonical_tree(value: Any) -> Any:
         The same structure (a mapping becomes a dict, a tuple a tuple) with canonical floats.
     """
     if isinstance(value, dict) or hasattr(value, "items"):
-        return {k: canonical_tree(v) for k, v in value.items()}
+        return {k: canonical_tree(v, digits) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return type(value)(canonical_tree(v) for v in value)
+        return type(value)(canonical_tree(v, digits) for v in value)
     if isinstance(value, np.ndarray) and value.dtype.kind == "f":
-        return _rounded(value)
+        return _rounded(value, digits)
     if isinstance(value, (float, np.floating)):
-        return canonical_float(value)
+        return canonical_float(value, digits)
     return value
 
 

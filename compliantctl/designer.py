@@ -31,7 +31,7 @@ True
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, is_dataclass
+from dataclasses import dataclass, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -42,12 +42,13 @@ from . import __version__
 from .errors import DesignError
 from .io.design_file import DesignSpec
 from .io.gain_file import GainSet
+from .plants.trim import Trim, static_trim
 from .synthesis import (DELAY_STATE_PREFIX, assemble_controller, build_weights, bryson, check_design, discretize,
                         kalman, place_observer, sample_cost, servo_lqr)
 from .synthesis import DesignReport as CheckReport
 from .synthesis.controller import ESTIMATE_PREFIX, INTEGRAL_PREFIX, REFERENCE_PREFIX, DiscreteController
 
-__all__ = ["design", "DesignResult", "DesignReport", "design_weights", "flatten_parameters"]
+__all__ = ["design", "DesignResult", "DesignReport", "design_weights", "flatten_parameters", "design_trim"]
 
 #: Log-spaced frequency points from 10⁻³/Ts to Nyquist for the margins and bandwidths
 #: (≈ 600 per decade: crossovers are interpolated between neighbours 0.4 % apart).
@@ -285,6 +286,28 @@ def _margin_table(report: DesignReport) -> dict[str, dict[str, float]]:
                          "disk_margin": m.disk_margin} for m in report.margins}
 
 
+def design_trim(model: Any, sensors: tuple[str, ...], references: tuple[str, ...]) -> Trim:
+    """The trim the gain file records: the model's static equilibrium, y₀ of the sensors and references.
+
+    The legs' operating point (``model.info["operating_point"]``) gives the posture: joint and
+    motor angles of the model's coordinates and the centre of mass ``com_x|y|z``
+    (:func:`compliantctl.plants.trim.static_trim` for the rest). y₀ is kept for the signals
+    the controller reads (sensors and tracked outputs) that the trim fixes; an output only
+    known as a deviation (a frame position) has none.
+    """
+    op = model.info.get("operating_point")
+    posture, posture_outputs = {}, {}
+    if op is not None and hasattr(op, "joint_angles") and hasattr(op, "motor_angles"):
+        angles = {f"theta_{j}": float(a) for j, a in zip(op.joint_names, op.joint_angles)}
+        angles.update({f"theta_m_{j}": float(a) for j, a in zip(op.joint_names, op.motor_angles)})
+        posture = {c: angles[c] for c in model.coordinates if c in angles}
+        posture_outputs = {**{k: v for k, v in angles.items() if k not in posture},
+                           **{f"com_{ax}": float(v) for ax, v in zip("xyz", op.com)}}
+    trim = static_trim(model, posture=posture, posture_outputs=posture_outputs)
+    read = dict.fromkeys(tuple(sensors) + tuple(references))
+    return replace(trim, outputs={k: trim.outputs[k] for k in read if k in trim.outputs})
+
+
 def _gain_set(spec: DesignSpec, sys_d: control.StateSpace, servo: Any, observer: Any,
               controller: DiscreteController, report: DesignReport) -> GainSet:
     states = tuple(sys_d.state_labels)
@@ -309,7 +332,7 @@ def _gain_set(spec: DesignSpec, sys_d: control.StateSpace, servo: Any, observer:
                    design_file=Path(spec.path).resolve(), design_sha256=spec.sha256, sensors=sensors,
                    references=refs, K=servo.K, Ki=servo.Ki, L=obs_gain, Nx=servo.Nx, Nu=servo.Nu,
                    closed_loop_poles=report.checks.poles, margins=_margin_table(report), labels=labels,
-                   metadata=metadata)
+                   metadata=metadata, trim=design_trim(spec.model, sensors, refs))
 
 
 # ---------------------------------------------------------------------------- pipeline

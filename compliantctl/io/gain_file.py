@@ -28,7 +28,7 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
@@ -42,7 +42,7 @@ from .._readonly import readonly
 from .gain_numbers import (canonical_controller, canonical_feedforward, canonical_matrix, canonical_poles,
                            canonical_tree)
 
-__all__ = ["GAIN_SCHEMA", "GAIN_FORMATS", "GainSet", "write_gains", "load_gains", "gain_document",
+__all__ = ["GAIN_SCHEMA", "GAIN_FORMATS", "GainSet", "write_gains", "load_gains", "gain_document", "trim_document",
            "encode_gains", "format_from_path", "MATRIX_NAMES", "CONTROLLER_MATRICES"]
 
 GAIN_SCHEMA = "compliantctl-gains/1"
@@ -92,6 +92,11 @@ class GainSet:
     labels : mapping of str to (tuple, tuple)
         Row and column names of each matrix of :data:`MATRIX_NAMES` and
         :data:`CONTROLLER_MATRICES`.
+    trim : compliantctl.plants.trim.Trim or None
+        The static equilibrium the gains' deviations are measured from (x₀, u₀, y₀ of the
+        sensors and references, holding currents, spring torques and deflections, posture)
+        and each command's polarity; deploy ``u = u₀ + Δu`` with ``Δu`` from ``y − y₀``.
+        None for a file written before trims were recorded.
     metadata : mapping
         Everything else the file holds: ``schema``, ``toolbox_version``, ``name``,
         ``plant`` (name, builder, electrical, SI ``parameters``, ``operating_point``),
@@ -120,6 +125,7 @@ class GainSet:
     margins: Mapping[str, Mapping[str, float]]
     labels: Mapping[str, tuple[tuple[str, ...], tuple[str, ...]]]
     metadata: Mapping[str, Any] = field(default_factory=dict)
+    trim: Any = None
 
     def __post_init__(self) -> None:
         # the numbers a gain file can hold, the same on every machine (io/gain_numbers.py)
@@ -134,6 +140,9 @@ class GainSet:
         object.__setattr__(self, "labels", MappingProxyType({k: (tuple(r), tuple(c))
                                                              for k, (r, c) in self.labels.items()}))
         object.__setattr__(self, "metadata", MappingProxyType(canonical_tree(dict(self.metadata))))
+        if self.trim is not None:  # the trim's numbers as the file holds them, too
+            object.__setattr__(self, "trim", replace(self.trim, **{t: canonical_tree(dict(getattr(self.trim, t)))
+                                                                   for t in TRIM_TABLES}))
 
     @property
     def sample_time(self) -> float:
@@ -196,8 +205,22 @@ def gain_document(gains: GainSet, gain_path: str | Path) -> dict[str, Any]:
         "closed_loop_poles": {"real": [float(p.real) for p in poles], "imag": [float(p.imag) for p in poles]},
         "margins": {k: {m: float(v) for m, v in sorted(d.items())} for k, d in sorted(gains.margins.items())},
     }
+    if gains.trim is not None:
+        doc.update(trim_document(gains.trim))
     doc["gains_sha256"] = _document_digest(doc)
     return doc
+
+
+#: The tables of the ``trim`` section (``trim.<table>``: name → SI value).
+TRIM_TABLES = ("states", "commands", "currents", "motor_torques", "spring_torques", "spring_deflections",
+               "load_torques", "outputs", "posture")
+
+
+def trim_document(trim: Any) -> dict[str, Any]:
+    """The ``trim`` and ``polarity`` sections of a gain document (see docs/gain-file-schema.md)."""
+    section: dict[str, Any] = {t: {k: float(v) for k, v in sorted(getattr(trim, t).items())} for t in TRIM_TABLES}
+    polarity = {p.command: {"joint": p.joint, "sign": float(p.sign)} for p in trim.polarity}
+    return {"trim": section, "polarity": polarity}
 
 
 #: The key of the digest, the one field the digest does not cover.
@@ -448,6 +471,50 @@ def _string_map(value: Any, path: Path, key: str) -> dict[str, str]:
     return {k: _string(v, path, f"{key}.{k}") for k, v in sorted(value.items())}
 
 
+def _table_or_empty(value: Any) -> Any:
+    """A table as read back: MAT and npz may give an empty table as an empty array or list."""
+    if isinstance(value, (np.ndarray, list, tuple)) and len(value) == 0:
+        return {}
+    return value
+
+
+def _trim_from(doc: Mapping[str, Any], path: Path, commands: list[str]) -> Any:
+    """The :class:`~compliantctl.plants.trim.Trim` of the ``trim`` and ``polarity`` sections (None without)."""
+    if "trim" not in doc and "polarity" not in doc:
+        return None
+    if "trim" not in doc or "polarity" not in doc:
+        missing = "trim" if "trim" not in doc else "polarity"
+        raise GainFileError(f"{path}: the file has a {'polarity' if missing == 'trim' else 'trim'} section but no "
+                            f"{missing!r} section; both are written together (docs/gain-file-schema.md)")
+    from ..plants.trim import CommandPolarity, Trim
+    section = _table_or_empty(doc["trim"])
+    if not isinstance(section, dict):
+        raise GainFileError(f"{path}: trim: expected a table, got {section!r}")
+    unknown = sorted(set(section) - set(TRIM_TABLES))
+    if unknown:
+        raise GainFileError(f"{path}: trim: unknown table(s) {unknown}; expected {list(TRIM_TABLES)}")
+    tables = {t: _float_map(_table_or_empty(section.get(t, {})), path, f"trim.{t}") for t in TRIM_TABLES}
+    missing = [c for c in commands if c not in tables["commands"]]
+    if missing:
+        raise GainFileError(f"{path}: trim.commands has no holding command for {missing}; the controller's "
+                            f"commands are {commands}")
+    raw = _table_or_empty(doc["polarity"])
+    if not isinstance(raw, dict) or sorted(raw) != sorted(commands):
+        raise GainFileError(f"{path}: polarity: expected one entry per command {commands}, got "
+                            f"{sorted(raw) if isinstance(raw, dict) else raw!r}")
+    polarity = []
+    for command in commands:
+        entry = raw[command]
+        if not isinstance(entry, dict):
+            raise GainFileError(f"{path}: polarity.{command}: expected a table {{joint, sign}}, got {entry!r}")
+        sign = _float(_get(entry, "sign", path), path, f"polarity.{command}.sign")
+        if sign not in (1.0, -1.0):
+            raise GainFileError(f"{path}: polarity.{command}.sign = {sign!r}; expected +1 or -1")
+        polarity.append(CommandPolarity(command=command, joint=_string(_get(entry, "joint", path), path,
+                                                                       f"polarity.{command}.joint"), sign=int(sign)))
+    return Trim(**tables, polarity=tuple(polarity))
+
+
 def _check_digest(doc: Mapping[str, Any], path: Path, numeric: Mapping[str, Any]) -> None:
     """Refuse a file whose ``gains_sha256`` is not the digest of its document.
 
@@ -546,6 +613,7 @@ def _gainset(doc: Any, path: Path) -> GainSet:
         "units": units,
     }
 
+    trim = _trim_from(doc, path, c_outputs)
     # last: a file with a bad key or shape is told so; a well-formed one whose content changed is refused here
     _check_digest(doc, path, {"sample_time": ts, "delay_steps": int(delay),
                               "gains": {n: {"rows": list(labels[n][0]), "columns": list(labels[n][1]),
@@ -569,6 +637,7 @@ def _gainset(doc: Any, path: Path) -> GainSet:
         design_sha256=_string(_get(design, "sha256", path), path, "design.sha256"),
         sensors=tuple(sensors), references=tuple(references),
         **mats, closed_loop_poles=poles_re + 1j * poles_im, margins=margins, labels=labels, metadata=metadata,
+        trim=trim,
     )
 
 

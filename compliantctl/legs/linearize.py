@@ -196,7 +196,7 @@ def linearize_legs(p: LegsParams, op: OperatingPoint) -> CompliantModel:
         stiff.append(k)
         backlash = a.drive.gearbox.backlash if a.drive.gearbox else 0.0
         springs.append(Spring(name=a.joint, coefficients=c, stiffness=k, damping=a.damping, curve=a.curve,
-                              backlash=backlash))
+                              backlash=backlash, operating_torque=float(op.motor_torques[j])))
     k_full = np.zeros((nz + n, nz + n))
     k_full[:nz, :nz] = k_g
     b_full = np.zeros((nz + n, nz + n))

@@ -319,14 +319,18 @@ def test_current_limit_and_supply_voltage_respected(knee, inductance):
     tr = simulate(knee, ctrl, sc)
     drive = knee.drives[0]
     assert np.max(np.abs(tr.commanded("V_m"))) > 2 * drive.supply_voltage, "the test must ask for too much voltage"
-    assert np.max(np.abs(tr["V_motor_m"])) <= drive.supply_voltage * (1 + 1e-12), "terminal voltage above the supply"
-    assert np.max(np.abs(tr["i_m"])) <= drive.peak_current * (1 + 1e-12), "current above the motor's peak current"
-    assert np.max(np.abs(tr["i_m"])) >= 0.99 * drive.peak_current, "the current limit must be reached in this run"
+    # the limits hold on the totals: the holding effort (8 N*m on the gear) plus the controller's share
+    assert np.max(np.abs(tr["V_motor_m_total"])) <= drive.supply_voltage * (1 + 1e-12), \
+        "terminal voltage above the supply"
+    assert np.max(np.abs(tr["i_m_total"])) <= drive.peak_current * (1 + 1e-12), "current above the motor's peak current"
+    assert np.max(np.abs(tr["i_m_total"])) >= 0.99 * drive.peak_current, "the current limit must be reached in this run"
     kinds = {e.kind for e in tr.events}
     assert {"voltage_saturation", "current_limit"} <= kinds, f"saturation events expected, got {kinds}"
-    # the motor torque is what the limited current makes
-    assert np.allclose(tr["tau_motor_m"], drive.torque_constant * tr["i_m"], rtol=1e-12, atol=1e-12), \
+    # the motor torque (deviation from the holding torque) is what the limited current makes
+    i0 = tr.info["holding_currents"]["m"]
+    assert np.allclose(tr["tau_motor_m"], drive.torque_constant * (tr["i_m_total"] - i0), rtol=1e-12, atol=1e-12), \
         "motor torque must be N K_t times the (limited) current"
+    assert np.allclose(tr["i_m_total"] - tr["i_m"], i0, rtol=0, atol=1e-12), "i_m is the deviation from i0"
 
 
 def test_bad_input_gets_clear_errors(knee):

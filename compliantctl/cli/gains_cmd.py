@@ -40,6 +40,23 @@ def _matrix_lines(name: str, values: np.ndarray, rows: tuple[str, ...], columns:
     return out
 
 
+def trim_lines(gains: GainSet) -> list[str]:
+    """The trim (u = u0 + du, y - y0) and each command's polarity, as ``gains show`` prints them."""
+    trim = gains.trim
+    if trim is None:
+        return ["  trim: none recorded (a file written before trims were recorded); commands and sensors are "
+                "deviations from an operating point this file does not state"]
+    units = gains.metadata.get("units", {})
+    out = ["  trim (apply u = u0 + du, feed y - y0 and r - y0):",
+           "    u0: " + ", ".join(f"{k} = {v:.6g} {units.get(k, '')}".rstrip() for k, v in trim.commands.items()),
+           "    y0: " + ", ".join(f"{k} = {v:.6g} {units.get(k, '')}".rstrip() for k, v in trim.outputs.items()),
+           "    holding currents: " + ", ".join(f"{k} = {v:.4g} A" for k, v in trim.currents.items())]
+    if trim.spring_torques:
+        out.append("    spring torques: " + ", ".join(f"{k} = {v:.4g}" for k, v in trim.spring_torques.items()))
+    out.append("  polarity: " + "; ".join(p.describe() for p in trim.polarity))
+    return out
+
+
 def show_lines(gains: GainSet) -> list[str]:
     """The text ``gains show`` prints."""
     md = gains.metadata
@@ -54,6 +71,7 @@ def show_lines(gains: GainSet) -> list[str]:
     if md["plant"].get("operating_point"):
         op = md["plant"]["operating_point"]
         out.append("  operating point: " + ", ".join(f"{k} = {v:.6g}" for k, v in op.items()))
+    out += trim_lines(gains)
     units = md.get("units", {})
     out.append("  sensors: " + ", ".join(f"{s} [{units.get(s, '?')}]" for s in gains.sensors))
     out.append("  references: " + (", ".join(f"{r} [{units.get(r, '?')}]" for r in gains.references) or "-"))

@@ -8,6 +8,7 @@ from dataclasses import fields, is_dataclass
 import numpy as np
 
 from ..io.plant_file import read_plant
+from ..plants.trim import static_trim
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -59,6 +60,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"\ndrive {d.name}{extra}: N = {d.ratio:g}, J_m = {d.rotor_inertia:.4g} kg*m^2, "
               f"N*K_t = {d.torque_constant:.4g} N*m/A, back-EMF damping N^2*K_t*K_b/R_m = "
               f"{d.back_emf_damping:.4g} N*m*s/rad")
+    trim = static_trim(model)
+    print("\ntrim (static equilibrium holding the plant's operating torques; commands are deviations from it):")
+    print("  holding commands u0: " + ", ".join(f"{k} = {v:.4g}" for k, v in trim.commands.items())
+          + "; currents " + ", ".join(f"{k} = {v:.4g} A" for k, v in trim.currents.items()))
+    print("  polarity: " + "; ".join(p.describe() for p in trim.polarity))
     print(f"\ncoordinates: {', '.join(model.coordinates)}")
     print(f"states:      {', '.join(model.state_names)}")
     print(f"inputs:      {', '.join(model.input_names)}")

@@ -40,7 +40,7 @@ from scipy.linalg import null_space
 from ..errors import ParameterError
 from .model import CompliantModel
 
-__all__ = ["Trim", "CommandPolarity", "static_trim", "command_polarity"]
+__all__ = ["Trim", "CommandPolarity", "static_trim", "command_polarity", "holding_currents"]
 
 
 @dataclass(frozen=True)
@@ -224,6 +224,35 @@ def _spring_torques(model: CompliantModel, given: Mapping[str, float]) -> dict[s
     return torques
 
 
+def _holding(model: CompliantModel, given: Mapping[str, float]) -> tuple[dict[str, float], np.ndarray, np.ndarray]:
+    """(T₀ by spring, Σ c_s T₀ₛ per coordinate, holding currents i₀ per drive [A])."""
+    torques = _spring_torques(model, given)
+    held = np.zeros(model.n_coordinates)  # Σ c_s T0_s: the springs' static pull on each coordinate
+    for s in model.springs:
+        held += np.asarray(s.coefficients, dtype=float) * torques[s.name]
+    currents = np.array([held[c] / d.torque_constant for c, d in zip(model.drive_coordinates, model.drives)])
+    return torques, held, currents
+
+
+def holding_currents(model: CompliantModel, spring_torques: Mapping[str, float] | None = None) -> np.ndarray:
+    """Winding currents i₀ = τ_m0/(N K_t) [A] that hold the springs' operating torques, per drive.
+
+    The currents of :func:`static_trim` alone (what a simulation starting at the trim needs,
+    without the rest of the trim).
+
+    Parameters
+    ----------
+    model : CompliantModel
+    spring_torques : mapping of str to float, optional
+        T₀ by spring name [N m or N] (default: as :func:`static_trim`).
+
+    Returns
+    -------
+    ndarray, shape (n_drives,)
+    """
+    return _holding(model, dict(spring_torques or {}))[2]
+
+
 def static_trim(model: CompliantModel, *, spring_torques: Mapping[str, float] | None = None,
                 posture: Mapping[str, float] | None = None,
                 posture_outputs: Mapping[str, float] | None = None) -> Trim:
@@ -263,14 +292,10 @@ def static_trim(model: CompliantModel, *, spring_torques: Mapping[str, float] | 
         raise ParameterError(f"trim of {model.name!r}: posture names unknown coordinate(s) {unknown}; "
                              f"coordinates: {list(model.coordinates)}")
     n = model.n_coordinates
-    torques = _spring_torques(model, given)
+    torques, held, currents = _holding(model, given)
     deflections = {s.name: _spring_deflection(s, torques[s.name]) for s in model.springs}
-    held = np.zeros(n)  # Σ c_s T0_s: the springs' static pull each coordinate must be held against
-    for s in model.springs:
-        held += np.asarray(s.coefficients, dtype=float) * torques[s.name]
     drive_coords = list(model.drive_coordinates)
     motor_torque = np.array([held[c] for c in drive_coords])
-    currents = motor_torque / np.array([d.torque_constant for d in model.drives])
     voltages = currents * np.array([d.resistance for d in model.drives])
     drive_cmd = motor_torque if model.electrical == "torque" else voltages
     cmap = np.array(model.command_map, dtype=float)

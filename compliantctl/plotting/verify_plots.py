@@ -86,13 +86,14 @@ def plot_torques(run: Any, ax: Any = None) -> Any:
 
 
 def plot_currents(run: Any, ax: Any = None) -> Any:
-    """Winding currents against the motors' peak currents."""
+    """Winding currents (with the holding current) against the motors' peak currents."""
     fig, ax = _axes(ax, f"{run.definition.name}: winding currents")
     tr = run.trajectory
     t = np.asarray(tr.time)
     limits: set[float] = set()
     for d in run.model.drives:
-        ax.plot(t, tr[f"i_{d.name}"], lw=1.2, label=f"i_{d.name}")
+        key = f"i_{d.name}_total" if f"i_{d.name}_total" in tr else f"i_{d.name}"  # with the holding current
+        ax.plot(t, tr[key], lw=1.2, label=key)
         if d.peak_current not in limits:
             _limit_lines(ax, d.peak_current, f"peak current {d.peak_current:g} A", "tab:red")
             limits.add(d.peak_current)
@@ -110,8 +111,8 @@ def plot_commands(run: Any, ax: Any = None) -> Any:
         ax.step(t, tr.commanded(c), where="post", lw=1.0, label=f"{c} computed")
     supplies: set[float] = set()
     for d in run.model.drives:
-        key = f"V_motor_{d.name}"
-        if key in tr:
+        key = f"V_motor_{d.name}_total" if f"V_motor_{d.name}_total" in tr else f"V_motor_{d.name}"
+        if key in tr:  # the total (holding voltage + the controller's share) against the supply
             ax.plot(t, tr[key], lw=1.2, alpha=0.8, label=f"{key} (after saturation)")
         if d.supply_voltage not in supplies:
             _limit_lines(ax, d.supply_voltage, f"supply {d.supply_voltage:g} V", "tab:red")

@@ -201,35 +201,41 @@ def _dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d: Any
         ilim_on = math.isfinite(dr.peak_current)
         pack.flag(f"drive{j}_limits", (vsat_on, ilim_on))
         ipk = pack.scalar(f"drive{j}_ipeak", dr.peak_current) if ilim_on else None
+        # the holding current i0 (and V0 = R i0): currents, voltages and limits are totals, the
+        # command and the winding-current state are deviations from the trim
+        i0 = pack.scalar(f"drive{j}_i0", dr.holding_current)
         if plant.electrical == "torque":
-            i_raw = cmd[j] / nkt
+            i_raw = i0 + cmd[j] / nkt
             tau_lin = cmd[j]
             sig[f"V_motor_{dr.name}"] = ca.SX(0.0)
+            sig[f"V_motor_{dr.name}_total"] = ca.SX(0.0)
         else:
-            volt = cmd[j]
+            r = pack.scalar(f"drive{j}_R", dr.resistance)
+            volt = r * i0 + cmd[j]
             if vsat_on:
                 vs = pack.scalar(f"drive{j}_Vsup", dr.supply_voltage)
+                sig[f"sat_voltage_{dr.name}"] = ca.if_else(ca.fabs(volt) > vs, 1.0, 0.0)
                 volt = ca.fmin(ca.fmax(volt, -vs), vs)
-                sig[f"sat_voltage_{dr.name}"] = ca.if_else(ca.fabs(cmd[j]) > vs, 1.0, 0.0)
-            sig[f"V_motor_{dr.name}"] = volt
-            r = pack.scalar(f"drive{j}_R", dr.resistance)
+            sig[f"V_motor_{dr.name}_total"] = volt
+            sig[f"V_motor_{dr.name}"] = volt - r * i0
             nkb = pack.scalar(f"drive{j}_NKb", dr.back_emf_constant)
             if plant.electrical == "voltage":
                 i_raw = (volt - nkb * w) / r
                 tau_lin = nkt * (cmd[j] - nkb * w) / r
             else:
-                i_raw = x[2 * n + j]
-                tau_lin = nkt * i_raw
+                i_raw = i0 + x[2 * n + j]
+                tau_lin = nkt * x[2 * n + j]
                 lind = pack.scalar(f"drive{j}_L", dr.inductance)
                 currents_dot.append((volt - r * i_raw - nkb * w) / lind)
-                res_current.append((volt - cmd[j]) / lind)
+                res_current.append((volt - r * i0 - cmd[j]) / lind)
         i_out = ca.fmin(ca.fmax(i_raw, -ipk), ipk) if ilim_on else i_raw
         if ilim_on:
             # ">= (1 - 1e-9)": with inductance the projected state sits exactly on the limit
             sig[f"sat_current_{dr.name}"] = ca.if_else(ca.fabs(i_raw) >= ipk * (1 - 1e-9), 1.0, 0.0)
-        sig[f"i_{dr.name}"] = i_out
+        sig[f"i_{dr.name}_total"] = i_out
+        sig[f"i_{dr.name}"] = i_out - i0
         sig[f"i_raw_{dr.name}"] = i_raw
-        tau_m = nkt * i_out
+        tau_m = nkt * (i_out - i0)
         pack.flag(f"drive{j}_friction_cogging", (dr.coulomb_torque > 0, dr.cogging_amplitude != 0))
         tau_f = ca.SX(0.0)
         pack.flag(f"drive{j}_friction_model", plant.options.friction_model)

@@ -199,8 +199,10 @@ def _projection(plant: NonlinearPlant, pack: ParameterPack, x: Any, x_next: Any,
                                                                                        plant.drives[j].coordinate])
           for j in sticking]
     parts = [x_next[i] for i in range(nx)]
-    for jj, lim in zip(limited, ipk):  # projection onto the current limit
-        parts[2 * n + jj] = ca.fmin(ca.fmax(parts[2 * n + jj], -lim), lim)
+    # projection onto the current limit: the total i0 + Δi within ±i_peak (the state is Δi)
+    i0 = [pack.scalar(f"drive{j}_i0_projection", plant.drives[j].holding_current) for j in limited]
+    for jj, lim, hold in zip(limited, ipk, i0):
+        parts[2 * n + jj] = ca.fmin(ca.fmax(parts[2 * n + jj], -lim - hold), lim - hold)
     hstep = pack.scalar("step_projection", plant.step)
     for jj, thr in zip(sticking, dv):
         ci = plant.drives[jj].coordinate

@@ -389,7 +389,8 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
     ----------
     signals : Trajectory
         The run (:class:`compliantctl.verify.Trajectory`): ``time`` and ``signals[name]`` for
-        the plant states, outputs (``tau_<spring>_total`` with the operating torque, ``i_<drive>``)
+        the plant states, outputs (``tau_<spring>_total`` with the operating torque,
+        ``i_<drive>_total`` with the holding current)
         and limiter flags (``sat_voltage_<drive>``, ``sat_current_<drive>``).
     model : CompliantModel
         The plant the run used (after the scenario's parameter changes): drive limits and springs.
@@ -437,7 +438,8 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
                                      fraction=peak / limit if math.isfinite(limit) else 0.0))
     currents = []
     for drive in model.drives:
-        name = f"i_{drive.name}"
+        # the winding carries the holding current (gravity) plus the motion's share
+        name = f"i_{drive.name}_total" if f"i_{drive.name}_total" in signals else f"i_{drive.name}"
         peak = float(np.max(np.abs(signals[name])))
         limit = float(drive.peak_current)
         currents.append(CurrentMetrics(drive=drive.name, peak=peak, limit=limit,

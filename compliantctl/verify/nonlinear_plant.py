@@ -49,6 +49,12 @@ with K_r, B_r the linear springs and dampers, E the drive selector and, per driv
   ``cogging_average`` (default) the integrator sees the mean of the torque over its step
   along the current motion, ``sin(p N q_m) sinc(p N q'_m h/2)``: exact at rest and at low
   speed (the detents), smoothly vanishing where the cogging averages out anyway.
+- **holding effort**: the plant starts at its trim: the drives hold the springs' operating
+  torques with the currents i₀ = τ_m0/(N K_t) (voltages V₀ = R i₀, no back-EMF at rest) and
+  the controller's commands are deviations added to them: V = V₀ + ΔV (τ = τ_m0 + Δτ). The
+  currents, voltages and limits below are the totals; the signals ``i_<drive>``,
+  ``V_motor_<drive>`` are the deviations (as the linear model's), ``i_<drive>_total``,
+  ``V_motor_<drive>_total`` the totals, and the winding-current state is the deviation.
 - **electrical**: ``voltage``: i = (sat(V) − N K_b q'_m)/R; ``voltage_inductance`` (or the
   ``inductance`` option on a voltage plant): states i with L i' = sat(V) − R i − N K_b q'_m;
   ``torque``: i = τ_cmd/(N K_t). The amplifier's current limit clips the current that makes
@@ -68,6 +74,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..plants.model import CompliantModel, Spring
+from ..plants.trim import holding_currents
 from ..parts.drive import Drive
 from ..parts.stiffness import StiffnessCurve
 from .scenario import NonlinearOptions
@@ -155,7 +162,12 @@ class SpringLaw:
 
 @dataclass(frozen=True, kw_only=True)
 class DriveLaw:
-    """Joint-side nonlinear data of one drive (inf/0 where an effect is off or has no data)."""
+    """Joint-side nonlinear data of one drive (inf/0 where an effect is off or has no data).
+
+    ``holding_current`` is i₀ [A], the winding current that holds the springs' operating
+    torques at rest (:func:`compliantctl.plants.trim.holding_currents`): the plant's currents,
+    voltages and limits are totals i₀ + Δi, V₀ + ΔV with V₀ = R_m i₀.
+    """
 
     name: str
     coordinate: int
@@ -170,6 +182,7 @@ class DriveLaw:
     friction_velocity: float
     cogging_amplitude: float
     cogging_wavenumber: float
+    holding_current: float = 0.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -426,6 +439,8 @@ def nonlinear_plant(model: CompliantModel, options: NonlinearOptions | None = No
     if electrical == "voltage" and options.inductance and all(d.inductance > 0 for d in model.drives):
         electrical = "voltage_inductance"
     jdiag = np.diag(model.inertia)
+    # the currents that hold the operating torques (the nonlinear springs' T0, the others' stated ones)
+    held = holding_currents(model, {law.name: law.operating_torque for law in laws})
     drives = []
     for j, d in enumerate(model.drives):
         ci = model.drive_coordinates[j]
@@ -441,7 +456,8 @@ def nonlinear_plant(model: CompliantModel, options: NonlinearOptions | None = No
             peak_current=d.peak_current if options.current_limit else math.inf,
             coulomb_torque=fc, friction_velocity=vs if fc > 0 else 1.0,
             cogging_amplitude=cog,
-            cogging_wavenumber=options.cogging_periods_per_revolution * d.ratio))
+            cogging_wavenumber=options.cogging_periods_per_revolution * d.ratio,
+            holding_current=float(held[j])))
     states = model.state_names
     if electrical == "voltage_inductance" and model.electrical == "voltage":
         states = states + model.current_names

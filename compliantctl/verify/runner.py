@@ -106,6 +106,21 @@ def _model_from_gains(gains: Any) -> tuple[Any, Any, list[str]]:
     return model, design, notes
 
 
+def _trim_notes(gains: Any, model: Any) -> list[str]:
+    """What verify says about the gain file's trim: absent (an older file), or not the plant's own."""
+    from ..plants.trim import holding_currents
+    held = holding_currents(model)
+    text = ", ".join(f"i_{d.name} = {i:.4g} A" for d, i in zip(model.drives, held))
+    if gains.trim is None:
+        return [f"the gain file records no trim (written before trims were recorded); the runs start at the "
+                f"plant's static equilibrium, holding currents {text}"]
+    recorded = [gains.trim.currents.get(f"i_{d.name}") for d in model.drives]
+    if any(r is None or abs(r - i) > 1e-6 * max(1.0, abs(i)) for r, i in zip(recorded, held)):
+        return [f"the gain file's trim (holding currents {recorded} A) is not the plant's static equilibrium "
+                f"({text}): the runs start at the plant's"]
+    return []
+
+
 def load_target(gain_file: str | Path, scenario_file: str | Path | None = None) -> VerificationTarget:
     """Everything ``verify`` needs for a gain file.
 
@@ -122,6 +137,7 @@ def load_target(gain_file: str | Path, scenario_file: str | Path | None = None) 
     gain_file = Path(gain_file)
     gains = load_gains(gain_file)
     model, design, notes = _model_from_gains(gains)
+    notes += _trim_notes(gains, model)
     origin = ""
     chosen: Path | None = None
     if scenario_file is not None:

@@ -240,7 +240,8 @@ def _fingerprint(*objs: Any) -> str:
                 feed(arr)
             for sp in o.springs:  # field by field: numpy's repr of the coefficients is slow
                 feed(sp.coefficients)
-                digest.update(repr((sp.name, sp.stiffness, sp.damping, sp.linear, sp.curve, sp.backlash)).encode())
+                digest.update(repr((sp.name, sp.stiffness, sp.damping, sp.linear, sp.curve, sp.backlash,
+                                    sp.operating_torque)).encode())
             for sig in o.extra_signals:
                 feed(np.asarray(sig.c))
                 feed(np.asarray(sig.d))
@@ -349,7 +350,11 @@ def _run(model: CompliantModel, controller: Any, scenario: Scenario, m: int, bac
             "electrical": nl.electrical, "scenario": scenario.name, "friction_model": options.friction_model,
             "friction_velocity": {d.name: d.friction_velocity for d in nl.drives
                                   if d.coulomb_torque > 0 and options.friction_model == "tanh"},
-            "delay_steps": int(controller.delay_steps)}
+            "delay_steps": int(controller.delay_steps),
+            # the trim the run starts at: currents and voltages of the holding effort (totals = these + deviations)
+            "holding_currents": {d.name: d.holding_current for d in nl.drives},
+            "holding_voltages": {d.name: d.holding_current * d.resistance for d in nl.drives
+                                 if nl.electrical != "torque"}}
     return Trajectory(time=t, state_names=nl.state_names, states=states,
                       input_names=tuple(model.command_names) + tuple(model.disturbance_names),
                       inputs=np.hstack([commands, dist]), output_names=tuple(out_names), outputs=outputs,

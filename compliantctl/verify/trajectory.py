@@ -66,7 +66,8 @@ class Trajectory:
     output_names : tuple of str
         Every other signal: the model's outputs (``tau_gear``, ``i_m``, ``theta_L_ddot``...,
         evaluated on the nonlinear plant), ``tau_<spring>_total`` (with the operating torque),
-        ``V_motor_<drive>`` (terminal voltage after saturation), ``tau_motor_``,
+        ``V_motor_<drive>`` (terminal voltage after saturation), ``i_<drive>_total`` and
+        ``V_motor_<drive>_total`` (with the holding current and voltage), ``tau_motor_``,
         ``tau_friction_``, ``tau_cogging_<drive>``, ``sat_voltage_``/``sat_current_<drive>``
         (1 while clipping), ``meas_<y>`` (what the controller measured), ``ref_<y>`` and
         ``<command>_computed`` (the controller's output at t_k).

@@ -215,3 +215,21 @@ def test_show_and_gains_show_print_the_polarity(knee_gain_file, capsys):
     assert main(["gains", "show", str(knee_gain_file)]) == 0
     text = capsys.readouterr().out
     assert "+V_m moves theta_L negative (polarity -1)" in text and "u0: V_m = -2.1309 V" in text
+
+
+def test_legs_trim_is_the_operating_point_holding_the_posture():
+    """The legs' trim against their own operating point (Pinocchio's static equilibrium, a second route)."""
+    pytest.importorskip("pinocchio")
+    from compliantctl.designer import design_trim
+    from compliantctl.io.plant_file import read_plant
+    model = read_plant(REPO / "plants" / "ccub-legs.toml").build()
+    op = model.info["operating_point"]
+    trim = design_trim(model, ("theta_m_r_knee",), ())
+    holding = model.info["operating_commands"]  # V = R_m T_m/(N K_t) from the equilibrium's motor torques
+    for command, value in holding.items():
+        assert trim.commands[command] == pytest.approx(value, rel=1e-9, abs=1e-12), command
+    assert trim.posture["theta_r_knee"] == op.angle("r_knee")
+    j = op.joint_names.index("r_knee")
+    assert trim.outputs["theta_m_r_knee"] == pytest.approx(op.motor_angles[j], rel=1e-12)
+    assert trim.spring_torques["r_knee"] == pytest.approx(op.motor_torques[j], rel=1e-12)
+    assert {p.command: (p.joint, p.sign) for p in trim.polarity}["V_r_knee"] == ("theta_r_knee", -1)

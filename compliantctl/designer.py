@@ -294,6 +294,19 @@ def design_trim(model: Any, sensors: tuple[str, ...], references: tuple[str, ...
     (:func:`compliantctl.plants.trim.static_trim` for the rest). y₀ is kept for the signals
     the controller reads (sensors and tracked outputs) that the trim fixes; an output only
     known as a deviation (a frame position) has none.
+
+    Parameters
+    ----------
+    model : CompliantModel
+        The plant at the design's operating point.
+    sensors, references : tuple of str
+        The controller's measured and tracked outputs (y₀ is recorded for these).
+
+    Returns
+    -------
+    Trim
+        x₀ [rad, rad/s, A], u₀ [V or N m], y₀ (SI), holding currents, spring torques and
+        deflections, posture and each command's polarity.
     """
     op = model.info.get("operating_point")
     posture, posture_outputs = {}, {}

@@ -217,7 +217,18 @@ TRIM_TABLES = ("states", "commands", "currents", "motor_torques", "spring_torque
 
 
 def trim_document(trim: Any) -> dict[str, Any]:
-    """The ``trim`` and ``polarity`` sections of a gain document (see docs/gain-file-schema.md)."""
+    """The ``trim`` and ``polarity`` sections of a gain document (see docs/gain-file-schema.md).
+
+    Parameters
+    ----------
+    trim : compliantctl.plants.trim.Trim
+        SI values by name.
+
+    Returns
+    -------
+    dict
+        ``{"trim": {table: {name: float}}, "polarity": {command: {"joint": str, "sign": ±1.0}}}``.
+    """
     section: dict[str, Any] = {t: {k: float(v) for k, v in sorted(getattr(trim, t).items())} for t in TRIM_TABLES}
     polarity = {p.command: {"joint": p.joint, "sign": float(p.sign)} for p in trim.polarity}
     return {"trim": section, "polarity": polarity}

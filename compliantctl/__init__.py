@@ -10,7 +10,16 @@ __version__ = "0.1.0"
 
 from .errors import (CatalogError, CompliantCtlError, DesignError, GainFileError, ParameterError, PlantFileError,
                      ScenarioError, SignalNameError)
-from .io.plant_file import load_plant, read_plant
+
+
+def __getattr__(name: str):
+    # load_plant and read_plant come from io.plant_file, which imports numpy, pint and the
+    # builders: imported on first use, so `import compliantctl` (and the command's start, whose
+    # Ctrl-C the CLI answers with exit 130 and one line) stays light
+    if name in ("load_plant", "read_plant"):
+        from .io import plant_file
+        return getattr(plant_file, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def load_gains(path):

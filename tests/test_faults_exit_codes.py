@@ -99,3 +99,15 @@ def test_process_exit_status_on_sigint_is_130():
             proc.kill()
     assert proc.returncode == 130, f"SIGINT (Ctrl-C) exits 130: rc {proc.returncode}\n{err}"
     assert "Traceback" not in err, err
+
+
+def test_the_command_starts_light_so_an_early_ctrl_c_is_answered():
+    """Everything heavy (numpy, control, pint, the builders) is imported inside main()'s handlers,
+    so Ctrl-C during the start of `compliantctl` prints one line and exits 130, not a traceback."""
+    import subprocess
+    code = ("import sys, compliantctl.cli.main; "
+            "print(sorted(m for m in ('numpy', 'control', 'pint', 'scipy', 'casadi') if m in sys.modules))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          cwd=Path(__file__).resolve().parents[1])
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]", f"imported before main() runs: {proc.stdout.strip()}"

@@ -26,6 +26,25 @@ def test_bode_writes_image(tmp_path, capsys):
     assert "theta_L_dot" in capsys.readouterr().out, "the report names the channels drawn"
 
 
+def test_bode_image_mode_is_the_umask_default_and_kept_on_overwrite(tmp_path, capsys):
+    # was: every figure written 0600 (the temporary file's mode), whatever the umask
+    import os
+    import stat
+    out = tmp_path / "knee.png"
+    mask = os.umask(0o022)
+    try:
+        assert main(["bode", KNEE, "--output", "theta_L_dot", "-o", str(out)]) == 0, capsys.readouterr().err
+        assert stat.S_IMODE(out.stat().st_mode) == 0o644, f"new figure mode {stat.S_IMODE(out.stat().st_mode):o}"
+        out.chmod(0o640)
+        link = tmp_path / "link.png"
+        link.symlink_to(out)
+        assert main(["bode", KNEE, "--output", "theta_L_dot", "-o", str(link)]) == 0, capsys.readouterr().err
+    finally:
+        os.umask(mask)
+    assert link.is_symlink() and stat.S_IMODE(out.stat().st_mode) == 0o640, "overwrite keeps the mode, link kept"
+    assert out.read_bytes()[:8] == PNG and sorted(p.name for p in tmp_path.iterdir()) == ["knee.png", "link.png"]
+
+
 def test_bode_rad_abs_svg_and_default_outputs(tmp_path, capsys):
     out = tmp_path / "sub" / "waist.svg"
     rc = main(["bode", str(WAIST), "--input", "V2", "--rad", "--abs", "--fmin", "0.5", "--fmax", "50", "-o", str(out)])

@@ -10,14 +10,14 @@
 from __future__ import annotations
 
 import argparse
+import io
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ParameterError, SignalNameError
+from ..io.atomic import write_bytes_atomic
 from ..io.plant_file import read_plant
 from ..plants.model import CompliantModel
 
@@ -106,17 +106,13 @@ def _frequency_band(model: CompliantModel, fmin: float | None, fmax: float | Non
 
 
 def _save_atomically(fig, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Write ``fig`` to ``path`` in the format its suffix names (png without one), atomically:
+    a new file gets the umask's mode, a replaced one keeps its mode, a link is written through
+    (:func:`compliantctl.io.atomic.write_bytes_atomic`)."""
     fmt = path.suffix.lstrip(".").lower() or "png"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".{fmt}", dir=path.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format=fmt, dpi=110)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=fmt, dpi=110)
+    write_bytes_atomic(path, buffer.getvalue())
 
 
 # ---------------------------------------------------------------------- commands

@@ -58,7 +58,11 @@ def test_a_dead_worker_loses_only_its_run(knee_gains, monkeypatch):
 def test_verify_with_a_lost_run_writes_the_report_and_exits_3(knee_gains, monkeypatch, tmp_path, capsys):
     scenario = tmp_path / "one.toml"
     text = (ROOT / "designs" / "ccub-knee-servo-verify.toml").read_text()
-    scenario.write_text(text.replace('scenarios = ["step", "impact"]', 'scenarios = ["impact"]'))
+    # the copy names the design by its path: a scenario file's design must be the gain file's
+    design = (ROOT / "designs" / "ccub-knee-servo.toml").as_posix()
+    assert 'design = "ccub-knee-servo.toml"' in text, "the scenario file names its design"
+    scenario.write_text(text.replace('scenarios = ["step", "impact"]', 'scenarios = ["impact"]')
+                        .replace('design = "ccub-knee-servo.toml"', f'design = "{design}"'))
     _dying_worker(monkeypatch)
     report = tmp_path / "report"
     rc = main(["verify", str(knee_gains), "--scenario", str(scenario), "--sweep", "4", "--report", str(report),

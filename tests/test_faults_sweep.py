@@ -55,6 +55,28 @@ def test_a_dead_worker_loses_only_its_run(knee_gains, monkeypatch):
     assert result.verdict in ("fail", "inconclusive") and not result.passed, "a lost run is never a pass"
 
 
+def test_progress_counts_lost_runs_apart_from_failed_ones(knee_gains, monkeypatch):
+    # was: the bar counted every lost run as failed ("5/5 runs, 3 failed") and said nothing of
+    # the retry, above a summary "4/4 runs pass"
+    import io
+    import re
+    from compliantctl.verify.runner import load_target
+    target = load_target(knee_gains)
+    spec = replace(target.verify.sweep, scenarios=("impact",))
+    _dying_worker(monkeypatch)
+    stream = io.StringIO()
+    result = run_sweep(target, spec, runs=5, workers=2, stream=stream, progress=True)
+    text = stream.getvalue()
+    bar = text.split("\r")[-1].splitlines()[0]
+    shown = re.search(r"5/5 runs, (\d+) failed, (\d+) lost \(retried after the sweep\)", bar)
+    assert shown, f"the bar shows lost runs as lost, not as failed: {bar!r}"
+    failed, lost = map(int, shown.groups())
+    assert failed <= sum(not r.passed for r in result.runs), f"{failed} failed shown, the runs say otherwise: {bar!r}"
+    assert f"sweep: {lost} run(s) lost when a worker died; running each again in a fresh process" in text, text
+    assert f"sweep: {lost - 1} of them finished on the retry, 1 lost for good" in text, text
+    assert [r.index for r in result.lost] == [KILLED], result.lost
+
+
 def test_verify_with_a_lost_run_writes_the_report_and_exits_3(knee_gains, monkeypatch, tmp_path, capsys):
     scenario = tmp_path / "one.toml"
     text = (ROOT / "designs" / "ccub-knee-servo-verify.toml").read_text()

@@ -119,23 +119,32 @@ class ProcessExecutor:
 
 # ---------------------------------------------------------------------- progress
 class ProgressBar:
-    """A one-line progress bar on a stream (stderr): ``[#####-----] 50/100 runs, 2 failed, 3.1 s``."""
+    """A one-line progress bar on a stream (stderr): ``[#####-----] 50/100 runs, 2 failed, 3.1 s``
+    (``…, 2 failed, 25 lost (retried after the sweep), …`` once a worker has died)."""
 
     def __init__(self, total: int, *, stream: Any = None, width: int = 30, enabled: bool = True):
         self.total, self.width, self.enabled = total, width, enabled
         self.stream = stream if stream is not None else sys.stderr
         self.t0 = time.perf_counter()
-        self.done = self.failed = 0
+        self.done = self.failed = self.lost = 0
 
-    def update(self, done: int, failed: int) -> None:
-        self.done, self.failed = done, failed
+    def update(self, done: int, failed: int, lost: int = 0) -> None:
+        """Show ``done`` of the runs handled, ``failed`` of them failed, ``lost`` gave no verdict."""
+        self.done, self.failed, self.lost = done, failed, lost
         if not self.enabled:
             return
         filled = int(self.width * done / max(self.total, 1))
         bar = "#" * filled + "-" * (self.width - filled)
-        self.stream.write(f"\rsweep [{bar}] {done}/{self.total} runs, {failed} failed, "
+        gone = f", {lost} lost (retried after the sweep)" if lost else ""
+        self.stream.write(f"\rsweep [{bar}] {done}/{self.total} runs, {failed} failed{gone}, "
                           f"{time.perf_counter() - self.t0:.1f} s")
         self.stream.flush()
+
+    def note(self, text: str) -> None:
+        """One line of its own under the bar (when the bar is shown)."""
+        if self.enabled:
+            self.stream.write(text + "\n")
+            self.stream.flush()
 
     def close(self) -> None:
         if self.enabled:
@@ -499,15 +508,17 @@ def run_sweep(target: Any, spec: SweepSpec | None = None, *, runs: int | None = 
                 if in_process:
                     raise  # in this process: a bug, reported as such by the caller
                 lost += [(item, _reason(exc)) for item in chunk]
-            bar.update(len(results) + len(lost), sum(not r.passed for r in results) + len(lost))
+            bar.update(len(results) + len(lost), sum(not r.passed for r in results), len(lost))
     finally:
         bar.close()
         if own:
             executor.shutdown()
     gone: list[LostRun] = []
     if lost and own:
+        bar.note(f"sweep: {len(lost)} run(s) lost when a worker died; running each again in a fresh process")
         retried, gone = _retry_lost(task, head, lost)
         results += retried
+        bar.note(f"sweep: {len(retried)} of them finished on the retry, {len(gone)} lost for good")
     else:
         gone = [LostRun(index=i, scenario=n, values=v, reason=why) for (i, n, v), why in lost]
     nominal = {u.path: nominal_value(target.model, u.path) for u in spec.parameters}

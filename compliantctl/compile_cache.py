@@ -33,7 +33,8 @@ constructors, so a file someone else could put in the cache is code they run as 
   and say so.
 * **An interrupted compile leaves nothing.** The compiler runs in its own process group; on
   ``KeyboardInterrupt``, timeout or any other exception the whole group is killed and the build
-  directory removed.
+  directory removed. A build directory names the process that made it; one left by a process
+  killed outright (SIGKILL, the OOM killer) is removed by the next compile into that cache.
 """
 
 from __future__ import annotations
@@ -321,7 +322,8 @@ def _load_verified(path: Path | None, digest: str | None, cache: Path) -> ctypes
 def _compile(cache: Path, stem: str, write_source: Callable[[Path], Path], cc: str, flags: Sequence[str],
              link_flags: Sequence[str], timeout: float | None) -> str:
     """Compile into a private build directory, move the library into place, record its digest."""
-    build = Path(tempfile.mkdtemp(dir=cache, prefix=f".build-{stem}-"))
+    _remove_orphan_builds(cache)
+    build = Path(tempfile.mkdtemp(dir=cache, prefix=f".build-{stem}-{os.getpid()}-"))
     try:
         source = write_source(build)
         out = build / "library.so"
@@ -337,6 +339,24 @@ def _compile(cache: Path, stem: str, write_source: Callable[[Path], Path], cc: s
         return digest
     finally:
         shutil.rmtree(build, ignore_errors=True)
+
+
+#: A build directory: ``.build-<stem>-<pid of the process compiling>-<mkdtemp suffix>``.
+_BUILD_DIR = re.compile(r"\.build-[A-Za-z0-9_]+-(\d+)-[^/]+")
+
+
+def _remove_orphan_builds(cache: Path) -> None:
+    """Remove the build directories in ``cache`` whose process no longer runs (killed outright)."""
+    for entry in cache.iterdir():
+        match = _BUILD_DIR.fullmatch(entry.name)
+        if match is None or not entry.is_dir() or entry.is_symlink():
+            continue
+        try:
+            os.kill(int(match.group(1)), 0)
+        except ProcessLookupError:
+            shutil.rmtree(entry, ignore_errors=True)
+        except (PermissionError, OverflowError, ValueError):
+            pass  # alive under another user, or not a pid: leave it
 
 
 def _run_compiler(cmd: list[str], stem: str, timeout: float | None) -> None:

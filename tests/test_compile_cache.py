@@ -301,6 +301,24 @@ def test_interrupted_compile_leaves_no_temp_dir_and_no_orphan(cache, tmp_path):
     assert list(cache.iterdir()) == [], f"left in the cache: {[p.name for p in cache.iterdir()]}"
 
 
+def test_build_directory_of_a_killed_process_is_removed_by_the_next_compile(cache):
+    """SIGKILL (or the OOM killer) mid-compile cannot clean up: the next compile does.
+
+    Was: ``.build-<stem>-xxxx`` directories of killed runs stayed in the cache for good."""
+    killed = subprocess.Popen([sys.executable, "-c", "import os, sys; os.kill(os.getpid(), 9)"])
+    killed.wait()
+    assert killed.returncode == -signal.SIGKILL
+    cache.mkdir(mode=0o700)
+    orphan = cache / f".build-answer_x_0123abcd-{killed.pid}-k3j2h1"
+    (orphan / "sub").mkdir(parents=True)
+    (orphan / "sub" / "answer.c").write_text(ANSWER_C)
+    running = cache / f".build-answer_x_0123abcd-{os.getpid()}-a1b2c3"   # a compile still going on
+    running.mkdir()
+    assert compiled_library("answer_orphans", Source()).handle.answer() == 42
+    left = sorted(p.name for p in cache.iterdir() if p.name.startswith(".build-"))
+    assert left == [running.name], f"the killed process's build directory is removed, the live one kept: {left}"
+
+
 def test_compiler_error_is_reported_and_leaves_nothing(cache):
     with pytest.raises(CompileError, match=r"compiling answer_bad_\w+ failed.*error"):
         compiled_library("answer_bad", Source("int broken( {"), compiler=CC)

@@ -475,18 +475,24 @@ def estimated_error(states: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndar
     if row_scale is None:
         g_all = np.abs(c[None] @ states[finite]) if finite.any() else np.zeros((1,) + (c.shape[0], nu))
         row_scale = g_all.max(axis=(0, 2)) if g_all.size else np.zeros(c.shape[0])
-    worst = 0.0
+    xs, ss = states[finite], points[finite]
+    if ss.size == 0:
+        return 0.0
     abs_a, abs_b, abs_c = np.abs(a), np.abs(b), np.abs(c)
-    for x, s in zip(states[finite], points[finite]):    # a point on a pole of the route: nothing to check
-        m = s * np.eye(n) - a
-        residual = s * x - a @ x - b
-        floor = eps * (abs(s) * np.abs(x) + abs_a @ np.abs(x) + abs_b)
-        lu, piv, info = lapack.zgetrf(m)
-        if info != 0:
+    residual = ss[:, None, None] * xs - a @ xs - b[None]
+    floor = eps * (np.abs(ss)[:, None, None] * np.abs(xs) + abs_a @ np.abs(xs) + abs_b[None])
+    # one Hessenberg reduction A = Q H Qᵀ serves every point: (sI - A)^{-1} R = Q (sI - H)^{-1} Qᵀ R,
+    # O(n²) per point instead of an O(n³) LU each (backward stable like the LU)
+    h, q = hessenberg(a, calc_q=True)
+    rhs = q.T @ np.concatenate([residual, floor.astype(complex)], axis=2)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        z = q @ _hessenberg_solve(h, rhs, ss)
+    worst = 0.0
+    for zk in z:
+        if not np.all(np.isfinite(zk)):
             continue                         # s is an eigenvalue of A: nothing to check there
-        z, _info = lapack.zgetrs(lu, piv, np.hstack([residual, floor.astype(complex)]))
-        error = np.abs(c @ z[:, :nu])
-        rounding = abs_c @ np.abs(z[:, nu:])
+        error = np.abs(c @ zk[:, :nu])
+        rounding = abs_c @ np.abs(zk[:, nu:])
         allowed = CHECK_TOLERANCE * row_scale[:, None] + _FLOOR_FACTOR * rounding
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(error > 0, error / allowed, 0.0)
@@ -657,15 +663,17 @@ def _hessenberg(h: np.ndarray, bh: np.ndarray, ch: np.ndarray, transposed: bool,
 def _hessenberg_solve(h: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:
     """X[k] = (s_k I - H)^{-1} B for upper Hessenberg H, shape (ns, n, nu).
 
+    ``b`` is one right-hand side (n, nu) for every point, or one per point (ns, n, nu).
+
     Gaussian elimination on the augmented rows ``[s_k I - H | B]`` of all points at once:
     rows k and k+1 are the only ones with an entry in column k, so partial pivoting is a
     swap of the two; then one triangular solve (LAPACK ``ztrtrs``) per point.
     """
-    n, nu = b.shape
+    n, nu = b.shape[-2:]
     ns = s.size
     aug = np.empty((ns, n, n + nu), dtype=complex)
     aug[:, :, :n] = -h[None, :, :]
-    aug[:, :, n:] = b[None, :, :]
+    aug[:, :, n:] = b if b.ndim == 3 else b[None, :, :]
     diag = np.arange(n)
     aug[:, diag, diag] += s[:, None]
     for k in range(n - 1):

@@ -452,3 +452,14 @@ def test_canonical_poles_merge_a_split_defective_eigenvalue():
         assert np.array_equal(w, written[0]), f"canonical poles depend on the rounding: {w} vs {written[0]}"
     assert np.sum(written[0] == 0.5) == 4 and np.sum(np.abs(written[0] - (0.3 + 0.4j)) < 1e-9) == 1, \
         f"cluster mean 0.5 (4 times) and the pair 0.3 ± 0.4j expected, got {written[0]}"
+
+
+def test_trim_tables_hold_no_rounding_noise():
+    # the waist's holding V2 is 0 by symmetry; a solve leaves ~6e-17 V there, which a CPU's last
+    # bits change: the file holds 0, and the genuine entries to 12 digits
+    from compliantctl.io.gain_numbers import canonical_table
+    held = canonical_table({"V1": -0.42073212345678, "V2": 5.88e-17, "V3": -0.42073212345678})
+    assert held == {"V1": -0.420732123457, "V2": 0.0, "V3": -0.420732123457}, held
+    waist = design(read_design(REPO / "designs" / "waist-lqg.toml"))
+    assert waist.gains.trim.commands["V2"] == 0.0, f"waist u0: {dict(waist.gains.trim.commands)}"
+    assert abs(waist.gains.trim.commands["V1"]) > 0.1, "the genuine holding voltage stays"

@@ -47,7 +47,7 @@ from .gain_encodings import DECODERS, ENCODERS, MAX_GAIN_FILE_BYTES
 from .._readonly import readonly
 from ..plants.changes import changes_from_table, changes_to_table
 from .gain_numbers import (MARGIN_DIGITS, canonical_controller, canonical_feedforward, canonical_float,
-                           canonical_matrix, canonical_poles, canonical_tree)
+                           canonical_matrix, canonical_poles, canonical_table, canonical_tree)
 
 __all__ = ["GAIN_SCHEMA", "READABLE_SCHEMAS", "GAIN_FORMATS", "GainSet", "write_gains", "load_gains", "gain_document",
            "trim_document", "encode_gains", "format_from_path", "MATRIX_NAMES", "CONTROLLER_MATRICES"]
@@ -161,7 +161,7 @@ class GainSet:
                                                              for k, (r, c) in self.labels.items()}))
         object.__setattr__(self, "metadata", MappingProxyType(canonical_tree(dict(self.metadata))))
         if self.trim is not None:  # the trim's numbers as the file holds them, too
-            object.__setattr__(self, "trim", replace(self.trim, **{t: canonical_tree(dict(getattr(self.trim, t)))
+            object.__setattr__(self, "trim", replace(self.trim, **{t: canonical_table(getattr(self.trim, t))
                                                                    for t in TRIM_TABLES}))
 
     @property

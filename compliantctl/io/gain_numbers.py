@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["SIGNIFICANT_DIGITS", "MARGIN_DIGITS", "ROUNDING_NOISE_FLOOR", "FEEDFORWARD_ZERO_FLOOR", "POLE_CLUSTER", "POLE_DECIMALS",
-           "canonical_float", "canonical_matrix", "canonical_feedforward", "canonical_poles", "canonical_controller",
+           "canonical_float", "canonical_matrix", "canonical_table", "canonical_feedforward", "canonical_poles", "canonical_controller",
            "canonical_tree"]
 
 #: Significant decimal digits kept of every float in a gain file (relative error ≤ 5e-12). Nine
@@ -202,6 +202,27 @@ def canonical_tree(value: Any, digits: int = SIGNIFICANT_DIGITS) -> Any:
     if isinstance(value, (float, np.floating)):
         return canonical_float(value, digits)
     return value
+
+
+def canonical_table(values: Any) -> dict:
+    """A table of one quantity by name (a trim's commands, currents…) with its rounding noise cleaned.
+
+    Parameters
+    ----------
+    values : mapping of str to float
+        SI values by name (the table's own units).
+
+    Returns
+    -------
+    dict
+        Entries below :data:`ROUNDING_NOISE_FLOOR` of the table's largest |value| set to 0 (the
+        noise a solve leaves where the value is 0, e.g. the waist's holding V2, 6e-17 V against
+        0.42 V), the rest rounded by :func:`canonical_float`.
+    """
+    table = {k: float(v) for k, v in values.items()}
+    finite = [abs(v) for v in table.values() if np.isfinite(v)]
+    top = max(finite, default=0.0)
+    return {k: 0.0 if abs(v) < ROUNDING_NOISE_FLOOR * top else canonical_float(v) for k, v in table.items()}
 
 
 def canonical_controller(controller: Any) -> Any:

@@ -18,6 +18,7 @@ from ..errors import DesignError, GainFileError
 from ..io.design_file import GAIN_FORMATS, read_design
 from ..io.gain_file import format_from_path, write_gains
 from ..synthesis.checks import RINGING_ANGLE, describe_pole
+from .gains_cmd import trim_lines
 
 __all__ = ["register", "run", "summary_lines"]
 
@@ -56,11 +57,13 @@ def summary_lines(result: DesignResult, path: Path, fmt: str) -> list[str]:
            f"  controller: {len(c.states)} states, {len(c.inputs)} inputs, {len(c.outputs)} outputs"]
     if spec.operating_point:
         out.append("  operating point: " + ", ".join(f"{k} = {v:.6g}" for k, v in spec.operating_point.items()))
+    out += trim_lines(result.gains)
     out += ["", f"closed-loop poles ({chk.poles.size}; spectral radius {chk.spectral_radius:.6f}):",
             f"  {'z':>26}  {'|z|':>8}  {'wn':>10}  {'zeta':>6}"]
     for z, wn, zeta in zip(chk.poles, chk.natural_frequencies, chk.damping_ratios):
         zs = f"{z.real:+.6f}{z.imag:+.6f}j"
         if not math.isfinite(wn):
+            zs = "0"  # a (split) deadbeat pole: its last bits are not a location
             out.append(f"  {zs:>26}  {abs(z):8.5f}  {'deadbeat':>10}       -")
         elif abs(np.angle(z)) > RINGING_ANGLE or (z.real < 0 and z.imag == 0):
             # ringing near Nyquist or alternating: no continuous-time equivalent, say what the mode does

@@ -52,7 +52,9 @@ def trim_lines(gains: GainSet) -> list[str]:
            "    y0: " + ", ".join(f"{k} = {v:.6g} {units.get(k, '')}".rstrip() for k, v in trim.outputs.items()),
            "    holding currents: " + ", ".join(f"{k} = {v:.4g} A" for k, v in trim.currents.items())]
     if trim.spring_torques:
-        out.append("    spring torques: " + ", ".join(f"{k} = {v:.4g}" for k, v in trim.spring_torques.items()))
+        out.append("    spring torques: " + ", ".join(
+            f"{k} = {v:.4g} {units.get(f'tau_{k}') or units.get(f'force_{k}') or '(N*m, or N for a cable)'}"
+            for k, v in trim.spring_torques.items()))
     out.append("  polarity: " + "; ".join(p.describe() for p in trim.polarity))
     return out
 

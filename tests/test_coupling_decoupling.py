@@ -14,8 +14,8 @@ import compliantctl
 from compliantctl.analysis import frequency_response
 from compliantctl.analysis.coupling import (coupling_ratios, relative_gain_array, singular_values,
                                             waist_pairing)
-from compliantctl.analysis.decoupling import (decoupling_condition, tune_decoupling, write_decoupling_gain,
-                                              yaw_coupling_rms)
+from compliantctl.analysis.decoupling import decoupling_condition, tune_decoupling, yaw_coupling_rms
+from compliantctl.io.decoupling_gain_file import write_decoupling_gain
 from compliantctl.errors import ParameterError, PlantFileError, SignalNameError
 from compliantctl.plants import Load, WaistDriveParams, waist_drive
 
@@ -299,3 +299,21 @@ def test_write_gain_refuses_ambiguous_or_foreign_files(tmp_path):
     with pytest.raises(PlantFileError, match="not found"):
         write_decoupling_gain(tmp_path / "absent.toml", 0.3)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["knee.toml", "twice.toml"], "no temp files left behind"
+
+
+def test_written_files_keep_their_mode_and_links(tmp_path):
+    """write_decoupling_gain and save_operating_point go through io's one atomic writer: an
+    existing file keeps its mode (mkstemp's 0600 before), a symbolic link stays a link."""
+    import os
+    import stat
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    target = tmp_path / "waist.toml"
+    target.write_bytes((root / "plants" / "waist.toml").read_bytes())
+    os.chmod(target, 0o644)
+    link = tmp_path / "link.toml"
+    link.symlink_to(target)
+    write_decoupling_gain(link, 0.75)
+    assert link.is_symlink(), "the link is kept"
+    assert stat.S_IMODE(target.stat().st_mode) == 0o644, oct(target.stat().st_mode)
+    assert "decoupling_gain = 0.75" in target.read_text(), "the value is written through the link"

@@ -9,7 +9,7 @@ from .modes import (BandwidthGuide, ChannelZeros, DampedMode, ModalAnalysis, Nat
                     channel_zeros, damped_modes, modal_analysis, natural_modes)
 from .resonances import Resonance, ResonanceTable, default_band, resonances
 from .coupling import coupling_ratios, relative_gain_array, singular_values, waist_pairing
-from .decoupling import decoupling_condition, tune_decoupling, write_decoupling_gain
+from .decoupling import decoupling_condition, tune_decoupling
 
 __all__ = [
     "FrequencyResponse",
@@ -34,5 +34,4 @@ __all__ = [
     "waist_pairing",
     "decoupling_condition",
     "tune_decoupling",
-    "write_decoupling_gain",
 ]

@@ -210,7 +210,8 @@ def run_modes(args: argparse.Namespace) -> int:
 
 
 def run_decouple(args: argparse.Namespace) -> int:
-    from ..analysis.decoupling import tune_decoupling, write_decoupling_gain
+    from ..analysis.decoupling import tune_decoupling
+    from ..io.decoupling_gain_file import write_decoupling_gain
 
     spec = read_plant(args.plant_file)
     model = spec.build()

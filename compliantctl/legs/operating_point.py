@@ -20,8 +20,6 @@ Operating points are explicit values: :func:`save_operating_point` writes them a
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -29,6 +27,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..errors import ParameterError, PlantFileError
+from ..io.atomic import write_bytes_atomic
 from ..io.tables import Table, read_toml
 from .actuators import JointActuator, transmission_matrix
 from .engine import PinocchioEngine
@@ -175,7 +174,20 @@ def _as_vector(engine: PinocchioEngine, joint_angles: Mapping[str, float] | np.n
 
 # ---------------------------------------------------------------------- TOML
 def save_operating_point(op: OperatingPoint, path: str | Path) -> Path:
-    """Write ``op`` as TOML (atomically: temporary file, then ``os.replace``)."""
+    """Write ``op`` as TOML, atomically (:func:`compliantctl.io.atomic.write_bytes_atomic`).
+
+    Parameters
+    ----------
+    op : OperatingPoint
+        The static equilibrium (angles [rad], torques [N m], forces [N], COM [m]).
+    path : str or Path
+        Target file; an existing file keeps its mode, a link is written through.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     import tomli_w
     path = Path(path)
     doc = {
@@ -190,15 +202,7 @@ def save_operating_point(op: OperatingPoint, path: str | Path) -> Path:
         "closing_wrench": [float(v) for v in op.closing_wrench],
         "com": [float(v) for v in op.com],
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            tomli_w.dump(doc, fh)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_bytes_atomic(path, tomli_w.dumps(doc).encode("utf-8"))
     return path
 
 

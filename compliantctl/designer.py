@@ -46,7 +46,7 @@ from .io.gain_numbers import canonical_controller
 from .plants.trim import Trim, static_trim
 from .synthesis import (DELAY_STATE_PREFIX, assemble_controller, build_weights, bryson, check_design, discretize,
                         kalman, place_observer, sample_cost, servo_lqr)
-from .synthesis import DesignReport as CheckReport
+from .synthesis import ClosedLoopChecks
 from .synthesis.controller import ESTIMATE_PREFIX, INTEGRAL_PREFIX, REFERENCE_PREFIX, DiscreteController
 
 __all__ = ["design", "DesignResult", "DesignReport", "design_weights", "flatten_parameters", "design_trim"]
@@ -68,7 +68,7 @@ class DesignReport:
 
     Attributes
     ----------
-    checks : compliantctl.synthesis.DesignReport
+    checks : compliantctl.synthesis.ClosedLoopChecks
         Closed-loop poles (z, s = ln z / Ts, ωn, ζ), spectral radius, margins at each
         command (gain, phase, modulus and symmetric disk margins), reference bandwidths,
         weakest controllable and observable modes (:func:`compliantctl.synthesis.check_design`
@@ -86,7 +86,7 @@ class DesignReport:
         Relative Riccati residuals (nan for pole placement).
     """
 
-    checks: CheckReport
+    checks: ClosedLoopChecks
     resonances: np.ndarray
     bandwidth_guide: Any
     nyquist: float

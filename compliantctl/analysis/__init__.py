@@ -7,7 +7,7 @@ Computation only: every function returns a frozen result object; plotting is in
 from .frequency_response import FrequencyResponse, frequency_response
 from .modes import (BandwidthGuide, ChannelZeros, DampedMode, ModalAnalysis, NaturalMode, achievable_bandwidth,
                     channel_zeros, damped_modes, modal_analysis, natural_modes)
-from .resonances import Resonance, ResonanceTable, default_band, resonances
+from .resonances import Resonance, ResonanceTable, default_frequency_grid, resonances
 from .coupling import coupling_ratios, relative_gain_array, singular_values, waist_pairing
 from .decoupling import decoupling_condition, tune_decoupling
 
@@ -17,7 +17,7 @@ __all__ = [
     "Resonance",
     "ResonanceTable",
     "resonances",
-    "default_band",
+    "default_frequency_grid",
     "NaturalMode",
     "DampedMode",
     "ChannelZeros",

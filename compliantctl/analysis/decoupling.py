@@ -209,11 +209,28 @@ def decoupling_condition(model: CompliantModel) -> DecouplingCondition:
                                symmetric_pair=bool(same_drives and _relative_difference(r1, r2) < EXACT_TOLERANCE))
 
 
-def default_band(model: CompliantModel) -> tuple[float, float]:
-    """The default tuning band [Hz]: two decades below a fifth of the lowest elastic mode.
+def default_decoupling_band(model: CompliantModel) -> tuple[float, float]:
+    """The default decoupling tuning band (f_lo, f_hi) [Hz]: two decades below a fifth of the
+    lowest elastic mode. Not a frequency grid (that is
+    :func:`compliantctl.analysis.resonances.default_frequency_grid`, in rad/s).
 
     Open-loop compensation only works well below the resonances (seed, section 2.3), so the
     band stops at f_1/5, f_1 being the lowest non-zero undamped natural frequency.
+
+    Parameters
+    ----------
+    model : CompliantModel
+        The waist model whose natural frequencies set the band.
+
+    Returns
+    -------
+    tuple of float
+        (f_1/500, f_1/5) [Hz].
+
+    Raises
+    ------
+    ParameterError
+        When the model has no elastic mode.
     """
     freqs = model.natural_frequencies() / (2 * math.pi)
     elastic = freqs[freqs > 1e-6 * max(freqs.max(), 1e-300)]
@@ -283,7 +300,7 @@ def tune_decoupling(model: CompliantModel, band: tuple[float, float] | None = No
     model : CompliantModel
         A waist drive (builder ``waist_drive``), any electrical model and λ.
     band : (float, float), optional
-        (f_lo, f_hi) [Hz]; default :func:`default_band` (low frequencies, below the resonances).
+        (f_lo, f_hi) [Hz]; default :func:`default_decoupling_band` (low frequencies, below the resonances).
 
     Returns
     -------
@@ -300,7 +317,7 @@ def tune_decoupling(model: CompliantModel, band: tuple[float, float] | None = No
     >>> tuned = waist.rebuilt(decoupling_gain=tuning.decoupling_gain)  # doctest: +SKIP
     """
     condition = decoupling_condition(model)
-    f_lo, f_hi = default_band(model) if band is None else _check_band(band)
+    f_lo, f_hi = default_decoupling_band(model) if band is None else _check_band(band)
     omega = 2 * math.pi * np.geomspace(f_lo, f_hi, BAND_POINTS)
     h_yaw0, h_comp, yaw_in, comp_in = _yaw_responses(model, omega)
     denominator = float(np.sum(np.abs(h_comp) ** 2))

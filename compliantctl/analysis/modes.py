@@ -377,7 +377,7 @@ def modal_analysis(system: Any, *, inputs: Sequence[str] | str | None = None,
         for a StateSpace: all.
     omega : array_like, optional
         Grid [rad/s] for the resonance search (default
-        :func:`~compliantctl.analysis.resonances.default_band`, 200 points).
+        :func:`~compliantctl.analysis.resonances.default_frequency_grid`, 200 points).
 
     Returns
     -------

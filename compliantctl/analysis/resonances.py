@@ -2,7 +2,7 @@
 
 Found on a grid, then located by golden-section refinement on the exact response:
 
-1. |G| on the grid (given, or :func:`default_band`: 200 log-spaced points two decades
+1. |G| on the grid (given, or :func:`default_frequency_grid`: 200 log-spaced points two decades
    around the oscillatory poles), with the damped frequencies Im p of the poles and zeros
    inside it added, so that a pole–zero pair closer than one grid step is still seen.
 2. Local maxima and minima of 20 log10 |G| with a prominence of at least
@@ -33,7 +33,7 @@ from ._evaluation import TransferEvaluator
 from ._zeros import siso_zeros
 from .frequency_response import as_statespace, check_omega, select_signals
 
-__all__ = ["Resonance", "ResonanceTable", "resonances", "default_band"]
+__all__ = ["Resonance", "ResonanceTable", "resonances", "default_frequency_grid"]
 
 _GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
 _STEPS = 80
@@ -126,9 +126,23 @@ class ResonanceTable:
         return tuple(f for f in self.features if f.output == output and f.input == input)
 
 
-def default_band(system: Any, n_points: int = 200) -> np.ndarray:
-    """Log-spaced grid [rad/s] from a tenth of the lowest to ten times the highest ω_n of
-    the oscillatory poles (1 to 1e4 rad/s if there are none)."""
+def default_frequency_grid(system: Any, n_points: int = 200) -> np.ndarray:
+    """Log-spaced angular-frequency grid [rad/s] around the oscillatory poles of ``system``.
+
+    Parameters
+    ----------
+    system : CompliantModel, control.StateSpace or control.TransferFunction
+        The system whose poles set the grid (only its A matrix is used).
+    n_points : int, optional
+        Number of grid points (default 200).
+
+    Returns
+    -------
+    ndarray, shape (n_points,)
+        From a tenth of the lowest to ten times the highest ω_n of the oscillatory poles
+        [rad/s] (1 to 1e4 rad/s if there are none). Not the decoupling tuning band
+        (:func:`compliantctl.analysis.decoupling.default_decoupling_band`, in Hz).
+    """
     a = np.asarray(as_statespace(system).A, dtype=float)
     poles = np.linalg.eigvals(a) if a.size else np.zeros(0)
     wn = np.abs(_oscillatory(poles))
@@ -159,7 +173,7 @@ def resonances(system: Any, omega: Any = None, *, inputs: Sequence[str] | str | 
     system : CompliantModel or control.StateSpace
         (continuous time)
     omega : array_like, optional
-        Search grid [rad/s], increasing; default :func:`default_band` (200 points).
+        Search grid [rad/s], increasing; default :func:`default_frequency_grid` (200 points).
     inputs, outputs : sequence of str or str, optional
         Default: all inputs; the states (model) or all outputs.
     min_prominence_db : float, optional
@@ -185,7 +199,7 @@ def resonances(system: Any, omega: Any = None, *, inputs: Sequence[str] | str | 
                              f"give the continuous-time model")
     is_model = hasattr(system, "second_order") and outputs is not None
     a, b, c, d, out_names, in_names = select_signals(sys, inputs, None if is_model else outputs)
-    grid = default_band(sys) if omega is None else check_omega(omega)
+    grid = default_frequency_grid(sys) if omega is None else check_omega(omega)
     if grid.size < 3 or np.any(np.diff(grid) <= 0) or grid[0] <= 0:
         raise ParameterError(f"resonances: omega must be at least 3 increasing frequencies > 0 rad/s, "
                              f"got {grid.size} from {grid[:1]} to {grid[-1:]}")

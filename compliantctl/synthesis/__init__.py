@@ -5,7 +5,7 @@ name, Bryson), :mod:`.riccati` (checked DARE with PBH diagnosis), :mod:`.riccati
 (its Newton refinement and forward error estimate), :mod:`.lqr` (``dlqr``),
 :mod:`.lqrd` (continuous cost), :mod:`.servo` (integral action, N_x/N_u feedforward),
 :mod:`.kalman` and :mod:`.placement` (observers), :mod:`.controller` and :mod:`.assemble`
-(the :class:`DiscreteController`), :mod:`.checks` (:class:`DesignReport`).
+(the :class:`DiscreteController`), :mod:`.checks` (:class:`ClosedLoopChecks`).
 
 Typical flow::
 
@@ -19,7 +19,7 @@ Typical flow::
 from __future__ import annotations
 
 from .assemble import FORMS, assemble_controller
-from .checks import DesignReport, LoopMargins, WeakestMode, check_design, closed_loop, loop_broken_response
+from .checks import ClosedLoopChecks, LoopMargins, WeakestMode, check_design, closed_loop, loop_broken_response
 from .controller import DiscreteController
 from .discretize import DELAY_STATE_PREFIX, as_statespace, discretize
 from .kalman import KalmanDesign, kalman
@@ -34,5 +34,5 @@ __all__ = ["discretize", "as_statespace", "DELAY_STATE_PREFIX", "dlqr", "LQRDesi
            "SampledCost", "solve_dare", "RiccatiSolution", "uncontrollable_modes", "ModeDefect", "servo_lqr",
            "ServoDesign", "Feedforward", "reference_feedforward", "kalman", "KalmanDesign", "place_observer", "ObserverDesign",
            "faster_poles", "assemble_controller", "FORMS", "DiscreteController", "build_weights", "CostWeights",
-           "bryson", "default_limits", "check_design", "closed_loop", "loop_broken_response", "DesignReport",
+           "bryson", "default_limits", "check_design", "closed_loop", "loop_broken_response", "ClosedLoopChecks",
            "LoopMargins", "WeakestMode"]

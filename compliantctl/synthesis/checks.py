@@ -36,7 +36,7 @@ from ._frozen import freeze_arrays
 from .controller import DiscreteController
 from .discretize import DELAY_STATE_PREFIX, as_statespace, discretize
 
-__all__ = ["DesignReport", "LoopMargins", "WeakestMode", "closed_loop", "check_design", "loop_broken_response",
+__all__ = ["ClosedLoopChecks", "LoopMargins", "WeakestMode", "closed_loop", "check_design", "loop_broken_response",
            "describe_pole", "is_ringing", "RINGING_ANGLE", "RINGING_MIN_RADIUS"]
 
 #: |z| below which a closed-loop pole is treated as deadbeat (z = 0). A deadbeat pole of
@@ -170,8 +170,9 @@ class WeakestMode:
 
 
 @dataclass(frozen=True)
-class DesignReport:
-    """Checks of a discrete closed loop.
+class ClosedLoopChecks:
+    """Checks of a discrete closed loop (what :func:`check_design` returns; the designer's
+    :class:`compliantctl.designer.DesignReport` holds one as ``checks``).
 
     Attributes
     ----------
@@ -420,7 +421,7 @@ def _weakest(a: np.ndarray, b: np.ndarray, names: Sequence[str]) -> WeakestMode:
                        states=tuple(names[k] for k in order[:4] if w[k] >= 0.3 * w[order[0]]))
 
 
-def check_design(plant: Any, controller: DiscreteController, *, n_frequencies: int = 2000) -> DesignReport:
+def check_design(plant: Any, controller: DiscreteController, *, n_frequencies: int = 2000) -> ClosedLoopChecks:
     """All checks of the module docstring on the loop of ``plant`` and ``controller``.
 
     Parameters
@@ -433,7 +434,7 @@ def check_design(plant: Any, controller: DiscreteController, *, n_frequencies: i
 
     Returns
     -------
-    DesignReport
+    ClosedLoopChecks
 
     Examples
     --------
@@ -484,7 +485,7 @@ def check_design(plant: Any, controller: DiscreteController, *, n_frequencies: i
                            np.array([1.0 + 0j]))[0, 0, 0])
             below = np.nonzero(np.abs(h) < dc / np.sqrt(2))[0]
             bandwidths[ref] = float(omega[below[0]]) if below.size else float("nan")
-    return DesignReport(Ts=ts, poles=poles, s_poles=s, natural_frequencies=wn, damping_ratios=zeta,
+    return ClosedLoopChecks(Ts=ts, poles=poles, s_poles=s, natural_frequencies=wn, damping_ratios=zeta,
                         spectral_radius=rho, stable=rho < 1, margins=margins, controllability=ctrb,
                         observability=obsv, bandwidths=bandwidths,
                         ringing_poles=np.array([z for z in poles if is_ringing(z)], dtype=complex))

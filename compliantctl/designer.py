@@ -2,7 +2,7 @@
 
 The pipeline, each step named in the design file (:mod:`compliantctl.io.design_file`):
 
-1. the plant at the operating point is sampled at ``Ts`` (ZOH or Tustin) with the optional
+1. the plant with the design file's ``[operating_point]`` changes is sampled at ``Ts`` (ZOH or Tustin) with the optional
    one-sample computation delay augmented (:func:`compliantctl.synthesis.discretize`);
 2. the LQR weights are built by name: Bryson maxima ``1/max²`` and explicit weights on
    states, outputs (``Q += cᵀ w c``, ``N += cᵀ w d``, ``R += dᵀ w d`` for ``y = c x + d u``)
@@ -290,7 +290,8 @@ def _margin_table(report: DesignReport) -> dict[str, dict[str, float]]:
 def design_trim(model: Any, sensors: tuple[str, ...], references: tuple[str, ...]) -> Trim:
     """The trim the gain file records: the model's static equilibrium, y₀ of the sensors and references.
 
-    The legs' operating point (``model.info["operating_point"]``) gives the posture: joint and
+    The legs' operating point (their static equilibrium, ``model.info["operating_point"]``, a
+    :class:`compliantctl.legs.operating_point.OperatingPoint`) gives the posture: joint and
     motor angles of the model's coordinates and the centre of mass ``com_x|y|z``
     (:func:`compliantctl.plants.trim.static_trim` for the rest). y₀ is kept for the signals
     the controller reads (sensors and tracked outputs) that the trim fixes; an output only
@@ -299,7 +300,7 @@ def design_trim(model: Any, sensors: tuple[str, ...], references: tuple[str, ...
     Parameters
     ----------
     model : CompliantModel
-        The plant at the design's operating point.
+        The plant with the design file's ``[operating_point]`` changes.
     sensors, references : tuple of str
         The controller's measured and tracked outputs (y₀ is recorded for these).
 

@@ -147,7 +147,7 @@ def test_knee_design_states_and_choices(results):
 def test_waist_uses_the_tuned_decoupling_gain(results):
     from compliantctl.analysis.decoupling import yaw_coupling_rms
     r = results["waist-lqg"]
-    lam = r.spec.operating_point["decoupling_gain"]
+    lam = r.spec.changed_parameters["decoupling_gain"]
     assert r.spec.model.command_map[2, 1] == lam, "the model was rebuilt with the tuned lambda"
     recorded = [c.value for c in r.gains.plant_changes if c.dotted == "decoupling_gain"]
     assert recorded == [lam], f"lambda recorded in the gain file as a resolved number: {r.gains.plant_changes}"
@@ -176,7 +176,7 @@ def _write(tmp_path: Path, text: str, name: str = "design.toml") -> Path:
 def test_operating_point_selects_the_gear_stiffness(tmp_path, line, expected):
     spec = read_design(_write(tmp_path, _knee_text().replace('operating_torque = "8 N*m"', line)))
     assert spec.model.stiffness[0, 0] == expected, f"{line}: K = {spec.model.stiffness[0, 0]}, expected {expected}"
-    assert spec.operating_point == {"gear_stiffness": expected}, f"recorded {dict(spec.operating_point)}"
+    assert spec.changed_parameters == {"gear_stiffness": expected}, f"recorded {dict(spec.changed_parameters)}"
 
 
 def test_operating_point_parameters_by_path(tmp_path):
@@ -335,7 +335,7 @@ def test_design_without_operating_point_round_trips_every_format(tmp_path):
     text = _knee_text().replace('[operating_point]', '[unused]').replace('operating_torque = "8 N*m"\n', "")
     text = text.replace("[unused]\n", "")
     spec = read_design(_write(tmp_path, text))
-    assert dict(spec.operating_point) == {}, "no operating-point changes"
+    assert dict(spec.changed_parameters) == {}, "no operating-point changes"
     gains = design(spec).gains
     for fmt, suffix in zip(GAIN_FORMATS, (".json", ".npz", ".mat", ".yaml")):
         loaded = load_gains(write_gains(gains, tmp_path / f"g{suffix}"))

@@ -77,7 +77,7 @@ def test_round_trip_mimo_waist(tmp_path, waist, fmt):
     g = load_gains(write_gains(waist.gains, tmp_path / f"w{SUFFIX[fmt]}"))
     assert g.controller.outputs == ("V1", "V2", "V3"), f"{fmt}: waist commands {g.controller.outputs}"
     assert np.array_equal(g.K, waist.gains.K) and np.array_equal(g.Ki, waist.gains.Ki), f"{fmt}: waist gains"
-    tuned = dict(waist.spec.operating_point)
+    tuned = dict(waist.spec.changed_parameters)
     recorded = {c.dotted: c.value for c in g.plant_changes if c.kind == "set"}
     assert recorded["decoupling_gain"] == canonical_tree(tuned)["decoupling_gain"], f"{fmt}: tuned lambda"
     assert recorded["decoupling_gain"] == tuned["decoupling_gain"], f"{fmt}: the lambda the design used, exactly"

@@ -17,10 +17,11 @@ import control
 import numpy as np
 
 from ..errors import ParameterError, SignalNameError
+from ..plants.statespace import as_statespace
 from ._evaluation import evaluate_transfer
 from .._readonly import readonly
 
-__all__ = ["FrequencyResponse", "frequency_response", "as_statespace", "select_signals", "check_omega"]
+__all__ = ["FrequencyResponse", "frequency_response", "analysed_system", "select_signals", "check_omega"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,19 +127,22 @@ def _index(name: str, names: Sequence[str], kind: str, system: str) -> int:
         raise SignalNameError(f"system {system!r}: unknown {kind} {name!r}; valid {kind}s: {list(names)}") from None
 
 
-def as_statespace(system: Any, outputs: Sequence[str] | str | None = None) -> control.StateSpace:
-    """A named ``control.StateSpace`` for a CompliantModel (its ``ss(outputs)``) or a StateSpace.
+def analysed_system(system: Any, outputs: Sequence[str] | str | None) -> control.StateSpace:
+    """The named ``control.StateSpace`` an analysis works on.
 
-    For a ``control.StateSpace`` the outputs are selected by name afterwards
-    (:func:`select_signals`); transfer functions are converted with ``control.ss``.
+    :func:`compliantctl.plants.statespace.as_statespace` with the outputs asked for; the
+    analysis default (``outputs=None``) is the states for a model (what ``model.ss()``
+    gives) and every output for a python-control system.
+
+    Parameters
+    ----------
+    system : CompliantModel, control.StateSpace or control.TransferFunction
+    outputs : str or sequence of str or None
+        Output names; unknown ones raise :class:`SignalNameError` listing the valid names.
     """
-    if hasattr(system, "ss") and hasattr(system, "second_order"):
-        return system.ss(outputs)
-    if isinstance(system, control.StateSpace):
-        return system
-    if isinstance(system, control.TransferFunction):
-        return control.ss(system)
-    raise ParameterError(f"system: expected a compliantctl model or a control.StateSpace, got {type(system).__name__}")
+    if outputs is None and hasattr(system, "ss") and hasattr(system, "state_names"):
+        outputs = list(system.state_names)
+    return as_statespace(system, outputs=outputs)
 
 
 def _names(requested: Sequence[str] | str | None, valid: Sequence[str], kind: str, system: str) -> list[int]:
@@ -229,9 +233,8 @@ def frequency_response(system: Any, omega: Any, *, inputs: Sequence[str] | str |
     if method not in ("auto", "modal", "hessenberg"):
         raise ParameterError(f"method: expected 'auto', 'modal' or 'hessenberg', got {method!r}")
     w = check_omega(omega)
-    sys = as_statespace(system, outputs)
-    select_out = None if (hasattr(system, "second_order") and outputs is not None) else outputs
-    a, b, c, d, out_names, in_names = select_signals(sys, inputs, select_out)
+    sys = analysed_system(system, outputs)
+    a, b, c, d, out_names, in_names = select_signals(sys, inputs, None)
     dt = 0.0 if sys.dt in (0, None) else (1.0 if sys.dt is True else float(sys.dt))
     points = 1j * w if dt == 0 else np.exp(1j * w * dt)
     g, method = evaluate_transfer(a, b, c, d, points, method=method)

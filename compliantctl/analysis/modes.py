@@ -23,7 +23,8 @@ from scipy.linalg import eig, eigh, matrix_balance
 
 from ..errors import ParameterError, SignalNameError
 from ._zeros import siso_zeros
-from .frequency_response import as_statespace, select_signals
+from ..plants.statespace import as_statespace
+from .frequency_response import analysed_system, select_signals
 from .resonances import ResonanceTable, resonances
 
 __all__ = ["NaturalMode", "DampedMode", "ChannelZeros", "BandwidthGuide", "ModalAnalysis", "natural_modes",
@@ -311,9 +312,8 @@ def channel_zeros(system: Any, *, inputs: Sequence[str] | str | None = None,
     inputs, outputs : sequence of str or str, optional
         Default: all inputs; the states (model) or all outputs.
     """
-    sys = as_statespace(system, outputs)
-    select_out = None if (_is_model(system) and outputs is not None) else outputs
-    a, b, c, d, out_names, in_names = select_signals(sys, inputs, select_out)
+    sys = analysed_system(system, outputs)
+    a, b, c, d, out_names, in_names = select_signals(sys, inputs, None)
     result = []
     for i, out in enumerate(out_names):
         for j, inp in enumerate(in_names):

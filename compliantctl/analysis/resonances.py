@@ -31,7 +31,8 @@ from scipy.signal import find_peaks
 from ..errors import ParameterError, SignalNameError
 from ._evaluation import TransferEvaluator
 from ._zeros import siso_zeros
-from .frequency_response import as_statespace, check_omega, select_signals
+from ..plants.statespace import as_statespace
+from .frequency_response import analysed_system, check_omega, select_signals
 
 __all__ = ["Resonance", "ResonanceTable", "resonances", "default_frequency_grid"]
 
@@ -193,12 +194,11 @@ def resonances(system: Any, omega: Any = None, *, inputs: Sequence[str] | str | 
     >>> [(f.kind, round(f.frequency_hz, 1)) for f in table]
     [('anti-resonance', 25.2), ('resonance', 56.3)]
     """
-    sys = as_statespace(system, outputs)
+    sys = analysed_system(system, outputs)
     if sys.dt not in (0, None):
         raise ParameterError(f"resonances: system {sys.name!r} is discrete (dt = {sys.dt}); "
                              f"give the continuous-time model")
-    is_model = hasattr(system, "second_order") and outputs is not None
-    a, b, c, d, out_names, in_names = select_signals(sys, inputs, None if is_model else outputs)
+    a, b, c, d, out_names, in_names = select_signals(sys, inputs, None)
     grid = default_frequency_grid(sys) if omega is None else check_omega(omega)
     if grid.size < 3 or np.any(np.diff(grid) <= 0) or grid[0] <= 0:
         raise ParameterError(f"resonances: omega must be at least 3 increasing frequencies > 0 rad/s, "

@@ -55,8 +55,8 @@ def summary_lines(result: DesignResult, path: Path, fmt: str) -> list[str]:
            f"  sensors: {', '.join(spec.sensors)}; references: {', '.join(spec.references) or '-'}; "
            f"commands: {', '.join(c.outputs)}",
            f"  controller: {len(c.states)} states, {len(c.inputs)} inputs, {len(c.outputs)} outputs"]
-    if spec.operating_point:
-        out.append("  operating point: " + ", ".join(f"{k} = {v:.6g}" for k, v in spec.operating_point.items()))
+    if spec.changed_parameters:
+        out.append("  operating point: " + ", ".join(f"{k} = {v:.6g}" for k, v in spec.changed_parameters.items()))
     out += trim_lines(result.gains)
     out += ["", f"closed-loop poles ({chk.poles.size}; spectral radius {chk.spectral_radius:.6f}):",
             f"  {'z':>26}  {'|z|':>8}  {'wn':>10}  {'zeta':>6}"]

@@ -45,8 +45,8 @@ examples)::
 
 Values are SI numbers or quantity strings (pint), dimension-checked against the unit of the
 named signal. Unknown keys and unknown signal names are errors that name the file, the key,
-the value and what was expected. Parsing reads the plant file (and builds the model at the
-operating point) so that every signal name can be checked here; the design itself is in
+the value and what was expected. Parsing reads the plant file (and builds the model with the
+``[operating_point]`` plant changes) so that every signal name can be checked here; the design itself is in
 :mod:`compliantctl.designer`.
 """
 
@@ -156,9 +156,9 @@ class DesignSpec:
     name, description : str
         Design name and one-line description.
     plant : PlantSpec
-        The plant file as read (before the operating point).
+        The plant file as read (before the ``[operating_point]`` changes).
     model : CompliantModel
-        The plant model at the operating point (what the design uses).
+        The plant model with the ``[operating_point]`` changes applied (what the design uses).
     plant_changes : tuple of PlantChange
         The changes ``[operating_point]`` makes to the plant file's parameters, resolved
         (one per gearbox for an operating torque, λ = "tuned" as the tuned number), in the
@@ -207,8 +207,10 @@ class DesignSpec:
         object.__setattr__(self, "sensors", _ro(self.sensors))
 
     @property
-    def operating_point(self) -> Mapping[str, float]:
-        """The parameters the changes name, by dotted path, with their values in the model (SI)."""
+    def changed_parameters(self) -> Mapping[str, float]:
+        """The parameters the ``[operating_point]`` changes name, by dotted path, with their
+        values in the model (SI). Plant changes only: not the legs' static equilibrium
+        (:class:`compliantctl.legs.operating_point.OperatingPoint`) nor the gain file's trim."""
         return _ro({c.dotted: walk(self.model.params, c.path) for c in self.plant_changes})
 
 
@@ -358,7 +360,7 @@ def read_design(path: str | Path) -> DesignSpec:
     Returns
     -------
     DesignSpec
-        The validated design, with the plant model at the operating point.
+        The validated design, with the plant model with its ``[operating_point]`` changes.
 
     Raises
     ------

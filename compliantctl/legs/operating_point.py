@@ -44,6 +44,9 @@ OPERATING_POINT_SCHEMA = "compliantctl-operating-point/1"
 class OperatingPoint:
     """A static equilibrium of the legs (SI units, joint order of ``joint_names``).
 
+    The legs' operating point: a posture and what holds it. Not the design file's
+    ``[operating_point]`` table (plant changes) nor the gain file's ``trim``.
+
     Attributes
     ----------
     support : str

@@ -18,6 +18,7 @@ from .model import ELECTRICAL_MODELS, CompliantModel, SecondOrderForm, Signal, S
 from .params import (COUPLINGS, CableActuator, CableDriveParams, DifferentialDriveParams, Load, SingleDriveParams,
                      WaistDriveParams, replace_path, series_stiffness)
 from .single_drive import single_drive
+from .statespace import as_statespace
 from .waist_drive import WAIST_COORDINATES, decoupling_matrix, waist_drive
 
 #: Builders by the name plant files use.
@@ -34,4 +35,4 @@ __all__ = ["BUILDERS", "single_drive", "cable_drive", "cable_drive_reduced", "di
            "differential_drive_reduced", "waist_drive", "decoupling_matrix", "WAIST_COORDINATES",
            "CompliantModel", "SecondOrderForm", "Signal", "Spring", "ELECTRICAL_MODELS", "COUPLINGS",
            "CableActuator", "CableDriveParams", "DifferentialDriveParams", "Load", "SingleDriveParams",
-           "WaistDriveParams", "replace_path", "series_stiffness"]
+           "WaistDriveParams", "replace_path", "series_stiffness", "as_statespace"]

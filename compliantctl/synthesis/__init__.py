@@ -21,7 +21,7 @@ from __future__ import annotations
 from .assemble import FORMS, assemble_controller
 from .checks import ClosedLoopChecks, LoopMargins, WeakestMode, check_design, closed_loop, loop_broken_response
 from .controller import DiscreteController
-from .discretize import DELAY_STATE_PREFIX, as_statespace, discretize
+from .discretize import DELAY_STATE_PREFIX, discretize
 from .kalman import KalmanDesign, kalman
 from .lqr import LQRDesign, dlqr
 from .lqrd import SampledCost, lqrd, sample_cost
@@ -30,7 +30,7 @@ from .riccati import ModeDefect, RiccatiSolution, solve_dare, uncontrollable_mod
 from .servo import Feedforward, ServoDesign, reference_feedforward, servo_lqr
 from .weights import CostWeights, build_weights, bryson, default_limits
 
-__all__ = ["discretize", "as_statespace", "DELAY_STATE_PREFIX", "dlqr", "LQRDesign", "lqrd", "sample_cost",
+__all__ = ["discretize", "DELAY_STATE_PREFIX", "dlqr", "LQRDesign", "lqrd", "sample_cost",
            "SampledCost", "solve_dare", "RiccatiSolution", "uncontrollable_modes", "ModeDefect", "servo_lqr",
            "ServoDesign", "Feedforward", "reference_feedforward", "kalman", "KalmanDesign", "place_observer", "ObserverDesign",
            "faster_poles", "assemble_controller", "FORMS", "DiscreteController", "build_weights", "CostWeights",

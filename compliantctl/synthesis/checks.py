@@ -34,7 +34,8 @@ import scipy.linalg as sla
 from ..errors import DesignError
 from ._frozen import freeze_arrays
 from .controller import DiscreteController
-from .discretize import DELAY_STATE_PREFIX, as_statespace, discretize
+from ..plants.statespace import as_statespace
+from .discretize import DELAY_STATE_PREFIX, discretize
 
 __all__ = ["ClosedLoopChecks", "LoopMargins", "WeakestMode", "closed_loop", "check_design", "loop_broken_response",
            "describe_pole", "is_ringing", "RINGING_ANGLE", "RINGING_MIN_RADIUS"]

@@ -31,46 +31,16 @@ import numpy as np
 from scipy.signal import cont2discrete
 
 from ..errors import DesignError
+from ..plants.statespace import as_statespace
 from ..validation import check_scalar
 
-__all__ = ["discretize", "as_statespace", "command_names_of", "DELAY_STATE_PREFIX", "METHODS"]
+__all__ = ["discretize", "command_names_of", "DELAY_STATE_PREFIX", "METHODS"]
 
 #: Prefix of the state names added by the computation-delay augmentation.
 DELAY_STATE_PREFIX = "u_prev_"
 
 #: Sampling methods accepted by :func:`discretize`.
 METHODS = ("zoh", "tustin")
-
-
-def as_statespace(system: Any, *, outputs: Sequence[str] | None = None) -> control.StateSpace:
-    """A named ``control.StateSpace`` from a compliantctl model or a python-control system.
-
-    Parameters
-    ----------
-    system : CompliantModel, control.StateSpace or control.TransferFunction
-        A model is converted with ``system.ss(outputs)``; by default with every output it
-        offers (states, accelerations, spring deflections and torques, currents) so that
-        sensors and tracked outputs can later be chosen by name. A transfer function is
-        realised with ``control.ss`` (its signal names are kept).
-    outputs : sequence of str, optional
-        Output names to keep (both kinds of ``system``).
-    """
-    if isinstance(system, control.StateSpace):
-        if outputs is None:
-            return system
-        labels = list(system.output_labels)
-        unknown = [o for o in outputs if o not in labels]
-        if unknown:
-            raise DesignError(f"system {system.name!r}: unknown output(s) {unknown}; valid outputs: {labels}")
-        idx = [labels.index(o) for o in outputs]
-        return control.ss(system.A, system.B, system.C[idx], system.D[idx], dt=system.dt,
-                          states=list(system.state_labels), inputs=list(system.input_labels),
-                          outputs=list(outputs), name=system.name)
-    if isinstance(system, control.TransferFunction):
-        return as_statespace(control.ss(system), outputs=outputs)
-    if hasattr(system, "ss") and hasattr(system, "output_names"):
-        return system.ss(list(outputs) if outputs is not None else list(system.output_names))
-    raise DesignError(f"expected a compliantctl model or a control.StateSpace, got {type(system).__name__}")
 
 
 def command_names_of(system: Any, sys_ss: control.StateSpace) -> tuple[str, ...]:
@@ -106,7 +76,8 @@ def discretize(
         1 augments a one-sample computation delay on the command inputs: states
         ``u_prev_<command>`` are appended and the command input now acts one sample later.
     outputs : sequence of str, optional
-        Outputs to keep (default: every output of the model, see :func:`as_statespace`).
+        Outputs to keep (default: every output of the model, see
+        :func:`compliantctl.plants.statespace.as_statespace`).
     commands : sequence of str, optional
         Inputs that are delayed (default: the model's ``command_names``; every input of a
         plain ``control.StateSpace``).

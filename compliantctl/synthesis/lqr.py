@@ -23,7 +23,8 @@ import numpy as np
 
 from ..errors import DesignError
 from ._frozen import freeze_arrays
-from .discretize import as_statespace, discretize
+from ..plants.statespace import as_statespace
+from .discretize import discretize
 from .riccati import solve_dare
 
 __all__ = ["LQRDesign", "dlqr", "weight_matrix", "select_inputs"]

@@ -30,7 +30,8 @@ from scipy.linalg import expm
 
 from ..errors import DesignError
 from ._frozen import freeze_arrays
-from .discretize import as_statespace, discretize
+from ..plants.statespace import as_statespace
+from .discretize import discretize
 from .lqr import LQRDesign, dlqr, select_inputs, weight_matrix
 
 __all__ = ["SampledCost", "sample_cost", "lqrd"]

@@ -37,7 +37,7 @@ import stat
 from pathlib import Path
 
 from ..errors import CatalogError, CompliantCtlError, ParameterError, PlantFileError
-from ..io.plant_file import PlantSpec, file_sha256, physical_quantity, read_cable_actuator, read_drive
+from ..io.plant_sections import PlantSpec, file_sha256, physical_quantity, read_cable_actuator, read_drive
 from ..io.tables import Table
 from ..parts.catalog import Catalog, default_catalog, load_catalog
 from ..plants.model import ELECTRICAL_MODELS

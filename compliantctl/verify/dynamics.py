@@ -16,7 +16,8 @@ import numpy as np
 
 from .nonlinear_plant import NonlinearPlant, gap_curve_torque
 
-__all__ = ["ParameterPack", "Split", "symbolic_dynamics", "actuator_split", "generic_split", "output_rows"]
+__all__ = ["ParameterPack", "Split", "symbolic_dynamics", "dynamics_with_parts", "actuator_split", "generic_split",
+           "output_rows"]
 
 
 class ParameterPack:
@@ -141,17 +142,33 @@ def symbolic_dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any
         ``q_ddot``, spring deflections and torques, currents, motor voltages and torques,
         friction and cogging torques, saturation flags.
     """
-    xdot, sig, _ = _dynamics(plant, pack, x, u, d)
+    xdot, sig, _ = dynamics_with_parts(plant, pack, x, u, d)
     return xdot, sig
 
 
-def _dynamics(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d: Any,
-              deflection_corrections: dict | None = None) -> tuple[Any, dict, dict]:
+def dynamics_with_parts(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d: Any,
+                        deflection_corrections: dict | None = None) -> tuple[Any, dict, dict]:
     """f, its signals, and the parts of the remainder: J⁻¹, the residual force and winding voltages.
 
     ``deflection_corrections`` (spring name → (Δδ, Δδ') SX) moves the deflection and rate a
     nonlinear spring's law sees away from the linear c·q, c·q' (the closed chain of double
     support); the linear model's value k δ + b δ' stays at c·q.
+
+    Parameters
+    ----------
+    plant : NonlinearPlant
+        The plant whose dynamics are built.
+    pack : ParameterPack
+        Where the plant's numbers come from (constants or symbolic parameters).
+    x, u, d : casadi.SX
+        State (rad, rad/s, A), commands (V or N·m) and loads (N·m).
+    deflection_corrections : dict, optional
+        Spring name → (Δδ rad, Δδ' rad/s) added to the deflection a nonlinear spring's law sees.
+
+    Returns
+    -------
+    tuple
+        (ẋ, signals by name, parts of the remainder by name).
     """
     import casadi as ca
     model = plant.model
@@ -292,7 +309,7 @@ def actuator_split(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d
     the step at its mid-point (``aux``).
     """
     import casadi as ca
-    xdot, sig, parts = _dynamics(plant, pack, x, u, d)
+    xdot, sig, parts = dynamics_with_parts(plant, pack, x, u, d)
     n = plant.model.n_coordinates
     remainder = ca.vertcat(ca.mtimes(parts["inertia_inv"], parts["residual_force"]), parts["residual_current"])
     assert remainder.shape[0] == len(plant.state_names) - n

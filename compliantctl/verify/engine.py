@@ -36,13 +36,13 @@ from .nonlinear_plant import NonlinearPlant
 from .sensors import quantize
 from .trajectory import COMPUTED_SUFFIX, MEASURED_PREFIX
 
-__all__ = ["Program", "LinearRows", "build_program", "exponentials"]
+__all__ = ["Program", "LinearRows", "build_program", "exponentials", "LOAD_POINTS"]
 
 _CHUNK = 250
 #: Up to this many substeps are inlined into one SX graph; more run as a compiled loop.
 _INLINE_SUBSTEPS = 4
 #: Points per substep of the load average.
-_LOAD_POINTS = 16
+LOAD_POINTS = 16
 
 
 @dataclass(frozen=True)
@@ -288,8 +288,8 @@ _PROGRAMS: dict[tuple[str, str], Program] = {}
 def _engine_source_hash() -> str:
     """Digest of the modules that shape the generated code (a changed engine never reuses a stale library)."""
     return source_digest("verify/engine.py", "verify/dynamics.py", "verify/nonlinear_plant.py", "verify/sensors.py",
-                         "verify/legs_simulation.py", "verify/legs_double_support.py", "legs/fast_dynamics.py",
-                         "legs/actuators.py", "parts/stiffness.py")
+                         "verify/legs_simulation.py", "verify/legs_double_support.py", "verify/legs_adam.py",
+                         "legs/fast_dynamics.py", "legs/actuators.py", "parts/stiffness.py")
 
 
 def exponentials(a: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:

@@ -34,6 +34,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
+from .dynamics import Split, dynamics_with_parts
+from .legs_adam import adam_function
 from .nonlinear_plant import NonlinearPlant
 
 __all__ = ["double_support_split", "closure_data"]
@@ -75,8 +77,6 @@ def _closure_error(placement: Any, theta: Any, rot0: np.ndarray, pos0: np.ndarra
 def double_support_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: Any) -> Any:
     """The integrator's :class:`~compliantctl.verify.dynamics.Split` of the double-support legs (see the module)."""
     import casadi as ca
-    from .dynamics import Split, _dynamics
-    from .legs_simulation import adam_function
     model = plant.model
     params = model.params
     op = model.info["operating_point"]
@@ -89,7 +89,7 @@ def double_support_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: An
                                       tuple(params.joint_names), params.support.stance_frame,
                                       params.support.closing_frame, ind, _SOURCE_DIGEST, NEWTON_ITERATIONS))
     # the linear closure: signals and the linear model's force F_lin = F − r_F
-    xdot_lin, sig, lin = _dynamics(plant, pack, x, u, d)
+    xdot_lin, sig, lin = dynamics_with_parts(plant, pack, x, u, d)
     # (joint rows: the motor rows' frozen cogging does not enter them)
     f_lin = lin["force"][:nz] - lin["residual_force"][:nz]
 
@@ -146,7 +146,7 @@ def double_support_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: An
     moved_rate = ca.mtimes(r_mat, ca.mtimes(dn, zdot))
     joint_of = {a.joint: j for j, a in enumerate(params.actuators)}
     corrections = {s.name: (-moved[joint_of[s.name]], -moved_rate[joint_of[s.name]]) for s in plant.springs}
-    _, sig_nl, nl = _dynamics(plant, pack, x, u, d, deflection_corrections=corrections)
+    _, sig_nl, nl = dynamics_with_parts(plant, pack, x, u, d, deflection_corrections=corrections)
     laws = {s.name for s in plant.springs}
     spring_torque, extra_motor = [], ca.SX(n_all, 1)
     for j, sp in enumerate(model.springs):

@@ -64,7 +64,11 @@ import numpy as np
 
 from ..errors import ScenarioError
 from ..plants.model import CompliantModel
-from .nonlinear_plant import NonlinearPlant, SpringLaw, nonlinear_plant
+from .dynamics import Split, dynamics_with_parts, generic_split, symbolic_dynamics
+from .legs_adam import adam_function
+from .legs_double_support import double_support_split
+from .nonlinear_plant import BACKLASH_RATE_WEIGHT, NonlinearPlant, SpringLaw, nonlinear_plant
+from .sampled_loop import choose_substeps, run_sampled, scenario_model
 from .scenario import Scenario
 from .trajectory import Event, Trajectory
 
@@ -77,32 +81,10 @@ _TORQUE_MARGIN = 0.25
 _CONTACT_OPEN = 0.99
 _MAX_RERUNS = 2
 
-_ADAM: dict[tuple, Any] = {}
-
-
 def full_multibody(model: CompliantModel) -> bool:
     """True when ``model`` is a single-support legs plant (the welded-sole split applies)."""
     p = model.params
     return model.info.get("builder") == "legs" and p is not None and p.support.closing_frame is None
-
-
-def adam_function(params: Any, kind: str) -> Any:
-    """A CasADi SX function of the legs' rigid bodies built by adam (cached per URDF, joints, soles).
-
-    ``kind``: ``"dynamics"`` θ'' = f(θ, θ', τ), ``"terms"`` (M_r, h_r)(θ, θ') of the welded stance
-    (:func:`~compliantctl.legs.fast_dynamics.casadi_welded_dynamics`), ``"closing"`` the closing
-    sole's placement (R, p)(θ) (:func:`~compliantctl.legs.fast_dynamics.casadi_closing_placement`).
-    """
-    from ..legs.fast_dynamics import casadi_closing_placement, casadi_welded_dynamics
-    sup = params.support
-    key = (kind, str(Path(params.urdf).resolve()), tuple(params.joint_names), sup.stance_frame, sup.closing_frame)
-    if key not in _ADAM:
-        if kind == "closing":
-            _ADAM[key] = casadi_closing_placement(params.urdf, params.joint_names, sup.stance_frame, sup.closing_frame)
-        else:
-            _ADAM[key] = casadi_welded_dynamics(params.urdf, params.joint_names, sup.stance_frame,
-                                                terms=kind == "terms")
-    return _ADAM[key]
 
 
 def _rigid_terms(model: CompliantModel) -> tuple[np.ndarray, np.ndarray]:
@@ -133,7 +115,6 @@ def legs_multibody_dynamics(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d:
     change.
     """
     import casadi as ca
-    from .dynamics import symbolic_dynamics
     model = plant.model
     params = model.params
     xdot, sig = symbolic_dynamics(plant, pack, x, u, d)
@@ -176,10 +157,9 @@ def legs_multibody_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: An
     actuators; :func:`legs_multibody_dynamics` gives the exact f.
     """
     import casadi as ca
-    from .dynamics import Split, _dynamics
     model = plant.model
     params = model.params
-    xdot_lin, sig, parts = _dynamics(plant, pack, x, u, d)
+    xdot_lin, sig, parts = dynamics_with_parts(plant, pack, x, u, d)
     n, nz = model.n_coordinates, len(params.joint_names)
     op = model.info["operating_point"]
     k_g, b_g = _rigid_terms(model)
@@ -207,7 +187,6 @@ def legs_multibody_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: An
 
 def _stage_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: Any) -> Any:
     """The full legs with the exact f at every stage (``rigid_terms="stage"``)."""
-    from .dynamics import generic_split
     return generic_split(legs_multibody_dynamics)(plant, pack, x, u, d)
 
 
@@ -246,7 +225,6 @@ def split_model(model: CompliantModel, plant: NonlinearPlant) -> CompliantModel:
 
 def _spring_rate(law: SpringLaw, plant: NonlinearPlant, segments: set[int], contact: tuple[float, float]) -> float:
     """Rate [1/s] of a spring's remainder over the visited segments and contact fractions."""
-    from .nonlinear_plant import BACKLASH_RATE_WEIGHT
     mob = float(law.coefficients @ plant.inertia_inv @ law.coefficients)
     felt = [law.segment_stiffnesses[i] * c for i in segments for c in contact]
     rate = math.sqrt(max(abs(k - law.stiffness) for k in felt) * mob)
@@ -256,7 +234,6 @@ def _spring_rate(law: SpringLaw, plant: NonlinearPlant, segments: set[int], cont
 
 def _other_substeps(model: CompliantModel, options: Any, ts: float, accuracy: float) -> int:
     """Cogging, friction and current limit exactly as the engine bounds them (springs off there)."""
-    from .simulate import choose_substeps
     return choose_substeps(model, replace(options, stiffness_curve=False, backlash=False), ts, accuracy=accuracy)
 
 
@@ -320,9 +297,8 @@ def simulate_legs(plant: CompliantModel, controller: Any, scenario: Scenario, *,
     """
     if rigid_terms not in ("step", "stage"):
         raise ScenarioError(f"simulate_legs: rigid_terms must be 'step' or 'stage', got {rigid_terms!r}")
-    from .simulate import _run, _scenario_model
     wall0 = _time.perf_counter()
-    model = _scenario_model(plant, controller, scenario)
+    model = scenario_model(plant, controller, scenario)
     options = scenario.nonlinearities
     # the springs carry the operating point's torques (gravity), not the engine's default
     # mid-segment torque: the curve's breaks are then where the real gearbox has them
@@ -337,7 +313,6 @@ def simulate_legs(plant: CompliantModel, controller: Any, scenario: Scenario, *,
         dynamics = legs_multibody_split if rigid_terms == "step" else _STAGE_SPLIT
         label = "nonlinear"
     elif options.multibody and model.params.support.closing_frame is not None:
-        from .legs_double_support import double_support_split
         if rigid_terms == "stage":
             raise ScenarioError("simulate_legs: rigid_terms='stage' is the single-support reference; double "
                                 "support freezes its closure terms per step")
@@ -348,18 +323,18 @@ def simulate_legs(plant: CompliantModel, controller: Any, scenario: Scenario, *,
         if int(substeps) < 1:
             raise ScenarioError(f"simulate: substeps must be >= 1, got {substeps!r}")
         tried = [int(substeps)]
-        tr = _run(model, controller, scenario, tried[0], backend, dynamics)
+        tr = run_sampled(model, controller, scenario, tried[0], backend, dynamics)
     else:
         others = _other_substeps(model, options, ts, accuracy)
         m = legs_substeps(model, options, ts, accuracy=accuracy, plant=plant_ts, others=others)
         tried = [m]
-        tr = _run(model, controller, scenario, m, backend, dynamics)
+        tr = run_sampled(model, controller, scenario, m, backend, dynamics)
         for _ in range(_MAX_RERUNS):
             need = visited_substeps(model, options, ts, accuracy, tr, plant=plant_ts, others=others)
             if need <= tried[-1]:
                 break
             tried.append(need)
-            tr = _run(model, controller, scenario, need, backend, dynamics)
+            tr = run_sampled(model, controller, scenario, need, backend, dynamics)
     info = dict(tr.info, wall_time=_time.perf_counter() - wall0, multibody=label, substeps_runs=tuple(tried))
     fields = {f: getattr(tr, f) for f in tr.__dataclass_fields__}
     fields.update(info=info, events=tuple(sorted(events + list(tr.events), key=lambda e: e.time)))

@@ -18,7 +18,6 @@ Exit codes, the same for every command:
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import sys
 import traceback
@@ -33,19 +32,8 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2,
 #: Environment variable that, set to a non-empty value other than ``0``, prints tracebacks.
 DEBUG_VARIABLE = "COMPLIANTCTL_DEBUG"
 
-#: Command modules, in the order ``--help`` lists them.
-COMMAND_MODULES = [
-    "compliantctl.cli.plants_cmd",
-    "compliantctl.cli.show_cmd",
-    "compliantctl.cli.analysis_cmd",
-    "compliantctl.cli.design_cmd",
-    "compliantctl.cli.gains_cmd",
-    "compliantctl.cli.verify_cmd",
-]
-
-
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every available command registered."""
+    """The argument parser with every command registered."""
     parser = argparse.ArgumentParser(prog="compliantctl",
                                      description="Design and verify controllers of robots with compliant joints. "
                                                  "Exit codes: 0 ok, 1 a check fails, 2 bad input, 3 internal "
@@ -54,13 +42,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true",
                         help=f"print the traceback of an internal error (or set {DEBUG_VARIABLE}=1)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name == name:  # command not written yet
-                continue
-            raise
+    # imported here, inside main's try: a Ctrl-C while the rooms load is answered with exit 130
+    from . import analysis_cmd, design_cmd, gains_cmd, plants_cmd, show_cmd, verify_cmd
+    for module in (plants_cmd, show_cmd, analysis_cmd, design_cmd, gains_cmd, verify_cmd):  # the order --help lists
         module.register(sub)
     return parser
 

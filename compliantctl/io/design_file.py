@@ -52,7 +52,6 @@ operating point) so that every signal name can be checked here; the design itsel
 
 from __future__ import annotations
 
-import importlib
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -315,15 +314,10 @@ def _operating_point(t: Table, spec: PlantSpec) -> tuple[CompliantModel, tuple[P
 
 
 def _verify_table(raw: Any, source: str) -> Any:
-    """Hand ``[verify]`` to the verification room's parser if it exists (it owns the schema)."""
-    try:
-        module = importlib.import_module("compliantctl.verify.scenario_file")
-    except ModuleNotFoundError as exc:
-        if exc.name in ("compliantctl.verify.scenario_file", "compliantctl.verify"):
-            return raw
-        raise
-    parse = getattr(module, "parse_verify_table", None)
-    return parse(raw, source) if parse is not None else raw
+    """Hand ``[verify]`` to the verification room's parser (it owns the schema)."""
+    # imported on use: reading a design file without [verify] does not load the verification room
+    from ..verify.scenario_file import parse_verify_table
+    return parse_verify_table(raw, source)
 
 
 def _poles(t: Table, key: str) -> tuple[complex, ...]:

@@ -25,6 +25,7 @@ from ..errors import ParameterError, SignalNameError
 from ..parts.drive import Drive
 from ..parts.stiffness import StiffnessCurve
 from .._readonly import readonly
+from .changes import replaced
 
 __all__ = ["Spring", "SecondOrderForm", "CompliantModel", "ELECTRICAL_MODELS", "Signal"]
 
@@ -363,7 +364,6 @@ class CompliantModel:
         """
         if self.builder is None or self.params is None:
             raise ParameterError(f"model {self.name!r} was not made by a builder; it cannot be rebuilt")
-        from .changes import replaced
         params = self.params
         for path, value in changes.items():
             params = replaced(params, path, value)

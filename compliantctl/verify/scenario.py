@@ -18,7 +18,9 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import ParameterError, ScenarioError
+from ..plants.changes import PlantChange, SetValue
+from .scenario_model import apply_parameter_changes
 
 __all__ = ["MAX_SAMPLES_PER_RUN", "sample_count", "ReferenceSignal", "DisturbanceSignal", "NonlinearOptions", "SensorOptions", "Scenario",
            "REFERENCE_KINDS", "DISTURBANCE_KINDS", "FRICTION_MODELS"]
@@ -491,7 +493,6 @@ class Scenario:
             dist.setdefault(p.disturbance, []).append(p)
         changes = tuple(definition.parameter_changes)
         if changes and model is not None:
-            from .scenario_model import apply_parameter_changes
             apply_parameter_changes(model, changes, where=f"scenario {definition.name!r}")  # named errors now
         where = f"{getattr(definition, 'source', '')}: scenario {definition.name!r}"
         return cls(duration=definition.duration, references={k: tuple(v) for k, v in refs.items()},
@@ -504,8 +505,6 @@ class Scenario:
 
 def _plant_changes(value: Any) -> tuple[Any, ...]:
     """A scenario's parameter changes as a tuple of PlantChange (a mapping: ``set`` changes)."""
-    from ..errors import ParameterError
-    from ..plants.changes import PlantChange, SetValue
     try:
         if isinstance(value, Mapping):
             return tuple(SetValue(str(k), _check_number(f"scenario parameter change {k!r}", v))

@@ -80,9 +80,11 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import ParameterError, ScenarioError
+from ..io.plant_file import file_sha256
 from ..io.tables import MISSING, Table, read_toml
 from ..plants.changes import PlantChange, ScaleValue, SetValue, StiffnessSegment, parameter_path
 from .file_values import REFERENCE_UNIT, any_quantity, array_of_tables, si_value
+from .scenario import NonlinearOptions, SensorOptions
 from .scenario_model import apply_parameter_changes, check_against_model, resolve_parameter_changes
 from .sweep_spec import DISTRIBUTIONS, SWEEP_METHODS, SweepSpec, Uncertainty, parse_sweep_table
 
@@ -348,15 +350,6 @@ def _parse_spec(t: Table, base: VerifySpec, given: list[tuple[str, str, Any]]) -
 
 
 # ---------------------------------------------------------------------- engine options
-def _engine_option_classes() -> tuple[Any, Any]:
-    """NonlinearOptions and SensorOptions of the engine, or None where it is not available."""
-    try:
-        from . import scenario as engine
-    except ImportError:
-        return None, None
-    return getattr(engine, "NonlinearOptions", None), getattr(engine, "SensorOptions", None)
-
-
 def _field_default(f: Any) -> Any:
     if f.default is not DATACLASS_MISSING:
         return f.default
@@ -369,7 +362,7 @@ def _options(t: Table, cls: Any) -> dict[str, Any]:
     """Option values of ``t`` checked against the fields of the dataclass ``cls``.
 
     Booleans stay booleans, integers integers, anything else becomes an SI float (numbers or
-    quantity strings). Without ``cls`` (engine not importable) values are checked for type only.
+    quantity strings).
     """
     known = {f.name: f for f in fields(cls)} if cls is not None and is_dataclass(cls) else None
     out: dict[str, Any] = {}
@@ -544,7 +537,7 @@ def parse_verify_table(table_dict: Mapping[str, Any], source: str | Path) -> Ver
     """
     source = str(source)
     t = Table(dict(table_dict), source, "verify", ScenarioError)
-    classes = _engine_option_classes()
+    classes = (NonlinearOptions, SensorOptions)
     defaults: dict[str, Any] = {
         "duration": t.quantity("duration", "s", MISSING, positive=True) if "duration" in t else MISSING,
         "seed": t.integer("seed", 0, low=0),
@@ -628,7 +621,6 @@ def check_design_matches(table: VerifyTable, gain_file: str | Path, design_file:
     if _same_file(named, Path(design_file)):
         return
     if design_sha256 and named.is_file():
-        from ..io.plant_file import file_sha256
         if file_sha256(named) == design_sha256:
             return
     gone = "" if named.is_file() else " (no such file)"

@@ -18,7 +18,7 @@ from compliantctl.analysis import frequency_response
 from compliantctl.analysis.coupling import coupling_ratios, relative_gain_array, singular_values, waist_pairing
 from compliantctl.plotting import (Marker, bode_grid, compare_magnitudes, coupling_ratio_plot, load_velocity_plot,
                                    rga_plot, singular_value_plot)
-from compliantctl.plotting._labels import gain_unit, pretty, signal_unit
+from compliantctl.plotting.labels import gain_unit, pretty, signal_unit
 
 REPO = Path(__file__).resolve().parents[1]
 

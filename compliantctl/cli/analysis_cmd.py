@@ -154,7 +154,7 @@ def _markers(model: CompliantModel, resp):
 
 def run_modes(args: argparse.Namespace) -> int:
     from ..analysis import modal_analysis
-    from ..plotting._labels import gain_unit
+    from ..plotting.labels import gain_unit
 
     spec = read_plant(args.plant_file)
     model = spec.build()

@@ -216,10 +216,11 @@ class Table:
         """A sub-table as a :class:`Table` (``default`` may be ``{}``)."""
         raw = self._get(key, default)
         if not isinstance(raw, dict):
-            raise self.fail(key, f"expected a table [{self._sub(key)}], got {raw!r}")
-        return Table(raw, self.source, self._sub(key), self.error)
+            raise self.fail(key, f"expected a table [{self.key_path(key)}], got {raw!r}")
+        return Table(raw, self.source, self.key_path(key), self.error)
 
-    def _sub(self, key: str) -> str:
+    def key_path(self, key: str) -> str:
+        """The dotted path of ``key`` in the file (``actuator.gear`` for ``gear`` in ``[actuator]``)."""
         return f"{self.path}.{key}" if self.path else key
 
     def finish(self) -> None:

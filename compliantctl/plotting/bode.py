@@ -10,7 +10,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..analysis.frequency_response import FrequencyResponse
-from ._labels import frequency_axis, gain_unit, magnitude_label, magnitude_values, new_figure, pretty
+from .labels import frequency_axis, gain_unit, magnitude_label, magnitude_values, new_figure, pretty
 from .markers import channel_markers
 
 __all__ = ["bode_grid", "compare_magnitudes", "NEGLIGIBLE"]

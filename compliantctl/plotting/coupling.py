@@ -12,7 +12,7 @@ from matplotlib.lines import Line2D
 
 from ..analysis.coupling import CouplingRatios, RelativeGainArray, SingularValues
 from ..analysis.frequency_response import FrequencyResponse
-from ._labels import frequency_axis, gain_unit, magnitude_label, magnitude_values, new_figure, pretty
+from .labels import frequency_axis, gain_unit, magnitude_label, magnitude_values, new_figure, pretty
 
 __all__ = ["load_velocity_plot", "coupling_ratio_plot", "rga_plot", "singular_value_plot"]
 

@@ -9,7 +9,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..errors import ParameterError
-from ._labels import new_figure, pretty
+from .labels import new_figure, pretty
 
 __all__ = ["mode_shape_plot"]
 

@@ -43,4 +43,4 @@ def array_of_tables(t: Table, key: str) -> list[Table]:
         raw = [raw]
     if not isinstance(raw, list) or not all(isinstance(r, dict) for r in raw):
         raise t.fail(key, f"expected a table or an array of tables ([[...{key}]]), got {raw!r}")
-    return [Table(r, t.source, f"{t._sub(key)}[{i}]", ScenarioError) for i, r in enumerate(raw)]
+    return [Table(r, t.source, f"{t.key_path(key)}[{i}]", ScenarioError) for i, r in enumerate(raw)]

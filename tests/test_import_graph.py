@@ -1,0 +1,291 @@
+"""The package's import graph: no cycles, no private names across modules, rooms in order.
+
+The graph is read from the source with :mod:`ast` (every import, also those inside functions,
+and ``importlib.import_module("...")`` with a literal name), so an import moved into a function
+to dodge a cycle is still an edge. The rooms and their allowed dependencies restate the README's
+tour: plant file → parameters → builder → model → analysis / synthesis → gain file →
+verification, with io, plotting and the CLI at the edges.
+"""
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE_DIR = Path(__file__).resolve().parents[1] / "compliantctl"
+
+
+# ---------------------------------------------------------------------- the graph
+def _module_names(package_dir: Path) -> dict[str, tuple[Path, str]]:
+    """Dotted module name → (file, the package its relative imports resolve against)."""
+    modules = {}
+    for path in sorted(package_dir.rglob("*.py")):
+        parts = [package_dir.name, *path.relative_to(package_dir).with_suffix("").parts]
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+            package = ".".join(parts)
+        else:
+            package = ".".join(parts[:-1])
+        modules[".".join(parts)] = (path, package)
+    return modules
+
+
+def _resolve(node: ast.ImportFrom, package: str) -> str:
+    if not node.level:
+        return node.module or ""
+    base = package.split(".")
+    if node.level > 1:
+        base = base[:-(node.level - 1)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def import_graph(package_dir: Path) -> tuple[set[str], set[tuple[str, str, str | None, int]]]:
+    """The package's modules and its imports (importer, imported module, name or None, line).
+
+    ``from a import b`` with ``a.b`` a module is an import of ``a.b`` (name None); otherwise of
+    ``a`` with name ``b``.
+    """
+    modules = _module_names(package_dir)
+    root = package_dir.name
+    imports = set()
+
+    def inside(name: str) -> bool:
+        return name == root or name.startswith(root + ".")
+
+    for module, (path, package) in modules.items():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+            if isinstance(node, ast.Import):
+                imports |= {(module, a.name, None, node.lineno) for a in node.names if inside(a.name)}
+            elif isinstance(node, ast.ImportFrom):
+                target = _resolve(node, package)
+                if not inside(target):
+                    continue
+                for alias in node.names:
+                    sub = f"{target}.{alias.name}"
+                    imports.add((module, sub, None, node.lineno) if sub in modules
+                                else (module, target, alias.name, node.lineno))
+            elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                  and node.func.attr == "import_module" and node.args
+                  and isinstance(node.args[0], ast.Constant) and isinstance(node.args[0].value, str)
+                  and inside(node.args[0].value)):
+                imports.add((module, node.args[0].value, None, node.lineno))
+    return set(modules), imports
+
+
+def find_cycle(edges: dict[str, set[str]]) -> list[str] | None:
+    """One cycle of the directed graph as a path [a, b, ..., a], or None."""
+    state: dict[str, int] = {}  # 1 on the current path, 2 done
+    path: list[str] = []
+
+    def visit(v: str) -> list[str] | None:
+        state[v] = 1
+        path.append(v)
+        for w in sorted(edges.get(v, ())):
+            if state.get(w) == 1:
+                return path[path.index(w):] + [w]
+            if w not in state:
+                found = visit(w)
+                if found:
+                    return found
+        path.pop()
+        state[v] = 2
+        return None
+
+    for v in sorted(edges):
+        if v not in state:
+            found = visit(v)
+            if found:
+                return found
+    return None
+
+
+def private_imports(modules: set[str], imports) -> set[tuple[str, str]]:
+    """(importer, what) pairs where a module takes another module's private name or private module.
+
+    A private name ``_x`` (not a dunder) belongs to its module. A private module ``pkg._m``
+    belongs to ``pkg``: modules inside ``pkg`` may import it, others not.
+    """
+    found = set()
+    for importer, target, name, _ in imports:
+        if name and name.startswith("_") and not name.startswith("__") and target != importer:
+            found.add((importer, f"{target}.{name}"))
+        parts = target.split(".")
+        for i, part in enumerate(parts):
+            if part.startswith("_") and not part.startswith("__"):
+                owner = ".".join(parts[:i])
+                if not (importer == owner or importer.startswith(owner + ".")):
+                    found.add((importer, target))
+    return found
+
+
+def _private(name: str) -> bool:
+    return name.startswith("_") and not name.startswith("__")
+
+
+def private_attribute_uses(package_dir: Path) -> set[tuple[str, str]]:
+    """(module, attribute) where a module reads ``obj._x`` that a class of another module defines.
+
+    Defined: a private method or class attribute, or ``self._x = ...``; ``self._x`` and
+    ``cls._x`` are the class's own business and are not uses.
+    """
+    defined: dict[str, set[str]] = {}
+    uses: set[tuple[str, str]] = set()
+    for module, (path, _) in _module_names(package_dir).items():
+        own = defined.setdefault(module, set())
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+            if isinstance(node, ast.ClassDef):
+                for item in node.body:
+                    if isinstance(item, (ast.FunctionDef, ast.AsyncFunctionDef)) and _private(item.name):
+                        own.add(item.name)
+                    targets = item.targets if isinstance(item, ast.Assign) else (
+                        [item.target] if isinstance(item, ast.AnnAssign) else [])
+                    own |= {t.id for t in targets if isinstance(t, ast.Name) and _private(t.id)}
+            elif isinstance(node, ast.Attribute) and _private(node.attr):
+                if isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"):
+                    if isinstance(node.ctx, ast.Store):
+                        own.add(node.attr)
+                else:
+                    uses.add((module, node.attr))
+    return {(module, attr) for module, attr in uses if attr not in defined[module]
+            and any(attr in names for other, names in defined.items() if other != module)}
+
+
+# ---------------------------------------------------------------------- the rooms
+def room(module: str) -> str:
+    """The room of a module: its top-level subpackage or module (``compliantctl`` for the package)."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else parts[0]
+
+
+#: Shared by every room: errors, value checks, read-only arrays, the compiled-library cache.
+FOUNDATION = frozenset({"errors", "validation", "_readonly", "compile_cache"})
+MODEL_ROOMS = frozenset({"parts", "plants", "legs"})
+#: Room → the rooms it may import (its own room always). Core rooms in the README's order, the
+#: edges (io, plotting, cli, the design step and the package's front door) after them.
+ALLOWED = {
+    "errors": frozenset(),
+    "_readonly": frozenset(),
+    "validation": frozenset({"errors"}),
+    "compile_cache": frozenset({"errors"}),
+    "parts": FOUNDATION,
+    "plants": FOUNDATION | {"parts"},
+    "legs": FOUNDATION | {"parts", "plants"},
+    "analysis": FOUNDATION | MODEL_ROOMS,
+    "synthesis": FOUNDATION | MODEL_ROOMS | {"analysis"},
+    "verify": FOUNDATION | MODEL_ROOMS | {"analysis", "synthesis"},
+    # edges: io turns files into the lower rooms' objects (parts, models, controllers) and back
+    "io": FOUNDATION | {"parts", "plants", "synthesis"},
+    "plotting": FOUNDATION | MODEL_ROOMS | {"analysis", "synthesis", "verify"},
+    # the design step: design file → model → analysis / synthesis → gain file
+    "designer": FOUNDATION | MODEL_ROOMS | {"analysis", "synthesis", "io", "compliantctl"},
+    "cli": FOUNDATION | MODEL_ROOMS | {"analysis", "synthesis", "verify", "io", "plotting", "designer", "compliantctl"},
+    # the front door: re-exports (load_plant, load_gains) and __version__
+    "compliantctl": FOUNDATION | {"io"},
+}
+
+#: Imports against the rooms' direction that exist today, to be moved (importer, imported). The
+#: test requires exactly these: a new one fails, and a fixed one must be removed from here.
+KNOWN_EXCEPTIONS = {
+    # the design file resolves the plant's decoupling gain, the default limits and the
+    # scenarios while it is read (inside functions): reading should not compute
+    ("compliantctl.io.design_file", "compliantctl.analysis.decoupling"),
+    ("compliantctl.io.design_file", "compliantctl.verify.scenario_file"),
+    # plant files with builder = "legs" are read by the legs room's reader
+    ("compliantctl.io.plant_file", "compliantctl.legs.plant_file"),
+    # the catalog (package data) is read with io's TOML reader and unit parser
+    ("compliantctl.parts.catalog", "compliantctl.io.tables"),
+    ("compliantctl.parts.catalog", "compliantctl.io.units"),
+    # the legs room reads its own files (plant section, operating points) with io's readers
+    ("compliantctl.legs.__main__", "compliantctl.io.plant_file"),
+    ("compliantctl.legs.operating_point", "compliantctl.io.atomic"),
+    ("compliantctl.legs.operating_point", "compliantctl.io.tables"),
+    ("compliantctl.legs.plant_file", "compliantctl.io.plant_sections"),
+    ("compliantctl.legs.plant_file", "compliantctl.io.tables"),
+    # the legs' modes use analysis' damped modes (analysis of a legs model belongs in analysis)
+    ("compliantctl.legs.modes", "compliantctl.analysis.modes"),
+    # verify reads scenario, sweep, plant and gain files with io's readers and writes the report
+    ("compliantctl.verify.file_values", "compliantctl.io.tables"),
+    ("compliantctl.verify.file_values", "compliantctl.io.units"),
+    ("compliantctl.verify.report", "compliantctl.io.atomic"),
+    ("compliantctl.verify.runner", "compliantctl.io.gain_file"),
+    ("compliantctl.verify.runner", "compliantctl.io.plant_file"),
+    ("compliantctl.verify.runner", "compliantctl.io.tables"),
+    ("compliantctl.verify.scenario_file", "compliantctl.io.plant_file"),
+    ("compliantctl.verify.scenario_file", "compliantctl.io.tables"),
+    ("compliantctl.verify.scenario_model", "compliantctl.io.units"),
+    ("compliantctl.verify.sweep_spec", "compliantctl.io.tables"),
+    ("compliantctl.verify.sweep_spec", "compliantctl.io.units"),
+    # the report draws its figures and stamps the package version (plotting and the front door
+    # are edges)
+    ("compliantctl.verify.report", "compliantctl.plotting.verify_plots"),
+    ("compliantctl.verify.report", "compliantctl"),
+}
+
+
+@pytest.fixture(scope="module")
+def graph():
+    return import_graph(PACKAGE_DIR)
+
+
+def _edges(imports) -> dict[str, set[str]]:
+    edges: dict[str, set[str]] = {}
+    for importer, target, _, _ in imports:
+        if target != importer:
+            edges.setdefault(importer, set()).add(target)
+    return edges
+
+
+def test_no_import_cycles(graph):
+    modules, imports = graph
+    cycle = find_cycle({m: {t for t in ts if t in modules} for m, ts in _edges(imports).items()})
+    assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
+
+
+def test_no_private_names_across_modules(graph):
+    modules, imports = graph
+    found = private_imports(modules, imports)
+    assert not found, "private names imported across modules: " + ", ".join(f"{a} imports {b}" for a, b in sorted(found))
+
+
+def test_no_private_attributes_across_modules():
+    found = private_attribute_uses(PACKAGE_DIR)
+    assert not found, "private attributes of another module's class used: " + ", ".join(
+        f"{m} uses .{a}" for m, a in sorted(found))
+
+
+def test_every_room_is_listed(graph):
+    modules, _ = graph
+    assert {room(m) for m in modules} == set(ALLOWED)
+
+
+def test_rooms_import_in_the_readme_order(graph):
+    modules, imports = graph
+    against = {(importer, target) for importer, target, _, _ in imports
+               if target in modules and room(target) != room(importer)
+               and room(target) not in ALLOWED[room(importer)]}
+    new = sorted(against - KNOWN_EXCEPTIONS)
+    fixed = sorted(KNOWN_EXCEPTIONS - against)
+    assert not new, "imports against the rooms' order: " + ", ".join(f"{a} -> {b}" for a, b in new)
+    assert not fixed, "no longer imported, remove from KNOWN_EXCEPTIONS: " + ", ".join(f"{a} -> {b}" for a, b in fixed)
+
+
+# ---------------------------------------------------------------------- the checker itself
+def test_the_graph_sees_function_level_relative_and_importlib_imports(tmp_path):
+    pkg = tmp_path / "pkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "sub" / "__init__.py").write_text("")
+    (pkg / "_hidden.py").write_text("")
+    (pkg / "a.py").write_text("def f():\n    from .sub.b import g\n    return g\n")
+    (pkg / "sub" / "b.py").write_text("import importlib\n\ndef g():\n    return importlib.import_module('pkg.sub.c')\n")
+    (pkg / "sub" / "c.py").write_text("from .. import a\nfrom ._d import _private\n")
+    (pkg / "sub" / "_d.py").write_text("_private = 1\n")
+    (pkg / "e.py").write_text("from .sub import _d\nfrom . import _hidden\n\n\nclass T:\n    def _sub(self):\n"
+                              "        self._n = 1\n        return self._n\n")
+    (pkg / "f.py").write_text("def g(t):\n    return t._sub(), t._n, t._elsewhere\n")
+    modules, imports = import_graph(pkg)
+    cycle = find_cycle({m: {t for t in ts if t in modules} for m, ts in _edges(imports).items()})
+    assert cycle == ["pkg.a", "pkg.sub.b", "pkg.sub.c", "pkg.a"]
+    assert private_imports(modules, imports) == {("pkg.sub.c", "pkg.sub._d._private"), ("pkg.e", "pkg.sub._d")}
+    assert private_attribute_uses(pkg) == {("pkg.f", "_sub"), ("pkg.f", "_n")}

@@ -147,7 +147,7 @@ CURVE_DATA_READERS = {
     ("verify/nonlinear_plant.py", "_default_operating_torque"): "picks the middle of a segment",
     ("verify/nonlinear_plant.py", "break_deflections"): "SpringLaw hands its curve's breaks on",
     ("verify/nonlinear_plant.py", "total_torque"): "SpringLaw passes its breaks to gap_curve_torque",
-    ("verify/dynamics.py", "_dynamics"): "packs the breaks as parameters of gap_curve_torque",
+    ("verify/dynamics.py", "dynamics_with_parts"): "packs the breaks as parameters of gap_curve_torque",
     ("legs/fast_dynamics.py", "_step_key"): "the compile-cache key",
 }
 

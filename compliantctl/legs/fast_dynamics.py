@@ -19,6 +19,7 @@ private, digest-checked :mod:`compliantctl.compile_cache` (``cache_dir`` is its 
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import warnings
@@ -37,8 +38,11 @@ __all__ = ["casadi_welded_dynamics", "casadi_closing_placement", "compiled_welde
            "compiled_legs_step", "legs_step_function", "CompiledFunction", "cache_dir"]
 
 
-#: Digest of the modules whose code ends up in the compiled legs libraries (part of their cache names).
-_LEGS_SOURCES = source_digest("legs/fast_dynamics.py", "legs/actuators.py", "parts/stiffness.py")
+@functools.cache
+def _legs_sources() -> str:
+    """Digest of the modules whose code ends up in the compiled legs libraries (part of their
+    cache names); read once, on the first compile, not at import."""
+    return source_digest("legs/fast_dynamics.py", "legs/actuators.py", "parts/stiffness.py")
 
 
 def casadi_welded_dynamics(urdf: str | Path, joint_names: Sequence[str], stance_frame: str, *, terms: bool = False):
@@ -124,7 +128,7 @@ def compiled_welded_dynamics(urdf: str | Path, joint_names: Sequence[str], stanc
                                      "use welded_dynamics_function(backend='pinocchio')")
     urdf = Path(urdf).resolve()
     key = hashlib.sha256(urdf.read_bytes() + repr((tuple(joint_names), stance_frame, cs.__version__, GRAVITY,
-                                                   tuple(flags), _LEGS_SOURCES)).encode()).hexdigest()[:16]
+                                                   tuple(flags), _legs_sources())).encode()).hexdigest()[:16]
     source = _source_writer(lambda: casadi_welded_dynamics(urdf, joint_names, stance_frame), "legs_welded_dynamics")
     lib = compiled_library(f"legs_dyn_{key}", source, compiler=cc, flags=flags)
     return CompiledFunction(lib, "legs_welded_dynamics", n_in=3, out_sizes=(len(joint_names),))
@@ -215,7 +219,7 @@ def _step_key(params, substeps: int) -> str:
     """Every number the compiled step depends on (the cache key), besides the URDF's bytes."""
     import casadi as cs
     parts = [params.joint_names, params.support.stance_frame, params.locked_joints, params.lock_unlisted, substeps,
-             cs.__version__, GRAVITY, _LEGS_SOURCES]
+             cs.__version__, GRAVITY, _legs_sources()]
     for a in params.actuators:
         curve = (a.curve.stiffnesses, a.curve.break_torques) if a.curve is not None else None
         parts.append((a.joint, a.kind, a.stiffness, a.damping, a.transmission, a.coupling, a.tangent_at_equilibrium,

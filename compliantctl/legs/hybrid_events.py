@@ -190,7 +190,7 @@ def swing_sole_velocity(params, state: np.ndarray) -> np.ndarray:
     Returns
     -------
     ndarray, shape (3,)
-        Its velocity; the z component < 0 at a touchdown.
+        Its velocity [m/s]; the z component < 0 at a touchdown.
     """
     sup = params.support
     if sup.swing_frame is None:

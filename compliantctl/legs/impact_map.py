@@ -210,16 +210,16 @@ def impact_map(mass_matrix: np.ndarray, jacobian: np.ndarray, velocity_before: n
     jacobian : ndarray, shape (m, nv)
         Stacked Jacobian of the contacts holding after the impact.
     velocity_before : ndarray, shape (nv,)
-        v⁻.
+        v⁻ [m/s, rad/s].
     rcond : float, optional
         Relative cut-off of the pseudo-inverse of the Delassus matrix J M⁻¹ Jᵀ (redundant rows).
 
     Returns
     -------
     velocity_after : ndarray, shape (nv,)
-        v⁺, with J v⁺ = 0.
+        v⁺ [m/s, rad/s], with J v⁺ = 0.
     impulse : ndarray, shape (m,)
-        Λ (the minimum-norm one where the rows are redundant).
+        Λ [N s, N m s] (the minimum-norm one where the rows are redundant).
 
     Examples
     --------

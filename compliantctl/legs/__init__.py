@@ -20,6 +20,10 @@ module                 role
 ``linearize``          the named linear model (J, B, K incl. gravity, G, sensors)
 ``nonlinear``          the nonlinear joint + motor dynamics (reference, simulators)
 ``signs``              model-to-robot sign conventions (W map, polarities)
+``impact_map``         touchdown impact map (2.48): constrained momentum, flat/point/edge soles
+``support_exchange``   exchange of support (2.49) with the encoder signs kept (2.50–2.51)
+``hybrid_events``      touchdown guard, located inside a step on the step's interpolant
+``touchdown_load``     gearbox (spring) torques of every drive through a touchdown
 ``__main__``           ``python -m compliantctl.legs PLANT``: the ``compliantctl legs`` command
 =====================  =========================================================
 

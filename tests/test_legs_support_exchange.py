@@ -25,7 +25,8 @@ from compliantctl.legs.impact_map import touchdown_state  # noqa: E402
 from compliantctl.legs.nonlinear import LegsDynamics  # noqa: E402
 from compliantctl.legs.operating_point import static_equilibrium  # noqa: E402
 from compliantctl.legs.support import Support, stance_basis, welded_configuration  # noqa: E402
-from compliantctl.legs.support_exchange import exchange_permutation, exchange_support  # noqa: E402
+from compliantctl.legs.support_exchange import exchange_permutation, exchange_support, \
+    touchdown_and_exchange  # noqa: E402
 
 from conftest import REPO  # noqa: E402
 
@@ -59,12 +60,13 @@ def _state(params, op, sole_twist, theta=None, seed=0, spread=0.2):
     return np.concatenate([theta, np.array(op.motor_angles) + r @ (theta - np.array(op.joint_angles)), thd, r @ thd])
 
 
-def _world_bodies(params, x, to_world=None):
-    """Every joint's placement and spatial velocity (world frame) by a fresh Pinocchio model."""
+def _world_bodies(params, x, to_world=None, velocity=None):
+    """Every joint's placement and spatial velocity (world frame) by a fresh Pinocchio model
+    (the floating-base ``velocity`` if given, else the welded one of the joint rates)."""
     eng = params.engine()
     n = len(params.joint_names)
     q = welded_configuration(eng, x[:n], params.support.stance_frame)
-    v = stance_basis(eng, q, params.support.stance_frame) @ x[2 * n:3 * n]
+    v = stance_basis(eng, q, params.support.stance_frame) @ x[2 * n:3 * n] if velocity is None else velocity
     model = pin.buildModelFromUrdf(str(params.urdf), pin.JointModelFreeFlyer())
     assert model.nq == eng.model.nq and [j for j in model.names] == [j for j in eng.model.names]
     data = model.createData()
@@ -109,6 +111,27 @@ def test_exchange_reproduces_world_positions_and_velocities(landing):
         assert np.allclose(after[body][0], placement, rtol=0, atol=1e-12), f"{body} moved at the exchange"
         assert np.allclose(after[body][1], twist, rtol=0, atol=1e-10), f"{body}'s velocity changed at the exchange"
     assert ex.new_stance_speed < 1e-10
+
+
+def test_released_stance_touchdown_then_exchange_keeps_world_velocities(landing):
+    """The old stance sole released at the impact (compass-gait style): the floating-base v⁺ is
+    what the new support's welded formulation reproduces, body by body."""
+    params, op = landing
+    x = _state(params, op, [0.05, 0.0, -0.4, 0.0, 0.1, 0.0], seed=5)
+    ex, impact = touchdown_and_exchange(params, x, stance_holds=False)
+    before = _world_bodies(params, x, velocity=impact.velocity_after)
+    after = _world_bodies(ex.params, ex.state, to_world=ex.world_from_new)
+    for body, (placement, twist) in before.items():
+        assert np.allclose(after[body][0], placement, rtol=0, atol=1e-12), f"{body} moved at the exchange"
+        assert np.allclose(after[body][1], twist, rtol=0, atol=1e-10), f"{body}'s velocity differs from v+"
+    eng = params.engine()
+    q = welded_configuration(eng, x[:10], "r_sole")
+    assert np.abs(eng.frame_jacobian(q, "r_sole") @ impact.velocity_after).max() > 1e-3, "the old stance sole lifts"
+    with pytest.raises(ParameterError, match="apply the touchdown impact first"):
+        exchange_support(params, np.concatenate([x[:20], impact.joint_rates_after, x[30:]]))  # without v+
+    held, held_impact = touchdown_and_exchange(params, x)
+    assert np.array_equal(held.state, exchange_support(params, touchdown_state(params, x)[0]).state)
+    assert held_impact.energy_loss > impact.energy_loss > 0.0, "holding the stance sole dissipates more"
 
 
 def test_exchange_keeps_the_robot_encoder_signs(landing):
@@ -223,3 +246,22 @@ def test_touchdown_run_across_the_exchange_is_continuous_in_world(landing):
         xa = xa_next
     assert guard(x_minus) == pytest.approx(0.0, abs=1e-9)
     assert impact.energy_loss > 0.0
+
+
+def test_touchdown_guard_is_the_lowest_sole_point(landing):
+    """The guard with sole corners against Pinocchio's frame placement of a fresh model."""
+    params, op = landing
+    corners = ((0.09, 0.04, 0.0), (0.09, -0.04, 0.0), (-0.05, 0.04, 0.0), (-0.05, -0.04, 0.0))
+    rng = np.random.default_rng(11)
+    theta = np.array(op.joint_angles) + rng.normal(scale=0.1, size=10)
+    x = np.concatenate([theta, np.zeros(30)])
+    eng = params.engine()
+    model = pin.buildModelFromUrdf(str(params.urdf), pin.JointModelFreeFlyer())
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, welded_configuration(eng, theta, "r_sole"))
+    sole = data.oMf[model.getFrameId("l_sole")]
+    expected = min(float((sole * pin.SE3(np.eye(3), np.array(c))).translation[2]) for c in corners)
+    assert touchdown_guard(params, corners)(x) == pytest.approx(expected, abs=1e-12), "lowest corner's height"
+    assert touchdown_guard(params)(x) == pytest.approx(sole.translation[2], abs=1e-12), "the sole origin's height"
+    with pytest.raises(ParameterError, match="3-vectors"):
+        touchdown_guard(params, [(0.0, 0.0)])

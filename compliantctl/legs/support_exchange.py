@@ -38,10 +38,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import ParameterError
+from .impact_map import ImpactResult, SoleContact, touchdown_state
 from .signs import SignConvention
 from .support import Support, stance_basis, welded_configuration
 
-__all__ = ["SupportExchange", "mirrored_joint", "exchange_permutation", "exchange_support"]
+__all__ = ["SupportExchange", "mirrored_joint", "exchange_permutation", "exchange_support", "touchdown_and_exchange"]
 
 _MIRROR_SUPPORT = {"single_right": "single_left", "single_left": "single_right"}
 
@@ -148,11 +149,13 @@ class SupportExchange:
         return rw @ rotation, rw @ position + pw
 
 
-def exchange_support(params, state: np.ndarray, *, speed_tol: float = 1e-8) -> SupportExchange:
+def exchange_support(params, state: np.ndarray, *, speed_tol: float = 1e-8,
+                     floating_velocity: np.ndarray | None = None) -> SupportExchange:
     """Swap stance and swing legs of a single-support plant at a state (seed 2.49).
 
     The new stance sole (the old swing sole) must be at rest — apply the touchdown impact
-    first (:func:`~compliantctl.legs.impact_map.touchdown_state`).
+    first (:func:`~compliantctl.legs.impact_map.touchdown_state`, or
+    :func:`touchdown_and_exchange` for both).
 
     Parameters
     ----------
@@ -162,6 +165,11 @@ def exchange_support(params, state: np.ndarray, *, speed_tol: float = 1e-8) -> S
         x^b = [θ, θm, θ', θm'] [rad, rad/s] in the plant's joint order.
     speed_tol : float, optional
         Largest speed of the new stance sole accepted, relative to max(1, max |θ'|) [-].
+    floating_velocity : ndarray, shape (nv,), optional
+        The floating-base velocity v [m/s, rad/s] the joint rates belong to, when the old stance
+        sole did not hold through the impact (``ImpactResult.velocity_after`` of a touchdown
+        with ``stance_holds=False``: the old welded formulation cannot represent it); its joint
+        rates must be the state's. Default: v = N₁ θ' of the old welded formulation.
 
     Returns
     -------
@@ -184,7 +192,14 @@ def exchange_support(params, state: np.ndarray, *, speed_tol: float = 1e-8) -> S
                              f"shape ({4 * n},), got shape {x.shape}")
     eng = params.engine()
     q = welded_configuration(eng, x[:n], sup.stance_frame)
-    twist = eng.frame_jacobian(q, sup.swing_frame) @ stance_basis(eng, q, sup.stance_frame) @ x[2 * n:3 * n]
+    if floating_velocity is None:
+        v = stance_basis(eng, q, sup.stance_frame) @ x[2 * n:3 * n]
+    else:
+        v = np.asarray(floating_velocity, dtype=float)
+        if v.shape != (eng.nv,) or not np.allclose(v[eng.idx_v], x[2 * n:3 * n], rtol=0, atol=1e-12):
+            raise ParameterError(f"exchange of support: floating_velocity must have shape ({eng.nv},) and the "
+                                 "state's joint rates (ImpactResult.velocity_after of the same touchdown)")
+    twist = eng.frame_jacobian(q, sup.swing_frame) @ v
     speed = float(np.abs(twist).max())
     if speed > speed_tol * max(1.0, float(np.abs(x[2 * n:3 * n]).max())):
         raise ParameterError(f"exchange of support: the new stance sole {sup.swing_frame!r} moves (twist up to "
@@ -202,3 +217,30 @@ def exchange_support(params, state: np.ndarray, *, speed_tol: float = 1e-8) -> S
     return SupportExchange(params=new_params, state=big @ x, permutation=perm, world_from_new=(rot, pos),
                            tilt=float(np.arccos(np.clip(rot[2, 2], -1.0, 1.0))), new_stance_speed=speed,
                            signs=signs)
+
+
+def touchdown_and_exchange(params, state: np.ndarray, *, landing: SoleContact | None = None,
+                           stance_holds: bool = True) -> tuple[SupportExchange, ImpactResult]:
+    """The touchdown impact, then the exchange of support: the landed foot becomes the stance.
+
+    Parameters
+    ----------
+    params : compliantctl.legs.linearize.LegsParams
+        The plant in single support, joints stance leg first.
+    state : ndarray, shape (4n,)
+        x⁻ = [θ, θm, θ', θm'] just before the touchdown [rad, rad/s].
+    landing : SoleContact, optional
+        The landing contact (default the swing sole flat).
+    stance_holds : bool, optional
+        Keep the old stance sole on the ground through the impact (default) or release it
+        (:func:`~compliantctl.legs.impact_map.touchdown`).
+
+    Returns
+    -------
+    exchange : SupportExchange
+        The plant and the state after both (motor states kept through compliant drives).
+    impact : ImpactResult
+        The impact.
+    """
+    after, impact = touchdown_state(params, state, landing=landing, stance_holds=stance_holds)
+    return exchange_support(params, after, floating_velocity=impact.velocity_after), impact

@@ -74,6 +74,10 @@ def test_spring_torque_jumps_by_the_damper_only_and_peaks_later(slow_landing):
     assert load.peak("l_hip_roll") > 3 * abs(load.spring_torque_after[hip_roll]), \
         "the rotor winding the spring up dominates the hip roll's load"
     assert np.all(np.abs(load.rigid_gearbox_impulse) > 0.0), "a rigid drive's gearbox takes an impulse"
+    catalog = {"r_hip_roll": 55.0, "r_ankle_roll": 31.0}  # CSD-17-100 and CSD-14-100 peak torques (seed section 9)
+    for joint, peak in catalog.items():
+        assert load.gearbox_peak_torque[params.joint_names.index(joint)] == peak, f"{joint}'s gearbox peak"
+    assert load.over_gearbox_peak == (), "a 2 cm/s landing stays under every gearbox's peak"
 
 
 def test_touchdown_load_rejects_bad_input(slow_landing):

@@ -77,6 +77,9 @@ class TouchdownLoad:
         Sample times after the impact [s].
     spring_torques : ndarray, shape (k, n)
         τ_s at those times [N m].
+    gearbox_peak_torque : ndarray, shape (n,)
+        Each drive's catalog gearbox peak torque [N m] (inf without a catalog gearbox): what
+        |peak_spring_torque| is held against (the spring torque is the gearbox output's).
     """
 
     joint_names: tuple[str, ...]
@@ -89,6 +92,13 @@ class TouchdownLoad:
     rigid_gearbox_impulse: np.ndarray
     times: np.ndarray
     spring_torques: np.ndarray
+    gearbox_peak_torque: np.ndarray
+
+    @property
+    def over_gearbox_peak(self) -> tuple[str, ...]:
+        """The drives whose transient exceeds their gearbox's peak torque."""
+        return tuple(j for j, peak, limit in zip(self.joint_names, self.peak_spring_torque, self.gearbox_peak_torque)
+                     if abs(peak) > limit)
 
     def peak(self, joint: str) -> float:
         """|peak spring torque| of one drive [N m].
@@ -183,4 +193,6 @@ def touchdown_gearbox_load(params, state_before: np.ndarray, command: np.ndarray
     return TouchdownLoad(joint_names=tuple(params.joint_names), impact=impact, spring_torque_before=tau_before,
                          spring_torque_after=torques[0].copy(), peak_spring_torque=torques[at, np.arange(n)],
                          peak_time=times[at], single_drive_estimate=np.abs(tau_before) + np.abs(jump) * np.sqrt(k_jm),
-                         rigid_gearbox_impulse=rigid.gearbox_impulses, times=times, spring_torques=torques)
+                         rigid_gearbox_impulse=rigid.gearbox_impulses, times=times, spring_torques=torques,
+                         gearbox_peak_torque=np.array([a.drive.gearbox.peak_torque if a.drive.gearbox is not None
+                                                       else np.inf for a in params.actuators]))

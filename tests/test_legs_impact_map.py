@@ -21,8 +21,8 @@ import scipy.integrate  # noqa: E402
 import compliantctl  # noqa: E402
 from compliantctl.errors import ParameterError  # noqa: E402
 from compliantctl.legs.actuators import transmission_matrix  # noqa: E402
-from compliantctl.legs.impact_map import SoleContact, contact_jacobian, floating_impact, impact_map, \
-    rotor_inertia_matrix, touchdown, touchdown_state  # noqa: E402
+from compliantctl.legs.impact_map import SoleContact, contact_jacobian, impact_map, rotor_inertia_matrix, \
+    touchdown, touchdown_state  # noqa: E402
 from compliantctl.legs.nonlinear import LegsDynamics  # noqa: E402
 from compliantctl.legs.support import stance_basis, welded_configuration  # noqa: E402
 

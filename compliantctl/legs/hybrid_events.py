@@ -129,7 +129,8 @@ def locate_crossing(guard: Callable[[np.ndarray], float], interpolant: Callable[
         return None
     if g1 == 0.0:
         return Crossing(time=float(t1), state=np.asarray(interpolant(t1)), guard=0.0)
-    t_star = scipy.optimize.brentq(lambda t: float(guard(interpolant(t))), t0, t1, xtol=xtol, rtol=4 * np.finfo(float).eps)
+    t_star = scipy.optimize.brentq(lambda t: float(guard(interpolant(t))), t0, t1, xtol=xtol,
+                                   rtol=4 * np.finfo(float).eps)
     x_star = np.asarray(interpolant(t_star))
     return Crossing(time=float(t_star), state=x_star, guard=float(guard(x_star)))
 
@@ -194,7 +195,8 @@ def swing_sole_velocity(params, state: np.ndarray) -> np.ndarray:
     """
     sup = params.support
     if sup.swing_frame is None:
-        raise ParameterError(f"swing sole velocity: the plant {params.name!r} is in {sup.mode!r}; expected single support")
+        raise ParameterError(f"swing sole velocity: the plant {params.name!r} is in {sup.mode!r}; "
+                             "expected single support")
     eng, n = params.engine(), len(params.joint_names)
     x = np.asarray(state, dtype=float)
     q = welded_configuration(eng, x[:n], sup.stance_frame)

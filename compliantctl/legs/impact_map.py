@@ -44,8 +44,8 @@ from .actuators import transmission_matrix
 from .engine import PinocchioEngine
 from .support import stance_basis, welded_configuration
 
-__all__ = ["SoleContact", "ImpactResult", "contact_jacobian", "impact_map", "floating_impact", "touchdown", "touchdown_state",
-           "rotor_inertia_matrix"]
+__all__ = ["SoleContact", "ImpactResult", "contact_jacobian", "impact_map", "floating_impact", "touchdown",
+           "touchdown_state", "rotor_inertia_matrix"]
 
 
 @dataclass(frozen=True, kw_only=True)

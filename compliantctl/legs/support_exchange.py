@@ -203,7 +203,8 @@ def exchange_support(params, state: np.ndarray, *, speed_tol: float = 1e-8,
     speed = float(np.abs(twist).max())
     if speed > speed_tol * max(1.0, float(np.abs(x[2 * n:3 * n]).max())):
         raise ParameterError(f"exchange of support: the new stance sole {sup.swing_frame!r} moves (twist up to "
-                             f"{speed:.3g} m/s or rad/s); apply the touchdown impact first (impact_map.touchdown_state)")
+                             f"{speed:.3g} m/s or rad/s); apply the touchdown impact first "
+                             "(impact_map.touchdown_state)")
     names_after, perm = exchange_permutation(tuple(params.joint_names))
     by_name = {a.joint: a for a in params.actuators}
     new_support = Support(mode=_MIRROR_SUPPORT[sup.mode], right_sole=sup.right_sole, left_sole=sup.left_sole)

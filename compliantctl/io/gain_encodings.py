@@ -29,6 +29,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import GainFileError
+from ..runtime.middleware import ros2_node_name  # the one node-name rule (export --format ros2 too)
 
 __all__ = ["ENCODERS", "DECODERS", "MAX_GAIN_FILE_BYTES", "MAX_DECODED_BYTES", "MAX_COMPRESSION_RATIO",
            "MAX_NESTING"]
@@ -88,8 +89,7 @@ def _encode_json(doc: dict[str, Any]) -> bytes:
 
 
 def _node_name(doc: dict[str, Any]) -> str:
-    name = "".join(ch if ch.isalnum() else "_" for ch in doc.get("name", "") or "controller")
-    return name if name[:1].isalpha() else f"c_{name}"
+    return ros2_node_name(doc.get("name", ""))
 
 
 def _encode_yaml(doc: dict[str, Any]) -> bytes:

@@ -185,8 +185,9 @@ ALLOWED = {
     # walking: the multibody ZMP of a run and the support polygon (walking imports no verify)
     "verify": FOUNDATION | MODEL_ROOMS | {"analysis", "synthesis", "walking"},
     "impact": FOUNDATION | MODEL_ROOMS | {"analysis", "synthesis"},
-    # the deployed controller: gains (synthesis) around the plant's trims and limits
-    "runtime": FOUNDATION | {"plants", "synthesis"},
+    # the deployed controller: gains (synthesis) around the plant's trims and limits; the MuJoCo
+    # export of the legs (their URDF bodies, the drives' catalog friction, the pattern files' sole)
+    "runtime": FOUNDATION | {"plants", "synthesis", "legs", "verify", "walking"},
     # walking patterns: preview control (synthesis' Riccati solver) on the legs models
     "walking": FOUNDATION | MODEL_ROOMS | {"analysis", "synthesis"},
     # edges: io only parses files into the lower rooms' objects (parts, models, legs' operating

@@ -121,3 +121,83 @@ def test_export_command_writes_mjcf_and_reports_the_step(tmp_path, capsys):
     assert mj.nu == 1 and mj.ntendon == 2
     assert main(["export", str(tmp_path / "knee.json"), "--format", "mujoco", "-o", str(out)]) == 2
     assert "plant file (.toml)" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------- the legs (URDF bodies, single support)
+@pytest.fixture(scope="module")
+def legs():
+    pytest.importorskip("pinocchio")
+    from compliantctl.runtime.mjcf_legs import legs_mujoco_model
+    model = compliantctl.load_plant(REPO / "plants" / "ccub-legs.toml")
+    exported = legs_mujoco_model(model)
+    mj = mujoco.MjModel.from_xml_string(exported.xml)
+    names = [mj.joint(i).name for i in range(mj.njnt)]
+    order = [names.index(j) for j in exported.joints]  # MuJoCo's dof of each model coordinate
+    return model, exported, mj, order
+
+
+def _at_operating_point(mj, exported):
+    data = mujoco.MjData(mj)
+    data.ctrl[:] = exported.command_trim
+    mujoco.mj_forward(mj, data)
+    return data
+
+
+def test_legs_mujoco_holds_the_operating_point_with_the_toolbox_inertia(legs):
+    """MuJoCo's own rigid-body dynamics (its CRBA and gravity) against Pinocchio's, through the toolbox model."""
+    model, exported, mj, order = legs
+    data = _at_operating_point(mj, exported)
+    assert np.allclose(mj.qpos0[order], exported.reference_positions, rtol=0, atol=1e-15), "qpos = the URDF angles"
+    # the holding commands hold the posture: the springs' rest lengths and MuJoCo's gravity agree
+    gravity_acc = np.max(np.abs(np.linalg.solve(np.asarray(model.second_order().J), np.r_[
+        np.asarray(model.operating_point.joint_torques), np.zeros(len(model.motor_coordinates))])))
+    assert np.max(np.abs(data.qacc)) < 1e-8 * gravity_acc, f"qacc at the operating point {np.max(np.abs(data.qacc)):.3g}"
+    full = np.zeros((mj.nv, mj.nv))
+    mujoco.mj_fullM(mj, data, full)
+    j = np.asarray(model.second_order().J)
+    err = np.max(np.abs(full[np.ix_(order, order)] - j)) / np.max(np.abs(j))
+    assert err < 1e-9, f"MuJoCo's mass matrix of the re-rooted tree differs from the welded chain's by {err:.2g}"
+    assert data.ncon == 0, "the swing sole is above the ground, the stance sole fixed: no contact at rest"
+    swing = "l_sole" if model.stance_frame == "r_sole" else "r_sole"
+    box = mj.geom(swing)
+    bottom = data.geom_xpos[box.id][2] - box.size[2]
+    assert bottom == pytest.approx(0.03, abs=1e-6), "plants/ccub-legs.toml: the swing sole flat 3 cm above the ground"
+
+
+def test_legs_mujoco_linearisation_is_the_model_s_one_step_map(legs):
+    """mjd_transitionFD of the exported legs (gravity, URDF bodies) = implicitfast map of the toolbox model.
+
+    qpos holds absolute angles (up to 1 rad): a finite-difference step of 1e-6 loses
+    |q| ε / 1e-6 ≈ 2e-10 to round-off in q⁺ − q, 1e-4 of dq/dv ≈ h; a centred step of 1e-4 keeps
+    round-off at 2e-12 and the nonlinearity at O(1e-8).
+    """
+    model, exported, mj, order = legs
+    data = _at_operating_point(mj, exported)
+    n = mj.nv
+    a = np.zeros((2 * n, 2 * n))
+    b = np.zeros((2 * n, mj.nu))
+    mujoco.mjd_transitionFD(mj, data, 1e-4, True, a, b, None, None)
+    perm = np.array(order + [n + i for i in order])
+    a, b = a[np.ix_(perm, perm)], b[perm]
+    phi, gamma = implicit_euler_map(model, exported.timestep)
+    for name, rows, cols in (("dq/dq", slice(0, n), slice(0, n)), ("dq/dv", slice(0, n), slice(n, None)),
+                             ("dv/dq", slice(n, None), slice(0, n)), ("dv/dv", slice(n, None), slice(n, None))):
+        ref = phi[rows, cols] - (np.eye(n) if rows == cols else 0.0)
+        err = np.max(np.abs(a[rows, cols] - phi[rows, cols])) / np.max(np.abs(ref))
+        assert err < 1e-6, f"legs {name}: MuJoCo's linearisation differs by {err:.2g} relative"
+    assert np.max(np.abs(b - gamma)) / np.max(np.abs(gamma)) < 1e-6, "legs dx/du"
+    assert exported.frequency_error <= 1e-3 and exported.stiffest_frequency > 1000
+
+
+def test_legs_export_refuses_double_support_and_writes_friction(legs):
+    pytest.importorskip("pinocchio")
+    from compliantctl.runtime.mjcf_legs import legs_mujoco_model
+    from compliantctl.verify.engine.nonlinear_plant import friction_torque
+    model, exported, mj, order = legs
+    with pytest.raises(ParameterError, match="only single support"):
+        legs_mujoco_model(compliantctl.load_plant(REPO / "plants" / "ccub-legs-double.toml"))
+    assert np.all(mj.dof_frictionloss == 0), "the linear model by default"
+    rough = mujoco.MjModel.from_xml_string(legs_mujoco_model(model, friction=True).xml)
+    rotors = [rough.joint(f"{j}_rotor").dofadr[0] for j in model.independent_joints]
+    expected = [friction_torque(d) for d in model.drives]
+    assert min(expected) > 0 and np.allclose(rough.dof_frictionloss[rotors], expected, rtol=1e-15)

@@ -29,7 +29,9 @@ from ..io.runtime_file import load_runtime
 from ..runtime.c_code import c_code
 from ..io.gain_file import load_gains
 from ..runtime.middleware import deployment_groups, ros2_node_name, ros2_parameters, yarp_ini
+from ..legs.model import LegsModel
 from ..runtime.mjcf import mujoco_model
+from ..runtime.mjcf_legs import legs_mujoco_model
 
 __all__ = ["register", "run", "EXPORT_FORMATS"]
 
@@ -63,6 +65,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="c: folder to write into (created if missing); yarp, ros2, mujoco: the file to write")
     p.add_argument("--timestep", type=float, default=1e-3,
                    help="mujoco: largest timestep [s] (halved until the frequency error is under 1e-3)")
+    p.add_argument("--friction", action="store_true",
+                   help="mujoco: each drive's catalog Coulomb friction as frictionloss (default: the linear model)")
     p.add_argument("--plant", type=Path, default=None,
                    help="plant file for the drive limits instead of the recorded one (no digest check)")
     p.add_argument("--prefix", default=None, help="C identifier prefix (default: the design name, _ for -)")
@@ -79,14 +83,15 @@ def run(args: argparse.Namespace) -> int:
     ``--format c``: the gain file's runtime (:func:`compliantctl.io.runtime_file.load_runtime`,
     on ``--plant`` when given) as ``PREFIX.h`` and ``PREFIX.c`` in the ``-o`` folder (created
     if missing). ``--format mujoco``: the plant file's model as MJCF at ``-o``
-    (:func:`compliantctl.runtime.mjcf.mujoco_model` with ``--timestep``). Each file is
+    (:func:`compliantctl.runtime.mjcf.mujoco_model`, the legs'
+    :func:`compliantctl.runtime.mjcf_legs.legs_mujoco_model`, with ``--timestep`` and ``--friction``). Each file is
     replaced atomically.
 
     Parameters
     ----------
     args : argparse.Namespace
         Parsed by the parser :func:`register` adds: ``gains`` (the source file), ``format``,
-        ``output``, ``timestep`` [s], ``plant``, ``prefix``, ``node``.
+        ``output``, ``timestep`` [s], ``friction``, ``plant``, ``prefix``, ``node``.
 
     Returns
     -------
@@ -127,7 +132,9 @@ def _mujoco(args: argparse.Namespace) -> int:
     source = Path(args.gains)
     if source.suffix.lower() != ".toml":
         raise GainFileError(f"{source}: --format mujoco exports a plant file (.toml), got {source.suffix or 'no suffix'}")
-    exported = mujoco_model(load_plant(source), timestep=args.timestep)
+    model = load_plant(source)
+    exporter = legs_mujoco_model if isinstance(model, LegsModel) else mujoco_model
+    exported = exporter(model, timestep=args.timestep, friction=args.friction)
     path = Path(args.output)
     _write_file(path, exported.xml, "MJCF file")
     print(f"wrote {path}: {len(exported.joints)} joints, tendons {', '.join(exported.tendons)}, actuators "

@@ -20,8 +20,10 @@ What MuJoCo cannot express is refused (:class:`~compliantctl.errors.ParameterErr
 approximated silently: winding inductance (a current state), a non-diagonal inertia (the
 legs' multibody model, whose URDF would have to be exported instead), a stiffness not of the
 form Σ k c cᵀ (the seed waist's asymmetric coupling), damping that is not grounded plus the
-springs' own. Friction, backlash and the stiffness curve are left out: the file is the linear
-model the controller was designed on, and says so.
+springs' own. Backlash and the stiffness curve are left out, and Coulomb friction unless asked
+for (``friction=True``: each drive's as its coordinate's ``frictionloss``): the file is the
+linear model the controller was designed on, and says so. The legs (URDF bodies, gravity,
+soles) are :mod:`compliantctl.runtime.mjcf_legs`.
 
 MuJoCo integrates stiffness explicitly (``implicitfast``: damping implicit, stiffness
 explicit, the symplectic Euler shift ω_d = (2/h) asin(ωh/2) of an undamped mode); the file
@@ -39,8 +41,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from ..verify.engine.nonlinear_plant import friction_torque
 
-__all__ = ["MjcfModel", "mujoco_model", "implicit_euler_map", "frequency_error"]
+__all__ = ["MjcfModel", "mujoco_model", "implicit_euler_map", "frequency_error", "choose_timestep", "mjcf_number",
+           "spring_sum", "fixed_tendons", "BODY_INERTIA"]
 
 #: Inertia of each (massless) body [kg m²]: MuJoCo refuses a moving body without inertia.
 BODY_INERTIA = 1e-12
@@ -63,7 +67,18 @@ class MjcfModel:
     stiffest_frequency : float
         Its frequency [rad/s] (damped, the largest imaginary part of the model's poles).
     joints, tendons, actuators : tuple of str
-        Element names: the coordinates, the springs, the commands.
+        Element names: the MuJoCo joint of each model coordinate (in the coordinates' order),
+        the springs, the commands.
+    coordinates : tuple of str
+        The model's coordinates, in ``qpos`` order (default: ``joints``).
+    reference_positions : tuple of float
+        ``qpos`` at the operating point [rad or m] (the joints' ``ref``; zeros when the
+        coordinates are deviations, as for the single drives).
+    absolute_commands : bool
+        True: ``ctrl`` is the absolute command u₀ + Δu (gravity on, the legs); False: the
+        deviation Δu (gravity off, the single drives).
+    command_trim : tuple of float
+        u₀ per actuator [V or N m] (empty when ``ctrl`` takes deviations).
     """
 
     xml: str
@@ -74,6 +89,16 @@ class MjcfModel:
     joints: tuple[str, ...]
     tendons: tuple[str, ...]
     actuators: tuple[str, ...]
+    coordinates: tuple[str, ...] = ()
+    reference_positions: tuple[float, ...] = ()
+    absolute_commands: bool = False
+    command_trim: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.coordinates:
+            object.__setattr__(self, "coordinates", tuple(self.joints))
+        if not self.reference_positions:
+            object.__setattr__(self, "reference_positions", (0.0,) * len(self.joints))
 
 
 def implicit_euler_map(model, timestep: float) -> tuple[np.ndarray, np.ndarray]:
@@ -143,17 +168,131 @@ def frequency_error(model, timestep: float) -> tuple[float, float]:
 
 
 def _stable(model, timestep: float) -> bool:
-    """The integrator's one-step map keeps every mode bounded (spectral radius ≤ 1)."""
+    """The one-step map grows no mode faster than the model's fastest growing one does.
+
+    Spectral radius ≤ exp(h max(0, max Re p)): bounded for a stable model; for an unstable one
+    (the legs standing on one foot) the falling modes may grow as they do in continuous time
+    (semi-implicit Euler grows them a little slower), an integrator instability faster.
+    """
+    poles = np.linalg.eigvals(np.asarray(model.ss().A, dtype=float))
+    growth = math.exp(timestep * max(0.0, float(np.max(poles.real, initial=0.0))))
     mu = np.linalg.eigvals(implicit_euler_map(model, timestep)[0])
-    return bool(np.max(np.abs(mu)) <= 1.0 + 1e-9)
+    return bool(np.max(np.abs(mu)) <= growth * (1.0 + 1e-9))
 
 
-def _number(v: float) -> str:
-    return "%.17g" % (float(v) + 0.0)
+def mjcf_number(value: float) -> str:
+    """A number as MJCF text that reads back as the same double (``%.17g``, ``-0`` as ``0``).
+
+    Parameters
+    ----------
+    value : float
+        The number, SI.
+
+    Returns
+    -------
+    str
+        ``%.17g`` of ``value + 0.0``.
+    """
+    return "%.17g" % (float(value) + 0.0)
 
 
-def mujoco_model(model, *, timestep: float = 1e-3, bound: float = 1e-3, name: str | None = None
-                 ) -> MjcfModel:
+def choose_timestep(model, timestep: float, bound: float, *, label: str) -> tuple[float, float, float]:
+    """MuJoCo's ``implicitfast`` step for ``model``: ``timestep`` halved until it is stable and accurate.
+
+    Parameters
+    ----------
+    model : compliantctl.plants.model.CompliantModel
+        The linear model.
+    timestep : float
+        Largest step wanted [s], > 0.
+    bound : float
+        Bound on the stiffest mode's relative frequency error (:func:`frequency_error`), in (0, 1).
+    label : str
+        The model's name, for the messages.
+
+    Returns
+    -------
+    timestep : float
+        h [s]: ``timestep / 2^k``, the first meeting ``bound`` with a stable one-step map.
+    error : float
+        The stiffest mode's relative frequency error at h [-].
+    stiffest : float
+        Its frequency [rad/s].
+
+    Raises
+    ------
+    ParameterError
+        A bad ``timestep`` or ``bound``, or no step down to 1 ns meeting ``bound``.
+    """
+    if not (timestep > 0 and math.isfinite(timestep)) or not (0 < bound < 1):
+        raise ParameterError(f"MuJoCo export: timestep = {timestep!r} s must be > 0, bound = {bound!r} in (0, 1)")
+    h = float(timestep)
+    err, stiffest = frequency_error(model, h)
+    while err > bound or not _stable(model, h):
+        if h < 1e-9:
+            raise ParameterError(f"MuJoCo export of {label!r}: no timestep down to 1 ns keeps the stiffest mode's "
+                                 f"frequency error under {bound:g} with MuJoCo's implicitfast integrator")
+        h /= 2.0
+        err, stiffest = frequency_error(model, h)
+    return h, err, stiffest
+
+
+def spring_sum(springs, n: int, attribute: str) -> np.ndarray:
+    """Σ_s a_s c_s c_sᵀ over the springs, ``a`` their ``stiffness`` or ``damping``.
+
+    Parameters
+    ----------
+    springs : sequence of compliantctl.plants.model.Spring
+        With ``coefficients`` over the model's n coordinates.
+    n : int
+        Number of coordinates.
+    attribute : {"stiffness", "damping"}
+        Which of the springs' values [N m/rad, N m s/rad or N/m, N s/m].
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+    """
+    return sum((getattr(s, attribute) * np.outer(s.coefficients, s.coefficients) for s in springs), np.zeros((n, n)))
+
+
+def fixed_tendons(springs, joints, g, commands, *, springlengths=None) -> list[str]:
+    """The ``<tendon>`` lines: one fixed tendon per spring, one per command's drive.
+
+    Parameters
+    ----------
+    springs : sequence of compliantctl.plants.model.Spring
+        Each a tendon with its coefficients, tangent stiffness and damping.
+    joints : sequence of str
+        The MuJoCo joint of each model coordinate, in the coordinates' order.
+    g : ndarray, shape (n, n_commands)
+        The input matrix G: each command's tendon has G's column as its coefficients.
+    commands : sequence of str
+        Command names (tendons ``drive_<command>``).
+    springlengths : sequence of float, optional
+        Each spring's rest length [rad or m] (default 0).
+
+    Returns
+    -------
+    list of str
+        MJCF lines, indented for ``<mujoco>``.
+    """
+    lengths = [0.0] * len(springs) if springlengths is None else list(springlengths)
+    lines = ["  <tendon>"]
+    for s, rest in zip(springs, lengths):
+        lines.append(f'    <fixed name="{s.name}" stiffness="{mjcf_number(s.stiffness)}" damping="{mjcf_number(s.damping)}" '
+                     f'springlength="{mjcf_number(rest)} {mjcf_number(rest)}">')
+        lines += [f'      <joint joint="{q}" coef="{mjcf_number(c)}"/>' for q, c in zip(joints, s.coefficients) if c != 0]
+        lines.append("    </fixed>")
+    for col, c in enumerate(commands):
+        lines.append(f'    <fixed name="drive_{c}">')
+        lines += [f'      <joint joint="{q}" coef="{mjcf_number(v)}"/>' for q, v in zip(joints, g[:, col]) if v != 0]
+        lines.append("    </fixed>")
+    return lines + ["  </tendon>"]
+
+
+def mujoco_model(model, *, timestep: float = 1e-3, bound: float = 1e-3, name: str | None = None,
+                 friction: bool = False) -> MjcfModel:
     """The MJCF model of ``model`` (see the module).
 
     Parameters
@@ -168,6 +307,10 @@ def mujoco_model(model, *, timestep: float = 1e-3, bound: float = 1e-3, name: st
         10⁻³), :func:`frequency_error`.
     name : str, optional
         Model name (default the plant's).
+    friction : bool, optional
+        Write each drive's joint-side Coulomb friction [N m] (motor static friction and
+        gearbox starting torque, :func:`~compliantctl.verify.engine.nonlinear_plant.friction_torque`)
+        as the ``frictionloss`` of its drive coordinate (default False: the linear model).
 
     Returns
     -------
@@ -184,62 +327,48 @@ def mujoco_model(model, *, timestep: float = 1e-3, bound: float = 1e-3, name: st
         raise ParameterError(f"MuJoCo export of {label!r}: electrical model {model.electrical!r} has winding "
                              "currents as states, which MuJoCo cannot hold; export the plant with electrical = "
                              "\"voltage\" (inductance neglected) or \"torque\"")
-    if not (timestep > 0 and math.isfinite(timestep)) or not (0 < bound < 1):
-        raise ParameterError(f"MuJoCo export: timestep = {timestep!r} s must be > 0, bound = {bound!r} in (0, 1)")
     so = model.second_order()
     j, b, k, g = (np.asarray(getattr(so, a), dtype=float) for a in ("J", "B", "K", "G"))
     coords = tuple(model.coordinates)
     n = len(coords)
     if not np.array_equal(j, np.diag(np.diag(j))):
         raise ParameterError(f"MuJoCo export of {label!r}: the inertia matrix is not diagonal (a multibody "
-                             "model); export its URDF bodies instead, which this exporter does not do")
+                             "model); the legs' URDF bodies are exported by compliantctl.runtime.mjcf_legs")
     springs = tuple(model.springs)
-    k_springs = sum((s.stiffness * np.outer(s.coefficients, s.coefficients) for s in springs), np.zeros((n, n)))
+    k_springs = spring_sum(springs, n, "stiffness")
     if not np.allclose(k, k_springs, rtol=0, atol=1e-12 * max(1.0, float(np.max(np.abs(k))))):
         raise ParameterError(f"MuJoCo export of {label!r}: the stiffness matrix is not the springs' Σ k c cᵀ "
                              f"(largest difference {float(np.max(np.abs(k - k_springs))):.3g}; the seed waist's "
                              "asymmetric coupling?): fixed tendons cannot express it")
-    b_springs = sum((s.damping * np.outer(s.coefficients, s.coefficients) for s in springs), np.zeros((n, n)))
+    b_springs = spring_sum(springs, n, "damping")
     grounded = b - b_springs
     off = grounded - np.diag(np.diag(grounded))
     if np.max(np.abs(off), initial=0.0) > 1e-12 * max(1.0, float(np.max(np.abs(b)))) or np.any(np.diag(grounded) < -1e-12):
         raise ParameterError(f"MuJoCo export of {label!r}: the damping is not grounded dampers plus the springs' own "
                              "(off-diagonal or negative remainder); MuJoCo's joint and tendon damping cannot express it")
-    h = float(timestep)
-    err, stiffest = frequency_error(model, h)
-    while err > bound or not _stable(model, h):
-        if h < 1e-9:
-            raise ParameterError(f"MuJoCo export of {label!r}: no timestep down to 1 ns keeps the stiffest mode's "
-                                 f"frequency error under {bound:g} with MuJoCo's implicitfast integrator")
-        h /= 2.0
-        err, stiffest = frequency_error(model, h)
+    h, err, stiffest = choose_timestep(model, timestep, bound, label=label)
     commands = tuple(model.command_names)
 
     lines = [f'<mujoco model="{label}">',
              f"  <!-- compliantctl MuJoCo export of plant {label!r} ({model.electrical} drives): the linear model",
-             "       at its operating point (tangent stiffnesses; friction, backlash, the stiffness curve and",
-             "       gravity left out; ctrl = the model's commands as deviations from the trim).",
+             "       at its operating point (tangent stiffnesses; backlash, the stiffness curve and gravity left",
+             "       out; ctrl = the model's commands as deviations from the trim)."
+             + (" Coulomb friction as frictionloss." if friction else " No friction."),
              f"       implicitfast at {h:g} s: the stiffest mode ({stiffest:.6g} rad/s) oscillates {err:.2e}",
              f"       relative off its frequency (bound {bound:g}; stiffness is integrated explicitly). -->",
-             f'  <option timestep="{_number(h)}" integrator="implicitfast" gravity="0 0 0"/>',
+             f'  <option timestep="{mjcf_number(h)}" integrator="implicitfast" gravity="0 0 0"/>',
              "  <worldbody>"]
+    coulomb = np.zeros(n)
+    if friction:
+        for d, ci in zip(model.drives, model.drive_coordinates):
+            coulomb[ci] += friction_torque(d)
     for i, q in enumerate(coords):
         lines += [f'    <body name="{q}">',
                   f'      <inertial pos="0 0 0" mass="1" diaginertia="{BODY_INERTIA:g} {BODY_INERTIA:g} {BODY_INERTIA:g}"/>',
-                  f'      <joint name="{q}" type="hinge" axis="0 0 1" armature="{_number(j[i, i])}" '
-                  f'damping="{_number(max(grounded[i, i], 0.0))}"/>',
+                  f'      <joint name="{q}" type="hinge" axis="0 0 1" armature="{mjcf_number(j[i, i])}" '
+                  f'damping="{mjcf_number(max(grounded[i, i], 0.0))}" frictionloss="{mjcf_number(coulomb[i])}"/>',
                   "    </body>"]
-    lines += ["  </worldbody>", "  <tendon>"]
-    for s in springs:
-        lines.append(f'    <fixed name="{s.name}" stiffness="{_number(s.stiffness)}" damping="{_number(s.damping)}" '
-                     'springlength="0 0">')
-        lines += [f'      <joint joint="{q}" coef="{_number(c)}"/>' for q, c in zip(coords, s.coefficients) if c != 0]
-        lines.append("    </fixed>")
-    for col, c in enumerate(commands):
-        lines.append(f'    <fixed name="drive_{c}">')
-        lines += [f'      <joint joint="{q}" coef="{_number(v)}"/>' for q, v in zip(coords, g[:, col]) if v != 0]
-        lines.append("    </fixed>")
-    lines += ["  </tendon>", "  <actuator>"]
+    lines += ["  </worldbody>"] + fixed_tendons(springs, coords, g, commands) + ["  <actuator>"]
     lines += [f'    <motor name="{c}" tendon="drive_{c}" gear="1"/>' for c in commands]
     lines += ["  </actuator>", "</mujoco>", ""]
     return MjcfModel(xml="\n".join(lines), timestep=h, integrator="implicitfast", frequency_error=err,

@@ -206,7 +206,7 @@ def choose_timestep(model, timestep: float, bound: float, *, label: str) -> tupl
     timestep : float
         Largest step wanted [s], > 0.
     bound : float
-        Bound on the stiffest mode's relative frequency error (:func:`frequency_error`), in (0, 1).
+        Bound on the stiffest mode's relative frequency error (:func:`frequency_error`) [-], in (0, 1).
     label : str
         The model's name, for the messages.
 

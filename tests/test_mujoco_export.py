@@ -201,3 +201,35 @@ def test_legs_export_refuses_double_support_and_writes_friction(legs):
     rotors = [rough.joint(f"{j}_rotor").dofadr[0] for j in model.independent_joints]
     expected = [friction_torque(d) for d in model.drives]
     assert min(expected) > 0 and np.allclose(rough.dof_frictionloss[rotors], expected, rtol=1e-15)
+
+
+def _first_motion(mj, data, actuator, joint, steps):
+    """Joint displacement after ``steps`` MuJoCo steps with +1 on one actuator (others as they are)."""
+    start = data.qpos[mj.joint(joint).qposadr[0]]
+    data.ctrl[mj.actuator(actuator).id] += 1.0
+    mujoco.mj_step(mj, data, nstep=steps)
+    return data.qpos[mj.joint(joint).qposadr[0]] - start
+
+
+@pytest.mark.parametrize("plant", ["ccub-knee", "waist"])
+def test_mujoco_actuators_move_the_joint_the_recorded_polarity_way(plant):
+    """+1 V on each actuator from rest moves its joint the sign ``command_polarity`` records (knee: negative)."""
+    from compliantctl.plants.trim import command_polarity
+    model = compliantctl.load_plant(REPO / "plants" / f"{plant}.toml")
+    exported, mj, data = _compiled(model)
+    for p in command_polarity(model):
+        data = mujoco.MjData(mj)
+        moved = _first_motion(mj, data, p.command, p.joint, 80)
+        assert np.sign(moved) == p.sign and moved != 0, f"{plant} {p.command}: {p.joint} moved {moved:.3g}"
+    if plant == "ccub-knee":
+        assert [p.sign for p in command_polarity(model)] == [-1], "circular spline fixed: +V turns the knee negative"
+
+
+def test_legs_actuators_move_the_joint_the_recorded_polarity_way(legs):
+    from compliantctl.plants.trim import command_polarity
+    model, exported, mj, order = legs
+    for p in command_polarity(model)[:3]:
+        data = _at_operating_point(mj, exported)
+        joint = exported.joints[list(exported.coordinates).index(p.joint)]
+        moved = _first_motion(mj, data, p.command, joint, 2000)  # 4 ms: the rotor winds the spring up first
+        assert np.sign(moved) == p.sign and moved != 0, f"legs {p.command}: {joint} moved {moved:.3g}"

@@ -18,6 +18,12 @@ in each round:
   adding the anti-windup correction.
 
 Each line prints µs per step and the ratio to the baseline of the same round set.
+
+``--mujoco`` adds, for each plant MuJoCo can take (the knee, the waist, the single-support
+legs), one co-simulated sample (:mod:`compliantctl.runtime.mujoco_cosim`): MuJoCo's T_s/h steps
+alone (the baseline: what the simulator costs anyway) against the same steps with the
+runtime's measurement and step in the loop, timed alternately, best of ``--repeats`` rounds of
+``--samples`` samples.
 """
 
 from __future__ import annotations
@@ -84,11 +90,49 @@ def bench(label: str, gain_file: Path, steps: int, repeats: int) -> None:
         print(f"  {name:20s} {min(values):8.2f} µs/step  ({min(values) / base:.2f} x baseline)")
 
 
+def bench_cosim(label: str, gain_file: Path, samples: int, repeats: int) -> None:
+    from compliantctl.io.gain_plant import plant_from_gains  # the mujoco extra: only with --mujoco
+    from compliantctl.legs.model import LegsModel
+    from compliantctl.runtime.mjcf import mujoco_model
+    from compliantctl.runtime.mjcf_legs import legs_mujoco_model
+    from compliantctl.runtime.mujoco_cosim import MujocoPlant
+
+    gains = compliantctl.load_gains(gain_file)
+    model, _, _ = plant_from_gains(gains, gain_file, None)
+    rt = compliantctl.load_runtime(gain_file)
+    exporter = legs_mujoco_model if isinstance(model, LegsModel) else mujoco_model
+    plant = MujocoPlant(exporter(model, timestep=rt.Ts), model, rt)
+    r = rt.r0.copy() if rt.references else None
+
+    def mujoco_alone(n: int) -> None:
+        for _ in range(n):
+            plant.advance(rt.u0, rt.Ts)
+
+    def closed_loop(n: int) -> None:
+        state = rt.start(plant.measure())
+        previous = state.applied
+        for _ in range(n):
+            u = rt.step(state, plant.measure(), r)
+            plant.advance(previous, rt.Ts)
+            previous = u
+
+    times = {"MuJoCo alone": [], "with the runtime": []}
+    for _ in range(repeats):
+        times["MuJoCo alone"].append(per_step(mujoco_alone, samples))
+        times["with the runtime"].append(per_step(closed_loop, samples))
+    base = min(times["MuJoCo alone"])
+    print(f"{label} in MuJoCo: {round(rt.Ts / plant.timestep)} MuJoCo steps of {plant.timestep:g} s per sample")
+    for name, values in times.items():
+        print(f"  {name:20s} {min(values):8.1f} µs/sample ({min(values) / base:.3f} x MuJoCo alone)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--legs", choices=("double", "single", "both"), default="double")
+    parser.add_argument("--mujoco", action="store_true", help="also time co-simulated samples in MuJoCo")
+    parser.add_argument("--samples", type=int, default=200, help="co-simulated samples per round (--mujoco)")
     args = parser.parse_args()
     if os.environ.get("OPENBLAS_NUM_THREADS") != "1":
         print("note: set OPENBLAS_NUM_THREADS=1 for comparable numbers")
@@ -99,6 +143,8 @@ def main() -> None:
             result = design(read_design(REPO / "designs" / f"{DESIGNS[label]}.toml"))
             path = write_gains(result.gains, Path(folder) / f"{DESIGNS[label]}.json")
             bench(label, path, args.steps, args.repeats)
+            if args.mujoco and label != "legs double support":  # double support is not exported
+                bench_cosim(label, path, args.samples, args.repeats)
 
 
 if __name__ == "__main__":

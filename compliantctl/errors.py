@@ -19,6 +19,7 @@ __all__ = [
     "SignalNameError",
     "CompileCacheError",
     "CompileError",
+    "WalkerParameterError",
 ]
 
 
@@ -72,3 +73,10 @@ class SignalNameError(CompliantCtlError, KeyError):
 
     def __str__(self) -> str:  # KeyError quotes its argument; keep the message readable
         return str(self.args[0]) if self.args else ""
+
+
+class WalkerParameterError(ParameterError):
+    """A walker model (the compass gait, its series-elastic hip) has a non-physical parameter.
+
+    The message names the parameter, its value and the expected range.
+    """

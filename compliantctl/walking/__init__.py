@@ -10,6 +10,8 @@ module                 role
 ``multibody``          the multibody ZMP of a motion (total ground wrench by RNEA)
 ``whole_body``         inverse kinematics along a plan, the drives' loads and motor angles
 ``two_stage``          the deliverable's two-stage generator, :class:`PatternTrajectory`
+``compass_gait``       the compass-gait walker (Goswami 1998): swing dynamics, heel strike, impact
+``poincare``           one hybrid step, the Poincaré map and its Jacobian, Newton for the gait
 =====================  =========================================================
 
 Pattern files are read by :func:`compliantctl.io.pattern_file.read_pattern`; trajectories are
@@ -19,11 +21,14 @@ runs the whole chain. Stage 2 needs Pinocchio (the legs extra).
 
 from __future__ import annotations
 
+from .compass_gait import COMPASS_GAIT_STATES, CompassGait
 from .patterns import DancingSpec, FootGeometry, PatternSpec, PreviewSpec, WalkingSpec
+from .poincare import GaitFixedPoint, HybridStep
 from .preview import CartTableMotion, PreviewController, cart_table_matrices, preview_control, track_zmp
 from .reference import Footstep, ZMPReference, zmp_reference
 from .stage1 import CartTablePlan, plan_com
 
 __all__ = ["preview_control", "PreviewController", "cart_table_matrices", "track_zmp", "CartTableMotion",
            "PatternSpec", "WalkingSpec", "DancingSpec", "FootGeometry", "PreviewSpec", "zmp_reference",
-           "ZMPReference", "Footstep", "plan_com", "CartTablePlan"]
+           "ZMPReference", "Footstep", "plan_com", "CartTablePlan", "CompassGait", "COMPASS_GAIT_STATES",
+           "GaitFixedPoint", "HybridStep"]

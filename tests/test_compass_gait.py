@@ -1,0 +1,169 @@
+"""The compass-gait walker: dynamics, impact, Poincaré map, fixed point (Goswami et al. 1998).
+
+Independent sources: the fixed point Goswami, Thuilot and Espiau report for their walker
+(a = b = 0.5 m, m = 5 kg, m_H = 10 kg, φ = 3°), their closed-form transition matrices Q±(α),
+scipy's DOP853 with event location at tight tolerances, the energy balance of a periodic gait
+(the kinetic energy lost at impact is the potential energy released by one step), complex-step
+and finite-difference derivatives.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from compliantctl.errors import ParameterError, WalkerParameterError
+from compliantctl.walking import CompassGait
+from compliantctl.walking.compass_gait import complex_step_jacobian
+
+SLOPE = math.radians(3.0)
+
+
+@pytest.fixture(scope="module")
+def walker() -> CompassGait:
+    return CompassGait(5.0, 10.0, 0.5, 0.5, SLOPE)
+
+
+@pytest.fixture(scope="module")
+def gait(walker):
+    return walker.fixed_point()
+
+
+def dop853_step(walker: CompassGait, state: np.ndarray):
+    """One step by scipy's DOP853 with its event location (rtol = atol = 1e-13): (period, P(state))."""
+    def heel_strike(t, x):
+        return walker.guard(x) if x[1] > x[0] else 1.0
+
+    heel_strike.terminal, heel_strike.direction = True, -1
+    sol = solve_ivp(lambda t, x: walker.vector_field(x), (0.0, 3.0), state, method="DOP853",
+                    rtol=1e-13, atol=1e-13, events=heel_strike)
+    return float(sol.t_events[0][0]), walker.impact(sol.y_events[0][0])
+
+
+def test_the_fixed_point_is_goswamis():
+    # Goswami et al. 1998 give the 3° gait of this walker as (θ_ns, θ_s, θ'_ns, θ'_s) =
+    # (−0.3234, 0.2187, −0.3772, −1.0918) rad, rad/s with g = 9.8 m/s² (4 decimals: tolerance 1e-4,
+    # half a unit of the last digit plus the rounding of the published velocities).
+    gait = CompassGait(5.0, 10.0, 0.5, 0.5, SLOPE, gravity=9.8).fixed_point()
+    assert gait.converged, gait.reason
+    published = {"theta_swing": -0.3234, "theta_stance": 0.2187, "theta_swing_dot": -0.3772, "theta_stance_dot": -1.0918}
+    for name, value in published.items():
+        assert gait[name] == pytest.approx(value, abs=1e-4), f"{name}: {gait[name]:.5f}, published {value}"
+
+
+def test_the_velocities_scale_with_the_square_root_of_gravity(gait):
+    # time scales as sqrt(l/g): the angles stay and the velocities scale by sqrt(g'/g)
+    other = CompassGait(5.0, 10.0, 0.5, 0.5, SLOPE, gravity=4.0).fixed_point()
+    assert other.converged, other.reason
+    np.testing.assert_allclose(other.state[:2], gait.state[:2], atol=1e-8, err_msg="angles of the gait depend on g")
+    np.testing.assert_allclose(other.state[2:], gait.state[2:] * math.sqrt(4.0 / 9.81), atol=1e-8)
+    assert other.period == pytest.approx(gait.period * math.sqrt(9.81 / 4.0), rel=1e-8)
+
+
+def test_the_fixed_point_is_a_fixed_point_of_dop853(walker, gait):
+    # the fixed-step Runge–Kutta (h = 5 ms) with located events against scipy's adaptive DOP853
+    period, after = dop853_step(walker, gait.state)
+    np.testing.assert_allclose(after, gait.state, atol=1e-8, err_msg="P(x*) by DOP853 is not x*")
+    assert gait.period == pytest.approx(period, abs=1e-8), "step period against DOP853"
+
+
+def test_the_poincare_map_agrees_with_dop853_off_the_gait(walker, gait):
+    start = gait.state + np.array([0.01, -0.01, 0.05, -0.03])
+    period, after = dop853_step(walker, start)
+    step = walker.step(start, step_size=2e-3)
+    assert step.impacted, step.reason
+    np.testing.assert_allclose(step.final_state, after, atol=1e-9)
+    assert step.duration == pytest.approx(period, abs=1e-9)
+
+
+def test_energy_lost_at_impact_is_the_potential_energy_released_by_a_step(walker, gait):
+    kinetic_lost = walker.kinetic_energy(gait.pre_impact_state) - walker.kinetic_energy(gait.state)
+    released = walker.total_mass * walker.gravity * gait.step_length * math.sin(walker.slope)
+    assert kinetic_lost > 0.0, "the impact must dissipate energy"
+    assert kinetic_lost == pytest.approx(released, rel=1e-7), "energy balance of the periodic gait"
+
+
+def test_energy_is_conserved_in_the_swing_phase(walker, gait):
+    step = walker.step(gait.state, step_size=5e-3)
+    energies = np.array([walker.energy(x) for x in step.states])
+    assert np.ptp(energies) < 1e-8 * abs(energies[0]), f"swing-phase energy drifts by {np.ptp(energies):.3g} J"
+
+
+def test_the_impact_is_goswamis_transition_equation(walker):
+    # Goswami's Q−(α), Q+(α) in his order (non-support, support), α the half inter-leg angle
+    m, mh, a, b, l = 5.0, 10.0, 0.5, 0.5, 1.0
+    pre = np.array([-0.3, 0.2 - 2 * SLOPE + 0.3 - 0.2, -1.2, 0.9])
+    pre[1] = -pre[0] - 2 * SLOPE
+    c = math.cos(pre[1] - pre[0])
+    q_minus = np.array([[-m * a * b, -m * a * b + (mh * l * l + 2 * m * a * l) * c], [0.0, -m * a * b]])
+    q_plus = np.array([[m * b * (b - l * c), m * l * (l - b * c) + m * a * a + mh * l * l], [m * b * b, -m * b * l * c]])
+    ns_s = np.linalg.solve(q_plus, q_minus @ pre[[3, 2]])
+    after = walker.impact(pre)
+    np.testing.assert_allclose(after[:2], pre[[1, 0]], atol=0, err_msg="the legs swap")
+    np.testing.assert_allclose(after[2:], ns_s[::-1], rtol=1e-12, err_msg="Q+ θ'+ = Q− θ'−")
+
+
+def test_the_state_jacobian_against_complex_steps_and_finite_differences(walker):
+    rng = np.random.default_rng(13)
+    for _ in range(5):
+        x = rng.uniform([-0.5, -0.5, -2.0, -2.0], [0.5, 0.5, 2.0, 2.0])
+        u = float(rng.uniform(-3.0, 3.0))
+        f, a = walker.vector_field_and_jacobian(x, u)
+        f_cs, a_cs = complex_step_jacobian(lambda z: walker.vector_field(z, u), x)
+        np.testing.assert_allclose(f, f_cs, rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose(a, a_cs, rtol=1e-12, atol=1e-12, err_msg="closed form against complex steps")
+        eps = 1e-6  # central differences: error ~ eps² |f'''| ~ 1e-11, rounding ~ 1e-16/eps
+        fd = np.column_stack([(walker.vector_field(x + eps * e, u) - walker.vector_field(x - eps * e, u)) / (2 * eps)
+                              for e in np.eye(4)])
+        np.testing.assert_allclose(a, fd, atol=1e-8, err_msg="closed form against finite differences")
+
+
+def test_the_poincare_jacobian_against_finite_differences(walker, gait):
+    # central differences of P (each a full hybrid step, events located), eps = 1e-6: error ~1e-9
+    eps, h = 1e-6, 2e-3
+    step = walker.step(gait.state, step_size=h, variational=True)
+    columns = []
+    for e in np.eye(4):
+        plus, minus = walker.step(gait.state + eps * e, step_size=h), walker.step(gait.state - eps * e, step_size=h)
+        columns.append((plus.final_state - minus.final_state) / (2 * eps))
+    np.testing.assert_allclose(step.jacobian, np.column_stack(columns), atol=1e-6,
+                               err_msg="variational Jacobian with saltation against finite differences")
+
+
+def test_the_gait_is_stable_with_one_zero_eigenvalue(gait):
+    # the post-impact states lie on the 3-dimensional image of the guard: one eigenvalue is 0
+    moduli = np.abs(gait.eigenvalues)
+    assert moduli.min() < 1e-8, f"no zero eigenvalue: {gait.eigenvalues}"
+    assert gait.stable and gait.spectral_radius < 1.0, f"the 3° gait is stable in the paper: {gait.eigenvalues}"
+    assert gait.period > 0 and 0.3 < gait.step_length < 1.0
+
+
+@pytest.mark.parametrize("slope", [0.0, -0.02, 0.35], ids=["flat", "uphill", "steep"])
+def test_a_slope_without_a_gait_gives_a_result_not_an_exception(slope):
+    result = CompassGait(5.0, 10.0, 0.5, 0.5, slope).fixed_point()
+    assert result.converged is False
+    assert result.reason, "the result must say why"
+    assert not result.stable
+    assert result.residual > 0 or math.isinf(result.residual)
+
+
+@pytest.mark.parametrize("changes, key", [({"leg_mass": -5.0}, "leg_mass"), ({"hip_mass": -1.0}, "hip_mass"),
+                                          ({"a": 0.0}, "a (leg mass to foot)"), ({"b": -0.5}, "b (leg mass"),
+                                          ({"slope": 2.0}, "slope"), ({"gravity": float("nan")}, "gravity"),
+                                          ({"leg_mass": "5"}, "leg_mass")],
+                         ids=["negative leg mass", "negative hip mass", "zero a", "negative b", "slope beyond 90°",
+                              "nan gravity", "text mass"])
+def test_non_physical_parameters_are_named_errors(changes, key):
+    values = {"leg_mass": 5.0, "hip_mass": 10.0, "a": 0.5, "b": 0.5, "slope": SLOPE, "gravity": 9.81} | changes
+    with pytest.raises(WalkerParameterError, match=re.escape(key)) as info:
+        CompassGait(**values)
+    assert isinstance(info.value, ParameterError) and isinstance(info.value, ValueError)
+
+
+def test_the_model_is_frozen(walker):
+    with pytest.raises(AttributeError):
+        walker.slope = 0.1

@@ -264,7 +264,7 @@ class CompassGait:
         A : ndarray, shape (4, 4)
             The swing phase's state Jacobian [1/s, 1/s^2].
         """
-        th_st, th_sw, w_st, w_sw = (float(v) for v in state)
+        th_st, th_sw, w_st, w_sw = np.asarray(state, dtype=float).tolist()
         m, mh, l, a, b, g = self.leg_mass, self.hip_mass, self.leg_length, self.a, self.b, self.gravity
         delta = th_st - th_sw
         cos_d, sin_d = math.cos(delta), math.sin(delta)
@@ -278,10 +278,10 @@ class CompassGait:
         # rows ∂r1, ∂r2 and (∂M/∂x) θ'' (∂M12/∂θ_st = s = −∂M12/∂θ_sw), columns θ_st, θ_sw, θ'_st, θ'_sw
         d1 = (c * w_sw * w_sw + g1 * math.cos(th_st) - s * acc_sw, -c * w_sw * w_sw + s * acc_sw, 0.0, 2.0 * s * w_sw)
         d2 = (-c * w_st * w_st - s * acc_st, c * w_st * w_st - g2 * math.cos(th_sw) + s * acc_st, -2.0 * s * w_st, 0.0)
-        jac = np.zeros((4, 4))
-        jac[0, 2] = jac[1, 3] = 1.0
-        jac[2] = [(m22 * p - m12 * q) / det for p, q in zip(d1, d2)]
-        jac[3] = [(m11 * q - m12 * p) / det for p, q in zip(d1, d2)]
+        k11, k12, k22 = m22 / det, -m12 / det, m11 / det  # M⁻¹
+        jac = np.array([[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0],
+                        [k11 * d1[0] + k12 * d2[0], k11 * d1[1] + k12 * d2[1], k12 * d2[2], k11 * d1[3]],
+                        [k12 * d1[0] + k22 * d2[0], k12 * d1[1] + k22 * d2[1], k22 * d2[2], k12 * d1[3]]])
         return np.array([w_st, w_sw, acc_st, acc_sw]), jac
 
     def input_matrix(self, state) -> np.ndarray:

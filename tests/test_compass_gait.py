@@ -167,3 +167,81 @@ def test_non_physical_parameters_are_named_errors(changes, key):
 def test_the_model_is_frozen(walker):
     with pytest.raises(AttributeError):
         walker.slope = 0.1
+
+
+# ---------------------------------------------------------------------- slope sweep, period doubling
+@pytest.fixture(scope="module")
+def sweep(walker):
+    from compliantctl.walking.gait_sweep import slope_sweep
+    return slope_sweep(walker, np.radians(np.arange(3.0, 5.01, 0.25)))
+
+
+def test_the_sweep_finds_the_period_doubling_where_an_eigenvalue_crosses_minus_one(sweep):
+    assert sweep.converged.all(), [g.reason for g in sweep.gaits if not g.converged]
+    slope = sweep.period_doubling_slope
+    assert math.radians(4.0) < slope < math.radians(4.75), f"period doubling at {math.degrees(slope):.3f}°"
+    below, above = sweep.slopes < slope, sweep.slopes > slope
+    assert sweep.stable[below].all() and not sweep.stable[above].any()
+    # past it the leaving eigenvalue is real and negative (a flip, not a fold or a Neimark-Sacker)
+    leaving = sweep.eigenvalues[above][:, 0]
+    assert np.all(np.abs(leaving.imag) < 1e-9) and np.all(leaving.real < -1.0)
+
+
+@pytest.mark.parametrize("degrees, distinct", [(4.0, False), (4.6, True)], ids=["before", "after"])
+def test_a_long_walk_settles_on_one_or_two_step_periods(sweep, degrees, distinct):
+    # independent of the eigenvalues: walk 60 steps from a pushed gait and look at the last periods
+    from compliantctl.walking.compass_walk import walk
+    model = CompassGait(5.0, 10.0, 0.5, 0.5, math.radians(degrees))
+    gait = model.fixed_point()
+    run = walk(model, gait.state + np.array([0.0, 0.0, 0.01, 0.0]), 60)
+    assert not run.fell, run.reason
+    last = run.periods[-4:]
+    spread = abs(last[-1] - last[-2])
+    assert abs(last[-1] - last[-3]) < 1e-6, f"not periodic with period at most two: {last}"
+    assert (spread > 1e-3) == distinct, f"{degrees}°: last step periods {last}"
+
+
+def test_the_period_two_gait_past_the_doubling(walker):
+    from compliantctl.walking.compass_walk import walk
+    from compliantctl.walking.gait_sweep import period_two_gait
+    model = CompassGait(5.0, 10.0, 0.5, 0.5, math.radians(4.6))
+    one = model.fixed_point()
+    two = period_two_gait(model, one)
+    assert two.converged, two.reason
+    assert two.stable, f"the period-two gait just past the flip is the attractor: {two.eigenvalues}"
+    run = walk(model, two.state, 2)
+    np.testing.assert_allclose(run.post_impact_states[2], two.state, atol=1e-9, err_msg="P(P(x)) = x")
+    assert abs(run.periods[0] - run.periods[1]) > 1e-3, "two different steps"
+    assert two.period == pytest.approx(run.periods.sum(), abs=1e-12)
+
+
+def test_a_walk_is_continuous_in_world_coordinates(walker, gait):
+    from compliantctl.walking.compass_walk import walk
+    run = walk(walker, gait.state, 3)
+    for k in (1, 2):
+        before, after = np.flatnonzero(run.step_index == k - 1)[-1], np.flatnonzero(run.step_index == k)[0]
+        np.testing.assert_allclose(run.hip[after], run.hip[before], atol=1e-12, err_msg="the hip jumps at impact")
+        np.testing.assert_allclose(run.stance_foot[after], run.swing_foot[before], atol=1e-12)
+        np.testing.assert_allclose(run.swing_foot[after], run.stance_foot[before], atol=1e-12)
+    drop = run.stance_foot[-1] - run.stance_foot[0]
+    assert drop[1] == pytest.approx(-math.tan(walker.slope) * drop[0], abs=1e-12), "the feet stay on the slope"
+
+
+def test_the_sweep_plot_draws_every_slope(sweep):
+    from compliantctl.plotting.compass_gait import slope_sweep_plot
+    fig = slope_sweep_plot(sweep)
+    assert len(fig.axes) == 3
+    assert len(fig.axes[1].lines[0].get_xdata()) == sweep.slopes.size
+
+
+def test_the_animation_writes_the_expected_frames(tmp_path, walker, gait):
+    image = pytest.importorskip("PIL.Image")
+    from compliantctl.plotting.compass_gait import animate_walk
+    from compliantctl.walking.compass_walk import walk
+    run = walk(walker, gait.state, 1)
+    movie = animate_walk(run, walker.slope, tmp_path / "walk.gif", fps=5.0, dpi=30)
+    expected = math.floor(run.times[-1] * 5.0 + 1e-9) + 1
+    assert movie.frames == expected
+    with image.open(movie.path) as gif:
+        assert gif.n_frames == expected
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.gif"], "no temporary file left"

@@ -246,13 +246,14 @@ def _ordered(values: np.ndarray) -> np.ndarray:
 
 
 def find_fixed_point(system: Any, guess, *, step_size: float = 5e-3, tolerance: float = 1e-10,
-                     max_iterations: int = 25, max_duration: float = 5.0) -> GaitFixedPoint:
+                     max_iterations: int = 25) -> GaitFixedPoint:
     """Newton on P(x) − x from ``guess``, with the variational Jacobian and backtracking.
 
     Parameters
     ----------
     system : walker
-        See :func:`integrate_step`; also ``state_names`` and ``step_length(x)``.
+        Has ``step(x, step_size=..., variational=True)`` returning a :class:`HybridStep` (e.g.
+        :func:`integrate_step` on itself), ``state_names`` and ``step_length(x)``.
     guess : array_like, shape (n,)
         A post-impact state near the gait [rad, rad/s].
     step_size : float, optional
@@ -261,8 +262,6 @@ def find_fixed_point(system: Any, guess, *, step_size: float = 5e-3, tolerance: 
         Converged when ‖P(x) − x‖∞ < ``tolerance`` [rad, rad/s].
     max_iterations : int, optional
         Newton iterations before giving up.
-    max_duration : float, optional
-        A step without heel strike within this time [s] is a fall.
 
     Returns
     -------
@@ -284,7 +283,7 @@ def find_fixed_point(system: Any, guess, *, step_size: float = 5e-3, tolerance: 
         return GaitFixedPoint(False, reason, readonly(step.initial_state), float("nan"), float("nan"), nan_matrix,
                               readonly(np.full(n, np.nan, dtype=complex), dtype=None), float("inf"), iterations, names, step.pre_impact_state)
 
-    step = integrate_step(system, x, step_size=step_size, max_duration=max_duration, variational=True)
+    step = system.step(x, step_size=step_size, variational=True)
     if not step.impacted:
         return result(False, f"no gait from the initial guess: {step.reason}", step, float("inf"), 0)
     for iteration in range(1, max_iterations + 1):
@@ -299,8 +298,7 @@ def find_fixed_point(system: Any, guess, *, step_size: float = 5e-3, tolerance: 
                           residual, iteration)
         scale, trial = 1.0, None
         for _ in range(8):  # backtrack while the walker falls or the residual grows a lot
-            candidate = integrate_step(system, step.initial_state + scale * delta, step_size=step_size,
-                                       max_duration=max_duration, variational=True)
+            candidate = system.step(step.initial_state + scale * delta, step_size=step_size, variational=True)
             if candidate.impacted:
                 trial = candidate
                 if float(np.max(np.abs(candidate.final_state - candidate.initial_state))) < 2.0 * residual:

@@ -245,3 +245,39 @@ def test_the_animation_writes_the_expected_frames(tmp_path, walker, gait):
     with image.open(movie.path) as gif:
         assert gif.n_frames == expected
     assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.gif"], "no temporary file left"
+
+
+# ---------------------------------------------------------------------- linearisation along the gait
+@pytest.fixture(scope="module")
+def linearised(walker, gait):
+    from compliantctl.walking.orbit_linearisation import linearise_gait
+    return linearise_gait(walker, gait)
+
+
+def test_a_and_b_along_the_gait_against_finite_differences(walker, linearised):
+    eps = 1e-6  # central differences, error ~ eps² f''' ~ 1e-11
+    for k in range(0, linearised.times.size, 17):
+        x = linearised.states[k]
+        fd_a = np.column_stack([(walker.vector_field(x + eps * e) - walker.vector_field(x - eps * e)) / (2 * eps)
+                                for e in np.eye(4)])
+        fd_b = (walker.vector_field(x, eps) - walker.vector_field(x, -eps)) / (2 * eps)
+        np.testing.assert_allclose(linearised.A[k], fd_a, atol=1e-7, err_msg=f"A(t) at t = {linearised.times[k]:.3f} s")
+        np.testing.assert_allclose(linearised.B[k, :, 0], fd_b, atol=1e-7, err_msg=f"B(t) at t = {linearised.times[k]:.3f} s")
+
+
+def test_the_transition_matrices_against_perturbed_runs(walker, gait, linearised):
+    # the fixed-step nodes are the same for a perturbed start (before the heel strike)
+    eps = 1e-6
+    plus = [walker.step(gait.state + eps * e).states for e in np.eye(4)]
+    minus = [walker.step(gait.state - eps * e).states for e in np.eye(4)]
+    for k in (10, 60, linearised.times.size - 3):
+        fd = np.column_stack([(p[k] - m[k]) / (2 * eps) for p, m in zip(plus, minus)])
+        np.testing.assert_allclose(linearised.transitions[k], fd, atol=1e-6, err_msg=f"Φ at node {k}")
+
+
+def test_the_monodromy_is_the_poincare_jacobian(gait, linearised):
+    np.testing.assert_allclose(linearised.monodromy, gait.jacobian, atol=1e-12)
+    assert linearised.period == pytest.approx(gait.period, abs=1e-12)
+    with pytest.raises(ValueError, match="did not converge"):
+        from compliantctl.walking.orbit_linearisation import linearise_gait
+        linearise_gait(CompassGait(5.0, 10.0, 0.5, 0.5, 0.0), CompassGait(5.0, 10.0, 0.5, 0.5, 0.0).fixed_point())

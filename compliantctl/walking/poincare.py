@@ -57,6 +57,8 @@ class HybridStep:
         Φ(t*) = ∂x(t*)/∂x₀ of the swing phase, when the variational equation was integrated.
     jacobian : ndarray, shape (n, n) or None
         ∂P/∂x₀ with the saltation at impact, when the variational equation was integrated.
+    transitions : ndarray, shape (k, n, n) or None
+        Φ(t, 0) at ``times``, when the variational equation was integrated.
     """
 
     initial_state: np.ndarray
@@ -69,6 +71,7 @@ class HybridStep:
     states: np.ndarray
     transition: np.ndarray | None = None
     jacobian: np.ndarray | None = None
+    transitions: np.ndarray | None = None
 
 
 def _rk4(system: Any, x: np.ndarray, phi: np.ndarray | None, h: float) -> tuple[np.ndarray, np.ndarray | None]:
@@ -141,6 +144,7 @@ def integrate_step(system: Any, initial_state, *, step_size: float = 5e-3, max_d
     phi = np.eye(n) if variational else None
     t = 0.0
     times, states = [0.0], [x.copy()]
+    transitions = [np.eye(n)] if variational else []
 
     def ended(reason: str) -> HybridStep:
         return HybridStep(readonly(np.array(initial_state, dtype=float)), False, reason, t, readonly(x), readonly(x),
@@ -158,11 +162,15 @@ def integrate_step(system: Any, initial_state, *, step_size: float = 5e-3, max_d
             t += tau
             times.append(t)
             states.append(x.copy())
+            if variational:
+                transitions.append(phi.copy())
             break
         fall = system.fall_reason(x_next)
         x, phi, g_now, t = x_next, phi_next, g_next, t + step_size
         times.append(t)
         states.append(x.copy())
+        if variational:
+            transitions.append(phi.copy())
         if fall:
             return ended(f"{fall} at t = {t:.3f} s")
     else:
@@ -178,7 +186,8 @@ def integrate_step(system: Any, initial_state, *, step_size: float = 5e-3, max_d
         post, jacobian = system.impact(pre), None
     return HybridStep(readonly(np.array(initial_state, dtype=float)), True, "", t, readonly(pre),
                       readonly(np.asarray(post, dtype=float)), readonly(np.array(times)), readonly(np.array(states)),
-                      None if phi is None else readonly(phi), None if jacobian is None else readonly(jacobian))
+                      None if phi is None else readonly(phi), None if jacobian is None else readonly(jacobian),
+                      readonly(np.array(transitions)) if variational else None)
 
 
 @dataclass(frozen=True)

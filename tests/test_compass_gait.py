@@ -281,3 +281,11 @@ def test_the_monodromy_is_the_poincare_jacobian(gait, linearised):
     with pytest.raises(ValueError, match="did not converge"):
         from compliantctl.walking.orbit_linearisation import linearise_gait
         linearise_gait(CompassGait(5.0, 10.0, 0.5, 0.5, 0.0), CompassGait(5.0, 10.0, 0.5, 0.5, 0.0).fixed_point())
+
+
+@pytest.mark.parametrize("module", ["compass_gait", "compliant_compass_gait"])
+def test_the_examples_run(module):
+    import doctest
+    import importlib
+    result = doctest.testmod(importlib.import_module(f"compliantctl.walking.{module}"), optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0, result

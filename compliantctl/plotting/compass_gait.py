@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib import animation
 from matplotlib.figure import Figure
 
 from ..walking.compass_walk import CompassGaitRun
@@ -123,8 +124,6 @@ def animate_walk(run: CompassGaitRun, slope: float, path: str | Path, *, fps: fl
     RuntimeError
         If matplotlib's pillow writer is not available (install Pillow).
     """
-    from matplotlib import animation
-
     if not animation.writers.is_available("pillow"):
         raise RuntimeError("animate_walk needs matplotlib's pillow writer: install Pillow (pip install pillow)")
     target = Path(path)

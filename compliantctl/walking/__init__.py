@@ -10,18 +10,27 @@ module                 role
 ``multibody``          the multibody ZMP of a motion (total ground wrench by RNEA)
 ``whole_body``         inverse kinematics along a plan, the drives' loads and motor angles
 ``two_stage``          the deliverable's two-stage generator, :class:`PatternTrajectory`
-``compass_gait``       the compass-gait walker (Goswami 1998): swing dynamics, heel strike, impact
-``poincare``           one hybrid step, the Poincaré map and its Jacobian, Newton for the gait
 =====================  =========================================================
 
 Pattern files are read by :func:`compliantctl.io.pattern_file.read_pattern`; trajectories are
 written by :func:`compliantctl.io.pattern_output.write_trajectory`; ``compliantctl pattern``
 runs the whole chain. Stage 2 needs Pinocchio (the legs extra).
+
+The compass-gait walker (the deliverable's demo 1, docs/compass_gait.md): ``compass_gait``
+(Goswami 1998: swing dynamics, heel strike, impact), ``poincare`` (one hybrid step, the
+Poincaré map and its Jacobian, Newton for the gait), ``compass_walk`` (several steps in world
+coordinates), ``gait_sweep`` (against the slope: period doubling, the period-two gait),
+``orbit_linearisation`` (A(t), B(t), transitions and monodromy along the gait) and
+``compliant_compass_gait`` (a series-elastic hip actuator, 6 states).
 """
 
 from __future__ import annotations
 
 from .compass_gait import COMPASS_GAIT_STATES, CompassGait
+from .compass_walk import CompassGaitRun, walk
+from .compliant_compass_gait import SeriesElasticCompassGait
+from .gait_sweep import SlopeSweep, period_two_gait, slope_sweep
+from .orbit_linearisation import GaitLinearisation, linearise_gait
 from .patterns import DancingSpec, FootGeometry, PatternSpec, PreviewSpec, WalkingSpec
 from .poincare import GaitFixedPoint, HybridStep
 from .preview import CartTableMotion, PreviewController, cart_table_matrices, preview_control, track_zmp
@@ -31,4 +40,5 @@ from .stage1 import CartTablePlan, plan_com
 __all__ = ["preview_control", "PreviewController", "cart_table_matrices", "track_zmp", "CartTableMotion",
            "PatternSpec", "WalkingSpec", "DancingSpec", "FootGeometry", "PreviewSpec", "zmp_reference",
            "ZMPReference", "Footstep", "plan_com", "CartTablePlan", "CompassGait", "COMPASS_GAIT_STATES",
-           "GaitFixedPoint", "HybridStep"]
+           "GaitFixedPoint", "HybridStep", "CompassGaitRun", "walk", "SeriesElasticCompassGait", "SlopeSweep",
+           "slope_sweep", "period_two_gait", "GaitLinearisation", "linearise_gait"]

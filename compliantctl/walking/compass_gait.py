@@ -194,7 +194,18 @@ class CompassGait:
 
     # ------------------------------------------------------------------ swing dynamics
     def mass_matrix(self, angles) -> np.ndarray:
-        """M(θ) [kg m^2], shape (..., 2, 2), rows and columns (stance, swing)."""
+        """The mass matrix M(θ), rows and columns (stance, swing).
+
+        Parameters
+        ----------
+        angles : array_like, shape (..., 2)
+            (θ_st, θ_sw) [rad].
+
+        Returns
+        -------
+        ndarray, shape (..., 2, 2)
+            M [kg m^2].
+        """
         q = np.asarray(angles)
         m, l, a, b = self.leg_mass, self.leg_length, self.a, self.b
         c = -m * l * b * np.cos(q[..., 0] - q[..., 1])
@@ -239,6 +250,11 @@ class CompassGait:
             The state [rad, rad/s].
         hip_torque : float or array_like, optional
             u [N m].
+
+        Returns
+        -------
+        ndarray, shape (..., 4)
+            (θ'_st, θ'_sw, θ''_st, θ''_sw) [rad/s, rad/s^2].
         """
         x = np.asarray(state)
         return np.concatenate([x[..., 2:4], self.accelerations(x, hip_torque)], -1)
@@ -285,7 +301,18 @@ class CompassGait:
         return np.array([w_st, w_sw, acc_st, acc_sw]), jac
 
     def input_matrix(self, state) -> np.ndarray:
-        """B = ∂f/∂u (4,) [rad/s^2 per N m] at ``state``: (0, 0, M⁻¹ S)."""
+        """The input matrix B = ∂f/∂u = (0, 0, M⁻¹ S) of the hip torque.
+
+        Parameters
+        ----------
+        state : array_like, shape (4,)
+            The state [rad, rad/s].
+
+        Returns
+        -------
+        ndarray, shape (4,)
+            B [rad/s^2 per N m].
+        """
         x = np.asarray(state, dtype=float)
         return np.concatenate([[0.0, 0.0], np.linalg.solve(self.mass_matrix(x[:2]), [-1.0, 1.0])])
 
@@ -296,37 +323,108 @@ class CompassGait:
         ----------
         state : array_like, shape (4,)
             The state [rad, rad/s].
+
+        Returns
+        -------
+        float
+            The energy [J] (constant in the swing phase without hip torque).
         """
         return self.kinetic_energy(state) + self.potential_energy(state)
 
     def kinetic_energy(self, state) -> float:
-        """½ θ'ᵀ M(θ) θ' [J] at ``state`` (shape (4,))."""
+        """The kinetic energy ½ θ'ᵀ M(θ) θ'.
+
+        Parameters
+        ----------
+        state : array_like, shape (4,)
+            The state [rad, rad/s].
+
+        Returns
+        -------
+        float
+            The kinetic energy [J].
+        """
         x = np.asarray(state, dtype=float)
         return float(0.5 * x[2:] @ self.mass_matrix(x[:2]) @ x[2:])
 
     def potential_energy(self, state) -> float:
-        """Σ m_i g y_i [J] with y up and the stance foot at 0 (``state`` shape (4,) or (2,))."""
+        """The potential energy Σ m_i g y_i, y up and the stance foot at 0.
+
+        Parameters
+        ----------
+        state : array_like, shape (4,) or (2,)
+            The state or the angles [rad, rad/s].
+
+        Returns
+        -------
+        float
+            The potential energy [J].
+        """
         p = self.points(np.asarray(state, dtype=float)[:2])
         g = self.gravity
         return float(g * (self.leg_mass * (p["stance_mass"][1] + p["swing_mass"][1]) + self.hip_mass * p["hip"][1]))
 
     # ------------------------------------------------------------------ heel strike
     def guard(self, state) -> float:
-        """θ_st + θ_sw + 2φ [rad]: zero when the swing foot is on the slope (heel strike or scuffing)."""
+        """The heel-strike guard θ_st + θ_sw + 2φ: zero when the swing foot is on the slope.
+
+        Its other zero, θ_sw = θ_st (mid-stance scuffing), is not a heel strike (:meth:`guard_armed`).
+
+        Parameters
+        ----------
+        state : array_like, shape (..., 4)
+            The state [rad, rad/s].
+
+        Returns
+        -------
+        float or ndarray
+            The guard [rad], positive while the swing foot ahead is above the slope.
+        """
         x = np.asarray(state)
         return x[..., 0] + x[..., 1] + 2.0 * self.slope
 
     def guard_gradient(self, state) -> np.ndarray:
-        """∂(guard)/∂x, shape (4,) [-]."""
+        """The gradient of :meth:`guard`.
+
+        Parameters
+        ----------
+        state : array_like, shape (4,)
+            The state [rad, rad/s] (the gradient is constant).
+
+        Returns
+        -------
+        ndarray, shape (4,)
+            ∂(guard)/∂x [-].
+        """
         return np.array([1.0, 1.0, 0.0, 0.0])
 
     def guard_armed(self, state) -> bool:
-        """True when a zero of the guard is a heel strike: the swing foot ahead, θ_sw > θ_st."""
+        """Whether a zero of the guard is a heel strike: the swing foot ahead, θ_sw > θ_st.
+
+        Parameters
+        ----------
+        state : array_like, shape (4,)
+            The state [rad, rad/s].
+
+        Returns
+        -------
+        bool
+        """
         x = np.asarray(state, dtype=float)
         return bool(x[1] > x[0])
 
     def fall_reason(self, state) -> str:
-        """Why ``state`` is a fall (the hip at or below the slope), or "" if it is not."""
+        """Why ``state`` is a fall (the hip at the slope's height), or "" if it is not.
+
+        Parameters
+        ----------
+        state : array_like, shape (4,)
+            The state [rad, rad/s].
+
+        Returns
+        -------
+        str
+        """
         x = np.asarray(state, dtype=float)
         if abs(x[0] + self.slope) >= math.pi / 2:
             return (f"the walker fell: the stance leg reached θ_st = {x[0]:.3f} rad, "
@@ -411,7 +509,20 @@ class CompassGait:
         return np.array([x[1], x[0], w_st, w_sw])
 
     def impact_jacobian(self, state) -> tuple[np.ndarray, np.ndarray]:
-        """The post-impact state and ∂(impact)/∂x (4, 4) at ``state`` (complex steps)."""
+        """The post-impact state and the impact map's Jacobian, by complex steps.
+
+        Parameters
+        ----------
+        state : array_like, shape (4,)
+            The state at heel strike [rad, rad/s].
+
+        Returns
+        -------
+        post : ndarray, shape (4,)
+            :meth:`impact` of ``state`` [rad, rad/s].
+        jacobian : ndarray, shape (4, 4)
+            ∂(impact)/∂x [-, s, 1/s].
+        """
         return complex_step_jacobian(lambda xs: np.stack([self.impact(x) for x in xs]), state)
 
     def default_guess(self) -> np.ndarray:
@@ -471,8 +582,8 @@ class CompassGait:
         Examples
         --------
         >>> gait = CompassGait(5.0, 10.0, 0.5, 0.5, math.radians(3.0)).fixed_point()
-        >>> gait.converged, round(gait.period, 2), gait.stable
-        (True, 0.74, True)
+        >>> gait.converged, round(gait.period, 3), gait.stable
+        (True, 0.734, True)
         """
         start = self.default_guess() if guess is None else np.asarray(guess, dtype=float)
         found = find_fixed_point(self, start, step_size=step_size, tolerance=tolerance, max_iterations=max_iterations)

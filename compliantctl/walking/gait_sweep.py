@@ -59,12 +59,12 @@ class SlopeSweep:
 
     @property
     def converged(self) -> np.ndarray:
-        """Boolean mask of the slopes with a period-one gait, shape (k,)."""
+        """Boolean mask of the slopes with a period-one gait, shape (k,) [dimensionless]."""
         return np.array([g.converged for g in self.gaits])
 
     @property
     def stable(self) -> np.ndarray:
-        """Boolean mask of the slopes whose period-one gait is stable, shape (k,)."""
+        """Boolean mask of the slopes whose period-one gait is stable, shape (k,) [dimensionless]."""
         return np.array([g.stable for g in self.gaits])
 
 

@@ -7,8 +7,8 @@ Run with one BLAS thread::
 Goswami's walker (a = b = 0.5 m, m = 5 kg, m_H = 10 kg, 3°) from the default guess:
 
 - ``CompassGait.fixed_point``: Newton on the Poincaré map, each step a fixed-step Runge–Kutta
-  (5 ms) of the state and its variational equation, the heel strike located inside the step,
-  the saltation at impact (the goal: well under a second);
+  of order 6 (Butcher's seven stages, 20 ms) of the state and its variational equation, the
+  heel strike located inside the step, the saltation at impact (the goal: well under a second);
 - the baseline: the same Newton with scipy ``solve_ivp`` (DOP853, rtol = atol = 1e-10) on the
   same augmented system (state + transition matrix, the same closed-form A(x)) with its event
   location, and the same saltation.
@@ -75,7 +75,7 @@ def main() -> None:
         x_ref, jac_ref, period_ref = dop853_fixed_point(walker, guess)
         base.append(time.perf_counter() - t0)
     assert gait.converged, gait.reason
-    print(f"fixed point + Jacobian, fixed-step RK4 with located events: {min(ours) * 1e3:8.1f} ms (best of {args.repeats})")
+    print(f"fixed point + Jacobian, fixed-step RK6 (20 ms), located events:   {min(ours) * 1e3:8.1f} ms (best of {args.repeats})")
     print(f"baseline solve_ivp DOP853 (rtol 1e-10) with event location:  {min(base) * 1e3:8.1f} ms")
     print(f"speed-up: {min(base) / min(ours):.1f}x")
     print(f"x* = {np.array2string(gait.state, precision=8)}, period {gait.period:.9f} s")

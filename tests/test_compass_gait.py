@@ -65,7 +65,7 @@ def test_the_velocities_scale_with_the_square_root_of_gravity(gait):
 
 
 def test_the_fixed_point_is_a_fixed_point_of_dop853(walker, gait):
-    # the fixed-step Runge–Kutta (h = 5 ms) with located events against scipy's adaptive DOP853
+    # the fixed-step Runge–Kutta (h = 20 ms) with located events against scipy's adaptive DOP853
     period, after = dop853_step(walker, gait.state)
     np.testing.assert_allclose(after, gait.state, atol=1e-8, err_msg="P(x*) by DOP853 is not x*")
     assert gait.period == pytest.approx(period, abs=1e-8), "step period against DOP853"
@@ -88,7 +88,7 @@ def test_energy_lost_at_impact_is_the_potential_energy_released_by_a_step(walker
 
 
 def test_energy_is_conserved_in_the_swing_phase(walker, gait):
-    step = walker.step(gait.state, step_size=5e-3)
+    step = walker.step(gait.state)
     energies = np.array([walker.energy(x) for x in step.states])
     assert np.ptp(energies) < 1e-8 * abs(energies[0]), f"swing-phase energy drifts by {np.ptp(energies):.3g} J"
 
@@ -256,7 +256,7 @@ def linearised(walker, gait):
 
 def test_a_and_b_along_the_gait_against_finite_differences(walker, linearised):
     eps = 1e-6  # central differences, error ~ eps² f''' ~ 1e-11
-    for k in range(0, linearised.times.size, 17):
+    for k in range(0, linearised.times.size, 5):
         x = linearised.states[k]
         fd_a = np.column_stack([(walker.vector_field(x + eps * e) - walker.vector_field(x - eps * e)) / (2 * eps)
                                 for e in np.eye(4)])
@@ -270,7 +270,7 @@ def test_the_transition_matrices_against_perturbed_runs(walker, gait, linearised
     eps = 1e-6
     plus = [walker.step(gait.state + eps * e).states for e in np.eye(4)]
     minus = [walker.step(gait.state - eps * e).states for e in np.eye(4)]
-    for k in (10, 60, linearised.times.size - 3):
+    for k in (3, linearised.times.size // 2, linearised.times.size - 3):
         fd = np.column_stack([(p[k] - m[k]) / (2 * eps) for p, m in zip(plus, minus)])
         np.testing.assert_allclose(linearised.transitions[k], fd, atol=1e-6, err_msg=f"Φ at node {k}")
 
@@ -289,3 +289,27 @@ def test_the_examples_run(module):
     import importlib
     result = doctest.testmod(importlib.import_module(f"compliantctl.walking.{module}"), optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0, result
+
+
+def test_the_runge_kutta_step_is_of_order_six():
+    # a nonlinear test problem (a pendulum): halving h divides the error by 2⁶
+    from compliantctl.walking.poincare import runge_kutta_step
+
+    class Pendulum:
+        def vector_field(self, x):
+            return np.array([x[1], -math.sin(x[0])])
+
+        def vector_field_and_jacobian(self, x):
+            return self.vector_field(x), np.array([[0.0, 1.0], [-math.cos(x[0]), 0.0]])
+
+    pendulum, start, duration = Pendulum(), np.array([2.0, 0.3]), 2.0
+    exact = solve_ivp(lambda t, x: pendulum.vector_field(x), (0, duration), start, method="DOP853",
+                      rtol=1e-13, atol=1e-14).y[:, -1]
+    errors = []
+    for n in (10, 20, 40):
+        x, phi = start.copy(), np.eye(2)
+        for _ in range(n):
+            x, phi = runge_kutta_step(pendulum, x, phi, duration / n)
+        errors.append(np.max(np.abs(x - exact)))
+    rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(rates > 5.7), f"convergence rates {rates} (errors {errors})"

@@ -54,7 +54,7 @@ class CompassGaitRun:
     reason: str
 
 
-def walk(walker, initial_state, steps: int, *, step_size: float = 5e-3) -> CompassGaitRun:
+def walk(walker, initial_state, steps: int, *, step_size: float | None = None) -> CompassGaitRun:
     """Run ``steps`` steps of ``walker`` from the post-impact ``initial_state``.
 
     Parameters
@@ -66,7 +66,7 @@ def walk(walker, initial_state, steps: int, *, step_size: float = 5e-3) -> Compa
     steps : int
         Number of steps to run.
     step_size : float, optional
-        Runge–Kutta step [s].
+        Runge–Kutta step [s]; default the walker's own.
 
     Returns
     -------
@@ -74,6 +74,7 @@ def walk(walker, initial_state, steps: int, *, step_size: float = 5e-3) -> Compa
         The samples of every step in world coordinates; ``fell`` with ``reason`` if a step
         ended without a heel strike.
     """
+    step_size = walker.default_step_size if step_size is None else step_size
     foot = np.zeros(2)
     state = np.array(initial_state, dtype=float)
     t0 = 0.0

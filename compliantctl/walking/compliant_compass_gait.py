@@ -120,6 +120,11 @@ class SeriesElasticCompassGait:
         return SERIES_ELASTIC_COMPASS_STATES
 
     @property
+    def default_step_size(self) -> float:
+        """The Runge–Kutta step used unless told [s]: 5 ms, small against the spring's period."""
+        return 5e-3
+
+    @property
     def slope(self) -> float:
         """φ [rad], the walker's."""
         return self.walker.slope
@@ -331,7 +336,7 @@ class SeriesElasticCompassGait:
         """
         return self.walker.points(np.asarray(state)[..., :2])
 
-    def step(self, state, *, step_size: float = 2e-3, variational: bool = False) -> HybridStep:
+    def step(self, state, *, step_size: float = 5e-3, variational: bool = False) -> HybridStep:
         """One step from the post-impact ``state`` (shape (6,)) [rad, rad/s].
 
         Parameters
@@ -360,7 +365,7 @@ class SeriesElasticCompassGait:
         legs = self.walker.default_guess()
         return np.array([legs[0], legs[1], legs[1] - legs[0], legs[2], legs[3], 0.0])
 
-    def fixed_point(self, guess=None, *, step_size: float = 2e-3, tolerance: float = 1e-10,
+    def fixed_point(self, guess=None, *, step_size: float = 5e-3, tolerance: float = 1e-10,
                     max_iterations: int = 25) -> GaitFixedPoint:
         """The period-one gait of the 6-state walker (Newton on its Poincaré map).
 

@@ -74,7 +74,7 @@ def _most_negative_real(eigenvalues: np.ndarray) -> float:
     return min(real) if real else float("nan")
 
 
-def slope_sweep(walker: CompassGait, slopes, *, guess=None, step_size: float = 5e-3) -> SlopeSweep:
+def slope_sweep(walker: CompassGait, slopes, *, guess=None, step_size: float | None = None) -> SlopeSweep:
     """Continue the period-one gait of ``walker`` over ``slopes``.
 
     Parameters
@@ -87,7 +87,7 @@ def slope_sweep(walker: CompassGait, slopes, *, guess=None, step_size: float = 5
         Post-impact state near the gait at ``slopes[0]`` [rad, rad/s]; default the walker's
         :meth:`~CompassGait.default_guess`.
     step_size : float, optional
-        Runge–Kutta step [s].
+        Runge–Kutta step [s]; default the walker's own.
 
     Returns
     -------
@@ -100,6 +100,7 @@ def slope_sweep(walker: CompassGait, slopes, *, guess=None, step_size: float = 5
         If a slope is not in (−π/2, π/2).
     """
     slopes = np.asarray(slopes, dtype=float).ravel()
+    step_size = walker.default_step_size if step_size is None else step_size
     gaits: list[GaitFixedPoint] = []
     found: list[np.ndarray] = []
     for slope in slopes:
@@ -140,7 +141,7 @@ def slope_sweep(walker: CompassGait, slopes, *, guess=None, step_size: float = 5
 
 
 def period_two_gait(walker: CompassGait, period_one: GaitFixedPoint, *, offset: float = 0.01,
-                    settle_steps: int = 40, step_size: float = 5e-3) -> GaitFixedPoint:
+                    settle_steps: int = 40, step_size: float | None = None) -> GaitFixedPoint:
     """The period-two gait born at the period doubling: Newton on P∘P.
 
     Newton starts where the walker settles after ``settle_steps`` steps from the period-one gait
@@ -158,7 +159,7 @@ def period_two_gait(walker: CompassGait, period_one: GaitFixedPoint, *, offset: 
     settle_steps : int, optional
         Steps walked before Newton starts (an even number keeps the step's parity).
     step_size : float, optional
-        Runge–Kutta step [s].
+        Runge–Kutta step [s]; default the walker's own.
 
     Returns
     -------
@@ -167,6 +168,7 @@ def period_two_gait(walker: CompassGait, period_one: GaitFixedPoint, *, offset: 
         ``period`` the duration of both [s], ``jacobian`` ∂(P∘P)/∂x; ``converged`` False with a
         reason if the walker falls, Newton fails or lands back on the period-one gait.
     """
+    step_size = walker.default_step_size if step_size is None else step_size
     values, vectors = np.linalg.eig(period_one.jacobian)
     k = int(np.argmin([v.real if abs(v.imag) < 1e-9 else np.inf for v in values]))
     direction = np.real(vectors[:, k])

@@ -73,7 +73,7 @@ class GaitLinearisation:
         return float(self.times[-1])
 
 
-def linearise_gait(walker, gait: GaitFixedPoint, *, step_size: float = 5e-3) -> GaitLinearisation:
+def linearise_gait(walker, gait: GaitFixedPoint, *, step_size: float | None = None) -> GaitLinearisation:
     """A(t), B(t), Φ(t, 0) and the jump at impact along the periodic gait of ``walker``.
 
     Parameters
@@ -84,7 +84,7 @@ def linearise_gait(walker, gait: GaitFixedPoint, *, step_size: float = 5e-3) -> 
     gait : GaitFixedPoint
         Its converged fixed point.
     step_size : float, optional
-        Runge–Kutta step [s]; the nodes are its multiples and the heel strike.
+        Runge–Kutta step [s] (default the walker's own); the nodes are its multiples and the heel strike.
 
     Returns
     -------
@@ -98,6 +98,7 @@ def linearise_gait(walker, gait: GaitFixedPoint, *, step_size: float = 5e-3) -> 
     """
     if not gait.converged:
         raise ValueError(f"linearise_gait: the gait did not converge ({gait.reason}); nothing to linearise about")
+    step_size = walker.default_step_size if step_size is None else step_size
     step = walker.step(gait.state, step_size=step_size, variational=True)
     a = np.array([walker.vector_field_and_jacobian(x)[1] for x in step.states])
     b = np.array([walker.input_matrix(x)[:, None] for x in step.states])

@@ -3,10 +3,10 @@
 A walker (:class:`~compliantctl.walking.compass_gait.CompassGait` and its series-elastic variant)
 is a smooth swing phase :math:`\\dot x = f(x)`, a guard :math:`g(x) = 0` (heel strike, when armed)
 and an impact map :math:`x^+ = \\Delta(x^-)`. One step from a post-impact state :math:`x_0`
-integrates the swing phase with a fixed-step classical Runge–Kutta scheme (order 4); the heel
-strike is located inside the step that crosses the guard (Newton on the length of a last, partial
-Runge–Kutta step, safeguarded by the bracket), so the event time is as accurate as the scheme,
-not the sample. The Poincaré map is :math:`P(x_0) = \\Delta(\\varphi(t^*(x_0), x_0))`.
+integrates the swing phase with a fixed-step explicit Runge–Kutta scheme of order 6 (Butcher's
+seven-stage method); the heel strike is located inside the step that crosses the guard (Newton
+on the length of a last, partial step, safeguarded by the bracket), so the event time is as
+accurate as the scheme, not the sample. The Poincaré map is :math:`P(x_0) = \\Delta(\\varphi(t^*(x_0), x_0))`.
 
 Its Jacobian comes from the variational equation :math:`\\dot\\Phi = A(x)\\Phi`, integrated with
 the state, and the saltation at impact (the event time moves with the initial state):
@@ -30,7 +30,7 @@ import numpy as np
 
 from .._readonly import readonly
 
-__all__ = ["HybridStep", "GaitFixedPoint", "integrate_step", "find_fixed_point"]
+__all__ = ["HybridStep", "GaitFixedPoint", "integrate_step", "find_fixed_point", "runge_kutta_step"]
 
 
 @dataclass(frozen=True)
@@ -74,24 +74,63 @@ class HybridStep:
     transitions: np.ndarray | None = None
 
 
-def _rk4(system: Any, x: np.ndarray, phi: np.ndarray | None, h: float) -> tuple[np.ndarray, np.ndarray | None]:
-    """One classical Runge–Kutta step of length ``h`` of the state and (if given) of Φ."""
+#: Butcher's seven-stage explicit Runge–Kutta method of order 6 (J. C. Butcher, "On Runge-Kutta
+#: processes of high order", J. Austral. Math. Soc. 4, 1964; the tableau of his book's sixth-order
+#: example); its order is checked by the tests against DOP853.
+_A = ((),
+      (1 / 3,),
+      (0.0, 2 / 3),
+      (1 / 12, 1 / 3, -1 / 12),
+      (-1 / 16, 9 / 8, -3 / 16, -3 / 8),
+      (0.0, 9 / 8, -3 / 8, -3 / 4, 1 / 2),
+      (9 / 44, -9 / 11, 63 / 44, 18 / 11, 0.0, -16 / 11))
+_B = (11 / 120, 0.0, 27 / 40, 27 / 40, -4 / 15, -4 / 15, 11 / 120)
+_A_MATRIX = np.array([list(row) + [0.0] * (len(_B) - len(row)) for row in _A])
+_B_VECTOR = np.array(_B)
+
+
+def runge_kutta_step(system: Any, x: np.ndarray, phi: np.ndarray | None,
+                     h: float) -> tuple[np.ndarray, np.ndarray | None]:
+    """One step of length ``h`` of the state and (if given) of Φ, by Butcher's sixth-order method.
+
+    The variational equation :math:`\\dot\\Phi = A(x)\\Phi` is integrated by the same stages,
+    so Φ is the exact derivative of the step with respect to its initial state.
+
+    Parameters
+    ----------
+    system : walker
+        Has ``vector_field(x)`` and ``vector_field_and_jacobian(x)``.
+    x : ndarray, shape (n,)
+        The state at the step's start [rad, rad/s].
+    phi : ndarray, shape (n, n) or None
+        Φ at the step's start [-], or None (state only).
+    h : float
+        The step [s].
+
+    Returns
+    -------
+    x_next : ndarray, shape (n,)
+        The state after the step [rad, rad/s].
+    phi_next : ndarray, shape (n, n) or None
+        Φ after the step [-] (None if ``phi`` is None).
+    """
+    n = x.size
+    ks = np.empty((len(_B), n))
     if phi is None:
-        k1 = system.vector_field(x)
-        k2 = system.vector_field(x + 0.5 * h * k1)
-        k3 = system.vector_field(x + 0.5 * h * k2)
-        k4 = system.vector_field(x + h * k3)
-        return x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), None
-    f1, a1 = system.vector_field_and_jacobian(x)
-    p1 = a1 @ phi
-    f2, a2 = system.vector_field_and_jacobian(x + 0.5 * h * f1)
-    p2 = a2 @ (phi + 0.5 * h * p1)
-    f3, a3 = system.vector_field_and_jacobian(x + 0.5 * h * f2)
-    p3 = a3 @ (phi + 0.5 * h * p2)
-    f4, a4 = system.vector_field_and_jacobian(x + h * f3)
-    p4 = a4 @ (phi + h * p3)
-    return (x + h / 6.0 * (f1 + 2.0 * f2 + 2.0 * f3 + f4),
-            phi + h / 6.0 * (p1 + 2.0 * p2 + 2.0 * p3 + p4))
+        for i in range(len(_B)):
+            ks[i] = system.vector_field(x + h * (_A_MATRIX[i, :i] @ ks[:i]) if i else x)
+        return x + h * (_B_VECTOR @ ks), None
+    ps = np.empty((len(_B), n, n))
+    for i in range(len(_B)):
+        if i:
+            weights = _A_MATRIX[i, :i]
+            f, jac = system.vector_field_and_jacobian(x + h * (weights @ ks[:i]))
+            ps[i] = jac @ (phi + h * (weights @ ps[:i].reshape(i, n * n)).reshape(n, n))
+        else:
+            f, jac = system.vector_field_and_jacobian(x)
+            ps[i] = jac @ phi
+        ks[i] = f
+    return x + h * (_B_VECTOR @ ks), phi + h * (_B_VECTOR @ ps.reshape(len(_B), n * n)).reshape(n, n)
 
 
 def _locate_event(system: Any, x: np.ndarray, h: float, g_start: float, g_end: float) -> float:
@@ -99,7 +138,7 @@ def _locate_event(system: Any, x: np.ndarray, h: float, g_start: float, g_end: f
     low, high = 0.0, h
     tau = h * g_start / (g_start - g_end)
     for _ in range(50):
-        y, _ = _rk4(system, x, None, tau)
+        y, _ = runge_kutta_step(system, x, None, tau)
         value = float(system.guard(y))
         if abs(value) <= 1e-14:
             break
@@ -115,7 +154,7 @@ def _locate_event(system: Any, x: np.ndarray, h: float, g_start: float, g_end: f
     return tau
 
 
-def integrate_step(system: Any, initial_state, *, step_size: float = 5e-3, max_duration: float = 5.0,
+def integrate_step(system: Any, initial_state, *, step_size: float, max_duration: float = 5.0,
                    variational: bool = False) -> HybridStep:
     """Integrate one swing phase from ``initial_state`` to the heel strike and apply the impact.
 
@@ -127,7 +166,7 @@ def integrate_step(system: Any, initial_state, *, step_size: float = 5e-3, max_d
         ``impact_jacobian(x)`` (e.g. :class:`~compliantctl.walking.compass_gait.CompassGait`).
     initial_state : array_like, shape (n,)
         x₀ [rad, rad/s], just after an impact.
-    step_size : float, optional
+    step_size : float
         Fixed Runge–Kutta step [s]; the last step is shortened to end on the guard.
     max_duration : float, optional
         Give up (a fall: no heel strike) after this time [s].
@@ -152,13 +191,13 @@ def integrate_step(system: Any, initial_state, *, step_size: float = 5e-3, max_d
 
     g_now = float(system.guard(x))
     while t < max_duration:
-        x_next, phi_next = _rk4(system, x, phi, step_size)
+        x_next, phi_next = runge_kutta_step(system, x, phi, step_size)
         if not np.all(np.isfinite(x_next)):
             return ended(f"the integration diverged at t = {t:.3f} s")
         g_next = float(system.guard(x_next))
         if g_now > 0.0 >= g_next and system.guard_armed(x_next):
             tau = _locate_event(system, x, step_size, g_now, g_next)
-            x, phi = _rk4(system, x, phi, tau)
+            x, phi = runge_kutta_step(system, x, phi, tau)
             t += tau
             times.append(t)
             states.append(x.copy())
@@ -254,7 +293,7 @@ def _ordered(values: np.ndarray) -> np.ndarray:
     return values[np.argsort(-np.abs(values), kind="stable")]
 
 
-def find_fixed_point(system: Any, guess, *, step_size: float = 5e-3, tolerance: float = 1e-10,
+def find_fixed_point(system: Any, guess, *, step_size: float, tolerance: float = 1e-10,
                      max_iterations: int = 25) -> GaitFixedPoint:
     """Newton on P(x) − x from ``guess``, with the variational Jacobian and backtracking.
 
@@ -265,7 +304,7 @@ def find_fixed_point(system: Any, guess, *, step_size: float = 5e-3, tolerance: 
         :func:`integrate_step` on itself), ``state_names`` and ``step_length(x)``.
     guess : array_like, shape (n,)
         A post-impact state near the gait [rad, rad/s].
-    step_size : float, optional
+    step_size : float
         Runge–Kutta step [s].
     tolerance : float, optional
         Converged when ‖P(x) − x‖∞ < ``tolerance`` [rad, rad/s].

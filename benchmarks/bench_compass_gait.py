@@ -27,6 +27,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from compliantctl.walking import CompassGait
+from compliantctl.walking.poincare import impact_jacobian
 
 
 def dop853_step(walker: CompassGait, state: np.ndarray, rtol: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -42,7 +43,7 @@ def dop853_step(walker: CompassGait, state: np.ndarray, rtol: float) -> tuple[np
     sol = solve_ivp(rhs, (0.0, 5.0), np.concatenate([state, np.eye(4).ravel()]), method="DOP853",
                     rtol=rtol, atol=rtol, events=heel_strike)
     pre, phi = sol.y_events[0][0][:4], sol.y_events[0][0][4:].reshape(4, 4)
-    post, d_impact = walker.impact_jacobian(pre)
+    post, d_impact = impact_jacobian(walker, pre)
     f, grad = walker.vector_field(pre), walker.guard_gradient(pre)
     saltation = np.eye(4) - np.outer(f, grad) / float(grad @ f)
     return post, d_impact @ saltation @ phi, float(sol.t_events[0][0])

@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 
 from compliantctl.errors import ParameterError, WalkerParameterError
 from compliantctl.walking import CompassGait
-from compliantctl.walking.compass_gait import complex_step_jacobian
+from compliantctl.walking.poincare import complex_step_jacobian
 
 SLOPE = math.radians(3.0)
 

@@ -19,7 +19,7 @@ from compliantctl.errors import WalkerParameterError
 from compliantctl.io.catalog_file import default_catalog
 from compliantctl.parts import reflect, signed_ratio
 from compliantctl.walking import CompassGait
-from compliantctl.walking.compass_gait import complex_step_jacobian
+from compliantctl.walking.poincare import complex_step_jacobian
 from compliantctl.walking.compliant_compass_gait import SeriesElasticCompassGait
 
 LEGS = [0, 1, 3, 4]

@@ -46,37 +46,10 @@ from ..errors import WalkerParameterError
 from ..validation import check_scalar
 from .poincare import GaitFixedPoint, HybridStep, find_fixed_point, integrate_step
 
-__all__ = ["CompassGait", "COMPASS_GAIT_STATES", "complex_step_jacobian"]
+__all__ = ["CompassGait", "COMPASS_GAIT_STATES"]
 
 #: The state of the compass gait, in this order [rad, rad, rad/s, rad/s].
 COMPASS_GAIT_STATES = ("theta_stance", "theta_swing", "theta_stance_dot", "theta_swing_dot")
-
-_COMPLEX_STEP = 1e-30
-
-
-def complex_step_jacobian(function, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``function(x)`` and its Jacobian by complex steps (exact to rounding, no step-size trade-off).
-
-    Parameters
-    ----------
-    function : callable
-        Maps a batch of states, shape (k, n), real or complex, to shape (k, p); analytic in x
-        (built from +, -, *, /, sin, cos).
-    x : ndarray, shape (n,)
-        The point.
-
-    Returns
-    -------
-    value : ndarray, shape (p,)
-        ``function(x)``.
-    jacobian : ndarray, shape (p, n)
-        :math:`\\partial f/\\partial x = \\mathrm{Im} f(x + i h e_j) / h` with h = 1e-30.
-    """
-    x = np.asarray(x, dtype=float)
-    batch = x[None, :] + 1j * _COMPLEX_STEP * np.eye(x.size)
-    values = function(batch)
-    return values[0].real.copy(), values.imag.T / _COMPLEX_STEP
-
 
 def _direction(angle):
     """The unit vector at ``angle`` from the upward vertical, counter-clockwise: (−sin, cos)."""
@@ -512,23 +485,6 @@ class CompassGait:
         w_st = (q_plus[1, 1] * rhs[0] - q_plus[0, 1] * rhs[1]) / det
         w_sw = (q_plus[0, 0] * rhs[1] - q_plus[1, 0] * rhs[0]) / det
         return np.array([x[1], x[0], w_st, w_sw])
-
-    def impact_jacobian(self, state) -> tuple[np.ndarray, np.ndarray]:
-        """The post-impact state and the impact map's Jacobian, by complex steps.
-
-        Parameters
-        ----------
-        state : array_like, shape (4,)
-            The state at heel strike [rad, rad/s].
-
-        Returns
-        -------
-        post : ndarray, shape (4,)
-            :meth:`impact` of ``state`` [rad, rad/s].
-        jacobian : ndarray, shape (4, 4)
-            ∂(impact)/∂x [-, s, 1/s].
-        """
-        return complex_step_jacobian(lambda xs: np.stack([self.impact(x) for x in xs]), state)
 
     def default_guess(self) -> np.ndarray:
         """A starting point for Newton: a symmetric step of half inter-leg angle 0.27 rad.

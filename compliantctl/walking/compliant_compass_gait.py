@@ -37,7 +37,7 @@ import numpy as np
 from ..errors import WalkerParameterError
 from ..parts import Drive
 from ..validation import check_scalar
-from .compass_gait import CompassGait, complex_step_jacobian
+from .compass_gait import CompassGait
 from .poincare import GaitFixedPoint, HybridStep, find_fixed_point, integrate_step
 
 __all__ = ["SeriesElasticCompassGait", "SERIES_ELASTIC_COMPASS_STATES"]
@@ -288,23 +288,6 @@ class SeriesElasticCompassGait:
         x = np.asarray(state)
         legs = self.walker.impact(x[..., _LEGS])
         return np.array([legs[0], legs[1], -x[2], legs[2], legs[3], -x[5]])
-
-    def impact_jacobian(self, state) -> tuple[np.ndarray, np.ndarray]:
-        """The post-impact state and the impact map's Jacobian, by complex steps.
-
-        Parameters
-        ----------
-        state : array_like, shape (6,)
-            The state at heel strike [rad, rad/s].
-
-        Returns
-        -------
-        post : ndarray, shape (6,)
-            :meth:`impact` of ``state`` [rad, rad/s].
-        jacobian : ndarray, shape (6, 6)
-            ∂(impact)/∂x [-, s, 1/s].
-        """
-        return complex_step_jacobian(lambda xs: np.stack([self.impact(x) for x in xs]), state)
 
     def step_length(self, state) -> float:
         """The distance between the feet at heel strike (the legs' :meth:`CompassGait.step_length`).

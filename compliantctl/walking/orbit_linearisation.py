@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._readonly import readonly
-from .poincare import GaitFixedPoint
+from .poincare import GaitFixedPoint, impact_jacobian
 
 __all__ = ["GaitLinearisation", "linearise_gait"]
 
@@ -79,7 +79,7 @@ def linearise_gait(walker, gait: GaitFixedPoint, *, step_size: float | None = No
     Parameters
     ----------
     walker : CompassGait
-        The walker (``step``, ``vector_field_and_jacobian``, ``input_matrix``, ``impact_jacobian``,
+        The walker (``step``, ``vector_field_and_jacobian``, ``input_matrix``, ``impact``,
         ``guard_gradient``).
     gait : GaitFixedPoint
         Its converged fixed point.
@@ -103,7 +103,7 @@ def linearise_gait(walker, gait: GaitFixedPoint, *, step_size: float | None = No
     a = np.array([walker.vector_field_and_jacobian(x)[1] for x in step.states])
     b = np.array([walker.input_matrix(x)[:, None] for x in step.states])
     pre = step.pre_impact_state
-    _, d_impact = walker.impact_jacobian(pre)
+    _, d_impact = impact_jacobian(walker, pre)
     f, grad = walker.vector_field(pre), walker.guard_gradient(pre)
     saltation = np.eye(f.size) - np.outer(f, grad) / float(grad @ f)
     return GaitLinearisation(step.times, step.states, readonly(a), readonly(b), step.transitions, readonly(saltation),

@@ -30,7 +30,54 @@ import numpy as np
 
 from .._readonly import readonly
 
-__all__ = ["HybridStep", "GaitFixedPoint", "integrate_step", "find_fixed_point", "runge_kutta_step"]
+__all__ = ["HybridStep", "GaitFixedPoint", "integrate_step", "find_fixed_point", "runge_kutta_step",
+           "complex_step_jacobian", "impact_jacobian"]
+
+_COMPLEX_STEP = 1e-30
+
+
+def complex_step_jacobian(function, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``function(x)`` and its Jacobian by complex steps (exact to rounding, no step-size trade-off).
+
+    Parameters
+    ----------
+    function : callable
+        Maps a batch of states, shape (k, n), real or complex, to shape (k, p); analytic in x
+        (built from +, -, *, /, sin, cos).
+    x : ndarray, shape (n,)
+        The point.
+
+    Returns
+    -------
+    value : ndarray, shape (p,)
+        ``function(x)``.
+    jacobian : ndarray, shape (p, n)
+        :math:`\\partial f/\\partial x = \\mathrm{Im} f(x + i h e_j) / h` with h = 1e-30.
+    """
+    x = np.asarray(x, dtype=float)
+    batch = x[None, :] + 1j * _COMPLEX_STEP * np.eye(x.size)
+    values = function(batch)
+    return values[0].real.copy(), values.imag.T / _COMPLEX_STEP
+
+
+def impact_jacobian(system: Any, state) -> tuple[np.ndarray, np.ndarray]:
+    """The post-impact state of ``system`` and its impact map's Jacobian, by complex steps.
+
+    Parameters
+    ----------
+    system : walker
+        Has ``impact(x)``, analytic in x (it is evaluated at complex states).
+    state : array_like, shape (n,)
+        The state at heel strike [rad, rad/s].
+
+    Returns
+    -------
+    post : ndarray, shape (n,)
+        ``system.impact(state)`` [rad, rad/s].
+    jacobian : ndarray, shape (n, n)
+        ∂(impact)/∂x [-, s, 1/s].
+    """
+    return complex_step_jacobian(lambda xs: np.stack([system.impact(x) for x in xs]), state)
 
 
 @dataclass(frozen=True)
@@ -162,8 +209,8 @@ def integrate_step(system: Any, initial_state, *, step_size: float, max_duration
     ----------
     system : walker
         Has ``vector_field(x)``, ``vector_field_and_jacobian(x)``, ``guard(x)``,
-        ``guard_gradient(x)``, ``guard_armed(x)``, ``fall_reason(x)``, ``impact(x)`` and
-        ``impact_jacobian(x)`` (e.g. :class:`~compliantctl.walking.compass_gait.CompassGait`).
+        ``guard_gradient(x)``, ``guard_armed(x)``, ``fall_reason(x)`` and ``impact(x)``
+        (e.g. :class:`~compliantctl.walking.compass_gait.CompassGait`).
     initial_state : array_like, shape (n,)
         x₀ [rad, rad/s], just after an impact.
     step_size : float
@@ -216,7 +263,7 @@ def integrate_step(system: Any, initial_state, *, step_size: float, max_duration
         return ended(f"no heel strike within {max_duration:g} s")
     pre = x
     if variational:
-        post, d_impact = system.impact_jacobian(pre)
+        post, d_impact = impact_jacobian(system, pre)
         f = system.vector_field(pre)
         grad = system.guard_gradient(pre)
         saltation = np.eye(n) - np.outer(f, grad) / float(grad @ f)

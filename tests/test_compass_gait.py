@@ -164,6 +164,12 @@ def test_non_physical_parameters_are_named_errors(changes, key):
     assert isinstance(info.value, ParameterError) and isinstance(info.value, ValueError)
 
 
+def test_an_unknown_state_name_lists_the_names(gait):
+    from compliantctl.errors import SignalNameError
+    with pytest.raises(SignalNameError, match="theta_stance_dot"):
+        gait["theta_hip"]
+
+
 def test_the_model_is_frozen(walker):
     with pytest.raises(AttributeError):
         walker.slope = 0.1

@@ -204,4 +204,4 @@ class _TwoSteps:
             return replace(second, initial_state=first.initial_state)
         jacobian = None if second.jacobian is None else readonly(second.jacobian @ first.jacobian)
         return replace(second, initial_state=first.initial_state, duration=first.duration + second.duration,
-                       jacobian=jacobian)
+                       jacobian=jacobian, transition=None, transitions=None)

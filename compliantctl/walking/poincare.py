@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from .._readonly import readonly
+from ..errors import SignalNameError
 
 __all__ = ["HybridStep", "GaitFixedPoint", "integrate_step", "find_fixed_point", "runge_kutta_step",
            "complex_step_jacobian", "impact_jacobian"]
@@ -330,9 +331,25 @@ class GaitFixedPoint:
         return bool(self.converged and self.spectral_radius < 1.0)
 
     def __getitem__(self, name: str) -> float:
-        """The fixed-point state entry ``name`` (e.g. ``"theta_stance"``) [rad or rad/s]."""
+        """The fixed-point state entry ``name`` (e.g. ``"theta_stance"``) [rad or rad/s].
+
+        Parameters
+        ----------
+        name : str
+            One of ``state_names``.
+
+        Returns
+        -------
+        float
+            The entry [rad or rad/s].
+
+        Raises
+        ------
+        SignalNameError
+            If ``name`` is not a state (the message lists them).
+        """
         if name not in self.state_names:
-            raise KeyError(f"unknown state {name!r}; states: {list(self.state_names)}")
+            raise SignalNameError(f"unknown state {name!r}; states: {list(self.state_names)}")
         return float(self.state[self.state_names.index(name)])
 
 

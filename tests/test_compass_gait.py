@@ -47,7 +47,9 @@ def dop853_step(walker: CompassGait, state: np.ndarray):
 def test_the_fixed_point_is_goswamis():
     # Goswami et al. 1998 give the 3° gait of this walker as (θ_ns, θ_s, θ'_ns, θ'_s) =
     # (−0.3234, 0.2187, −0.3772, −1.0918) rad, rad/s with g = 9.8 m/s² (4 decimals: tolerance 1e-4,
-    # half a unit of the last digit plus the rounding of the published velocities).
+    # half a unit of the last digit plus the rounding of the published velocities). These are the
+    # values as widely quoted from the paper; the paper's text was not at hand to re-read here, so
+    # the DOP853 event-located fixed point and the energy balance below check them independently.
     gait = CompassGait(5.0, 10.0, 0.5, 0.5, SLOPE, gravity=9.8).fixed_point()
     assert gait.converged, gait.reason
     published = {"theta_swing": -0.3234, "theta_stance": 0.2187, "theta_swing_dot": -0.3772, "theta_stance_dot": -1.0918}

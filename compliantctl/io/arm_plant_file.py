@@ -92,7 +92,7 @@ def read_arm_plant(path: str | Path, top: Table) -> PlantSpec:
     actuators = []
     for j in joints:
         src = type_tables[assign.string(j, choices=tuple(type_tables))]
-        actuators.append(_actuator(Table(src.data, src.source, src.path, src.error), j, cat))
+        actuators.append(_actuator(Table(src.data, src.source, src.path, src.error, schema=src.section), j, cat))
     assign.finish()
     top.finish()
     try:

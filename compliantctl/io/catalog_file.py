@@ -1,4 +1,9 @@
-"""Catalog files: the shipped catalog (TOML package data) and user catalogs, read into a :class:`~compliantctl.parts.catalog.Catalog`."""
+"""Catalog files: the shipped catalog (TOML package data) and user catalogs, read into a :class:`~compliantctl.parts.catalog.Catalog`.
+
+The keys of each table are the sections below (:mod:`compliantctl.io.schema`); the reader's
+allowed, required and unit tables are derived from them, and ``docs/reference/catalog-files.md``
+is generated from them.
+"""
 
 from __future__ import annotations
 
@@ -13,34 +18,95 @@ from ..parts.catalog import Catalog
 from ..parts.gearbox import Gearbox
 from ..parts.motor import Motor, Winding
 from ..parts.stiffness import StiffnessCurve
+from .schema import REQUIRED, Key, Section
 from .tables import read_toml
 from .units import to_si
 
-__all__ = ["load_catalog", "default_catalog", "parse_catalog", "CATALOG_SCHEMA", "CATALOG_UNITS"]
+__all__ = ["load_catalog", "default_catalog", "parse_catalog", "CATALOG_SCHEMA", "CATALOG_UNITS", "CATALOG_SECTION",
+           "GEARBOX_SECTION", "MOTOR_SECTION", "WINDING_SECTION"]
 
 CATALOG_SCHEMA = "compliantctl-catalog/1"
 
-_GEARBOX_KEYS = {
-    "reduction": "1", "input_inertia": "kg*m^2", "starting_torque": "N*m",
-    "backdriving_torque": "N*m", "backlash": "rad", "peak_torque": "N*m",
-    "periodic_peak_torque": "N*m", "average_torque": "N*m", "rated_torque": "N*m",
-}
-_GEARBOX_REQUIRED = {"reduction", "input_inertia", "stiffness"}
-_MOTOR_KEYS = {
-    "rotor_inertia": "kg*m^2", "viscous_damping": "N*m*s/rad", "static_friction": "N*m",
-    "cogging_torque_pp": "N*m", "peak_torque": "N*m", "continuous_stall_torque": "N*m",
-    "max_winding_temperature": "K", "thermal_time_constant_winding": "s", "thermal_time_constant_motor": "s",
-    "thermal_resistance_winding_housing": "K/W", "thermal_resistance_housing_ambient": "K/W",
-}
-_WINDING_KEYS = {
-    "torque_constant": "N*m/A", "resistance": "ohm",
-    "inductance": "H", "peak_current": "A", "continuous_stall_current": "A",
-    "rated_torque": "N*m", "rated_current": "A", "rated_speed": "rad/s", "nominal_voltage": "V",
-    "no_load_speed": "rad/s",
-}
-_WINDING_REQUIRED = {"torque_constant", "resistance", "inductance"}
+def _q(name: str, unit: str, doc: str, required: bool = False) -> Key:
+    return Key(name=name, value="quantity", unit=unit, doc=doc, default=REQUIRED if required else None,
+               default_doc="" if required else "none (not on the datasheet)")
+
+
+_ABOUT = (Key(name="maker", value="string", default="", doc="The manufacturer."),
+          Key(name="source", value="string", default="", doc="The datasheet: its title, edition and page."))
+#: ``[gearbox."NAME"]``: a gearbox (harmonic drive) of the catalog.
+GEARBOX_SECTION = Section(name='[gearbox."NAME"]', doc="A gearbox (harmonic drive), as its datasheet gives it.", keys=(
+    _q("reduction", "1", "The reduction ratio (100 for a -100 unit).", True),
+    _q("input_inertia", "kg*m^2", "The moment of inertia at the input (wave generator).", True),
+    Key(name="stiffness", value="quantities", unit="N*m/rad", doc="The torsional stiffnesses K1, K2, ... of the "
+        "piecewise-linear torque-deflection curve (a single value for a linear spring)."),
+    Key(name="stiffness_break_torques", value="quantities", unit="N*m", default=[], default_doc="none (one segment)",
+        doc="The torques T1, T2, ... where the curve's stiffness changes (one fewer than the stiffnesses)."),
+    _q("starting_torque", "N*m", "The no-load starting torque at the input."),
+    _q("backdriving_torque", "N*m", "The no-load backdriving torque at the output."),
+    _q("backlash", "rad", "The lost motion / backlash."),
+    _q("peak_torque", "N*m", "The limit for repeated peak torque (the peak-torque check's limit)."),
+    _q("periodic_peak_torque", "N*m", "The limit for momentary peak torque."),
+    _q("average_torque", "N*m", "The limit for average torque (the average-torque check's limit)."),
+    _q("rated_torque", "N*m", "The rated torque at the rated input speed."),
+) + _ABOUT)
+#: ``[motor."NAME".winding.KEY]``: one winding of a motor.
+WINDING_SECTION = Section(name='[motor."NAME".winding.KEY]', doc="One winding of the motor (the datasheet's "
+                          "winding code); exactly one of `back_emf_constant` and `speed_constant`.", keys=(
+    _q("torque_constant", "N*m/A", "K_t.", True),
+    _q("resistance", "ohm", "The terminal resistance R.", True),
+    _q("inductance", "H", "The terminal inductance L.", True),
+    _q("back_emf_constant", "V*s/rad", "K_b (or give `speed_constant`)."),
+    _q("speed_constant", "rad/(s*V)", "k_n = 1 / K_b, e.g. `\"324 rpm/V\"` (or give `back_emf_constant`)."),
+    _q("peak_current", "A", "The peak current (the peak-current check's limit)."),
+    _q("continuous_stall_current", "A", "The continuous stall current (the RMS-current check's limit)."),
+    _q("rated_torque", "N*m", "The rated (nominal) torque."),
+    _q("rated_current", "A", "The rated (nominal) current (the RMS-current limit when no stall current)."),
+    _q("rated_speed", "rad/s", "The rated (nominal) speed, e.g. `\"3000 rpm\"`."),
+    _q("nominal_voltage", "V", "The nominal voltage."),
+    _q("no_load_speed", "rad/s", "The no-load speed, e.g. `\"4690 rpm\"`."),
+    Key(name="source", value="string", default="", doc="The winding's datasheet, when not the motor's."),
+))
+#: ``[motor."NAME"]``: a motor of the catalog.
+MOTOR_SECTION = Section(name='[motor."NAME"]', doc="A motor (frameless or housed), as its datasheet gives it.", keys=(
+    _q("rotor_inertia", "kg*m^2", "The rotor inertia J_m.", True),
+    _q("viscous_damping", "N*m*s/rad", "The viscous damping B_m."),
+    _q("static_friction", "N*m", "The static friction torque."),
+    _q("cogging_torque_pp", "N*m", "The cogging torque, peak to peak."),
+    _q("peak_torque", "N*m", "The peak torque."),
+    _q("continuous_stall_torque", "N*m", "The continuous stall torque."),
+    _q("max_winding_temperature", "K", "The largest winding temperature (273.15 K .. 773.15 K)."),
+    _q("thermal_time_constant_winding", "s", "The winding's thermal time constant."),
+    _q("thermal_time_constant_motor", "s", "The motor's thermal time constant."),
+    _q("thermal_resistance_winding_housing", "K/W", "The thermal resistance from winding to housing."),
+    _q("thermal_resistance_housing_ambient", "K/W", "The thermal resistance from housing to ambient."),
+    Key(name="winding", value="tables", section=WINDING_SECTION, doc="Its windings, one table each (at least one)."),
+) + _ABOUT)
+#: The top level of a catalog file.
+CATALOG_SECTION = Section(name="top level", doc="A catalog file: gearboxes and motors, each a table named after the part.",
+                          keys=(Key(name="schema", value="string", default=CATALOG_SCHEMA, doc="The format and its version."),
+                                Key(name="gearbox", value="tables", section=GEARBOX_SECTION, default={},
+                                    default_doc="none", doc="The gearboxes, `[gearbox.\"NAME\"]` each."),
+                                Key(name="motor", value="tables", section=MOTOR_SECTION, default={}, default_doc="none",
+                                    doc="The motors, `[motor.\"NAME\"]` each.")))
+
+
+def _units(section: Section, *, drop: tuple[str, ...] = ()) -> dict[str, str]:
+    """The quantity keys of ``section`` and their SI units (``drop``: those read on their own)."""
+    return {k.name: k.unit for k in section.keys if k.value == "quantity" and k.name not in drop}
+
+
+def _required(section: Section) -> set[str]:
+    return {k.name for k in section.keys if k.required}
+
+
+_GEARBOX_KEYS = _units(GEARBOX_SECTION)
+_GEARBOX_REQUIRED = _required(GEARBOX_SECTION)
 #: A datasheet gives the back-EMF constant K_b [V s/rad] or the speed constant k_n = 1/K_b [rad/(s V)].
-_EMF_KEYS = {"back_emf_constant": "V*s/rad", "speed_constant": "rad/(s*V)"}
+_EMF_KEYS = {k: WINDING_SECTION.key(k).unit for k in ("back_emf_constant", "speed_constant")}
+_WINDING_KEYS = _units(WINDING_SECTION, drop=tuple(_EMF_KEYS))
+_WINDING_REQUIRED = _required(WINDING_SECTION)
+_MOTOR_KEYS = _units(MOTOR_SECTION)
 #: The SI unit of every numeric field of a catalog gearbox, motor and winding (for display).
 CATALOG_UNITS = {"gearbox": dict(_GEARBOX_KEYS), "motor": dict(_MOTOR_KEYS),
                  "winding": {**_WINDING_KEYS, "back_emf_constant": "V*s/rad"}}
@@ -63,8 +129,7 @@ def _check_keys(table: Any, allowed: set[str], required: set[str], where: str) -
 
 def _parse_gearbox(name: str, table: Any, source: str) -> Gearbox:
     where = f"{source}: [gearbox.{name!r}]"
-    allowed = set(_GEARBOX_KEYS) | {"stiffness", "stiffness_break_torques", "maker", "source"}
-    _check_keys(table, allowed, _GEARBOX_REQUIRED, where)
+    _check_keys(table, set(GEARBOX_SECTION.names()), _GEARBOX_REQUIRED, where)
     values = _convert(table, _GEARBOX_KEYS, where)
     stiff = table["stiffness"]
     stiff = stiff if isinstance(stiff, list) else [stiff]
@@ -82,14 +147,14 @@ def _parse_gearbox(name: str, table: Any, source: str) -> Gearbox:
 
 def _parse_motor(name: str, table: Any, source: str) -> Motor:
     where = f"{source}: [motor.{name!r}]"
-    _check_keys(table, set(_MOTOR_KEYS) | {"winding", "maker", "source"}, {"rotor_inertia", "winding"}, where)
+    _check_keys(table, set(MOTOR_SECTION.names()), _required(MOTOR_SECTION), where)
     values = _convert(table, _MOTOR_KEYS, where)
     windings = {}
     if not isinstance(table["winding"], dict) or not table["winding"]:
         raise CatalogError(f"{where} winding: expected at least one table [motor.{name!r}.winding.<letter>]")
     for letter, wt in table["winding"].items():
         wwhere = f"{source}: [motor.{name!r}.winding.{letter}]"
-        _check_keys(wt, set(_WINDING_KEYS) | set(_EMF_KEYS) | {"source"}, _WINDING_REQUIRED, wwhere)
+        _check_keys(wt, set(WINDING_SECTION.names()), _WINDING_REQUIRED, wwhere)
         emf = _convert(wt, _EMF_KEYS, wwhere)
         if len(emf) != 1:
             raise CatalogError(f"{wwhere}: give exactly one of back_emf_constant (V*s/rad) or speed_constant "
@@ -130,7 +195,7 @@ def parse_catalog(data: Mapping[str, Any], source: str) -> Catalog:
         On an unsupported schema, an unknown or missing key, a wrong unit or a non-physical
         value (the message names ``source`` and the table).
     """
-    _check_keys(dict(data), {"schema", "gearbox", "motor"}, set(), source)
+    _check_keys(dict(data), set(CATALOG_SECTION.names()), set(), source)
     schema = data.get("schema", CATALOG_SCHEMA)
     if schema != CATALOG_SCHEMA:
         raise CatalogError(f"{source}: schema {schema!r} is not supported; expected {CATALOG_SCHEMA!r}")

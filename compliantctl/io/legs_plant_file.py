@@ -142,7 +142,7 @@ def read_legs_plant(path: str | Path, top: Table) -> PlantSpec:
         kind = assign.string(j, choices=tuple(type_tables))
         src = type_tables[kind]
         # each joint gets its own reading of the type's table (fresh used-keys bookkeeping)
-        actuators.append(_actuator(Table(src.data, src.source, src.path, src.error), j, cat))
+        actuators.append(_actuator(Table(src.data, src.source, src.path, src.error, schema=src.section), j, cat))
     assign.finish()
     unused = sorted(set(type_tables) - {assign.data[j] for j in joints})
     if unused:

@@ -36,13 +36,12 @@ from ..plants import BUILDERS, COUPLINGS, ELECTRICAL_MODELS
 from ..plants.model import CompliantModel
 from .plant_sections import (PlantSpec, file_sha256, physical_quantity, read_cable_actuator, read_drive, read_load,
                              read_operating_torque)
+from .plant_schema import BUILDER_SECTIONS, PLANT_BUILDERS, PLANT_HEAD, PLANT_SCHEMA
 from .series_spring_section import read_series_spring_sections
 from .tables import Table, read_toml
 
 __all__ = ["load_plant", "read_plant", "PlantSpec", "PLANT_SCHEMA", "file_sha256", "read_drive", "read_cable_actuator",
            "read_operating_torque", "physical_quantity"]
-
-PLANT_SCHEMA = "compliantctl-plant/1"
 
 
 def _params(top: Table, builder: str, catalog: Catalog, name: str, electrical: str) -> Any:
@@ -119,9 +118,10 @@ def read_plant(path: str | Path, *, catalog: Catalog | None = None) -> PlantSpec
     """
     path = Path(path)
     data = read_toml(path, PlantFileError, "plant file")
-    top = Table(data, str(path), "", PlantFileError)
+    top = Table(data, str(path), "", PlantFileError, schema=PLANT_HEAD)
     top.schema(PLANT_SCHEMA)
-    builder = top.string("builder", choices=tuple(BUILDERS) + ("legs", "serial_arm"))
+    builder = top.string("builder", choices=PLANT_BUILDERS)
+    top.bind(BUILDER_SECTIONS[builder])  # every read from here on is checked against the builder's schema
     if builder == "serial_arm":  # fixed-base arms and legs of the impact study
         return read_arm_plant(path, top)
     if builder == "legs":  # multibody legs (Pinocchio, an optional dependency, is imported when built)

@@ -19,6 +19,7 @@ import tomllib
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from .schema import COMPUTED, REQUIRED, SchemaDrift, Section
 from .units import to_si
 
 __all__ = ["Table", "read_toml", "MISSING", "HINT_CUTOFF", "closest_key"]
@@ -108,14 +109,63 @@ class Table:
         Key path of this table (``""`` for the top level, ``"drive"``, ``"actuator1.cable"``).
     error : callable
         Exception class raised on bad input.
+    schema : Section, optional
+        The keys this table may hold (:mod:`compliantctl.io.schema`): every read is checked
+        against it (a reader that strays from its schema raises
+        :class:`~compliantctl.io.schema.SchemaDrift`), and sub-tables get the sections their
+        keys declare. Without one nothing is checked.
     """
 
-    def __init__(self, data: Any, source: str, path: str, error: Callable[[str], Exception]):
+    def __init__(self, data: Any, source: str, path: str, error: Callable[[str], Exception], *,
+                 schema: Section | None = None):
         if not isinstance(data, dict):
             raise error(f"{source}: [{path}] expected a table, got {data!r}")
         self.data, self.source, self.path, self.error = data, source, path, error
+        self.section = schema
         self._used: set[str] = set()
         self._known: set[str] = set()  # keys the reader asked about (for hints), read or not
+
+    def bind(self, schema: Section) -> "Table":
+        """Check the reads from now on against ``schema`` (e.g. once the builder is known).
+
+        Parameters
+        ----------
+        schema : Section
+            The table's keys.
+
+        Returns
+        -------
+        Table
+            This table.
+
+        Raises
+        ------
+        SchemaDrift
+            If a key already read is not declared by ``schema``.
+        """
+        for key in self._used:
+            schema.key(key)
+        self.section = schema
+        return self
+
+    def _declared(self, key: str, value: str, default: Any = COMPUTED) -> Any:
+        """The schema's declaration of ``key`` read as ``value`` with ``default`` (None unbound)."""
+        if self.section is None:
+            return None
+        decl = self.section.key(key)
+        if value != "any" and decl.value not in (value, "any"):
+            raise SchemaDrift(f"{self.section.name} {key}: read as {value}, declared as {decl.value}")
+        if key not in self.data and default is not COMPUTED and decl.check_default and decl.default is not COMPUTED:
+            expected = MISSING if decl.default is REQUIRED else decl.default
+            same = (default is expected) if MISSING in (default, expected) else default == expected
+            if not same:
+                raise SchemaDrift(f"{self.section.name} {key}: read with default {default!r}, declared {decl.default!r}")
+        return decl
+
+    def _check_unit(self, key: str, value: str, unit: str, default: Any) -> None:
+        decl = self._declared(key, value, default)
+        if decl is not None and decl.unit != unit:
+            raise SchemaDrift(f"{self.section.name} {key}: read in {unit!r}, declared in {decl.unit!r}")
 
     # ------------------------------------------------------------------ helpers
     def where(self, key: str) -> str:
@@ -151,6 +201,8 @@ class Table:
         return self.error(f"{self.where(key)}: {message}")
 
     def __contains__(self, key: str) -> bool:
+        if self.section is not None:
+            self.section.key(key)
         self._known.add(key)
         return key in self.data
 
@@ -227,6 +279,7 @@ class Table:
         float
             The finite value in ``unit`` (SI), or ``default``.
         """
+        self._check_unit(key, "quantity", unit, default)
         raw = self._get(key, default)
         if raw is default and key not in self.data:
             return default
@@ -263,6 +316,7 @@ class Table:
         list of float
             The finite values in ``unit`` (SI), or ``default``. Not range-checked otherwise.
         """
+        self._check_unit(key, "quantities", unit, default)
         raw = self._get(key, default)
         if raw is default and key not in self.data:
             return default
@@ -291,6 +345,9 @@ class Table:
         str
             The string, or ``default``.
         """
+        decl = self._declared(key, "string", default)
+        if decl is not None and choices is not None and decl.choices is not None and tuple(choices) != decl.choices:
+            raise SchemaDrift(f"{self.section.name} {key}: read with choices {tuple(choices)}, declared {decl.choices}")
         raw = self._get(key, default)
         if raw is default and key not in self.data:
             return default
@@ -315,6 +372,7 @@ class Table:
         list of str
             A copy of the list, or ``default``.
         """
+        self._declared(key, "strings", default)
         raw = self._get(key, default)
         if raw is default and key not in self.data:
             return default
@@ -339,6 +397,7 @@ class Table:
         int
             The integer, or ``default``.
         """
+        self._declared(key, "integer", default)
         raw = self._get(key, default)
         if raw is default and key not in self.data:
             return default
@@ -363,6 +422,7 @@ class Table:
         bool
             The value, or ``default``.
         """
+        self._declared(key, "boolean", default)
         raw = self._get(key, default)
         if raw is default and key not in self.data:
             return default
@@ -407,6 +467,7 @@ class Table:
         object
             The parsed TOML value, or ``default``.
         """
+        self._declared(key, "any")
         return self._get(key, default)
 
     def table(self, key: str, default: Any = MISSING) -> "Table":
@@ -424,12 +485,13 @@ class Table:
         -------
         Table
             The sub-table, with key path :meth:`key_path` and this table's source and error; its own
-            keys are checked by its own :meth:`finish`.
+            keys are checked by its own :meth:`finish`; bound to the section ``key`` declares.
         """
+        decl = self._declared(key, "table", default)
         raw = self._get(key, default)
         if not isinstance(raw, dict):
             raise self.fail(key, f"expected a table [{self.key_path(key)}], got {raw!r}")
-        return Table(raw, self.source, self.key_path(key), self.error)
+        return Table(raw, self.source, self.key_path(key), self.error, schema=decl.section if decl else None)
 
     def key_path(self, key: str) -> str:
         """The dotted path of ``key`` in the file (``actuator.gear`` for ``gear`` in ``[actuator]``).

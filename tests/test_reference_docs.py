@@ -1,0 +1,160 @@
+"""The input-file reference (docs/reference/) is generated from the schemas the readers enforce.
+
+Three things make it unable to drift: the committed pages equal a fresh rendering; every
+worked example parses with its reader; and a reader that strays from its schema (reads an
+undeclared key, another unit, another default) fails with SchemaDrift, so the keys a reader
+accepts are the keys the pages list.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from compliantctl.io import plant_schema
+from compliantctl.io.catalog_file import CATALOG_SECTION, load_catalog
+from compliantctl.io.plant_file import read_plant
+from compliantctl.io.plant_schema import BUILDER_SECTIONS, PLANT_BUILDERS
+from compliantctl.io.reference import EXAMPLES_DIR, REFERENCE_DIR, main, render_pages
+from compliantctl.io.schema import Key, SchemaDrift, Section
+from compliantctl.io.tables import Table
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _all_keys(section: Section, seen=None):
+    """(section name, key) for every key of a section and its sub-sections."""
+    seen = set() if seen is None else seen
+    keys = section.keys + ((section.open_key,) if section.open_key else ())
+    for key in keys:
+        yield section.name, key
+        if key.section is not None and id(key.section) not in seen:
+            seen.add(id(key.section))
+            yield from _all_keys(key.section, seen)
+
+
+def test_committed_pages_equal_a_fresh_rendering():
+    pages = render_pages(ROOT)
+    for name, text in pages.items():
+        path = ROOT / REFERENCE_DIR / name
+        assert path.is_file(), f"{path} is missing: run python -m compliantctl.io.reference"
+        assert path.read_text(encoding="utf-8") == text, (
+            f"{path} differs from its schema: run python -m compliantctl.io.reference and commit the result")
+    assert main(["--check", "--root", str(ROOT)]) == 0, "--check should find nothing to change"
+
+
+def test_check_reports_a_page_that_differs(tmp_path, capsys):
+    (tmp_path / REFERENCE_DIR).mkdir(parents=True)
+    (tmp_path / EXAMPLES_DIR).mkdir()
+    for example in (ROOT / EXAMPLES_DIR).iterdir():
+        (tmp_path / EXAMPLES_DIR / example.name).write_bytes(example.read_bytes())
+    assert main(["--root", str(tmp_path)]) == 0
+    page = tmp_path / REFERENCE_DIR / "plant-files.md"
+    page.write_text(page.read_text(encoding="utf-8").replace("| `inertia` |", "| `inertai` |", 1), encoding="utf-8")
+    assert main(["--check", "--root", str(tmp_path)]) == 1, "an edited page must fail the check"
+    assert "plant-files.md" in capsys.readouterr().out
+
+
+def _builder_block(page: str, builder: str) -> str:
+    start = page.index(f"\n## {builder}\n")
+    end = page.find("\n## ", start + 1)
+    return page[start:end if end > 0 else None]
+
+
+@pytest.mark.parametrize("builder", PLANT_BUILDERS)
+def test_every_key_of_every_builder_is_documented_under_it(builder):
+    block = _builder_block(render_pages(ROOT)["plant-files.md"], builder)
+    for section_name, key in _all_keys(BUILDER_SECTIONS[builder]):
+        shown = key.name if key.name.startswith("<") else f"`{key.name}`"
+        assert f"| {shown} |" in block, f"{builder}: {section_name} {key.name} is not in the reference"
+        if key.unit:
+            rows = [r for r in block.splitlines() if r.startswith(f"| {shown} |")]
+            assert any(f"| `{key.unit}` |" in r for r in rows), f"{builder}: {key.name} should show its unit {key.unit}"
+
+
+def test_every_catalog_key_is_documented():
+    page = render_pages(ROOT)["catalog-files.md"]
+    for section_name, key in _all_keys(CATALOG_SECTION):
+        assert f"| `{key.name}` |" in page, f"catalog {section_name} {key.name} is not in the reference"
+
+
+@pytest.mark.parametrize("builder", PLANT_BUILDERS)
+def test_each_builder_has_a_worked_example_the_reader_accepts(builder):
+    path = ROOT / EXAMPLES_DIR / f"plant-{builder}.toml"
+    spec = read_plant(path)
+    assert spec.builder == builder, f"{path} should use builder {builder}, got {spec.builder}"
+    text = path.read_text(encoding="utf-8").rstrip("\n")
+    assert text in _builder_block(render_pages(ROOT)["plant-files.md"], builder), "the page shows the example"
+    if builder not in ("legs", "serial_arm"):  # the multibody ones need Pinocchio to build
+        model = spec.build()
+        assert model.ss().nstates > 0, f"{builder}: the example should build a model"
+
+
+def test_the_catalog_example_loads_and_merges():
+    catalog = load_catalog(ROOT / EXAMPLES_DIR / "catalog-user.toml")
+    assert catalog.gearbox("MY-CSD-17").peak_torque == pytest.approx(55.0), "55 N*m as written in the example"
+    assert catalog.motor("MY-RBE-01211").windings["B"].peak_current == pytest.approx(10.6)
+
+
+def test_examples_use_every_builder_table():
+    """Each builder's example gives every table its builder requires (so the example is complete)."""
+    import tomllib
+    for builder, top in BUILDER_SECTIONS.items():
+        data = tomllib.loads((ROOT / EXAMPLES_DIR / f"plant-{builder}.toml").read_text(encoding="utf-8"))
+        required = [k.name for k in top.keys if k.value == "table" and k.required]
+        missing = [k for k in required if k not in data]
+        assert not missing, f"example of {builder} lacks its required table(s) {missing}"
+
+
+# ------------------------------------------------------------------ the enforcement itself
+_SECTION = Section(name="[t]", doc="test", keys=(
+    Key(name="length", value="quantity", unit="m", default=0.0, doc="a length"),
+    Key(name="mode", value="string", default="a", choices=("a", "b"), doc="a mode"),
+))
+
+
+def _table(data):
+    return Table(data, "f.toml", "t", ValueError, schema=_SECTION)
+
+
+def test_a_bound_table_reads_declared_keys_as_declared():
+    t = _table({"length": "2 cm"})
+    assert t.quantity("length", "m", 0.0) == pytest.approx(0.02), "2 cm is 0.02 m"
+    assert t.string("mode", "a", choices=("a", "b")) == "a"
+    t.finish()
+
+
+@pytest.mark.parametrize("read, why", [
+    (lambda t: t.quantity("width", "m", 0.0), "undeclared key"),
+    (lambda t: t.quantity("length", "mm", 0.0), "another unit"),
+    (lambda t: t.quantity("length", "m", 1.0), "another default"),
+    (lambda t: t.string("mode", "a", choices=("a", "b", "c")), "other choices"),
+    (lambda t: t.integer("length", 0), "another kind of value"),
+    (lambda t: "width" in t, "asking for an undeclared key"),
+])
+def test_a_reader_that_strays_from_its_schema_fails(read, why):
+    with pytest.raises(SchemaDrift):
+        read(_table({}))
+
+
+def test_the_plant_reader_is_bound_to_its_schema(monkeypatch):
+    """Drop a key from single_drive's [drive] schema: reading a file that uses it is a SchemaDrift."""
+    top = BUILDER_SECTIONS["single_drive"]
+    drive = top.key("drive").section.with_keys(drop=("gear_damping",))
+    monkeypatch.setitem(plant_schema.BUILDER_SECTIONS, "single_drive",
+                        top.with_keys(Key(name="drive", value="table", section=drive, doc="")))
+    with pytest.raises(SchemaDrift, match="gear_damping"):
+        read_plant(ROOT / EXAMPLES_DIR / "plant-single_drive.toml")
+
+
+def test_shipped_plants_read_under_their_schemas():
+    for path in sorted((ROOT / "plants").glob("*.toml")):
+        assert read_plant(path).builder in PLANT_BUILDERS, f"{path.name} should read under its builder's schema"
+
+
+def test_page_links_to_every_builder():
+    page = render_pages(ROOT)["plant-files.md"]
+    linked = re.findall(r"\[`(\w+)`\]\(#\w+\)", page)
+    assert linked == list(BUILDER_SECTIONS), "the overview table lists every builder, in order"

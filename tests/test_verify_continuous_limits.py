@@ -138,3 +138,86 @@ def test_shipped_knee_checks_continuous_limits_and_passes(knee_step):
     names = {c.name: c for c in run.verdict.checks}
     assert names["rms_current[m]"].passed and names["average_torque[gear]"].passed, run.verdict.checks
     assert run.passed, [c.reason for c in run.verdict.failures]
+
+
+# ---------------------------------------------------------------------- peak limits missing
+def _peak_metrics(torque_limit, current_limit):
+    from compliantctl.verify.checks.metrics import CurrentMetrics, TorqueMetrics
+    peak_torque, peak_current = 40.0, 12.0
+    return ScenarioMetrics(
+        scenario="s", duration=1.0, stability=StabilityMetrics(True, True, "x", 0.1),
+        torques=(TorqueMetrics(spring="gear", drive="m", peak=peak_torque, limit=torque_limit, limit_name="peak",
+                               fraction=peak_torque / torque_limit if math.isfinite(torque_limit) else math.nan),),
+        currents=(CurrentMetrics(drive="m", peak=peak_current, limit=current_limit,
+                                 fraction=peak_current / current_limit if math.isfinite(current_limit) else math.nan),))
+
+
+def test_peak_checks_without_catalog_limits_are_skipped_and_reported():
+    v = judge(_peak_metrics(math.inf, math.inf), VerifySpec())
+    assert [c.name for c in v.checks] == ["stable"], "no peak check is judged without its catalog limit"
+    assert [c.name for c in v.skipped] == ["torque[gear]", "current[m]"], "both peak checks listed as skipped"
+    assert "no peak_torque for the gearbox of drive m" in v.skipped[0].reason, v.skipped[0].reason
+    assert "no peak current is known for drive m" in v.skipped[1].reason, v.skipped[1].reason
+    assert "40 N*m" in v.skipped[0].reason and "12 A" in v.skipped[1].reason, "the measured peaks are reported"
+    with_limits = judge(_peak_metrics(55.0, 10.6), VerifySpec())
+    names = {c.name: c for c in with_limits.checks}
+    assert names["torque[gear]"].passed and names["torque[gear]"].value == pytest.approx(40 / 55), "40 of 55 N*m"
+    assert not names["current[m]"].passed and names["current[m]"].value == pytest.approx(12 / 10.6), "12 of 10.6 A"
+    assert with_limits.skipped == (), "nothing skipped when the catalog gives the limits"
+    off = judge(_peak_metrics(math.inf, math.inf), VerifySpec(max_torque_fraction=None, max_current_fraction=None))
+    assert off.skipped == (), "a check switched off is neither judged nor listed"
+
+
+def test_peak_fraction_is_nan_without_a_limit_in_the_run_metrics():
+    """scenario_metrics gives nan (not 0, which passed silently) for a drive without a peak current."""
+    from compliantctl.io.plant_file import load_plant
+    from compliantctl.verify.checks.metrics import scenario_metrics
+    from compliantctl.verify.scenarios.definition import ScenarioDefinition
+    model = load_plant(ROOT / "docs" / "reference" / "examples" / "plant-cable_drive_reduced.toml")
+    t = np.linspace(0.0, 0.1, 11)
+
+    class Signals(dict):  # a trajectory's interface: signals by name, and the time
+        time = t
+    signals = Signals({name: np.zeros_like(t) for name in model.state_names})
+    signals.update({name: 0.5 * np.ones_like(t) for name in model.current_names})  # 0.5 A held
+    signals.update({sp.output_name: np.ones_like(t) for sp in model.springs})
+    m = scenario_metrics(signals, model, ScenarioDefinition(name="s", duration=0.1), torque_limit="peak")
+    (current,) = m.currents
+    assert math.isinf(current.limit) and math.isnan(current.fraction), "an explicit drive has no peak current"
+    v = judge(m, VerifySpec())
+    assert [c.name for c in v.skipped][:1] == ["current[m]"], f"reported as skipped: {v.skipped}"
+
+
+def test_cli_reports_peak_checks_skipped_without_catalog_peaks(tmp_path, capsys):
+    """A knee whose user catalog gives no peak torque or current: `verify` prints, reports and records the skips."""
+    import json
+    import re as _re
+    text = (ROOT / "docs" / "reference" / "examples" / "catalog-user.toml").read_text(encoding="utf-8")
+    text = _re.sub(r"(?m)^peak_(torque|current) = .*\n", "", text)  # a datasheet without peak values
+    (tmp_path / "parts.toml").write_text(text, encoding="utf-8")
+    plant = (ROOT / "plants" / "ccub-knee.toml").read_text(encoding="utf-8")
+    plant = plant.replace('motor = "RBE-01211"', 'motor = "MY-RBE-01211"').replace(
+        'gearbox = "CSD-17-100-2A-GR"', 'gearbox = "MY-CSD-17"').replace(
+        'builder = "single_drive"', 'builder = "single_drive"\ncatalog = "parts.toml"')
+    (tmp_path / "plants").mkdir()
+    (tmp_path / "plants" / "parts.toml").write_text(text, encoding="utf-8")
+    (tmp_path / "plants" / "knee.toml").write_text(plant, encoding="utf-8")
+    design = (ROOT / "designs" / "ccub-knee-servo.toml").read_text(encoding="utf-8")
+    design = design.replace('plant = "../plants/ccub-knee.toml"', 'plant = "plants/knee.toml"')
+    design = _re.sub(r'(?m)^path = .*$', 'path = "knee-gains.json"', design)
+    (tmp_path / "knee.toml").write_text(design, encoding="utf-8")
+    (tmp_path / "knee-verify.toml").write_text(
+        'schema = "compliantctl-verify/1"\n[verify]\nduration = "0.3 s"\n[[verify.scenario]]\nname = "step"\n'
+        'step = [{ output = "theta_L", amplitude = "0.02 rad", time = "0.05 s" }]\n', encoding="utf-8")
+    assert main(["design", str(tmp_path / "knee.toml")]) == 0, capsys.readouterr().err
+    capsys.readouterr()
+    code = main(["verify", str(tmp_path / "knee-gains.json"), "--report", str(tmp_path / "report"), "--no-plots"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "skip torque[gear]: skipped: the catalog gives no peak_torque for the gearbox of drive m" in out, out
+    assert "skip current[m]: skipped: no peak current is known for drive m" in out, out
+    doc = json.loads((tmp_path / "report" / "metrics.json").read_text())
+    (run,) = doc["scenarios"]
+    assert [c["name"] for c in run["skipped"]] == ["torque[gear]", "current[m]"], run["skipped"]
+    assert run["metrics"]["torques"][0]["fraction"] == "nan", "no fraction without a limit (was 0.0: passed)"
+    assert "| torque[gear] |  | 1 | skipped |" in (tmp_path / "report" / "summary.md").read_text(), "report table"

@@ -16,7 +16,8 @@ Definitions (t_s: time of the step, A: its amplitude, r: the reference, y: the o
 - stable: every signal finite, and after the last input event the deviation of every
   plant state from its final mean shrinks (see :func:`stability_metrics`);
 - transmitted torque: peak |τ| of each gearbox spring over the catalog limit;
-- current: peak |i| of each winding over the motor's peak current;
+- current: peak |i| of each winding over the motor's peak current (both skipped, and listed
+  with the reason, where the catalog gives no such limit, like the continuous checks below);
 - RMS current: sqrt of the time average of i² over the run (trapezoidal rule) of each winding
   over its continuous current (catalog ``continuous_stall_current``, else ``rated_current``);
 - average torque: time average of |τ| over the run of each gearbox spring over the gearbox's
@@ -115,7 +116,10 @@ class StabilityMetrics:
 
 @dataclass(frozen=True)
 class TorqueMetrics:
-    """Peak transmitted gearbox torque [N m] of one spring against the catalog limit."""
+    """Peak transmitted gearbox torque [N m] of one spring against the catalog limit.
+
+    ``fraction`` is peak / limit, nan when the catalog gives no such limit (``limit`` inf).
+    """
 
     spring: str
     drive: str
@@ -127,7 +131,10 @@ class TorqueMetrics:
 
 @dataclass(frozen=True)
 class CurrentMetrics:
-    """Peak winding current [A] against the motor's peak current."""
+    """Peak winding current [A] against the motor's peak current.
+
+    ``fraction`` is peak / limit, nan when no peak current is known (``limit`` inf).
+    """
 
     drive: str
     peak: float
@@ -225,9 +232,9 @@ class Check:
 class Verdict:
     """Result of one scenario against its spec.
 
-    ``skipped``: checks the spec asks for that the catalog cannot support (no continuous
-    current, no average torque limit), each with ``passed`` True, value nan and the reason;
-    they do not enter :attr:`passed`.
+    ``skipped``: checks the spec asks for that the catalog cannot support (no peak torque or
+    current, no continuous current, no average torque limit), each with ``passed`` True, value
+    nan and the reason; they do not enter :attr:`passed`.
     """
 
     scenario: str
@@ -606,7 +613,7 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
         peak = float(np.max(np.abs(signals[total if total in signals else sp.output_name])))
         limit = float(getattr(drive.gearbox, f"{torque_limit}_torque"))
         torques.append(TorqueMetrics(spring=sp.name, drive=drive.name, peak=peak, limit=limit, limit_name=torque_limit,
-                                     fraction=peak / limit if math.isfinite(limit) else 0.0))
+                                     fraction=peak / limit if math.isfinite(limit) else math.nan))
     currents = []
     for drive in model.drives:
         # the winding carries the holding current (gravity) plus the motion's share
@@ -614,7 +621,7 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
         peak = float(np.max(np.abs(signals[name])))
         limit = float(drive.peak_current)
         currents.append(CurrentMetrics(drive=drive.name, peak=peak, limit=limit,
-                                       fraction=peak / limit if math.isfinite(limit) else 0.0))
+                                       fraction=peak / limit if math.isfinite(limit) else math.nan))
     rms_currents = []
     for drive in model.drives:
         name = f"i_{drive.name}_total" if f"i_{drive.name}_total" in signals else f"i_{drive.name}"
@@ -677,8 +684,9 @@ def judge(metrics: ScenarioMetrics, spec: VerifySpec) -> Verdict:
     Returns
     -------
     Verdict
-        One :class:`Check` per set threshold and signal, each with its reason; a continuous
-        check whose catalog limit is missing goes to ``skipped`` instead.
+        One :class:`Check` per set threshold and signal, each with its reason; a check against
+        a catalog limit (peak or average torque, peak or RMS current) whose limit is missing
+        (infinite) goes to ``skipped`` instead, with the reason.
     """
     checks: list[Check | None] = []
     st = metrics.stability
@@ -710,14 +718,15 @@ def judge(metrics: ScenarioMetrics, spec: VerifySpec) -> Verdict:
                                        f"steady-state error (mean over the last 10 %) of {tr.output}", ""))
             checks.append(_limit_check(f"residual[{tr.output}]", tr.residual, spec.max_residual_oscillation,
                                        f"residual oscillation (peak-to-peak, last 10 %) of {tr.output}", ""))
-    for tq in metrics.torques:
-        checks.append(_limit_check(f"torque[{tq.spring}]", tq.fraction, spec.max_torque_fraction,
-                                   f"peak torque {tq.peak:.4g} N*m of {tq.spring} over the gearbox {tq.limit_name} "
-                                   f"limit {tq.limit:.4g} N*m:", ""))
-    for c in metrics.currents:
-        checks.append(_limit_check(f"current[{c.drive}]", c.fraction, spec.max_current_fraction,
-                                   f"peak current {c.peak:.4g} A of drive {c.drive} over its peak current "
-                                   f"{c.limit:.4g} A:", ""))
+    # every check against a catalog limit: (name, fraction, limit, threshold, what, why skipped)
+    limited = [(f"torque[{tq.spring}]", tq.fraction, tq.limit, spec.max_torque_fraction,
+                f"peak torque {tq.peak:.4g} N*m of {tq.spring} over the gearbox {tq.limit_name} limit {tq.limit:.4g} N*m:",
+                f"the catalog gives no {tq.limit_name}_torque for the gearbox of drive {tq.drive} "
+                f"(peak |torque| {tq.peak:.4g} N*m)") for tq in metrics.torques]
+    limited += [(f"current[{c.drive}]", c.fraction, c.limit, spec.max_current_fraction,
+                 f"peak current {c.peak:.4g} A of drive {c.drive} over its peak current {c.limit:.4g} A:",
+                 f"no peak current is known for drive {c.drive}: its catalog winding gives no peak_current, or "
+                 f"the drive is given by explicit values (peak current {c.peak:.4g} A)") for c in metrics.currents]
     continuous = [(f"rms_current[{c.drive}]", c.fraction, c.limit, spec.max_rms_current_fraction,
                    f"RMS current {c.rms:.4g} A of drive {c.drive} over its continuous current {c.limit:.4g} A "
                    f"({c.limit_name}):",
@@ -729,7 +738,7 @@ def judge(metrics: ScenarioMetrics, spec: VerifySpec) -> Verdict:
                     f"the catalog gives no {a.limit_name}_torque for the gearbox of drive {a.drive} "
                     f"(average |torque| {a.average:.4g} N*m)") for a in metrics.average_torques]
     skipped = []
-    for name, fraction, limit, threshold, what, missing in continuous:
+    for name, fraction, limit, threshold, what, missing in limited + continuous:
         if threshold is None:
             continue
         if math.isfinite(limit):

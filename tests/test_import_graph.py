@@ -325,8 +325,12 @@ FUNCTION_IMPORTS = {
     ("compliantctl", "compliantctl.io"),
     ("compliantctl", "compliantctl.io.gain_file"),
     ("compliantctl", "compliantctl.io.runtime_file"),
-    # the CLI's command modules inside main's try (Ctrl-C while they load: exit 130)
-    ("compliantctl.cli.main", "compliantctl.cli"),
+    # start-up (benchmarks/bench_cli_startup.py): python-control when a state space is made, not
+    # when a plant file is read (compliantctl plants, show); the impact room for an arm plant only
+    ("compliantctl.plants.model", "control"),
+    ("compliantctl.plants.statespace", "control"),
+    ("compliantctl.legs.signs", "control"),
+    ("compliantctl.io.arm_plant_file", "compliantctl.impact.chain"),
     # matplotlib (the plotting room imports it) only when a figure is drawn
     ("compliantctl.cli.analysis_cmd", "compliantctl.plotting"),
     ("compliantctl.cli.analyze_cmd", "compliantctl.plotting"),

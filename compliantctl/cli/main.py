@@ -18,6 +18,7 @@ Exit codes, the same for every command:
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 import traceback
@@ -26,18 +27,53 @@ from .. import __version__
 from ..errors import CompliantCtlError
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "DEBUG_VARIABLE",
-           "build_parser", "main"]
+           "COMMANDS", "build_parser", "main"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Environment variable that, set to a non-empty value other than ``0``, prints tracebacks.
 DEBUG_VARIABLE = "COMPLIANTCTL_DEBUG"
 
-def build_parser() -> argparse.ArgumentParser:
+#: Every command, in the order ``--help`` lists them: (name, its module in compliantctl.cli, the
+#: one-line help of ``--help``). A command's module is imported only when the command is run
+#: (or by :func:`build_parser` without ``argv``), so ``compliantctl --help`` and the light commands
+#: do not load python-control, matplotlib, CasADi or Pinocchio; the tests check that each line
+#: here is the help its module registers.
+COMMANDS = (
+    ("plants", "plants_cmd", "list the shipped plant files"),
+    ("parts", "parts_cmd", "list the component catalog (gearboxes, motors) with units and sources"),
+    ("show", "show_cmd", "print a plant's joint-side parameters, signals and natural frequencies"),
+    ("bode", "analysis_cmd", "plot a Bode grid of a plant's channels to an image file"),
+    ("modes", "analysis_cmd", "print a plant's modes, resonances, anti-resonances and bandwidth guide"),
+    ("decouple", "analysis_cmd", "tune the waist decoupling gain lambda (G_dec) over a frequency band"),
+    ("legs", "legs_cmd", "a legs plant's operating point and unstable modes"),
+    ("design", "design_cmd", "design a discrete controller from a design file and write its gain file"),
+    ("gains", "gains_cmd", "inspect gain files"),
+    ("analyze", "analyze_cmd", "closed-loop analysis of a gain file: loops, disk margins, S and T, Nichols"),
+    ("verify", "verify_cmd", "run a gain file's controller on the nonlinear plant through its scenarios"),
+    ("pattern", "pattern_cmd", "generate a walking or quasi-dancing pattern (ZMP preview control, two stages)"),
+    ("impact", "impact_cmd", "worst impact configurations and joint-stiffness tuning of a compliant arm/leg"),
+    ("export", "export_cmd", "write a gain file's runtime as C99, or a plant as a MuJoCo model"),
+)
+
+
+def _named_command(argv: list[str]) -> str | None:
+    """The command ``argv`` names (its first argument that is not an option), or None."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     """The ``compliantctl`` argument parser with every command registered.
 
-    Each command module's ``register(sub)`` adds its parser, in the order ``--help`` lists them;
-    the command modules are imported here, so that a Ctrl-C while they load is answered by
-    :func:`main` with exit 130.
+    Each command module's ``register(sub)`` adds its parser, in the order ``--help`` lists them
+    (:data:`COMMANDS`). With ``argv``, only the module of the command it names is imported; the
+    other commands are listed by ``--help`` with their one-line help and loaded when named. The
+    modules are imported here, so that a Ctrl-C while they load is answered by :func:`main`
+    with exit 130.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The command line about to be parsed; default: import and register every command.
 
     Returns
     -------
@@ -53,13 +89,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true",
                         help=f"print the traceback of an internal error (or set {DEBUG_VARIABLE}=1)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    # imported here, inside main's try: a Ctrl-C while the rooms load is answered with exit 130
-    from . import (analysis_cmd, analyze_cmd, design_cmd, export_cmd, gains_cmd, impact_cmd, legs_cmd, parts_cmd,
-                   pattern_cmd, plants_cmd, show_cmd, verify_cmd)
-    for module in (plants_cmd, parts_cmd, show_cmd, analysis_cmd, legs_cmd, design_cmd, gains_cmd, analyze_cmd,
-                   verify_cmd, pattern_cmd, impact_cmd,
-                   export_cmd):  # the order --help lists
-        module.register(sub)
+    named = None if argv is None else _named_command(argv)
+    wanted = {module for name, module, _ in COMMANDS if argv is None or name == named}
+    loaded: set[str] = set()
+    for name, module, help_line in COMMANDS:
+        if module in loaded:
+            continue  # registered with an earlier command of the same module
+        if module in wanted:
+            # imported here, inside main's try: a Ctrl-C while the rooms load is answered with exit 130
+            importlib.import_module(f"{__package__}.{module}").register(sub)
+            loaded.add(module)
+        else:  # listed by --help; its module is loaded only when the command is named
+            sub.add_parser(name, help=help_line, add_help=False)
     return parser
 
 
@@ -85,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     debug = _debug_requested(argv)
     command = "compliantctl"
     try:
-        parser = build_parser()
+        parser = build_parser(argv)
         # --debug is accepted anywhere on the line (before or after the command)
         args = parser.parse_args([a for a in argv if a != "--debug"])
         if args.command:

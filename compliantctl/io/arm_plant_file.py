@@ -27,7 +27,6 @@ from pathlib import Path
 from ..errors import ParameterError, PlantFileError
 from ..legs.actuators import JointActuator
 from .catalog_file import default_catalog
-from ..impact.chain import ArmParams, serial_arm
 from .plant_sections import PlantSpec, file_sha256, physical_quantity, read_drive
 from .tables import Table
 
@@ -69,7 +68,9 @@ def read_arm_plant(path: str | Path, top: Table) -> PlantSpec:
     PlantFileError
         Naming the file, the key, the value and what was expected.
     """
-
+    # the impact room (numpy/scipy-heavy, Pinocchio when built) only for an arm plant: reading
+    # the other plant files (compliantctl plants, show) stays light
+    from ..impact.chain import ArmParams, serial_arm
     path = Path(path)
     name = top.string("name", path.stem)
     description = top.string("description", "")

@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
-import control
 import numpy as np
 
 from ..errors import ParameterError
@@ -190,6 +189,7 @@ def robot_ss(system: control.StateSpace, signs: SignConvention) -> control.State
     control.StateSpace
         Same names; every joint-related input and output multiplied by its sign.
     """
+    import control  # python-control on first use: reading a legs plant file (compliantctl plants) stays light
     su = np.diag([signs.signal_sign(u) for u in system.input_labels])
     sy = np.diag([signs.signal_sign(y) for y in system.output_labels])
     return control.ss(system.A, system.B @ su, sy @ system.C, sy @ system.D @ su, states=system.state_labels,

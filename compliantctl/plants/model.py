@@ -17,7 +17,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
-import control
 import numpy as np
 from scipy.linalg import eigvals
 
@@ -406,6 +405,7 @@ class CompliantModel:
             raise SignalNameError(f"model {self.name!r}: unknown output(s) {unknown}; valid outputs: {list(sig)}")
         c = np.array([sig[o].c for o in outputs]).reshape(len(outputs), a.shape[0])
         d = np.array([sig[o].d for o in outputs]).reshape(len(outputs), b.shape[1])
+        import control  # python-control on first use: reading a plant file (compliantctl plants, show) stays light
         return control.ss(a, b, c, d, states=list(self.state_names), inputs=list(self.input_names),
                           outputs=list(outputs), name=self.name)
 

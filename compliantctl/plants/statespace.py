@@ -9,8 +9,6 @@ from __future__ import annotations
 
 from typing import Any, Sequence
 
-import control
-
 from ..errors import ParameterError, SignalNameError
 
 __all__ = ["as_statespace"]
@@ -43,6 +41,7 @@ def as_statespace(system: Any, *, outputs: Sequence[str] | str | None = None) ->
     ParameterError
         ``system`` is neither a compliantctl model nor a python-control system.
     """
+    import control  # python-control on first use: importing the plants room (reading plant files) stays light
     if isinstance(outputs, str):
         outputs = [outputs]
     if hasattr(system, "ss") and hasattr(system, "output_names"):

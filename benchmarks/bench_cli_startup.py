@@ -1,0 +1,93 @@
+"""Benchmark: start-up time of the ``compliantctl`` command against a bare Python start.
+
+Each command line runs in a fresh interpreter (``python -m compliantctl.cli.main ...``, the
+code of the console script), timed as the wall time of the whole process; the baseline
+``python -c pass`` runs in the same loop, alternately (one run of each in turn, best of N)::
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_cli_startup.py [--repeats N]
+
+For each command the best time, the time over the baseline (the cost of compliantctl) and the
+ratio to the baseline are printed, and which heavy libraries (python-control, matplotlib,
+CasADi, Pinocchio) the command imported. Commands: ``--help``; ``parts`` (the catalog);
+``plants`` (reads every shipped plant file); ``show plants/ccub-knee.toml``; and, as the
+heavy reference, ``gains show`` of nothing (which loads the gain-file room and fails fast).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+HEAVY = ("control", "matplotlib", "casadi", "pinocchio")
+#: Prints which heavy modules the command imported, after running it like the console script.
+_PROBE = ("import runpy, sys\nsys.argv = ['compliantctl'] + sys.argv[1:]\n"
+          "try:\n    runpy.run_module('compliantctl.cli.main', run_name='__main__')\n"
+          "except SystemExit:\n    pass\n"
+          f"print('HEAVY=' + ','.join(m for m in {HEAVY!r} if m in sys.modules), file=sys.stderr)\n")
+
+COMMANDS = {
+    "python -c pass": None,
+    "--help": ["--help"],
+    "parts": ["parts"],
+    "plants": ["plants"],
+    "show ccub-knee": ["show", "plants/ccub-knee.toml"],
+    "gains show (no file)": ["gains", "show", "no-such-file.json"],
+}
+
+
+def _argv(args: list[str] | None) -> list[str]:
+    return [sys.executable, "-c", "pass"] if args is None else [sys.executable, "-m", "compliantctl.cli.main", *args]
+
+
+def _run_once(args: list[str] | None) -> float:
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+    t0 = time.perf_counter()
+    subprocess.run(_argv(args), cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
+    return time.perf_counter() - t0
+
+
+def heavy_imports(args: list[str]) -> str:
+    """The heavy libraries a command line imports (comma-separated, ``-`` for none).
+
+    Parameters
+    ----------
+    args : list of str
+        The arguments after ``compliantctl``.
+
+    Returns
+    -------
+    str
+        Which of python-control, matplotlib, CasADi, Pinocchio were in ``sys.modules`` at exit.
+    """
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+    done = subprocess.run([sys.executable, "-c", _PROBE, *args], cwd=ROOT, env=env, capture_output=True, text=True,
+                          check=False)
+    line = next((ln for ln in done.stderr.splitlines() if ln.startswith("HEAVY=")), "HEAVY=?")
+    return line.split("=", 1)[1] or "-"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--repeats", type=int, default=5, help="runs of each command line (best is kept)")
+    args = parser.parse_args()
+    best = {name: float("inf") for name in COMMANDS}
+    for _ in range(args.repeats):
+        for name, argv in COMMANDS.items():  # alternately: the baseline sees the same machine load
+            best[name] = min(best[name], _run_once(argv))
+    base = best["python -c pass"]
+    print(f"baseline python -c pass: {base * 1e3:7.0f} ms (best of {args.repeats})")
+    for name, argv in COMMANDS.items():
+        if argv is None:
+            continue
+        t = best[name]
+        print(f"{name:22s} {t * 1e3:7.0f} ms  (+{(t - base) * 1e3:6.0f} ms, x{t / base:5.1f} the baseline)  "
+              f"heavy imports: {heavy_imports(argv)}")
+
+
+if __name__ == "__main__":
+    main()

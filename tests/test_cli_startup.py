@@ -1,0 +1,77 @@
+"""CLI start-up: ``--help`` and the light commands load no heavy library (the time is in
+benchmarks/bench_cli_startup.py, never asserted here).
+
+Each command line runs in a fresh interpreter, as the console script does; what it imported is
+read from ``sys.modules`` at exit.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from compliantctl.cli.main import COMMANDS, build_parser
+
+ROOT = Path(__file__).resolve().parents[1]
+HEAVY = ("control", "matplotlib", "casadi", "pinocchio")
+_PROBE = ("import runpy, sys\nsys.argv = ['compliantctl'] + sys.argv[1:]\n"
+          "try:\n    runpy.run_module('compliantctl.cli.main', run_name='__main__')\n"
+          "except SystemExit as exc:\n    code = exc.code\n"
+          f"print('HEAVY=' + ','.join(m for m in {HEAVY!r} if m in sys.modules), file=sys.stderr)\n")
+
+
+def _run(*args: str) -> tuple[subprocess.CompletedProcess, set[str]]:
+    env = {**os.environ, "MPLBACKEND": "Agg", "OPENBLAS_NUM_THREADS": "1"}
+    done = subprocess.run([sys.executable, "-c", _PROBE, *args], cwd=ROOT, env=env, capture_output=True, text=True,
+                          timeout=300, check=False)
+    line = next((ln for ln in done.stderr.splitlines() if ln.startswith("HEAVY=")), None)
+    assert line is not None, f"the probe did not finish: {done.stderr[-2000:]}"
+    return done, {m for m in line.split("=", 1)[1].split(",") if m}
+
+
+def test_help_imports_no_heavy_library():
+    done, heavy = _run("--help")
+    assert "casadi" not in heavy and "pinocchio" not in heavy, f"--help imported {sorted(heavy)}"
+    assert not heavy, f"--help should not import python-control or matplotlib either, got {sorted(heavy)}"
+    text = " ".join(done.stdout.split())  # argparse wraps the help lines
+    for name, _, help_line in COMMANDS:
+        assert f"{name} {help_line}" in text, f"--help lists {name} with its help"
+
+
+@pytest.mark.parametrize("args", [("parts",), ("plants",), ("show", "plants/ccub-knee.toml")], ids=" ".join)
+def test_light_commands_import_no_heavy_library(args):
+    done, heavy = _run(*args)
+    assert "FAIL" not in done.stdout and done.stdout.strip(), f"{args} printed nothing: {done.stderr[-1000:]}"
+    assert not heavy, f"compliantctl {' '.join(args)} imported {sorted(heavy)}"
+
+
+def test_a_heavy_command_still_loads_what_it_needs():
+    """The probe sees imports: `gains show` loads the gain-file room (python-control) and exits 2 on a missing file."""
+    done, heavy = _run("gains", "show", "no-such-file.json")
+    assert "control" in heavy, f"gains show should load python-control, got {sorted(heavy)}"
+    assert "no-such-file.json" in done.stderr, done.stderr[-1000:]
+
+
+def _registered(parser) -> dict[str, str]:
+    action = next(a for a in parser._actions if a.dest == "command")
+    return {choice.dest: choice.help for choice in action._choices_actions}
+
+
+def test_command_table_is_what_the_modules_register():
+    full = _registered(build_parser())
+    table = {name: help_line for name, _, help_line in COMMANDS}
+    assert list(full) == list(table), "the table lists every command the modules register, in --help order"
+    for name, help_line in table.items():
+        assert full[name] == help_line, f"{name}: the table's help differs from its module's ({full[name]!r})"
+
+
+@pytest.mark.parametrize("name", [c[0] for c in COMMANDS])
+def test_a_named_command_gets_its_real_parser(name):
+    parser = build_parser([name])
+    sub = next(a for a in parser._actions if a.dest == "command").choices[name]
+    assert sub.add_help, f"{name}: the command's own parser (with -h), not the placeholder"
+    assert _registered(parser)[name] == dict((n, h) for n, _, h in COMMANDS)[name]

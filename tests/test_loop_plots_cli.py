@@ -111,3 +111,32 @@ def test_analyze_exits_1_on_an_unstable_loop(knee_gains, tmp_path, capsys):
     assert main(["analyze", str(knee_gains), "--plant", str(flipped)]) == 1
     out = capsys.readouterr().out
     assert "UNSTABLE" in out and "given with --plant" in out, out
+
+
+def test_design_plots_are_the_analyze_plots_of_the_gain_file_written(tmp_path, capsys):
+    """`design --plots DIR` writes what `analyze GAINS --plots DIR` writes for the same gain file."""
+    from compliantctl.cli.analyze_cmd import PLOTS
+    gains = tmp_path / "knee.json"
+    code = main(["design", str(REPO / "designs" / "ccub-knee-servo.toml"), "-o", str(gains),
+                 "--plots", str(tmp_path / "design-plots")])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert sorted(p.name for p in (tmp_path / "design-plots").iterdir()) == sorted(PLOTS), "the four analyze figures"
+    assert all((tmp_path / "design-plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for name in PLOTS)
+    assert f"wrote {tmp_path / 'design-plots' / 'loop-bode.png'}" in out, out
+    assert main(["analyze", str(gains), "--plots", str(tmp_path / "analyze-plots")]) == 0
+    capsys.readouterr()
+    for name in PLOTS:  # same data through the same plotting code: the same image, to the pixel
+        import matplotlib.image as mpimg
+        a = mpimg.imread(tmp_path / "design-plots" / name)
+        b = mpimg.imread(tmp_path / "analyze-plots" / name)
+        assert a.shape == b.shape and np.array_equal(a, b), f"{name}: design --plots differs from analyze --plots"
+
+
+def test_design_plots_into_an_unwritable_place_is_bad_input(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    code = main(["design", str(REPO / "designs" / "ccub-knee-servo.toml"), "-o", str(tmp_path / "k.json"),
+                 "--plots", str(blocker / "plots")])
+    err = capsys.readouterr().err
+    assert code == 2 and "--plots" in err and "cannot write the plots" in err, err

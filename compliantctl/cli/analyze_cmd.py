@@ -23,7 +23,7 @@ from ..synthesis import analyze_loop
 from ..io.gain_plant import plant_from_gains
 from .display import deg_text, gain_text, hz_text
 
-__all__ = ["register", "run", "analysis_lines"]
+__all__ = ["register", "run", "analysis_lines", "write_loop_plots", "PLOTS"]
 
 #: The figures ``--plots`` writes: file name → plotting function name.
 PLOTS = {"loop-bode.png": "loop_bode_plot", "disk-margin.png": "disk_margin_plot",
@@ -87,23 +87,52 @@ def analysis_lines(analysis) -> list[str]:
     return out
 
 
-def _write_plots(analysis, directory: Path, units) -> list[Path]:
+def write_loop_plots(analysis, directory: Path, units, option: str = "--plots") -> list[Path]:
+    """Write the closed-loop figures (:data:`PLOTS`) of an analysis into ``directory``, replaced as a whole.
+
+    Used by ``compliantctl analyze --plots`` and ``compliantctl design --plots``.
+
+    Parameters
+    ----------
+    analysis : LoopAnalysis
+        From :func:`compliantctl.synthesis.analyze_loop`.
+    directory : Path
+        The directory to (re)create; a previous one is replaced only once every figure is written.
+    units : Mapping
+        Signal name -> unit (the gain file's ``units``), for the closed-loop responses' axes.
+    option : str, optional
+        The command-line option named in the error message.
+
+    Returns
+    -------
+    list of Path
+        The files written, in the order of :data:`PLOTS`.
+
+    Raises
+    ------
+    ParameterError
+        When the directory cannot be written (any previous directory there is unchanged).
+    """
     import matplotlib.pyplot as plt  # pyplot: only when drawing (start-up time)
 
     from ..plotting import loop_plots  # matplotlib: only when drawing (start-up time)
 
     written = []
-    with replaced_directory(directory) as tmp:
-        for name, function in PLOTS.items():
-            draw = getattr(loop_plots, function)
-            fig = draw(analysis, units=units) if function == "closed_loop_response_plot" else draw(analysis)
-            try:
-                buffer = io.BytesIO()
-                fig.savefig(buffer, format="png", dpi=110)
-                (tmp / name).write_bytes(buffer.getvalue())
-            finally:
-                plt.close(fig)
-            written.append(directory / name)
+    try:
+        with replaced_directory(directory) as tmp:
+            for name, function in PLOTS.items():
+                draw = getattr(loop_plots, function)
+                fig = draw(analysis, units=units) if function == "closed_loop_response_plot" else draw(analysis)
+                try:
+                    buffer = io.BytesIO()
+                    fig.savefig(buffer, format="png", dpi=110)
+                    (tmp / name).write_bytes(buffer.getvalue())
+                finally:
+                    plt.close(fig)
+                written.append(directory / name)
+    except OSError as exc:
+        raise ParameterError(f"{option} {directory}: cannot write the plots ({exc.strerror or exc}); any "
+                             "previous directory there is unchanged") from None
     return written
 
 
@@ -130,10 +159,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"  note: {note}")
     print("\n".join(analysis_lines(analysis)))
     if args.plots is not None:
-        try:
-            written = _write_plots(analysis, args.plots, dict(gains.metadata.get("units", {})))
-        except OSError as exc:
-            raise ParameterError(f"--plots {args.plots}: cannot write the plots ({exc.strerror or exc}); any "
-                                 "previous directory there is unchanged") from None
+        written = write_loop_plots(analysis, args.plots, dict(gains.metadata.get("units", {})))
         print(f"wrote {', '.join(str(p) for p in written)}")
     return 0 if analysis.stable else 1

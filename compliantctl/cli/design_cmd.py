@@ -1,9 +1,10 @@
-"""``compliantctl design DESIGN_FILE [-o PATH] [--format json|npz|mat|yaml]``.
+"""``compliantctl design DESIGN_FILE [-o PATH] [--format json|npz|mat|yaml] [--plots DIR]``.
 
 Reads the design file, designs the controller (:func:`compliantctl.designer.design`),
 writes the gain file atomically and prints a summary: closed-loop poles summarised (dominant,
 slowest, fastest, least damped, ringing, deadbeat count; the full list is in the gain file),
-margins at each command, tracking bandwidth against the plant's resonances.
+margins at each command, tracking bandwidth against the plant's resonances. ``--plots DIR``
+writes the closed-loop figures of ``compliantctl analyze --plots`` for the gain file written.
 """
 
 from __future__ import annotations
@@ -18,7 +19,10 @@ from ..designer import DesignResult, design
 from ..errors import DesignError, GainFileError
 from ..io.design_file import GAIN_FORMATS, read_design
 from ..io.gain_file import format_from_path, write_gains
+from ..io.gain_plant import plant_from_gains
+from ..synthesis import analyze_loop
 from ..synthesis.pole_summary import summarize_poles
+from .analyze_cmd import PLOTS, write_loop_plots
 from .display import deg_text, gain_text, hz_text
 from .gains_cmd import trim_lines
 
@@ -41,6 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="gain file to write (default: [output] path of the design file)")
     p.add_argument("--format", choices=GAIN_FORMATS, default=None,
                    help="gain file encoding (default: from the output suffix, else the design file's [output] format)")
+    p.add_argument("--plots", type=Path, default=None, metavar="DIR",
+                   help="write the closed-loop figures of `compliantctl analyze --plots` (" + ", ".join(PLOTS)
+                        + ") of the gain file written into DIR (replaced as a whole)")
     p.set_defaults(func=run)
 
 
@@ -119,7 +126,9 @@ def run(args: argparse.Namespace) -> int:
     args : argparse.Namespace
         The parsed command line: ``design_file``; ``output`` (Path or None: the design file's
         ``[output] path``); ``format`` (str or None: ``--format``, else from the suffix of
-        ``--output``, else the design file's ``[output] format``).
+        ``--output``, else the design file's ``[output] format``); ``plots`` (Path or None:
+        the directory for the closed-loop figures of ``compliantctl analyze --plots``, made from
+        the gain file written, on the plant it records).
 
     Returns
     -------
@@ -146,4 +155,9 @@ def run(args: argparse.Namespace) -> int:
         raise GainFileError(f"{path}: cannot write the gain file ({exc.strerror or exc}); any previous file "
                             "there is unchanged") from None
     print("\n".join(summary_lines(result, written, fmt)))
+    if args.plots is not None:  # the analysis of `compliantctl analyze` on the gain file just written
+        model, _, _ = plant_from_gains(result.gains, written)
+        analysis = analyze_loop(model, result.gains.controller)
+        plots = write_loop_plots(analysis, args.plots, dict(result.gains.metadata.get("units", {})))
+        print(f"wrote {', '.join(str(p) for p in plots)}")
     return 0

@@ -48,3 +48,16 @@ def test_notebook_runs_end_to_end(path, monkeypatch):
     assert not errors, f"{path.name}: error outputs {[e.ename for e in errors]}"
     ran = [c for c in book.cells if c.cell_type == "code" and c.execution_count is not None]
     assert len(ran) == sum(c.cell_type == "code" for c in book.cells), f"{path.name}: not every code cell ran"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_markdown_links_stay_inside_the_repository(path):
+    """Every relative link or ``../`` path of a markdown cell names a file of the repository."""
+    import re
+    book = nbformat.read(path, as_version=4)
+    text = "\n".join(c.source for c in book.cells if c.cell_type == "markdown")
+    targets = re.findall(r"\]\(([^)\s]+)\)", text) + re.findall(r"`(\.\./[^`\s]+)`", text)
+    for target in (t.split("#")[0] for t in targets if not re.match(r"[a-z]+:", t)):
+        resolved = (path.parent / target).resolve()
+        assert resolved.is_relative_to(REPO), f"{path.name}: {target} points outside the repository"
+        assert resolved.exists(), f"{path.name}: {target} does not exist"

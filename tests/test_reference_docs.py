@@ -158,3 +158,87 @@ def test_page_links_to_every_builder():
     page = render_pages(ROOT)["plant-files.md"]
     linked = re.findall(r"\[`(\w+)`\]\(#\w+\)", page)
     assert linked == list(BUILDER_SECTIONS), "the overview table lists every builder, in order"
+
+
+# ------------------------------------------------------------------ scenario, pattern and impact files
+def _page_keys(page: str, top: Section):
+    text = render_pages(ROOT)[page]
+    for section_name, key in _all_keys(top):
+        shown = key.name if key.name.startswith("<") else f"`{key.name}`"
+        assert f"| {shown} |" in text, f"{page}: {section_name} {key.name} is not in the reference"
+    return text
+
+
+def test_scenario_page_lists_every_key_and_its_examples_parse():
+    from compliantctl.io.plant_file import load_plant
+    from compliantctl.io.scenario_file import check_against_model, load_scenario_file
+    from compliantctl.io.scenario_schema import SCENARIO_FILE
+    text = _page_keys("scenario-files.md", SCENARIO_FILE)
+    for field in ("max_rms_current_fraction", "friction_model", "angle_noise_std", "operating_torques"):
+        assert f"| `{field}` |" in text, f"{field} (a field of the engine's option or spec classes) is documented"
+    knee = load_plant(ROOT / "plants" / "ccub-knee.toml")
+    table = load_scenario_file(ROOT / EXAMPLES_DIR / "scenario-knee.toml")
+    assert [s.name for s in table.scenarios] == ["step", "impact", "sine-heavy"]
+    for scenario in table.scenarios:
+        check_against_model(scenario, knee)  # names and units fit the knee the example is for
+    assert table.scenarios[0].spec.max_rms_current_fraction == pytest.approx(0.8), '"80 %" as written'
+    assert table.scenarios[0].spec.max_linear_deviation is None, "false switches the check off"
+    assert table.sweep.runs == 50 and table.sweep.min_pass_rate == pytest.approx(0.95)
+    grid = load_scenario_file(ROOT / EXAMPLES_DIR / "scenario-grid.toml")
+    by_path = {u.path: u for u in grid.sweep.parameters}
+    assert by_path["gear_stiffness"].values == (8400.0, 13000.0) and not by_path["gear_stiffness"].relative
+    assert by_path["load.inertia"].values == (0.7, 1.0, 1.3) and by_path["load.inertia"].relative
+    for name in ("scenario-knee.toml", "scenario-grid.toml"):
+        assert (ROOT / EXAMPLES_DIR / name).read_text(encoding="utf-8").rstrip("\n") in text, f"{name} is shown"
+
+
+def test_pattern_page_lists_every_key_and_its_examples_parse():
+    from compliantctl.io.pattern_file import read_pattern
+    from compliantctl.io.pattern_schema import PATTERN_FILE
+    text = _page_keys("pattern-files.md", PATTERN_FILE)
+    walk = read_pattern(ROOT / EXAMPLES_DIR / "pattern-walk.toml")
+    assert walk.motion.step_time == pytest.approx(1.5), "gait_cycle 3 s is two steps of 1.5 s"
+    assert walk.motion.double_support_fraction == pytest.approx(0.2), '"20 %"'
+    dance = read_pattern(ROOT / EXAMPLES_DIR / "pattern-dance.toml")
+    assert dance.stages == 1 and dance.motion.k == 2
+    assert dance.preview.sample_time == pytest.approx(0.005), "the [preview] default the page states"
+    for name in ("pattern-walk.toml", "pattern-dance.toml"):
+        assert (ROOT / EXAMPLES_DIR / name).read_text(encoding="utf-8").rstrip("\n") in text
+
+
+def test_impact_page_lists_every_key_and_its_example_parses():
+    pytest.importorskip("pinocchio")
+    from compliantctl.io.impact_schema import IMPACT_FILE
+    from compliantctl.io.impact_study_file import read_impact_study
+    text = _page_keys("impact-study-files.md", IMPACT_FILE)
+    study = read_impact_study(ROOT / EXAMPLES_DIR / "impact-arm.toml")
+    assert study.joints == (1, 4) and study.starts == 16 and study.margin == pytest.approx(0.01)
+    assert (ROOT / EXAMPLES_DIR / "impact-arm.toml").read_text(encoding="utf-8").rstrip("\n") in text
+
+
+def test_the_scenario_pattern_and_impact_readers_are_bound_to_their_schemas(monkeypatch):
+    from compliantctl.io import impact_study_file, pattern_file, scenario_file
+    from compliantctl.io.pattern_file import read_pattern
+    from compliantctl.io.scenario_file import parse_verify_table
+    monkeypatch.setattr(scenario_file, "VERIFY", scenario_file.VERIFY.with_keys(drop=("seed",)))
+    with pytest.raises(SchemaDrift, match="seed"):
+        parse_verify_table({"scenario": [{"name": "hold", "duration": "0.1 s"}]}, "f.toml")
+    monkeypatch.setattr(pattern_file, "PATTERN_FILE", pattern_file.PATTERN_FILE.with_keys(drop=("stages",)))
+    with pytest.raises(SchemaDrift, match="stages"):
+        read_pattern(ROOT / EXAMPLES_DIR / "pattern-walk.toml")
+    monkeypatch.setattr(impact_study_file, "IMPACT_FILE", impact_study_file.IMPACT_FILE.with_keys(drop=("notes",)))
+    with pytest.raises(SchemaDrift, match="notes"):
+        impact_study_file.read_impact_study(ROOT / EXAMPLES_DIR / "impact-arm.toml")
+
+
+def test_scenario_entries_are_bound_too():
+    """The step entries (arrays of tables) carry their section: an entry's keys are checked as declared."""
+    from compliantctl.io.scenario_schema import VERIFY
+    from compliantctl.io.scenario_values import array_of_tables
+    t = Table({"scenario": [{"name": "a", "step": [{"output": "theta_L", "amplitude": 0.1}]}]}, "f.toml", "verify",
+              ValueError, schema=VERIFY)
+    (scenario,) = array_of_tables(t, "scenario")
+    (step,) = array_of_tables(scenario, "step")
+    assert step.section is not None and "amplitude" in step.section.names()
+    with pytest.raises(SchemaDrift):
+        step.quantity("time", "ms", 0.0)  # declared in s

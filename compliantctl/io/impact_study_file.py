@@ -32,11 +32,10 @@ from ..impact.chain import SerialArm
 from ..impact.hertz import HertzContact
 from ..impact.study import ImpactStudy
 from .plant_file import read_plant
+from .impact_schema import IMPACT_FILE, IMPACT_SCHEMA
 from .tables import Table, read_toml
 
 __all__ = ["IMPACT_SCHEMA", "read_impact_study"]
-
-IMPACT_SCHEMA = "compliantctl-impact/1"
 
 
 def read_impact_study(path: str | Path) -> ImpactStudy:
@@ -58,7 +57,7 @@ def read_impact_study(path: str | Path) -> ImpactStudy:
     """
 
     path = Path(path)
-    top = Table(read_toml(path, StudyError, "impact study file"), str(path), "", StudyError)
+    top = Table(read_toml(path, StudyError, "impact study file"), str(path), "", StudyError, schema=IMPACT_FILE)
     top.schema(IMPACT_SCHEMA)
     name = top.string("name", path.stem)
     top.raw("notes", None)

@@ -57,11 +57,10 @@ from pathlib import Path
 from ..errors import PatternError
 from ..walking.patterns import (SIDES, TRANSFER_SHAPES, DancingSpec, FootGeometry, PatternSpec, PreviewSpec,
                                 WalkingSpec)
+from .pattern_schema import PATTERN_FILE, PATTERN_SCHEMA
 from .tables import Table, read_toml
 
 __all__ = ["PATTERN_SCHEMA", "read_pattern"]
-
-PATTERN_SCHEMA = "compliantctl-pattern/1"
 
 
 def _fraction(t: Table, key: str) -> float:
@@ -160,7 +159,7 @@ def read_pattern(path: str | Path) -> PatternSpec:
         Naming the file, the key, the value and what was expected.
     """
     path = Path(path)
-    top = Table(read_toml(path, PatternError, "pattern file"), str(path), "", PatternError)
+    top = Table(read_toml(path, PatternError, "pattern file"), str(path), "", PatternError, schema=PATTERN_FILE)
     top.schema(PATTERN_SCHEMA, required=True)
     name = top.string("name", path.stem)
     plant = None

@@ -215,6 +215,7 @@ _LEGS_ACTUATOR = _cable_actuator("[actuator.<type>]", False).with_keys(
     physical("spring_damping", "rotational damping", "series_elastic: damping across the series spring.", 0.0,
              sign="nonnegative"),
     Key(name="operating_torque", value="any", unit="N*m", default=None, default_doc="one of the three",
+        value_doc='quantity or "equilibrium"',
         doc="As for [drive], or `\"equilibrium\"` (harmonic): the tangent at each joint's static equilibrium torque."),
     name="[actuator.<type>]", doc="An actuator type (the name is yours), assigned to joints in [joint_actuators].")
 _LEGS_ACTUATORS = Section(name="[actuator]", doc="The actuator types, one sub-table each.",

@@ -92,6 +92,7 @@ from ..verify.scenarios.definition import (AVERAGE_TORQUE_LIMITS, TORQUE_LIMITS,
 from ..verify.scenarios.against_model import check_scenario_names
 from .pattern_file import read_pattern
 from .plant_sections import file_sha256
+from .scenario_schema import SCENARIO_FILE, VERIFY, VERIFY_SCHEMA
 from .scenario_values import REFERENCE_UNIT, any_quantity, array_of_tables, si_value
 from .sweep_file import parse_sweep_table
 from .tables import MISSING, Table, read_toml
@@ -100,8 +101,6 @@ from .units import to_si
 
 __all__ = ["parse_verify_table", "load_scenario_file", "check_against_model", "check_design_matches",
            "find_scenario_file", "VERIFY_SCHEMA"]
-
-VERIFY_SCHEMA = "compliantctl-verify/1"
 
 #: Keys of a scenario's "nonlinear" value that mean every effect on / off.
 _PRESETS = ("all", "none")
@@ -371,7 +370,7 @@ def parse_verify_table(table_dict: Mapping[str, Any], source: str | Path) -> Ver
         names the file, the key path, the value and what was expected.
     """
     source = str(source)
-    t = Table(dict(table_dict), source, "verify", ScenarioError)
+    t = Table(dict(table_dict), source, "verify", ScenarioError, schema=VERIFY)
     classes = (NonlinearOptions, SensorOptions)
     defaults: dict[str, Any] = {
         "duration": t.quantity("duration", "s", MISSING, positive=True) if "duration" in t else MISSING,
@@ -433,7 +432,7 @@ def load_scenario_file(path: str | Path) -> VerifyTable:
                             f"{VERIFY_SCHEMA!r} and a [verify] table holding [[verify.scenario]] entries")
     if "builder" in data or "plant" in data:  # a design file: only its [verify] table is ours
         return parse_verify_table(data["verify"], path)
-    top = Table(data, str(path), "", ScenarioError)
+    top = Table(data, str(path), "", ScenarioError, schema=SCENARIO_FILE)
     top.schema(VERIFY_SCHEMA)
     design = top.string("design", "")
     top.string("description", "")

@@ -82,11 +82,12 @@ def array_of_tables(t: Table, key: str) -> list[Table]:
     -------
     list of Table
         One per entry, with key paths ``key[i]`` and :class:`~compliantctl.errors.ScenarioError`
-        as their error.
+        as their error, bound to the section ``key`` declares when ``t`` has a schema.
     """
     raw = t.raw(key, [])
     if isinstance(raw, dict):
         raw = [raw]
     if not isinstance(raw, list) or not all(isinstance(r, dict) for r in raw):
         raise t.fail(key, f"expected a table or an array of tables ([[...{key}]]), got {raw!r}")
-    return [Table(r, t.source, f"{t.key_path(key)}[{i}]", ScenarioError) for i, r in enumerate(raw)]
+    section = t.section.key(key).section if t.section is not None else None  # the entries' schema
+    return [Table(r, t.source, f"{t.key_path(key)}[{i}]", ScenarioError, schema=section) for i, r in enumerate(raw)]

@@ -82,6 +82,9 @@ class Key:
         actuator types a file defines) and ``doc`` says which.
     section : Section, optional
         For ``"table"`` and ``"tables"`` keys: the section of the sub-table(s).
+    value_doc : str, optional
+        How the reference names the value when :attr:`value` says too little (an ``"any"`` key:
+        ``"number or quantity"``, ``"string or table"``).
     """
 
     name: str
@@ -95,6 +98,7 @@ class Key:
     constraint: str = ""
     choices: tuple[str, ...] | None = None
     section: "Section | None" = None
+    value_doc: str = ""
 
     def __post_init__(self) -> None:
         if self.value not in VALUE_KINDS:

@@ -157,7 +157,13 @@ class Table:
             raise SchemaDrift(f"{self.section.name} {key}: read as {value}, declared as {decl.value}")
         if key not in self.data and default is not COMPUTED and decl.check_default and decl.default is not COMPUTED:
             expected = MISSING if decl.default is REQUIRED else decl.default
-            same = (default is expected) if MISSING in (default, expected) else default == expected
+            if default is MISSING or expected is MISSING:
+                same = default is expected
+            else:
+                try:
+                    same = bool(default == expected)
+                except ValueError:  # an array default: compared as the reference prints it
+                    same = repr(default) == repr(expected)
             if not same:
                 raise SchemaDrift(f"{self.section.name} {key}: read with default {default!r}, declared {decl.default!r}")
         return decl

@@ -19,6 +19,9 @@ __all__ = [
     "SignalNameError",
     "CompileCacheError",
     "CompileError",
+    "ContactError",
+    "SolePolygonError",
+    "FrictionCoefficientError",
 ]
 
 
@@ -72,3 +75,15 @@ class SignalNameError(CompliantCtlError, KeyError):
 
     def __str__(self) -> str:  # KeyError quotes its argument; keep the message readable
         return str(self.args[0]) if self.args else ""
+
+
+class ContactError(CompliantCtlError, ValueError):
+    """Contact parameters are not physical (a sole, a friction coefficient, a contact law's settings)."""
+
+
+class SolePolygonError(ContactError):
+    """A sole polygon is not convex, has zero area, repeats a vertex or has fewer than three vertices."""
+
+
+class FrictionCoefficientError(ContactError):
+    """A friction coefficient μ is negative or not a finite number."""

@@ -167,7 +167,7 @@ def room(module: str) -> str:
 #: Shared by every room: errors, value checks, read-only arrays, the compiled-library cache.
 FOUNDATION = frozenset({"errors", "validation", "_readonly", "_summary", "compile_cache"})
 MODEL_ROOMS = frozenset({"parts", "plants", "legs"})
-CORE_ROOMS = MODEL_ROOMS | {"analysis", "synthesis", "verify", "runtime", "walking", "impact"}
+CORE_ROOMS = MODEL_ROOMS | {"analysis", "synthesis", "verify", "runtime", "walking", "impact", "contact"}
 #: Room → the rooms it may import (its own room always). Core rooms in the README's order, the
 #: edges (io, plotting, cli, the design and verification steps and the package's front door)
 #: after them. Core rooms never import an edge.
@@ -183,8 +183,10 @@ ALLOWED = {
     "analysis": FOUNDATION | MODEL_ROOMS,
     "synthesis": FOUNDATION | MODEL_ROOMS | {"analysis"},
     # walking: the multibody ZMP of a run and the support polygon (walking imports no verify)
-    "verify": FOUNDATION | MODEL_ROOMS | {"analysis", "synthesis", "walking"},
+    "verify": FOUNDATION | MODEL_ROOMS | {"analysis", "synthesis", "walking", "contact"},
     "impact": FOUNDATION | MODEL_ROOMS | {"analysis", "synthesis"},
+    # contact that can be lost: soles, wrench admissibility, contact laws (after legs, before verify)
+    "contact": FOUNDATION | MODEL_ROOMS,
     # the deployed controller: gains (synthesis) around the plant's trims and limits
     "runtime": FOUNDATION | {"plants", "synthesis"},
     # walking patterns: preview control (synthesis' Riccati solver) on the legs models
@@ -344,6 +346,8 @@ FUNCTION_IMPORTS = {
     # encodings of one gain-file format each
     ("compliantctl.io.gain_encodings", "yaml"),
     ("compliantctl.io.gain_encodings", "scipy.io"),
+    # the mujoco extra (optional): the contact scene's validation run
+    ("compliantctl.contact.mjcf", "mujoco"),
     # the legs extra (optional): Pinocchio, adam, icub-models
     ("compliantctl.legs.engine", "pinocchio"),
     ("compliantctl.legs.fast_dynamics", "adam.casadi"),

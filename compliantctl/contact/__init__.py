@@ -1,0 +1,23 @@
+"""Contact that can be lost: soles, the admissibility of a contact wrench, contact laws, transitions.
+
+A sole holds only while its contact wrench is admissible (normal force ≥ 0, centre of pressure
+inside the sole, tangential force inside the friction cone); otherwise the foot lifts, rotates
+about an edge or slides. This room holds the sole geometry (:class:`SolePolygon`), the test of
+a wrench (:func:`admissibility`), a rigid body on flat ground stepped by a contact law — rigid
+with complementarity by time stepping (:class:`RigidContact`, the toolbox's choice) or
+compliant (:class:`CompliantContact`, measured against it) — and the reports of its transitions
+and falls (:class:`ContactEvent`, :class:`FallReport`). See docs/contact.md.
+"""
+
+from .body import BodyState, Push, RigidBody, rotation_about, tilt_angle
+from .compliant import CompliantContact
+from .events import ContactEvent, FallCriterion, FallReport, SupportMode, support_mode
+from .rigid_stepping import RigidContact, StepResult
+from .simulate import ContactRun, holding_wrench, simulate_contact
+from .sole import SolePolygon, check_friction_coefficient
+from .wrench import Admissibility, ContactWrench, Violation, admissibility
+
+__all__ = ["SolePolygon", "check_friction_coefficient", "ContactWrench", "Violation", "Admissibility", "admissibility",
+           "RigidBody", "BodyState", "Push", "rotation_about", "tilt_angle", "RigidContact", "CompliantContact",
+           "StepResult", "ContactRun", "simulate_contact", "holding_wrench", "ContactEvent", "FallCriterion",
+           "FallReport", "SupportMode", "support_mode"]

@@ -1,0 +1,139 @@
+"""The sole polygon and the admissibility of a contact wrench (compliantctl.contact, issue 13).
+
+Independent sources: the shoelace area and centroid of a triangle and a rectangle by hand;
+scipy's convex hull (Qhull) for random convex polygons and for which points lie inside; the
+contact conditions worked out by hand for wrenches that break each one by a known amount.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial import ConvexHull
+
+from compliantctl.contact import (CompliantContact, ContactWrench, FallCriterion, RigidContact, SolePolygon,
+                                  admissibility, support_mode)
+from compliantctl.contact.wrench import CENTRE_OF_PRESSURE, FRICTION_CONE, NORMAL_FORCE
+from compliantctl.errors import ContactError, FrictionCoefficientError, ParameterError, SolePolygonError
+
+
+# ---------------------------------------------------------------------- the sole
+def test_rectangle_area_centroid_and_orientation():
+    sole = SolePolygon.rectangle(0.14, 0.07, center_offset=0.02, name="r_sole")
+    assert sole.area == pytest.approx(0.14 * 0.07, rel=1e-12), "area of a 0.14 x 0.07 m rectangle"
+    np.testing.assert_allclose(sole.centroid, [0.02, 0.0], atol=1e-15, err_msg="centroid: the offset centre")
+    x, y = sole.vertices[:, 0], sole.vertices[:, 1]
+    assert 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) > 0, "vertices stored counter-clockwise"
+
+
+def test_clockwise_input_is_stored_counter_clockwise_and_keeps_its_first_vertex():
+    clockwise = [(0.0, 0.0), (0.0, 1.0), (1.0, 0.0)]
+    sole = SolePolygon(clockwise)
+    np.testing.assert_array_equal(sole.vertices, [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)],
+                                  err_msg="reversed to counter-clockwise from the first vertex")
+    assert sole.area == pytest.approx(0.5), "triangle area 1/2"
+    np.testing.assert_allclose(sole.centroid, [1 / 3, 1 / 3], rtol=1e-12, err_msg="triangle centroid: vertex mean")
+
+
+@pytest.mark.parametrize("vertices, words", [
+    ([(0, 0), (2, 0), (1, 0.2), (2, 2), (0, 2)], "not convex"),      # a notch: reflex corner at (1, 0.2)
+    ([(0, 0), (1, 0), (2, 0)], "zero area"),                         # collinear
+    ([(0, 0), (1, 0), (1, 0), (0, 1)], "repeats"),                   # repeated vertex
+    ([(0, 0), (1, 1)], "at least three"),
+    ([(0, 0), (1, 0), (float("nan"), 1)], "finite"),
+], ids=["non-convex", "collinear", "repeated", "two-vertices", "nan"])
+def test_bad_sole_polygons_are_named_errors(vertices, words):
+    with pytest.raises(SolePolygonError, match=words) as info:
+        SolePolygon(vertices, name="l_sole")
+    assert "l_sole" in str(info.value), "the message names the sole"
+    assert isinstance(info.value, ContactError) and isinstance(info.value, ValueError), "a ContactError, a ValueError"
+
+
+def test_a_self_intersecting_star_is_refused():
+    angles = np.arange(5) * 4 * np.pi / 5  # the pentagram: every turn to the left, but winding twice
+    with pytest.raises(SolePolygonError, match="crosses itself"):
+        SolePolygon(np.column_stack([np.cos(angles), np.sin(angles)]))
+
+
+def test_zero_size_rectangle_is_refused():
+    with pytest.raises(SolePolygonError, match="width"):
+        SolePolygon.rectangle(0.1, 0.0)
+
+
+@pytest.mark.parametrize("make", [lambda: RigidContact(mu=-0.1), lambda: CompliantContact(
+    mu=-0.1, stiffness=1e4, damping=10.0, slip_velocity=1e-3), lambda: admissibility(
+    ContactWrench(force=(0, 0, 1), moment=(0, 0, 0)), SolePolygon.rectangle(0.1, 0.1), -0.1)],
+    ids=["rigid", "compliant", "admissibility"])
+def test_negative_friction_coefficient_is_a_named_error(make):
+    with pytest.raises(FrictionCoefficientError, match=">= 0"):
+        make()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(min_value=0, max_value=2 ** 31 - 1))
+def test_random_convex_polygons_against_qhull(seed):
+    rng = np.random.default_rng(seed)
+    points = rng.normal(size=(12, 2)) * [0.1, 0.05]
+    hull = ConvexHull(points)
+    start = int(rng.integers(len(hull.vertices)))
+    ordered = np.roll(points[hull.vertices], -start, axis=0)  # Qhull: counter-clockwise in 2-D
+    sole = SolePolygon(ordered[::-1] if rng.random() < 0.5 else ordered)
+    assert sole.area == pytest.approx(hull.volume, rel=1e-9), "area: Qhull's 'volume' in 2-D"
+    for p in rng.normal(size=(20, 2)) * [0.12, 0.06]:
+        qhull_margin = -np.max(hull.equations[:, :2] @ p + hull.equations[:, 2])  # unit outward normals
+        assert np.min(sole.edge_distances(p)) == pytest.approx(qhull_margin, abs=1e-12), \
+            "signed distance inside the sole against Qhull's facet equations"
+
+
+# ---------------------------------------------------------------------- admissibility
+SOLE = SolePolygon.rectangle(0.2, 0.1, name="foot")  # x in [-0.1, 0.1], y in [-0.05, 0.05]
+
+
+def test_a_wrench_inside_all_three_conditions_is_admissible_with_its_margins():
+    # f = (1, 2, 20) N, CoP (0.03, -0.01) m: m_x = y f_z = -0.2, m_y = -x f_z = -0.6
+    result = admissibility(ContactWrench(force=(1.0, 2.0, 20.0), moment=(-0.2, -0.6, 0.0)), SOLE, 0.5)
+    assert result.admissible, result.violations
+    np.testing.assert_allclose(result.centre_of_pressure, (0.03, -0.01), rtol=1e-12, err_msg="CoP = (-m_y, m_x)/f_z")
+    assert result.cop_margin == pytest.approx(0.04), "nearest edge: y = -0.05, 0.04 m away"
+    assert result.friction_margin == pytest.approx(0.5 * 20 - np.hypot(1, 2)), "mu f_z - |f_t|"
+
+
+@pytest.mark.parametrize("wrench, condition, amount", [
+    (ContactWrench(force=(0.0, 0.0, -3.0), moment=(0.0, 0.0, 0.0)), NORMAL_FORCE, 3.0),
+    (ContactWrench(force=(0.0, 0.0, 10.0), moment=(0.0, -1.3, 0.0)), CENTRE_OF_PRESSURE, 0.03),   # CoP x = 0.13
+    (ContactWrench(force=(0.0, 0.0, 10.0), moment=(0.7, 0.0, 0.0)), CENTRE_OF_PRESSURE, 0.02),    # CoP y = 0.07
+    (ContactWrench(force=(3.0, 4.0, 8.0), moment=(0.0, 0.0, 0.0)), FRICTION_CONE, 5.0 - 0.5 * 8.0),
+], ids=["pulling", "cop-front", "cop-left", "friction"])
+def test_each_broken_condition_is_named_with_its_amount(wrench, condition, amount):
+    result = admissibility(wrench, SOLE, 0.5)
+    assert not result.admissible
+    assert [v.condition for v in result.violations] == [condition], result.violations
+    assert result.violations[0].amount == pytest.approx(amount, rel=1e-12), "how far beyond the limit"
+
+
+def test_the_violated_edge_is_the_one_the_foot_would_rotate_about():
+    result = admissibility(ContactWrench(force=(0.0, 0.0, 10.0), moment=(0.0, -1.3, 0.0)), SOLE, 0.5)
+    front = SOLE.vertices[result.nearest_edge: result.nearest_edge + 2]
+    np.testing.assert_allclose(front[:, 0], [0.1, 0.1], err_msg="the front edge x = +0.1 m")
+    assert "edge" in result.violations[0].detail and "foot" in result.violations[0].detail
+
+
+def test_support_modes_of_a_rectangle():
+    assert support_mode(SOLE, np.array([True] * 4)).kind == "flat"
+    assert support_mode(SOLE, np.array([False] * 4)).kind == "lifted"
+    edge = support_mode(SOLE, np.array([False, True, True, False]))
+    assert (edge.kind, edge.edge) == ("edge", 1), "vertices 1, 2: the front edge (edge 1)"
+    assert support_mode(SOLE, np.array([True, False, True, False])).kind == "line", "a diagonal"
+    assert support_mode(SOLE, np.array([False, False, True, False])).kind == "vertex"
+
+
+def test_fall_criterion():
+    fall = FallCriterion(max_tilt=0.5, min_height=0.3)
+    assert fall.check(1.0, "pelvis", 0.1, 0.5) is None
+    report = fall.check(1.0, "r_foot", 0.6, 0.5)
+    assert (report.quantity, report.body, report.time) == ("tilt", "r_foot", 1.0)
+    assert fall.check(2.0, "pelvis", 0.1, 0.2).quantity == "height"
+    with pytest.raises(ParameterError):
+        FallCriterion(max_tilt=-1.0)

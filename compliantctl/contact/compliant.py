@@ -101,6 +101,6 @@ class CompliantContact:
                           velocity=v_new, angular_velocity=w_new, forces=forces, point_velocities=u,
                           iterations=0)
 
-    def touching(self, gaps: np.ndarray, forces: np.ndarray) -> np.ndarray:
+    def touching(self, gaps: np.ndarray, forces: np.ndarray, velocities: np.ndarray) -> np.ndarray:
         """Which contact points touch the ground: those on or below its surface (bool (m,))."""
         return gaps <= 0

@@ -109,6 +109,8 @@ def _skew_stack(arms: np.ndarray) -> np.ndarray:
 
 #: Gauss–Seidel sweeps before the active-set solve is tried.
 _SWEEPS_BEFORE_POLISH = 8
+#: Most updates of the sliding directions in the active-set solve.
+_DIRECTION_UPDATES = 12
 
 
 def _gauss_seidel(delassus: np.ndarray, u0: np.ndarray, impulse: np.ndarray, bias: np.ndarray, mu: float,
@@ -168,7 +170,7 @@ def _polish(delassus: np.ndarray, u0: np.ndarray, impulse: np.ndarray, bias: np.
     """The exact impulses for the active set the sweeps found, or None if that set is not the solution's.
 
     Loaded points that stick get u = (0, 0, −g/h), loaded points that slide u_n = −g/h with
-    λ_t = −μ λ_n û_t (the sliding direction refined a few times), the others λ = 0; the
+    λ_t = −μ λ_n û_t (the sliding direction û_t refined until it settles), the others λ = 0; the
     (possibly rank-deficient: four points of one rigid sole) linear system is solved in the
     least-squares, minimum-norm sense, and the result is accepted only if it satisfies the
     whole law: λ_n ≥ 0, |λ_t| ≤ μ λ_n, free points not below the ground, sliding opposite to
@@ -186,7 +188,8 @@ def _polish(delassus: np.ndarray, u0: np.ndarray, impulse: np.ndarray, bias: np.
     target = np.zeros(3 * m)
     target[2::3] = -bias
     u_tol = 1e-9 + limit * float(np.max(np.abs(np.diagonal(delassus))))
-    for _ in range(4):
+    refresh = True
+    for _ in range(_DIRECTION_UPDATES):
         cols, rows = [], []
         for i in np.flatnonzero(loaded):
             k = 3 * i
@@ -218,6 +221,8 @@ def _polish(delassus: np.ndarray, u0: np.ndarray, impulse: np.ndarray, bias: np.
                     refresh = True
         if not refresh:
             break
+    if refresh:  # the sliding directions did not settle
+        return None
     if np.any(lam[:, 2] < -limit):
         return None
     if np.any(np.hypot(lam[:, 0], lam[:, 1]) > mu * lam[:, 2] + limit):
@@ -314,7 +319,10 @@ class RigidContact:
         scale = body.mass * 9.81 * h  # the impulse of the weight over a step
         first = min(self.iterations, _SWEEPS_BEFORE_POLISH)
         impulse, sweeps, converged = _gauss_seidel(delassus, u0, impulse, bias, self.mu, first, self.tolerance * scale)
-        if not converged:
+        # a first sweep that changes nothing: the warm start is the solution; otherwise the sweeps'
+        # small changes do not prove convergence (Gauss-Seidel creeps on redundant contacts), the
+        # active-set solve does
+        if not (converged and sweeps == 1):
             polished = _polish(delassus, u0, impulse, bias, self.mu, self.tolerance * scale)
             if polished is not None:
                 impulse = polished
@@ -332,6 +340,11 @@ class RigidContact:
                           velocity=v_new, angular_velocity=w_new, forces=lam / h,
                           point_velocities=v_new + cross_rows(w_new, arms), iterations=sweeps)
 
-    def touching(self, gaps: np.ndarray, forces: np.ndarray) -> np.ndarray:
-        """Which contact points touch the ground: loaded, or within ``gap_tolerance`` of it (bool (m,))."""
-        return (forces[:, 2] > 0) | (gaps <= self.gap_tolerance)
+    def touching(self, gaps: np.ndarray, forces: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+        """Which contact points touch the ground (bool (m,)).
+
+        Loaded ones, and unloaded ones within ``gap_tolerance`` [m] of the ground that do not
+        move away from it (faster than 1 µm/s): a point at rest on the ground with no share of
+        a statically indeterminate load still touches.
+        """
+        return (forces[:, 2] > 0) | ((gaps <= self.gap_tolerance) & (velocities[:, 2] <= 1e-6))

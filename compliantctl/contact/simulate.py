@@ -23,7 +23,7 @@ from ..validation import check_scalar
 from .body import BodyState, Push, RigidBody, tilt_angle
 from .compliant import CompliantContact
 from .events import (FLAT, LIFT_OFF, LIFTED, ROTATION, SLIP, STICK, TOUCHDOWN, FLAT_AGAIN, ContactEvent,
-                     FallCriterion, FallReport, support_mode)
+                     FallCriterion, FallReport, SupportMode, support_mode)
 from .rigid_stepping import RigidContact, cross_rows
 from .wrench import CENTRE_OF_PRESSURE, FRICTION_CONE, NORMAL_FORCE, ContactWrench, admissibility
 
@@ -55,6 +55,8 @@ class ContactRun:
         that of the first step.
     iterations : ndarray of int, shape (N,)
         Solver sweeps per step (0 for the explicit compliant law).
+    initial_mode : SupportMode
+        How the sole rests at t = 0 (flat, on an edge...), from which the events start.
     events : tuple of ContactEvent
         The contact transitions, in time order.
     fall : FallReport or None
@@ -70,6 +72,7 @@ class ContactRun:
     angular_velocity: np.ndarray
     forces: np.ndarray
     iterations: np.ndarray
+    initial_mode: SupportMode
     events: tuple[ContactEvent, ...]
     fall: FallReport | None
 
@@ -140,7 +143,7 @@ def _external(body: RigidBody, pushes: tuple[Push, ...], t: float, rotation: np.
 
 def simulate_contact(body: RigidBody, law: ContactLaw, initial: BodyState, *, step: float, duration: float,
                      pushes: tuple[Push, ...] = (), gravity: float = 9.81, fall: FallCriterion | None = None,
-                     slip_velocity: float = 1e-4) -> ContactRun:
+                     slip_velocity: float = 1e-6) -> ContactRun:
     """Step a rigid body on flat ground with a contact law, and report its contact transitions.
 
     Parameters
@@ -191,10 +194,10 @@ def simulate_contact(body: RigidBody, law: ContactLaw, initial: BodyState, *, st
     pos[0], rot[0], vel[0], omega[0] = initial.position, initial.rotation, initial.velocity, initial.angular_velocity
     events: list[ContactEvent] = []
     arms = body.contact_points @ rot[0].T
-    touching = law.touching(pos[0, 2] + arms[:, 2], np.zeros((m, 3)))
-    mode = support_mode(body.sole, touching)
-    u = vel[0] + cross_rows(omega[0], arms)
-    sliding = bool(np.any(touching & (np.hypot(u[:, 0], u[:, 1]) > slip_velocity)))
+    u0 = vel[0] + cross_rows(omega[0], arms)
+    touching = law.touching(pos[0, 2] + arms[:, 2], np.zeros((m, 3)), u0)
+    mode = initial_mode = support_mode(body.sole, touching)
+    sliding = bool(np.any(touching & (np.hypot(u0[:, 0], u0[:, 1]) > slip_velocity)))
     first_fall = fall.check(0.0, body.name, tilt_angle(rot[0]), float(pos[0, 2])) if fall else None
     warm = None
     for k in range(n):
@@ -205,7 +208,7 @@ def simulate_contact(body: RigidBody, law: ContactLaw, initial: BodyState, *, st
         forces[k + 1] = res.forces
         iterations[k] = res.iterations
         arms = body.contact_points @ res.rotation.T
-        touching = law.touching(res.position[2] + arms[:, 2], res.forces)
+        touching = law.touching(res.position[2] + arms[:, 2], res.forces, res.point_velocities)
         new_mode = support_mode(body.sole, touching)
         speed = np.hypot(res.point_velocities[:, 0], res.point_velocities[:, 1])
         new_sliding = bool(np.any(touching & (speed > slip_velocity)))
@@ -219,7 +222,7 @@ def simulate_contact(body: RigidBody, law: ContactLaw, initial: BodyState, *, st
     forces[0] = forces[min(1, n)]
     return ContactRun(body=body, law=law, time=readonly(time), position=readonly(pos), rotation=readonly(rot),
                       velocity=readonly(vel), angular_velocity=readonly(omega), forces=readonly(forces),
-                      iterations=readonly(iterations, dtype=int), events=tuple(events), fall=first_fall)
+                      iterations=readonly(iterations, dtype=int), initial_mode=initial_mode, events=tuple(events), fall=first_fall)
 
 
 def _transitions(body, t, old, new, sliding, new_sliding, hold, speed, velocity, angular_velocity):
@@ -229,8 +232,9 @@ def _transitions(body, t, old, new, sliding, new_sliding, hold, speed, velocity,
         broken = tuple(v for v in hold.violations if v.condition in conditions)
         if broken:
             return "; ".join(v.detail for v in broken), broken
+        margin = "no pressure" if hold.centre_of_pressure is None else f"{hold.cop_margin * 1000:.3g} mm"
         return (f"the body's motion (the load alone could be held: centre-of-pressure margin "
-                f"{hold.cop_margin * 1000:.3g} mm, friction margin {hold.friction_margin:.4g} N; velocity "
+                f"{margin}, friction margin {hold.friction_margin:.4g} N; velocity "
                 f"{np.linalg.norm(velocity):.3g} m/s, angular velocity {np.linalg.norm(angular_velocity):.3g} "
                 "rad/s)"), ()
 

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from compliantctl.contact import BodyState, FallCriterion, Push, RigidBody, RigidContact, simulate_contact
 from compliantctl.contact.mjcf import MujocoSettings, contact_scene_mjcf, run_mujoco_scene

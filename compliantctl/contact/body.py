@@ -17,7 +17,7 @@ from ..errors import ParameterError
 from ..validation import check_matrix, check_scalar
 from .sole import SolePolygon
 
-__all__ = ["RigidBody", "BodyState", "Push", "rotation_about", "tilt_angle"]
+__all__ = ["RigidBody", "BodyState", "Push", "rotation_about", "tilt_angle", "exponential_rotation", "cross_rows"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -188,13 +188,42 @@ class Push:
 
 
 def rotation_about(axis, angle: float) -> np.ndarray:
-    """Rotation matrix (3, 3) of ``angle`` [rad] about the unit-normalised ``axis`` (Rodrigues)."""
+    """Rotation matrix (3, 3) of ``angle`` [rad] about ``axis`` (normalised here)."""
     k = np.asarray(axis, dtype=float)
-    k = k / np.linalg.norm(k)
+    return exponential_rotation(k / np.linalg.norm(k) * angle)
+
+
+def exponential_rotation(rotation_vector: np.ndarray) -> np.ndarray:
+    """exp([φ]×), the rotation (3, 3) by the rotation vector φ (axis × angle [rad])."""
+    angle = float(np.linalg.norm(rotation_vector))
+    if angle < 1e-300:
+        return np.eye(3)
+    k = rotation_vector / angle
     kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * kx + (1.0 - math.cos(angle)) * (kx @ kx)
+    return np.eye(3) + np.sin(angle) * kx + (1.0 - np.cos(angle)) * (kx @ kx)
 
 
-def tilt_angle(rotation) -> float:
-    """Angle between the body's z axis and the world's vertical [rad] (0: the sole flat)."""
-    return float(math.acos(min(1.0, max(-1.0, float(np.asarray(rotation)[2, 2])))))
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b row by row (shapes (3,) or (m, 3), broadcast), without :func:`numpy.cross`'s overhead."""
+    a = np.asarray(a)
+    b = np.asarray(b)
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
+def tilt_angle(rotation):
+    """Angle between the body's z axis and the world's vertical [rad] (0: the sole flat).
+
+    Parameters
+    ----------
+    rotation : array_like, shape (3, 3) or (N, 3, 3)
+        Body-to-world rotation(s) [-].
+
+    Returns
+    -------
+    float or ndarray, shape (N,)
+        arccos R_zz [rad].
+    """
+    r = np.asarray(rotation, dtype=float)
+    tilt = np.arccos(np.clip(r[..., 2, 2], -1.0, 1.0))
+    return float(tilt) if tilt.ndim == 0 else tilt

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..validation import check_scalar
-from .body import RigidBody
-from .rigid_stepping import StepResult, cross_rows, exponential_rotation
+from .body import RigidBody, cross_rows, exponential_rotation
+from .rigid_stepping import StepResult
 from .sole import check_friction_coefficient
 
 __all__ = ["CompliantContact"]
@@ -94,7 +94,8 @@ class CompliantContact:
         slip = np.sqrt(u[:, 0] ** 2 + u[:, 1] ** 2 + self.slip_velocity ** 2)
         forces = np.column_stack([-self.mu * normal * u[:, 0] / slip, -self.mu * normal * u[:, 1] / slip, normal])
         inertia = rotation @ body.inertia @ rotation.T
-        total_torque = torque + cross_rows(arms, forces).sum(axis=0) - cross_rows(angular_velocity, inertia @ angular_velocity)
+        total_torque = (torque + cross_rows(arms, forces).sum(axis=0)
+                        - cross_rows(angular_velocity, inertia @ angular_velocity))
         v_new = velocity + h * (force + forces.sum(axis=0)) / body.mass
         w_new = angular_velocity + h * np.linalg.solve(inertia, total_torque)
         return StepResult(position=position + h * v_new, rotation=exponential_rotation(h * w_new) @ rotation,

@@ -19,8 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..validation import check_scalar
-from .body import BodyState, Push, RigidBody
-from .rigid_stepping import cross_rows
+from .body import BodyState, Push, RigidBody, cross_rows, tilt_angle
 from .sole import check_friction_coefficient
 
 __all__ = ["MujocoSettings", "MujocoRun", "contact_scene_mjcf", "run_mujoco_scene", "SPHERE_RADIUS"]
@@ -142,7 +141,7 @@ class MujocoRun:
     @property
     def tilt(self) -> np.ndarray:
         """Angle of the body's z axis from the vertical [rad]."""
-        return np.arccos(np.clip(self.rotation[:, 2, 2], -1.0, 1.0))
+        return tilt_angle(self.rotation)
 
 
 def _quaternion(rotation: np.ndarray) -> np.ndarray:

@@ -48,10 +48,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..validation import check_scalar
-from .body import RigidBody
+from .body import RigidBody, cross_rows, exponential_rotation
 from .sole import check_friction_coefficient
 
-__all__ = ["RigidContact", "StepResult", "exponential_rotation", "cross_rows"]
+__all__ = ["RigidContact", "StepResult"]
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,7 @@ class StepResult:
         The contact points' velocities the law used [m/s]: after the step, on the step's arms
         (rigid law), or at its start (compliant law).
     iterations : int
-        Solver sweeps used (0 for an explicit law).
+        Gauss–Seidel sweeps used (0 for an explicit law).
     """
 
     position: np.ndarray
@@ -78,24 +78,6 @@ class StepResult:
     forces: np.ndarray
     point_velocities: np.ndarray
     iterations: int
-
-
-def exponential_rotation(rotation_vector: np.ndarray) -> np.ndarray:
-    """exp([φ]×), the rotation (3, 3) by the rotation vector φ (axis × angle [rad])."""
-    angle = float(np.linalg.norm(rotation_vector))
-    if angle < 1e-300:
-        return np.eye(3)
-    k = rotation_vector / angle
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + np.sin(angle) * kx + (1.0 - np.cos(angle)) * (kx @ kx)
-
-
-def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b row by row (shapes (3,) or (m, 3), broadcast), without :func:`numpy.cross`'s overhead."""
-    a = np.asarray(a)
-    b = np.asarray(b)
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
 
 
 def _skew_stack(arms: np.ndarray) -> np.ndarray:
@@ -190,22 +172,15 @@ def _polish(delassus: np.ndarray, u0: np.ndarray, impulse: np.ndarray, bias: np.
     u_tol = 1e-9 + limit * float(np.max(np.abs(np.diagonal(delassus))))
     refresh = True
     for _ in range(_DIRECTION_UPDATES):
-        cols, rows = [], []
-        for i in np.flatnonzero(loaded):
-            k = 3 * i
-            if sliding[i] or mu == 0:  # one unknown: λ_n, with λ_t = −μ λ_n û (zero without friction)
-                c = np.zeros(3 * m)
-                c[k:k + 2] = mu * direction[i]
-                c[k + 2] = 1.0
-                cols.append(c)
-                rows.append(k + 2)
-            else:
-                for j in range(3):
-                    c = np.zeros(3 * m)
-                    c[k + j] = 1.0
-                    cols.append(c)
-                    rows.append(k + j)
-        basis = np.array(cols).T
+        rows = []
+        for i in np.flatnonzero(loaded):  # one unknown (λ_n, λ_t = −μ λ_n û; zero without friction) or three
+            rows.extend([3 * i + 2] if sliding[i] or mu == 0 else [3 * i, 3 * i + 1, 3 * i + 2])
+        basis = np.zeros((3 * m, len(rows)))
+        basis[rows, np.arange(len(rows))] = 1.0
+        for j, r in enumerate(rows):
+            i = r // 3
+            if r % 3 == 2 and (sliding[i] or mu == 0):
+                basis[r - 2:r, j] = mu * direction[i]
         x = np.linalg.lstsq(delassus[rows] @ basis, target[rows] - u0[rows], rcond=1e-12)[0]
         new = basis @ x
         u = (u0 + delassus @ new).reshape(m, 3)
@@ -230,7 +205,9 @@ def _polish(delassus: np.ndarray, u0: np.ndarray, impulse: np.ndarray, bias: np.
     if np.any(u[:, 2] + bias < -u_tol):  # no point ends below the ground
         return None
     for i in np.flatnonzero(sliding):  # sliding against the friction (or stopped)
-        if float(u[i, :2] @ direction[i]) > u_tol or abs(float(u[i, 0] * direction[i, 1] - u[i, 1] * direction[i, 0])) > u_tol:
+        along = float(u[i, :2] @ direction[i])
+        across = float(u[i, 0] * direction[i, 1] - u[i, 1] * direction[i, 0])
+        if along > u_tol or abs(across) > u_tol:
             return None
     for i in np.flatnonzero(loaded & ~sliding):
         if mu == 0:
@@ -317,28 +294,35 @@ class RigidContact:
         impulse = np.zeros(3 * m) if warm_start is None else h * np.asarray(warm_start, dtype=float).reshape(-1)
         bias = gaps / h
         scale = body.mass * 9.81 * h  # the impulse of the weight over a step
-        first = min(self.iterations, _SWEEPS_BEFORE_POLISH)
-        impulse, sweeps, converged = _gauss_seidel(delassus, u0, impulse, bias, self.mu, first, self.tolerance * scale)
-        # a first sweep that changes nothing: the warm start is the solution; otherwise the sweeps'
-        # small changes do not prove convergence (Gauss-Seidel creeps on redundant contacts), the
-        # active-set solve does
-        if not (converged and sweeps == 1):
-            polished = _polish(delassus, u0, impulse, bias, self.mu, self.tolerance * scale)
-            if polished is not None:
-                impulse = polished
-            elif self.iterations > first:
-                impulse, more, _ = _gauss_seidel(delassus, u0, impulse, bias, self.mu, self.iterations - first,
-                                                 self.tolerance * scale)
-                sweeps += more
-                polished = _polish(delassus, u0, impulse, bias, self.mu, self.tolerance * scale)
-                impulse = impulse if polished is None else polished
+        impulse, sweeps = self._impulses(delassus, u0, impulse, bias, self.tolerance * scale, warm_start is not None)
         lam = impulse.reshape(m, 3)
-        total = lam.sum(axis=0)
-        v_new = v_free + total / body.mass
+        v_new = v_free + lam.sum(axis=0) / body.mass
         w_new = w_free + inertia_inv @ cross_rows(arms, lam).sum(axis=0)
         return StepResult(position=position + h * v_new, rotation=exponential_rotation(h * w_new) @ rotation,
                           velocity=v_new, angular_velocity=w_new, forces=lam / h,
                           point_velocities=v_new + cross_rows(w_new, arms), iterations=sweeps)
+
+    def _impulses(self, delassus: np.ndarray, u0: np.ndarray, impulse: np.ndarray, bias: np.ndarray, limit: float,
+                  warm: bool) -> tuple[np.ndarray, int]:
+        """The step's contact impulses (3m,) and the sweeps used."""
+        impulse, sweeps, converged = _gauss_seidel(delassus, u0, impulse, bias, self.mu, 1, limit)
+        if converged:  # a first sweep that changes nothing: the (warm) start was the solution
+            return impulse, sweeps
+        if warm:  # in steady contact the previous step's active set still holds: solve it exactly
+            polished = _polish(delassus, u0, impulse, bias, self.mu, limit)
+            if polished is not None:
+                return polished, sweeps
+        first = min(self.iterations, _SWEEPS_BEFORE_POLISH)
+        impulse, more, converged = _gauss_seidel(delassus, u0, impulse, bias, self.mu, first - 1, limit)
+        sweeps += more
+        # small changes of the sweeps do not prove convergence (Gauss–Seidel creeps on redundant
+        # contacts); the active-set solve does
+        polished = _polish(delassus, u0, impulse, bias, self.mu, limit)
+        if polished is not None or self.iterations == first:
+            return (impulse if polished is None else polished), sweeps
+        impulse, more, _ = _gauss_seidel(delassus, u0, impulse, bias, self.mu, self.iterations - first, limit)
+        polished = _polish(delassus, u0, impulse, bias, self.mu, limit)
+        return (impulse if polished is None else polished), sweeps + more
 
     def touching(self, gaps: np.ndarray, forces: np.ndarray, velocities: np.ndarray) -> np.ndarray:
         """Which contact points touch the ground (bool (m,)).

@@ -20,11 +20,11 @@ import numpy as np
 
 from .._readonly import readonly
 from ..validation import check_scalar
-from .body import BodyState, Push, RigidBody, tilt_angle
+from .body import BodyState, Push, RigidBody, cross_rows, tilt_angle
 from .compliant import CompliantContact
 from .events import (FLAT, LIFT_OFF, LIFTED, ROTATION, SLIP, STICK, TOUCHDOWN, FLAT_AGAIN, ContactEvent,
                      FallCriterion, FallReport, SupportMode, support_mode)
-from .rigid_stepping import RigidContact, cross_rows
+from .rigid_stepping import RigidContact
 from .wrench import CENTRE_OF_PRESSURE, FRICTION_CONE, NORMAL_FORCE, ContactWrench, admissibility
 
 __all__ = ["ContactLaw", "ContactRun", "simulate_contact", "holding_wrench"]
@@ -79,7 +79,7 @@ class ContactRun:
     @property
     def tilt(self) -> np.ndarray:
         """Angle of the body's z axis from the vertical [rad], shape (N + 1,)."""
-        return np.arccos(np.clip(self.rotation[:, 2, 2], -1.0, 1.0))
+        return tilt_angle(self.rotation)
 
     @property
     def total_force(self) -> np.ndarray:
@@ -204,7 +204,8 @@ def simulate_contact(body: RigidBody, law: ContactLaw, initial: BodyState, *, st
         force, torque = _external(body, pushes, time[k], rot[k], g)
         res = law.step(body, pos[k], rot[k], vel[k], omega[k], force, torque, h, warm)
         warm = res.forces
-        pos[k + 1], rot[k + 1], vel[k + 1], omega[k + 1] = res.position, res.rotation, res.velocity, res.angular_velocity
+        pos[k + 1], rot[k + 1] = res.position, res.rotation
+        vel[k + 1], omega[k + 1] = res.velocity, res.angular_velocity
         forces[k + 1] = res.forces
         iterations[k] = res.iterations
         arms = body.contact_points @ res.rotation.T
@@ -222,7 +223,8 @@ def simulate_contact(body: RigidBody, law: ContactLaw, initial: BodyState, *, st
     forces[0] = forces[min(1, n)]
     return ContactRun(body=body, law=law, time=readonly(time), position=readonly(pos), rotation=readonly(rot),
                       velocity=readonly(vel), angular_velocity=readonly(omega), forces=readonly(forces),
-                      iterations=readonly(iterations, dtype=int), initial_mode=initial_mode, events=tuple(events), fall=first_fall)
+                      iterations=readonly(iterations, dtype=int), initial_mode=initial_mode, events=tuple(events),
+                      fall=first_fall)
 
 
 def _transitions(body, t, old, new, sliding, new_sliding, hold, speed, velocity, angular_velocity):

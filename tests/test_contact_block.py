@@ -152,6 +152,10 @@ def test_runs_are_deterministic():
     two = simulate_contact(BLOCK, RigidContact(mu=0.6), BodyState.resting(BLOCK), **args)
     assert np.array_equal(one.position, two.position) and np.array_equal(one.forces, two.forces)
     assert one.events == two.events
+    # and every vertex force of the run obeys the law: pushes only, inside its friction cone
+    assert np.min(one.forces[:, :, 2]) >= 0.0, "no vertex pulls the ground"
+    tangential = np.hypot(one.forces[:, :, 0], one.forces[:, :, 1])
+    assert np.all(tangential <= 0.6 * one.forces[:, :, 2] + 1e-9), "every vertex force inside its cone"
 
 
 # ---------------------------------------------------------------------- the compliant law's closed forms

@@ -137,3 +137,20 @@ def test_fall_criterion():
     assert fall.check(2.0, "pelvis", 0.1, 0.2).quantity == "height"
     with pytest.raises(ParameterError):
         FallCriterion(max_tilt=-1.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(min_value=0, max_value=2 ** 31 - 1))
+def test_forces_inside_each_vertex_cone_sum_to_an_admissible_wrench(seed):
+    # the contact conditions are those of a sum of vertex forces inside their cones: convexity
+    rng = np.random.default_rng(seed)
+    mu = float(rng.uniform(0.1, 1.0))
+    fz = rng.uniform(0.0, 10.0, size=SOLE.edge_count)
+    angle = rng.uniform(0, 2 * np.pi, size=SOLE.edge_count)
+    ft = mu * fz * rng.uniform(0.0, 1.0, size=SOLE.edge_count)
+    forces = np.column_stack([ft * np.cos(angle), ft * np.sin(angle), fz])
+    points = np.column_stack([SOLE.vertices, np.zeros(SOLE.edge_count)])
+    wrench = ContactWrench(force=tuple(forces.sum(axis=0)), moment=tuple(np.cross(points, forces).sum(axis=0)))
+    result = admissibility(wrench, SOLE, mu)
+    assert result.admissible, result.violations
+    assert result.cop_margin >= -1e-12 and result.friction_margin >= -1e-9

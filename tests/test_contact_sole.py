@@ -1,4 +1,4 @@
-"""The sole polygon and the admissibility of a contact wrench (compliantctl.contact, issue 13).
+"""The sole polygon, the admissibility of a contact wrench and a welded run's wrench (compliantctl.contact, issue 13).
 
 Independent sources: the shoelace area and centroid of a triangle and a rectangle by hand;
 scipy's convex hull (Qhull) for random convex polygons and for which points lie inside; the
@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
 from compliantctl.contact import (CompliantContact, ContactWrench, FallCriterion, RigidContact, SolePolygon,
-                                  admissibility, support_mode)
+                                  admissibility, support_mode, welded_contact_events)
 from compliantctl.contact.wrench import CENTRE_OF_PRESSURE, FRICTION_CONE, NORMAL_FORCE
 from compliantctl.errors import ContactError, FrictionCoefficientError, ParameterError, SolePolygonError
 
@@ -154,3 +154,29 @@ def test_forces_inside_each_vertex_cone_sum_to_an_admissible_wrench(seed):
     result = admissibility(wrench, SOLE, mu)
     assert result.admissible, result.violations
     assert result.cop_margin >= -1e-12 and result.friction_margin >= -1e-9
+
+
+# ---------------------------------------------------------------------- a welded run's wrench
+def test_welded_wrench_events_are_located_between_samples():
+    sole = SolePolygon.rectangle(0.14, 0.07, center_offset=0.02, name="r_sole")  # front edge x = 0.09
+    t = np.linspace(0.0, 2.0, 201)
+    fz = np.full_like(t, 10.0)
+    cop_x = 0.1 * t                                   # reaches the front edge at t = 0.9 s
+    force = np.column_stack([3.0 * t, np.zeros_like(t), fz])   # |f_t| = mu f_z = 5 N at t = 5/3 s
+    moment = np.column_stack([np.zeros_like(t), -cop_x * fz, np.zeros_like(t)])
+    rotation, slip = welded_contact_events(t, force, moment, sole, 0.5)
+    assert (rotation.kind, rotation.body) == ("rotation", "r_sole") and "edge 1" in rotation.detail
+    assert rotation.time == pytest.approx(0.9, abs=1e-12), "CoP margin 0.09 - 0.1 t crosses zero at 0.9 s"
+    assert slip.kind == "slip" and slip.time == pytest.approx(5.0 / 3.0, abs=1e-12), "5 - 3 t crosses zero at 5/3 s"
+    assert slip.violations[0].condition == FRICTION_CONE
+
+
+def test_welded_wrench_lift_off():
+    sole = SolePolygon.rectangle(0.14, 0.07, name="l_sole")
+    t = np.linspace(0.0, 1.0, 11)
+    force = np.column_stack([np.zeros_like(t), np.zeros_like(t), 10.0 - 8.0 * t])  # zero at 1.25 s: no event
+    assert welded_contact_events(t, force, np.zeros((11, 3)), sole, 0.5) == ()
+    force[:, 2] = 10.0 - 16.0 * t  # zero at 0.625 s
+    (lift,) = welded_contact_events(t, force, np.zeros((11, 3)), sole, 0.5)
+    assert lift.kind == "lift_off" and lift.time == pytest.approx(0.625, abs=1e-12)
+    assert lift.violations[0].condition == NORMAL_FORCE

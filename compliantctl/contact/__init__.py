@@ -6,7 +6,8 @@ about an edge or slides. This room holds the sole geometry (:class:`SolePolygon`
 a wrench (:func:`admissibility`), a rigid body on flat ground stepped by a contact law — rigid
 with complementarity by time stepping (:class:`RigidContact`, the toolbox's choice) or
 compliant (:class:`CompliantContact`, measured against it) — and the reports of its transitions
-and falls (:class:`ContactEvent`, :class:`FallReport`). See docs/contact.md.
+and falls (:class:`ContactEvent`, :class:`FallReport`), also for a welded run's contact wrench
+(:func:`welded_contact_events`). See docs/contact.md.
 """
 
 from .body import BodyState, Push, RigidBody, rotation_about, tilt_angle
@@ -15,9 +16,10 @@ from .events import ContactEvent, FallCriterion, FallReport, SupportMode, suppor
 from .rigid_stepping import RigidContact, StepResult
 from .simulate import ContactRun, holding_wrench, simulate_contact
 from .sole import SolePolygon, check_friction_coefficient
+from .welded import welded_contact_events
 from .wrench import Admissibility, ContactWrench, Violation, admissibility
 
 __all__ = ["SolePolygon", "check_friction_coefficient", "ContactWrench", "Violation", "Admissibility", "admissibility",
            "RigidBody", "BodyState", "Push", "rotation_about", "tilt_angle", "RigidContact", "CompliantContact",
            "StepResult", "ContactRun", "simulate_contact", "holding_wrench", "ContactEvent", "FallCriterion",
-           "FallReport", "SupportMode", "support_mode"]
+           "FallReport", "SupportMode", "support_mode", "welded_contact_events"]

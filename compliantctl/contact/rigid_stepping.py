@@ -27,9 +27,13 @@ the exact cone instead of a polyhedral one, solved as Moreau and Jean's nonsmoot
 dynamics does: projected Gauss–Seidel over the contact points on the Delassus matrix
 W = J M⁻¹ Jᵀ, the normal impulse projected on λ_n ≥ 0, the tangential one moved by −u_t/r_i
 (r_i the largest eigenvalue of W_tt,ii) and projected on the disk of radius μ λ_n, whose fixed
-point is exactly the law above (u_t antiparallel to λ_t when sliding). It is warm-started with
-the previous step's impulses and stops when a sweep changes no impulse by more than
-``tolerance`` × m g h, or after ``iterations`` sweeps — both deterministic.
+point is exactly the law above (u_t antiparallel to λ_t when sliding). Warm-started with the
+previous step's impulses, a first sweep that changes nothing ends the solve; else the active set
+(which points are loaded, which stick, which slide and which way) is solved exactly as a linear
+system — least squares, minimum norm: four points of one flat sole are statically indeterminate
+— and kept only if it satisfies the whole law; else more sweeps, up to ``iterations``, all
+deterministic (:func:`~compliantctl.contact.impulses.solve_contact_impulses`, which knows no
+bodies and serves a multibody's J and M alike).
 
 The scheme has no stiffness or regularisation parameter: a resting sole does not sink or
 creep, sticking is exact (to the solver's tolerance), and the step is limited only by the
@@ -49,6 +53,7 @@ import numpy as np
 
 from ..validation import check_scalar
 from .body import RigidBody, cross_rows, exponential_rotation
+from .impulses import solve_contact_impulses
 from .sole import check_friction_coefficient
 
 __all__ = ["RigidContact", "StepResult"]
@@ -87,136 +92,6 @@ def _skew_stack(arms: np.ndarray) -> np.ndarray:
     out[:, 0, 1], out[:, 0, 2], out[:, 1, 2] = -arms[:, 2], arms[:, 1], -arms[:, 0]
     out[:, 1, 0], out[:, 2, 0], out[:, 2, 1] = arms[:, 2], -arms[:, 1], arms[:, 0]
     return out.reshape(3 * m, 3)
-
-
-#: Gauss–Seidel sweeps before the active-set solve is tried.
-_SWEEPS_BEFORE_POLISH = 8
-#: Most updates of the sliding directions in the active-set solve.
-_DIRECTION_UPDATES = 12
-
-
-def _gauss_seidel(delassus: np.ndarray, u0: np.ndarray, impulse: np.ndarray, bias: np.ndarray, mu: float,
-                  sweeps: int, limit: float) -> tuple[np.ndarray, int, bool]:
-    """Projected Gauss–Seidel sweeps over the contact points: (impulses, sweeps used, converged).
-
-    The sweeps run on Python floats: for a dozen unknowns numpy's per-call cost dominates.
-    """
-    m = bias.size
-    u = (u0 + delassus @ impulse).tolist()
-    lam = impulse.tolist()
-    columns = delassus.T.tolist()
-    bias = bias.tolist()
-    diag_n = delassus.diagonal()[2::3].tolist()
-    step_t = []
-    for i in range(m):  # 1 / the largest eigenvalue of the tangential 2 x 2 block
-        a, b, c = columns[3 * i][3 * i], columns[3 * i + 1][3 * i], columns[3 * i + 1][3 * i + 1]
-        step_t.append(1.0 / (0.5 * (a + c) + ((0.5 * (a - c)) ** 2 + b * b) ** 0.5))
-    rows = range(3 * m)
-    used = 0
-    largest = np.inf
-    for used in range(1, sweeps + 1):
-        largest = 0.0
-        for i in range(m):
-            k = 3 * i
-            lx, ly, lz = lam[k], lam[k + 1], lam[k + 2]
-            ln = lz - (u[k + 2] + bias[i]) / diag_n[i]
-            if ln < 0.0:
-                ln = 0.0
-            dn = ln - lz
-            if dn:
-                col = columns[k + 2]
-                for r in rows:
-                    u[r] += col[r] * dn
-                lam[k + 2] = ln
-            tx = lx - u[k] * step_t[i]
-            ty = ly - u[k + 1] * step_t[i]
-            norm = (tx * tx + ty * ty) ** 0.5
-            cap = mu * ln
-            if norm > cap:
-                shrink = cap / norm
-                tx, ty = tx * shrink, ty * shrink
-            dx, dy = tx - lx, ty - ly
-            if dx or dy:
-                cx, cy = columns[k], columns[k + 1]
-                for r in rows:
-                    u[r] += cx[r] * dx + cy[r] * dy
-                lam[k], lam[k + 1] = tx, ty
-            largest = max(largest, abs(dn), abs(dx), abs(dy))
-        if largest <= limit:
-            break
-    return np.array(lam), used, largest <= limit
-
-
-def _polish(delassus: np.ndarray, u0: np.ndarray, impulse: np.ndarray, bias: np.ndarray, mu: float,
-            limit: float) -> np.ndarray | None:
-    """The exact impulses for the active set the sweeps found, or None if that set is not the solution's.
-
-    Loaded points that stick get u = (0, 0, −g/h), loaded points that slide u_n = −g/h with
-    λ_t = −μ λ_n û_t (the sliding direction û_t refined until it settles), the others λ = 0; the
-    (possibly rank-deficient: four points of one rigid sole) linear system is solved in the
-    least-squares, minimum-norm sense, and the result is accepted only if it satisfies the
-    whole law: λ_n ≥ 0, |λ_t| ≤ μ λ_n, free points not below the ground, sliding opposite to
-    the friction.
-    """
-    m = bias.size
-    lam = impulse.reshape(m, 3)
-    loaded = lam[:, 2] > limit
-    if not np.any(loaded):
-        return None
-    tangential = np.hypot(lam[:, 0], lam[:, 1])
-    sliding = loaded & (tangential >= mu * lam[:, 2] * (1.0 - 1e-6)) & (mu > 0)
-    direction = np.zeros((m, 2))
-    direction[sliding] = lam[sliding, :2] / np.maximum(tangential[sliding], 1e-300)[:, None]
-    target = np.zeros(3 * m)
-    target[2::3] = -bias
-    u_tol = 1e-9 + limit * float(np.max(np.abs(np.diagonal(delassus))))
-    refresh = True
-    for _ in range(_DIRECTION_UPDATES):
-        rows = []
-        for i in np.flatnonzero(loaded):  # one unknown (λ_n, λ_t = −μ λ_n û; zero without friction) or three
-            rows.extend([3 * i + 2] if sliding[i] or mu == 0 else [3 * i, 3 * i + 1, 3 * i + 2])
-        basis = np.zeros((3 * m, len(rows)))
-        basis[rows, np.arange(len(rows))] = 1.0
-        for j, r in enumerate(rows):
-            i = r // 3
-            if r % 3 == 2 and (sliding[i] or mu == 0):
-                basis[r - 2:r, j] = mu * direction[i]
-        x = np.linalg.lstsq(delassus[rows] @ basis, target[rows] - u0[rows], rcond=1e-12)[0]
-        new = basis @ x
-        u = (u0 + delassus @ new).reshape(m, 3)
-        lam = new.reshape(m, 3)
-        refresh = False
-        for i in np.flatnonzero(sliding):
-            ut = u[i, :2]
-            speed = float(np.hypot(*ut))
-            if speed > u_tol:
-                d = -ut / speed
-                if np.max(np.abs(d - direction[i])) > 1e-12:
-                    direction[i] = d
-                    refresh = True
-        if not refresh:
-            break
-    if refresh:  # the sliding directions did not settle
-        return None
-    if np.any(lam[:, 2] < -limit):
-        return None
-    if np.any(np.hypot(lam[:, 0], lam[:, 1]) > mu * lam[:, 2] + limit):
-        return None
-    if np.any(u[:, 2] + bias < -u_tol):  # no point ends below the ground
-        return None
-    for i in np.flatnonzero(sliding):  # sliding against the friction (or stopped)
-        along = float(u[i, :2] @ direction[i])
-        across = float(u[i, 0] * direction[i, 1] - u[i, 1] * direction[i, 0])
-        if along > u_tol or abs(across) > u_tol:
-            return None
-    for i in np.flatnonzero(loaded & ~sliding):
-        if mu == 0:
-            if abs(float(u[i, 2] + bias[i])) > u_tol:
-                return None
-            continue
-        if abs(float(u[i, 2] + bias[i])) > u_tol or float(np.hypot(u[i, 0], u[i, 1])) > u_tol:
-            return None
-    return new
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -278,9 +153,7 @@ class RigidContact:
         StepResult
             The state after the step and the mean contact forces over it.
         """
-        points = body.contact_points
-        m = points.shape[0]
-        arms = points @ rotation.T
+        arms = body.contact_points @ rotation.T
         gaps = position[2] + arms[:, 2]
         inertia_inv = rotation @ body.inertia_inverse @ rotation.T
         spin = angular_velocity @ rotation  # ω in body axes: the gyroscopic torque ω × Iω in body axes, rotated
@@ -291,38 +164,16 @@ class RigidContact:
         # Delassus matrix W = J M^-1 J^T, J_i = [I, -[a_i]x]: W_ij = I/m - [a_i]x I^-1 [a_j]x
         delassus = skew @ inertia_inv @ skew.T + body.translational_delassus
         u0 = (v_free + cross_rows(w_free, arms)).reshape(-1)  # contact-point velocities at zero impulse
-        impulse = np.zeros(3 * m) if warm_start is None else h * np.asarray(warm_start, dtype=float).reshape(-1)
-        bias = gaps / h
+        warm = None if warm_start is None else h * np.asarray(warm_start, dtype=float).reshape(-1)
         scale = body.mass * 9.81 * h  # the impulse of the weight over a step
-        impulse, sweeps = self._impulses(delassus, u0, impulse, bias, self.tolerance * scale, warm_start is not None)
-        lam = impulse.reshape(m, 3)
+        solved = solve_contact_impulses(delassus, u0, gaps / h, self.mu, warm_start=warm, limit=self.tolerance * scale,
+                                        iterations=self.iterations)
+        lam, sweeps = solved.impulses, solved.sweeps
         v_new = v_free + lam.sum(axis=0) / body.mass
         w_new = w_free + inertia_inv @ cross_rows(arms, lam).sum(axis=0)
         return StepResult(position=position + h * v_new, rotation=exponential_rotation(h * w_new) @ rotation,
                           velocity=v_new, angular_velocity=w_new, forces=lam / h,
                           point_velocities=v_new + cross_rows(w_new, arms), iterations=sweeps)
-
-    def _impulses(self, delassus: np.ndarray, u0: np.ndarray, impulse: np.ndarray, bias: np.ndarray, limit: float,
-                  warm: bool) -> tuple[np.ndarray, int]:
-        """The step's contact impulses (3m,) and the sweeps used."""
-        impulse, sweeps, converged = _gauss_seidel(delassus, u0, impulse, bias, self.mu, 1, limit)
-        if converged:  # a first sweep that changes nothing: the (warm) start was the solution
-            return impulse, sweeps
-        if warm:  # in steady contact the previous step's active set still holds: solve it exactly
-            polished = _polish(delassus, u0, impulse, bias, self.mu, limit)
-            if polished is not None:
-                return polished, sweeps
-        first = min(self.iterations, _SWEEPS_BEFORE_POLISH)
-        impulse, more, converged = _gauss_seidel(delassus, u0, impulse, bias, self.mu, first - 1, limit)
-        sweeps += more
-        # small changes of the sweeps do not prove convergence (Gauss–Seidel creeps on redundant
-        # contacts); the active-set solve does
-        polished = _polish(delassus, u0, impulse, bias, self.mu, limit)
-        if polished is not None or self.iterations == first:
-            return (impulse if polished is None else polished), sweeps
-        impulse, more, _ = _gauss_seidel(delassus, u0, impulse, bias, self.mu, self.iterations - first, limit)
-        polished = _polish(delassus, u0, impulse, bias, self.mu, limit)
-        return (impulse if polished is None else polished), sweeps + more
 
     def touching(self, gaps: np.ndarray, forces: np.ndarray, velocities: np.ndarray) -> np.ndarray:
         """Which contact points touch the ground (bool (m,)).

@@ -15,7 +15,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from compliantctl.contact import (BodyState, CompliantContact, FallCriterion, Push, RigidBody, RigidContact,
-                                  SolePolygon, simulate_contact)
+                                  SolePolygon, rotation_about, simulate_contact)
 from compliantctl.contact.wrench import CENTRE_OF_PRESSURE, FRICTION_CONE, NORMAL_FORCE
 
 G = 9.81
@@ -168,3 +168,38 @@ def test_compliant_law_sinks_and_creeps_as_its_closed_form_says():
     assert 0.02 - run.position[-1, 2] == pytest.approx(FOOT.mass * G / (4 * k), rel=0.02), "sinks m g / (n k)"
     creep = vs * force / np.sqrt((mu * FOOT.mass * G) ** 2 - force ** 2)
     assert run.velocity[-1, 0] == pytest.approx(creep, rel=0.02), "creeps at v_s F / sqrt((mu N)^2 - F^2)"
+
+
+@pytest.mark.parametrize("fraction", [0.9, 1.1])
+def test_block_released_tilted_on_an_edge_falls_back_or_over(fraction):
+    # released at rest on its front edge: it falls over exactly when the COM is past the edge,
+    # tilt > atan(w / c) = atan(0.05 / 0.15)
+    r, a0, inertia, _ = _edge_pendulum()
+    tilt0 = fraction * a0
+    state = BodyState.resting(BLOCK, rotation=rotation_about([0.0, 1.0, 0.0], tilt0))
+    run = simulate_contact(BLOCK, RigidContact(mu=1.0), state, step=H, duration=1.2,
+                           fall=FallCriterion(max_tilt=np.pi / 4))
+    assert (run.initial_mode.kind, run.initial_mode.edge) == ("edge", 1), "resting on the front edge"
+    sol = solve_ivp(lambda t, y: [y[1], -(BLOCK.mass * G * r / inertia) * np.sin(a0 - y[0])], (0, 1.2),
+                    [tilt0, 0.0], rtol=1e-10, atol=1e-12, dense_output=True,
+                    events=lambda t, y: y[0] - (np.pi / 4 if fraction > 1 else 0.0))
+    if fraction < 1:
+        landing = run.events[0]  # an inelastic landing of a rocking block: on to the rear edge (edge 3)
+        assert run.fall is None and landing.kind in ("flat", "rotation"), run.events[:2]
+        assert landing.time == pytest.approx(sol.t_events[0][0], abs=0.01), \
+            "lands when the edge pendulum reaches zero tilt"
+    else:
+        assert run.fall is not None, "falls over"
+        assert run.fall.time == pytest.approx(sol.t_events[0][0], abs=0.02), "reaches 45 deg with the pendulum"
+
+
+def test_the_compliant_law_reports_the_same_transition():
+    hp, k = 0.25, 2.5e4
+    law = CompliantContact(mu=0.8, stiffness=k, damping=2 * np.sqrt(k * BLOCK.mass / 4), slip_velocity=2.5e-3)
+    settle = simulate_contact(BLOCK, law, BodyState.resting(BLOCK), step=2e-4, duration=0.2)
+    rested = BodyState(position=settle.position[-1], rotation=settle.rotation[-1])
+    push = Push(force=[1.2 * BLOCK.mass * G * 0.05 / hp, 0.0, 0.0], point=[-0.05, 0.0, hp - 0.15])
+    run = simulate_contact(BLOCK, law, rested, step=2e-4, duration=0.3, pushes=(push,))
+    rotations = run.events_of("rotation")
+    assert rotations and "edge 1" in rotations[0].detail, run.events[:3]
+    assert rotations[0].violations[0].condition == CENTRE_OF_PRESSURE

@@ -20,7 +20,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from compliantctl.contact import BodyState, FallCriterion, Push, RigidBody, RigidContact, simulate_contact
+from compliantctl.contact import (BodyState, FallCriterion, Push, RigidBody, RigidContact, rotation_about,
+                                  simulate_contact)
 from compliantctl.contact.mjcf import MujocoSettings, contact_scene_mjcf, run_mujoco_scene
 
 mujoco = pytest.importorskip("mujoco")
@@ -116,3 +117,23 @@ def test_slip_onset_under_a_ramp_matches_mu_m_g_in_both():
     # v = k (t - t*)^2 / (2 m) reaches 0.1 mm/s 4.5 ms after the onset t*
     theirs_onset = theirs.time[np.argmax(theirs.velocity[:, 0] > 1e-4)]
     assert onset <= theirs_onset <= onset + 0.01, f"MuJoCo slips at {theirs_onset:.4f} s (mu m g at {onset:.4f} s)"
+
+
+@pytest.mark.parametrize("fraction", [0.9, 1.1])
+def test_block_released_tilted_on_an_edge_matches_mujoco(fraction):
+    state = BodyState.resting(BLOCK, rotation=rotation_about([0.0, 1.0, 0.0], fraction * np.arctan2(0.05, 0.15)))
+    ours = simulate_contact(BLOCK, RigidContact(mu=1.0), state, step=H, duration=1.2)
+    theirs = run_mujoco_scene(BLOCK, 1.0, state, duration=1.2, settings=MUJOCO)
+    theirs_tilt = np.interp(ours.time, theirs.time, theirs.tilt)
+    if fraction < 1:  # falls back: the landing time (measured 0.439 s and 0.438 s)
+        land = ours.time[np.argmax(ours.tilt < 1e-3)]
+        assert land == pytest.approx(theirs.time[np.argmax(theirs.tilt < 1e-3)], abs=0.005), "landing time"
+        before = ours.time < land - 0.01
+        assert np.max(np.abs(ours.tilt[before] - theirs_tilt[before])) < 1e-3, "tilt (measured 0.15 mrad)"
+    else:  # falls over: time to 45 deg (measured 0.493 s and 0.494 s), tilt up to 1.2 rad (10 mrad)
+        assert ours.tilt[-1] > np.pi / 2 and theirs.tilt[-1] > np.pi / 2, "both fall over"
+        ours_45 = ours.time[np.argmax(ours.tilt > np.pi / 4)]
+        theirs_45 = theirs.time[np.argmax(theirs.tilt > np.pi / 4)]
+        assert ours_45 == pytest.approx(theirs_45, abs=0.005), "time to 45 deg"
+        falling = ours.tilt < 1.2
+        assert np.max(np.abs(ours.tilt[falling] - theirs_tilt[falling])) < 0.02, "tilt while falling"

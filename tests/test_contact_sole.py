@@ -180,3 +180,14 @@ def test_welded_wrench_lift_off():
     (lift,) = welded_contact_events(t, force, np.zeros((11, 3)), sole, 0.5)
     assert lift.kind == "lift_off" and lift.time == pytest.approx(0.625, abs=1e-12)
     assert lift.violations[0].condition == NORMAL_FORCE
+
+
+@pytest.mark.parametrize("make, words", [
+    (lambda: RigidContact(mu=0.5, iterations=2.5), "whole number"),
+    (lambda: RigidContact(mu=0.5, gap_tolerance=0.0), "gap_tolerance"),
+    (lambda: CompliantContact(mu=0.5, stiffness=0.0, damping=1.0, slip_velocity=1e-3), "stiffness"),
+    (lambda: CompliantContact(mu=0.5, stiffness=1e4, damping=-1.0, slip_velocity=1e-3), "damping"),
+], ids=["iterations", "gap", "stiffness", "damping"])
+def test_bad_law_settings_are_parameter_errors(make, words):
+    with pytest.raises(ParameterError, match=words):
+        make()

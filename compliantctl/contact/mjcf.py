@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ParameterError
 from ..validation import check_scalar
 from .body import BodyState, Push, RigidBody, cross_rows, tilt_angle
 from .sole import check_friction_coefficient
@@ -64,6 +65,8 @@ class MujocoSettings:
         check_scalar("mujoco timestep", self.timestep, unit="s", positive=True)
         check_scalar("mujoco noslip_iterations", self.noslip_iterations, nonnegative=True)
         check_scalar("mujoco impratio", self.impratio, positive=True)
+        if self.cone not in ("elliptic", "pyramidal"):
+            raise ParameterError(f"mujoco cone: expected 'elliptic' or 'pyramidal', got {self.cone!r}")
 
 
 def contact_scene_mjcf(body: RigidBody, mu: float, settings: MujocoSettings = MujocoSettings(), *,

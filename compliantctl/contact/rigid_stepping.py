@@ -51,6 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ParameterError
 from ..validation import check_scalar
 from .body import RigidBody, cross_rows, exponential_rotation
 from .impulses import solve_contact_impulses
@@ -125,7 +126,8 @@ class RigidContact:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "mu", check_friction_coefficient(self.mu))
-        check_scalar("rigid contact iterations", self.iterations, low=1)
+        if isinstance(self.iterations, bool) or not isinstance(self.iterations, (int, np.integer)) or self.iterations < 1:
+            raise ParameterError(f"rigid contact iterations: expected a whole number >= 1, got {self.iterations!r}")
         check_scalar("rigid contact tolerance", self.tolerance, positive=True)
         check_scalar("rigid contact gap_tolerance", self.gap_tolerance, unit="m", positive=True)
 

@@ -53,11 +53,24 @@ def test_frictionless_impulses_solve_the_lcp(seed):
     np.testing.assert_array_equal(solved.impulses[:, :2], 0.0, err_msg="no friction without mu")
 
 
-@settings(max_examples=40, deadline=None)
-@given(st.integers(min_value=0, max_value=2 ** 31 - 1))
-def test_sticking_impulses_are_recovered(seed):
+def coulomb_law_residual(w, u0, bias, mu, lam) -> float:
+    """Largest violation of the contact law by impulses lam (m, 3) [velocity or impulse units]."""
+    u = (u0 + w @ lam.reshape(-1)).reshape(-1, 3)
+    worst = [max(0.0, -lam[:, 2].min()), max(0.0, -(u[:, 2] + bias).min())]
+    worst.append(float(np.max(np.minimum(np.abs(lam[:, 2]), np.abs(u[:, 2] + bias)))))  # complementarity
+    tangential = np.hypot(lam[:, 0], lam[:, 1])
+    worst.append(max(0.0, float(np.max(tangential - mu * lam[:, 2]))))
+    for i in range(lam.shape[0]):
+        speed = float(np.hypot(*u[i, :2]))
+        if speed > 1e-9:  # sliding: friction mu lambda_n against the velocity
+            worst.append(float(np.linalg.norm(lam[i, :2] + mu * lam[i, 2] * u[i, :2] / speed)))
+    return max(worst)
+
+
+def sticking_problem(seed: int, mu: float):
+    """A random W and free velocities made from impulses inside their cones (the solution)."""
     rng = np.random.default_rng(seed)
-    m, mu = 4, 0.7
+    m = 4
     w = random_delassus(rng, m)
     lam = np.zeros((m, 3))
     lam[:, 2] = rng.uniform(0.5, 2.0, size=m)
@@ -67,9 +80,20 @@ def test_sticking_impulses_are_recovered(seed):
     bias = rng.uniform(-0.1, 0.1, size=m)
     target = np.zeros((m, 3))
     target[:, 2] = -bias  # sticking points end at u = (0, 0, -g/h)
-    u0 = target.reshape(-1) - w @ lam.reshape(-1)
-    solved = solve_contact_impulses(w, u0, bias, mu, limit=1e-13)
+    return w, target.reshape(-1) - w @ lam.reshape(-1), bias, lam
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(min_value=0, max_value=2 ** 31 - 1))
+def test_sticking_impulses_are_recovered(seed):
+    # mu = 0.3: small enough for a unique solution here (1000 of 1000 seeds); at mu = 0.7 a random
+    # W admits a second solution now and then (1 in 1000), which must still obey the law
+    w, u0, bias, lam = sticking_problem(seed, 0.3)
+    solved = solve_contact_impulses(w, u0, bias, 0.3, limit=1e-13)
     np.testing.assert_allclose(solved.impulses, lam, atol=1e-8, err_msg="the impulses the velocities came from")
+    w, u0, bias, lam = sticking_problem(seed, 0.7)
+    solved = solve_contact_impulses(w, u0, bias, 0.7, limit=1e-13)
+    assert solved.exact and coulomb_law_residual(w, u0, bias, 0.7, solved.impulses) < 1e-8, "obeys the law"
 
 
 @pytest.mark.parametrize("push, slides", [(0.002, False), (2.0, True)], ids=["sticks", "slides"])  # capacity mu lambda_n / m = 4.9 mm/s

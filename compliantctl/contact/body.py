@@ -20,7 +20,7 @@ from .sole import SolePolygon
 __all__ = ["RigidBody", "BodyState", "Push", "rotation_about", "tilt_angle", "exponential_rotation", "cross_rows"]
 
 
-@dataclass(frozen=True, kw_only=True)
+@dataclass(frozen=True, kw_only=True, eq=False)  # arrays inside: compare by identity, not elementwise
 class RigidBody:
     """A rigid body with a flat sole.
 
@@ -97,7 +97,7 @@ class RigidBody:
         return cls(name=name, mass=mass, inertia=inertia, sole=sole, sole_origin=np.array([0.0, 0.0, -h / 2]))
 
 
-@dataclass(frozen=True, kw_only=True)
+@dataclass(frozen=True, kw_only=True, eq=False)  # arrays inside: compare by identity, not elementwise
 class BodyState:
     """Where a body is and how it moves, in world axes (z up, the ground at z = 0).
 
@@ -150,7 +150,7 @@ class BodyState:
         return cls(position=np.array([0.0, 0.0, -heights[k]]), rotation=rot)
 
 
-@dataclass(frozen=True, kw_only=True)
+@dataclass(frozen=True, kw_only=True, eq=False)  # arrays inside: compare by identity, not elementwise
 class Push:
     """A force on the body during a time window, constant or ramped: F(t) = force + rate (t − start).
 

@@ -25,7 +25,7 @@ import numpy as np
 __all__ = ["ContactImpulses", "solve_contact_impulses"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: compare by identity, not elementwise
 class ContactImpulses:
     """The solved impulses of one step.
 
@@ -105,6 +105,15 @@ def _gauss_seidel(delassus: np.ndarray, u0: np.ndarray, impulse: np.ndarray, bia
 
 def _polish(delassus: np.ndarray, u0: np.ndarray, impulse: np.ndarray, bias: np.ndarray, mu: float,
             limit: float) -> np.ndarray | None:
+    """The exact impulses of the active set of ``impulse``, or of the same loaded points all sticking, or None."""
+    polished = _solve_active_set(delassus, u0, impulse, bias, mu, limit, stick_all=False)
+    if polished is None:
+        polished = _solve_active_set(delassus, u0, impulse, bias, mu, limit, stick_all=True)
+    return polished
+
+
+def _solve_active_set(delassus: np.ndarray, u0: np.ndarray, impulse: np.ndarray, bias: np.ndarray, mu: float,
+                      limit: float, *, stick_all: bool) -> np.ndarray | None:
     """The exact impulses for the active set the sweeps found, or None if that set is not the solution's.
 
     Loaded points that stick get u = (0, 0, −g/h), loaded points that slide u_n = −g/h with
@@ -112,7 +121,7 @@ def _polish(delassus: np.ndarray, u0: np.ndarray, impulse: np.ndarray, bias: np.
     (possibly rank-deficient: four points of one rigid sole) linear system is solved in the
     least-squares, minimum-norm sense, and the result is accepted only if it satisfies the
     whole law: λ_n ≥ 0, |λ_t| ≤ μ λ_n, free points not below the ground, sliding opposite to
-    the friction.
+    the friction. ``stick_all``: every loaded point sticks (the sweeps' boundary cases).
     """
     m = bias.size
     lam = impulse.reshape(m, 3)
@@ -120,7 +129,7 @@ def _polish(delassus: np.ndarray, u0: np.ndarray, impulse: np.ndarray, bias: np.
     if not np.any(loaded):
         return None
     tangential = np.hypot(lam[:, 0], lam[:, 1])
-    sliding = loaded & (tangential >= mu * lam[:, 2] * (1.0 - 1e-6)) & (mu > 0)
+    sliding = loaded & (tangential >= mu * lam[:, 2] * (1.0 - 1e-6)) & (mu > 0) & (not stick_all)
     direction = np.zeros((m, 2))
     direction[sliding] = lam[sliding, :2] / np.maximum(tangential[sliding], 1e-300)[:, None]
     target = np.zeros(3 * m)

@@ -116,7 +116,7 @@ def contact_scene_mjcf(body: RigidBody, mu: float, settings: MujocoSettings = Mu
 """
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: compare by identity, not elementwise
 class MujocoRun:
     """A MuJoCo run of the contact scene (N + 1 samples, world axes).
 

@@ -60,7 +60,7 @@ from .sole import check_friction_coefficient
 __all__ = ["RigidContact", "StepResult"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: compare by identity, not elementwise
 class StepResult:
     """One step of a contact law (arrays in world axes).
 

@@ -32,7 +32,7 @@ __all__ = ["ContactLaw", "ContactRun", "simulate_contact", "holding_wrench"]
 ContactLaw = Union[RigidContact, CompliantContact]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: compare by identity, not elementwise
 class ContactRun:
     """A simulated body on the ground (N + 1 samples, world axes).
 

@@ -25,7 +25,7 @@ __all__ = ["SolePolygon", "check_friction_coefficient"]
 _RELATIVE_TOLERANCE = 1e-12
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: compare by identity, not elementwise
 class SolePolygon:
     """A convex sole polygon (x, y) in the sole frame [m], counter-clockwise.
 

@@ -181,20 +181,55 @@ class Push:
             raise ParameterError(f"push: expected stop > start, got start {self.start} s, stop {self.stop} s")
 
     def at(self, t: float) -> np.ndarray | None:
-        """The force at time t [s] (world axes [N]), or None outside the window."""
+        """The force at a time, or None outside the window.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        ndarray, shape (3,), or None
+            The force, world axes [N].
+        """
         if not self.start <= t < self.stop:
             return None
         return self.force + self.rate * (t - self.start)
 
 
 def rotation_about(axis, angle: float) -> np.ndarray:
-    """Rotation matrix (3, 3) of ``angle`` [rad] about ``axis`` (normalised here)."""
+    """The rotation by an angle about an axis.
+
+    Parameters
+    ----------
+    axis : array_like, shape (3,)
+        The axis (any length, normalised here) [-].
+    angle : float
+        [rad], right-handed about ``axis``.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        The rotation matrix [-].
+    """
     k = np.asarray(axis, dtype=float)
     return exponential_rotation(k / np.linalg.norm(k) * angle)
 
 
 def exponential_rotation(rotation_vector: np.ndarray) -> np.ndarray:
-    """exp([φ]×), the rotation (3, 3) by the rotation vector φ (axis × angle [rad])."""
+    """exp([φ]×): the rotation by a rotation vector (Rodrigues' formula).
+
+    Parameters
+    ----------
+    rotation_vector : ndarray, shape (3,)
+        φ: the axis times the angle [rad].
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        The rotation matrix [-].
+    """
     angle = float(np.linalg.norm(rotation_vector))
     if angle < 1e-300:
         return np.eye(3)
@@ -204,7 +239,18 @@ def exponential_rotation(rotation_vector: np.ndarray) -> np.ndarray:
 
 
 def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b row by row (shapes (3,) or (m, 3), broadcast), without :func:`numpy.cross`'s overhead."""
+    """a × b row by row, without :func:`numpy.cross`'s overhead.
+
+    Parameters
+    ----------
+    a, b : ndarray, shape (3,) or (m, 3)
+        Vectors (any units), broadcast against each other.
+
+    Returns
+    -------
+    ndarray, shape (3,) or (m, 3)
+        The cross products (the product of the units).
+    """
     a = np.asarray(a)
     b = np.asarray(b)
     return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],

@@ -103,5 +103,20 @@ class CompliantContact:
                           iterations=0)
 
     def touching(self, gaps: np.ndarray, forces: np.ndarray, velocities: np.ndarray) -> np.ndarray:
-        """Which contact points touch the ground: those on or below its surface (bool (m,))."""
+        """Which contact points touch the ground: those on or below its surface.
+
+        Parameters
+        ----------
+        gaps : ndarray, shape (m,)
+            Heights of the points above the ground [m].
+        forces : ndarray, shape (m, 3)
+            Their ground forces [N] (unused: the gap decides).
+        velocities : ndarray, shape (m, 3)
+            Their velocities [m/s] (unused).
+
+        Returns
+        -------
+        ndarray of bool, shape (m,)
+            True where a point touches.
+        """
         return gaps <= 0

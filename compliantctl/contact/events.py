@@ -56,7 +56,18 @@ class SupportMode:
     edge: int = -1
 
     def describe(self, sole: SolePolygon) -> str:
-        """A readable phrase (``"about edge 1 (+0.05, -0.05)-(+0.05, +0.05) m"``)."""
+        """The mode in words.
+
+        Parameters
+        ----------
+        sole : SolePolygon
+            The sole the vertex and edge numbers refer to.
+
+        Returns
+        -------
+        str
+            E.g. ``"about edge 1 (+0.05, -0.05)-(+0.05, +0.05) m"``.
+        """
         if self.kind == EDGE:
             return "about " + sole.describe_edge(self.edge)
         if self.kind == VERTEX:
@@ -158,7 +169,24 @@ class FallCriterion:
             check_scalar("fall min_height", self.min_height, unit="m")
 
     def check(self, time: float, body: str, tilt: float, height: float) -> FallReport | None:
-        """A :class:`FallReport` if the sample (time [s], tilt [rad], height [m]) has fallen, else None."""
+        """A :class:`FallReport` if a sample is past a limit, else None.
+
+        Parameters
+        ----------
+        time : float
+            The sample's time [s].
+        body : str
+            The body the tilt and height belong to.
+        tilt : float
+            Its tilt from flat [rad].
+        height : float
+            Its height above the ground [m].
+
+        Returns
+        -------
+        FallReport or None
+            The fall (tilt first), or None.
+        """
         if self.max_tilt is not None and tilt > self.max_tilt:
             return FallReport(time=time, body=body, quantity="tilt", value=tilt, limit=self.max_tilt,
                               cause=f"{body} tilted {tilt:.3g} rad ({math.degrees(tilt):.1f} deg), past the limit "

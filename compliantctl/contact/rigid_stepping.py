@@ -178,10 +178,24 @@ class RigidContact:
                           point_velocities=v_new + cross_rows(w_new, arms), iterations=sweeps)
 
     def touching(self, gaps: np.ndarray, forces: np.ndarray, velocities: np.ndarray) -> np.ndarray:
-        """Which contact points touch the ground (bool (m,)).
+        """Which contact points touch the ground.
 
         Loaded ones, and unloaded ones within ``gap_tolerance`` [m] of the ground that do not
         move away from it (faster than 1 µm/s): a point at rest on the ground with no share of
         a statically indeterminate load still touches.
+
+        Parameters
+        ----------
+        gaps : ndarray, shape (m,)
+            Heights of the points above the ground [m].
+        forces : ndarray, shape (m, 3)
+            Their ground forces [N].
+        velocities : ndarray, shape (m, 3)
+            Their velocities [m/s].
+
+        Returns
+        -------
+        ndarray of bool, shape (m,)
+            True where a point touches.
         """
         return (forces[:, 2] > 0) | ((gaps <= self.gap_tolerance) & (velocities[:, 2] <= 1e-6))

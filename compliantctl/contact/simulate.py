@@ -97,7 +97,18 @@ class ContactRun:
         return cop
 
     def events_of(self, kind: str) -> tuple[ContactEvent, ...]:
-        """The events of one kind (``"rotation"``, ``"slip"``...)."""
+        """The events of one kind.
+
+        Parameters
+        ----------
+        kind : str
+            ``"rotation"``, ``"slip"``, ``"lift_off"``, ``"touchdown"``, ``"flat"``, ``"stick"``.
+
+        Returns
+        -------
+        tuple of ContactEvent
+            Those events, in time order.
+        """
         return tuple(e for e in self.events if e.kind == kind)
 
 

@@ -157,7 +157,18 @@ class SolePolygon:
         return np.einsum("ij,ij->i", np.asarray(point, dtype=float) - pts, inward)
 
     def describe_edge(self, i: int) -> str:
-        """A readable name of edge i: its end vertices [m] (e.g. for a rotation's report)."""
+        """A readable name of an edge (for a rotation's report).
+
+        Parameters
+        ----------
+        i : int
+            The edge, from vertex i to vertex i + 1.
+
+        Returns
+        -------
+        str
+            ``"edge i (x, y)-(x, y) m"``: its end vertices [m].
+        """
         a, b = self.vertices[i], self.vertices[(i + 1) % self.edge_count]
         return f"edge {i} ({a[0]:+.4g}, {a[1]:+.4g})-({b[0]:+.4g}, {b[1]:+.4g}) m"
 

@@ -20,8 +20,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from compliantctl.contact import (BodyState, FallCriterion, Push, RigidBody, RigidContact, rotation_about,
-                                  simulate_contact)
+from compliantctl.contact import (BodyState, FallCriterion, Push, RigidBody, RigidContact, SolePolygon,
+                                  rotation_about, simulate_contact)
 from compliantctl.contact.mjcf import MujocoSettings, contact_scene_mjcf, run_mujoco_scene
 
 mujoco = pytest.importorskip("mujoco")
@@ -137,3 +137,28 @@ def test_block_released_tilted_on_an_edge_matches_mujoco(fraction):
         assert ours_45 == pytest.approx(theirs_45, abs=0.005), "time to 45 deg"
         falling = ours.tilt < 1.2
         assert np.max(np.abs(ours.tilt[falling] - theirs_tilt[falling])) < 0.02, "tilt while falling"
+
+
+@pytest.mark.parametrize("ratio", [0.9, 1.1])
+def test_a_pentagonal_sole_tips_about_the_edge_its_geometry_says(ratio):
+    # the centre of mass over (0.01, -0.005) of the sole frame, 0.05 m up; a push along +x at 0.3 m
+    # moves the needed CoP along y = -0.005 to edge 1, (0.08, -0.035)-(0.1, 0), at x = 0.0971 m
+    sole = SolePolygon([(-0.05, -0.03), (0.08, -0.035), (0.1, 0.0), (0.07, 0.035), (-0.05, 0.03)], name="r_foot")
+    foot = RigidBody(name="r_foot", mass=1.2, inertia=np.diag([2e-3, 3e-3, 4e-3]), sole=sole,
+                     sole_origin=np.array([-0.01, 0.005, -0.05]))
+    edge_x = 0.08 + 0.02 * (0.03 / 0.035)
+    threshold = foot.mass * G * (edge_x - 0.01) / 0.3
+    push = (Push(force=[ratio * threshold, 0.0, 0.0], point=[0.0, 0.0, 0.25]),)
+    ours = simulate_contact(foot, RigidContact(mu=0.6), BodyState.resting(foot), step=H, duration=0.6, pushes=push)
+    theirs = run_mujoco_scene(foot, 0.6, BodyState.resting(foot), duration=0.6, pushes=push, settings=MUJOCO)
+    if ratio < 1:
+        assert np.max(ours.tilt) < 1e-12 and np.max(theirs.tilt) < 1e-3, "both stay flat (MuJoCo's soft 40 µrad)"
+        return
+    (rotation,) = ours.events_of("rotation")[:1]
+    assert "edge 1 (+0.08, -0.035)-(+0.1, +0)" in rotation.detail, rotation
+    beyond_along_x = ratio * threshold * 0.3 / (foot.mass * G) - (edge_x - 0.01)
+    assert rotation.violations[0].amount == pytest.approx(beyond_along_x * 0.035 / np.hypot(0.02, 0.035), rel=1e-6), \
+        "the CoP's distance beyond edge 1 (perpendicular to it)"
+    assert ours.tilt[-1] > 3.0 and theirs.tilt[-1] > 3.0, "both topple"
+    np.testing.assert_allclose(ours.position[-1], theirs.position[-1], atol=5e-3,
+                               err_msg="where it lies after toppling (measured within 1.3 mm)")

@@ -20,6 +20,9 @@ __all__ = [
     "CompileCacheError",
     "CompileError",
     "WalkerParameterError",
+    "ContactError",
+    "SolePolygonError",
+    "FrictionCoefficientError",
 ]
 
 
@@ -80,3 +83,15 @@ class WalkerParameterError(ParameterError):
 
     The message names the parameter, its value and the expected range.
     """
+
+
+class ContactError(CompliantCtlError, ValueError):
+    """Contact parameters are not physical (a sole, a friction coefficient, a contact law's settings)."""
+
+
+class SolePolygonError(ContactError):
+    """A sole polygon is not convex, has zero area, repeats a vertex or has fewer than three vertices."""
+
+
+class FrictionCoefficientError(ContactError):
+    """A friction coefficient μ is negative or not a finite number."""

@@ -52,7 +52,7 @@ COMMANDS = (
     ("verify", "verify_cmd", "run a gain file's controller on the nonlinear plant through its scenarios"),
     ("pattern", "pattern_cmd", "generate a walking or quasi-dancing pattern (ZMP preview control, two stages)"),
     ("impact", "impact_cmd", "worst impact configurations and joint-stiffness tuning of a compliant arm/leg"),
-    ("export", "export_cmd", "write a gain file's runtime as C99, or a plant as a MuJoCo model"),
+    ("export", "export_cmd", "write a gain file's runtime as C99, YARP or ROS 2 parameters, or a plant as a MuJoCo model"),
 )
 
 

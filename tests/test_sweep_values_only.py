@@ -100,3 +100,65 @@ def test_a_sweep_run_after_the_first_builds_no_casadi_graph(waist_target, monkey
     result = run_sweep(waist_target, spec, runs=4, executor=SerialExecutor(), progress=False)
     assert result.total_runs == 4 and all(r.worst_check != "error" for r in result.runs), result.summary_text()
     assert calls == [], f"a sweep run made CasADi symbols {sorted(set(calls))[:8]}"
+
+
+def _counting_builder(model, calls):
+    real = model.builder
+
+    def builder(params):
+        calls.append(params)
+        return real(params)
+    return replace(model, builder=builder)
+
+
+def test_a_run_builds_its_changed_plant_once_and_apply_changes_keeps_nothing(waist_target):
+    # was: one run asked apply_changes for the same changed plant up to five times (names
+    # check, Scenario.from_definition, two simulations, the metrics), answered by a module-level
+    # cache of the last 8 models; now run_scenario builds it once and passes it down
+    from compliantctl.plants.changes import apply_changes
+    spec = waist_target.verify.sweep
+    name = spec.scenarios[0] if spec.scenarios else waist_target.verify.scenarios[0].name
+    values = sweep_samples(spec, waist_target.model, 1)[0]
+    definition = swept_definition(waist_target, name, values)
+    calls = []
+    nominal = _counting_builder(waist_target.model, calls)
+    run = run_scenario(nominal, waist_target.controller, definition, linear=True)
+    assert len(calls) == 1, f"the changed plant was built {len(calls)} times in one run (with its linear prediction)"
+    assert run.model.params == calls[0], "the run reports the plant it built"
+    first = apply_changes(waist_target.model, definition.parameter_changes)
+    again = apply_changes(waist_target.model, definition.parameter_changes)
+    assert first is not again, "apply_changes builds a new model at every call (no module-level memory of models)"
+    assert first.params == again.params
+
+
+def test_a_simulation_builds_its_nonlinear_plant_once(waist_target, monkeypatch):
+    # was: built twice, at h = T_s to choose the step and at h = T_s/m to run
+    from compliantctl.verify.engine import sampled_loop
+    spec = waist_target.verify.sweep
+    name = spec.scenarios[0] if spec.scenarios else waist_target.verify.scenarios[0].name
+    values = sweep_samples(replace(spec, seed=spec.seed + 977), waist_target.model, 1)[0]  # a plant no test ran
+    calls = []
+    real = sampled_loop.nonlinear_plant
+
+    def counting(model, options=None, *, step):
+        calls.append(step)
+        return real(model, options, step=step)
+    monkeypatch.setattr(sampled_loop, "nonlinear_plant", counting)
+    run_scenario(waist_target.model, waist_target.controller, swept_definition(waist_target, name, values), linear=False)
+    assert len(calls) == 1, f"the nonlinear plant was built {len(calls)} times (steps {calls} s)"
+
+
+@pytest.mark.parametrize("friction_velocity", [0.0, 0.05], ids=["automatic-tanh-velocity", "given-velocity"])
+def test_a_plant_moved_to_another_step_equals_the_plant_built_for_it(waist_target, friction_velocity):
+    # at_step keeps what does not depend on h; the automatic tanh friction velocity does
+    options = NonlinearOptions(friction_model="tanh", friction_velocity=friction_velocity)
+    coarse = nonlinear_plant(waist_target.model, options, step=1e-3)
+    moved, built = coarse.at_step(1e-3 / 7), nonlinear_plant(waist_target.model, options, step=1e-3 / 7)
+    for f in dataclasses.fields(built):
+        a, b = getattr(moved, f.name), getattr(built, f.name)
+        # arrays bit for bit; the rest by repr (a float's repr is its shortest round-trip form)
+        same = np.array_equal(a, b) if isinstance(b, np.ndarray) else (a is b or repr(a) == repr(b))
+        assert same, f"field {f.name} differs: {a!r} vs {b!r}"
+    if friction_velocity == 0.0:
+        assert [d.friction_velocity for d in moved.drives] != [d.friction_velocity for d in coarse.drives], \
+            "the automatic friction velocity follows the step"

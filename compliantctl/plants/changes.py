@@ -480,26 +480,7 @@ def apply_changes(model: Any, changes: Iterable[PlantChange]) -> Any:
         return model
     if model.builder is None or model.params is None:
         raise ParameterError(f"model {model.name!r} was not made by a builder; its parameters cannot change")
-    # models are immutable and builders pure: a run asks for the same changed plant several
-    # times (checks, simulation, metrics), so the last few are kept (the model itself is held,
-    # so its id is not reused while its entry lives)
-    try:
-        key = (id(model), changes)
-        hit = _RECENT.get(key)
-    except TypeError:  # a change holding an unhashable value: not kept
-        return model.builder(applied_parameters(model.params, changes))
-    if hit is not None and hit[0] is model:
-        return hit[1]
-    changed = model.builder(applied_parameters(model.params, changes))
-    _RECENT[key] = (model, changed)
-    while len(_RECENT) > _RECENT_SIZE:
-        _RECENT.pop(next(iter(_RECENT)))
-    return changed
-
-
-#: The latest changed models by (id of the nominal model, changes): see :func:`apply_changes`.
-_RECENT: dict[tuple[int, tuple[PlantChange, ...]], tuple[Any, Any]] = {}
-_RECENT_SIZE = 8
+    return model.builder(applied_parameters(model.params, changes))
 
 
 def gear_stiffness_paths(params: Any, prefix: tuple[str, ...] = ()) -> tuple[tuple[str, ...], ...]:

@@ -325,7 +325,16 @@ class CompliantModel:
             Output name → its ``c`` row over the states, ``d`` row over the inputs and unit
             (``"rad"``, ``"rad/s"``, ``"rad/s^2"``, ``"m"``, ``"N*m"``, ``"N"``, ``"A"`` or an
             extra signal's own), in the order states, accelerations, springs, currents, extra.
+            The rows are read-only and computed once per model (models are immutable); the
+            dict is a new one at every call.
         """
+        known = self.__dict__.get("_signals")
+        if known is None:
+            known = self._computed_signals()
+            object.__setattr__(self, "_signals", known)  # not a field: eq, repr and replace ignore it
+        return dict(known)
+
+    def _computed_signals(self) -> dict[str, Signal]:
         a, b = self.abcd_states()
         nx, nu = a.shape[0], b.shape[1]
         n = self.n_coordinates
@@ -360,7 +369,7 @@ class CompliantModel:
             c = np.zeros(nx)
             c[: 2 * n] = sig.c
             out[sig.name] = Signal(sig.name, c, np.array(sig.d, dtype=float).reshape(nu), sig.unit)
-        return out
+        return {k: Signal(v.name, readonly(v.c), readonly(v.d), v.unit) for k, v in out.items()}
 
     @property
     def output_names(self) -> tuple[str, ...]:

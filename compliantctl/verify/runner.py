@@ -15,7 +15,7 @@ from typing import Any, Callable
 
 from .._summary import compact_repr
 from .checks.metrics import ScenarioMetrics, Verdict, judge, scenario_metrics
-from .scenarios.against_model import apply_parameter_changes, check_scenario_names
+from .scenarios.against_model import apply_parameter_changes, check_signal_names
 from .scenarios.definition import ScenarioDefinition, VerifyTable
 from .scenarios.scenario import NonlinearOptions, Scenario, SensorOptions
 from .simulate import simulate
@@ -108,7 +108,8 @@ def run_scenario(model: Any, controller: Any, definition: ScenarioDefinition, *,
     Parameters
     ----------
     model : CompliantModel
-        Nominal plant; the scenario's parameter changes are applied to it (the controller stays).
+        Nominal plant; the scenario's parameter changes are applied to it once (the changed
+        plant is what the simulations and the metrics take; the controller stays).
     controller : DiscreteController
         The controller, sample time T_s [s]; its references are the tracked outputs.
     definition : ScenarioDefinition
@@ -128,15 +129,18 @@ def run_scenario(model: Any, controller: Any, definition: ScenarioDefinition, *,
     ScenarioError
         For a name the plant does not have or a parameter change that does not apply.
     """
-    check_scenario_names(definition, model)
-    scenario = Scenario.from_definition(definition, model)
-    trajectory = simulate(model, controller, scenario, backend=backend)
+    check_signal_names(definition, model)
+    # the changed plant is built once, here (its changes checked as they apply), and every
+    # step below takes it: the scenario the simulation gets carries no change of its own
+    # (simulate would apply them again)
+    changed = apply_parameter_changes(model, definition.parameter_changes,
+                                      where=f"{definition.source}: scenario {definition.name!r}")
+    scenario = replace(Scenario.from_definition(definition), parameter_changes=())
+    trajectory = simulate(changed, controller, scenario, backend=backend)
     lin = None
     if linear:
         ideal = replace(scenario, nonlinearities=NonlinearOptions.none(), sensors=SensorOptions.ideal())
-        lin = simulate(model, controller, ideal, backend=backend)
-    changed = apply_parameter_changes(model, definition.parameter_changes,
-                                      where=f"{definition.source}: scenario {definition.name!r}")
+        lin = simulate(changed, controller, ideal, backend=backend)
     metrics = scenario_metrics(trajectory, changed, definition, torque_limit=definition.spec.torque_limit,
                                linear=lin, tracked=tuple(controller.references))
     return ScenarioRun(definition=definition, model=changed, trajectory=trajectory, linear=lin, metrics=metrics,

@@ -50,7 +50,8 @@ import control
 from ..errors import ScenarioError
 from ..legs.model import LegsModel
 from .engine.linear_loop import simulate_statespace
-from .engine.sampled_loop import BACKENDS, DEFAULT_ACCURACY, cached_substeps, choose_substeps, run_sampled, scenario_model
+from .engine.sampled_loop import (BACKENDS, DEFAULT_ACCURACY, choose_substeps, model_digest, run_sampled,
+                                  scenario_model, substeps_and_plant)
 from .engine.trajectory import Trajectory
 from .legs.simulation import simulate_legs
 from .scenarios.scenario import Scenario
@@ -65,7 +66,9 @@ def simulate(plant: Any, controller: Any, scenario: Scenario, *, substeps: int |
     Parameters
     ----------
     plant : CompliantModel or control.StateSpace
-        The linear model; the scenario's parameter changes and nonlinearities are applied to it.
+        The linear model; the scenario's parameter changes and nonlinearities are applied to it
+        (:func:`~compliantctl.verify.runner.run_scenario` hands in the plant it built with the
+        changes once, and the scenario without them).
         A continuous ``control.StateSpace`` runs linear (exact ZOH loop, see
         :mod:`compliantctl.verify.engine.linear_loop`): it has no catalog parts to make it nonlinear.
         A :class:`~compliantctl.legs.model.LegsModel` runs around the multibody legs
@@ -104,12 +107,14 @@ def simulate(plant: Any, controller: Any, scenario: Scenario, *, substeps: int |
     model = scenario_model(plant, controller, scenario)
     options = scenario.nonlinearities
     ts = float(controller.Ts)
+    key = model_digest(model)
+    plant_h = None
     if substeps:
         m = int(substeps)
-    else:
-        m = cached_substeps(model, options, ts, accuracy=accuracy)
+    else:  # the plant the step is chosen on is the run's, at its step (built once)
+        m, plant_h = substeps_and_plant(model, options, ts, accuracy=accuracy, model_key=key)
     if m < 1:
         raise ScenarioError(f"simulate: substeps must be >= 1, got {substeps!r}")
-    tr = run_sampled(model, controller, scenario, m, backend)
+    tr = run_sampled(model, controller, scenario, m, backend, plant=plant_h, model_key=key)
     info = dict(tr.info, wall_time=_time.perf_counter() - wall0)
     return Trajectory(**{**{f: getattr(tr, f) for f in tr.__dataclass_fields__}, "info": info})

@@ -67,7 +67,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, fields, is_dataclass
+from dataclasses import dataclass, fields, is_dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -378,6 +378,38 @@ class NonlinearPlant:
         """
         return {s.name: s.operating_torque for s in self.springs}
 
+    def at_step(self, step: float) -> "NonlinearPlant":
+        """This plant regularised for another integration step h (what :func:`nonlinear_plant` gives for it).
+
+        Only the automatic tanh friction velocity (h F_c/(J_m v_s) = 1/2) depends on h; the
+        springs, the currents that hold them and J⁻¹ are kept, not computed again (a run chooses
+        its step on the plant at h = T_s, then runs at h = T_s/m).
+
+        Parameters
+        ----------
+        step : float
+            Integration step h [s], > 0.
+
+        Returns
+        -------
+        NonlinearPlant
+            Equal, field by field, to ``nonlinear_plant(self.model, self.options, step=step)``.
+
+        Raises
+        ------
+        ParameterError
+            For a step that is not > 0.
+        """
+        if not step > 0:
+            raise ParameterError(f"nonlinear plant: integration step must be > 0 s, got {step!r}")
+        if float(step) == self.step:
+            return self
+        jdiag = np.diag(self.model.inertia)
+        drives = tuple(replace(d, friction_velocity=_friction_velocity(self.options, d.coulomb_torque,
+                                                                       jdiag[d.coordinate], step))
+                       for d in self.drives)
+        return replace(self, drives=drives, step=float(step))
+
     def linear_part(self) -> tuple[np.ndarray, np.ndarray]:
         """(A, B) of the tangent linear plant with this plant's states, inputs ``[u; d]``.
 
@@ -552,6 +584,14 @@ def friction_torque(drive: Drive) -> float:
     return abs(drive.ratio) * (motor + gear)
 
 
+def _friction_velocity(options: NonlinearOptions, coulomb: float, inertia: float, step: float) -> float:
+    """v_s [rad/s] of a drive's tanh friction: the option's, else h F_c/(J_m v_s) = 1/2 (1 without friction)."""
+    vs = options.friction_velocity
+    if coulomb > 0 and vs == 0.0 and options.friction_model == "tanh":
+        vs = 2.0 * step * coulomb / inertia  # h F_c/(J v_s) = 1/2
+    return vs if coulomb > 0 else 1.0
+
+
 def nonlinear_plant(model: CompliantModel, options: NonlinearOptions | None = None, *,
                     step: float) -> NonlinearPlant:
     """Build the nonlinear plant of ``model`` for the integration step ``step`` [s].
@@ -613,16 +653,13 @@ def nonlinear_plant(model: CompliantModel, options: NonlinearOptions | None = No
     for j, d in enumerate(model.drives):
         ci = model.drive_coordinates[j]
         fc = friction_torque(d) if options.friction else 0.0
-        vs = options.friction_velocity
-        if fc > 0 and vs == 0.0 and options.friction_model == "tanh":
-            vs = 2.0 * step * fc / jdiag[ci]  # h F_c/(J v_s) = 1/2
         cog = 0.5 * d.ratio * d.motor.cogging_torque_pp if (options.cogging and d.motor) else 0.0
         drives.append(DriveLaw(
             name=d.name, coordinate=ci, ratio=d.ratio, torque_constant=d.torque_constant,
             back_emf_constant=d.back_emf_constant, resistance=d.resistance, inductance=d.inductance,
             supply_voltage=d.supply_voltage if options.voltage_saturation else math.inf,
             peak_current=d.peak_current if options.current_limit else math.inf,
-            coulomb_torque=fc, friction_velocity=vs if fc > 0 else 1.0,
+            coulomb_torque=fc, friction_velocity=_friction_velocity(options, fc, jdiag[ci], step),
             cogging_amplitude=cog,
             cogging_wavenumber=options.cogging_periods_per_revolution * d.ratio,
             holding_current=float(held[j])))

@@ -24,7 +24,7 @@ from .nonlinear_plant import NonlinearPlant, nonlinear_plant
 from .sensors import draw_noise, sensor_model
 from .trajectory import Event, Trajectory
 
-__all__ = ["choose_substeps", "cached_substeps", "scenario_model", "run_sampled", "BACKENDS", "DEFAULT_ACCURACY"]
+__all__ = ["choose_substeps", "substeps_and_plant", "model_digest", "scenario_model", "run_sampled", "BACKENDS", "DEFAULT_ACCURACY"]
 
 BACKENDS = ("auto", "compiled", "casadi")
 #: ρ h bound of the default step: RK4's local error (ρh)⁵/120 ≈ 1e-7 per step on the fastest mode.
@@ -35,7 +35,7 @@ _FRICTION_QUANTUM_SHARE = 0.01
 
 # ---------------------------------------------------------------------- step choice
 def choose_substeps(model: CompliantModel, options: NonlinearOptions, sample_time: float, *,
-                    accuracy: float = DEFAULT_ACCURACY) -> int:
+                    accuracy: float = DEFAULT_ACCURACY, plant: NonlinearPlant | None = None) -> int:
     """Number m of integration steps per sample so that ρ h ≤ ``accuracy`` (h = T_s/m).
 
     ρ is the largest rate of the nonlinear remainder
@@ -56,13 +56,17 @@ def choose_substeps(model: CompliantModel, options: NonlinearOptions, sample_tim
         The controller's sample time T_s [s].
     accuracy : float
         Bound on ρ h [-].
+    plant : NonlinearPlant, optional
+        ``nonlinear_plant(model, options, step=sample_time)`` when the caller has it (built here
+        otherwise).
 
     Returns
     -------
     int
         Integration steps m ≥ 1 per sample.
     """
-    plant = nonlinear_plant(model, options, step=sample_time)
+    if plant is None:
+        plant = nonlinear_plant(model, options, step=sample_time)
     rho = plant.remainder_rate(friction=options.friction_velocity > 0)  # tanh model only
     m = max(1, int(math.ceil(sample_time * rho / accuracy - 1e-9)))
     if options.friction and options.friction_model == "stick_slip" and options.friction_velocity > 0:
@@ -200,9 +204,14 @@ _PREPARED: dict[str, tuple[Any, Any, np.ndarray]] = {}
 _SUBSTEPS: dict[str, int] = {}
 
 
-def cached_substeps(model: CompliantModel, options: NonlinearOptions, sample_time: float, *,
-                    accuracy: float = DEFAULT_ACCURACY) -> int:
-    """:func:`choose_substeps`, remembered per (model, options, sample time, accuracy).
+def substeps_and_plant(model: CompliantModel, options: NonlinearOptions, sample_time: float, *,
+                       accuracy: float = DEFAULT_ACCURACY,
+                       model_key: str | None = None) -> tuple[int, NonlinearPlant | None]:
+    """:func:`choose_substeps`, remembered per (model, options, T_s, accuracy), and the run's nonlinear plant.
+
+    The step is chosen on the plant at h = T_s; the plant the run needs (returned when the
+    step was chosen now) differs from it only
+    where h enters (:meth:`NonlinearPlant.at_step`), so it is not built a second time.
 
     Parameters
     ----------
@@ -214,19 +223,44 @@ def cached_substeps(model: CompliantModel, options: NonlinearOptions, sample_tim
         The controller's sample time T_s [s].
     accuracy : float, optional
         ρ h bound of the step (dimensionless).
+    model_key : str, optional
+        :func:`model_digest` of ``model`` when the caller has it.
 
     Returns
     -------
-    int
-        Integration steps m per sample.
+    m : int
+        Integration steps per sample.
+    plant : NonlinearPlant or None
+        The nonlinear plant at h = T_s/m [s]; None when m was remembered (nothing was built).
     """
-    key = _fingerprint(model, options, sample_time, accuracy)
-    return _SUBSTEPS.get(key) or _SUBSTEPS.setdefault(key, choose_substeps(model, options, sample_time,
-                                                                            accuracy=accuracy))
+    key = _fingerprint(model_key or model_digest(model), options, sample_time, accuracy)
+    m = _SUBSTEPS.get(key)
+    if m is not None:
+        return m, None
+    plant = nonlinear_plant(model, options, step=sample_time)
+    m = _SUBSTEPS.setdefault(key, choose_substeps(model, options, sample_time, accuracy=accuracy, plant=plant))
+    return m, plant.at_step(sample_time / m)
+
+
+def model_digest(model: CompliantModel) -> str:
+    """SHA-256 of everything of ``model`` a prepared run depends on (its matrices, springs, drives, names).
+
+    Parameters
+    ----------
+    model : CompliantModel
+        The plant.
+
+    Returns
+    -------
+    str
+        Hex digest; equal models give equal digests.
+    """
+    return _fingerprint(model)
 
 
 def run_sampled(model: CompliantModel, controller: Any, scenario: Scenario, m: int, backend: str,
-                dynamics: Any = None) -> Trajectory:
+                dynamics: Any = None, *, plant: NonlinearPlant | None = None,
+                model_key: str | None = None) -> Trajectory:
     """One sampled closed-loop run with ``m`` fixed integration steps per sample.
 
     The core of :func:`compliantctl.verify.simulate.simulate` (and of the legs' run): the
@@ -246,6 +280,11 @@ def run_sampled(model: CompliantModel, controller: Any, scenario: Scenario, m: i
         Where the run's arithmetic is evaluated.
     dynamics : callable, optional
         A replacement split of the plant's dynamics (the legs' multibody terms).
+    plant : NonlinearPlant, optional
+        ``nonlinear_plant(model, scenario.nonlinearities, step=T_s/m)`` when the caller has it
+        (:func:`substeps_and_plant`); built here otherwise.
+    model_key : str, optional
+        :func:`model_digest` of ``model`` when the caller has it.
 
     Returns
     -------
@@ -256,11 +295,11 @@ def run_sampled(model: CompliantModel, controller: Any, scenario: Scenario, m: i
     options = scenario.nonlinearities
     ts = float(controller.Ts)
     meas_names = tuple(controller.measurements)
-    key = _fingerprint(model, controller, options, m, scenario.sensors, backend, dynamics)
+    key = _fingerprint(model_key or model_digest(model), controller, options, m, scenario.sensors, backend, dynamics)
     prepared = _PREPARED.get(key)
     if prepared is None:
         sensors = sensor_model(model, meas_names, scenario.sensors)
-        nl = nonlinear_plant(model, options, step=ts / m)
+        nl = plant if plant is not None else nonlinear_plant(model, options, step=ts / m)
         program, values, linear_rows = build_program(nl, controller, m, meas_names, sensors.quanta, backend, dynamics)
         if len(_PREPARED) > 256:
             _PREPARED.clear()

@@ -3,8 +3,10 @@
 A scenario file is parsed without a model (:mod:`compliantctl.io.scenario_file`, which also
 checks the units of its quantity strings against the model); before a run,
 :func:`check_scenario_names` checks a scenario's names against the plant the gain file was
-designed for, and :func:`apply_parameter_changes` applies its plant changes
-(:mod:`compliantctl.plants.changes`) with errors named for the scenario.
+designed for (its parameter changes only as far as the parameter objects go:
+:func:`check_parameter_changes` builds no plant), and :func:`apply_parameter_changes` builds
+the changed plant, once per run (:func:`compliantctl.verify.runner.run_scenario`), with errors
+named for the scenario.
 """
 
 from __future__ import annotations
@@ -12,9 +14,9 @@ from __future__ import annotations
 from typing import Any
 
 from ...errors import ScenarioError
-from ...plants.changes import apply_changes, walk
+from ...plants.changes import applied_parameters, apply_changes, walk
 
-__all__ = ["check_scenario_names", "resolve_parameter_changes", "apply_parameter_changes"]
+__all__ = ["check_scenario_names", "check_signal_names", "check_parameter_changes", "resolve_parameter_changes", "apply_parameter_changes"]
 
 
 def check_scenario_names(scenario: Any, model: Any) -> None:
@@ -31,7 +33,28 @@ def check_scenario_names(scenario: Any, model: Any) -> None:
     ------
     ScenarioError
         For an output, disturbance or state the model does not have (the message lists the
-        valid names), or a parameter change that does not apply.
+        valid names), or a parameter change that does not apply to the parameter object (see
+        :func:`check_parameter_changes`; no plant is built).
+    """
+    check_signal_names(scenario, model)
+    check_parameter_changes(model, scenario.parameter_changes, where=f"{scenario.source}: scenario {scenario.name!r}")
+
+
+def check_signal_names(scenario: Any, model: Any) -> None:
+    """Check a scenario's references, disturbances and initial offsets name signals of ``model``.
+
+    Parameters
+    ----------
+    scenario : ScenarioDefinition
+        The scenario (:mod:`compliantctl.verify.scenarios.definition`).
+    model : CompliantModel
+        The plant it runs on (its names do not depend on parameter values).
+
+    Raises
+    ------
+    ScenarioError
+        For an output, disturbance or state the model does not have (the message lists the
+        valid names).
     """
     where = f"{scenario.source}: scenario {scenario.name!r}"
     outputs = set(model.output_names)
@@ -47,7 +70,48 @@ def check_scenario_names(scenario: Any, model: Any) -> None:
         if state not in model.state_names:
             raise ScenarioError(f"{where}: initial offset of {state!r}, which is not a state of plant "
                                 f"{model.name!r}; valid states: {list(model.state_names)}")
-    apply_parameter_changes(model, scenario.parameter_changes, where=where)
+
+
+def check_parameter_changes(model: Any, changes: tuple[Any, ...], *, where: str = "scenario") -> Any:
+    """Apply ``changes`` to ``model``'s parameter object only (no plant is built), with named errors.
+
+    Catches what the parameter objects check: a path that is not a field, a parameter that
+    is not a number, a segment or operating torque without a gear curve, a value out of its
+    physical range (``__post_init__``). What only the builder can find (an invalid plant from
+    valid parameters) shows when the plant is built (:func:`apply_parameter_changes`).
+
+    Parameters
+    ----------
+    model : CompliantModel
+        The nominal plant (with its parameter object).
+    changes : tuple of PlantChange
+        The scenario's parameter changes.
+    where : str
+        What the changes belong to, for messages (file and scenario).
+
+    Returns
+    -------
+    dataclass instance
+        The changed parameter object (``model.params`` itself without changes).
+
+    Raises
+    ------
+    ScenarioError
+        Naming ``where``, when the plant has no parameter object or a change does not apply.
+    """
+    if not changes:
+        return model.params
+    if model.params is None:
+        raise ScenarioError(f"{where}: plant {model.name!r} has no parameter object; parameters cannot change")
+    try:
+        return applied_parameters(model.params, changes)
+    except ValueError as exc:  # a bad path, a segment without a curve, a parameter out of its range
+        raise ScenarioError(_cannot_apply(where, model, changes, exc)) from None
+
+
+def _cannot_apply(where: str, model: Any, changes: tuple[Any, ...], exc: BaseException) -> str:
+    return (f"{where}: parameter change {[c.describe() for c in changes]} cannot be applied to plant "
+            f"{model.name!r}: {exc}")
 
 
 def resolve_parameter_changes(model: Any, changes: tuple[Any, ...], *,
@@ -74,10 +138,10 @@ def resolve_parameter_changes(model: Any, changes: tuple[Any, ...], *,
     Raises
     ------
     ScenarioError
-        Naming ``where``, for a bad path, a non-numeric parameter or an invalid plant.
+        Naming ``where``, for a bad path, a non-numeric parameter or a value out of its range.
     """
-    changed = apply_parameter_changes(model, changes, where=where)
-    return {c.dotted: float(walk(changed.params, c.path)) for c in changes}
+    changed = check_parameter_changes(model, changes, where=where)
+    return {c.dotted: float(walk(changed, c.path)) for c in changes}
 
 
 def apply_parameter_changes(model: Any, changes: tuple[Any, ...], *, where: str = "scenario") -> Any:
@@ -110,5 +174,4 @@ def apply_parameter_changes(model: Any, changes: tuple[Any, ...], *, where: str 
     try:
         return apply_changes(model, changes)
     except ValueError as exc:  # a bad path, a segment without a curve, a parameter out of its range
-        raise ScenarioError(f"{where}: parameter change {[c.describe() for c in changes]} cannot be applied to "
-                            f"plant {model.name!r}: {exc}") from None
+        raise ScenarioError(_cannot_apply(where, model, changes, exc)) from None

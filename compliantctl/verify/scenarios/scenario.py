@@ -20,7 +20,7 @@ import numpy as np
 
 from ...errors import ParameterError, ScenarioError
 from ...plants.changes import PlantChange, SetValue
-from .against_model import apply_parameter_changes
+from .against_model import check_parameter_changes
 
 __all__ = ["MAX_SAMPLES_PER_RUN", "sample_count", "ReferenceSignal", "DisturbanceSignal", "NonlinearOptions", "SensorOptions", "Scenario",
            "REFERENCE_KINDS", "DISTURBANCE_KINDS", "FRICTION_MODELS"]
@@ -590,9 +590,9 @@ class Scenario:
         definition : ScenarioDefinition
             As parsed by :func:`compliantctl.io.scenario_file.parse_verify_table`.
         model : CompliantModel, optional
-            When given, the definition's parameter changes are applied to it once, so that a
-            bad change fails now with the scenario's name; the scenario keeps the changes,
-            not the changed plant.
+            When given, the definition's parameter changes are checked against its parameter
+            object (no plant is built), so that a bad change fails now with the scenario's
+            name; the scenario keeps the changes, not a changed plant.
 
         Returns
         -------
@@ -610,7 +610,7 @@ class Scenario:
             dist.setdefault(p.disturbance, []).append(p)
         changes = tuple(definition.parameter_changes)
         if changes and model is not None:
-            apply_parameter_changes(model, changes, where=f"scenario {definition.name!r}")  # named errors now
+            check_parameter_changes(model, changes, where=f"scenario {definition.name!r}")  # named errors now
         where = f"{getattr(definition, 'source', '')}: scenario {definition.name!r}"
         return cls(duration=definition.duration, references={k: tuple(v) for k, v in refs.items()},
                    disturbances={k: tuple(v) for k, v in dist.items()},

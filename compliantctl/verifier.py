@@ -16,8 +16,10 @@ leaves no stale plot of an earlier one.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, Callable
@@ -25,6 +27,7 @@ from typing import Any, Callable
 from . import __version__
 from .errors import ScenarioError
 from .io.atomic import replaced_directory
+from .io.sweep_table import sweep_table_files
 from .io.gain_file import load_gains
 from .io.gain_plant import plant_from_gains
 from .io.plant_file import file_sha256
@@ -40,7 +43,7 @@ from .verify.scenarios.definition import default_verify_table
 from .verify.scenarios.joint_trajectory import JointTrajectory
 from .verify.scenarios.scenario import sample_count
 
-__all__ = ["load_target", "plant_from_gains", "write_report", "PLOTS"]
+__all__ = ["load_target", "plant_from_gains", "write_report", "sweep_identity", "PLOTS"]
 
 #: Plot file suffix → plotting function name in :mod:`compliantctl.plotting.verify_plots`.
 PLOTS = {"tracking": "plot_tracking", "torques": "plot_torques", "currents": "plot_currents",
@@ -188,6 +191,33 @@ def _played_trajectory(scenario: Any, model: Any, controller: Any, made: dict) -
     return replace(scenario, trajectory_outputs=tuple(outputs))
 
 
+def sweep_identity(target: VerificationTarget, spec: Any, runs: int | None) -> str:
+    """What a sweep's stored runs belong to: a digest of its files, its table and its run count.
+
+    A resumed sweep (``verify --resume``) takes stored runs only under the same identity
+    (:class:`compliantctl.io.sweep_state.SweepState`).
+
+    Parameters
+    ----------
+    target : VerificationTarget
+        The target the sweep runs (its gain, scenario and plant files).
+    spec : SweepSpec
+        The sweep table (parameters, distributions, method, seed, scenarios).
+    runs : int or None
+        The Monte Carlo run count asked for (None: the table's own).
+
+    Returns
+    -------
+    str
+        SHA-256 hex digest.
+    """
+    digest = hashlib.sha256()
+    for path in (target.gain_file, target.scenario_file, target.plant_file):
+        digest.update((file_sha256(path) if path is not None and Path(path).is_file() else "-").encode())
+    digest.update(repr((spec, runs, __version__)).encode())
+    return digest.hexdigest()
+
+
 # ---------------------------------------------------------------------- the report directory
 def _write(path: Path, write: Callable[[Any], None], mode: str = "w") -> None:
     """One file of the (temporary) report directory, flushed to disk before the swap."""
@@ -278,6 +308,13 @@ def _write_files(directory: Path, result: Any, sweep: Any, worst: Any, plots: bo
             _write(directory / "sweep.png", lambda fh: fig.savefig(fh, format="png", dpi=110), "wb")
             plt.close(fig)
             drawn["sweep"] = ["sweep.png"]
+    if sweep is not None:  # the sweep as data: one row per run, beside metrics.json
+        files, note = sweep_table_files(sweep.table())
+        for name, data in files.items():
+            _write(directory / name, lambda fh, data=data: fh.write(data), "wb")
+        drawn["sweep_table"] = sorted(files)
+        if note:
+            print(f"note: {note}", file=sys.stderr)
     doc = report_document(result, sweep, worst, toolbox_version=__version__)
     _write(directory / "metrics.json", lambda fh: fh.write(json.dumps(doc, indent=2, sort_keys=True) + "\n"))
     _write(directory / "summary.md", lambda fh: fh.write(summary_markdown(result, sweep, drawn, worst)))

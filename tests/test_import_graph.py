@@ -354,6 +354,9 @@ FUNCTION_IMPORTS = {
     ("compliantctl.verify.engine.no_graph", "casadi"),
     # dask.distributed (the cluster extra) only when a sweep runs on a cluster
     ("compliantctl.verify.cluster", "distributed"),
+    # pyarrow (the tables extra) only when a sweep table is written as Parquet
+    ("compliantctl.io.sweep_table", "pyarrow"),
+    ("compliantctl.io.sweep_table", "pyarrow.parquet"),
     ("compliantctl.verify.engine.compiled_run", "casadi"),
     ("compliantctl.verify.legs.double_support", "casadi"),
     ("compliantctl.verify.legs.simulation", "casadi"),

@@ -1,4 +1,4 @@
-"""``compliantctl verify GAIN_FILE [--scenario FILE] [--plant FILE] [--report DIR] [--sweep [N] [--scheduler ADDRESS]]``.
+"""``compliantctl verify GAIN_FILE [--scenario FILE] [--plant FILE] [--report DIR] [--sweep [N] [--scheduler ADDRESS] [--resume]]``.
 
 The plant is the one the gain file records (plant file, checked against its SHA-256, plus the
 recorded plant changes); a plant file changed since the design is refused (exit 2) unless
@@ -8,7 +8,9 @@ recorded plant changes); a plant file changed since the design is refused (exit 
 integer) sets the Monte Carlo runs; a grid sweep runs every plant of its grid, so N must then
 be the grid size (or be omitted). ``--scheduler ADDRESS`` runs the sweep on a Dask cluster
 (``local:K``: a LocalCluster of K worker processes; see :mod:`compliantctl.verify.cluster` and
-docs/sweeps.md), connected and checked before any run starts.
+docs/sweeps.md), connected and checked before any run starts. With ``--report DIR`` a sweep
+keeps its finished batches beside DIR until the report is written; ``--resume`` after an
+interruption runs only the missing runs (:mod:`compliantctl.io.sweep_state`).
 
 Runs the gain file's controller, sampled as on the robot, around the nonlinear plant through
 the scenarios (``--scenario`` file, else the design's ``[verify]``, else
@@ -25,7 +27,8 @@ import argparse
 import sys
 
 from ..errors import ScenarioError
-from ..verifier import load_target, write_report
+from ..io.sweep_state import SweepState
+from ..verifier import load_target, sweep_identity, write_report
 from ..verify.checks.report import overall_verdict
 from ..verify.cluster import dask_executor
 from ..verify.runner import verify_target
@@ -94,6 +97,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run the sweep on the Dask scheduler at ADDRESS (tcp://host:8786), or local:K for a "
                         "LocalCluster of K worker processes (needs the cluster extra: dask[distributed])")
+    p.add_argument("--resume", action="store_true",
+                   help="continue an interrupted sweep of the same command: run only the runs its --report "
+                        "directory's partial state lacks (kept beside DIR as .DIR.sweep-partial until the report "
+                        "is written)")
     p.add_argument("--no-plots", action="store_true", help="report without PNG plots (faster)")
     p.add_argument("--quiet", action="store_true", help="print the verdict only")
     p.set_defaults(func=run)
@@ -125,8 +132,10 @@ def run(args: argparse.Namespace) -> int:
         ``plant`` (str or None) the plant file to verify on instead of the recorded one;
         ``report`` (str or None) the report directory; ``sweep`` (int or None: None no sweep,
         :data:`SWEEP_AS_FILED` the file's ``[verify.sweep]`` as written, else the number of
-        runs); ``workers`` (int >= 1) sweep worker processes; ``no_plots`` (bool) a report
-        without PNG plots; ``quiet`` (bool) print the verdicts only.
+        runs); ``workers`` (int >= 1) sweep worker processes; ``resume`` (bool) keep the runs an
+        interrupted sweep with the same ``report`` finished (:class:`~compliantctl.io.sweep_state.SweepState`)
+        and run the rest; ``no_plots`` (bool) a report without PNG plots; ``quiet`` (bool) print
+        the verdicts only.
 
     Returns
     -------
@@ -147,6 +156,9 @@ def run(args: argparse.Namespace) -> int:
         _check_sweep_count(args.sweep, target.verify.sweep, target.verify.source)
     if args.scheduler is not None and args.sweep is None:
         raise ScenarioError(f"--scheduler {args.scheduler}: only a sweep runs on a cluster; add --sweep [N]")
+    if getattr(args, "resume", False) and (args.sweep is None or not args.report):
+        raise ScenarioError("--resume continues an interrupted sweep from the partial state beside its report "
+                            "directory; give the same --sweep [N] and --report DIR as the interrupted command")
     executor = dask_executor(args.scheduler) if args.scheduler is not None else None
     try:
         return _verify(args, target, executor)
@@ -162,10 +174,19 @@ def _verify(args: argparse.Namespace, target, executor) -> int:
             print(f"  note: {note}")
     result = verify_target(target)
     _print_result(result, args.quiet)
-    sweep = None
+    sweep = state = None
     if args.sweep is not None:
-        sweep = run_sweep(target, runs=None if args.sweep == SWEEP_AS_FILED else args.sweep, workers=args.workers,
-                          executor=executor, progress=not args.quiet)
+        runs = None if args.sweep == SWEEP_AS_FILED else args.sweep
+        done: tuple = ()
+        if args.report:  # finished batches are kept beside the report directory until it is written
+            state = SweepState(args.report, sweep_identity(target, target.verify.sweep, runs))
+            if getattr(args, "resume", False):
+                done = state.load()
+                print(f"resuming the sweep: {len(done)} run(s) finished earlier are kept, the rest run now")
+            if not done:
+                state.start()
+        sweep = run_sweep(target, runs=runs, workers=args.workers, executor=executor, progress=not args.quiet,
+                          done=done, on_batch=state.save if state is not None else None)
         print(sweep.summary_text())
         if not args.quiet:
             print(f"sweep wall time {sweep.wall_time:.1f} s on {sweep.workers} worker(s)")
@@ -175,6 +196,8 @@ def _verify(args: argparse.Namespace, target, executor) -> int:
             worst = replay(target, sweep.worst(1)[0])  # the worst case, simulated again in full for its plots
         where = write_report(result, args.report, sweep=sweep, worst=worst, plots=not args.no_plots)
         print(f"report written to {where}")
+        if state is not None and sweep.complete:
+            state.remove()  # the report holds every run now; lost runs keep the state for a --resume
     verdict = overall_verdict(result, sweep)
     code = {"PASS": 0, "FAIL": 1, "INCONCLUSIVE": 3}[verdict]
     if verdict == "INCONCLUSIVE":

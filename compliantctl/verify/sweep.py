@@ -43,7 +43,7 @@ import numpy as np
 
 from ..errors import ParameterError, ScenarioError
 from ..plants.changes import SetValue, walk
-from .checks.metrics import to_jsonable
+from .checks.metrics import metric_values, to_jsonable
 from .runner import run_scenario
 from .scenarios.sweep_spec import SweepSpec
 
@@ -259,7 +259,30 @@ class ProgressBar:
 # ---------------------------------------------------------------------- results
 @dataclass(frozen=True)
 class SweepRun:
-    """One run of a sweep: the parameter values (SI), the verdict in short."""
+    """One run of a sweep: the parameter values (SI), the verdict in short, every metric.
+
+    Attributes
+    ----------
+    index : int
+        Run index: plant ``index // len(scenarios)``, scenario ``index % len(scenarios)``.
+    scenario : str
+        Scenario name.
+    values : mapping of str to float
+        The run's parameter values (SI) by dotted path.
+    passed : bool
+        Every check passed.
+    failures : tuple of str
+        Names of the failed checks (``"error: ..."`` for a plant that could not be built or run).
+    worst_check : str
+        The check with the largest value/threshold.
+    worst_ratio : float
+        That ratio (> 1 fails; inf for a figure not reached or an error).
+    metrics : mapping of str to float
+        Every metric by its flat name (:func:`~compliantctl.verify.checks.metrics.metric_values`),
+        SI; empty for an error.
+    checks : mapping of str to bool
+        Pass (True) or fail of each check of the verdict, by name; empty for an error.
+    """
 
     index: int
     scenario: str
@@ -268,13 +291,58 @@ class SweepRun:
     failures: tuple[str, ...]
     worst_check: str
     worst_ratio: float
+    metrics: Mapping[str, float] = field(default_factory=dict)
+    checks: Mapping[str, bool] = field(default_factory=dict)
 
     def __reduce__(self) -> Any:  # mappingproxy does not pickle; workers send these back
         return (SweepRun, (self.index, self.scenario, dict(self.values), self.passed, self.failures,
-                           self.worst_check, self.worst_ratio))
+                           self.worst_check, self.worst_ratio, dict(self.metrics), dict(self.checks)))
+
+    def to_record(self) -> dict[str, Any]:
+        """The run as plain values (what a resumable sweep stores; :meth:`from_record` reads it back).
+
+        Returns
+        -------
+        dict
+            Every field; mappings as dicts, tuples as lists, floats as they are (nan, inf
+            included: the state files are Python's JSON, which writes them as NaN, Infinity).
+        """
+        return {"index": self.index, "scenario": self.scenario, "values": dict(self.values), "passed": self.passed,
+                "failures": list(self.failures), "worst_check": self.worst_check, "worst_ratio": self.worst_ratio,
+                "metrics": dict(self.metrics), "checks": dict(self.checks)}
+
+    @classmethod
+    def from_record(cls, record: Mapping[str, Any]) -> "SweepRun":
+        """The run :meth:`to_record` gave.
+
+        Parameters
+        ----------
+        record : mapping
+            As :meth:`to_record` writes it.
+
+        Returns
+        -------
+        SweepRun
+
+        Raises
+        ------
+        ScenarioError
+            For a record without one of the fields or with a value of the wrong kind.
+        """
+        try:
+            return cls(index=int(record["index"]), scenario=str(record["scenario"]),
+                       values={str(k): float(v) for k, v in dict(record["values"]).items()},
+                       passed=bool(record["passed"]), failures=tuple(str(f) for f in record["failures"]),
+                       worst_check=str(record["worst_check"]), worst_ratio=float(record["worst_ratio"]),
+                       metrics=dict(record["metrics"]), checks=dict(record["checks"]))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ScenarioError(f"sweep run record {str(dict(record))[:200]}: {type(exc).__name__}: {exc}; expected "
+                                "the fields SweepRun.to_record writes") from None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "values", MappingProxyType(dict(self.values)))
+        object.__setattr__(self, "metrics", MappingProxyType({str(k): float(v) for k, v in dict(self.metrics).items()}))
+        object.__setattr__(self, "checks", MappingProxyType({str(k): bool(v) for k, v in dict(self.checks).items()}))
 
 
 @dataclass(frozen=True)
@@ -424,6 +492,87 @@ class SweepResult:
                       for r in self.worst(k)],
         })
 
+    def as_written(self, path: str) -> tuple[float, str]:
+        """How the sweep file wrote parameter ``path``: the SI value of one written unit, and that unit.
+
+        Parameters
+        ----------
+        path : str
+            A swept parameter (dotted path).
+
+        Returns
+        -------
+        scale : float
+            SI value of one unit as written: the nominal value for factors of it, the SI value
+            of the file's unit for absolute quantities, 1 for bare SI numbers.
+        unit : str
+            ``"x nominal"``, the file's unit (``"kg*m^2"``), or ``"SI"``.
+        """
+        spread = next((u for u in self.spec.parameters if u.path == path), None)
+        if spread is not None and spread.relative and self.nominal.get(path):
+            return float(self.nominal[path]), "x nominal"
+        if spread is not None and spread.unit:
+            return float(spread.unit_scale), spread.unit
+        return 1.0, "SI"
+
+    def table(self) -> dict[str, list[Any]]:
+        """The sweep as a table, one row per planned run in index order (finished and lost).
+
+        Columns, in order: ``run`` (index), ``scenario``, ``status`` (``"pass"``, ``"fail"``,
+        ``"error"``: the plant could not be built or run, ``"lost"``: no verdict), per swept
+        parameter ``<path> [SI]`` and ``<path> [<unit as written>]`` (:meth:`as_written`),
+        ``passed``, ``worst_check``, ``worst_ratio``, ``reason`` (failed checks, the error or
+        why the run was lost), then ``metric: <name>`` for every metric
+        (:func:`~compliantctl.verify.checks.metrics.metric_values`, SI) and ``check: <name>``
+        (True pass, False fail) for every check, in the order they first appear; a run without
+        that metric or check (another scenario, an error, a lost run) has None there.
+
+        Returns
+        -------
+        dict of str to list
+            Column name → one value per row (float, int, bool, str or None).
+        """
+        rows = sorted([("run", r) for r in self.runs] + [("lost", r) for r in self.lost], key=lambda t: t[1].index)
+        metric_names: dict[str, None] = {}
+        check_names: dict[str, None] = {}
+        for kind, r in rows:
+            if kind == "run":
+                metric_names.update(dict.fromkeys(r.metrics))
+                check_names.update(dict.fromkeys(r.checks))
+        cols: dict[str, list[Any]] = {"run": [], "scenario": [], "status": []}
+        written: dict[str, tuple[float, str]] = {}
+        for p in self.parameters:
+            scale, unit = self.as_written(p)
+            written[p] = (scale, unit if unit != "SI" else "as written")  # not a second "[SI]" column
+        for p in self.parameters:
+            cols[f"{p} [SI]"] = []
+            cols[f"{p} [{written[p][1]}]"] = []
+        for name in ("passed", "worst_check", "worst_ratio", "reason"):
+            cols[name] = []
+        for name in metric_names:
+            cols[f"metric: {name}"] = []
+        for name in check_names:
+            cols[f"check: {name}"] = []
+        for kind, r in rows:
+            finished = kind == "run"
+            error = finished and r.worst_check == "error"
+            cols["run"].append(int(r.index))
+            cols["scenario"].append(r.scenario)
+            cols["status"].append("lost" if not finished else "error" if error else "pass" if r.passed else "fail")
+            for p in self.parameters:
+                v = r.values.get(p)
+                cols[f"{p} [SI]"].append(None if v is None else float(v))
+                cols[f"{p} [{written[p][1]}]"].append(None if v is None else float(v) / written[p][0])
+            cols["passed"].append(bool(r.passed) if finished else None)
+            cols["worst_check"].append(r.worst_check if finished else None)
+            cols["worst_ratio"].append(float(r.worst_ratio) if finished else None)
+            cols["reason"].append("; ".join(r.failures) if finished else r.reason)
+            for name in metric_names:
+                cols[f"metric: {name}"].append(r.metrics.get(name) if finished else None)
+            for name in check_names:
+                cols[f"check: {name}"].append(r.checks.get(name) if finished else None)
+        return cols
+
     def summary_text(self, k: int = 5) -> str:
         """A few lines: pass rate and the worst cases.
 
@@ -533,7 +682,7 @@ def sweep_samples(spec: SweepSpec, model: Any, runs: int | None = None) -> list[
 
 
 # ---------------------------------------------------------------------- running
-def _summarise(index: int, scenario: str, values: Mapping[str, float], verdict: Any) -> SweepRun:
+def _summarise(index: int, scenario: str, values: Mapping[str, float], verdict: Any, metrics: Any = None) -> SweepRun:
     worst_name, worst = "", 0.0
     for c in verdict.checks:
         if c.threshold > 0:
@@ -543,7 +692,9 @@ def _summarise(index: int, scenario: str, values: Mapping[str, float], verdict: 
         if r > worst or not worst_name:
             worst_name, worst = c.name, float(r)
     return SweepRun(index=index, scenario=scenario, values=dict(values), passed=verdict.passed,
-                    failures=tuple(c.name for c in verdict.failures), worst_check=worst_name, worst_ratio=worst)
+                    failures=tuple(c.name for c in verdict.failures), worst_check=worst_name, worst_ratio=worst,
+                    metrics=metric_values(metrics) if metrics is not None else {},
+                    checks={c.name: c.passed for c in verdict.checks})
 
 
 def swept_definition(target: Any, scenario: str, values: Mapping[str, float], index: int | None = None) -> Any:
@@ -610,7 +761,7 @@ def _run_items(target: Any, items: Sequence[tuple[int, str, dict[str, float]]]) 
         definition = swept_definition(target, name, values)
         try:
             run = run_scenario(target.model, target.controller, definition, linear=False)
-            out.append(_summarise(index, name, values, run.verdict))
+            out.append(_summarise(index, name, values, run.verdict, run.metrics))
         except (ValueError, ArithmeticError) as exc:  # a drawn plant that cannot be built or simulated
             out.append(SweepRun(index=index, scenario=name, values=values, passed=False,
                                 failures=(f"error: {exc}",), worst_check="error", worst_ratio=math.inf))
@@ -675,9 +826,24 @@ def _retry_lost(task: Callable[..., list[SweepRun]], head: tuple[Any, ...],
     return done, gone
 
 
+def _earlier_runs(done: Iterable[SweepRun], items: Sequence[tuple[int, str, dict[str, float]]]) -> dict[int, SweepRun]:
+    """The ``done`` runs by index, each checked to be the planned run of that index (same scenario, same values)."""
+    planned = {index: (name, values) for index, name, values in items}
+    earlier: dict[int, SweepRun] = {}
+    for run in done:
+        name, values = planned.get(run.index, (None, None))
+        if name is None or run.scenario != name or dict(run.values) != values:
+            raise ScenarioError(f"resumed sweep: run #{run.index} ({run.scenario}, {dict(run.values)}) is not a run of "
+                                f"this sweep (planned: {name}, {values}); it belongs to another seed, run count or "
+                                "parameter set: start the sweep again without resuming")
+        earlier[run.index] = run
+    return earlier
+
+
 def run_sweep(target: Any, spec: SweepSpec | None = None, *, runs: int | None = None,
               executor: Executor | None = None, workers: int = 2, progress: bool = True,
-              stream: Any = None) -> SweepResult:
+              stream: Any = None, done: Iterable[SweepRun] = (),
+              on_batch: Callable[[list[SweepRun]], None] | None = None) -> SweepResult:
     """Run a robustness sweep of ``target`` (a :class:`~compliantctl.verify.runner.VerificationTarget`).
 
     Parameters
@@ -700,6 +866,13 @@ def run_sweep(target: Any, spec: SweepSpec | None = None, *, runs: int | None = 
         Draw a progress bar on ``stream``.
     stream : file-like, optional
         Where the progress bar goes; default ``sys.stderr``.
+    done : iterable of SweepRun, optional
+        Runs of this sweep finished earlier (a resumed sweep): they are not run again, and
+        the result is the one an uninterrupted sweep gives. Each must be a run of this sweep:
+        its index planned and its scenario and parameter values those of that index.
+    on_batch : callable, optional
+        Called with the finished runs of every batch as it completes (before the next one is
+        awaited): where a resumable sweep persists them.
 
     Returns
     -------
@@ -709,7 +882,8 @@ def run_sweep(target: Any, spec: SweepSpec | None = None, *, runs: int | None = 
     Raises
     ------
     ScenarioError
-        When there is no sweep spec, or for a bad parameter path or run count.
+        When there is no sweep spec, for a bad parameter path or run count, or a ``done`` run
+        that is not a run of this sweep.
     """
     spec = spec or target.verify.sweep
     if spec is None:
@@ -719,6 +893,8 @@ def run_sweep(target: Any, spec: SweepSpec | None = None, *, runs: int | None = 
     names = spec.scenarios or tuple(s.name for s in target.verify.scenarios)
     samples = sweep_samples(spec, target.model, runs)
     items = [(i * len(names) + j, name, values) for i, values in enumerate(samples) for j, name in enumerate(names)]
+    earlier = _earlier_runs(done, items)
+    items = [item for item in items if item[0] not in earlier]
     sf = str(target.scenario_file) if target.scenario_file else None
     pf = str(target.plant_override) if target.plant_override else None
     reloadable = target.gain_file is not None and target.reload is not None
@@ -732,9 +908,9 @@ def run_sweep(target: Any, spec: SweepSpec | None = None, *, runs: int | None = 
     # chunks: enough to balance the workers and move the bar, few enough to keep task overhead small
     size = max(1, min(50, len(items) // (8 * max(n_workers, 1)) or 1))
     chunks = [items[k:k + size] for k in range(0, len(items), size)]
-    bar = ProgressBar(len(items), stream=stream, enabled=progress)
+    bar = ProgressBar(len(items) + len(earlier), stream=stream, enabled=progress)
     t0 = time.perf_counter()
-    results: list[SweepRun] = []
+    results: list[SweepRun] = list(earlier.values())
     lost: list[tuple[tuple[int, str, dict[str, float]], str]] = []
     in_process = isinstance(executor, SerialExecutor) or not reloadable
     task: Callable[..., list[SweepRun]] = _run_items if in_process else _run_chunk
@@ -743,11 +919,15 @@ def run_sweep(target: Any, spec: SweepSpec | None = None, *, runs: int | None = 
         futures = [executor.submit(task, *head, chunk) for chunk in chunks]
         for fut, chunk in zip(futures, chunks):
             try:
-                results.extend(fut.result())
+                finished = fut.result()
             except Exception as exc:  # noqa: BLE001 - a dead worker or a bug in a run: the run is lost
                 if in_process:
                     raise  # in this process: a bug, reported as such by the caller
                 lost += [(item, _reason(exc)) for item in chunk]
+            else:
+                results.extend(finished)
+                if on_batch is not None:
+                    on_batch(list(finished))
             bar.update(len(results) + len(lost), sum(not r.passed for r in results), len(lost))
     finally:
         bar.close()
@@ -758,6 +938,8 @@ def run_sweep(target: Any, spec: SweepSpec | None = None, *, runs: int | None = 
         bar.note(f"sweep: {len(lost)} run(s) lost when a worker died; running each again in a fresh process")
         retried, gone = _retry_lost(task, head, lost)
         results += retried
+        if on_batch is not None and retried:
+            on_batch(list(retried))
         bar.note(f"sweep: {len(retried)} of them finished on the retry, {len(gone)} lost for good")
     else:
         gone = [LostRun(index=i, scenario=n, values=v, reason=why) for (i, n, v), why in lost]

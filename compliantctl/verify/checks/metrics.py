@@ -43,7 +43,7 @@ from .contact_zmp import ZMPMetrics, contact_zmp_metrics
 
 __all__ = ["StepMetrics", "TrackingMetrics", "StabilityMetrics", "TorqueMetrics", "CurrentMetrics",
            "SaturationMetrics", "LinearDeviation", "RmsCurrentMetrics", "AverageTorqueMetrics", "rms_value",
-           "mean_absolute_value", "ScenarioMetrics", "Check", "Verdict", "step_metrics",
+           "mean_absolute_value", "metric_values", "ScenarioMetrics", "Check", "Verdict", "step_metrics",
            "tracking_metrics", "stability_metrics", "saturation_time", "linear_deviation", "gearbox_springs",
            "scenario_metrics", "judge", "to_jsonable"]
 
@@ -753,6 +753,47 @@ def judge(metrics: ScenarioMetrics, spec: VerifySpec) -> Verdict:
                             f"{'at least' if ok else 'less than'} the margin {spec.min_zmp_margin:.4g} m)"))
     return Verdict(scenario=metrics.scenario, checks=tuple(c for c in checks if c is not None),
                    skipped=tuple(skipped))
+
+
+def metric_values(metrics: ScenarioMetrics) -> dict[str, float]:
+    """Every number of ``metrics`` by a flat name (a sweep table's metric columns).
+
+    A field holding one result object gives ``<field>.<number>`` (``stability.worst_ratio``,
+    ``zmp.min_margin``); a tuple of them one name per item and number,
+    ``<field>.<item>.<number>`` where ``<item>`` joins the item's names (output, spring, drive,
+    signal and kind) with ``/`` (``steps.theta_La.overshoot``, ``torques.series1/m1.peak``,
+    ``saturation.V1/voltage.fraction``). Booleans count as 0/1; strings and coordinates are
+    left out.
+
+    Parameters
+    ----------
+    metrics : ScenarioMetrics
+        One run's metrics.
+
+    Returns
+    -------
+    dict of str to float
+        Name → value in the metric's SI unit (or [-]), in field order; nan where a figure was
+        not reached.
+    """
+    out: dict[str, float] = {}
+
+    def numbers(prefix: str, obj: Any) -> None:
+        for f in fields(obj):
+            v = getattr(obj, f.name)
+            if isinstance(v, (bool, np.bool_, int, float, np.integer, np.floating)):
+                out[f"{prefix}.{f.name}"] = float(v)
+
+    for f in fields(metrics):
+        value = getattr(metrics, f.name)
+        if is_dataclass(value) and not isinstance(value, type):
+            numbers(f.name, value)
+        elif isinstance(value, tuple):
+            for item in value:
+                label = "/".join(str(getattr(item, g.name)) for g in fields(item)
+                                 if isinstance(getattr(item, g.name), str) and g.name != "limit_name")
+                numbers(f"{f.name}.{label}", item)
+    return out
 
 
 def to_jsonable(obj: Any) -> Any:

@@ -9,6 +9,8 @@ PNG plots) is written at the edge by :func:`compliantctl.verifier.write_report`.
     <scenario>-torques.png       transmitted gearbox torques vs the catalog limits
     <scenario>-currents.png      winding currents vs the motors' peak currents
     <scenario>-commands.png      control effort: computed commands, terminal voltages, supply
+    sweep.parquet, sweep.csv     (with a sweep) one row per run: index, parameters (SI and as written),
+                                 every metric, pass/fail per check (Parquet needs pyarrow)
     sweep.png                    (with a sweep) worst check ratio vs the first swept parameter
     <scenario>-run<i>-*.png      (with a sweep) the worst run, replayed in full
 
@@ -26,7 +28,7 @@ __all__ = ["REPORT_SCHEMA", "REPORT_FILES", "report_document", "summary_markdown
 
 REPORT_SCHEMA = "compliantctl-verify-report/1"
 #: The text files of a report directory (beside the PNG plots).
-REPORT_FILES = ("metrics.json", "summary.md", "summary.html")
+REPORT_FILES = ("metrics.json", "summary.md", "summary.html", "sweep.parquet", "sweep.csv")
 
 
 def _events(trajectory: Any, limit: int = 50) -> list[dict[str, Any]]:
@@ -144,6 +146,9 @@ def summary_markdown(result: Any, sweep: Any, plots: dict[str, list[str]], worst
         lines += _markdown_run(run, plots, "##")
     if sweep is not None:
         lines += ["", "## Sweep", "", "```", sweep.summary_text(), "```"]
+        if plots.get("sweep_table"):
+            lines += ["", "Every run (index, parameters in SI and as written, metrics, checks): "
+                      + ", ".join(f"[{f}]({f})" for f in plots["sweep_table"])]
         if plots.get("sweep"):
             lines += ["", "![sweep](sweep.png)"]
         if worst is not None:

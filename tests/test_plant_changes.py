@@ -92,3 +92,50 @@ def test_records_round_trip():
         change_from_record({"path": "a", "kind": "nudge", "value": 1.0})
     with pytest.raises(ParameterError, match="differ in length"):
         changes_from_table({"path": ["a"], "kind": [], "value": []})
+
+
+@pytest.fixture(scope="module")
+def legs():
+    pytest.importorskip("pinocchio", reason="the legs extra is in the test extra")
+    return compliantctl.load_plant(ROOT / "plants" / "ccub-legs.toml")
+
+
+def test_items_of_a_tuple_field_by_position_and_by_joint_name():
+    # was: walk followed dataclass fields only, so the legs' actuators (a tuple) had no path
+    assert parameter_path("actuators[3].stiffness") == ("actuators", "[3]", "stiffness")
+    assert parameter_path("actuators[r_knee].drive.inertia") == ("actuators", "[r_knee]", "drive", "inertia")
+    assert SetValue("actuators[r_knee].stiffness", 1.0).dotted == "actuators[r_knee].stiffness", "written back alike"
+    for bad in ("actuators[-1].stiffness", "actuators[3", "[3].stiffness", "actuators.3.stiffness"):
+        with pytest.raises(ParameterError, match="in brackets"):
+            parameter_path(bad)
+
+
+def test_a_legs_actuator_changes_alone(legs):
+    # the series-elastic ankle: its linear model takes the stated stiffness (the harmonic drives
+    # take their curve's tangent at the operating point instead)
+    actuators = legs.params.actuators
+    k = [a.joint for a in actuators].index("r_ankle_pitch")
+    assert not actuators[k].tangent_at_equilibrium
+    assert walk(legs.params, "actuators[r_ankle_pitch].stiffness") == actuators[k].stiffness
+    assert walk(legs.params, f"actuators[{k}].stiffness") == actuators[k].stiffness, "by position too"
+    changed = apply_changes(legs, [ScaleValue("actuators[r_ankle_pitch].stiffness", 1.25)])
+    new = changed.params.actuators
+    assert new[k].stiffness == 1.25 * actuators[k].stiffness, "the named actuator"
+    assert [a for i, a in enumerate(new) if i != k] == [a for i, a in enumerate(actuators) if i != k], "only it"
+    assert legs.params.actuators[k].stiffness == actuators[k].stiffness, "the nominal parameters are untouched"
+    # the rebuilt plant carries the change: the knee spring's stiffness row scales with it
+    spring = next(s for s in changed.springs if s.name == "r_ankle_pitch")
+    nominal = next(s for s in legs.springs if s.name == "r_ankle_pitch")
+    assert spring.stiffness == pytest.approx(1.25 * nominal.stiffness, rel=1e-12), "the plant rebuilt with it"
+
+
+def test_a_missing_item_is_named_with_the_valid_ones(legs):
+    with pytest.raises(ParameterError, match=r"no item named 'r_toe'; valid: \['r_hip_pitch'"):
+        walk(legs.params, "actuators[r_toe].stiffness")
+    n = len(legs.params.actuators)
+    with pytest.raises(ParameterError, match=rf"the tuple has {n} items, \[0\] to \[{n - 1}\]"):
+        walk(legs.params, f"actuators[{n}].stiffness")
+    with pytest.raises(ParameterError, match="follows a tuple; pick an item first"):
+        walk(legs.params, "actuators.stiffness")
+    with pytest.raises(ParameterError, match="picks an item of a tuple"):
+        walk(legs.params, "name[0]")

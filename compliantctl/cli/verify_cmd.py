@@ -32,7 +32,7 @@ from ..verifier import load_target, sweep_identity, write_report
 from ..verify.checks.report import overall_verdict
 from ..verify.cluster import dask_executor
 from ..verify.runner import verify_target
-from ..verify.sweep import replay, run_sweep
+from ..verify.sweep import check_sweep_parameters, replay, run_sweep
 
 #: ``--sweep`` without N: the file's Monte Carlo ``runs``, or every plant of a grid.
 SWEEP_AS_FILED = 0
@@ -154,6 +154,7 @@ def run(args: argparse.Namespace) -> int:
                             "parameters (see compliantctl.io.scenario_file)")
     if args.sweep is not None:
         _check_sweep_count(args.sweep, target.verify.sweep, target.verify.source)
+        check_sweep_parameters(target.verify.sweep, target.model, where=target.verify.source)  # before any run
     if args.scheduler is not None and args.sweep is None:
         raise ScenarioError(f"--scheduler {args.scheduler}: only a sweep runs on a cluster; add --sweep [N]")
     if getattr(args, "resume", False) and (args.sweep is None or not args.report):

@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import ParameterError, ScenarioError
+from ..plants.changes import dotted_path
 from ..verify.scenarios.sweep_spec import DISTRIBUTIONS, SWEEP_METHODS, SweepSpec, Uncertainty
 from .scenario_values import any_quantity, si_value
 from .tables import MISSING, Table
@@ -91,9 +92,10 @@ def _grid_entries(t: Table) -> tuple[bool, tuple[float, ...]]:
 
 
 def _parse_uncertainty(t: Table, path: str) -> Uncertainty:
-    clean = path.replace("__", ".")
-    if not all(part.isidentifier() for part in clean.split(".")):
-        raise t.fail("distribution", f"{path!r} is not a parameter path; expected e.g. 'load.inertia'")
+    try:
+        clean = dotted_path(path)
+    except ParameterError as exc:
+        raise t.fail("distribution", f"{path!r} is not a parameter path: {exc}") from None
     listed = "values" in t or "factors" in t
     dist = t.string("distribution", "grid" if listed else ("normal" if "std" in t else "uniform"),
                     choices=DISTRIBUTIONS)

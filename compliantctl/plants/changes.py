@@ -41,42 +41,124 @@ Examples
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, fields, is_dataclass, replace
 from typing import Any, ClassVar, Iterable, Mapping, Sequence
 
 from ..errors import ParameterError
 
 __all__ = ["PlantChange", "SetValue", "ScaleValue", "StiffnessSegment", "OperatingTorque", "CHANGE_KINDS",
-           "parameter_path", "walk", "replaced", "apply_changes", "applied_parameters", "gear_stiffness_paths",
+           "parameter_path", "dotted_path", "walk", "replaced", "apply_changes", "applied_parameters", "gear_stiffness_paths",
            "change_from_record", "changes_to_table", "changes_from_table"]
 
 
 def parameter_path(path: str | Sequence[str]) -> tuple[str, ...]:
-    """A parameter path as a tuple of field names.
+    """A parameter path as a tuple of parts: field names and item keys.
+
+    A part is a field name (a Python identifier) or an item of a tuple field in brackets: by
+    position, ``[3]``, or by the item's ``joint`` (or ``name``) field, ``[r_knee]`` — so the
+    legs' actuators are reached as ``"actuators[3].stiffness"`` or
+    ``"actuators[r_knee].stiffness"``.
 
     Parameters
     ----------
     path : str or sequence of str
-        ``"load.inertia"``, ``"load__inertia"`` or ``("load", "inertia")``.
+        ``"load.inertia"``, ``"load__inertia"``, ``("load", "inertia")``,
+        ``"actuators[r_knee].drive.inertia"`` or ``("actuators", "[r_knee]", "drive", "inertia")``.
 
     Returns
     -------
     tuple of str
+        Field names, and item keys as ``"[key]"``.
 
     Raises
     ------
     ParameterError
-        For an empty path or a part that is not a Python identifier.
+        For an empty path or a part that is neither a field name nor an item key.
     """
-    parts = tuple(path.replace("__", ".").split(".")) if isinstance(path, str) else tuple(path)
-    if not parts or not all(isinstance(p, str) and p.isidentifier() for p in parts):
+    if isinstance(path, str):
+        parts: list[str] = []
+        for piece in path.replace("__", ".").split("."):
+            match = _PART.fullmatch(piece)
+            if match is None:
+                parts.append(piece)  # refused below, with the whole path
+                continue
+            parts.append(match.group(1))
+            parts += [f"[{k}]" for k in _KEY.findall(match.group(2))]
+        parts_t = tuple(parts)
+    else:
+        parts_t = tuple(path)
+    if not parts_t or not all(isinstance(p, str) and (p.isidentifier() or _is_key(p)) for p in parts_t) \
+            or _is_key(parts_t[0]):
         raise ParameterError(f"parameter path {path!r}: expected field names joined by dots, e.g. 'load.inertia' "
-                             "or 'actuator1.gear_stiffness'")
-    return parts
+                             "or 'actuator1.gear_stiffness', and items of a tuple field in brackets, by position or "
+                             "joint name: 'actuators[3].stiffness', 'actuators[r_knee].stiffness'")
+    return parts_t
+
+
+_PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[[A-Za-z0-9_]+\])*)")
+_KEY = re.compile(r"\[([A-Za-z0-9_]+)\]")
+
+
+def _is_key(part: str) -> bool:
+    return len(part) > 2 and part[0] == "[" and part[-1] == "]" and (part[1:-1].isdigit() or part[1:-1].isidentifier())
+
+
+def dotted_path(path: str | Sequence[str]) -> str:
+    """A parameter path written as files write it: ``"actuators[r_knee].stiffness"``.
+
+    Parameters
+    ----------
+    path : str or sequence of str
+        See :func:`parameter_path` (``__`` and dots alike).
+
+    Returns
+    -------
+    str
+        Field names joined by dots, item keys attached in brackets.
+
+    Raises
+    ------
+    ParameterError
+        For a path :func:`parameter_path` refuses.
+    """
+    return _dotted(parameter_path(path))
 
 
 def _dotted(path: Sequence[str]) -> str:
-    return ".".join(path)
+    out = ""
+    for part in path:
+        out += part if (_is_key(part) or not out) else "." + part
+    return out
+
+
+def _item_label(item: Any) -> str | None:
+    """The name an item of a tuple field is reached by: its ``joint`` (or ``name``) field."""
+    for key in ("joint", "name"):
+        value = getattr(item, key, None)
+        if isinstance(value, str):
+            return value
+    return None
+
+
+def _item(obj: Any, part: str, parts: Sequence[str]) -> int:
+    """Position in the tuple ``obj`` of the item key ``part`` (``[3]`` or ``[r_knee]``)."""
+    if not isinstance(obj, tuple):
+        raise ParameterError(f"parameter path {_dotted(parts)!r}: {part} picks an item of a tuple, but the value "
+                             f"there is a {type(obj).__name__}")
+    key = part[1:-1]
+    if key.isdigit():
+        if int(key) >= len(obj):
+            raise ParameterError(f"parameter path {_dotted(parts)!r}: item {part} does not exist; the tuple has "
+                                 f"{len(obj)} items, [0] to [{len(obj) - 1}]")
+        return int(key)
+    labels = [_item_label(it) for it in obj]
+    if key not in labels:
+        named = [lb for lb in labels if lb is not None]
+        raise ParameterError(f"parameter path {_dotted(parts)!r}: no item named {key!r}; "
+                             f"valid: {named or '(the items have no joint or name)'} or a position [0] to "
+                             f"[{len(obj) - 1}]")
+    return labels.index(key)
 
 
 def walk(params: Any, path: str | Sequence[str]) -> Any:
@@ -97,13 +179,20 @@ def walk(params: Any, path: str | Sequence[str]) -> Any:
     Raises
     ------
     ParameterError
-        Naming the path, the part that is not a field, and the valid fields there.
+        Naming the path, the part that is not a field (with the valid fields there), or the
+        item key that does not exist (with the valid ones).
     """
     parts = parameter_path(path)
     obj = params
     for part in parts:
+        if _is_key(part):
+            obj = obj[_item(obj, part, parts)]
+            continue
         if not is_dataclass(obj) or isinstance(obj, type) or part not in {f.name for f in fields(obj)}:
             valid = [f.name for f in fields(obj)] if is_dataclass(obj) else []
+            if isinstance(obj, tuple):
+                raise ParameterError(f"parameter path {_dotted(parts)!r}: {part!r} follows a tuple; pick an item "
+                                     f"first, e.g. {part!r} of item [0]: '...[0].{part}'")
             raise ParameterError(f"parameter path {_dotted(parts)!r}: {part!r} is not a parameter of "
                                  f"{type(obj).__name__}; valid: {valid}")
         obj = getattr(obj, part)
@@ -138,9 +227,15 @@ def replaced(params: Any, path: str | Sequence[str], value: Any) -> Any:
     """
     parts = parameter_path(path)
     walk(params, parts)  # a bad path is named in full before anything is built
-    if len(parts) > 1:
-        value = replaced(getattr(params, parts[0]), parts[1:], value)
-    return replace(params, **{parts[0]: value})
+    return _replaced_parts(params, parts, value)
+
+
+def _replaced_parts(obj: Any, parts: tuple[str, ...], value: Any) -> Any:
+    head, rest = parts[0], parts[1:]
+    if _is_key(head):  # an item of a tuple field: a new tuple with that item replaced
+        k = _item(obj, head, parts)
+        return obj[:k] + ((_replaced_parts(obj[k], rest, value) if rest else value),) + obj[k + 1:]
+    return replace(obj, **{head: _replaced_parts(getattr(obj, head), rest, value) if rest else value})
 
 
 def _number(params: Any, path: tuple[str, ...]) -> float:

@@ -48,7 +48,7 @@ from .runner import run_scenario
 from .scenarios.sweep_spec import SweepSpec
 
 __all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "SweepRun", "LostRun", "SweepResult", "sweep_samples", "run_sweep",
-           "ProgressBar", "swept_definition", "replay", "nominal_value"]
+           "ProgressBar", "swept_definition", "replay", "nominal_value", "check_sweep_parameters"]
 
 
 # ---------------------------------------------------------------------- executors
@@ -638,6 +638,41 @@ def nominal_value(model: Any, path: str) -> float:
     return float(value)
 
 
+def check_sweep_parameters(spec: SweepSpec, model: Any, *, where: str = "") -> dict[str, float]:
+    """Check every swept parameter path against ``model`` before any run; their nominal values.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep table.
+    model : CompliantModel
+        The nominal plant (its parameter object).
+    where : str
+        The file the table came from, for messages.
+
+    Returns
+    -------
+    dict of str to float
+        Parameter path → nominal value (SI), in the table's order.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file, the ``[verify.sweep.parameters]`` key and the valid names there, for a
+        path that does not exist or a parameter that is not a number.
+    """
+    nominal = {}
+    for u in spec.parameters:
+        try:
+            nominal[u.path] = nominal_value(model, u.path)
+        except ScenarioError as exc:
+            if not where:
+                raise
+            why = str(exc).removeprefix(f"sweep parameter {u.path!r}: ")
+            raise ScenarioError(f"{where}: [verify.sweep.parameters] {u.path!r}: {why}; no run was started") from None
+    return nominal
+
+
 def sweep_samples(spec: SweepSpec, model: Any, runs: int | None = None) -> list[dict[str, float]]:
     """The plants of a sweep as parameter values (SI), in run order.
 
@@ -666,7 +701,7 @@ def sweep_samples(spec: SweepSpec, model: Any, runs: int | None = None) -> list[
     ScenarioError
         For a bad parameter path, or fewer than one Monte Carlo run.
     """
-    nominal = {u.path: nominal_value(model, u.path) for u in spec.parameters}
+    nominal = check_sweep_parameters(spec, model)
 
     def si(u: Any, x: float) -> float:
         return float(x) * nominal[u.path] if u.relative else float(x)

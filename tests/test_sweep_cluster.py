@@ -7,6 +7,7 @@ from its files, as a remote worker would). The reference is the serial sweep in 
 from __future__ import annotations
 
 import io
+import os
 from dataclasses import replace
 from pathlib import Path
 
@@ -105,3 +106,22 @@ def test_an_unreachable_scheduler_is_bad_input_before_any_run(waist_gains, capsy
     assert main(["verify", str(waist_gains), "--scenario", str(ROOT / "designs" / "waist-lqg-verify.toml"),
                  "--sweep", "4", "--scheduler", "local:0"]) == 2, "a malformed local:K exits 2"
     assert "local:K with K a positive integer" in capsys.readouterr().err
+
+
+def test_a_worker_that_dies_mid_sweep_loses_nothing(waist_target, waist_gains, cluster_executor):
+    # the first run on the cluster ends its worker process (os._exit); Dask's nanny starts a new
+    # one and the scheduler runs the dead worker's batch again: every run is there, as serial
+    from sweep_worker_crash import MARKER, crashing_reload
+    marker = waist_gains.with_name(MARKER)
+    marker.unlink(missing_ok=True)
+    spec = replace(waist_target.verify.sweep, seed=waist_target.verify.sweep.seed + 7)
+    serial = run_sweep(waist_target, spec, runs=RUNS, executor=SerialExecutor(), progress=False)
+    before = set(cluster_executor.client.run(os.getpid).values())
+    crashing = replace(waist_target, reload=crashing_reload)
+    on_cluster = run_sweep(crashing, spec, runs=RUNS, executor=cluster_executor, progress=False)
+    assert marker.is_file(), "a worker died during the sweep"
+    assert int(marker.read_text()) in before, "the worker that died was one of the cluster's"
+    assert on_cluster.complete, on_cluster.summary_text()
+    assert repr(on_cluster.runs) == repr(serial.runs), "every run as in the serial sweep"
+    assert cluster_executor.client.scheduler_info()["workers"], "the cluster has its workers again"
+    marker.unlink()

@@ -304,10 +304,14 @@ def _write_files(directory: Path, result: Any, sweep: Any, worst: Any, plots: bo
                 names.append(fname)
             drawn[run.definition.name] = names
         if sweep is not None and sweep.parameters:
-            fig = verify_plots.plot_sweep(sweep)
-            _write(directory / "sweep.png", lambda fh: fig.savefig(fh, format="png", dpi=110), "wb")
-            plt.close(fig)
-            drawn["sweep"] = ["sweep.png"]
+            drawn["sweep"] = []
+            for fname, draw in (("sweep.png", verify_plots.plot_sweep),
+                                ("sweep-parameters.png", verify_plots.plot_sweep_matrix),
+                                ("sweep-checks.png", verify_plots.plot_sweep_checks)):
+                fig = draw(sweep)
+                _write(directory / fname, lambda fh, fig=fig: fig.savefig(fh, format="png", dpi=110), "wb")
+                plt.close(fig)
+                drawn["sweep"].append(fname)
     if sweep is not None:  # the sweep as data: one row per run, beside metrics.json
         files, note = sweep_table_files(sweep.table())
         for name, data in files.items():

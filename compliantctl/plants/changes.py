@@ -48,7 +48,8 @@ from typing import Any, ClassVar, Iterable, Mapping, Sequence
 from ..errors import ParameterError
 
 __all__ = ["PlantChange", "SetValue", "ScaleValue", "StiffnessSegment", "OperatingTorque", "CHANGE_KINDS",
-           "parameter_path", "dotted_path", "walk", "replaced", "apply_changes", "applied_parameters", "gear_stiffness_paths",
+           "parameter_path", "dotted_path", "walk", "replaced", "apply_changes", "applied_parameters",
+           "gear_stiffness_paths",
            "change_from_record", "changes_to_table", "changes_from_table"]
 
 

@@ -13,8 +13,10 @@ from typing import Any
 import numpy as np
 
 from ..verify.checks.metrics import gearbox_springs
+from ..verify.checks.sweep_views import check_spreads, parameter_scatter
 
-__all__ = ["plot_tracking", "plot_torques", "plot_currents", "plot_commands", "plot_sweep"]
+__all__ = ["plot_tracking", "plot_torques", "plot_currents", "plot_commands", "plot_sweep", "plot_sweep_matrix",
+           "plot_sweep_checks"]
 
 
 def _axes(ax: Any, title: str) -> tuple[Any, Any]:
@@ -231,4 +233,102 @@ def plot_sweep(sweep: Any, ax: Any = None, *, parameter: str | None = None) -> A
     ax.set_xlabel(label)
     ax.set_ylabel("worst value / threshold")
     ax.legend(fontsize=8)
+    return fig
+
+
+def plot_sweep_matrix(sweep: Any, fig: Any = None) -> Any:
+    """Every swept parameter against every other, each run a point coloured by pass/fail.
+
+    A scatter matrix of :func:`~compliantctl.verify.checks.sweep_views.parameter_scatter`:
+    off the diagonal parameter j (x) against parameter i (y); on the diagonal the histogram of
+    parameter i, passing and failing runs stacked. Values as the sweep file wrote them.
+
+    Parameters
+    ----------
+    sweep : SweepResult
+        A sweep's runs, their parameter values and verdicts.
+    fig : matplotlib.figure.Figure, optional
+        Figure to draw into (cleared); default a new one.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        n x n axes for n swept parameters (none without parameters); in each scatter the
+        passing runs are the first collection (green), the failing ones the second (red x).
+    """
+    import matplotlib.pyplot as plt  # pyplot: only when drawing (start-up time)
+    view = parameter_scatter(sweep)
+    n = len(view.parameters)
+    size = min(2.2 * max(n, 1) + 1.0, 16.0)
+    if fig is None:
+        fig = plt.figure(figsize=(size, size), layout="constrained")
+    else:
+        fig.clear()
+    fig.suptitle(f"sweep: {sweep.passed_runs}/{sweep.total_runs} runs pass, by swept parameter", fontsize=10)
+    if n == 0:
+        return fig
+    axes = fig.subplots(n, n, squeeze=False)
+    ok = view.passed
+    for i in range(n):
+        for j in range(n):
+            ax = axes[i, j]
+            if i == j:
+                ax.hist([view.values[ok, i], view.values[~ok, i]], bins=20, stacked=True,
+                        color=["tab:green", "tab:red"], label=["pass", "fail"])
+            else:
+                ax.scatter(view.values[ok, j], view.values[ok, i], s=6, color="tab:green", label="pass")
+                ax.scatter(view.values[~ok, j], view.values[~ok, i], s=10, color="tab:red", marker="x", label="fail")
+            ax.tick_params(labelsize=6)
+            if i == n - 1:
+                ax.set_xlabel(view.labels[j], fontsize=7)
+            if j == 0:
+                ax.set_ylabel(view.labels[i], fontsize=7)
+    axes[0, -1].legend(fontsize=6, loc="best")
+    return fig
+
+
+def plot_sweep_checks(sweep: Any, fig: Any = None, *, columns: int = 4) -> Any:
+    """The distribution of every check over the sweep's runs against its threshold.
+
+    One histogram per check (:func:`~compliantctl.verify.checks.sweep_views.check_spreads`) of
+    value / threshold [-], the threshold at 1 (dashed); runs where the figure was not reached
+    (inf) are counted in the title.
+
+    Parameters
+    ----------
+    sweep : SweepResult
+        A sweep's runs with their check ratios.
+    fig : matplotlib.figure.Figure, optional
+        Figure to draw into (cleared); default a new one.
+    columns : int
+        Histograms per row.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes per check, in the order of ``check_spreads(sweep)``, titled with the check's
+        name and its failed runs.
+    """
+    import matplotlib.pyplot as plt  # pyplot: only when drawing (start-up time)
+    spreads = check_spreads(sweep)
+    cols = max(1, min(columns, len(spreads)))
+    rows = max(1, -(-len(spreads) // cols))
+    if fig is None:
+        fig = plt.figure(figsize=(2.6 * cols + 0.6, 2.0 * rows + 0.6), layout="constrained")
+    else:
+        fig.clear()
+    fig.suptitle("sweep: every check, value / threshold over the runs (threshold 1, dashed)", fontsize=10)
+    if not spreads:
+        return fig
+    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    for ax, spread in zip(axes, spreads):
+        finite = spread.ratios[np.isfinite(spread.ratios)]
+        ax.hist(finite, bins=20, color="tab:blue")
+        ax.axvline(1.0, color="k", ls="--", lw=0.9)
+        missing = len(spread.ratios) - len(finite)
+        extra = f", {missing} not reached" if missing else ""
+        ax.set_title(f"{spread.check}: {spread.failed_runs} fail{extra}", fontsize=7)
+        ax.tick_params(labelsize=6)
+    for ax in axes[len(spreads):]:
+        ax.set_visible(False)
     return fig

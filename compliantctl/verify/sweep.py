@@ -48,7 +48,8 @@ from .runner import run_scenario
 from .scenarios.sweep_spec import SweepSpec
 
 __all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "SweepRun", "LostRun", "SweepResult", "sweep_samples", "run_sweep",
-           "ProgressBar", "swept_definition", "replay", "nominal_value", "check_sweep_parameters"]
+           "ProgressBar", "swept_definition", "replay", "nominal_value",
+           "check_sweep_parameters"]
 
 
 # ---------------------------------------------------------------------- executors
@@ -282,6 +283,9 @@ class SweepRun:
         SI; empty for an error.
     checks : mapping of str to bool
         Pass (True) or fail of each check of the verdict, by name; empty for an error.
+    ratios : mapping of str to float
+        Value / threshold of each check, by name (> 1 fails; inf for a figure not reached, or a
+        failed check without a threshold; 0 for a passed one without); empty for an error.
     """
 
     index: int
@@ -293,10 +297,12 @@ class SweepRun:
     worst_ratio: float
     metrics: Mapping[str, float] = field(default_factory=dict)
     checks: Mapping[str, bool] = field(default_factory=dict)
+    ratios: Mapping[str, float] = field(default_factory=dict)
 
     def __reduce__(self) -> Any:  # mappingproxy does not pickle; workers send these back
         return (SweepRun, (self.index, self.scenario, dict(self.values), self.passed, self.failures,
-                           self.worst_check, self.worst_ratio, dict(self.metrics), dict(self.checks)))
+                           self.worst_check, self.worst_ratio, dict(self.metrics), dict(self.checks),
+                           dict(self.ratios)))
 
     def to_record(self) -> dict[str, Any]:
         """The run as plain values (what a resumable sweep stores; :meth:`from_record` reads it back).
@@ -309,7 +315,7 @@ class SweepRun:
         """
         return {"index": self.index, "scenario": self.scenario, "values": dict(self.values), "passed": self.passed,
                 "failures": list(self.failures), "worst_check": self.worst_check, "worst_ratio": self.worst_ratio,
-                "metrics": dict(self.metrics), "checks": dict(self.checks)}
+                "metrics": dict(self.metrics), "checks": dict(self.checks), "ratios": dict(self.ratios)}
 
     @classmethod
     def from_record(cls, record: Mapping[str, Any]) -> "SweepRun":
@@ -334,7 +340,7 @@ class SweepRun:
                        values={str(k): float(v) for k, v in dict(record["values"]).items()},
                        passed=bool(record["passed"]), failures=tuple(str(f) for f in record["failures"]),
                        worst_check=str(record["worst_check"]), worst_ratio=float(record["worst_ratio"]),
-                       metrics=dict(record["metrics"]), checks=dict(record["checks"]))
+                       metrics=dict(record["metrics"]), checks=dict(record["checks"]), ratios=dict(record["ratios"]))
         except (KeyError, TypeError, ValueError) as exc:
             raise ScenarioError(f"sweep run record {str(dict(record))[:200]}: {type(exc).__name__}: {exc}; expected "
                                 "the fields SweepRun.to_record writes") from None
@@ -343,6 +349,7 @@ class SweepRun:
         object.__setattr__(self, "values", MappingProxyType(dict(self.values)))
         object.__setattr__(self, "metrics", MappingProxyType({str(k): float(v) for k, v in dict(self.metrics).items()}))
         object.__setattr__(self, "checks", MappingProxyType({str(k): bool(v) for k, v in dict(self.checks).items()}))
+        object.__setattr__(self, "ratios", MappingProxyType({str(k): float(v) for k, v in dict(self.ratios).items()}))
 
 
 @dataclass(frozen=True)
@@ -719,17 +726,19 @@ def sweep_samples(spec: SweepSpec, model: Any, runs: int | None = None) -> list[
 # ---------------------------------------------------------------------- running
 def _summarise(index: int, scenario: str, values: Mapping[str, float], verdict: Any, metrics: Any = None) -> SweepRun:
     worst_name, worst = "", 0.0
+    ratios = {}
     for c in verdict.checks:
         if c.threshold > 0:
             r = c.value / c.threshold if not math.isnan(c.value) else math.inf
         else:
             r = 0.0 if c.passed else math.inf
+        ratios[c.name] = float(r)
         if r > worst or not worst_name:
             worst_name, worst = c.name, float(r)
     return SweepRun(index=index, scenario=scenario, values=dict(values), passed=verdict.passed,
                     failures=tuple(c.name for c in verdict.failures), worst_check=worst_name, worst_ratio=worst,
                     metrics=metric_values(metrics) if metrics is not None else {},
-                    checks={c.name: c.passed for c in verdict.checks})
+                    checks={c.name: c.passed for c in verdict.checks}, ratios=ratios)
 
 
 def swept_definition(target: Any, scenario: str, values: Mapping[str, float], index: int | None = None) -> Any:

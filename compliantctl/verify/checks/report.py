@@ -12,6 +12,8 @@ PNG plots) is written at the edge by :func:`compliantctl.verifier.write_report`.
     sweep.parquet, sweep.csv     (with a sweep) one row per run: index, parameters (SI and as written),
                                  every metric, pass/fail per check (Parquet needs pyarrow)
     sweep.png                    (with a sweep) worst check ratio vs the first swept parameter
+    sweep-parameters.png         (with a sweep) scatter matrix of every swept parameter, pass/fail
+    sweep-checks.png             (with a sweep) every check's value / threshold over the runs
     <scenario>-run<i>-*.png      (with a sweep) the worst run, replayed in full
 
 The JSON is deterministic for a given run (sorted keys; no wall times), so two runs can be diffed.
@@ -150,7 +152,7 @@ def summary_markdown(result: Any, sweep: Any, plots: dict[str, list[str]], worst
             lines += ["", "Every run (index, parameters in SI and as written, metrics, checks): "
                       + ", ".join(f"[{f}]({f})" for f in plots["sweep_table"])]
         if plots.get("sweep"):
-            lines += ["", "![sweep](sweep.png)"]
+            lines += [""] + [f"![{p}]({p})" for p in plots["sweep"]]
         if worst is not None:
             lines += _markdown_run(worst, plots, "### Worst run replayed:")
     return "\n".join(lines) + "\n"
@@ -217,7 +219,7 @@ def summary_html(result: Any, sweep: Any, plots: dict[str, list[str]], worst: An
     if sweep is not None:
         parts.append(f"<h2>Sweep</h2><pre>{e(sweep.summary_text())}</pre>")
         if plots.get("sweep"):
-            parts.append("<img src='sweep.png' alt='sweep'>")
+            parts += [f"<img src='{e(p)}' alt='{e(p)}'>" for p in plots["sweep"]]
         if worst is not None:
             parts += _html_run(worst, plots, "h3", "Worst run replayed: ")
     parts.append("</body></html>")

@@ -24,7 +24,8 @@ from .nonlinear_plant import NonlinearPlant, nonlinear_plant
 from .sensors import draw_noise, sensor_model
 from .trajectory import Event, Trajectory
 
-__all__ = ["choose_substeps", "substeps_and_plant", "model_digest", "scenario_model", "run_sampled", "BACKENDS", "DEFAULT_ACCURACY"]
+__all__ = ["choose_substeps", "substeps_and_plant", "model_digest", "scenario_model", "run_sampled", "BACKENDS",
+           "DEFAULT_ACCURACY"]
 
 BACKENDS = ("auto", "compiled", "casadi")
 #: ρ h bound of the default step: RK4's local error (ρh)⁵/120 ≈ 1e-7 per step on the fastest mode.
@@ -295,7 +296,8 @@ def run_sampled(model: CompliantModel, controller: Any, scenario: Scenario, m: i
     options = scenario.nonlinearities
     ts = float(controller.Ts)
     meas_names = tuple(controller.measurements)
-    key = _fingerprint(model_key or model_digest(model), controller, options, m, scenario.sensors, backend, dynamics)
+    key = _fingerprint(model_key or model_digest(model), controller, options, m, scenario.sensors, backend,
+                       dynamics)
     prepared = _PREPARED.get(key)
     if prepared is None:
         sensors = sensor_model(model, meas_names, scenario.sensors)

@@ -1,13 +1,14 @@
-"""Wall time of a 1000-run Monte Carlo sweep of the waist scenario against the rebuild-per-run baseline.
+"""Wall time of the 1000-run waist sweep and the 200-run single-support legs sweep against the rebuild-per-run baseline.
 
 Run (from the repository root)::
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_sweep.py [--runs 1000] [--workers 2]
         [--baseline 40] [--repeat 3] [--gains out/waist-lqg-gains.json] [--dask 1,2]
+        [--legs-runs 200] [--legs-baseline 10] [--legs-gains out/ccub-legs-single-gains.json]
 
-The sweep is the ``[verify.sweep]`` of ``designs/waist-lqg-verify.toml`` (pitch step, 1.5 s
-simulated, every nonlinearity on, loads and cables drawn). Measured in the same run, timed
-alternately, best of ``--repeat``:
+The waist sweep is the ``[verify.sweep]`` of ``designs/waist-lqg-verify.toml`` (pitch step,
+1.5 s simulated, every nonlinearity on, loads and cables drawn). Measured in the same run,
+timed alternately, best of ``--repeat``:
 
 - baseline: the path before the values-only pass, serial in one process: every run builds the
   CasADi graph again only to collect its plant values (``REUSE_COMPILED_STEP = False``), on
@@ -19,9 +20,11 @@ With ``--dask 1,2`` also the whole sweep on a Dask LocalCluster of 1 and 2 singl
 worker processes (``--scheduler local:K``; started and warmed up before it is timed): runs per
 second against the number of workers, and the ratio to the local processes.
 
-No legs sweep is measured: the legs' parameters (``LegsParams.actuators`` is a tuple of
-joint actuators) have no path in the plant-change vocabulary (``walk`` follows dataclass
-fields only), so there is nothing a ``[verify.sweep]`` could draw for them yet.
+The legs sweep (``--legs-runs``, 0 to skip) is :func:`legs_sweep` on the
+``stance-hip-push`` scenario of ``designs/ccub-legs-single-support-verify.toml`` (3 s on the
+full nonlinear multibody legs): the series-elastic ankles' stiffnesses and two rotor inertias,
+reached through the actuators' tuple by joint name (``actuators[r_ankle_pitch].stiffness``);
+reported the same way (its baseline from ``--legs-baseline`` runs, best of one).
 """
 
 from __future__ import annotations
@@ -109,6 +112,22 @@ def _measure_dask(target, spec, runs: int, counts: list[int], repeat: int, t_loc
               f"({t_local / best:.2f}x the {workers} local processes)")
 
 
+def legs_sweep():
+    """The legs sweep of this benchmark (a SweepSpec: stiffness ±10 % normal, rotor inertias ±10 % uniform)."""
+    from compliantctl.verify.scenarios.sweep_spec import SweepSpec, Uncertainty
+
+    def normal(path):
+        return Uncertainty(path=path, distribution="normal", std=0.1)
+
+    def uniform(path):
+        return Uncertainty(path=path, distribution="uniform", low=0.9, high=1.1)
+    return SweepSpec(method="monte_carlo", runs=200, seed=3, scenarios=("stance-hip-push",), min_pass_rate=0.9,
+                     parameters=(normal("actuators[r_ankle_pitch].stiffness"),
+                                 normal("actuators[l_ankle_pitch].stiffness"),
+                                 uniform("actuators[r_knee].drive.rotor_inertia"),
+                                 uniform("actuators[r_hip_roll].drive.rotor_inertia")))
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", type=int, default=1000)
@@ -117,6 +136,9 @@ def main() -> int:
     p.add_argument("--repeat", type=int, default=3, help="best of this many")
     p.add_argument("--gains", help="waist gain file (default: design designs/waist-lqg.toml into a temp dir)")
     p.add_argument("--dask", default="", help="comma-separated worker counts of Dask LocalClusters to time too")
+    p.add_argument("--legs-runs", type=int, default=200, help="runs of the legs sweep (0: skip it)")
+    p.add_argument("--legs-baseline", type=int, default=10, help="serial legs runs for the per-run baselines")
+    p.add_argument("--legs-gains", help="single-support legs gain file (default: designed into a temp dir)")
     args = p.parse_args()
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -133,6 +155,14 @@ def main() -> int:
     if args.dask:
         _measure_dask(target, target.verify.sweep, args.runs, [int(k) for k in args.dask.split(",")], args.repeat,
                       t_local, args.workers)
+    if args.legs_runs > 0:
+        legs_gains = Path(args.legs_gains) if args.legs_gains else Path(tmp.name) / "ccub-legs-single-gains.json"
+        design = ROOT / "designs" / "ccub-legs-single-support.toml"
+        if not args.legs_gains and cli(["design", str(design), "-o", str(legs_gains)]) != 0:
+            print("designing the single-support legs failed; pass --legs-gains", file=sys.stderr)
+            return 2
+        legs = load_target(legs_gains, ROOT / "designs" / "ccub-legs-single-support-verify.toml")
+        _measure("legs single-support sweep", legs, legs_sweep(), args.legs_runs, args.legs_baseline, args.workers, 1)
     return 0
 
 

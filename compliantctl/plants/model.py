@@ -293,7 +293,16 @@ class CompliantModel:
             State matrix over :attr:`state_names` (x = [q, q_dot(, i)]), SI units.
         B : ndarray, shape (nx, nu)
             Input matrix over :attr:`input_names`, SI units.
+
+        Computed once per model (models are immutable); each call returns new copies.
         """
+        known = self.__dict__.get("_abcd")
+        if known is None:
+            known = tuple(readonly(m, copy=False) for m in self._computed_abcd())
+            object.__setattr__(self, "_abcd", known)  # not a field: eq, repr and replace ignore it
+        return known[0].copy(), known[1].copy()
+
+    def _computed_abcd(self) -> tuple[np.ndarray, np.ndarray]:
         n, nd = self.n_coordinates, len(self.drives)
         so = self.second_order()
         jinv = np.linalg.inv(self.inertia)

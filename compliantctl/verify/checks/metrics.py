@@ -43,7 +43,7 @@ from .contact_zmp import ZMPMetrics, contact_zmp_metrics
 
 __all__ = ["StepMetrics", "TrackingMetrics", "StabilityMetrics", "TorqueMetrics", "CurrentMetrics",
            "SaturationMetrics", "LinearDeviation", "RmsCurrentMetrics", "AverageTorqueMetrics", "rms_value",
-           "mean_absolute_value", "metric_values", "ScenarioMetrics", "Check", "Verdict", "step_metrics",
+           "mean_absolute_value", "metric_values", "sample_holds", "ScenarioMetrics", "Check", "Verdict", "step_metrics",
            "tracking_metrics", "stability_metrics", "saturation_time", "linear_deviation", "gearbox_springs",
            "scenario_metrics", "judge", "to_jsonable"]
 
@@ -401,7 +401,8 @@ def stability_metrics(t: np.ndarray, states: Mapping[str, np.ndarray], *, last_e
     return StabilityMetrics(bounded=True, decaying=decaying, worst_state=worst, worst_ratio=float(worst_ratio))
 
 
-def saturation_time(t: np.ndarray, flag: np.ndarray, *, signal: str = "u", kind: str = "voltage") -> SaturationMetrics:
+def saturation_time(t: np.ndarray, flag: np.ndarray, *, signal: str = "u", kind: str = "voltage",
+                    holds: np.ndarray | None = None) -> SaturationMetrics:
     """Time [s] a limiter is active: ``flag`` is 1 (> 0.5) over the sample intervals it clips.
 
     Samples are held (zero-order hold); the last one holds for the median sample interval.
@@ -416,6 +417,8 @@ def saturation_time(t: np.ndarray, flag: np.ndarray, *, signal: str = "u", kind:
         Name of the limited drive, for the result.
     kind : {"voltage", "current"}
         Which limiter the flag belongs to, for the result.
+    holds : ndarray, shape (n,), optional
+        :func:`sample_holds` of ``t`` when the caller has it (several flags over one run).
 
     Returns
     -------
@@ -425,10 +428,27 @@ def saturation_time(t: np.ndarray, flag: np.ndarray, *, signal: str = "u", kind:
     """
     t = np.asarray(t, float)
     on = np.asarray(flag, float) > 0.5
-    dt = np.diff(t, append=t[-1] + (np.median(np.diff(t)) if len(t) > 1 else 0.0))
+    dt = sample_holds(t) if holds is None else holds
     total = float(np.sum(dt[on]))
     span = float(t[-1] - t[0] + dt[-1]) or 1.0
     return SaturationMetrics(signal=signal, kind=kind, time=total, fraction=total / span)
+
+
+def sample_holds(t: np.ndarray) -> np.ndarray:
+    """How long each sample holds (zero-order hold) [s]: the next sample's time minus its own.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times [s], increasing.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        t[k+1] − t[k]; the last sample holds for the median interval (0 for one sample).
+    """
+    t = np.asarray(t, float)
+    return np.diff(t, append=t[-1] + (np.median(np.diff(t)) if len(t) > 1 else 0.0))
 
 
 def _time_average(t: np.ndarray, values: np.ndarray) -> float:
@@ -634,11 +654,12 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
                                                     limit_name=average_limit,
                                                     fraction=average / limit if math.isfinite(limit) else math.nan))
     saturation = []
+    holds = sample_holds(t)  # one run: one sample grid for every limiter's flag
     for drive in model.drives:
         for kind in ("voltage", "current"):
             key = f"sat_{kind}_{drive.name}"
             if key in signals:
-                saturation.append(saturation_time(t, signals[key], signal=drive.name, kind=kind))
+                saturation.append(saturation_time(t, signals[key], signal=drive.name, kind=kind, holds=holds))
     zmp = contact_zmp_metrics(signals, model) if scenario.spec.min_zmp_margin is not None else None
     return ScenarioMetrics(scenario=scenario.name, duration=float(scenario.duration), stability=stability,
                            steps=tuple(steps), tracking=tuple(tracking), torques=tuple(torques),

@@ -259,13 +259,34 @@ def _assemble(plant: NonlinearPlant, controller: Any, substeps: int, meas_names:
     log_names = (plant.state_names + tuple(model.command_names) + logged
                  + tuple(MEASURED_PREFIX + m for m in meas_names)
                  + tuple(c + COMPUTED_SUFFIX for c in model.command_names))
-    key = hashlib.sha256(repr((pack.signature, substeps, nm, nr, nc, nx, nu, nd, logged, linear_rows.names, meas_names,
-                               casadi.__version__, _CHUNK, _engine_source_hash())).encode()).hexdigest()[:20]
+    rest = (substeps, nm, nr, nc, nx, nu, nd, logged, linear_rows.names, meas_names, casadi.__version__, _CHUNK,
+            _engine_source_hash())
+    key = _structure_key(pack.signature, rest)
     pieces = {"meas": meas_fn, "log": log_fn, "aux": aux_fn, "rem": g_fn, "proj": proj}
     return _Assembly(key=key, log_names=log_names, linear_rows=linear_rows, sizes=sizes, pieces=pieces,
                      loop_symbols=(h, eh, p1, p2, ctrl, p_all))
 
 
+
+
+#: Program keys by structure, in this process (a sweep's runs share one structure: its repr and
+#: digest are computed once, not per run).
+_KEYS: dict[tuple, str] = {}
+
+
+def _structure_key(signature: list, rest: tuple) -> str:
+    """The program key: the first 20 hex digits of the SHA-256 of ``repr((signature, *rest))`` (stable across processes)."""
+    try:
+        known = _KEYS.get((tuple(signature), rest))
+    except TypeError:  # an unhashable entry: digest it every time
+        known = None
+    if known is None:
+        known = hashlib.sha256(repr((signature,) + rest).encode()).hexdigest()[:20]
+        try:
+            _KEYS[(tuple(signature), rest)] = known
+        except TypeError:
+            pass
+    return known
 
 
 def linear_output_rows(plant: NonlinearPlant, sig: dict) -> LinearRows:

@@ -292,7 +292,16 @@ class CompliantModel:
             State matrix over :attr:`state_names` (x = [q, q_dot(, i)]), SI units.
         B : ndarray, shape (nx, nu)
             Input matrix over :attr:`input_names`, SI units.
+
+        Computed once per model (models are immutable); each call returns new copies.
         """
+        known = self.__dict__.get("_abcd")
+        if known is None:
+            known = tuple(readonly(m, copy=False) for m in self._computed_abcd())
+            object.__setattr__(self, "_abcd", known)  # not a field: eq, repr and replace ignore it
+        return known[0].copy(), known[1].copy()
+
+    def _computed_abcd(self) -> tuple[np.ndarray, np.ndarray]:
         n, nd = self.n_coordinates, len(self.drives)
         so = self.second_order()
         jinv = np.linalg.inv(self.inertia)
@@ -324,7 +333,16 @@ class CompliantModel:
             Output name → its ``c`` row over the states, ``d`` row over the inputs and unit
             (``"rad"``, ``"rad/s"``, ``"rad/s^2"``, ``"m"``, ``"N*m"``, ``"N"``, ``"A"`` or an
             extra signal's own), in the order states, accelerations, springs, currents, extra.
+            The rows are read-only and computed once per model (models are immutable); the
+            dict is a new one at every call.
         """
+        known = self.__dict__.get("_signals")
+        if known is None:
+            known = self._computed_signals()
+            object.__setattr__(self, "_signals", known)  # not a field: eq, repr and replace ignore it
+        return dict(known)
+
+    def _computed_signals(self) -> dict[str, Signal]:
         a, b = self.abcd_states()
         nx, nu = a.shape[0], b.shape[1]
         n = self.n_coordinates
@@ -359,7 +377,7 @@ class CompliantModel:
             c = np.zeros(nx)
             c[: 2 * n] = sig.c
             out[sig.name] = Signal(sig.name, c, np.array(sig.d, dtype=float).reshape(nu), sig.unit)
-        return out
+        return {k: Signal(v.name, readonly(v.c), readonly(v.d), v.unit) for k, v in out.items()}
 
     @property
     def output_names(self) -> tuple[str, ...]:

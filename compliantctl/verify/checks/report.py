@@ -9,7 +9,11 @@ PNG plots) is written at the edge by :func:`compliantctl.verifier.write_report`.
     <scenario>-torques.png       transmitted gearbox torques vs the catalog limits
     <scenario>-currents.png      winding currents vs the motors' peak currents
     <scenario>-commands.png      control effort: computed commands, terminal voltages, supply
+    sweep.parquet, sweep.csv     (with a sweep) one row per run: index, parameters (SI and as written),
+                                 every metric, pass/fail per check (Parquet needs pyarrow)
     sweep.png                    (with a sweep) worst check ratio vs the first swept parameter
+    sweep-parameters.png         (with a sweep) scatter matrix of every swept parameter, pass/fail
+    sweep-checks.png             (with a sweep) every check's value / threshold over the runs
     <scenario>-run<i>-*.png      (with a sweep) the worst run, replayed in full
 
 The JSON is deterministic for a given run (sorted keys; no wall times), so two runs can be diffed.
@@ -26,7 +30,7 @@ __all__ = ["REPORT_SCHEMA", "REPORT_FILES", "report_document", "summary_markdown
 
 REPORT_SCHEMA = "compliantctl-verify-report/1"
 #: The text files of a report directory (beside the PNG plots).
-REPORT_FILES = ("metrics.json", "summary.md", "summary.html")
+REPORT_FILES = ("metrics.json", "summary.md", "summary.html", "sweep.parquet", "sweep.csv")
 
 
 def _events(trajectory: Any, limit: int = 50) -> list[dict[str, Any]]:
@@ -144,8 +148,11 @@ def summary_markdown(result: Any, sweep: Any, plots: dict[str, list[str]], worst
         lines += _markdown_run(run, plots, "##")
     if sweep is not None:
         lines += ["", "## Sweep", "", "```", sweep.summary_text(), "```"]
+        if plots.get("sweep_table"):
+            lines += ["", "Every run (index, parameters in SI and as written, metrics, checks): "
+                      + ", ".join(f"[{f}]({f})" for f in plots["sweep_table"])]
         if plots.get("sweep"):
-            lines += ["", "![sweep](sweep.png)"]
+            lines += [""] + [f"![{p}]({p})" for p in plots["sweep"]]
         if worst is not None:
             lines += _markdown_run(worst, plots, "### Worst run replayed:")
     return "\n".join(lines) + "\n"
@@ -212,7 +219,7 @@ def summary_html(result: Any, sweep: Any, plots: dict[str, list[str]], worst: An
     if sweep is not None:
         parts.append(f"<h2>Sweep</h2><pre>{e(sweep.summary_text())}</pre>")
         if plots.get("sweep"):
-            parts.append("<img src='sweep.png' alt='sweep'>")
+            parts += [f"<img src='{e(p)}' alt='{e(p)}'>" for p in plots["sweep"]]
         if worst is not None:
             parts += _html_run(worst, plots, "h3", "Worst run replayed: ")
     parts.append("</body></html>")

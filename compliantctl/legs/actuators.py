@@ -144,22 +144,23 @@ class JointActuator:
             return self.curve.torque(deflection, ops)
         return self.stiffness * deflection
 
-    def deflection_at(self, spring_torque: float) -> float:
-        """Static deflection δ [rad] at the spring torque τ_s [N m] (on the curve if used).
+    def deflection_at(self, spring_torque: float | np.ndarray) -> float | np.ndarray:
+        """Static deflection δ [rad] at the spring torque τ_s [N m] (on the curve if used; vectorised).
 
         Parameters
         ----------
-        spring_torque : float
+        spring_torque : float or ndarray
             τ_s [N m].
 
         Returns
         -------
-        float
-            δ [rad]: the curve's inverse at τ_s when ``tangent_at_equilibrium``, else τ_s / k.
+        float or ndarray
+            δ [rad]: the curve's inverse at τ_s when ``tangent_at_equilibrium``, else τ_s / k; a
+            float for a scalar τ_s, else an array of its shape.
         """
         if self.tangent_at_equilibrium:
-            return float(self.curve.deflection(spring_torque))
-        return spring_torque / self.stiffness
+            return self.curve.deflection(spring_torque)
+        return spring_torque / self.stiffness if np.ndim(spring_torque) else float(spring_torque) / self.stiffness
 
     def stiffness_at(self, spring_torque: float) -> float:
         """Tangent stiffness k [N m/rad] at the operating spring torque τ_s [N m].

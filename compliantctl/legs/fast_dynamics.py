@@ -38,7 +38,7 @@ from .engine import GRAVITY, MissingDependencyError, load_engine
 from .nonlinear import LegsDynamics
 from .support import stance_basis, welded_configuration
 
-__all__ = ["casadi_welded_dynamics", "casadi_closing_placement", "compiled_welded_dynamics", "welded_dynamics_function", "casadi_legs_dynamics",
+__all__ = ["adam_kinematics", "casadi_welded_dynamics", "casadi_closing_placement", "compiled_welded_dynamics", "welded_dynamics_function", "casadi_legs_dynamics",
            "compiled_legs_step", "legs_step_function", "CompiledFunction", "cache_dir"]
 
 
@@ -47,6 +47,36 @@ def _legs_sources() -> str:
     """Digest of the modules whose code ends up in the compiled legs libraries (part of their
     cache names); read once, on the first compile, not at import."""
     return source_digest("legs/fast_dynamics.py", "legs/actuators.py", "parts/stiffness.py")
+
+
+def adam_kinematics(urdf: str | Path, joint_names: Sequence[str]):
+    """CasADi and adam's kinematics and dynamics of a URDF (gravity :data:`~compliantctl.legs.engine.GRAVITY`).
+
+    Parameters
+    ----------
+    urdf : str or Path
+        The legs URDF (read by adam, never executed).
+    joint_names : sequence of str
+        The actuated joints, in θ order; the URDF's other joints are fixed at 0 rad.
+
+    Returns
+    -------
+    (module, adam.casadi.KinDynComputations)
+        The ``casadi`` module and the computations object.
+
+    Raises
+    ------
+    MissingDependencyError
+        adam-robotics or CasADi is not installed (the ``legs`` extra).
+    """
+    try:  # adam and casadi: the optional legs extra, imported when the expressions are built
+        import casadi as cs  # casadi: imported when the expressions are built (start-up time)
+        from adam.casadi import KinDynComputations
+    except ImportError:
+        raise MissingDependencyError("the CasADi legs kinematics need adam-robotics[casadi]: "
+                                     "pip install 'compliantctl[legs]'") from None
+    return cs, KinDynComputations(str(urdf), list(joint_names),
+                                  gravity=np.array([0.0, 0.0, -GRAVITY, 0.0, 0.0, 0.0]))
 
 
 def casadi_welded_dynamics(urdf: str | Path, joint_names: Sequence[str], stance_frame: str, *, terms: bool = False):
@@ -81,13 +111,7 @@ def casadi_welded_dynamics(urdf: str | Path, joint_names: Sequence[str], stance_
     MissingDependencyError
         adam-robotics or CasADi is not installed (the ``legs`` extra).
     """
-    try:  # adam and casadi: the optional legs extra, imported when the dynamics are built
-        import casadi as cs  # casadi: imported when the expressions are built (start-up time)
-        from adam.casadi import KinDynComputations
-    except ImportError:
-        raise MissingDependencyError("the CasADi legs dynamics need adam-robotics[casadi]: "
-                                     "pip install 'compliantctl[legs]'") from None
-    kd = KinDynComputations(str(urdf), list(joint_names), gravity=np.array([0.0, 0.0, -GRAVITY, 0.0, 0.0, 0.0]))
+    cs, kd = adam_kinematics(urdf, joint_names)
     n = len(joint_names)
     theta, theta_dot, tau = cs.SX.sym("theta", n), cs.SX.sym("theta_dot", n), cs.SX.sym("tau", n)
     base_to_sole = kd.forward_kinematics(stance_frame, cs.SX.eye(4), theta)
@@ -141,13 +165,7 @@ def casadi_closing_placement(urdf: str | Path, joint_names: Sequence[str], stanc
     MissingDependencyError
         adam-robotics or CasADi is not installed.
     """
-    try:  # adam and casadi: the optional legs extra, imported when the dynamics are built
-        import casadi as cs  # casadi: imported when the expressions are built (start-up time)
-        from adam.casadi import KinDynComputations
-    except ImportError:
-        raise MissingDependencyError("the CasADi legs dynamics need adam-robotics[casadi]: "
-                                     "pip install 'compliantctl[legs]'") from None
-    kd = KinDynComputations(str(urdf), list(joint_names), gravity=np.array([0.0, 0.0, -GRAVITY, 0.0, 0.0, 0.0]))
+    cs, kd = adam_kinematics(urdf, joint_names)
     theta = cs.SX.sym("theta", len(joint_names))
     stance = kd.forward_kinematics(stance_frame, cs.SX.eye(4), theta)
     closing = kd.forward_kinematics(closing_frame, cs.SX.eye(4), theta)
@@ -454,6 +472,44 @@ class CompiledFunction:
         if self._fn(self._arg, self._res, self._iw, self._w, self._mem) != 0:
             raise ParameterError("compiled function: evaluation failed")
         return self._outs[0].copy() if len(self._outs) == 1 else tuple(o.copy() for o in self._outs)
+
+    def bound(self, *inputs: np.ndarray) -> Callable[[], tuple[np.ndarray, ...]]:
+        """An evaluation on fixed input buffers, for a caller that calls thousands of times.
+
+        The caller writes the inputs into ``inputs`` in place between calls; nothing is converted or
+        copied (``__call__`` costs tens of µs more per call).
+
+        Parameters
+        ----------
+        *inputs : ndarray
+            One contiguous float64 1-D array per input, of the input's size.
+
+        Returns
+        -------
+        callable
+            ``evaluate() -> outputs``: the outputs as this object's own arrays, overwritten by the
+            next evaluation or call (copy what must be kept).
+
+        Raises
+        ------
+        ParameterError
+            A wrong number of inputs, or one that is not a contiguous float64 1-D array.
+        """
+        if len(inputs) != self._n_in:
+            raise ParameterError(f"compiled function: expected {self._n_in} inputs, got {len(inputs)}")
+        for i, a in enumerate(inputs):
+            if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.ndim == 1 and a.flags.c_contiguous):
+                raise ParameterError(f"compiled function: input {i} must be a contiguous float64 1-D array")
+        args = (ctypes.c_void_p * len(self._arg))()
+        for i, a in enumerate(inputs):
+            args[i] = a.ctypes.data
+        fn, res, iw, w, mem, outs, keep = self._fn, self._res, self._iw, self._w, self._mem, tuple(self._outs), inputs
+
+        def evaluate() -> tuple[np.ndarray, ...]:
+            if fn(args, res, iw, w, mem) != 0 or keep is None:
+                raise ParameterError("compiled function: evaluation failed")
+            return outs
+        return evaluate
 
 
 def legs_step_function(params, *, substeps: int = 4, backend: str = "auto"):

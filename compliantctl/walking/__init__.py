@@ -9,6 +9,7 @@ module                 role
 ``stage1``             the COM plan of the cart-table model (both axes)
 ``multibody``          the multibody ZMP of a motion (total ground wrench by RNEA)
 ``whole_body``         inverse kinematics along a plan, the drives' loads and motor angles
+``compiled_ik``        the inverse kinematics' iteration compiled to C (adam, CasADi)
 ``two_stage``          the deliverable's two-stage generator, :class:`PatternTrajectory`
 =====================  =========================================================
 

@@ -21,7 +21,7 @@ import numpy as np
 from ..errors import PatternError
 from ..legs.engine import PinocchioEngine
 
-__all__ = ["contact_wrench", "multibody_zmp", "zmp_of_wrench", "configuration_rates"]
+__all__ = ["contact_wrench", "multibody_zmp", "multibody_zmps", "zmp_of_wrench", "configuration_rates"]
 
 
 def contact_wrench(engine: PinocchioEngine, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -111,6 +111,50 @@ def multibody_zmp(engine: PinocchioEngine, q: np.ndarray, v: np.ndarray, a: np.n
         If the vertical ground force is not positive.
     """
     return zmp_of_wrench(*contact_wrench(engine, q, v, a))
+
+
+def _rotations(quaternions: np.ndarray) -> np.ndarray:
+    """Rotation matrices (n, 3, 3) of unit quaternions (n, 4) stored (x, y, z, w) (Pinocchio's order)."""
+    x, y, z, w = quaternions.T
+    return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+                     np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+                     np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], 1)
+
+
+def multibody_zmps(engine: PinocchioEngine, configs: np.ndarray, velocities: np.ndarray,
+                   accelerations: np.ndarray) -> np.ndarray:
+    """:func:`multibody_zmp` of every sample of a motion, shape (n, 2) [m] (one RNEA call per sample).
+
+    The same wrench as :func:`contact_wrench` (the free-flyer rows of RNEA rotated to world axes,
+    moment about the origin), with the rotations and cross products done for all samples at once.
+
+    Parameters
+    ----------
+    engine : PinocchioEngine
+        The legs with a free-floating base.
+    configs : array, shape (n, nq)
+        Configurations: base position [m] and quaternion [-] in the world, joint angles [rad].
+    velocities, accelerations : array, shape (n, nv)
+        [m/s, rad/s] and [m/s^2, rad/s^2] (base twist in base axes).
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+        ZMP (p_x, p_y) of each sample on the ground [m].
+
+    Raises
+    ------
+    PatternError
+        If the vertical ground force is not positive at a sample (naming the first one).
+    """
+    base = np.array([engine.rnea(q, v, a)[:6] for q, v, a in zip(configs, velocities, accelerations)])
+    rot = _rotations(np.asarray(configs)[:, 3:7])
+    force = np.einsum("kij,kj->ki", rot, base[:, :3])
+    moment = np.einsum("kij,kj->ki", rot, base[:, 3:]) + np.cross(np.asarray(configs)[:, :3], force)
+    pulling = np.flatnonzero(~(force[:, 2] > 0))
+    if pulling.size:
+        zmp_of_wrench(force[pulling[0]], moment[pulling[0]])  # raises, saying why
+    return np.column_stack([-moment[:, 1] / force[:, 2], moment[:, 0] / force[:, 2]])
 
 
 def configuration_rates(engine: PinocchioEngine, configs: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:

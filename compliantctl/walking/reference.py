@@ -344,14 +344,38 @@ def inside_polygon(polygon: np.ndarray, point: np.ndarray) -> float:
 
 
 def _check_inside(ref: ZMPReference) -> None:
+    # the samples on the same soles share one polygon: margins of each group at once
+    groups: dict[bytes, list[int]] = {}
     for k in range(ref.time.size):
-        soles = []
-        if ref.phase[k] in ("double", "single_right"):
-            soles.append(ref.right_foot[k])
-        if ref.phase[k] in ("double", "single_left"):
-            soles.append(ref.left_foot[k])
-        margin = inside_polygon(support_polygon(ref.foot, soles), ref.zmp[k])
-        if margin < -1e-9:
-            raise PatternError(f"the ZMP reference leaves the support polygon at t = {ref.time[k]:.3f} s "
-                               f"({ref.phase[k]} support): ZMP ({ref.zmp[k][0]:.4f}, {ref.zmp[k][1]:.4f}) m is "
-                               f"{-margin * 1000:.1f} mm outside; reduce the amplitudes or widen the stance")
+        right, left = ref.phase[k] in ("double", "single_right"), ref.phase[k] in ("double", "single_left")
+        key = np.concatenate([ref.right_foot[k, :2] if right else [np.nan] * 2,
+                              ref.left_foot[k, :2] if left else [np.nan] * 2]).tobytes()
+        groups.setdefault(key, []).append(k)
+    worst = np.inf
+    for samples in groups.values():
+        k0 = samples[0]
+        soles = [foot[k0] for foot, on in ((ref.right_foot, ref.phase[k0] in ("double", "single_right")),
+                                           (ref.left_foot, ref.phase[k0] in ("double", "single_left"))) if on]
+        polygon = support_polygon(ref.foot, soles)
+        edges = np.roll(polygon, -1, axis=0) - polygon
+        outward = np.column_stack([edges[:, 1], -edges[:, 0]]) / np.linalg.norm(edges, axis=1)[:, None]
+        points = ref.zmp[samples]
+        # inside_polygon of every point: min over the edges of the inner distance from the edge's line
+        margins = np.min(-np.einsum("kij,ij->ki", points[:, None, :] - polygon[None], outward), axis=1)
+        worst = min(worst, float(np.min(margins)))
+    # outside somewhere: the first such sample, by inside_polygon itself
+    first = None if worst >= -1e-9 else next((k for k in range(ref.time.size) if _margin_at(ref, k) < -1e-9), None)
+    if first is not None:
+        k, margin = first, _margin_at(ref, first)
+        raise PatternError(f"the ZMP reference leaves the support polygon at t = {ref.time[k]:.3f} s "
+                           f"({ref.phase[k]} support): ZMP ({ref.zmp[k][0]:.4f}, {ref.zmp[k][1]:.4f}) m is "
+                           f"{-margin * 1000:.1f} mm outside; reduce the amplitudes or widen the stance")
+
+
+def _margin_at(ref: ZMPReference, k: int) -> float:
+    soles = []
+    if ref.phase[k] in ("double", "single_right"):
+        soles.append(ref.right_foot[k])
+    if ref.phase[k] in ("double", "single_left"):
+        soles.append(ref.left_foot[k])
+    return inside_polygon(support_polygon(ref.foot, soles), ref.zmp[k])

@@ -93,7 +93,7 @@ def _peak(zmp: np.ndarray, reference: np.ndarray) -> float:
 
 
 def generate_pattern(spec: PatternSpec, legs: LegsParams, *,
-                     progress: Callable[[str, int, int], None] | None = None) -> PatternTrajectory:
+                     progress: Callable[[str, int, int], None] | None = None, compiled: bool = True) -> PatternTrajectory:
     """Generate a pattern on the legs: stage 1, and stage 2 when ``spec.stages == 2``.
 
     Parameters
@@ -104,6 +104,9 @@ def generate_pattern(spec: PatternSpec, legs: LegsParams, *,
         The legs (URDF, joints, drives); its ``posture`` starts the first inverse kinematics.
     progress : callable (stage label, done, total), optional
         Called after every inverse-kinematics sample.
+    compiled : bool, optional
+        Solve the inverse kinematics with the compiled iteration where it is available (default;
+        :func:`~compliantctl.walking.whole_body.whole_body_motion`), else in Python.
 
     Returns
     -------
@@ -128,7 +131,7 @@ def generate_pattern(spec: PatternSpec, legs: LegsParams, *,
                 reference, controller, reference.zmp - (previous.zmp - previous_plan.cart_zmp)))
         label = f"stage {stage}/{spec.stages}"
         report = None if progress is None else (lambda done, total, label=label: progress(label, done, total))
-        motions.append(whole_body_motion(engine, plans[-1], start, progress=report))
+        motions.append(whole_body_motion(engine, plans[-1], start, progress=report, compiled=compiled))
         start = motions[-1].joint_angles[0]
     last = motions[-1]
     torques, motors = drive_loads(engine, legs.actuators, last, reference.phase)

@@ -3,7 +3,9 @@
 At every sample the support phase of the reference picks the welded foot (the right sole in
 double support, the left closing the chain), and :func:`compliantctl.legs.ik.solve_posture`
 meets the planned COM and the other sole's pose (flat), with the pelvis upright as far as the
-remaining freedom allows, warm-started from the previous two samples (linear predictor). The world configuration puts
+remaining freedom allows, warm-started from the previous two samples (linear predictor); its
+iteration runs compiled (:mod:`compliantctl.walking.compiled_ik`) where adam and a C compiler
+are present. The world configuration puts
 the welded sole at its planned place (the soles stay flat and face forward, so that is a
 translation). Velocities and accelerations are central differences on the configuration
 manifold (Pinocchio's ``difference``), O(T²); the multibody ZMP follows from them.
@@ -12,6 +14,7 @@ manifold (Pinocchio's ``difference``), O(T²); the multibody ZMP follows from th
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Callable, Sequence
 
 import numpy as np
@@ -22,7 +25,8 @@ from ..legs.actuators import JointActuator, transmission_matrix
 from ..legs.engine import PinocchioEngine
 from ..legs.ik import IKTarget, UnreachableTargetError, solve_posture
 from ..legs.support import Support, closure_jacobian, stance_basis, welded_configuration
-from .multibody import configuration_rates, multibody_zmp
+from .compiled_ik import CompiledPostureSolver, compiled_posture_solver
+from .multibody import configuration_rates, multibody_zmps
 from .stage1 import CartTablePlan
 
 __all__ = ["WholeBodyMotion", "whole_body_motion", "drive_loads"]
@@ -73,7 +77,7 @@ def _step_of(plan: CartTablePlan, t: float) -> str:
 
 
 def whole_body_motion(engine: PinocchioEngine, plan: CartTablePlan, start: np.ndarray, *,
-                      progress: Callable[[int, int], None] | None = None) -> WholeBodyMotion:
+                      progress: Callable[[int, int], None] | None = None, compiled: bool = True) -> WholeBodyMotion:
     """Joint trajectories that realise a COM plan on the legs, and their multibody ZMP.
 
     Parameters
@@ -86,13 +90,17 @@ def whole_body_motion(engine: PinocchioEngine, plan: CartTablePlan, start: np.nd
         Posture the first inverse kinematics starts from [rad] (e.g. the plant's posture).
     progress : callable (done, total), optional
         Called after every sample.
+    compiled : bool, optional
+        Solve with :class:`~compliantctl.walking.compiled_ik.CompiledPostureSolver` (the same
+        iteration compiled to C; joint angles within 1e-8 rad of the Python path) where adam,
+        CasADi and a C compiler are present (default); False: ``solve_posture`` in Python.
 
     Returns
     -------
     WholeBodyMotion
         Joint angles θ [rad], speeds θ' [rad/s] and accelerations θ'' [rad/s^2], the world
         configurations and tangent velocities and accelerations, the postures' COM [m] and
-        their multibody ZMP [m] (:func:`~compliantctl.walking.multibody.multibody_zmp`). The
+        their multibody ZMP [m] (:func:`~compliantctl.walking.multibody.multibody_zmps`). The
         first and last samples have one-sided speeds and zero acceleration.
 
     Raises
@@ -106,35 +114,50 @@ def whole_body_motion(engine: PinocchioEngine, plan: CartTablePlan, start: np.nd
     theta = np.asarray(start, dtype=float)
     angles = np.empty((n, engine.n_joints))
     configs = np.empty((n, engine.nq))
+    com = np.empty((n, 3))
     upright = np.eye(3)
+    solver = _compiled_solver(engine) if compiled else None
+    target = np.concatenate([np.zeros(6), upright.ravel(), upright.ravel()])
     for k in range(n):
         phase = str(ref.phase[k])
         stance, other = (ref.left_foot[k], ref.right_foot[k]) if phase == "single_left" else \
             (ref.right_foot[k], ref.left_foot[k])
         support = SUPPORTS[phase]
-        target = IKTarget(com=plan.com[k] - stance, foot_position=other - stance, foot_rotation=upright,
-                          base_rotation=upright)
         # warm start: the previous posture moved on by the last step (a linear predictor)
         guess = theta if k < 2 else 2 * angles[k - 1] - angles[k - 2]
-        try:
-            solution = solve_posture(engine, support, target, guess)
-        except UnreachableTargetError as exc:
-            raise PatternError(f"t = {ref.time[k]:.3f} s, {_step_of(plan, ref.time[k])}, {phase} support: the legs "
-                               f"cannot reach the planned COM and foot: {exc}") from None
-        theta = np.array([solution.joint_angles[j] for j in engine.joint_names])
+        target[:3], target[3:6] = plan.com[k] - stance, other - stance
+        found = None if solver is None else solver.solve(phase, target, guess)
+        if found is not None:
+            theta, _, com_k, base_position, base_rotation = found
+            q = engine.configuration(theta, base_rotation=base_rotation, base_position=base_position)
+        else:  # the Python path (and its error message when the target cannot be met)
+            try:
+                solution = solve_posture(engine, support, IKTarget(com=target[:3], foot_position=target[3:6],
+                                                                   foot_rotation=upright, base_rotation=upright), guess)
+            except UnreachableTargetError as exc:
+                raise PatternError(f"t = {ref.time[k]:.3f} s, {_step_of(plan, ref.time[k])}, {phase} support: the "
+                                   f"legs cannot reach the planned COM and foot: {exc}") from None
+            theta = np.array([solution.joint_angles[j] for j in engine.joint_names])
+            q = welded_configuration(engine, theta, support.stance_frame)
+            com_k = engine.com(q)
         angles[k] = theta
-        q = welded_configuration(engine, theta, support.stance_frame)
         q[:3] += stance
         configs[k] = q
+        com[k] = com_k + stance
         if progress is not None:
             progress(k + 1, n)
     vel, acc = configuration_rates(engine, configs, ts)
-    com = np.array([engine.com(q) for q in configs])
-    zmp = np.array([multibody_zmp(engine, configs[k], vel[k], acc[k]) for k in range(n)])
+    zmp = multibody_zmps(engine, configs, vel, acc)
     sel = engine.idx_v
     return WholeBodyMotion(joint_names=engine.joint_names, joint_angles=angles, joint_velocities=vel[:, sel],
                            joint_accelerations=acc[:, sel], configurations=configs, velocities=vel,
                            accelerations=acc, com=com, zmp=zmp)
+
+
+@lru_cache(maxsize=8)
+def _compiled_solver(engine: PinocchioEngine) -> CompiledPostureSolver | None:
+    """The engine's compiled posture solver (compiled once per process and engine), or None."""
+    return compiled_posture_solver(engine)
 
 
 def drive_loads(engine: PinocchioEngine, actuators: Sequence[JointActuator], motion: WholeBodyMotion,
@@ -171,7 +194,6 @@ def drive_loads(engine: PinocchioEngine, actuators: Sequence[JointActuator], mot
     """
     r = transmission_matrix(actuators, engine.joint_names)
     torques = np.empty_like(motion.joint_angles)
-    motors = np.empty_like(motion.joint_angles)
     for k in range(motion.joint_angles.shape[0]):
         q, v, a = motion.configurations[k], motion.velocities[k], motion.accelerations[k]
         support = SUPPORTS[str(phases[k])]
@@ -180,8 +202,8 @@ def drive_loads(engine: PinocchioEngine, actuators: Sequence[JointActuator], mot
         if support.closing_frame is not None:
             j2 = closure_jacobian(engine, q, support, n1)
             tau = tau - j2.T @ np.linalg.lstsq(j2.T, tau, rcond=None)[0]
-        spring = np.linalg.solve(r.T, tau)
         torques[k] = tau
-        motors[k] = r @ motion.joint_angles[k] + np.array([act.deflection_at(spring[j])
-                                                           for j, act in enumerate(actuators)])
+    spring = np.linalg.solve(r.T, torques.T).T
+    deflections = np.column_stack([act.deflection_at(spring[:, j]) for j, act in enumerate(actuators)])
+    motors = motion.joint_angles @ r.T + deflections
     return torques, motors

@@ -15,6 +15,9 @@ name                   shape        meaning
 ``joint_velocities``   (n, J)       θ' [rad/s]
 ``joint_torques``      (n, J)       inverse-dynamics torques [N m]
 ``motor_angles``       (n, J)       θ_m with the drives' deflections [rad]
+``configurations``     (n, Q)       free-flyer configurations q: base position [m],
+                                    base quaternion (x, y, z, w), joint angles [rad]
+``configuration_names`` (Q,)        what each column of ``configurations`` holds
 ``com``                (n, 3)       centre of mass [m]
 ``zmp_reference``      (n, 2)       reference ZMP [m]
 ``cart_zmp``           (n, 2)       stage-1 cart-table ZMP [m]
@@ -27,7 +30,8 @@ name                   shape        meaning
 The ``.csv`` has one row per sample: ``time``, ``phase``, then ``theta_<joint>``,
 ``theta_dot_<joint>``, ``tau_<joint>``, ``theta_m_<joint>`` for every joint, ``com_x|y|z``,
 ``zmp_ref_x|y``, ``zmp_cart_x|y``, ``zmp_stage<s>_x|y`` for every stage, ``right_foot_x|y|z``,
-``left_foot_x|y|z``; numbers with 17 significant digits.
+``left_foot_x|y|z``, ``q_<name>`` for every configuration coordinate; numbers with 17
+significant digits.
 """
 
 from __future__ import annotations
@@ -52,7 +56,8 @@ def _arrays(traj: PatternTrajectory) -> dict[str, object]:
     return {"schema": TRAJECTORY_SCHEMA, "name": traj.name, "joint_names": list(traj.joint_names),
             "time": traj.time, "phase": [str(p) for p in traj.phase], "joint_angles": traj.joint_angles,
             "joint_velocities": traj.joint_velocities, "joint_torques": traj.joint_torques,
-            "motor_angles": traj.motor_angles, "com": traj.com, "zmp_reference": traj.zmp_reference,
+            "motor_angles": traj.motor_angles, "configurations": traj.configurations,
+            "configuration_names": list(traj.configuration_names), "com": traj.com, "zmp_reference": traj.zmp_reference,
             "cart_zmp": traj.cart_zmp, "multibody_zmp": traj.multibody_zmp, "peak_zmp_errors": traj.peak_zmp_errors,
             "right_foot": traj.right_foot, "left_foot": traj.left_foot}
 
@@ -63,10 +68,11 @@ def _csv(traj: PatternTrajectory) -> bytes:
     header += ["com_x", "com_y", "com_z", "zmp_ref_x", "zmp_ref_y", "zmp_cart_x", "zmp_cart_y"]
     header += [f"zmp_stage{s + 1}_{a}" for s in range(traj.multibody_zmp.shape[0]) for a in "xy"]
     header += ["right_foot_x", "right_foot_y", "right_foot_z", "left_foot_x", "left_foot_y", "left_foot_z"]
+    header += [f"q_{name}" for name in traj.configuration_names]
     numbers = np.column_stack([traj.joint_angles, traj.joint_velocities, traj.joint_torques, traj.motor_angles,
                                traj.com, traj.zmp_reference, traj.cart_zmp,
                                *[traj.multibody_zmp[s] for s in range(traj.multibody_zmp.shape[0])],
-                               traj.right_foot, traj.left_foot])
+                               traj.right_foot, traj.left_foot, traj.configurations])
     out = io.StringIO()
     out.write(",".join(header) + "\n")
     for k in range(traj.time.size):

@@ -16,14 +16,17 @@ from typing import Callable
 import numpy as np
 
 from .._readonly import freeze_arrays
-from ..legs.engine import load_engine
+from ..legs.engine import PinocchioEngine, load_engine
 from ..legs.linearize import LegsParams
 from .patterns import PatternSpec
 from .stage1 import CartTablePlan, pattern_controller, plan_com_for_reference
 from .reference import zmp_reference
 from .whole_body import WholeBodyMotion, drive_loads, whole_body_motion
 
-__all__ = ["PatternTrajectory", "generate_pattern"]
+__all__ = ["PatternTrajectory", "generate_pattern", "configuration_names"]
+
+#: Names of the free-flyer's seven coordinates: base position [m], base quaternion (x, y, z, w).
+BASE_COORDINATES = ("base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -47,6 +50,10 @@ class PatternTrajectory:
     configurations : ndarray, shape (n, nq)
         The last stage's Pinocchio configurations, base placed in the world (for kinematics and
         stick figures).
+    configuration_names : tuple of str
+        What each column of ``configurations`` holds (nq names): ``base_x``, ``base_y``,
+        ``base_z`` [m], ``base_qx``, ``base_qy``, ``base_qz``, ``base_qw`` (the base quaternion,
+        Pinocchio's order), then the joints in the model's coordinate order [rad].
     zmp_reference, cart_zmp : ndarray, shape (n, 2)
         Reference ZMP and the stage-1 cart-table ZMP [m].
     multibody_zmp : ndarray, shape (stages, n, 2)
@@ -70,6 +77,7 @@ class PatternTrajectory:
     motor_angles: np.ndarray
     com: np.ndarray
     configurations: np.ndarray
+    configuration_names: tuple[str, ...]
     zmp_reference: np.ndarray
     cart_zmp: np.ndarray
     multibody_zmp: np.ndarray
@@ -86,6 +94,28 @@ class PatternTrajectory:
     def sample_time(self) -> float:
         """T [s]."""
         return float(self.time[1] - self.time[0])
+
+
+def configuration_names(engine: PinocchioEngine) -> tuple[str, ...]:
+    """Names of the nq coordinates of the engine's configurations q.
+
+    Parameters
+    ----------
+    engine : PinocchioEngine
+        The legs with a free-floating base.
+
+    Returns
+    -------
+    tuple of str
+        :data:`BASE_COORDINATES`, then each one-coordinate joint's name at its index in q.
+    """
+    names = list(BASE_COORDINATES) + [""] * (engine.nq - len(BASE_COORDINATES))
+    model = engine.model
+    for jid in range(2, model.njoints):  # 0: the universe, 1: the free flyer
+        joint = model.joints[jid]
+        for i in range(joint.nq):
+            names[joint.idx_q + i] = model.names[jid] if joint.nq == 1 else f"{model.names[jid]}_{i}"
+    return tuple(names)
 
 
 def _peak(zmp: np.ndarray, reference: np.ndarray) -> float:
@@ -138,7 +168,7 @@ def generate_pattern(spec: PatternSpec, legs: LegsParams, *,
     return PatternTrajectory(
         name=spec.name, time=reference.time, joint_names=engine.joint_names, joint_angles=last.joint_angles,
         joint_velocities=last.joint_velocities, joint_torques=torques, motor_angles=motors, com=last.com,
-        configurations=last.configurations,
+        configurations=last.configurations, configuration_names=configuration_names(engine),
         zmp_reference=reference.zmp, cart_zmp=plans[0].cart_zmp, multibody_zmp=np.array([m.zmp for m in motions]),
         right_foot=reference.right_foot, left_foot=reference.left_foot, phase=reference.phase,
         peak_zmp_errors=np.array([_peak(m.zmp, reference.zmp) for m in motions]), plans=tuple(plans))

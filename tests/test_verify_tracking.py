@@ -227,3 +227,53 @@ def test_a_trajectory_for_other_joints_is_refused(dance, tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 2
     assert str(bad) in err and "'l_toe'" in err
+
+
+# ---------------------------------------------------------------------- stability after the pattern's end
+TAIL_SCENARIO = """
+schema = "compliantctl-verify/1"
+[verify]
+duration = "{duration}"
+seed = 5
+nonlinear = "none"
+trajectory = "{trajectory}"
+[verify.sensors]
+quantization = false
+[verify.spec]
+stable = true
+max_linear_deviation = false
+[[verify.scenario]]
+name = "dance"
+"""
+
+
+def _stable_check(dance, duration, gain=1.0):
+    import dataclasses
+    folder, gains = dance
+    scen = folder / f"tail-{duration}.toml"
+    scen.write_text(TAIL_SCENARIO.format(duration=duration, trajectory=folder / "dance.npz"))
+    target = load_target(gains, scen)
+    controller = target.controller
+    if gain != 1.0:  # every command scaled: the loop gain beyond the servo's gain margin
+        controller = dataclasses.replace(controller, C=controller.C * gain, D=controller.D * gain)
+    run = run_scenario(target.model, controller, target.verify.scenarios[0], linear=False)
+    return next(c for c in run.verdict.checks if c.name == "stable"), run
+
+
+def test_stability_is_judged_on_the_tail_after_the_pattern_ends(dance):
+    """The short dance ends standing at 2.6 s; run to 3.6 s, the reference holds its last sample and the
+    decay is judged over 2.6-3.6 s: the servo passes; the same servo with 8.5 x its commands diverges."""
+    end = read_joint_trajectory(dance[0] / "dance.npz").end_time
+    check, run = _stable_check(dance, f"{end + 1.0} s")
+    assert check.passed, check.reason
+    r = run.definition.reference("theta_r_knee", np.array([end, end + 0.5, end + 1.0]))
+    assert r[0] == r[1] == r[2], "the reference holds the last sample after the end"
+    destabilised, _ = _stable_check(dance, f"{end + 1.0} s", gain=8.5)
+    assert not destabilised.passed, destabilised.reason
+
+
+def test_a_run_ending_before_the_pattern_does_cannot_pass_stable(dance):
+    """Before: the windows after the last event held one sample, and 'stable' passed vacuously."""
+    check, _ = _stable_check(dance, "1.5 s")
+    assert not check.passed
+    assert "cannot be judged" in check.reason and "run past its end" in check.reason, check.reason

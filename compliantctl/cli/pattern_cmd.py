@@ -52,46 +52,49 @@ def _progress_bar(label: str, done: int, total: int) -> None:
 
 
 def limit_lines(traj: PatternTrajectory, legs: LegsParams) -> tuple[list[str], bool]:
-    """Lines on the peak joint speeds and torques against the URDF and catalog limits, and whether all are within.
+    """Lines on the peak joint speeds and gearbox torques against the URDF and catalog limits, and whether all are within.
 
     For each joint j, the peak |θ'_j| [rad/s] is compared with the URDF's velocity limit of that
-    joint and the peak |τ_j| of the trajectory's joint torques [N m] with the catalog
-    ``peak_torque`` of the gearbox of ``legs.actuators[j]`` (no limit for a drive without a
-    gearbox); a peak over its limit is named with its time [s] and support phase.
+    joint; for each drive i (the legs' actuators in order, drive i named after joint i), the peak
+    gearbox torque |τ_s,i| with τ_s = R⁻ᵀ τ (the model's transmission R, coupled rows for a
+    cable-differential waist; τ_s = τ for one harmonic drive per joint) [N m] with the catalog
+    ``peak_torque`` of that drive's gearbox (no limit for a drive without a gearbox); a peak over
+    its limit is named with its time [s] and support phase.
 
     Parameters
     ----------
     traj : PatternTrajectory
-        The generated pattern: joint speeds [rad/s] and torques [N m] by sample.
+        The generated pattern: joint speeds [rad/s], joint torques [N m] and the transmission R.
     legs : LegsParams
         The legs it was generated on (URDF for the speed limits, drives for the torque limits).
 
     Returns
     -------
     lines : list of str
-        A header and one line per joint: peak speed [rad/s], its limit, peak torque [N m], its
-        limit, and ``ok`` or what is over.
+        A header and one line per joint j and drive j: peak speed [rad/s], its limit, peak
+        gearbox torque [N m], its limit, and ``ok`` or what is over.
     ok : bool
         True when every peak is within its limit.
     """
     engine = load_engine(legs.urdf, legs.joint_names, dict(legs.locked_joints), legs.lock_unlisted)
     speed_limits = np.array(engine.model.velocityLimit)[engine.idx_v]
+    gearbox_torques = traj.gearbox_torques
     ok = True
-    lines = [f"  {'joint':<16}{'peak speed':>12}{'limit':>10}{'peak torque':>13}{'limit':>10}  at"]
+    lines = [f"  {'joint / drive':<16}{'peak speed':>12}{'limit':>10}{'gearbox torque':>16}{'limit':>10}  at"]
     for j, (name, act) in enumerate(zip(traj.joint_names, legs.actuators)):
         k_speed = int(np.argmax(np.abs(traj.joint_velocities[:, j])))
-        k_torque = int(np.argmax(np.abs(traj.joint_torques[:, j])))
-        speed, torque = abs(traj.joint_velocities[k_speed, j]), abs(traj.joint_torques[k_torque, j])
+        k_torque = int(np.argmax(np.abs(gearbox_torques[:, j])))
+        speed, torque = abs(traj.joint_velocities[k_speed, j]), abs(gearbox_torques[k_torque, j])
         gearbox = act.drive.gearbox
         torque_limit = gearbox.peak_torque if gearbox is not None else float("inf")
         over = []
         if speed > speed_limits[j]:
             over.append(f"speed over the URDF limit at t = {traj.time[k_speed]:.3f} s ({traj.phase[k_speed]} support)")
         if torque > torque_limit:
-            over.append(f"torque over the catalog peak at t = {traj.time[k_torque]:.3f} s "
+            over.append(f"drive {act.joint}: gearbox torque over the catalog peak at t = {traj.time[k_torque]:.3f} s "
                         f"({traj.phase[k_torque]} support)")
         ok = ok and not over
-        lines.append(f"  {name:<16}{speed:>8.3f} rad/s{speed_limits[j]:>6.3g}{torque:>9.2f} N*m{torque_limit:>7.3g}"
+        lines.append(f"  {name:<16}{speed:>8.3f} rad/s{speed_limits[j]:>6.3g}{torque:>12.2f} N*m{torque_limit:>7.3g}"
                      f"  {'; '.join(over) or 'ok'}")
     return lines, ok
 

@@ -102,10 +102,12 @@ def com_plot(traj: PatternTrajectory, *, fig: Figure | None = None) -> Figure:
 
 
 def joint_plot(traj: PatternTrajectory, *, fig: Figure | None = None, ncols: int = 2) -> Figure:
-    """Joint angles (solid) and motor angles (dashed) against time, one panel per joint [rad, s].
+    """Joint angles (solid) and the motor angles in joint space (dashed) against time, one panel per joint [rad, s].
 
-    Panel j shows θ_j and column j of ``traj.motor_angles`` (θ_m of drive j, the joint's own
-    drive when R is diagonal).
+    Panel j shows θ_j and (R⁻¹ θ_m)_j = θ_j + (R⁻¹ δ)_j, the joint angle the motors imply
+    through the model's transmission R (:attr:`PatternTrajectory.motor_angles_in_joint_space`;
+    θ_m of the joint's own drive when R is the identity, a combination of the coupled drives for
+    a cable-differential waist).
 
     Parameters
     ----------
@@ -123,11 +125,12 @@ def joint_plot(traj: PatternTrajectory, *, fig: Figure | None = None, ncols: int
     """
     n = len(traj.joint_names)
     nrows = int(np.ceil(n / ncols))
+    motors = traj.motor_angles_in_joint_space
     fig, axes = new_figure(fig, nrows, ncols, size=(3.6 * ncols + 1.0, 1.6 * nrows + 1.0))
     for j, name in enumerate(traj.joint_names):
         ax = axes.flat[j]
         ax.plot(traj.time, traj.joint_angles[:, j], label="θ")
-        ax.plot(traj.time, traj.motor_angles[:, j], linestyle="--", label="θm")
+        ax.plot(traj.time, motors[:, j], linestyle="--", label="R⁻¹θm")
         ax.set_title(pretty(name), fontsize="small")
         ax.set_ylabel("rad")
     for ax in axes.flat[n:]:

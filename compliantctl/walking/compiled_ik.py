@@ -42,6 +42,9 @@ from ..legs.support import Support, welded_configuration
 
 __all__ = ["CompiledPostureSolver", "compiled_posture_solver", "casadi_ik_iteration"]
 
+#: Rows of the primary task: COM (3), foot position (3), foot orientation (3).
+PRIMARY_ROWS = 9
+
 #: Layout of the target vector: COM (3) [m], foot position (3) [m], foot rotation (9, row-major),
 #: base rotation (9, row-major) [-].
 TARGET_SIZE = 24
@@ -257,7 +260,9 @@ def compiled_posture_solver(engine: PinocchioEngine, *, flags=("-O2",)) -> Compi
     Returns
     -------
     CompiledPostureSolver or None
-        None without adam, CasADi or a compiler, or when its kinematics do not give Pinocchio's
+        None for legs of other than 10 joints (the prioritised step's closed form needs
+        exactly one joint more than the 9 primary rows), without adam, CasADi or a compiler, or
+        when its kinematics do not give Pinocchio's
         (COM and base placement within 1e-9 m at a posture inside the limits; e.g. a joint locked
         away from 0 rad, which adam cannot hold).
 
@@ -266,6 +271,8 @@ def compiled_posture_solver(engine: PinocchioEngine, *, flags=("-O2",)) -> Compi
     CompileError
         The compiler failed.
     """
+    if engine.n_joints != PRIMARY_ROWS + 1:  # the closed-form prioritised step needs a one-dimensional null space
+        return None
     cc = c_compiler()
     if cc is None:
         return None

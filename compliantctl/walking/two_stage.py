@@ -16,6 +16,7 @@ from typing import Callable
 import numpy as np
 
 from .._readonly import freeze_arrays
+from ..legs.actuators import transmission_matrix
 from ..legs.engine import PinocchioEngine, load_engine
 from ..legs.linearize import LegsParams
 from .patterns import PatternSpec
@@ -43,8 +44,13 @@ class PatternTrajectory:
         θ [rad], θ' [rad/s] of the last stage.
     joint_torques : ndarray, shape (n, n_joints)
         Inverse-dynamics joint torques [N m] (double support: least-‖τ‖ split).
-    motor_angles : ndarray, shape (n, n_joints)
-        θ_m = R θ + δ(τ_s) with the drives' deflections at those torques [rad].
+    motor_angles : ndarray, shape (n, n_drives)
+        θ_m = R θ + δ(τ_s) with the drives' deflections at those torques [rad], one column per
+        drive (the legs' actuators in order; n_drives = n_joints).
+    transmission : ndarray, shape (n_drives, n_joints)
+        R [-] of :func:`~compliantctl.legs.actuators.transmission_matrix`: δ = θ_m − R θ and
+        τ = Rᵀ τ_s (the identity for one drive per joint; coupled rows for a cable-differential
+        waist). Drive i's gearbox carries τ_s,i = (R⁻ᵀ τ)_i.
     com : ndarray, shape (n, 3)
         COM of the last stage's postures [m].
     configurations : ndarray, shape (n, nq)
@@ -75,6 +81,7 @@ class PatternTrajectory:
     joint_velocities: np.ndarray
     joint_torques: np.ndarray
     motor_angles: np.ndarray
+    transmission: np.ndarray
     com: np.ndarray
     configurations: np.ndarray
     configuration_names: tuple[str, ...]
@@ -94,6 +101,16 @@ class PatternTrajectory:
     def sample_time(self) -> float:
         """T [s]."""
         return float(self.time[1] - self.time[0])
+
+    @property
+    def gearbox_torques(self) -> np.ndarray:
+        """τ_s = R⁻ᵀ τ, shape (n, n_drives): the torque each drive's gearbox carries [N m]."""
+        return np.linalg.solve(self.transmission.T, self.joint_torques.T).T
+
+    @property
+    def motor_angles_in_joint_space(self) -> np.ndarray:
+        """R⁻¹ θ_m = θ + R⁻¹ δ, shape (n, n_joints): the joint angles the motors imply [rad] (beside θ)."""
+        return np.linalg.solve(self.transmission, self.motor_angles.T).T
 
 
 def configuration_names(engine: PinocchioEngine) -> tuple[str, ...]:
@@ -167,7 +184,8 @@ def generate_pattern(spec: PatternSpec, legs: LegsParams, *,
     torques, motors = drive_loads(engine, legs.actuators, last, reference.phase)
     return PatternTrajectory(
         name=spec.name, time=reference.time, joint_names=engine.joint_names, joint_angles=last.joint_angles,
-        joint_velocities=last.joint_velocities, joint_torques=torques, motor_angles=motors, com=last.com,
+        joint_velocities=last.joint_velocities, joint_torques=torques, motor_angles=motors,
+        transmission=transmission_matrix(legs.actuators, engine.joint_names), com=last.com,
         configurations=last.configurations, configuration_names=configuration_names(engine),
         zmp_reference=reference.zmp, cart_zmp=plans[0].cart_zmp, multibody_zmp=np.array([m.zmp for m in motions]),
         right_foot=reference.right_foot, left_foot=reference.left_foot, phase=reference.phase,

@@ -14,7 +14,10 @@ Definitions (t_s: time of the step, A: its amplitude, r: the reference, y: the o
 - RMS / peak tracking error: of e = y − r over the whole run; final error and residual: mean
   and peak-to-peak of e over the last 10 % of the run (steady-state offset, limit cycle);
 - stable: every signal finite, and after the last input event the deviation of every
-  plant state from its final mean shrinks (see :func:`stability_metrics`);
+  plant state from its final mean shrinks (see :func:`stability_metrics`); for a trajectory
+  reference the last event is its last sample, so a run that goes on past it (the reference
+  holding that sample) is judged on that tail, and a run that ends first fails the check as
+  not judgeable instead of passing on an empty window;
 - transmitted torque: peak |τ| of each gearbox spring over the catalog limit;
 - current: peak |i| of each winding over the motor's peak current;
 - RMS current: sqrt of the time average of i² over the run (trapezoidal rule) of each winding
@@ -31,7 +34,7 @@ Definitions (t_s: time of the step, A: its amplitude, r: the reference, y: the o
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, is_dataclass
+from dataclasses import dataclass, fields, is_dataclass, replace
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -105,12 +108,16 @@ class StabilityMetrics:
         State with the largest late/early deviation ratio.
     worst_ratio : float
         That ratio (< 1 decays).
+    unjudged : str
+        Why the decay could not be judged ("" when it was), e.g. a trajectory reference that
+        moves until the end of the run; ``decaying`` is then False.
     """
 
     bounded: bool
     decaying: bool
     worst_state: str
     worst_ratio: float
+    unjudged: str = ""
 
 
 @dataclass(frozen=True)
@@ -579,6 +586,14 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
     states = {s: signals[s] for s in model.state_names}
     units = model.signal_units()
     stability = stability_metrics(t, states, last_event=_last_event(scenario), units=units)
+    played = scenario.trajectory if scenario.trajectory is not None and scenario.trajectory_outputs else None
+    if played is not None and stability.bounded and played.end_time >= float(t[-1]):
+        # no time after the last input event: the windows would hold one sample and pass vacuously
+        stability = replace(stability, decaying=False, worst_ratio=math.nan, unjudged=(
+            f"cannot be judged: the trajectory reference moves until the end of the run (its last sample at "
+            f"{played.end_time:g} s, the run ends at {float(t[-1]):g} s); run past its end (duration > "
+            f"{played.end_time:g} s: the reference holds its last sample and the decay is judged on that tail) "
+            "or set stable = false"))
     steps, tracking, deviations = [], [], []
     referenced = tuple(dict.fromkeys(tuple(scenario.reference_outputs) + tuple(tracked)))
     for out in referenced:
@@ -685,6 +700,8 @@ def judge(metrics: ScenarioMetrics, spec: VerifySpec) -> Verdict:
     if spec.stable:
         if not st.bounded:
             reason = f"unbounded: {st.worst_state} is not finite or exceeds {STABILITY_BOUND:g} (SI)"
+        elif st.unjudged:
+            reason = st.unjudged
         elif not st.decaying:
             reason = (f"not decaying: {st.worst_state} deviates {st.worst_ratio:.3g} x as much at the end as "
                       f"right after the last input event (limit {STABILITY_RATIO:g})")

@@ -25,6 +25,7 @@ from compliantctl.legs.operating_point import static_equilibrium  # noqa: E402
 from compliantctl.legs.support import Support  # noqa: E402
 from compliantctl.walking.multibody import multibody_zmp  # noqa: E402
 from compliantctl.walking.patterns import DancingSpec, PatternSpec, PreviewSpec, WalkingSpec  # noqa: E402
+from compliantctl.walking.reference import step_at  # noqa: E402
 from compliantctl.walking.stage1 import plan_com  # noqa: E402
 from compliantctl.walking.two_stage import generate_pattern  # noqa: E402
 from compliantctl.walking.whole_body import drive_loads, whole_body_motion  # noqa: E402
@@ -262,5 +263,24 @@ def test_limits_name_the_joint_the_time_and_the_phase(pattern):
     assert not ok
     k = int(np.argmax(np.abs(fast.joint_velocities[:, 2])))
     knee = next(line for line in lines if line.strip().startswith(pattern.joint_names[2]))
-    assert f"speed over the URDF limit at t = {pattern.time[k]:.3f} s ({pattern.phase[k]} support)" in knee, knee
-    assert "torque over the catalog peak" in knee, knee
+    step = step_at(pattern.plans[0].reference, float(pattern.time[k]))
+    assert f"speed over the URDF limit at t = {pattern.time[k]:.3f} s ({step}, {pattern.phase[k]} support)" in knee, knee
+    assert "gearbox torque over the catalog peak" in knee, knee
+    # the knee drive's no-load speed at its supply, V / |N K_b| (24 V / 6.57 V s/rad, catalog Table 2.4)
+    assert "drive r_knee: speed over its no-load speed at 24 V" in knee, knee
+    assert " 3.65 " in knee, knee
+
+
+def test_a_step_over_a_limit_is_named():
+    """A walk over the drives' no-load speed names the step under way (the swing knee's peak)."""
+    from compliantctl.cli.pattern_cmd import limit_lines
+    walk = generate_pattern(dataclasses.replace(WALK, stages=1), LEGS)
+    slow = dataclasses.replace(walk, joint_velocities=walk.joint_velocities * 20.0)
+    lines, ok = limit_lines(slow, LEGS)
+    assert not ok
+    j = walk.joint_names.index("l_knee")
+    k = int(np.argmax(np.abs(slow.joint_velocities[:, j])))
+    line = next(x for x in lines if x.split()[0] == "l_knee")
+    expected = step_at(walk.plans[0].reference, float(walk.time[k]))
+    assert expected.startswith("step "), f"the peak is inside a step: {expected}"
+    assert f"({expected}, {walk.phase[k]} support)" in line, line

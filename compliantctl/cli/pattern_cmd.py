@@ -22,6 +22,7 @@ from ..io.pattern_output import write_trajectory
 from ..io.plant_file import read_plant
 from ..legs.engine import load_engine
 from ..legs.linearize import LegsParams
+from ..walking.reference import step_at
 from ..walking.two_stage import PatternTrajectory, generate_pattern
 
 __all__ = ["register", "run", "limit_lines"]
@@ -55,47 +56,66 @@ def limit_lines(traj: PatternTrajectory, legs: LegsParams) -> tuple[list[str], b
     """Lines on the peak joint speeds and gearbox torques against the URDF and catalog limits, and whether all are within.
 
     For each joint j, the peak |θ'_j| [rad/s] is compared with the URDF's velocity limit of that
-    joint; for each drive i (the legs' actuators in order, drive i named after joint i), the peak
-    gearbox torque |τ_s,i| with τ_s = R⁻ᵀ τ (the model's transmission R, coupled rows for a
-    cable-differential waist; τ_s = τ for one harmonic drive per joint) [N m] with the catalog
-    ``peak_torque`` of that drive's gearbox (no limit for a drive without a gearbox); a peak over
-    its limit is named with its time [s] and support phase.
+    joint. For each drive i (the legs' actuators in order, drive i named after joint i), through
+    the model's transmission R (coupled rows for a cable-differential waist, the identity for one
+    harmonic drive per joint):
+
+    * the peak speed of its drive side |(R θ')_i| [rad/s] (the deflection rate left out) with its
+      no-load speed at the supply voltage, V / |N K_b| (catalog back-EMF constant reflected
+      through the gearbox ratio N; no limit without a supply voltage);
+    * the peak gearbox torque |τ_s,i|, τ_s = R⁻ᵀ τ [N m], with the catalog ``peak_torque`` of its
+      gearbox (no limit for a drive without a gearbox).
+
+    A peak over its limit is named with the joint or drive, its time [s], the step under way
+    (:func:`~compliantctl.walking.reference.step_at`) and the support phase.
 
     Parameters
     ----------
     traj : PatternTrajectory
         The generated pattern: joint speeds [rad/s], joint torques [N m] and the transmission R.
     legs : LegsParams
-        The legs it was generated on (URDF for the speed limits, drives for the torque limits).
+        The legs it was generated on (URDF for the joint speed limits, drives for the catalog limits).
 
     Returns
     -------
     lines : list of str
-        A header and one line per joint j and drive j: peak speed [rad/s], its limit, peak
-        gearbox torque [N m], its limit, and ``ok`` or what is over.
+        A header and one line per joint j and drive j: peak joint speed and its URDF limit
+        [rad/s], peak drive speed and its no-load speed [rad/s], peak gearbox torque and its limit
+        [N m], and ``ok`` or what is over.
     ok : bool
         True when every peak is within its limit.
     """
     engine = load_engine(legs.urdf, legs.joint_names, dict(legs.locked_joints), legs.lock_unlisted)
     speed_limits = np.array(engine.model.velocityLimit)[engine.idx_v]
     gearbox_torques = traj.gearbox_torques
+    drive_speeds = traj.joint_velocities @ traj.transmission.T
+    reference = traj.plans[0].reference if traj.plans else None
+
+    def when(k: int) -> str:
+        step = step_at(reference, float(traj.time[k])) if reference is not None else "standing"
+        return f"at t = {traj.time[k]:.3f} s ({step}, {traj.phase[k]} support)"
     ok = True
-    lines = [f"  {'joint / drive':<16}{'peak speed':>12}{'limit':>10}{'gearbox torque':>16}{'limit':>10}  at"]
+    lines = [f"  {'joint / drive':<16}{'speed':>11}{'URDF':>6}{'drive speed':>15}{'no-load':>8}"
+             f"{'gearbox torque':>17}{'limit':>6}  at"]
     for j, (name, act) in enumerate(zip(traj.joint_names, legs.actuators)):
         k_speed = int(np.argmax(np.abs(traj.joint_velocities[:, j])))
+        k_drive = int(np.argmax(np.abs(drive_speeds[:, j])))
         k_torque = int(np.argmax(np.abs(gearbox_torques[:, j])))
-        speed, torque = abs(traj.joint_velocities[k_speed, j]), abs(gearbox_torques[k_torque, j])
-        gearbox = act.drive.gearbox
-        torque_limit = gearbox.peak_torque if gearbox is not None else float("inf")
+        speed, drive_speed = abs(traj.joint_velocities[k_speed, j]), abs(drive_speeds[k_drive, j])
+        torque = abs(gearbox_torques[k_torque, j])
+        drive = act.drive
+        no_load = drive.supply_voltage / abs(drive.back_emf_constant) if drive.back_emf_constant else float("inf")
+        torque_limit = drive.gearbox.peak_torque if drive.gearbox is not None else float("inf")
         over = []
         if speed > speed_limits[j]:
-            over.append(f"speed over the URDF limit at t = {traj.time[k_speed]:.3f} s ({traj.phase[k_speed]} support)")
+            over.append(f"joint {name}: speed over the URDF limit {when(k_speed)}")
+        if drive_speed > no_load:
+            over.append(f"drive {act.joint}: speed over its no-load speed at {drive.supply_voltage:g} V {when(k_drive)}")
         if torque > torque_limit:
-            over.append(f"drive {act.joint}: gearbox torque over the catalog peak at t = {traj.time[k_torque]:.3f} s "
-                        f"({traj.phase[k_torque]} support)")
+            over.append(f"drive {act.joint}: gearbox torque over the catalog peak {when(k_torque)}")
         ok = ok and not over
-        lines.append(f"  {name:<16}{speed:>8.3f} rad/s{speed_limits[j]:>6.3g}{torque:>12.2f} N*m{torque_limit:>7.3g}"
-                     f"  {'; '.join(over) or 'ok'}")
+        lines.append(f"  {name:<16}{speed:>5.3f} rad/s{speed_limits[j]:>6.3g}{drive_speed:>9.3f} rad/s{no_load:>8.3g}"
+                     f"{torque:>13.2f} N*m{torque_limit:>6.3g}  {'; '.join(over) or 'ok'}")
     return lines, ok
 
 

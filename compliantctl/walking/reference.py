@@ -19,7 +19,7 @@ from .._readonly import freeze_arrays
 from ..errors import PatternError
 from .patterns import DancingSpec, FootGeometry, WalkingSpec
 
-__all__ = ["Footstep", "ZMPReference", "zmp_reference", "smoothstep", "quintic_hermite", "swing_profile",
+__all__ = ["Footstep", "ZMPReference", "zmp_reference", "step_at", "smoothstep", "quintic_hermite", "swing_profile",
            "PHASES", "support_polygon", "inside_polygon"]
 
 #: Support phases by sample: both feet, right foot only (left swinging), left foot only.
@@ -275,6 +275,29 @@ def _dancing(spec: DancingSpec, foot: FootGeometry, ts: float) -> ZMPReference:
     right[:, 1], left[:, 1] = -spec.step_width, spec.step_width
     return ZMPReference(time=t, zmp=zmp, phase=np.full(t.size, "double", dtype="<U12"), right_foot=right,
                         left_foot=left, footsteps=(), foot=foot)
+
+
+def step_at(reference: ZMPReference, t: float) -> str:
+    """Which step of a pattern is under way at time ``t``, in words (for messages).
+
+    Parameters
+    ----------
+    reference : ZMPReference
+        The pattern's reference (its footsteps; none for a dance).
+    t : float
+        Time [s].
+
+    Returns
+    -------
+    str
+        ``"step i (right stance, left foot swinging)"`` during step i (its double- and
+        single-support phases), else ``"standing"`` (before the first step, after the last one, and
+        throughout a dance).
+    """
+    for step in reference.footsteps:
+        if step.start - 1e-9 <= t < step.end - 1e-9:
+            return f"step {step.index} ({step.stance} stance, {step.swing} foot swinging)"
+    return "standing"
 
 
 def support_polygon(foot: FootGeometry, soles: list[np.ndarray]) -> np.ndarray:

@@ -27,6 +27,7 @@ from ..legs.ik import IKTarget, UnreachableTargetError, solve_posture
 from ..legs.support import Support, closure_jacobian, stance_basis, welded_configuration
 from .compiled_ik import CompiledPostureSolver, compiled_posture_solver
 from .multibody import configuration_rates, multibody_zmps
+from .reference import step_at
 from .stage1 import CartTablePlan
 
 __all__ = ["WholeBodyMotion", "whole_body_motion", "drive_loads"]
@@ -67,13 +68,6 @@ class WholeBodyMotion:
 
     def __post_init__(self) -> None:
         freeze_arrays(self)
-
-
-def _step_of(plan: CartTablePlan, t: float) -> str:
-    for step in plan.reference.footsteps:
-        if step.start - 1e-9 <= t < step.end - 1e-9:
-            return f"step {step.index} ({step.stance} stance, {step.swing} foot swinging)"
-    return "standing"
 
 
 def whole_body_motion(engine: PinocchioEngine, plan: CartTablePlan, start: np.ndarray, *,
@@ -135,7 +129,7 @@ def whole_body_motion(engine: PinocchioEngine, plan: CartTablePlan, start: np.nd
                 solution = solve_posture(engine, support, IKTarget(com=target[:3], foot_position=target[3:6],
                                                                    foot_rotation=upright, base_rotation=upright), guess)
             except UnreachableTargetError as exc:
-                raise PatternError(f"t = {ref.time[k]:.3f} s, {_step_of(plan, ref.time[k])}, {phase} support: the "
+                raise PatternError(f"t = {ref.time[k]:.3f} s, {step_at(ref, ref.time[k])}, {phase} support: the "
                                    f"legs cannot reach the planned COM and foot: {exc}") from None
             theta = np.array([solution.joint_angles[j] for j in engine.joint_names])
             q = welded_configuration(engine, theta, support.stance_frame)

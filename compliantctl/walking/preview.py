@@ -265,19 +265,28 @@ def track_zmp(controller: PreviewController, zmp_reference: np.ndarray) -> CartT
     gi, gx, gp = controller.Gi, controller.Gx, controller.Gp
     states = np.empty((n, 3))
     jerk = np.empty(n)
-    x = np.array([ref[0], 0.0, 0.0])
-    x_prev = x.copy()
-    u = 0.0
     # the preview term Σ_j Gp[j-1] Δp_ref(k+j) for every k at once
-    preview_term = np.correlate(d_ref[1:], gp, mode="valid")[:n]
+    preview_term = np.correlate(d_ref[1:], gp, mode="valid")[:n].tolist()
+    # the recursion on Python floats (a 3-state loop: numpy's per-call cost would dominate)
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = np.asarray(a, dtype=float).tolist()
+    b0, b1, b2 = np.asarray(b, dtype=float).tolist()
+    c0, c1, c2 = np.asarray(c, dtype=float).tolist()
+    g0, g1, g2 = np.asarray(gx, dtype=float).tolist()
+    gi = float(gi)
+    r = ref.tolist()
+    x0, x1, x2 = r[0], 0.0, 0.0
+    p0, p1, p2 = x0, x1, x2
+    u = 0.0
+    rows = []
     for k in range(n):
-        states[k] = x
-        e = float(c @ x) - ref[k]
-        du = -gi * e - float(gx @ (x - x_prev)) - preview_term[k]
-        u += du
+        rows.append((x0, x1, x2))
+        e = c0 * x0 + c1 * x1 + c2 * x2 - r[k]
+        u += -gi * e - (g0 * (x0 - p0) + g1 * (x1 - p1) + g2 * (x2 - p2)) - preview_term[k]
         jerk[k] = u
-        x_prev = x
-        x = a @ x + b * u
+        p0, p1, p2 = x0, x1, x2
+        x0, x1, x2 = (a00 * x0 + a01 * x1 + a02 * x2 + b0 * u, a10 * x0 + a11 * x1 + a12 * x2 + b1 * u,
+                      a20 * x0 + a21 * x1 + a22 * x2 + b2 * u)
+    states[:] = rows
     zmp = states @ c
     return CartTableMotion(position=states[:, 0], velocity=states[:, 1], acceleration=states[:, 2], jerk=jerk,
                            zmp=zmp)

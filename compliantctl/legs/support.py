@@ -38,7 +38,7 @@ import scipy.linalg
 from ..errors import ParameterError
 from .engine import PinocchioEngine
 
-__all__ = ["SUPPORT_MODES", "Support", "Coordinates", "welded_configuration", "stance_basis", "independent_coordinates",
+__all__ = ["SUPPORT_MODES", "Support", "Coordinates", "welded_configuration", "stance_basis", "basis_of_stance_jacobian", "independent_coordinates",
            "closure_jacobian", "second_foot_drift"]
 
 SUPPORT_MODES = ("single_right", "single_left", "double")
@@ -149,12 +149,30 @@ def stance_basis(engine: PinocchioEngine, q: np.ndarray, stance_frame: str) -> n
     ndarray, shape (nv, n_joints)
         N_1: base twist [m/s, rad/s] and joint rates [rad/s] per joint rate [rad/s].
     """
-    jc = engine.frame_jacobian(q, stance_frame)
-    jb = jc[:, :6]
-    jj = jc[:, engine.idx_v]
-    n1 = np.zeros((engine.nv, engine.n_joints))
-    n1[:6] = -np.linalg.solve(jb, jj)
-    n1[engine.idx_v, np.arange(engine.n_joints)] = 1.0
+    return basis_of_stance_jacobian(engine.frame_jacobian(q, stance_frame), engine.idx_v)
+
+
+def basis_of_stance_jacobian(jacobian: np.ndarray, idx_v: np.ndarray) -> np.ndarray:
+    """N_1 = [−J_b⁻¹ J_j; I] from the stance sole's Jacobian J_c = [J_b J_j] (one or a stack of them).
+
+    Parameters
+    ----------
+    jacobian : ndarray, shape (..., 6, nv)
+        The stance sole's Jacobian in its own axes [m/s, rad/s per unit of v] at one or more
+        welded configurations (:meth:`PinocchioEngine.frame_jacobian`).
+    idx_v : ndarray of int, shape (n_joints,)
+        Velocity index of each joint, in θ order (:attr:`PinocchioEngine.idx_v`).
+
+    Returns
+    -------
+    ndarray, shape (..., nv, n_joints)
+        N_1 of each configuration: base twist [m/s, rad/s] and joint rates [rad/s] per joint rate.
+    """
+    jc = np.asarray(jacobian, dtype=float)
+    n_joints = len(idx_v)
+    n1 = np.zeros(jc.shape[:-2] + (jc.shape[-1], n_joints))
+    n1[..., :6, :] = -np.linalg.solve(jc[..., :6], jc[..., idx_v])
+    n1[..., idx_v, np.arange(n_joints)] = 1.0
     return n1
 
 

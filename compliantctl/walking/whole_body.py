@@ -24,7 +24,7 @@ from ..errors import PatternError
 from ..legs.actuators import JointActuator, transmission_matrix
 from ..legs.engine import PinocchioEngine
 from ..legs.ik import IKTarget, UnreachableTargetError, solve_posture
-from ..legs.support import Support, closure_jacobian, stance_basis, welded_configuration
+from ..legs.support import Support, basis_of_stance_jacobian, welded_configuration
 from .compiled_ik import CompiledPostureSolver, compiled_posture_solver
 from .multibody import configuration_rates, multibody_zmps
 from .reference import step_at
@@ -159,7 +159,7 @@ def drive_loads(engine: PinocchioEngine, actuators: Sequence[JointActuator], mot
     """Joint torques [N m] and motor angles [rad] along a motion, shape (n, n_joints) each.
 
     The torques are the inverse dynamics of the welded chain, τ = N_1ᵀ RNEA(q, v, a); in double
-    support the closing foot's wrench λ is the least-‖τ‖ split (as for the static operating
+    support the closing foot's wrench λ (J_2 = J_closing N_1) is the least-‖τ‖ split (as for the static operating
     point, :func:`compliantctl.legs.operating_point.static_equilibrium`), τ = N_1ᵀ RNEA − J_2ᵀ λ.
     The motor angles add each drive's deflection at its spring torque τ_s = R⁻ᵀ τ (seed
     2.41–2.43): θ_m = R θ + δ(τ_s), the drives' operating deflections along the motion.
@@ -187,16 +187,26 @@ def drive_loads(engine: PinocchioEngine, actuators: Sequence[JointActuator], mot
         columns in ``actuators`` order (n_drives = n_joints, R being invertible).
     """
     r = transmission_matrix(actuators, engine.joint_names)
-    torques = np.empty_like(motion.joint_angles)
-    for k in range(motion.joint_angles.shape[0]):
-        q, v, a = motion.configurations[k], motion.velocities[k], motion.accelerations[k]
+    n = motion.joint_angles.shape[0]
+    stance_jacobians = np.empty((n, 6, engine.nv))
+    closing_jacobians = np.zeros((n, 6, engine.nv))
+    full = np.empty((n, engine.nv))
+    closed = np.zeros(n, dtype=bool)
+    for k in range(n):  # the Pinocchio calls, sample by sample; the algebra below for all samples at once
+        q = motion.configurations[k]
         support = SUPPORTS[str(phases[k])]
-        n1 = stance_basis(engine, q, support.stance_frame)
-        tau = n1.T @ engine.rnea(q, v, a)
+        stance_jacobians[k] = engine.frame_jacobian(q, support.stance_frame)
+        full[k] = engine.rnea(q, motion.velocities[k], motion.accelerations[k])
         if support.closing_frame is not None:
-            j2 = closure_jacobian(engine, q, support, n1)
-            tau = tau - j2.T @ np.linalg.lstsq(j2.T, tau, rcond=None)[0]
-        torques[k] = tau
+            closing_jacobians[k] = engine.frame_jacobian(q, support.closing_frame)
+            closed[k] = True
+    n1 = basis_of_stance_jacobian(stance_jacobians, engine.idx_v)
+    torques = np.einsum("kvj,kv->kj", n1, full)
+    if closed.any():
+        # least-‖τ‖ split: τ − J_2ᵀ λ with λ the least-squares solution of J_2ᵀ λ = τ (numpy's lstsq cut-off)
+        j2t = np.swapaxes(closing_jacobians[closed] @ n1[closed], 1, 2)
+        wrench = np.linalg.pinv(j2t, rtol=max(j2t.shape[1:]) * np.finfo(float).eps) @ torques[closed][:, :, None]
+        torques[closed] -= (j2t @ wrench)[:, :, 0]
     spring = np.linalg.solve(r.T, torques.T).T
     deflections = np.column_stack([act.deflection_at(spring[:, j]) for j, act in enumerate(actuators)])
     motors = motion.joint_angles @ r.T + deflections

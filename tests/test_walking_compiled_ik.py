@@ -101,3 +101,16 @@ def test_motor_angles_add_each_drives_deflection(engine, start):
         expected = r @ motion.joint_angles[k] + np.array([a.deflection_at(float(spring[j]))
                                                           for j, a in enumerate(LEGS.actuators)])
         np.testing.assert_allclose(motors[k], expected, rtol=0, atol=1e-12, err_msg=f"sample {k}")
+
+
+def test_a_failed_compile_warns_and_leaves_the_python_path(engine, tmp_path, monkeypatch):
+    import shutil
+
+    from compliantctl.compile_cache import CompileCacheWarning
+    failing = shutil.which("false")
+    if failing is None:
+        pytest.skip("no 'false' program to stand in for a broken compiler")
+    monkeypatch.setenv("CC", failing)
+    monkeypatch.setenv("COMPLIANTCTL_CACHE", str(tmp_path / "cache"))
+    with pytest.warns(CompileCacheWarning, match="inverse kinematics run in Python"):
+        assert _compiled_solver.__wrapped__(engine) is None

@@ -13,6 +13,7 @@ manifold (Pinocchio's ``difference``), O(T²); the multibody ZMP follows from th
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Callable, Sequence
@@ -20,7 +21,8 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .._readonly import freeze_arrays
-from ..errors import PatternError
+from ..compile_cache import CompileCacheWarning
+from ..errors import CompileError, PatternError
 from ..legs.actuators import JointActuator, transmission_matrix
 from ..legs.engine import PinocchioEngine
 from ..legs.ik import IKTarget, UnreachableTargetError, solve_posture
@@ -150,8 +152,14 @@ def whole_body_motion(engine: PinocchioEngine, plan: CartTablePlan, start: np.nd
 
 @lru_cache(maxsize=8)
 def _compiled_solver(engine: PinocchioEngine) -> CompiledPostureSolver | None:
-    """The engine's compiled posture solver (compiled once per process and engine), or None."""
-    return compiled_posture_solver(engine)
+    """The engine's compiled posture solver (compiled once per process and engine), or None (a failed
+    compile warns and the Python path serves)."""
+    try:
+        return compiled_posture_solver(engine)
+    except CompileError as exc:
+        warnings.warn(f"compliantctl: {exc}; the pattern's inverse kinematics run in Python instead",
+                      CompileCacheWarning, stacklevel=3)
+        return None
 
 
 def drive_loads(engine: PinocchioEngine, actuators: Sequence[JointActuator], motion: WholeBodyMotion,

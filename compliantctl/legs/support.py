@@ -161,7 +161,7 @@ def basis_of_stance_jacobian(jacobian: np.ndarray, idx_v: np.ndarray) -> np.ndar
         The stance sole's Jacobian in its own axes [m/s, rad/s per unit of v] at one or more
         welded configurations (:meth:`PinocchioEngine.frame_jacobian`).
     idx_v : ndarray of int, shape (n_joints,)
-        Velocity index of each joint, in θ order (:attr:`PinocchioEngine.idx_v`).
+        Velocity index of each joint, in θ order (:attr:`PinocchioEngine.idx_v`) [dimensionless].
 
     Returns
     -------

@@ -197,9 +197,12 @@ class CompiledPostureSolver:
             sole's frame.
         start : array (n,)
             Initial posture [rad] (clipped into the limits).
-        tol, max_iter, damping
-            As :func:`compliantctl.legs.ik.solve_posture` (largest task error [m, rad], iterations,
-            initial μ).
+        tol : float
+            Largest task error accepted [m, rad] (as :func:`compliantctl.legs.ik.solve_posture`).
+        max_iter : int
+            Most iterations [dimensionless].
+        damping : float
+            Initial μ [m, rad].
 
         Returns
         -------

@@ -16,14 +16,18 @@ from typing import Callable
 import numpy as np
 
 from .._readonly import freeze_arrays
-from ..legs.engine import load_engine
+from ..legs.actuators import transmission_matrix
+from ..legs.engine import PinocchioEngine, load_engine
 from ..legs.linearize import LegsParams
 from .patterns import PatternSpec
 from .stage1 import CartTablePlan, pattern_controller, plan_com_for_reference
 from .reference import zmp_reference
 from .whole_body import WholeBodyMotion, drive_loads, whole_body_motion
 
-__all__ = ["PatternTrajectory", "generate_pattern"]
+__all__ = ["PatternTrajectory", "generate_pattern", "configuration_names"]
+
+#: Names of the free-flyer's seven coordinates: base position [m], base quaternion (x, y, z, w).
+BASE_COORDINATES = ("base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -40,13 +44,22 @@ class PatternTrajectory:
         θ [rad], θ' [rad/s] of the last stage.
     joint_torques : ndarray, shape (n, n_joints)
         Inverse-dynamics joint torques [N m] (double support: least-‖τ‖ split).
-    motor_angles : ndarray, shape (n, n_joints)
-        θ_m = R θ + δ(τ_s) with the drives' deflections at those torques [rad].
+    motor_angles : ndarray, shape (n, n_drives)
+        θ_m = R θ + δ(τ_s) with the drives' deflections at those torques [rad], one column per
+        drive (the legs' actuators in order; n_drives = n_joints).
+    transmission : ndarray, shape (n_drives, n_joints)
+        R [-] of :func:`~compliantctl.legs.actuators.transmission_matrix`: δ = θ_m − R θ and
+        τ = Rᵀ τ_s (the identity for one drive per joint; coupled rows for a cable-differential
+        waist). Drive i's gearbox carries τ_s,i = (R⁻ᵀ τ)_i.
     com : ndarray, shape (n, 3)
         COM of the last stage's postures [m].
     configurations : ndarray, shape (n, nq)
         The last stage's Pinocchio configurations, base placed in the world (for kinematics and
         stick figures).
+    configuration_names : tuple of str
+        What each column of ``configurations`` holds (nq names): ``base_x``, ``base_y``,
+        ``base_z`` [m], ``base_qx``, ``base_qy``, ``base_qz``, ``base_qw`` (the base quaternion,
+        Pinocchio's order), then the joints in the model's coordinate order [rad].
     zmp_reference, cart_zmp : ndarray, shape (n, 2)
         Reference ZMP and the stage-1 cart-table ZMP [m].
     multibody_zmp : ndarray, shape (stages, n, 2)
@@ -68,8 +81,10 @@ class PatternTrajectory:
     joint_velocities: np.ndarray
     joint_torques: np.ndarray
     motor_angles: np.ndarray
+    transmission: np.ndarray
     com: np.ndarray
     configurations: np.ndarray
+    configuration_names: tuple[str, ...]
     zmp_reference: np.ndarray
     cart_zmp: np.ndarray
     multibody_zmp: np.ndarray
@@ -87,13 +102,45 @@ class PatternTrajectory:
         """T [s]."""
         return float(self.time[1] - self.time[0])
 
+    @property
+    def gearbox_torques(self) -> np.ndarray:
+        """τ_s = R⁻ᵀ τ, shape (n, n_drives): the torque each drive's gearbox carries [N m]."""
+        return np.linalg.solve(self.transmission.T, self.joint_torques.T).T
+
+    @property
+    def motor_angles_in_joint_space(self) -> np.ndarray:
+        """R⁻¹ θ_m = θ + R⁻¹ δ, shape (n, n_joints): the joint angles the motors imply [rad] (beside θ)."""
+        return np.linalg.solve(self.transmission, self.motor_angles.T).T
+
+
+def configuration_names(engine: PinocchioEngine) -> tuple[str, ...]:
+    """Names of the nq coordinates of the engine's configurations q.
+
+    Parameters
+    ----------
+    engine : PinocchioEngine
+        The legs with a free-floating base.
+
+    Returns
+    -------
+    tuple of str
+        :data:`BASE_COORDINATES`, then each one-coordinate joint's name at its index in q.
+    """
+    names = list(BASE_COORDINATES) + [""] * (engine.nq - len(BASE_COORDINATES))
+    model = engine.model
+    for jid in range(2, model.njoints):  # 0: the universe, 1: the free flyer
+        joint = model.joints[jid]
+        for i in range(joint.nq):
+            names[joint.idx_q + i] = model.names[jid] if joint.nq == 1 else f"{model.names[jid]}_{i}"
+    return tuple(names)
+
 
 def _peak(zmp: np.ndarray, reference: np.ndarray) -> float:
     return float(np.max(np.linalg.norm(zmp - reference, axis=1)))
 
 
 def generate_pattern(spec: PatternSpec, legs: LegsParams, *,
-                     progress: Callable[[str, int, int], None] | None = None) -> PatternTrajectory:
+                     progress: Callable[[str, int, int], None] | None = None, compiled: bool = True) -> PatternTrajectory:
     """Generate a pattern on the legs: stage 1, and stage 2 when ``spec.stages == 2``.
 
     Parameters
@@ -104,6 +151,9 @@ def generate_pattern(spec: PatternSpec, legs: LegsParams, *,
         The legs (URDF, joints, drives); its ``posture`` starts the first inverse kinematics.
     progress : callable (stage label, done, total), optional
         Called after every inverse-kinematics sample.
+    compiled : bool, optional
+        Solve the inverse kinematics with the compiled iteration where it is available (default;
+        :func:`~compliantctl.walking.whole_body.whole_body_motion`), else in Python.
 
     Returns
     -------
@@ -128,14 +178,15 @@ def generate_pattern(spec: PatternSpec, legs: LegsParams, *,
                 reference, controller, reference.zmp - (previous.zmp - previous_plan.cart_zmp)))
         label = f"stage {stage}/{spec.stages}"
         report = None if progress is None else (lambda done, total, label=label: progress(label, done, total))
-        motions.append(whole_body_motion(engine, plans[-1], start, progress=report))
+        motions.append(whole_body_motion(engine, plans[-1], start, progress=report, compiled=compiled))
         start = motions[-1].joint_angles[0]
     last = motions[-1]
     torques, motors = drive_loads(engine, legs.actuators, last, reference.phase)
     return PatternTrajectory(
         name=spec.name, time=reference.time, joint_names=engine.joint_names, joint_angles=last.joint_angles,
-        joint_velocities=last.joint_velocities, joint_torques=torques, motor_angles=motors, com=last.com,
-        configurations=last.configurations,
+        joint_velocities=last.joint_velocities, joint_torques=torques, motor_angles=motors,
+        transmission=transmission_matrix(legs.actuators, engine.joint_names), com=last.com,
+        configurations=last.configurations, configuration_names=configuration_names(engine),
         zmp_reference=reference.zmp, cart_zmp=plans[0].cart_zmp, multibody_zmp=np.array([m.zmp for m in motions]),
         right_foot=reference.right_foot, left_foot=reference.left_foot, phase=reference.phase,
         peak_zmp_errors=np.array([_peak(m.zmp, reference.zmp) for m in motions]), plans=tuple(plans))

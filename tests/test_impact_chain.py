@@ -10,6 +10,7 @@ import pytest
 
 import compliantctl
 from compliantctl.errors import PlantFileError
+from compliantctl.impact.chain import SerialArm
 
 pytest.importorskip("pinocchio")
 
@@ -91,3 +92,16 @@ def test_bad_arm_plant_files_name_the_file_and_key(tmp_path, edit, key):
     with pytest.raises(PlantFileError) as err:
         compliantctl.load_plant(bad)
     assert "bad.toml" in str(err.value) and key in str(err.value), str(err.value)
+
+
+def test_load_plant_annotation_names_what_an_arm_plant_returns(arm):
+    """load_plant's return annotation covers the SerialArm an arm plant file builds (issue 14)."""
+    import typing
+
+    from compliantctl.io.plant_file import load_plant
+    from compliantctl.plants.model import CompliantModel
+
+    returned = typing.get_type_hints(load_plant)["return"]
+    allowed = typing.get_args(returned) or (returned,)
+    assert isinstance(arm, SerialArm) and SerialArm in allowed, f"load_plant -> {returned}, but arm4.toml gives a SerialArm"
+    assert CompliantModel in allowed, f"load_plant -> {returned} must still name CompliantModel"

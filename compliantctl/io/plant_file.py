@@ -33,6 +33,7 @@ from .catalog_file import default_catalog, load_catalog
 from .arm_plant_file import read_arm_plant
 from .legs_plant_file import read_legs_plant
 from ..plants import BUILDERS, COUPLINGS, ELECTRICAL_MODELS
+from ..impact.chain import SerialArm
 from ..plants.model import CompliantModel
 from .plant_sections import (PlantSpec, file_sha256, physical_quantity, read_cable_actuator, read_drive, read_load,
                              read_operating_torque)
@@ -142,7 +143,7 @@ def read_plant(path: str | Path, *, catalog: Catalog | None = None) -> PlantSpec
     return PlantSpec(path=path, builder=builder, params=params, description=description, sha256=file_sha256(path))
 
 
-def load_plant(path: str | Path, *, catalog: Catalog | None = None) -> CompliantModel:
+def load_plant(path: str | Path, *, catalog: Catalog | None = None) -> CompliantModel | SerialArm:
     """Load a plant file and return its model (:func:`read_plant`, then :meth:`PlantSpec.build`).
 
     Parameters
@@ -154,8 +155,9 @@ def load_plant(path: str | Path, *, catalog: Catalog | None = None) -> Compliant
 
     Returns
     -------
-    CompliantModel
-        The plant model.
+    CompliantModel or SerialArm
+        The plant model: a :class:`~compliantctl.plants.model.CompliantModel` (drives, legs), or a
+        :class:`~compliantctl.impact.chain.SerialArm` for ``builder = "serial_arm"`` (the impact study's arms).
 
     Examples
     --------

@@ -8,8 +8,10 @@ Run with one BLAS thread::
   random-sampling baseline given the same wall time in the same run: random q and directions,
   the minimum-norm joint speeds J⁺v (kept when within the speed limit), the same torque
   function; both optima are printed (the goal: the search within 5 s on one core, and better);
-- one impact simulation of the found case (0.3 s simulated, the default step): its wall time
-  against the simulated time (the goal: 100x faster than real time), best of ``--repeats``.
+- one impact simulation of the found case (0.3 s simulated, the default step, the gearbox curves):
+  the compiled run (adam + CasADi + C, :mod:`compliantctl.impact.compiled`) against the Python path
+  over Pinocchio (the baseline), timed alternately, best of ``--repeats`` each; both against the
+  simulated time (the goal: 100x faster than real time) and the largest peak difference.
 """
 
 from __future__ import annotations
@@ -61,15 +63,20 @@ def main() -> None:
     print(f"worst configuration, joint {args.joint}: {search:.2f} s, |tau| = {abs(worst.torque):.4f} N*m "
           f"(goal <= 5 s); random sampling for the same {search:.2f} s ({count} samples): |tau| = {sampled:.4f} N*m; "
           f"ratio search/random optimum = {abs(worst.torque) / max(sampled, 1e-12):.3f}")
-    times = []
+    simulate_impact(arm, worst, duration=0.3, backend="compiled")  # compile (or load) outside the timing
+    times = {"compiled": [], "python": []}
+    peaks = {}
     for _ in range(args.repeats):
-        t0 = time.perf_counter()
-        resp = simulate_impact(arm, worst, duration=0.3)
-        times.append(time.perf_counter() - t0)
-    wall = min(times)
-    print(f"impact simulation: 0.3 s simulated in {wall:.3f} s (best of {args.repeats}, step {resp.time_step:.3g} s): "
-          f"{0.3 / wall:.3g}x real time (goal 100x)")
-
+        for backend in times:
+            t0 = time.perf_counter()
+            resp = simulate_impact(arm, worst, duration=0.3, backend=backend)
+            times[backend].append(time.perf_counter() - t0)
+            peaks[backend] = resp.peak_spring_torques
+    fast, slow = min(times["compiled"]), min(times["python"])
+    diff = np.max(np.abs(peaks["compiled"] - peaks["python"]))
+    print(f"impact simulation: 0.3 s simulated (step {resp.time_step:.3g} s, best of {args.repeats}, alternate): "
+          f"compiled {fast * 1e3:.2f} ms = {0.3 / fast:.3g}x real time (goal 100x); Python {slow * 1e3:.1f} ms = "
+          f"{0.3 / slow:.3g}x real time; speed-up {slow / fast:.3g}x; peaks differ by {diff:.2g} N*m")
 
 if __name__ == "__main__":
     main()

@@ -9,7 +9,7 @@ ONE_JOINT_URDF = f"""<?xml version="1.0"?>
   <link name="link"><inertial><origin xyz="{R} 0 0"/><mass value="{MASS}"/>
     <inertia ixx="1e-4" ixy="0" ixz="0" iyy="{IC}" iyz="0" izz="{IC}"/></inertial></link>
   <link name="tip"/>
-  <joint name="j" type="revolute"><parent link="base"/><child link="link"/><axis xyz="0 0 1"/>
+  <joint name="j" type="revolute"><parent link="base"/><child link="link"/><origin xyz="0 0 0"/><axis xyz="0 0 1"/>
     <limit lower="-3" upper="3" effort="55" velocity="10"/></joint>
   <joint name="tip_fixed" type="fixed"><parent link="link"/><child link="tip"/><origin xyz="{R} 0 0"/></joint>
 </robot>

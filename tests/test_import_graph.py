@@ -347,6 +347,8 @@ FUNCTION_IMPORTS = {
     # the legs extra (optional): Pinocchio, adam, icub-models
     ("compliantctl.legs.engine", "pinocchio"),
     ("compliantctl.legs.fast_dynamics", "adam.casadi"),
+    ("compliantctl.impact.compiled", "adam.casadi"),
+    ("compliantctl.impact.compiled", "casadi"),
     ("compliantctl.io.legs_plant_file", "icub_models"),
     # casadi when a plant is built symbolically
     ("compliantctl.legs.fast_dynamics", "casadi"),

@@ -27,6 +27,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..legs.actuators import JointActuator
 from ..legs.engine import GRAVITY, require_pinocchio
+from ..parts.stiffness import StiffnessCurve
 from ..validation import check_matrix
 
 __all__ = ["ArmParams", "SerialArm", "serial_arm"]
@@ -143,6 +144,33 @@ class SerialArm:
         """
         return np.array([a.drive.gearbox.peak_torque if a.drive.gearbox is not None else np.inf
                          for a in self.actuators])
+
+    def spring_curves(self, *, gearbox_curve: bool = True) -> tuple[StiffnessCurve, ...]:
+        """Each joint's spring law τ_s(δ): the joint spring k, in series with the gearbox's curve.
+
+        The compliant joint of chapter 4 is a spring k between the reflected motor and the link;
+        the harmonic drive's flexspline is in series with it, and where the drive has a catalog
+        gearbox its odd, stiffening torque–deflection curve (Table 2.3, CSD-17: 0.84e4, 0.94e4,
+        1.3e4 N m/rad with breaks at 3.9 and 12 N m) deflects under the same torque, so the
+        deflections add (:meth:`~compliantctl.parts.stiffness.StiffnessCurve.in_series`): segments
+        K_i k / (K_i + k) with the breaks at the catalog torques.
+
+        Parameters
+        ----------
+        gearbox_curve : bool
+            False: the spring k alone, linear (a rigid gearbox).
+
+        Returns
+        -------
+        tuple of StiffnessCurve
+            One per joint (n); a linear spring is a one-segment curve.
+        """
+        out = []
+        for a in self.actuators:
+            curve = a.drive.gearbox.stiffness_curve if a.drive.gearbox is not None else None
+            out.append(curve.in_series(a.stiffness) if gearbox_curve and curve is not None
+                       else StiffnessCurve(stiffnesses=(float(a.stiffness),), break_torques=()))
+        return tuple(out)
 
     def with_stiffnesses(self, stiffnesses: Sequence[float]) -> "SerialArm":
         """The same arm with the joint springs' stiffnesses replaced.

@@ -9,29 +9,40 @@ accelerations q''_0 of the motion. The arm, its springs and motors (:mod:`compli
     M(q) q'' + C(q, q') q' + g(q) = \\tau_s - b_j q' - J(q)^\\top n\\, F,
     \\qquad J_m \\theta_m'' + B_{mm} \\theta_m' + \\tau_s = T_m,
 
-    \\tau_s = k (\\theta_m - q) + b (\\theta_m' - q'),
+    \\tau_s = \\kappa(\\theta_m - q) + b (\\theta_m' - q'),
     \\qquad F = F_{Hertz}(n \\cdot (p(q) - p_0),\\; n \\cdot J(q) q').
+
+κ(δ) is each joint's spring law (:meth:`~compliantctl.impact.chain.SerialArm.spring_curves`): the
+joint spring k in series with the harmonic drive's stiffening catalog curve (odd, piecewise
+linear), or k δ alone with ``gearbox_curve=False``.
 
 The joint controllers hold the motion torques: each motor's torque stays at the value that
 produced the motion before the contact, T_m = τ_motion + J_m q''_0 + B_mm q'_0, and the springs
-start deflected by τ_motion / k (τ_motion = M q''_0 + C q'_0 + g at t = 0), so without the contact
+start deflected by κ⁻¹(τ_motion) (τ_motion = M q''_0 + C q'_0 + g at t = 0), so without the contact
 the arm would keep accelerating at q''_0. The joint torque a drive carries is its spring torque τ_s.
 
 Integration: classical Runge–Kutta 4 with a fixed step (deterministic: equal inputs, equal
-trajectories); samples every ``record_every`` steps and the exact peaks over every step.
+trajectories); samples every ``record_every`` steps and the exact peaks over every step. The
+loop runs compiled (:mod:`compliantctl.impact.compiled`: adam's rigid-body terms as CasADi code,
+generated C, one call per run) or in Python over Pinocchio, the reference path.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import eigh
 
 from .._readonly import freeze_arrays
-from ..errors import ParameterError
+from ..compile_cache import CompileCacheWarning
+from ..errors import CompileError, ParameterError
+from ..legs.engine import MissingDependencyError
+from ..parts.stiffness import StiffnessCurve
 from ..validation import check_matrix, check_scalar
 from .chain import SerialArm
+from .compiled import compiled_impact_run, parameter_vector
 from .hertz import HertzContact
 from .worst import WorstConfiguration
 
@@ -123,22 +134,31 @@ class ImpactResponse:
 
 
 class _Dynamics:
-    def __init__(self, arm: SerialArm, start: ImpactStart, contact: HertzContact):
-        self.arm, self.contact = arm, contact
+    """The right-hand side of the module docstring in Python (Pinocchio): the reference path."""
+
+    def __init__(self, arm: SerialArm, start: ImpactStart, contact: HertzContact,
+                 curves: tuple[StiffnessCurve, ...]):
+        self.arm, self.contact, self.curves = arm, contact, curves
         self.n = arm.n_joints
-        self.k, self.b = arm.stiffnesses, arm.spring_dampings
+        self.b = arm.spring_dampings
         self.bj, self.jm, self.bm = arm.joint_dampings, arm.motor_inertias, arm.motor_dampings
         self.normal = np.asarray(start.force_direction, float)
         self.p0 = arm.end_effector_position(start.q)
         motion = arm.inverse_dynamics(start.q, start.joint_velocities, start.joint_accelerations)
         self.motor_torque = motion + self.jm * start.joint_accelerations + self.bm * start.joint_velocities
-        self.x0 = np.concatenate([start.q, start.q + motion / self.k, start.joint_velocities, start.joint_velocities])
+        deflection = np.array([c.deflection(float(t)) for c, t in zip(curves, motion)])
+        self.x0 = np.concatenate([start.q, start.q + deflection, start.joint_velocities, start.joint_velocities])
+
+    def spring_torques(self, deflection: np.ndarray, rate: np.ndarray) -> np.ndarray:
+        """τ_s = curve(δ) + b δ' per joint [N m]."""
+        elastic = np.array([c.torque(float(d)) for c, d in zip(self.curves, deflection)])
+        return elastic + self.b * rate
 
     def parts(self, x: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
         """(spring torques, contact force, end-effector velocity, Jacobian) at x = [q, θm, q', θm']."""
         n = self.n
         q, tm, qd, tmd = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]
-        spring = self.k * (tm - q) + self.b * (tmd - qd)
+        spring = self.spring_torques(tm - q, tmd - qd)
         jac = self.arm.jacobian(q)  # also places the frames: the position below reuses them
         v = jac @ qd
         depth = float(self.normal @ (self.arm.end_effector_position(q) - self.p0))
@@ -204,8 +224,9 @@ def stable_time_step(arm: SerialArm, start: ImpactStart, contact: HertzContact) 
     return float(step)
 
 
-def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, contact: HertzContact | None = None, duration: float = 0.3,
-                    time_step: float | None = None, record_every: int = 4) -> ImpactResponse:
+def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, contact: HertzContact | None = None,
+                    duration: float = 0.3, time_step: float | None = None, record_every: int = 4,
+                    gearbox_curve: bool = True, backend: str = "auto") -> ImpactResponse:
     """Simulate the arm hitting the surface from ``start`` (module docstring).
 
     Parameters
@@ -224,6 +245,14 @@ def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, 
         2e-5 and 1e-5 s agree to 1e-3 N m).
     record_every : int
         Keep every this many steps in the sampled response (peaks use every step).
+    gearbox_curve : bool
+        True (default): each joint spring in series with its catalog gearbox's stiffening curve
+        (:meth:`~compliantctl.impact.chain.SerialArm.spring_curves`); False: the springs k alone.
+    backend : {"auto", "compiled", "python"}
+        ``compiled``: the C loop of :mod:`compliantctl.impact.compiled` (adam + CasADi + a C
+        compiler); ``python``: RK4 in Python over Pinocchio; ``auto``: compiled when available,
+        else Python (a failed compile warns). The two agree to round-off (tests: 1e-9 relative on
+        the peaks over the J1 impact).
 
     Returns
     -------
@@ -234,28 +263,71 @@ def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, 
                             joint_accelerations=start.joint_accelerations, force_direction=start.force_direction)
     if not isinstance(start, ImpactStart):
         raise ParameterError(f"start: expected an ImpactStart or a WorstConfiguration, got {type(start).__name__}")
+    if backend not in ("auto", "compiled", "python"):
+        raise ParameterError(f"backend: expected auto, compiled or python, got {backend!r}")
     check_scalar("duration", duration, unit="s", positive=True)
+    contact = contact or HertzContact()
     if time_step is None:
-        time_step = stable_time_step(arm, start, contact or HertzContact())
+        time_step = stable_time_step(arm, start, contact)
     check_scalar("time_step", time_step, unit="s", positive=True)
     if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
         raise ParameterError(f"record_every: expected a positive integer, got {record_every!r}")
     if np.any(arm.motor_inertias <= 0):
         raise ParameterError("simulate_impact: every drive needs a motor inertia > 0 (the motor side is simulated)")
-    dyn = _Dynamics(arm, start, contact or HertzContact())
+    curves = arm.spring_curves(gearbox_curve=gearbox_curve)
+    dyn = _Dynamics(arm, start, contact, curves)
     steps = int(round(duration / time_step))
-    x = dyn.x0.copy()
-    h = time_step
+    run = None
+    if backend != "python":
+        run = _compiled_run(arm, dyn, curves, contact, time_step, steps, record_every, backend)
+    if run is None:
+        run = _python_run(dyn, time_step, steps, record_every)
+    if run["failed_step"] is not None:
+        raise ParameterError(f"simulate_impact: the state diverged at t = {run['failed_step'] * time_step:.6g} s; "
+                             f"reduce time_step (now {time_step:g} s)")
     n = arm.n_joints
-    rec_t, rec_f, rec_v, rec_s, rec_x = [], [], [], [], []
+    states = run["states"]
+    m = len(run["contact_force"])
+    return ImpactResponse(
+        time=np.arange(m) * record_every * time_step, contact_force=run["contact_force"],
+        end_effector_velocity=run["end_effector_velocity"], spring_torques=run["spring_torques"],
+        motor_torques=np.tile(dyn.motor_torque, (m, 1)), joint_angles=states[:, :n], motor_angles=states[:, n:2 * n],
+        peak_spring_torques=run["peaks"], peak_contact_force=run["peak_force"], peak_times=run["peak_times"],
+        joint_names=arm.joint_names, stiffnesses=arm.stiffnesses.copy(), time_step=float(time_step))
+
+
+def _compiled_run(arm: SerialArm, dyn: _Dynamics, curves, contact: HertzContact, time_step: float, steps: int,
+                  record_every: int, backend: str) -> dict | None:
+    """The run by the compiled loop; None (after a warning on a failed compile) when ``auto`` cannot have it."""
+    segments = max(len(c.stiffnesses) for c in curves)
+    try:
+        program = compiled_impact_run(arm, segments)
+    except (MissingDependencyError, CompileError) as exc:
+        if backend == "compiled":
+            raise
+        if isinstance(exc, CompileError):
+            warnings.warn(f"compliantctl: {exc}; simulating the impact in Python instead", CompileCacheWarning,
+                          stacklevel=3)
+        return None
+    p = parameter_vector(curves, dyn.b, dyn.bj, dyn.jm, dyn.bm, dyn.motor_torque, dyn.normal, dyn.p0, contact,
+                         segments)
+    return program.run(dyn.x0, p, time_step, steps, record_every)
+
+
+def _python_run(dyn: _Dynamics, h: float, steps: int, record_every: int) -> dict:
+    """Fixed-step RK4 in Python; the same loop as the compiled driver."""
+    n = dyn.n
+    x = dyn.x0.copy()
+    rec_f, rec_v, rec_s, rec_x = [], [], [], []
     peaks, peak_times, peak_force = np.zeros(n), np.zeros(n), 0.0
+    failed = None
     for step in range(steps + 1):
         spring, force, v, _ = dyn.parts(x)
         larger = np.abs(spring) > peaks
         peaks[larger], peak_times[larger] = np.abs(spring)[larger], step * h
         peak_force = max(peak_force, force)
         if step % record_every == 0:
-            rec_t.append(step * h), rec_f.append(force), rec_v.append(v), rec_s.append(spring), rec_x.append(x.copy())
+            rec_f.append(force), rec_v.append(v), rec_s.append(spring), rec_x.append(x.copy())
         if step == steps:
             break
         k1 = dyn.derivative(x)
@@ -264,12 +336,8 @@ def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, 
         k4 = dyn.derivative(x + h * k3)
         x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         if not np.all(np.isfinite(x)):
-            raise ParameterError(f"simulate_impact: the state diverged at t = {step * h:.6g} s; "
-                                 f"reduce time_step (now {time_step:g} s)")
-    states = np.array(rec_x)
-    return ImpactResponse(
-        time=np.array(rec_t), contact_force=np.array(rec_f), end_effector_velocity=np.array(rec_v),
-        spring_torques=np.array(rec_s), motor_torques=np.tile(dyn.motor_torque, (len(rec_t), 1)),
-        joint_angles=states[:, :n], motor_angles=states[:, n:2 * n], peak_spring_torques=peaks,
-        peak_contact_force=float(peak_force), peak_times=peak_times, joint_names=arm.joint_names,
-        stiffnesses=arm.stiffnesses.copy(), time_step=float(time_step))
+            failed = step
+            break
+    return {"states": np.array(rec_x), "contact_force": np.array(rec_f), "end_effector_velocity": np.array(rec_v),
+            "spring_torques": np.array(rec_s), "peaks": peaks, "peak_times": peak_times, "peak_force": float(peak_force),
+            "failed_step": failed}

@@ -1,0 +1,351 @@
+"""The compiled impact run: the arm's equations as CasADi (adam) code and a C loop of RK4 steps.
+
+:func:`compiled_impact_run` builds the right-hand side of :mod:`compliantctl.impact.simulate`
+(the same equations, state x = [q, θm, q', θm']) as one CasADi SX function,
+
+.. math::
+
+    M_{jj}(q)\\, q'' = \\tau_s - b_j q' - J(q)^\\top n\\, F - h_j(q, q'),
+    \\qquad J_m \\theta_m'' = T_m - B_{mm} \\theta_m' - \\tau_s,
+
+with M_jj and h_j the joint blocks of adam's mass matrix and bias forces at the fixed base
+(identity pose, zero base velocity: a fixed base is a floating base that never moves), J the
+end effector's linear Jacobian in the base axes (adam's mixed representation), τ_s each joint's
+spring law (:func:`compliantctl.parts.stiffness.curve_torque`, a line or the gearbox curve in
+series with the joint spring) plus its damping, and F the Hertz contact of
+:class:`~compliantctl.impact.hertz.HertzContact`. CasADi generates C for it; a C driver written
+here runs the whole fixed-step RK4 loop in one call (peaks at every step, samples every
+``record_every`` steps, a stop at the first non-finite state), exactly the loop of the Python
+path. The library is compiled once per URDF, joint list, end effector, gravity and number of
+curve segments, and kept by :mod:`compliantctl.compile_cache` (private, digest-checked);
+stiffnesses, curves, inertias, dampings, the held motor torques, the surface and the contact are
+inputs, so a stiffness tuning reuses one library.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import os
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ..compile_cache import CompiledLibrary, c_compiler, compiled_library, source_digest
+from ..errors import CompileError
+from ..legs.engine import MissingDependencyError
+from ..parts.stiffness import curve_torque
+
+__all__ = ["CompiledImpactRun", "compiled_impact_run", "casadi_impact_rhs", "parameter_vector"]
+
+#: Entries of the parameter vector besides the curves: b, b_j, J_m, B_mm, T_m (n each), n, p0, contact (4).
+_CONTACT = 4
+
+
+def parameter_size(n: int, segments: int) -> int:
+    """Length of the parameter vector of an n-joint arm with ``segments`` curve segments per joint."""
+    return n * segments + n * (segments - 1) + 5 * n + 6 + _CONTACT
+
+
+def parameter_vector(curves: Sequence, spring_dampings, joint_dampings, motor_inertias, motor_dampings,
+                     motor_torques, normal, surface_point, contact, segments: int) -> np.ndarray:
+    """The run's inputs as one vector, in the order :func:`casadi_impact_rhs` reads them.
+
+    Parameters
+    ----------
+    curves : sequence of StiffnessCurve
+        Each joint's spring law τ_s(δ) (n); a curve with fewer than ``segments`` segments is
+        padded with its last segment (breaks beyond the last, where the slope does not change).
+    spring_dampings, joint_dampings, motor_inertias, motor_dampings : ndarray (n,)
+        b [N m s/rad], b_j [N m s/rad], J_m [kg m^2], B_mm [N m s/rad].
+    motor_torques : ndarray (n,)
+        The held T_m [N m].
+    normal, surface_point : ndarray (3,)
+        The surface's unit normal n [-] and a point of it p_0 [m], base frame.
+    contact : HertzContact
+        The wall.
+    segments : int
+        Curve segments per joint of the compiled code.
+
+    Returns
+    -------
+    ndarray
+        The parameter vector (:func:`parameter_size` entries).
+    """
+    ks, phis = [], []
+    for c in curves:
+        k = list(c.stiffnesses) + [c.stiffnesses[-1]] * (segments - len(c.stiffnesses))
+        phi = list(c.break_deflections)
+        last = phi[-1] if phi else 0.0
+        phi += [last + 1.0 + i for i in range(segments - 1 - len(phi))]
+        ks += k
+        phis += phi
+    return np.concatenate([ks, phis, spring_dampings, joint_dampings, motor_inertias, motor_dampings, motor_torques,
+                           normal, surface_point, [contact.stiffness, contact.damping, contact.exponent,
+                                                   contact.penetration_depth]]).astype(float)
+
+
+def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector: str, gravity: Sequence[float],
+                      segments: int):
+    """CasADi function ``(x', τ_s, F, v) = f(x, p)`` of the impact (module docstring).
+
+    Parameters
+    ----------
+    urdf : str or Path
+        The arm's URDF (read by adam, never executed).
+    joint_names : sequence of str
+        The joints, base to tip (n).
+    end_effector : str
+        The URDF link where the impact happens.
+    gravity : sequence of float
+        Gravity in the base frame [m/s^2].
+    segments : int
+        Curve segments per joint.
+
+    Returns
+    -------
+    casadi.Function
+        ``arm_impact_rhs(x (4n,), p) -> (x_dot (4n,), spring_torques (n,) [N m],
+        contact_force [N], end_effector_velocity (3,) [m/s])``, p from :func:`parameter_vector`.
+
+    Raises
+    ------
+    MissingDependencyError
+        adam-robotics or CasADi is not installed.
+    CompileError
+        adam cannot read the URDF.
+    """
+    try:  # adam and casadi: the optional legs extra, imported when the code is generated
+        import casadi as cs  # casadi: with adam, the optional legs extra
+        from adam.casadi import KinDynComputations
+    except ImportError:
+        raise MissingDependencyError("the compiled impact run needs adam-robotics[casadi]: "
+                                     "pip install 'compliantctl[legs]'") from None
+    n, s = len(joint_names), segments
+    grav = np.concatenate([np.asarray(gravity, float), np.zeros(3)])
+    try:
+        kd = KinDynComputations(Path(urdf).read_text(), list(joint_names), gravity=grav)
+    except Exception as exc:  # adam's parser raises bare AttributeError/KeyError on what it does not take
+        raise CompileError(f"URDF {urdf}: adam cannot build its dynamics ({type(exc).__name__}: {exc}); "
+                           "e.g. adam needs an <origin> on every joint") from None
+    x, p = cs.SX.sym("x", 4 * n), cs.SX.sym("p", parameter_size(n, s))
+    q, tm, qd, tmd = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]
+    at = 0
+
+    def take(size):
+        nonlocal at
+        out = p[at:at + size]
+        at += size
+        return out
+
+    ks, phis = take(n * s), take(n * (s - 1))
+    b, bj, jm, bm, motor = take(n), take(n), take(n), take(n), take(n)
+    normal, p0 = take(3), take(3)
+    kc, cc, ec, dc = (take(1) for _ in range(_CONTACT))
+    base, zero = cs.SX.eye(4), cs.SX.zeros(6)
+    spring = cs.vertcat(*[curve_torque(tm[j] - q[j], [ks[j * s + i] for i in range(s)],
+                                       [phis[j * (s - 1) + i] for i in range(s - 1)], cs) + b[j] * (tmd[j] - qd[j])
+                          for j in range(n)])
+    position = kd.forward_kinematics(end_effector, base, q)[:3, 3]
+    jac = kd.jacobian(end_effector, base, q)[:3, 6:]
+    v = jac @ qd
+    depth = cs.fmax(cs.dot(normal, position - p0), 0.0)
+    ramp = cs.fmin(depth / dc, 1.0)
+    force = cs.fmax(kc * depth ** ec + cc * ramp * ramp * (3.0 - 2.0 * ramp) * cs.dot(normal, v), 0.0)
+    mass = kd.mass_matrix(base, q)[6:, 6:]
+    bias = kd.bias_force(base, q, zero, qd)[6:]
+    tau = spring - bj * qd - force * (jac.T @ normal)
+    qdd = cs.solve(mass, tau - bias)
+    tmdd = (motor - bm * tmd - spring) / jm
+    return cs.Function("arm_impact_rhs", [x, p], [cs.vertcat(qd, tmd, qdd, tmdd), spring, force, v],
+                       ["x", "p"], ["x_dot", "spring_torques", "contact_force", "end_effector_velocity"],
+                       {"cse": True})
+
+
+#: The C loop around the generated right-hand side (NX, N, NP defined before it).
+_DRIVER = r"""
+#include <math.h>
+#include <stdlib.h>
+
+/* One fixed-step RK4 run; the loop of compliantctl.impact.simulate's Python path. Returns 0, or
+   1 with *fail_step the step after which the state was not finite, or 2 when out of memory. */
+int impact_run(const double* x0, const double* p, double h, long long steps, long long every,
+               double* rec_x, double* rec_f, double* rec_v, double* rec_s,
+               double* peaks, double* peak_times, double* peak_force, long long* fail_step) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  arm_impact_rhs_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > 2 ? sz_arg : 2));
+  casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > 4 ? sz_res : 4));
+  casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 1 ? sz_iw : 1));
+  casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 1 ? sz_w : 1));
+  if (!arg || !res || !iw || !w) { free(arg); free(res); free(iw); free(w); return 2; }
+  double x[NX], y[NX], k1[NX], k2[NX], k3[NX], k4[NX], spring[N], v[3], force;
+  long long step, rec = 0;
+  int i, status = 0;
+  for (i = 0; i < NX; ++i) x[i] = x0[i];
+  for (i = 0; i < N; ++i) { peaks[i] = 0.0; peak_times[i] = 0.0; }
+  *peak_force = 0.0;
+  arg[1] = p;
+  for (step = 0; step <= steps; ++step) {
+    arg[0] = x; res[0] = k1; res[1] = spring; res[2] = &force; res[3] = v;
+    arm_impact_rhs(arg, res, iw, w, 0);
+    for (i = 0; i < N; ++i) {
+      double a = fabs(spring[i]);
+      if (a > peaks[i]) { peaks[i] = a; peak_times[i] = step * h; }
+    }
+    if (force > *peak_force) *peak_force = force;
+    if (step % every == 0) {
+      for (i = 0; i < NX; ++i) rec_x[rec * NX + i] = x[i];
+      for (i = 0; i < N; ++i) rec_s[rec * N + i] = spring[i];
+      for (i = 0; i < 3; ++i) rec_v[rec * 3 + i] = v[i];
+      rec_f[rec] = force;
+      ++rec;
+    }
+    if (step == steps) break;
+    res[1] = 0; res[2] = 0; res[3] = 0;
+    for (i = 0; i < NX; ++i) y[i] = x[i] + h / 2 * k1[i];
+    arg[0] = y; res[0] = k2; arm_impact_rhs(arg, res, iw, w, 0);
+    for (i = 0; i < NX; ++i) y[i] = x[i] + h / 2 * k2[i];
+    res[0] = k3; arm_impact_rhs(arg, res, iw, w, 0);
+    for (i = 0; i < NX; ++i) y[i] = x[i] + h * k3[i];
+    res[0] = k4; arm_impact_rhs(arg, res, iw, w, 0);
+    for (i = 0; i < NX; ++i) {
+      x[i] = x[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+      if (!isfinite(x[i])) status = 1;
+    }
+    if (status) { *fail_step = step; break; }
+  }
+  free(arg); free(res); free(iw); free(w);
+  return status;
+}
+"""
+
+
+class CompiledImpactRun:
+    """The compiled RK4 loop of one arm's impact, called through ``ctypes`` (not thread-safe).
+
+    Parameters
+    ----------
+    library : CompiledLibrary
+        As loaded by :func:`compliantctl.compile_cache.compiled_library` (never from a bare path).
+    n_joints : int
+        n.
+    segments : int
+        Curve segments per joint the library was generated for.
+    """
+
+    def __init__(self, library: CompiledLibrary, n_joints: int, segments: int):
+        if not isinstance(library, CompiledLibrary):
+            raise CompileError(f"CompiledImpactRun: expected a CompiledLibrary, got {type(library).__name__}")
+        self.library, self.n_joints, self.segments = library, n_joints, segments
+        self._fn = library.handle.impact_run
+        ptr = ctypes.c_void_p
+        self._fn.argtypes = [ptr, ptr, ctypes.c_double, ctypes.c_longlong, ctypes.c_longlong] + [ptr] * 8
+        self._fn.restype = ctypes.c_int
+
+    def run(self, x0: np.ndarray, parameters: np.ndarray, time_step: float, steps: int, record_every: int) -> dict:
+        """Integrate ``steps`` RK4 steps of ``time_step`` from ``x0``.
+
+        Parameters
+        ----------
+        x0 : ndarray (4n,)
+            [q, θm, q', θm'] at t = 0 [rad, rad/s].
+        parameters : ndarray
+            From :func:`parameter_vector` with this run's ``segments``.
+        time_step : float
+            h [s].
+        steps : int
+            Number of steps.
+        record_every : int
+            Keep every this many steps.
+
+        Returns
+        -------
+        dict
+            ``states`` (m, 4n), ``contact_force`` (m,), ``end_effector_velocity`` (m, 3),
+            ``spring_torques`` (m, n), ``peaks`` (n,), ``peak_times`` (n,), ``peak_force``, and
+            ``failed_step`` (None, or the step after which the state was not finite).
+        """
+        n = self.n_joints
+        x0 = np.ascontiguousarray(x0, float)
+        p = np.ascontiguousarray(parameters, float)
+        if x0.shape != (4 * n,) or p.shape != (parameter_size(n, self.segments),):
+            raise CompileError(f"impact run: expected x0 ({4 * n},) and p ({parameter_size(n, self.segments)},), "
+                               f"got {x0.shape} and {p.shape}")
+        m = steps // record_every + 1
+        rec_x, rec_f, rec_v, rec_s = np.zeros((m, 4 * n)), np.zeros(m), np.zeros((m, 3)), np.zeros((m, n))
+        peaks, peak_times, peak_force, fail = np.zeros(n), np.zeros(n), ctypes.c_double(), ctypes.c_longlong(-1)
+        status = self._fn(x0.ctypes.data, p.ctypes.data, float(time_step), int(steps), int(record_every),
+                          rec_x.ctypes.data, rec_f.ctypes.data, rec_v.ctypes.data, rec_s.ctypes.data,
+                          peaks.ctypes.data, peak_times.ctypes.data, ctypes.addressof(peak_force),
+                          ctypes.addressof(fail))
+        if status == 2:
+            raise CompileError("impact run: out of memory for the work arrays")
+        return {"states": rec_x, "contact_force": rec_f, "end_effector_velocity": rec_v, "spring_torques": rec_s,
+                "peaks": peaks, "peak_times": peak_times, "peak_force": float(peak_force.value),
+                "failed_step": int(fail.value) if status == 1 else None}
+
+
+@functools.cache
+def _sources() -> str:
+    """Digest of the modules whose code ends up in the library (part of its cache name)."""
+    return source_digest("impact/compiled.py", "parts/stiffness.py")
+
+
+@functools.lru_cache(maxsize=16)
+def _load(urdf_path: str, urdf_digest: str, joint_names: tuple[str, ...], end_effector: str,
+          gravity: tuple[float, float, float], segments: int, compiler: str) -> CompiledImpactRun:
+    import casadi as cs  # casadi: the optional legs extra, present (compiled_impact_run checked)
+
+    n = len(joint_names)
+    key = hashlib.sha256(repr((urdf_digest, joint_names, end_effector, gravity, segments, cs.__version__,
+                               _sources())).encode()).hexdigest()[:16]
+
+    def write_source(build: Path) -> Path:
+        gen = cs.CodeGenerator("arm_impact_rhs.c", {"with_header": False})
+        gen.add(casadi_impact_rhs(urdf_path, joint_names, end_effector, gravity, segments))
+        gen.generate(str(build) + os.sep)
+        driver = build / "impact_run.c"
+        driver.write_text(f'#include "arm_impact_rhs.c"\n#define NX {4 * n}\n#define N {n}\n{_DRIVER}')
+        return driver
+
+    lib = compiled_library(f"impact_run_{key}", write_source, compiler=compiler, flags=("-O2",), link_flags=("-lm",))
+    return CompiledImpactRun(lib, n, segments)
+
+
+def compiled_impact_run(arm, segments: int) -> CompiledImpactRun:
+    """The compiled impact loop of an arm (compiled once per rigid-body structure; cached).
+
+    Parameters
+    ----------
+    arm : SerialArm
+        The arm (its URDF, joints, end effector and gravity shape the code; its springs do not).
+    segments : int
+        Curve segments per joint (the most any joint's spring law has).
+
+    Returns
+    -------
+    CompiledImpactRun
+
+    Raises
+    ------
+    MissingDependencyError
+        No C compiler, or adam-robotics / CasADi missing.
+    CompileError
+        The compiler failed.
+    """
+    cc = c_compiler()
+    if cc is None:
+        raise MissingDependencyError("the compiled impact run needs a C compiler (gcc, cc or $CC)")
+    try:  # adam and casadi: the optional legs extra, imported when the code is generated
+        import adam.casadi  # noqa: F401
+        import casadi  # noqa: F401
+    except ImportError:
+        raise MissingDependencyError("the compiled impact run needs adam-robotics[casadi]: "
+                                     "pip install 'compliantctl[legs]'") from None
+    urdf = Path(arm.params.urdf).resolve()
+    digest = hashlib.sha256(urdf.read_bytes()).hexdigest()
+    return _load(str(urdf), digest, tuple(arm.joint_names), arm.params.end_effector,
+                 tuple(float(g) for g in arm.params.gravity), int(segments), cc)

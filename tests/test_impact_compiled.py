@@ -1,0 +1,99 @@
+"""The compiled impact run (compliantctl.impact.compiled) against the Python path over Pinocchio.
+
+The two paths share the equations and the RK4 loop but not the rigid-body library (adam's CasADi
+expressions vs Pinocchio's ABA), the spring law's code (generated C vs numpy) nor the loop's
+language, so equal trajectories check the generated code, the parameter packing and the driver.
+Tolerance: the two libraries' forward dynamics differ by round-off (1e-15 relative per call),
+which 600 RK4 steps through a stiff contact amplify to ~1e-12; 1e-9 relative leaves room.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import compliantctl
+from compliantctl.compile_cache import c_compiler
+from compliantctl.errors import ParameterError
+
+pytest.importorskip("pinocchio")
+pytest.importorskip("adam")
+if c_compiler() is None:
+    pytest.skip("no C compiler for the compiled impact run", allow_module_level=True)
+
+from compliantctl.impact.simulate import ImpactStart, simulate_impact  # noqa: E402
+
+ARM4 = Path(__file__).resolve().parents[1] / "plants" / "arm4.toml"
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return compliantctl.load_plant(ARM4)
+
+
+@pytest.fixture(scope="module")
+def start(arm):
+    """A J1-like impact: the end effector at 1.5 m/s into a surface across its velocity."""
+    q = np.array([0.4, 0.7, -0.3, -1.1])
+    nv = np.array([0.6, 0.64, 0.48])
+    qd = np.linalg.lstsq(arm.jacobian(q), 1.5 * nv, rcond=None)[0]
+    return ImpactStart(q=q, joint_velocities=qd, joint_accelerations=np.array([1.0, 2.0, 0.2, 1.0]), force_direction=nv)
+
+
+@pytest.mark.parametrize("gearbox_curve", [False, True], ids=["linear-springs", "gearbox-curve"])
+def test_compiled_run_equals_the_python_path(arm, start, gearbox_curve):
+    kw = dict(duration=0.03, gearbox_curve=gearbox_curve, record_every=3)
+    fast = simulate_impact(arm, start, backend="compiled", **kw)
+    slow = simulate_impact(arm, start, backend="python", **kw)
+    assert slow.peak_contact_force > 100, "the case must hit the surface"
+    np.testing.assert_allclose(fast.peak_spring_torques, slow.peak_spring_torques, rtol=1e-9,
+                               err_msg="peak spring torques, compiled vs Python")
+    assert np.isclose(fast.peak_contact_force, slow.peak_contact_force, rtol=1e-9)
+    np.testing.assert_allclose(fast.time, slow.time, rtol=0, atol=1e-15)
+    scale = np.abs(slow.spring_torques).max()
+    np.testing.assert_allclose(fast.spring_torques, slow.spring_torques, rtol=0, atol=1e-9 * scale,
+                               err_msg="spring torques over time")
+    np.testing.assert_allclose(fast.contact_force, slow.contact_force, rtol=0, atol=1e-9 * slow.peak_contact_force)
+    np.testing.assert_allclose(fast.end_effector_velocity, slow.end_effector_velocity, rtol=0, atol=1e-9 * 1.5)
+    np.testing.assert_allclose(fast.joint_angles, slow.joint_angles, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(fast.motor_angles, slow.motor_angles, rtol=0, atol=1e-10)
+
+
+def test_compiled_run_reports_a_diverging_state_like_the_python_path(arm, start):
+    messages = []
+    for backend in ("compiled", "python"):
+        with pytest.raises(ParameterError, match="diverged") as info:
+            simulate_impact(arm, start, duration=0.5, time_step=1e-2, backend=backend)
+        messages.append(str(info.value))
+    assert messages[0] == messages[1], "both paths stop at the same step"
+
+
+def test_unknown_backend_is_refused(arm, start):
+    with pytest.raises(ParameterError, match="backend"):
+        simulate_impact(arm, start, backend="fortran")
+
+
+def test_a_urdf_adam_cannot_read_falls_back_to_python_with_a_warning(tmp_path):
+    from compliantctl.compile_cache import CompileCacheWarning
+    from compliantctl.errors import CompileError
+    from compliantctl.impact import ArmParams, SerialArm
+    from compliantctl.legs.actuators import JointActuator
+    from compliantctl.parts.drive import Drive
+
+    from impact_models import ONE_JOINT_URDF
+
+    path = tmp_path / "no-origin.urdf"
+    path.write_text(ONE_JOINT_URDF.replace('<origin xyz="0 0 0"/>', ""))  # valid URDF, but adam needs <origin>
+    act = JointActuator(joint="j", kind="harmonic", drive=Drive(name="m", rotor_inertia=0.05), stiffness=600.0)
+    arm = SerialArm(ArmParams(name="one", urdf=path, joint_names=("j",), actuators=(act,), end_effector="tip",
+                              gravity=(0.0, 0.0, -9.81)))
+    start = ImpactStart(q=np.zeros(1), joint_velocities=np.array([5.0]), joint_accelerations=np.zeros(1),
+                        force_direction=np.array([0.0, 1.0, 0.0]))
+    with pytest.raises(CompileError, match="adam"):
+        simulate_impact(arm, start, duration=0.01, backend="compiled")
+    with pytest.warns(CompileCacheWarning, match="in Python instead"):
+        auto = simulate_impact(arm, start, duration=0.01)
+    python = simulate_impact(arm, start, duration=0.01, backend="python")
+    np.testing.assert_array_equal(auto.peak_spring_torques, python.peak_spring_torques)

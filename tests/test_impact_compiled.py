@@ -97,3 +97,42 @@ def test_a_urdf_adam_cannot_read_falls_back_to_python_with_a_warning(tmp_path):
         auto = simulate_impact(arm, start, duration=0.01)
     python = simulate_impact(arm, start, duration=0.01, backend="python")
     np.testing.assert_array_equal(auto.peak_spring_torques, python.peak_spring_torques)
+
+
+@pytest.mark.parametrize("force", [None, 30.0], ids=["hertz", "constant-30N"])
+def test_search_terms_equal_pinocchio_and_their_gradients_equal_finite_differences(arm, force):
+    """The compiled (4.1) terms against the Python (Pinocchio) values, and their exact gradients
+    against central differences of those values (step 1e-6: truncation ~1e-12 |f'''|, round-off
+    ~1e-10 / 1e-6; 1e-6 relative to the gradient's size is far above both)."""
+    from compliantctl.impact.search_terms import search_terms
+    from compliantctl.impact.worst import _Problem
+
+    qdd = np.array([1.0, 2.0, 0.2, 1.0])
+    fast = _Problem(arm, 0, 1.5, 10.0, qdd, force, None, search_terms(arm))
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        x = fast.start(rng)
+        slow = _Problem(arm, 0, 1.5, 10.0, qdd, force, None)
+        assert np.isclose(fast.torque(x), slow.torque(x), rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(fast.velocity_residual(x), slow.velocity_residual(x), atol=1e-12)
+        assert np.isclose(fast.hemisphere(x), slow.hemisphere(x), atol=1e-14)
+        eps, eye = 1e-6, np.eye(x.size)
+
+        def central(fun):
+            return np.array([(np.asarray(fun(x + eps * e)) - np.asarray(fun(x - eps * e))) / (2 * eps) for e in eye]).T
+
+        for exact, numeric, what in [(fast.objective_gradient(x), central(slow.objective), "objective"),
+                                     (fast.velocity_residual_jacobian(x), central(slow.velocity_residual), "J q' - v"),
+                                     (fast.hemisphere_gradient(x), central(slow.hemisphere), "n . n_v")]:
+            np.testing.assert_allclose(exact, numeric, rtol=0, atol=1e-6 * max(1.0, np.abs(numeric).max()),
+                                       err_msg=f"gradient of {what}")
+
+
+def test_compiled_search_finds_the_python_search_optimum_on_arm4(arm):
+    from compliantctl.impact import worst_configuration
+
+    kw = dict(joint_accelerations=[1.0, 2.0, 0.2, 1.0], starts=8, seed=0)
+    fast = worst_configuration(arm, 1, backend="compiled", **kw)
+    slow = worst_configuration(arm, 1, backend="python", **kw)
+    # the same starts polished with exact instead of differenced gradients reach the same optimum
+    assert np.isclose(fast.torque, slow.torque, rtol=1e-6), (fast.torque, slow.torque)

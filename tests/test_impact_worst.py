@@ -33,7 +33,7 @@ URDF = f"""<?xml version="1.0"?>
   <link name="link2"><inertial><origin xyz="{LC2} 0 0"/><mass value="{M2}"/>
     <inertia ixx="1e-4" ixy="0" ixz="0" iyy="{I2}" iyz="0" izz="{I2}"/></inertial></link>
   <link name="tip"/>
-  <joint name="j1" type="revolute"><parent link="base"/><child link="link1"/><axis xyz="0 0 1"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="link1"/><origin xyz="0 0 0"/><axis xyz="0 0 1"/>
     <limit lower="{LIMITS[0][0]}" upper="{LIMITS[0][1]}" effort="55" velocity="10"/></joint>
   <joint name="j2" type="revolute"><parent link="link1"/><child link="link2"/><origin xyz="{L1} 0 0"/>
     <axis xyz="0 0 1"/><limit lower="{LIMITS[1][0]}" upper="{LIMITS[1][1]}" effort="55" velocity="10"/></joint>
@@ -110,12 +110,15 @@ def brute_force(joint: int, force: float | None, contact: HertzContact, n: int =
     return float(np.nanmax(np.where(ok, np.abs(total), -np.inf)))
 
 
+@pytest.mark.parametrize("backend", ["compiled", "python"])
 @pytest.mark.parametrize("joint", [1, 2])
 @pytest.mark.parametrize("force", [None, 40.0], ids=["hertz", "constant-40N"])
-def test_multistart_finds_the_brute_force_maximum(planar, joint, force):
+def test_multistart_finds_the_brute_force_maximum(planar, joint, force, backend):
+    if backend == "compiled":
+        pytest.importorskip("adam")
     contact = HertzContact()
     w = worst_configuration(planar, joint, end_effector_speed=SPEED, joint_speed_limit=LIMIT,
-                            joint_accelerations=QDD, force=force, seed=0)
+                            joint_accelerations=QDD, force=force, seed=0, backend=backend)
     grid = brute_force(joint - 1, force, contact)
     # the reported point, evaluated by the closed form, gives the reported torque
     (t1, t2), jac, _ = closed_form(*w.q, *w.joint_velocities, *QDD)

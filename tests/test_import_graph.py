@@ -349,6 +349,7 @@ FUNCTION_IMPORTS = {
     ("compliantctl.legs.fast_dynamics", "adam.casadi"),
     ("compliantctl.impact.compiled", "adam.casadi"),
     ("compliantctl.impact.compiled", "casadi"),
+    ("compliantctl.impact.search_terms", "casadi"),
     ("compliantctl.io.legs_plant_file", "icub_models"),
     # casadi when a plant is built symbolically
     ("compliantctl.legs.fast_dynamics", "casadi"),

@@ -10,7 +10,7 @@
 
 with M_jj and h_j the joint blocks of adam's mass matrix and bias forces at the fixed base
 (identity pose, zero base velocity: a fixed base is a floating base that never moves), J the
-end effector's linear Jacobian in the base axes (adam's mixed representation), τ_s each joint's
+end effector's linear Jacobian in the base axes (∂p/∂q of adam's forward kinematics), τ_s each joint's
 spring law (:func:`compliantctl.parts.stiffness.curve_torque`, a line or the gearbox curve in
 series with the joint spring) plus its damping, and F the Hertz contact of
 :class:`~compliantctl.impact.hertz.HertzContact`. CasADi generates C for it; a C driver written
@@ -38,7 +38,8 @@ from ..errors import CompileError
 from ..legs.engine import MissingDependencyError
 from ..parts.stiffness import curve_torque
 
-__all__ = ["CompiledImpactRun", "compiled_impact_run", "casadi_impact_rhs", "parameter_vector"]
+__all__ = ["CompiledImpactRun", "compiled_impact_run", "casadi_impact_rhs", "parameter_vector", "kin_dyn",
+           "arm_structure"]
 
 #: Entries of the parameter vector besides the curves: b, b_j, J_m, B_mm, T_m (n each), n, p0, contact (4).
 _CONTACT = 4
@@ -87,6 +88,75 @@ def parameter_vector(curves: Sequence, spring_dampings, joint_dampings, motor_in
                                                    contact.penetration_depth]]).astype(float)
 
 
+def kin_dyn(urdf: str | Path, joint_names: Sequence[str], gravity: Sequence[float]):
+    """CasADi and adam's rigid-body terms of an arm (its base is the URDF's root link).
+
+    Parameters
+    ----------
+    urdf : str or Path
+        The arm's URDF (read by adam, never executed).
+    joint_names : sequence of str
+        The joints, base to tip.
+    gravity : sequence of float
+        Gravity in the base frame [m/s^2].
+
+    Returns
+    -------
+    (module, adam.casadi.KinDynComputations)
+        ``casadi`` and the arm's terms.
+
+    Raises
+    ------
+    MissingDependencyError
+        adam-robotics or CasADi is not installed.
+    CompileError
+        adam cannot read the URDF.
+    """
+    try:  # adam and casadi: the optional legs extra, imported when the code is generated
+        import casadi as cs  # casadi: with adam, the optional legs extra
+        from adam.casadi import KinDynComputations
+    except ImportError:
+        raise MissingDependencyError("the compiled impact code needs adam-robotics[casadi]: "
+                                     "pip install 'compliantctl[legs]'") from None
+    grav = np.concatenate([np.asarray(gravity, float), np.zeros(3)])
+    try:
+        return cs, KinDynComputations(Path(urdf).read_text(), list(joint_names), gravity=grav)
+    except Exception as exc:  # adam's parser raises bare AttributeError/KeyError on what it does not take
+        raise CompileError(f"URDF {urdf}: adam cannot build its dynamics ({type(exc).__name__}: {exc}); "
+                           "e.g. adam needs an <origin> on every joint") from None
+
+
+def arm_structure(arm) -> tuple[str, str, tuple[str, ...], str, tuple[float, float, float], str]:
+    """What an arm's generated code depends on, once the tools to make it are known present.
+
+    Parameters
+    ----------
+    arm : SerialArm
+
+    Returns
+    -------
+    tuple
+        (URDF path, its SHA-256, joint names, end-effector frame, gravity [m/s^2], C compiler).
+
+    Raises
+    ------
+    MissingDependencyError
+        No C compiler, or adam-robotics / CasADi missing.
+    """
+    cc = c_compiler()
+    if cc is None:
+        raise MissingDependencyError("the compiled impact code needs a C compiler (gcc, cc or $CC)")
+    try:  # adam and casadi: the optional legs extra, imported when the code is generated
+        import adam.casadi  # noqa: F401
+        import casadi  # noqa: F401
+    except ImportError:
+        raise MissingDependencyError("the compiled impact code needs adam-robotics[casadi]: "
+                                     "pip install 'compliantctl[legs]'") from None
+    urdf = Path(arm.params.urdf).resolve()
+    return (str(urdf), hashlib.sha256(urdf.read_bytes()).hexdigest(), tuple(arm.joint_names),
+            arm.params.end_effector, tuple(float(g) for g in arm.params.gravity), cc)
+
+
 def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector: str, gravity: Sequence[float],
                       segments: int):
     """CasADi function ``(x', τ_s, F, v) = f(x, p)`` of the impact (module docstring).
@@ -117,19 +187,8 @@ def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector
     CompileError
         adam cannot read the URDF.
     """
-    try:  # adam and casadi: the optional legs extra, imported when the code is generated
-        import casadi as cs  # casadi: with adam, the optional legs extra
-        from adam.casadi import KinDynComputations
-    except ImportError:
-        raise MissingDependencyError("the compiled impact run needs adam-robotics[casadi]: "
-                                     "pip install 'compliantctl[legs]'") from None
     n, s = len(joint_names), segments
-    grav = np.concatenate([np.asarray(gravity, float), np.zeros(3)])
-    try:
-        kd = KinDynComputations(Path(urdf).read_text(), list(joint_names), gravity=grav)
-    except Exception as exc:  # adam's parser raises bare AttributeError/KeyError on what it does not take
-        raise CompileError(f"URDF {urdf}: adam cannot build its dynamics ({type(exc).__name__}: {exc}); "
-                           "e.g. adam needs an <origin> on every joint") from None
+    cs, kd = kin_dyn(urdf, joint_names, gravity)
     x, p = cs.SX.sym("x", 4 * n), cs.SX.sym("p", parameter_size(n, s))
     q, tm, qd, tmd = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]
     at = 0
@@ -149,7 +208,7 @@ def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector
                                        [phis[j * (s - 1) + i] for i in range(s - 1)], cs) + b[j] * (tmd[j] - qd[j])
                           for j in range(n)])
     position = kd.forward_kinematics(end_effector, base, q)[:3, 3]
-    jac = kd.jacobian(end_effector, base, q)[:3, 6:]
+    jac = cs.jacobian(position, q)  # dp/dq: the linear Jacobian in the base axes (adam's own fails on 2 joints)
     v = jac @ qd
     depth = cs.fmax(cs.dot(normal, position - p0), 0.0)
     ramp = cs.fmin(depth / dc, 1.0)
@@ -159,7 +218,9 @@ def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector
     tau = spring - bj * qd - force * (jac.T @ normal)
     qdd = cs.solve(mass, tau - bias)
     tmdd = (motor - bm * tmd - spring) / jm
-    return cs.Function("arm_impact_rhs", [x, p], [cs.vertcat(qd, tmd, qdd, tmdd), spring, force, v],
+    # dense outputs: the generated code writes a sparse result's nonzeros only (a planar arm's v_z is a structural 0)
+    outputs = [cs.densify(e) for e in (cs.vertcat(qd, tmd, qdd, tmdd), spring, force, v)]
+    return cs.Function("arm_impact_rhs", [x, p], outputs,
                        ["x", "p"], ["x_dot", "spring_torques", "contact_force", "end_effector_velocity"],
                        {"cse": True})
 
@@ -336,16 +397,5 @@ def compiled_impact_run(arm, segments: int) -> CompiledImpactRun:
     CompileError
         The compiler failed.
     """
-    cc = c_compiler()
-    if cc is None:
-        raise MissingDependencyError("the compiled impact run needs a C compiler (gcc, cc or $CC)")
-    try:  # adam and casadi: the optional legs extra, imported when the code is generated
-        import adam.casadi  # noqa: F401
-        import casadi  # noqa: F401
-    except ImportError:
-        raise MissingDependencyError("the compiled impact run needs adam-robotics[casadi]: "
-                                     "pip install 'compliantctl[legs]'") from None
-    urdf = Path(arm.params.urdf).resolve()
-    digest = hashlib.sha256(urdf.read_bytes()).hexdigest()
-    return _load(str(urdf), digest, tuple(arm.joint_names), arm.params.end_effector,
-                 tuple(float(g) for g in arm.params.gravity), int(segments), cc)
+    urdf, digest, joints, end_effector, gravity, cc = arm_structure(arm)
+    return _load(urdf, digest, joints, end_effector, gravity, int(segments), cc)

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 import sys
+import warnings
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -40,10 +41,13 @@ import numpy as np
 from scipy.optimize import minimize
 
 from .._readonly import freeze_arrays
-from ..errors import ParameterError
+from ..compile_cache import CompileCacheWarning
+from ..errors import CompileError, ParameterError
+from ..legs.engine import MissingDependencyError
 from ..validation import check_scalar
 from .chain import SerialArm
 from .hertz import HertzContact
+from .search_terms import search_terms
 
 __all__ = ["WorstConfiguration", "worst_configuration", "direction", "direction_angles", "joint_torques"]
 
@@ -192,9 +196,13 @@ def joint_torques(arm: SerialArm, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
 
 
 class _Problem:
-    """The search variables x = [q, α1, α2, β1, β2, q'] and the functions of (4.1)."""
+    """The search variables x = [q, α1, α2, β1, β2, q'] and the functions of (4.1).
 
-    def __init__(self, arm, index, speed, limit, qdd, force, contact):
+    With ``terms`` (the compiled :class:`~compliantctl.impact.search_terms.SearchTerms`) the
+    functions come with their exact gradients; without, SLSQP differences them.
+    """
+
+    def __init__(self, arm, index, speed, limit, qdd, force, contact, terms=None):
         self.arm, self.i, self.speed, self.qdd, self.force, self.contact = arm, index, speed, qdd, force, contact
         n = arm.n_joints
         self.n = n
@@ -202,24 +210,32 @@ class _Problem:
                        + [(0.0, math.pi), (0.0, 2 * math.pi), (0.0, math.pi), (0.0, 2 * math.pi)]
                        + [(-limit, limit)] * n)
         self.evaluations = 0
-        self._cache: dict[bytes, tuple[float, np.ndarray, float]] = {}
+        self._cache: dict[bytes, tuple] = {}
+        self.terms = terms
+        wall = contact or DEFAULT_CONTACT
+        self._p = np.concatenate([qdd, [speed, 1.0 if force is None else 0.0, 0.0 if force is None else force,
+                                        wall.stiffness, wall.exponent]])
 
     def split(self, x):
         n = self.n
         return x[:n], direction(x[n], x[n + 1]), direction(x[n + 2], x[n + 3]), x[n + 4:]
 
-    def _values(self, x) -> tuple[float, np.ndarray, float]:
-        """(τ_i, J q' − v n_v, n·n_v) at x, computed once per point (SLSQP's finite differences
-        evaluate the objective and the constraints at the same points)."""
+    def _values(self, x) -> tuple:
+        """(τ_i, J q' − v n_v, n·n_v[, their gradients]) at x, computed once per point (SLSQP asks for
+        the objective, the constraints and their derivatives at the same points)."""
         key = x.tobytes()
         if key not in self._cache:
-            if len(self._cache) > 256:  # the points of one iteration's differences are enough
+            if len(self._cache) > 256:  # the points of one iteration are enough
                 self._cache.clear()
             self.evaluations += 1
-            q, nv, nf, qd = self.split(x)
-            motion, impact, _ = joint_torques(self.arm, q, qd, self.qdd, nf, self.force, self.contact)
-            residual = self.arm.jacobian(q) @ qd - self.speed * nv
-            self._cache[key] = (float(motion[self.i] + impact[self.i]), residual, float(nv @ nf))
+            if self.terms is not None:
+                tau, dtau, residual, dresidual, hemi, dhemi = self.terms(x, self._p)
+                self._cache[key] = (float(tau[self.i]), residual, hemi, dtau[self.i], dresidual, dhemi)
+            else:
+                q, nv, nf, qd = self.split(x)
+                motion, impact, _ = joint_torques(self.arm, q, qd, self.qdd, nf, self.force, self.contact)
+                residual = self.arm.jacobian(q) @ qd - self.speed * nv
+                self._cache[key] = (float(motion[self.i] + impact[self.i]), residual, float(nv @ nf))
         return self._cache[key]
 
     def torque(self, x) -> float:
@@ -230,6 +246,27 @@ class _Problem:
 
     def hemisphere(self, x) -> float:
         return self._values(x)[2]
+
+    def objective(self, x) -> float:
+        return -abs(self._values(x)[0])
+
+    def objective_gradient(self, x) -> np.ndarray:
+        values = self._values(x)
+        return -math.copysign(1.0, values[0]) * values[3]
+
+    def velocity_residual_jacobian(self, x) -> np.ndarray:
+        return self._values(x)[4]
+
+    def hemisphere_gradient(self, x) -> np.ndarray:
+        return self._values(x)[5]
+
+    def constraints(self) -> list[dict]:
+        """SLSQP's constraints, with their Jacobians when compiled."""
+        eq = {"type": "eq", "fun": self.velocity_residual}
+        ineq = {"type": "ineq", "fun": self.hemisphere}
+        if self.terms is not None:
+            eq["jac"], ineq["jac"] = self.velocity_residual_jacobian, self.hemisphere_gradient
+        return [eq, ineq]
 
     def start(self, rng) -> np.ndarray:
         """A random feasible-looking start: q, α uniform, q' the least-squares speeds (clipped), n·n_v ≥ 0."""
@@ -247,7 +284,7 @@ class _Problem:
 def worst_configuration(arm: SerialArm, joint: int | str, *, end_effector_speed: float = 1.5,
                         joint_speed_limit: float = 10.0, joint_accelerations: Sequence[float] | None = None,
                         force: float | None = None, contact: HertzContact | None = None, starts: int = 64,
-                        seed: int = 0, progress: bool = False) -> WorstConfiguration:
+                        seed: int = 0, progress: bool = False, backend: str = "auto") -> WorstConfiguration:
     """The configuration, velocity and force directions that load one joint most (4.1).
 
     Parameters
@@ -273,6 +310,11 @@ def worst_configuration(arm: SerialArm, joint: int | str, *, end_effector_speed:
         Seed of ``numpy.random.default_rng``: equal seeds give equal results.
     progress : bool
         Print one line per start on stderr.
+    backend : {"auto", "compiled", "python"}
+        ``compiled``: the terms and their exact gradients from generated C
+        (:mod:`compliantctl.impact.search_terms`: adam + CasADi + a C compiler); ``python``: Pinocchio
+        values, SLSQP's finite differences; ``auto``: compiled when available (a failed compile
+        warns). The result is assembled from Pinocchio's values either way.
 
     Returns
     -------
@@ -312,13 +354,26 @@ def worst_configuration(arm: SerialArm, joint: int | str, *, end_effector_speed:
     if qdd.shape != (n,) or not np.all(np.isfinite(qdd)):
         raise ParameterError(f"joint_accelerations: expected {n} finite values [rad/s^2], got {joint_accelerations!r}")
 
-    prob = _Problem(arm, index, end_effector_speed, joint_speed_limit, qdd, force, contact)
+    if backend not in ("auto", "compiled", "python"):
+        raise ParameterError(f"backend: expected auto, compiled or python, got {backend!r}")
+    terms = None
+    if backend != "python":
+        try:
+            terms = search_terms(arm)
+        except (MissingDependencyError, CompileError) as exc:
+            if backend == "compiled":
+                raise
+            if isinstance(exc, CompileError):
+                warnings.warn(f"compliantctl: {exc}; searching with finite differences in Python instead",
+                              CompileCacheWarning, stacklevel=2)
+    prob = _Problem(arm, index, end_effector_speed, joint_speed_limit, qdd, force, contact, terms)
     rng = np.random.default_rng(seed)
-    constraints = [{"type": "eq", "fun": prob.velocity_residual}, {"type": "ineq", "fun": prob.hemisphere}]
+    constraints = prob.constraints()
+    gradient = prob.objective_gradient if terms is not None else None
     best, best_value = None, -np.inf
     for k in range(starts):
         x0 = prob.start(rng)
-        res = minimize(lambda x: -abs(prob.torque(x)), x0, method="SLSQP", bounds=prob.bounds,
+        res = minimize(prob.objective, x0, jac=gradient, method="SLSQP", bounds=prob.bounds,
                        constraints=constraints, options={"maxiter": 200, "ftol": 1e-10})
         x = np.clip(res.x, [b[0] for b in prob.bounds], [b[1] for b in prob.bounds])
         feasible = (np.linalg.norm(prob.velocity_residual(x)) <= 1e-6 * end_effector_speed

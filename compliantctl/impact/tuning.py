@@ -18,6 +18,10 @@ gearbox it works with). Where the joints' coupling keeps every trial unsafe (an 
 need not grow monotonically with k: a stiffer spring can shift a rebound), the trial nearest
 to safe is taken and the springs of the joints over their limit are halved until every peak is
 under it. The answer is always a trial that was simulated and found safe.
+
+Each trial simulates the joint spring k in series with the harmonic drive's stiffening catalog
+curve (:meth:`~compliantctl.impact.chain.SerialArm.spring_curves`; CSD-17: 0.84e4 → 1.3e4 N m/rad):
+k is the design variable, the drive's curve is what it comes with.
 """
 
 from __future__ import annotations
@@ -191,7 +195,7 @@ def tune_joint_stiffnesses(arm: SerialArm, start: ImpactStart | WorstConfigurati
                            limits: Sequence[float] | None = None, k_min: float = 10.0,
                            k_max: Sequence[float] | float | None = None, margin: float = 0.01, max_trials: int = 16,
                            contact: HertzContact | None = None, duration: float = 0.3, time_step: float | None = None,
-                           progress: bool = False) -> StiffnessTuning:
+                           progress: bool = False, gearbox_curve: bool = True) -> StiffnessTuning:
     """Table 4.4's row for one case: the stiffest joint springs whose impact stays under the limits.
 
     Parameters
@@ -218,6 +222,11 @@ def tune_joint_stiffnesses(arm: SerialArm, start: ImpactStart | WorstConfigurati
         RK4 step [s] (default: :func:`~compliantctl.impact.simulate.stable_time_step`).
     progress : bool
         One line per trial on stderr.
+    gearbox_curve : bool
+        True (default): every trial simulates each joint spring k in series with its catalog
+        gearbox's stiffening curve (:meth:`~compliantctl.impact.chain.SerialArm.spring_curves`), so
+        the tuned k is the joint spring that, with the drive's own curve, meets the limits; False:
+        the springs k alone.
 
     Returns
     -------
@@ -230,7 +239,7 @@ def tune_joint_stiffnesses(arm: SerialArm, start: ImpactStart | WorstConfigurati
 
     def peaks_of(k: np.ndarray) -> np.ndarray:
         return simulate_impact(arm.with_stiffnesses(k), begin, contact=contact, duration=duration,
-                               time_step=time_step).peak_spring_torques
+                               time_step=time_step, gearbox_curve=gearbox_curve).peak_spring_torques
 
     return tune_stiffnesses(peaks_of, arm.stiffnesses, lim, k_min=k_min,
                             k_max=_gearbox_stiffness(arm) if k_max is None else k_max, margin=margin,
@@ -239,7 +248,7 @@ def tune_joint_stiffnesses(arm: SerialArm, start: ImpactStart | WorstConfigurati
 
 def peak_torque_curve(arm: SerialArm, start: ImpactStart | WorstConfiguration, joint: int,
                       stiffnesses: Sequence[float], *, contact: HertzContact | None = None, duration: float = 0.3,
-                      time_step: float | None = None) -> np.ndarray:
+                      time_step: float | None = None, gearbox_curve: bool = True) -> np.ndarray:
     """Peak joint torques as one joint's spring varies, the others as in ``arm`` (the evidence of a tuning).
 
     Parameters
@@ -255,6 +264,8 @@ def peak_torque_curve(arm: SerialArm, start: ImpactStart | WorstConfiguration, j
         Simulated time [s].
     time_step : float, optional
         RK4 step [s].
+    gearbox_curve : bool
+        Each spring in series with its gearbox's catalog curve (default), or alone.
 
     Returns
     -------
@@ -269,7 +280,7 @@ def peak_torque_curve(arm: SerialArm, start: ImpactStart | WorstConfiguration, j
         k = arm.stiffnesses.copy()
         k[joint - 1] = kj
         rows.append(simulate_impact(arm.with_stiffnesses(k), begin, contact=contact, duration=duration,
-                                    time_step=time_step).peak_spring_torques)
+                                    time_step=time_step, gearbox_curve=gearbox_curve).peak_spring_torques)
     return np.array(rows)
 
 

@@ -45,7 +45,7 @@ def start(arm):
 @pytest.mark.parametrize("gearbox_curve", [False, True], ids=["linear-springs", "gearbox-curve"])
 def test_compiled_run_equals_the_python_path(arm, start, gearbox_curve):
     kw = dict(duration=0.03, gearbox_curve=gearbox_curve, record_every=3)
-    fast = simulate_impact(arm, start, backend="compiled", **kw)
+    fast = simulate_impact(arm, start, backend="compiled", coarse_factor=1, **kw)
     slow = simulate_impact(arm, start, backend="python", **kw)
     assert slow.peak_contact_force > 100, "the case must hit the surface"
     np.testing.assert_allclose(fast.peak_spring_torques, slow.peak_spring_torques, rtol=1e-9,
@@ -61,11 +61,30 @@ def test_compiled_run_equals_the_python_path(arm, start, gearbox_curve):
     np.testing.assert_allclose(fast.motor_angles, slow.motor_angles, rtol=0, atol=1e-10)
 
 
+def test_longer_steps_away_from_the_contact_stay_within_1e_4_of_the_fixed_step(arm, start):
+    """The compiled run's default (longer RK4 steps out of contact and in settled contact, Hermite
+    states between) against the Python path's fixed step, over the impact and 0.15 s after it.
+    Tolerance: RK4 at m h ω_s ≤ 0.4 errs ~(0.4)^5/120 ≈ 1e-4 of a mode's amplitude per step at
+    most; measured 2.6e-5 relative on the peaks here (the tuning's margin is 1e-2)."""
+    kw = dict(duration=0.15, record_every=4)
+    fast = simulate_impact(arm, start, **kw)
+    slow = simulate_impact(arm, start, backend="python", **kw)
+    assert slow.integration_steps == round(0.15 / slow.time_step)
+    assert fast.integration_steps < slow.integration_steps / 2, (fast.integration_steps, slow.integration_steps)
+    np.testing.assert_allclose(fast.peak_spring_torques, slow.peak_spring_torques, rtol=1e-4,
+                               err_msg="peak spring torques, longer steps vs the fixed step")
+    assert np.isclose(fast.peak_contact_force, slow.peak_contact_force, rtol=1e-4)
+    np.testing.assert_allclose(fast.time, slow.time, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(fast.spring_torques, slow.spring_torques, rtol=0,
+                               atol=1e-4 * np.abs(slow.spring_torques).max(), err_msg="spring torques over time")
+    np.testing.assert_allclose(fast.contact_force, slow.contact_force, rtol=0, atol=1e-4 * slow.peak_contact_force)
+
+
 def test_compiled_run_reports_a_diverging_state_like_the_python_path(arm, start):
     messages = []
     for backend in ("compiled", "python"):
         with pytest.raises(ParameterError, match="diverged") as info:
-            simulate_impact(arm, start, duration=0.5, time_step=1e-2, backend=backend)
+            simulate_impact(arm, start, duration=0.5, time_step=1e-2, backend=backend, coarse_factor=1)
         messages.append(str(info.value))
     assert messages[0] == messages[1], "both paths stop at the same step"
 

@@ -126,6 +126,19 @@ def kin_dyn(urdf: str | Path, joint_names: Sequence[str], gravity: Sequence[floa
                            "e.g. adam needs an <origin> on every joint") from None
 
 
+@functools.lru_cache(maxsize=4)
+def _compiler(cc_variable: str | None, path_variable: str | None) -> str | None:
+    """:func:`~compliantctl.compile_cache.c_compiler`, looked up once per $CC and $PATH (a simulation
+    in a tuning loop asks for it every trial)."""
+    return c_compiler()
+
+
+@functools.lru_cache(maxsize=64)
+def _file_digest(path: str, mtime_ns: int, size: int) -> str:
+    """SHA-256 of a file, read again only when its modification time or size changes."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 def arm_structure(arm) -> tuple[str, str, tuple[str, ...], str, tuple[float, float, float], str]:
     """What an arm's generated code depends on, once the tools to make it are known present.
 
@@ -143,7 +156,7 @@ def arm_structure(arm) -> tuple[str, str, tuple[str, ...], str, tuple[float, flo
     MissingDependencyError
         No C compiler, or adam-robotics / CasADi missing.
     """
-    cc = c_compiler()
+    cc = _compiler(os.environ.get("CC"), os.environ.get("PATH"))
     if cc is None:
         raise MissingDependencyError("the compiled impact code needs a C compiler (gcc, cc or $CC)")
     try:  # adam and casadi: the optional legs extra, imported when the code is generated
@@ -152,14 +165,15 @@ def arm_structure(arm) -> tuple[str, str, tuple[str, ...], str, tuple[float, flo
     except ImportError:
         raise MissingDependencyError("the compiled impact code needs adam-robotics[casadi]: "
                                      "pip install 'compliantctl[legs]'") from None
-    urdf = Path(arm.params.urdf).resolve()
-    return (str(urdf), hashlib.sha256(urdf.read_bytes()).hexdigest(), tuple(arm.joint_names),
+    urdf = str(Path(arm.params.urdf).resolve())
+    st = os.stat(urdf)
+    return (urdf, _file_digest(urdf, st.st_mtime_ns, st.st_size), tuple(arm.joint_names),
             arm.params.end_effector, tuple(float(g) for g in arm.params.gravity), cc)
 
 
 def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector: str, gravity: Sequence[float],
                       segments: int):
-    """CasADi function ``(x', τ_s, F, v) = f(x, p)`` of the impact (module docstring).
+    """CasADi functions ``(x', τ_s, F, v, approach) = f(x, p)`` of the impact and ``τ_s(x, p)`` (module docstring).
 
     Parameters
     ----------
@@ -176,9 +190,13 @@ def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector
 
     Returns
     -------
-    casadi.Function
+    (casadi.Function, casadi.Function)
         ``arm_impact_rhs(x (4n,), p) -> (x_dot (4n,), spring_torques (n,) [N m],
-        contact_force [N], end_effector_velocity (3,) [m/s])``, p from :func:`parameter_vector`.
+        contact_force [N], end_effector_velocity (3,) [m/s], approach (2,))``, p from
+        :func:`parameter_vector`, approach = (n·(p(q) − p_0) [m], n·v [m/s], nᵀ J M⁻¹ Jᵀ n
+        [1/kg]) the end effector's signed distance into the surface, its rate and its mobility
+        along n (1 / the effective mass); and ``arm_impact_spring(x, p) ->
+        spring_torques (n,) [N m]`` alone.
 
     Raises
     ------
@@ -218,11 +236,14 @@ def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector
     tau = spring - bj * qd - force * (jac.T @ normal)
     qdd = cs.solve(mass, tau - bias)
     tmdd = (motor - bm * tmd - spring) / jm
+    lever = jac.T @ normal
+    approach = cs.vertcat(cs.dot(normal, position - p0), cs.dot(normal, v), cs.dot(lever, cs.solve(mass, lever)))
     # dense outputs: the generated code writes a sparse result's nonzeros only (a planar arm's v_z is a structural 0)
-    outputs = [cs.densify(e) for e in (cs.vertcat(qd, tmd, qdd, tmdd), spring, force, v)]
-    return cs.Function("arm_impact_rhs", [x, p], outputs,
-                       ["x", "p"], ["x_dot", "spring_torques", "contact_force", "end_effector_velocity"],
-                       {"cse": True})
+    outputs = [cs.densify(e) for e in (cs.vertcat(qd, tmd, qdd, tmdd), spring, force, v, approach)]
+    rhs = cs.Function("arm_impact_rhs", [x, p], outputs,
+                      ["x", "p"], ["x_dot", "spring_torques", "contact_force", "end_effector_velocity", "approach"],
+                      {"cse": True})
+    return rhs, cs.Function("arm_impact_spring", [x, p], [cs.densify(spring)], ["x", "p"], ["spring_torques"])
 
 
 #: The C loop around the generated right-hand side (NX, N, NP defined before it).
@@ -230,55 +251,164 @@ _DRIVER = r"""
 #include <math.h>
 #include <stdlib.h>
 
-/* One fixed-step RK4 run; the loop of compliantctl.impact.simulate's Python path. Returns 0, or
-   1 with *fail_step the step after which the state was not finite, or 2 when out of memory. */
-int impact_run(const double* x0, const double* p, double h, long long steps, long long every,
-               double* rec_x, double* rec_f, double* rec_v, double* rec_s,
-               double* peaks, double* peak_times, double* peak_force, long long* fail_step) {
-  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+typedef struct {
+  const casadi_real** arg; casadi_real** res; casadi_int* iw; casadi_real* w; const double* p;
+} work_t;
+
+/* x -> (x', spring torques, contact force, end-effector velocity, (gap, rate)) */
+static void eval(work_t* wk, const double* x, double* dx, double* spring, double* force, double* v, double* approach) {
+  wk->arg[0] = x; wk->arg[1] = wk->p;
+  wk->res[0] = dx; wk->res[1] = spring; wk->res[2] = force; wk->res[3] = v; wk->res[4] = approach;
+  arm_impact_rhs(wk->arg, wk->res, wk->iw, wk->w, 0);
+}
+
+static void spring_only(work_t* wk, const double* x, double* spring) {
+  wk->arg[0] = x; wk->arg[1] = wk->p; wk->res[0] = spring;
+  arm_impact_spring(wk->arg, wk->res, wk->iw, wk->w, 0);
+}
+
+/* one classical RK4 step of H from x with k1 = f(x); 0 when the result is finite */
+static int rk4(work_t* wk, const double* x, const double* k1, double H, double* out) {
+  double y[NX], k2[NX], k3[NX], k4[NX];
+  int i, bad = 0;
+  for (i = 0; i < NX; ++i) y[i] = x[i] + H / 2 * k1[i];
+  eval(wk, y, k2, 0, 0, 0, 0);
+  for (i = 0; i < NX; ++i) y[i] = x[i] + H / 2 * k2[i];
+  eval(wk, y, k3, 0, 0, 0, 0);
+  for (i = 0; i < NX; ++i) y[i] = x[i] + H * k3[i];
+  eval(wk, y, k4, 0, 0, 0, 0);
+  for (i = 0; i < NX; ++i) {
+    out[i] = x[i] + H / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    if (!isfinite(out[i])) bad = 1;
+  }
+  return bad;
+}
+
+typedef struct {
+  double h; long long every; long long rec;
+  double *rec_x, *rec_f, *rec_v, *rec_s, *peaks, *peak_times, *peak_force;
+} log_t;
+
+static void observe_peaks(log_t* lg, long long step, const double* spring) {
+  int i;
+  for (i = 0; i < N; ++i) {
+    double a = fabs(spring[i]);
+    if (a > lg->peaks[i]) { lg->peaks[i] = a; lg->peak_times[i] = step * lg->h; }
+  }
+}
+
+static void observe(log_t* lg, long long step, const double* x, const double* spring, double force, const double* v) {
+  int i;
+  observe_peaks(lg, step, spring);
+  if (force > *lg->peak_force) *lg->peak_force = force;
+  if (step % lg->every == 0) {
+    long long r = lg->rec++;
+    for (i = 0; i < NX; ++i) lg->rec_x[r * NX + i] = x[i];
+    for (i = 0; i < N; ++i) lg->rec_s[r * N + i] = spring[i];
+    for (i = 0; i < 3; ++i) lg->rec_v[r * 3 + i] = v[i];
+    lg->rec_f[r] = force;
+  }
+}
+
+/* The contact's rates at a state [1/s]: sqrt(e k delta^(e-1) mobility) and c mobility. */
+static double contact_rate(const double* approach, const double* p) {
+  const double* c = p + NP - 4;  /* k_c, c_c, e, d */
+  double depth = approach[0], mobility = approach[2];
+  double tangent = c[2] * c[0] * pow(depth, c[2] - 1.0);
+  double a = sqrt(tangent * mobility), b = c[1] * mobility;
+  return a > b ? a : b;
+}
+
+/* The largest of coarse, coarse / 2, coarse / 4 ... fine steps one RK4 step may stand for at this
+   state: out of contact when the gap exceeds 3 m h |rate| + d; in contact when past the damping ramp
+   (depth > d + 3 m h |rate|) and m h times the contact's rates is at most fraction; else 1. */
+static long long coarse_allowed(const double* approach, double force, long long coarse, double h, double clearance,
+                                double fraction, const double* p) {
+  long long m;
+  for (m = coarse; m > 1; m /= 2) {
+    double H = m * h, reach = 3.0 * H * fabs(approach[1]);
+    if (force == 0.0 && approach[0] < -(reach + clearance)) return m;
+    if (force > 0.0 && approach[0] > clearance + reach && H * contact_rate(approach, p) <= fraction) return m;
+  }
+  return 1;
+}
+
+/* The end of a coarse step is in the regime its start was in (no first touch, no release, no ramp). */
+static int same_regime(const double* a0, double f0, const double* a1, double f1, double H, double clearance) {
+  if (f0 == 0.0) return f1 == 0.0 && a1[0] < -(H * fabs(a1[1]));
+  return f1 > 0.0 && a1[0] > clearance + H * fabs(a1[1]);
+}
+
+/* The run: fixed RK4 steps of h; with coarse > 1, away from the surface (out of contact at both
+   ends, and the gap larger than 3 H |rate| + depth at the start and H |rate| at the end) one RK4 step
+   of H = m h stands for m fine steps (m a power of two up to coarse, coarse_allowed), the states
+   between by cubic Hermite interpolation on the two ends and their derivatives (peaks at every fine
+   step, samples on the fine grid); the step is redone fine when its end left its regime.
+   Returns 0, 1 (*fail_step: the step after which the state was not finite) or 2 (no memory). */
+int impact_run(const double* x0, const double* p, double h, long long steps, long long every, long long coarse,
+               double clearance, double fraction, double* rec_x, double* rec_f, double* rec_v, double* rec_s,
+               double* peaks, double* peak_times, double* peak_force, long long* fail_step,
+               long long* steps_taken) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w, a2, r2, i2, w2;
   arm_impact_rhs_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-  const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > 2 ? sz_arg : 2));
-  casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > 4 ? sz_res : 4));
-  casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 1 ? sz_iw : 1));
-  casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 1 ? sz_w : 1));
-  if (!arg || !res || !iw || !w) { free(arg); free(res); free(iw); free(w); return 2; }
-  double x[NX], y[NX], k1[NX], k2[NX], k3[NX], k4[NX], spring[N], v[3], force;
-  long long step, rec = 0;
-  int i, status = 0;
+  arm_impact_spring_work(&a2, &r2, &i2, &w2);
+  if (a2 > sz_arg) sz_arg = a2;
+  if (r2 > sz_res) sz_res = r2;
+  if (i2 > sz_iw) sz_iw = i2;
+  if (w2 > sz_w) sz_w = w2;
+  work_t wk;
+  wk.arg = malloc(sizeof(casadi_real*) * (sz_arg > 2 ? sz_arg : 2));
+  wk.res = malloc(sizeof(casadi_real*) * (sz_res > 5 ? sz_res : 5));
+  wk.iw = malloc(sizeof(casadi_int) * (sz_iw > 1 ? sz_iw : 1));
+  wk.w = malloc(sizeof(casadi_real) * (sz_w > 1 ? sz_w : 1));
+  wk.p = p;
+  if (!wk.arg || !wk.res || !wk.iw || !wk.w) { free(wk.arg); free(wk.res); free(wk.iw); free(wk.w); return 2; }
+  log_t lg = {h, every, 0, rec_x, rec_f, rec_v, rec_s, peaks, peak_times, peak_force};
+  double x[NX], xn[NX], xs[NX], k1[NX], kn[NX], tmp[NX];
+  double spring[N], spring_n[N], spring_s[N], v[3], v_n[3], v_s[3], approach[3], approach_n[3], approach_s[3];
+  double force, force_n, force_s, H;
+  long long step = 0, j;
+  int i, have = 0, status = 0;
   for (i = 0; i < NX; ++i) x[i] = x0[i];
   for (i = 0; i < N; ++i) { peaks[i] = 0.0; peak_times[i] = 0.0; }
   *peak_force = 0.0;
-  arg[1] = p;
-  for (step = 0; step <= steps; ++step) {
-    arg[0] = x; res[0] = k1; res[1] = spring; res[2] = &force; res[3] = v;
-    arm_impact_rhs(arg, res, iw, w, 0);
-    for (i = 0; i < N; ++i) {
-      double a = fabs(spring[i]);
-      if (a > peaks[i]) { peaks[i] = a; peak_times[i] = step * h; }
-    }
-    if (force > *peak_force) *peak_force = force;
-    if (step % every == 0) {
-      for (i = 0; i < NX; ++i) rec_x[rec * NX + i] = x[i];
-      for (i = 0; i < N; ++i) rec_s[rec * N + i] = spring[i];
-      for (i = 0; i < 3; ++i) rec_v[rec * 3 + i] = v[i];
-      rec_f[rec] = force;
-      ++rec;
-    }
+  *steps_taken = 0;
+  for (;;) {
+    if (!have) eval(&wk, x, k1, spring, &force, v, approach);
+    observe(&lg, step, x, spring, force, v);
     if (step == steps) break;
-    res[1] = 0; res[2] = 0; res[3] = 0;
-    for (i = 0; i < NX; ++i) y[i] = x[i] + h / 2 * k1[i];
-    arg[0] = y; res[0] = k2; arm_impact_rhs(arg, res, iw, w, 0);
-    for (i = 0; i < NX; ++i) y[i] = x[i] + h / 2 * k2[i];
-    res[0] = k3; arm_impact_rhs(arg, res, iw, w, 0);
-    for (i = 0; i < NX; ++i) y[i] = x[i] + h * k3[i];
-    res[0] = k4; arm_impact_rhs(arg, res, iw, w, 0);
-    for (i = 0; i < NX; ++i) {
-      x[i] = x[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
-      if (!isfinite(x[i])) status = 1;
+    long long m = coarse_allowed(approach, force, coarse, h, clearance, fraction, p);
+    while (m > 1 && step + m > steps) m /= 2;
+    if (m > 1) {
+      H = m * h;
+      if (rk4(&wk, x, k1, H, xn)) { status = 1; *fail_step = step; break; }
+      eval(&wk, xn, kn, spring_n, &force_n, v_n, approach_n);
+      if (same_regime(approach, force, approach_n, force_n, H, clearance)) {
+        for (j = 1; j < m; ++j) {
+          double s = (double)j / m, s2 = s * s, s3 = s2 * s;
+          double h00 = 2 * s3 - 3 * s2 + 1, h10 = (s3 - 2 * s2 + s) * H, h01 = -2 * s3 + 3 * s2, h11 = (s3 - s2) * H;
+          for (i = 0; i < NX; ++i) xs[i] = h00 * x[i] + h10 * k1[i] + h01 * xn[i] + h11 * kn[i];
+          if ((step + j) % every == 0) {
+            eval(&wk, xs, tmp, spring_s, &force_s, v_s, approach_s);
+            observe(&lg, step + j, xs, spring_s, force_s, v_s);
+          } else {
+            spring_only(&wk, xs, spring_s);
+            observe_peaks(&lg, step + j, spring_s);
+          }
+        }
+        for (i = 0; i < NX; ++i) { x[i] = xn[i]; k1[i] = kn[i]; }
+        for (i = 0; i < N; ++i) spring[i] = spring_n[i];
+        for (i = 0; i < 3; ++i) v[i] = v_n[i];
+        force = force_n; approach[0] = approach_n[0]; approach[1] = approach_n[1];
+        have = 1; step += m; ++*steps_taken;
+        continue;
+      }
     }
-    if (status) { *fail_step = step; break; }
+    if (rk4(&wk, x, k1, h, xn)) { status = 1; *fail_step = step; break; }
+    for (i = 0; i < NX; ++i) x[i] = xn[i];
+    have = 0; ++step; ++*steps_taken;
   }
-  free(arg); free(res); free(iw); free(w);
+  free(wk.arg); free(wk.res); free(wk.iw); free(wk.w);
   return status;
 }
 """
@@ -303,11 +433,13 @@ class CompiledImpactRun:
         self.library, self.n_joints, self.segments = library, n_joints, segments
         self._fn = library.handle.impact_run
         ptr = ctypes.c_void_p
-        self._fn.argtypes = [ptr, ptr, ctypes.c_double, ctypes.c_longlong, ctypes.c_longlong] + [ptr] * 8
+        ll = ctypes.c_longlong
+        self._fn.argtypes = [ptr, ptr, ctypes.c_double, ll, ll, ll, ctypes.c_double, ctypes.c_double] + [ptr] * 9
         self._fn.restype = ctypes.c_int
 
-    def run(self, x0: np.ndarray, parameters: np.ndarray, time_step: float, steps: int, record_every: int) -> dict:
-        """Integrate ``steps`` RK4 steps of ``time_step`` from ``x0``.
+    def run(self, x0: np.ndarray, parameters: np.ndarray, time_step: float, steps: int, record_every: int,
+            coarse: int = 1, clearance: float = 0.0, fraction: float = 0.2) -> dict:
+        """Integrate ``steps`` RK4 steps of ``time_step`` from ``x0`` (fewer, longer ones away from the surface).
 
         Parameters
         ----------
@@ -321,13 +453,23 @@ class CompiledImpactRun:
             Number of steps.
         record_every : int
             Keep every this many steps.
+        coarse : int
+            m ≥ 1: away from the surface one RK4 step of m ``time_step`` stands for m steps, the
+            states between by cubic Hermite interpolation (1: every step is ``time_step``, the
+            Python path's loop).
+        clearance : float
+            Extra gap [m] a coarse step needs from the surface at its start (and depth past it in contact).
+        fraction : float
+            In contact, a coarse step H needs H ω_c ≤ fraction and H c/m_n ≤ fraction (the
+            contact's stiffness and damping rates at the state).
 
         Returns
         -------
         dict
             ``states`` (m, 4n), ``contact_force`` (m,), ``end_effector_velocity`` (m, 3),
             ``spring_torques`` (m, n), ``peaks`` (n,), ``peak_times`` (n,), ``peak_force``, and
-            ``failed_step`` (None, or the step after which the state was not finite).
+            ``failed_step`` (None, or the step after which the state was not finite) and
+            ``steps_taken`` (RK4 steps of any length).
         """
         n = self.n_joints
         x0 = np.ascontiguousarray(x0, float)
@@ -338,15 +480,16 @@ class CompiledImpactRun:
         m = steps // record_every + 1
         rec_x, rec_f, rec_v, rec_s = np.zeros((m, 4 * n)), np.zeros(m), np.zeros((m, 3)), np.zeros((m, n))
         peaks, peak_times, peak_force, fail = np.zeros(n), np.zeros(n), ctypes.c_double(), ctypes.c_longlong(-1)
-        status = self._fn(x0.ctypes.data, p.ctypes.data, float(time_step), int(steps), int(record_every),
-                          rec_x.ctypes.data, rec_f.ctypes.data, rec_v.ctypes.data, rec_s.ctypes.data,
-                          peaks.ctypes.data, peak_times.ctypes.data, ctypes.addressof(peak_force),
-                          ctypes.addressof(fail))
+        intervals = ctypes.c_longlong(0)
+        status = self._fn(x0.ctypes.data, p.ctypes.data, float(time_step), int(steps), int(record_every), int(coarse),
+                          float(clearance), float(fraction), rec_x.ctypes.data, rec_f.ctypes.data, rec_v.ctypes.data,
+                          rec_s.ctypes.data, peaks.ctypes.data, peak_times.ctypes.data,
+                          ctypes.addressof(peak_force), ctypes.addressof(fail), ctypes.addressof(intervals))
         if status == 2:
             raise CompileError("impact run: out of memory for the work arrays")
         return {"states": rec_x, "contact_force": rec_f, "end_effector_velocity": rec_v, "spring_torques": rec_s,
                 "peaks": peaks, "peak_times": peak_times, "peak_force": float(peak_force.value),
-                "failed_step": int(fail.value) if status == 1 else None}
+                "failed_step": int(fail.value) if status == 1 else None, "steps_taken": int(intervals.value)}
 
 
 @functools.cache
@@ -366,10 +509,12 @@ def _load(urdf_path: str, urdf_digest: str, joint_names: tuple[str, ...], end_ef
 
     def write_source(build: Path) -> Path:
         gen = cs.CodeGenerator("arm_impact_rhs.c", {"with_header": False})
-        gen.add(casadi_impact_rhs(urdf_path, joint_names, end_effector, gravity, segments))
+        for function in casadi_impact_rhs(urdf_path, joint_names, end_effector, gravity, segments):
+            gen.add(function)
         gen.generate(str(build) + os.sep)
         driver = build / "impact_run.c"
-        driver.write_text(f'#include "arm_impact_rhs.c"\n#define NX {4 * n}\n#define N {n}\n{_DRIVER}')
+        driver.write_text(f'#include "arm_impact_rhs.c"\n#define NX {4 * n}\n#define N {n}\n'
+                          f'#define NP {parameter_size(n, segments)}\n{_DRIVER}')
         return driver
 
     lib = compiled_library(f"impact_run_{key}", write_source, compiler=compiler, flags=("-O2",), link_flags=("-lm",))

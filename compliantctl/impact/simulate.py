@@ -29,6 +29,7 @@ generated C, one call per run) or in Python over Pinocchio, the reference path.
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 
@@ -46,10 +47,12 @@ from .compiled import compiled_impact_run, parameter_vector
 from .hertz import HertzContact
 from .worst import WorstConfiguration
 
-__all__ = ["ImpactStart", "ImpactResponse", "simulate_impact", "stable_time_step"]
+__all__ = ["ImpactStart", "ImpactResponse", "simulate_impact", "stable_time_step", "coarse_step_factor"]
 
 #: Largest automatic step [s] and the fraction of the fastest period's 1/ω it may take.
 MAX_TIME_STEP, STEP_FRACTION, MIN_TIME_STEP = 5e-5, 0.2, 1e-7
+#: At most this many fine steps per step of the compiled run, and the fraction of the springs' 1/ω it may take.
+MAX_COARSE_FACTOR, COARSE_FRACTION = 16, 0.4
 
 
 @dataclass(frozen=True)
@@ -108,6 +111,8 @@ class ImpactResponse:
         The springs simulated [N m/rad].
     time_step : float
         [s].
+    integration_steps : int
+        RK4 steps taken (the compiled run takes longer ones where the state allows).
     """
 
     time: np.ndarray
@@ -123,6 +128,7 @@ class ImpactResponse:
     joint_names: tuple[str, ...]
     stiffnesses: np.ndarray
     time_step: float
+    integration_steps: int = 0
 
     def __post_init__(self) -> None:
         freeze_arrays(self)
@@ -178,6 +184,45 @@ class _Dynamics:
         return out
 
 
+def _spring_frequency(arm: SerialArm, q: np.ndarray) -> float:
+    """The springs' fastest mode at q [rad/s]: M(q) and J_m against the spring stiffnesses k."""
+    n = arm.n_joints
+    mass = np.zeros((2 * n, 2 * n))
+    mass[:n, :n] = arm.mass_matrix(q)
+    mass[n:, n:] = np.diag(arm.motor_inertias)
+    k = np.diag(arm.stiffnesses)
+    stiff = np.block([[k, -k], [-k, k]])
+    return float(np.sqrt(eigh(stiff, mass, eigvals_only=True)[-1]))
+
+
+def coarse_step_factor(arm: SerialArm, start: ImpactStart, time_step: float) -> int:
+    """How many fine steps one RK4 step of the compiled run may stand for: a power of two ≤ 0.4 / (ω_s h).
+
+    Away from the surface, and in contact past the damping ramp, the fastest dynamics are the
+    springs' modes ω_s at q and the contact's own rates (those the compiled run checks at every
+    step), so one RK4 step of m h with m h ω_s ≤ 0.4 stands for m fine steps; RK4's error per
+    step there is ~(m h ω)^5 / 120 ≤ 1e-4 of the motion (tests: peaks within 3e-5 relative of the
+    fixed step on plants/arm4.toml, 1e-4 stated). 1 to 16.
+
+    Parameters
+    ----------
+    arm : SerialArm
+    start : ImpactStart
+    time_step : float
+        The fine step h [s].
+
+    Returns
+    -------
+    int
+        m, a power of two in 1..16.
+    """
+    limit = COARSE_FRACTION / (_spring_frequency(arm, start.q) * time_step)
+    m = 1
+    while 2 * m <= min(limit, MAX_COARSE_FACTOR):
+        m *= 2
+    return m
+
+
 def stable_time_step(arm: SerialArm, start: ImpactStart, contact: HertzContact) -> float:
     """A fixed RK4 step resolving the fastest dynamics at the start: 0.2 / ω_max, at most 5e-5 s.
 
@@ -203,13 +248,7 @@ def stable_time_step(arm: SerialArm, start: ImpactStart, contact: HertzContact) 
         When the step would fall below 1e-7 s (a configuration at a singularity of the arm).
     """
 
-    n = arm.n_joints
-    mass = np.zeros((2 * n, 2 * n))
-    mass[:n, :n] = arm.mass_matrix(start.q)
-    mass[n:, n:] = np.diag(arm.motor_inertias)
-    k = np.diag(arm.stiffnesses)
-    stiff = np.block([[k, -k], [-k, k]])
-    omega2 = [float(eigh(stiff, mass, eigvals_only=True)[-1])]
+    omega2 = [_spring_frequency(arm, start.q) ** 2]
     m_n = arm.effective_mass(start.q, start.force_direction)
     speed = float(start.force_direction @ arm.jacobian(start.q) @ start.joint_velocities)
     if np.isfinite(m_n) and speed > 0:
@@ -226,7 +265,7 @@ def stable_time_step(arm: SerialArm, start: ImpactStart, contact: HertzContact) 
 
 def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, contact: HertzContact | None = None,
                     duration: float = 0.3, time_step: float | None = None, record_every: int = 4,
-                    gearbox_curve: bool = True, backend: str = "auto") -> ImpactResponse:
+                    gearbox_curve: bool = True, backend: str = "auto", coarse_factor: int | None = None) -> ImpactResponse:
     """Simulate the arm hitting the surface from ``start`` (module docstring).
 
     Parameters
@@ -251,8 +290,17 @@ def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, 
     backend : {"auto", "compiled", "python"}
         ``compiled``: the C loop of :mod:`compliantctl.impact.compiled` (adam + CasADi + a C
         compiler); ``python``: RK4 in Python over Pinocchio; ``auto``: compiled when available,
-        else Python (a failed compile warns). The two agree to round-off (tests: 1e-9 relative on
-        the peaks over the J1 impact).
+        else Python (a failed compile warns). With ``coarse_factor=1`` the two agree to round-off
+        (tests: 1e-9 relative on the peaks).
+    coarse_factor : int, optional
+        The compiled run's longest step, in fine steps m: where the state allows it (out of
+        contact with a gap to the surface of more than 3 such steps at the approach speed, or in
+        contact past the damping ramp with m h times the contact's stiffness and damping rates at
+        most 0.2; else m/2, m/4 ... 1), one RK4 step of m ``time_step`` stands for m steps and
+        the states between come from cubic Hermite interpolation (peaks at every fine step,
+        samples on the fine grid); a step whose end left its regime (a first touch, a release)
+        is redone fine. Default: :func:`coarse_step_factor` for the compiled run, 1 for the
+        Python path, which takes only 1.
 
     Returns
     -------
@@ -274,13 +322,20 @@ def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, 
         raise ParameterError(f"record_every: expected a positive integer, got {record_every!r}")
     if np.any(arm.motor_inertias <= 0):
         raise ParameterError("simulate_impact: every drive needs a motor inertia > 0 (the motor side is simulated)")
+    if coarse_factor is not None and (isinstance(coarse_factor, bool) or not isinstance(coarse_factor, int)
+                                      or coarse_factor < 1 or (backend == "python" and coarse_factor != 1)):
+        raise ParameterError(f"coarse_factor: expected a positive integer (1 for the Python path), got {coarse_factor!r}")
     curves = arm.spring_curves(gearbox_curve=gearbox_curve)
     dyn = _Dynamics(arm, start, contact, curves)
     steps = int(round(duration / time_step))
     run = None
     if backend != "python":
-        run = _compiled_run(arm, dyn, curves, contact, time_step, steps, record_every, backend)
+        coarse = coarse_step_factor(arm, start, time_step) if coarse_factor is None else coarse_factor
+        run = _compiled_run(arm, dyn, curves, contact, time_step, steps, record_every, backend, coarse)
     if run is None:
+        if coarse_factor not in (None, 1):
+            raise ParameterError(f"coarse_factor {coarse_factor}: the compiled run is not available here, and the "
+                                 "Python path takes only 1")
         run = _python_run(dyn, time_step, steps, record_every)
     if run["failed_step"] is not None:
         raise ParameterError(f"simulate_impact: the state diverged at t = {run['failed_step'] * time_step:.6g} s; "
@@ -293,11 +348,12 @@ def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, 
         end_effector_velocity=run["end_effector_velocity"], spring_torques=run["spring_torques"],
         motor_torques=np.tile(dyn.motor_torque, (m, 1)), joint_angles=states[:, :n], motor_angles=states[:, n:2 * n],
         peak_spring_torques=run["peaks"], peak_contact_force=run["peak_force"], peak_times=run["peak_times"],
-        joint_names=arm.joint_names, stiffnesses=arm.stiffnesses.copy(), time_step=float(time_step))
+        joint_names=arm.joint_names, stiffnesses=arm.stiffnesses.copy(), time_step=float(time_step),
+        integration_steps=int(run["steps_taken"]))
 
 
 def _compiled_run(arm: SerialArm, dyn: _Dynamics, curves, contact: HertzContact, time_step: float, steps: int,
-                  record_every: int, backend: str) -> dict | None:
+                  record_every: int, backend: str, coarse: int) -> dict | None:
     """The run by the compiled loop; None (after a warning on a failed compile) when ``auto`` cannot have it."""
     segments = max(len(c.stiffnesses) for c in curves)
     try:
@@ -311,7 +367,8 @@ def _compiled_run(arm: SerialArm, dyn: _Dynamics, curves, contact: HertzContact,
         return None
     p = parameter_vector(curves, dyn.b, dyn.bj, dyn.jm, dyn.bm, dyn.motor_torque, dyn.normal, dyn.p0, contact,
                          segments)
-    return program.run(dyn.x0, p, time_step, steps, record_every)
+    return program.run(dyn.x0, p, time_step, steps, record_every, coarse=coarse, clearance=contact.penetration_depth,
+                       fraction=STEP_FRACTION)
 
 
 def _python_run(dyn: _Dynamics, h: float, steps: int, record_every: int) -> dict:
@@ -340,4 +397,4 @@ def _python_run(dyn: _Dynamics, h: float, steps: int, record_every: int) -> dict
             break
     return {"states": np.array(rec_x), "contact_force": np.array(rec_f), "end_effector_velocity": np.array(rec_v),
             "spring_torques": np.array(rec_s), "peaks": peaks, "peak_times": peak_times, "peak_force": float(peak_force),
-            "failed_step": failed}
+            "failed_step": failed, "steps_taken": step}

@@ -6,7 +6,9 @@ module                 role
 ``chain``              fixed-base serial chain (URDF, Pinocchio) with a drive per joint
 ``hertz``              the Hertz contact: force law and the peak force of a mass
 ``worst``              the worst impact configuration of a joint (4.1), multi-start SLSQP
+``search_terms``       (4.1)'s terms with exact gradients, compiled (adam + CasADi + C)
 ``simulate``           the impact: arm, springs, motors, held motion torques, Hertz wall (RK4)
+``compiled``           the impact's RK4 loop compiled (adam + CasADi + a C driver)
 ``tuning``             the stiffest joint springs keeping every peak torque under the limit
 ``study``              a study: every case's search, tuning and impact; the safe set
 =====================  =========================================================

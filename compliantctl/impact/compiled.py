@@ -14,9 +14,14 @@ end effector's linear Jacobian in the base axes (∂p/∂q of adam's forward kin
 spring law (:func:`compliantctl.parts.stiffness.curve_torque`, a line or the gearbox curve in
 series with the joint spring) plus its damping, and F the Hertz contact of
 :class:`~compliantctl.impact.hertz.HertzContact`. CasADi generates C for it; a C driver written
-here runs the whole fixed-step RK4 loop in one call (peaks at every step, samples every
-``record_every`` steps, a stop at the first non-finite state), exactly the loop of the Python
-path. The library is compiled once per URDF, joint list, end effector, gravity and number of
+here runs the whole RK4 loop in one call (peaks at every step, samples every ``record_every``
+steps, a stop at the first non-finite state): with ``coarse = 1`` exactly the fixed-step loop of
+the Python path; with ``coarse = m > 1`` one RK4 step of up to m fine steps wherever the state
+allows it (out of contact with room to spare, or in contact past the damping ramp with m h times
+the contact's stiffness and damping rates ω_c = √(e k δ^{e−1} / m_n), c / m_n at most 0.2; else
+m/2, m/4 ... 1), the fine-grid states between by cubic Hermite interpolation on the step's ends
+and derivatives, and the step redone fine when its end has left its regime (a first touch, a
+release). The library is compiled once per URDF, joint list, end effector, gravity and number of
 curve segments, and kept by :mod:`compliantctl.compile_cache` (private, digest-checked);
 stiffnesses, curves, inertias, dampings, the held motor torques, the surface and the contact are
 inputs, so a stiffness tuning reuses one library.
@@ -190,13 +195,14 @@ def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector
 
     Returns
     -------
-    (casadi.Function, casadi.Function)
+    (casadi.Function, casadi.Function, casadi.Function)
         ``arm_impact_rhs(x (4n,), p) -> (x_dot (4n,), spring_torques (n,) [N m],
         contact_force [N], end_effector_velocity (3,) [m/s], approach (2,))``, p from
         :func:`parameter_vector`, approach = (n·(p(q) − p_0) [m], n·v [m/s], nᵀ J M⁻¹ Jᵀ n
         [1/kg]) the end effector's signed distance into the surface, its rate and its mobility
-        along n (1 / the effective mass); and ``arm_impact_spring(x, p) ->
-        spring_torques (n,) [N m]`` alone.
+        along n (1 / the effective mass); ``arm_impact_spring(x, p) -> spring_torques (n,) [N m]``
+        alone; and ``arm_impact_samples(x, p) -> (spring_torques, contact_force,
+        end_effector_velocity)`` (no dynamics: the samples between long steps).
 
     Raises
     ------
@@ -243,7 +249,9 @@ def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector
     rhs = cs.Function("arm_impact_rhs", [x, p], outputs,
                       ["x", "p"], ["x_dot", "spring_torques", "contact_force", "end_effector_velocity", "approach"],
                       {"cse": True})
-    return rhs, cs.Function("arm_impact_spring", [x, p], [cs.densify(spring)], ["x", "p"], ["spring_torques"])
+    samples = cs.Function("arm_impact_samples", [x, p], [cs.densify(e) for e in (spring, force, v)], ["x", "p"],
+                          ["spring_torques", "contact_force", "end_effector_velocity"], {"cse": True})
+    return rhs, cs.Function("arm_impact_spring", [x, p], [cs.densify(spring)], ["x", "p"], ["spring_torques"]), samples
 
 
 #: The C loop around the generated right-hand side (NX, N, NP defined before it).
@@ -260,6 +268,11 @@ static void eval(work_t* wk, const double* x, double* dx, double* spring, double
   wk->arg[0] = x; wk->arg[1] = wk->p;
   wk->res[0] = dx; wk->res[1] = spring; wk->res[2] = force; wk->res[3] = v; wk->res[4] = approach;
   arm_impact_rhs(wk->arg, wk->res, wk->iw, wk->w, 0);
+}
+
+static void samples(work_t* wk, const double* x, double* spring, double* force, double* v) {
+  wk->arg[0] = x; wk->arg[1] = wk->p; wk->res[0] = spring; wk->res[1] = force; wk->res[2] = v;
+  arm_impact_samples(wk->arg, wk->res, wk->iw, wk->w, 0);
 }
 
 static void spring_only(work_t* wk, const double* x, double* spring) {
@@ -349,13 +362,17 @@ int impact_run(const double* x0, const double* p, double h, long long steps, lon
                double clearance, double fraction, double* rec_x, double* rec_f, double* rec_v, double* rec_s,
                double* peaks, double* peak_times, double* peak_force, long long* fail_step,
                long long* steps_taken) {
-  casadi_int sz_arg, sz_res, sz_iw, sz_w, a2, r2, i2, w2;
-  arm_impact_rhs_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-  arm_impact_spring_work(&a2, &r2, &i2, &w2);
-  if (a2 > sz_arg) sz_arg = a2;
-  if (r2 > sz_res) sz_res = r2;
-  if (i2 > sz_iw) sz_iw = i2;
-  if (w2 > sz_w) sz_w = w2;
+  int i;
+  casadi_int sz_arg = 0, sz_res = 0, sz_iw = 0, sz_w = 0, sz[4];
+  int (*works[3])(casadi_int*, casadi_int*, casadi_int*, casadi_int*) = {
+    arm_impact_rhs_work, arm_impact_spring_work, arm_impact_samples_work};
+  for (i = 0; i < 3; ++i) {  /* one work space serves the three functions */
+    works[i](sz, sz + 1, sz + 2, sz + 3);
+    if (sz[0] > sz_arg) sz_arg = sz[0];
+    if (sz[1] > sz_res) sz_res = sz[1];
+    if (sz[2] > sz_iw) sz_iw = sz[2];
+    if (sz[3] > sz_w) sz_w = sz[3];
+  }
   work_t wk;
   wk.arg = malloc(sizeof(casadi_real*) * (sz_arg > 2 ? sz_arg : 2));
   wk.res = malloc(sizeof(casadi_real*) * (sz_res > 5 ? sz_res : 5));
@@ -364,11 +381,11 @@ int impact_run(const double* x0, const double* p, double h, long long steps, lon
   wk.p = p;
   if (!wk.arg || !wk.res || !wk.iw || !wk.w) { free(wk.arg); free(wk.res); free(wk.iw); free(wk.w); return 2; }
   log_t lg = {h, every, 0, rec_x, rec_f, rec_v, rec_s, peaks, peak_times, peak_force};
-  double x[NX], xn[NX], xs[NX], k1[NX], kn[NX], tmp[NX];
-  double spring[N], spring_n[N], spring_s[N], v[3], v_n[3], v_s[3], approach[3], approach_n[3], approach_s[3];
+  double x[NX], xn[NX], xs[NX], k1[NX], kn[NX];
+  double spring[N], spring_n[N], spring_s[N], v[3], v_n[3], v_s[3], approach[3], approach_n[3];
   double force, force_n, force_s, H;
   long long step = 0, j;
-  int i, have = 0, status = 0;
+  int have = 0, status = 0;
   for (i = 0; i < NX; ++i) x[i] = x0[i];
   for (i = 0; i < N; ++i) { peaks[i] = 0.0; peak_times[i] = 0.0; }
   *peak_force = 0.0;
@@ -389,7 +406,7 @@ int impact_run(const double* x0, const double* p, double h, long long steps, lon
           double h00 = 2 * s3 - 3 * s2 + 1, h10 = (s3 - 2 * s2 + s) * H, h01 = -2 * s3 + 3 * s2, h11 = (s3 - s2) * H;
           for (i = 0; i < NX; ++i) xs[i] = h00 * x[i] + h10 * k1[i] + h01 * xn[i] + h11 * kn[i];
           if ((step + j) % every == 0) {
-            eval(&wk, xs, tmp, spring_s, &force_s, v_s, approach_s);
+            samples(&wk, xs, spring_s, &force_s, v_s);
             observe(&lg, step + j, xs, spring_s, force_s, v_s);
           } else {
             spring_only(&wk, xs, spring_s);

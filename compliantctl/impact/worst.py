@@ -25,8 +25,10 @@ J q' = v (to the rounding of its angles) and are not the minimum-norm J⁺v, so 
 taken over the null space within the speed limit.
 
 The search is global by multi-start: ``starts`` points drawn with ``numpy.random.default_rng(seed)``,
-each polished by SLSQP (scipy, finite-difference gradients) maximising |τ_i| (smooth away from
-τ_i = 0, where no maximum lies).
+each polished by SLSQP (scipy) maximising |τ_i| (smooth away from τ_i = 0, where no maximum lies),
+with the exact gradients of the compiled terms (:mod:`compliantctl.impact.search_terms`: adam's
+rigid-body terms as CasADi code, differentiated and generated to C) or, without them, SLSQP's
+finite differences of the Pinocchio values. The result is assembled from Pinocchio's values.
 """
 
 from __future__ import annotations

@@ -135,6 +135,7 @@ def test_search_terms_equal_pinocchio_and_their_gradients_equal_finite_differenc
         assert np.isclose(fast.torque(x), slow.torque(x), rtol=1e-10, atol=1e-12)
         np.testing.assert_allclose(fast.velocity_residual(x), slow.velocity_residual(x), atol=1e-12)
         assert np.isclose(fast.hemisphere(x), slow.hemisphere(x), atol=1e-14)
+        assert np.isclose(fast.inertia_margin(x), slow.inertia_margin(x), rtol=1e-9, atol=1e-12)
         eps, eye = 1e-6, np.eye(x.size)
 
         def central(fun):
@@ -142,7 +143,8 @@ def test_search_terms_equal_pinocchio_and_their_gradients_equal_finite_differenc
 
         for exact, numeric, what in [(fast.objective_gradient(x), central(slow.objective), "objective"),
                                      (fast.velocity_residual_jacobian(x), central(slow.velocity_residual), "J q' - v"),
-                                     (fast.hemisphere_gradient(x), central(slow.hemisphere), "n . n_v")]:
+                                     (fast.hemisphere_gradient(x), central(slow.hemisphere), "n . n_v"),
+                                     (fast.inertia_margin_gradient(x), central(slow.inertia_margin), "det M / prod M_jj")]:
             np.testing.assert_allclose(exact, numeric, rtol=0, atol=1e-6 * max(1.0, np.abs(numeric).max()),
                                        err_msg=f"gradient of {what}")
 
@@ -155,3 +157,25 @@ def test_compiled_search_finds_the_python_search_optimum_on_arm4(arm):
     slow = worst_configuration(arm, 1, backend="python", **kw)
     # the same starts polished with exact instead of differenced gradients reach the same optimum
     assert np.isclose(fast.torque, slow.torque, rtol=1e-6), (fast.torque, slow.torque)
+
+
+def test_the_search_leaves_out_degenerate_inertia_and_its_result_can_be_simulated(arm):
+    """Joint 3 of arm4: with exact gradients the multi-start used to end at q2 ≈ 0 (shoulder axes 1
+    and 3 aligned, M(q) singular), where the compiled and the Pinocchio effective masses differ by
+    per cents (77.6 vs 76.1 N m) and the impact cannot be simulated. With the Hadamard-ratio bound
+    both libraries agree on the optimum and the case simulates."""
+    from compliantctl.impact import worst_configuration
+    from compliantctl.impact.search_terms import search_terms
+    from compliantctl.impact.worst import MIN_INERTIA_CONDITION, _Problem, inertia_condition
+
+    qdd = np.array([1.0, 2.0, 0.2, 1.0])
+    w = worst_configuration(arm, 3, joint_accelerations=qdd, starts=16, seed=0, backend="compiled")
+    assert inertia_condition(arm.mass_matrix(w.q)) >= MIN_INERTIA_CONDITION * (1 - 1e-6)
+    x = np.concatenate([w.q, w.velocity_angles, w.force_angles, w.joint_velocities])
+    compiled = _Problem(arm, 2, 1.5, 10.0, qdd, None, None, search_terms(arm)).torque(x)
+    assert np.isclose(compiled, w.torque, rtol=1e-9), (compiled, w.torque)
+    # the Hadamard ratio of the compiled terms is numpy's (det / product of the diagonal)
+    assert np.isclose(_Problem(arm, 2, 1.5, 10.0, qdd, None, None, search_terms(arm)).inertia_margin(x)
+                      + MIN_INERTIA_CONDITION, inertia_condition(arm.mass_matrix(w.q)), rtol=1e-9)
+    response = simulate_impact(arm, w, duration=0.01)
+    assert response.peak_contact_force > 0

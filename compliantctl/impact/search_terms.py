@@ -59,7 +59,8 @@ def casadi_search_terms(urdf: str | Path, joint_names: Sequence[str], end_effect
     -------
     casadi.Function
         ``arm_search_terms(x (2n+4,), p (n+5,)) -> (tau (n,) [N m], dtau_dx (n, 2n+4),
-        residual (3,) [m/s], dresidual_dx (3, 2n+4), hemisphere [-], dhemisphere_dx (1, 2n+4))``
+        residual (3,) [m/s], dresidual_dx (3, 2n+4), hemisphere [-], dhemisphere_dx (1, 2n+4),
+        inertia_condition [-], dinertia_condition_dx (1, 2n+4))``, the condition det M / Π M_jj
         with p = [q''_0 (n) [rad/s^2], v [m/s], hertz (1: the Hertz force, 0: the constant),
         F_c [N], k [N/m^e], e [-]].
 
@@ -88,11 +89,17 @@ def casadi_search_terms(urdf: str | Path, joint_names: Sequence[str], end_effect
     tau = mass @ qdd + bias + force * lever
     residual = jac @ qd - speed * nv
     hemisphere = cs.dot(nv, nf)
+    diagonal = mass[0, 0]
+    for j in range(1, n):
+        diagonal = diagonal * mass[j, j]
+    condition = cs.det(mass) / diagonal
     return cs.Function("arm_search_terms", [x, p],
                        # dense outputs: the generated code writes a sparse result's nonzeros only
                        [cs.densify(e) for e in (tau, cs.jacobian(tau, x), residual, cs.jacobian(residual, x),
-                                                hemisphere, cs.jacobian(hemisphere, x))],
-                       ["x", "p"], ["tau", "dtau_dx", "residual", "dresidual_dx", "hemisphere", "dhemisphere_dx"],
+                                                hemisphere, cs.jacobian(hemisphere, x), condition,
+                                                cs.jacobian(condition, x))],
+                       ["x", "p"], ["tau", "dtau_dx", "residual", "dresidual_dx", "hemisphere", "dhemisphere_dx",
+                                    "inertia_condition", "dinertia_condition_dx"],
                        {"cse": True})
 
 
@@ -111,7 +118,8 @@ class SearchTerms:
         self.function, self.n_joints = function, n_joints
 
     def __call__(self, x: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, ...]:
-        """(τ (n,), ∂τ/∂x (n, 2n+4), residual (3,), ∂residual/∂x (3, 2n+4), n·n_v, ∂(n·n_v)/∂x (2n+4,)).
+        """(τ (n,), ∂τ/∂x (n, 2n+4), residual (3,), ∂residual/∂x (3, 2n+4), n·n_v, ∂(n·n_v)/∂x (2n+4,),
+        det M / Π M_jj, its gradient (2n+4,)).
 
         Parameters
         ----------
@@ -125,9 +133,9 @@ class SearchTerms:
         tuple of ndarray
         """
         n, m = self.n_joints, 2 * self.n_joints + 4
-        tau, dtau, res, dres, hemi, dhemi = self.function(x, p)
+        tau, dtau, res, dres, hemi, dhemi, cond, dcond = self.function(x, p)
         # CasADi's dense matrices are column-major
-        return tau, dtau.reshape((m, n)).T, res, dres.reshape((m, 3)).T, float(hemi[0]), dhemi
+        return tau, dtau.reshape((m, n)).T, res, dres.reshape((m, 3)).T, float(hemi[0]), dhemi, float(cond[0]), dcond
 
 
 @functools.cache
@@ -154,7 +162,7 @@ def _load(urdf_path: str, urdf_digest: str, joint_names: tuple[str, ...], end_ef
     lib = compiled_library(f"impact_search_{key}", write_source, compiler=compiler, flags=("-O2",),
                            link_flags=("-lm",))
     m = 2 * n + 4
-    return SearchTerms(CompiledFunction(lib, "arm_search_terms", n_in=2, out_sizes=(n, n * m, 3, 3 * m, 1, m)), n)
+    return SearchTerms(CompiledFunction(lib, "arm_search_terms", n_in=2, out_sizes=(n, n * m, 3, 3 * m, 1, m, 1, m)), n)
 
 
 def search_terms(arm) -> SearchTerms:

@@ -19,6 +19,13 @@ its J1 impact torque 1.029 N m = 10.927 N × (Jᵀn)_1 adds to the motion torque
 (:meth:`~compliantctl.impact.hertz.HertzContact.peak_force`) for the arm's effective mass along n,
 m_n = 1/(nᵀ J M⁻¹ Jᵀ n), meeting the surface at the normal speed v n_v·n.
 
+Configurations where the arm's inertia degenerates are left out: q must keep the Hadamard
+ratio det M(q) / Π M_jj(q) ≥ 1e-4 (:func:`inertia_condition`). Where it vanishes (plants/arm4.toml
+at q2 = 0, the first and third shoulder axes aligned and the massless shoulder links free to turn
+between their springs) the effective mass 1/(nᵀ J M⁻¹ Jᵀ n) is a 0/0 that round-off decides (two
+libraries differ there by per cents) and the impact cannot be simulated (a mode of infinite
+frequency); the bound excludes |q2| below ~0.01 rad there.
+
 Why q' is searched for and not J⁺v: the arm is redundant (4 joints, 3 velocity components);
 the deliverable's joint speeds (Tables 4.2–4.3, three of four at exactly ±10 rad/s) satisfy
 J q' = v (to the rounding of its angles) and are not the minimum-norm J⁺v, so the worst case is
@@ -51,7 +58,8 @@ from .chain import SerialArm
 from .hertz import HertzContact
 from .search_terms import search_terms
 
-__all__ = ["WorstConfiguration", "worst_configuration", "direction", "direction_angles", "joint_torques"]
+__all__ = ["WorstConfiguration", "worst_configuration", "direction", "direction_angles", "joint_torques",
+           "inertia_condition", "MIN_INERTIA_CONDITION"]
 
 
 #: The deliverable's contact (k = 1e6, c = 250) with this package's exponent and depth.
@@ -197,6 +205,26 @@ def joint_torques(arm: SerialArm, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
     return arm.inverse_dynamics(q, qd, qdd), force * (jac.T @ n), float(force)
 
 
+#: Smallest Hadamard ratio det M / Π M_jj of the configurations searched (module docstring).
+MIN_INERTIA_CONDITION = 1e-4
+
+
+def inertia_condition(mass: np.ndarray) -> float:
+    """Hadamard ratio det M / Π M_jj ∈ (0, 1] of a mass matrix: 1 when M is diagonal, 0 when singular.
+
+    Parameters
+    ----------
+    mass : ndarray (n, n)
+        M(q) [kg m^2], symmetric positive (semi)definite.
+
+    Returns
+    -------
+    float
+        The ratio [-].
+    """
+    return float(np.linalg.det(mass) / np.prod(np.diag(mass)))
+
+
 class _Problem:
     """The search variables x = [q, α1, α2, β1, β2, q'] and the functions of (4.1).
 
@@ -231,13 +259,15 @@ class _Problem:
                 self._cache.clear()
             self.evaluations += 1
             if self.terms is not None:
-                tau, dtau, residual, dresidual, hemi, dhemi = self.terms(x, self._p)
-                self._cache[key] = (float(tau[self.i]), residual, hemi, dtau[self.i], dresidual, dhemi)
+                tau, dtau, residual, dresidual, hemi, dhemi, cond, dcond = self.terms(x, self._p)
+                self._cache[key] = (float(tau[self.i]), residual, hemi, dtau[self.i], dresidual, dhemi,
+                                    cond - MIN_INERTIA_CONDITION, dcond)
             else:
                 q, nv, nf, qd = self.split(x)
                 motion, impact, _ = joint_torques(self.arm, q, qd, self.qdd, nf, self.force, self.contact)
                 residual = self.arm.jacobian(q) @ qd - self.speed * nv
-                self._cache[key] = (float(motion[self.i] + impact[self.i]), residual, float(nv @ nf))
+                self._cache[key] = (float(motion[self.i] + impact[self.i]), residual, float(nv @ nf), None, None, None,
+                                    inertia_condition(self.arm.mass_matrix(q)) - MIN_INERTIA_CONDITION)
         return self._cache[key]
 
     def torque(self, x) -> float:
@@ -262,13 +292,21 @@ class _Problem:
     def hemisphere_gradient(self, x) -> np.ndarray:
         return self._values(x)[5]
 
+    def inertia_margin(self, x) -> float:
+        return self._values(x)[6]
+
+    def inertia_margin_gradient(self, x) -> np.ndarray:
+        return self._values(x)[7]
+
     def constraints(self) -> list[dict]:
         """SLSQP's constraints, with their Jacobians when compiled."""
         eq = {"type": "eq", "fun": self.velocity_residual}
         ineq = {"type": "ineq", "fun": self.hemisphere}
+        inertia = {"type": "ineq", "fun": self.inertia_margin}
         if self.terms is not None:
             eq["jac"], ineq["jac"] = self.velocity_residual_jacobian, self.hemisphere_gradient
-        return [eq, ineq]
+            inertia["jac"] = self.inertia_margin_gradient
+        return [eq, ineq, inertia]
 
     def start(self, rng) -> np.ndarray:
         """A random feasible-looking start: q, α uniform, q' the least-squares speeds (clipped), n·n_v ≥ 0."""
@@ -379,7 +417,7 @@ def worst_configuration(arm: SerialArm, joint: int | str, *, end_effector_speed:
                        constraints=constraints, options={"maxiter": 200, "ftol": 1e-10})
         x = np.clip(res.x, [b[0] for b in prob.bounds], [b[1] for b in prob.bounds])
         feasible = (np.linalg.norm(prob.velocity_residual(x)) <= 1e-6 * end_effector_speed
-                    and prob.hemisphere(x) >= -1e-9)
+                    and prob.hemisphere(x) >= -1e-9 and prob.inertia_margin(x) >= -1e-9)
         value = abs(prob.torque(x)) if feasible else -np.inf
         if progress:
             print(f"worst configuration of joint {index + 1}: start {k + 1}/{starts}: "

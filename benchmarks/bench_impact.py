@@ -10,7 +10,8 @@ Run with one BLAS thread::
   function; both optima are printed (the goal: the search within 5 s on one core, and better);
 - one impact simulation of the found case (0.3 s simulated, the default step, the gearbox curves):
   the compiled run (adam + CasADi + C, :mod:`compliantctl.impact.compiled`) against the Python path
-  over Pinocchio (the baseline), timed alternately, best of ``--repeats`` each; both against the
+  over Pinocchio (the baseline), timed alternately (per round one Python run and ``--compiled-runs``
+  compiled ones), the best of each; both against the
   simulated time (the goal: 100x faster than real time) and the largest peak difference.
 """
 
@@ -53,7 +54,8 @@ def random_search(arm, joint: int, seconds: float, seed: int = 1) -> tuple[float
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--joint", type=int, default=1)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=3, help="alternation rounds (one Python run each)")
+    parser.add_argument("--compiled-runs", type=int, default=10, help="compiled runs per round")
     args = parser.parse_args()
     arm = compliantctl.load_plant(REPO / "plants" / "arm4.toml")
     t0 = time.perf_counter()
@@ -66,15 +68,17 @@ def main() -> None:
     simulate_impact(arm, worst, duration=0.3, backend="compiled")  # compile (or load) outside the timing
     times = {"compiled": [], "python": []}
     peaks = {}
-    for _ in range(args.repeats):
-        for backend in times:
-            t0 = time.perf_counter()
-            resp = simulate_impact(arm, worst, duration=0.3, backend=backend)
-            times[backend].append(time.perf_counter() - t0)
-            peaks[backend] = resp.peak_spring_torques
+    for _ in range(args.repeats):  # alternate: one Python run, then --compiled-runs compiled ones
+        for backend, runs in (("python", 1), ("compiled", args.compiled_runs)):
+            for _ in range(runs):
+                t0 = time.perf_counter()
+                resp = simulate_impact(arm, worst, duration=0.3, backend=backend)
+                times[backend].append(time.perf_counter() - t0)
+                peaks[backend] = resp.peak_spring_torques
     fast, slow = min(times["compiled"]), min(times["python"])
     diff = np.max(np.abs(peaks["compiled"] - peaks["python"]))
-    print(f"impact simulation: 0.3 s simulated (step {resp.time_step:.3g} s, best of {args.repeats}, alternate): "
+    print(f"impact simulation: 0.3 s simulated (step {resp.time_step:.3g} s, {resp.integration_steps} RK4 steps compiled, "
+          f"best of {args.repeats} Python / {args.repeats * args.compiled_runs} compiled runs, alternate): "
           f"compiled {fast * 1e3:.2f} ms = {0.3 / fast:.3g}x real time (goal 100x); Python {slow * 1e3:.1f} ms = "
           f"{0.3 / slow:.3g}x real time; speed-up {slow / fast:.3g}x; peaks differ by {diff:.2g} N*m")
 

@@ -51,7 +51,20 @@ _CONTACT = 4
 
 
 def parameter_size(n: int, segments: int) -> int:
-    """Length of the parameter vector of an n-joint arm with ``segments`` curve segments per joint."""
+    """Length of the parameter vector of an n-joint arm (:func:`parameter_vector`).
+
+    Parameters
+    ----------
+    n : int
+        Joints.
+    segments : int
+        Curve segments per joint.
+
+    Returns
+    -------
+    int
+        Entries of the vector.
+    """
     return n * segments + n * (segments - 1) + 5 * n + 6 + _CONTACT
 
 
@@ -478,7 +491,7 @@ class CompiledImpactRun:
             Extra gap [m] a coarse step needs from the surface at its start (and depth past it in contact).
         fraction : float
             In contact, a coarse step H needs H ω_c ≤ fraction and H c/m_n ≤ fraction (the
-            contact's stiffness and damping rates at the state).
+            contact's stiffness and damping rates at the state) [dimensionless].
 
         Returns
         -------

@@ -9,36 +9,50 @@ accelerations q''_0 of the motion. The arm, its springs and motors (:mod:`compli
     M(q) q'' + C(q, q') q' + g(q) = \\tau_s - b_j q' - J(q)^\\top n\\, F,
     \\qquad J_m \\theta_m'' + B_{mm} \\theta_m' + \\tau_s = T_m,
 
-    \\tau_s = k (\\theta_m - q) + b (\\theta_m' - q'),
+    \\tau_s = \\kappa(\\theta_m - q) + b (\\theta_m' - q'),
     \\qquad F = F_{Hertz}(n \\cdot (p(q) - p_0),\\; n \\cdot J(q) q').
+
+κ(δ) is each joint's spring law (:meth:`~compliantctl.impact.chain.SerialArm.spring_curves`): the
+joint spring k in series with the harmonic drive's stiffening catalog curve (odd, piecewise
+linear), or k δ alone with ``gearbox_curve=False``.
 
 The joint controllers hold the motion torques: each motor's torque stays at the value that
 produced the motion before the contact, T_m = τ_motion + J_m q''_0 + B_mm q'_0, and the springs
-start deflected by τ_motion / k (τ_motion = M q''_0 + C q'_0 + g at t = 0), so without the contact
+start deflected by κ⁻¹(τ_motion) (τ_motion = M q''_0 + C q'_0 + g at t = 0), so without the contact
 the arm would keep accelerating at q''_0. The joint torque a drive carries is its spring torque τ_s.
 
 Integration: classical Runge–Kutta 4 with a fixed step (deterministic: equal inputs, equal
-trajectories); samples every ``record_every`` steps and the exact peaks over every step.
+trajectories); samples every ``record_every`` steps and the exact peaks over every step. The
+loop runs compiled (:mod:`compliantctl.impact.compiled`: adam's rigid-body terms as CasADi code,
+generated C, one call per run) or in Python over Pinocchio, the reference path.
 """
 
 from __future__ import annotations
 
+import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import eigh
 
 from .._readonly import freeze_arrays
-from ..errors import ParameterError
+from ..compile_cache import CompileCacheWarning
+from ..errors import CompileError, ParameterError
+from ..legs.engine import MissingDependencyError
+from ..parts.stiffness import StiffnessCurve
 from ..validation import check_matrix, check_scalar
 from .chain import SerialArm
+from .compiled import compiled_impact_run, parameter_vector
 from .hertz import HertzContact
 from .worst import WorstConfiguration
 
-__all__ = ["ImpactStart", "ImpactResponse", "simulate_impact", "stable_time_step"]
+__all__ = ["ImpactStart", "ImpactResponse", "simulate_impact", "stable_time_step", "coarse_step_factor"]
 
 #: Largest automatic step [s] and the fraction of the fastest period's 1/ω it may take.
 MAX_TIME_STEP, STEP_FRACTION, MIN_TIME_STEP = 5e-5, 0.2, 1e-7
+#: At most this many fine steps per step of the compiled run, and the fraction of the springs' 1/ω it may take.
+MAX_COARSE_FACTOR, COARSE_FRACTION = 16, 0.4
 
 
 @dataclass(frozen=True)
@@ -97,6 +111,8 @@ class ImpactResponse:
         The springs simulated [N m/rad].
     time_step : float
         [s].
+    integration_steps : int
+        RK4 steps taken (the compiled run takes longer ones where the state allows).
     """
 
     time: np.ndarray
@@ -112,6 +128,7 @@ class ImpactResponse:
     joint_names: tuple[str, ...]
     stiffnesses: np.ndarray
     time_step: float
+    integration_steps: int = 0
 
     def __post_init__(self) -> None:
         freeze_arrays(self)
@@ -123,22 +140,31 @@ class ImpactResponse:
 
 
 class _Dynamics:
-    def __init__(self, arm: SerialArm, start: ImpactStart, contact: HertzContact):
-        self.arm, self.contact = arm, contact
+    """The right-hand side of the module docstring in Python (Pinocchio): the reference path."""
+
+    def __init__(self, arm: SerialArm, start: ImpactStart, contact: HertzContact,
+                 curves: tuple[StiffnessCurve, ...]):
+        self.arm, self.contact, self.curves = arm, contact, curves
         self.n = arm.n_joints
-        self.k, self.b = arm.stiffnesses, arm.spring_dampings
+        self.b = arm.spring_dampings
         self.bj, self.jm, self.bm = arm.joint_dampings, arm.motor_inertias, arm.motor_dampings
         self.normal = np.asarray(start.force_direction, float)
         self.p0 = arm.end_effector_position(start.q)
         motion = arm.inverse_dynamics(start.q, start.joint_velocities, start.joint_accelerations)
         self.motor_torque = motion + self.jm * start.joint_accelerations + self.bm * start.joint_velocities
-        self.x0 = np.concatenate([start.q, start.q + motion / self.k, start.joint_velocities, start.joint_velocities])
+        deflection = np.array([c.deflection(float(t)) for c, t in zip(curves, motion)])
+        self.x0 = np.concatenate([start.q, start.q + deflection, start.joint_velocities, start.joint_velocities])
+
+    def spring_torques(self, deflection: np.ndarray, rate: np.ndarray) -> np.ndarray:
+        """τ_s = curve(δ) + b δ' per joint [N m]."""
+        elastic = np.array([c.torque(float(d)) for c, d in zip(self.curves, deflection)])
+        return elastic + self.b * rate
 
     def parts(self, x: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
         """(spring torques, contact force, end-effector velocity, Jacobian) at x = [q, θm, q', θm']."""
         n = self.n
         q, tm, qd, tmd = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]
-        spring = self.k * (tm - q) + self.b * (tmd - qd)
+        spring = self.spring_torques(tm - q, tmd - qd)
         jac = self.arm.jacobian(q)  # also places the frames: the position below reuses them
         v = jac @ qd
         depth = float(self.normal @ (self.arm.end_effector_position(q) - self.p0))
@@ -156,6 +182,45 @@ class _Dynamics:
         out[2 * n:3 * n] = self.arm.forward_dynamics(q, qd, tau)
         out[3 * n:] = (self.motor_torque - self.bm * tmd - spring) / self.jm
         return out
+
+
+def _spring_frequency(arm: SerialArm, q: np.ndarray) -> float:
+    """The springs' fastest mode at q [rad/s]: M(q) and J_m against the spring stiffnesses k."""
+    n = arm.n_joints
+    mass = np.zeros((2 * n, 2 * n))
+    mass[:n, :n] = arm.mass_matrix(q)
+    mass[n:, n:] = np.diag(arm.motor_inertias)
+    k = np.diag(arm.stiffnesses)
+    stiff = np.block([[k, -k], [-k, k]])
+    return float(np.sqrt(eigh(stiff, mass, eigvals_only=True)[-1]))
+
+
+def coarse_step_factor(arm: SerialArm, start: ImpactStart, time_step: float) -> int:
+    """How many fine steps one RK4 step of the compiled run may stand for: a power of two ≤ 0.4 / (ω_s h).
+
+    Away from the surface, and in contact past the damping ramp, the fastest dynamics are the
+    springs' modes ω_s at q and the contact's own rates (those the compiled run checks at every
+    step), so one RK4 step of m h with m h ω_s ≤ 0.4 stands for m fine steps; RK4's error per
+    step there is ~(m h ω)^5 / 120 ≤ 1e-4 of the motion (tests: peaks within 3e-5 relative of the
+    fixed step on plants/arm4.toml, 1e-4 stated). 1 to 16.
+
+    Parameters
+    ----------
+    arm : SerialArm
+    start : ImpactStart
+    time_step : float
+        The fine step h [s].
+
+    Returns
+    -------
+    int
+        m, a power of two in 1..16.
+    """
+    limit = COARSE_FRACTION / (_spring_frequency(arm, start.q) * time_step)
+    m = 1
+    while 2 * m <= min(limit, MAX_COARSE_FACTOR):
+        m *= 2
+    return m
 
 
 def stable_time_step(arm: SerialArm, start: ImpactStart, contact: HertzContact) -> float:
@@ -183,13 +248,7 @@ def stable_time_step(arm: SerialArm, start: ImpactStart, contact: HertzContact) 
         When the step would fall below 1e-7 s (a configuration at a singularity of the arm).
     """
 
-    n = arm.n_joints
-    mass = np.zeros((2 * n, 2 * n))
-    mass[:n, :n] = arm.mass_matrix(start.q)
-    mass[n:, n:] = np.diag(arm.motor_inertias)
-    k = np.diag(arm.stiffnesses)
-    stiff = np.block([[k, -k], [-k, k]])
-    omega2 = [float(eigh(stiff, mass, eigvals_only=True)[-1])]
+    omega2 = [_spring_frequency(arm, start.q) ** 2]
     m_n = arm.effective_mass(start.q, start.force_direction)
     speed = float(start.force_direction @ arm.jacobian(start.q) @ start.joint_velocities)
     if np.isfinite(m_n) and speed > 0:
@@ -204,8 +263,9 @@ def stable_time_step(arm: SerialArm, start: ImpactStart, contact: HertzContact) 
     return float(step)
 
 
-def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, contact: HertzContact | None = None, duration: float = 0.3,
-                    time_step: float | None = None, record_every: int = 4) -> ImpactResponse:
+def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, contact: HertzContact | None = None,
+                    duration: float = 0.3, time_step: float | None = None, record_every: int = 4,
+                    gearbox_curve: bool = True, backend: str = "auto", coarse_factor: int | None = None) -> ImpactResponse:
     """Simulate the arm hitting the surface from ``start`` (module docstring).
 
     Parameters
@@ -224,6 +284,23 @@ def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, 
         2e-5 and 1e-5 s agree to 1e-3 N m).
     record_every : int
         Keep every this many steps in the sampled response (peaks use every step).
+    gearbox_curve : bool
+        True (default): each joint spring in series with its catalog gearbox's stiffening curve
+        (:meth:`~compliantctl.impact.chain.SerialArm.spring_curves`); False: the springs k alone.
+    backend : {"auto", "compiled", "python"}
+        ``compiled``: the C loop of :mod:`compliantctl.impact.compiled` (adam + CasADi + a C
+        compiler); ``python``: RK4 in Python over Pinocchio; ``auto``: compiled when available,
+        else Python (a failed compile warns). With ``coarse_factor=1`` the two agree to round-off
+        (tests: 1e-9 relative on the peaks).
+    coarse_factor : int, optional
+        The compiled run's longest step, in fine steps m: where the state allows it (out of
+        contact with a gap to the surface of more than 3 such steps at the approach speed, or in
+        contact past the damping ramp with m h times the contact's stiffness and damping rates at
+        most 0.2; else m/2, m/4 ... 1), one RK4 step of m ``time_step`` stands for m steps and
+        the states between come from cubic Hermite interpolation (peaks at every fine step,
+        samples on the fine grid); a step whose end left its regime (a first touch, a release)
+        is redone fine. Default: :func:`coarse_step_factor` for the compiled run, 1 for the
+        Python path, which takes only 1.
 
     Returns
     -------
@@ -234,28 +311,80 @@ def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, 
                             joint_accelerations=start.joint_accelerations, force_direction=start.force_direction)
     if not isinstance(start, ImpactStart):
         raise ParameterError(f"start: expected an ImpactStart or a WorstConfiguration, got {type(start).__name__}")
+    if backend not in ("auto", "compiled", "python"):
+        raise ParameterError(f"backend: expected auto, compiled or python, got {backend!r}")
     check_scalar("duration", duration, unit="s", positive=True)
+    contact = contact or HertzContact()
     if time_step is None:
-        time_step = stable_time_step(arm, start, contact or HertzContact())
+        time_step = stable_time_step(arm, start, contact)
     check_scalar("time_step", time_step, unit="s", positive=True)
     if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
         raise ParameterError(f"record_every: expected a positive integer, got {record_every!r}")
     if np.any(arm.motor_inertias <= 0):
         raise ParameterError("simulate_impact: every drive needs a motor inertia > 0 (the motor side is simulated)")
-    dyn = _Dynamics(arm, start, contact or HertzContact())
+    if coarse_factor is not None and (isinstance(coarse_factor, bool) or not isinstance(coarse_factor, int)
+                                      or coarse_factor < 1 or (backend == "python" and coarse_factor != 1)):
+        raise ParameterError(f"coarse_factor: expected a positive integer (1 for the Python path), got {coarse_factor!r}")
+    curves = arm.spring_curves(gearbox_curve=gearbox_curve)
+    dyn = _Dynamics(arm, start, contact, curves)
     steps = int(round(duration / time_step))
-    x = dyn.x0.copy()
-    h = time_step
+    run = None
+    if backend != "python":
+        coarse = coarse_step_factor(arm, start, time_step) if coarse_factor is None else coarse_factor
+        run = _compiled_run(arm, dyn, curves, contact, time_step, steps, record_every, backend, coarse)
+    if run is None:
+        if coarse_factor not in (None, 1):
+            raise ParameterError(f"coarse_factor {coarse_factor}: the compiled run is not available here, and the "
+                                 "Python path takes only 1")
+        run = _python_run(dyn, time_step, steps, record_every)
+    if run["failed_step"] is not None:
+        raise ParameterError(f"simulate_impact: the state diverged at t = {run['failed_step'] * time_step:.6g} s; "
+                             f"reduce time_step (now {time_step:g} s)")
     n = arm.n_joints
-    rec_t, rec_f, rec_v, rec_s, rec_x = [], [], [], [], []
+    states = run["states"]
+    m = len(run["contact_force"])
+    return ImpactResponse(
+        time=np.arange(m) * record_every * time_step, contact_force=run["contact_force"],
+        end_effector_velocity=run["end_effector_velocity"], spring_torques=run["spring_torques"],
+        motor_torques=np.tile(dyn.motor_torque, (m, 1)), joint_angles=states[:, :n], motor_angles=states[:, n:2 * n],
+        peak_spring_torques=run["peaks"], peak_contact_force=run["peak_force"], peak_times=run["peak_times"],
+        joint_names=arm.joint_names, stiffnesses=arm.stiffnesses.copy(), time_step=float(time_step),
+        integration_steps=int(run["steps_taken"]))
+
+
+def _compiled_run(arm: SerialArm, dyn: _Dynamics, curves, contact: HertzContact, time_step: float, steps: int,
+                  record_every: int, backend: str, coarse: int) -> dict | None:
+    """The run by the compiled loop; None (after a warning on a failed compile) when ``auto`` cannot have it."""
+    segments = max(len(c.stiffnesses) for c in curves)
+    try:
+        program = compiled_impact_run(arm, segments)
+    except (MissingDependencyError, CompileError) as exc:
+        if backend == "compiled":
+            raise
+        if isinstance(exc, CompileError):
+            warnings.warn(f"compliantctl: {exc}; simulating the impact in Python instead", CompileCacheWarning,
+                          stacklevel=3)
+        return None
+    p = parameter_vector(curves, dyn.b, dyn.bj, dyn.jm, dyn.bm, dyn.motor_torque, dyn.normal, dyn.p0, contact,
+                         segments)
+    return program.run(dyn.x0, p, time_step, steps, record_every, coarse=coarse, clearance=contact.penetration_depth,
+                       fraction=STEP_FRACTION)
+
+
+def _python_run(dyn: _Dynamics, h: float, steps: int, record_every: int) -> dict:
+    """Fixed-step RK4 in Python; the same loop as the compiled driver."""
+    n = dyn.n
+    x = dyn.x0.copy()
+    rec_f, rec_v, rec_s, rec_x = [], [], [], []
     peaks, peak_times, peak_force = np.zeros(n), np.zeros(n), 0.0
+    failed = None
     for step in range(steps + 1):
         spring, force, v, _ = dyn.parts(x)
         larger = np.abs(spring) > peaks
         peaks[larger], peak_times[larger] = np.abs(spring)[larger], step * h
         peak_force = max(peak_force, force)
         if step % record_every == 0:
-            rec_t.append(step * h), rec_f.append(force), rec_v.append(v), rec_s.append(spring), rec_x.append(x.copy())
+            rec_f.append(force), rec_v.append(v), rec_s.append(spring), rec_x.append(x.copy())
         if step == steps:
             break
         k1 = dyn.derivative(x)
@@ -264,12 +393,8 @@ def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, 
         k4 = dyn.derivative(x + h * k3)
         x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         if not np.all(np.isfinite(x)):
-            raise ParameterError(f"simulate_impact: the state diverged at t = {step * h:.6g} s; "
-                                 f"reduce time_step (now {time_step:g} s)")
-    states = np.array(rec_x)
-    return ImpactResponse(
-        time=np.array(rec_t), contact_force=np.array(rec_f), end_effector_velocity=np.array(rec_v),
-        spring_torques=np.array(rec_s), motor_torques=np.tile(dyn.motor_torque, (len(rec_t), 1)),
-        joint_angles=states[:, :n], motor_angles=states[:, n:2 * n], peak_spring_torques=peaks,
-        peak_contact_force=float(peak_force), peak_times=peak_times, joint_names=arm.joint_names,
-        stiffnesses=arm.stiffnesses.copy(), time_step=float(time_step))
+            failed = step
+            break
+    return {"states": np.array(rec_x), "contact_force": np.array(rec_f), "end_effector_velocity": np.array(rec_v),
+            "spring_torques": np.array(rec_s), "peaks": peaks, "peak_times": peak_times, "peak_force": float(peak_force),
+            "failed_step": failed, "steps_taken": step}

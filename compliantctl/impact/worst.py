@@ -19,20 +19,30 @@ its J1 impact torque 1.029 N m = 10.927 N × (Jᵀn)_1 adds to the motion torque
 (:meth:`~compliantctl.impact.hertz.HertzContact.peak_force`) for the arm's effective mass along n,
 m_n = 1/(nᵀ J M⁻¹ Jᵀ n), meeting the surface at the normal speed v n_v·n.
 
+Configurations where the arm's inertia degenerates are left out: q must keep the Hadamard
+ratio det M(q) / Π M_jj(q) ≥ 1e-4 (:func:`inertia_condition`). Where it vanishes (plants/arm4.toml
+at q2 = 0, the first and third shoulder axes aligned and the massless shoulder links free to turn
+between their springs) the effective mass 1/(nᵀ J M⁻¹ Jᵀ n) is a 0/0 that round-off decides (two
+libraries differ there by per cents) and the impact cannot be simulated (a mode of infinite
+frequency); the bound excludes |q2| below ~0.01 rad there.
+
 Why q' is searched for and not J⁺v: the arm is redundant (4 joints, 3 velocity components);
 the deliverable's joint speeds (Tables 4.2–4.3, three of four at exactly ±10 rad/s) satisfy
 J q' = v (to the rounding of its angles) and are not the minimum-norm J⁺v, so the worst case is
 taken over the null space within the speed limit.
 
 The search is global by multi-start: ``starts`` points drawn with ``numpy.random.default_rng(seed)``,
-each polished by SLSQP (scipy, finite-difference gradients) maximising |τ_i| (smooth away from
-τ_i = 0, where no maximum lies).
+each polished by SLSQP (scipy) maximising |τ_i| (smooth away from τ_i = 0, where no maximum lies),
+with the exact gradients of the compiled terms (:mod:`compliantctl.impact.search_terms`: adam's
+rigid-body terms as CasADi code, differentiated and generated to C) or, without them, SLSQP's
+finite differences of the Pinocchio values. The result is assembled from Pinocchio's values.
 """
 
 from __future__ import annotations
 
 import math
 import sys
+import warnings
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -40,12 +50,16 @@ import numpy as np
 from scipy.optimize import minimize
 
 from .._readonly import freeze_arrays
-from ..errors import ParameterError
+from ..compile_cache import CompileCacheWarning
+from ..errors import CompileError, ParameterError
+from ..legs.engine import MissingDependencyError
 from ..validation import check_scalar
 from .chain import SerialArm
 from .hertz import HertzContact
+from .search_terms import search_terms
 
-__all__ = ["WorstConfiguration", "worst_configuration", "direction", "direction_angles", "joint_torques"]
+__all__ = ["WorstConfiguration", "worst_configuration", "direction", "direction_angles", "joint_torques",
+           "inertia_condition", "MIN_INERTIA_CONDITION"]
 
 
 #: The deliverable's contact (k = 1e6, c = 250) with this package's exponent and depth.
@@ -191,10 +205,34 @@ def joint_torques(arm: SerialArm, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
     return arm.inverse_dynamics(q, qd, qdd), force * (jac.T @ n), float(force)
 
 
-class _Problem:
-    """The search variables x = [q, α1, α2, β1, β2, q'] and the functions of (4.1)."""
+#: Smallest Hadamard ratio det M / Π M_jj of the configurations searched (module docstring).
+MIN_INERTIA_CONDITION = 1e-4
 
-    def __init__(self, arm, index, speed, limit, qdd, force, contact):
+
+def inertia_condition(mass: np.ndarray) -> float:
+    """Hadamard ratio det M / Π M_jj ∈ (0, 1] of a mass matrix: 1 when M is diagonal, 0 when singular.
+
+    Parameters
+    ----------
+    mass : ndarray (n, n)
+        M(q) [kg m^2], symmetric positive (semi)definite.
+
+    Returns
+    -------
+    float
+        The ratio [-].
+    """
+    return float(np.linalg.det(mass) / np.prod(np.diag(mass)))
+
+
+class _Problem:
+    """The search variables x = [q, α1, α2, β1, β2, q'] and the functions of (4.1).
+
+    With ``terms`` (the compiled :class:`~compliantctl.impact.search_terms.SearchTerms`) the
+    functions come with their exact gradients; without, SLSQP differences them.
+    """
+
+    def __init__(self, arm, index, speed, limit, qdd, force, contact, terms=None):
         self.arm, self.i, self.speed, self.qdd, self.force, self.contact = arm, index, speed, qdd, force, contact
         n = arm.n_joints
         self.n = n
@@ -202,24 +240,34 @@ class _Problem:
                        + [(0.0, math.pi), (0.0, 2 * math.pi), (0.0, math.pi), (0.0, 2 * math.pi)]
                        + [(-limit, limit)] * n)
         self.evaluations = 0
-        self._cache: dict[bytes, tuple[float, np.ndarray, float]] = {}
+        self._cache: dict[bytes, tuple] = {}
+        self.terms = terms
+        wall = contact or DEFAULT_CONTACT
+        self._p = np.concatenate([qdd, [speed, 1.0 if force is None else 0.0, 0.0 if force is None else force,
+                                        wall.stiffness, wall.exponent]])
 
     def split(self, x):
         n = self.n
         return x[:n], direction(x[n], x[n + 1]), direction(x[n + 2], x[n + 3]), x[n + 4:]
 
-    def _values(self, x) -> tuple[float, np.ndarray, float]:
-        """(τ_i, J q' − v n_v, n·n_v) at x, computed once per point (SLSQP's finite differences
-        evaluate the objective and the constraints at the same points)."""
+    def _values(self, x) -> tuple:
+        """(τ_i, J q' − v n_v, n·n_v[, their gradients]) at x, computed once per point (SLSQP asks for
+        the objective, the constraints and their derivatives at the same points)."""
         key = x.tobytes()
         if key not in self._cache:
-            if len(self._cache) > 256:  # the points of one iteration's differences are enough
+            if len(self._cache) > 256:  # the points of one iteration are enough
                 self._cache.clear()
             self.evaluations += 1
-            q, nv, nf, qd = self.split(x)
-            motion, impact, _ = joint_torques(self.arm, q, qd, self.qdd, nf, self.force, self.contact)
-            residual = self.arm.jacobian(q) @ qd - self.speed * nv
-            self._cache[key] = (float(motion[self.i] + impact[self.i]), residual, float(nv @ nf))
+            if self.terms is not None:
+                tau, dtau, residual, dresidual, hemi, dhemi, cond, dcond = self.terms(x, self._p)
+                self._cache[key] = (float(tau[self.i]), residual, hemi, dtau[self.i], dresidual, dhemi,
+                                    cond - MIN_INERTIA_CONDITION, dcond)
+            else:
+                q, nv, nf, qd = self.split(x)
+                motion, impact, _ = joint_torques(self.arm, q, qd, self.qdd, nf, self.force, self.contact)
+                residual = self.arm.jacobian(q) @ qd - self.speed * nv
+                self._cache[key] = (float(motion[self.i] + impact[self.i]), residual, float(nv @ nf), None, None, None,
+                                    inertia_condition(self.arm.mass_matrix(q)) - MIN_INERTIA_CONDITION)
         return self._cache[key]
 
     def torque(self, x) -> float:
@@ -230,6 +278,35 @@ class _Problem:
 
     def hemisphere(self, x) -> float:
         return self._values(x)[2]
+
+    def objective(self, x) -> float:
+        return -abs(self._values(x)[0])
+
+    def objective_gradient(self, x) -> np.ndarray:
+        values = self._values(x)
+        return -math.copysign(1.0, values[0]) * values[3]
+
+    def velocity_residual_jacobian(self, x) -> np.ndarray:
+        return self._values(x)[4]
+
+    def hemisphere_gradient(self, x) -> np.ndarray:
+        return self._values(x)[5]
+
+    def inertia_margin(self, x) -> float:
+        return self._values(x)[6]
+
+    def inertia_margin_gradient(self, x) -> np.ndarray:
+        return self._values(x)[7]
+
+    def constraints(self) -> list[dict]:
+        """SLSQP's constraints, with their Jacobians when compiled."""
+        eq = {"type": "eq", "fun": self.velocity_residual}
+        ineq = {"type": "ineq", "fun": self.hemisphere}
+        inertia = {"type": "ineq", "fun": self.inertia_margin}
+        if self.terms is not None:
+            eq["jac"], ineq["jac"] = self.velocity_residual_jacobian, self.hemisphere_gradient
+            inertia["jac"] = self.inertia_margin_gradient
+        return [eq, ineq, inertia]
 
     def start(self, rng) -> np.ndarray:
         """A random feasible-looking start: q, α uniform, q' the least-squares speeds (clipped), n·n_v ≥ 0."""
@@ -247,7 +324,7 @@ class _Problem:
 def worst_configuration(arm: SerialArm, joint: int | str, *, end_effector_speed: float = 1.5,
                         joint_speed_limit: float = 10.0, joint_accelerations: Sequence[float] | None = None,
                         force: float | None = None, contact: HertzContact | None = None, starts: int = 64,
-                        seed: int = 0, progress: bool = False) -> WorstConfiguration:
+                        seed: int = 0, progress: bool = False, backend: str = "auto") -> WorstConfiguration:
     """The configuration, velocity and force directions that load one joint most (4.1).
 
     Parameters
@@ -273,6 +350,11 @@ def worst_configuration(arm: SerialArm, joint: int | str, *, end_effector_speed:
         Seed of ``numpy.random.default_rng``: equal seeds give equal results.
     progress : bool
         Print one line per start on stderr.
+    backend : {"auto", "compiled", "python"}
+        ``compiled``: the terms and their exact gradients from generated C
+        (:mod:`compliantctl.impact.search_terms`: adam + CasADi + a C compiler); ``python``: Pinocchio
+        values, SLSQP's finite differences; ``auto``: compiled when available (a failed compile
+        warns). The result is assembled from Pinocchio's values either way.
 
     Returns
     -------
@@ -312,17 +394,30 @@ def worst_configuration(arm: SerialArm, joint: int | str, *, end_effector_speed:
     if qdd.shape != (n,) or not np.all(np.isfinite(qdd)):
         raise ParameterError(f"joint_accelerations: expected {n} finite values [rad/s^2], got {joint_accelerations!r}")
 
-    prob = _Problem(arm, index, end_effector_speed, joint_speed_limit, qdd, force, contact)
+    if backend not in ("auto", "compiled", "python"):
+        raise ParameterError(f"backend: expected auto, compiled or python, got {backend!r}")
+    terms = None
+    if backend != "python":
+        try:
+            terms = search_terms(arm)
+        except (MissingDependencyError, CompileError) as exc:
+            if backend == "compiled":
+                raise
+            if isinstance(exc, CompileError):
+                warnings.warn(f"compliantctl: {exc}; searching with finite differences in Python instead",
+                              CompileCacheWarning, stacklevel=2)
+    prob = _Problem(arm, index, end_effector_speed, joint_speed_limit, qdd, force, contact, terms)
     rng = np.random.default_rng(seed)
-    constraints = [{"type": "eq", "fun": prob.velocity_residual}, {"type": "ineq", "fun": prob.hemisphere}]
+    constraints = prob.constraints()
+    gradient = prob.objective_gradient if terms is not None else None
     best, best_value = None, -np.inf
     for k in range(starts):
         x0 = prob.start(rng)
-        res = minimize(lambda x: -abs(prob.torque(x)), x0, method="SLSQP", bounds=prob.bounds,
+        res = minimize(prob.objective, x0, jac=gradient, method="SLSQP", bounds=prob.bounds,
                        constraints=constraints, options={"maxiter": 200, "ftol": 1e-10})
         x = np.clip(res.x, [b[0] for b in prob.bounds], [b[1] for b in prob.bounds])
         feasible = (np.linalg.norm(prob.velocity_residual(x)) <= 1e-6 * end_effector_speed
-                    and prob.hemisphere(x) >= -1e-9)
+                    and prob.hemisphere(x) >= -1e-9 and prob.inertia_margin(x) >= -1e-9)
         value = abs(prob.torque(x)) if feasible else -np.inf
         if progress:
             print(f"worst configuration of joint {index + 1}: start {k + 1}/{starts}: "

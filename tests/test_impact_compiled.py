@@ -1,0 +1,181 @@
+"""The compiled impact run (compliantctl.impact.compiled) against the Python path over Pinocchio.
+
+The two paths share the equations and the RK4 loop but not the rigid-body library (adam's CasADi
+expressions vs Pinocchio's ABA), the spring law's code (generated C vs numpy) nor the loop's
+language, so equal trajectories check the generated code, the parameter packing and the driver.
+Tolerance: the two libraries' forward dynamics differ by round-off (1e-15 relative per call),
+which 600 RK4 steps through a stiff contact amplify to ~1e-12; 1e-9 relative leaves room.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import compliantctl
+from compliantctl.compile_cache import c_compiler
+from compliantctl.errors import ParameterError
+
+pytest.importorskip("pinocchio")
+pytest.importorskip("adam")
+if c_compiler() is None:
+    pytest.skip("no C compiler for the compiled impact run", allow_module_level=True)
+
+from compliantctl.impact.simulate import ImpactStart, simulate_impact  # noqa: E402
+
+ARM4 = Path(__file__).resolve().parents[1] / "plants" / "arm4.toml"
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return compliantctl.load_plant(ARM4)
+
+
+@pytest.fixture(scope="module")
+def start(arm):
+    """A J1-like impact: the end effector at 1.5 m/s into a surface across its velocity."""
+    q = np.array([0.4, 0.7, -0.3, -1.1])
+    nv = np.array([0.6, 0.64, 0.48])
+    qd = np.linalg.lstsq(arm.jacobian(q), 1.5 * nv, rcond=None)[0]
+    return ImpactStart(q=q, joint_velocities=qd, joint_accelerations=np.array([1.0, 2.0, 0.2, 1.0]), force_direction=nv)
+
+
+@pytest.mark.parametrize("gearbox_curve", [False, True], ids=["linear-springs", "gearbox-curve"])
+def test_compiled_run_equals_the_python_path(arm, start, gearbox_curve):
+    kw = dict(duration=0.03, gearbox_curve=gearbox_curve, record_every=3)
+    fast = simulate_impact(arm, start, backend="compiled", coarse_factor=1, **kw)
+    slow = simulate_impact(arm, start, backend="python", **kw)
+    assert slow.peak_contact_force > 100, "the case must hit the surface"
+    np.testing.assert_allclose(fast.peak_spring_torques, slow.peak_spring_torques, rtol=1e-9,
+                               err_msg="peak spring torques, compiled vs Python")
+    assert np.isclose(fast.peak_contact_force, slow.peak_contact_force, rtol=1e-9)
+    np.testing.assert_allclose(fast.time, slow.time, rtol=0, atol=1e-15)
+    scale = np.abs(slow.spring_torques).max()
+    np.testing.assert_allclose(fast.spring_torques, slow.spring_torques, rtol=0, atol=1e-9 * scale,
+                               err_msg="spring torques over time")
+    np.testing.assert_allclose(fast.contact_force, slow.contact_force, rtol=0, atol=1e-9 * slow.peak_contact_force)
+    np.testing.assert_allclose(fast.end_effector_velocity, slow.end_effector_velocity, rtol=0, atol=1e-9 * 1.5)
+    np.testing.assert_allclose(fast.joint_angles, slow.joint_angles, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(fast.motor_angles, slow.motor_angles, rtol=0, atol=1e-10)
+
+
+def test_longer_steps_away_from_the_contact_stay_within_1e_4_of_the_fixed_step(arm, start):
+    """The compiled run's default (longer RK4 steps out of contact and in settled contact, Hermite
+    states between) against the Python path's fixed step, over the impact and 0.15 s after it.
+    Tolerance: RK4 at m h ω_s ≤ 0.4 errs ~(0.4)^5/120 ≈ 1e-4 of a mode's amplitude per step at
+    most; measured 2.6e-5 relative on the peaks here (the tuning's margin is 1e-2)."""
+    kw = dict(duration=0.15, record_every=4)
+    fast = simulate_impact(arm, start, **kw)
+    slow = simulate_impact(arm, start, backend="python", **kw)
+    assert slow.integration_steps == round(0.15 / slow.time_step)
+    assert fast.integration_steps < slow.integration_steps / 2, (fast.integration_steps, slow.integration_steps)
+    np.testing.assert_allclose(fast.peak_spring_torques, slow.peak_spring_torques, rtol=1e-4,
+                               err_msg="peak spring torques, longer steps vs the fixed step")
+    assert np.isclose(fast.peak_contact_force, slow.peak_contact_force, rtol=1e-4)
+    np.testing.assert_allclose(fast.time, slow.time, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(fast.spring_torques, slow.spring_torques, rtol=0,
+                               atol=1e-4 * np.abs(slow.spring_torques).max(), err_msg="spring torques over time")
+    np.testing.assert_allclose(fast.contact_force, slow.contact_force, rtol=0, atol=1e-4 * slow.peak_contact_force)
+
+
+def test_compiled_run_reports_a_diverging_state_like_the_python_path(arm, start):
+    messages = []
+    for backend in ("compiled", "python"):
+        with pytest.raises(ParameterError, match="diverged") as info:
+            simulate_impact(arm, start, duration=0.5, time_step=1e-2, backend=backend, coarse_factor=1)
+        messages.append(str(info.value))
+    assert messages[0] == messages[1], "both paths stop at the same step"
+
+
+def test_unknown_backend_is_refused(arm, start):
+    with pytest.raises(ParameterError, match="backend"):
+        simulate_impact(arm, start, backend="fortran")
+
+
+def test_a_urdf_adam_cannot_read_falls_back_to_python_with_a_warning(tmp_path):
+    from compliantctl.compile_cache import CompileCacheWarning
+    from compliantctl.errors import CompileError
+    from compliantctl.impact import ArmParams, SerialArm
+    from compliantctl.legs.actuators import JointActuator
+    from compliantctl.parts.drive import Drive
+
+    from impact_models import ONE_JOINT_URDF
+
+    path = tmp_path / "no-origin.urdf"
+    path.write_text(ONE_JOINT_URDF.replace('<origin xyz="0 0 0"/>', ""))  # valid URDF, but adam needs <origin>
+    act = JointActuator(joint="j", kind="harmonic", drive=Drive(name="m", rotor_inertia=0.05), stiffness=600.0)
+    arm = SerialArm(ArmParams(name="one", urdf=path, joint_names=("j",), actuators=(act,), end_effector="tip",
+                              gravity=(0.0, 0.0, -9.81)))
+    start = ImpactStart(q=np.zeros(1), joint_velocities=np.array([5.0]), joint_accelerations=np.zeros(1),
+                        force_direction=np.array([0.0, 1.0, 0.0]))
+    with pytest.raises(CompileError, match="adam"):
+        simulate_impact(arm, start, duration=0.01, backend="compiled")
+    with pytest.warns(CompileCacheWarning, match="in Python instead"):
+        auto = simulate_impact(arm, start, duration=0.01)
+    python = simulate_impact(arm, start, duration=0.01, backend="python")
+    np.testing.assert_array_equal(auto.peak_spring_torques, python.peak_spring_torques)
+
+
+@pytest.mark.parametrize("force", [None, 30.0], ids=["hertz", "constant-30N"])
+def test_search_terms_equal_pinocchio_and_their_gradients_equal_finite_differences(arm, force):
+    """The compiled (4.1) terms against the Python (Pinocchio) values, and their exact gradients
+    against central differences of those values (step 1e-6: truncation ~1e-12 |f'''|, round-off
+    ~1e-10 / 1e-6; 1e-6 relative to the gradient's size is far above both)."""
+    from compliantctl.impact.search_terms import search_terms
+    from compliantctl.impact.worst import _Problem
+
+    qdd = np.array([1.0, 2.0, 0.2, 1.0])
+    fast = _Problem(arm, 0, 1.5, 10.0, qdd, force, None, search_terms(arm))
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        x = fast.start(rng)
+        slow = _Problem(arm, 0, 1.5, 10.0, qdd, force, None)
+        assert np.isclose(fast.torque(x), slow.torque(x), rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(fast.velocity_residual(x), slow.velocity_residual(x), atol=1e-12)
+        assert np.isclose(fast.hemisphere(x), slow.hemisphere(x), atol=1e-14)
+        assert np.isclose(fast.inertia_margin(x), slow.inertia_margin(x), rtol=1e-9, atol=1e-12)
+        eps, eye = 1e-6, np.eye(x.size)
+
+        def central(fun):
+            return np.array([(np.asarray(fun(x + eps * e)) - np.asarray(fun(x - eps * e))) / (2 * eps) for e in eye]).T
+
+        for exact, numeric, what in [(fast.objective_gradient(x), central(slow.objective), "objective"),
+                                     (fast.velocity_residual_jacobian(x), central(slow.velocity_residual), "J q' - v"),
+                                     (fast.hemisphere_gradient(x), central(slow.hemisphere), "n . n_v"),
+                                     (fast.inertia_margin_gradient(x), central(slow.inertia_margin), "det M / prod M_jj")]:
+            np.testing.assert_allclose(exact, numeric, rtol=0, atol=1e-6 * max(1.0, np.abs(numeric).max()),
+                                       err_msg=f"gradient of {what}")
+
+
+def test_compiled_search_finds_the_python_search_optimum_on_arm4(arm):
+    from compliantctl.impact import worst_configuration
+
+    kw = dict(joint_accelerations=[1.0, 2.0, 0.2, 1.0], starts=8, seed=0)
+    fast = worst_configuration(arm, 1, backend="compiled", **kw)
+    slow = worst_configuration(arm, 1, backend="python", **kw)
+    # the same starts polished with exact instead of differenced gradients reach the same optimum
+    assert np.isclose(fast.torque, slow.torque, rtol=1e-6), (fast.torque, slow.torque)
+
+
+def test_the_search_leaves_out_degenerate_inertia_and_its_result_can_be_simulated(arm):
+    """Joint 3 of arm4: with exact gradients the multi-start used to end at q2 ≈ 0 (shoulder axes 1
+    and 3 aligned, M(q) singular), where the compiled and the Pinocchio effective masses differ by
+    per cents (77.6 vs 76.1 N m) and the impact cannot be simulated. With the Hadamard-ratio bound
+    both libraries agree on the optimum and the case simulates."""
+    from compliantctl.impact import worst_configuration
+    from compliantctl.impact.search_terms import search_terms
+    from compliantctl.impact.worst import MIN_INERTIA_CONDITION, _Problem, inertia_condition
+
+    qdd = np.array([1.0, 2.0, 0.2, 1.0])
+    w = worst_configuration(arm, 3, joint_accelerations=qdd, starts=16, seed=0, backend="compiled")
+    assert inertia_condition(arm.mass_matrix(w.q)) >= MIN_INERTIA_CONDITION * (1 - 1e-6)
+    x = np.concatenate([w.q, w.velocity_angles, w.force_angles, w.joint_velocities])
+    compiled = _Problem(arm, 2, 1.5, 10.0, qdd, None, None, search_terms(arm)).torque(x)
+    assert np.isclose(compiled, w.torque, rtol=1e-9), (compiled, w.torque)
+    # the Hadamard ratio of the compiled terms is numpy's (det / product of the diagonal)
+    assert np.isclose(_Problem(arm, 2, 1.5, 10.0, qdd, None, None, search_terms(arm)).inertia_margin(x)
+                      + MIN_INERTIA_CONDITION, inertia_condition(arm.mass_matrix(w.q)), rtol=1e-9)
+    response = simulate_impact(arm, w, duration=0.01)
+    assert response.peak_contact_force > 0

@@ -167,7 +167,7 @@ def room(module: str) -> str:
 #: Shared by every room: errors, value checks, read-only arrays, the compiled-library cache.
 FOUNDATION = frozenset({"errors", "validation", "_readonly", "_summary", "compile_cache"})
 MODEL_ROOMS = frozenset({"parts", "plants", "legs"})
-CORE_ROOMS = MODEL_ROOMS | {"analysis", "synthesis", "verify", "runtime", "walking", "impact", "contact"}
+CORE_ROOMS = MODEL_ROOMS | {"analysis", "synthesis", "verify", "runtime", "walking", "impact", "contact", "hybrid"}
 #: Room → the rooms it may import (its own room always). Core rooms in the README's order, the
 #: edges (io, plotting, cli, the design and verification steps and the package's front door)
 #: after them. Core rooms never import an edge.
@@ -190,6 +190,8 @@ ALLOWED = {
     "runtime": FOUNDATION | {"plants", "synthesis", "legs", "verify", "walking"},
     # contact that can be lost: soles, wrench admissibility, contact laws (after legs, before verify)
     "contact": FOUNDATION | MODEL_ROOMS,
+    # hybrid locomotion: the legs through touchdowns and exchanges, judged by contact, driven by a pattern
+    "hybrid": FOUNDATION | MODEL_ROOMS | {"contact", "walking"},
     # walking patterns: preview control (synthesis' Riccati solver) on the legs models
     "walking": FOUNDATION | MODEL_ROOMS | {"analysis", "synthesis"},
     # edges: io only parses files into the lower rooms' objects (parts, models, legs' operating

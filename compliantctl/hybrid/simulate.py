@@ -14,7 +14,7 @@ Phases (deliverable D2.2 2.6.2):
 3. **double support** — the closed chain at acceleration level (the old stance sole welded, the
    landed one closing);
 4. **lift-off** — at the planned time, or earlier at a sample where the lifting sole's normal
-   force is negative (lift-offs are split into the step: the grid point before, the lift-off
+   force is negative (within ``early_lift_off`` of the plan; lift-offs are split into the step: the grid point before, the lift-off
    instant, then the grid again). Lifting the closing sole returns to single support on the
    welded one; lifting the welded one is an **exchange of support** (2.49,
    :func:`~compliantctl.legs.support_exchange.exchange_support`, encoder signs carried by joint)
@@ -78,6 +78,9 @@ class HybridSettings:
         Fall: a sole landing farther than this from level [rad].
     max_inadmissible_time : float
         Fall: the stance sole's wrench inadmissible this long in single support [s].
+    early_lift_off : float
+        How long before its planned time a lift-off happens already when the lifting sole's
+        normal force goes negative [s] (0: only at the plan).
     load_window : float or None
         The window after each touchdown for its peak gearbox torques [s] (default half the
         longest drive period, as :func:`~compliantctl.legs.touchdown_load.touchdown_gearbox_load`).
@@ -90,6 +93,7 @@ class HybridSettings:
     min_pelvis_height: float = 0.15
     max_sole_tilt: float = 0.2
     max_inadmissible_time: float = 0.05
+    early_lift_off: float = 0.05
     load_window: float | None = None
 
     def __post_init__(self) -> None:
@@ -99,6 +103,7 @@ class HybridSettings:
         check_scalar("hybrid min_pelvis_height", self.min_pelvis_height, unit="m")
         check_scalar("hybrid max_sole_tilt", self.max_sole_tilt, unit="rad", positive=True)
         check_scalar("hybrid max_inadmissible_time", self.max_inadmissible_time, unit="s", positive=True)
+        check_scalar("hybrid early_lift_off", self.early_lift_off, unit="s", nonnegative=True)
         if self.load_window is not None:
             check_scalar("hybrid load_window", self.load_window, unit="s", positive=True)
 
@@ -226,7 +231,7 @@ def simulate_hybrid(params, initial_state: np.ndarray, controller: Callable[[flo
     fall = None
     inadmissible_since = None
     guard = None if mode.double else touchdown_guard(mode.params, corners)
-    armed = False
+    armed = guard is not None and guard(x) > s.arm_height
     closing_target = None
     if mode.double:
         q0 = welded_configuration(mode.engine, x[:n], mode.stance)
@@ -342,7 +347,7 @@ def simulate_hybrid(params, initial_state: np.ndarray, controller: Callable[[flo
         if not pending:
             continue
         lifting = params.support.right_sole if pending[0].side == "right" else params.support.left_sole
-        early = lifting in wrenches and wrenches[lifting].normal_force < 0 and t >= pending[0].time - 0.5 * window
+        early = lifting in wrenches and wrenches[lifting].normal_force < 0 and t >= pending[0].time - s.early_lift_off
         if not (lift is not None and abs(t - lift.time) <= 1e-12) and not early:
             continue
         pending.pop(0)
@@ -362,7 +367,7 @@ def simulate_hybrid(params, initial_state: np.ndarray, controller: Callable[[flo
             x = np.array(ex.state)
         phases.append([mode.label, mode.stance, t])
         guard = touchdown_guard(mode.params, corners)
-        armed = False
+        armed = guard(x) > s.arm_height
         inadmissible_since = None
         rate = rate_of(mode)
         f = rate(t, x)

@@ -39,6 +39,11 @@ WALK = REPO / "designs" / "ccub-walk.toml"
 
 
 # ---------------------------------------------------------------------- a drop onto the ground
+#: the first stance sole's place in the run's world: turned 0.3 rad about z and moved, so that a
+#: wrong composition of the exchanges' frames shows
+WORLD = (np.array([[np.cos(0.3), -np.sin(0.3), 0.0], [np.sin(0.3), np.cos(0.3), 0.0], [0.0, 0.0, 1.0]]),
+         np.array([0.1, -0.2, 0.0]))
+
 @pytest.fixture(scope="module")
 def drop():
     """Single support on the right sole at the double-support plant's posture, the left sole lifted
@@ -66,7 +71,7 @@ def drop():
 def _drop_run(drop, step, end=0.024, early=0.0):
     params, x0, controller = drop
     return simulate_hybrid(params, x0, controller, start_time=0.0, end_time=end, initial_double=False,
-                           lift_offs=(LiftOff(0.018, "right"),),
+                           lift_offs=(LiftOff(0.018, "right"),), world_from_stance=WORLD,
                            settings=HybridSettings(step=step, arm_height=1e-3, load_window=0.005,
                                                    early_lift_off=early))
 

@@ -68,10 +68,10 @@ def drop():
     return params, x0, (lambda t, x: command)
 
 
-def _drop_run(drop, step, end=0.024, early=0.0):
+def _drop_run(drop, step, end=0.024, early=0.0, lift=0.018):
     params, x0, controller = drop
     return simulate_hybrid(params, x0, controller, start_time=0.0, end_time=end, initial_double=False,
-                           lift_offs=(LiftOff(0.018, "right"),), world_from_stance=WORLD,
+                           lift_offs=(LiftOff(lift, "right"),), world_from_stance=WORLD,
                            settings=HybridSettings(step=step, arm_height=1e-3, load_window=0.005,
                                                    early_lift_off=early))
 
@@ -89,6 +89,13 @@ def test_drop_goes_single_double_single_with_one_exchange(drop_run):
     td = run.touchdowns[0]
     assert 0.005 < td.time < 0.015, f"3 mm at 0.3 m/s lands after ~10 ms, got {td.time}"
     assert run.exchanges[0].time == pytest.approx(0.018, abs=1e-12), "the planned lift-off time, split into the step"
+
+
+def test_a_lift_off_planned_before_a_late_touchdown_happens_at_the_touchdown(drop):
+    run = _drop_run(drop, 4e-4, end=0.014, lift=0.004)
+    assert len(run.touchdowns) == 1 and len(run.exchanges) == 1
+    assert run.exchanges[0].time == run.touchdowns[0].time, "no double support left: the exchange at the landing"
+    assert run.phases[-1].phase == "single_left" and run.time[-1] == pytest.approx(0.014, abs=1e-12)
 
 
 def test_lift_off_comes_early_when_the_lifting_sole_pulls(drop):

@@ -15,7 +15,7 @@ Phases (deliverable D2.2 2.6.2):
    landed one closing);
 4. **lift-off** — at the planned time, or earlier at a sample where the lifting sole's normal
    force is negative (within ``early_lift_off`` of the plan; lift-offs are split into the step: the grid point before, the lift-off
-   instant, then the grid again). Lifting the closing sole returns to single support on the
+   instant, then the grid again; a lift-off planned before the touchdown happens at the touchdown). Lifting the closing sole returns to single support on the
    welded one; lifting the welded one is an **exchange of support** (2.49,
    :func:`~compliantctl.legs.support_exchange.exchange_support`, encoder signs carried by joint)
    after the joint rates are projected onto the closure (the acceleration-level closure drifts at
@@ -348,7 +348,7 @@ def simulate_hybrid(params, initial_state: np.ndarray, controller: Callable[[flo
             continue
         lifting = params.support.right_sole if pending[0].side == "right" else params.support.left_sole
         early = lifting in wrenches and wrenches[lifting].normal_force < 0 and t >= pending[0].time - s.early_lift_off
-        if not (lift is not None and abs(t - lift.time) <= 1e-12) and not early:
+        if not (lift is not None and t >= lift.time - 1e-12) and not early:
             continue
         pending.pop(0)
         phases[-1].append(t)

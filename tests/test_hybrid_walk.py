@@ -246,3 +246,47 @@ def test_two_step_walk_runs_without_a_fall_and_lands_where_planned(walk):
 
 def test_walk_is_continuous_in_world_across_the_exchange(walk):
     _check_exchanges_continuous(walk[1])
+
+
+# ---------------------------------------------------------------------- falls and bad input
+def test_standing_on_one_foot_with_the_com_beside_it_is_a_contact_fall(drop):
+    """The double-support posture's static equilibrium held on the right foot alone (the left sole
+    on the ground level but not a contact: single support): its centre of mass is between the
+    feet, outside the right sole, so the weld carries a moment no sole can. At rest only gravity
+    and the ground act, so the centre of pressure is the COM's ground projection and the normal
+    force the weight (Pinocchio's COM and masses on a fresh model); after max_inadmissible_time
+    the run ends with a contact fall naming the sole and the edge."""
+    params, _, _ = drop
+    eng = params.engine()
+    double = compliantctl.load_plant(DOUBLE)
+    op = static_equilibrium(eng, params.actuators, params.support, np.array(double.operating_point.joint_angles))
+    x = np.concatenate([op.joint_angles, op.motor_angles, np.zeros(20)])
+    command = LegsDynamics(params).holding_commands(op)
+    settings = HybridSettings(step=5e-4, max_inadmissible_time=0.02)
+    run = simulate_hybrid(params, x, lambda t, s: command, start_time=0.0, end_time=0.5, initial_double=False,
+                          settings=settings)
+    model, data = _fresh_model(params)
+    com = pin.centerOfMass(model, data, welded_configuration(eng, x[:10], "r_sole"))
+    assert settings.sole.edge_distances(com[:2]).min() < -0.005, "the COM is beside the right sole"
+    first = next(e for e in run.events if e.body == "r_sole")
+    assert first.kind == "rotation" and first.time == 0.0, first
+    fz = run.right_force[0, 2]
+    cop = np.array([-run.right_moment[0, 1] / fz, run.right_moment[0, 0] / fz])
+    assert np.abs(cop - com[:2]).max() < 1e-9, f"centre of pressure {cop} against the COM's projection {com[:2]}"
+    assert fz == pytest.approx(9.81 * sum(i.mass for i in model.inertias), rel=1e-9), "the weight on the sole"
+    fall = run.fall
+    assert run.fell and not run.touchdowns, (fall, run.touchdowns)
+    assert fall.quantity == "contact" and fall.body == "r_sole" and "centre of pressure" in fall.cause, fall
+    assert fall.time == run.time[-1] and fall.time == pytest.approx(0.02, abs=1.5 * settings.step), fall  # checked from the first step on
+
+
+def test_bad_input_is_a_named_error(drop):
+    params, x0, controller = drop
+    with pytest.raises(compliantctl.errors.ParameterError, match="single_right or single_left"):
+        simulate_hybrid(replace(params, support=Support(mode="double")), x0, controller, start_time=0, end_time=1)
+    with pytest.raises(compliantctl.errors.ParameterError, match="shape"):
+        simulate_hybrid(params, x0[:5], controller, start_time=0, end_time=1)
+    with pytest.raises(ValueError, match="step"):
+        HybridSettings(step=-1e-3)
+    with pytest.raises(ValueError, match="mu|friction"):
+        HybridSettings(mu=-0.1)

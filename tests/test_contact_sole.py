@@ -182,6 +182,19 @@ def test_welded_wrench_lift_off():
     assert lift.violations[0].condition == NORMAL_FORCE
 
 
+def test_welded_wrench_event_is_not_located_before_the_sample_it_follows():
+    """A sole pulling the ground (f_z < 0: the friction condition is not the broken one, yet its
+    margin μ max(f_z, 0) − |f_t| is negative) then pushing with too much tangential force: the
+    slip starts at the second sample, not extrapolated back through two negative margins (the
+    hybrid walk's landing sole, whose first samples pull)."""
+    sole = SolePolygon.rectangle(0.14, 0.07, name="l_sole")
+    t = np.array([0.0, 0.1, 0.2])
+    force = np.array([[0.28, 0.0, -0.3], [0.54, 0.0, 0.27], [0.54, 0.0, 0.27]])
+    events = welded_contact_events(t, force, np.zeros((3, 3)), sole, 0.8)
+    slip = next(e for e in events if e.kind == "slip")
+    assert slip.time == pytest.approx(0.1, abs=1e-12), f"slip located at {slip.time} s, before the sample it broke at"
+
+
 @pytest.mark.parametrize("make, words", [
     (lambda: RigidContact(mu=0.5, iterations=2.5), "whole number"),
     (lambda: RigidContact(mu=0.5, gap_tolerance=0.0), "gap_tolerance"),

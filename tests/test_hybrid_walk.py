@@ -241,6 +241,8 @@ def test_two_step_walk_runs_without_a_fall_and_lands_where_planned(walk):
         landed = track[np.flatnonzero(run.time == td.time)[-1]]
         assert np.abs(landed - where).max() < 5e-3, f"{td.sole} landed at {landed}, planned {where}"
         assert td.tilt < 0.01 and td.energy_loss >= 0.0
+        assert td.over_gearbox_peak(run.joint_names) == (), "a gentle planned landing stays under the catalog peaks"
+        assert np.all(np.abs(td.peak_spring_torque) >= np.abs(run.spring_torques[run.time == td.time][-1]) - 1e-12)
     assert np.all(run.pelvis[:, 2] > 0.4), "the pelvis stays up"
 
 

@@ -78,7 +78,7 @@ def welded_contact_events(time, force, moment, sole: SolePolygon, mu: float, *,
         starts = np.flatnonzero(failing & ~np.concatenate([[False], failing[:-1]]))
         for k in starts:
             when = float(t[k])
-            if k > 0 and np.isfinite(margin[k - 1]) and np.isfinite(margin[k]) and margin[k - 1] > margin[k]:
+            if k > 0 and np.isfinite(margin[k - 1]) and np.isfinite(margin[k]) and margin[k - 1] >= 0 > margin[k]:
                 when = float(t[k - 1] + (t[k] - t[k - 1]) * margin[k - 1] / (margin[k - 1] - margin[k]))
             broken = tuple(v for v in results[k].violations if v.condition == condition)
             detail = {LIFT_OFF: "the sole would lift", SLIP: "the sole would slide",

@@ -75,6 +75,22 @@ class TouchdownRecord:
         """½ Δvᵀ M Δv of the impact [J]."""
         return self.impact.energy_loss
 
+    def over_gearbox_peak(self, joint_names: tuple[str, ...]) -> tuple[str, ...]:
+        """The drives whose peak after this touchdown exceeds their gearbox's peak torque.
+
+        Parameters
+        ----------
+        joint_names : tuple of str
+            The run's joint order (:attr:`HybridRun.joint_names`).
+
+        Returns
+        -------
+        tuple of str
+            Those joints, in that order.
+        """
+        return tuple(j for j, peak, limit in zip(joint_names, self.peak_spring_torque, self.gearbox_peak_torque)
+                     if abs(peak) > limit)
+
 
 @dataclass(frozen=True, kw_only=True)
 class ExchangeRecord:

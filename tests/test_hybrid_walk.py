@@ -279,7 +279,8 @@ def test_standing_on_one_foot_with_the_com_beside_it_is_a_contact_fall(drop):
     fall = run.fall
     assert run.fell and not run.touchdowns, (fall, run.touchdowns)
     assert fall.quantity == "contact" and fall.body == "r_sole" and "centre of pressure" in fall.cause, fall
-    assert fall.time == run.time[-1] and fall.time == pytest.approx(0.02, abs=1.5 * settings.step), fall  # checked from the first step on
+    # inadmissibility is checked from the first step on, so the fall comes one step after 0.02 s
+    assert fall.time == run.time[-1] and fall.time == pytest.approx(0.02, abs=1.5 * settings.step), fall
 
 
 def test_bad_input_is_a_named_error(drop):

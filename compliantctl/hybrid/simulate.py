@@ -14,12 +14,14 @@ Phases (deliverable D2.2 2.6.2):
 3. **double support** — the closed chain at acceleration level (the old stance sole welded, the
    landed one closing);
 4. **lift-off** — at the planned time, or earlier at a sample where the lifting sole's normal
-   force is negative (within ``early_lift_off`` of the plan; lift-offs are split into the step: the grid point before, the lift-off
-   instant, then the grid again; a lift-off planned before the touchdown happens at the touchdown). Lifting the closing sole returns to single support on the
+   force is negative (within ``early_lift_off`` of the plan). A lift-off is split into the step
+   (the grid point before, the lift-off instant, then the grid again); one planned before the
+   touchdown happens at the touchdown. Lifting the closing sole returns to single support on the
    welded one; lifting the welded one is an **exchange of support** (2.49,
    :func:`~compliantctl.legs.support_exchange.exchange_support`, encoder signs carried by joint)
-   after the joint rates are projected onto the closure (the acceleration-level closure drifts at
-   O(h⁴); the projection removes the velocity part so the new stance sole is at rest).
+   after the joint rates are projected onto the closure (the acceleration-level closure drifts
+   without stabilisation, 2e-12 m on the walks; the projection removes its velocity part so the new
+   stance sole is at rest).
 
 The controller is a callback ``controller(time, state) → commands`` with state [θ, θm, θ', θm']
 and commands in the *initial* plant's joint order whatever the support (the simulator permutes),

@@ -112,6 +112,7 @@ class SerialArm:
         self.joint_dampings = np.array([a.joint_damping for a in params.actuators])
         self.motor_inertias = np.array([a.drive.rotor_inertia for a in params.actuators])
         self.motor_dampings = np.array([a.drive.viscous_damping for a in params.actuators])
+        self._spring_curves: dict[bool, tuple[StiffnessCurve, ...]] = {}  # the params are frozen: built once
 
     # ------------------------------------------------------------------ names, sizes
     @property
@@ -165,12 +166,15 @@ class SerialArm:
         tuple of StiffnessCurve
             One per joint (n); a linear spring is a one-segment curve.
         """
-        out = []
-        for a in self.actuators:
-            curve = a.drive.gearbox.stiffness_curve if a.drive.gearbox is not None else None
-            out.append(curve.in_series(a.stiffness) if gearbox_curve and curve is not None
-                       else StiffnessCurve(stiffnesses=(float(a.stiffness),), break_torques=()))
-        return tuple(out)
+        gearbox_curve = bool(gearbox_curve)
+        if gearbox_curve not in self._spring_curves:
+            out = []
+            for a in self.actuators:
+                curve = a.drive.gearbox.stiffness_curve if a.drive.gearbox is not None else None
+                out.append(curve.in_series(a.stiffness) if gearbox_curve and curve is not None
+                           else StiffnessCurve(stiffnesses=(float(a.stiffness),), break_torques=()))
+            self._spring_curves[gearbox_curve] = tuple(out)
+        return self._spring_curves[gearbox_curve]
 
     def with_stiffnesses(self, stiffnesses: Sequence[float]) -> "SerialArm":
         """The same arm with the joint springs' stiffnesses replaced.

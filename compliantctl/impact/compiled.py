@@ -157,6 +157,12 @@ def _file_digest(path: str, mtime_ns: int, size: int) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+@functools.lru_cache(maxsize=64)
+def _resolved(path: str, cwd: str) -> str:
+    """The absolute, symlink-free form of a path (resolved once per path and working directory)."""
+    return str(Path(cwd, path).resolve())
+
+
 def arm_structure(arm) -> tuple[str, str, tuple[str, ...], str, tuple[float, float, float], str]:
     """What an arm's generated code depends on, once the tools to make it are known present.
 
@@ -183,7 +189,7 @@ def arm_structure(arm) -> tuple[str, str, tuple[str, ...], str, tuple[float, flo
     except ImportError:
         raise MissingDependencyError("the compiled impact code needs adam-robotics[casadi]: "
                                      "pip install 'compliantctl[legs]'") from None
-    urdf = str(Path(arm.params.urdf).resolve())
+    urdf = _resolved(str(arm.params.urdf), os.getcwd())
     st = os.stat(urdf)
     return (urdf, _file_digest(urdf, st.st_mtime_ns, st.st_size), tuple(arm.joint_names),
             arm.params.end_effector, tuple(float(g) for g in arm.params.gravity), cc)
@@ -191,7 +197,7 @@ def arm_structure(arm) -> tuple[str, str, tuple[str, ...], str, tuple[float, flo
 
 def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector: str, gravity: Sequence[float],
                       segments: int):
-    """CasADi functions ``(x', τ_s, F, v, approach) = f(x, p)`` of the impact and ``τ_s(x, p)`` (module docstring).
+    """CasADi functions ``(x', τ_s, F, v, approach) = f(x, p)`` of the impact and its parts (module docstring).
 
     Parameters
     ----------
@@ -208,14 +214,16 @@ def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector
 
     Returns
     -------
-    (casadi.Function, casadi.Function, casadi.Function)
+    (casadi.Function, casadi.Function, casadi.Function, casadi.Function)
         ``arm_impact_rhs(x (4n,), p) -> (x_dot (4n,), spring_torques (n,) [N m],
         contact_force [N], end_effector_velocity (3,) [m/s], approach (2,))``, p from
         :func:`parameter_vector`, approach = (n·(p(q) − p_0) [m], n·v [m/s], nᵀ J M⁻¹ Jᵀ n
         [1/kg]) the end effector's signed distance into the surface, its rate and its mobility
         along n (1 / the effective mass); ``arm_impact_spring(x, p) -> spring_torques (n,) [N m]``
         alone; and ``arm_impact_samples(x, p) -> (spring_torques, contact_force,
-        end_effector_velocity)`` (no dynamics: the samples between long steps).
+        end_effector_velocity)`` (no dynamics: the samples between long steps); and
+        ``arm_impact_rate(x, p) -> x_dot`` alone (RK4's inner stages, which need nothing else).
+        M(q)⁻¹ is applied by a Cholesky factor M = Rᵀ R.
 
     Raises
     ------
@@ -252,19 +260,26 @@ def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector
     force = cs.fmax(kc * depth ** ec + cc * ramp * ramp * (3.0 - 2.0 * ramp) * cs.dot(normal, v), 0.0)
     mass = kd.mass_matrix(base, q)[6:, 6:]
     bias = kd.bias_force(base, q, zero, qd)[6:]
-    tau = spring - bj * qd - force * (jac.T @ normal)
-    qdd = cs.solve(mass, tau - bias)
-    tmdd = (motor - bm * tmd - spring) / jm
     lever = jac.T @ normal
-    approach = cs.vertcat(cs.dot(normal, position - p0), cs.dot(normal, v), cs.dot(lever, cs.solve(mass, lever)))
+    tau = spring - bj * qd - force * lever
+    # M = Rᵀ R (Cholesky; M is symmetric positive definite): two triangular solves, ~60 operations
+    # on 4 joints where CasADi's generic symbolic solve (QR) takes ~170
+    upper = cs.chol(mass)
+    qdd = cs.solve(upper, cs.solve(upper.T, tau - bias))
+    tmdd = (motor - bm * tmd - spring) / jm
+    lever_scaled = cs.solve(upper.T, lever)  # nᵀ J M⁻¹ Jᵀ n = |R⁻ᵀ Jᵀ n|²
+    approach = cs.vertcat(cs.dot(normal, position - p0), cs.dot(normal, v), cs.dot(lever_scaled, lever_scaled))
     # dense outputs: the generated code writes a sparse result's nonzeros only (a planar arm's v_z is a structural 0)
-    outputs = [cs.densify(e) for e in (cs.vertcat(qd, tmd, qdd, tmdd), spring, force, v, approach)]
+    x_dot = cs.densify(cs.vertcat(qd, tmd, qdd, tmdd))
+    outputs = [x_dot] + [cs.densify(e) for e in (spring, force, v, approach)]
     rhs = cs.Function("arm_impact_rhs", [x, p], outputs,
                       ["x", "p"], ["x_dot", "spring_torques", "contact_force", "end_effector_velocity", "approach"],
                       {"cse": True})
+    rate = cs.Function("arm_impact_rate", [x, p], [x_dot], ["x", "p"], ["x_dot"], {"cse": True})
     samples = cs.Function("arm_impact_samples", [x, p], [cs.densify(e) for e in (spring, force, v)], ["x", "p"],
                           ["spring_torques", "contact_force", "end_effector_velocity"], {"cse": True})
-    return rhs, cs.Function("arm_impact_spring", [x, p], [cs.densify(spring)], ["x", "p"], ["spring_torques"]), samples
+    return (rhs, cs.Function("arm_impact_spring", [x, p], [cs.densify(spring)], ["x", "p"], ["spring_torques"]),
+            samples, rate)
 
 
 #: The C loop around the generated right-hand side (NX, N, NP defined before it).
@@ -283,6 +298,12 @@ static void eval(work_t* wk, const double* x, double* dx, double* spring, double
   arm_impact_rhs(wk->arg, wk->res, wk->iw, wk->w, 0);
 }
 
+/* x -> x' alone (RK4's inner stages) */
+static void rate(work_t* wk, const double* x, double* dx) {
+  wk->arg[0] = x; wk->arg[1] = wk->p; wk->res[0] = dx;
+  arm_impact_rate(wk->arg, wk->res, wk->iw, wk->w, 0);
+}
+
 static void samples(work_t* wk, const double* x, double* spring, double* force, double* v) {
   wk->arg[0] = x; wk->arg[1] = wk->p; wk->res[0] = spring; wk->res[1] = force; wk->res[2] = v;
   arm_impact_samples(wk->arg, wk->res, wk->iw, wk->w, 0);
@@ -298,11 +319,11 @@ static int rk4(work_t* wk, const double* x, const double* k1, double H, double* 
   double y[NX], k2[NX], k3[NX], k4[NX];
   int i, bad = 0;
   for (i = 0; i < NX; ++i) y[i] = x[i] + H / 2 * k1[i];
-  eval(wk, y, k2, 0, 0, 0, 0);
+  rate(wk, y, k2);
   for (i = 0; i < NX; ++i) y[i] = x[i] + H / 2 * k2[i];
-  eval(wk, y, k3, 0, 0, 0, 0);
+  rate(wk, y, k3);
   for (i = 0; i < NX; ++i) y[i] = x[i] + H * k3[i];
-  eval(wk, y, k4, 0, 0, 0, 0);
+  rate(wk, y, k4);
   for (i = 0; i < NX; ++i) {
     out[i] = x[i] + H / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
     if (!isfinite(out[i])) bad = 1;
@@ -377,9 +398,9 @@ int impact_run(const double* x0, const double* p, double h, long long steps, lon
                long long* steps_taken) {
   int i;
   casadi_int sz_arg = 0, sz_res = 0, sz_iw = 0, sz_w = 0, sz[4];
-  int (*works[3])(casadi_int*, casadi_int*, casadi_int*, casadi_int*) = {
-    arm_impact_rhs_work, arm_impact_spring_work, arm_impact_samples_work};
-  for (i = 0; i < 3; ++i) {  /* one work space serves the three functions */
+  int (*works[4])(casadi_int*, casadi_int*, casadi_int*, casadi_int*) = {
+    arm_impact_rhs_work, arm_impact_spring_work, arm_impact_samples_work, arm_impact_rate_work};
+  for (i = 0; i < 4; ++i) {  /* one work space serves the four functions */
     works[i](sz, sz + 1, sz + 2, sz + 3);
     if (sz[0] > sz_arg) sz_arg = sz[0];
     if (sz[1] > sz_res) sz_res = sz[1];

@@ -187,12 +187,13 @@ class _Dynamics:
 def _spring_frequency(arm: SerialArm, q: np.ndarray) -> float:
     """The springs' fastest mode at q [rad/s]: M(q) and J_m against the spring stiffnesses k."""
     n = arm.n_joints
-    mass = np.zeros((2 * n, 2 * n))
+    mass, stiff = np.zeros((2 * n, 2 * n)), np.zeros((2 * n, 2 * n))
     mass[:n, :n] = arm.mass_matrix(q)
-    mass[n:, n:] = np.diag(arm.motor_inertias)
-    k = np.diag(arm.stiffnesses)
-    stiff = np.block([[k, -k], [-k, k]])
-    return float(np.sqrt(eigh(stiff, mass, eigvals_only=True)[-1]))
+    joints, motors = np.arange(n), np.arange(n, 2 * n)
+    mass[motors, motors] = arm.motor_inertias
+    stiff[joints, joints] = stiff[motors, motors] = arm.stiffnesses
+    stiff[joints, motors] = stiff[motors, joints] = -arm.stiffnesses
+    return float(np.sqrt(eigh(stiff, mass, eigvals_only=True, check_finite=False)[-1]))
 
 
 def coarse_step_factor(arm: SerialArm, start: ImpactStart, time_step: float) -> int:
@@ -216,7 +217,12 @@ def coarse_step_factor(arm: SerialArm, start: ImpactStart, time_step: float) -> 
     int
         m, a power of two in 1..16.
     """
-    limit = COARSE_FRACTION / (_spring_frequency(arm, start.q) * time_step)
+    return _coarse_factor(_spring_frequency(arm, start.q), time_step)
+
+
+def _coarse_factor(spring_frequency: float, time_step: float) -> int:
+    """:func:`coarse_step_factor` from the springs' fastest mode ω_s [rad/s] and h [s]."""
+    limit = COARSE_FRACTION / (spring_frequency * time_step)
     m = 1
     while 2 * m <= min(limit, MAX_COARSE_FACTOR):
         m *= 2
@@ -247,8 +253,12 @@ def stable_time_step(arm: SerialArm, start: ImpactStart, contact: HertzContact) 
     ParameterError
         When the step would fall below 1e-7 s (a configuration at a singularity of the arm).
     """
+    return _stable_time_step(arm, start, contact, _spring_frequency(arm, start.q))
 
-    omega2 = [_spring_frequency(arm, start.q) ** 2]
+
+def _stable_time_step(arm: SerialArm, start: ImpactStart, contact: HertzContact, spring_frequency: float) -> float:
+    """:func:`stable_time_step` with the springs' fastest mode ω_s [rad/s] at the start given."""
+    omega2 = [spring_frequency ** 2]
     m_n = arm.effective_mass(start.q, start.force_direction)
     speed = float(start.force_direction @ arm.jacobian(start.q) @ start.joint_velocities)
     if np.isfinite(m_n) and speed > 0:
@@ -315,8 +325,9 @@ def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, 
         raise ParameterError(f"backend: expected auto, compiled or python, got {backend!r}")
     check_scalar("duration", duration, unit="s", positive=True)
     contact = contact or HertzContact()
+    spring_frequency = _spring_frequency(arm, start.q)
     if time_step is None:
-        time_step = stable_time_step(arm, start, contact)
+        time_step = _stable_time_step(arm, start, contact, spring_frequency)
     check_scalar("time_step", time_step, unit="s", positive=True)
     if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
         raise ParameterError(f"record_every: expected a positive integer, got {record_every!r}")
@@ -330,7 +341,7 @@ def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, 
     steps = int(round(duration / time_step))
     run = None
     if backend != "python":
-        coarse = coarse_step_factor(arm, start, time_step) if coarse_factor is None else coarse_factor
+        coarse = _coarse_factor(spring_frequency, time_step) if coarse_factor is None else coarse_factor
         run = _compiled_run(arm, dyn, curves, contact, time_step, steps, record_every, backend, coarse)
     if run is None:
         if coarse_factor not in (None, 1):

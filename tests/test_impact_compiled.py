@@ -80,6 +80,26 @@ def test_longer_steps_away_from_the_contact_stay_within_1e_4_of_the_fixed_step(a
     np.testing.assert_allclose(fast.contact_force, slow.contact_force, rtol=0, atol=1e-4 * slow.peak_contact_force)
 
 
+def test_after_the_release_the_force_free_phase_inside_the_surface_takes_long_steps(arm, start):
+    """When the end effector leaves the surface, the geometric depth is still positive for a while
+    but the Hertz force is clipped to 0 (the damping term outweighs the spring term); the arm moves
+    freely, so the long steps hold there as out of contact (checked: no force at any fine-grid state
+    between a long step's ends). On this case (one touch, one release in 0.15 s) the run then takes at
+    most 10 % more RK4 steps than the floor of all-long steps, steps / m (the old driver stepped
+    that phase fine: 480 steps against the floor 375), and its peaks stay within 1e-4 of the fixed step."""
+    from compliantctl.impact.simulate import coarse_step_factor
+
+    kw = dict(duration=0.15, record_every=4, backend="compiled")
+    fast = simulate_impact(arm, start, **kw)
+    fine = simulate_impact(arm, start, coarse_factor=1, **kw)
+    on = fine.contact_force > 0
+    assert np.sum(on[:-1] & ~on[1:]) >= 1, "the case must release the surface"
+    floor = round(0.15 / fast.time_step) / coarse_step_factor(arm, start, fast.time_step)
+    assert fast.integration_steps <= 1.1 * floor, (fast.integration_steps, floor)
+    np.testing.assert_allclose(fast.peak_spring_torques, fine.peak_spring_torques, rtol=1e-4)
+    np.testing.assert_allclose(fast.contact_force, fine.contact_force, rtol=0, atol=1e-4 * fine.peak_contact_force)
+
+
 def test_compiled_run_reports_a_diverging_state_like_the_python_path(arm, start):
     messages = []
     for backend in ("compiled", "python"):

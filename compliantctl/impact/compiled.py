@@ -17,11 +17,14 @@ series with the joint spring) plus its damping, and F the Hertz contact of
 here runs the whole RK4 loop in one call (peaks at every step, samples every ``record_every``
 steps, a stop at the first non-finite state): with ``coarse = 1`` exactly the fixed-step loop of
 the Python path; with ``coarse = m > 1`` one RK4 step of up to m fine steps wherever the state
-allows it (out of contact with room to spare, or in contact past the damping ramp with m h times
-the contact's stiffness and damping rates ω_c = √(e k δ^{e−1} / m_n), c / m_n at most 0.2; else
-m/2, m/4 ... 1), the fine-grid states between by cubic Hermite interpolation on the step's ends
-and derivatives, and the step redone fine when its end has left its regime (a first touch, a
-release). The library is compiled once per URDF, joint list, end effector, gravity and number of
+allows it (free of force: away from the surface with room to spare at the approach speed, or
+leaving it — also while still geometrically inside it with the force clipped to 0, the damping
+term outweighing the spring term after a release, provided no fine-grid state of the step has a
+force; or in contact past the damping ramp with m h times the contact's stiffness and damping
+rates ω_c = √(e k δ^{e−1} / m_n), c / m_n at most 0.2; else m/2, m/4 ... 1), the fine-grid states
+between by cubic Hermite interpolation on the step's ends and derivatives, and the step redone
+fine when its end has left its regime (a first touch, a release). The right-hand side applies
+M(q)⁻¹ by a Cholesky factor, and RK4's inner stages call a function that computes x' alone. The library is compiled once per URDF, joint list, end effector, gravity and number of
 curve segments, and kept by :mod:`compliantctl.compile_cache` (private, digest-checked);
 stiffnesses, curves, inertias, dampings, the held motor torques, the surface and the contact are
 inputs, so a stiffness tuning reuses one library.
@@ -367,23 +370,49 @@ static double contact_rate(const double* approach, const double* p) {
 }
 
 /* The largest of coarse, coarse / 2, coarse / 4 ... fine steps one RK4 step may stand for at this
-   state: out of contact when the gap exceeds 3 m h |rate| + d; in contact when past the damping ramp
-   (depth > d + 3 m h |rate|) and m h times the contact's rates is at most fraction; else 1. */
+   state: without force when the gap exceeds 3 m h max(rate, 0) + d or the end effector is leaving
+   (rate < 0); in contact when past the damping ramp (depth > d + 3 m h max(-rate, 0)) and m h times
+   the contact's rates is at most fraction; else 1. */
 static long long coarse_allowed(const double* approach, double force, long long coarse, double h, double clearance,
                                 double fraction, const double* p) {
   long long m;
   for (m = coarse; m > 1; m /= 2) {
-    double H = m * h, reach = 3.0 * H * fabs(approach[1]);
-    if (force == 0.0 && approach[0] < -(reach + clearance)) return m;
-    if (force > 0.0 && approach[0] > clearance + reach && H * contact_rate(approach, p) <= fraction) return m;
+    double H = m * h, toward = 3.0 * H * fmax(approach[1], 0.0), away = 3.0 * H * fmax(-approach[1], 0.0);
+    if (force == 0.0 && (approach[0] < -(toward + clearance) || approach[1] < 0.0)) return m;
+    if (force > 0.0 && approach[0] > clearance + away && H * contact_rate(approach, p) <= fraction) return m;
   }
   return 1;
 }
 
-/* The end of a coarse step is in the regime its start was in (no first touch, no release, no ramp). */
+/* The end of a coarse step is in the regime its start was in (no first touch, no release, no ramp):
+   free (no force, and away from the surface or inside it with the force clipped to 0, leaving) or
+   in contact past the ramp. */
 static int same_regime(const double* a0, double f0, const double* a1, double f1, double H, double clearance) {
-  if (f0 == 0.0) return f1 == 0.0 && a1[0] < -(H * fabs(a1[1]));
-  return f1 > 0.0 && a1[0] > clearance + H * fabs(a1[1]);
+  if (f0 == 0.0) return f1 == 0.0 && (a1[0] < -(H * fmax(a1[1], 0.0)) || a1[0] >= 0.0);
+  return f1 > 0.0 && a1[0] > clearance + H * fmax(-a1[1], 0.0);
+}
+
+/* The state at s in [0, 1] of a step of H from x (derivative k) to xn (kn): cubic Hermite. */
+static void hermite(const double* x, const double* k, const double* xn, const double* kn, double H, double s,
+                    double* out) {
+  double s2 = s * s, s3 = s2 * s;
+  double h00 = 2 * s3 - 3 * s2 + 1, h10 = (s3 - 2 * s2 + s) * H, h01 = -2 * s3 + 3 * s2, h11 = (s3 - s2) * H;
+  int i;
+  for (i = 0; i < NX; ++i) out[i] = h00 * x[i] + h10 * k[i] + h01 * xn[i] + h11 * kn[i];
+}
+
+/* No contact force at any fine-grid state between the ends of a coarse step (a step started near or
+   inside the surface, leaving it, must not touch it again unseen). */
+static int force_free(work_t* wk, const double* x, const double* k, const double* xn, const double* kn, double H,
+                      long long m) {
+  double xs[NX], spring[N], force, v[3];
+  long long j;
+  for (j = 1; j < m; ++j) {
+    hermite(x, k, xn, kn, H, (double)j / m, xs);
+    samples(wk, xs, spring, &force, v);
+    if (force > 0.0) return 0;
+  }
+  return 1;
 }
 
 /* The run: fixed RK4 steps of h; with coarse > 1, away from the surface (out of contact at both
@@ -434,11 +463,11 @@ int impact_run(const double* x0, const double* p, double h, long long steps, lon
       H = m * h;
       if (rk4(&wk, x, k1, H, xn)) { status = 1; *fail_step = step; break; }
       eval(&wk, xn, kn, spring_n, &force_n, v_n, approach_n);
-      if (same_regime(approach, force, approach_n, force_n, H, clearance)) {
+      int near = force == 0.0 && approach[0] >= -(3.0 * H * fmax(approach[1], 0.0) + clearance);
+      if (same_regime(approach, force, approach_n, force_n, H, clearance)
+          && (!near || force_free(&wk, x, k1, xn, kn, H, m))) {
         for (j = 1; j < m; ++j) {
-          double s = (double)j / m, s2 = s * s, s3 = s2 * s;
-          double h00 = 2 * s3 - 3 * s2 + 1, h10 = (s3 - 2 * s2 + s) * H, h01 = -2 * s3 + 3 * s2, h11 = (s3 - s2) * H;
-          for (i = 0; i < NX; ++i) xs[i] = h00 * x[i] + h10 * k1[i] + h01 * xn[i] + h11 * kn[i];
+          hermite(x, k1, xn, kn, H, (double)j / m, xs);
           if ((step + j) % every == 0) {
             samples(&wk, xs, spring_s, &force_s, v_s);
             observe(&lg, step + j, xs, spring_s, force_s, v_s);
@@ -568,7 +597,7 @@ def _load(urdf_path: str, urdf_digest: str, joint_names: tuple[str, ...], end_ef
                           f'#define NP {parameter_size(n, segments)}\n{_DRIVER}')
         return driver
 
-    lib = compiled_library(f"impact_run_{key}", write_source, compiler=compiler, flags=("-O2",), link_flags=("-lm",))
+    lib = compiled_library(f"impact_run_{key}", write_source, compiler=compiler, flags=("-O3",), link_flags=("-lm",))
     return CompiledImpactRun(lib, n, segments)
 
 

@@ -303,8 +303,9 @@ def simulate_impact(arm: SerialArm, start: ImpactStart | WorstConfiguration, *, 
         else Python (a failed compile warns). With ``coarse_factor=1`` the two agree to round-off
         (tests: 1e-9 relative on the peaks).
     coarse_factor : int, optional
-        The compiled run's longest step, in fine steps m: where the state allows it (out of
-        contact with a gap to the surface of more than 3 such steps at the approach speed, or in
+        The compiled run's longest step, in fine steps m: where the state allows it (no force,
+        with a gap to the surface of more than 3 such steps at the approach speed or leaving the
+        surface, also while inside it with the force clipped to 0 after a release; or in
         contact past the damping ramp with m h times the contact's stiffness and damping rates at
         most 0.2; else m/2, m/4 ... 1), one RK4 step of m ``time_step`` stands for m steps and
         the states between come from cubic Hermite interpolation (peaks at every fine step,

@@ -11,14 +11,15 @@ Run with one BLAS thread::
 - one impact simulation of the found case (0.3 s simulated, the default step, the gearbox curves):
   the compiled run (adam + CasADi + C, :mod:`compliantctl.impact.compiled`) against the Python path
   over Pinocchio (the baseline), timed alternately (per round one Python run and ``--compiled-runs``
-  compiled ones), the best of each; both against the
-  simulated time (the goal: 100x faster than real time) and the largest peak difference.
+  compiled ones, default and fixed-step), the best of each; each against the simulated time (the
+  goal: 100x faster than real time), the largest peak difference, and the machine's load average.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import time
 from pathlib import Path
 
@@ -66,21 +67,25 @@ def main() -> None:
           f"(goal <= 5 s); random sampling for the same {search:.2f} s ({count} samples): |tau| = {sampled:.4f} N*m; "
           f"ratio search/random optimum = {abs(worst.torque) / max(sampled, 1e-12):.3f}")
     simulate_impact(arm, worst, duration=0.3, backend="compiled")  # compile (or load) outside the timing
-    times = {"compiled": [], "python": []}
-    peaks = {}
-    for _ in range(args.repeats):  # alternate: one Python run, then --compiled-runs compiled ones
-        for backend, runs in (("python", 1), ("compiled", args.compiled_runs)):
-            for _ in range(runs):
+    variants = {"python": dict(backend="python"), "compiled": dict(backend="compiled"),
+                "compiled, fixed step": dict(backend="compiled", coarse_factor=1)}
+    times = {name: [] for name in variants}
+    responses = {}
+    for _ in range(args.repeats):  # alternate: one Python run, then --compiled-runs of each compiled variant
+        for name, kw in variants.items():
+            for _ in range(1 if name == "python" else args.compiled_runs):
                 t0 = time.perf_counter()
-                resp = simulate_impact(arm, worst, duration=0.3, backend=backend)
-                times[backend].append(time.perf_counter() - t0)
-                peaks[backend] = resp.peak_spring_torques
-    fast, slow = min(times["compiled"]), min(times["python"])
-    diff = np.max(np.abs(peaks["compiled"] - peaks["python"]))
-    print(f"impact simulation: 0.3 s simulated (step {resp.time_step:.3g} s, {resp.integration_steps} RK4 steps compiled, "
-          f"best of {args.repeats} Python / {args.repeats * args.compiled_runs} compiled runs, alternate): "
-          f"compiled {fast * 1e3:.2f} ms = {0.3 / fast:.3g}x real time (goal 100x); Python {slow * 1e3:.1f} ms = "
-          f"{0.3 / slow:.3g}x real time; speed-up {slow / fast:.3g}x; peaks differ by {diff:.2g} N*m")
+                responses[name] = simulate_impact(arm, worst, duration=0.3, **kw)
+                times[name].append(time.perf_counter() - t0)
+    slow = min(times["python"])
+    reference = responses["python"]
+    print(f"impact simulation: 0.3 s simulated, step {reference.time_step:.3g} s, best of {args.repeats} Python / "
+          f"{args.repeats * args.compiled_runs} compiled runs each, alternate; load average {os.getloadavg()[0]:.2f}")
+    for name in variants:
+        best, resp = min(times[name]), responses[name]
+        diff = np.max(np.abs(resp.peak_spring_torques / reference.peak_spring_torques - 1))
+        print(f"  {name:22s} {best * 1e3:8.2f} ms = {0.3 / best:7.3g}x real time (goal 100x), {slow / best:6.3g}x the "
+              f"Python path; {resp.integration_steps} RK4 steps; peaks within {diff:.1e} relative of the Python path")
 
 if __name__ == "__main__":
     main()

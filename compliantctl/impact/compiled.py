@@ -17,11 +17,14 @@ series with the joint spring) plus its damping, and F the Hertz contact of
 here runs the whole RK4 loop in one call (peaks at every step, samples every ``record_every``
 steps, a stop at the first non-finite state): with ``coarse = 1`` exactly the fixed-step loop of
 the Python path; with ``coarse = m > 1`` one RK4 step of up to m fine steps wherever the state
-allows it (out of contact with room to spare, or in contact past the damping ramp with m h times
-the contact's stiffness and damping rates ω_c = √(e k δ^{e−1} / m_n), c / m_n at most 0.2; else
-m/2, m/4 ... 1), the fine-grid states between by cubic Hermite interpolation on the step's ends
-and derivatives, and the step redone fine when its end has left its regime (a first touch, a
-release). The library is compiled once per URDF, joint list, end effector, gravity and number of
+allows it (free of force: away from the surface with room to spare at the approach speed, or
+leaving it — also while still geometrically inside it with the force clipped to 0, the damping
+term outweighing the spring term after a release, provided no fine-grid state of the step has a
+force; or in contact past the damping ramp with m h times the contact's stiffness and damping
+rates ω_c = √(e k δ^{e−1} / m_n), c / m_n at most 0.2; else m/2, m/4 ... 1), the fine-grid states
+between by cubic Hermite interpolation on the step's ends and derivatives, and the step redone
+fine when its end has left its regime (a first touch, a release). The right-hand side applies
+M(q)⁻¹ by a Cholesky factor, and RK4's inner stages call a function that computes x' alone. The library is compiled once per URDF, joint list, end effector, gravity and number of
 curve segments, and kept by :mod:`compliantctl.compile_cache` (private, digest-checked);
 stiffnesses, curves, inertias, dampings, the held motor torques, the surface and the contact are
 inputs, so a stiffness tuning reuses one library.
@@ -157,6 +160,12 @@ def _file_digest(path: str, mtime_ns: int, size: int) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+@functools.lru_cache(maxsize=64)
+def _resolved(path: str, cwd: str) -> str:
+    """The absolute, symlink-free form of a path (resolved once per path and working directory)."""
+    return str(Path(cwd, path).resolve())
+
+
 def arm_structure(arm) -> tuple[str, str, tuple[str, ...], str, tuple[float, float, float], str]:
     """What an arm's generated code depends on, once the tools to make it are known present.
 
@@ -183,7 +192,7 @@ def arm_structure(arm) -> tuple[str, str, tuple[str, ...], str, tuple[float, flo
     except ImportError:
         raise MissingDependencyError("the compiled impact code needs adam-robotics[casadi]: "
                                      "pip install 'compliantctl[legs]'") from None
-    urdf = str(Path(arm.params.urdf).resolve())
+    urdf = _resolved(str(arm.params.urdf), os.getcwd())
     st = os.stat(urdf)
     return (urdf, _file_digest(urdf, st.st_mtime_ns, st.st_size), tuple(arm.joint_names),
             arm.params.end_effector, tuple(float(g) for g in arm.params.gravity), cc)
@@ -191,7 +200,7 @@ def arm_structure(arm) -> tuple[str, str, tuple[str, ...], str, tuple[float, flo
 
 def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector: str, gravity: Sequence[float],
                       segments: int):
-    """CasADi functions ``(x', τ_s, F, v, approach) = f(x, p)`` of the impact and ``τ_s(x, p)`` (module docstring).
+    """CasADi functions ``(x', τ_s, F, v, approach) = f(x, p)`` of the impact and its parts (module docstring).
 
     Parameters
     ----------
@@ -208,14 +217,16 @@ def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector
 
     Returns
     -------
-    (casadi.Function, casadi.Function, casadi.Function)
+    (casadi.Function, casadi.Function, casadi.Function, casadi.Function)
         ``arm_impact_rhs(x (4n,), p) -> (x_dot (4n,), spring_torques (n,) [N m],
         contact_force [N], end_effector_velocity (3,) [m/s], approach (2,))``, p from
         :func:`parameter_vector`, approach = (n·(p(q) − p_0) [m], n·v [m/s], nᵀ J M⁻¹ Jᵀ n
         [1/kg]) the end effector's signed distance into the surface, its rate and its mobility
         along n (1 / the effective mass); ``arm_impact_spring(x, p) -> spring_torques (n,) [N m]``
         alone; and ``arm_impact_samples(x, p) -> (spring_torques, contact_force,
-        end_effector_velocity)`` (no dynamics: the samples between long steps).
+        end_effector_velocity)`` (no dynamics: the samples between long steps); and
+        ``arm_impact_rate(x, p) -> x_dot`` alone (RK4's inner stages, which need nothing else).
+        M(q)⁻¹ is applied by a Cholesky factor M = Rᵀ R.
 
     Raises
     ------
@@ -252,19 +263,26 @@ def casadi_impact_rhs(urdf: str | Path, joint_names: Sequence[str], end_effector
     force = cs.fmax(kc * depth ** ec + cc * ramp * ramp * (3.0 - 2.0 * ramp) * cs.dot(normal, v), 0.0)
     mass = kd.mass_matrix(base, q)[6:, 6:]
     bias = kd.bias_force(base, q, zero, qd)[6:]
-    tau = spring - bj * qd - force * (jac.T @ normal)
-    qdd = cs.solve(mass, tau - bias)
-    tmdd = (motor - bm * tmd - spring) / jm
     lever = jac.T @ normal
-    approach = cs.vertcat(cs.dot(normal, position - p0), cs.dot(normal, v), cs.dot(lever, cs.solve(mass, lever)))
+    tau = spring - bj * qd - force * lever
+    # M = Rᵀ R (Cholesky; M is symmetric positive definite): two triangular solves, ~60 operations
+    # on 4 joints where CasADi's generic symbolic solve (QR) takes ~170
+    upper = cs.chol(mass)
+    qdd = cs.solve(upper, cs.solve(upper.T, tau - bias))
+    tmdd = (motor - bm * tmd - spring) / jm
+    lever_scaled = cs.solve(upper.T, lever)  # nᵀ J M⁻¹ Jᵀ n = |R⁻ᵀ Jᵀ n|²
+    approach = cs.vertcat(cs.dot(normal, position - p0), cs.dot(normal, v), cs.dot(lever_scaled, lever_scaled))
     # dense outputs: the generated code writes a sparse result's nonzeros only (a planar arm's v_z is a structural 0)
-    outputs = [cs.densify(e) for e in (cs.vertcat(qd, tmd, qdd, tmdd), spring, force, v, approach)]
+    x_dot = cs.densify(cs.vertcat(qd, tmd, qdd, tmdd))
+    outputs = [x_dot] + [cs.densify(e) for e in (spring, force, v, approach)]
     rhs = cs.Function("arm_impact_rhs", [x, p], outputs,
                       ["x", "p"], ["x_dot", "spring_torques", "contact_force", "end_effector_velocity", "approach"],
                       {"cse": True})
+    rate = cs.Function("arm_impact_rate", [x, p], [x_dot], ["x", "p"], ["x_dot"], {"cse": True})
     samples = cs.Function("arm_impact_samples", [x, p], [cs.densify(e) for e in (spring, force, v)], ["x", "p"],
                           ["spring_torques", "contact_force", "end_effector_velocity"], {"cse": True})
-    return rhs, cs.Function("arm_impact_spring", [x, p], [cs.densify(spring)], ["x", "p"], ["spring_torques"]), samples
+    return (rhs, cs.Function("arm_impact_spring", [x, p], [cs.densify(spring)], ["x", "p"], ["spring_torques"]),
+            samples, rate)
 
 
 #: The C loop around the generated right-hand side (NX, N, NP defined before it).
@@ -283,6 +301,12 @@ static void eval(work_t* wk, const double* x, double* dx, double* spring, double
   arm_impact_rhs(wk->arg, wk->res, wk->iw, wk->w, 0);
 }
 
+/* x -> x' alone (RK4's inner stages) */
+static void rate(work_t* wk, const double* x, double* dx) {
+  wk->arg[0] = x; wk->arg[1] = wk->p; wk->res[0] = dx;
+  arm_impact_rate(wk->arg, wk->res, wk->iw, wk->w, 0);
+}
+
 static void samples(work_t* wk, const double* x, double* spring, double* force, double* v) {
   wk->arg[0] = x; wk->arg[1] = wk->p; wk->res[0] = spring; wk->res[1] = force; wk->res[2] = v;
   arm_impact_samples(wk->arg, wk->res, wk->iw, wk->w, 0);
@@ -298,11 +322,11 @@ static int rk4(work_t* wk, const double* x, const double* k1, double H, double* 
   double y[NX], k2[NX], k3[NX], k4[NX];
   int i, bad = 0;
   for (i = 0; i < NX; ++i) y[i] = x[i] + H / 2 * k1[i];
-  eval(wk, y, k2, 0, 0, 0, 0);
+  rate(wk, y, k2);
   for (i = 0; i < NX; ++i) y[i] = x[i] + H / 2 * k2[i];
-  eval(wk, y, k3, 0, 0, 0, 0);
+  rate(wk, y, k3);
   for (i = 0; i < NX; ++i) y[i] = x[i] + H * k3[i];
-  eval(wk, y, k4, 0, 0, 0, 0);
+  rate(wk, y, k4);
   for (i = 0; i < NX; ++i) {
     out[i] = x[i] + H / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
     if (!isfinite(out[i])) bad = 1;
@@ -346,23 +370,49 @@ static double contact_rate(const double* approach, const double* p) {
 }
 
 /* The largest of coarse, coarse / 2, coarse / 4 ... fine steps one RK4 step may stand for at this
-   state: out of contact when the gap exceeds 3 m h |rate| + d; in contact when past the damping ramp
-   (depth > d + 3 m h |rate|) and m h times the contact's rates is at most fraction; else 1. */
+   state: without force when the gap exceeds 3 m h max(rate, 0) + d or the end effector is leaving
+   (rate < 0); in contact when past the damping ramp (depth > d + 3 m h max(-rate, 0)) and m h times
+   the contact's rates is at most fraction; else 1. */
 static long long coarse_allowed(const double* approach, double force, long long coarse, double h, double clearance,
                                 double fraction, const double* p) {
   long long m;
   for (m = coarse; m > 1; m /= 2) {
-    double H = m * h, reach = 3.0 * H * fabs(approach[1]);
-    if (force == 0.0 && approach[0] < -(reach + clearance)) return m;
-    if (force > 0.0 && approach[0] > clearance + reach && H * contact_rate(approach, p) <= fraction) return m;
+    double H = m * h, toward = 3.0 * H * fmax(approach[1], 0.0), away = 3.0 * H * fmax(-approach[1], 0.0);
+    if (force == 0.0 && (approach[0] < -(toward + clearance) || approach[1] < 0.0)) return m;
+    if (force > 0.0 && approach[0] > clearance + away && H * contact_rate(approach, p) <= fraction) return m;
   }
   return 1;
 }
 
-/* The end of a coarse step is in the regime its start was in (no first touch, no release, no ramp). */
+/* The end of a coarse step is in the regime its start was in (no first touch, no release, no ramp):
+   free (no force, and away from the surface or inside it with the force clipped to 0, leaving) or
+   in contact past the ramp. */
 static int same_regime(const double* a0, double f0, const double* a1, double f1, double H, double clearance) {
-  if (f0 == 0.0) return f1 == 0.0 && a1[0] < -(H * fabs(a1[1]));
-  return f1 > 0.0 && a1[0] > clearance + H * fabs(a1[1]);
+  if (f0 == 0.0) return f1 == 0.0 && (a1[0] < -(H * fmax(a1[1], 0.0)) || a1[0] >= 0.0);
+  return f1 > 0.0 && a1[0] > clearance + H * fmax(-a1[1], 0.0);
+}
+
+/* The state at s in [0, 1] of a step of H from x (derivative k) to xn (kn): cubic Hermite. */
+static void hermite(const double* x, const double* k, const double* xn, const double* kn, double H, double s,
+                    double* out) {
+  double s2 = s * s, s3 = s2 * s;
+  double h00 = 2 * s3 - 3 * s2 + 1, h10 = (s3 - 2 * s2 + s) * H, h01 = -2 * s3 + 3 * s2, h11 = (s3 - s2) * H;
+  int i;
+  for (i = 0; i < NX; ++i) out[i] = h00 * x[i] + h10 * k[i] + h01 * xn[i] + h11 * kn[i];
+}
+
+/* No contact force at any fine-grid state between the ends of a coarse step (a step started near or
+   inside the surface, leaving it, must not touch it again unseen). */
+static int force_free(work_t* wk, const double* x, const double* k, const double* xn, const double* kn, double H,
+                      long long m) {
+  double xs[NX], spring[N], force, v[3];
+  long long j;
+  for (j = 1; j < m; ++j) {
+    hermite(x, k, xn, kn, H, (double)j / m, xs);
+    samples(wk, xs, spring, &force, v);
+    if (force > 0.0) return 0;
+  }
+  return 1;
 }
 
 /* The run: fixed RK4 steps of h; with coarse > 1, away from the surface (out of contact at both
@@ -377,9 +427,9 @@ int impact_run(const double* x0, const double* p, double h, long long steps, lon
                long long* steps_taken) {
   int i;
   casadi_int sz_arg = 0, sz_res = 0, sz_iw = 0, sz_w = 0, sz[4];
-  int (*works[3])(casadi_int*, casadi_int*, casadi_int*, casadi_int*) = {
-    arm_impact_rhs_work, arm_impact_spring_work, arm_impact_samples_work};
-  for (i = 0; i < 3; ++i) {  /* one work space serves the three functions */
+  int (*works[4])(casadi_int*, casadi_int*, casadi_int*, casadi_int*) = {
+    arm_impact_rhs_work, arm_impact_spring_work, arm_impact_samples_work, arm_impact_rate_work};
+  for (i = 0; i < 4; ++i) {  /* one work space serves the four functions */
     works[i](sz, sz + 1, sz + 2, sz + 3);
     if (sz[0] > sz_arg) sz_arg = sz[0];
     if (sz[1] > sz_res) sz_res = sz[1];
@@ -413,11 +463,11 @@ int impact_run(const double* x0, const double* p, double h, long long steps, lon
       H = m * h;
       if (rk4(&wk, x, k1, H, xn)) { status = 1; *fail_step = step; break; }
       eval(&wk, xn, kn, spring_n, &force_n, v_n, approach_n);
-      if (same_regime(approach, force, approach_n, force_n, H, clearance)) {
+      int near = force == 0.0 && approach[0] >= -(3.0 * H * fmax(approach[1], 0.0) + clearance);
+      if (same_regime(approach, force, approach_n, force_n, H, clearance)
+          && (!near || force_free(&wk, x, k1, xn, kn, H, m))) {
         for (j = 1; j < m; ++j) {
-          double s = (double)j / m, s2 = s * s, s3 = s2 * s;
-          double h00 = 2 * s3 - 3 * s2 + 1, h10 = (s3 - 2 * s2 + s) * H, h01 = -2 * s3 + 3 * s2, h11 = (s3 - s2) * H;
-          for (i = 0; i < NX; ++i) xs[i] = h00 * x[i] + h10 * k1[i] + h01 * xn[i] + h11 * kn[i];
+          hermite(x, k1, xn, kn, H, (double)j / m, xs);
           if ((step + j) % every == 0) {
             samples(&wk, xs, spring_s, &force_s, v_s);
             observe(&lg, step + j, xs, spring_s, force_s, v_s);
@@ -547,7 +597,7 @@ def _load(urdf_path: str, urdf_digest: str, joint_names: tuple[str, ...], end_ef
                           f'#define NP {parameter_size(n, segments)}\n{_DRIVER}')
         return driver
 
-    lib = compiled_library(f"impact_run_{key}", write_source, compiler=compiler, flags=("-O2",), link_flags=("-lm",))
+    lib = compiled_library(f"impact_run_{key}", write_source, compiler=compiler, flags=("-O3",), link_flags=("-lm",))
     return CompiledImpactRun(lib, n, segments)
 
 

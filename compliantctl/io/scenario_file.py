@@ -33,6 +33,7 @@ design has no inline table). Layout::
     max_saturation_time = "0.05 s"       # time the supply voltage clips
     max_linear_deviation = "20 %"        # nonlinear vs linear closed loop, of the tracked outputs
     min_zmp_margin = "1 cm"              # legs: the multibody ZMP this far inside the support polygon
+    friction_coefficient = 0.8           # legs: mu of the soles; each welded sole must not lift, rotate or slide
 
     [[verify.scenario]]
     name = "step"
@@ -139,6 +140,8 @@ def _parse_spec(t: Table, base: VerifySpec, given: list[tuple[str, str, Any]]) -
             values[key] = t.quantity(key, "s", nonnegative=True)
         elif key == "min_zmp_margin":
             values[key] = t.quantity(key, "m")
+        elif key == "friction_coefficient":
+            values[key] = t.quantity(key, "1", nonnegative=True)
         else:  # errors in the tracked output's SI unit, checked against the model later
             if isinstance(t.data[key], str):
                 given.append((t.where(key), REFERENCE_UNIT, t.data[key]))

@@ -154,6 +154,9 @@ def _spec_section() -> Section:
         elif f.name == "min_zmp_margin":
             keys.append(Key(name=f.name, value="quantity", unit="m", default=default, default_doc=shown,
                             doc=text + off))
+        elif f.name == "friction_coefficient":
+            keys.append(Key(name=f.name, value="quantity", unit="1", default=default, default_doc=shown,
+                            constraint=">= 0", doc=text.replace("``None`` leaves", "`false` leaves")))
         else:  # _OUTPUT_UNIT, and any other field: the reader takes it in the tracked output's unit
             keys.append(Key(name=f.name, value="any", default=default, default_doc=shown, constraint=">= 0",
                             value_doc="number or quantity",

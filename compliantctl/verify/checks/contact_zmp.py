@@ -25,7 +25,7 @@ from ...walking.multibody import configuration_rates, multibody_zmp
 from ...walking.patterns import FootGeometry
 from ...walking.reference import inside_polygon, support_polygon
 
-__all__ = ["ZMPMetrics", "contact_zmp_metrics"]
+__all__ = ["ZMPMetrics", "WeldedMotion", "welded_motion", "contact_zmp_metrics", "scenario_foot"]
 
 
 @dataclass(frozen=True)
@@ -51,7 +51,88 @@ class ZMPMetrics:
     polygon: tuple[tuple[float, float], ...]
 
 
-def contact_zmp_metrics(signals, model, *, foot: FootGeometry | None = None) -> ZMPMetrics:
+@dataclass(frozen=True, eq=False)  # arrays inside
+class WeldedMotion:
+    """The multibody motion of a welded legs run, sample by sample (stance sole at the world origin).
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+        Sample times [s].
+    theta : ndarray, shape (N, n_joints)
+        Joint angles θ₀ + δθ [rad].
+    configurations : ndarray, shape (N, nq)
+        Free-flyer configurations q (base position [m], quaternion, joint angles [rad]).
+    velocities, accelerations : ndarray, shape (N, nv)
+        Their tangent rates by central differences [m/s, rad/s; m/s^2, rad/s^2].
+    """
+
+    time: np.ndarray
+    theta: np.ndarray
+    configurations: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+
+
+def welded_motion(signals, model) -> WeldedMotion:
+    """Rebuild the multibody motion of a legs run from its joint angles (see the module).
+
+    Parameters
+    ----------
+    signals : Trajectory
+        The run at equally spaced samples, with a ``theta_<joint>`` signal (deviation from the
+        operating point [rad]) for every joint.
+    model : LegsModel
+        The legs plant the run used.
+
+    Returns
+    -------
+    WeldedMotion
+        Times [s], joint angles [rad], configurations and their rates.
+
+    Raises
+    ------
+    ScenarioError
+        For a plant without joints or a run without a joint's angle.
+    """
+    joints = tuple(getattr(model, "joint_names", ()))
+    if not joints:
+        raise ScenarioError("the contact checks need a legs plant (with joints)")
+    missing = [j for j in joints if f"theta_{j}" not in signals]
+    if missing:
+        raise ScenarioError(f"the contact checks need the angle of every joint; the run has none for {missing}")
+    engine = model.params.engine()
+    t = np.asarray(signals.time, dtype=float)
+    theta0 = np.asarray(model.operating_point.joint_angles, dtype=float)
+    theta = theta0 + np.column_stack([np.asarray(signals[f"theta_{j}"], dtype=float) for j in joints])
+    configs = np.array([welded_configuration(engine, th, model.stance_frame) for th in theta])
+    ts = float(t[1] - t[0]) if t.size > 1 else 1.0
+    vel, acc = configuration_rates(engine, configs, ts)
+    return WeldedMotion(time=t, theta=theta, configurations=configs, velocities=vel, accelerations=acc)
+
+
+def scenario_foot(scenario) -> FootGeometry:
+    """The sole rectangle of a scenario: its pattern file's ``[foot]``, else the default cCub sole.
+
+    Parameters
+    ----------
+    scenario : ScenarioDefinition
+        A scenario; one naming a pattern file (``trajectory_pattern``) carries that pattern's foot.
+
+    Returns
+    -------
+    FootGeometry
+        Length, width and centre offset [m]; without a pattern file
+        :class:`~compliantctl.walking.patterns.FootGeometry`'s defaults (0.14 m by 0.07 m,
+        centre 0.02 m ahead of the sole frame: the soles of ``plants/ccub-legs.urdf``).
+    """
+    pattern = getattr(scenario, "trajectory_pattern", None)
+    foot = getattr(pattern[1], "foot", None) if pattern is not None else None
+    return foot if isinstance(foot, FootGeometry) else FootGeometry()
+
+
+def contact_zmp_metrics(signals, model, *, foot: FootGeometry | None = None,
+                        motion: WeldedMotion | None = None) -> ZMPMetrics:
     """The ZMP of the run's total ground wrench and its smallest margin inside the support polygon.
 
     Parameters
@@ -66,6 +147,8 @@ def contact_zmp_metrics(signals, model, *, foot: FootGeometry | None = None) -> 
         The sole rectangle [m]; default :class:`~compliantctl.walking.patterns.FootGeometry`'s
         (0.14 m by 0.07 m, centre 0.02 m ahead of the sole frame: the cCub sole of the
         pattern files).
+    motion : WeldedMotion, optional
+        The run's motion if already rebuilt (:func:`welded_motion`).
 
     Returns
     -------
@@ -78,21 +161,12 @@ def contact_zmp_metrics(signals, model, *, foot: FootGeometry | None = None) -> 
         For a plant without joints or a run without a joint's angle, or a sample whose
         vertical ground force is not positive (the feet would lift: the ZMP is undefined).
     """
-    joints = tuple(getattr(model, "joint_names", ()))
-    if not joints:
-        raise ScenarioError("the contact-ZMP check needs a legs plant (with joints)")
-    missing = [j for j in joints if f"theta_{j}" not in signals]
-    if missing:
-        raise ScenarioError(f"the contact-ZMP check needs the angle of every joint; the run has none for {missing}")
+    motion = motion or welded_motion(signals, model)
     foot = foot or FootGeometry()
     engine = model.params.engine()
-    t = np.asarray(signals.time, dtype=float)
+    t, configs, vel, acc = motion.time, motion.configurations, motion.velocities, motion.accelerations
     theta0 = np.asarray(model.operating_point.joint_angles, dtype=float)
-    theta = theta0 + np.column_stack([np.asarray(signals[f"theta_{j}"], dtype=float) for j in joints])
     stance = model.stance_frame
-    configs = np.array([welded_configuration(engine, th, stance) for th in theta])
-    ts = float(t[1] - t[0]) if t.size > 1 else 1.0
-    vel, acc = configuration_rates(engine, configs, ts)
     try:
         zmp = np.array([multibody_zmp(engine, configs[k], vel[k], acc[k]) for k in range(t.size)])
     except PatternError as exc:

@@ -26,7 +26,11 @@ Definitions (t_s: time of the step, A: its amplitude, r: the reference, y: the o
   skipped, with the reason;
 - saturation: total time a command clips at the supply voltage;
 - linear deviation: max |y − y_lin| over max |y_lin − y_lin(0)| of the tracked outputs, with
-  y_lin the same scenario with every nonlinearity off.
+  y_lin the same scenario with every nonlinearity off;
+- feet (legs plants): each welded sole's ground wrench against the sole and μ
+  (:mod:`~compliantctl.verify.checks.foot_contact`): smallest normal force [N] ≥ 0, smallest
+  centre-of-pressure margin [m] ≥ 0, peak tangential/normal force ratio ≤ μ, with every lift,
+  rotation about an edge and slip it would have made (time, foot, cause).
 """
 
 from __future__ import annotations
@@ -38,15 +42,18 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..._summary import compact_repr
+from ...contact.events import LIFT_OFF, ROTATION, SLIP
 from ...errors import ScenarioError
+from ...legs.model import LegsModel
 from ..scenarios.definition import ScenarioDefinition, VerifySpec
-from .contact_zmp import ZMPMetrics, contact_zmp_metrics
+from .contact_zmp import ZMPMetrics, contact_zmp_metrics, scenario_foot, welded_motion
+from .foot_contact import FootContactMetrics, foot_contact_metrics
 
 __all__ = ["StepMetrics", "TrackingMetrics", "StabilityMetrics", "TorqueMetrics", "CurrentMetrics",
            "SaturationMetrics", "LinearDeviation", "RmsCurrentMetrics", "AverageTorqueMetrics", "rms_value",
            "mean_absolute_value", "ScenarioMetrics", "Check", "Verdict", "step_metrics",
            "tracking_metrics", "stability_metrics", "saturation_time", "linear_deviation", "gearbox_springs",
-           "scenario_metrics", "judge", "to_jsonable"]
+           "scenario_metrics", "judge", "foot_contact_checks", "to_jsonable"]
 
 #: The stability check's thresholds, shared by :func:`stability_metrics` (its defaults) and
 #: :func:`judge` (its messages): late/early deviation ratio [-], settled floor as a fraction of
@@ -212,6 +219,7 @@ class ScenarioMetrics:
     zmp: ZMPMetrics | None = None
     rms_currents: tuple[RmsCurrentMetrics, ...] = ()
     average_torques: tuple[AverageTorqueMetrics, ...] = ()
+    foot_contact: FootContactMetrics | None = None
 
     def __repr__(self) -> str:
         return compact_repr(self)
@@ -646,12 +654,19 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
             key = f"sat_{kind}_{drive.name}"
             if key in signals:
                 saturation.append(saturation_time(t, signals[key], signal=drive.name, kind=kind))
-    zmp = contact_zmp_metrics(signals, model) if scenario.spec.min_zmp_margin is not None else None
+    spec = scenario.spec
+    zmp = feet = None
+    if isinstance(model, LegsModel) and (spec.min_zmp_margin is not None or spec.friction_coefficient is not None):
+        motion, foot = welded_motion(signals, model), scenario_foot(scenario)
+        if spec.min_zmp_margin is not None:
+            zmp = contact_zmp_metrics(signals, model, foot=foot, motion=motion)
+        if spec.friction_coefficient is not None:
+            feet = foot_contact_metrics(signals, model, mu=spec.friction_coefficient, foot=foot, motion=motion)
     return ScenarioMetrics(scenario=scenario.name, duration=float(scenario.duration), stability=stability,
                            steps=tuple(steps), tracking=tuple(tracking), torques=tuple(torques),
                            currents=tuple(currents), saturation=tuple(saturation), linear=tuple(deviations),
                            zmp=zmp, rms_currents=tuple(rms_currents),
-                           average_torques=tuple(average_torques))
+                           average_torques=tuple(average_torques), foot_contact=feet)
 
 
 # ---------------------------------------------------------------------- verdict
@@ -760,8 +775,58 @@ def judge(metrics: ScenarioMetrics, spec: VerifySpec) -> Verdict:
                             f"multibody ZMP ({z.zmp[0]:.4g}, {z.zmp[1]:.4g}) m at t = {z.time:.3f} s is "
                             f"{abs(z.min_margin):.4g} m {where} the support polygon's edge ("
                             f"{'at least' if ok else 'less than'} the margin {spec.min_zmp_margin:.4g} m)"))
+    if spec.friction_coefficient is not None and metrics.foot_contact is not None:
+        checks.extend(foot_contact_checks(metrics.foot_contact))
     return Verdict(scenario=metrics.scenario, checks=tuple(c for c in checks if c is not None),
                    skipped=tuple(skipped))
+
+
+def _listed(events: Sequence[Any], limit: int = 3) -> str:
+    shown = "; ".join(str(e) for e in events[:limit])
+    return shown + (f"; and {len(events) - limit} more" if len(events) > limit else "")
+
+
+def foot_contact_checks(feet: FootContactMetrics) -> tuple[Check, ...]:
+    """Three checks per welded sole: no lift, no rotation about an edge, no slip.
+
+    Parameters
+    ----------
+    feet : FootContactMetrics
+        The run's soles (:func:`~compliantctl.verify.checks.foot_contact.foot_contact_metrics`).
+
+    Returns
+    -------
+    tuple of Check
+        Per foot ``foot_lift[<foot>]`` (value: smallest normal force [N], threshold 0),
+        ``foot_rotation[<foot>]`` (smallest centre-of-pressure margin inside the sole [m],
+        threshold 0) and ``foot_slip[<foot>]`` (peak tangential/normal ratio [-], threshold μ);
+        each fails when the sole would have come loose that way, its reason listing the events
+        (time, foot, cause and amount).
+    """
+    mu = feet.friction_coefficient
+    checks = []
+    for f in feet.feet:
+        kinds = {kind: [e for e in f.events if e.kind == kind] for kind in (LIFT_OFF, ROTATION, SLIP)}
+        lifts, rotations, slips = kinds[LIFT_OFF], kinds[ROTATION], kinds[SLIP]
+        checks.append(Check(
+            f"foot_lift[{f.foot}]", not lifts, f.min_normal_force, 0.0,
+            (f"{f.foot} would lift: {_listed(lifts)} (smallest normal force {f.min_normal_force:.4g} N at "
+             f"t = {f.min_normal_force_time:.4f} s)") if lifts else
+            f"{f.foot} stays pressed on the ground (smallest normal force {f.min_normal_force:.4g} N at "
+            f"t = {f.min_normal_force_time:.4f} s)"))
+        cop = (f"smallest centre-of-pressure margin {f.min_cop_margin * 1000:.3g} mm at t = "
+               f"{f.min_cop_margin_time:.4f} s" if math.isfinite(f.min_cop_margin) else "never pressed")
+        checks.append(Check(
+            f"foot_rotation[{f.foot}]", not rotations, f.min_cop_margin, 0.0,
+            f"{f.foot} would rotate: {_listed(rotations)} ({cop})" if rotations else
+            f"the centre of pressure stays inside {f.foot} ({cop})"))
+        ratio = (f"peak tangential/normal force {f.peak_friction_ratio:.3g} at t = {f.peak_friction_ratio_time:.4f} s"
+                 if math.isfinite(f.peak_friction_ratio) else "never pressed")
+        checks.append(Check(
+            f"foot_slip[{f.foot}]", not slips, f.peak_friction_ratio, mu,
+            f"{f.foot} would slide: {_listed(slips)} ({ratio}, mu = {mu:g})" if slips else
+            f"{f.foot} sticks ({ratio} within mu = {mu:g})"))
+    return tuple(checks)
 
 
 def to_jsonable(obj: Any) -> Any:

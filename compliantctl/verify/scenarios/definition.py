@@ -131,6 +131,16 @@ class VerifySpec:
         Smallest distance [m] the multibody ZMP of the run (from its contact wrench) must keep
         inside the support polygon (legs plants only,
         :mod:`~compliantctl.verify.checks.contact_zmp`).
+    friction_coefficient : float or None
+        Coulomb friction coefficient μ [-] of the soles on the floor, against which every legs
+        run's welded soles are judged (:mod:`~compliantctl.verify.checks.foot_contact`): each
+        sole's ground wrench must keep f_z ≥ 0, its centre of pressure inside the sole and its
+        tangential force within μ f_z, else the run fails with the time, foot and cause (lift,
+        rotation about an edge, slip). Default 0.8: rubber on dry concrete, whose kinetic
+        coefficient is 0.8 and static 1.0 (Serway and Beichner, *Physics for Scientists and
+        Engineers*, 5th ed., table 5.2; 0.6–0.85 dry in the Engineering ToolBox's table), the
+        kinetic value so that a sole judged to hold does not rely on the static peak. ``None``
+        leaves the feet unjudged. Plants without legs ignore it.
     """
 
     stable: bool = True
@@ -151,6 +161,7 @@ class VerifySpec:
     max_saturation_time: float | None = None
     max_linear_deviation: float | None = None
     min_zmp_margin: float | None = None
+    friction_coefficient: float | None = 0.8
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -1,0 +1,313 @@
+"""Would the welded feet of a legs run have held? Each sole's ground wrench against its sole and μ.
+
+Verification welds the stance sole (and, in double support, closes the chain at the other sole),
+so a run never falls, whatever its controller does. This check asks what the welds carried: at
+every sample it rebuilds the multibody motion (q, v, a) of the run
+(:func:`~compliantctl.verify.checks.contact_zmp.welded_motion`, the same motion the ZMP check
+uses) and splits the ground wrench between the feet, then judges each sole's wrench with the
+contact room's conditions (:func:`~compliantctl.contact.welded.welded_contact_events`: normal
+force ≥ 0, centre of pressure inside the sole, tangential force inside the friction cone μ f_z).
+Each break is reported with its time (located between the samples), the foot and the cause:
+the foot would have lifted, rotated about an edge or slid.
+
+**The split.** The free-flyer inverse dynamics f = RNEA(q, v, a) is what the joints and the
+ground supply together, f = Sᵀτ + J_sᵀλ_s + J_cᵀλ_c (λ the soles' wrenches in their own axes,
+about their origins; J their LOCAL Jacobians). Projected on the welded chain's tangent space
+(N_1 of :func:`~compliantctl.legs.support.stance_basis`, J_s N_1 = 0) it leaves
+
+.. math::
+
+    N_1^T f - \\tau = J_2^T \\lambda_c, \\qquad J_2 = J_c N_1 ,
+
+- **single support**: no closing foot; the stance sole carries the whole ground wrench, the
+  first six rows of f (:func:`~compliantctl.walking.multibody.contact_wrench`; the welded
+  stance sole is the world frame);
+- **double support**: with the total alone the split between two welded feet is statically
+  indeterminate (six internal components: the feet squeezing or twisting against each other),
+  but the run knows its joint torques, τ = Rᵀτ_s − b∘θ' + τ_L (the logged total spring torques
+  ``tau_<joint>_total``, the bearings' damping, the load torques ``tau_L_<joint>``), and with
+  them the closing foot's wrench is the constraint force of the closed chain: the least-squares
+  solution of the n equations above (6 unknowns; exact for a consistent motion — the residual
+  is reported as ``split_residual``). The stance foot carries the rest of the total. This is
+  the split the simulation itself makes (:mod:`compliantctl.verify.legs.double_support`
+  eliminates the same multiplier), and at rest it is the operating point's ``closing_wrench``.
+  Where the closure is redundant (rank 5, a symmetric posture without hip yaw) the component
+  no joint torque determines is set to zero (minimum norm).
+
+The yaw moment m_z (torsional friction) is not judged (:func:`~compliantctl.contact.wrench.admissibility`
+does not test it); its peak per foot is reported.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...contact.events import ContactEvent
+from ...contact.sole import SolePolygon, check_friction_coefficient
+from ...contact.welded import welded_contact_events
+from ...errors import ScenarioError
+from ...legs.actuators import transmission_matrix
+from ...legs.support import closure_jacobian, stance_basis
+from ...walking.multibody import contact_wrench
+from ...walking.patterns import FootGeometry
+from .contact_zmp import WeldedMotion, welded_motion
+
+__all__ = ["SoleWrenches", "sole_wrenches", "FootContact", "FootContactMetrics", "foot_contact_metrics",
+           "run_joint_torques"]
+
+
+@dataclass(frozen=True)
+class SoleWrenches:
+    """The ground wrench on each welded sole at one instant, in that sole's frame.
+
+    Attributes
+    ----------
+    stance : tuple of ndarray
+        (force [N], moment about the sole frame's origin [N m]) of the stance sole, shapes (3,).
+    closing : tuple of ndarray or None
+        The same for the closing sole in double support; None in single support.
+    residual : float
+        Largest |J_2ᵀ λ_c − (N_1ᵀ f − τ)| [N m] of the split (0 in single support).
+    """
+
+    stance: tuple[np.ndarray, np.ndarray]
+    closing: tuple[np.ndarray, np.ndarray] | None
+    residual: float
+
+
+def sole_wrenches(engine, q, v, a, support, *, joint_torques=None) -> SoleWrenches:
+    """Split the ground wrench of one instant of a welded motion between the soles (see the module).
+
+    Parameters
+    ----------
+    engine : PinocchioEngine
+        The legs with a free-floating base.
+    q : ndarray, shape (nq,)
+        A welded configuration (the stance sole at the world origin, world axes).
+    v, a : ndarray, shape (nv,)
+        Its velocity and acceleration (base twist in base axes, joint rates) [m/s, rad/s; m/s^2, rad/s^2].
+    support : Support
+        The support mode (:class:`~compliantctl.legs.support.Support`): its stance sole, and in
+        double support the sole closing the chain.
+    joint_torques : ndarray, shape (n_joints,), optional
+        τ [N m] acting on the joints (required in double support).
+
+    Returns
+    -------
+    SoleWrenches
+        Each sole's force [N] and moment [N m] in its own frame, and the split's residual [N m].
+
+    Raises
+    ------
+    ScenarioError
+        A closing sole without joint torques.
+    """
+    force, moment = contact_wrench(engine, q, v, a)  # world axes = the stance sole's frame
+    closing_frame = support.closing_frame
+    if closing_frame is None:
+        return SoleWrenches(stance=(force, moment), closing=None, residual=0.0)
+    if joint_torques is None:
+        raise ScenarioError("the foot-contact split of double support needs the joint torques")
+    n1 = stance_basis(engine, q, support.stance_frame)
+    j2 = closure_jacobian(engine, q, support, n1)
+    rhs = n1.T @ engine.rnea(q, v, a) - np.asarray(joint_torques, dtype=float)
+    lam = np.linalg.lstsq(j2.T, rhs, rcond=1e-10)[0]
+    residual = float(np.max(np.abs(j2.T @ lam - rhs)))
+    rot, pos = engine.frame_placement(q, closing_frame)
+    f_world = rot @ lam[:3]
+    m_world = rot @ lam[3:] + np.cross(pos, f_world)
+    return SoleWrenches(stance=(force - f_world, moment - m_world), closing=(lam[:3].copy(), lam[3:].copy()),
+                        residual=residual)
+
+
+def run_joint_torques(signals, model, motion: WeldedMotion) -> np.ndarray:
+    """τ (N, n_joints) [N m] on the joints of a legs run: Rᵀ τ_s − b ∘ θ' + τ_L.
+
+    Parameters
+    ----------
+    signals : Trajectory
+        The run: ``tau_<joint>_total`` (each drive's spring torque with the operating point's
+        share [N m]) and, where logged, the load torques ``tau_L_<joint>`` [N m].
+    model : LegsModel
+        The legs plant (its actuators: transmission R and bearing damping b [N m s/rad]).
+    motion : WeldedMotion
+        The run's motion (θ' from its velocities [rad/s]).
+
+    Returns
+    -------
+    ndarray, shape (N, n_joints)
+        The joint torques at every sample [N m].
+
+    Raises
+    ------
+    ScenarioError
+        A spring torque the run does not log.
+    """
+    params = model.params
+    names = tuple(params.joint_names)
+    out_of = {sp.name: sp.output_name for sp in model.springs}
+    spring = []
+    for act in params.actuators:
+        key = f"{out_of.get(act.joint, f'tau_{act.joint}')}_total"
+        if key not in signals:
+            raise ScenarioError(f"the foot-contact check needs the spring torque {key!r} of the run")
+        spring.append(np.asarray(signals[key], dtype=float))
+    r_mat = transmission_matrix(params.actuators, names)
+    engine = params.engine()
+    theta_dot = motion.velocities[:, engine.idx_v]
+    damping = np.array([act.joint_damping for act in params.actuators])
+    load = np.column_stack([np.asarray(signals[f"tau_L_{j}"], dtype=float) if f"tau_L_{j}" in signals
+                            else np.zeros(motion.time.size) for j in names])
+    return np.column_stack(spring) @ r_mat - damping * theta_dot + load
+
+
+@dataclass(frozen=True)
+class FootContact:
+    """One welded sole over a run: its margins and the moments it would have come loose.
+
+    Attributes
+    ----------
+    foot : str
+        The sole frame (``r_sole``, ``l_sole``).
+    min_normal_force, min_normal_force_time : float
+        Smallest f_z [N] (≥ 0 required) and when [s].
+    min_cop_margin, min_cop_margin_time : float
+        Smallest distance of the centre of pressure inside the sole [m] (negative: outside;
+        over the samples with f_z > 0, nan without any) and when [s].
+    peak_friction_ratio, peak_friction_ratio_time : float
+        Largest √(f_x² + f_y²) / f_z [-] (≤ μ required; over the samples with f_z > 0) and when [s].
+    peak_yaw_moment : float
+        Largest |m_z| [N m] (not judged).
+    events : tuple of ContactEvent
+        Each start of a lift, rotation or slip (:func:`~compliantctl.contact.welded.welded_contact_events`).
+    """
+
+    foot: str
+    min_normal_force: float
+    min_normal_force_time: float
+    min_cop_margin: float
+    min_cop_margin_time: float
+    peak_friction_ratio: float
+    peak_friction_ratio_time: float
+    peak_yaw_moment: float
+    events: tuple[ContactEvent, ...]
+
+
+@dataclass(frozen=True)
+class FootContactMetrics:
+    """The feet of a legs run against their soles and the friction cone.
+
+    Attributes
+    ----------
+    friction_coefficient : float
+        μ [-] of the scenario.
+    split : str
+        How the ground wrench was split between the feet (the module's two cases).
+    split_residual : float
+        Largest residual of the double-support split [N m] (0 in single support).
+    feet : tuple of FootContact
+        Stance sole first.
+    sole : tuple of tuple of float
+        The sole polygon's vertices (x, y) in the sole frame [m].
+    """
+
+    friction_coefficient: float
+    split: str
+    split_residual: float
+    feet: tuple[FootContact, ...]
+    sole: tuple[tuple[float, float], ...]
+
+    @property
+    def events(self) -> tuple[ContactEvent, ...]:
+        """Every foot's events, in time order."""
+        return tuple(sorted((e for f in self.feet for e in f.events), key=lambda e: e.time))
+
+
+def _foot_summary(name: str, time: np.ndarray, force: np.ndarray, moment: np.ndarray, sole: SolePolygon,
+                  mu: float) -> FootContact:
+    fz = force[:, 2]
+    k = int(np.argmin(fz))
+    pressed = fz > 0
+    cop_margin, cop_time = np.nan, np.nan
+    ratio, ratio_time = np.nan, np.nan
+    if np.any(pressed):
+        idx = np.flatnonzero(pressed)
+        cop = np.column_stack([-moment[idx, 1] / fz[idx], moment[idx, 0] / fz[idx]])
+        margins = np.array([np.min(sole.edge_distances(p)) for p in cop])
+        j = int(np.argmin(margins))
+        cop_margin, cop_time = float(margins[j]), float(time[idx[j]])
+        ratios = np.hypot(force[idx, 0], force[idx, 1]) / fz[idx]
+        j = int(np.argmax(ratios))
+        ratio, ratio_time = float(ratios[j]), float(time[idx[j]])
+    events = welded_contact_events(time, force, moment, sole, mu, body=name)
+    return FootContact(foot=name, min_normal_force=float(fz[k]), min_normal_force_time=float(time[k]),
+                       min_cop_margin=cop_margin, min_cop_margin_time=cop_time, peak_friction_ratio=ratio,
+                       peak_friction_ratio_time=ratio_time, peak_yaw_moment=float(np.max(np.abs(moment[:, 2]))),
+                       events=events)
+
+
+def foot_contact_metrics(signals, model, *, mu: float, foot: FootGeometry | None = None,
+                         motion: WeldedMotion | None = None) -> FootContactMetrics:
+    """Each welded sole's ground wrench over a legs run, judged against its sole and μ.
+
+    Parameters
+    ----------
+    signals : Trajectory
+        The run (:class:`compliantctl.verify.Trajectory`) at equally spaced samples: the angle
+        ``theta_<joint>`` of every joint [rad] and, in double support, the spring torques
+        ``tau_<joint>_total`` [N m] (and the load torques ``tau_L_<joint>`` [N m] if any).
+    model : LegsModel
+        The legs plant the run used (single or double support).
+    mu : float
+        Coulomb friction coefficient of the soles on the floor [-] (≥ 0).
+    foot : FootGeometry, optional
+        The sole rectangle [m] of both feet (default :class:`~compliantctl.walking.patterns.FootGeometry`'s
+        cCub sole, as the ZMP check).
+    motion : WeldedMotion, optional
+        The run's motion if already rebuilt (:func:`~compliantctl.verify.checks.contact_zmp.welded_motion`).
+
+    Returns
+    -------
+    FootContactMetrics
+        Per foot the smallest normal force [N], centre-of-pressure margin [m], the peak friction
+        ratio [-] with their times [s], and the events (lift, rotation about an edge, slip).
+
+    Raises
+    ------
+    FrictionCoefficientError
+        μ negative or not finite.
+    ScenarioError
+        A run without a joint's angle or, in double support, a spring torque.
+    """
+    mu = check_friction_coefficient(mu, name="friction_coefficient")
+    motion = motion or welded_motion(signals, model)
+    foot = foot or FootGeometry()
+    engine = model.params.engine()
+    support = model.params.support
+    stance, closing = model.stance_frame, support.closing_frame
+    tau = run_joint_torques(signals, model, motion) if closing is not None else None
+    n = motion.time.size
+    forces = {stance: np.zeros((n, 3))}
+    moments = {stance: np.zeros((n, 3))}
+    if closing is not None:
+        forces[closing], moments[closing] = np.zeros((n, 3)), np.zeros((n, 3))
+    residual = 0.0
+    for k in range(n):
+        w = sole_wrenches(engine, motion.configurations[k], motion.velocities[k], motion.accelerations[k], support,
+                          joint_torques=None if tau is None else tau[k])
+        forces[stance][k], moments[stance][k] = w.stance
+        if closing is not None:
+            forces[closing][k], moments[closing][k] = w.closing
+        residual = max(residual, w.residual)
+    feet = []
+    for name in forces:
+        sole = SolePolygon.rectangle(foot.length, foot.width, center_offset=foot.center_offset, name=name)
+        feet.append(_foot_summary(name, motion.time, forces[name], moments[name], sole, mu))
+    split = ("single support: the stance sole carries the whole ground wrench" if closing is None else
+             "double support: the closing sole's wrench is the closed chain's constraint force from the joint "
+             "torques, the stance sole carries the rest")
+    rect = SolePolygon.rectangle(foot.length, foot.width, center_offset=foot.center_offset)
+    return FootContactMetrics(friction_coefficient=mu, split=split, split_residual=residual, feet=tuple(feet),
+                              sole=tuple((float(x), float(y)) for x, y in rect.vertices))

@@ -2,7 +2,9 @@
 
 At every sample the configuration of the run is rebuilt: all joint angles θ = θ₀ + δθ (the
 operating point's plus the run's ``theta_<joint>`` signals; in double support the dependent
-joints are the run's outputs), the stance sole welded at the world origin
+joints are the run's outputs, which the simulation logs on its linear closure θ₀ + T z, so they are
+solved again on the exact closure from the independent ones, as the simulation's own step does,
+:meth:`~compliantctl.legs.nonlinear.LegsDynamics.close_chain`), the stance sole welded at the world origin
 (:func:`~compliantctl.legs.support.welded_configuration`). Velocities and accelerations of the
 configurations are central differences over the samples
 (:func:`~compliantctl.walking.multibody.configuration_rates`), the total ground wrench is the free-flyer inverse dynamics and its ZMP
@@ -15,11 +17,12 @@ operating point has them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ...errors import PatternError, ScenarioError
+from ...legs.nonlinear import LegsDynamics
 from ...legs.support import welded_configuration
 from ...walking.multibody import configuration_rates, multibody_zmp
 from ...walking.patterns import FootGeometry
@@ -60,7 +63,10 @@ class WeldedMotion:
     time : ndarray, shape (N,)
         Sample times [s].
     theta : ndarray, shape (N, n_joints)
-        Joint angles θ₀ + δθ [rad].
+        Joint angles θ₀ + δθ [rad] (in double support on the exact closure).
+    closure_correction : ndarray, shape (N, n_joints)
+        θ minus the logged angles θ₀ + δθ [rad]: what the exact closure moved the dependent
+        joints by (zeros in single support).
     configurations : ndarray, shape (N, nq)
         Free-flyer configurations q (base position [m], quaternion, joint angles [rad]).
     velocities, accelerations : ndarray, shape (N, nv)
@@ -69,6 +75,7 @@ class WeldedMotion:
 
     time: np.ndarray
     theta: np.ndarray
+    closure_correction: np.ndarray
     configurations: np.ndarray
     velocities: np.ndarray
     accelerations: np.ndarray
@@ -104,11 +111,22 @@ def welded_motion(signals, model) -> WeldedMotion:
     engine = model.params.engine()
     t = np.asarray(signals.time, dtype=float)
     theta0 = np.asarray(model.operating_point.joint_angles, dtype=float)
-    theta = theta0 + np.column_stack([np.asarray(signals[f"theta_{j}"], dtype=float) for j in joints])
+    logged = theta0 + np.column_stack([np.asarray(signals[f"theta_{j}"], dtype=float) for j in joints])
+    theta = logged
+    support = model.params.support
+    if support.closing_frame is not None:
+        # close_chain needs only the engine and the support; the electrical model is irrelevant to
+        # it (LegsDynamics refuses the winding-current model for its dynamics, not its kinematics)
+        kinematics = LegsDynamics(replace(model.params, electrical="torque"))
+        independent = tuple(joints.index(j) for j in model.independent_joints)
+        q0 = welded_configuration(engine, theta0, support.stance_frame)
+        target = engine.frame_placement(q0, support.closing_frame)
+        theta = np.array([kinematics.close_chain(th, independent, target, tol=1e-12) for th in logged])
     configs = np.array([welded_configuration(engine, th, model.stance_frame) for th in theta])
     ts = float(t[1] - t[0]) if t.size > 1 else 1.0
     vel, acc = configuration_rates(engine, configs, ts)
-    return WeldedMotion(time=t, theta=theta, configurations=configs, velocities=vel, accelerations=acc)
+    return WeldedMotion(time=t, theta=theta, closure_correction=theta - logged, configurations=configs,
+                        velocities=vel, accelerations=acc)
 
 
 def scenario_foot(scenario) -> FootGeometry:

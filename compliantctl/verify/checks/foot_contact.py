@@ -125,11 +125,19 @@ def sole_wrenches(engine, q, v, a, support, *, joint_torques=None) -> SoleWrench
 def run_joint_torques(signals, model, motion: WeldedMotion) -> np.ndarray:
     """τ (N, n_joints) [N m] on the joints of a legs run: Rᵀ τ_s − b ∘ θ' + τ_L.
 
+    In double support the simulation logs its spring torques at the deflections of the linear
+    closure; its dynamics use the exact closure's, δ = δ_lin − R Δθ with Δθ the motion's
+    ``closure_correction``. The logged torques are moved by the spring's local slope,
+    Δτ_s = −c (k(τ_s) R Δθ + b R Δθ'), with k(τ_s) the tangent stiffness at the logged torque
+    (:meth:`~compliantctl.legs.actuators.JointActuator.stiffness_at`) and c the logged contact
+    fraction ``tau_<joint>_contact`` of a spring with backlash (1 without).
+
     Parameters
     ----------
     signals : Trajectory
         The run: ``tau_<joint>_total`` (each drive's spring torque with the operating point's
-        share [N m]) and, where logged, the load torques ``tau_L_<joint>`` [N m].
+        share [N m]) and, where logged, the load torques ``tau_L_<joint>`` [N m] and the
+        contact fractions ``tau_<joint>_contact`` [-].
     model : LegsModel
         The legs plant (its actuators: transmission R and bearing damping b [N m s/rad]).
     motion : WeldedMotion
@@ -147,19 +155,28 @@ def run_joint_torques(signals, model, motion: WeldedMotion) -> np.ndarray:
     """
     params = model.params
     names = tuple(params.joint_names)
+    n = motion.time.size
     out_of = {sp.name: sp.output_name for sp in model.springs}
-    spring = []
-    for act in params.actuators:
-        key = f"{out_of.get(act.joint, f'tau_{act.joint}')}_total"
-        if key not in signals:
-            raise ScenarioError(f"the foot-contact check needs the spring torque {key!r} of the run")
-        spring.append(np.asarray(signals[key], dtype=float))
     r_mat = transmission_matrix(params.actuators, names)
+    moved = motion.closure_correction @ r_mat.T  # R Δθ, per spring
+    ts = float(motion.time[1] - motion.time[0]) if n > 1 else 1.0
+    moved_rate = np.gradient(moved, ts, axis=0) if n > 1 else np.zeros_like(moved)
+    spring = []
+    for j, act in enumerate(params.actuators):
+        name = out_of.get(act.joint, f"tau_{act.joint}")
+        if f"{name}_total" not in signals:
+            raise ScenarioError(f"the foot-contact check needs the spring torque {name + '_total'!r} of the run")
+        logged = np.asarray(signals[f"{name}_total"], dtype=float)
+        contact = np.asarray(signals[f"{name}_contact"], dtype=float) if f"{name}_contact" in signals else 1.0
+        if np.any(moved[:, j]):
+            slope = np.array([act.stiffness_at(float(x)) for x in logged])
+            logged = logged - contact * (slope * moved[:, j] + act.damping * moved_rate[:, j])
+        spring.append(logged)
     engine = params.engine()
     theta_dot = motion.velocities[:, engine.idx_v]
     damping = np.array([act.joint_damping for act in params.actuators])
     load = np.column_stack([np.asarray(signals[f"tau_L_{j}"], dtype=float) if f"tau_L_{j}" in signals
-                            else np.zeros(motion.time.size) for j in names])
+                            else np.zeros(n) for j in names])
     return np.column_stack(spring) @ r_mat - damping * theta_dot + load
 
 

@@ -24,11 +24,18 @@ about their origins; J their LOCAL Jacobians). Projected on the welded chain's t
   stance sole is the world frame);
 - **double support**: with the total alone the split between two welded feet is statically
   indeterminate (six internal components: the feet squeezing or twisting against each other),
-  but the run knows its joint torques, τ = Rᵀτ_s − b∘θ' + τ_L (the logged total spring torques
-  ``tau_<joint>_total``, the bearings' damping, the load torques ``tau_L_<joint>``), and with
-  them the closing foot's wrench is the constraint force of the closed chain: the least-squares
-  solution of the n equations above (6 unknowns; exact for a consistent motion — the residual
-  is reported as ``split_residual``). The stance foot carries the rest of the total. This is
+  but the run knows its joint torques, τ = Rᵀτ_s − b∘θ' + τ_L (the spring torques, the
+  bearings' damping, the load torques ``tau_L_<joint>``), and with them the closing foot's
+  wrench is the constraint force of the closed chain: the least-squares solution of the n
+  equations above (6 unknowns; exact for a consistent motion — the residual is reported as
+  ``split_residual``). The simulation logs its dependent joints and spring torques on the
+  linear closure; the motion is rebuilt on the exact closure and the spring torques evaluated
+  again there on the run's own spring laws (:func:`run_joint_torques`), which brings the
+  residual of the dance of ``designs/ccub-dance-tracking.toml`` from 8.9 N m (logged signals)
+  to a median of 0.004 N m. The split is most sensitive to torque errors in the direction of
+  the closure Jacobian's smallest singular value (at the cCub double-support posture 0.033 m,
+  mostly the feet's lateral squeeze and opposite yaw), so a residual r there bounds that
+  component only to about r / 0.033 m. The stance foot carries the rest of the total. This is
   the split the simulation itself makes (:mod:`compliantctl.verify.legs.double_support`
   eliminates the same multiplier), and at rest it is the operating point's ``closing_wrench``.
   Where the closure is redundant (rank 5, a symmetric posture without hip yaw) the component
@@ -41,6 +48,7 @@ does not test it); its peak per foot is reported.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -52,10 +60,12 @@ from ...legs.actuators import transmission_matrix
 from ...legs.support import closure_jacobian, stance_basis
 from ...walking.multibody import contact_wrench
 from ...walking.patterns import FootGeometry
+from ..engine.nonlinear_plant import nonlinear_plant
+from ..scenarios.scenario import Scenario
 from .contact_zmp import WeldedMotion, welded_motion
 
-__all__ = ["SoleWrenches", "sole_wrenches", "FootContact", "FootContactMetrics", "foot_contact_metrics",
-           "run_joint_torques"]
+__all__ = ["SoleWrenches", "sole_wrenches", "run_spring_laws", "run_joint_torques", "FootContact", "foot_contact", "FootContactMetrics",
+           "foot_contact_metrics"]
 
 
 @dataclass(frozen=True)
@@ -122,26 +132,52 @@ def sole_wrenches(engine, q, v, a, support, *, joint_torques=None) -> SoleWrench
                         residual=residual)
 
 
-def run_joint_torques(signals, model, motion: WeldedMotion) -> np.ndarray:
+def run_spring_laws(model, definition, *, step: float) -> dict[str, Any]:
+    """The nonlinear spring laws a scenario's run integrated, by spring name.
+
+    Parameters
+    ----------
+    model : CompliantModel
+        The plant the run used (after the scenario's parameter changes).
+    definition : ScenarioDefinition
+        The scenario (its nonlinearity switches).
+    step : float
+        The run's integration step [s] (the laws do not depend on it; the plant is built for it).
+
+    Returns
+    -------
+    dict of str to SpringLaw
+        ``NonlinearPlant.springs`` of :func:`~compliantctl.verify.engine.nonlinear_plant.nonlinear_plant`.
+    """
+    options = Scenario.from_definition(definition).nonlinearities
+    return {law.name: law for law in nonlinear_plant(model, options, step=step).springs}
+
+
+def run_joint_torques(signals, model, motion: WeldedMotion, *, spring_laws: Mapping[str, Any] | None = None
+                      ) -> np.ndarray:
     """τ (N, n_joints) [N m] on the joints of a legs run: Rᵀ τ_s − b ∘ θ' + τ_L.
 
     In double support the simulation logs its spring torques at the deflections of the linear
-    closure; its dynamics use the exact closure's, δ = δ_lin − R Δθ with Δθ the motion's
-    ``closure_correction``. The logged torques are moved by the spring's local slope,
-    Δτ_s = −c (k(τ_s) R Δθ + b R Δθ'), with k(τ_s) the tangent stiffness at the logged torque
-    (:meth:`~compliantctl.legs.actuators.JointActuator.stiffness_at`) and c the logged contact
-    fraction ``tau_<joint>_contact`` of a spring with backlash (1 without).
+    closure, δ_lin = c·q; its dynamics use the exact closure's, δ = δ_lin − (R Δθ)_j with Δθ the
+    motion's ``closure_correction``. The spring torques are therefore evaluated again at δ: on
+    the run's own spring law where it has one (``spring_laws``: the gearbox curve and backlash,
+    :meth:`~compliantctl.verify.engine.nonlinear_plant.SpringLaw.torque`, with δ' from the
+    logged ``delta_<joint>`` by central differences), else as the linear spring k δ + b δ'
+    of the model.
 
     Parameters
     ----------
     signals : Trajectory
         The run: ``tau_<joint>_total`` (each drive's spring torque with the operating point's
-        share [N m]) and, where logged, the load torques ``tau_L_<joint>`` [N m] and the
-        contact fractions ``tau_<joint>_contact`` [-].
+        share [N m]), ``delta_<joint>`` (its deflection [rad]) and, where logged, the load
+        torques ``tau_L_<joint>`` [N m].
     model : LegsModel
         The legs plant (its actuators: transmission R and bearing damping b [N m s/rad]).
     motion : WeldedMotion
         The run's motion (θ' from its velocities [rad/s]).
+    spring_laws : mapping of str to SpringLaw, optional
+        The nonlinear springs of the plant the run integrated, by spring name
+        (``NonlinearPlant.springs``); a spring without one is linear.
 
     Returns
     -------
@@ -151,26 +187,38 @@ def run_joint_torques(signals, model, motion: WeldedMotion) -> np.ndarray:
     Raises
     ------
     ScenarioError
-        A spring torque the run does not log.
+        A spring torque or deflection the run does not log.
     """
     params = model.params
     names = tuple(params.joint_names)
     n = motion.time.size
-    out_of = {sp.name: sp.output_name for sp in model.springs}
+    laws = dict(spring_laws or {})
+    springs = {sp.name: sp for sp in model.springs}
     r_mat = transmission_matrix(params.actuators, names)
     moved = motion.closure_correction @ r_mat.T  # R Δθ, per spring
     ts = float(motion.time[1] - motion.time[0]) if n > 1 else 1.0
-    moved_rate = np.gradient(moved, ts, axis=0) if n > 1 else np.zeros_like(moved)
+
+    def rate(x: np.ndarray) -> np.ndarray:
+        return np.gradient(x, ts) if n > 1 else np.zeros_like(x)
+
     spring = []
     for j, act in enumerate(params.actuators):
-        name = out_of.get(act.joint, f"tau_{act.joint}")
-        if f"{name}_total" not in signals:
-            raise ScenarioError(f"the foot-contact check needs the spring torque {name + '_total'!r} of the run")
-        logged = np.asarray(signals[f"{name}_total"], dtype=float)
-        contact = np.asarray(signals[f"{name}_contact"], dtype=float) if f"{name}_contact" in signals else 1.0
+        sp = springs[act.joint]
+        needed = [f"{sp.output_name}_total"] + ([f"delta_{sp.name}"] if np.any(moved[:, j]) else [])
+        missing = [k for k in needed if k not in signals]
+        if missing:
+            raise ScenarioError(f"the foot-contact check needs the signals {missing} of the run")
+        logged = np.asarray(signals[needed[0]], dtype=float)
         if np.any(moved[:, j]):
-            slope = np.array([act.stiffness_at(float(x)) for x in logged])
-            logged = logged - contact * (slope * moved[:, j] + act.damping * moved_rate[:, j])
+            delta = np.asarray(signals[needed[1]], dtype=float)
+            shift, shift_rate = -moved[:, j], -rate(moved[:, j])
+            law = laws.get(sp.name)
+            if law is not None:
+                delta_rate = rate(delta)
+                logged = logged + (law.torque(delta + shift, delta_rate + shift_rate)
+                                   - law.torque(delta, delta_rate))
+            else:
+                logged = logged + sp.stiffness * shift + sp.damping * shift_rate
         spring.append(logged)
     engine = params.engine()
     theta_dot = motion.velocities[:, engine.idx_v]
@@ -242,8 +290,32 @@ class FootContactMetrics:
         return tuple(sorted((e for f in self.feet for e in f.events), key=lambda e: e.time))
 
 
-def _foot_summary(name: str, time: np.ndarray, force: np.ndarray, moment: np.ndarray, sole: SolePolygon,
-                  mu: float) -> FootContact:
+def foot_contact(name: str, time, force, moment, sole: SolePolygon, mu: float) -> FootContact:
+    """One sole's ground-wrench series judged: margins, their times, and the events.
+
+    Parameters
+    ----------
+    name : str
+        The foot (sole frame) in the result and its events.
+    time : array_like, shape (N,)
+        Sample times [s], increasing.
+    force, moment : array_like, shape (N, 3)
+        The ground's force [N] on the foot and its moment about the sole frame's origin [N m],
+        in the sole frame.
+    sole : SolePolygon
+        The sole [m].
+    mu : float
+        Friction coefficient [-] (≥ 0).
+
+    Returns
+    -------
+    FootContact
+        Smallest normal force [N], smallest centre-of-pressure margin [m], peak friction ratio
+        [-] with their times [s], peak |m_z| [N m], and the lift, rotation and slip events.
+    """
+    time = np.asarray(time, dtype=float)
+    force, moment = np.asarray(force, dtype=float), np.asarray(moment, dtype=float)
+    events = welded_contact_events(time, force, moment, sole, mu, body=name)  # validates the shapes and μ
     fz = force[:, 2]
     k = int(np.argmin(fz))
     pressed = fz > 0
@@ -258,7 +330,6 @@ def _foot_summary(name: str, time: np.ndarray, force: np.ndarray, moment: np.nda
         ratios = np.hypot(force[idx, 0], force[idx, 1]) / fz[idx]
         j = int(np.argmax(ratios))
         ratio, ratio_time = float(ratios[j]), float(time[idx[j]])
-    events = welded_contact_events(time, force, moment, sole, mu, body=name)
     return FootContact(foot=name, min_normal_force=float(fz[k]), min_normal_force_time=float(time[k]),
                        min_cop_margin=cop_margin, min_cop_margin_time=cop_time, peak_friction_ratio=ratio,
                        peak_friction_ratio_time=ratio_time, peak_yaw_moment=float(np.max(np.abs(moment[:, 2]))),
@@ -266,7 +337,8 @@ def _foot_summary(name: str, time: np.ndarray, force: np.ndarray, moment: np.nda
 
 
 def foot_contact_metrics(signals, model, *, mu: float, foot: FootGeometry | None = None,
-                         motion: WeldedMotion | None = None) -> FootContactMetrics:
+                         motion: WeldedMotion | None = None,
+                         spring_laws: Mapping[str, Any] | None = None) -> FootContactMetrics:
     """Each welded sole's ground wrench over a legs run, judged against its sole and μ.
 
     Parameters
@@ -284,6 +356,8 @@ def foot_contact_metrics(signals, model, *, mu: float, foot: FootGeometry | None
         cCub sole, as the ZMP check).
     motion : WeldedMotion, optional
         The run's motion if already rebuilt (:func:`~compliantctl.verify.checks.contact_zmp.welded_motion`).
+    spring_laws : mapping of str to SpringLaw, optional
+        The run's nonlinear springs by name, for the double-support torques (:func:`run_joint_torques`).
 
     Returns
     -------
@@ -304,7 +378,7 @@ def foot_contact_metrics(signals, model, *, mu: float, foot: FootGeometry | None
     engine = model.params.engine()
     support = model.params.support
     stance, closing = model.stance_frame, support.closing_frame
-    tau = run_joint_torques(signals, model, motion) if closing is not None else None
+    tau = run_joint_torques(signals, model, motion, spring_laws=spring_laws) if closing is not None else None
     n = motion.time.size
     forces = {stance: np.zeros((n, 3))}
     moments = {stance: np.zeros((n, 3))}
@@ -321,7 +395,7 @@ def foot_contact_metrics(signals, model, *, mu: float, foot: FootGeometry | None
     feet = []
     for name in forces:
         sole = SolePolygon.rectangle(foot.length, foot.width, center_offset=foot.center_offset, name=name)
-        feet.append(_foot_summary(name, motion.time, forces[name], moments[name], sole, mu))
+        feet.append(foot_contact(name, motion.time, forces[name], moments[name], sole, mu))
     split = ("single support: the stance sole carries the whole ground wrench" if closing is None else
              "double support: the closing sole's wrench is the closed chain's constraint force from the joint "
              "torques, the stance sole carries the rest")

@@ -47,7 +47,7 @@ from ...errors import ScenarioError
 from ...legs.model import LegsModel
 from ..scenarios.definition import ScenarioDefinition, VerifySpec
 from .contact_zmp import ZMPMetrics, contact_zmp_metrics, scenario_foot, welded_motion
-from .foot_contact import FootContactMetrics, foot_contact_metrics
+from .foot_contact import FootContactMetrics, foot_contact_metrics, run_spring_laws
 
 __all__ = ["StepMetrics", "TrackingMetrics", "StabilityMetrics", "TorqueMetrics", "CurrentMetrics",
            "SaturationMetrics", "LinearDeviation", "RmsCurrentMetrics", "AverageTorqueMetrics", "rms_value",
@@ -661,7 +661,12 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
         if spec.min_zmp_margin is not None:
             zmp = contact_zmp_metrics(signals, model, foot=foot, motion=motion)
         if spec.friction_coefficient is not None:
-            feet = foot_contact_metrics(signals, model, mu=spec.friction_coefficient, foot=foot, motion=motion)
+            laws = None
+            if model.params.support.closing_frame is not None:
+                step = float(getattr(signals, "step", None) or (t[1] - t[0] if t.size > 1 else 1e-3))
+                laws = run_spring_laws(model, scenario, step=step)
+            feet = foot_contact_metrics(signals, model, mu=spec.friction_coefficient, foot=foot, motion=motion,
+                                        spring_laws=laws)
     return ScenarioMetrics(scenario=scenario.name, duration=float(scenario.duration), stability=stability,
                            steps=tuple(steps), tracking=tuple(tracking), torques=tuple(torques),
                            currents=tuple(currents), saturation=tuple(saturation), linear=tuple(deviations),

@@ -156,12 +156,16 @@ def test_shipped_waist_passes(tmp_path, capsys):
     assert out.count(": pass") == 5, f"five scenarios, each passing:\n{out}"
 
 
-def test_shipped_double_support_passes(tmp_path, capsys):
+def test_shipped_double_support_fails_at_the_feet_of_its_com_step(tmp_path, capsys):
+    """hip-push passes; com-shift fails only at the feet (the left sole would lift: test_verify_legs,
+    docs/contact.md), so verify exits 1."""
     gains = design("ccub-legs-double-support", tmp_path / "legs-double-gains.json")
-    rc = main(["verify", str(gains), "--quiet", "--no-plots"])
+    rc = main(["verify", str(gains), "--no-plots"])
     out = capsys.readouterr().out
-    assert rc == 0, f"the shipped double-support design must pass its scenarios (friction included):\n{out}"
-    assert out.count(": pass") == 2, f"two scenarios, each passing:\n{out}"
+    assert rc == 1, f"the com-shift scenario's feet would not hold:\n{out}"
+    assert "scenario hip-push: pass" in out and "scenario com-shift: FAIL" in out, out
+    failing = [line for line in out.splitlines() if line.strip().startswith("FAIL")]
+    assert failing and all(line.split()[1].startswith("foot_") for line in failing), "\n".join(failing)
 
 
 def test_cli_sweep_writes_its_summary(knee_gains, tmp_path, capsys):

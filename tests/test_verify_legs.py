@@ -336,11 +336,23 @@ def test_double_support_rest_and_second_order_gap(double_loop):
     assert 1e-5 * peaks[0] < gaps[0] < 0.05 * peaks[0], f"gap {gaps[0]:.3e} vs response {peaks[0]:.3e}"
 
 
-def test_shipped_double_support_design_passes_on_full_nonlinear_legs(double_gains):
+def test_shipped_double_support_design_on_full_nonlinear_legs_and_its_feet(double_gains):
+    """Every check passes but, in com-shift, the feet's: the 2 mm COM step drives both hip rolls by
+    about −10 N m within 10 ms, which the closed chain balances only by pulling the left sole down
+    (about 124 N): the left foot would lift at t ≈ 0.055 s (issue 13; docs/contact.md)."""
     from compliantctl.verifier import load_target
     from compliantctl.verify import verify_target
     result = verify_target(load_target(double_gains), linear=False)
     for run in result.runs:
         assert run.trajectory.info["multibody"] == "nonlinear", \
             f"{run.definition.name}: ran {run.trajectory.info['multibody']} multibody"
-        assert run.passed, f"{run.definition.name} failed on the full nonlinear legs: {run.verdict.failures}"
+        others = [c for c in run.verdict.failures if not c.name.startswith("foot_")]
+        assert not others, f"{run.definition.name} failed on the full nonlinear legs: {others}"
+    runs = {run.definition.name: run for run in result.runs}
+    assert runs["hip-push"].passed, runs["hip-push"].verdict.failures
+    feet = runs["com-shift"].metrics.foot_contact
+    left = {f.foot: f for f in feet.feet}["l_sole"]
+    lifts = [e for e in left.events if e.kind == "lift_off"]
+    assert lifts and 0.05 < lifts[0].time < 0.06, f"l_sole events {left.events}"
+    assert left.min_normal_force < -50.0, f"the weld pulls l_sole by only {-left.min_normal_force:.3g} N"
+    assert feet.split_residual < 0.1, f"the split's residual {feet.split_residual} N m"

@@ -164,6 +164,7 @@ stable = false
 max_rms_error = "{rms}"
 max_peak_error = "3 deg"
 max_linear_deviation = false
+friction_coefficient = false  # the tracking is judged here; the feet in test_verify_foot_contact
 [[verify.scenario]]
 name = "dance"
 """

@@ -238,3 +238,47 @@ def test_a_negative_friction_coefficient_is_a_named_error_exit_2(tmp_path, capsy
     assert rc == 2, err
     assert str(scen) in err and "friction_coefficient" in err and "-0.3" in err and ">= 0" in err, err
     assert "Traceback" not in err
+
+
+# ---------------------------------------------------------------------- a strong push, end to end
+PUSH = """
+schema = "compliantctl-verify/1"
+[verify]
+duration = "0.3 s"
+seed = 5
+nonlinear = "all"
+[verify.spec]
+stable = false
+max_torque_fraction = false
+max_current_fraction = false
+max_rms_current_fraction = false
+max_average_torque_fraction = false
+min_zmp_margin = "0 m"
+[[verify.scenario]]
+name = "strong-push"
+impact = [{ disturbance = "tau_L_r_hip_roll", amplitude = "30 N*m", start = "0.1 s", width = "50 ms" }]
+"""
+
+
+def test_a_strong_roll_push_on_one_foot_rotates_the_sole_about_its_side_edge(tmp_path):
+    """30 N m at the stance hip for 50 ms: the sole would roll over its left edge (y = +0.035 m) when
+    the push starts; on one foot the sole's centre of pressure is the multibody ZMP, so the rotation
+    check's margin is the ZMP check's (walking.reference.inside_polygon, a second distance)."""
+    from compliantctl.verifier import load_target
+    from compliantctl.verify.runner import run_scenario
+    gains = tmp_path / "gains.json"
+    assert main(["design", str(ROOT / "designs" / "ccub-legs-single-support.toml"), "-o", str(gains)]) == 0
+    scen = tmp_path / "push.toml"
+    scen.write_text(PUSH)
+    target = load_target(gains, scen)
+    run = run_scenario(target.model, target.controller, target.verify.scenarios[0], linear=False)
+    checks = {c.name: c for c in run.verdict.checks}
+    assert not checks["foot_rotation[r_sole]"].passed and checks["foot_lift[r_sole]"].passed
+    (r,) = run.metrics.foot_contact.feet
+    first = r.events[0]
+    assert first.kind == "rotation" and first.body == "r_sole", first
+    assert "(+0.09, +0.035)-(-0.05, +0.035)" in first.detail, f"not the left edge: {first.detail}"
+    assert 0.1 < first.time <= 0.101, f"the sole rotates at {first.time} s; the push starts at 0.1 s"
+    zmp = run.metrics.zmp
+    assert r.min_cop_margin == pytest.approx(zmp.min_margin, abs=1e-9), "CoP margin vs the ZMP check's"
+    assert r.min_cop_margin_time == pytest.approx(zmp.time, abs=1e-12)

@@ -15,6 +15,7 @@ from typing import Any, Callable
 
 from .._summary import compact_repr
 from .checks.metrics import ScenarioMetrics, Verdict, judge, scenario_metrics
+from .engine.nonlinear_plant import nonlinear_plant
 from .scenarios.against_model import apply_parameter_changes, check_scenario_names
 from .scenarios.definition import ScenarioDefinition, VerifyTable
 from .scenarios.scenario import NonlinearOptions, Scenario, SensorOptions
@@ -138,7 +139,9 @@ def run_scenario(model: Any, controller: Any, definition: ScenarioDefinition, *,
     changed = apply_parameter_changes(model, definition.parameter_changes,
                                       where=f"{definition.source}: scenario {definition.name!r}")
     metrics = scenario_metrics(trajectory, changed, definition, torque_limit=definition.spec.torque_limit,
-                               linear=lin, tracked=tuple(controller.references))
+                               linear=lin, tracked=tuple(controller.references),
+                               spring_laws=nonlinear_plant(changed, scenario.nonlinearities,
+                                                           step=trajectory.step or controller.Ts).springs)
     return ScenarioRun(definition=definition, model=changed, trajectory=trajectory, linear=lin, metrics=metrics,
                        verdict=judge(metrics, definition.spec))
 

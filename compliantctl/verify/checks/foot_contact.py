@@ -60,11 +60,9 @@ from ...legs.actuators import transmission_matrix
 from ...legs.support import closure_jacobian, stance_basis
 from ...walking.multibody import contact_wrench
 from ...walking.patterns import FootGeometry
-from ..engine.nonlinear_plant import nonlinear_plant
-from ..scenarios.scenario import Scenario
 from .contact_zmp import WeldedMotion, welded_motion
 
-__all__ = ["SoleWrenches", "sole_wrenches", "run_spring_laws", "run_joint_torques", "FootContact", "foot_contact", "FootContactMetrics",
+__all__ = ["SoleWrenches", "sole_wrenches", "run_joint_torques", "FootContact", "foot_contact", "FootContactMetrics",
            "foot_contact_metrics"]
 
 
@@ -130,27 +128,6 @@ def sole_wrenches(engine, q, v, a, support, *, joint_torques=None) -> SoleWrench
     m_world = rot @ lam[3:] + np.cross(pos, f_world)
     return SoleWrenches(stance=(force - f_world, moment - m_world), closing=(lam[:3].copy(), lam[3:].copy()),
                         residual=residual)
-
-
-def run_spring_laws(model, definition, *, step: float) -> dict[str, Any]:
-    """The nonlinear spring laws a scenario's run integrated, by spring name.
-
-    Parameters
-    ----------
-    model : CompliantModel
-        The plant the run used (after the scenario's parameter changes).
-    definition : ScenarioDefinition
-        The scenario (its nonlinearity switches).
-    step : float
-        The run's integration step [s] (the laws do not depend on it; the plant is built for it).
-
-    Returns
-    -------
-    dict of str to SpringLaw
-        ``NonlinearPlant.springs`` of :func:`~compliantctl.verify.engine.nonlinear_plant.nonlinear_plant`.
-    """
-    options = Scenario.from_definition(definition).nonlinearities
-    return {law.name: law for law in nonlinear_plant(model, options, step=step).springs}
 
 
 def run_joint_torques(signals, model, motion: WeldedMotion, *, spring_laws: Mapping[str, Any] | None = None

@@ -47,7 +47,7 @@ from ...errors import ScenarioError
 from ...legs.model import LegsModel
 from ..scenarios.definition import ScenarioDefinition, VerifySpec
 from .contact_zmp import ZMPMetrics, contact_zmp_metrics, scenario_foot, welded_motion
-from .foot_contact import FootContactMetrics, foot_contact_metrics, run_spring_laws
+from .foot_contact import FootContactMetrics, foot_contact_metrics
 
 __all__ = ["StepMetrics", "TrackingMetrics", "StabilityMetrics", "TorqueMetrics", "CurrentMetrics",
            "SaturationMetrics", "LinearDeviation", "RmsCurrentMetrics", "AverageTorqueMetrics", "rms_value",
@@ -561,7 +561,8 @@ def _last_event(scenario: ScenarioDefinition) -> float:
 
 
 def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, torque_limit: str = "peak",
-                     linear: Any = None, tracked: Sequence[str] = ()) -> ScenarioMetrics:
+                     linear: Any = None, tracked: Sequence[str] = (), spring_laws: Sequence[Any] = ()
+                     ) -> ScenarioMetrics:
     """Every metric of one run.
 
     Parameters
@@ -582,6 +583,11 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
     tracked : sequence of str
         Outputs the controller tracks: their tracking error (reference 0 where the scenario
         gives none, i.e. holding position against an impact) is measured too.
+    spring_laws : sequence of SpringLaw
+        The nonlinear springs of the plant the run integrated (``NonlinearPlant.springs``): the
+        foot-contact check of a double-support legs run evaluates its spring torques on them
+        (:func:`~compliantctl.verify.checks.foot_contact.run_joint_torques`); without them the
+        springs count as linear.
 
     Returns
     -------
@@ -661,10 +667,7 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
         if spec.min_zmp_margin is not None:
             zmp = contact_zmp_metrics(signals, model, foot=foot, motion=motion)
         if spec.friction_coefficient is not None:
-            laws = None
-            if model.params.support.closing_frame is not None:
-                step = float(getattr(signals, "step", None) or (t[1] - t[0] if t.size > 1 else 1e-3))
-                laws = run_spring_laws(model, scenario, step=step)
+            laws = {law.name: law for law in spring_laws}
             feet = foot_contact_metrics(signals, model, mu=spec.friction_coefficient, foot=foot, motion=motion,
                                         spring_laws=laws)
     return ScenarioMetrics(scenario=scenario.name, duration=float(scenario.duration), stability=stability,

@@ -21,10 +21,10 @@ from compliantctl.contact import SolePolygon
 from compliantctl.io.plant_file import load_plant
 from compliantctl.legs.nonlinear import LegsDynamics
 from compliantctl.legs.support import welded_configuration
-from compliantctl.verify.checks.foot_contact import foot_contact, foot_contact_metrics, sole_wrenches
+from compliantctl.verify.checks.foot_contact import (FootContactMetrics, foot_contact, foot_contact_metrics,
+                                                     sole_wrenches)
 from compliantctl.verify.checks.metrics import (ScenarioMetrics, StabilityMetrics, foot_contact_checks, judge,
                                                 to_jsonable)
-from compliantctl.verify.checks.foot_contact import FootContactMetrics
 from compliantctl.verify.scenarios.definition import VerifySpec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -170,8 +170,8 @@ def _ramp(n=101, duration=1.0):
 
 
 def test_a_centre_of_pressure_crossing_the_side_edge_is_a_rotation_at_the_crossing_time():
-    """f_z = 100 N, m_x ramping so the CoP y = m_x/f_z moves from 0 to 0.07 m: it crosses the left edge
-    y = 0.035 m at t = 0.5 s (between samples: 0.5 is itself a sample at 101 samples, so take 0.503)."""
+    """f_z = 100 N, m_x ramping so that the CoP y = m_x/f_z = 0.035 t/0.503 crosses the left edge
+    y = 0.035 m at t = 0.503 s, between the samples 0.50 and 0.51 s."""
     t = _ramp()
     shift = 0.503  # crossing time [s]
     cop_y = 0.035 * t / shift

@@ -32,7 +32,8 @@ about their origins; J their LOCAL Jacobians). Projected on the welded chain's t
   linear closure; the motion is rebuilt on the exact closure and the spring torques evaluated
   again there on the run's own spring laws (:func:`run_joint_torques`), which brings the
   residual of the dance of ``designs/ccub-dance-tracking.toml`` from 8.9 N m (logged signals)
-  to a median of 0.004 N m. The split is most sensitive to torque errors in the direction of
+  to a median of 0.004 N m (at the run's two ends the rates are one-sided, the acceleration
+  zero, and the residual larger). The split is most sensitive to torque errors in the direction of
   the closure Jacobian's smallest singular value (at the cCub double-support posture 0.033 m,
   mostly the feet's lateral squeeze and opposite yaw), so a residual r there bounds that
   component only to about r / 0.033 m. The stance foot carries the rest of the total. This is

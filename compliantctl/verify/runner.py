@@ -15,6 +15,8 @@ from typing import Any, Callable
 
 from .._summary import compact_repr
 from .checks.metrics import ScenarioMetrics, Verdict, judge, scenario_metrics
+from ..legs.model import LegsModel
+from .engine.nonlinear_plant import nonlinear_plant
 from .scenarios.against_model import apply_parameter_changes, check_signal_names
 from .scenarios.definition import ScenarioDefinition, VerifyTable
 from .scenarios.scenario import NonlinearOptions, Scenario, SensorOptions
@@ -101,6 +103,18 @@ class VerificationResult:
         return all(r.passed for r in self.runs)
 
 
+def _foot_check_spring_laws(model: Any, definition: ScenarioDefinition, scenario: Scenario, trajectory: Any,
+                            controller: Any) -> tuple:
+    """The run's spring laws, which only the legs' foot-contact check reads (else none).
+
+    Building the nonlinear plant's springs costs a sweep run time it does not need, so they are
+    built only for a legs run whose spec judges the feet.
+    """
+    if not isinstance(model, LegsModel) or definition.spec.friction_coefficient is None:
+        return ()
+    return tuple(nonlinear_plant(model, scenario.nonlinearities, step=trajectory.step or controller.Ts).springs)
+
+
 def run_scenario(model: Any, controller: Any, definition: ScenarioDefinition, *, linear: bool = True,
                  backend: str = "auto") -> ScenarioRun:
     """Simulate one scenario (and its linear prediction), compute the metrics and judge them.
@@ -142,7 +156,9 @@ def run_scenario(model: Any, controller: Any, definition: ScenarioDefinition, *,
         ideal = replace(scenario, nonlinearities=NonlinearOptions.none(), sensors=SensorOptions.ideal())
         lin = simulate(changed, controller, ideal, backend=backend)
     metrics = scenario_metrics(trajectory, changed, definition, torque_limit=definition.spec.torque_limit,
-                               linear=lin, tracked=tuple(controller.references))
+                               linear=lin, tracked=tuple(controller.references),
+                               spring_laws=_foot_check_spring_laws(changed, definition, scenario, trajectory,
+                                                                   controller))
     return ScenarioRun(definition=definition, model=changed, trajectory=trajectory, linear=lin, metrics=metrics,
                        verdict=judge(metrics, definition.spec))
 

@@ -2,7 +2,9 @@
 
 At every sample the configuration of the run is rebuilt: all joint angles θ = θ₀ + δθ (the
 operating point's plus the run's ``theta_<joint>`` signals; in double support the dependent
-joints are the run's outputs), the stance sole welded at the world origin
+joints are the run's outputs, which the simulation logs on its linear closure θ₀ + T z, so they are
+solved again on the exact closure from the independent ones, as the simulation's own step does,
+:meth:`~compliantctl.legs.nonlinear.LegsDynamics.close_chain`), the stance sole welded at the world origin
 (:func:`~compliantctl.legs.support.welded_configuration`). Velocities and accelerations of the
 configurations are central differences over the samples
 (:func:`~compliantctl.walking.multibody.configuration_rates`), the total ground wrench is the free-flyer inverse dynamics and its ZMP
@@ -15,17 +17,18 @@ operating point has them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ...errors import PatternError, ScenarioError
+from ...legs.nonlinear import LegsDynamics
 from ...legs.support import welded_configuration
 from ...walking.multibody import configuration_rates, multibody_zmp
 from ...walking.patterns import FootGeometry
 from ...walking.reference import inside_polygon, support_polygon
 
-__all__ = ["ZMPMetrics", "contact_zmp_metrics"]
+__all__ = ["ZMPMetrics", "WeldedMotion", "welded_motion", "contact_zmp_metrics", "scenario_foot"]
 
 
 @dataclass(frozen=True)
@@ -51,7 +54,103 @@ class ZMPMetrics:
     polygon: tuple[tuple[float, float], ...]
 
 
-def contact_zmp_metrics(signals, model, *, foot: FootGeometry | None = None) -> ZMPMetrics:
+@dataclass(frozen=True, eq=False)  # arrays inside
+class WeldedMotion:
+    """The multibody motion of a welded legs run, sample by sample (stance sole at the world origin).
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+        Sample times [s].
+    theta : ndarray, shape (N, n_joints)
+        Joint angles θ₀ + δθ [rad] (in double support on the exact closure).
+    closure_correction : ndarray, shape (N, n_joints)
+        θ minus the logged angles θ₀ + δθ [rad]: what the exact closure moved the dependent
+        joints by (zeros in single support).
+    configurations : ndarray, shape (N, nq)
+        Free-flyer configurations q (base position [m], quaternion, joint angles [rad]).
+    velocities, accelerations : ndarray, shape (N, nv)
+        Their tangent rates by central differences [m/s, rad/s; m/s^2, rad/s^2].
+    """
+
+    time: np.ndarray
+    theta: np.ndarray
+    closure_correction: np.ndarray
+    configurations: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+
+
+def welded_motion(signals, model) -> WeldedMotion:
+    """Rebuild the multibody motion of a legs run from its joint angles (see the module).
+
+    Parameters
+    ----------
+    signals : Trajectory
+        The run at equally spaced samples, with a ``theta_<joint>`` signal (deviation from the
+        operating point [rad]) for every joint.
+    model : LegsModel
+        The legs plant the run used.
+
+    Returns
+    -------
+    WeldedMotion
+        Times [s], joint angles [rad], configurations and their rates.
+
+    Raises
+    ------
+    ScenarioError
+        For a plant without joints or a run without a joint's angle.
+    """
+    joints = tuple(getattr(model, "joint_names", ()))
+    if not joints:
+        raise ScenarioError("the contact checks need a legs plant (with joints)")
+    missing = [j for j in joints if f"theta_{j}" not in signals]
+    if missing:
+        raise ScenarioError(f"the contact checks need the angle of every joint; the run has none for {missing}")
+    engine = model.params.engine()
+    t = np.asarray(signals.time, dtype=float)
+    theta0 = np.asarray(model.operating_point.joint_angles, dtype=float)
+    logged = theta0 + np.column_stack([np.asarray(signals[f"theta_{j}"], dtype=float) for j in joints])
+    theta = logged
+    support = model.params.support
+    if support.closing_frame is not None:
+        # close_chain needs only the engine and the support; the electrical model is irrelevant to
+        # it (LegsDynamics refuses the winding-current model for its dynamics, not its kinematics)
+        kinematics = LegsDynamics(replace(model.params, electrical="torque"))
+        independent = tuple(joints.index(j) for j in model.independent_joints)
+        q0 = welded_configuration(engine, theta0, support.stance_frame)
+        target = engine.frame_placement(q0, support.closing_frame)
+        theta = np.array([kinematics.close_chain(th, independent, target, tol=1e-12) for th in logged])
+    configs = np.array([welded_configuration(engine, th, model.stance_frame) for th in theta])
+    ts = float(t[1] - t[0]) if t.size > 1 else 1.0
+    vel, acc = configuration_rates(engine, configs, ts)
+    return WeldedMotion(time=t, theta=theta, closure_correction=theta - logged, configurations=configs,
+                        velocities=vel, accelerations=acc)
+
+
+def scenario_foot(scenario) -> FootGeometry:
+    """The sole rectangle of a scenario: its pattern file's ``[foot]``, else the default cCub sole.
+
+    Parameters
+    ----------
+    scenario : ScenarioDefinition
+        A scenario; one naming a pattern file (``trajectory_pattern``) carries that pattern's foot.
+
+    Returns
+    -------
+    FootGeometry
+        Length, width and centre offset [m]; without a pattern file
+        :class:`~compliantctl.walking.patterns.FootGeometry`'s defaults (0.14 m by 0.07 m,
+        centre 0.02 m ahead of the sole frame: the soles of ``plants/ccub-legs.urdf``).
+    """
+    pattern = getattr(scenario, "trajectory_pattern", None)
+    foot = getattr(pattern[1], "foot", None) if pattern is not None else None
+    return foot if isinstance(foot, FootGeometry) else FootGeometry()
+
+
+def contact_zmp_metrics(signals, model, *, foot: FootGeometry | None = None,
+                        motion: WeldedMotion | None = None) -> ZMPMetrics:
     """The ZMP of the run's total ground wrench and its smallest margin inside the support polygon.
 
     Parameters
@@ -66,6 +165,8 @@ def contact_zmp_metrics(signals, model, *, foot: FootGeometry | None = None) -> 
         The sole rectangle [m]; default :class:`~compliantctl.walking.patterns.FootGeometry`'s
         (0.14 m by 0.07 m, centre 0.02 m ahead of the sole frame: the cCub sole of the
         pattern files).
+    motion : WeldedMotion, optional
+        The run's motion if already rebuilt (:func:`welded_motion`).
 
     Returns
     -------
@@ -78,21 +179,12 @@ def contact_zmp_metrics(signals, model, *, foot: FootGeometry | None = None) -> 
         For a plant without joints or a run without a joint's angle, or a sample whose
         vertical ground force is not positive (the feet would lift: the ZMP is undefined).
     """
-    joints = tuple(getattr(model, "joint_names", ()))
-    if not joints:
-        raise ScenarioError("the contact-ZMP check needs a legs plant (with joints)")
-    missing = [j for j in joints if f"theta_{j}" not in signals]
-    if missing:
-        raise ScenarioError(f"the contact-ZMP check needs the angle of every joint; the run has none for {missing}")
+    motion = motion or welded_motion(signals, model)
     foot = foot or FootGeometry()
     engine = model.params.engine()
-    t = np.asarray(signals.time, dtype=float)
+    t, configs, vel, acc = motion.time, motion.configurations, motion.velocities, motion.accelerations
     theta0 = np.asarray(model.operating_point.joint_angles, dtype=float)
-    theta = theta0 + np.column_stack([np.asarray(signals[f"theta_{j}"], dtype=float) for j in joints])
     stance = model.stance_frame
-    configs = np.array([welded_configuration(engine, th, stance) for th in theta])
-    ts = float(t[1] - t[0]) if t.size > 1 else 1.0
-    vel, acc = configuration_rates(engine, configs, ts)
     try:
         zmp = np.array([multibody_zmp(engine, configs[k], vel[k], acc[k]) for k in range(t.size)])
     except PatternError as exc:

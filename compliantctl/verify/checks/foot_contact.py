@@ -182,13 +182,20 @@ def run_joint_torques(signals, model, motion: WeldedMotion, *, spring_laws: Mapp
     spring = []
     for j, act in enumerate(params.actuators):
         sp = springs[act.joint]
-        needed = [f"{sp.output_name}_total"] + ([f"delta_{sp.name}"] if np.any(moved[:, j]) else [])
+        total = f"{sp.output_name}_total"
+        needed = [total] + ([f"delta_{sp.name}"] if np.any(moved[:, j]) else [])
+        if total in signals:
+            logged = np.asarray(signals[total], dtype=float)
+        elif sp.output_name in signals and sp.operating_torque is not None:
+            # a run on the linear plant (nonlinear = "none") logs the spring torque as a deviation
+            # from the operating point: the total adds the operating torque back
+            logged = np.asarray(signals[sp.output_name], dtype=float) + sp.operating_torque
+            needed = needed[1:]
         missing = [k for k in needed if k not in signals]
         if missing:
             raise ScenarioError(f"the foot-contact check needs the signals {missing} of the run")
-        logged = np.asarray(signals[needed[0]], dtype=float)
         if np.any(moved[:, j]):
-            delta = np.asarray(signals[needed[1]], dtype=float)
+            delta = np.asarray(signals[f"delta_{sp.name}"], dtype=float)
             shift, shift_rate = -moved[:, j], -rate(moved[:, j])
             law = laws.get(sp.name)
             if law is not None:

@@ -1,4 +1,4 @@
-"""The package's single ``pint`` registry and the conversion of file values to SI floats.
+"""The conversion of file values to SI floats, and the package's single ``pint`` registry.
 
 Values in plant, design, catalog and scenario files are either plain numbers (taken as SI) or
 strings with units (``"5.4e-6 kg*m^2"``, ``"2 arcmin"``); they are converted here, once, and
@@ -16,8 +16,13 @@ handed to pint's expression parser (which evaluates ``10**10**10`` and hangs):
     NAME     := a unit of the registry (letters, digits, "_", "µ", "Ω"), "%" or "°"
 
 Limits: :data:`MAX_QUANTITY_LENGTH` characters, :data:`MAX_UNIT_EXPONENT` on a unit,
-:data:`MAX_UNIT_NESTING` levels of parentheses. The quantity is built as the number times the
-product of the registry's :class:`pint.Unit` objects.
+:data:`MAX_UNIT_NESTING` levels of parentheses.
+
+A quantity whose unit names are all in :data:`compliantctl.io.unit_table.UNIT_TABLE` (the units
+the shipped files use, and their common relatives) is converted with that table's SI factors;
+any other is built as the number times the product of the registry's :class:`pint.Unit` objects
+and converted by pint, which also words every dimension error. The registry (:data:`ureg`) is
+built on first use: about a second that ``compliantctl plants``, ``show`` and ``parts`` do not pay.
 """
 
 from __future__ import annotations
@@ -25,15 +30,38 @@ from __future__ import annotations
 import math
 import re
 from functools import lru_cache
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
-import pint
+from .unit_table import DIMENSIONLESS, UNIT_TABLE, TableUnit
 
-__all__ = ["ureg", "to_si", "to_si_base", "parse_quantity", "SI_UNITS", "MAX_QUANTITY_LENGTH",
+if TYPE_CHECKING:  # pint is imported with the registry, on first use
+    import pint
+
+__all__ = ["ureg", "registry", "to_si", "to_si_base", "parse_quantity", "SI_UNITS", "MAX_QUANTITY_LENGTH",
            "MAX_UNIT_EXPONENT", "MAX_UNIT_NESTING"]
 
-ureg = pint.UnitRegistry()
-ureg.define("count = [] = counts")
+
+@lru_cache(maxsize=None)
+def registry() -> pint.UnitRegistry:
+    """The package's one ``pint`` registry, built on the first call (about a second).
+
+    Returns
+    -------
+    pint.UnitRegistry
+        pint's default units, plus ``count`` (dimensionless). Also reachable as :data:`ureg`.
+    """
+    import pint
+
+    units = pint.UnitRegistry()
+    units.define("count = [] = counts")
+    return units
+
+
+def __getattr__(name: str) -> Any:
+    # PEP 562: ``ureg`` is the registry, built when first asked for
+    if name == "ureg":
+        return registry()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 #: SI units used inside the toolbox, keyed by the unit string the schemas use.
 SI_UNITS = {
@@ -79,15 +107,36 @@ class _Syntax(ValueError):
     """A quantity string outside the grammar (the message says where and what)."""
 
 
+class _NotInTable(LookupError):
+    """A unit name that :data:`~compliantctl.io.unit_table.UNIT_TABLE` does not hold: pint converts it."""
+
+
 @lru_cache(maxsize=None)
 def _unit(unit: str) -> pint.Unit:
     # unit strings of the toolbox's own code (schemas), never of a file
+    ureg = registry()
     return ureg.Unit(SI_UNITS.get(unit, unit))
 
 
+@lru_cache(maxsize=None)
+def _table_target(unit: str) -> TableUnit | None:
+    """A target unit of the toolbox's code (a key of :data:`SI_UNITS`) from the table, or None."""
+    if unit == "1":
+        return DIMENSIONLESS
+    try:
+        parser = _UnitParser(unit, 0, _table_name)
+        target = parser.expression(0)
+    except (_Syntax, _NotInTable):
+        return None
+    return target if parser._peek() == "" else None
+
+
 @lru_cache(maxsize=4096)
-def _unit_name(name: str) -> pint.Unit:
+def _pint_name(name: str) -> pint.Unit:
     """One unit name of the registry (a bare name: pint resolves prefixes and plurals only)."""
+    import pint
+
+    ureg = registry()
     try:
         canonical = ureg.get_name(_SYMBOLS.get(name, name))
         definition = ureg._units[canonical]  # pint has no public look-up of one definition
@@ -98,11 +147,23 @@ def _unit_name(name: str) -> pint.Unit:
     return ureg.Unit(canonical)
 
 
-class _UnitParser:
-    """Recursive descent over a unit expression (depth bounded by :data:`MAX_UNIT_NESTING`)."""
+def _table_name(name: str) -> TableUnit:
+    """One unit name of :data:`~compliantctl.io.unit_table.UNIT_TABLE`; raises :class:`_NotInTable` otherwise."""
+    try:
+        return UNIT_TABLE[name]
+    except KeyError:
+        raise _NotInTable(name) from None
 
-    def __init__(self, text: str, pos: int):
-        self.text, self.pos = text, pos
+
+class _UnitParser:
+    """Recursive descent over a unit expression (depth bounded by :data:`MAX_UNIT_NESTING`).
+
+    ``unit_of(name)`` gives the unit of one name: a :class:`pint.Unit` of the registry or a
+    :class:`~compliantctl.io.unit_table.TableUnit`; both multiply, divide and take powers alike.
+    """
+
+    def __init__(self, text: str, pos: int, unit_of: Callable[[str], Any]):
+        self.text, self.pos, self.unit_of = text, pos, unit_of
 
     def _skip(self) -> None:
         while self.pos < len(self.text) and self.text[self.pos].isspace():
@@ -112,7 +173,7 @@ class _UnitParser:
         self._skip()
         return self.text[self.pos] if self.pos < len(self.text) else ""
 
-    def expression(self, depth: int) -> pint.Unit:
+    def expression(self, depth: int) -> Any:
         unit = self.factor(depth)
         while True:
             nxt = self._peek()
@@ -129,7 +190,7 @@ class _UnitParser:
             else:  # juxtaposition ("kg cm^2") multiplies, as in the unit tables of datasheets
                 unit = unit * self.factor(depth)
 
-    def factor(self, depth: int) -> pint.Unit:
+    def factor(self, depth: int) -> Any:
         nxt = self._peek()
         if nxt == "(":
             if depth >= MAX_UNIT_NESTING:
@@ -146,7 +207,7 @@ class _UnitParser:
                 shown = repr(self.text[self.pos:self.pos + 10]) if self.pos < len(self.text) else "the end"
                 raise _Syntax(f"expected a unit name, found {shown}")
             self.pos = match.end()
-            unit = _unit_name(match.group())
+            unit = self.unit_of(match.group())
         self._skip()
         match = _EXPONENT.match(self.text, self.pos)
         if match is not None:
@@ -159,8 +220,9 @@ class _UnitParser:
         return unit
 
 
-def _parse(text: str) -> pint.Quantity:
-    """``text`` as a quantity; raises :class:`_Syntax` (a message without location) otherwise."""
+def _split(text: str) -> tuple[float, str | None, bool]:
+    """``text`` as its number, the unit expression after it (None for a bare number) and whether
+    that expression divides (``"5 /s"``); raises :class:`_Syntax` for what is not a quantity."""
     if len(text) > MAX_QUANTITY_LENGTH:
         raise _Syntax(f"{len(text)} characters; expected at most {MAX_QUANTITY_LENGTH}")
     stripped = text.strip()
@@ -175,7 +237,7 @@ def _parse(text: str) -> pint.Quantity:
         raise _Syntax(f"{match.group()} is not a finite number")
     rest = stripped[match.end():]
     if not rest.strip():
-        return ureg.Quantity(magnitude, ureg.dimensionless)
+        return magnitude, None, False
     rest = rest.lstrip()
     if rest[:1] == "^" or rest.startswith("**"):
         raise _Syntax("an exponent on the number; exponents apply to units only")
@@ -184,18 +246,57 @@ def _parse(text: str) -> pint.Quantity:
     divide = rest[:1] == "/"
     if rest[:1] in ("*", "·", "/"):
         rest = rest[1:]  # "2 * m" is 2 m, "5 /s" is 5 s^-1
-    parser = _UnitParser(rest, 0)
+    return magnitude, rest, divide
+
+
+def _unit_expression(rest: str, divide: bool, unit_of: Callable[[str], Any]) -> Any:
+    """The unit of the expression ``rest`` (after the number), with ``unit_of`` giving each name's unit."""
+    parser = _UnitParser(rest, 0, unit_of)
+    unit = parser.expression(0)
+    if parser._peek() != "":
+        raise _Syntax(f"unexpected {rest[parser.pos:parser.pos + 10]!r}")
+    return 1 / unit if divide else unit
+
+
+def _parse(text: str) -> pint.Quantity:
+    """``text`` as a pint quantity; raises :class:`_Syntax` (a message without location) otherwise."""
+    import pint
+
+    magnitude, rest, divide = _split(text)
+    ureg = registry()
+    if rest is None:
+        return ureg.Quantity(magnitude, ureg.dimensionless)
     try:
-        unit = parser.expression(0)
-        if parser._peek() != "":
-            raise _Syntax(f"unexpected {rest[parser.pos:parser.pos + 10]!r}")
-        return ureg.Quantity(magnitude, 1 / unit if divide else unit)
+        return ureg.Quantity(magnitude, _unit_expression(rest, divide, _pint_name))
     except (pint.errors.PintError, OverflowError, ZeroDivisionError, TypeError) as exc:  # offset units (degC * m)
         raise _Syntax(f"not a unit expression ({exc})") from None
 
 
+def _parse_with_table(text: str) -> tuple[float, TableUnit] | None:
+    """``text`` as its number and its unit from the table, or None when a name is not in the table
+    (then pint converts it, or words the error).
+
+    Raises :class:`_Syntax` for what is not a quantity: the names before the fault are in the
+    table, hence pint's, so :func:`_parse` would stop at the same place with the same message.
+    """
+    magnitude, rest, divide = _split(text)
+    if rest is None:
+        return magnitude, DIMENSIONLESS
+    try:
+        return magnitude, _unit_expression(rest, divide, _table_name)
+    except _NotInTable:
+        return None
+
+
+def _cannot_parse(text: str, where: str, reason: _Syntax, example: str) -> str:
+    return f"{where}: cannot parse {text!r} as a quantity ({reason}); expected e.g. {example!r}"
+
+
 def parse_quantity(text: str, where: str, error: Callable[[str], Exception], example: str = "1.5 kg*m^2") -> pint.Quantity:
     """A quantity string of a file as a :class:`pint.Quantity` (grammar in the module docstring).
+
+    Builds the pint registry (:func:`registry`); :func:`to_si` and :func:`to_si_base` convert
+    the units of :data:`~compliantctl.io.unit_table.UNIT_TABLE` without it.
 
     Parameters
     ----------
@@ -216,7 +317,7 @@ def parse_quantity(text: str, where: str, error: Callable[[str], Exception], exa
     try:
         return _parse(text)
     except _Syntax as exc:
-        raise error(f"{where}: cannot parse {text!r} as a quantity ({exc}); expected e.g. {example!r}") from None
+        raise error(_cannot_parse(text, where, exc, example)) from None
 
 
 def _finite(value: float, raw: Any, where: str, error: Callable[[str], Exception], unit: str) -> float:
@@ -227,6 +328,10 @@ def _finite(value: float, raw: Any, where: str, error: Callable[[str], Exception
 
 def to_si(value: Any, unit: str, where: str, error: Callable[[str], Exception]) -> float:
     """Convert a file value to an SI float in ``unit``.
+
+    A quantity string whose units are all in :data:`~compliantctl.io.unit_table.UNIT_TABLE` is
+    converted with the table's factors (equal to pint's conversion); any other, and any whose
+    dimension is not the unit's, with pint (which words the error).
 
     Parameters
     ----------
@@ -245,7 +350,6 @@ def to_si(value: Any, unit: str, where: str, error: Callable[[str], Exception]) 
         The magnitude in ``unit`` (a number given as a number is returned as it is, also when
         not finite: callers range-check it).
     """
-    target = _unit(unit)
     if isinstance(value, bool):
         raise error(f"{where}: expected a number or a quantity string in {unit}, got {value!r}")
     if isinstance(value, (int, float)):
@@ -255,8 +359,23 @@ def to_si(value: Any, unit: str, where: str, error: Callable[[str], Exception]) 
             raise error(f"{where}: {value!r} is not a finite number in {unit}; expected a finite value") from None
     if not isinstance(value, str):
         raise error(f"{where}: expected a number or a quantity string in {unit}, got {value!r}")
+    try:
+        tabled, target = _parse_with_table(value), _table_target(unit)
+    except _Syntax as exc:
+        raise error(_cannot_parse(value, where, exc, f"1.5 {unit}")) from None
+    if tabled is not None and target is not None and tabled[1].dimension == target.dimension:
+        magnitude, source = tabled
+        # as pint: the magnitude times one factor (radians are dimensionless; a plain number means SI already)
+        return _finite(magnitude * (source.factor / target.factor), value, where, error, unit)
+    return _to_si_with_pint(value, unit, where, error)
+
+
+def _to_si_with_pint(value: str, unit: str, where: str, error: Callable[[str], Exception]) -> float:
+    """:func:`to_si` of a quantity string by pint (units outside the table, and every dimension error)."""
+    import pint
+
+    target = _unit(unit)
     quantity = parse_quantity(value, where, error, example=f"1.5 {unit}")
-    # radians are dimensionless in pint; a plain number means SI already
     try:
         return _finite(float(quantity.to(target).magnitude), value, where, error, unit)
     except pint.DimensionalityError:
@@ -272,6 +391,8 @@ def to_si_base(value: Any, where: str, error: Callable[[str], Exception], exampl
     """A number (SI) or a quantity string of any unit as its SI base magnitude (finite).
 
     The dimension is the caller's to check (against the signal or parameter it applies to).
+    Units of :data:`~compliantctl.io.unit_table.UNIT_TABLE` are converted with the table, any
+    other with pint.
 
     Parameters
     ----------
@@ -292,11 +413,20 @@ def to_si_base(value: Any, where: str, error: Callable[[str], Exception], exampl
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise error(f"{where}: expected a number (SI) or a quantity string such as {example!r}, got {value!r}")
     if isinstance(value, str):
-        quantity = parse_quantity(value, where, error, example=example)
         try:
-            magnitude = float(quantity.to_base_units().magnitude)
-        except (OverflowError, ZeroDivisionError, pint.errors.PintError):
-            magnitude = math.inf
+            tabled = _parse_with_table(value)
+        except _Syntax as exc:
+            raise error(_cannot_parse(value, where, exc, example)) from None
+        if tabled is not None:
+            magnitude = tabled[0] * tabled[1].factor  # a float product: inf on overflow, never an exception
+        else:
+            import pint
+
+            quantity = parse_quantity(value, where, error, example=example)
+            try:
+                magnitude = float(quantity.to_base_units().magnitude)
+            except (OverflowError, ZeroDivisionError, pint.errors.PintError):
+                magnitude = math.inf
     else:
         try:
             magnitude = float(value)

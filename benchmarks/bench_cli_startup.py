@@ -8,9 +8,15 @@ code of the console script), timed as the wall time of the whole process; the ba
 
 For each command the best time, the time over the baseline (the cost of compliantctl) and the
 ratio to the baseline are printed, and which heavy libraries (python-control, matplotlib,
-CasADi, Pinocchio) the command imported. Commands: ``--help``; ``parts`` (the catalog);
-``plants`` (reads every shipped plant file); ``show plants/ccub-knee.toml``; and, as the
-heavy reference, ``gains show`` of nothing (which loads the gain-file room and fails fast).
+CasADi, Pinocchio, SciPy, pint, dask) the command imported. Commands: ``--help``; ``parts``
+(the catalog); ``plants`` (reads every shipped plant file); ``show plants/ccub-knee.toml``; and,
+as the heavy reference, ``gains show`` of nothing (which loads the gain-file room and fails
+fast). ``python -c "import numpy"`` is printed too: the floor of any command that reads numbers.
+
+Bytecode is cached in a private temporary folder (``PYTHONPYCACHEPREFIX``), also where the
+environment sets ``PYTHONDONTWRITEBYTECODE``: an installed package starts from its ``.pyc``
+files, and compiling the sources on every run would add a few hundred milliseconds that no user
+pays. The first, untimed round fills the cache.
 """
 
 from __future__ import annotations
@@ -19,19 +25,23 @@ import argparse
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-HEAVY = ("control", "matplotlib", "casadi", "pinocchio")
+HEAVY = ("control", "matplotlib", "casadi", "pinocchio", "scipy", "pint", "dask")
 #: Prints which heavy modules the command imported, after running it like the console script.
 _PROBE = ("import runpy, sys\nsys.argv = ['compliantctl'] + sys.argv[1:]\n"
           "try:\n    runpy.run_module('compliantctl.cli.main', run_name='__main__')\n"
           "except SystemExit:\n    pass\n"
           f"print('HEAVY=' + ','.join(m for m in {HEAVY!r} if m in sys.modules), file=sys.stderr)\n")
 
+#: The command lines timed: a name -> the arguments after ``compliantctl`` (None: ``python -c pass``,
+#: a string: that Python code instead of compliantctl).
 COMMANDS = {
     "python -c pass": None,
+    "python -c 'import numpy'": "import numpy",
     "--help": ["--help"],
     "parts": ["parts"],
     "plants": ["plants"],
@@ -40,31 +50,41 @@ COMMANDS = {
 }
 
 
-def _argv(args: list[str] | None) -> list[str]:
-    return [sys.executable, "-c", "pass"] if args is None else [sys.executable, "-m", "compliantctl.cli.main", *args]
+def _argv(args: list[str] | str | None) -> list[str]:
+    if args is None or isinstance(args, str):
+        return [sys.executable, "-c", args or "pass"]
+    return [sys.executable, "-m", "compliantctl.cli.main", *args]
 
 
-def _run_once(args: list[str] | None) -> float:
-    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+def _environment(pycache: str) -> dict[str, str]:
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg", "PYTHONPYCACHEPREFIX": pycache}
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
+def _run_once(args: list[str] | str | None, env: dict[str, str]) -> float:
     t0 = time.perf_counter()
     subprocess.run(_argv(args), cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
     return time.perf_counter() - t0
 
 
-def heavy_imports(args: list[str]) -> str:
+def heavy_imports(args: list[str], env: dict[str, str] | None = None) -> str:
     """The heavy libraries a command line imports (comma-separated, ``-`` for none).
 
     Parameters
     ----------
     args : list of str
         The arguments after ``compliantctl``.
+    env : dict, optional
+        The environment of the run (default: this process's, with one BLAS thread).
 
     Returns
     -------
     str
-        Which of python-control, matplotlib, CasADi, Pinocchio were in ``sys.modules`` at exit.
+        Which of :data:`HEAVY` (python-control, matplotlib, CasADi, Pinocchio, SciPy, pint, dask)
+        were in ``sys.modules`` at exit.
     """
-    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+    env = env or {**os.environ, "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
     done = subprocess.run([sys.executable, "-c", _PROBE, *args], cwd=ROOT, env=env, capture_output=True, text=True,
                           check=False)
     line = next((ln for ln in done.stderr.splitlines() if ln.startswith("HEAVY=")), "HEAVY=?")
@@ -76,17 +96,21 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5, help="runs of each command line (best is kept)")
     args = parser.parse_args()
     best = {name: float("inf") for name in COMMANDS}
-    for _ in range(args.repeats):
-        for name, argv in COMMANDS.items():  # alternately: the baseline sees the same machine load
-            best[name] = min(best[name], _run_once(argv))
-    base = best["python -c pass"]
-    print(f"baseline python -c pass: {base * 1e3:7.0f} ms (best of {args.repeats})")
-    for name, argv in COMMANDS.items():
-        if argv is None:
-            continue
-        t = best[name]
-        print(f"{name:22s} {t * 1e3:7.0f} ms  (+{(t - base) * 1e3:6.0f} ms, x{t / base:5.1f} the baseline)  "
-              f"heavy imports: {heavy_imports(argv)}")
+    with tempfile.TemporaryDirectory(prefix="compliantctl-pycache-") as pycache:
+        env = _environment(pycache)
+        for argv in COMMANDS.values():  # untimed: fills the bytecode cache
+            _run_once(argv, env)
+        for _ in range(args.repeats):
+            for name, argv in COMMANDS.items():  # alternately: the baseline sees the same machine load
+                best[name] = min(best[name], _run_once(argv, env))
+        base = best["python -c pass"]
+        print(f"baseline python -c pass: {base * 1e3:7.0f} ms (best of {args.repeats})")
+        for name, argv in COMMANDS.items():
+            if argv is None:
+                continue
+            t = best[name]
+            heavy = "" if isinstance(argv, str) else f"  heavy imports: {heavy_imports(argv, env)}"
+            print(f"{name:26s} {t * 1e3:7.0f} ms  (+{(t - base) * 1e3:6.0f} ms, x{t / base:5.1f} the baseline){heavy}")
 
 
 if __name__ == "__main__":

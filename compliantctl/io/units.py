@@ -50,7 +50,7 @@ def registry() -> pint.UnitRegistry:
     pint.UnitRegistry
         pint's default units, plus ``count`` (dimensionless). Also reachable as :data:`ureg`.
     """
-    import pint
+    import pint  # start-up: pint (~1 s with its registry) only for units outside the table
 
     units = pint.UnitRegistry()
     units.define("count = [] = counts")
@@ -134,7 +134,7 @@ def _table_target(unit: str) -> TableUnit | None:
 @lru_cache(maxsize=4096)
 def _pint_name(name: str) -> pint.Unit:
     """One unit name of the registry (a bare name: pint resolves prefixes and plurals only)."""
-    import pint
+    import pint  # start-up: pint (~1 s with its registry) only for units outside the table
 
     ureg = registry()
     try:
@@ -260,7 +260,7 @@ def _unit_expression(rest: str, divide: bool, unit_of: Callable[[str], Any]) -> 
 
 def _parse(text: str) -> pint.Quantity:
     """``text`` as a pint quantity; raises :class:`_Syntax` (a message without location) otherwise."""
-    import pint
+    import pint  # start-up: pint (~1 s with its registry) only for units outside the table
 
     magnitude, rest, divide = _split(text)
     ureg = registry()
@@ -372,7 +372,7 @@ def to_si(value: Any, unit: str, where: str, error: Callable[[str], Exception]) 
 
 def _to_si_with_pint(value: str, unit: str, where: str, error: Callable[[str], Exception]) -> float:
     """:func:`to_si` of a quantity string by pint (units outside the table, and every dimension error)."""
-    import pint
+    import pint  # start-up: pint (~1 s with its registry) only for units outside the table
 
     target = _unit(unit)
     quantity = parse_quantity(value, where, error, example=f"1.5 {unit}")
@@ -420,7 +420,7 @@ def to_si_base(value: Any, where: str, error: Callable[[str], Exception], exampl
         if tabled is not None:
             magnitude = tabled[0] * tabled[1].factor  # a float product: inf on overflow, never an exception
         else:
-            import pint
+            import pint  # start-up: pint (~1 s with its registry) only for units outside the table
 
             quantity = parse_quantity(value, where, error, example=example)
             try:

@@ -33,7 +33,6 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from ..errors import ParameterError
 from .engine import PinocchioEngine
@@ -246,6 +245,9 @@ def independent_coordinates(engine: PinocchioEngine, q: np.ndarray, support: Sup
                       "order; shift the posture slightly for a regular one", RuntimeWarning, stacklevel=2)
     jr = u[:, :rank].T @ j2  # independent rows of the closure (rank x n)
     if independent is None:
+        # start-up: scipy.linalg (~0.3 s) for a double support's pivots, not when a plant file is read
+        import scipy.linalg
+
         _, _, piv = scipy.linalg.qr(jr, pivoting=True)
         dep = tuple(sorted(int(i) for i in piv[:rank]))
     else:

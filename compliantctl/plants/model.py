@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
 import numpy as np
-from scipy.linalg import eigvals
 
 from ..errors import ParameterError, SignalNameError
 from ..parts.drive import Drive
@@ -436,6 +435,9 @@ class CompliantModel:
             ω_i = √λ_i of the generalised eigenvalues of (K, J), ascending [rad/s]; negative
             eigenvalues (an unstable K) are clipped to 0.
         """
+        # start-up: scipy.linalg (~0.3 s) when a plant's frequencies are asked for, not when a file is read
+        from scipy.linalg import eigvals
+
         lam = np.real(eigvals(self.stiffness, self.inertia))
         return np.sqrt(np.clip(np.sort(lam), 0.0, None))
 

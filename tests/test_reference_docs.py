@@ -242,3 +242,36 @@ def test_scenario_entries_are_bound_too():
     assert step.section is not None and "amplitude" in step.section.names()
     with pytest.raises(SchemaDrift):
         step.quantity("time", "ms", 0.0)  # declared in s
+
+
+# ------------------------------------------------------------------ operating-point files
+def test_operating_point_page_lists_every_key_and_its_example_parses():
+    from compliantctl.io.operating_point_file import load_operating_point
+    from compliantctl.io.operating_point_schema import OPERATING_POINT_FILE
+    text = _page_keys("operating-point-files.md", OPERATING_POINT_FILE)
+    example = ROOT / EXAMPLES_DIR / "operating-point-single.toml"
+    op = load_operating_point(example)
+    # the example is the single-support equilibrium of plants/ccub-legs.toml, as `legs --save-operating-point` wrote it
+    assert op.support == "single_right" and len(op.joint_names) == 10, op.joint_names
+    assert op.com.shape == (3,) and op.closing_wrench.shape == (6,) and not op.closing_wrench.any(), \
+        "single support: the closing wrench is zero"
+    assert example.read_text(encoding="utf-8").rstrip("\n") in text, "the example is shown"
+    for key in ("joint_angles", "motor_angles"):
+        assert f"| `{key}` | table |" in text and "| <joint> | number or quantity | `rad` |" in text, key
+
+
+def test_the_operating_point_reader_is_bound_to_its_schema(monkeypatch):
+    """Drop `units` (or a by-joint table's unit) from the schema: the reader's reads are SchemaDrift."""
+    from compliantctl.io import operating_point_file
+    example = ROOT / EXAMPLES_DIR / "operating-point-single.toml"
+    top = operating_point_file.OPERATING_POINT_FILE
+    monkeypatch.setattr(operating_point_file, "OPERATING_POINT_FILE", top.with_keys(drop=("units",)))
+    with pytest.raises(SchemaDrift, match="units"):
+        operating_point_file.load_operating_point(example)
+    angles = top.key("joint_angles").section
+    degrees = Section(name=angles.name, doc=angles.doc, open_key=Key(name="<joint>", value="quantity", unit="deg",
+                                                                       doc=""))
+    monkeypatch.setattr(operating_point_file, "OPERATING_POINT_FILE", top.with_keys(
+        Key(name="joint_angles", value="table", section=degrees, doc="")))
+    with pytest.raises(SchemaDrift, match="rad"):
+        operating_point_file.load_operating_point(example)

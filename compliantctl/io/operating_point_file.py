@@ -1,7 +1,8 @@
 """Operating-point files: a legs' static equilibrium (:class:`~compliantctl.legs.operating_point.OperatingPoint`) as TOML.
 
 Written by ``compliantctl legs PLANT --save-operating-point OP.toml``, read back strictly by
-plant files with ``operating_point = "OP.toml"``.
+plant files with ``operating_point = "OP.toml"``, through tables bound to the schema
+(:mod:`compliantctl.io.operating_point_schema`, ``docs/reference/operating-point-files.md``).
 """
 
 from __future__ import annotations
@@ -13,12 +14,12 @@ import tomli_w
 
 from ..errors import PlantFileError
 from ..legs.operating_point import OperatingPoint
+from ..legs.support import SUPPORT_MODES
 from .atomic import write_bytes_atomic
+from .operating_point_schema import OPERATING_POINT_FILE, OPERATING_POINT_SCHEMA
 from .tables import Table, read_toml
 
 __all__ = ["save_operating_point", "load_operating_point", "OPERATING_POINT_SCHEMA"]
-
-OPERATING_POINT_SCHEMA = "compliantctl-operating-point/1"
 
 
 def save_operating_point(op: OperatingPoint, path: str | Path) -> Path:
@@ -77,9 +78,10 @@ def load_operating_point(path: str | Path) -> OperatingPoint:
         Naming the file, the key, the value and what was expected.
     """
     path = Path(path)
-    top = Table(read_toml(path, PlantFileError, "operating-point file"), str(path), "", PlantFileError)
+    top = Table(read_toml(path, PlantFileError, "operating-point file"), str(path), "", PlantFileError,
+                schema=OPERATING_POINT_FILE)
     top.schema(OPERATING_POINT_SCHEMA, required=True)
-    support = top.string("support", choices=("single_right", "single_left", "double"))
+    support = top.string("support", choices=SUPPORT_MODES)
     residual = top.quantity("residual", "N*m", nonnegative=True)
     top.raw("units", None)
     tables = {}

@@ -20,6 +20,7 @@ from ..validation import PHYSICAL_RANGES
 from .atomic import write_bytes_atomic
 from .catalog_file import CATALOG_SCHEMA, CATALOG_SECTION
 from .impact_schema import IMPACT_FILE, IMPACT_SCHEMA
+from .operating_point_schema import OPERATING_POINT_FILE, OPERATING_POINT_SCHEMA
 from .pattern_schema import PATTERN_FILE, PATTERN_SCHEMA
 from .plant_schema import BUILDER_SECTIONS, PLANT_SCHEMA
 from .scenario_schema import SCENARIO_FILE, VERIFY_SCHEMA
@@ -154,6 +155,13 @@ _impact_page = _one_file_page(
     "The impact study of the deliverable's chapter 4 on a `serial_arm` plant (`compliantctl impact FILE --report DIR`).",
     IMPACT_FILE, ("impact-arm.toml",))
 
+_operating_point_page = _one_file_page(
+    f"Operating-point files (`{OPERATING_POINT_SCHEMA}`)",
+    "A legs' static equilibrium as `compliantctl legs PLANT --save-operating-point OP.toml` writes it; a `legs` "
+    "plant file names it with `operating_point = \"OP.toml\"` (see [plant-files.md](plant-files.md)). Every "
+    "number is SI; a key not listed is an error.",
+    OPERATING_POINT_FILE, ("operating-point-single.toml",))
+
 
 #: The pages: file name under :data:`REFERENCE_DIR` -> its renderer (given the repository root).
 PAGES: dict[str, Callable[[Path], str]] = {
@@ -162,6 +170,7 @@ PAGES: dict[str, Callable[[Path], str]] = {
     "scenario-files.md": _scenario_page,
     "pattern-files.md": _pattern_page,
     "impact-study-files.md": _impact_page,
+    "operating-point-files.md": _operating_point_page,
 }
 
 

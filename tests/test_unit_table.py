@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import math
 import re
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -18,7 +20,7 @@ import pytest
 
 from compliantctl.errors import PlantFileError
 from compliantctl.io.unit_table import DIMENSIONS, UNIT_TABLE
-from compliantctl.io.units import SI_UNITS, _to_si_with_pint, registry, to_si, to_si_base
+from compliantctl.io.units import SI_UNITS, _to_si_with_pint, is_dimensionless, registry, to_si, to_si_base
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED_FILES = (sorted((REPO / "plants").glob("*.toml")) + sorted((REPO / "designs").glob("*.toml"))
@@ -150,3 +152,32 @@ def test_errors_and_units_outside_the_table(text, unit, fragment):
     with pytest.raises(PlantFileError) as info:
         to_si(text, unit, "f: k", PlantFileError)
     assert fragment in str(info.value) and "f: k" in str(info.value), str(info.value)
+
+
+@pytest.mark.parametrize("text, expected", [("1.2", True), ("25 %", True), ("0.1 rad", True), ("3 deg", True),
+                                            ("2 m", False), ("5 N*m/rad", False), ("2 inch/m", True),
+                                            ("2 inch", False), ("2^3", True), ("1 kg*__x", True)])
+def test_is_dimensionless_reads_by_the_grammar(text, expected):
+    # a string outside the grammar counts as dimensionless: to_si in "1" then words its error
+    assert is_dimensionless(text) is expected, text
+
+
+def test_a_sweep_factor_is_not_evaluated_by_pints_parser(tmp_path):
+    """A sweep's `factors` entry "10**10**10" is refused by the grammar at once; pint's expression
+    parser (which the sweep reader used to ask whether it was dimensionless) computes 10^(10^10)."""
+    path = tmp_path / "bomb-verify.toml"
+    path.write_text('schema = "compliantctl-verify/1"\n[verify]\nduration = "0.4 s"\n'
+                    '[[verify.scenario]]\nname = "step"\n'
+                    'step = [{ output = "theta_L", amplitude = "0.05 rad", time = "0.05 s" }]\n'
+                    '[verify.sweep]\nmethod = "grid"\n[verify.sweep.parameters]\n'
+                    '"load.inertia" = { distribution = "grid", factors = ["10**10**10"] }\n')
+    code = ("import sys\nfrom compliantctl.errors import ScenarioError\n"
+            "from compliantctl.io.scenario_file import load_scenario_file\n"
+            "try:\n    load_scenario_file(sys.argv[1])\nexcept ScenarioError as exc:\n    print('ERROR', exc)\n")
+    try:
+        done = subprocess.run([sys.executable, "-c", code, str(path)], cwd=REPO, capture_output=True, text=True,
+                              timeout=120, check=False)
+    except subprocess.TimeoutExpired:
+        pytest.fail("reading the sweep factor '10**10**10' did not finish in 120 s (pint evaluated it)")
+    assert done.stdout.startswith("ERROR") and "exponents apply to units only" in done.stdout, \
+        done.stdout + done.stderr[-2000:]

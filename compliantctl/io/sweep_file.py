@@ -20,7 +20,7 @@ from ..plants.changes import dotted_path
 from ..verify.scenarios.sweep_spec import DISTRIBUTIONS, SWEEP_METHODS, SweepSpec, Uncertainty
 from .scenario_values import any_quantity, si_value
 from .tables import MISSING, Table
-from .units import to_si, ureg
+from .units import is_dimensionless, to_si
 
 __all__ = ["parse_sweep_table"]
 
@@ -46,11 +46,7 @@ def _factor_value(raw: Any, where: str, instead: str) -> float:
 
 def _dimensionless(raw: str) -> bool:
     """Whether a quantity string parses as a pure number or a dimensionless quantity ("25 %")."""
-    try:
-        q = ureg.Quantity(raw)
-    except Exception:  # pint raises several unrelated types on bad strings; to_si reports them
-        return True
-    return not isinstance(q, ureg.Quantity) or q.dimensionless
+    return is_dimensionless(raw)  # the package's grammar: pint's parser evaluates "10**10**10" (and hangs)
 
 
 def _written_unit(raw: Any, where: str) -> dict[str, Any]:

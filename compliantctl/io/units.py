@@ -37,7 +37,7 @@ from .unit_table import DIMENSIONLESS, UNIT_TABLE, TableUnit
 if TYPE_CHECKING:  # pint is imported with the registry, on first use
     import pint
 
-__all__ = ["ureg", "registry", "to_si", "to_si_base", "parse_quantity", "SI_UNITS", "MAX_QUANTITY_LENGTH",
+__all__ = ["ureg", "registry", "to_si", "to_si_base", "parse_quantity", "is_dimensionless", "SI_UNITS", "MAX_QUANTITY_LENGTH",
            "MAX_UNIT_EXPONENT", "MAX_UNIT_NESTING"]
 
 
@@ -318,6 +318,31 @@ def parse_quantity(text: str, where: str, error: Callable[[str], Exception], exa
         return _parse(text)
     except _Syntax as exc:
         raise error(_cannot_parse(text, where, exc, example)) from None
+
+
+def is_dimensionless(text: str) -> bool:
+    """Whether a quantity string of a file is a pure number or dimensionless (``"1.2"``, ``"25 %"``).
+
+    Read by the grammar of this module (never by pint's expression parser); a string outside the
+    grammar counts as dimensionless, so that :func:`to_si` in ``"1"`` reports what is wrong with it.
+
+    Parameters
+    ----------
+    text : str
+        The quantity string.
+
+    Returns
+    -------
+    bool
+        False when it has a unit of some dimension (``"2 m"``; radians are dimensionless, as in pint).
+    """
+    try:
+        tabled = _parse_with_table(text)
+        if tabled is not None:
+            return tabled[1].dimension == DIMENSIONLESS.dimension
+        return bool(_parse(text).dimensionless)
+    except _Syntax:
+        return True
 
 
 def _finite(value: float, raw: Any, where: str, error: Callable[[str], Exception], unit: str) -> float:

@@ -139,6 +139,8 @@ def _parse_spec(t: Table, base: VerifySpec, given: list[tuple[str, str, Any]]) -
             values[key] = t.quantity(key, "s", nonnegative=True)
         elif key == "min_zmp_margin":
             values[key] = t.quantity(key, "m")
+        elif key == "stable_floor_counts":
+            values[key] = t.quantity(key, "1", nonnegative=True)
         else:  # errors in the tracked output's SI unit, checked against the model later
             if isinstance(t.data[key], str):
                 given.append((t.where(key), REFERENCE_UNIT, t.data[key]))

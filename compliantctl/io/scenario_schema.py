@@ -151,6 +151,9 @@ def _spec_section() -> Section:
         elif f.name in _TIMES:
             keys.append(Key(name=f.name, value="quantity", unit="s", default=default, default_doc=shown,
                             constraint=">= 0", doc=text + off))
+        elif f.name == "stable_floor_counts":
+            keys.append(Key(name=f.name, value="quantity", unit="1", default=default, default_doc=shown,
+                            constraint=">= 0", doc=text + " `false` or `0` switches the floor off."))
         elif f.name == "min_zmp_margin":
             keys.append(Key(name=f.name, value="quantity", unit="m", default=default, default_doc=shown,
                             doc=text + off))

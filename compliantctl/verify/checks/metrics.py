@@ -14,7 +14,9 @@ Definitions (t_s: time of the step, A: its amplitude, r: the reference, y: the o
 - RMS / peak tracking error: of e = y − r over the whole run; final error and residual: mean
   and peak-to-peak of e over the last 10 % of the run (steady-state offset, limit cycle);
 - stable: every signal finite, and after the last input event the deviation of every
-  plant state from its final mean shrinks (see :func:`stability_metrics`); for a trajectory
+  plant state from its final mean shrinks, or stays below a floor: 2 % of the run's
+  excursion, or (an angle coordinate) ``stable_floor_counts`` quanta of the encoder that
+  reads it (see :func:`stability_metrics`, :func:`encoder_floors`); for a trajectory
   reference the last event is its last sample, so a run that goes on past it (the reference
   holding that sample) is judged on that tail, and a run that ends first fails the check as
   not judgeable instead of passing on an empty window;
@@ -43,12 +45,13 @@ import numpy as np
 from ..._summary import compact_repr
 from ...errors import ScenarioError
 from ..scenarios.definition import ScenarioDefinition, VerifySpec
+from ..scenarios.scenario import SensorOptions
 from .contact_zmp import ZMPMetrics, contact_zmp_metrics
 
 __all__ = ["StepMetrics", "TrackingMetrics", "StabilityMetrics", "TorqueMetrics", "CurrentMetrics",
            "SaturationMetrics", "LinearDeviation", "RmsCurrentMetrics", "AverageTorqueMetrics", "rms_value",
            "mean_absolute_value", "metric_values", "sample_holds", "ScenarioMetrics", "Check", "Verdict", "step_metrics",
-           "tracking_metrics", "stability_metrics", "saturation_time", "linear_deviation", "gearbox_springs",
+           "tracking_metrics", "stability_metrics", "encoder_floors", "saturation_time", "linear_deviation", "gearbox_springs",
            "scenario_metrics", "judge", "to_jsonable"]
 
 #: The stability check's thresholds, shared by :func:`stability_metrics` (its defaults) and
@@ -104,7 +107,8 @@ class StabilityMetrics:
     decaying : bool
         For every state, the peak deviation from its final mean in the last window is at
         most ``ratio`` times the peak in the first window after the last event, or below
-        ``floor`` times the state's excursion over the whole run.
+        ``floor`` times the state's excursion over the whole run, or below its absolute
+        floor (an angle: a few encoder quanta).
     worst_state : str
         State with the largest late/early deviation ratio.
     worst_ratio : float
@@ -112,6 +116,9 @@ class StabilityMetrics:
     unjudged : str
         Why the decay could not be judged ("" when it was), e.g. a trajectory reference that
         moves until the end of the run; ``decaying`` is then False.
+    floored : tuple of str
+        States whose late/early ratio exceeds ``ratio`` but whose late deviation is within
+        their absolute floor: settled at the sensor's resolution, not decaying by the ratio.
     """
 
     bounded: bool
@@ -119,6 +126,7 @@ class StabilityMetrics:
     worst_state: str
     worst_ratio: float
     unjudged: str = ""
+    floored: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -358,7 +366,8 @@ def tracking_metrics(y: np.ndarray, r: np.ndarray, *, output: str = "y", final_f
 
 def stability_metrics(t: np.ndarray, states: Mapping[str, np.ndarray], *, last_event: float = 0.0,
                       ratio: float = STABILITY_RATIO, floor: float = STABILITY_FLOOR, bound: float = STABILITY_BOUND,
-                      units: Mapping[str, str] | None = None) -> StabilityMetrics:
+                      units: Mapping[str, str] | None = None,
+                      absolute_floor: Mapping[str, float] | None = None) -> StabilityMetrics:
     """Bounded and decaying response of the plant states after the last input event.
 
     The interval after ``last_event`` is split: the first window is its first half, the last
@@ -366,8 +375,10 @@ def stability_metrics(t: np.ndarray, states: Mapping[str, np.ndarray], *, last_e
     window is, in the last window, at most ``ratio`` times that in the first window, or at most
     ``floor`` times the largest excursion over the run of the states of its unit (angles
     against angles, velocities against velocities): what is left is below the resolution that
-    matters (quantisation, friction creep, a state the scenario hardly moves). A growing
-    oscillation fails both.
+    matters (quantisation, friction creep, a state the scenario hardly moves), or at most its
+    ``absolute_floor``: a residual the sensors cannot resolve (:func:`encoder_floors`), which a
+    relative floor misses when the scenario hardly moves anything. A growing oscillation fails
+    all three once it outgrows the floors.
 
     Parameters
     ----------
@@ -383,12 +394,16 @@ def stability_metrics(t: np.ndarray, states: Mapping[str, np.ndarray], *, last_e
         Magnitude above which a signal counts as unbounded (SI).
     units : mapping, optional
         Unit of each state (groups for the floor); default: each state on its own.
+    absolute_floor : mapping, optional
+        State name -> deviation [the state's unit] at or below which it counts as settled
+        whatever its ratio; states not named (or 0) have none.
 
     Returns
     -------
     StabilityMetrics
-        ``worst_state``/``worst_ratio``: the state above the floor with the largest late/early
-        ratio ("" and 0 when every state settled below the floor).
+        ``worst_state``/``worst_ratio``: the state above the floors with the largest late/early
+        ratio ("" and 0 when every state settled below a floor); ``floored``: the states that
+        pass on the absolute floor only.
     """
     t = np.asarray(t, float)
     t_end = float(t[-1])
@@ -402,17 +417,55 @@ def stability_metrics(t: np.ndarray, states: Mapping[str, np.ndarray], *, last_e
     excursion = {name: float(np.max(np.abs(x - x[0]))) for name, x in data.items()}
     group = {name: (units or {}).get(name, name) for name in data}
     scale = {g: max(excursion[n] for n in data if group[n] == g) for g in set(group.values())}
-    decaying, worst, worst_ratio = True, "", 0.0
+    absolute = dict(absolute_floor or {})
+    decaying, worst, worst_ratio, floored = True, "", 0.0, []
     for name, x in data.items():
         dev = np.abs(x - float(np.mean(x[last])))
         early, late = float(np.max(dev[first])), float(np.max(dev[last]))
         if late <= floor * scale[group[name]]:
             continue  # settled below the resolution that matters
         r = late / early if early > 0 else math.inf
+        if r > ratio and late <= absolute.get(name, 0.0):
+            floored.append(name)  # settled at the sensor's resolution
+            continue
         decaying &= r <= ratio
         if r > worst_ratio or not worst:
             worst, worst_ratio = name, r
-    return StabilityMetrics(bounded=True, decaying=decaying, worst_state=worst, worst_ratio=float(worst_ratio))
+    return StabilityMetrics(bounded=True, decaying=decaying, worst_state=worst, worst_ratio=float(worst_ratio),
+                            floored=tuple(floored))
+
+
+def encoder_floors(model: Any, sensors: SensorOptions, counts: float | None) -> dict[str, float]:
+    """The absolute floor of :func:`stability_metrics` for each angle coordinate of ``model``.
+
+    An angle the encoders cannot resolve is not a motion the controller can remove: with
+    quantisation a reading toggles between neighbouring counts while the true angle wanders
+    within them, and against stick–slip friction a loop settles into a limit cycle of ±1
+    count, the true angle then within 1.5 quanta of its centre.
+
+    Parameters
+    ----------
+    model : CompliantModel
+        Its ``coordinates`` (the angle states), ``drive_coordinates`` and drive ratios.
+    sensors : SensorOptions
+        The scenario's encoders (:meth:`SensorOptions.encoder_quantum`).
+    counts : float or None
+        The floor in encoder counts (:attr:`VerifySpec.stable_floor_counts`); None or 0: none.
+
+    Returns
+    -------
+    dict
+        Coordinate name -> ``counts`` × its encoder's quantum [rad] (the motor encoder through
+        the ratio for a motor coordinate, the joint encoder for the others); empty without
+        ``counts`` or without quantisation.
+    """
+    if not counts:
+        return {}
+    motor_ratio = {model.coordinates[c]: model.drives[j].ratio for j, c in enumerate(model.drive_coordinates)}
+    units = model.signal_units()
+    floors = {name: counts * sensors.encoder_quantum(name, motor_ratio=motor_ratio.get(name))
+              for name in model.coordinates if units.get(name) == "rad"}
+    return {name: q for name, q in floors.items() if q > 0}
 
 
 def saturation_time(t: np.ndarray, flag: np.ndarray, *, signal: str = "u", kind: str = "voltage",
@@ -612,7 +665,9 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
     t = np.asarray(signals.time, float)
     states = {s: signals[s] for s in model.state_names}
     units = model.signal_units()
-    stability = stability_metrics(t, states, last_event=_last_event(scenario), units=units)
+    floors = encoder_floors(model, SensorOptions.from_mapping(scenario.sensors, f"scenario {scenario.name!r} sensors"),
+                            scenario.spec.stable_floor_counts)
+    stability = stability_metrics(t, states, last_event=_last_event(scenario), units=units, absolute_floor=floors)
     played = scenario.trajectory if scenario.trajectory is not None and scenario.trajectory_outputs else None
     if played is not None and stability.bounded and played.end_time >= float(t[-1]):
         # no time after the last input event: the windows would hold one sample and pass vacuously
@@ -738,6 +793,9 @@ def judge(metrics: ScenarioMetrics, spec: VerifySpec) -> Verdict:
             reason = f"bounded and decaying (worst late/early ratio {st.worst_ratio:.3g}, {st.worst_state})"
         else:
             reason = f"bounded and decaying (every state settled within {100 * STABILITY_FLOOR:g} % of its excursion)"
+        if st.bounded and not st.unjudged and st.floored:
+            reason += (f"; settled within {spec.stable_floor_counts:g} encoder counts, not decaying by the ratio: "
+                       f"{', '.join(st.floored)}")
         checks.append(Check("stable", st.bounded and st.decaying, float(st.worst_ratio), STABILITY_RATIO, reason))
     for s in metrics.steps:
         checks.append(_limit_check(f"overshoot[{s.output}]", s.overshoot, spec.max_overshoot,

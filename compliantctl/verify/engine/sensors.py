@@ -9,7 +9,6 @@ quantisation. A motor-shaft encoder of c counts per revolution measures a motor 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,16 +56,8 @@ def sensor_model(model: CompliantModel, names: tuple[str, ...], options: SensorO
     quanta, noise = [], []
     for name in names:
         unit = units.get(name, "")
-        q = 0.0
-        if options.quantization and unit == "rad":
-            counts = options.counts_per_revolution.get(name)
-            if counts is None and name in motor_coords:
-                counts = options.motor_encoder_counts
-                q = 2 * math.pi / (counts * abs(motor_coords[name].ratio)) if counts else 0.0
-            else:
-                counts = options.joint_encoder_counts if counts is None else counts
-                q = 2 * math.pi / counts if counts else 0.0
-        quanta.append(q)
+        motor_ratio = motor_coords[name].ratio if name in motor_coords else None
+        quanta.append(options.encoder_quantum(name, motor_ratio=motor_ratio) if unit == "rad" else 0.0)
         noise.append(float(getattr(options, _NOISE_FIELD[unit])) if unit in _NOISE_FIELD else 0.0)
     return SensorModel(tuple(names), np.array(quanta), np.array(noise))
 

@@ -92,6 +92,14 @@ class VerifySpec:
     ----------
     stable : bool
         Require a bounded, decaying response.
+    stable_floor_counts : float or None
+        Absolute floor of the decay test [encoder counts]: an angle coordinate of the plant
+        whose late deviation from its final mean is at most this many quanta of the encoder
+        that reads it (the scenario's ``[verify.sensors]``: the motor encoder through the
+        ratio for a motor angle, the joint encoder otherwise) counts as settled. Default 2: a
+        limit cycle of ±1 count, which quantisation and stick–slip friction make and the
+        controller cannot resolve, keeps the true angle within 1.5 quanta of its centre.
+        Without quantisation there is no such floor.
     max_overshoot : float or None
         Overshoot of each step response, fraction of the step.
     max_rise_time, max_settling_time : float or None
@@ -134,6 +142,7 @@ class VerifySpec:
     """
 
     stable: bool = True
+    stable_floor_counts: float | None = 2.0
     max_overshoot: float | None = None
     max_rise_time: float | None = None
     max_settling_time: float | None = None

@@ -401,6 +401,33 @@ class SensorOptions:
             counts[k] = int(v)
         object.__setattr__(self, "counts_per_revolution", _ro_map(counts))
 
+    def encoder_quantum(self, name: str, *, motor_ratio: float | None = None) -> float:
+        """Quantum [rad] of the encoder reading the angle ``name`` (0: not quantised).
+
+        Parameters
+        ----------
+        name : str
+            The angle (a measurement or a coordinate of the plant).
+        motor_ratio : float, optional
+            The drive's ratio N [-] when ``name`` is a motor coordinate (reflected to the
+            joint), read by the motor-shaft encoder; None for any other angle.
+
+        Returns
+        -------
+        float
+            2π/c for ``counts_per_revolution[name]`` = c; else 2π/(c·|N|) with the motor
+            encoder's c for a motor coordinate, 2π/c with the joint encoder's c otherwise;
+            0 when ``quantization`` is off or the counts are 0.
+        """
+        if not self.quantization:
+            return 0.0
+        counts = self.counts_per_revolution.get(name)
+        if counts is None and motor_ratio is not None:
+            counts = self.motor_encoder_counts
+            return 2 * math.pi / (counts * abs(motor_ratio)) if counts else 0.0
+        counts = self.joint_encoder_counts if counts is None else counts
+        return 2 * math.pi / counts if counts else 0.0
+
     @classmethod
     def ideal(cls) -> "SensorOptions":
         """Exact measurements (no quantisation, no noise).

@@ -162,3 +162,130 @@ def test_a_plant_moved_to_another_step_equals_the_plant_built_for_it(waist_targe
     if friction_velocity == 0.0:
         assert [d.friction_velocity for d in moved.drives] != [d.friction_velocity for d in coarse.drives], \
             "the automatic friction velocity follows the step"
+
+
+# ---------------------------------------------------------------------- the legs
+@pytest.fixture(scope="module")
+def legs_target(tmp_path_factory):
+    from compliantctl.verifier import load_target
+    out = tmp_path_factory.mktemp("legs") / "legs-gains.json"
+    assert main(["design", str(ROOT / "designs" / "ccub-legs-single-support.toml"), "-o", str(out)]) == 0, \
+        "single-support legs design"
+    return load_target(out, ROOT / "designs" / "ccub-legs-single-support-verify.toml")
+
+
+def _legs_spec():
+    """Ankle stiffness and a knee rotor inertia drawn, on the full nonlinear multibody's hip push."""
+    from compliantctl.verify.scenarios.sweep_spec import SweepSpec, Uncertainty
+    return SweepSpec(method="monte_carlo", runs=2, seed=3, scenarios=("stance-hip-push",), min_pass_rate=0.5,
+                     parameters=(Uncertainty(path="actuators[r_ankle_pitch].stiffness", distribution="normal", std=0.1),
+                                 Uncertainty(path="actuators[r_knee].drive.rotor_inertia", distribution="uniform",
+                                             low=0.9, high=1.1)))
+
+
+def _legs_plant(legs_target, monkeypatch):
+    """The nonlinear plant and the split builder one legs sweep run hands to build_program."""
+    from compliantctl.verify.engine import sampled_loop
+    seen = []
+    real = sampled_loop.build_program
+
+    def recording(plant, controller, substeps, meas_names, quanta, backend, dynamics=None):
+        seen.append((plant, dynamics))
+        return real(plant, controller, substeps, meas_names, quanta, backend, dynamics)
+    monkeypatch.setattr(sampled_loop, "build_program", recording)
+    values = sweep_samples(_legs_spec(), legs_target.model, 1)[0]
+    run_scenario(legs_target.model, legs_target.controller, swept_definition(legs_target, "stance-hip-push", values),
+                 linear=False)
+    monkeypatch.undo()
+    assert seen, "the legs run prepared a program"
+    return seen[0]
+
+
+def test_the_legs_values_only_pass_registers_what_the_symbolic_one_does(legs_target, monkeypatch):
+    # was: the multibody split took casadi itself, so a values-only pack could not run it and
+    # every legs sweep run built its whole graph (the rigid-body terms' symbolic solve included)
+    import casadi as ca
+    from compliantctl.verify.legs.simulation import legs_multibody_split
+    plant, dynamics = _legs_plant(legs_target, monkeypatch)
+    assert dynamics is legs_multibody_split, "the single-support hip push runs the full nonlinear multibody"
+    symbolic, values_only = ParameterPack(), ParameterPack(symbolic=False)
+    nx, nu, nd = len(plant.state_names), len(plant.model.command_names), len(plant.model.disturbance_names)
+    legs_multibody_split(plant, symbolic, ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("d", nd))
+    vo = values_only.ca
+    legs_multibody_split(plant, values_only, vo.SX.sym("x"), vo.SX.sym("u"), vo.SX.sym("d"))
+    assert values_only.signature == symbolic.signature, "same structure (names, shapes, non-zero patterns, flags)"
+    assert values_only.numeric().size > 50, "the legs register their values"
+    assert np.array_equal(values_only.numeric(), symbolic.numeric()), "same values in the same order, bit for bit"
+
+
+def test_a_legs_sweep_gives_the_same_runs_with_and_without_rebuilding_the_graph(legs_target, monkeypatch):
+    spec = _legs_spec()
+    samples = sweep_samples(spec, legs_target.model, 2)
+    runs = {}
+    for reuse in (False, True):
+        monkeypatch.setattr(compiled_run, "REUSE_COMPILED_STEP", reuse)
+        runs[reuse] = [run_scenario(legs_target.model, legs_target.controller,
+                                    swept_definition(legs_target, "stance-hip-push", values), linear=False)
+                       for values in samples]
+    for i, (old, new) in enumerate(zip(runs[False], runs[True])):
+        assert not _same_trajectory(old.trajectory, new.trajectory), \
+            f"legs run {i}: trajectories differ in {_same_trajectory(old.trajectory, new.trajectory)}"
+        assert repr(old.metrics) == repr(new.metrics), f"legs run {i}: metrics differ"
+        assert repr(old.verdict) == repr(new.verdict), f"legs run {i}: verdicts differ"
+
+
+def test_a_legs_sweep_run_after_the_first_builds_no_casadi_graph(legs_target, monkeypatch):
+    # was: every legs run made the multibody split's symbols again (SX.sym ~ hundreds of calls)
+    import casadi as ca
+    spec = _legs_spec()
+    run_sweep(legs_target, replace(spec, seed=spec.seed + 1), runs=1, executor=SerialExecutor(), progress=False)
+    calls = []
+    real_sym = ca.SX.sym
+
+    def counting_sym(*args, **kwargs):
+        calls.append(args[0] if args else "")
+        return real_sym(*args, **kwargs)
+    monkeypatch.setattr(ca.SX, "sym", staticmethod(counting_sym))
+    result = run_sweep(legs_target, spec, runs=1, executor=SerialExecutor(), progress=False)
+    assert result.total_runs == 1 and all(r.worst_check != "error" for r in result.runs), result.summary_text()
+    assert calls == [], f"a legs sweep run made CasADi symbols {sorted(set(calls))[:8]}"
+
+
+# ---------------------------------------------------------------------- per-run costs
+def test_the_runs_of_one_scenario_draw_its_sensor_noise_once(monkeypatch):
+    # was: every run drew the same noise again (one seeded generator per run)
+    from compliantctl.verify.engine import sensors
+    model = sensors.SensorModel(("a", "b", "c"), np.zeros(3), np.array([1e-3, 0.0, 2.5]))
+    made = []
+    real = np.random.default_rng
+
+    def counting(seed):
+        made.append(seed)
+        return real(seed)
+    monkeypatch.setattr(np.random, "default_rng", counting)
+    first = sensors.draw_noise(model, 400, 123456789)
+    again = sensors.draw_noise(model, 400, 123456789)
+    assert made == [123456789], f"the noise was drawn {len(made)} times for one (seed, size, levels)"
+    expected = real(123456789).standard_normal((400, 3)) * np.array([1e-3, 0.0, 2.5])  # numpy's stream itself
+    assert np.array_equal(first, expected) and np.array_equal(again, expected), "the seeded draw, scaled per column"
+    assert not first.flags.writeable, "the kept draw is read-only (no run can change another's noise)"
+    other = sensors.draw_noise(model, 400, 123456790)
+    assert not np.array_equal(other, first), "another seed draws other noise"
+
+
+def test_the_dead_zone_inverse_is_the_bisection_on_the_dead_zone():
+    # the bisection evaluates z(x) with math.sqrt (was numpy's, per scalar): the same IEEE roots
+    from compliantctl.verify.engine.nonlinear_plant import _dead_zone_inverse, dead_zone
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        h, eps = rng.uniform(1e-5, 1e-2), rng.uniform(1e-7, 1e-3)
+        z = float(rng.normal() * 10 ** rng.uniform(-6, 0))
+        x = _dead_zone_inverse(z, h, eps)
+        lo, hi = 0.0, abs(z) + h + eps  # the reference: the bisection on numpy's dead_zone
+        for _ in range(64):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if dead_zone(mid, h, eps) < abs(z) else (lo, mid)
+        assert x == float(np.copysign(0.5 * (lo + hi), z)), f"z={z!r}, h={h!r}, eps={eps!r}"
+        # and it is an inverse: z(x) = z to a few ulps of the bracket
+        assert abs(float(dead_zone(x, h, eps)) - z) <= 1e-12 * (abs(z) + h + eps), f"z(x) != z at z={z!r}"
+    assert _dead_zone_inverse(0.3, 0.01, 0.0) == pytest.approx(0.31, rel=1e-12), "a sharp corner: |z| + h"

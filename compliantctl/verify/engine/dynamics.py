@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .no_graph import NO_GRAPH, algebra
+from .no_graph import NO_GRAPH, PLACEHOLDER, algebra
 from .nonlinear_plant import NonlinearPlant, gap_curve_torque
 
 __all__ = ["ParameterPack", "Split", "symbolic_dynamics", "dynamics_with_parts", "actuator_split", "generic_split",
@@ -116,8 +116,8 @@ class ParameterPack:
         # the common case, without the sparsity machinery of `matrix` (sweeps rebuild often)
         if value == 0.0:
             self.signature.append((name, (1, 1), (), ()))
-            return ca.SX(1, 1)[0, 0]
-        sym = ca.SX.sym(name)
+            return ca.SX(1, 1)[0, 0] if self.symbolic else PLACEHOLDER
+        sym = ca.SX.sym(name) if self.symbolic else PLACEHOLDER
         self.symbols.append(sym)
         self.values.append(np.array([value]))
         self.signature.append((name, (1, 1), (0,), (0,)))

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["Placeholder", "NO_GRAPH", "algebra"]
+__all__ = ["Placeholder", "PLACEHOLDER", "NO_GRAPH", "algebra"]
 
 
 class Placeholder:
@@ -53,6 +53,8 @@ class Placeholder:
 
 
 _PLACEHOLDER = Placeholder()
+#: The one placeholder every operation gives (a values-only builder may return it directly).
+PLACEHOLDER = _PLACEHOLDER
 
 
 class _NoGraph:

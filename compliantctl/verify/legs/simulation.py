@@ -201,8 +201,10 @@ def legs_multibody_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: An
     Split
         f and signals of the linearised multibody, the remainder above, and the frozen
         rigid-body terms M_r⁻¹ and b in ``aux`` (evaluated at the mid-point by ``aux_at``).
+        With a values-only pack (``ParameterPack(symbolic=False)``, a sweep run) the same
+        values are registered and no graph is built: the rigid-body function is not called.
     """
-    import casadi as ca  # casadi (~90 ms to import): only when a plant is built symbolically (start-up time)
+    ca = pack.ca  # casadi, or the values-only stand-in (no graph)
     model = plant.model
     params = model.params
     xdot_lin, sig, parts = dynamics_with_parts(plant, pack, x, u, d)
@@ -220,7 +222,8 @@ def legs_multibody_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: An
     m1inv = pack.matrix("legs_joint_inertia_inv", plant.inertia_inv[:nz, :nz])
     # the frozen terms at the step's mid-point (aux_at is in terms of the symbol x)
     theta = pack.matrix("legs_theta0", np.reshape(op.joint_angles, (-1, 1))) + z
-    mass, bias = adam_function(params, "terms")(theta, zdot)
+    # the rigid-body terms hold no plant values (the URDF is a constant of the code, keyed above)
+    mass, bias = adam_function(params, "terms")(theta, zdot) if pack.symbolic else (ca.SX(), ca.SX())
     tau0 = pack.matrix("legs_tau0", np.reshape(op.joint_torques, (-1, 1)))
     frozen = ca.solve(mass, ca.horzcat(ca.SX.eye(nz), tau0 - bias))
     rigid = ca.SX.sym("rigid", nz * (nz + 1))
@@ -229,6 +232,10 @@ def legs_multibody_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: An
     remainder = ca.vertcat(g_z, ca.mtimes(jinv[nz:, nz:], res[nz:]), parts["residual_current"])
     return Split(xdot=xdot_lin, signals=sig, remainder=remainder, aux=ca.vertcat(parts["aux"], rigid),
                  aux_at=ca.vertcat(parts["aux_at"], ca.vec(frozen)))
+
+
+#: The builder takes its algebra from the pack: a sweep run registers its values without a graph.
+legs_multibody_split.values_only = True  # type: ignore[attr-defined]
 
 
 def _stage_split(plant: NonlinearPlant, pack: Any, x: Any, u: Any, d: Any) -> Any:

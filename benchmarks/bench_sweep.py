@@ -16,6 +16,10 @@ timed alternately, best of ``--repeat``:
 - serial values-only: the same runs, the values mapped straight to the compiled step;
 - the whole sweep on ``--workers`` local processes (values-only).
 
+Each also as CPU time per run (this process for the serial runs, the ended worker processes
+for the pool): on a machine shared with other jobs the wall time follows their load, the CPU
+time this code; the load average is printed with it.
+
 With ``--dask 1,2`` also the whole sweep on a Dask LocalCluster of 1 and 2 single-threaded
 worker processes (``--scheduler local:K``; started and warmed up before it is timed): runs per
 second against the number of workers, and the ratio to the local processes.
@@ -31,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import sys
 import tempfile
 import time
@@ -65,16 +70,24 @@ def _measure(label: str, target, spec, runs: int, baseline: int, workers: int, r
 
     serial(True, spec.seed + 1000)  # warm-up: compile or load the step before anything is timed
     t_rebuild = t_values = t_parallel = float("inf")
+    cpu_rebuild = cpu_values = cpu_parallel = float("inf")
     sweep = None
     # alternately, best of `repeat`; every timed sweep draws new plants (its own seed), so no
-    # run finds its plant prepared by an earlier one
+    # run finds its plant prepared by an earlier one. CPU times beside the wall times: on a
+    # shared machine the wall time is set by the other jobs, the CPU time by this code
     for k in range(repeat):
+        c0 = time.process_time()
         t_rebuild = min(t_rebuild, _best(lambda: serial(False, spec.seed + 1 + 2 * k), 1))
+        c1 = time.process_time()
         t_values = min(t_values, _best(lambda: serial(True, spec.seed + 2 + 2 * k), 1))
+        c2 = time.process_time()
+        cpu_rebuild, cpu_values = min(cpu_rebuild, c1 - c0), min(cpu_values, c2 - c1)
+        children = _children_cpu()
         t0 = time.perf_counter()
         sweep = run_sweep(target, replace(spec, runs=runs, seed=spec.seed + 100 + k), workers=workers,
                           progress=False)
         t_parallel = min(t_parallel, time.perf_counter() - t0)
+        cpu_parallel = min(cpu_parallel, _children_cpu() - children)  # the pool's workers, ended with the sweep
     per_rebuild, per_values = t_rebuild / n_base, t_values / n_base
     base_total = runs * per_rebuild
     print(f"{label}: {sweep.total_runs} runs of {scenario.name!r} ({scenario.duration:g} s simulated each, "
@@ -89,8 +102,18 @@ def _measure(label: str, target, spec, runs: int, baseline: int, workers: int, r
     print(f"  speed-up over the serial rebuild baseline: {base_total / t_parallel:.1f}x; "
           f"over serial values-only: {runs * per_values / t_parallel:.2f}x; "
           f"real-time factor {sweep.total_runs * scenario.duration / t_parallel:.0f}x")
+    print(f"  CPU per run: rebuild {cpu_rebuild / n_base * 1e3:.1f} ms, values only {cpu_values / n_base * 1e3:.1f} ms "
+          f"({cpu_rebuild / cpu_values:.1f}x), in the {workers} workers {cpu_parallel / sweep.total_runs * 1e3:.1f} ms "
+          f"-> {cpu_parallel / workers:.2f} s wall for {sweep.total_runs} runs on {workers} idle cores; "
+          f"load average {os.getloadavg()[0]:.1f}")
     print(f"  pass rate {sweep.pass_rate:.1%} ({sweep.passed_runs}/{sweep.total_runs})")
     return t_parallel
+
+
+def _children_cpu() -> float:
+    """CPU time [s] (user + system) of this process's ended child processes."""
+    use = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return use.ru_utime + use.ru_stime
 
 
 def _measure_dask(target, spec, runs: int, counts: list[int], repeat: int, t_local: float, workers: int) -> None:

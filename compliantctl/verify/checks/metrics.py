@@ -395,17 +395,24 @@ def stability_metrics(t: np.ndarray, states: Mapping[str, np.ndarray], *, last_e
     start = min(last_event, t_end)
     first = (t >= start) & (t <= start + 0.5 * (t_end - start))
     last = t >= t_end - 0.25 * (t_end - start)
-    data = {name: np.asarray(x, float) for name, x in states.items()}
-    for name, x in data.items():
-        if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > bound:
+    names = list(states)
+    if not names:
+        return StabilityMetrics(bounded=True, decaying=True, worst_state="", worst_ratio=0.0)
+    # one row per state (C order: each row contiguous, so its mean sums as a 1-D array's does);
+    # maxima and absolute values are exact, so the figures equal the state-by-state ones
+    data = np.array([np.asarray(states[name], float) for name in names])
+    peaks = np.max(np.abs(data), axis=1)
+    for k, name in enumerate(names):
+        if not np.all(np.isfinite(data[k])) or peaks[k] > bound:
             return StabilityMetrics(bounded=False, decaying=False, worst_state=name, worst_ratio=math.inf)
-    excursion = {name: float(np.max(np.abs(x - x[0]))) for name, x in data.items()}
-    group = {name: (units or {}).get(name, name) for name in data}
-    scale = {g: max(excursion[n] for n in data if group[n] == g) for g in set(group.values())}
+    excursion = dict(zip(names, np.max(np.abs(data - data[:, :1]), axis=1).tolist()))
+    group = {name: (units or {}).get(name, name) for name in names}
+    scale = {g: max(excursion[n] for n in names if group[n] == g) for g in set(group.values())}
+    centres = np.mean(data[:, last], axis=1)
+    dev = np.abs(data - centres[:, None])
+    earlies, lates = np.max(dev[:, first], axis=1).tolist(), np.max(dev[:, last], axis=1).tolist()
     decaying, worst, worst_ratio = True, "", 0.0
-    for name, x in data.items():
-        dev = np.abs(x - float(np.mean(x[last])))
-        early, late = float(np.max(dev[first])), float(np.max(dev[last]))
+    for name, early, late in zip(names, earlies, lates):
         if late <= floor * scale[group[name]]:
             continue  # settled below the resolution that matters
         r = late / early if early > 0 else math.inf

@@ -557,9 +557,13 @@ def _dead_zone_inverse(z: float, half_gap: float, corner: float) -> float:
     if not math.isfinite(z):
         return z
     lo, hi = 0.0, abs(z) + half_gap + corner
+    target = abs(z)
+    # math.sqrt is IEEE-rounded as numpy's: z(mid) bit for bit, without numpy's per-scalar cost
+    # (numpy's only for a sharp corner, where the slope's 0/0 gives nan instead of raising)
+    sqrt = math.sqrt if corner > 0 else np.sqrt
     for _ in range(64):  # the bracket shrinks to hi / 2^64: below double resolution
         mid = 0.5 * (lo + hi)
-        if dead_zone(mid, half_gap, corner) < abs(z):
+        if _dead_zone_and_slope(mid, half_gap, corner, sqrt)[0] < target:
             lo = mid
         else:
             hi = mid

@@ -86,10 +86,24 @@ def draw_noise(sensors: SensorModel, n_samples: int, seed: int) -> np.ndarray:
     Returns
     -------
     ndarray, shape (n_samples, len(sensors.names))
-        Zero-mean Gaussian noise, each column in its measurement's unit.
+        Zero-mean Gaussian noise, each column in its measurement's unit; read-only (the
+        draws of the last few (seed, size, levels) are kept: every run of a sweep's scenario
+        has the same seed and levels, so the same noise).
     """
-    rng = np.random.default_rng(seed)
-    return rng.standard_normal((n_samples, len(sensors.names))) * sensors.noise_std
+    key = (int(seed), int(n_samples), len(sensors.names), np.asarray(sensors.noise_std, dtype=float).tobytes())
+    known = _NOISE.get(key)
+    if known is None:
+        rng = np.random.default_rng(seed)
+        known = rng.standard_normal((n_samples, len(sensors.names))) * sensors.noise_std
+        known.setflags(write=False)
+        if len(_NOISE) >= 8:
+            _NOISE.pop(next(iter(_NOISE)))
+        _NOISE[key] = known
+    return known
+
+
+#: Noise draws by (seed, samples, measurements, levels), oldest first; bounded.
+_NOISE: dict[tuple, np.ndarray] = {}
 
 
 def quantize(y, quantum, floor=np.floor):

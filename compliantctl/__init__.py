@@ -13,7 +13,7 @@ from .errors import (CatalogError, CompliantCtlError, DesignError, GainFileError
 
 
 def __getattr__(name: str):
-    # load_plant and read_plant come from io.plant_file, which imports numpy, pint and the
+    # load_plant and read_plant come from io.plant_file, which imports numpy, the units and the
     # builders: imported on first use, so `import compliantctl` (and the command's start, whose
     # Ctrl-C the CLI answers with exit 130 and one line) stays light
     if name in ("load_plant", "read_plant"):
@@ -45,7 +45,7 @@ def load_gains(path):
         Missing, unreadable, corrupted or truncated file; wrong schema version; missing keys;
         matrix shapes that do not match their names; non-finite gains.
     """
-    # io.gain_file imports numpy, pint and the builders: on first use, so `import compliantctl` stays light
+    # io.gain_file imports numpy, the units and the builders: on first use, so `import compliantctl` stays light
     from .io.gain_file import load_gains as _load_gains
     return _load_gains(path)
 

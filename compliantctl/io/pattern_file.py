@@ -41,6 +41,9 @@ complete, commented examples)::
     offset = "0.02 m"                    # d
     cycles = 3
     entry_time = "1 s"
+    exit_time = "1 s"                    # default: entry_time
+    entry_shape = "spline"               # spline (the deliverable's) | envelope
+    exit_shape = "spline"
     step_width = "0.064 m"
     start_standing = "1 s"
     stop_standing = "2 s"
@@ -55,8 +58,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import PatternError
-from ..walking.patterns import (SIDES, TRANSFER_SHAPES, DancingSpec, FootGeometry, PatternSpec, PreviewSpec,
-                                WalkingSpec)
+from ..walking.patterns import (DANCE_TRANSITIONS, SIDES, TRANSFER_SHAPES, DancingSpec, FootGeometry, PatternSpec,
+                                PreviewSpec, WalkingSpec)
+from ..walking.reference import zmp_reference
 from .pattern_schema import PATTERN_FILE, PATTERN_SCHEMA
 from .tables import Table, read_toml
 
@@ -108,6 +112,9 @@ def _dancing(t: Table) -> DancingSpec:
         offset_y=t.quantity("offset_y", "m", 0.0),
         cycles=t.integer("cycles", low=1, high=100_000),
         entry_time=t.quantity("entry_time", "s", positive=True),
+        exit_time=t.quantity("exit_time", "s", None, positive=True),
+        entry_shape=t.string("entry_shape", "spline", choices=DANCE_TRANSITIONS),
+        exit_shape=t.string("exit_shape", "spline", choices=DANCE_TRANSITIONS),
         step_width=t.quantity("step_width", "m", positive=True),
         start_standing=t.quantity("start_standing", "s", 1.0, nonnegative=True),
         stop_standing=t.quantity("stop_standing", "s", 1.0, nonnegative=True))
@@ -187,7 +194,10 @@ def read_pattern(path: str | Path) -> PatternSpec:
                            f"width {foot.width:g} m); expected more than {foot.width / 2:g} m from the middle to each "
                            "sole's centre")
     try:
-        return PatternSpec(name=name, motion=motion, com_height=com_height, preview=preview, foot=foot, plant=plant,
+        spec = PatternSpec(name=name, motion=motion, com_height=com_height, preview=preview, foot=foot, plant=plant,
                            stages=stages)
+        if isinstance(motion, DancingSpec):  # the transitions' durations are refused here, naming the file
+            zmp_reference(motion, foot, preview.sample_time)
     except PatternError as exc:
         raise PatternError(f"{path}: {exc}") from None
+    return spec

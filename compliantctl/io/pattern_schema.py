@@ -8,7 +8,7 @@ defaults of ``[preview]`` and ``[foot]`` are those of
 
 from __future__ import annotations
 
-from ..walking.patterns import SIDES, TRANSFER_SHAPES, FootGeometry, PreviewSpec
+from ..walking.patterns import DANCE_TRANSITIONS, SIDES, TRANSFER_SHAPES, FootGeometry, PreviewSpec
 from .schema import REQUIRED, Key, Section
 
 __all__ = ["PATTERN_SCHEMA", "PATTERN_FILE", "PREVIEW", "FOOT", "WALKING", "DANCING"]
@@ -64,7 +64,17 @@ DANCING = Section(name="[dancing]", doc="A quasi-dancing motion, the ZMP of eqs.
     _q("offset_y", "m", "The lateral centre of the path from the middle between the feet (towards the left "
        "foot): y = A_y sin(ωt) + offset_y.", default=0.0),
     Key(name="cycles", value="integer", constraint="1 .. 100000", doc="The number of lateral periods."),
-    _q("entry_time", "s", "The time to move from standing onto the path.", constraint="> 0"),
+    _q("entry_time", "s", "The time to move from standing onto the path.",
+       constraint="> 0; with `spline`, short enough to keep the ZMP on the soles"),
+    Key(name="exit_time", value="quantity", unit="s", default=None, default_doc="`entry_time`",
+        doc="The time to move from the path back to standing.",
+        constraint="> 0; with `spline`, short enough to keep the ZMP on the soles"),
+    Key(name="entry_shape", value="string", default="spline", choices=DANCE_TRANSITIONS,
+        doc="`spline`: the deliverable's quintic in position from standing to the path's start (it overshoots "
+            "the path); `envelope`: the path scaled about the standing ZMP by 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷ "
+            "(A_x, A_y, d, offset_y ramped together; it stays between standing and the path)."),
+    Key(name="exit_shape", value="string", default="spline", choices=DANCE_TRANSITIONS,
+        doc="The same for the way back (the envelope from 1 to 0)."),
     _WALKING_DOC["step_width"]) + _STANDING)
 #: The top level of a pattern file.
 PATTERN_FILE = Section(name="top level", doc="A pattern file (`compliantctl pattern FILE -o OUT`).", keys=(

@@ -15,11 +15,17 @@ from pathlib import Path
 from ..errors import PatternError
 from ..validation import check_scalar
 
-__all__ = ["FootGeometry", "WalkingSpec", "DancingSpec", "PreviewSpec", "PatternSpec", "TRANSFER_SHAPES", "SIDES"]
+__all__ = ["FootGeometry", "WalkingSpec", "DancingSpec", "PreviewSpec", "PatternSpec", "TRANSFER_SHAPES", "SIDES",
+           "DANCE_TRANSITIONS"]
 
 #: How the ZMP moves from foot to foot in double support: at constant speed, or along the
 #: quintic smoothstep 10τ³ − 15τ⁴ + 6τ⁵ (zero speed and acceleration at both ends).
 TRANSFER_SHAPES = ("smooth", "linear")
+#: How a dance enters its path from standing and leaves it: ``"spline"``, the deliverable's quintic
+#: in position from the standing ZMP to the path's start (3.2.1; it overshoots the path), or
+#: ``"envelope"``, the path itself scaled about the standing ZMP by a septic smoothstep from 0 to 1
+#: (A_x, A_y, d and offset_y ramped together; it stays between standing and the path).
+DANCE_TRANSITIONS = ("spline", "envelope")
 #: The feet, by the prefix of their joints and sole frames.
 SIDES = ("right", "left")
 
@@ -138,8 +144,21 @@ class DancingSpec:
 
         x_{zmp} = A_x \\sin(k \\omega t) + d, \\qquad y_{zmp} = A_y \\sin(\\omega t),
 
-    entered from standing (ZMP at 0) and left again by quintic splines that match the path's
-    position, velocity and acceleration.
+    entered from standing (ZMP at 0) and left again. The deliverable's entry (3.2.1, ``"spline"``)
+    is a quintic in position that matches the path's position, velocity and acceleration; it
+    overshoots the path (on ``designs/ccub-dance-double.toml`` with 1 s splines the entry dips to
+    x = −0.034 m, the exit reaches 0.066 m, the path spans 0 … 0.04 m), the more the longer it lasts. ``"envelope"`` scales the path itself
+    about the standing ZMP p_s,
+
+    .. math::
+
+        p(t) = p_s + e(\\tau) \\, (p_{path}(t) - p_s), \\qquad
+        e(\\tau) = 35\\tau^4 - 84\\tau^5 + 70\\tau^6 - 20\\tau^7,
+
+    τ from 0 to 1 over ``entry_time`` (and e(1 − τ) over ``exit_time``): a convex combination of
+    the standing point and a point of the path, so the reference stays within their range and
+    inside any convex polygon holding both; e has zero first to third derivatives at both ends,
+    so position, velocity, acceleration and jerk are continuous at the joins.
 
     Parameters
     ----------
@@ -157,7 +176,12 @@ class DancingSpec:
     cycles : int
         Number of lateral periods 2π/ω on the path.
     entry_time : float
-        Duration of the spline from standing onto the path, and of the one back [s].
+        Duration of the transition from standing onto the path [s].
+    exit_time : float or None
+        Duration of the transition from the path back to standing [s]; None: ``entry_time``
+        (the deliverable describes one spline time; files without the key keep their reference).
+    entry_shape, exit_shape : {"spline", "envelope"}
+        The transitions (:data:`DANCE_TRANSITIONS`); default ``"spline"``, the deliverable's.
     step_width : float
         Lateral distance from the middle to each sole's centre [m].
     start_standing, stop_standing : float
@@ -175,8 +199,13 @@ class DancingSpec:
     start_standing: float = 1.0
     stop_standing: float = 1.0
     offset_y: float = 0.0
+    exit_time: float | None = None
+    entry_shape: str = "spline"
+    exit_shape: str = "spline"
 
     def __post_init__(self) -> None:
+        if self.exit_time is None:
+            object.__setattr__(self, "exit_time", self.entry_time)
         check_scalar("dancing amplitude_x", self.amplitude_x, unit="m", nonnegative=True, error=PatternError)
         check_scalar("dancing amplitude_y", self.amplitude_y, unit="m", nonnegative=True, error=PatternError)
         if isinstance(self.k, bool) or not isinstance(self.k, int) or self.k < 2 or self.k % 2:
@@ -188,6 +217,10 @@ class DancingSpec:
         if isinstance(self.cycles, bool) or not isinstance(self.cycles, int) or self.cycles < 1:
             raise PatternError(f"dancing cycles: {self.cycles!r}; expected an integer >= 1")
         _positive("dancing", "entry_time", self.entry_time, "s")
+        _positive("dancing", "exit_time", self.exit_time, "s")
+        for key in ("entry_shape", "exit_shape"):
+            if getattr(self, key) not in DANCE_TRANSITIONS:
+                raise PatternError(f"dancing {key}: {getattr(self, key)!r}; expected one of {DANCE_TRANSITIONS}")
         _positive("dancing", "step_width", self.step_width, "m")
         check_scalar("dancing start_standing", self.start_standing, unit="s", nonnegative=True, error=PatternError)
         check_scalar("dancing stop_standing", self.stop_standing, unit="s", nonnegative=True, error=PatternError)
@@ -200,7 +233,7 @@ class DancingSpec:
     @property
     def duration(self) -> float:
         """Whole pattern [s]."""
-        return self.start_standing + 2 * self.entry_time + self.path_time + self.stop_standing
+        return self.start_standing + self.entry_time + self.path_time + self.exit_time + self.stop_standing
 
 
 @dataclass(frozen=True, kw_only=True)

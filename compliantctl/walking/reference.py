@@ -4,7 +4,8 @@ Walking (seed section 7): footholds from the step length and width; the ZMP stan
 feet, then for each step moves to the stance foot's centre in double support (``transfer``
 shape) and stays there in single support while the swing foot lifts and lands flat; after the
 last step it returns between the feet. Quasi-dancing: eqs. (3.1)–(3.2) with both feet on the
-ground, entered and left by quintic splines. Every pattern is sampled at the preview
+ground, entered and left by quintic splines (the deliverable's) or by the path under a septic
+envelope (:class:`~compliantctl.walking.patterns.DancingSpec`). Every pattern is sampled at the preview
 controller's sample time; the world frame has its origin on the ground midway between the
 starting sole frames, x forward, z up.
 """
@@ -19,8 +20,8 @@ from .._readonly import freeze_arrays
 from ..errors import PatternError
 from .patterns import DancingSpec, FootGeometry, WalkingSpec
 
-__all__ = ["Footstep", "ZMPReference", "zmp_reference", "step_at", "smoothstep", "quintic_hermite", "swing_profile",
-           "PHASES", "support_polygon", "inside_polygon"]
+__all__ = ["Footstep", "ZMPReference", "zmp_reference", "step_at", "smoothstep", "septic_smoothstep", "quintic_hermite",
+           "swing_profile", "PHASES", "support_polygon", "inside_polygon"]
 
 #: Support phases by sample: both feet, right foot only (left swinging), left foot only.
 PHASES = ("double", "single_right", "single_left")
@@ -248,33 +249,85 @@ def _transfer(t, zmp, start, end, a, b, shape):
 
 
 def _dancing(spec: DancingSpec, foot: FootGeometry, ts: float) -> ZMPReference:
-    if spec.entry_time < ts:
-        raise PatternError(f"dancing entry_time: {spec.entry_time:g} s is shorter than one sample ({ts:g} s)")
+    for key in ("entry_time", "exit_time"):
+        if getattr(spec, key) < ts:
+            raise PatternError(f"dancing {key}: {getattr(spec, key):g} s is shorter than one sample ({ts:g} s)")
     t = _samples(spec.duration, ts)
-    w, k, d = spec.omega, spec.k, spec.offset
     t_on = spec.start_standing + spec.entry_time
     t_off = t_on + spec.path_time
-    zmp = np.zeros((t.size, 2))
+    standing = np.zeros(2)
+    zmp = np.tile(standing, (t.size, 1))
     on_path = (t >= t_on) & (t <= t_off)
-    s = t[on_path] - t_on
-    zmp[on_path, 0] = spec.amplitude_x * np.sin(k * w * s) + d
-    zmp[on_path, 1] = spec.amplitude_y * np.sin(w * s) + spec.offset_y
+    zmp[on_path] = _dance_path(spec, t[on_path] - t_on)
     # the path at its start (and, after whole cycles, at its end): position, velocity, acceleration
-    joint_x = (d, spec.amplitude_x * k * w, 0.0)
-    joint_y = (spec.offset_y, spec.amplitude_y * w, 0.0)
+    joint_x = (spec.offset, spec.amplitude_x * spec.k * spec.omega, 0.0)
+    joint_y = (spec.offset_y, spec.amplitude_y * spec.omega, 0.0)
     entry = (t >= spec.start_standing) & (t < t_on)
-    s = t[entry] - spec.start_standing
-    zmp[entry, 0] = quintic_hermite(s, spec.entry_time, (0.0, 0.0, 0.0), joint_x)
-    zmp[entry, 1] = quintic_hermite(s, spec.entry_time, (0.0, 0.0, 0.0), joint_y)
-    leave = (t > t_off) & (t <= t_off + spec.entry_time)
-    s = t[leave] - t_off
-    zmp[leave, 0] = quintic_hermite(s, spec.entry_time, joint_x, (0.0, 0.0, 0.0))
-    zmp[leave, 1] = quintic_hermite(s, spec.entry_time, joint_y, (0.0, 0.0, 0.0))
+    leave = (t > t_off) & (t <= t_off + spec.exit_time)
+    for window, shape, duration, origin in ((entry, spec.entry_shape, spec.entry_time, spec.start_standing),
+                                            (leave, spec.exit_shape, spec.exit_time, t_off)):
+        s = t[window] - origin
+        if shape == "envelope":
+            # the path running on (its phase t - t_on) scaled about the standing ZMP
+            grow = septic_smoothstep(s / duration) if window is entry else septic_smoothstep(1.0 - s / duration)
+            zmp[window] = standing + grow[:, None] * (_dance_path(spec, t[window] - t_on) - standing)
+        elif window is entry:
+            zmp[window, 0] = quintic_hermite(s, duration, (standing[0], 0.0, 0.0), joint_x)
+            zmp[window, 1] = quintic_hermite(s, duration, (standing[1], 0.0, 0.0), joint_y)
+        else:
+            zmp[window, 0] = quintic_hermite(s, duration, joint_x, (standing[0], 0.0, 0.0))
+            zmp[window, 1] = quintic_hermite(s, duration, joint_y, (standing[1], 0.0, 0.0))
     right = np.zeros((t.size, 3))
     left = np.zeros((t.size, 3))
     right[:, 1], left[:, 1] = -spec.step_width, spec.step_width
-    return ZMPReference(time=t, zmp=zmp, phase=np.full(t.size, "double", dtype="<U12"), right_foot=right,
-                        left_foot=left, footsteps=(), foot=foot)
+    ref = ZMPReference(time=t, zmp=zmp, phase=np.full(t.size, "double", dtype="<U12"), right_foot=right,
+                       left_foot=left, footsteps=(), foot=foot)
+    polygon = support_polygon(foot, [right[0], left[0]])
+    if np.min(_margins(polygon, zmp[on_path])) < -1e-9:
+        return ref  # the path itself leaves the soles: zmp_reference names the first sample outside
+    # a spline overshoots the path the longer it lasts (its velocity term); an envelope stays
+    # between standing and the path, both inside the soles' convex hull
+    for window, key, duration, shape in ((entry, "entry_time", spec.entry_time, spec.entry_shape),
+                                         (leave, "exit_time", spec.exit_time, spec.exit_shape)):
+        margins = _margins(polygon, zmp[window])
+        if shape == "spline" and np.min(margins) < -1e-9:
+            k = int(np.flatnonzero(window)[int(np.argmin(margins))])
+            raise PatternError(f"dancing {key}: {duration:g} s is longer than the soles allow: the spline "
+                               f"{'onto' if key == 'entry_time' else 'off'} the path leaves the support polygon at "
+                               f"t = {t[k]:.3f} s: ZMP ({zmp[k, 0]:.4f}, {zmp[k, 1]:.4f}) m is "
+                               f"{-np.min(margins) * 1000:.1f} mm outside; expected a shorter "
+                               f"{key}, or {key.replace('_time', '_shape')} = \"envelope\" (it stays between "
+                               "standing and the path)")
+    return ref
+
+
+def _dance_path(spec: DancingSpec, s: np.ndarray) -> np.ndarray:
+    """Eqs. (3.1)-(3.2) at the path's own time ``s`` [s] (0 where it starts): ZMP (x, y), shape (n, 2) [m]."""
+    w = spec.omega
+    return np.column_stack([spec.amplitude_x * np.sin(spec.k * w * s) + spec.offset,
+                            spec.amplitude_y * np.sin(w * s) + spec.offset_y])
+
+
+def septic_smoothstep(tau: np.ndarray) -> np.ndarray:
+    """Septic smoothstep 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷ of τ clipped to [0, 1] (zero first to third derivatives at both ends).
+
+    The blend of the dances' ``"envelope"`` transitions: monotone from 0 to 1 (its derivative
+    140 τ³ (1 − τ)³ ≥ 0), so a reference blended with it between two points never leaves them;
+    zero slope, curvature and third derivative at τ = 0 and 1, so a blend is continuous up to
+    the jerk where it joins what is before and after.
+
+    Parameters
+    ----------
+    tau : array_like
+        τ, the normalised time (t − t_start) / duration [-]; values outside [0, 1] are clipped.
+
+    Returns
+    -------
+    ndarray
+        The blend e(τ) from 0 to 1 [-], same shape as ``tau``.
+    """
+    tau = np.clip(tau, 0.0, 1.0)
+    return tau ** 4 * (35 - 84 * tau + 70 * tau ** 2 - 20 * tau ** 3)
 
 
 def step_at(reference: ZMPReference, t: float) -> str:
@@ -366,6 +419,15 @@ def inside_polygon(polygon: np.ndarray, point: np.ndarray) -> float:
     return float(np.min(-np.einsum("ij,ij->i", np.asarray(point, dtype=float) - polygon, outward)))
 
 
+def _margins(polygon: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """:func:`inside_polygon` of each of ``points`` (shape (n, 2)) at once, shape (n,) [m]."""
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    outward = np.column_stack([edges[:, 1], -edges[:, 0]]) / np.linalg.norm(edges, axis=1)[:, None]
+    # min over the edges of the inner distance from the edge's line
+    return np.min(-np.einsum("kij,ij->ki", np.asarray(points, dtype=float)[:, None, :] - polygon[None], outward),
+                  axis=1, initial=np.inf)
+
+
 def _check_inside(ref: ZMPReference) -> None:
     # the samples on the same soles share one polygon: margins of each group at once
     groups: dict[bytes, list[int]] = {}
@@ -379,13 +441,7 @@ def _check_inside(ref: ZMPReference) -> None:
         k0 = samples[0]
         soles = [foot[k0] for foot, on in ((ref.right_foot, ref.phase[k0] in ("double", "single_right")),
                                            (ref.left_foot, ref.phase[k0] in ("double", "single_left"))) if on]
-        polygon = support_polygon(ref.foot, soles)
-        edges = np.roll(polygon, -1, axis=0) - polygon
-        outward = np.column_stack([edges[:, 1], -edges[:, 0]]) / np.linalg.norm(edges, axis=1)[:, None]
-        points = ref.zmp[samples]
-        # inside_polygon of every point: min over the edges of the inner distance from the edge's line
-        margins = np.min(-np.einsum("kij,ij->ki", points[:, None, :] - polygon[None], outward), axis=1)
-        worst = min(worst, float(np.min(margins)))
+        worst = min(worst, float(np.min(_margins(support_polygon(ref.foot, soles), ref.zmp[samples]))))
     # outside somewhere: the first such sample, by inside_polygon itself
     first = None if worst >= -1e-9 else next((k for k in range(ref.time.size) if _margin_at(ref, k) < -1e-9), None)
     if first is not None:

@@ -19,7 +19,7 @@ from compliantctl.cli.main import main
 from compliantctl.errors import PatternError
 from compliantctl.io.pattern_file import read_pattern
 from compliantctl.walking.patterns import DancingSpec, FootGeometry
-from compliantctl.walking.reference import zmp_reference
+from compliantctl.walking.reference import smoothstep, zmp_reference
 from compliantctl.walking.stage1 import plan_com
 
 REPO = Path(__file__).resolve().parents[1]
@@ -89,6 +89,7 @@ def _one_sided(p: np.ndarray, j: int, h: float, side: int) -> tuple[np.ndarray, 
 
 @pytest.mark.parametrize("shape", ["envelope", "spline"])
 def test_the_joins_are_continuous_in_position_velocity_and_acceleration(shape):
+    """Both shapes join C2 (eqs. 3.1-3.2 differentiated here); the envelope also in jerk."""
     m = DancingSpec(amplitude_x=0.02, amplitude_y=0.01, k=2, omega=2 * np.pi, offset=0.02, offset_y=0.018, cycles=1,
                     entry_time=0.5, exit_time=0.75, entry_shape=shape, exit_shape=shape, step_width=0.068,
                     start_standing=0.25, stop_standing=0.25)
@@ -112,14 +113,21 @@ def test_the_joins_are_continuous_in_position_velocity_and_acceleration(shape):
             np.testing.assert_allclose(velocity, v, atol=1e-5, err_msg=f"{shape}: velocity at {name}, side {side}")
             np.testing.assert_allclose(acceleration, a, atol=1e-3,
                                        err_msg=f"{shape}: acceleration at {name}, side {side}")
+            if shape == "envelope":
+                # and the jerk (the spline's jumps): the path's -A (k w)^3, -A_y w^3 at s = 0 and after whole
+                # cycles, 0 standing; every 10th sample (1 ms): truncation ~ h^2 A_x (k w)^5 ~ 1e-2 m/s^3,
+                # round-off ~ 60 eps |p| / h^3 ~ 1e-4 m/s^3
+                q = [ref.zmp[j + side * 10 * i] for i in range(5)]
+                jerk = side * (-5 * q[0] + 18 * q[1] - 24 * q[2] + 14 * q[3] - 3 * q[4]) / (2 * (10 * h) ** 3)
+                expected = np.zeros(2) if p is standing[0] else \
+                    -np.array([m.amplitude_x * kw ** 3, m.amplitude_y * m.omega ** 3])
+                np.testing.assert_allclose(jerk, expected, atol=0.1, err_msg=f"jerk at {name}, side {side}")
 
 
 def test_the_septic_envelope_has_no_jerk_at_its_ends():
-    from compliantctl.walking.reference import septic_smoothstep  # new with the envelope
-
     # e = 35t^4 - 84t^5 + 70t^6 - 20t^7: e(1) = 35 - 84 + 70 - 20 = 1; e' = 140 t^3 (1 - t)^3
     tau = np.linspace(0.0, 1.0, 2001)
-    e = septic_smoothstep(tau)
+    e = smoothstep(tau, continuity=3)
     assert e[0] == 0.0 and e[-1] == pytest.approx(1.0, abs=1e-15)
     slope = np.gradient(e, tau)
     np.testing.assert_allclose(slope[1:-1], 140 * tau[1:-1] ** 3 * (1 - tau[1:-1]) ** 3, atol=1e-5,

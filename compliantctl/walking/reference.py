@@ -20,8 +20,8 @@ from .._readonly import freeze_arrays
 from ..errors import PatternError
 from .patterns import DancingSpec, FootGeometry, WalkingSpec
 
-__all__ = ["Footstep", "ZMPReference", "zmp_reference", "step_at", "smoothstep", "septic_smoothstep", "quintic_hermite",
-           "swing_profile", "PHASES", "support_polygon", "inside_polygon"]
+__all__ = ["Footstep", "ZMPReference", "zmp_reference", "step_at", "smoothstep", "quintic_hermite", "swing_profile",
+           "PHASES", "support_polygon", "inside_polygon"]
 
 #: Support phases by sample: both feet, right foot only (left swinging), left foot only.
 PHASES = ("double", "single_right", "single_left")
@@ -93,13 +93,25 @@ class ZMPReference:
         return float(self.time[1] - self.time[0]) if self.time.size > 1 else 0.0
 
 
-def smoothstep(tau: np.ndarray) -> np.ndarray:
-    """Quintic smoothstep 10τ³ − 15τ⁴ + 6τ⁵ of τ clipped to [0, 1] (zero slope and curvature at both ends).
+def smoothstep(tau: np.ndarray, *, continuity: int = 2) -> np.ndarray:
+    """Smoothstep of τ clipped to [0, 1]: from 0 to 1 with zero derivatives up to ``continuity`` at both ends.
+
+    .. math::
+
+        s_2(\\tau) = 10\\tau^3 - 15\\tau^4 + 6\\tau^5, \\qquad
+        s_3(\\tau) = 35\\tau^4 - 84\\tau^5 + 70\\tau^6 - 20\\tau^7 .
+
+    Both are monotone (s_2' = 30 τ²(1 − τ)², s_3' = 140 τ³(1 − τ)³), so a blend with them between
+    two points never leaves them. s_2 (zero slope and curvature at the ends) moves the walking ZMP
+    and the swing feet; s_3 (also zero third derivative) is the envelope of the dances' entries and
+    exits, so a blend joins what is before and after it continuously up to the jerk.
 
     Parameters
     ----------
     tau : array_like
         τ, the normalised time (t − t_start) / duration [-]; values outside [0, 1] are clipped.
+    continuity : {2, 3}, optional
+        The highest derivative that vanishes at τ = 0 and 1: 2, the quintic; 3, the septic.
 
     Returns
     -------
@@ -107,7 +119,11 @@ def smoothstep(tau: np.ndarray) -> np.ndarray:
         The blend s(τ) from 0 to 1 [-], same shape as ``tau``.
     """
     tau = np.clip(tau, 0.0, 1.0)
-    return tau ** 3 * (10 - 15 * tau + 6 * tau * tau)
+    if continuity == 2:
+        return tau ** 3 * (10 - 15 * tau + 6 * tau * tau)
+    if continuity == 3:
+        return tau ** 4 * (35 - 84 * tau + 70 * tau ** 2 - 20 * tau ** 3)
+    raise ValueError(f"smoothstep continuity: {continuity!r}; expected 2 (quintic) or 3 (septic)")
 
 
 def quintic_hermite(t: np.ndarray, duration: float, start: tuple[float, float, float],
@@ -269,7 +285,7 @@ def _dancing(spec: DancingSpec, foot: FootGeometry, ts: float) -> ZMPReference:
         s = t[window] - origin
         if shape == "envelope":
             # the path running on (its phase t - t_on) scaled about the standing ZMP
-            grow = septic_smoothstep(s / duration) if window is entry else septic_smoothstep(1.0 - s / duration)
+            grow = smoothstep(s / duration if window is entry else 1.0 - s / duration, continuity=3)
             zmp[window] = standing + grow[:, None] * (_dance_path(spec, t[window] - t_on) - standing)
         elif window is entry:
             zmp[window, 0] = quintic_hermite(s, duration, (standing[0], 0.0, 0.0), joint_x)
@@ -306,28 +322,6 @@ def _dance_path(spec: DancingSpec, s: np.ndarray) -> np.ndarray:
     w = spec.omega
     return np.column_stack([spec.amplitude_x * np.sin(spec.k * w * s) + spec.offset,
                             spec.amplitude_y * np.sin(w * s) + spec.offset_y])
-
-
-def septic_smoothstep(tau: np.ndarray) -> np.ndarray:
-    """Septic smoothstep 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷ of τ clipped to [0, 1] (zero first to third derivatives at both ends).
-
-    The blend of the dances' ``"envelope"`` transitions: monotone from 0 to 1 (its derivative
-    140 τ³ (1 − τ)³ ≥ 0), so a reference blended with it between two points never leaves them;
-    zero slope, curvature and third derivative at τ = 0 and 1, so a blend is continuous up to
-    the jerk where it joins what is before and after.
-
-    Parameters
-    ----------
-    tau : array_like
-        τ, the normalised time (t − t_start) / duration [-]; values outside [0, 1] are clipped.
-
-    Returns
-    -------
-    ndarray
-        The blend e(τ) from 0 to 1 [-], same shape as ``tau``.
-    """
-    tau = np.clip(tau, 0.0, 1.0)
-    return tau ** 4 * (35 - 84 * tau + 70 * tau ** 2 - 20 * tau ** 3)
 
 
 def step_at(reference: ZMPReference, t: float) -> str:

@@ -142,8 +142,10 @@ def test_the_septic_envelope_has_no_jerk_at_its_ends():
     ('exit_time = "3 s"\nexit_shape = "spline"', ["exit_time", "3 s", "longer than the soles allow",
                                                   'exit_shape = "envelope"']),
     ('entry_shape = "spline"\nentry_time = "2 s"', ["entry_time", "2 s", "longer than the soles allow"]),
+    ('exit_time = "1e300 s"\nexit_shape = "spline"', ["exit_time", "1e+300 s", "longer than the soles allow"]),
     ('exit_shape = "ramp"', ["exit_shape", "ramp", "envelope"]),
-], ids=["exit-zero", "exit-negative", "exit-spline-too-long", "entry-spline-too-long", "unknown-shape"])
+], ids=["exit-zero", "exit-negative", "exit-spline-too-long", "entry-spline-too-long", "exit-spline-absurd",
+        "unknown-shape"])
 def test_bad_transitions_exit_2_naming_the_file_key_and_value(tmp_path, capsys, lines, words):
     text = DOUBLE.read_text().replace('plant = "../plants/ccub-legs.toml"',
                                       f'plant = "{(REPO / "plants" / "ccub-legs.toml").as_posix()}"')

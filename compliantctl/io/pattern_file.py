@@ -60,7 +60,7 @@ from pathlib import Path
 from ..errors import PatternError
 from ..walking.patterns import (DANCE_TRANSITIONS, SIDES, TRANSFER_SHAPES, DancingSpec, FootGeometry, PatternSpec,
                                 PreviewSpec, WalkingSpec)
-from ..walking.reference import zmp_reference
+from ..walking.reference import check_dance_transitions
 from .pattern_schema import PATTERN_FILE, PATTERN_SCHEMA
 from .tables import Table, read_toml
 
@@ -196,8 +196,8 @@ def read_pattern(path: str | Path) -> PatternSpec:
     try:
         spec = PatternSpec(name=name, motion=motion, com_height=com_height, preview=preview, foot=foot, plant=plant,
                            stages=stages)
-        if isinstance(motion, DancingSpec):  # the transitions' durations are refused here, naming the file
-            zmp_reference(motion, foot, preview.sample_time)
+        if isinstance(motion, DancingSpec):  # a spline too long for the soles is refused here, naming the file
+            check_dance_transitions(motion, foot)
     except PatternError as exc:
         raise PatternError(f"{path}: {exc}") from None
     return spec

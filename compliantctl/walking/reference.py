@@ -21,7 +21,7 @@ from ..errors import PatternError
 from .patterns import DancingSpec, FootGeometry, WalkingSpec
 
 __all__ = ["Footstep", "ZMPReference", "zmp_reference", "step_at", "smoothstep", "quintic_hermite", "swing_profile",
-           "PHASES", "support_polygon", "inside_polygon"]
+           "PHASES", "support_polygon", "inside_polygon", "check_dance_transitions"]
 
 #: Support phases by sample: both feet, right foot only (left swinging), left foot only.
 PHASES = ("double", "single_right", "single_left")
@@ -268,53 +268,22 @@ def _dancing(spec: DancingSpec, foot: FootGeometry, ts: float) -> ZMPReference:
     for key in ("entry_time", "exit_time"):
         if getattr(spec, key) < ts:
             raise PatternError(f"dancing {key}: {getattr(spec, key):g} s is shorter than one sample ({ts:g} s)")
+    check_dance_transitions(spec, foot)
     t = _samples(spec.duration, ts)
     t_on = spec.start_standing + spec.entry_time
     t_off = t_on + spec.path_time
-    standing = np.zeros(2)
-    zmp = np.tile(standing, (t.size, 1))
+    zmp = np.zeros((t.size, 2))  # standing: the ZMP at 0
     on_path = (t >= t_on) & (t <= t_off)
     zmp[on_path] = _dance_path(spec, t[on_path] - t_on)
-    # the path at its start (and, after whole cycles, at its end): position, velocity, acceleration
-    joint_x = (spec.offset, spec.amplitude_x * spec.k * spec.omega, 0.0)
-    joint_y = (spec.offset_y, spec.amplitude_y * spec.omega, 0.0)
     entry = (t >= spec.start_standing) & (t < t_on)
+    zmp[entry] = _transition(spec, "entry", t[entry] - spec.start_standing)
     leave = (t > t_off) & (t <= t_off + spec.exit_time)
-    for window, shape, duration, origin in ((entry, spec.entry_shape, spec.entry_time, spec.start_standing),
-                                            (leave, spec.exit_shape, spec.exit_time, t_off)):
-        s = t[window] - origin
-        if shape == "envelope":
-            # the path running on (its phase t - t_on) scaled about the standing ZMP
-            grow = smoothstep(s / duration if window is entry else 1.0 - s / duration, continuity=3)
-            zmp[window] = standing + grow[:, None] * (_dance_path(spec, t[window] - t_on) - standing)
-        elif window is entry:
-            zmp[window, 0] = quintic_hermite(s, duration, (standing[0], 0.0, 0.0), joint_x)
-            zmp[window, 1] = quintic_hermite(s, duration, (standing[1], 0.0, 0.0), joint_y)
-        else:
-            zmp[window, 0] = quintic_hermite(s, duration, joint_x, (standing[0], 0.0, 0.0))
-            zmp[window, 1] = quintic_hermite(s, duration, joint_y, (standing[1], 0.0, 0.0))
+    zmp[leave] = _transition(spec, "exit", t[leave] - t_off)
     right = np.zeros((t.size, 3))
     left = np.zeros((t.size, 3))
     right[:, 1], left[:, 1] = -spec.step_width, spec.step_width
-    ref = ZMPReference(time=t, zmp=zmp, phase=np.full(t.size, "double", dtype="<U12"), right_foot=right,
-                       left_foot=left, footsteps=(), foot=foot)
-    polygon = support_polygon(foot, [right[0], left[0]])
-    if np.min(_margins(polygon, zmp[on_path])) < -1e-9:
-        return ref  # the path itself leaves the soles: zmp_reference names the first sample outside
-    # a spline overshoots the path the longer it lasts (its velocity term); an envelope stays
-    # between standing and the path, both inside the soles' convex hull
-    for window, key, duration, shape in ((entry, "entry_time", spec.entry_time, spec.entry_shape),
-                                         (leave, "exit_time", spec.exit_time, spec.exit_shape)):
-        margins = _margins(polygon, zmp[window])
-        if shape == "spline" and np.min(margins) < -1e-9:
-            k = int(np.flatnonzero(window)[int(np.argmin(margins))])
-            raise PatternError(f"dancing {key}: {duration:g} s is longer than the soles allow: the spline "
-                               f"{'onto' if key == 'entry_time' else 'off'} the path leaves the support polygon at "
-                               f"t = {t[k]:.3f} s: ZMP ({zmp[k, 0]:.4f}, {zmp[k, 1]:.4f}) m is "
-                               f"{-np.min(margins) * 1000:.1f} mm outside; expected a shorter "
-                               f"{key}, or {key.replace('_time', '_shape')} = \"envelope\" (it stays between "
-                               "standing and the path)")
-    return ref
+    return ZMPReference(time=t, zmp=zmp, phase=np.full(t.size, "double", dtype="<U12"), right_foot=right,
+                        left_foot=left, footsteps=(), foot=foot)
 
 
 def _dance_path(spec: DancingSpec, s: np.ndarray) -> np.ndarray:
@@ -322,6 +291,77 @@ def _dance_path(spec: DancingSpec, s: np.ndarray) -> np.ndarray:
     w = spec.omega
     return np.column_stack([spec.amplitude_x * np.sin(spec.k * w * s) + spec.offset,
                             spec.amplitude_y * np.sin(w * s) + spec.offset_y])
+
+
+def _transition(spec: DancingSpec, which: str, s: np.ndarray) -> np.ndarray:
+    """The ZMP (shape (n, 2) [m]) of the dance's ``"entry"`` or ``"exit"`` at ``s`` [s] from its start."""
+    entry = which == "entry"
+    shape, duration = (spec.entry_shape, spec.entry_time) if entry else (spec.exit_shape, spec.exit_time)
+    standing = np.zeros(2)
+    if shape == "envelope":
+        # the path running on (its time from its start, negative before it) scaled about standing
+        grow = smoothstep(s / duration if entry else 1.0 - s / duration, continuity=3)
+        return standing + grow[:, None] * (_dance_path(spec, s - duration if entry else s + spec.path_time) - standing)
+    # the path at its start (and, after whole cycles, at its end): position, velocity, acceleration
+    joint_x = (spec.offset, spec.amplitude_x * spec.k * spec.omega, 0.0)
+    joint_y = (spec.offset_y, spec.amplitude_y * spec.omega, 0.0)
+    rest_x, rest_y = (standing[0], 0.0, 0.0), (standing[1], 0.0, 0.0)
+    if entry:
+        return np.column_stack([quintic_hermite(s, duration, rest_x, joint_x),
+                                quintic_hermite(s, duration, rest_y, joint_y)])
+    return np.column_stack([quintic_hermite(s, duration, joint_x, rest_x),
+                            quintic_hermite(s, duration, joint_y, rest_y)])
+
+
+def check_dance_transitions(spec: DancingSpec, foot: FootGeometry, *, points: int = 2001) -> None:
+    """Refuse a dance whose spline entry or exit leaves the support polygon, naming its key.
+
+    A quintic spline from standing onto the path (or back) overshoots the path, the more the
+    longer it lasts (its velocity term v₀h); the ``"envelope"`` stays between standing and the
+    path and is not checked here. The path itself is checked by :func:`zmp_reference`, sample by
+    sample; here, if it stays on the soles, each spline is evaluated at ``points`` times over its
+    duration (independent of the sample time, so a file can be checked when it is read).
+
+    Parameters
+    ----------
+    spec : DancingSpec
+        The dance (its feet ``step_width`` either side of the middle, flat, side by side).
+    foot : FootGeometry
+        The soles [m].
+    points : int, optional
+        Evaluations per spline and per lateral period of the path [-].
+
+    Raises
+    ------
+    PatternError
+        ``dancing entry_time`` or ``dancing exit_time``: its value, when and where the spline
+        leaves the polygon and by how much, and what to change.
+    """
+    polygon = support_polygon(foot, [np.array([0.0, -spec.step_width]), np.array([0.0, spec.step_width])])
+    with np.errstate(all="ignore"):
+        margins = _margins(polygon, _dance_path(spec, np.linspace(0.0, 2 * np.pi / spec.omega, points)))
+        if not np.all(margins >= -1e-9):
+            return  # the path itself leaves the soles: zmp_reference names the first sample outside
+        t_off = spec.start_standing + spec.entry_time + spec.path_time
+        for which, key, duration, shape, origin in (
+                ("entry", "entry_time", spec.entry_time, spec.entry_shape, spec.start_standing),
+                ("exit", "exit_time", spec.exit_time, spec.exit_shape, t_off)):
+            if shape != "spline":
+                continue
+            s = np.linspace(0.0, duration, points)
+            try:
+                zmp = _transition(spec, which, s)
+            except (np.linalg.LinAlgError, OverflowError):  # a duration too long for the spline's equations
+                zmp = np.full((points, 2), np.nan)
+            margins = np.nan_to_num(_margins(polygon, zmp), nan=-np.inf)
+            if np.min(margins) >= -1e-9:
+                continue
+            k = int(np.argmin(margins))
+            raise PatternError(f"dancing {key}: {duration:g} s is longer than the soles allow: the spline "
+                               f"{'onto' if which == 'entry' else 'off'} the path leaves the support polygon at "
+                               f"t = {origin + s[k]:.3f} s: ZMP ({zmp[k, 0]:.4f}, {zmp[k, 1]:.4f}) m is "
+                               f"{-margins[k] * 1000:.1f} mm outside; expected a shorter {key}, or "
+                               f"{which}_shape = \"envelope\" (it stays between standing and the path)")
 
 
 def step_at(reference: ZMPReference, t: float) -> str:

@@ -175,11 +175,10 @@ def test_shipped_dance_passes_with_its_soles_regulated_and_its_motion_fed_forwar
     actuator effect and mu = 0.8 (verify exits 0). Without the feedforward the left sole's centre of
     pressure left it by 14.5 mm (sway centred) or 24.7 mm (sway about the standing COM); with the feedforward
     and the sway about the standing COM by 22.2 mm; the 4-joint servo alone slides
-    (tests/test_dance_wrench_loop.py). Measured in metrics.json (the pattern entering under the envelope,
-    docs/patterns.md): smallest normal forces 94.9 (right) and 41.3 N (left), friction ratios 0.16 and 0.22,
-    centre-of-pressure margins 21.0 and 8.6 mm, ZMP margin 29.6 mm (with the deliverable's 1 s splines:
-    95.2 and 50.9 N, 0.16 and 0.21, 20.2 and 7.2 mm, 25.4 mm); bounds here: > 40 N, < 0.4, >= 3 mm, >= the
-    spec's 10 mm."""
+    (tests/test_dance_wrench_loop.py). Measured in metrics.json (2026-12-18, the pattern leaving under the
+    envelope): smallest normal forces 95.8 (right) and 50.1 N (left), friction ratios 0.16 and 0.22,
+    centre-of-pressure margins 20.1 and 8.0 mm, ZMP margin 25.6 mm; bounds here: > 40 N, < 0.4, >= 3 mm,
+    >= the spec's 10 mm."""
     gains = design("ccub-dance-tracking", tmp_path / "dance-gains.json")
     report = tmp_path / "dance-report"
     rc = main(["verify", str(gains), "--no-plots", "--report", str(report)])

@@ -10,6 +10,7 @@ differences of the sampled reference with a stated step.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -38,22 +39,28 @@ def _windows(m: DancingSpec, t: np.ndarray) -> dict[str, np.ndarray]:
     t_on = m.start_standing + m.entry_time
     t_off = t_on + m.path_time
     return {"entry": (t >= m.start_standing - 1e-9) & (t < t_on + 1e-9),
-            "exit": (t > t_off - 1e-9) & (t <= t_off + m.exit_time + 1e-9)}
+            "exit": (t > t_off - 1e-9) & (t <= t_off + getattr(m, "exit_time", m.entry_time) + 1e-9)}
 
 
-def test_the_deliverables_file_keeps_its_splines_and_the_double_support_file_uses_the_envelope():
+def _with(m: DancingSpec, **changes) -> DancingSpec:
+    return DancingSpec(**{**{f: getattr(m, f) for f in m.__dataclass_fields__}, **changes})
+
+
+def test_the_deliverables_file_keeps_its_splines_and_the_double_support_file_leaves_under_the_envelope():
     deliverable = read_pattern(DELIVERABLE).motion
     assert (deliverable.entry_shape, deliverable.exit_shape) == ("spline", "spline"), \
         "seed-models.md section 7: 'a spline moves the ZMP from 0 to the path'"
     assert deliverable.exit_time == deliverable.entry_time, "exit_time defaults to entry_time (one spline time)"
     double = read_pattern(DOUBLE).motion
-    assert (double.entry_shape, double.exit_shape) == ("envelope", "envelope"), "designs/ccub-dance-double.toml"
+    assert (double.entry_shape, double.exit_shape) == ("spline", "envelope"), "designs/ccub-dance-double.toml"
 
 
-def test_the_envelopes_keep_the_reference_zmp_and_the_com_within_standing_and_the_path():
-    spec = read_pattern(DOUBLE)
-    m = spec.motion
-    plan = plan_com(spec)
+@pytest.mark.parametrize("entry_time, exit_time", [(1.0, 1.0), (1.5, 0.6)], ids=["1s-1s", "1.5s-0.6s"])
+def test_the_envelopes_keep_the_reference_zmp_and_the_com_within_standing_and_the_path(entry_time, exit_time):
+    shipped = read_pattern(DOUBLE)
+    m = _with(shipped.motion, entry_time=entry_time, exit_time=exit_time, entry_shape="envelope",
+              exit_shape="envelope")
+    plan = plan_com(replace(shipped, motion=m))
     low, high = _range(m)
     for name, window in _windows(m, plan.reference.time).items():
         zmp = plan.reference.zmp[window]
@@ -66,14 +73,22 @@ def test_the_envelopes_keep_the_reference_zmp_and_the_com_within_standing_and_th
             f"{name}: COM {com.min(axis=0)} .. {com.max(axis=0)} m outside {low} .. {high} m (1 mm)"
 
 
+def test_the_shipped_double_support_exit_stays_within_standing_and_the_path():
+    spec = read_pattern(DOUBLE)
+    plan = plan_com(spec)
+    low, high = _range(spec.motion)
+    window = _windows(spec.motion, plan.reference.time)["exit"]
+    zmp, com = plan.reference.zmp[window], plan.com[window, :2]
+    assert np.all(zmp >= low - 1e-12) and np.all(zmp <= high + 1e-12), f"exit ZMP {zmp.max(axis=0)} m"
+    assert np.all(com >= low - 1e-3) and np.all(com <= high + 1e-3), f"exit COM {com.max(axis=0)} m"
+
+
 def test_the_deliverables_splines_overshoot_the_path_that_the_envelope_keeps():
     """The measurement behind the option: the same dance with the splines leaves the range (it is no bound)."""
     spec = read_pattern(DOUBLE)
-    m = spec.motion
-    splines = DancingSpec(**{**{f: getattr(m, f) for f in m.__dataclass_fields__},
-                             "entry_time": 1.0, "entry_shape": "spline", "exit_shape": "spline"})
+    splines = _with(spec.motion, entry_time=1.0, entry_shape="spline", exit_shape="spline")
     ref = zmp_reference(splines, spec.foot, spec.preview.sample_time)
-    low, high = _range(m)
+    low, high = _range(splines)
     windows = _windows(splines, ref.time)
     assert ref.zmp[windows["entry"], 0].min() < low[0] - 0.03, "the entry spline dips 34 mm behind the path"
     assert ref.zmp[windows["exit"], 0].max() > high[0] + 0.02, "the exit spline reaches 66 mm, the path 40 mm"

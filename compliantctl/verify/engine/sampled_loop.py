@@ -124,40 +124,58 @@ def scenario_model(plant: CompliantModel, controller: Any, scenario: Scenario) -
     return model
 
 
-def _intervals(t: np.ndarray, flag: np.ndarray, ts: float) -> list[tuple[float, float]]:
-    on = np.asarray(flag) > 0.5
-    if not on.any():
-        return []
-    edges = np.diff(np.concatenate(([0], on.astype(int), [0])))
-    starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
-    return [(float(t[s]), float((e - s) * ts)) for s, e in zip(starts, ends)]
+def _intervals(t: np.ndarray, on: np.ndarray, ts: float) -> list[list[tuple[float, float]]]:
+    """(start [s], duration [s]) of each run of True samples, for each row of ``on`` (boolean, shape (k, n))."""
+    padded = np.zeros((on.shape[0], on.shape[1] + 2), dtype=np.int8)
+    padded[:, 1:-1] = on
+    edges = np.diff(padded, axis=1)
+    # row by row, in time order: the k-th start pairs with the k-th end (flat indices: a 2-D nonzero costs 6x)
+    rows, starts = np.divmod(np.flatnonzero(edges == 1), edges.shape[1])
+    ends = np.flatnonzero(edges == -1) % edges.shape[1]
+    out: list[list[tuple[float, float]]] = [[] for _ in range(on.shape[0])]
+    for row, s, e in zip(rows.tolist(), starts.tolist(), ends.tolist()):
+        out[row].append((float(t[s]), float((e - s) * ts)))
+    return out
 
 
 def _events(plant: NonlinearPlant, tr: dict, t: np.ndarray, ts: float) -> list[Event]:
+    # every limiter flag compared in one array, and the peak speed of each checked drive found
+    # once (the cogging and the friction checks both read it): an array operation per kind of
+    # check, not per signal; maxima are exact, so the events are those signal by signal
+    kinds = (("voltage_saturation", "sat_voltage_"), ("current_limit", "sat_current_"))
+    limiters = [f"{prefix}{dr.name}" for dr in plant.drives for _, prefix in kinds if f"{prefix}{dr.name}" in tr]
+    on = np.array([tr[key] for key in limiters], dtype=float).reshape(len(limiters), len(t)) > 0.5
+    intervals = dict(zip(limiters, _intervals(t, on, ts) if on.any() else [[]] * len(limiters)))
+    stick_slip = plant.options.friction_model == "stick_slip"
+    checked = [dr.name for dr in plant.drives if dr.cogging_amplitude != 0 or (dr.coulomb_torque > 0 and stick_slip)]
+    speeds = np.abs(np.array([tr[plant.model.coordinates[dr.coordinate] + "_dot"] for dr in plant.drives
+                              if dr.name in checked], dtype=float).reshape(len(checked), len(t)))
+    sampled = speeds.shape[1] > 0
+    peaks = dict(zip(checked, np.max(speeds, axis=1).tolist() if sampled else [0.0] * len(checked)))
+    fastest = dict(zip(checked, np.argmax(speeds, axis=1).tolist() if sampled else [0] * len(checked)))
     events: list[Event] = []
     for dr in plant.drives:
-        for kind, key in (("voltage_saturation", f"sat_voltage_{dr.name}"), ("current_limit", f"sat_current_{dr.name}")):
-            if key in tr:
-                for start, dur in _intervals(t, tr[key], ts):
+        for kind, prefix in kinds:
+            if f"{prefix}{dr.name}" in intervals:
+                for start, dur in intervals[f"{prefix}{dr.name}"]:
                     events.append(Event(start, kind, dr.name, dur, f"{kind.replace('_', ' ')} of drive "
                                                                    f"{dr.name!r} for {dur:.4g} s"))
         if dr.cogging_amplitude != 0:
-            speed = np.abs(tr[plant.model.coordinates[dr.coordinate] + "_dot"])
-            worst = float(np.max(speed) * abs(dr.cogging_wavenumber) * plant.step) if speed.size else 0.0
+            worst = float(peaks[dr.name] * abs(dr.cogging_wavenumber) * plant.step)
             if worst > 1.0:
-                k = int(np.argmax(speed))
+                k = fastest[dr.name]
                 how = ("its torque was averaged over each step (cogging_average)" if plant.options.cogging_average
                        else "the sampled cogging torque aliases")
                 events.append(Event(float(t[k]), "step_check", dr.name, 0.0,
                                     f"integration step {plant.step:.3g} s does not resolve the cogging of drive "
-                                    f"{dr.name!r} at {speed[k]:.3g} rad/s (h*omega_cog = {worst:.2f} > 1): {how}; "
-                                    f"substeps={int(math.ceil(worst * round(ts / plant.step)))} would resolve it"))
+                                    f"{dr.name!r} at {peaks[dr.name]:.3g} rad/s (h*omega_cog = {worst:.2f} > 1): "
+                                    f"{how}; substeps={int(math.ceil(worst * round(ts / plant.step)))} would "
+                                    "resolve it"))
     for dr in plant.drives:
-        if dr.coulomb_torque > 0 and plant.options.friction_model == "stick_slip":
+        if dr.coulomb_torque > 0 and stick_slip:
             ci = dr.coordinate
-            speed = np.abs(tr[plant.model.coordinates[ci] + "_dot"])
             quantum = plant.step * dr.coulomb_torque * plant.inertia_inv[ci, ci]
-            peak = float(np.max(speed)) if speed.size else 0.0
+            peak = peaks[dr.name]
             # measured on the waist: a quantum of 3 % of the peak speed left ~1 % error in the
             # angles over 1 s (vs 128 substeps), 0.8 % left ~0.1 %: flag above 1 %
             if peak > 0 and quantum > _FRICTION_QUANTUM_SHARE * peak:

@@ -334,8 +334,7 @@ def step_metrics(t: np.ndarray, y: np.ndarray, *, step_time: float, amplitude: f
     z = s * (y - y0) / abs(amplitude)
     rise = _crossing(t, z, 0.9, k0) - _crossing(t, z, 0.1, k0)
     err = np.abs(y - r) / abs(amplitude)
-    after = np.arange(k0, len(t))
-    outside = after[err[after] > band]
+    outside = k0 + np.flatnonzero(err[k0:] > band)  # the samples at or after the step outside the band
     if outside.size == 0:
         settling = 0.0
     elif outside[-1] == len(t) - 1:
@@ -388,7 +387,7 @@ def _tracking_of_rows(errors: np.ndarray, outputs: Sequence[str], oscillating: S
     tail = np.ascontiguousarray(errors[:, -max(1, int(round(final_fraction * errors.shape[1]))):])
     rms = np.sqrt(np.mean(errors ** 2, axis=1)).tolist()
     peak = np.max(np.abs(errors), axis=1).tolist()
-    final, residual = np.mean(tail, axis=1).tolist(), np.ptp(tail, axis=1).tolist()
+    final, residual = np.mean(tail, axis=1).tolist(), (np.max(tail, axis=1) - np.min(tail, axis=1)).tolist()  # (ptp)
     return [TrackingMetrics(output=out, rms_error=rms[k], peak_error=peak[k],
                             final_error=math.nan if osc else final[k], residual=math.nan if osc else residual[k])
             for k, (out, osc) in enumerate(zip(outputs, oscillating))]
@@ -435,35 +434,47 @@ def stability_metrics(t: np.ndarray, states: Mapping[str, np.ndarray], *, last_e
         ratio ("" and 0 when every state settled below a floor); ``floored``: the states that
         pass on the absolute floor only.
     """
-    t = np.asarray(t, float)
-    t_end = float(t[-1])
-    start = min(last_event, t_end)
-    first = (t >= start) & (t <= start + 0.5 * (t_end - start))
-    last = t >= t_end - 0.25 * (t_end - start)
     names = list(states)
     if not names:
         return StabilityMetrics(bounded=True, decaying=True, worst_state="", worst_ratio=0.0)
     # one row per state (C order: each row contiguous, so its mean sums as a 1-D array's does);
     # maxima and absolute values are exact, so the figures equal the state-by-state ones
     data = np.array([np.asarray(states[name], float) for name in names])
-    peaks = np.max(np.abs(data), axis=1)  # nan where a state has a nan (max propagates it), inf where an inf
+    return _stability_of_rows(np.asarray(t, float), names, data, last_event=last_event, ratio=ratio, floor=floor,
+                              bound=bound, units=units, absolute_floor=absolute_floor)
+
+
+def _stability_of_rows(t: np.ndarray, names: Sequence[str], data: np.ndarray, *, last_event: float, ratio: float,
+                       floor: float, bound: float, units: Mapping[str, str] | None,
+                       absolute_floor: Mapping[str, float] | None) -> StabilityMetrics:
+    """:func:`stability_metrics` of the states ``names`` given as the C-contiguous rows of ``data`` (shape (k, n))."""
+    t_end = float(t[-1])
+    start = min(last_event, t_end)
+    first = (t >= start) & (t <= start + 0.5 * (t_end - start))
+    last = t >= t_end - 0.25 * (t_end - start)
+    # max |x| = max(max x, −min x) exactly: the row maxima and minima serve the peaks and the excursions
+    highest, lowest = np.max(data, axis=1), np.min(data, axis=1)
+    peaks = np.maximum(highest, -lowest)  # nan where a state has a nan (max propagates it), inf where an inf
     unbounded = np.flatnonzero(~np.isfinite(peaks) | (peaks > bound))
     if unbounded.size:  # the first state (in the mapping's order) that is not finite or exceeds the bound
         return StabilityMetrics(bounded=False, decaying=False, worst_state=names[int(unbounded[0])],
                                 worst_ratio=math.inf)
     # max |x − c| over a window is max(max x − c, c − min x) exactly (rounding is monotone and
     # symmetric): two reductions per window instead of a difference array
-    excursion = dict(zip(names, _largest_deviations(data, data[:, 0]).tolist()))
-    group = {name: (units or {}).get(name, name) for name in names}
-    scale = {g: max(excursion[n] for n in names if group[n] == g) for g in set(group.values())}
+    group = [(units or {}).get(name, name) for name in names]
+    scale: dict[str, float] = {}  # the largest excursion of each unit's states
+    first_values = data[:, 0]
+    excursions = np.maximum(highest - first_values, first_values - lowest)  # (_largest_deviations from the row extrema)
+    for g, excursion in zip(group, excursions.tolist()):
+        scale[g] = max(scale.get(g, excursion), excursion)
     first_rows, last_rows = _window(data, first), _window(data, last)
     centres = np.mean(data[:, last], axis=1)  # (as it was: the boolean index's layout sets the summation order)
     earlies = _largest_deviations(first_rows, centres).tolist()
     lates = _largest_deviations(last_rows, centres).tolist()
     absolute = dict(absolute_floor or {})
     decaying, worst, worst_ratio, floored = True, "", 0.0, []
-    for name, early, late in zip(names, earlies, lates):
-        if late <= floor * scale[group[name]]:
+    for name, g, early, late in zip(names, group, earlies, lates):
+        if late <= floor * scale[g]:
             continue  # settled below the resolution that matters
         r = late / early if early > 0 else math.inf
         if r > ratio and late <= absolute.get(name, 0.0):
@@ -487,6 +498,19 @@ def _window(data: np.ndarray, mask: np.ndarray) -> np.ndarray:
 def _largest_deviations(rows: np.ndarray, centres: np.ndarray) -> np.ndarray:
     """max over each row k of |rows[k] − centres[k]| (finite rows), bit for bit, from the row's maximum and minimum."""
     return np.maximum(np.max(rows, axis=1) - centres, centres - np.min(rows, axis=1))
+
+
+def _signal_rows(signals: Any, names: Sequence[str], n: int) -> np.ndarray:
+    """The signals ``names`` of a run as the C-contiguous rows of one float array, shape (len(names), n).
+
+    A :class:`~compliantctl.verify.engine.trajectory.Trajectory` gathers them block by block
+    (:meth:`~compliantctl.verify.engine.trajectory.Trajectory.signal_rows`); other runs signal
+    by signal. The values are copied as they are (no arithmetic).
+    """
+    gather = getattr(signals, "signal_rows", None)
+    if gather is not None:
+        return gather(names)
+    return np.array([np.asarray(signals[name], float) for name in names]).reshape(len(names), n)
 
 
 def encoder_floors(model: Any, sensors: SensorOptions, counts: float | None) -> dict[str, float]:
@@ -583,7 +607,10 @@ def sample_holds(t: np.ndarray) -> np.ndarray:
         t[k+1] − t[k]; the last sample holds for the median interval (0 for one sample).
     """
     t = np.asarray(t, float)
-    return np.diff(t, append=t[-1] + (_median(np.diff(t)) if len(t) > 1 else 0.0))
+    if len(t) < 2:
+        return np.diff(t, append=t[-1] + 0.0)
+    steps = np.diff(t)  # (the last hold as np.diff(t, append=t[-1] + median) forms it, rounding included)
+    return np.append(steps, (t[-1] + _median(steps)) - t[-1])
 
 
 def _median(values: np.ndarray) -> float:
@@ -609,16 +636,17 @@ def _time_average(t: np.ndarray, values: np.ndarray) -> float:
     return float(np.sum(0.5 * (values[1:] + values[:-1]) * np.diff(t)) / (t[-1] - t[0]))
 
 
-def _time_averages(t: np.ndarray, rows: np.ndarray) -> list[float]:
+def _time_averages(t: np.ndarray, rows: np.ndarray, steps: np.ndarray | None = None) -> list[float]:
     """:func:`_time_average` of each row of ``rows`` (shape (k, n)), bit for bit: one pass over the rows.
 
     The trapezoids are formed element by element as there; each row is summed on its own
     (a C-contiguous row reduced along its axis is summed pairwise as a 1-D array is).
+    ``steps``: ``np.diff(t)`` when the caller has it.
     """
     t = np.asarray(t, float)
     if len(t) < 2 or t[-1] == t[0] or len(rows) == 0:
         return [_time_average(t, r) for r in rows]
-    trapezoids = np.ascontiguousarray(0.5 * (rows[:, 1:] + rows[:, :-1]) * np.diff(t))
+    trapezoids = np.ascontiguousarray(0.5 * (rows[:, 1:] + rows[:, :-1]) * (np.diff(t) if steps is None else steps))
     return (np.sum(trapezoids, axis=1) / (t[-1] - t[0])).tolist()
 
 
@@ -792,11 +820,15 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
         limits; limiter times [s]; and, with ``linear``, the deviation from the linear loop.
     """
     t = np.asarray(signals.time, float)
-    states = {s: signals[s] for s in model.state_names}
+    n = len(t)
     units = model.signal_units()
     floors = encoder_floors(model, SensorOptions.from_mapping(scenario.sensors, f"scenario {scenario.name!r} sensors"),
                             scenario.spec.stable_floor_counts)
-    stability = stability_metrics(t, states, last_event=_last_event(scenario), units=units, absolute_floor=floors)
+    names = tuple(dict.fromkeys(model.state_names))
+    stability = _stability_of_rows(t, names, _signal_rows(signals, names, n), last_event=_last_event(scenario),
+                                   ratio=STABILITY_RATIO, floor=STABILITY_FLOOR, bound=STABILITY_BOUND, units=units,
+                                   absolute_floor=floors) if names else \
+        StabilityMetrics(bounded=True, decaying=True, worst_state="", worst_ratio=0.0)
     played = scenario.trajectory if scenario.trajectory is not None and scenario.trajectory_outputs else None
     if played is not None and stability.bounded and played.end_time >= float(t[-1]):
         # no time after the last input event: the windows would hold one sample and pass vacuously
@@ -807,13 +839,13 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
             "or set stable = false"))
     steps, deviations = [], []
     referenced = tuple(dict.fromkeys(tuple(scenario.reference_outputs) + tuple(tracked)))
-    # the tracking errors of every referenced output as rows of one array, reduced together
-    errors = np.array([np.asarray(signals[out], float) - np.asarray(scenario.reference(out, t), float)
-                       for out in referenced]).reshape(len(referenced), len(t))
+    # the referenced outputs and their tracking errors as rows of one array each, reduced together
+    outputs = _signal_rows(signals, referenced, n)
+    errors = outputs - np.array([np.asarray(scenario.reference(out, t), float)
+                                 for out in referenced]).reshape(len(referenced), n)
     tracking = _tracking_of_rows(errors, referenced, [
         any(sn.output == out for sn in scenario.sines) or out in scenario.trajectory_outputs for out in referenced])
-    for out in referenced:
-        y = signals[out]
+    for out, y in zip(referenced, outputs):
         step, start = scenario.step_of(out), scenario.transition_start(out)
         if step is not None:  # a step, or a ramp measured from its start
             k0 = int(np.searchsorted(t, start, side="left"))
@@ -834,8 +866,8 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
                     for sp, _ in pairs]
     current_names = [f"i_{d.name}_total" if f"i_{d.name}_total" in signals else f"i_{d.name}" for d in model.drives]
     logged = [k for k, name in enumerate(current_names) if name in signals]
-    torque_rows = np.abs(np.array([np.asarray(signals[n], float) for n in torque_names]).reshape(len(pairs), len(t)))
-    current_rows = np.array([np.asarray(signals[current_names[k]], float) for k in logged]).reshape(len(logged), len(t))
+    torque_rows = np.abs(_signal_rows(signals, torque_names, n))
+    current_rows = _signal_rows(signals, [current_names[k] for k in logged], n)
     torque_peaks = np.max(torque_rows, axis=1).tolist() if pairs else []
     current_peaks = dict(zip(logged, np.max(np.abs(current_rows), axis=1).tolist())) if logged else {}
     torques = []
@@ -850,8 +882,9 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
         limit = float(drive.peak_current)
         currents.append(CurrentMetrics(drive=drive.name, peak=peak, limit=limit,
                                        fraction=peak / limit if math.isfinite(limit) else math.nan))
+    holds = sample_holds(t)  # one run: one sample grid for the time averages and every limiter's flag
     rms_currents = []
-    for k, mean_square in zip(logged, _time_averages(t, current_rows ** 2)):
+    for k, mean_square in zip(logged, _time_averages(t, current_rows ** 2, holds[:-1])):
         drive = model.drives[k]
         rms = math.sqrt(mean_square)
         limit, limit_name = drive.continuous_current
@@ -859,16 +892,14 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
                                               fraction=rms / limit if math.isfinite(limit) else math.nan))
     average_torques = []
     average_limit = scenario.spec.average_torque_limit
-    for (sp, drive), average in zip(pairs, _time_averages(t, torque_rows)):
+    for (sp, drive), average in zip(pairs, _time_averages(t, torque_rows, holds[:-1])):
         limit = float(getattr(drive.gearbox, f"{average_limit}_torque"))
         average_torques.append(AverageTorqueMetrics(spring=sp.name, drive=drive.name, average=average, limit=limit,
                                                     limit_name=average_limit,
                                                     fraction=average / limit if math.isfinite(limit) else math.nan))
-    holds = sample_holds(t)  # one run: one sample grid for every limiter's flag
     limiters = [(drive.name, kind) for drive in model.drives for kind in ("voltage", "current")
                 if f"sat_{kind}_{drive.name}" in signals]
-    flags = np.array([np.asarray(signals[f"sat_{kind}_{name}"], float) for name, kind in limiters]
-                     ).reshape(len(limiters), len(t))
+    flags = _signal_rows(signals, [f"sat_{kind}_{name}" for name, kind in limiters], n)
     saturation = _saturation_of_rows(t, flags, limiters, holds) if limiters else []
     spec = scenario.spec
     zmp = feet = balance = unjudged = None

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -139,6 +139,36 @@ class Trajectory:
             raise SignalNameError(f"trajectory of {self.plant_name!r}: no signal {name!r}; "
                                   f"signals: {list(self.names)}") from None
         return getattr(self, where)[:, i]
+
+    def signal_rows(self, names: Sequence[str]) -> np.ndarray:
+        """The signals ``names`` as the rows of one new array (a metric reduces them together).
+
+        Parameters
+        ----------
+        names : sequence of str
+            Signal names (as for ``trajectory[name]``), in the order of the rows.
+
+        Returns
+        -------
+        ndarray, shape (len(names), N)
+            Row k is ``trajectory[names[k]]`` (SI unit of that signal), copied; C-contiguous,
+            so each row reduces as a 1-D array does.
+
+        Raises
+        ------
+        SignalNameError
+            For a name the trajectory does not have.
+        """
+        where = [self._index.get(name) for name in names]  # type: ignore[attr-defined]
+        if None in where:
+            self[names[where.index(None)]]  # raises the error naming the signal
+        blocks = {b for b, _ in where}
+        if len(blocks) == 1:  # (the usual case) one gather of the block's columns
+            return np.ascontiguousarray(getattr(self, blocks.pop()).T[[i for _, i in where]])
+        rows = np.empty((len(names), len(self.time)))
+        for k, (block, i) in enumerate(where):
+            rows[k] = getattr(self, block)[:, i]
+        return rows
 
     def commanded(self, command: str) -> np.ndarray:
         """What the controller computed at t_k for ``command`` (before delay and saturation).

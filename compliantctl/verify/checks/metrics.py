@@ -1001,33 +1001,37 @@ def judge(metrics: ScenarioMetrics, spec: VerifySpec) -> Verdict:
             checks.append(_limit_check(f"residual[{out}]", tr.residual,
                                        error_limit(spec.max_residual_oscillation, out),
                                        f"residual oscillation (peak-to-peak, last 10 %) of {out}", ""))
-    # every check against a catalog limit: (name, fraction, limit, threshold, what, why skipped)
+    # every check against a catalog limit: (name, fraction, limit, threshold, what, why skipped); the
+    # two texts are formed only for a check the spec asks for, and only the one it uses
     limited = [(f"torque[{tq.spring}]", tq.fraction, tq.limit, spec.max_torque_fraction,
-                f"peak torque {tq.peak:.4g} N*m of {tq.spring} over the gearbox {tq.limit_name} limit {tq.limit:.4g} N*m:",
-                f"the catalog gives no {tq.limit_name}_torque for the gearbox of drive {tq.drive} "
-                f"(peak |torque| {tq.peak:.4g} N*m)") for tq in metrics.torques]
+                lambda tq=tq: f"peak torque {tq.peak:.4g} N*m of {tq.spring} over the gearbox {tq.limit_name} limit "
+                              f"{tq.limit:.4g} N*m:",
+                lambda tq=tq: f"the catalog gives no {tq.limit_name}_torque for the gearbox of drive {tq.drive} "
+                              f"(peak |torque| {tq.peak:.4g} N*m)") for tq in metrics.torques]
     limited += [(f"current[{c.drive}]", c.fraction, c.limit, spec.max_current_fraction,
-                 f"peak current {c.peak:.4g} A of drive {c.drive} over its peak current {c.limit:.4g} A:",
-                 f"no peak current is known for drive {c.drive}: its catalog winding gives no peak_current, or "
-                 f"the drive is given by explicit values (peak current {c.peak:.4g} A)") for c in metrics.currents]
+                 lambda c=c: f"peak current {c.peak:.4g} A of drive {c.drive} over its peak current {c.limit:.4g} A:",
+                 lambda c=c: f"no peak current is known for drive {c.drive}: its catalog winding gives no peak_current, "
+                             f"or the drive is given by explicit values (peak current {c.peak:.4g} A)")
+                for c in metrics.currents]
     continuous = [(f"rms_current[{c.drive}]", c.fraction, c.limit, spec.max_rms_current_fraction,
-                   f"RMS current {c.rms:.4g} A of drive {c.drive} over its continuous current {c.limit:.4g} A "
-                   f"({c.limit_name}):",
-                   f"the catalog gives no continuous current (continuous_stall_current or rated_current) for the "
-                   f"winding of drive {c.drive} (RMS current {c.rms:.4g} A)") for c in metrics.rms_currents]
+                   lambda c=c: f"RMS current {c.rms:.4g} A of drive {c.drive} over its continuous current "
+                               f"{c.limit:.4g} A ({c.limit_name}):",
+                   lambda c=c: f"the catalog gives no continuous current (continuous_stall_current or rated_current) "
+                               f"for the winding of drive {c.drive} (RMS current {c.rms:.4g} A)")
+                  for c in metrics.rms_currents]
     continuous += [(f"average_torque[{a.spring}]", a.fraction, a.limit, spec.max_average_torque_fraction,
-                    f"average |torque| {a.average:.4g} N*m of {a.spring} over the gearbox {a.limit_name} limit "
-                    f"{a.limit:.4g} N*m:",
-                    f"the catalog gives no {a.limit_name}_torque for the gearbox of drive {a.drive} "
-                    f"(average |torque| {a.average:.4g} N*m)") for a in metrics.average_torques]
+                    lambda a=a: f"average |torque| {a.average:.4g} N*m of {a.spring} over the gearbox {a.limit_name} "
+                                f"limit {a.limit:.4g} N*m:",
+                    lambda a=a: f"the catalog gives no {a.limit_name}_torque for the gearbox of drive {a.drive} "
+                                f"(average |torque| {a.average:.4g} N*m)") for a in metrics.average_torques]
     skipped = []
     for name, fraction, limit, threshold, what, missing in limited + continuous:
         if threshold is None:
             continue
         if math.isfinite(limit):
-            checks.append(_limit_check(name, fraction, threshold, what, ""))
+            checks.append(_limit_check(name, fraction, threshold, what(), ""))
         else:  # the catalog cannot support this check: listed, not judged
-            skipped.append(Check(name, True, math.nan, threshold, f"skipped: {missing}"))
+            skipped.append(Check(name, True, math.nan, threshold, f"skipped: {missing()}"))
     for s in metrics.saturation:
         what = "supply voltage" if s.kind == "voltage" else "current limit"
         checks.append(_limit_check(f"saturation_{s.kind}[{s.signal}]", s.time, spec.max_saturation_time,

@@ -80,7 +80,7 @@ def test_limiter_intervals_equal_those_found_sample_by_sample(waist_run):
     patterns = [np.zeros(n) for _ in keys]
     patterns[0][:5] = 1.0
     patterns[0][n - 3:] = 1.0
-    patterns[1][[10, 12, 13, 40]] = 1.0
+    patterns[1][[0, 10, 12, 13, 40]] = 1.0  # (active where the row before ends active: two runs, not one)
     patterns[2][n // 2:] = np.nan
     patterns[2][n // 2 - 7:n // 2] = 1.0
     for key, flag in zip(keys, patterns):
@@ -92,7 +92,7 @@ def test_limiter_intervals_equal_those_found_sample_by_sample(waist_run):
         for kind, prefix in (("voltage_saturation", "sat_voltage_"), ("current_limit", "sat_current_")):
             if prefix + dr.name in by_name:
                 want += [(dr.name, kind, float(t[a]), (b - a) * ts) for a, b in _runs_of(by_name[prefix + dr.name])]
-    assert len(got) == len(want) == 6, (got, want)
+    assert len(got) == len(want) == 7, (got, want)
     for g, w in zip(got, sorted(want)):
         assert g[:3] == w[:3] and g[3] == pytest.approx(w[3], rel=REL), (g, w)
 

@@ -38,7 +38,7 @@ from .nonlinear_plant import NonlinearPlant
 from .sensors import quantize
 from .trajectory import COMPUTED_SUFFIX, MEASURED_PREFIX
 
-__all__ = ["Program", "LinearRows", "build_program", "exponentials", "LOAD_POINTS"]
+__all__ = ["Program", "LinearRows", "build_program", "exponentials", "half_step_exponentials", "LOAD_POINTS"]
 
 _CHUNK = 250
 #: Up to this many substeps are inlined into one SX graph; more run as a compiled loop.
@@ -101,8 +101,8 @@ def build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_na
     the plant's values are first collected by a values-only pass over the same builders
     (:class:`~compliantctl.verify.engine.dynamics.ParameterPack` with ``symbolic=False``: no
     CasADi graph); only when no program of that structure is at hand is the graph built. The
-    linear part is re-discretised (two exponentials) for every plant: the values of a sweep
-    run change it.
+    linear part is re-discretised (one exponential, :func:`half_step_exponentials`) for every
+    plant: the values of a sweep run change it.
 
     Parameters
     ----------
@@ -342,8 +342,7 @@ def linear_output_rows(plant: NonlinearPlant, sig: dict) -> LinearRows:
 
 def _linear_part(pack: ParameterPack, a_lin: np.ndarray, b_lin: np.ndarray, step: float) -> tuple:
     """Register the step h and the exponentials e^{Ah/2}, Φ(h/2), Φ(h) (dense: the C driver's loops read them)."""
-    ex_half, ph_half = exponentials(a_lin, b_lin, step / 2)
-    _, ph_full = exponentials(a_lin, b_lin, step)
+    ex_half, ph_half, ph_full = half_step_exponentials(a_lin, b_lin, step)
     h = pack.dense("step", [[step]])[0, 0]  # an input, not a constant: the code serves any T_s/m
     eh = pack.dense("exp_half", ex_half)
     return h, eh, pack.dense("phi_half", ph_half), pack.dense("phi_full", ph_full)
@@ -477,6 +476,37 @@ def exponentials(a: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, 
     n, m = b.shape
     e = expm(np.block([[a, b], [np.zeros((m, n + m))]]) * tau)
     return e[:n, :n], e[:n, n:]
+
+
+def half_step_exponentials(a: np.ndarray, b: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """e^{A h/2}, Φ(h/2) and Φ(h) of one integration step h from one matrix exponential.
+
+    Φ(τ) = ∫₀^τ e^{A s} ds B. The half step comes from :func:`exponentials` (Van Loan); the
+    full step's input matrix from it by the semigroup property,
+    Φ(h) = Φ(h/2) + e^{A h/2} Φ(h/2) (the integral split at h/2): one squaring of the block
+    exponential, as the scaling and squaring inside ``expm`` itself does, instead of a second
+    exponential.
+
+    Parameters
+    ----------
+    a : ndarray, shape (n, n)
+        State matrix A (SI: its entries' units follow the states').
+    b : ndarray, shape (n, m)
+        Input matrix B (SI).
+    step : float
+        Integration step h [s].
+
+    Returns
+    -------
+    exp_half : ndarray, shape (n, n)
+        e^{A h/2} [-].
+    phi_half : ndarray, shape (n, m)
+        Φ(h/2) (SI).
+    phi_full : ndarray, shape (n, m)
+        Φ(h) (SI).
+    """
+    exp_half, phi_half = exponentials(a, b, step / 2)
+    return exp_half, phi_half, phi_half + exp_half @ phi_half
 
 
 #: Put before the generated code: CasADi emits fmin/fmax, which are library calls in C (their

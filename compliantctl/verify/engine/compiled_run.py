@@ -231,13 +231,7 @@ def _assemble(plant: NonlinearPlant, controller: Any, substeps: int, meas_names:
     log_expr = ca.vertcat(*[outs[k] for k in logged]) if logged else ca.SX(0, 1)
     # the end-of-step projections (see nonlinear_plant): current limit, stick-slip impulse
     x1 = ca.SX.sym("x1", nx)
-    # what the projection reads (the key of its group): the drives, whether currents are states,
-    # the step and the sticking motors' inverse inertias
-    proj_key = (tuple((d.coordinate, d.peak_current, d.holding_current, d.coulomb_torque) for d in plant.drives),
-                plant.has_currents, plant.step, tuple(sticking), n, nx,
-                tuple(float(plant.inertia_inv[plant.drives[j].coordinate, plant.drives[j].coordinate])
-                      for j in sticking))
-    x_proj = pack.group("projection", proj_key, lambda: _projection(plant, pack, x0, x1, sticking))
+    x_proj = _projection(plant, pack, x0, x1, sticking)
     # the linear part's exponentials and the controller, dense and last in the values: the C
     # driver's loops read them there
     a_lin, b_lin = plant.linear_part()
@@ -355,20 +349,29 @@ def _projection(plant: NonlinearPlant, pack: ParameterPack, x: Any, x_next: Any,
     limited = [j for j, dr in enumerate(plant.drives) if plant.has_currents and math.isfinite(dr.peak_current)]
     if not (limited or sticking):
         return x_next
+    # the values first (a sweep run's drawn plant changes them: the holding currents, J^-1), then
+    # the expressions, a group keyed by the structure alone (a values-only pass replays it)
     ipk = [pack.scalar(f"drive{j}_ipeak_projection", plant.drives[j].peak_current) for j in limited]
     # velocity change one step of Coulomb friction can make: h F_c (J^-1)_mm
     dv = [pack.scalar(f"drive{j}_friction_impulse",
                       plant.step * plant.drives[j].coulomb_torque * plant.inertia_inv[plant.drives[j].coordinate,
                                                                                        plant.drives[j].coordinate])
           for j in sticking]
+    i0 = [pack.scalar(f"drive{j}_i0_projection", plant.drives[j].holding_current) for j in limited]
+    hstep = pack.scalar("step_projection", plant.step)
+    coordinates = tuple(plant.drives[j].coordinate for j in sticking)
+    return pack.group("projection", (n, nx, tuple(limited), coordinates), lambda: _projected(
+        ca, n, nx, x, x_next, limited, coordinates, ipk, dv, i0, hstep))
+
+
+def _projected(ca: Any, n: int, nx: int, x: Any, x_next: Any, limited: list[int], coordinates: tuple[int, ...],
+               ipk: list, dv: list, i0: list, hstep: Any) -> Any:
+    """The expressions of :func:`_projection` from its registered values (reads no plant value)."""
     parts = [x_next[i] for i in range(nx)]
     # projection onto the current limit: the total i0 + Δi within ±i_peak (the state is Δi)
-    i0 = [pack.scalar(f"drive{j}_i0_projection", plant.drives[j].holding_current) for j in limited]
     for jj, lim, hold in zip(limited, ipk, i0):
         parts[2 * n + jj] = ca.fmin(ca.fmax(parts[2 * n + jj], -lim - hold), lim - hold)
-    hstep = pack.scalar("step_projection", plant.step)
-    for jj, thr in zip(sticking, dv):
-        ci = plant.drives[jj].coordinate
+    for ci, thr in zip(coordinates, dv):
         s0, v1 = ca.sign(x[n + ci]), parts[n + ci]
         sliding_on = ca.logic_and(s0 != 0, ca.sign(v1) == s0)
         # started at rest: the implicit impulse on the free velocity (no sliding force was

@@ -487,26 +487,40 @@ def _drive_terms(plant: NonlinearPlant, pack: ParameterPack, j: int, dr: Any, x:
 
 
 def _spring_terms(pack: ParameterPack, j: int, s: Any, q: Any, v: Any, correction: Any) -> tuple[Any, Any, dict]:
-    """Spring ``j``'s force c τ_s, its residual c (k δ + b δ' − τ_s) and its signals (reads only ``s``)."""
-    ca = pack.ca
+    """Spring ``j``'s force c τ_s, its residual c (k δ + b δ' − τ_s) and its signals (reads only ``s``).
+
+    The values are registered first; the expressions are a group keyed by the structure alone
+    (:func:`_spring_expressions`), which a values-only pass replays: a sweep run that draws a
+    spring's values registers them and builds nothing.
+    """
     c = pack.matrix(f"spring{j}_c", s.coefficients.reshape(1, -1))
+    segs = [pack.scalar(f"spring{j}_K{i}", k) for i, k in enumerate(s.segment_stiffnesses)]
+    breaks = [pack.scalar(f"spring{j}_phi{i}", p) for i, p in enumerate(s.break_deflections)]
+    x0 = pack.scalar(f"spring{j}_x0", s.operating_deflection)
+    pack.flag(f"spring{j}_backlash", s.half_gap > 0)
+    gap = (pack.scalar(f"spring{j}_h", s.half_gap), pack.scalar(f"spring{j}_eps", s.corner)) if s.half_gap > 0 \
+        else None
+    b_s = pack.scalar(f"spring{j}_b", s.damping)
+    t0 = pack.scalar(f"spring{j}_T0", s.operating_torque)
+    # the linear part carries k δ + b δ' with k the tangent stiffness it was built with
+    k_s = pack.scalar(f"spring{j}_k", s.stiffness)
+    key = (s.output_name, len(segs), len(breaks), gap is not None, correction is not None)
+    return pack.group(f"spring{j}_expressions", key, lambda: _spring_expressions(
+        pack.ca, s.output_name, c, segs, breaks, x0, gap, b_s, t0, k_s, q, v, correction))
+
+
+def _spring_expressions(ca: Any, output_name: str, c: Any, segs: list, breaks: list, x0: Any, gap: Any, b_s: Any,
+                        t0: Any, k_s: Any, q: Any, v: Any, correction: Any) -> tuple[Any, Any, dict]:
+    """The expressions of :func:`_spring_terms` from its registered values (reads no plant value)."""
     delta, rate = ca.mtimes(c, q), ca.mtimes(c, v)
     felt, felt_rate = delta, rate
     if correction is not None:
         felt = delta + correction[0]
         felt_rate = rate + correction[1]
-    segs = [pack.scalar(f"spring{j}_K{i}", k) for i, k in enumerate(s.segment_stiffnesses)]
-    breaks = [pack.scalar(f"spring{j}_phi{i}", p) for i, p in enumerate(s.break_deflections)]
-    xt = pack.scalar(f"spring{j}_x0", s.operating_deflection) + felt
-    pack.flag(f"spring{j}_backlash", s.half_gap > 0)
-    gap = (pack.scalar(f"spring{j}_h", s.half_gap), pack.scalar(f"spring{j}_eps", s.corner)) if s.half_gap > 0 \
-        else None
-    elastic, contact = gap_curve_torque(xt, segs, breaks, gap, ca)
-    b_s = pack.scalar(f"spring{j}_b", s.damping)
-    tau = elastic - pack.scalar(f"spring{j}_T0", s.operating_torque) + b_s * contact * felt_rate
-    # the linear part carries k δ + b δ' with k the tangent stiffness it was built with
-    residual = c.T * (pack.scalar(f"spring{j}_k", s.stiffness) * delta + b_s * rate - tau)
-    return c.T * tau, residual, {s.output_name: tau, f"{s.output_name}_contact": contact}
+    elastic, contact = gap_curve_torque(x0 + felt, segs, breaks, gap, ca)
+    tau = elastic - t0 + b_s * contact * felt_rate
+    residual = c.T * (k_s * delta + b_s * rate - tau)
+    return c.T * tau, residual, {output_name: tau, f"{output_name}_contact": contact}
 
 
 def actuator_split(plant: NonlinearPlant, pack: ParameterPack, x: Any, u: Any, d: Any) -> Split:

@@ -322,71 +322,126 @@ class CompliantModel:
         bd = np.vstack([np.zeros((n, nw)), jinv @ so.Gd, np.zeros((nd, nw))])
         return a, np.hstack([bu, bd])
 
-    def signals(self) -> dict[str, Signal]:
+    def signals(self, names: Sequence[str] | None = None) -> dict[str, Signal]:
         """Every available output by name: states, accelerations, spring deflections and
         torques, winding currents; each a row ``y = C x + D u`` with its unit.
+
+        Parameters
+        ----------
+        names : sequence of str, optional
+            Only these outputs (each must be one of :attr:`output_names`); their rows alone are
+            computed (a sweep run's engine needs a few). Default: every output.
 
         Returns
         -------
         dict of str to Signal
             Output name → its ``c`` row over the states, ``d`` row over the inputs and unit
             (``"rad"``, ``"rad/s"``, ``"rad/s^2"``, ``"m"``, ``"N*m"``, ``"N"``, ``"A"`` or an
-            extra signal's own), in the order states, accelerations, springs, currents, extra.
-            The rows are read-only and computed once per model (models are immutable); the
-            dict is a new one at every call.
+            extra signal's own), in the order states, accelerations, springs, currents, extra
+            (with ``names``: that order, restricted to them). The rows are read-only and
+            computed once per model (models are immutable); the dict is a new one at every call.
+
+        Raises
+        ------
+        SignalNameError
+            For a name in ``names`` that is not an output of the model.
         """
         known = self.__dict__.get("_signals")
         if known is None:
-            known = self._computed_signals()
-            object.__setattr__(self, "_signals", known)  # not a field: eq, repr and replace ignore it
-        return dict(known)
+            known = self.__dict__.get("_signal_row_cache")
+            if known is None:
+                known = {}
+                object.__setattr__(self, "_signal_row_cache", known)  # not a field: eq, repr and replace ignore it
+            table = self._signal_table()
+            wanted = table if names is None else set(names)
+            unknown = sorted(set(wanted) - set(table))
+            if unknown:
+                raise SignalNameError(f"model {self.name!r} has no outputs {unknown}; outputs: {list(table)}")
+            missing = [k for k in table if k in wanted and k not in known]
+            if missing:
+                known.update(self._signal_rows(missing))
+            if len(known) == len(table):
+                known = {k: known[k] for k in table}
+                object.__setattr__(self, "_signals", known)
+            else:
+                return {k: known[k] for k in table if k in wanted}
+        if names is None:
+            return dict(known)
+        unknown = sorted(set(names) - set(known))
+        if unknown:
+            raise SignalNameError(f"model {self.name!r} has no outputs {unknown}; outputs: {list(known)}")
+        wanted = set(names)
+        return {k: v for k, v in known.items() if k in wanted}
 
-    def _computed_signals(self) -> dict[str, Signal]:
-        a, b = self.abcd_states()
-        nx, nu = a.shape[0], b.shape[1]
+    def _signal_table(self) -> dict[str, tuple[str, str, Any]]:
+        """Every output's (unit, kind, what the kind reads), in the order of :meth:`signals` (no rows computed)."""
+        known = self.__dict__.get("_signal_kinds")
+        if known is not None:
+            return known
         n = self.n_coordinates
-        out: dict[str, Signal] = {}
-        eye = np.eye(nx)
-        zero_d = np.zeros(nu)
+        table: dict[str, tuple[str, str, Any]] = {}
         for i, s in enumerate(self.state_names):
-            unit = "rad" if i < n else ("rad/s" if i < 2 * n else "A")
-            out[s] = Signal(s, eye[i], zero_d, unit)
+            table[s] = ("rad" if i < n else ("rad/s" if i < 2 * n else "A"), "state", i)
         for i, q in enumerate(self.coordinates):
-            out[f"{q}_ddot"] = Signal(f"{q}_ddot", a[n + i], b[n + i], "rad/s^2")
+            table[f"{q}_ddot"] = ("rad/s^2", "acceleration", i)
         for sp in self.springs:
-            c = np.zeros(nx)
-            c[:n] = sp.coefficients
-            out[f"delta_{sp.name}"] = Signal(f"delta_{sp.name}", c, zero_d, "m" if sp.linear else "rad")
-            ct = np.zeros(nx)
-            ct[:n] = sp.stiffness * sp.coefficients
-            ct[n:2 * n] = sp.damping * sp.coefficients
-            out[sp.output_name] = Signal(sp.output_name, ct, zero_d, "N" if sp.linear else "N*m")
+            table[f"delta_{sp.name}"] = ("m" if sp.linear else "rad", "deflection", sp)
+            table[sp.output_name] = ("N" if sp.linear else "N*m", "spring torque", sp)
         if self.electrical != "voltage_inductance":
-            # algebraic current: torque mode i = τ/(N K_t); voltage mode i = (V − N K_b θm')/R_m
             for j, d in enumerate(self.drives):
+                table[f"i_{d.name}"] = ("A", "current", j)
+        for sig in self.extra_signals:
+            table[sig.name] = (sig.unit, "extra", sig)
+        object.__setattr__(self, "_signal_kinds", table)  # not a field: eq, repr and replace ignore it
+        return table
+
+    def _signal_rows(self, names: Sequence[str]) -> dict[str, Signal]:
+        """The :class:`Signal` of each of ``names`` (outputs of :meth:`_signal_table`), rows read-only."""
+        table = self._signal_table()
+        n, nx = self.n_coordinates, len(self.state_names)
+        nu = len(self.command_names) + len(self.disturbance_names)
+        a = b = None
+        out: dict[str, Signal] = {}
+        for name in names:
+            unit, kind, what = table[name]
+            if kind == "state":
+                c = np.zeros(nx)
+                c[what] = 1.0
+                dd = np.zeros(nu)
+            elif kind == "acceleration":
+                if a is None:
+                    a, b = self.abcd_states()
+                c, dd = a[n + what].copy(), b[n + what].copy()
+            elif kind == "deflection":
                 c, dd = np.zeros(nx), np.zeros(nu)
-                dd[: len(self.command_names)] = self.command_map[j]
+                c[:n] = what.coefficients
+            elif kind == "spring torque":
+                c, dd = np.zeros(nx), np.zeros(nu)
+                c[:n] = what.stiffness * what.coefficients
+                c[n:2 * n] = what.damping * what.coefficients
+            elif kind == "current":
+                # algebraic current: torque mode i = τ/(N K_t); voltage mode i = (V − N K_b θm')/R_m
+                d = self.drives[what]
+                c, dd = np.zeros(nx), np.zeros(nu)
+                dd[: len(self.command_names)] = self.command_map[what]
                 if self.electrical == "torque":
                     dd /= d.torque_constant
                 else:
-                    c[n + self.drive_coordinates[j]] = -d.back_emf_constant / d.resistance
+                    c[n + self.drive_coordinates[what]] = -d.back_emf_constant / d.resistance
                     dd /= d.resistance
-                out[f"i_{d.name}"] = Signal(f"i_{d.name}", c, dd, "A")
-        for sig in self.extra_signals:
-            c = np.zeros(nx)
-            c[: 2 * n] = sig.c
-            out[sig.name] = Signal(sig.name, c, np.array(sig.d, dtype=float).reshape(nu), sig.unit)
-        # every row is a fresh array or a view of this call's own a, b, eye, zero_d: frozen where
-        # they are (a view of a read-only base cannot be made writeable), not copied
-        for base in (a, b, eye, zero_d):
-            base.setflags(write=False)
-        return {k: Signal(v.name, readonly(v.c, copy=False), readonly(v.d, copy=False), v.unit)
-                for k, v in out.items()}
+            else:  # an extra signal: its rows over the mechanical states, padded to every state
+                c = np.zeros(nx)
+                c[: 2 * n] = what.c
+                dd = np.array(what.d, dtype=float).reshape(nu)
+            c.setflags(write=False)
+            dd.setflags(write=False)
+            out[name] = Signal(name, c, dd, unit)
+        return out
 
     @property
     def output_names(self) -> tuple[str, ...]:
         """All output names ``ss()`` accepts."""
-        return tuple(self.signals())
+        return tuple(self._signal_table())
 
     def signal_units(self) -> dict[str, str]:
         """SI unit of every state, input and output name.
@@ -397,7 +452,7 @@ class CompliantModel:
             Name → unit string (commands ``"N*m"`` in torque mode, else ``"V"``; disturbances
             ``"N*m"``).
         """
-        units = {name: s.unit for name, s in self.signals().items()}
+        units = {name: row[0] for name, row in self._signal_table().items()}
         cmd_unit = "N*m" if self.electrical == "torque" else "V"
         units.update({c: cmd_unit for c in self.command_names})
         units.update({d: "N*m" for d in self.disturbance_names})

@@ -324,9 +324,9 @@ def linear_output_rows(plant: NonlinearPlant, sig: dict) -> LinearRows:
     """
     model = plant.model
     names, cs, ds = [], [], []
-    for name, s in model.signals().items():
-        if name in sig or name in plant.state_names:
-            continue
+    # only these rows are computed (a sweep run's changed model has none at hand)
+    rows = model.signals([name for name in model.output_names if name not in sig and name not in plant.state_names])
+    for name, s in rows.items():
         names.append(name)
         cs.append(np.asarray(s.c, dtype=float).ravel())
         ds.append(np.asarray(s.d, dtype=float).ravel())

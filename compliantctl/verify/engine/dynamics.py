@@ -625,12 +625,16 @@ def output_rows(plant: NonlinearPlant, pack: ParameterPack, x, u, d, sig: dict, 
     nxm = len(model.state_names)
     uu = ca.vertcat(u, d)
     n_inputs = len(model.command_names) + len(model.disturbance_names) if ca is NO_GRAPH else uu.numel()
-    for name, s in model.signals().items():
+    names = model.output_names
+    rows = model.signals([name for name in names if name not in sig and name not in plant.state_names
+                          and (linear is None or name in linear)])  # only the rows built here are computed
+    for name in names:
         if name in sig:
             out[name] = sig[name]
         elif name in plant.state_names:
             out[name] = x[plant.state_names.index(name)]
-        elif linear is None or name in linear:
+        elif name in rows:
+            s = rows[name]
             c = pack.matrix(f"row_{name}_c", np.asarray(s.c, dtype=float).reshape(1, -1))
             dd = pack.matrix(f"row_{name}_d", np.asarray(s.d, dtype=float).reshape(1, -1)) if n_inputs else None
             out[name] = ca.mtimes(c, x[:nxm]) + (ca.mtimes(dd, uu) if n_inputs else 0)

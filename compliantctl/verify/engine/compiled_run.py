@@ -477,7 +477,10 @@ def exponentials(a: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, 
         ∫₀^τ e^{A s} ds B (the zero-order-hold input matrix, SI).
     """
     n, m = b.shape
-    e = expm(np.block([[a, b], [np.zeros((m, n + m))]]) * tau)
+    block = np.zeros((n + m, n + m))  # [[A, B], [0, 0]] put in place (np.block's checks cost more than the fill)
+    block[:n, :n] = a
+    block[:n, n:] = b
+    e = expm(block * tau)
     return e[:n, :n], e[:n, n:]
 
 

@@ -69,11 +69,12 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, fields, is_dataclass, replace
+from dataclasses import dataclass, is_dataclass, replace
 from typing import Any
 
 import numpy as np
 
+from ..._readonly import field_names
 from ...errors import ParameterError
 from ...parts.drive import Drive
 from ...parts.stiffness import StiffnessCurve, curve_torque
@@ -407,9 +408,11 @@ class NonlinearPlant:
         if float(step) == self.step:
             return self
         jdiag = np.diag(self.model.inertia)
-        drives = tuple(replace(d, friction_velocity=_friction_velocity(self.options, d.coulomb_torque,
-                                                                       jdiag[d.coordinate], step))
-                       for d in self.drives)
+        velocities = [_friction_velocity(self.options, d.coulomb_torque, jdiag[d.coordinate], step)
+                      for d in self.drives]
+        # a drive law is copied only where its friction velocity changes (the tanh model's automatic one)
+        drives = tuple(d if v == d.friction_velocity else replace(d, friction_velocity=v)
+                       for d, v in zip(self.drives, velocities))
         return replace(self, drives=drives, step=float(step))
 
     def linear_part(self) -> tuple[np.ndarray, np.ndarray]:
@@ -499,8 +502,8 @@ def _actuator_of(model: CompliantModel, drive: Drive) -> Any:
     params = model.params
     if params is None or not is_dataclass(params):
         return None
-    for f in fields(params):
-        value = getattr(params, f.name)
+    for name in field_names(type(params)):
+        value = getattr(params, name)
         if getattr(value, "drive", None) is drive and hasattr(value, "gear_stiffness"):
             return value
     return None
@@ -661,8 +664,9 @@ def nonlinear_plant(model: CompliantModel, options: NonlinearOptions | None = No
         c = np.array(sp.coefficients)
         k_rest -= sp.stiffness * np.outer(c, c)
         b_rest -= sp.damping * np.outer(c, c)
+        corner = options.backlash_smoothing * half
         law = SpringLaw(name=sp.name, coefficients=c, stiffness=sp.stiffness, damping=sp.damping, curve=curve,
-                        half_gap=half, corner=options.backlash_smoothing * half, output_name=sp.output_name)
+                        half_gap=half, corner=corner, output_name=sp.output_name)
         if sp.name in options.operating_torques:
             t0 = float(options.operating_torques[sp.name])
         elif sp.operating_torque is not None:  # the torque the plant file states
@@ -671,8 +675,9 @@ def nonlinear_plant(model: CompliantModel, options: NonlinearOptions | None = No
             ref_curve = curve or _spring_curve(model, sp)
             t0 = _default_operating_torque(ref_curve, sp.stiffness) if ref_curve is not None else 0.0
         x0 = _solve_deflection(law, t0)
-        laws.append(SpringLaw(**{**{f.name: getattr(law, f.name) for f in fields(law)},
-                                 "operating_torque": float(law.total_torque(x0)), "operating_deflection": x0}))
+        laws.append(SpringLaw(name=sp.name, coefficients=c, stiffness=sp.stiffness, damping=sp.damping, curve=curve,
+                              half_gap=half, corner=corner, output_name=sp.output_name,
+                              operating_torque=float(law.total_torque(x0)), operating_deflection=x0))
     unknown = sorted(set(options.operating_torques) - {s.name for s in model.springs})
     if unknown:
         raise ParameterError(f"nonlinear option operating_torques names unknown spring(s) {unknown}; "

@@ -45,6 +45,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import re
@@ -284,7 +285,28 @@ def _replaced_parts(obj: Any, parts: tuple[str, ...], value: Any) -> Any:
     if _is_key(head):  # an item of a tuple field: a new tuple with that item replaced
         k = _item(obj, head, parts)
         return obj[:k] + ((_replaced_parts(obj[k], rest, value) if rest else value),) + obj[k + 1:]
-    return replace(obj, **{head: _replaced_parts(getattr(obj, head), rest, value) if rest else value})
+    return _copied(obj, head, _replaced_parts(getattr(obj, head), rest, value) if rest else value)
+
+
+def _copied(obj: Any, name: str, value: Any) -> Any:
+    """``dataclasses.replace(obj, **{name: value})``, the other init fields read by cached names.
+
+    The class is called as ``replace`` calls it (every init field passed, ``__post_init__``
+    run): only the lookup of the fields is saved (a sweep run copies a dozen parameter objects).
+    """
+    names = _init_field_names(type(obj))
+    if names is None or name not in names:  # InitVars, a non-init field: replace says what is wrong
+        return replace(obj, **{name: value})
+    return type(obj)(**{n: value if n == name else getattr(obj, n) for n in names})
+
+
+@functools.cache
+def _init_field_names(cls: type) -> tuple[str, ...] | None:
+    """The init fields ``replace`` passes for dataclass type ``cls``, None when it has InitVars (left to ``replace``)."""
+    initvar = getattr(dataclasses, "_FIELD_INITVAR", None)
+    if initvar is None or any(getattr(f, "_field_type", None) is initvar for f in cls.__dataclass_fields__.values()):
+        return None
+    return tuple(f.name for f in fields(cls) if f.init)
 
 
 def _number(params: Any, path: tuple[str, ...]) -> float:
@@ -397,8 +419,8 @@ class SetValue(PlantChange):
         ParameterError
             If ``path`` is not a numeric parameter, or ``value`` is out of its range.
         """
-        _number(params, self.path)
-        return replaced(params, self.path, self.value)
+        _number(params, self.path)  # walks the path: a bad one is named in full before anything is built
+        return _replaced_parts(params, self.path, self.value)
 
     def describe(self) -> str:
         """One line for reports.
@@ -440,7 +462,8 @@ class ScaleValue(PlantChange):
         ParameterError
             If ``path`` is not a numeric parameter, or the scaled value is out of its range.
         """
-        return replaced(params, self.path, _number(params, self.path) * self.value)
+        # (_number walks the path: a bad one is named in full before anything is built)
+        return _replaced_parts(params, self.path, _number(params, self.path) * self.value)
 
     def describe(self) -> str:
         """One line for reports.

@@ -186,3 +186,21 @@ def test_no_module_reimplements_the_curve():
         "instead of re-implementing it (or add the reader to CURVE_DATA_READERS with its reason)")
     source = "\n".join(p.read_text(encoding="utf-8") for p in root.rglob("*.py") if p.name != "stiffness.py")
     assert "def curve_torque" not in source, "curve_torque is defined once, in parts/stiffness.py"
+
+
+def test_a_curve_in_series_equals_the_checked_curve_of_its_segments_and_its_compliances_add(curve):
+    # in_series builds the derived curve without checking again what its source checked (a sweep
+    # run draws a cable and builds its series curves): the same curve as the checked constructor's
+    cable = 3.0e4
+    series = curve.in_series(cable)
+    checked = StiffnessCurve(stiffnesses=tuple(k * cable / (k + cable) for k in curve.stiffnesses),
+                             break_torques=curve.break_torques)
+    assert series == checked and hash(series) == hash(checked)
+    np.testing.assert_allclose(series.break_deflections, checked.break_deflections, rtol=1e-15, atol=0)
+    torques = np.linspace(-3.0, 3.0, 41) * max(curve.break_torques)
+    np.testing.assert_allclose(series.deflection(torques), curve.deflection(torques) + torques / cable, rtol=1e-12)
+    # the breaks' deflections φᵢ = Σ (Tⱼ − Tⱼ₋₁)/Kⱼ (cumulative sum of the segments' compliances)
+    steps = np.diff(np.concatenate(([0.0], series.break_torques))) / np.array(series.stiffnesses[:-1])
+    np.testing.assert_allclose(series.break_deflections, np.cumsum(steps), rtol=1e-15, atol=0)
+    with pytest.raises(compliantctl.errors.ParameterError, match="series spring stiffness"):
+        curve.in_series(-1.0)

@@ -15,6 +15,7 @@ for numpy values and CasADi expressions (the simulators' generated code), and
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -69,6 +70,16 @@ def curve_torque(deflection: Any, stiffnesses: Any, break_deflections: Any, ops:
     return out
 
 
+def _break_deflections(stiffnesses: tuple[float, ...], break_torques: tuple[float, ...]) -> tuple[float, ...]:
+    """φᵢ = φᵢ₋₁ + (Tᵢ − Tᵢ₋₁)/Kᵢ [rad] at the break torques Tᵢ [N m] (computed once per curve)."""
+    out, phi, previous = [], 0.0, 0.0
+    for k, t in zip(stiffnesses, break_torques):
+        phi += (t - previous) / k
+        previous = t
+        out.append(phi)
+    return tuple(out)
+
+
 @dataclass(frozen=True, kw_only=True)
 class StiffnessCurve:
     """Odd, continuous, piecewise-linear torque–deflection curve.
@@ -97,9 +108,7 @@ class StiffnessCurve:
             raise ParameterError(f"stiffness curve: break torques must increase, got {ts} N*m")
         object.__setattr__(self, "stiffnesses", ks)
         object.__setattr__(self, "break_torques", ts)
-        # φᵢ = φᵢ₋₁ + (Tᵢ − Tᵢ₋₁)/Kᵢ, computed once (the simulators evaluate the curve often)
-        steps = np.diff(np.concatenate(([0.0], ts))) / np.array(ks[:-1])
-        object.__setattr__(self, "_break_deflections", tuple(float(p) for p in np.cumsum(steps)))
+        object.__setattr__(self, "_break_deflections", _break_deflections(ks, ts))
 
     def in_series(self, stiffness: float) -> "StiffnessCurve":
         """This curve in series with a linear spring of ``stiffness`` [N m/rad].
@@ -118,8 +127,16 @@ class StiffnessCurve:
             The pair's curve: φ(T) = φ_self(T) + T / k.
         """
         k = check_scalar("series spring stiffness", stiffness, unit="N*m/rad", positive=True)
-        return StiffnessCurve(stiffnesses=tuple(ki * k / (ki + k) for ki in self.stiffnesses),
-                              break_torques=self.break_torques)
+        series = tuple(ki * k / (ki + k) for ki in self.stiffnesses)
+        if not all(0.0 < ki < math.inf for ki in series):  # (an overflow): the checks name the segment
+            return StiffnessCurve(stiffnesses=series, break_torques=self.break_torques)
+        # the breaks are this curve's (checked) and the segments positive: nothing to check again
+        # (a sweep run draws a cable and builds its series curves)
+        curve = object.__new__(StiffnessCurve)
+        object.__setattr__(curve, "stiffnesses", series)
+        object.__setattr__(curve, "break_torques", self.break_torques)
+        object.__setattr__(curve, "_break_deflections", _break_deflections(series, self.break_torques))
+        return curve
 
     @property
     def break_deflections(self) -> np.ndarray:

@@ -524,15 +524,14 @@ def _spring_curve(model: CompliantModel, spring: Spring) -> StiffnessCurve | Non
         if drive.gearbox is None or act is None or getattr(act, "cable_stiffness", None) is None:
             return None
         curve = act.gear_curve or drive.gearbox.stiffness_curve
-        return _series_curve(curve.stiffnesses, curve.break_torques, act.cable_stiffness * act.wheel_radius ** 2)
+        return _series_curve(curve, act.cable_stiffness * act.wheel_radius ** 2)
     return None
 
 
 @functools.lru_cache(maxsize=1024)
-def _series_curve(stiffnesses: tuple[float, ...], break_torques: tuple[float, ...], cable: float) -> StiffnessCurve:
+def _series_curve(curve: StiffnessCurve, cable: float) -> StiffnessCurve:
     """The gearbox curve in series with a cable of ``cable`` [N m/rad] (cached: sweeps ask again; curves are immutable)."""
-    series = tuple(k * cable / (k + cable) for k in stiffnesses)
-    return StiffnessCurve(stiffnesses=series, break_torques=break_torques)
+    return curve.in_series(cable)
 
 
 def _default_operating_torque(curve: StiffnessCurve, tangent: float) -> float:

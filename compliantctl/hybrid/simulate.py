@@ -474,6 +474,16 @@ def simulate_hybrid(params, initial_state: np.ndarray,
     # a linear servo runs inside the chunks too (many samples per call)
     servo = controller.linear_servo() if drive_law is not None and isinstance(controller, LinearSampledController) \
         else None
+    # a sampled controller may close a slower loop on the soles' wrenches (observe_wrenches at the
+    # multiples of its wrench_sample_time, after the update there)
+    wrench_period = getattr(controller, "wrench_sample_time", None) if sampled else None
+    per_wrench = None
+    if wrench_period is not None:
+        ratio = float(wrench_period) / float(controller.sample_time)
+        if not (ratio >= 1 and abs(ratio - round(ratio)) < 1e-9 * ratio):
+            raise ParameterError(f"hybrid simulation: the controller's wrench_sample_time {wrench_period} s must be a "
+                                 f"whole number of its sample time {controller.sample_time} s")
+        per_wrench = int(round(ratio)) * per_sample
 
     def mode_for(p, double):
         key = (p.support.stance_frame, double)
@@ -597,7 +607,9 @@ def simulate_hybrid(params, initial_state: np.ndarray,
         nonlocal held, last_sample
         m = mode
         if servo is not None:
-            until = math.inf  # the servo's updates are in the chunk
+            # the servo's updates are in the chunk; its signals are known up to the next wrench instant
+            until = math.inf if per_wrench is None else \
+                start_time + (last_wrench // per_wrench + 1) * per_wrench * h + h / 2
         elif drive_law is not None:
             # the held command: up to the step that ends on the next sample instant
             until = start_time + (last_sample + per_sample) * h + h / 2
@@ -699,6 +711,7 @@ def simulate_hybrid(params, initial_state: np.ndarray,
     if sampled:
         held = np.array(controller.update(start_time, mode.to_canonical(x)), dtype=float)
     last_sample = 0
+    last_wrench = -1
     rate = rate_of(mode)
     f = rate(start_time, x)
     t = start_time
@@ -714,6 +727,13 @@ def simulate_hybrid(params, initial_state: np.ndarray,
                 f = rate(t, x) if drive_law is None else None  # a held chunk computes its own first rate
                 if rows["time"][-1] == t:
                     rows["u"][-1] = held.copy()  # the sample at t_k shows the command held from t_k
+        if per_wrench is not None:
+            index = round((t - start_time) / h)
+            if index != last_wrench and index % per_wrench == 0 and abs(t - (start_time + index * h)) <= 1e-9 * h:
+                # the wrenches recorded at t (the last sample: after any event at t)
+                controller.observe_wrenches(t, mode.double, np.concatenate([rows["rf"][-1], rows["rm"][-1]]),
+                                            np.concatenate([rows["lf"][-1], rows["lm"][-1]]))
+                last_wrench = index
         grid = start_time + (k + 1) * h
         while grid <= t + 1e-12:
             k += 1

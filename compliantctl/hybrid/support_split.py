@@ -31,17 +31,18 @@ static deflection, :meth:`~compliantctl.legs.actuators.JointActuator.deflection_
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import minimize
 
+from .._readonly import freeze_arrays
 from ..errors import ParameterError
 from ..legs.actuators import transmission_matrix
 from ..legs.support import welded_configuration
 from .wrenches import full_acceleration
 
-__all__ = ["admissible_split", "split_share"]
+__all__ = ["admissible_split", "split_share", "split_with_sole_plan", "SolePlan"]
 
 
 def split_share(pattern, foot) -> np.ndarray:
@@ -83,6 +84,60 @@ def _constraint_rows(foot, mu: float, margin: float) -> np.ndarray:
     return np.array(rows, dtype=float)
 
 
+@dataclass(frozen=True, eq=False)
+class SolePlan:
+    """The left sole's planned ground wrench along a pattern and the joint torques that trade it.
+
+    The reference of a double-support wrench loop (:class:`compliantctl.verify.walking_run.JointServo`):
+    with the right sole welded, the family of joint torques of the planned motion is
+    τ = T λ_l + t₀ (module docstring), so adding T Δ to the torques moves the left sole's wrench
+    by Δ and leaves the motion alone.
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+        The pattern's sample times [s].
+    left_wrench : ndarray, shape (N, 6)
+        λ_l: the ground's force [N] and moment [N m] on the left sole, in its axes about its
+        origin — the split's in double support, zero while the left foot swings, the whole
+        ground wrench while the right foot swings.
+    torque_map : ndarray, shape (N, n, 6)
+        T [N m per N, N m per N m] at each sample, the plant's joint order.
+    normal_forces : ndarray, shape (N, 2)
+        The planned normal forces on the right and the left sole [N].
+    """
+
+    time: np.ndarray
+    left_wrench: np.ndarray
+    torque_map: np.ndarray
+    normal_forces: np.ndarray
+
+    def __post_init__(self) -> None:
+        freeze_arrays(self)
+
+    def at(self, time) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """λ_l, T and the normal forces at ``time``, linear between the samples (clipped to the pattern).
+
+        Parameters
+        ----------
+        time : float
+            Pattern time [s].
+
+        Returns
+        -------
+        left_wrench : ndarray, shape (6,)
+            [N; N m].
+        torque_map : ndarray, shape (n, 6)
+            [N m per N, N m per N m].
+        normal_forces : ndarray, shape (2,)
+            Right, left [N].
+        """
+        t = self.time
+        i = int(np.clip(np.searchsorted(t, time, side="right") - 1, 0, len(t) - 2))
+        w = float(np.clip((time - t[i]) / (t[i + 1] - t[i]), 0.0, 1.0))
+        return tuple((1 - w) * a[i] + w * a[i + 1] for a in (self.left_wrench, self.torque_map, self.normal_forces))
+
+
 def admissible_split(pattern, params, foot, *, mu: float, margin: float = 0.01):
     """The pattern with its double-support torques and motor angles re-split admissibly (module docstring).
 
@@ -111,6 +166,33 @@ def admissible_split(pattern, params, foot, *, mu: float, margin: float = 0.01):
         A sample where no admissible split exists (the ZMP reference too near an edge for the
         margin), naming its time.
     """
+    return split_with_sole_plan(pattern, params, foot, mu=mu, margin=margin)[0]
+
+
+def split_with_sole_plan(pattern, params, foot, *, mu: float, margin: float = 0.01, admissible: bool = True):
+    """The pattern's double-support split and the left sole's planned wrench (:class:`SolePlan`).
+
+    Parameters
+    ----------
+    pattern, params, foot, mu, margin
+        As :func:`admissible_split` [SI].
+    admissible : bool, optional
+        Re-split admissibly (default; as :func:`admissible_split`) or keep the pattern's own
+        torques (its least-‖τ‖ split: λ_l is then the member of the family they are).
+
+    Returns
+    -------
+    pattern : PatternTrajectory
+        The pattern with the split's torques and motor angles [N m, rad] (the same object when
+        ``admissible`` is False).
+    plan : SolePlan
+        λ_l and T at every sample.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`admissible_split`.
+    """
     names = tuple(params.joint_names)
     if tuple(pattern.joint_names) != names:
         raise ParameterError(f"admissible split: the pattern's joints {list(pattern.joint_names)} are not the plant's "
@@ -125,7 +207,12 @@ def admissible_split(pattern, params, foot, *, mu: float, margin: float = 0.01):
     rows = _constraint_rows(foot, mu, margin)
     torques = np.array(pattern.joint_torques, dtype=float)
     idx = eng.idx_v
-    for k in np.flatnonzero(np.asarray(pattern.phase) == "double"):
+    phase = np.asarray(pattern.phase).astype(str)
+    left_wrench = np.zeros((len(t), 6))
+    torque_map = np.zeros((len(t), len(names), 6))
+    normals = np.zeros((len(t), 2))
+    right_normal = {}
+    for k in range(len(t)):
         q = welded_configuration(eng, theta[k], right)
         v, a = full_acceleration(eng, q, theta_dot[k], theta_ddot[k], right)
         rnea = eng.rnea(q, v, a)
@@ -136,6 +223,14 @@ def admissible_split(pattern, params, foot, *, mu: float, margin: float = 0.01):
         p0 = np.linalg.solve(jrb_t, rnea[:6])
         t_mat = -(jr[:, idx].T @ p_mat + jl[:, idx].T)
         t0 = rnea[idx] - jr[:, idx].T @ p0
+        torque_map[k] = t_mat
+        right_normal[k] = (p_mat[2], p0[2])   # λ_r's normal force, affine in λ_l
+        if phase[k] != "double" or not admissible:
+            if phase[k] == "single_left":        # the right foot swings: the left sole carries it all
+                left_wrench[k] = np.linalg.solve(p_mat, -p0)
+            elif phase[k] == "double":           # the pattern's own member of the family
+                left_wrench[k] = np.linalg.lstsq(t_mat, torques[k] - t0, rcond=None)[0]
+            continue
         # the normal forces' sum is fixed by the motion (f_z total = f_zr + f_zl, both linear in λ_l)
         total = p_mat[2] + np.eye(6)[2], p0[2]
         share = (np.eye(6)[2] - alpha[k] * total[0], alpha[k] * total[1])   # f_zl − α (f_zr + f_zl) = 0
@@ -154,7 +249,13 @@ def admissible_split(pattern, params, foot, *, mu: float, margin: float = 0.01):
                                  f"{margin * 1e3:g} mm inside their soles with mu {mu:g} ({res.message}; worst "
                                  f"constraint {slack:.3g})")
         torques[k] = t_mat @ lam + t0
+        left_wrench[k] = lam
+    for k, (row, offset) in right_normal.items():
+        normals[k] = (row @ left_wrench[k] + offset, left_wrench[k, 2])
+    plan = SolePlan(time=t, left_wrench=left_wrench, torque_map=torque_map, normal_forces=normals)
+    if not admissible:
+        return pattern, plan
     r = transmission_matrix(params.actuators, names)
     spring = np.linalg.solve(r.T, torques.T).T
     deflections = np.column_stack([act.deflection_at(spring[:, j]) for j, act in enumerate(params.actuators)])
-    return replace(pattern, joint_torques=torques, motor_angles=theta @ r.T + deflections)
+    return replace(pattern, joint_torques=torques, motor_angles=theta @ r.T + deflections), plan

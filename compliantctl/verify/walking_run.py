@@ -51,7 +51,8 @@ from scipy.interpolate import CubicSpline
 
 from ..errors import ParameterError, ScenarioError
 from ..hybrid.compiled_servo import LinearServo
-from ..hybrid.support_split import admissible_split
+from ..hybrid.support_split import SolePlan, split_with_sole_plan
+from ..legs.actuators import transmission_matrix
 from ..hybrid import HybridRun, HybridSettings, pattern_state, planned_lift_offs, simulate_hybrid
 from ..legs.model import LegsModel
 from ..walking.multibody import zmp_of_wrench
@@ -66,7 +67,12 @@ from .scenarios.definition import ScenarioDefinition, error_limit
 from .scenarios.scenario import HybridOptions, NonlinearOptions, SensorOptions, sample_count
 
 __all__ = ["JointServo", "WalkingTrajectory", "WalkingMetrics", "TouchdownLoad", "run_walking", "walking_metrics",
-           "judge_walk", "is_walking"]
+           "judge_walk", "is_walking", "planned_transition", "planned_touchdowns", "TRANSITION_LOAD", "WRENCH_FADE"]
+
+
+#: The double-support wrench loop fades out while a sole's planned share of the normal force is below this
+#: fraction (it leaks to zero towards each planned lift-off and grows from zero after each touchdown) [-].
+WRENCH_FADE = 0.2
 
 
 def is_walking(definition: Any) -> bool:
@@ -106,15 +112,49 @@ class JointServo:
         The noise seed.
     samples : int
         How many samples the run takes (noise is drawn for them once).
+    sole_plan : SolePlan, optional
+        The left sole's planned wrench and the joint torques that trade it
+        (:func:`~compliantctl.hybrid.support_split.split_with_sole_plan`): the double-support
+        wrench loop's reference (with ``wrench_bandwidth`` > 0).
+    wrench_bandwidth : float, optional
+        The wrench loop's crossover [Hz] (0, the default: no loop).
+    wrench_period : float, optional
+        Its period [s], a whole number of sample times (default 10 ms).
 
     Attributes
     ----------
     sample_time : float
         T_s [s].
+    wrench_sample_time : float or None
+        The wrench loop's period [s] (None: no loop); the hybrid simulator then calls
+        :meth:`observe_wrenches` at its multiples.
+
+    Notes
+    -----
+    **The double-support wrench loop.** Position servos on stiff gears cannot hold the closed
+    chain's internal wrench: 1 N m of squeeze is 0.12 mrad of a harmonic drive's deflection, and
+    the sole's twist about the vertical, which no joint of the cCub legs turns, is traded against
+    torques the pattern's references fix only to the encoders' resolution. With a wrench loop, at
+    each multiple t_w of ``wrench_period`` in double support the left sole's measured wrench
+    λ_l (its ankle's force/torque sensor: the simulated sole wrench) is compared with the plan,
+    and an integrator of gain g = 2π f_w T_w (f_w = ``wrench_bandwidth``) moves the wrench
+    the servo asks for::
+
+        c ← c + g (λ_l^plan(t_w) − λ_l),   Δτ = T(t_w) c,   Δτ_s = R⁻ᵀ Δτ
+
+    T the torque map of :class:`~compliantctl.hybrid.support_split.SolePlan` (Δτ trades the soles'
+    wrenches and leaves the motion alone). The servo gets Δτ_s as feed-forward (ΔV = Δτ_s /
+    (N K_t / R_m)) and the motor angles' references move by each drive's deflection under it,
+    Δθm = Δτ_s / k(τ_s^ref), so that its own loop does not fight the change; both ramp linearly
+    from their value at t_w to the new one at t_w + T_w (the servo's signals stay known over
+    the period: the compiled chunks run up to t_w). In single support c is zero (the same ramp
+    takes the correction out after a lift-off). The loop is static to first order (Δτ moves λ_l
+    by c through the stiff chain), so it converges as (1 − g)^k: crossover f_w.
     """
 
     def __init__(self, controller: Any, model: LegsModel, pattern: Any, sensors: SensorOptions, seed: int,
-                 samples: int):
+                 samples: int, *, sole_plan: SolePlan | None = None, wrench_bandwidth: float = 0.0,
+                 wrench_period: float = 0.01):
         self.controller = controller
         self.sample_time = float(controller.Ts)
         params = model.params
@@ -155,6 +195,22 @@ class JointServo:
         self._pending = np.zeros(len(controller.outputs))
         self._k = 0
         self._start = None
+        self._spring_names = names
+        self.wrench_sample_time = None
+        if wrench_bandwidth > 0:
+            if sole_plan is None:
+                raise ScenarioError("walking run: a wrench loop needs the sole plan (split_with_sole_plan)")
+            ratio = wrench_period / self.sample_time
+            if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+                raise ScenarioError(f"walking run: the wrench loop's period {wrench_period:g} s is not a whole number "
+                                    f"of the controller's sample time {self.sample_time:g} s")
+            self.wrench_sample_time = float(wrench_period)
+        self._plan = sole_plan
+        self._wrench_gain = 2 * np.pi * wrench_bandwidth * wrench_period
+        self._transmission = transmission_matrix(params.actuators, names)
+        self._wrench_state = np.zeros(6)
+        # the correction's ramp: (t_a, [Δθ, Δθm] and Δff at t_a, the same at t_a + T_w)
+        self._ramp = (-np.inf, np.zeros(2 * n), np.zeros(n), np.zeros(2 * n), np.zeros(n))
 
     def reference(self, time: float) -> np.ndarray:
         """The pattern's joint and motor angles [θ, θm] at ``time`` (cubic spline, the plant's joint order).
@@ -214,14 +270,66 @@ class JointServo:
         if np.any(self._quanta > 0):
             q = np.where(self._quanta > 0, self._quanta, 1.0)
             measured = np.where(self._quanta > 0, quantize(measured, q), measured)
-        planned = self.reference(time)[self._rows] - self._op[self._rows]
+        offset, ff_offset = self.wrench_correction(time)
+        planned = (self.reference(time) + offset)[self._rows] - self._op[self._rows]
         v = np.concatenate([measured - planned, np.zeros(self._n_refs)])
         self._state, u = self.controller.step(self._state, v)
         if self.controller.delay_steps:
             applied, self._pending = self._pending, u
         else:
             applied = u
-        return self.feedforward(time + 0.5 * self.sample_time) + applied
+        return self.feedforward(time + 0.5 * self.sample_time) + ff_offset + applied
+
+    def wrench_correction(self, time):
+        """The wrench loop's reference offsets and feed-forward at ``time`` (class Notes; zero without a loop).
+
+        Parameters
+        ----------
+        time : float or ndarray, shape (N,)
+            Sample instants [s].
+
+        Returns
+        -------
+        offset : ndarray, shape (2n,) or (N, 2n)
+            Added to the references [θ, θm] [rad] (zero on θ).
+        feedforward : ndarray, shape (n,) or (N, n)
+            Added to the commands [V or N m].
+        """
+        t_a, ref_a, ff_a, ref_b, ff_b = self._ramp
+        w = np.clip((np.asarray(time, dtype=float) - t_a) / (self.wrench_sample_time or 1.0), 0.0, 1.0)[..., None]
+        return (1 - w) * ref_a + w * ref_b, ((1 - w) * ff_a + w * ff_b)
+
+    def observe_wrenches(self, time: float, double: bool, right_wrench: np.ndarray, left_wrench: np.ndarray) -> None:
+        """One step of the double-support wrench loop at t_w (class Notes), after the servo's update there.
+
+        Parameters
+        ----------
+        time : float
+            t_w [s].
+        double : bool
+            Whether both soles hold.
+        right_wrench, left_wrench : ndarray, shape (6,)
+            The ground's force [N] and moment [N m] on each sole in its axes about its origin
+            (NaN off the ground).
+        """
+        ref_now, ff_now = self.wrench_correction(time)
+        n = self.n
+        if double and np.all(np.isfinite(left_wrench)) and np.all(np.isfinite(right_wrench)):
+            planned, torque_map, normals = self._plan.at(time)
+            # faded out while either sole's planned load is under WRENCH_FADE of the total (anti-windup: the
+            # integrator leaks to zero): nothing to take out at a lift-off, nothing stored before a touchdown
+            fade = float(np.clip(np.min(normals) / (WRENCH_FADE * max(np.sum(normals), 1e-9)), 0.0, 1.0))
+            self._wrench_state = fade * (self._wrench_state + self._wrench_gain * (planned - np.asarray(left_wrench, float)))
+            spring = np.linalg.solve(self._transmission.T, torque_map @ self._wrench_state)
+            t = np.clip(time, self._time[0], self._time[-1])
+            reference = self._torque(t)
+            stiffness = np.array([a.stiffness_at(float(tau)) for a, tau in zip(self.params.actuators, reference)])
+            ref_new = np.concatenate([np.zeros(n), spring / stiffness])
+            ff_new = spring / self._gain if self._voltage else spring
+        else:
+            self._wrench_state = np.zeros(6)
+            ref_new, ff_new = np.zeros(2 * n), np.zeros(n)
+        self._ramp = (float(time), ref_now, ff_now, ref_new, ff_new)
 
     def linear_servo(self) -> LinearServo:
         """The update as a :class:`~compliantctl.hybrid.compiled_servo.LinearServo` (the compiled chunks run it).
@@ -255,8 +363,9 @@ class JointServo:
         times = np.asarray(times, dtype=float)
         k = np.rint((times - self._start) / self.sample_time).astype(int)
         noise = self._noise[np.minimum(k, len(self._noise) - 1)]
-        refs = self.reference(times)[:, self._rows] - self._op[self._rows]
-        return noise, refs, self.feedforward(times + 0.5 * self.sample_time)
+        offset, ff_offset = self.wrench_correction(times)
+        refs = (self.reference(times) + offset)[:, self._rows] - self._op[self._rows]
+        return noise, refs, self.feedforward(times + 0.5 * self.sample_time) + ff_offset
 
     def servo_state(self) -> tuple[np.ndarray, np.ndarray]:
         """The controller's state and the command computed but not yet applied (delay).
@@ -449,12 +558,15 @@ def run_walking(model: LegsModel, controller: Any, definition: ScenarioDefinitio
     mu = definition.spec.friction_coefficient if definition.spec.friction_coefficient is not None else 0.8
     effects = drive_effects(changed, nonlinear, opts.step)
     foot = scenario_foot(definition)
-    if opts.double_support_split == "admissible":
+    plan = None
+    if opts.double_support_split == "admissible" or opts.wrench_bandwidth > 0:
         try:
-            pattern = admissible_split(pattern, model.params, foot, mu=mu, margin=opts.split_margin)
+            pattern, plan = split_with_sole_plan(pattern, model.params, foot, mu=mu, margin=opts.split_margin,
+                                                 admissible=opts.double_support_split == "admissible")
         except ParameterError as exc:
             raise ScenarioError(f"{where}: {exc}") from None
-    servo = JointServo(controller, model, pattern, sensors, seed, samples)
+    servo = JointServo(controller, model, pattern, sensors, seed, samples, sole_plan=plan,
+                       wrench_bandwidth=opts.wrench_bandwidth, wrench_period=opts.wrench_period)
     params = changed.params
     i0 = int(np.searchsorted(t, start))
     settings = HybridSettings(step=opts.step, mu=mu, min_pelvis_height=opts.min_pelvis_height, dynamics=dynamics)
@@ -502,12 +614,98 @@ def _zmp_track(run: HybridRun, foot: Any) -> tuple[np.ndarray, np.ndarray]:
 
 
 # ---------------------------------------------------------------------- metrics and checks
-def _planned(event: Any, lift_offs: tuple, sides: dict, window: float) -> bool:
-    """A sole's lift event within ``window`` before (or at) its own planned lift-off."""
-    if event.kind != "lift_off":
+#: A holding sole's contact event is its planned transition, not a failure, when the sole carries less
+#: than this fraction of the soles' total normal force at the event and the event lies in the
+#: transition's window (:func:`planned_transition`) [-].
+TRANSITION_LOAD = 0.05
+
+
+def planned_touchdowns(time: np.ndarray, phase: np.ndarray) -> tuple[tuple[str, float], ...]:
+    """The touchdowns a pattern's phase labels plan: (side, time of the first double-support sample).
+
+    Parameters
+    ----------
+    time : ndarray, shape (N,)
+        Sample times [s].
+    phase : ndarray of str, shape (N,)
+        ``double``, ``single_right`` or ``single_left`` per sample.
+
+    Returns
+    -------
+    tuple of (str, float)
+        ``("left", t)`` after ``single_right`` (the left foot lands), ``("right", t)`` after ``single_left`` [s].
+    """
+    swing = {"single_right": "left", "single_left": "right"}
+    return tuple((swing[str(phase[i - 1])], float(time[i])) for i in range(1, len(phase))
+                 if str(phase[i - 1]) in swing and str(phase[i]) == "double")
+
+
+def planned_transition(time: float, kind: str, side: str, load_fraction: float, lift_offs: tuple,
+                       touchdowns: tuple, planned: tuple, window: float) -> bool:
+    """Whether a sole's contact event belongs to its planned unloading or loading (the ``foot_contact`` rule).
+
+    The pattern takes a sole's load to zero at its lift-off and puts it on from zero after its
+    touchdown; near zero load the centre of pressure and the friction ratio are undefined, and a
+    real foot leaves or meets the ground by rolling over an edge or sliding its last newtons. Such
+    an event is part of the plan when, both:
+
+    - it lies in the transition's window: within ``window`` before the sole's planned lift-off (the
+      early lift-off the simulator grants), or after its touchdown up to ``window`` past the later of
+      the actual and the planned touchdown (a foot that lands early is in its planned swing until
+      the plan lands it);
+    - the sole carries less than :data:`TRANSITION_LOAD` of the soles' total normal force
+      (a ``lift_off`` event inside the lift-off window is planned at any load, as before).
+
+    Any other event — a loaded sole rotating or sliding, or one outside the windows — fails the check.
+
+    Parameters
+    ----------
+    time : float
+        The event [s].
+    kind : str
+        ``lift_off``, ``rotation`` or ``slip``.
+    side : str
+        ``right`` or ``left``.
+    load_fraction : float
+        The sole's normal force over both soles' at the event [-].
+    lift_offs : tuple of LiftOff
+        The planned lift-offs.
+    touchdowns : tuple of (str, float)
+        The run's touchdowns (side, time) [s].
+    planned : tuple of (str, float)
+        The planned touchdowns (:func:`planned_touchdowns`) [s].
+    window : float
+        [s].
+
+    Returns
+    -------
+    bool
+    """
+    eps = 1e-9
+    lifting = any(lo.side == side and lo.time - window - eps <= time <= lo.time + eps for lo in lift_offs)
+    if lifting and kind == "lift_off":
+        return True
+    if not load_fraction < TRANSITION_LOAD:
         return False
-    return any(sides[event.body] == lo.side and lo.time - window - 1e-9 <= event.time <= lo.time + 1e-9
-               for lo in lift_offs)
+    landing = False
+    for s, landed in touchdowns:
+        if s != side or time < landed - eps:
+            continue
+        plan = [p for q, p in planned if q == side]
+        nearest = min(plan, key=lambda p: abs(p - landed)) if plan else landed
+        landing |= time <= max(landed, nearest) + window + eps
+    return lifting or landing
+
+
+def _load_fraction(run: HybridRun, time: float, side: str) -> float:
+    """The sole's share of the soles' normal force at the first sample at or after ``time`` (its later sample)."""
+    k = min(int(np.searchsorted(run.time, time - 1e-12)), len(run.time) - 1)
+    while k + 1 < len(run.time) and run.time[k + 1] == run.time[k]:
+        k += 1
+    right, left = (np.nan_to_num(f[k, 2]) for f in (run.right_force, run.left_force))
+    total = right + left
+    own = right if side == "right" else left
+    return float(own / total) if total > 0 else 0.0
 
 
 def walking_metrics(trajectory: WalkingTrajectory, model: LegsModel, definition: ScenarioDefinition) -> WalkingMetrics:
@@ -539,8 +737,11 @@ def walking_metrics(trajectory: WalkingTrajectory, model: LegsModel, definition:
     pattern = definition.walking_pattern
     lift_offs = planned_lift_offs(pattern.time, pattern.phase)
     window = HybridSettings().early_lift_off
+    landed = tuple((sides[td.sole], float(td.time)) for td in run.touchdowns)
+    planned = planned_touchdowns(pattern.time, pattern.phase)
     unplanned = tuple(f"{e.time:.4f} s {e.body} {e.kind}: {e.cause}" for e in run.events
-                      if not _planned(e, lift_offs, sides, window))
+                      if not planned_transition(e.time, e.kind, sides[e.body], _load_fraction(run, e.time, sides[e.body]),
+                                                lift_offs, landed, planned, window))
     finite = np.isfinite(trajectory.zmp_margin)
     zmp = None
     if np.any(finite):

@@ -512,6 +512,12 @@ class HybridOptions:
         ``pattern`` (the pattern's least-‖τ‖ split, which ignores the soles).
     split_margin : float
         How far inside each sole the admissible split keeps its centre of pressure [m].
+    wrench_bandwidth : float
+        The double-support wrench loop's crossover [Hz]: the left sole's measured wrench driven
+        to the split's by the joint references (:class:`compliantctl.verify.walking_run.JointServo`);
+        0 turns it off.
+    wrench_period : float
+        The wrench loop's period [s], a whole number of the controller's sample times.
     """
 
     simulator: str = "welded"
@@ -521,6 +527,8 @@ class HybridOptions:
     min_pelvis_height: float = 0.15
     double_support_split: str = "admissible"
     split_margin: float = 0.01
+    wrench_bandwidth: float = 0.0
+    wrench_period: float = 0.01
 
     def __post_init__(self) -> None:
         if self.simulator not in SIMULATORS:
@@ -529,6 +537,8 @@ class HybridOptions:
         _check_number("hybrid option start", self.start, nonnegative=True)
         _check_number("hybrid option min_pelvis_height", self.min_pelvis_height)
         _check_number("hybrid option split_margin", self.split_margin, nonnegative=True)
+        _check_number("hybrid option wrench_bandwidth", self.wrench_bandwidth, nonnegative=True)
+        _check_number("hybrid option wrench_period", self.wrench_period, positive=True)
         if self.double_support_split not in SPLITS:
             raise ScenarioError(f"hybrid option double_support_split: expected one of {SPLITS}, got "
                                 f"{self.double_support_split!r}")

@@ -18,6 +18,8 @@ alternately, best of ``--repeats``:
 - **compiled**: ``dynamics="compiled"`` — the servo, the drive law and the support mode in one
   generated C chunk of many samples (:mod:`compliantctl.hybrid.compiled_servo`; compiled before
   timing: cached);
+- **no loop**: the same with the double-support wrench loop off (the servo before the loop: its
+  cost, in the same run);
 - **python**: ``dynamics="python"`` — the Pinocchio path with the servo and the drive effects in
   Python (``--python-repeats`` runs; slow);
 - **MuJoCo** (baseline, rigid actuators): the same URDF with a free-floating pelvis, a box under
@@ -41,6 +43,7 @@ import os
 import re
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -79,9 +82,15 @@ def verified_target(folder: Path):
     return load_target(gains, REPO / "designs" / "ccub-walk-tracking-verify.toml")
 
 
-def verified_walk(target, dynamics):
-    """The verified walk's simulation: (HybridRun, wall [s], CPU [s]) of the simulation only."""
-    _, trajectory = run_walking(target.model, target.controller, target.verify.scenarios[0], dynamics=dynamics)
+def verified_walk(target, dynamics, wrench_loop=True):
+    """The verified walk's simulation: (HybridRun, wall [s], CPU [s]) of the simulation only.
+
+    ``wrench_loop=False``: the same walk with the double-support wrench loop off (the servo of
+    before the loop: the before/after of its cost)."""
+    definition = target.verify.scenarios[0]
+    if not wrench_loop:
+        definition = replace(definition, hybrid={**dict(definition.hybrid), "wrench_bandwidth": 0.0})
+    _, trajectory = run_walking(target.model, target.controller, definition, dynamics=dynamics)
     return trajectory.hybrid, trajectory.wall_time, trajectory.cpu_time
 
 
@@ -203,6 +212,8 @@ def main() -> None:
         if i < args.repeats:
             outcome["compiled"], *t = verified_walk(target, "compiled")
             results.setdefault("compiled", []).append(t)
+            outcome["no_loop"], *t = verified_walk(target, "compiled", wrench_loop=False)
+            results.setdefault("no_loop", []).append(t)
             outcome["pattern_pd"], *t = timed(lambda: hybrid_walk(pd_pattern, legs, step, "compiled"))
             results.setdefault("pattern_pd", []).append(t)
             if mujoco_run is not None:
@@ -215,7 +226,8 @@ def main() -> None:
     print(f"load average before timing (1, 5, 15 min): {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}; "
           f"after: {', '.join(f'{x:.2f}' for x in os.getloadavg())}; RK4 {step * 1e3:g} ms, from {start:g} s, "
           f"{simulated:.1f} s simulated")
-    for name, label in (("compiled", "verified walk, compiled (servo + drive law in C)"),
+    for name, label in (("compiled", "verified walk, compiled (servo + drive law in C; wrench loop in Python)"),
+                        ("no_loop", "the same without the double-support wrench loop (before)"),
                         ("python", "verified walk, Python path (Pinocchio, servo and drive effects in Python)"),
                         ("pattern_pd", "PatternPD walk, compiled (no drive effects)")):
         if name not in best:

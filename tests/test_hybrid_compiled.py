@@ -259,6 +259,8 @@ trajectory = "{walk}"
 simulator = "hybrid"
 step = "{step}"
 start = "1.25 s"
+wrench_bandwidth = "5 Hz"
+wrench_period = "16 ms"
 [verify.sensors]
 quantization = false
 angle_noise_std = 1e-5
@@ -302,13 +304,19 @@ def verified(tmp_path_factory):
     return targets
 
 
-def _verified_walk(target, dynamics, monkeypatch=None):
+def _verified_walk(target, dynamics, monkeypatch=None, corrections=None):
     from compliantctl.verify.walking_run import JointServo, run_walking
     calls = []
     if monkeypatch is not None:
         update = JointServo.update
         monkeypatch.setattr(JointServo, "update", lambda self, time, state: calls.append(time) or update(self, time,
                                                                                                           state))
+        observe = JointServo.observe_wrenches
+
+        def spy(self, time, double, right, left):
+            observe(self, time, double, right, left)
+            corrections.append((time, double, self.wrench_correction(time + self.wrench_sample_time)[1].copy()))
+        monkeypatch.setattr(JointServo, "observe_wrenches", spy)
     _, trajectory = run_walking(target.model, target.controller, target.verify.scenarios[0], dynamics=dynamics)
     return trajectory.hybrid, len(calls)
 
@@ -316,7 +324,9 @@ def _verified_walk(target, dynamics, monkeypatch=None):
 def test_verified_walk_servo_in_c_is_the_python_walk(verified, monkeypatch):
     """The sampled per-joint servo and every drive effect inside the compiled chunks (many samples
     per call: the servo's ``update`` runs in Python only where the chunks hand over) give the walk of
-    the Pinocchio path with the servo and the drive effects in Python.
+    the Pinocchio path with the servo and the drive effects in Python — with the double-support
+    wrench loop (``observe_wrenches`` every 16 ms on the recorded sole wrenches: the compiled
+    sample's and Pinocchio's) moving the servo's references and feed-forward in both.
 
     The tolerances come from the integrator's error: the walk at half the step differs from the
     walk at the step by what RK4 gets wrong (measured 5e-4 rad, 0.08 rad/s, the touchdown 0.5 ms);
@@ -324,8 +334,15 @@ def test_verified_walk_servo_in_c_is_the_python_walk(verified, monkeypatch):
     a million times closer than that (measured 1e-13 rad, 1e-10 rad/s, 2e-14 s), at the same
     touchdown, exchange and contact-event times; the commands within the servo's largest gain
     times the angle tolerance (measured 2e-10 V)."""
-    compiled, updates = _verified_walk(verified["0.5 ms"], "compiled", monkeypatch)
+    corrections = []
+    compiled, updates = _verified_walk(verified["0.5 ms"], "compiled", monkeypatch, corrections)
     python, _ = _verified_walk(verified["0.5 ms"], "python")
+    # the double-support wrench loop acted (its 16 ms instants, the compiled chunks cut there), in
+    # double support only, and nothing of it is left in single support
+    assert len(corrections) >= round((compiled.time[-1] - compiled.time[0]) / 0.016) - 1
+    acting = [np.abs(ff).max() for _, double, ff in corrections if double]
+    assert max(acting) > 1e-3, "the loop moved the feed-forward [V]"
+    assert all(np.abs(ff).max() == 0 for _, double, ff in corrections if not double)
     halved, _ = _verified_walk(verified["0.25 ms"], "compiled")
     assert [p.phase for p in compiled.phases] == ["double", "single_right", "double", "single_left"]
     samples = round((compiled.time[-1] - compiled.time[0]) / 1e-3)

@@ -50,6 +50,8 @@ simulator = "hybrid"
 step = "0.5 ms"
 start = "1.0 s"
 steps = 2
+wrench_bandwidth = "5 Hz"
+wrench_period = "16 ms"
 [verify.sensors]
 motor_encoder_counts = 16384
 joint_encoder_counts = 16384
@@ -75,16 +77,21 @@ parameters = {{ "links[pelvis].mass" = {{ scale = 1.3 }} }}
 
 
 @pytest.fixture(scope="module")
-def target(tmp_path_factory):
+def gains(tmp_path_factory):
     folder = tmp_path_factory.mktemp("walk")
     grid, designer.GRID_POINTS = designer.GRID_POINTS, 60   # the margins' grid only: the controller is the same
     try:
         result = designer.design(read_design(DESIGNS / "ccub-walk-tracking.toml"))
     finally:
         designer.GRID_POINTS = grid
-    gains = folder / "gains.json"
-    write_gains(result.gains, gains, "json")
-    scen = folder / "walk-verify.toml"
+    path = folder / "gains.json"
+    write_gains(result.gains, path, "json")
+    return path
+
+
+@pytest.fixture(scope="module")
+def target(gains):
+    scen = gains.parent / "walk-verify.toml"
     scen.write_text(SHORT)
     return load_target(gains, scen)
 
@@ -189,3 +196,84 @@ def test_the_report_draws_the_walking_plots_and_lists_the_drive_effects(target, 
     summary = (out / "summary.md").read_text()
     assert "voltage saturation" in summary and "backlash (not in the hybrid simulator)" in summary
     assert "touchdown_torque" in (out / "metrics.json").read_text()
+
+
+def test_planned_transition_rule_keeps_unplanned_rotations():
+    """foot_contact's rule (walking_run.planned_transition): a sole's event at low load inside its
+    transition window is its planned unloading or loading; the same event loaded, or outside the
+    window, is not. The plan: the left sole lifts at 1.3 s, lands at 2.54 s (planned 2.5 s)."""
+    from compliantctl.hybrid import planned_lift_offs
+    from compliantctl.verify.walking_run import TRANSITION_LOAD, planned_transition, planned_touchdowns
+    time = np.array([1.0, 1.295, 1.3, 2.495, 2.5, 2.8])
+    phase = np.array(["double", "double", "single_right", "single_right", "double", "double"])
+    lift_offs, planned = planned_lift_offs(time, phase), planned_touchdowns(time, phase)
+    assert planned == (("left", 2.5),)
+    landed = (("left", 2.54),)
+    low, loaded = 0.5 * TRANSITION_LOAD, 2 * TRANSITION_LOAD
+
+    def judged(t, kind, side="left", load=low):
+        return planned_transition(t, kind, side, load, lift_offs, landed, planned, 0.05)
+
+    assert judged(1.27, "rotation") and judged(1.299, "slip"), "unloading in the last 50 ms before the lift-off"
+    assert not judged(1.27, "rotation", load=loaded), "a loaded sole rotating before its lift-off"
+    assert not judged(1.2, "rotation"), "100 ms before the lift-off: not the transition"
+    assert not judged(1.27, "rotation", side="right"), "the other sole does not lift"
+    assert judged(1.26, "lift_off", load=loaded) and not judged(1.2, "lift_off"), "an early lift-off: 50 ms, as before"
+    assert judged(2.54, "slip") and judged(2.589, "rotation"), "loading: 50 ms past the later touchdown (2.54 s)"
+    assert not judged(2.6, "rotation") and not judged(2.56, "slip", load=loaded)
+    assert not judged(2.52, "rotation"), "before its touchdown the sole does not hold"
+
+
+def test_a_hand_set_unplanned_rotation_fails_foot_contact(target, step_run):
+    """The walk's own events against a rotation set by hand in the middle of the double support
+    (the right sole at its full load): only that one is new among the unplanned events."""
+    from dataclasses import replace
+
+    from compliantctl.contact.events import ContactEvent
+    from compliantctl.verify.walking_run import walking_metrics
+    definition = target.verify.scenarios[0]
+    tr = step_run.trajectory
+    h = tr.hybrid
+    before = walking_metrics(tr, step_run.model, definition).contact_events
+    t = 2.65  # the double support after the left sole's touchdown (2.54 s) and before the exchange (2.77 s)
+    i = int(np.searchsorted(h.time, t))
+    assert h.phase[i] == "double" and h.right_force[i, 2] > 0.3 * (h.right_force[i, 2] + h.left_force[i, 2])
+    hand = ContactEvent(t, "r_sole", "rotation", "about edge 1", "set by hand", ())
+    bad = replace(tr, hybrid=replace(h, events=tuple(sorted(h.events + (hand,), key=lambda e: e.time))))
+    after = walking_metrics(bad, step_run.model, definition).contact_events
+    assert len(after) == len(before) + 1 and any(e.startswith("2.6500 s r_sole rotation") for e in after)
+
+
+STANDING = SHORT.split("[verify.spec]")[0].replace('duration = "1.9 s"', 'duration = "4.3 s"') + """[verify.spec]
+stable = false
+friction_coefficient = 0.8
+[[verify.scenario]]
+name = "loop"
+[[verify.scenario]]
+name = "no-loop"
+[verify.scenario.hybrid]
+wrench_bandwidth = "0 Hz"
+"""
+
+
+def test_the_wrench_loop_takes_out_the_closed_chains_squeeze_in_standing(gains):
+    """The 2-step walk to 1.3 s into its final standing (the right sole lands at 4.0 s): without
+    the double-support wrench loop (the servo before it) the soles squeeze each other more and more —
+    the motor-angle servos' integrators wind up against a chain that cannot move; the left sole's
+    largest shear and twist over the last 0.3 s measured 18.5 N and 17.8 N m (growing), with the
+    loop 4.0 N and 4.8 N m (its 5 Hz integrator holding the split's wrench against the servo's
+    ripple)."""
+    scen = gains.parent / "standing.toml"
+    scen.write_text(STANDING)
+    t = load_target(gains, scen)
+    ends = {}
+    for definition in t.verify.scenarios:
+        h = run_scenario(t.model, t.controller, definition).trajectory.hybrid
+        assert h.fall is None and h.phases[-1].phase == "double"
+        late = h.time > h.time[-1] - 0.3
+        ends[definition.name] = (np.abs(h.left_force[late, 1]).max(), np.abs(h.left_moment[late, 2]).max(),
+                                 h.left_force[late, 2].min())
+    shear, twist, normal = ends["loop"]
+    shear_off, twist_off, _ = ends["no-loop"]
+    assert shear_off > 10.0 and twist_off > 10.0, ends
+    assert shear < 0.4 * shear_off and twist < 0.4 * twist_off and shear < 0.1 * normal, ends

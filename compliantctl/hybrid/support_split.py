@@ -105,18 +105,21 @@ class SolePlan:
         T [N m per N, N m per N m] at each sample, the plant's joint order.
     normal_forces : ndarray, shape (N, 2)
         The planned normal forces on the right and the left sole [N].
+    right_wrench : ndarray, shape (N, 6)
+        λ_r, the right sole's (its axes, about its origin) [N; N m].
     """
 
     time: np.ndarray
     left_wrench: np.ndarray
     torque_map: np.ndarray
     normal_forces: np.ndarray
+    right_wrench: np.ndarray
 
     def __post_init__(self) -> None:
         freeze_arrays(self)
 
-    def at(self, time) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """λ_l, T and the normal forces at ``time``, linear between the samples (clipped to the pattern).
+    def at(self, time) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """λ_l, T, the normal forces and λ_r at ``time``, linear between the samples (clipped to the pattern).
 
         Parameters
         ----------
@@ -131,11 +134,14 @@ class SolePlan:
             [N m per N, N m per N m].
         normal_forces : ndarray, shape (2,)
             Right, left [N].
+        right_wrench : ndarray, shape (6,)
+            [N; N m].
         """
         t = self.time
         i = int(np.clip(np.searchsorted(t, time, side="right") - 1, 0, len(t) - 2))
         w = float(np.clip((time - t[i]) / (t[i + 1] - t[i]), 0.0, 1.0))
-        return tuple((1 - w) * a[i] + w * a[i + 1] for a in (self.left_wrench, self.torque_map, self.normal_forces))
+        return tuple((1 - w) * a[i] + w * a[i + 1] for a in (self.left_wrench, self.torque_map, self.normal_forces,
+                                                                        self.right_wrench))
 
 
 def admissible_split(pattern, params, foot, *, mu: float, margin: float = 0.01):
@@ -210,7 +216,6 @@ def split_with_sole_plan(pattern, params, foot, *, mu: float, margin: float = 0.
     phase = np.asarray(pattern.phase).astype(str)
     left_wrench = np.zeros((len(t), 6))
     torque_map = np.zeros((len(t), len(names), 6))
-    normals = np.zeros((len(t), 2))
     right_normal = {}
     for k in range(len(t)):
         q = welded_configuration(eng, theta[k], right)
@@ -224,7 +229,7 @@ def split_with_sole_plan(pattern, params, foot, *, mu: float, margin: float = 0.
         t_mat = -(jr[:, idx].T @ p_mat + jl[:, idx].T)
         t0 = rnea[idx] - jr[:, idx].T @ p0
         torque_map[k] = t_mat
-        right_normal[k] = (p_mat[2], p0[2])   # λ_r's normal force, affine in λ_l
+        right_normal[k] = (p_mat, p0)   # λ_r, affine in λ_l
         if phase[k] != "double" or not admissible:
             if phase[k] == "single_left":        # the right foot swings: the left sole carries it all
                 left_wrench[k] = np.linalg.solve(p_mat, -p0)
@@ -250,9 +255,10 @@ def split_with_sole_plan(pattern, params, foot, *, mu: float, margin: float = 0.
                                  f"constraint {slack:.3g})")
         torques[k] = t_mat @ lam + t0
         left_wrench[k] = lam
-    for k, (row, offset) in right_normal.items():
-        normals[k] = (row @ left_wrench[k] + offset, left_wrench[k, 2])
-    plan = SolePlan(time=t, left_wrench=left_wrench, torque_map=torque_map, normal_forces=normals)
+    right_wrench = np.array([right_normal[k][0] @ left_wrench[k] + right_normal[k][1] for k in range(len(t))])
+    normals = np.column_stack([right_wrench[:, 2], left_wrench[:, 2]])
+    plan = SolePlan(time=t, left_wrench=left_wrench, torque_map=torque_map, normal_forces=normals,
+                    right_wrench=right_wrench)
     if not admissible:
         return pattern, plan
     r = transmission_matrix(params.actuators, names)

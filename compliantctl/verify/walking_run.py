@@ -70,6 +70,11 @@ __all__ = ["JointServo", "WalkingTrajectory", "WalkingMetrics", "TouchdownLoad",
            "judge_walk", "is_walking", "planned_transition", "planned_touchdowns", "TRANSITION_LOAD", "WRENCH_FADE"]
 
 
+def _moved(wrench: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """A wrench [f; m] about a point moved to the point ``offset`` [m] behind it (axes parallel): m + offset × f."""
+    return np.concatenate([wrench[:3], wrench[3:] + np.cross(offset, wrench[:3])])
+
+
 #: The double-support wrench loop fades out while a sole's planned share of the normal force is below this
 #: fraction (it leaks to zero towards each planned lift-off and grows from zero after each touchdown) [-].
 WRENCH_FADE = 0.2
@@ -87,6 +92,19 @@ def is_walking(definition: Any) -> bool:
     bool
     """
     return dict(getattr(definition, "hybrid", {}) or {}).get("simulator") == "hybrid"
+
+
+class _Linear:
+    """Samples (N, m) at times (N,), linear between them and clipped: ``at(t)`` (m,)."""
+
+    def __init__(self, time: np.ndarray, values: np.ndarray):
+        self.time, self.values = time, values
+
+    def at(self, time: float) -> np.ndarray:
+        t = self.time
+        i = int(np.clip(np.searchsorted(t, time, side="right") - 1, 0, len(t) - 2))
+        w = float(np.clip((time - t[i]) / (t[i + 1] - t[i]), 0.0, 1.0))
+        return (1 - w) * self.values[i] + w * self.values[i + 1]
 
 
 # ---------------------------------------------------------------------- the sampled servo
@@ -206,6 +224,7 @@ class JointServo:
                                     f"of the controller's sample time {self.sample_time:g} s")
             self.wrench_sample_time = float(wrench_period)
         self._plan = sole_plan
+        self._soles = _Linear(t, np.asarray(pattern.right_foot, float) - np.asarray(pattern.left_foot, float))
         self._wrench_gain = 2 * np.pi * wrench_bandwidth * wrench_period
         self._transmission = transmission_matrix(params.actuators, names)
         self._wrench_state = np.zeros(6)
@@ -315,7 +334,14 @@ class JointServo:
         ref_now, ff_now = self.wrench_correction(time)
         n = self.n
         if double and np.all(np.isfinite(left_wrench)) and np.all(np.isfinite(right_wrench)):
-            planned, torque_map, normals = self._plan.at(time)
+            planned, torque_map, normals, planned_right = self._plan.at(time)
+            # the plan's split of the ground wrench the soles measure: the left sole takes its planned share
+            # of what the total differs by (a heavier robot, the motion's errors), so the loop moves only the
+            # internal wrench (the total is the motion's); both soles flat and facing along x, as the walk's
+            offset = np.asarray(self._soles.at(time), dtype=float)            # p_r − p_l, world [m]
+            total = (np.asarray(left_wrench, float) + _moved(np.asarray(right_wrench, float), offset)
+                     - planned - _moved(planned_right, offset))
+            planned = planned + normals[1] / max(np.sum(normals), 1e-9) * total
             # faded out while either sole's planned load is under WRENCH_FADE of the total (anti-windup: the
             # integrator leaks to zero): nothing to take out at a lift-off, nothing stored before a touchdown
             fade = float(np.clip(np.min(normals) / (WRENCH_FADE * max(np.sum(normals), 1e-9)), 0.0, 1.0))

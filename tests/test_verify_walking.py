@@ -163,8 +163,9 @@ def test_a_heavier_pelvis_fails_only_the_feet_and_the_cable_ankle_sags_by_its_ex
     assert failed == {n for n, c in nominal.items() if not c.passed} == {"foot_contact"}, checks
     assert run.trajectory.hybrid.fall is None
     # the body's centre of mass moves towards the pelvis's (the pattern planned the nominal one):
-    # the ZMP margin shrinks (29.5 -> 19.3 mm when measured) but stays above the 5 mm limit
-    assert checks["zmp_margin"].value < nominal["zmp_margin"].value - 0.005, (checks["zmp_margin"], nominal["zmp_margin"])
+    # the ZMP margin shrinks (29.5 -> 25.3 mm when measured with the wrench loop, which shares the extra
+    # weight by the planned split; 29.5 -> 19.3 mm without it) but stays above the 5 mm limit
+    assert checks["zmp_margin"].value < nominal["zmp_margin"].value - 0.002, (checks["zmp_margin"], nominal["zmp_margin"])
     # why the tracking error grows at the series-elastic ankle pitch: the servo holds the motor
     # angle the nominal pattern asks for, so the extra ankle torque deflects the cable drive
     # (k at the wheel, transmission r = 1.25) and the joint follows: Δθ = −Δτ_s / (k r)

@@ -262,7 +262,7 @@ def test_the_wrench_loop_takes_out_the_closed_chains_squeeze_in_standing(gains):
     the double-support wrench loop (the servo before it) the soles squeeze each other more and more —
     the motor-angle servos' integrators wind up against a chain that cannot move; the left sole's
     largest shear and twist over the last 0.3 s measured 18.5 N and 17.8 N m (growing), with the
-    loop 4.0 N and 4.8 N m (its 5 Hz integrator holding the split's wrench against the servo's
+    loop 4.2 N and 3.7 N m (its 5 Hz integrator holding the split's wrench against the servo's
     ripple)."""
     scen = gains.parent / "standing.toml"
     scen.write_text(STANDING)

@@ -74,7 +74,23 @@ def planned_lift_offs(time: np.ndarray, phase: np.ndarray) -> tuple[LiftOff, ...
     return tuple(out)
 
 
-def _index(pattern, time: float) -> tuple[int, float]:
+def sample_index(pattern, time: float) -> tuple[int, float]:
+    """The sample interval holding ``time`` and the fraction into it (clipped to the samples).
+
+    Parameters
+    ----------
+    pattern : object
+        Anything with sample times ``time`` (N,) [s], N ≥ 2, increasing.
+    time : float
+        [s].
+
+    Returns
+    -------
+    i : int
+        time[i] ≤ time < time[i + 1] (0 before the first sample, N − 2 after the last).
+    w : float
+        (time − time[i]) / (time[i + 1] − time[i]) in [0, 1] [-].
+    """
     t = np.asarray(pattern.time)
     i = int(np.clip(np.searchsorted(t, time, side="right") - 1, 0, len(t) - 2))
     return i, float(np.clip((time - t[i]) / (t[i + 1] - t[i]), 0.0, 1.0))
@@ -103,7 +119,7 @@ def pattern_state(pattern, params, time: float) -> np.ndarray:
         raise ParameterError(f"pattern state: the pattern has no joint(s) {missing}; its joints: "
                              f"{list(pattern.joint_names)}")
     cols = [tuple(pattern.joint_names).index(j) for j in names]
-    i, s = _index(pattern, time)
+    i, s = sample_index(pattern, time)
 
     def at(a):
         a = np.asarray(a)[:, cols]

@@ -40,6 +40,7 @@ from .._readonly import freeze_arrays
 from ..errors import ParameterError
 from ..legs.actuators import transmission_matrix
 from ..legs.support import welded_configuration
+from .pattern_drive import sample_index
 from .wrenches import full_acceleration
 
 __all__ = ["admissible_split", "split_share", "split_with_sole_plan", "SolePlan"]
@@ -107,6 +108,8 @@ class SolePlan:
         The planned normal forces on the right and the left sole [N].
     right_wrench : ndarray, shape (N, 6)
         λ_r, the right sole's (its axes, about its origin) [N; N m].
+    sole_offset : ndarray, shape (N, 3)
+        The planned right sole's position minus the left's, world [m].
     """
 
     time: np.ndarray
@@ -114,17 +117,18 @@ class SolePlan:
     torque_map: np.ndarray
     normal_forces: np.ndarray
     right_wrench: np.ndarray
+    sole_offset: np.ndarray
 
     def __post_init__(self) -> None:
         freeze_arrays(self)
 
-    def at(self, time) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """λ_l, T, the normal forces and λ_r at ``time``, linear between the samples (clipped to the pattern).
+    def at(self, time) -> tuple[np.ndarray, ...]:
+        """λ_l, T, the normal forces, λ_r and the soles' offset at ``time``, linear between the samples.
 
         Parameters
         ----------
         time : float
-            Pattern time [s].
+            Pattern time [s] (clipped to the pattern).
 
         Returns
         -------
@@ -136,12 +140,12 @@ class SolePlan:
             Right, left [N].
         right_wrench : ndarray, shape (6,)
             [N; N m].
+        sole_offset : ndarray, shape (3,)
+            [m].
         """
-        t = self.time
-        i = int(np.clip(np.searchsorted(t, time, side="right") - 1, 0, len(t) - 2))
-        w = float(np.clip((time - t[i]) / (t[i + 1] - t[i]), 0.0, 1.0))
+        i, w = sample_index(self, time)
         return tuple((1 - w) * a[i] + w * a[i + 1] for a in (self.left_wrench, self.torque_map, self.normal_forces,
-                                                                        self.right_wrench))
+                                                              self.right_wrench, self.sole_offset))
 
 
 def admissible_split(pattern, params, foot, *, mu: float, margin: float = 0.01):
@@ -258,7 +262,8 @@ def split_with_sole_plan(pattern, params, foot, *, mu: float, margin: float = 0.
     right_wrench = np.array([right_normal[k][0] @ left_wrench[k] + right_normal[k][1] for k in range(len(t))])
     normals = np.column_stack([right_wrench[:, 2], left_wrench[:, 2]])
     plan = SolePlan(time=t, left_wrench=left_wrench, torque_map=torque_map, normal_forces=normals,
-                    right_wrench=right_wrench)
+                    right_wrench=right_wrench,
+                    sole_offset=np.asarray(pattern.right_foot, float) - np.asarray(pattern.left_foot, float))
     if not admissible:
         return pattern, plan
     r = transmission_matrix(params.actuators, names)

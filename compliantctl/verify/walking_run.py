@@ -71,7 +71,7 @@ __all__ = ["JointServo", "WalkingTrajectory", "WalkingMetrics", "TouchdownLoad",
 
 
 def _moved(wrench: np.ndarray, offset: np.ndarray) -> np.ndarray:
-    """A wrench [f; m] about a point moved to the point ``offset`` [m] behind it (axes parallel): m + offset × f."""
+    """A wrench [f; m] about a point A, taken about B with ``offset`` = A − B [m] (axes parallel): [f; m + offset × f]."""
     return np.concatenate([wrench[:3], wrench[3:] + np.cross(offset, wrench[:3])])
 
 
@@ -92,19 +92,6 @@ def is_walking(definition: Any) -> bool:
     bool
     """
     return dict(getattr(definition, "hybrid", {}) or {}).get("simulator") == "hybrid"
-
-
-class _Linear:
-    """Samples (N, m) at times (N,), linear between them and clipped: ``at(t)`` (m,)."""
-
-    def __init__(self, time: np.ndarray, values: np.ndarray):
-        self.time, self.values = time, values
-
-    def at(self, time: float) -> np.ndarray:
-        t = self.time
-        i = int(np.clip(np.searchsorted(t, time, side="right") - 1, 0, len(t) - 2))
-        w = float(np.clip((time - t[i]) / (t[i + 1] - t[i]), 0.0, 1.0))
-        return (1 - w) * self.values[i] + w * self.values[i + 1]
 
 
 # ---------------------------------------------------------------------- the sampled servo
@@ -158,9 +145,14 @@ class JointServo:
     and an integrator of gain g = 2π f_w T_w (f_w = ``wrench_bandwidth``) moves the wrench
     the servo asks for::
 
-        c ← c + g (λ_l^plan(t_w) − λ_l),   Δτ = T(t_w) c,   Δτ_s = R⁻ᵀ Δτ
+        c ← β (c + g (λ_l^ref − λ_l)),   Δτ = T(t_w) c,   Δτ_s = R⁻ᵀ Δτ
+        λ_l^ref = λ_l^plan + α (W − W^plan)
 
-    T the torque map of :class:`~compliantctl.hybrid.support_split.SolePlan` (Δτ trades the soles'
+    (W the two soles' measured wrench taken about the left sole's origin, W^plan the plan's, α the
+    left sole's planned share of the normal force: the left sole takes its share of what the total
+    differs by — a heavier robot, the motion's errors — so the loop moves only the internal wrench;
+    β fades the loop out while either sole's planned share is under :data:`WRENCH_FADE`: a
+    correction still acting at a lift-off would kick the lifting leg), with T the torque map of :class:`~compliantctl.hybrid.support_split.SolePlan` (Δτ trades the soles'
     wrenches and leaves the motion alone). The servo gets Δτ_s as feed-forward (ΔV = Δτ_s /
     (N K_t / R_m)) and the motor angles' references move by each drive's deflection under it,
     Δθm = Δτ_s / k(τ_s^ref), so that its own loop does not fight the change; both ramp linearly
@@ -224,7 +216,6 @@ class JointServo:
                                     f"of the controller's sample time {self.sample_time:g} s")
             self.wrench_sample_time = float(wrench_period)
         self._plan = sole_plan
-        self._soles = _Linear(t, np.asarray(pattern.right_foot, float) - np.asarray(pattern.left_foot, float))
         self._wrench_gain = 2 * np.pi * wrench_bandwidth * wrench_period
         self._transmission = transmission_matrix(params.actuators, names)
         self._wrench_state = np.zeros(6)
@@ -334,11 +325,10 @@ class JointServo:
         ref_now, ff_now = self.wrench_correction(time)
         n = self.n
         if double and np.all(np.isfinite(left_wrench)) and np.all(np.isfinite(right_wrench)):
-            planned, torque_map, normals, planned_right = self._plan.at(time)
+            planned, torque_map, normals, planned_right, offset = self._plan.at(time)
             # the plan's split of the ground wrench the soles measure: the left sole takes its planned share
             # of what the total differs by (a heavier robot, the motion's errors), so the loop moves only the
             # internal wrench (the total is the motion's); both soles flat and facing along x, as the walk's
-            offset = np.asarray(self._soles.at(time), dtype=float)            # p_r − p_l, world [m]
             total = (np.asarray(left_wrench, float) + _moved(np.asarray(right_wrench, float), offset)
                      - planned - _moved(planned_right, offset))
             planned = planned + normals[1] / max(np.sum(normals), 1e-9) * total

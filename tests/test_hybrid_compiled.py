@@ -259,8 +259,8 @@ trajectory = "{walk}"
 simulator = "hybrid"
 step = "{step}"
 start = "1.25 s"
-wrench_bandwidth = "5 Hz"
-wrench_period = "16 ms"
+wrench_bandwidth = "2.5 Hz"
+wrench_period = "32 ms"
 [verify.sensors]
 quantization = false
 angle_noise_std = 1e-5
@@ -325,7 +325,7 @@ def test_verified_walk_servo_in_c_is_the_python_walk(verified, monkeypatch):
     """The sampled per-joint servo and every drive effect inside the compiled chunks (many samples
     per call: the servo's ``update`` runs in Python only where the chunks hand over) give the walk of
     the Pinocchio path with the servo and the drive effects in Python — with the double-support
-    wrench loop (``observe_wrenches`` every 16 ms on the recorded sole wrenches: the compiled
+    wrench loop (``observe_wrenches`` every 32 ms on the recorded sole wrenches: the compiled
     sample's and Pinocchio's) moving the servo's references and feed-forward in both.
 
     The tolerances come from the integrator's error: the walk at half the step differs from the
@@ -337,9 +337,9 @@ def test_verified_walk_servo_in_c_is_the_python_walk(verified, monkeypatch):
     corrections = []
     compiled, updates = _verified_walk(verified["0.5 ms"], "compiled", monkeypatch, corrections)
     python, _ = _verified_walk(verified["0.5 ms"], "python")
-    # the double-support wrench loop acted (its 16 ms instants, the compiled chunks cut there), in
+    # the double-support wrench loop acted (its 32 ms instants, the compiled chunks cut there), in
     # double support only, and nothing of it is left in single support
-    assert len(corrections) >= round((compiled.time[-1] - compiled.time[0]) / 0.016) - 1
+    assert len(corrections) >= round((compiled.time[-1] - compiled.time[0]) / 0.032) - 1
     acting = [np.abs(ff).max() for _, double, ff in corrections if double]
     assert max(acting) > 1e-3, "the loop moved the feed-forward [V]"
     assert all(np.abs(ff).max() == 0 for _, double, ff in corrections if not double)

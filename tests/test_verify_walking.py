@@ -50,8 +50,8 @@ simulator = "hybrid"
 step = "0.5 ms"
 start = "1.0 s"
 steps = 2
-wrench_bandwidth = "5 Hz"
-wrench_period = "16 ms"
+wrench_bandwidth = "2.5 Hz"
+wrench_period = "32 ms"
 [verify.sensors]
 motor_encoder_counts = 16384
 joint_encoder_counts = 16384
@@ -227,7 +227,8 @@ def test_planned_transition_rule_keeps_unplanned_rotations():
 
 def test_a_hand_set_unplanned_rotation_fails_foot_contact(target, step_run):
     """The walk's own events against a rotation set by hand in the middle of the double support
-    (the right sole at its full load): only that one is new among the unplanned events."""
+    (the right sole at its full load): that one is counted, while some of the walk's own (its soles
+    at a few newtons next to their lift-off and touchdown) are not."""
     from dataclasses import replace
 
     from compliantctl.contact.events import ContactEvent
@@ -243,6 +244,11 @@ def test_a_hand_set_unplanned_rotation_fails_foot_contact(target, step_run):
     bad = replace(tr, hybrid=replace(h, events=tuple(sorted(h.events + (hand,), key=lambda e: e.time))))
     after = walking_metrics(bad, step_run.model, definition).contact_events
     assert len(after) == len(before) + 1 and any(e.startswith("2.6500 s r_sole rotation") for e in after)
+    # and the walk's own rolling and sliding at a few newtons next to its lift-off and touchdown are
+    # its planned transitions (before the rule every one of them counted)
+    rolling = [e for e in h.events if e.kind in ("rotation", "slip")]
+    counted = [e for e in before if " rotation: " in e or " slip: " in e]
+    assert len(counted) < len(rolling), (counted, rolling)
 
 
 STANDING = SHORT.split("[verify.spec]")[0].replace('duration = "1.9 s"', 'duration = "4.3 s"') + """[verify.spec]
@@ -262,7 +268,7 @@ def test_the_wrench_loop_takes_out_the_closed_chains_squeeze_in_standing(gains):
     the double-support wrench loop (the servo before it) the soles squeeze each other more and more —
     the motor-angle servos' integrators wind up against a chain that cannot move; the left sole's
     largest shear and twist over the last 0.3 s measured 18.5 N and 17.8 N m (growing), with the
-    loop 4.2 N and 3.7 N m (its 5 Hz integrator holding the split's wrench against the servo's
+    loop 4.4 N and 3.7 N m (its 2.5 Hz integrator holding the split's wrench against the servo's
     ripple)."""
     scen = gains.parent / "standing.toml"
     scen.write_text(STANDING)

@@ -110,6 +110,17 @@ class SampledController(Protocol):
     ----------
     sample_time : float
         T_s [s]; the RK4 step must divide it.
+
+    Notes
+    -----
+    A controller may also close a slower loop on the soles' wrenches: with an attribute
+    ``wrench_sample_time`` (a whole number of T_s [s], or None) and a method
+    ``observe_wrenches(time, double, right_wrench, left_wrench)``, the simulator calls the method
+    at every multiple of that period, after the update there, with the wrenches recorded at that
+    instant (the ground's force [N] and moment [N m] on each sole in its axes about its origin;
+    NaN for a sole off the ground) on either path; the compiled chunks stop at those instants
+    (what the controller computes from them is known over the next period:
+    :class:`compliantctl.verify.walking_run.JointServo`'s wrench loop).
     """
 
     sample_time: float

@@ -284,3 +284,24 @@ def test_the_wrench_loop_takes_out_the_closed_chains_squeeze_in_standing(gains):
     shear_off, twist_off, _ = ends["no-loop"]
     assert shear_off > 10.0 and twist_off > 10.0, ends
     assert shear < 0.4 * shear_off and twist < 0.4 * twist_off and shear < 0.1 * normal, ends
+
+
+def test_wrench_loop_options_are_checked(target):
+    """A negative crossover, a loop without its plan and a period that is not a whole number of the
+    servo's samples: named errors."""
+    from compliantctl.errors import ScenarioError
+    from compliantctl.verify.scenarios.scenario import HybridOptions, SensorOptions
+    from compliantctl.verify.walking_run import JointServo
+    with pytest.raises(ScenarioError, match="wrench_bandwidth"):
+        HybridOptions(wrench_bandwidth=-1.0)
+    definition = target.verify.scenarios[0]
+    sensors = SensorOptions.from_mapping(definition.sensors, "sensors")
+    args = (target.controller, target.model, definition.walking_pattern, sensors, 5, 10)
+    with pytest.raises(ScenarioError, match="sole plan"):
+        JointServo(*args, wrench_bandwidth=2.0)
+    from compliantctl.hybrid.support_split import SolePlan
+    n = len(target.model.params.joint_names)
+    plan = SolePlan(time=np.array([0.0, 1.0]), left_wrench=np.zeros((2, 6)), torque_map=np.zeros((2, n, 6)),
+                    normal_forces=np.ones((2, 2)), right_wrench=np.zeros((2, 6)), sole_offset=np.zeros((2, 3)))
+    with pytest.raises(ScenarioError, match="0.0015 s is not a whole number"):
+        JointServo(*args, sole_plan=plan, wrench_bandwidth=2.0, wrench_period=1.5e-3)

@@ -50,6 +50,8 @@ simulator = "hybrid"
 step = "0.5 ms"
 start = "1.0 s"
 steps = 2
+wrench_bandwidth = "2.5 Hz"
+wrench_period = "32 ms"
 [verify.sensors]
 motor_encoder_counts = 16384
 joint_encoder_counts = 16384
@@ -75,16 +77,21 @@ parameters = {{ "links[pelvis].mass" = {{ scale = 1.3 }} }}
 
 
 @pytest.fixture(scope="module")
-def target(tmp_path_factory):
+def gains(tmp_path_factory):
     folder = tmp_path_factory.mktemp("walk")
     grid, designer.GRID_POINTS = designer.GRID_POINTS, 60   # the margins' grid only: the controller is the same
     try:
         result = designer.design(read_design(DESIGNS / "ccub-walk-tracking.toml"))
     finally:
         designer.GRID_POINTS = grid
-    gains = folder / "gains.json"
-    write_gains(result.gains, gains, "json")
-    scen = folder / "walk-verify.toml"
+    path = folder / "gains.json"
+    write_gains(result.gains, path, "json")
+    return path
+
+
+@pytest.fixture(scope="module")
+def target(gains):
+    scen = gains.parent / "walk-verify.toml"
     scen.write_text(SHORT)
     return load_target(gains, scen)
 
@@ -156,8 +163,9 @@ def test_a_heavier_pelvis_fails_only_the_feet_and_the_cable_ankle_sags_by_its_ex
     assert failed == {n for n, c in nominal.items() if not c.passed} == {"foot_contact"}, checks
     assert run.trajectory.hybrid.fall is None
     # the body's centre of mass moves towards the pelvis's (the pattern planned the nominal one):
-    # the ZMP margin shrinks (29.5 -> 19.3 mm when measured) but stays above the 5 mm limit
-    assert checks["zmp_margin"].value < nominal["zmp_margin"].value - 0.005, (checks["zmp_margin"], nominal["zmp_margin"])
+    # the ZMP margin shrinks (29.5 -> 25.3 mm when measured with the wrench loop, which shares the extra
+    # weight by the planned split; 29.5 -> 19.3 mm without it) but stays above the 5 mm limit
+    assert checks["zmp_margin"].value < nominal["zmp_margin"].value - 0.002, (checks["zmp_margin"], nominal["zmp_margin"])
     # why the tracking error grows at the series-elastic ankle pitch: the servo holds the motor
     # angle the nominal pattern asks for, so the extra ankle torque deflects the cable drive
     # (k at the wheel, transmission r = 1.25) and the joint follows: Δθ = −Δτ_s / (k r)
@@ -189,3 +197,111 @@ def test_the_report_draws_the_walking_plots_and_lists_the_drive_effects(target, 
     summary = (out / "summary.md").read_text()
     assert "voltage saturation" in summary and "backlash (not in the hybrid simulator)" in summary
     assert "touchdown_torque" in (out / "metrics.json").read_text()
+
+
+def test_planned_transition_rule_keeps_unplanned_rotations():
+    """foot_contact's rule (walking_run.planned_transition): a sole's event at low load inside its
+    transition window is its planned unloading or loading; the same event loaded, or outside the
+    window, is not. The plan: the left sole lifts at 1.3 s, lands at 2.54 s (planned 2.5 s)."""
+    from compliantctl.hybrid import planned_lift_offs
+    from compliantctl.verify.walking_run import TRANSITION_LOAD, planned_transition, planned_touchdowns
+    time = np.array([1.0, 1.295, 1.3, 2.495, 2.5, 2.8])
+    phase = np.array(["double", "double", "single_right", "single_right", "double", "double"])
+    lift_offs, planned = planned_lift_offs(time, phase), planned_touchdowns(time, phase)
+    assert planned == (("left", 2.5),)
+    landed = (("left", 2.54),)
+    low, loaded = 0.5 * TRANSITION_LOAD, 2 * TRANSITION_LOAD
+
+    def judged(t, kind, side="left", load=low):
+        return planned_transition(t, kind, side, load, lift_offs, landed, planned, 0.05)
+
+    assert judged(1.27, "rotation") and judged(1.299, "slip"), "unloading in the last 50 ms before the lift-off"
+    assert not judged(1.27, "rotation", load=loaded), "a loaded sole rotating before its lift-off"
+    assert not judged(1.2, "rotation"), "100 ms before the lift-off: not the transition"
+    assert not judged(1.27, "rotation", side="right"), "the other sole does not lift"
+    assert judged(1.26, "lift_off", load=loaded) and not judged(1.2, "lift_off"), "an early lift-off: 50 ms, as before"
+    assert judged(2.54, "slip") and judged(2.589, "rotation"), "loading: 50 ms past the later touchdown (2.54 s)"
+    assert not judged(2.6, "rotation") and not judged(2.56, "slip", load=loaded)
+    assert not judged(2.52, "rotation"), "before its touchdown the sole does not hold"
+
+
+def test_a_hand_set_unplanned_rotation_fails_foot_contact(target, step_run):
+    """The walk's own events against a rotation set by hand in the middle of the double support
+    (the right sole at its full load): that one is counted, while some of the walk's own (its soles
+    at a few newtons next to their lift-off and touchdown) are not."""
+    from dataclasses import replace
+
+    from compliantctl.contact.events import ContactEvent
+    from compliantctl.verify.walking_run import walking_metrics
+    definition = target.verify.scenarios[0]
+    tr = step_run.trajectory
+    h = tr.hybrid
+    before = walking_metrics(tr, step_run.model, definition).contact_events
+    t = 2.65  # the double support after the left sole's touchdown (2.54 s) and before the exchange (2.77 s)
+    i = int(np.searchsorted(h.time, t))
+    assert h.phase[i] == "double" and h.right_force[i, 2] > 0.3 * (h.right_force[i, 2] + h.left_force[i, 2])
+    hand = ContactEvent(t, "r_sole", "rotation", "about edge 1", "set by hand", ())
+    bad = replace(tr, hybrid=replace(h, events=tuple(sorted(h.events + (hand,), key=lambda e: e.time))))
+    after = walking_metrics(bad, step_run.model, definition).contact_events
+    assert len(after) == len(before) + 1 and any(e.startswith("2.6500 s r_sole rotation") for e in after)
+    # and the walk's own rolling and sliding at a few newtons next to its lift-off and touchdown are
+    # its planned transitions (before the rule every one of them counted)
+    rolling = [e for e in h.events if e.kind in ("rotation", "slip")]
+    counted = [e for e in before if " rotation: " in e or " slip: " in e]
+    assert len(counted) < len(rolling), (counted, rolling)
+
+
+STANDING = SHORT.split("[verify.spec]")[0].replace('duration = "1.9 s"', 'duration = "4.3 s"') + """[verify.spec]
+stable = false
+friction_coefficient = 0.8
+[[verify.scenario]]
+name = "loop"
+[[verify.scenario]]
+name = "no-loop"
+[verify.scenario.hybrid]
+wrench_bandwidth = "0 Hz"
+"""
+
+
+def test_the_wrench_loop_takes_out_the_closed_chains_squeeze_in_standing(gains):
+    """The 2-step walk to 1.3 s into its final standing (the right sole lands at 4.0 s): without
+    the double-support wrench loop (the servo before it) the soles squeeze each other more and more —
+    the motor-angle servos' integrators wind up against a chain that cannot move; the left sole's
+    largest shear and twist over the last 0.3 s measured 18.5 N and 17.8 N m (growing), with the
+    loop 4.4 N and 3.7 N m (its 2.5 Hz integrator holding the split's wrench against the servo's
+    ripple)."""
+    scen = gains.parent / "standing.toml"
+    scen.write_text(STANDING)
+    t = load_target(gains, scen)
+    ends = {}
+    for definition in t.verify.scenarios:
+        h = run_scenario(t.model, t.controller, definition).trajectory.hybrid
+        assert h.fall is None and h.phases[-1].phase == "double"
+        late = h.time > h.time[-1] - 0.3
+        ends[definition.name] = (np.abs(h.left_force[late, 1]).max(), np.abs(h.left_moment[late, 2]).max(),
+                                 h.left_force[late, 2].min())
+    shear, twist, normal = ends["loop"]
+    shear_off, twist_off, _ = ends["no-loop"]
+    assert shear_off > 10.0 and twist_off > 10.0, ends
+    assert shear < 0.4 * shear_off and twist < 0.4 * twist_off and shear < 0.1 * normal, ends
+
+
+def test_wrench_loop_options_are_checked(target):
+    """A negative crossover, a loop without its plan and a period that is not a whole number of the
+    servo's samples: named errors."""
+    from compliantctl.errors import ScenarioError
+    from compliantctl.verify.scenarios.scenario import HybridOptions, SensorOptions
+    from compliantctl.verify.walking_run import JointServo
+    with pytest.raises(ScenarioError, match="wrench_bandwidth"):
+        HybridOptions(wrench_bandwidth=-1.0)
+    definition = target.verify.scenarios[0]
+    sensors = SensorOptions.from_mapping(definition.sensors, "sensors")
+    args = (target.controller, target.model, definition.walking_pattern, sensors, 5, 10)
+    with pytest.raises(ScenarioError, match="sole plan"):
+        JointServo(*args, wrench_bandwidth=2.0)
+    from compliantctl.hybrid.support_split import SolePlan
+    n = len(target.model.params.joint_names)
+    plan = SolePlan(time=np.array([0.0, 1.0]), left_wrench=np.zeros((2, 6)), torque_map=np.zeros((2, n, 6)),
+                    normal_forces=np.ones((2, 2)), right_wrench=np.zeros((2, 6)), sole_offset=np.zeros((2, 3)))
+    with pytest.raises(ScenarioError, match="0.0015 s is not a whole number"):
+        JointServo(*args, sole_plan=plan, wrench_bandwidth=2.0, wrench_period=1.5e-3)

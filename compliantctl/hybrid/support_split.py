@@ -184,8 +184,16 @@ def split_with_sole_plan(pattern, params, foot, *, mu: float, margin: float = 0.
 
     Parameters
     ----------
-    pattern, params, foot, mu, margin
-        As :func:`admissible_split` [SI].
+    pattern : PatternTrajectory
+        A walking pattern of ``params``' legs (its joints in ``params``' order).
+    params : compliantctl.legs.linearize.LegsParams
+        The legs (their soles ``support.right_sole`` / ``left_sole``, drives).
+    foot : FootGeometry
+        The soles [m].
+    mu : float
+        Friction coefficient [-].
+    margin : float, optional
+        How far inside its sole each centre of pressure must stay [m] (default 1 cm).
     admissible : bool, optional
         Re-split admissibly (default; as :func:`admissible_split`) or keep the pattern's own
         torques (its least-‖τ‖ split: λ_l is then the member of the family they are).

@@ -6,6 +6,8 @@ mode is one CasADi graph of x = [θ, θm, θ', θm'] and the command u (the plan
 
 * the drives as :func:`~compliantctl.legs.fast_dynamics.casadi_legs_dynamics`: τ_s = φ(δ) + B δ',
   τ = Rᵀ τ_s − b ∘ θ', J_m θm'' = T_m − τ_s − B_mm θm', T_m = u or (N K_t / R_m)(u − N K_b θm');
+  with :class:`~compliantctl.legs.actuator_effects.ActuatorEffects` the gearbox backlash in τ_s
+  and the cogging τ_c on the motors, as :class:`~compliantctl.legs.nonlinear.LegsDynamics`;
 * the welded chain through adam (:func:`~compliantctl.legs.fast_dynamics.welded_expressions`):
   M₁ a_f = N₁ᵀ(Sᵀτ − h − M [a_b; 0]);
 * in double support the closing sole's wrench eliminated as :meth:`LegsDynamics.joint_accelerations`,
@@ -87,10 +89,11 @@ def _sample_size(n: int) -> int:
 @functools.cache
 def _sources() -> str:
     return source_digest("hybrid/compiled_modes.py", "hybrid/drive_law.py", "legs/fast_dynamics.py",
-                         "legs/actuators.py", "parts/stiffness.py")
+                         "legs/actuators.py", "legs/actuator_effects.py", "parts/stiffness.py", "parts/backlash.py",
+                         "parts/cogging.py")
 
 
-def casadi_mode_functions(params, double: bool, corners: np.ndarray) -> dict:
+def casadi_mode_functions(params, double: bool, corners: np.ndarray, effects=None) -> dict:
     """The CasADi functions of one support mode (module docstring).
 
     Parameters
@@ -102,6 +105,8 @@ def casadi_mode_functions(params, double: bool, corners: np.ndarray) -> dict:
         Double support (the swing sole held where it is).
     corners : ndarray, shape (m, 3)
         The sole's corners in its own frame [m] (the guard: the lowest one's height).
+    effects : ActuatorEffects, optional
+        The drives' backlash and cogging (:mod:`compliantctl.legs.actuator_effects`); default none.
 
     Returns
     -------
@@ -138,13 +143,20 @@ def casadi_mode_functions(params, double: bool, corners: np.ndarray) -> dict:
     r = transmission_matrix(acts, names)
     # the spring damping acts on θm' − R̄ θ' (seed 2.43; R̄ = R unless a drive has a damping_coupling row)
     delta, delta_rate = thm - r @ th, thmd - damping_transmission_matrix(acts, names) @ thd
-    spring = cs.vertcat(*[a.spring_torque(delta[j], ops=cs) + a.damping * delta_rate[j] for j, a in enumerate(acts)])
+    effects = effects.for_joints(names) if effects is not None and effects.active else None
+    if effects is None:
+        spring = cs.vertcat(*[a.spring_torque(delta[j], ops=cs) + a.damping * delta_rate[j]
+                              for j, a in enumerate(acts)])
+    else:  # behind each gearbox's backlash (legs.actuator_effects)
+        spring = cs.vertcat(*[effects.spring_torque(j, a, delta[j], delta_rate[j], ops=cs) for j, a in enumerate(acts)])
     tau = r.T @ spring - np.array([a.joint_damping for a in acts]) * thd
     drives = [a.drive for a in acts]
     if params.electrical == "torque":
         motor = u
     else:
         motor = np.array([d.voltage_gain for d in drives]) * u - np.array([d.back_emf_damping for d in drives]) * thmd
+    if effects is not None:
+        motor = motor - effects.cogging(thm, thmd, ops=cs)
     w = welded_expressions(cs, kd, stance, th, thd)
     n1, mass, bias, base_acc = w["n1"], w["mass"], w["bias"], w["base_acc"]
     rhs = n1.T @ (cs.vertcat(cs.SX.zeros(6), tau) - bias - mass[:, :6] @ base_acc)
@@ -289,7 +301,7 @@ _NAMES = ("hybrid_rate", "hybrid_sample", "hybrid_guard", "hybrid_step") + tuple
     + tuple(f"hybrid_held_chunk_{c}" for c in HELD_CHUNKS)
 
 
-def mode_key(params, double: bool, corners: np.ndarray) -> str:
+def mode_key(params, double: bool, corners: np.ndarray, effects=None) -> str:
     """The cache key of one mode's generated code: every number it depends on and the URDF's bytes.
 
     Parameters
@@ -298,6 +310,8 @@ def mode_key(params, double: bool, corners: np.ndarray) -> str:
     double : bool
     corners : ndarray, shape (m, 3)
         As :func:`casadi_mode_functions` [m].
+    effects : ActuatorEffects, optional
+        As :func:`casadi_mode_functions`.
 
     Returns
     -------
@@ -307,7 +321,8 @@ def mode_key(params, double: bool, corners: np.ndarray) -> str:
     import casadi as cs  # casadi: imported when the expressions are built (start-up time)
     parts = [tuple(params.joint_names), params.support.stance_frame, params.support.swing_frame, double,
              params.electrical, params.locked_joints, params.lock_unlisted, np.asarray(corners, float).tolist(),
-             cs.__version__, GRAVITY, _sources()]
+             cs.__version__, GRAVITY, _sources(),
+             effects.for_joints(params.joint_names).key() if effects is not None and effects.active else None]
     for a in params.actuators:
         curve = (a.curve.stiffnesses, a.curve.break_torques) if a.curve is not None else None
         d = a.drive
@@ -592,7 +607,8 @@ class ModeFunctions:
         return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
 
 
-def mode_functions(params, double: bool, corners: np.ndarray, *, compile_c: bool = True) -> ModeFunctions:
+def mode_functions(params, double: bool, corners: np.ndarray, *, compile_c: bool = True,
+                   effects=None) -> ModeFunctions:
     """The functions of one support mode, compiled to C through the compile cache when possible.
 
     Parameters
@@ -606,6 +622,8 @@ def mode_functions(params, double: bool, corners: np.ndarray, *, compile_c: bool
     compile_c : bool, optional
         Compile to C when a compiler is available (default); else, or when the compile fails,
         CasADi's virtual machine.
+    effects : ActuatorEffects, optional
+        The drives' backlash and cogging (:func:`casadi_mode_functions`); default none.
 
     Returns
     -------
@@ -620,20 +638,20 @@ def mode_functions(params, double: bool, corners: np.ndarray, *, compile_c: bool
     cc = c_compiler() if compile_c else None
     if cc is not None:
         try:
-            lib = compiled_library(f"hybrid_mode_{mode_key(params, double, corners)}",
-                                   lambda build: _write_source(build, params, double, corners), compiler=cc,
+            lib = compiled_library(f"hybrid_mode_{mode_key(params, double, corners, effects)}",
+                                   lambda build: _write_source(build, params, double, corners, effects), compiler=cc,
                                    flags=("-O2",))
             return ModeFunctions({}, lib, n)
         except CompileError as exc:  # the VM below computes the same numbers
             warnings.warn(f"compliantctl: {exc}; the hybrid simulator uses CasADi's virtual machine instead",
                           CompileCacheWarning, stacklevel=2)
-    return ModeFunctions(casadi_mode_functions(params, double, corners), None, n)
+    return ModeFunctions(casadi_mode_functions(params, double, corners, effects), None, n)
 
 
-def _write_source(build: Path, params, double: bool, corners: np.ndarray) -> Path:
+def _write_source(build: Path, params, double: bool, corners: np.ndarray, effects=None) -> Path:
     """The compile cache's ``write_source``: C for the mode's four functions in one file."""
     import casadi as cs  # casadi: imported when the expressions are built (start-up time)
-    functions = casadi_mode_functions(params, double, corners)
+    functions = casadi_mode_functions(params, double, corners, effects)
     gen = cs.CodeGenerator("hybrid_mode.c", {"with_header": False})
     for name in _NAMES:
         gen.add(functions[name.removeprefix("hybrid_")])

@@ -169,7 +169,7 @@ def _sources() -> str:
     return source_digest("hybrid/compiled_servo.py")
 
 
-def casadi_servo_functions(params, double: bool, corners: np.ndarray, nc: int, ny: int) -> dict:
+def casadi_servo_functions(params, double: bool, corners: np.ndarray, nc: int, ny: int, effects=None) -> dict:
     """The CasADi functions ``servo_chunk_<N>`` of one support mode and servo size (module docstring).
 
     Parameters
@@ -182,6 +182,8 @@ def casadi_servo_functions(params, double: bool, corners: np.ndarray, nc: int, n
         The sole's corners in its own frame [m].
     nc, ny : int
         The servo's states and measurements.
+    effects : ActuatorEffects, optional
+        The drives' backlash and cogging (:func:`~compliantctl.hybrid.compiled_modes.casadi_mode_functions`).
 
     Returns
     -------
@@ -193,7 +195,7 @@ def casadi_servo_functions(params, double: bool, corners: np.ndarray, nc: int, n
         (n, N); C, D, S, p0 and u0 in the mode's slot order; each output column one step's end.
     """
     import casadi as cs  # casadi: imported when the expressions are built (start-up time)
-    modes = casadi_mode_functions(params, double, corners)
+    modes = casadi_mode_functions(params, double, corners, effects)
     held_step, rate, drive_law = modes["held_step"], modes["rate"], modes["drive_law"]
     n = len(params.joint_names)
     sym = cs.MX.sym
@@ -377,7 +379,7 @@ def servo_constants(servo: LinearServo, slots: np.ndarray, columns: np.ndarray) 
 
 
 def servo_functions(params, double: bool, corners: np.ndarray, nc: int, ny: int, *,
-                    compile_c: bool = True) -> ServoFunctions:
+                    compile_c: bool = True, effects=None) -> ServoFunctions:
     """One mode's servo chunks, compiled to C through the compile cache when possible.
 
     Parameters
@@ -390,6 +392,8 @@ def servo_functions(params, double: bool, corners: np.ndarray, nc: int, ny: int,
         The servo's states and measurements.
     compile_c : bool, optional
         Compile when a compiler is available (default); else, or when the compile fails, CasADi's VM.
+    effects : ActuatorEffects, optional
+        As :func:`casadi_servo_functions`.
 
     Returns
     -------
@@ -398,22 +402,22 @@ def servo_functions(params, double: bool, corners: np.ndarray, nc: int, ny: int,
     n = len(params.joint_names)
     cc = c_compiler() if compile_c else None
     if cc is not None:
-        key = hashlib.sha256(f"{mode_key(params, double, corners)} {nc} {ny} {_sources()}".encode()).hexdigest()[:16]
+        key = hashlib.sha256(f"{mode_key(params, double, corners, effects)} {nc} {ny} {_sources()}".encode()).hexdigest()[:16]
         try:
             lib = compiled_library(f"hybrid_servo_{key}",
-                                   lambda build: _write_source(build, params, double, corners, nc, ny), compiler=cc,
+                                   lambda build: _write_source(build, params, double, corners, nc, ny, effects), compiler=cc,
                                    flags=("-O2",))
             return ServoFunctions({}, lib, n, nc, ny)
         except CompileError as exc:  # the VM below computes the same numbers
             warnings.warn(f"compliantctl: {exc}; the hybrid servo chunks use CasADi's virtual machine instead",
                           CompileCacheWarning, stacklevel=2)
-    return ServoFunctions(casadi_servo_functions(params, double, corners, nc, ny), None, n, nc, ny)
+    return ServoFunctions(casadi_servo_functions(params, double, corners, nc, ny, effects), None, n, nc, ny)
 
 
-def _write_source(build: Path, params, double: bool, corners: np.ndarray, nc: int, ny: int) -> Path:
+def _write_source(build: Path, params, double: bool, corners: np.ndarray, nc: int, ny: int, effects=None) -> Path:
     """The compile cache's ``write_source``: C for the servo chunks in one file."""
     import casadi as cs  # casadi: imported when the expressions are built (start-up time)
-    functions = casadi_servo_functions(params, double, corners, nc, ny)
+    functions = casadi_servo_functions(params, double, corners, nc, ny, effects)
     gen = cs.CodeGenerator("hybrid_servo.c", {"with_header": False})
     for size in SERVO_CHUNKS:
         gen.add(functions[f"servo_chunk_{size}"])

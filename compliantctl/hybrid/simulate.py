@@ -86,6 +86,7 @@ from ..contact import ContactWrench, FallReport, SolePolygon, admissibility, che
 from ..errors import ParameterError
 from ..legs.hybrid_events import CubicHermite, locate_crossing, touchdown_guard
 from ..legs.impact_map import touchdown_state
+from ..legs.actuator_effects import ActuatorEffects
 from ..legs.nonlinear import LegsDynamics
 from ..legs.support import Support, closure_jacobian, stance_basis, welded_configuration
 from ..legs.engine import MissingDependencyError
@@ -198,7 +199,8 @@ class _Mode:
     or None (the Pinocchio path).
     """
 
-    def __init__(self, params, double: bool, canonical: tuple[str, ...], corners: np.ndarray, compiled: bool):
+    def __init__(self, params, double: bool, canonical: tuple[str, ...], corners: np.ndarray, compiled: bool,
+                 effects=None):
         sup = params.support
         self.params = params
         self.stance, self.other = sup.stance_frame, sup.swing_frame
@@ -206,12 +208,13 @@ class _Mode:
         dyn_params = params if not double else replace(
             params, support=Support(mode="double", right_sole=self.stance, left_sole=self.other),
             independent=None, saved_operating_point=None)
-        self.dyn = LegsDynamics(dyn_params)
+        self.dyn = LegsDynamics(dyn_params, effects=effects)
+        self.effects = effects
         self.engine = params.engine()
         self.n = len(params.joint_names)
         self.slots = np.array([canonical.index(j) for j in params.joint_names])
         self.label = "double" if double else sup.mode
-        self.fast = mode_functions(params, double, corners) if compiled else None
+        self.fast = mode_functions(params, double, corners, effects=effects) if compiled else None
         n = self.n
         self._columns = np.concatenate([b * n + self.slots for b in range(4)])
         self._gain = (None, None)
@@ -397,7 +400,8 @@ def simulate_hybrid(params, initial_state: np.ndarray,
                     start_time: float, end_time: float, lift_offs: tuple[LiftOff, ...] = (),
                     initial_double: bool = True, world_from_stance=None,
                     settings: HybridSettings = HybridSettings(),
-                    drive_effects: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> HybridRun:
+                    drive_effects: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+                    actuator_effects: ActuatorEffects | None = None) -> HybridRun:
     """Run the legs through their support phases (module docstring).
 
     Parameters
@@ -427,6 +431,11 @@ def simulate_hybrid(params, initial_state: np.ndarray,
         ``drive_effects(commands, theta_m_dot) → commands`` (each (n,), run order): what the
         drives' equations see for the controller's commands at the motor rates θm' [rad/s];
         default the commands themselves.
+    actuator_effects : ActuatorEffects, optional
+        The drives' gearbox backlash and motor cogging in the springs and on the motors
+        (:mod:`compliantctl.legs.actuator_effects`), in every support, compiled and Python paths
+        alike; default ``drive_effects.actuator_effects`` when it has one
+        (:class:`~compliantctl.verify.hybrid_drives.DriveEffects`), else none.
 
     Returns
     -------
@@ -450,6 +459,8 @@ def simulate_hybrid(params, initial_state: np.ndarray,
         raise ParameterError(f"hybrid simulation: end_time {end_time} s must be after start_time {start_time} s")
     s = settings
     h = s.step
+    if actuator_effects is None:
+        actuator_effects = getattr(drive_effects, "actuator_effects", None)
     sampled = isinstance(controller, SampledController)
     if sampled:
         ratio = float(controller.sample_time) / h
@@ -478,12 +489,13 @@ def simulate_hybrid(params, initial_state: np.ndarray,
     def mode_for(p, double):
         key = (p.support.stance_frame, double)
         if key not in modes:
-            modes[key] = _Mode(p, double, canonical, corners, compiled)
+            modes[key] = _Mode(p, double, canonical, corners, compiled, actuator_effects)
             m = modes[key]
             if drive_law is not None:
                 m.drive_law = np.ascontiguousarray(drive_law[:, m.slots])
             if servo is not None:
-                m.servo = servo_functions(p, double, corners, servo.A.shape[0], len(servo.rows))
+                m.servo = servo_functions(p, double, corners, servo.A.shape[0], len(servo.rows),
+                                          effects=actuator_effects)
                 m.servo_constants = servo_constants(servo, m.slots, m._columns)
         return modes[key]
 

@@ -16,6 +16,10 @@ in joint space, with a pseudo-inverse where the closure is redundant:
     θ'' = a_f − M_1⁻¹ J_2ᵀ (J_2 M_1⁻¹ J_2ᵀ)⁺ (J_2 a_f + γ_2)
 
 (a_f: the welded chain's acceleration without the closing foot).
+
+With :class:`~compliantctl.legs.actuator_effects.ActuatorEffects` (``effects``) the springs see
+the gearbox backlash, τ_s,j = T_j(z_j(δ_j)) + B_j z_j'(δ_j) δ_j', and the motors their cogging,
+J_m θm'' + B_mm θm' + τ_s + τ_c = T_m (the hybrid simulator's drives).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
+from .actuator_effects import ActuatorEffects
 from .actuators import damping_transmission_matrix, transmission_matrix
 from .linearize import LegsParams
 from .operating_point import OperatingPoint
@@ -38,9 +43,11 @@ class LegsDynamics:
     Parameters
     ----------
     params : LegsParams
+    effects : ActuatorEffects, optional
+        The drives' backlash and cogging (module docstring), any joint order; default none.
     """
 
-    def __init__(self, params: LegsParams):
+    def __init__(self, params: LegsParams, *, effects: ActuatorEffects | None = None):
         if params.electrical == "voltage_inductance":
             raise ParameterError("LegsDynamics: the winding-current model is not covered; use torque or voltage")
         self.params = params
@@ -59,13 +66,15 @@ class LegsDynamics:
         self._viscous = np.array([d.viscous_damping for d in drives])
         self._voltage_gain = np.array([d.voltage_gain for d in drives])
         self._back_emf = np.array([d.back_emf_damping for d in drives])
+        self.effects = effects.for_joints(params.joint_names) if effects is not None and effects.active else None
 
     # ------------------------------------------------------------------ parts
     def spring_torques(self, theta, theta_m, theta_dot, theta_m_dot) -> np.ndarray:
         """τ_s (n,) [N m] of every drive's spring.
 
         τ_s = φ(δ) + B (θm' − R̄ θ') with δ = θm − R θ (seed 2.42–2.43): φ linear, or the harmonic
-        drive's stiffness curve where the actuator uses it; R̄ = R unless a drive has a
+        drive's stiffness curve where the actuator uses it, behind the gearbox backlash with effects
+        (module docstring); R̄ = R unless a drive has a
         ``damping_coupling`` row (:func:`~compliantctl.legs.actuators.damping_transmission_matrix`).
 
         Parameters
@@ -86,6 +95,8 @@ class LegsDynamics:
         """
         delta = theta_m - self.transmission @ theta
         rate = theta_m_dot - self.damping_transmission @ theta_dot
+        if self.effects is not None:
+            return np.array([self.effects.spring_torque(j, a, delta[j], rate[j]) for j, a in enumerate(self.actuators)])
         elastic = self._stiffness * delta
         for j in self._curved:
             elastic[j] = self.actuators[j].spring_torque(delta[j])
@@ -198,6 +209,8 @@ class LegsDynamics:
             tau = tau + load_torque
         theta_ddot = self.joint_accelerations(theta, theta_dot, tau)
         tm = self.motor_torques(command, theta_m_dot)
+        if self.effects is not None:
+            tm = tm - self.effects.cogging(theta_m, theta_m_dot)
         theta_m_ddot = (tm - spring - self._viscous * theta_m_dot) / self._rotor_inertia
         return theta_ddot, theta_m_ddot
 

@@ -20,9 +20,16 @@ T_m / N K_t). Viscous motor friction is already in ``LegsDynamics`` (B_mm). The 
 :mod:`compliantctl.hybrid.drive_law` (the compiled hybrid chunks evaluate it in C with
 :attr:`DriveEffects.law_parameters`).
 
-Not included (listed by :attr:`DriveEffects.left_out`): gear backlash (a dead zone in the
-spring law, which ``LegsDynamics`` owns), motor cogging, the winding inductance (``LegsDynamics``
-has no current state), and the stick–slip friction model (the tanh law is used instead).
+The gearbox backlash (the smoothed dead zone in each spring's deflection) and the motor cogging
+(averaged over the step with ``cogging_average``) act in the springs and on the motors
+(:attr:`DriveEffects.actuator_effects`, :mod:`compliantctl.legs.actuator_effects`, from the
+engine's own :class:`~compliantctl.verify.engine.nonlinear_plant.SpringLaw` half gaps and corners
+and :class:`~compliantctl.verify.engine.nonlinear_plant.DriveLaw` cogging amplitudes and wave
+numbers): the hybrid simulator passes them to every support mode.
+
+Not included (listed by :attr:`DriveEffects.left_out`): the winding inductance (the current is
+quasi-static, i = (V − N K_b θm')/R_m: docs/hybrid.md, "Drive effects", says why), and the
+stick–slip friction model (the tanh law is used instead).
 """
 
 from __future__ import annotations
@@ -32,6 +39,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..hybrid.drive_law import DRIVE_LAW_ROWS, equivalent_commands, motor_torques
+from ..legs.actuator_effects import ActuatorEffects
 from ..legs.model import LegsModel
 from .engine.nonlinear_plant import nonlinear_plant
 from .scenarios.scenario import NonlinearOptions
@@ -56,6 +64,8 @@ class DriveEffects:
         F_c [N m] and v_s [rad/s] of the tanh friction law.
     included, left_out : tuple of str
         The effects applied and the engine's effects not in the hybrid run.
+    actuator_effects : ActuatorEffects or None
+        The gearbox backlash and the motor cogging the springs and motors see (None: neither).
     """
 
     joint_names: tuple[str, ...]
@@ -69,6 +79,7 @@ class DriveEffects:
     friction_velocity: np.ndarray
     included: tuple[str, ...]
     left_out: tuple[str, ...]
+    actuator_effects: ActuatorEffects | None = None
 
     def currents(self, commands: np.ndarray, theta_m_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The winding currents, and where the supply and the current limit clip.
@@ -159,10 +170,11 @@ def drive_effects(model: LegsModel, options: NonlinearOptions, step: float) -> D
     model : LegsModel
         The legs (their drives' catalog data).
     options : NonlinearOptions
-        The scenario's effects (voltage saturation, current limit, friction: their switches).
+        The scenario's effects (voltage saturation, current limit, friction, backlash, cogging:
+        their switches).
     step : float
         The hybrid simulator's step h [s] (the tanh friction velocity v_s = 2 h F_c / J_m, the
-        engine's rule).
+        engine's rule; the step the cogging torque is averaged over with ``cogging_average``).
 
     Returns
     -------
@@ -177,10 +189,23 @@ def drive_effects(model: LegsModel, options: NonlinearOptions, step: float) -> D
                      ("current limit", options.current_limit), ("motor Coulomb friction (tanh)", options.friction)):
         (included if on else left_out).append(name if on else f"{name} (switched off)")
     included += ["gearbox stiffness curve (LegsDynamics)", "motor viscous friction and back-EMF (LegsDynamics)"]
-    for name, on in (("backlash", options.backlash), ("cogging", options.cogging),
-                     ("winding inductance", options.inductance)):
-        if on:
-            left_out.append(f"{name} (not in the hybrid simulator)")
+    names = tuple(model.joint_names)
+    gaps = {law.name: (law.half_gap, law.corner) for law in plant.springs}
+    cogging = {d.name: (d.cogging_amplitude, d.cogging_wavenumber) for d in laws}
+    effects = ActuatorEffects(
+        joint_names=names, half_gap=[gaps.get(j, (0.0, 0.0))[0] for j in names],
+        corner=[gaps.get(j, (0.0, 0.0))[1] for j in names],
+        cogging_amplitude=[cogging[j][0] for j in names], cogging_wavenumber=[cogging[j][1] for j in names],
+        cogging_step=step if options.cogging_average else 0.0)
+    for name, on, present in (("gearbox backlash (smoothed dead zone)", options.backlash, np.any(effects.half_gap > 0)),
+                              ("motor cogging" + (" (averaged over the step)" if options.cogging_average else ""),
+                               options.cogging, np.any(effects.cogging_amplitude != 0))):
+        if on and present:
+            included.append(name)
+        elif not on:
+            left_out.append(f"{name} (switched off)")
+    if options.inductance and model.electrical == "voltage":
+        left_out.append("winding inductance (quasi-static current: docs/hybrid.md)")
     if options.friction and options.friction_model == "stick_slip":
         left_out.append("stick-slip friction (the tanh law is used)")
     return DriveEffects(joint_names=tuple(model.joint_names), electrical=model.electrical if model.electrical == "torque"
@@ -188,4 +213,4 @@ def drive_effects(model: LegsModel, options: NonlinearOptions, step: float) -> D
                         torque_constant=arr("torque_constant"), back_emf_constant=arr("back_emf_constant"),
                         resistance=arr("resistance"), coulomb_torque=arr("coulomb_torque"),
                         friction_velocity=arr("friction_velocity"), included=tuple(included),
-                        left_out=tuple(left_out))
+                        left_out=tuple(left_out), actuator_effects=effects if effects.active else None)

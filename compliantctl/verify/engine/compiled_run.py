@@ -452,7 +452,8 @@ def _engine_source_hash() -> str:
     """Digest of the modules that shape the generated code (a changed engine never reuses a stale library)."""
     return source_digest("verify/engine/compiled_run.py", "verify/engine/dynamics.py", "verify/engine/nonlinear_plant.py", "verify/engine/sensors.py",
                          "verify/legs/simulation.py", "verify/legs/double_support.py", "verify/legs/adam.py",
-                         "legs/fast_dynamics.py", "legs/actuators.py", "parts/stiffness.py")
+                         "legs/fast_dynamics.py", "legs/actuators.py", "parts/stiffness.py", "parts/backlash.py",
+                         "parts/cogging.py")
 
 
 def exponentials(a: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from .no_graph import NO_GRAPH, PLACEHOLDER, algebra
+from ...parts.cogging import cogging_torque
 from .nonlinear_plant import NonlinearPlant, gap_curve_torque
 
 __all__ = ["ParameterPack", "Split", "symbolic_dynamics", "dynamics_with_parts", "actuator_split", "generic_split",
@@ -464,12 +465,11 @@ def _drive_terms(plant: NonlinearPlant, pack: ParameterPack, j: int, dr: Any, x:
     tau_c = ca.SX(0.0)
     pack.flag(f"drive{j}_cogging_average", plant.options.cogging_average)
     if dr.cogging_amplitude != 0:
+        # the mean over the step along q + w s, |s| <= h/2, with cogging_average (parts.cogging)
         kq = pack.scalar(f"drive{j}_cogk", dr.cogging_wavenumber)
-        tau_c = pack.scalar(f"drive{j}_cog", dr.cogging_amplitude) * ca.sin(kq * q[ci])
-        if plant.options.cogging_average:
-            # mean over the step along q + w s, |s| <= h/2: sin(k q) sinc(k w h/2)
-            arg = 0.5 * kq * w * pack.scalar("step_cogging", plant.step)
-            tau_c = tau_c * ca.if_else(ca.fabs(arg) < 1e-4, 1 - arg * arg / 6, ca.sin(arg) / arg)
+        amplitude = pack.scalar(f"drive{j}_cog", dr.cogging_amplitude)
+        step = pack.scalar("step_cogging", plant.step) if plant.options.cogging_average else None
+        tau_c = cogging_torque(q[ci], w, amplitude, kq, step, ops=ca)
     sig[f"tau_motor_{dr.name}"] = tau_m
     sig[f"tau_friction_{dr.name}"] = tau_f
     sig[f"tau_cogging_{dr.name}"] = tau_c

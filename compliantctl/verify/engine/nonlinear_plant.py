@@ -76,7 +76,8 @@ import numpy as np
 
 from ...errors import ParameterError
 from ...parts.drive import Drive
-from ...parts.stiffness import StiffnessCurve, curve_torque
+from ...parts.backlash import _dead_zone_and_slope, dead_zone, dead_zone_slope, gap_curve_torque
+from ...parts.stiffness import StiffnessCurve
 from ...plants.model import CompliantModel, Spring
 from ...plants.trim import holding_currents
 from ..scenarios.scenario import NonlinearOptions
@@ -86,88 +87,6 @@ __all__ = ["SpringLaw", "DriveLaw", "NonlinearPlant", "nonlinear_plant", "dead_z
 
 #: Share of a backlash spring's mode in the step bound (see :meth:`NonlinearPlant.remainder_rate`).
 BACKLASH_RATE_WEIGHT = 0.2
-
-
-def _dead_zone_and_slope(x: Any, half_gap: Any, corner: Any, sqrt: Any) -> tuple[Any, Any]:
-    """(z(x), dz/dx) of the smoothed dead zone, sharing the roots (one set in generated code)."""
-    a, b = x - half_gap, x + half_gap
-    e2 = corner * corner
-    root_a, root_b = sqrt(a * a + e2), sqrt(b * b + e2)
-    return 0.5 * (a + root_a) + 0.5 * (b - root_b), 0.5 * (1 + a / root_a) + 0.5 * (1 - b / root_b)
-
-
-def dead_zone(x: Any, half_gap: float, corner: float, sqrt=np.sqrt) -> Any:
-    """Smoothed dead zone z(x) of half width ``half_gap`` and corner radius ``corner`` (see module).
-
-    z(x) = ½[(x−h) + √((x−h)²+ε²)] + ½[(x+h) − √((x+h)²+ε²)].
-
-    Parameters
-    ----------
-    x : float, ndarray or casadi expression
-        Total deflection x [rad].
-    half_gap : float
-        Backlash half width h [rad].
-    corner : float
-        Corner radius ε [rad] (> 0; the dead zone is sharp as ε → 0).
-    sqrt : callable
-        Square root for the type of ``x`` (``numpy.sqrt`` or ``casadi.sqrt``).
-
-    Returns
-    -------
-    float, ndarray or casadi expression
-        Deflection z [rad] the spring sees (≈ 0 inside the gap, ≈ x ∓ h outside).
-    """
-    return _dead_zone_and_slope(x, half_gap, corner, sqrt)[0]
-
-
-def dead_zone_slope(x: Any, half_gap: float, corner: float, sqrt=np.sqrt) -> Any:
-    """dz/dx in [0, 1]: the fraction of the spring in contact.
-
-    Parameters
-    ----------
-    x : float, ndarray or casadi expression
-        Total deflection x [rad].
-    half_gap : float
-        Backlash half width h [rad].
-    corner : float
-        Corner radius ε [rad] (> 0).
-    sqrt : callable
-        Square root for the type of ``x`` (``numpy.sqrt`` or ``casadi.sqrt``).
-
-    Returns
-    -------
-    float, ndarray or casadi expression
-        Slope z'(x) [-]: about 0 inside the gap, about 1 in contact.
-    """
-    return _dead_zone_and_slope(x, half_gap, corner, sqrt)[1]
-
-
-def gap_curve_torque(x: Any, stiffnesses: Any, break_deflections: Any, gap: tuple[Any, Any] | None = None,
-                     ops: Any = np) -> tuple[Any, Any]:
-    """The spring law behind its backlash: (T(z(x)), z'(x)) for the total deflection x [rad].
-
-    Parameters
-    ----------
-    x : float, ndarray or casadi expression
-        Total deflection x [rad].
-    stiffnesses, break_deflections : sequence of float or casadi symbols
-        The curve (:func:`~compliantctl.parts.stiffness.curve_torque`): K₁..Kₙ [N m/rad],
-        φ₁..φₙ₋₁ [rad].
-    gap : (half_gap, corner) or None
-        Backlash half width h and corner radius ε [rad] (numbers or symbols); None: no
-        backlash (z = x, contact 1).
-    ops : module, optional
-        ``numpy`` or ``casadi`` (``fabs``, ``sign``, ``fmax``, ``sqrt``).
-
-    Returns
-    -------
-    torque, contact
-        T(z(x)) [N m] and the fraction in contact z'(x) in [0, 1].
-    """
-    if gap is None:
-        return curve_torque(x, stiffnesses, break_deflections, ops), 1.0
-    z, contact = _dead_zone_and_slope(x, gap[0], gap[1], ops.sqrt)
-    return curve_torque(z, stiffnesses, break_deflections, ops), contact
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -9,7 +9,8 @@ faster than real time on one core. The walk: the **verified walk** of
 designs/ccub-walk-tracking-verify.toml (the whole designs/ccub-walk.toml, 4 steps, from 0.5 s to
 9.3 s): the per-joint servo of designs/ccub-walk-tracking.toml sampled at 1 ms with its one-sample
 delay on quantised encoders, the drives with their stiffness curves, back-EMF, viscous and
-Coulomb friction, the supply and the current limit (compliantctl.verify.walking_run), RK4 at
+Coulomb friction, the gearbox backlash, the motor cogging, the supply and the current limit
+(compliantctl.verify.walking_run; the winding current quasi-static: docs/hybrid.md), RK4 at
 0.5 ms; touchdowns located in the step, impacts, exchanges, every sample's wrenches and the
 contact judgement. Only the simulation is timed (``WalkingTrajectory.wall_time`` and
 ``cpu_time``: not the pattern, its double-support split or the ZMP track). Timed in the same run,
@@ -18,6 +19,8 @@ alternately, best of ``--repeats``:
 - **compiled**: ``dynamics="compiled"`` — the servo, the drive law and the support mode in one
   generated C chunk of many samples (:mod:`compliantctl.hybrid.compiled_servo`; compiled before
   timing: cached);
+- **compiled without backlash and cogging**: the same with the scenario's ``backlash`` and
+  ``cogging`` switched off (the effects the hybrid simulator had before them: their cost);
 - **python**: ``dynamics="python"`` — the Pinocchio path with the servo and the drive effects in
   Python (``--python-repeats`` runs; slow);
 - **MuJoCo** (baseline, rigid actuators): the same URDF with a free-floating pelvis, a box under
@@ -41,6 +44,7 @@ import os
 import re
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -61,6 +65,8 @@ from compliantctl.walking.two_stage import generate_pattern
 REPO = Path(__file__).resolve().parents[1]
 START, END = 0.5, 9.3
 BANDWIDTH, DAMPING_RATIO = 2 * np.pi * 20.0, 0.7
+#: the scenario's effects without the gearbox backlash and the motor cogging (the hybrid simulator before them)
+NO_GAP_NO_COGGING = {"backlash": False, "cogging": False}
 
 
 def hybrid_walk(pattern, params, step, dynamics, end=END):
@@ -79,9 +85,14 @@ def verified_target(folder: Path):
     return load_target(gains, REPO / "designs" / "ccub-walk-tracking-verify.toml")
 
 
-def verified_walk(target, dynamics):
-    """The verified walk's simulation: (HybridRun, wall [s], CPU [s]) of the simulation only."""
-    _, trajectory = run_walking(target.model, target.controller, target.verify.scenarios[0], dynamics=dynamics)
+def verified_walk(target, dynamics, nonlinear=None):
+    """The verified walk's simulation: (HybridRun, wall [s], CPU [s]) of the simulation only.
+
+    ``nonlinear``: the scenario's effects switches replaced (None: the scenario's own)."""
+    definition = target.verify.scenarios[0]
+    if nonlinear is not None:
+        definition = replace(definition, nonlinear=nonlinear)
+    _, trajectory = run_walking(target.model, target.controller, definition, dynamics=dynamics)
     return trajectory.hybrid, trajectory.wall_time, trajectory.cpu_time
 
 
@@ -189,6 +200,7 @@ def main() -> None:
     params = target.model.params
     pattern = definition.walking_pattern
     verified_walk(target, "compiled")  # compile (cached) untimed
+    verified_walk(target, "compiled", NO_GAP_NO_COGGING)
     legs = compliantctl.load_plant(REPO / "plants" / "ccub-legs.toml").params
     pd_pattern = generate_pattern(read_pattern(REPO / "designs" / "ccub-walk.toml"), legs)
     hybrid_walk(pd_pattern, legs, step, "compiled", end=START + 10 * step)
@@ -203,6 +215,8 @@ def main() -> None:
         if i < args.repeats:
             outcome["compiled"], *t = verified_walk(target, "compiled")
             results.setdefault("compiled", []).append(t)
+            outcome["compiled_before"], *t = verified_walk(target, "compiled", NO_GAP_NO_COGGING)
+            results.setdefault("compiled_before", []).append(t)
             outcome["pattern_pd"], *t = timed(lambda: hybrid_walk(pd_pattern, legs, step, "compiled"))
             results.setdefault("pattern_pd", []).append(t)
             if mujoco_run is not None:
@@ -216,6 +230,7 @@ def main() -> None:
           f"after: {', '.join(f'{x:.2f}' for x in os.getloadavg())}; RK4 {step * 1e3:g} ms, from {start:g} s, "
           f"{simulated:.1f} s simulated")
     for name, label in (("compiled", "verified walk, compiled (servo + drive law in C)"),
+                        ("compiled_before", "verified walk, compiled, without backlash and cogging"),
                         ("python", "verified walk, Python path (Pinocchio, servo and drive effects in Python)"),
                         ("pattern_pd", "PatternPD walk, compiled (no drive effects)")):
         if name not in best:
@@ -223,6 +238,9 @@ def main() -> None:
         run, (wall, cpu) = outcome[name], best[name]
         print(f"{label}: {wall:.2f} s wall ({cpu:.2f} s CPU) -> {simulated / wall:.2f}x real time by wall, "
               f"{simulated / cpu:.2f}x by CPU; {_outcome(run)}")
+    if "compiled_before" in best:
+        print(f"the backlash and the cogging cost: compiled with / without them {best['compiled'][0] / best['compiled_before'][0]:.2f} "
+              f"by wall, {best['compiled'][1] / best['compiled_before'][1]:.2f} by CPU")
     if "python" in best:
         print(f"compiled / python: {best['python'][0] / best['compiled'][0]:.0f}x by wall, "
               f"{best['python'][1] / best['compiled'][1]:.0f}x by CPU")

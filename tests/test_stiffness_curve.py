@@ -149,6 +149,7 @@ CURVE_DATA_READERS = {
     ("verify/engine/nonlinear_plant.py", "break_deflections"): "SpringLaw hands its curve's breaks on",
     ("verify/engine/nonlinear_plant.py", "total_torque"): "SpringLaw passes its breaks to gap_curve_torque",
     ("verify/engine/dynamics.py", "_spring_terms"): "packs the breaks as parameters of gap_curve_torque",
+    ("legs/actuator_effects.py", "spring_torque"): "passes its actuator curve's breaks to gap_curve_torque (the backlash)",
     ("legs/fast_dynamics.py", "_step_key"): "the compile-cache key",
     ("hybrid/compiled_modes.py", "mode_key"): "the compile-cache key",
     ("impact/compiled.py", "parameter_vector"): "packs the breaks as parameters of curve_torque in the generated C",

@@ -99,7 +99,9 @@ def test_the_walk_goes_through_its_planned_phases(step_run):
     assert h.fall is None
     assert [p.phase for p in h.phases] == ["double", "single_right", "double", "single_left"], h.phases
     assert 1.25 <= h.phases[1].start <= 1.3, "lift-off at the plan (1.3 s) or up to 50 ms before"
-    assert len(h.touchdowns) == 1 and abs(h.touchdowns[0].time - 2.5) < 0.05
+    # the gearbox backlash: under load each joint lags its servoed motor by the half gap, and the
+    # slowly descending swing sole lands early (2.4422 s measured; 2.5316 s without backlash)
+    assert len(h.touchdowns) == 1 and 2.40 < h.touchdowns[0].time < 2.55
     assert len(h.exchanges) == 1 and 2.75 <= h.exchanges[0].time <= 2.8
 
 
@@ -156,8 +158,13 @@ def test_a_heavier_pelvis_fails_only_the_feet_and_the_cable_ankle_sags_by_its_ex
     assert failed == {n for n, c in nominal.items() if not c.passed} == {"foot_contact"}, checks
     assert run.trajectory.hybrid.fall is None
     # the body's centre of mass moves towards the pelvis's (the pattern planned the nominal one):
-    # the ZMP margin shrinks (29.5 -> 19.3 mm when measured) but stays above the 5 mm limit
-    assert checks["zmp_margin"].value < nominal["zmp_margin"].value - 0.005, (checks["zmp_margin"], nominal["zmp_margin"])
+    # the ZMP margin in the right single support shrinks (27.3 -> 25.2 mm when measured; without
+    # the gearbox backlash 29.5 -> 19.3 mm over the whole step) but stays above the 5 mm limit
+    def single_support_margin(tr):
+        inside = (tr.hybrid.time >= 1.35) & (tr.hybrid.time <= 2.40) & np.isfinite(tr.zmp_margin)
+        return float(np.min(tr.zmp_margin[inside]))
+    heavy_margin, nominal_margin = single_support_margin(run.trajectory), single_support_margin(step_run.trajectory)
+    assert 0.005 < heavy_margin < nominal_margin - 0.001, (heavy_margin, nominal_margin)
     # why the tracking error grows at the series-elastic ankle pitch: the servo holds the motor
     # angle the nominal pattern asks for, so the extra ankle torque deflects the cable drive
     # (k at the wheel, transmission r = 1.25) and the joint follows: Δθ = −Δτ_s / (k r)
@@ -165,7 +172,7 @@ def test_a_heavier_pelvis_fails_only_the_feet_and_the_cable_ankle_sags_by_its_ex
     i = params.joint_names.index("r_ankle_pitch")
     k = params.actuators[i].stiffness_at(0.0)
     r = transmission_matrix(params.actuators, params.joint_names)[i, i]
-    t = np.linspace(1.35, 2.45, 500)  # the right single support: lift-off 1.3 s, touchdown after 2.5 s
+    t = np.linspace(1.35, 2.40, 500)  # the right single support: lift-off 1.3 s, touchdown after 2.44 s
 
     def mean(tr, values):
         return float(np.mean(np.interp(t, tr.hybrid.time, values)))
@@ -187,5 +194,6 @@ def test_the_report_draws_the_walking_plots_and_lists_the_drive_effects(target, 
     for suffix in ("phases", "zmp", "forces", "touchdowns"):
         assert (out / f"step-{suffix}.png").stat().st_size > 1000, suffix
     summary = (out / "summary.md").read_text()
-    assert "voltage saturation" in summary and "backlash (not in the hybrid simulator)" in summary
+    assert "voltage saturation" in summary and "gearbox backlash" in summary and "cogging" in summary
+    assert "winding inductance (quasi-static current" in summary
     assert "touchdown_torque" in (out / "metrics.json").read_text()

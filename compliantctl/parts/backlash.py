@@ -19,11 +19,26 @@ import numpy as np
 
 from .stiffness import curve_torque
 
-__all__ = ["dead_zone", "dead_zone_slope", "gap_curve_torque"]
+__all__ = ["dead_zone_and_slope", "dead_zone", "dead_zone_slope", "gap_curve_torque"]
 
 
-def _dead_zone_and_slope(x: Any, half_gap: Any, corner: Any, sqrt: Any) -> tuple[Any, Any]:
-    """(z(x), dz/dx) of the smoothed dead zone, sharing the roots (one set in generated code)."""
+def dead_zone_and_slope(x: Any, half_gap: Any, corner: Any, sqrt: Any) -> tuple[Any, Any]:
+    """(z(x), dz/dx) of the smoothed dead zone (module docstring), sharing the roots (one set in generated code).
+
+    Parameters
+    ----------
+    x : float, ndarray or casadi expression
+        Total deflection x [rad].
+    half_gap, corner : float or casadi expression
+        Backlash half width h and corner radius ε [rad] (ε > 0).
+    sqrt : callable
+        Square root for the type of ``x`` (``numpy.sqrt`` or ``casadi.sqrt``).
+
+    Returns
+    -------
+    z, slope
+        The deflection the spring sees [rad] and dz/dx in [0, 1].
+    """
     a, b = x - half_gap, x + half_gap
     e2 = corner * corner
     root_a, root_b = sqrt(a * a + e2), sqrt(b * b + e2)
@@ -51,7 +66,7 @@ def dead_zone(x: Any, half_gap: float, corner: float, sqrt=np.sqrt) -> Any:
     float, ndarray or casadi expression
         Deflection z [rad] the spring sees (≈ 0 inside the gap, ≈ x ∓ h outside).
     """
-    return _dead_zone_and_slope(x, half_gap, corner, sqrt)[0]
+    return dead_zone_and_slope(x, half_gap, corner, sqrt)[0]
 
 
 def dead_zone_slope(x: Any, half_gap: float, corner: float, sqrt=np.sqrt) -> Any:
@@ -73,7 +88,7 @@ def dead_zone_slope(x: Any, half_gap: float, corner: float, sqrt=np.sqrt) -> Any
     float, ndarray or casadi expression
         Slope z'(x) [-]: about 0 inside the gap, about 1 in contact.
     """
-    return _dead_zone_and_slope(x, half_gap, corner, sqrt)[1]
+    return dead_zone_and_slope(x, half_gap, corner, sqrt)[1]
 
 
 def gap_curve_torque(x: Any, stiffnesses: Any, break_deflections: Any, gap: tuple[Any, Any] | None = None,
@@ -100,5 +115,5 @@ def gap_curve_torque(x: Any, stiffnesses: Any, break_deflections: Any, gap: tupl
     """
     if gap is None:
         return curve_torque(x, stiffnesses, break_deflections, ops), 1.0
-    z, contact = _dead_zone_and_slope(x, gap[0], gap[1], ops.sqrt)
+    z, contact = dead_zone_and_slope(x, gap[0], gap[1], ops.sqrt)
     return curve_torque(z, stiffnesses, break_deflections, ops), contact

@@ -76,7 +76,7 @@ import numpy as np
 
 from ...errors import ParameterError
 from ...parts.drive import Drive
-from ...parts.backlash import _dead_zone_and_slope, dead_zone, dead_zone_slope, gap_curve_torque
+from ...parts.backlash import dead_zone, dead_zone_and_slope, dead_zone_slope, gap_curve_torque
 from ...parts.stiffness import StiffnessCurve
 from ...plants.model import CompliantModel, Spring
 from ...plants.trim import holding_currents
@@ -489,7 +489,7 @@ def _dead_zone_inverse(z: float, half_gap: float, corner: float) -> float:
     lo, hi = 0.0, abs(z) + half_gap + corner
     target = abs(z)
     if corner > 0:
-        # z(mid) as _dead_zone_and_slope computes it, operation for operation (bit for bit),
+        # z(mid) as dead_zone_and_slope computes it, operation for operation (bit for bit),
         # inlined without its slope; math.sqrt is IEEE-rounded as numpy's
         e2, sqrt = corner * corner, math.sqrt
         for _ in range(64):  # the bracket shrinks to hi / 2^64: below double resolution
@@ -502,7 +502,7 @@ def _dead_zone_inverse(z: float, half_gap: float, corner: float) -> float:
         return math.copysign(0.5 * (lo + hi), z)
     for _ in range(64):  # a sharp corner: numpy's sqrt (the slope's 0/0 gives nan instead of raising)
         mid = 0.5 * (lo + hi)
-        if _dead_zone_and_slope(mid, half_gap, corner, np.sqrt)[0] < target:
+        if dead_zone_and_slope(mid, half_gap, corner, np.sqrt)[0] < target:
             lo = mid
         else:
             hi = mid

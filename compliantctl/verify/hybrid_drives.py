@@ -28,8 +28,8 @@ and :class:`~compliantctl.verify.engine.nonlinear_plant.DriveLaw` cogging amplit
 numbers): the hybrid simulator passes them to every support mode.
 
 Not included (listed by :attr:`DriveEffects.left_out`): the winding inductance (the current is
-quasi-static, i = (V − N K_b θm')/R_m: docs/hybrid.md, "Drive effects", says why), and the
-stick–slip friction model (the tanh law is used instead).
+quasi-static, i = (V − N K_b θm')/R_m; docs/hybrid.md, "Actuator effects in the hybrid run", says
+why, measured), and the stick–slip friction model (the tanh law is used instead).
 """
 
 from __future__ import annotations

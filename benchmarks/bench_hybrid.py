@@ -9,7 +9,8 @@ faster than real time on one core. The walk: the **verified walk** of
 designs/ccub-walk-tracking-verify.toml (the whole designs/ccub-walk.toml, 4 steps, from 0.5 s to
 9.3 s): the per-joint servo of designs/ccub-walk-tracking.toml sampled at 1 ms with its one-sample
 delay on quantised encoders, the drives with their stiffness curves, back-EMF, viscous and
-Coulomb friction, the supply and the current limit (compliantctl.verify.walking_run), RK4 at
+Coulomb friction, the gearbox backlash, the motor cogging, the supply and the current limit
+(compliantctl.verify.walking_run; the winding current quasi-static: docs/hybrid.md), RK4 at
 0.5 ms; touchdowns located in the step, impacts, exchanges, every sample's wrenches and the
 contact judgement. Only the simulation is timed (``WalkingTrajectory.wall_time`` and
 ``cpu_time``: not the pattern, its double-support split or the ZMP track). Timed in the same run,
@@ -20,6 +21,8 @@ alternately, best of ``--repeats``:
   timing: cached);
 - **no loop**: the same with the double-support wrench loop off (the servo before the loop: its
   cost, in the same run);
+- **compiled without backlash and cogging**: the same with the scenario's ``backlash`` and
+  ``cogging`` switched off (the effects the hybrid simulator had before them: their cost);
 - **python**: ``dynamics="python"`` — the Pinocchio path with the servo and the drive effects in
   Python (``--python-repeats`` runs; slow);
 - **MuJoCo** (baseline, rigid actuators): the same URDF with a free-floating pelvis, a box under
@@ -64,6 +67,8 @@ from compliantctl.walking.two_stage import generate_pattern
 REPO = Path(__file__).resolve().parents[1]
 START, END = 0.5, 9.3
 BANDWIDTH, DAMPING_RATIO = 2 * np.pi * 20.0, 0.7
+#: the scenario's effects without the gearbox backlash and the motor cogging (the hybrid simulator before them)
+NO_GAP_NO_COGGING = {"backlash": False, "cogging": False}
 
 
 def hybrid_walk(pattern, params, step, dynamics, end=END):
@@ -82,14 +87,18 @@ def verified_target(folder: Path):
     return load_target(gains, REPO / "designs" / "ccub-walk-tracking-verify.toml")
 
 
-def verified_walk(target, dynamics, wrench_loop=True):
+def verified_walk(target, dynamics, wrench_loop=True, nonlinear=None):
     """The verified walk's simulation: (HybridRun, wall [s], CPU [s]) of the simulation only.
 
     ``wrench_loop=False``: the same walk with the double-support wrench loop off (the servo of
-    before the loop: the before/after of its cost)."""
+    before the loop: the before/after of its cost). ``nonlinear``: the scenario's effects switches
+    replaced (None: the scenario's own).
+    """
     definition = target.verify.scenarios[0]
     if not wrench_loop:
         definition = replace(definition, hybrid={**dict(definition.hybrid), "wrench_bandwidth": 0.0})
+    if nonlinear is not None:
+        definition = replace(definition, nonlinear=nonlinear)
     _, trajectory = run_walking(target.model, target.controller, definition, dynamics=dynamics)
     return trajectory.hybrid, trajectory.wall_time, trajectory.cpu_time
 
@@ -198,6 +207,7 @@ def main() -> None:
     params = target.model.params
     pattern = definition.walking_pattern
     verified_walk(target, "compiled")  # compile (cached) untimed
+    verified_walk(target, "compiled", nonlinear=NO_GAP_NO_COGGING)
     legs = compliantctl.load_plant(REPO / "plants" / "ccub-legs.toml").params
     pd_pattern = generate_pattern(read_pattern(REPO / "designs" / "ccub-walk.toml"), legs)
     hybrid_walk(pd_pattern, legs, step, "compiled", end=START + 10 * step)
@@ -214,6 +224,8 @@ def main() -> None:
             results.setdefault("compiled", []).append(t)
             outcome["no_loop"], *t = verified_walk(target, "compiled", wrench_loop=False)
             results.setdefault("no_loop", []).append(t)
+            outcome["compiled_before"], *t = verified_walk(target, "compiled", nonlinear=NO_GAP_NO_COGGING)
+            results.setdefault("compiled_before", []).append(t)
             outcome["pattern_pd"], *t = timed(lambda: hybrid_walk(pd_pattern, legs, step, "compiled"))
             results.setdefault("pattern_pd", []).append(t)
             if mujoco_run is not None:
@@ -228,6 +240,7 @@ def main() -> None:
           f"{simulated:.1f} s simulated")
     for name, label in (("compiled", "verified walk, compiled (servo + drive law in C; wrench loop in Python)"),
                         ("no_loop", "the same without the double-support wrench loop (before)"),
+                        ("compiled_before", "verified walk, compiled, without backlash and cogging"),
                         ("python", "verified walk, Python path (Pinocchio, servo and drive effects in Python)"),
                         ("pattern_pd", "PatternPD walk, compiled (no drive effects)")):
         if name not in best:
@@ -235,6 +248,9 @@ def main() -> None:
         run, (wall, cpu) = outcome[name], best[name]
         print(f"{label}: {wall:.2f} s wall ({cpu:.2f} s CPU) -> {simulated / wall:.2f}x real time by wall, "
               f"{simulated / cpu:.2f}x by CPU; {_outcome(run)}")
+    if "compiled_before" in best:
+        print(f"the backlash and the cogging cost: compiled with / without them {best['compiled'][0] / best['compiled_before'][0]:.2f} "
+              f"by wall, {best['compiled'][1] / best['compiled_before'][1]:.2f} by CPU")
     if "python" in best:
         print(f"compiled / python: {best['python'][0] / best['compiled'][0]:.0f}x by wall, "
               f"{best['python'][1] / best['compiled'][1]:.0f}x by CPU")

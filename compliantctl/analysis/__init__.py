@@ -10,6 +10,8 @@ from .modes import (BandwidthGuide, ChannelZeros, DampedMode, ModalAnalysis, Nat
 from .resonances import Resonance, ResonanceTable, default_frequency_grid, resonances
 from .coupling import coupling_ratios, relative_gain_array, singular_values, waist_pairing
 from .decoupling import decoupling_condition, tune_decoupling
+from .describing_function import (FrictionLimitCycle, dead_zone_describing_function, friction_limit_cycle,
+                                  relay_describing_function)
 
 __all__ = [
     "FrequencyResponse",
@@ -34,4 +36,8 @@ __all__ = [
     "waist_pairing",
     "decoupling_condition",
     "tune_decoupling",
+    "relay_describing_function",
+    "dead_zone_describing_function",
+    "FrictionLimitCycle",
+    "friction_limit_cycle",
 ]

@@ -10,7 +10,8 @@ import pytest
 import compliantctl
 from compliantctl.plants.statespace import as_statespace
 from compliantctl.synthesis import DiscreteController
-from compliantctl.synthesis.loop_analysis import analyze_loop, disk_gain_phase, sensitivity_bandwidth
+from compliantctl.synthesis.loop_analysis import (analyze_loop, command_disturbance_response, disk_gain_phase,
+                                                  sensitivity_bandwidth)
 
 TS = 1e-3
 
@@ -207,3 +208,23 @@ def test_bad_frequency_grid_is_refused():
     plant, ctrl = _first_order_loop(0.5, 0.3)
     with pytest.raises(compliantctl.errors.DesignError, match="frequency grid"):
         analyze_loop(plant, ctrl, omega=[1.0, 2 * np.pi / TS])
+
+
+@pytest.mark.parametrize("delay", [0, 1])
+def test_command_disturbance_response_of_a_damped_mass_matches_the_closed_form(delay):
+    """J v' = -c v + u + d, y = v, u = -k y (applied one sample late with delay 1); d enters without the delay.
+
+    The ZOH plant is P(z) = b/(z - a), a = exp(-c Ts/J), b = (1 - a)/c; closing u = -k z^-delay y by hand gives
+    y/d = P / (1 + k z^-delay P): b/(z - a + k b) and b z/(z (z - a) + k b). Agreement to 1e-9 relative."""
+    inertia, damping, gain, ts = 0.02, 0.5, 3.0, 1e-3
+    plant = control.ss([[-damping / inertia]], [[1.0 / inertia]], [[1.0]], [[0.0]], inputs=["u"], outputs=["y"],
+                       states=["v"], name="mass")
+    ctrl = DiscreteController(Ts=ts, A=[[0.0]], B=[[0.0, 0.0]], C=[[0.0]], D=[[-gain, gain]], states=("x",),
+                              inputs=("y", "ref_y"), outputs=("u",), delay_steps=delay)
+    omega = np.array([1.0, 30.0, 300.0, 3000.0])
+    h = command_disturbance_response(plant, ctrl, ["u"], ["y"], omega)[:, 0, 0]
+    a = np.exp(-damping * ts / inertia)
+    b = (1 - a) / damping
+    z = np.exp(1j * omega * ts)
+    expected = b / (z - a + gain * b) if delay == 0 else b * z / (z * (z - a) + gain * b)
+    assert np.allclose(h, expected, rtol=1e-9, atol=0)

@@ -41,16 +41,19 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Mapping, Sequence
 
+import control
 import numpy as np
 
 from ..errors import DesignError
+from ..plants.statespace import as_statespace
 from ._frozen import freeze_arrays
 from .checks import (LoopMargins, closed_loop, loop_broken_response, loop_margins, sampled_plant,
                      transfer_matrices)
 from .controller import REFERENCE_PREFIX, DiscreteController
 
 __all__ = ["LoopAnalysis", "BrokenLoop", "ClosedLoopResponse", "analyze_loop", "disk_gain_phase",
-           "sensitivity_bandwidth", "DEFAULT_POINTS"]
+           "sensitivity_bandwidth", "DEFAULT_POINTS", "command_disturbance_response",
+           "COMMAND_DISTURBANCE_PREFIX"]
 
 #: Log-spaced frequency points from 10⁻³/Ts to Nyquist (as the design's checks).
 DEFAULT_POINTS = 2000
@@ -434,3 +437,66 @@ def analyze_loop(plant: Any, controller: DiscreteController, *, omega: Sequence[
                         input_complementary_sensitivity=t_in, output_sensitivity=s_out,
                         output_complementary_sensitivity=t_out, reference_responses=ref_resp,
                         disturbance_responses=dist_resp, poles=poles, tracking_bandwidths=bandwidths)
+
+
+#: Prefix of the disturbance inputs :func:`command_disturbance_response` adds beside the commands.
+COMMAND_DISTURBANCE_PREFIX = "d_"
+
+
+def command_disturbance_response(plant: Any, controller: DiscreteController, commands: Sequence[str],
+                                 outputs: Sequence[str], omega: Sequence[float]) -> np.ndarray:
+    """Closed-loop response from a disturbance added to commands, at the plant input, to plant outputs.
+
+    The disturbance d_j enters where command j does, but without the controller's computation
+    delay and through the same zero-order hold (a torque the drive itself makes, such as its
+    friction, written as the command that would make it): the plant's input columns of the
+    commands are repeated as inputs ``d_<command>`` and the loop closed as
+    :func:`compliantctl.synthesis.checks.closed_loop` closes it.
+
+    Parameters
+    ----------
+    plant : CompliantModel or control.StateSpace
+        Continuous (sampled with a zero-order hold at ``controller.Ts``).
+    controller : DiscreteController
+        The controller closing the loop (its delay applies to its commands, not to d).
+    commands : sequence of str
+        Commands of the controller at which the disturbances enter.
+    outputs : sequence of str
+        Plant outputs.
+    omega : sequence of float
+        Angular frequencies [rad/s], in (0, π/Ts].
+
+    Returns
+    -------
+    ndarray of complex, shape (nw, len(outputs), len(commands))
+        Output unit per command unit (rad/s per V for a velocity and a voltage).
+
+    Raises
+    ------
+    DesignError
+        A discrete plant, an unknown command or output, or a frequency outside (0, π/Ts].
+    """
+    sys_c = as_statespace(plant)
+    if sys_c.isdtime(strict=True):
+        raise DesignError("command_disturbance_response: expected a continuous plant (the disturbance is sampled "
+                          "without the controller's delay), got a discrete one")
+    in_labels, out_labels = list(sys_c.input_labels), list(sys_c.output_labels)
+    unknown = [u for u in commands if u not in controller.outputs or u not in in_labels]
+    missing = [y for y in outputs if y not in out_labels]
+    if unknown or missing:
+        raise DesignError(f"command_disturbance_response: commands {unknown} are not commands of the controller and "
+                          f"inputs of the plant, or outputs {missing} not outputs of the plant")
+    w = np.asarray(omega, dtype=float).reshape(-1)
+    if w.size == 0 or np.any(~np.isfinite(w)) or np.any(w <= 0) or np.any(w > np.pi / controller.Ts * (1 + 1e-12)):
+        raise DesignError(f"command_disturbance_response: frequencies must lie in (0, {np.pi / controller.Ts:.6g}] rad/s")
+    cols = [in_labels.index(u) for u in commands]
+    b, d = np.asarray(sys_c.B, dtype=float), np.asarray(sys_c.D, dtype=float)
+    augmented = control.ss(sys_c.A, np.hstack([b, b[:, cols]]), sys_c.C, np.hstack([d, d[:, cols]]),
+                           states=list(sys_c.state_labels), outputs=out_labels, name=sys_c.name,
+                           inputs=in_labels + [COMMAND_DISTURBANCE_PREFIX + u for u in commands])
+    cl = closed_loop(augmented, controller)
+    ins, outs = list(cl.input_labels), list(cl.output_labels)
+    ii = [ins.index(COMMAND_DISTURBANCE_PREFIX + u) for u in commands]
+    io = [outs.index(y) for y in outputs]
+    a_cl, b_cl, c_cl, d_cl = (np.asarray(x, dtype=float) for x in (cl.A, cl.B, cl.C, cl.D))
+    return transfer_matrices(a_cl, b_cl[:, ii], c_cl[io], d_cl[np.ix_(io, ii)], np.exp(1j * w * controller.Ts))

@@ -38,7 +38,7 @@ from .nonlinear_plant import NonlinearPlant
 from .sensors import quantize
 from .trajectory import COMPUTED_SUFFIX, MEASURED_PREFIX
 
-__all__ = ["Program", "LinearRows", "build_program", "exponentials", "LOAD_POINTS"]
+__all__ = ["Program", "LinearRows", "build_program", "exponentials", "half_step_exponentials", "LOAD_POINTS"]
 
 _CHUNK = 250
 #: Up to this many substeps are inlined into one SX graph; more run as a compiled loop.
@@ -101,8 +101,8 @@ def build_program(plant: NonlinearPlant, controller: Any, substeps: int, meas_na
     the plant's values are first collected by a values-only pass over the same builders
     (:class:`~compliantctl.verify.engine.dynamics.ParameterPack` with ``symbolic=False``: no
     CasADi graph); only when no program of that structure is at hand is the graph built. The
-    linear part is re-discretised (two exponentials) for every plant: the values of a sweep
-    run change it.
+    linear part is re-discretised (one exponential, :func:`half_step_exponentials`) for every
+    plant: the values of a sweep run change it.
 
     Parameters
     ----------
@@ -231,13 +231,7 @@ def _assemble(plant: NonlinearPlant, controller: Any, substeps: int, meas_names:
     log_expr = ca.vertcat(*[outs[k] for k in logged]) if logged else ca.SX(0, 1)
     # the end-of-step projections (see nonlinear_plant): current limit, stick-slip impulse
     x1 = ca.SX.sym("x1", nx)
-    # what the projection reads (the key of its group): the drives, whether currents are states,
-    # the step and the sticking motors' inverse inertias
-    proj_key = (tuple((d.coordinate, d.peak_current, d.holding_current, d.coulomb_torque) for d in plant.drives),
-                plant.has_currents, plant.step, tuple(sticking), n, nx,
-                tuple(float(plant.inertia_inv[plant.drives[j].coordinate, plant.drives[j].coordinate])
-                      for j in sticking))
-    x_proj = pack.group("projection", proj_key, lambda: _projection(plant, pack, x0, x1, sticking))
+    x_proj = _projection(plant, pack, x0, x1, sticking)
     # the linear part's exponentials and the controller, dense and last in the values: the C
     # driver's loops read them there
     a_lin, b_lin = plant.linear_part()
@@ -330,9 +324,9 @@ def linear_output_rows(plant: NonlinearPlant, sig: dict) -> LinearRows:
     """
     model = plant.model
     names, cs, ds = [], [], []
-    for name, s in model.signals().items():
-        if name in sig or name in plant.state_names:
-            continue
+    # only these rows are computed (a sweep run's changed model has none at hand)
+    rows = model.signals([name for name in model.output_names if name not in sig and name not in plant.state_names])
+    for name, s in rows.items():
         names.append(name)
         cs.append(np.asarray(s.c, dtype=float).ravel())
         ds.append(np.asarray(s.d, dtype=float).ravel())
@@ -342,8 +336,7 @@ def linear_output_rows(plant: NonlinearPlant, sig: dict) -> LinearRows:
 
 def _linear_part(pack: ParameterPack, a_lin: np.ndarray, b_lin: np.ndarray, step: float) -> tuple:
     """Register the step h and the exponentials e^{Ah/2}, Φ(h/2), Φ(h) (dense: the C driver's loops read them)."""
-    ex_half, ph_half = exponentials(a_lin, b_lin, step / 2)
-    _, ph_full = exponentials(a_lin, b_lin, step)
+    ex_half, ph_half, ph_full = half_step_exponentials(a_lin, b_lin, step)
     h = pack.dense("step", [[step]])[0, 0]  # an input, not a constant: the code serves any T_s/m
     eh = pack.dense("exp_half", ex_half)
     return h, eh, pack.dense("phi_half", ph_half), pack.dense("phi_full", ph_full)
@@ -356,20 +349,29 @@ def _projection(plant: NonlinearPlant, pack: ParameterPack, x: Any, x_next: Any,
     limited = [j for j, dr in enumerate(plant.drives) if plant.has_currents and math.isfinite(dr.peak_current)]
     if not (limited or sticking):
         return x_next
+    # the values first (a sweep run's drawn plant changes them: the holding currents, J^-1), then
+    # the expressions, a group keyed by the structure alone (a values-only pass replays it)
     ipk = [pack.scalar(f"drive{j}_ipeak_projection", plant.drives[j].peak_current) for j in limited]
     # velocity change one step of Coulomb friction can make: h F_c (J^-1)_mm
     dv = [pack.scalar(f"drive{j}_friction_impulse",
                       plant.step * plant.drives[j].coulomb_torque * plant.inertia_inv[plant.drives[j].coordinate,
                                                                                        plant.drives[j].coordinate])
           for j in sticking]
+    i0 = [pack.scalar(f"drive{j}_i0_projection", plant.drives[j].holding_current) for j in limited]
+    hstep = pack.scalar("step_projection", plant.step)
+    coordinates = tuple(plant.drives[j].coordinate for j in sticking)
+    return pack.group("projection", (n, nx, tuple(limited), coordinates), lambda: _projected(
+        ca, n, nx, x, x_next, limited, coordinates, ipk, dv, i0, hstep))
+
+
+def _projected(ca: Any, n: int, nx: int, x: Any, x_next: Any, limited: list[int], coordinates: tuple[int, ...],
+               ipk: list, dv: list, i0: list, hstep: Any) -> Any:
+    """The expressions of :func:`_projection` from its registered values (reads no plant value)."""
     parts = [x_next[i] for i in range(nx)]
     # projection onto the current limit: the total i0 + Δi within ±i_peak (the state is Δi)
-    i0 = [pack.scalar(f"drive{j}_i0_projection", plant.drives[j].holding_current) for j in limited]
     for jj, lim, hold in zip(limited, ipk, i0):
         parts[2 * n + jj] = ca.fmin(ca.fmax(parts[2 * n + jj], -lim - hold), lim - hold)
-    hstep = pack.scalar("step_projection", plant.step)
-    for jj, thr in zip(sticking, dv):
-        ci = plant.drives[jj].coordinate
+    for ci, thr in zip(coordinates, dv):
         s0, v1 = ca.sign(x[n + ci]), parts[n + ci]
         sliding_on = ca.logic_and(s0 != 0, ca.sign(v1) == s0)
         # started at rest: the implicit impulse on the free velocity (no sliding force was
@@ -475,8 +477,42 @@ def exponentials(a: np.ndarray, b: np.ndarray, tau: float) -> tuple[np.ndarray, 
         ∫₀^τ e^{A s} ds B (the zero-order-hold input matrix, SI).
     """
     n, m = b.shape
-    e = expm(np.block([[a, b], [np.zeros((m, n + m))]]) * tau)
+    block = np.zeros((n + m, n + m))  # [[A, B], [0, 0]] put in place (np.block's checks cost more than the fill)
+    block[:n, :n] = a
+    block[:n, n:] = b
+    e = expm(block * tau)
     return e[:n, :n], e[:n, n:]
+
+
+def half_step_exponentials(a: np.ndarray, b: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """e^{A h/2}, Φ(h/2) and Φ(h) of one integration step h from one matrix exponential.
+
+    Φ(τ) = ∫₀^τ e^{A s} ds B. The half step comes from :func:`exponentials` (Van Loan); the
+    full step's input matrix from it by the semigroup property,
+    Φ(h) = Φ(h/2) + e^{A h/2} Φ(h/2) (the integral split at h/2): one squaring of the block
+    exponential, as the scaling and squaring inside ``expm`` itself does, instead of a second
+    exponential.
+
+    Parameters
+    ----------
+    a : ndarray, shape (n, n)
+        State matrix A (SI: its entries' units follow the states').
+    b : ndarray, shape (n, m)
+        Input matrix B (SI).
+    step : float
+        Integration step h [s].
+
+    Returns
+    -------
+    exp_half : ndarray, shape (n, n)
+        e^{A h/2} [-].
+    phi_half : ndarray, shape (n, m)
+        Φ(h/2) (SI).
+    phi_full : ndarray, shape (n, m)
+        Φ(h) (SI).
+    """
+    exp_half, phi_half = exponentials(a, b, step / 2)
+    return exp_half, phi_half, phi_half + exp_half @ phi_half
 
 
 #: Put before the generated code: CasADi emits fmin/fmax, which are library calls in C (their

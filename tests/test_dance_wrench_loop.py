@@ -28,6 +28,7 @@ from compliantctl.cli.main import main
 from compliantctl.legs.engine import GRAVITY
 from compliantctl.legs.support import welded_configuration
 from compliantctl.verifier import load_target
+from compliantctl.synthesis.loop_analysis import command_disturbance_response
 from compliantctl.verify.checks.contact_zmp import welded_motion
 from compliantctl.verify.checks.foot_contact import run_joint_torques, sole_wrenches
 from compliantctl.verify.engine.nonlinear_plant import nonlinear_plant
@@ -167,3 +168,46 @@ def test_the_joint_angle_servo_alone_fails_at_the_feet(joint_only, tmp_path, cap
     assert failing and all(line.split()[1].startswith("foot_") for line in failing), "\n".join(failing)
     assert "ok   zmp_margin" in out and "ok   rms_error[theta_r_knee]" in out, out
     assert "FAIL foot_rotation[l_sole]" in out, f"the unregulated left sole rotates:\n{out}"
+
+
+def test_the_hunting_after_the_pattern_is_the_friction_cycle_the_describing_function_predicts(shipped, tmp_path):
+    """Held at the pattern's final sample, both ankle-pitch motors hunt (Coulomb friction F_c = 3.6 N m at the joint
+    against the loop; docs/patterns.md, "Why the ankle pitches hunt"). Predicted from the design model alone: the
+    closed loop's response H from a torque on the two ankle-pitch motors to their velocities
+    (command_disturbance_response, the torque written as the voltage R/K_t tau) crosses the negative real axis in
+    the common mode (both motors, equal torques) and not for either motor alone; the relay's describing function
+    4 F_c/(pi A) puts the cycle at that crossing. Against the simulated cycle's fundamental (the right motor's
+    velocity over the last second of a 9 s run): within 25 % in frequency (measured 5.28 Hz predicted, 4.3-4.5 Hz
+    simulated: the relay describes a motor that slides throughout, these stick 40-77 % of the period)."""
+    folder, gains = shipped
+    target = load_target(gains, scenario_copy(tmp_path, "9 s"))
+    ratio, resistance = 3.28, 1.38  # |K_t| at the joint [N m/A] (RBE-01210 B through 100:1), winding [ohm]
+    drives = {d.name: d for d in nonlinear_plant(target.model, Scenario.from_definition(
+        target.verify.scenarios[0]).nonlinearities, step=target.controller.Ts).drives}
+    law = drives["r_ankle_pitch"]
+    assert law.coulomb_torque == pytest.approx(3.6, rel=1e-6) and abs(law.torque_constant) == pytest.approx(ratio)
+    assert law.resistance == pytest.approx(resistance)
+    f = np.linspace(0.5, 30.0, 600)
+    h = command_disturbance_response(target.model, target.controller, ["V_r_ankle_pitch", "V_l_ankle_pitch"],
+                                     ["theta_m_r_ankle_pitch_dot", "theta_m_l_ankle_pitch_dot"], 2 * np.pi * f)
+    h = h * resistance / law.torque_constant  # per N m of motor torque in the sense of the motor's motion
+
+    def negative_real_crossings(x):
+        k = np.nonzero((np.diff(np.sign(x.imag)) != 0) & (x.real[:-1] < 0))[0]
+        return f[k]
+
+    assert negative_real_crossings(h[:, 0, 0]).size == 0 and negative_real_crossings(h[:, 1, 1]).size == 0
+    common = negative_real_crossings(h[:, 0, 0] + h[:, 0, 1])
+    assert common.size == 1, f"the common mode crosses the negative real axis once: {common}"
+    predicted = float(common[0])
+
+    run = run_scenario(target.model, target.controller, target.verify.scenarios[0], linear=False)
+    tr = run.trajectory
+    t = np.asarray(tr.time)
+    late = t >= t[-1] - 1.0
+    v = np.asarray(tr["theta_m_r_ankle_pitch_dot"])[late]
+    spectrum = np.abs(np.fft.rfft((v - v.mean()) * np.hanning(v.size), 8192))
+    freq = np.fft.rfftfreq(8192, float(t[1] - t[0]))
+    simulated = float(freq[1 + np.argmax(spectrum[1:])])
+    assert np.mean(v == 0.0) > 0.2, "the motor sticks for part of the cycle (stick-slip)"
+    assert abs(simulated - predicted) < 0.25 * predicted, f"simulated {simulated:.3g} Hz, predicted {predicted:.3g} Hz"

@@ -536,25 +536,38 @@ _DRIVER = r"""
 #define NCU (NU + ND)
 #define NV (NM + NR)
 #define TMP (NX > NCX ? (NX > NU ? NX : NU) : (NCX > NU ? NCX : NU))
-/* y = A x, A (nr x nc) column-major with leading dimension lda. On x86-64 with GCC a second
-   copy is compiled for AVX2 + FMA and picked at the start of a run when the CPU has both. */
-#define CC_MV_BODY { \
-  int i, k; \
-  for (i = 0; i < nr; ++i) y[i] = 0.0; \
-  for (k = 0; k < nc; ++k) { \
-    const double xk = x[k], *col = a + (long)k * lda; \
-    for (i = 0; i < nr; ++i) y[i] += col[i] * xk; \
-  } }
-static void cc_mv_plain(int nr, int nc, const double* restrict a, int lda, const double* restrict x,
-                        double* restrict y) CC_MV_BODY
+/* y = A x, A (nr x nc) column-major with leading dimension lda, inlined where it is called: the
+   sizes are the constants above, so each product is a loop of known length. The run is compiled
+   twice, plain and (x86-64, GCC) for AVX2 + FMA with each y_i += a_ik x_k one fused multiply-add;
+   the copy is picked at the start of a run when the CPU has both. The library is built with
+   -ffp-contract=off: no other product is fused, in either copy. */
+static inline __attribute__((always_inline)) void cc_mv_plain(int nr, int nc, const double* restrict a, int lda,
+                                                             const double* restrict x, double* restrict y) {
+  int i, k;
+  for (i = 0; i < nr; ++i) y[i] = 0.0;
+  for (k = 0; k < nc; ++k) {
+    const double xk = x[k], *col = a + (long)k * lda;
+    for (i = 0; i < nr; ++i) y[i] += col[i] * xk;
+  }
+}
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
 #define CC_HAVE_AVX2 1
-__attribute__((target("avx2,fma"))) static void cc_mv_avx2(int nr, int nc, const double* restrict a, int lda,
-                                                           const double* restrict x, double* restrict y) CC_MV_BODY
+__attribute__((target("avx2,fma"))) static inline __attribute__((always_inline)) void cc_mv_avx2(
+    int nr, int nc, const double* restrict a, int lda, const double* restrict x, double* restrict y) {
+  int i, k;
+  for (i = 0; i < nr; ++i) y[i] = 0.0;
+  for (k = 0; k < nc; ++k) {
+    const double xk = x[k], *col = a + (long)k * lda;
+    for (i = 0; i < nr; ++i) y[i] = __builtin_fma(col[i], xk, y[i]);
+  }
+}
 #endif
-static void (*cc_mv)(int, int, const double*, int, const double*, double*) = cc_mv_plain;
-int compliantctl_run(long long n, const double* x0, const double* xc0, const double* up0,
-                     const double* p, const double* r, const double* w, const double* d, double* log) {
+"""
+
+#: One copy of the run; ``CC_TARGET`` and ``CC_COPY`` are its target attribute and name (:func:`_driver`).
+_RUN_COPY = r"""
+CC_TARGET static int cc_run_CC_COPY(long long n, const double* x0, const double* xc0, const double* up0,
+                                   const double* p, const double* r, const double* w, const double* d, double* log) {
   double x[NX + 1], xc[NCX + 1], up[NU + 1], xcn[NCX + 1], un[NU + 1], ua[NU + 1], c[NCU + 1];
   double ex0[NX + 1], xm[NX + 1], X[NX + 1], eg1[NX + 1], ff[NX + 1], xn[NX + 1];
   double g1[NG + 1], g2[NG + 1], g3[NG + 1], g4[NG + 1], a[NA + 1], v[NV + 1];
@@ -564,10 +577,6 @@ int compliantctl_run(long long n, const double* x0, const double* xc0, const dou
   const double h = p[LIN_OFFSET], *E = p + LIN_OFFSET + 1, *P1 = E + NX * NX, *P2 = P1 + NX * NCU;
   const double *Ac = P2 + NX * NCU, *Bc = Ac + NCX * NCX, *Cc = Bc + NCX * NV, *Dc = Cc + NU * NCX;
   long long k; int i, j;
-#ifdef CC_HAVE_AVX2
-  __builtin_cpu_init();
-  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) cc_mv = cc_mv_avx2;
-#endif
   for (i = 0; i < NX; ++i) x[i] = x0[i];
   for (i = 0; i < NCX; ++i) xc[i] = xc0[i];
   for (i = 0; i < NU; ++i) up[i] = up0[i];
@@ -578,9 +587,9 @@ int compliantctl_run(long long n, const double* x0, const double* xc0, const dou
     if (cc_meas(arg, res, iw, wk, 0)) return -1;
     for (i = 0; i < NR; ++i) v[NM + i] = r[k * NR + i];
     /* the controller: u = C xc + D v, xc+ = A xc + B v */
-    cc_mv(NU, NCX, Cc, NU, xc, un); cc_mv(NU, NV, Dc, NU, v, tmp);
+    cc_mv_CC_COPY(NU, NCX, Cc, NU, xc, un); cc_mv_CC_COPY(NU, NV, Dc, NU, v, tmp);
     for (i = 0; i < NU; ++i) un[i] += tmp[i];
-    cc_mv(NCX, NCX, Ac, NCX, xc, xcn); cc_mv(NCX, NV, Bc, NCX, v, tmp);
+    cc_mv_CC_COPY(NCX, NCX, Ac, NCX, xc, xcn); cc_mv_CC_COPY(NCX, NV, Bc, NCX, v, tmp);
     for (i = 0; i < NCX; ++i) xcn[i] += tmp[i];
     for (i = 0; i < NU; ++i) ua[i] = DELAY ? up[i] : un[i];
     for (i = 0; i < NX; ++i) row[i] = x[i];
@@ -593,9 +602,9 @@ int compliantctl_run(long long n, const double* x0, const double* xc0, const dou
       const double* dj = d + (k * MSUB + j) * ND;
       for (i = 0; i < NU; ++i) c[i] = ua[i];
       for (i = 0; i < ND; ++i) c[NU + i] = dj[i];
-      cc_mv(NX, NX, E, NX, x, ex0);
-      cc_mv(NX, NCU, P1, NX, c, xm);
-      cc_mv(NX, NCU, P2, NX, c, ff);
+      cc_mv_CC_COPY(NX, NX, E, NX, x, ex0);
+      cc_mv_CC_COPY(NX, NCU, P1, NX, c, xm);
+      cc_mv_CC_COPY(NX, NCU, P2, NX, c, ff);
       for (i = 0; i < NX; ++i) xm[i] += ex0[i];
       if (NA > 0) {
         arg[0] = x; arg[1] = xm; arg[2] = p; res[0] = a;
@@ -603,7 +612,7 @@ int compliantctl_run(long long n, const double* x0, const double* xc0, const dou
       }
       arg[1] = ua; arg[2] = dj; arg[3] = p; arg[4] = a;
       arg[0] = x; res[0] = g1; if (cc_rem(arg, res, iw, wk, 0)) return -1;
-      cc_mv(NX, NG, E + NQ * NX, NX, g1, eg1);
+      cc_mv_CC_COPY(NX, NG, E + NQ * NX, NX, g1, eg1);
       for (i = 0; i < NX; ++i) X[i] = xm[i] + 0.5 * h * eg1[i];
       arg[0] = X; res[0] = g2; if (cc_rem(arg, res, iw, wk, 0)) return -1;
       for (i = 0; i < NX; ++i) X[i] = xm[i];
@@ -611,12 +620,12 @@ int compliantctl_run(long long n, const double* x0, const double* xc0, const dou
       arg[0] = X; res[0] = g3; if (cc_rem(arg, res, iw, wk, 0)) return -1;
       for (i = 0; i < NX; ++i) tmp[i] = ex0[i];
       for (i = 0; i < NG; ++i) tmp[NQ + i] += h * g3[i];
-      cc_mv(NX, NX, E, NX, tmp, X);
+      cc_mv_CC_COPY(NX, NX, E, NX, tmp, X);
       for (i = 0; i < NX; ++i) X[i] += ff[i];
       arg[0] = X; res[0] = g4; if (cc_rem(arg, res, iw, wk, 0)) return -1;
       for (i = 0; i < NX; ++i) tmp[i] = ex0[i] + h / 6.0 * eg1[i];
       for (i = 0; i < NG; ++i) tmp[NQ + i] += h / 3.0 * (g2[i] + g3[i]);
-      cc_mv(NX, NX, E, NX, tmp, xn);
+      cc_mv_CC_COPY(NX, NX, E, NX, tmp, xn);
       for (i = 0; i < NX; ++i) xn[i] += ff[i];
       for (i = 0; i < NG; ++i) xn[NQ + i] += h / 6.0 * g4[i];
       arg[0] = x; arg[1] = xn; arg[2] = p; res[0] = X;
@@ -630,6 +639,25 @@ int compliantctl_run(long long n, const double* x0, const double* xc0, const dou
   return (int)n;
 }
 """
+
+#: The entry point: the AVX2 + FMA copy where the CPU has both, else the plain one.
+_DRIVER_ENTRY = r"""
+int compliantctl_run(long long n, const double* x0, const double* xc0, const double* up0,
+                     const double* p, const double* r, const double* w, const double* d, double* log) {
+#ifdef CC_HAVE_AVX2
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return cc_run_avx2(n, x0, xc0, up0, p, r, w, d, log);
+#endif
+  return cc_run_plain(n, x0, xc0, up0, p, r, w, d, log);
+}
+"""
+
+
+def _driver() -> str:
+    """The driver's C: the products, the run's plain copy and (x86-64, GCC) its AVX2 + FMA copy, the entry point."""
+    plain = _RUN_COPY.replace("CC_TARGET ", "").replace("CC_COPY", "plain")
+    avx2 = _RUN_COPY.replace("CC_TARGET", '__attribute__((target("avx2,fma")))').replace("CC_COPY", "avx2")
+    return _DRIVER + plain + "#ifdef CC_HAVE_AVX2" + avx2 + "#endif\n" + _DRIVER_ENTRY
 
 
 class _CompiledRun:
@@ -654,6 +682,10 @@ class _CompiledRun:
         return log, int(done)
 
 
+#: The compiler flags of the run's library (see :func:`_compile`).
+_FLAGS = ("-O2", "-fno-math-errno", "-fno-semantic-interposition", "-ffp-contract=off", "-Wl,-Bsymbolic")
+
+
 def _compile(pieces: dict, sizes: dict, key: str, backend: str, vm_chunk: Any) -> tuple[Any, str]:
     """The run compiled to C with the driver loop (cached by ``key``), or the CasADi VM chunk."""
     import casadi as ca  # casadi (~90 ms to import): only when a plant is built symbolically (start-up time)
@@ -676,15 +708,18 @@ def _compile(pieces: dict, sizes: dict, key: str, backend: str, vm_chunk: Any) -
         cg.generate(str(build) + os.sep)
         src = build / f"run_{key}.c"
         defines = "".join(f"#define {k} {v}\n" for k, v in full.items())
-        src.write_text(_PRELUDE + src.read_text() + "\n" + defines + _DRIVER)
+        src.write_text(_PRELUDE + src.read_text() + "\n" + defines + _driver())
         return src
 
     try:
         # -Bsymbolic: the driver calls this library's own functions even when another run's
         # library (same symbol names) is loaded in the process
         # -fno-math-errno: sqrt is one instruction (the code never reads errno)
-        lib = compiled_library(f"run_{key}", write_source, compiler=compiler,
-                               flags=("-O2", "-fno-math-errno", "-Wl,-Bsymbolic"), link_flags=("-lm",))
+        # -fno-semantic-interposition: the pieces are inlined into the driver (-Bsymbolic binds
+        # them anyway), ~20 % of the run; -ffp-contract=off: no product fused unless the code says
+        # so (the AVX2 copy's dense products), so both copies round as written (the flags are
+        # part of the library's cache key)
+        lib = compiled_library(f"run_{key}", write_source, compiler=compiler, flags=_FLAGS, link_flags=("-lm",))
     except CompileError as exc:
         if backend == "compiled":
             raise ScenarioError(f"simulate(backend='compiled'): {exc}") from None

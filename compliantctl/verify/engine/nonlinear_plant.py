@@ -565,7 +565,9 @@ def _dead_zone_inverse(z: float, half_gap: float, corner: float) -> float:
     """x with z(x) = z for the dead zone of :func:`dead_zone` (bisection; cached: sweeps and reruns ask again).
 
     z is odd and increasing with z(x) >= x − h − ε/2 for x >= 0: the root of z(x) = |z| lies in
-    [0, |z| + h + ε].
+    [0, |z| + h + ε]. The bisection stops when the midpoint equals an end of the bracket (two
+    adjacent doubles, ≈ 53 halvings): every later step would compute that midpoint again and
+    keep the bracket, so the result is the one of all 64 steps, bit for bit.
     """
     if not math.isfinite(z):
         return z
@@ -577,6 +579,8 @@ def _dead_zone_inverse(z: float, half_gap: float, corner: float) -> float:
         e2, sqrt = corner * corner, math.sqrt
         for _ in range(64):  # the bracket shrinks to hi / 2^64: below double resolution
             mid = 0.5 * (lo + hi)
+            if mid == lo or mid == hi:  # adjacent ends: the later steps keep the bracket
+                break
             a, b = mid - half_gap, mid + half_gap
             if 0.5 * (a + sqrt(a * a + e2)) + 0.5 * (b - sqrt(b * b + e2)) < target:
                 lo = mid
@@ -585,6 +589,8 @@ def _dead_zone_inverse(z: float, half_gap: float, corner: float) -> float:
         return math.copysign(0.5 * (lo + hi), z)
     for _ in range(64):  # a sharp corner: numpy's sqrt (the slope's 0/0 gives nan instead of raising)
         mid = 0.5 * (lo + hi)
+        if mid == lo or mid == hi:
+            break
         if _dead_zone_and_slope(mid, half_gap, corner, np.sqrt)[0] < target:
             lo = mid
         else:

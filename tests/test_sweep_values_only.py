@@ -520,3 +520,25 @@ def test_sweeping_the_stiffness_of_a_tangent_harmonic_drive_is_refused_naming_fi
     with pytest.raises(ScenarioError, match="changes no plant"):
         run_sweep(legs_target, spec, executor=SerialExecutor(), progress=False)  # before any run
     assert check_sweep_parameters(_spec(("actuators[r_ankle_pitch].stiffness",)), model)  # a read one passes
+
+
+def test_a_sweeps_runs_share_their_scenario_and_a_changed_definition_gets_its_own(waist_target, monkeypatch):
+    # the simulated scenario reads every field of the definition but its parameter changes: a
+    # sweep's runs (which differ in their changes) build it once; another seed or name, another
+    from compliantctl.verify import runner
+    from compliantctl.verify.scenarios.scenario import Scenario
+    built, simulated = [], []
+    real_build, real_simulate = Scenario.from_definition, runner.simulate
+    monkeypatch.setattr(Scenario, "from_definition",
+                        classmethod(lambda cls, d, model=None: built.append(d.name) or real_build(d, model)))
+    monkeypatch.setattr(runner, "simulate", lambda m, c, s, **kw: simulated.append(s) or real_simulate(m, c, s, **kw))
+    monkeypatch.setattr(runner, "_LAST_SCENARIO", [])
+    spec = _spec(("load_a.inertia",), runs=3)
+    run_sweep(waist_target, spec, runs=3, executor=SerialExecutor(), progress=False)
+    assert built == ["pitch-step"], f"one scenario for the sweep's three runs, built {built}"
+    assert len({id(s) for s in simulated}) == 1 and simulated[0].parameter_changes == ()
+    base = swept_definition(waist_target, "pitch-step", {"load_a.inertia": 0.01})
+    for other in (replace(base, seed=base.seed + 1), replace(base, name="pitch-step-again")):
+        run_scenario(waist_target.model, waist_target.controller, other, linear=False)
+        assert (simulated[-1].seed, simulated[-1].name) == (other.seed, other.name), "the changed definition's own"
+    assert len(built) == 3, f"each changed definition built its scenario: {built}"

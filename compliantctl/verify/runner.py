@@ -9,7 +9,8 @@ them all.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import functools
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -18,7 +19,7 @@ from .checks.metrics import ScenarioMetrics, Verdict, judge, scenario_metrics
 from ..legs.model import LegsModel
 from .engine.nonlinear_plant import nonlinear_plant
 from .scenarios.against_model import apply_parameter_changes, check_signal_names
-from .scenarios.definition import ScenarioDefinition, VerifyTable
+from .scenarios.definition import ScenarioDefinition, VerifyTable, same_field_value
 from .scenarios.scenario import NonlinearOptions, Scenario, SensorOptions
 from .simulate import simulate
 from .walking_run import is_walking, judge_walk, run_walking, walking_metrics
@@ -116,6 +117,33 @@ def _foot_check_spring_laws(model: Any, definition: ScenarioDefinition, scenario
     return tuple(nonlinear_plant(model, scenario.nonlinearities, step=trajectory.step or controller.Ts).springs)
 
 
+#: The last scenario simulated: (its definition's fields but the parameter changes, the scenario).
+_LAST_SCENARIO: list[tuple[tuple, Scenario]] = []
+
+
+def _scenario_without_changes(definition: ScenarioDefinition) -> Scenario:
+    """``Scenario.from_definition(definition)`` with no parameter changes (the run applies them to the plant).
+
+    The scenario reads every field of the definition but its parameter changes, so a sweep's
+    runs, whose definitions differ from their base in the changes only (``replace`` keeps the
+    other fields' objects, which are immutable, and freezes equal copies of its maps), share
+    one: the last one is kept while every other field is the same (:func:`same_field_value`).
+    """
+    names = _definition_fields(type(definition))
+    key = (type(definition),) + tuple(getattr(definition, name) for name in names)
+    if _LAST_SCENARIO and len(_LAST_SCENARIO[0][0]) == len(key) \
+            and all(same_field_value(a, b) for a, b in zip(_LAST_SCENARIO[0][0], key)):
+        return _LAST_SCENARIO[0][1]
+    scenario = replace(Scenario.from_definition(definition), parameter_changes=())
+    _LAST_SCENARIO[:] = [(key, scenario)]  # (the key holds its objects: their ids stay theirs)
+    return scenario
+
+
+@functools.cache
+def _definition_fields(kind: type) -> tuple[str, ...]:
+    return tuple(f.name for f in fields(kind) if f.name != "parameter_changes")
+
+
 def run_scenario(model: Any, controller: Any, definition: ScenarioDefinition, *, linear: bool = True,
                  backend: str = "auto") -> ScenarioRun:
     """Simulate one scenario (and its linear prediction), compute the metrics and judge them.
@@ -155,7 +183,7 @@ def run_scenario(model: Any, controller: Any, definition: ScenarioDefinition, *,
     # (simulate would apply them again)
     changed = apply_parameter_changes(model, definition.parameter_changes,
                                       where=f"{definition.source}: scenario {definition.name!r}")
-    scenario = replace(Scenario.from_definition(definition), parameter_changes=())
+    scenario = _scenario_without_changes(definition)
     trajectory = simulate(changed, controller, scenario, backend=backend)
     lin = None
     if linear:

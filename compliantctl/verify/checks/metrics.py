@@ -51,7 +51,7 @@ from ..._summary import compact_repr
 from ...contact.events import LIFT_OFF, ROTATION, SLIP
 from ...errors import ScenarioError
 from ...legs.model import LegsModel
-from ..scenarios.definition import ScenarioDefinition, VerifySpec, error_limit
+from ..scenarios.definition import ScenarioDefinition, VerifySpec, error_limit, same_field_value
 from ..scenarios.scenario import SensorOptions
 from .contact_zmp import BalanceSeries, ZMPMetrics, balance_series, scenario_foot, welded_motion
 from .foot_contact import FootContactMetrics, foot_contact_metrics
@@ -513,6 +513,20 @@ def _signal_rows(signals: Any, names: Sequence[str], n: int) -> np.ndarray:
     return np.array([np.asarray(signals[name], float) for name in names]).reshape(len(names), n)
 
 
+#: The last sensor options parsed for the metrics: (the scenario's sensor mapping, its name, the options).
+_LAST_SENSORS: list[tuple[Any, str, SensorOptions]] = []
+
+
+def _sensor_options(scenario: Any) -> SensorOptions:
+    """The scenario's sensor options; kept while the scenario's mapping is the same (a sweep's runs)."""
+    mapping, name = scenario.sensors, scenario.name
+    if _LAST_SENSORS and same_field_value(_LAST_SENSORS[0][0], mapping) and _LAST_SENSORS[0][1] == name:
+        return _LAST_SENSORS[0][2]
+    options = SensorOptions.from_mapping(mapping, f"scenario {name!r} sensors")
+    _LAST_SENSORS[:] = [(mapping, name, options)]
+    return options
+
+
 def encoder_floors(model: Any, sensors: SensorOptions, counts: float | None) -> dict[str, float]:
     """The absolute floor of :func:`stability_metrics` for each angle coordinate of ``model``.
 
@@ -822,8 +836,7 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
     t = np.asarray(signals.time, float)
     n = len(t)
     units = model.signal_units()
-    floors = encoder_floors(model, SensorOptions.from_mapping(scenario.sensors, f"scenario {scenario.name!r} sensors"),
-                            scenario.spec.stable_floor_counts)
+    floors = encoder_floors(model, _sensor_options(scenario), scenario.spec.stable_floor_counts)
     names = tuple(dict.fromkeys(model.state_names))
     stability = _stability_of_rows(t, names, _signal_rows(signals, names, n), last_event=_last_event(scenario),
                                    ratio=STABILITY_RATIO, floor=STABILITY_FLOOR, bound=STABILITY_BOUND, units=units,

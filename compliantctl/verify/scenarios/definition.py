@@ -39,6 +39,29 @@ def _frozen_map(d: Mapping[str, Any]) -> Mapping[str, Any]:
     return MappingProxyType(dict(d))
 
 
+def same_field_value(a: Any, b: Any) -> bool:
+    """True when two values of a definition's field are the same object or equal frozen maps.
+
+    ``dataclasses.replace`` keeps a definition's other fields' objects but freezes its maps
+    (options, offsets) afresh; two maps are the same setting when their keys, values and the
+    values' types are (1 and 1.0 and True are not mixed).
+
+    Parameters
+    ----------
+    a, b : object
+        Values of one field of two definitions.
+
+    Returns
+    -------
+    bool
+        Whether anything read from ``a`` is what would be read from ``b``.
+    """
+    if a is b:
+        return True
+    return type(a) is MappingProxyType and type(b) is MappingProxyType and a == b \
+        and all(type(v) is type(b[k]) for k, v in a.items())
+
+
 @dataclass(frozen=True, kw_only=True)
 class StepReference:
     """A step of ``amplitude`` (SI unit of ``output``) on the reference of ``output`` at ``time`` [s]."""

@@ -536,6 +536,16 @@ _DRIVER = r"""
 #define NCU (NU + ND)
 #define NV (NM + NR)
 #define TMP (NX > NCX ? (NX > NU ? NX : NU) : (NCX > NU ? NCX : NU))
+#define CC_BLOCK 8
+/* the block of samples k - k % CC_BLOCK .. k into the log */
+#define CC_FLUSH(k) do { \
+    long long k0_ = (k) - (k) % CC_BLOCK; int s_, c_ = (int)((k) - k0_) + 1, j_; \
+    if (c_ == CC_BLOCK) { \
+      for (s_ = 0; s_ < NLOG; ++s_) for (j_ = 0; j_ < CC_BLOCK; ++j_) log[s_ * n + k0_ + j_] = blk[j_ * NLOG + s_]; \
+    } else { \
+      for (s_ = 0; s_ < NLOG; ++s_) for (j_ = 0; j_ < c_; ++j_) log[s_ * n + k0_ + j_] = blk[j_ * NLOG + s_]; \
+    } \
+  } while (0)
 /* y = A x, A (nr x nc) column-major with leading dimension lda, inlined where it is called: the
    sizes are the constants above, so each product is a loop of known length. The run is compiled
    twice, plain and (x86-64, GCC) for AVX2 + FMA with each y_i += a_ik x_k one fused multiply-add;
@@ -572,6 +582,11 @@ CC_TARGET static int cc_run_CC_COPY(long long n, const double* x0, const double*
   double ex0[NX + 1], xm[NX + 1], X[NX + 1], eg1[NX + 1], ff[NX + 1], xn[NX + 1];
   double g1[NG + 1], g2[NG + 1], g3[NG + 1], g4[NG + 1], a[NA + 1], v[NV + 1];
   double tmp[TMP + 1];
+  /* the log is signal by signal (signal s of sample k at log[s * n + k]); the samples are gathered
+     CC_BLOCK at a time, sample by sample (signal s of sample k at blk[(k % CC_BLOCK) * NLOG + s]),
+     and written out a block at a time: one store per signal and sample would touch NLOG pages per
+     sample */
+  double blk[NLOG * CC_BLOCK];
   const casadi_real* arg[SZ_ARG + 1]; casadi_real* res[SZ_RES + 1];
   casadi_int iw[SZ_IW + 1]; casadi_real wk[SZ_W + 1];
   const double h = p[LIN_OFFSET], *E = p + LIN_OFFSET + 1, *P1 = E + NX * NX, *P2 = P1 + NX * NCU;
@@ -581,7 +596,7 @@ CC_TARGET static int cc_run_CC_COPY(long long n, const double* x0, const double*
   for (i = 0; i < NCX; ++i) xc[i] = xc0[i];
   for (i = 0; i < NU; ++i) up[i] = up0[i];
   for (k = 0; k < n; ++k) {
-    double* row = log + k * NLOG;
+    double* row = blk + (k % CC_BLOCK) * NLOG;
     const double* d0 = d + k * ND * MSUB;
     arg[0] = x; arg[1] = up; arg[2] = p; arg[3] = w + k * NM; arg[4] = d0; res[0] = v;
     if (cc_meas(arg, res, iw, wk, 0)) return -1;
@@ -632,7 +647,8 @@ CC_TARGET static int cc_run_CC_COPY(long long n, const double* x0, const double*
       if (cc_proj(arg, res, iw, wk, 0)) return -1;
       for (i = 0; i < NX; ++i) x[i] = X[i];
     }
-    for (i = 0; i < NX; ++i) if (!isfinite(x[i])) return (int)(k + 1);
+    if (k % CC_BLOCK == CC_BLOCK - 1 || k == n - 1) CC_FLUSH(k);
+    for (i = 0; i < NX; ++i) if (!isfinite(x[i])) { if (k % CC_BLOCK != CC_BLOCK - 1 && k != n - 1) CC_FLUSH(k); return (int)(k + 1); }
     for (i = 0; i < NCX; ++i) xc[i] = xcn[i];
     for (i = 0; i < NU; ++i) up[i] = un[i];
   }
@@ -661,7 +677,11 @@ def _driver() -> str:
 
 
 class _CompiledRun:
-    """The compiled run: ``run(x0, xc0, up0, p, r, w, d)`` → (log (N, nlog), samples done)."""
+    """The compiled run: ``run(x0, xc0, up0, p, r, w, d)`` → (log (nlog, N), samples done).
+
+    The log is signal by signal (row s holds signal s at every sample, contiguous): the
+    trajectory's columns and the metrics' reads are contiguous arrays.
+    """
 
     def __init__(self, lib: Any, sizes: dict[str, int]) -> None:
         self._lib = lib  # a ctypes.CDLL checked and loaded by the compile cache
@@ -675,7 +695,7 @@ class _CompiledRun:
         arrays = [np.ascontiguousarray(a, dtype=float) for a in (x0, xc0, up0, p, r, w, d)]
         # one dummy element keeps every pointer valid for zero-size inputs
         arrays = [a if a.size else np.zeros(1) for a in arrays]
-        log = np.empty((n, self.sizes["NLOG"]))  # the driver writes every entry of the rows it completes
+        log = np.empty((self.sizes["NLOG"], n))  # the driver writes every signal of the samples it completes
         done = self._fn(n, *[a.ctypes.data for a in arrays], log.ctypes.data)
         if done < 0:
             raise RuntimeError("compiled simulation step reported an error")

@@ -138,6 +138,18 @@ def _intervals(t: np.ndarray, on: np.ndarray, ts: float) -> list[list[tuple[floa
     return out
 
 
+def _signal_columns(blocks: list[np.ndarray]) -> np.ndarray:
+    """The blocks (each (N, k_i)) side by side, read-only, each column contiguous (Fortran order).
+
+    A trajectory's signal is a column: stored signal by signal, as the compiled run logs them,
+    every signal a metric or an event reads is one contiguous array (the blocks are copied
+    signal by signal; those from the log already lie that way).
+    """
+    rows = np.concatenate([b.T for b in blocks], axis=0)  # (Σ k_i, N), C order
+    rows.setflags(write=False)  # the trajectory shares it (no copy)
+    return rows.T
+
+
 def _events(plant: NonlinearPlant, tr: dict, t: np.ndarray, ts: float) -> list[Event]:
     # every limiter flag compared in one array, and the peak speed of each checked drive found
     # once (the cogging and the friction checks both read it): an array operation per kind of
@@ -472,7 +484,7 @@ def run_sampled(model: CompliantModel, controller: Any, scenario: Scenario, m: i
     up = np.zeros(len(model.command_names))
     if program.backend == "compiled":  # (r_seq, d_seq are transposes of C-ordered arrays: no copy)
         log, done = program.function(x, xc, up, values, r_seq.T, noise.T, d_seq.T)
-        log = log.T[:, :done]
+        log = log[:, :done]  # (signals, samples), each signal contiguous
     else:
         logs = []
         for c0 in range(0, n_pad, chunk):
@@ -485,7 +497,7 @@ def run_sampled(model: CompliantModel, controller: Any, scenario: Scenario, m: i
         log = np.concatenate(logs, axis=1)
     if log.shape[1] < n_samples:  # diverged: pad with NaN so the metrics see it
         log = np.concatenate([log, np.full((log.shape[0], n_samples - log.shape[1]), np.nan)], axis=1)
-    log = log[:, :n_samples].T
+    log = log[:, :n_samples].T  # (samples, signals), each signal's column contiguous
     # frozen with the array that owns it: the trajectory then shares its state columns, no copy
     (log if log.base is None else log.base).setflags(write=False)
     names = program.log_names
@@ -500,8 +512,7 @@ def run_sampled(model: CompliantModel, controller: Any, scenario: Scenario, m: i
     # lies in the log, then the linear rows, then the references: whole blocks, no gathers
     first = nx + len(model.command_names)
     out_names = list(names[first:]) + list(linear_rows.names) + ["ref_" + r for r in refs]
-    outputs = np.hstack([log[:, first:], linear_rows.evaluate(states, applied), r_seq[:, :n_samples].T])
-    outputs.setflags(write=False)  # handed to the trajectory without another copy
+    outputs = _signal_columns([log[:, first:], linear_rows.evaluate(states, applied), r_seq[:, :n_samples].T])
     events = _events(nl, by_name, t, ts)
     info = {"substeps": m, "backend": program.backend, "wall_time": _time.perf_counter() - wall0,
             "electrical": nl.electrical, "scenario": scenario.name, "friction_model": options.friction_model,
@@ -512,8 +523,7 @@ def run_sampled(model: CompliantModel, controller: Any, scenario: Scenario, m: i
             "holding_currents": {d.name: d.holding_current for d in nl.drives},
             "holding_voltages": {d.name: d.holding_current * d.resistance for d in nl.drives
                                  if nl.electrical != "torque"}}
-    inputs = np.hstack([commands, dist])
-    inputs.setflags(write=False)  # handed to the trajectory without another copy
+    inputs = _signal_columns([commands, dist])
     return Trajectory(time=t, state_names=nl.state_names, states=states,
                       input_names=tuple(model.command_names) + tuple(model.disturbance_names),
                       inputs=inputs, output_names=tuple(out_names), outputs=outputs,

@@ -131,9 +131,9 @@ def _scenario_without_changes(definition: ScenarioDefinition) -> Scenario:
     """
     names = _definition_fields(type(definition))
     key = (type(definition),) + tuple(getattr(definition, name) for name in names)
-    if _LAST_SCENARIO and len(_LAST_SCENARIO[0][0]) == len(key) \
-            and all(same_field_value(a, b) for a, b in zip(_LAST_SCENARIO[0][0], key)):
-        return _LAST_SCENARIO[0][1]
+    last = next(iter(_LAST_SCENARIO), None)  # one read: another thread may replace the entry
+    if last is not None and len(last[0]) == len(key) and all(same_field_value(a, b) for a, b in zip(last[0], key)):
+        return last[1]
     scenario = replace(Scenario.from_definition(definition), parameter_changes=())
     _LAST_SCENARIO[:] = [(key, scenario)]  # (the key holds its objects: their ids stay theirs)
     return scenario

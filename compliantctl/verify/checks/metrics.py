@@ -520,8 +520,9 @@ _LAST_SENSORS: list[tuple[Any, str, SensorOptions]] = []
 def _sensor_options(scenario: Any) -> SensorOptions:
     """The scenario's sensor options; kept while the scenario's mapping is the same (a sweep's runs)."""
     mapping, name = scenario.sensors, scenario.name
-    if _LAST_SENSORS and same_field_value(_LAST_SENSORS[0][0], mapping) and _LAST_SENSORS[0][1] == name:
-        return _LAST_SENSORS[0][2]
+    last = next(iter(_LAST_SENSORS), None)  # one read: another thread may replace the entry
+    if last is not None and same_field_value(last[0], mapping) and last[1] == name:
+        return last[2]
     options = SensorOptions.from_mapping(mapping, f"scenario {name!r} sensors")
     _LAST_SENSORS[:] = [(mapping, name, options)]
     return options

@@ -81,6 +81,44 @@ def test_backlash_gear_torque_is_zero_inside_the_gap_and_the_shifted_curve_beyon
             assert abs(spring - curve) <= stiffest * eps ** 2 / (4 * d) * 1.01, f"{a.joint} at {beyond} h"
 
 
+def test_the_deflection_behind_the_gap_inverts_the_simulators_spring_law(legs):
+    """The motor references' inverse (ActuatorEffects.deflection) against the forward law the hybrid
+    simulator integrates (LegsDynamics.spring_torques): a round trip to 1e-9 of the torque over the
+    gear's range and through zero torque, strictly increasing (the smoothed corner makes it
+    invertible), and beyond the corner the gap-free deflection shifted by the analytic half gap h
+    (within the corner's ε²/(4 d)). Fails on the code before: there was no inverse (the walk's
+    motor references were the gap-free deflection, h short under every load)."""
+    params = legs.params
+    effects = drive_effects(legs, NonlinearOptions(cogging=False), STEP).actuator_effects
+    n = len(params.joint_names)
+    dyn = LegsDynamics(params, effects=effects)
+    th = _rest(params)[:n]
+    r = dyn.transmission
+    for j, a in enumerate(params.actuators):
+        h, eps = effects.half_gap[j], effects.corner[j]
+        stiffest = max(a.curve.stiffnesses) if a.tangent_at_equilibrium else a.stiffness
+        peak = a.drive.gearbox.peak_torque
+        torques = np.concatenate([np.linspace(-0.5 * peak, 0.5 * peak, 41), stiffest * eps * np.linspace(-3, 3, 61)])
+        torques = np.unique(torques)
+        delta = effects.deflection(j, a, torques)
+        assert np.all(np.diff(delta) > 0), f"{a.joint}: the inverse is not increasing"
+        for tau, d in zip(torques, delta):
+            thm = r @ th
+            thm[j] += d
+            spring = dyn.spring_torques(th, thm, np.zeros(n), np.zeros(n))[j]
+            assert spring == pytest.approx(tau, rel=1e-9, abs=1e-9 * peak), f"{a.joint} at {tau} N m"
+        free = a.deflection_at(torques)
+        beyond = np.abs(free) >= 2 * h
+        shift = delta[beyond] - free[beyond] - np.sign(torques[beyond]) * h
+        assert np.all(np.abs(shift) <= eps ** 2 / (4 * np.abs(free[beyond])) * 1.01), a.joint
+        assert effects.deflection(j, a, 0.0) == 0.0
+        # inside the gap the inverse is steep: dδ/dτ at zero torque 1 / (k z'(0)), z'(0) = 1 − h/√(h² + ε²)
+        tiny = 1e-6 * stiffest * eps
+        slope = (effects.deflection(j, a, tiny) - effects.deflection(j, a, -tiny)) / (2 * tiny)
+        k0 = a.stiffness_at(0.0)
+        assert slope == pytest.approx(1 / (k0 * (1 - h / math.hypot(h, eps))), rel=1e-4), a.joint
+
+
 def _motor_accelerations(dyn, params, x):
     n = len(params.joint_names)
     return dyn.accelerations(x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:], np.zeros(n))[1]

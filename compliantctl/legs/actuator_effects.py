@@ -26,7 +26,7 @@ import numpy as np
 
 from .._readonly import freeze_arrays
 from ..errors import ParameterError
-from ..parts.backlash import gap_curve_torque
+from ..parts.backlash import dead_zone_inverse, gap_curve_torque
 from ..parts.cogging import cogging_torque
 
 __all__ = ["ActuatorEffects"]
@@ -126,6 +126,30 @@ class ActuatorEffects:
         gap = (float(self.half_gap[j]), float(self.corner[j])) if self.half_gap[j] > 0 else None
         elastic, contact = gap_curve_torque(deflection, segments, breaks, gap, ops)
         return elastic + actuator.damping * contact * rate
+
+    def deflection(self, j: int, actuator, spring_torque: Any) -> Any:
+        """The static total deflection δ with T(z(δ)) = τ_s of drive ``j``: the inverse of :meth:`spring_torque` at rest.
+
+        δ = z⁻¹(T⁻¹(τ_s)) (:func:`~compliantctl.parts.backlash.dead_zone_inverse` of the actuator's
+        own :meth:`~compliantctl.legs.actuators.JointActuator.deflection_at`): beyond the corner
+        the gap-free deflection plus the half gap h in the torque's direction; through zero torque
+        it crosses the gap smoothly (steeply: dδ/dτ_s ≈ 2(h/ε)²/k there).
+
+        Parameters
+        ----------
+        j : int
+            The drive's index in :attr:`joint_names`.
+        actuator : compliantctl.legs.actuators.JointActuator
+            Its actuator (the curve or tangent stiffness k).
+        spring_torque : float or ndarray
+            τ_s [N m].
+
+        Returns
+        -------
+        float or ndarray
+            δ = θm − r·θ [rad], the shape of ``spring_torque``.
+        """
+        return dead_zone_inverse(actuator.deflection_at(spring_torque), float(self.half_gap[j]), float(self.corner[j]))
 
     def cogging(self, theta_m: Any, theta_m_dot: Any, ops: Any = np) -> Any:
         """τ_c (n,) of every drive on its motor [N m] (module docstring).

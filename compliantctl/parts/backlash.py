@@ -6,6 +6,13 @@ stiffness beyond the spring's own and a fixed-step integrator crosses the gap sm
 event). The spring behind the gap transmits T(z(x)) (the gearbox curve or the tangent line) and its
 damping acts with the fraction in contact z'(x).
 
+The inverse, :func:`dead_zone_inverse` (x from z: the total deflection a spring deflection needs,
+so a controller can put the gap into its motor references), exists because ε > 0 makes z strictly
+increasing: z'(x) ≥ z'(0) = 1 − h/√(h²+ε²) > 0. Beyond the corner (|x| − h ≫ ε) it is z ± h, the
+analytic half-gap shift; inside the gap it is steep (dx/dz = 1/z'(0), about 2(h/ε)² for ε ≪ h):
+a reference passing through zero torque crosses the whole gap, 2h, within |z| ≲ ε, and how sharply
+follows from the corner, which is a model's regularisation, not a catalog datum.
+
 One formula for every engine (``numpy`` or ``casadi`` through ``sqrt``/``ops``): the verification
 engine (:mod:`compliantctl.verify.engine.nonlinear_plant`, :mod:`~compliantctl.verify.engine.dynamics`)
 and the hybrid simulator's drives (:mod:`compliantctl.legs.actuator_effects`) call these.
@@ -17,9 +24,10 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import ParameterError
 from .stiffness import curve_torque
 
-__all__ = ["dead_zone_and_slope", "dead_zone", "dead_zone_slope", "gap_curve_torque"]
+__all__ = ["dead_zone_and_slope", "dead_zone", "dead_zone_slope", "dead_zone_inverse", "gap_curve_torque"]
 
 
 def dead_zone_and_slope(x: Any, half_gap: Any, corner: Any, sqrt: Any) -> tuple[Any, Any]:
@@ -89,6 +97,49 @@ def dead_zone_slope(x: Any, half_gap: float, corner: float, sqrt=np.sqrt) -> Any
         Slope z'(x) [-]: about 0 inside the gap, about 1 in contact.
     """
     return dead_zone_and_slope(x, half_gap, corner, sqrt)[1]
+
+
+def dead_zone_inverse(z: Any, half_gap: float, corner: float, *, tolerance: float = 1e-15,
+                      max_iterations: int = 100) -> Any:
+    """The total deflection x with z(x) = ``z``: the inverse of :func:`dead_zone` (module docstring; numpy).
+
+    z is odd and, for x > 0, increasing and convex (z'' > 0), so Newton's method from
+    x₀ = |z| + h, where z(x₀) ≥ |z| (z(x) ≥ x − h for x ≥ 0), falls monotonically onto the root.
+
+    Parameters
+    ----------
+    z : float or ndarray
+        The deflection the spring sees [rad].
+    half_gap : float
+        Backlash half width h [rad] (0: no backlash, x = z).
+    corner : float
+        Corner radius ε [rad] (> 0 where h > 0).
+    tolerance : float, optional
+        Stop when every Newton step is below this [rad] (default 1e-15).
+    max_iterations : int, optional
+        Newton steps at most (default 100; from the right of the root each step at least halves
+        the distance to it once z' exceeds half its value at the root).
+
+    Returns
+    -------
+    float or ndarray
+        x [rad], the shape of ``z``: z ± h beyond the corner, steep inside the gap.
+    """
+    z = np.asarray(z, dtype=float)
+    if half_gap <= 0:
+        return z if z.ndim else float(z)
+    if not corner > 0:
+        raise ParameterError(f"dead_zone_inverse: corner must be > 0 rad with half_gap {half_gap:g} rad, got {corner!r}")
+    target = np.abs(z)
+    x = target + half_gap
+    for _ in range(max_iterations):
+        value, slope = dead_zone_and_slope(x, half_gap, corner, np.sqrt)
+        step = (value - target) / slope
+        x = np.maximum(x - step, 0.0)
+        if np.all(np.abs(step) <= tolerance):
+            break
+    x = np.sign(z) * x
+    return x if x.ndim else float(x)
 
 
 def gap_curve_torque(x: Any, stiffnesses: Any, break_deflections: Any, gap: tuple[Any, Any] | None = None,

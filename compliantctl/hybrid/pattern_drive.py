@@ -16,13 +16,18 @@ K_p = J_m ω², K_d = 2 ζ J_m ω per drive (J_m the reflected rotor inertia: ea
 the bandwidth ω on its own rotor), references linear between the pattern's samples
 (θm'^ref the slope of that interpolation). A voltage drive gets V = (T_m + N² K_t K_b / R_m θm')
 / (N K_t / R_m): the back-EMF is compensated, the supply voltage is not a limit here.
+
+:func:`with_drive_gaps` puts the gearbox backlash into a pattern's motor angles: the pattern
+computes them from the gap-free spring law, θm = R θ + δ(τ_s), so behind a gap every loaded joint
+would lag its motor by the half gap; with the gap, θm = R θ + z⁻¹(δ(τ_s))
+(:meth:`compliantctl.legs.actuator_effects.ActuatorEffects.deflection`).
 """
 
 from __future__ import annotations
 
 import bisect
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -31,7 +36,7 @@ from ..legs.actuators import transmission_matrix
 from ..legs.nonlinear import LegsDynamics
 from ..validation import check_scalar
 
-__all__ = ["LiftOff", "planned_lift_offs", "pattern_state", "PatternPD"]
+__all__ = ["LiftOff", "planned_lift_offs", "pattern_state", "with_drive_gaps", "PatternPD"]
 
 _SWING = {"single_right": "left", "single_left": "right"}
 
@@ -128,6 +133,43 @@ def pattern_state(pattern, params, time: float) -> np.ndarray:
     thd = at(pattern.joint_velocities)
     return np.concatenate([at(pattern.joint_angles), at(pattern.motor_angles), thd,
                            transmission_matrix(params.actuators, names) @ thd])
+
+
+def with_drive_gaps(pattern, params, effects):
+    """The pattern with its motor angles through each drive's spring law behind its backlash (module docstring).
+
+    Parameters
+    ----------
+    pattern : PatternTrajectory
+        A walking pattern of ``params``' legs (its joints in ``params``' order; a frozen dataclass).
+    params : compliantctl.legs.linearize.LegsParams
+        The legs (their actuators and transmission R).
+    effects : ActuatorEffects or None
+        The drives' backlash (:class:`~compliantctl.legs.actuator_effects.ActuatorEffects`, any
+        joint order); None or no gap: the pattern itself.
+
+    Returns
+    -------
+    PatternTrajectory
+        ``motor_angles`` = θ Rᵀ + δ with δ_j = ``effects.deflection(j, actuator_j, τ_s,j)`` [rad]
+        and τ_s = R⁻ᵀ τ the pattern's gearbox torques; everything else the pattern's.
+
+    Raises
+    ------
+    ParameterError
+        The pattern's joints are not the plant's in order.
+    """
+    if effects is None or not np.any(effects.half_gap > 0):
+        return pattern
+    names = tuple(params.joint_names)
+    if tuple(pattern.joint_names) != names:
+        raise ParameterError(f"drive gaps: the pattern's joints {list(pattern.joint_names)} are not the plant's "
+                             f"{list(names)} in order")
+    r = transmission_matrix(params.actuators, names)
+    spring = np.linalg.solve(r.T, np.asarray(pattern.joint_torques, dtype=float).T).T
+    gaps = effects.for_joints([a.joint for a in params.actuators])
+    deflections = np.column_stack([gaps.deflection(j, a, spring[:, j]) for j, a in enumerate(params.actuators)])
+    return replace(pattern, motor_angles=np.asarray(pattern.joint_angles, dtype=float) @ r.T + deflections)
 
 
 class PatternPD:

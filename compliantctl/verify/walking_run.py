@@ -51,6 +51,7 @@ from scipy.interpolate import CubicSpline
 
 from ..errors import ParameterError, ScenarioError
 from ..hybrid.compiled_servo import LinearServo
+from ..hybrid.pattern_drive import with_drive_gaps
 from ..hybrid.support_split import SolePlan, split_with_sole_plan
 from ..legs.actuators import transmission_matrix
 from ..hybrid import HybridRun, HybridSettings, pattern_state, planned_lift_offs, simulate_hybrid
@@ -155,7 +156,9 @@ class JointServo:
     correction still acting at a lift-off would kick the lifting leg), with T the torque map of :class:`~compliantctl.hybrid.support_split.SolePlan` (Δτ trades the soles'
     wrenches and leaves the motion alone). The servo gets Δτ_s as feed-forward (ΔV = Δτ_s /
     (N K_t / R_m)) and the motor angles' references move by each drive's deflection under it,
-    Δθm = Δτ_s / k(τ_s^ref), so that its own loop does not fight the change; both ramp linearly
+    Δθm = Δτ_s / k(τ_s^ref) (the tangent law also behind a backlash: through the gap's steep
+    inverse the loop's corrections crossed it and the walk lost ZMP margin, docs/hybrid.md), so
+    that its own loop does not fight the change; both ramp linearly
     from their value at t_w to the new one at t_w + T_w (the servo's signals stay known over
     the period: the compiled chunks run up to t_w). In single support c is zero (the same ramp
     takes the correction out after a lift-off). The loop is static to first order (Δτ moves λ_l
@@ -581,6 +584,9 @@ def run_walking(model: LegsModel, controller: Any, definition: ScenarioDefinitio
                                                  admissible=opts.double_support_split == "admissible")
         except ParameterError as exc:
             raise ScenarioError(f"{where}: {exc}") from None
+    if opts.backlash_compensation:
+        # the servo's motor references behind the gearbox gaps the controller knows (the nominal plant's)
+        pattern = with_drive_gaps(pattern, model.params, drive_effects(model, nonlinear, opts.step).actuator_effects)
     servo = JointServo(controller, model, pattern, sensors, seed, samples, sole_plan=plan,
                        wrench_bandwidth=opts.wrench_bandwidth, wrench_period=opts.wrench_period)
     params = changed.params

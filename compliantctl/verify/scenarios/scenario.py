@@ -518,6 +518,10 @@ class HybridOptions:
         0 turns it off.
     wrench_period : float
         The wrench loop's period [s], a whole number of the controller's sample times.
+    backlash_compensation : bool
+        Put the gearbox backlash into the servo's motor references (the pattern's and the
+        split's motor angles through each drive's spring law behind its gap:
+        :func:`compliantctl.hybrid.pattern_drive.with_drive_gaps`); false: the gap-free law.
     """
 
     simulator: str = "welded"
@@ -529,6 +533,7 @@ class HybridOptions:
     split_margin: float = 0.01
     wrench_bandwidth: float = 0.0
     wrench_period: float = 0.01
+    backlash_compensation: bool = True
 
     def __post_init__(self) -> None:
         if self.simulator not in SIMULATORS:
@@ -539,6 +544,9 @@ class HybridOptions:
         _check_number("hybrid option split_margin", self.split_margin, nonnegative=True)
         _check_number("hybrid option wrench_bandwidth", self.wrench_bandwidth, nonnegative=True)
         _check_number("hybrid option wrench_period", self.wrench_period, positive=True)
+        if not isinstance(self.backlash_compensation, (bool, np.bool_)):
+            raise ScenarioError(f"hybrid option backlash_compensation: expected true or false, got "
+                                f"{self.backlash_compensation!r}")
         if self.double_support_split not in SPLITS:
             raise ScenarioError(f"hybrid option double_support_split: expected one of {SPLITS}, got "
                                 f"{self.double_support_split!r}")

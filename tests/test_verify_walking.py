@@ -73,6 +73,12 @@ parameters = {{ "actuators[r_ankle_pitch].stiffness" = {{ scale = 24 }}, "actuat
 [[verify.scenario]]
 name = "heavier-pelvis"
 parameters = {{ "links[pelvis].mass" = {{ scale = 1.3 }} }}
+[[verify.scenario]]
+name = "uncompensated"
+hybrid = {{ backlash_compensation = false }}
+[[verify.scenario]]
+name = "gap-free"
+nonlinear = {{ backlash = false }}
 """
 
 
@@ -106,9 +112,9 @@ def test_the_walk_goes_through_its_planned_phases(step_run):
     assert h.fall is None
     assert [p.phase for p in h.phases] == ["double", "single_right", "double", "single_left"], h.phases
     assert 1.25 <= h.phases[1].start <= 1.3, "lift-off at the plan (1.3 s) or up to 50 ms before"
-    # the gearbox backlash: under load each joint lags its servoed motor by the half gap, and the
-    # slowly descending swing sole lands early (2.4422 s measured; 2.5316 s without backlash)
-    assert len(h.touchdowns) == 1 and 2.40 < h.touchdowns[0].time < 2.55
+    # the gearbox backlash in the motor references (backlash_compensation): the swing sole lands at
+    # 2.5166 s when measured (2.4391 s with the gap-free references, 2.5449 s without backlash)
+    assert len(h.touchdowns) == 1 and 2.48 < h.touchdowns[0].time < 2.56
     assert len(h.exchanges) == 1 and 2.75 <= h.exchanges[0].time <= 2.8
 
 
@@ -149,6 +155,28 @@ def test_the_nominal_step_passes_all_but_the_feet_at_low_load(step_run):
     assert all(e.kind in ("rotation", "slip", "lift_off") for e in h.events)
 
 
+def test_the_gap_in_the_motor_references_lands_the_swing_sole_near_the_gap_free_drives_time(target, step_run):
+    """The servo's motor references through each drive's spring law behind its backlash
+    (``backlash_compensation``, default) against the gap-free law's references (the code before)
+    and against drives without backlash, on the first step. With the gap-free references every
+    loaded joint lags its motor by the half gap (0.29 mrad) and the slowly descending swing sole
+    lands early, 2.4391 s against 2.5449 s without backlash when measured, and the ZMP leaves the
+    support polygon after it (``zmp_margin`` fails); with the gap in the references it lands at
+    2.5166 s (of the 106 ms early, 78 are recovered; what is left: the swing leg's drives carry
+    little torque and sit near their gaps, where the inverse is steep) and ``zmp_margin`` passes.
+    Fails on the code before (the shipped walk's references were the gap-free ones: its touchdown
+    was the early one, and its ZMP margin failed)."""
+    uncompensated = run_scenario(target.model, target.controller, target.verify.scenarios[3])
+    gap_free = run_scenario(target.model, target.controller, target.verify.scenarios[4])
+    assert all(r.trajectory.hybrid.fall is None for r in (uncompensated, gap_free))
+    landed = [r.trajectory.hybrid.touchdowns[0].time for r in (step_run, uncompensated, gap_free)]
+    compensated, early, reference = landed
+    assert reference - early > 0.05, landed
+    assert compensated - early > 0.6 * (reference - early) and compensated < reference + 0.02, landed
+    zmp = [{c.name: c for c in r.verdict.checks}["zmp_margin"] for r in (step_run, uncompensated, gap_free)]
+    assert zmp[0].passed and zmp[2].passed and not zmp[1].passed, zmp
+
+
 def test_stiff_ankles_fail_the_named_check(target):
     run = run_scenario(target.model, target.controller, target.verify.scenarios[1])
     checks = {c.name: c for c in run.verdict.checks}
@@ -165,7 +193,7 @@ def test_a_heavier_pelvis_fails_only_the_feet_and_the_cable_ankle_sags_by_its_ex
     assert failed == {n for n, c in nominal.items() if not c.passed} == {"foot_contact"}, checks
     assert run.trajectory.hybrid.fall is None
     # the body's centre of mass moves towards the pelvis's (the pattern planned the nominal one):
-    # the ZMP margin in the right single support shrinks (27.3 -> 25.2 mm when measured; without
+    # the ZMP margin in the right single support shrinks (27.8 -> 21.3 mm when measured; without
     # the gearbox backlash 29.5 -> 19.3 mm over the whole step) but stays above the 5 mm limit
     def single_support_margin(tr):
         inside = (tr.hybrid.time >= 1.35) & (tr.hybrid.time <= 2.40) & np.isfinite(tr.zmp_margin)
@@ -276,7 +304,11 @@ def test_the_wrench_loop_takes_out_the_closed_chains_squeeze_in_standing(gains):
     the motor-angle servos' integrators wind up against a chain that cannot move; the left sole's
     largest shear and twist over the last 0.3 s measured 18.5 N and 17.8 N m (growing), with the
     loop 4.4 N and 3.7 N m (its 2.5 Hz integrator holding the split's wrench against the servo's
-    ripple)."""
+    ripple) before the hybrid simulator had the gearbox backlash. With it, 35.0 N and 29.5 N m
+    without the loop, with it 8.2 N and 6.9 N m (the motor references through the gaps; 11.5 N and
+    11.3 N m with the gap-free references): the shear's bound against the normal force (80.6 N)
+    is therefore 1/8, not 1/10 (the drives near zero torque sit in their gaps, which no loop
+    stiffens)."""
     scen = gains.parent / "standing.toml"
     scen.write_text(STANDING)
     t = load_target(gains, scen)
@@ -290,7 +322,7 @@ def test_the_wrench_loop_takes_out_the_closed_chains_squeeze_in_standing(gains):
     shear, twist, normal = ends["loop"]
     shear_off, twist_off, _ = ends["no-loop"]
     assert shear_off > 10.0 and twist_off > 10.0, ends
-    assert shear < 0.4 * shear_off and twist < 0.4 * twist_off and shear < 0.1 * normal, ends
+    assert shear < 0.4 * shear_off and twist < 0.4 * twist_off and shear < 0.125 * normal, ends
 
 
 def test_wrench_loop_options_are_checked(target):

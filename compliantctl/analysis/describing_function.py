@@ -40,9 +40,9 @@ def relay_describing_function(amplitude: float | np.ndarray, level: float) -> fl
     Parameters
     ----------
     amplitude : float or ndarray
-        Amplitude A of the sinusoidal input (> 0), in the input's unit (rad/s for friction).
+        Amplitude A of the sinusoidal input (> 0) [the input's unit: rad/s for friction].
     level : float
-        Relay level D (≥ 0), in the output's unit (N·m for friction).
+        Relay level D (≥ 0) [the output's unit: N m for friction].
 
     Returns
     -------

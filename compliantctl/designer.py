@@ -55,6 +55,8 @@ from .io.gain_numbers import canonical_controller, canonical_float
 from .legs.model import LegsModel
 from .plants.changes import SetValue, apply_changes
 from .plants.trim import Trim, static_trim
+from .parts.drive import friction_torque
+from .synthesis import FRICTION_REFERENCE_PREFIX, with_friction_feedforward
 from .synthesis import (DELAY_STATE_PREFIX, assemble_controller, with_derivative_feedforward, build_weights, bryson, check_design, default_limits,
                         discretize, kalman, place_observer, sample_cost, servo_lqr)
 from .synthesis import ClosedLoopChecks, KalmanDesign, ServoDesign
@@ -318,6 +320,38 @@ def _per_joint_parts(spec: DesignSpec) -> tuple[control.StateSpace, ServoDesign,
 
 
 # ---------------------------------------------------------------------------- checks
+def _friction_feedforward_volts(model: Any, fraction: float,
+                                commands: tuple[str, ...] = ()) -> dict[str, tuple[str, float]]:
+    """Command → (its friction reference ``friction_<joint>``, α F_c / G [V]) for each drive with friction.
+
+    G is the design model's torque on the drive's coordinate per unit of its command (K_t/R [N m/V]
+    for a voltage command, signed: the polarity), F_c the catalog's Coulomb friction
+    (:func:`compliantctl.parts.drive.friction_torque`); the reference input carries tanh(v_r/v_s).
+    """
+    if model.electrical == "voltage_inductance":
+        raise DesignError("needs a design model whose commands act on the torques directly (electrical = "
+                          "\"voltage\" or \"torque\"); this one has winding currents")
+    g = np.asarray(model.second_order().G, dtype=float)
+    out: dict[str, tuple[str, float]] = {}
+    for i, drive in enumerate(model.drives):
+        fc = friction_torque(drive)
+        if fc <= 0:
+            continue
+        coord = model.drive_coordinates[i]
+        cols = np.flatnonzero(np.asarray(model.command_map)[i])
+        if cols.size != 1 or g[coord, cols[0]] == 0:
+            raise DesignError(f"drive {i} (coordinate {model.coordinates[coord]!r}) is not driven by exactly one "
+                              "command; the friction feedforward compensates one drive per command")
+        if commands and model.command_names[cols[0]] not in commands:
+            continue
+        name = model.coordinates[coord]
+        joint = name[len("theta_m_"):] if name.startswith("theta_m_") else name
+        out[model.command_names[cols[0]]] = (FRICTION_REFERENCE_PREFIX + joint, fraction * fc / float(g[coord, cols[0]]))
+    if not out:
+        raise DesignError("no drive of the plant has Coulomb friction to compensate")
+    return out
+
+
 def _bandwidth_guide(model: Any) -> Any:
     """:func:`compliantctl.analysis.achievable_bandwidth`, or None for a model it does not cover."""
     try:
@@ -578,6 +612,13 @@ def design(spec: DesignSpec) -> DesignResult:
         raise DesignError(f"{spec.path}: the closed loop is unstable (spectral radius {checks.spectral_radius:.6g}); "
                           f"poles on or outside the unit circle: {bad}. Check the observer form against delay_steps "
                           "and the sensor choice")
+    if spec.regulator.friction_feedforward > 0:  # after the checks: its inputs are a reference the loop never sees
+        try:
+            controller = canonical_controller(with_friction_feedforward(
+                controller, sys_d, _friction_feedforward_volts(model, spec.regulator.friction_feedforward,
+                                                         spec.regulator.friction_commands)))
+        except DesignError as exc:
+            raise DesignError(f"{spec.path}: [regulator] friction_feedforward: {exc}") from None
     freqs = model.natural_frequencies()
     report = DesignReport(
         checks=checks,

@@ -10,8 +10,8 @@ from .modes import (BandwidthGuide, ChannelZeros, DampedMode, ModalAnalysis, Nat
 from .resonances import Resonance, ResonanceTable, default_frequency_grid, resonances
 from .coupling import coupling_ratios, relative_gain_array, singular_values, waist_pairing
 from .decoupling import decoupling_condition, tune_decoupling
-from .describing_function import (FrictionLimitCycle, dead_zone_describing_function, friction_limit_cycle,
-                                  relay_describing_function)
+from .describing_function import (FrictionLimitCycle, dead_zone_describing_function, dither_removing_relay_cycle,
+                                  friction_limit_cycle, relay_describing_function, relay_dither_describing_function)
 
 __all__ = [
     "FrequencyResponse",
@@ -40,4 +40,6 @@ __all__ = [
     "dead_zone_describing_function",
     "FrictionLimitCycle",
     "friction_limit_cycle",
+    "relay_dither_describing_function",
+    "dither_removing_relay_cycle",
 ]

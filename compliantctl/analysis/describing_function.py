@@ -25,13 +25,15 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.integrate import quad
+from scipy.optimize import least_squares, minimize_scalar
+from scipy.special import ellipe, ellipk
 
 from .._readonly import freeze_arrays
 from ..errors import ParameterError
 
 __all__ = ["relay_describing_function", "dead_zone_describing_function", "FrictionLimitCycle",
-           "friction_limit_cycle"]
+           "friction_limit_cycle", "relay_dither_describing_function", "dither_removing_relay_cycle"]
 
 
 def relay_describing_function(amplitude: float | np.ndarray, level: float) -> float | np.ndarray:
@@ -42,7 +44,7 @@ def relay_describing_function(amplitude: float | np.ndarray, level: float) -> fl
     amplitude : float or ndarray
         Amplitude A of the sinusoidal input (> 0), in the input's unit (rad/s for friction).
     level : float
-        Relay level D (≥ 0), in the output's unit (N·m for friction).
+        Relay level D (≥ 0) [the output's unit: N·m for friction].
 
     Returns
     -------
@@ -96,6 +98,109 @@ def dead_zone_describing_function(amplitude: float | np.ndarray, half_width: flo
     r = np.minimum(half_width / a, 1.0)
     n = 1.0 - (2.0 / math.pi) * (np.arcsin(r) + r * np.sqrt(1.0 - r * r))
     return float(n) if n.ndim == 0 else n
+
+
+def relay_dither_describing_function(amplitude: float | np.ndarray, level: float,
+                                     dither_amplitude: float) -> float | np.ndarray:
+    r"""Describing function of an ideal relay whose input carries a fast sinusoidal dither.
+
+    A dither D sin Ω t much faster than the loop (Ω ≫ ω) averages the relay F sign(x) into the
+    smooth n(x) = (2F/π) asin(x/D) for |x| ≤ D, F sign(x) beyond (Gelb & Vander Velde 1968,
+    ch. 6, dual-input describing functions). For a slow x = A sin ωt the fundamental of n gives,
+    with k = A/D ≤ 1 (∫₀^π asin(k sin φ) sin φ dφ = 2[E(k) − (1 − k²)K(k)]/k),
+
+    .. math::
+
+        N(A) = \frac{8 F D}{\pi^2 A^2}\left[E(k) - (1 - k^2) K(k)\right],
+
+    K and E the complete elliptic integrals of modulus k: 2F/(πD) at A → 0 (the slope of n at 0:
+    the dither turns the relay into a damper there), 8F/(π²D) at A = D. For A > D,
+    N(A) = (4/(πA))[(2F/π)∫₀^{φ₀} asin((A/D) sin φ) sin φ dφ + F cos φ₀], φ₀ = asin(D/A), by
+    adaptive quadrature; it peaks at 0.8550 F/D (A = 1.100 D) and falls to the relay's 4F/(πA).
+
+    Parameters
+    ----------
+    amplitude : float or ndarray
+        Amplitude A of the slow input (> 0), the input's unit (rad/s for friction).
+    level : float
+        Relay level F (≥ 0) [the output's unit: N·m for friction].
+    dither_amplitude : float
+        D (> 0), the dither's amplitude at the relay's input, the input's unit.
+
+    Returns
+    -------
+    float or ndarray
+        N(A) [output unit / input unit], real.
+
+    Raises
+    ------
+    ParameterError
+        For an amplitude that is not positive, a negative level or a dither amplitude that is not positive.
+
+    Examples
+    --------
+    >>> round(relay_dither_describing_function(1e-9, 3.6, 0.2), 4)   # 2 F / (pi D)
+    11.4592
+    """
+    a = np.asarray(amplitude, dtype=float)
+    if not (math.isfinite(dither_amplitude) and dither_amplitude > 0) or not math.isfinite(level) or level < 0 \
+            or np.any(~np.isfinite(a)) or np.any(a <= 0):
+        raise ParameterError(f"relay-with-dither describing function: expected amplitude > 0, level >= 0 and "
+                             f"dither_amplitude > 0, got amplitude {amplitude!r}, level {level!r}, "
+                             f"dither_amplitude {dither_amplitude!r}")
+    out = np.empty(a.shape)
+    for i, amp in np.ndenumerate(a):
+        rho = amp / dither_amplitude
+        if rho <= 1.0:
+            m = rho * rho   # scipy's parameter m = k^2
+            # E - (1 - m) K = (pi/4) m (1 + m/8 + ...): the series where the difference cancels
+            bracket = math.pi / 4 * m * (1 + m / 8) if m < 1e-6 else ellipe(m) - ((1 - m) * ellipk(m) if m < 1 else 0.0)
+            out[i] = 8 * level * dither_amplitude / (math.pi ** 2 * amp * amp) * bracket
+        else:
+            p0 = math.asin(1.0 / rho)
+            inner = quad(lambda p: math.asin(min(1.0, rho * math.sin(p))) * math.sin(p), 0.0, p0, epsabs=0, epsrel=1e-12)[0]
+            out[i] = 4 / (math.pi * amp) * (2 * level / math.pi * inner + level * math.cos(p0))
+    return float(out) if out.ndim == 0 else out
+
+
+def dither_removing_relay_cycle(level: float, crossing_gain: float) -> float:
+    r"""The smallest dither amplitude at a relay's input for which a relay cycle has no harmonic balance.
+
+    A loop H around a relay of level F balances H(jω) N(A) = −1 where H crosses the negative real
+    axis, |H| = g there. The relay's N = 4F/(πA) takes every value, so the undithered relay always
+    finds an amplitude (A = 4Fg/π). With a dither D, N(A) ≤ c F/D, c = max over A/D of
+    N D/F = 0.8550 (at A = 1.100 D, :func:`relay_dither_describing_function`), so no amplitude
+    balances once g c F/D < 1:
+
+    .. math::
+
+        D > D_{min} = c F g,
+
+    0.67 × the undithered cycle's amplitude 4Fg/π.
+
+    Parameters
+    ----------
+    level : float
+        Relay level F (≥ 0) [N·m for friction].
+    crossing_gain : float
+        g = |H(jω₁₈₀)| at the negative-real crossing (≥ 0) [input unit per output unit: rad/s per N·m].
+
+    Returns
+    -------
+    float
+        D_min [the relay input's unit: rad/s for friction].
+
+    Examples
+    --------
+    >>> round(dither_removing_relay_cycle(3.6, 0.0511), 3)
+    0.157
+    """
+    if not (math.isfinite(level) and level >= 0 and math.isfinite(crossing_gain) and crossing_gain >= 0):
+        raise ParameterError(f"dither amplitude: expected level >= 0 and crossing_gain >= 0, got {level!r}, "
+                             f"{crossing_gain!r}")
+    peak = -minimize_scalar(lambda r: -relay_dither_describing_function(r, 1.0, 1.0), bounds=(1.0, 2.0),
+                            method="bounded", options={"xatol": 1e-9}).fun
+    return peak * level * crossing_gain
 
 
 @dataclass(frozen=True, eq=False)

@@ -118,6 +118,11 @@ class RegulatorSpec:
         (:mod:`compliantctl.synthesis.trajectory_feedforward`); 0: none.
     derivative_filter : float
         ω_f [rad/s] of the filter that forms those derivatives (2π × the file's frequency [Hz]).
+    friction_feedforward : float
+        α in [0, 1]: add α F_c R/K_t tanh(v_r/v_s) to each drive's command, v_r its reference
+        velocity (:mod:`compliantctl.synthesis.friction_compensation`); 0: none.
+    friction_commands : tuple of str
+        The commands whose drives get it (empty: every drive with Coulomb friction).
     """
 
     method: str = "dlqr"
@@ -128,6 +133,8 @@ class RegulatorSpec:
     structure: str = "full"
     derivative_feedforward: int = 0
     derivative_filter: float = 2 * math.pi * 40.0
+    friction_feedforward: float = 0.0
+    friction_commands: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         for name in ("maxima", "weights", "integral"):
@@ -422,12 +429,19 @@ def _read_regulator(r: Table, signals: _SignalUnits, model: CompliantModel) -> R
     integral = _named_quantities(r.table("integral", {}), signals.outputs, "output", model, unit_suffix="*s")
     derivatives = r.integer("derivative_feedforward", 0, low=0, high=MAX_FEEDFORWARD_ORDER)
     derivative_filter = 2 * math.pi * r.quantity("derivative_filter", "Hz", 40.0, positive=True)
+    friction = r.quantity("friction_feedforward", "1", 0.0, low=0.0, high=1.0)
+    friction_commands = tuple(r.strings("friction_commands", []))
+    for c in friction_commands:
+        if c not in model.command_names:
+            raise r.fail("friction_commands", f"{c!r} is not a command of plant {model.name!r}; expected some of "
+                                              f"{list(model.command_names)}")
     r.finish()
     if not plant_limits and not any(c in maxima or c in weights for c in model.command_names):
         raise r.fail("maxima", f"no weight on any command; add the maximum of each of {list(model.command_names)} "
                                "(e.g. the supply voltage) so the LQR cost has R > 0")
     return RegulatorSpec(method=method, maxima=maxima, plant_limits=plant_limits, weights=weights, integral=integral,
-                         structure=structure, derivative_feedforward=derivatives, derivative_filter=derivative_filter)
+                         structure=structure, derivative_feedforward=derivatives, derivative_filter=derivative_filter,
+                         friction_feedforward=friction, friction_commands=friction_commands)
 
 
 def _read_references(top: Table, regulator: RegulatorSpec, signals: _SignalUnits,

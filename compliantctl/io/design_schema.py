@@ -97,6 +97,13 @@ REGULATOR = Section(
         Key(name="derivative_filter", value="quantity", unit="Hz", default=40.0, constraint="> 0",
             doc="The corner of the critically damped filter that forms those derivatives (its lag, "
                 "(q + 1)/corner, delays the derivative terms)."),
+        Key(name="friction_feedforward", value="quantity", unit="1", default=0.0, constraint="0 .. 1",
+            doc="Coulomb-friction feedforward: each drive's command gets the fraction α of its catalog friction "
+                "F_c as the voltage α F_c R/K_t tanh(v_r/v_s), v_r the joint's REFERENCE velocity (the "
+                "controller's reference input `friction_<joint>` = tanh(v_r/v_s), v_s = 0.01 rad/s, which "
+                "verify forms from the trajectory; `compliantctl.synthesis.friction_compensation`); 0: none."),
+        Key(name="friction_commands", value="strings", default=[], default_doc="every drive with Coulomb friction",
+            doc="The commands whose drives get the friction feedforward."),
     ))
 
 #: ``[observer]``: the state estimator.

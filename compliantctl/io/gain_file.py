@@ -47,6 +47,7 @@ from ..errors import GainFileError, ParameterError
 from ..plants.changes import PlantChange, SetValue, changes_from_table, changes_to_table
 from ..plants.trim import CommandPolarity, Trim
 from ..synthesis.controller import DiscreteController
+from ..synthesis.friction_compensation import FRICTION_REFERENCE_PREFIX
 from .atomic import write_bytes_atomic
 from .gain_encodings import DECODERS, ENCODERS, MAX_GAIN_FILE_BYTES
 from .gain_numbers import (MARGIN_DIGITS, canonical_controller, canonical_feedforward, canonical_float,
@@ -711,9 +712,12 @@ def _read_controller(doc: Mapping[str, Any], path: Path, sensors: list[str],
     inputs = _names(_get(doc, "controller.inputs", path), path, "controller.inputs")
     outputs = _names(_get(doc, "controller.outputs", path), path, "controller.outputs")
     expected_inputs = sensors + [f"ref_{r}" for r in references]
-    if inputs != expected_inputs:
-        raise GainFileError(f"{path}: controller.inputs {inputs} should be the sensors then ref_<reference>: "
-                            f"{expected_inputs}")
+    # a friction feedforward's smooth signs (``[regulator] friction_feedforward``) follow the references
+    friction = inputs[len(expected_inputs):]
+    if inputs[:len(expected_inputs)] != expected_inputs \
+            or not all(f.startswith(f"ref_{FRICTION_REFERENCE_PREFIX}") for f in friction):
+        raise GainFileError(f"{path}: controller.inputs {inputs} should be the sensors then ref_<reference> "
+                            f"(then any ref_{FRICTION_REFERENCE_PREFIX}<joint>): {expected_inputs}")
     shapes = {"Ad": (states, states), "Bd": (states, inputs), "Cd": (outputs, states), "Dd": (outputs, inputs)}
     matrices = {name: _matrix_from(doc, f"controller.{name}", path, *shapes[name])[0] for name in CONTROLLER_MATRICES}
     return _ControllerSection(states=states, inputs=inputs, outputs=outputs, matrices=matrices)

@@ -15,7 +15,7 @@ from ..validation import check_scalar
 from .gearbox import Gearbox
 from .motor import Motor, Winding
 
-__all__ = ["Drive", "reflect", "GEARBOX_FRICTIONS"]
+__all__ = ["Drive", "reflect", "GEARBOX_FRICTIONS", "friction_torque"]
 
 #: Which catalog torque of the gearbox sets its share of the drive's Coulomb (breakaway) friction:
 #: ``"starting_torque"`` (input side, reflected with |N|: driving from the motor) or
@@ -54,7 +54,7 @@ class Drive:
         Winding letter of ``motor``.
     gearbox_friction : {"starting_torque", "backdriving_torque"}
         The gearbox torque that sets its share of the Coulomb friction (see :data:`GEARBOX_FRICTIONS`
-        and :func:`~compliantctl.verify.engine.nonlinear_plant.friction_torque`); the linear
+        and :func:`friction_torque`); the linear
         builders ignore it.
     """
 
@@ -185,3 +185,34 @@ def reflect(name: str, motor: Motor, winding: str, gearbox: Gearbox | None, rati
         winding=winding,
         gearbox_friction=gearbox_friction,
     )
+
+
+def friction_torque(drive: Drive) -> float:
+    """Joint-side Coulomb (breakaway) friction F_c of a drive [N m].
+
+    .. math::
+
+        F_c = |N| (T_{sf} + T_{st}) \\quad \\text{or} \\quad F_c = |N| T_{sf} + T_{bd}
+
+    with T_sf the motor's static friction, T_st the gearbox's no-load starting torque (input
+    side, reflected with |N|) and T_bd its no-load backdriving torque (output side, Table 2.3:
+    the torque at the output that starts the gearbox turning from the load), as
+    ``drive.gearbox_friction`` says (``"starting_torque"``, the default, or
+    ``"backdriving_torque"``). One level for both directions of power flow: the friction law
+    is a Coulomb law on the motor coordinate.
+
+    Parameters
+    ----------
+    drive : Drive
+        The drive with ratio N and its catalog motor and gearbox (either may be missing: 0).
+
+    Returns
+    -------
+    float
+        F_c [N m] on the joint side.
+    """
+    motor = drive.motor.static_friction if drive.motor else 0.0
+    if drive.gearbox is not None and drive.gearbox_friction == "backdriving_torque":
+        return abs(drive.ratio) * motor + drive.gearbox.backdriving_torque
+    gear = drive.gearbox.starting_torque if drive.gearbox else 0.0
+    return abs(drive.ratio) * (motor + gear)

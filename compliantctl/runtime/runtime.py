@@ -59,6 +59,7 @@ from .._readonly import readonly
 from ..plants.statespace import as_statespace
 from ..synthesis.controller import ESTIMATE_PREFIX, INTEGRAL_PREFIX
 from ..synthesis.discretize import DELAY_STATE_PREFIX
+from ..synthesis.friction_compensation import FRICTION_REFERENCE_PREFIX
 from .limits import CommandLimits, command_limits
 
 __all__ = ["Runtime", "RuntimeState", "integral_time"]
@@ -220,11 +221,17 @@ class Runtime:
         Raises
         ------
         DesignError
-            No trim recorded, ``delay_steps = 0``, a Tustin design (its states are not the
+            A friction feedforward (``[regulator] friction_feedforward``: not implemented here), no trim
+            recorded, ``delay_steps = 0``, a Tustin design (its states are not the
             plant's), or design states the model does not have.
         """
         ctrl = gains.controller
         name = str(gains.metadata.get("name", "") or ctrl.name)
+        friction = [r for r in ctrl.references if r.startswith(FRICTION_REFERENCE_PREFIX)]
+        if friction:
+            raise DesignError(f"gain set {name!r} was designed with [regulator] friction_feedforward (its controller "
+                              f"takes the reference velocities' smooth signs {friction}); the runtime and its C/ROS "
+                              "export do not implement the friction feedforward yet: design without that key")
         if gains.trim is None:
             raise DesignError(f"gain set {name!r} records no trim (written before trims were recorded): the runtime "
                               "needs the holding commands; regenerate the file with `compliantctl design`")

@@ -37,12 +37,14 @@ from .riccati import ModeDefect, RiccatiSolution, solve_dare, uncontrollable_mod
 from .servo import Feedforward, ServoDesign, reference_feedforward, servo_lqr
 from .time_varying_lqr import TimeVaryingLQR, finite_horizon_lqr
 from .trajectory_feedforward import derivative_filter, inverse_series, with_derivative_feedforward
+from .friction_compensation import (FRICTION_REFERENCE_PREFIX, FRICTION_VELOCITY_SCALE, coulomb_friction_feedforward,
+                                    with_friction_feedforward)
 from .weights import CostWeights, build_weights, bryson, default_limits
 
 __all__ = ["discretize", "DELAY_STATE_PREFIX", "dlqr", "LQRDesign", "lqrd", "sample_cost",
            "SampledCost", "solve_dare", "RiccatiSolution", "uncontrollable_modes", "ModeDefect", "servo_lqr",
            "ServoDesign", "Feedforward", "reference_feedforward", "inverse_series", "derivative_filter",
-           "with_derivative_feedforward", "kalman", "KalmanDesign", "place_observer", "ObserverDesign",
+           "with_derivative_feedforward", "coulomb_friction_feedforward", "with_friction_feedforward", "FRICTION_REFERENCE_PREFIX", "FRICTION_VELOCITY_SCALE", "kalman", "KalmanDesign", "place_observer", "ObserverDesign",
            "faster_poles", "assemble_controller", "FORMS", "DiscreteController", "build_weights", "CostWeights",
            "bryson", "default_limits", "check_design", "closed_loop", "loop_broken_response", "ClosedLoopChecks",
            "LoopMargins", "WeakestMode", "analyze_loop", "LoopAnalysis", "BrokenLoop", "ClosedLoopResponse",

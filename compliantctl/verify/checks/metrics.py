@@ -46,6 +46,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from ...synthesis.friction_compensation import FRICTION_REFERENCE_PREFIX
 from ..._readonly import field_names
 from ..._summary import compact_repr
 from ...contact.events import LIFT_OFF, ROTATION, SLIP
@@ -838,7 +839,8 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
             f"{played.end_time:g} s: the reference holds its last sample and the decay is judged on that tail) "
             "or set stable = false"))
     steps, deviations = [], []
-    referenced = tuple(dict.fromkeys(tuple(scenario.reference_outputs) + tuple(tracked)))
+    referenced = tuple(dict.fromkeys(o for o in tuple(scenario.reference_outputs) + tuple(tracked)
+                                     if not o.startswith(FRICTION_REFERENCE_PREFIX)))   # (a feedforward's input, no output)
     # the referenced outputs and their tracking errors as rows of one array each, reduced together
     outputs = _signal_rows(signals, referenced, n)
     errors = outputs - np.array([np.asarray(scenario.reference(out, t), float)

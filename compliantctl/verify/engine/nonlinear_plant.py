@@ -76,7 +76,7 @@ import numpy as np
 
 from ..._readonly import field_names
 from ...errors import ParameterError
-from ...parts.drive import Drive
+from ...parts.drive import Drive, friction_torque
 from ...parts.backlash import dead_zone, dead_zone_and_slope, dead_zone_slope, gap_curve_torque
 from ...parts.stiffness import StiffnessCurve
 from ...plants.model import CompliantModel, Spring
@@ -509,37 +509,6 @@ def _dead_zone_inverse(z: float, half_gap: float, corner: float) -> float:
         else:
             hi = mid
     return math.copysign(0.5 * (lo + hi), z)
-
-
-def friction_torque(drive: Drive) -> float:
-    """Joint-side Coulomb (breakaway) friction F_c of a drive [N m].
-
-    .. math::
-
-        F_c = |N| (T_{sf} + T_{st}) \\quad \\text{or} \\quad F_c = |N| T_{sf} + T_{bd}
-
-    with T_sf the motor's static friction, T_st the gearbox's no-load starting torque (input
-    side, reflected with |N|) and T_bd its no-load backdriving torque (output side, Table 2.3:
-    the torque at the output that starts the gearbox turning from the load), as
-    ``drive.gearbox_friction`` says (``"starting_torque"``, the default, or
-    ``"backdriving_torque"``). One level for both directions of power flow: the friction law
-    is a Coulomb law on the motor coordinate.
-
-    Parameters
-    ----------
-    drive : Drive
-        The drive with ratio N and its catalog motor and gearbox (either may be missing: 0).
-
-    Returns
-    -------
-    float
-        F_c [N m] on the joint side.
-    """
-    motor = drive.motor.static_friction if drive.motor else 0.0
-    if drive.gearbox is not None and drive.gearbox_friction == "backdriving_torque":
-        return abs(drive.ratio) * motor + drive.gearbox.backdriving_torque
-    gear = drive.gearbox.starting_torque if drive.gearbox else 0.0
-    return abs(drive.ratio) * (motor + gear)
 
 
 def _friction_velocity(options: NonlinearOptions, coulomb: float, inertia: float, step: float) -> float:

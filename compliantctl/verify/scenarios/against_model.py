@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 from ...errors import ScenarioError
+from ...synthesis.friction_compensation import FRICTION_REFERENCE_PREFIX
 from ...plants.changes import applied_parameters, apply_changes, unread_reason, walk
 
 __all__ = ["check_scenario_names", "check_signal_names", "check_parameter_changes", "resolve_parameter_changes",
@@ -59,6 +60,8 @@ def check_signal_names(scenario: Any, model: Any) -> None:
     """
     where = f"{scenario.source}: scenario {scenario.name!r}"
     outputs = set(model.output_names)
+    # a friction feedforward's smooth sign of a joint's reference velocity (no plant output; joint_trajectory)
+    outputs |= {FRICTION_REFERENCE_PREFIX + j for j in getattr(model, "joint_names", ())}
     for out in scenario.reference_outputs:
         if out not in outputs:
             raise ScenarioError(f"{where}: reference output {out!r} is not an output of plant {model.name!r}; "

@@ -16,6 +16,11 @@ A trajectory may also carry the closing sole's planned ground wrench in double s
 motion's ground wrench, :mod:`compliantctl.verify.wrench_reference`), as deviations from the
 operating point's closing wrench: the reference of a servo that regulates the soles' internal
 wrench. Those columns are references as they are (no origin is subtracted).
+
+A controller with a Coulomb-friction feedforward (``[regulator] friction_feedforward``) takes
+``friction_<joint>`` = tanh(θ'(t)/v_s), the smooth sign of the joint's reference velocity
+(v_s :data:`~compliantctl.synthesis.friction_compensation.FRICTION_VELOCITY_SCALE`), the velocity
+interpolated linearly between samples before the tanh.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ import numpy as np
 
 from ..._readonly import readonly
 from ...errors import ScenarioError
+from ...synthesis.friction_compensation import FRICTION_REFERENCE_PREFIX, FRICTION_VELOCITY_SCALE
 
 __all__ = ["JointTrajectory", "TrajectorySignal"]
 
@@ -45,6 +51,9 @@ class TrajectorySignal:
     origin : float
         Subtracted from every value: the first angle (the reference is the motion from the
         pattern's start), 0 for a velocity (the operating point is at rest).
+    velocity_scale : float
+        v_s [rad/s] > 0: the signal is tanh((v(t) − origin)/v_s) [-] (a friction feedforward's
+        smooth sign of a reference velocity); 0: the value itself.
     """
 
     output: str
@@ -52,9 +61,12 @@ class TrajectorySignal:
     values: np.ndarray
     origin: float = 0.0
 
+    velocity_scale: float = 0.0
+
     def __call__(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float)
-        return np.interp(t, self.time, self.values) - self.origin
+        value = np.interp(t, self.time, self.values) - self.origin
+        return np.tanh(value / self.velocity_scale) if self.velocity_scale > 0 else value
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -119,10 +131,12 @@ class JointTrajectory:
         -------
         tuple of str
             Angle outputs [rad] in the file's joint order, then the velocity outputs [rad/s], then
-            the planned wrench outputs [N, N m] (if any).
+            the planned wrench outputs [N, N m] (if any), then the smooth signs of the velocities
+            ``friction_<joint>`` [-] (a friction feedforward's references).
         """
         return (tuple(f"theta_{j}" for j in self.joint_names)
-                + tuple(f"theta_{j}_dot" for j in self.joint_names) + self.wrench_outputs)
+                + tuple(f"theta_{j}_dot" for j in self.joint_names) + self.wrench_outputs
+                + tuple(FRICTION_REFERENCE_PREFIX + j for j in self.joint_names))
 
     def signal(self, output: str) -> TrajectorySignal:
         """The reference signal of ``output`` (see the module: the motion from the first sample).
@@ -154,7 +168,10 @@ class JointTrajectory:
             return TrajectorySignal(output=output, time=self.time, values=column, origin=float(column[0]))
         if k < 2 * j:
             return TrajectorySignal(output=output, time=self.time, values=self.velocities[:, k - j])
-        return TrajectorySignal(output=output, time=self.time, values=self.wrenches[:, k - 2 * j])
+        if k < 2 * j + len(self.wrench_outputs):
+            return TrajectorySignal(output=output, time=self.time, values=self.wrenches[:, k - 2 * j])
+        return TrajectorySignal(output=output, time=self.time, values=self.velocities[:, k - 2 * j - len(self.wrench_outputs)],
+                                velocity_scale=FRICTION_VELOCITY_SCALE)
 
     @property
     def end_time(self) -> float:

@@ -25,6 +25,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any, Callable
 
+import numpy as np
+
 from . import __version__
 from .errors import ScenarioError
 from .io.atomic import replaced_directory
@@ -171,8 +173,9 @@ def _pattern_trajectory(pattern: tuple[str, Any], made: dict) -> JointTrajectory
         if not isinstance(legs.params, LegsParams):
             raise ScenarioError(f"{source}: plant: {spec.plant} is not a legs plant (builder = \"legs\")")
         traj = generate_pattern(spec, legs.params)
+        motor = np.gradient(traj.motor_angles_in_joint_space(), traj.time, axis=0)   # the friction feedforward's sign
         made[key] = JointTrajectory(joint_names=traj.joint_names, time=traj.time, angles=traj.joint_angles,
-                                    velocities=traj.joint_velocities, source=str(source))
+                                    velocities=traj.joint_velocities, source=str(source), motor_velocities=motor)
     return made[key]
 
 

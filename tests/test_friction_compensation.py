@@ -168,7 +168,7 @@ def test_designed_friction_feedforward_is_the_drive_friction_law(tmp_path):
 
 
 def test_trajectory_gives_the_smooth_sign_of_the_reference_velocity():
-    """friction_<joint> = tanh(theta'(t)/v_s) of the joint's trajectory velocity (linear between samples)."""
+    """friction_<joint> = tanh(v(t)/v_s) of the trajectory's motor velocity, else its joint velocity (linear between samples)."""
     from compliantctl.synthesis import FRICTION_VELOCITY_SCALE
     from compliantctl.verify.scenarios.joint_trajectory import JointTrajectory
     t = np.array([0.0, 1.0, 2.0])
@@ -177,3 +177,7 @@ def test_trajectory_gives_the_smooth_sign_of_the_reference_velocity():
     assert "friction_knee" in traj.outputs()
     sig = traj.signal("friction_knee")
     np.testing.assert_allclose(sig(np.array([0.0, 0.5, 1.0, 2.0])), np.tanh([0.0, 1.0, 2.0, -50.0]), rtol=1e-12)
+    motor = JointTrajectory(joint_names=("knee",), time=t, angles=np.zeros((3, 1)), velocities=np.zeros((3, 1)),
+                            motor_velocities=np.array([[0.0], [-FRICTION_VELOCITY_SCALE], [0.3]]))
+    np.testing.assert_allclose(motor.signal("friction_knee")(np.array([1.0, 2.0])), np.tanh([-1.0, 30.0]), rtol=1e-12,
+                               err_msg="the motor's reference velocity where the trajectory has it")

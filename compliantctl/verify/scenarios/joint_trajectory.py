@@ -18,8 +18,9 @@ operating point's closing wrench: the reference of a servo that regulates the so
 wrench. Those columns are references as they are (no origin is subtracted).
 
 A controller with a Coulomb-friction feedforward (``[regulator] friction_feedforward``) takes
-``friction_<joint>`` = tanh(θ'(t)/v_s), the smooth sign of the joint's reference velocity
-(v_s :data:`~compliantctl.synthesis.friction_compensation.FRICTION_VELOCITY_SCALE`), the velocity
+``friction_<joint>`` = tanh(v(t)/v_s), the smooth sign of the drive's reference motor velocity
+(the trajectory's motor velocities in joint space where it has them, else the joint's velocity;
+v_s :data:`~compliantctl.synthesis.friction_compensation.FRICTION_VELOCITY_SCALE`), the velocity
 interpolated linearly between samples before the tanh.
 """
 
@@ -89,6 +90,9 @@ class JointTrajectory:
         Names of the planned closing-sole wrench columns (``<sole>_fx`` … ``<sole>_mz``), or none.
     wrenches : ndarray, shape (n, len(wrench_outputs))
         The planned closing-sole wrench minus the operating point's [N, N m].
+    motor_velocities : ndarray, shape (n, J), optional
+        The drives' motor velocities referred to the joints [rad/s] (the pattern's motor angles,
+        differentiated), for the friction feedforward's sign; None: the joint velocities.
     """
 
     joint_names: tuple[str, ...]
@@ -98,6 +102,7 @@ class JointTrajectory:
     source: str = ""
     wrench_outputs: tuple[str, ...] = ()
     wrenches: np.ndarray | None = None
+    motor_velocities: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         time = np.asarray(self.time, dtype=float)
@@ -123,6 +128,12 @@ class JointTrajectory:
         object.__setattr__(self, "velocities", readonly(velocities))
         object.__setattr__(self, "wrench_outputs", tuple(str(s) for s in self.wrench_outputs))
         object.__setattr__(self, "wrenches", readonly(wrenches))
+        if self.motor_velocities is not None:
+            motor = np.asarray(self.motor_velocities, dtype=float)
+            if motor.shape != (n, j) or not np.all(np.isfinite(motor)):
+                raise ScenarioError(f"{self.source}: motor_velocities has shape {motor.shape}; expected ({n}, {j}) "
+                                    "finite values (samples by joints)")
+            object.__setattr__(self, "motor_velocities", readonly(motor))
 
     def outputs(self) -> tuple[str, ...]:
         """The outputs this trajectory gives a reference for: ``theta_<joint>`` then ``theta_<joint>_dot``.
@@ -170,7 +181,8 @@ class JointTrajectory:
             return TrajectorySignal(output=output, time=self.time, values=self.velocities[:, k - j])
         if k < 2 * j + len(self.wrench_outputs):
             return TrajectorySignal(output=output, time=self.time, values=self.wrenches[:, k - 2 * j])
-        return TrajectorySignal(output=output, time=self.time, values=self.velocities[:, k - 2 * j - len(self.wrench_outputs)],
+        velocities = self.velocities if self.motor_velocities is None else self.motor_velocities
+        return TrajectorySignal(output=output, time=self.time, values=velocities[:, k - 2 * j - len(self.wrench_outputs)],
                                 velocity_scale=FRICTION_VELOCITY_SCALE)
 
     @property

@@ -173,7 +173,7 @@ def _pattern_trajectory(pattern: tuple[str, Any], made: dict) -> JointTrajectory
         if not isinstance(legs.params, LegsParams):
             raise ScenarioError(f"{source}: plant: {spec.plant} is not a legs plant (builder = \"legs\")")
         traj = generate_pattern(spec, legs.params)
-        motor = np.gradient(traj.motor_angles_in_joint_space(), traj.time, axis=0)   # the friction feedforward's sign
+        motor = np.gradient(traj.motor_angles_in_joint_space, traj.time, axis=0)   # the friction feedforward's sign
         made[key] = JointTrajectory(joint_names=traj.joint_names, time=traj.time, angles=traj.joint_angles,
                                     velocities=traj.joint_velocities, source=str(source), motor_velocities=motor)
     return made[key]

@@ -16,6 +16,12 @@ A trajectory may also carry the closing sole's planned ground wrench in double s
 motion's ground wrench, :mod:`compliantctl.verify.wrench_reference`), as deviations from the
 operating point's closing wrench: the reference of a servo that regulates the soles' internal
 wrench. Those columns are references as they are (no origin is subtracted).
+
+A controller with a Coulomb-friction feedforward (``[regulator] friction_feedforward``) takes
+``friction_<joint>`` = tanh(v(t)/v_s), the smooth sign of the drive's reference motor velocity
+(the trajectory's motor velocities in joint space where it has them, else the joint's velocity;
+v_s :data:`~compliantctl.synthesis.friction_compensation.FRICTION_VELOCITY_SCALE`), the velocity
+interpolated linearly between samples before the tanh.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ import numpy as np
 
 from ..._readonly import readonly
 from ...errors import ScenarioError
+from ...synthesis.friction_compensation import FRICTION_REFERENCE_PREFIX, FRICTION_VELOCITY_SCALE
 
 __all__ = ["JointTrajectory", "TrajectorySignal"]
 
@@ -45,6 +52,9 @@ class TrajectorySignal:
     origin : float
         Subtracted from every value: the first angle (the reference is the motion from the
         pattern's start), 0 for a velocity (the operating point is at rest).
+    velocity_scale : float
+        v_s [rad/s] > 0: the signal is tanh((v(t) − origin)/v_s) [-] (a friction feedforward's
+        smooth sign of a reference velocity); 0: the value itself.
     """
 
     output: str
@@ -52,9 +62,12 @@ class TrajectorySignal:
     values: np.ndarray
     origin: float = 0.0
 
+    velocity_scale: float = 0.0
+
     def __call__(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float)
-        return np.interp(t, self.time, self.values) - self.origin
+        value = np.interp(t, self.time, self.values) - self.origin
+        return np.tanh(value / self.velocity_scale) if self.velocity_scale > 0 else value
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -77,6 +90,9 @@ class JointTrajectory:
         Names of the planned closing-sole wrench columns (``<sole>_fx`` … ``<sole>_mz``), or none.
     wrenches : ndarray, shape (n, len(wrench_outputs))
         The planned closing-sole wrench minus the operating point's [N, N m].
+    motor_velocities : ndarray, shape (n, J), optional
+        The drives' motor velocities referred to the joints [rad/s] (the pattern's motor angles,
+        differentiated), for the friction feedforward's sign; None: the joint velocities.
     """
 
     joint_names: tuple[str, ...]
@@ -86,6 +102,7 @@ class JointTrajectory:
     source: str = ""
     wrench_outputs: tuple[str, ...] = ()
     wrenches: np.ndarray | None = None
+    motor_velocities: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         time = np.asarray(self.time, dtype=float)
@@ -111,6 +128,12 @@ class JointTrajectory:
         object.__setattr__(self, "velocities", readonly(velocities))
         object.__setattr__(self, "wrench_outputs", tuple(str(s) for s in self.wrench_outputs))
         object.__setattr__(self, "wrenches", readonly(wrenches))
+        if self.motor_velocities is not None:
+            motor = np.asarray(self.motor_velocities, dtype=float)
+            if motor.shape != (n, j) or not np.all(np.isfinite(motor)):
+                raise ScenarioError(f"{self.source}: motor_velocities has shape {motor.shape}; expected ({n}, {j}) "
+                                    "finite values (samples by joints)")
+            object.__setattr__(self, "motor_velocities", readonly(motor))
 
     def outputs(self) -> tuple[str, ...]:
         """The outputs this trajectory gives a reference for: ``theta_<joint>`` then ``theta_<joint>_dot``.
@@ -119,10 +142,12 @@ class JointTrajectory:
         -------
         tuple of str
             Angle outputs [rad] in the file's joint order, then the velocity outputs [rad/s], then
-            the planned wrench outputs [N, N m] (if any).
+            the planned wrench outputs [N, N m] (if any), then the smooth signs of the velocities
+            ``friction_<joint>`` [-] (a friction feedforward's references).
         """
         return (tuple(f"theta_{j}" for j in self.joint_names)
-                + tuple(f"theta_{j}_dot" for j in self.joint_names) + self.wrench_outputs)
+                + tuple(f"theta_{j}_dot" for j in self.joint_names) + self.wrench_outputs
+                + tuple(FRICTION_REFERENCE_PREFIX + j for j in self.joint_names))
 
     def signal(self, output: str) -> TrajectorySignal:
         """The reference signal of ``output`` (see the module: the motion from the first sample).
@@ -154,7 +179,11 @@ class JointTrajectory:
             return TrajectorySignal(output=output, time=self.time, values=column, origin=float(column[0]))
         if k < 2 * j:
             return TrajectorySignal(output=output, time=self.time, values=self.velocities[:, k - j])
-        return TrajectorySignal(output=output, time=self.time, values=self.wrenches[:, k - 2 * j])
+        if k < 2 * j + len(self.wrench_outputs):
+            return TrajectorySignal(output=output, time=self.time, values=self.wrenches[:, k - 2 * j])
+        velocities = self.velocities if self.motor_velocities is None else self.motor_velocities
+        return TrajectorySignal(output=output, time=self.time, values=velocities[:, k - 2 * j - len(self.wrench_outputs)],
+                                velocity_scale=FRICTION_VELOCITY_SCALE)
 
     @property
     def end_time(self) -> float:

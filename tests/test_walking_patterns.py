@@ -206,3 +206,83 @@ def test_specs_refuse_bad_values_directly():
                           double_support_fraction=0.2, steps=4)
     with pytest.raises(PatternError, match="shorter than the step time"):
         PatternSpec(name="x", motion=walking, com_height=0.36, preview=PreviewSpec(preview_time=1.0))
+
+
+def test_transfer_end_speed_blends_the_quintic_towards_linear():
+    """s(τ) = (1 − λ)(10τ³ − 15τ⁴ + 6τ⁵) + λτ: its ends' slopes by finite differences, its limits, monotone."""
+    from compliantctl.walking.reference import smoothstep, transfer_shape
+    tau = np.linspace(0.0, 1.0, 2001)
+    assert np.array_equal(transfer_shape(tau, "smooth", 0.0), smoothstep(tau)), "λ = 0: the quintic, bit for bit"
+    assert np.array_equal(transfer_shape(tau, "linear"), tau)
+    h = 1e-6
+    for lam in (0.1, 0.2, 0.5, 1.0):
+        s = transfer_shape(tau, "smooth", lam)
+        assert s[0] == 0 and s[-1] == pytest.approx(1.0, abs=1e-15)
+        assert np.all(np.diff(s) > 0), f"λ = {lam}: monotone"
+        # the slope at both ends is λ (second-order one-sided differences), the curvature there zero
+        ends = transfer_shape(np.array([0.0, h, 2 * h, 1 - 2 * h, 1 - h, 1.0]), "smooth", lam)
+        assert (-3 * ends[0] + 4 * ends[1] - ends[2]) / (2 * h) == pytest.approx(lam, abs=1e-6)
+        assert (3 * ends[5] - 4 * ends[4] + ends[3]) / (2 * h) == pytest.approx(lam, abs=1e-6)
+        np.testing.assert_allclose(s, (1 - lam) * (10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5) + lam * tau, atol=1e-15)
+
+
+def test_the_walks_leaving_sole_keeps_a_share_of_the_load_until_its_lift_off(walk):
+    """The shipped walk's planned share of the leaving sole over the last 50 ms before each lift-off.
+
+    With the quintic transfer the share falls as s₂(Δτ) ≈ 10 Δτ³ (Δτ = time to lift-off / T_ds): under
+    2 % of the load from 40 ms before the lift-off, the planned low-load dwell where the real soles
+    rolled and slid (docs/hybrid.md, "Verified walking"). The shipped end speed λ keeps
+    1 − s(1 − Δτ) = λ Δτ + (1 − λ) s₂(Δτ): the formula here against the share split_share computes
+    from the ZMP reference and the feet.
+    """
+    from types import SimpleNamespace
+
+    from compliantctl.hybrid.support_split import split_share
+    ref = zmp_reference(walk.motion, walk.foot, walk.preview.sample_time)
+    share = split_share(SimpleNamespace(zmp_reference=ref.zmp, right_foot=ref.right_foot, left_foot=ref.left_foot),
+                        walk.foot)
+    lam, tds = getattr(walk.motion, "transfer_end_speed", 0.0), walk.motion.double_support_time
+    for step in ref.footsteps[1:]:   # from one stance sole's centre to the other's (the first starts between the feet)
+        leaving = share if step.swing == "left" else 1 - share
+        k40 = int(round((step.lift_off - 0.04) / walk.preview.sample_time))
+        assert leaving[k40] > 0.035, f"step {step.index}: {leaving[k40]:.4f} of the load 40 ms before the lift-off"
+        for before in (0.01, 0.02, 0.03, 0.04, 0.05):
+            k = int(round((step.lift_off - before) / walk.preview.sample_time))
+            d = before / tds
+            expected = lam * d + (1 - lam) * (10 * d ** 3 - 15 * d ** 4 + 6 * d ** 5)
+            assert leaving[k] == pytest.approx(expected, abs=1e-9), (step.index, before)
+    assert 0.1 <= lam <= 0.35, "inside the measured neighbourhood (docs/hybrid.md)"
+
+
+def test_transfer_end_speed_is_checked_with_the_file_and_the_key(tmp_path):
+    text = WALK.read_text().replace('plant = "../plants/ccub-legs.toml"\n', "")
+    for value, expected in (("1.5", "transfer_end_speed"), ("-0.1", "transfer_end_speed")):
+        bad = tmp_path / "bad.toml"
+        bad.write_text(_with_end_speed(text, value))
+        with pytest.raises(PatternError, match=expected) as info:
+            read_pattern(bad)
+        assert str(bad) in str(info.value)
+    bad.write_text(_with_end_speed(text, "0.2").replace('transfer = "smooth"', 'transfer = "linear"'))
+    with pytest.raises(PatternError, match="transfer_end_speed.*linear") as info:
+        read_pattern(bad)
+    assert str(bad) in str(info.value)
+    # a file without the key keeps the quintic (λ = 0): its reference is the old one, bit for bit
+    plain = tmp_path / "plain.toml"
+    plain.write_text(_with_end_speed(text, None))
+    spec = read_pattern(plain)
+    assert spec.motion.transfer_end_speed == 0.0
+    ref = zmp_reference(spec.motion, spec.foot, spec.preview.sample_time)
+    step = ref.footsteps[1]
+    window = (ref.time >= step.start - 1e-9) & (ref.time < step.lift_off - 1e-9)
+    tau = (ref.time[window] - step.start) / (step.lift_off - step.start)
+    a, b = ref.zmp[np.flatnonzero(window)[0] - 1], ref.zmp[np.flatnonzero(window)[-1] + 1]
+    quintic = tau ** 3 * (10 - 15 * tau + 6 * tau * tau)
+    assert np.array_equal(ref.zmp[window], a + (b - a) * quintic[:, None])
+
+
+def _with_end_speed(text: str, value: str | None) -> str:
+    """The walk file's text with ``transfer_end_speed`` set to ``value`` (None: without the key)."""
+    lines = [line for line in text.splitlines() if not line.startswith("transfer_end_speed")]
+    if value is not None:
+        lines.insert(lines.index("[walking]") + 1, f"transfer_end_speed = {value}")
+    return "\n".join(lines) + "\n"

@@ -30,6 +30,7 @@ complete, commented examples)::
     steps = 4
     first_support = "right"              # right | left
     transfer = "smooth"                  # smooth | linear
+    transfer_end_speed = 0.0             # smooth: the ZMP's speed at the transfer's ends / its mean, in [0, 1]
     start_standing = "1 s"
     stop_standing = "2 s"
 
@@ -84,6 +85,12 @@ def _walking(t: Table) -> WalkingSpec:
         step_time = t.quantity("step_time", "s", positive=True)
     else:
         raise t.missing(("step_time", "gait_cycle"))
+    transfer = t.string("transfer", "smooth", choices=TRANSFER_SHAPES)
+    end_speed = t.quantity("transfer_end_speed", "1", 0.0, nonnegative=True, high=1.0)
+    if end_speed and transfer != "smooth":
+        raise t.fail("transfer_end_speed", f"{t.data['transfer_end_speed']!r} with transfer = {transfer!r}; it blends "
+                                           "the \"smooth\" transfer towards linear: expected transfer = \"smooth\" "
+                                           "(or no transfer_end_speed)")
     spec = WalkingSpec(
         step_length=t.quantity("step_length", "m", nonnegative=True),
         step_time=step_time,
@@ -92,9 +99,10 @@ def _walking(t: Table) -> WalkingSpec:
         double_support_fraction=_fraction(t, "double_support_fraction"),
         steps=t.integer("steps", low=2, high=10_000),
         first_support=t.string("first_support", "right", choices=SIDES),
-        transfer=t.string("transfer", "smooth", choices=TRANSFER_SHAPES),
+        transfer=transfer,
         start_standing=t.quantity("start_standing", "s", 1.0, nonnegative=True),
-        stop_standing=t.quantity("stop_standing", "s", 1.0, nonnegative=True))
+        stop_standing=t.quantity("stop_standing", "s", 1.0, nonnegative=True),
+        transfer_end_speed=end_speed)
     t.finish()
     return spec
 

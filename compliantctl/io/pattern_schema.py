@@ -50,7 +50,9 @@ WALKING = Section(name="[walking]", doc="A straight walk (exactly one of [walkin
     Key(name="steps", value="integer", doc="The number of steps (the last closes the feet).", constraint="2 .. 10000"),
     Key(name="first_support", value="string", default="right", choices=SIDES, doc="The foot that stands first."),
     Key(name="transfer", value="string", default="smooth", choices=TRANSFER_SHAPES,
-        doc="How the ZMP moves from foot to foot.")) + _STANDING)
+        doc="How the ZMP moves from foot to foot."),
+    _q("transfer_end_speed", "1", "With `smooth`: the ZMP's speed at both ends of its transfer over the transfer's "
+       "mean speed, λ: s(τ) = (1 − λ)(10τ³ − 15τ⁴ + 6τ⁵) + λτ (0: the quintic, 1: linear).", 0.0, "in [0, 1]")) + _STANDING)
 _WALKING_DOC = {k.name: k for k in WALKING.keys}
 #: ``[dancing]``: the quasi-dancing ZMP of eqs. (3.1)-(3.2).
 DANCING = Section(name="[dancing]", doc="A quasi-dancing motion, the ZMP of eqs. (3.1)–(3.2) of the deliverable "

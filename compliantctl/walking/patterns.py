@@ -86,6 +86,12 @@ class WalkingSpec:
         Stance foot of the first step.
     transfer : {"smooth", "linear"}
         ZMP path from foot to foot in double support (:data:`TRANSFER_SHAPES`).
+    transfer_end_speed : float
+        With ``"smooth"``: the ZMP's speed at both ends of its transfer over the transfer's mean
+        speed, λ in [0, 1]: the blend s(τ) = (1 − λ) s₂(τ) + λ τ of the quintic smoothstep and
+        the constant speed (0, the default: the quintic; 1: linear). The leaving sole's planned
+        share of the load goes to zero at its lift-off with slope λ instead of cubically (the
+        landing sole's starts with it), shortening the time a sole is planned at a few newtons.
     start_standing, stop_standing : float
         Time standing still, ZMP between the feet, before the first and after the last step [s].
     """
@@ -100,6 +106,7 @@ class WalkingSpec:
     transfer: str = "smooth"
     start_standing: float = 1.0
     stop_standing: float = 1.0
+    transfer_end_speed: float = 0.0
 
     def __post_init__(self) -> None:
         check_scalar("walking step_length", self.step_length, unit="m", nonnegative=True, error=PatternError)
@@ -119,6 +126,13 @@ class WalkingSpec:
             raise PatternError(f"walking transfer: {self.transfer!r} is not one of {list(TRANSFER_SHAPES)}")
         check_scalar("walking start_standing", self.start_standing, unit="s", nonnegative=True, error=PatternError)
         check_scalar("walking stop_standing", self.stop_standing, unit="s", nonnegative=True, error=PatternError)
+        lam = check_scalar("walking transfer_end_speed", self.transfer_end_speed, nonnegative=True, error=PatternError)
+        if lam > 1:
+            raise PatternError(f"walking transfer_end_speed: {lam!r} is above 1; expected the ZMP's speed at the ends "
+                               "of its transfer over the mean speed in [0, 1] (0: the quintic smoothstep, 1: linear)")
+        if lam and self.transfer != "smooth":
+            raise PatternError(f"walking transfer_end_speed: {lam!r} with transfer {self.transfer!r}; it blends the "
+                               "\"smooth\" transfer towards linear, expected transfer = \"smooth\" (or leave it out)")
 
     @property
     def double_support_time(self) -> float:

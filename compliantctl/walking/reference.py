@@ -21,6 +21,7 @@ from ..errors import PatternError
 from .patterns import DancingSpec, FootGeometry, WalkingSpec
 
 __all__ = ["Footstep", "ZMPReference", "zmp_reference", "step_at", "smoothstep", "quintic_hermite", "swing_profile",
+           "transfer_shape",
            "PHASES", "support_polygon", "inside_polygon", "check_dance_transitions"]
 
 #: Support phases by sample: both feet, right foot only (left swinging), left foot only.
@@ -155,6 +156,41 @@ def quintic_hermite(t: np.ndarray, duration: float, start: tuple[float, float, f
     return p0 + v0 * s + a0 / 2 * s * s + c3 * s ** 3 + c4 * s ** 4 + c5 * s ** 5
 
 
+def transfer_shape(tau: np.ndarray, shape: str = "smooth", end_speed: float = 0.0) -> np.ndarray:
+    """The walking ZMP's transfer from foot to foot, s(τ) from 0 to 1 (:class:`~compliantctl.walking.patterns.WalkingSpec`).
+
+    .. math::
+
+        s(\\tau) = (1 - \\lambda)\\,(10\\tau^3 - 15\\tau^4 + 6\\tau^5) + \\lambda \\tau
+
+    for ``"smooth"`` (λ = ``end_speed``; λ = 0 is :func:`smoothstep` itself), τ for ``"linear"``.
+    s'(0) = s'(1) = λ (the ZMP's speed at the ends over its mean speed) and s'' = 0 there; s is
+    monotone for λ in [0, 1]. The leaving sole's share of the load, 1 − s, goes to zero at τ = 1
+    as λ(1 − τ) + (1 − λ) s₂(1 − τ) (s₂ the quintic: 1 − s₂(τ) = s₂(1 − τ) ≈ 10(1 − τ)³ there).
+
+    Parameters
+    ----------
+    tau : array_like
+        τ, the normalised time of the transfer [-]; clipped to [0, 1] for ``"smooth"``, returned as
+        it is for ``"linear"``.
+    shape : {"smooth", "linear"}, optional
+        :data:`~compliantctl.walking.patterns.TRANSFER_SHAPES`.
+    end_speed : float, optional
+        λ in [0, 1] [-] (``"smooth"`` only).
+
+    Returns
+    -------
+    ndarray
+        s(τ) [-], same shape as ``tau``.
+    """
+    if shape == "linear":
+        return np.asarray(tau, dtype=float)
+    tau = np.clip(tau, 0.0, 1.0)
+    if not end_speed:
+        return smoothstep(tau)
+    return (1.0 - end_speed) * smoothstep(tau) + end_speed * tau
+
+
 def swing_profile(tau: np.ndarray, lift: float) -> np.ndarray:
     """Swing sole height 64 h τ³(1 − τ)³: peak ``lift`` [m] at mid-swing, zero speed and acceleration at lift-off and touch-down.
 
@@ -235,7 +271,7 @@ def _walking(spec: WalkingSpec, foot: FootGeometry, ts: float) -> ZMPReference:
         steps.append(Footstep(index=i, stance=stance, swing=swing, start=start, lift_off=lift_off, end=end,
                               origin=origin, target=target))
         stance_zmp = feet[stance] + centre
-        _transfer(t, zmp, start, lift_off, previous_zmp, stance_zmp, spec.transfer)
+        _transfer(t, zmp, start, lift_off, previous_zmp, stance_zmp, spec)
         single = (t >= lift_off - 1e-9) & (t < end - 1e-9)
         zmp[t >= lift_off - 1e-9] = stance_zmp
         phase[single] = f"single_{stance}"
@@ -249,17 +285,17 @@ def _walking(spec: WalkingSpec, foot: FootGeometry, ts: float) -> ZMPReference:
         stance = swing
     final_start = spec.start_standing + spec.steps * spec.step_time
     _transfer(t, zmp, final_start, final_start + tds, previous_zmp, (feet["right"] + feet["left"]) / 2 + centre,
-              spec.transfer)
+              spec)
     zmp[t >= final_start + tds - 1e-9] = (feet["right"] + feet["left"]) / 2 + centre
     return ZMPReference(time=t, zmp=zmp, phase=phase, right_foot=right, left_foot=left, footsteps=tuple(steps),
                         foot=foot)
 
 
-def _transfer(t, zmp, start, end, a, b, shape):
-    """ZMP from a to b over [start, end) in place, and b from ``end`` on."""
+def _transfer(t, zmp, start, end, a, b, spec):
+    """ZMP from a to b over [start, end) in place (the shape of ``spec``: a WalkingSpec), and b from ``end`` on."""
     window = (t >= start - 1e-9) & (t < end - 1e-9)
     tau = (t[window] - start) / (end - start)
-    s = smoothstep(tau) if shape == "smooth" else tau
+    s = transfer_shape(tau, spec.transfer, spec.transfer_end_speed)
     zmp[window] = a + (b - a) * s[:, None]
     zmp[t >= end - 1e-9] = b
 

@@ -17,9 +17,23 @@ force/torque sensor) needs their reference; this module plans it from the patter
 3. the closing sole's share by the lever rule about the ZMP
    (:func:`~compliantctl.legs.wrench_split.lever_split`: no squeeze, each centre of pressure
    within the ZMP's distance of the line of the soles' centres);
-4. minus the operating point's closing wrench (``closing_wrench``: the model's outputs are
+4. the ZMP's offset from that line shared by load (:func:`share_offset_by_load`): each sole's
+   centre of pressure offset from its centre in proportion to its normal force, not by the
+   same amount, so that the lighter sole's stays nearer its centre (the total wrench is the
+   lever split's);
+5. minus the operating point's closing wrench (``closing_wrench``: the model's outputs are
    deviations from it), blended in from zero over the first :data:`BLEND_TIME` of the pattern
    (a quintic smoothstep, while the pattern still stands: a step at t₀ would jolt the soles).
+
+Why by load (docs/contact.md, "The whole pattern"): the loop's moment errors are internal
+moments, about equal and opposite on the two soles (the motion fixes their sum), and a moment
+error e moves a sole's centre of pressure by e/f_z; by the lever rule both centres of pressure
+share the ZMP's offset D, so the lighter sole's margin is the first spent. With offsets
+o_i = β_i D, β_i = F f_i/(f_c² + f_s²) (F = f_c + f_s: then f_c β_c + f_s β_s = F), the margins
+M − o_i − e/f_i of the two soles are equal for an error e = D F f_c f_s/(f_c² + f_s²) —
+2.6 N m on the dance at its forward reversals (D = 37 mm, f_c = 60 N, f_s = 95 N planned), the size of
+the loop's measured m_y errors there (1.4 N m with friction off, 2.2 N m with it on). On equal
+loads β = 1: the lever rule.
 
 At rest this is the lever split of the standing weight: the least-‖τ‖ split of the operating
 point (on the cCub double-support legs a 14.8 N lateral squeeze and ±21.5 N m of yaw) is what
@@ -33,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import ParameterError
 from ..legs.linearize import WRENCH_COMPONENTS
 from ..legs.support import welded_configuration
 from ..legs.wrench_split import lever_split
@@ -41,7 +56,8 @@ from ..walking.patterns import FootGeometry
 from .checks.contact_zmp import welded_motion
 from .scenarios.joint_trajectory import JointTrajectory
 
-__all__ = ["closing_wrench_outputs", "planned_closing_wrench", "with_planned_wrench", "BLEND_TIME"]
+__all__ = ["closing_wrench_outputs", "planned_closing_wrench", "share_offset_by_load", "with_planned_wrench",
+           "BLEND_TIME"]
 
 #: How long the reference takes to go from the operating point's split to the lever split [s]
 #: (the shipped dance stands for 1 s before it moves; 0.5 s is well inside the wrench loop's
@@ -76,7 +92,69 @@ def closing_wrench_outputs(model: Any) -> tuple[str, ...]:
     return tuple(f"{closing}_{c}" for c in WRENCH_COMPONENTS) if closing else ()
 
 
-def planned_closing_wrench(trajectory: JointTrajectory, model: Any, *, foot: FootGeometry | None = None) -> np.ndarray:
+def share_offset_by_load(split: np.ndarray, total_normal_force: np.ndarray, center_offset: float) -> np.ndarray:
+    """The closing sole's wrench with the ZMP's offset shared by load instead of equally (see the module).
+
+    The lever rule puts both centres of pressure at the same offset from their soles' centres (the
+    ZMP's offset from the line of the centres). Here the closing sole's offset is scaled by
+    β_c = F f_c/(f_c² + f_s²), F the total normal force, f_c the closing sole's and f_s = F − f_c the
+    stance sole's; the stance sole, carrying the rest of the same total, gets β_s = F f_s/(f_c² + f_s²).
+    The forces are unchanged; the moments follow the moved centre of pressure.
+
+    Parameters
+    ----------
+    split : ndarray, shape (n, 6)
+        The closing sole's lever split [f; m] (:func:`~compliantctl.legs.wrench_split.lever_split`):
+        force [N] and moment about its origin [N m] in its own axes, f_z > 0.
+    total_normal_force : ndarray, shape (n,)
+        The total ground normal force F [N] (0 <= f_z of ``split`` <= F). Where one sole carries it
+        all the lever split is kept (β_c = 1 when f_s = 0; nothing to move when f_c = 0).
+    center_offset : float
+        How far the sole's centre lies ahead of its frame's origin [m].
+
+    Returns
+    -------
+    ndarray, shape (n, 6)
+        The closing sole's wrench with its centre of pressure at centre + β_c (lever CoP − centre),
+        the same components and units as ``split``.
+
+    Raises
+    ------
+    ParameterError
+        A closing sole's normal force below 0 or above the total at some sample (naming it).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> lever = np.array([[0.0, 0.0, 50.0, 0.0, -50.0 * 0.05, 0.0]])   # 50 N, CoP 30 mm ahead of the centre
+    >>> round(float(share_offset_by_load(lever, np.array([150.0]), 0.02)[0, 4]), 9)   # beta_c = 0.6: 18 mm
+    -1.9
+    """
+    split = np.asarray(split, dtype=float)
+    total = np.asarray(total_normal_force, dtype=float)
+    fc = split[:, 2]
+    bad = np.flatnonzero(~((fc >= 0) & (fc <= total * (1 + 1e-12))))
+    if bad.size:
+        k = int(bad[0])
+        raise ParameterError(f"share_offset_by_load: at sample {k} the closing sole carries {fc[k]:.6g} N of a "
+                             f"total normal force of {total[k]:.6g} N; expected 0 <= share <= total (the lever "
+                             "split of a wrench that presses on the ground)")
+    fs = np.maximum(total - fc, 0.0)
+    loaded = fc > 0
+    beta = np.ones_like(fc)  # where the closing sole carries nothing its wrench is zero and stays so
+    beta[loaded] = (fc + fs)[loaded] * fc[loaded] / (fc[loaded] ** 2 + fs[loaded] ** 2)
+    safe = np.where(loaded, fc, 1.0)
+    dx = (beta - 1.0) * (-split[:, 4] / safe - center_offset)
+    dy = (beta - 1.0) * (split[:, 3] / safe)
+    out = split.copy()
+    out[:, 3] += fc * dy
+    out[:, 4] -= fc * dx
+    out[:, 5] += dx * split[:, 1] - dy * split[:, 0]
+    return out
+
+
+def planned_closing_wrench(trajectory: JointTrajectory, model: Any, *, foot: FootGeometry | None = None,
+                           offset_by_load: bool = True) -> np.ndarray:
     """The closing sole's wrench the pattern plans, minus the operating point's (see the module).
 
     Parameters
@@ -88,11 +166,15 @@ def planned_closing_wrench(trajectory: JointTrajectory, model: Any, *, foot: Foo
     foot : FootGeometry, optional
         The sole rectangle; its ``center_offset`` [m] places each sole's centre for the lever
         rule (default :class:`~compliantctl.walking.patterns.FootGeometry`'s 0.02 m).
+    offset_by_load : bool, optional
+        Share the ZMP's offset from the line of the soles' centres by load
+        (:func:`share_offset_by_load`, the default); ``False``: the plain lever rule, both
+        centres of pressure at the ZMP's offset.
 
     Returns
     -------
     ndarray, shape (n, 6)
-        b(t) (λ_lever(t) − λ₀) per sample, b the blend from 0 to 1 over :data:`BLEND_TIME`:
+        b(t) (λ(t) − λ₀) per sample, b the blend from 0 to 1 over :data:`BLEND_TIME`:
         force [N] and moment about the closing sole's origin [N m], in the closing sole's axes
         (the order of :func:`closing_wrench_outputs`).
     """
@@ -113,13 +195,15 @@ def planned_closing_wrench(trajectory: JointTrajectory, model: Any, *, foot: Foo
                               support.stance_frame)
     rot, pos = engine.frame_placement(q0, support.closing_frame)
     planned = lever_split(force, moment, rot, pos, center_offset=foot.center_offset)
+    if offset_by_load:
+        planned = share_offset_by_load(planned, force[:, 2], foot.center_offset)
     s = np.clip((motion.time - motion.time[0]) / BLEND_TIME, 0.0, 1.0)
     blend = s ** 3 * (10.0 - 15.0 * s + 6.0 * s ** 2)
     return blend[:, None] * (planned - np.asarray(model.operating_point.closing_wrench, dtype=float))
 
 
 def with_planned_wrench(trajectory: JointTrajectory, model: Any, outputs: tuple[str, ...], *,
-                        foot: FootGeometry | None = None) -> JointTrajectory:
+                        foot: FootGeometry | None = None, offset_by_load: bool = True) -> JointTrajectory:
     """``trajectory`` with the planned closing-sole wrench as reference columns for ``outputs``.
 
     Parameters
@@ -133,6 +217,8 @@ def with_planned_wrench(trajectory: JointTrajectory, model: Any, outputs: tuple[
         none: ``trajectory`` is returned unchanged.
     foot : FootGeometry, optional
         The sole rectangle (see :func:`planned_closing_wrench`).
+    offset_by_load : bool, optional
+        How the ZMP's offset is shared (see :func:`planned_closing_wrench`).
 
     Returns
     -------
@@ -143,5 +229,5 @@ def with_planned_wrench(trajectory: JointTrajectory, model: Any, outputs: tuple[
     wanted = tuple(o for o in outputs if o in names and o not in trajectory.wrench_outputs)
     if not wanted:
         return trajectory
-    planned = planned_closing_wrench(trajectory, model, foot=foot)
+    planned = planned_closing_wrench(trajectory, model, foot=foot, offset_by_load=offset_by_load)
     return replace(trajectory, wrench_outputs=wanted, wrenches=planned[:, [names.index(o) for o in wanted]])

@@ -115,8 +115,8 @@ def share_offset_by_load(split: np.ndarray, total_normal_force: np.ndarray, cent
     Returns
     -------
     ndarray, shape (n, 6)
-        The closing sole's wrench with its centre of pressure at centre + β_c (lever CoP − centre),
-        the same components and units as ``split``.
+        The closing sole's wrench [N, N m] with its centre of pressure at centre + β_c (lever CoP −
+        centre), the same components as ``split``.
 
     Raises
     ------

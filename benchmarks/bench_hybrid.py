@@ -10,7 +10,7 @@ designs/ccub-walk-tracking-verify.toml (the whole designs/ccub-walk.toml, 4 step
 9.3 s): the per-joint servo of designs/ccub-walk-tracking.toml sampled at 1 ms with its one-sample
 delay on quantised encoders, the drives with their stiffness curves, back-EMF, viscous and
 Coulomb friction, the gearbox backlash, the motor cogging, the supply and the current limit
-(compliantctl.verify.walking_run; the winding current quasi-static: docs/hybrid.md), RK4 at
+(compliantctl.verify.walking_run; the winding currents as states: docs/hybrid.md), RK4 at
 0.5 ms; touchdowns located in the step, impacts, exchanges, every sample's wrenches and the
 contact judgement. Only the simulation is timed (``WalkingTrajectory.wall_time`` and
 ``cpu_time``: not the pattern, its double-support split or the ZMP track). Timed in the same run,

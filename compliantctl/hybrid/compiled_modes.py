@@ -32,7 +32,10 @@ rate f1, the command u1 and the sample.
 A **held chunk** (a sampled controller's command between two samples) holds u over N grid
 steps and passes it through the drive law of :mod:`~compliantctl.hybrid.drive_law` (supply,
 current limit, Coulomb friction, its parameters an input) at every stage: a controller sample
-is one call; it computes its first rate itself (the command changed at the sample).
+is one call; it computes its first rate itself (the command changed at the sample). With
+``windings`` the held chunks carry the winding currents as states, x = [θ, θm, θ', θm', i]: the
+drive law :func:`~compliantctl.hybrid.drive_law.winding_commands` and one exponential RK4 step
+(:mod:`~compliantctl.hybrid.exponential_rk4`) per grid step, exact on each current's decay −(R_m/L) i.
 
 The C is generated once per plant, support and sole outline, compiled and loaded through the
 private, digest-checked :mod:`compliantctl.compile_cache`; without a C compiler CasADi's virtual
@@ -54,7 +57,9 @@ from ..errors import CompileError, ParameterError
 from ..legs.actuators import damping_transmission_matrix, transmission_matrix
 from ..legs.engine import GRAVITY
 from ..legs.fast_dynamics import CompiledFunction, adam_kinematics, casadi_closing_placement, welded_expressions
-from .drive_law import DRIVE_LAW_ROWS, equivalent_commands
+from .drive_law import DRIVE_LAW_ROWS, equivalent_commands, limited_currents, winding_commands, winding_decay, \
+    winding_forcing
+from .exponential_rk4 import exponential_rk4
 
 __all__ = ["sample_layout", "casadi_mode_functions", "ModeFunctions", "mode_functions", "mode_key"]
 
@@ -88,12 +93,12 @@ def _sample_size(n: int) -> int:
 
 @functools.cache
 def _sources() -> str:
-    return source_digest("hybrid/compiled_modes.py", "hybrid/drive_law.py", "legs/fast_dynamics.py",
+    return source_digest("hybrid/compiled_modes.py", "hybrid/drive_law.py", "hybrid/exponential_rk4.py", "legs/fast_dynamics.py",
                          "legs/actuators.py", "legs/actuator_effects.py", "parts/stiffness.py", "parts/backlash.py",
                          "parts/cogging.py")
 
 
-def casadi_mode_functions(params, double: bool, corners: np.ndarray, effects=None) -> dict:
+def casadi_mode_functions(params, double: bool, corners: np.ndarray, effects=None, windings: bool = False) -> dict:
     """The CasADi functions of one support mode (module docstring).
 
     Parameters
@@ -107,6 +112,12 @@ def casadi_mode_functions(params, double: bool, corners: np.ndarray, effects=Non
         The sole's corners in its own frame [m] (the guard: the lowest one's height).
     effects : ActuatorEffects, optional
         The drives' backlash and cogging (:mod:`compliantctl.legs.actuator_effects`); default none.
+    windings : bool, optional
+        The winding currents are states (a voltage drive): the held functions' state is
+        x = [θ, θm, θ', θm', i] (5n) and their drive law
+        :func:`~compliantctl.hybrid.drive_law.winding_commands`, one exponential RK4 step
+        (:func:`~compliantctl.hybrid.exponential_rk4.exponential_rk4`) per grid step, exact on the currents' decay
+        −(R_m/L) i, the currents projected onto ±i_pk after it; default False (quasi-static).
 
     Returns
     -------
@@ -121,18 +132,22 @@ def casadi_mode_functions(params, double: bool, corners: np.ndarray, effects=Non
         x1, f1, u1, sample; ``held_chunk_<N>(x0, t, k, origin, H, u, drive) -> (X, F, S)``: N steps
         with the command u held and seen by the drives as
         :func:`~compliantctl.hybrid.drive_law.equivalent_commands` (parameters ``drive`` (7, n)) at
-        every stage, the first rate computed from x0.
+        every stage, the first rate computed from x0; ``held_rate(x, u, drive) -> x_dot``: the held
+        functions' rate (5n with ``windings``).
 
     Raises
     ------
     ParameterError
-        An electrical model other than ``torque`` or ``voltage``.
+        An electrical model other than ``torque`` or ``voltage``, or ``windings`` on a torque drive.
     MissingDependencyError
         adam-robotics or CasADi is not installed.
     """
     if params.electrical not in ("torque", "voltage"):
         raise ParameterError(f"hybrid compiled modes: the plant {params.name!r} has electrical = "
                              f"{params.electrical!r}; expected 'torque' or 'voltage' (as LegsDynamics)")
+    if windings and params.electrical != "voltage":
+        raise ParameterError(f"hybrid compiled modes: the plant {params.name!r} is a torque drive; winding currents "
+                             "as states need electrical = 'voltage'")
     cs, kd = adam_kinematics(params.urdf, params.joint_names)
     names = tuple(params.joint_names)
     n = len(names)
@@ -254,19 +269,55 @@ def casadi_mode_functions(params, double: bool, corners: np.ndarray, effects=Non
         u_sym, w_sym, [p_sym[i, :].T for i in range(len(DRIVE_LAW_ROWS))],
         torque_drive=params.electrical == "torque", ops=cs)], cse)
 
-    def held_rate(state):
-        return rate(state, seen_fn(u_held, state[3 * n:], drive))
     t, k, origin, grid = cs.MX.sym("t"), cs.MX.sym("k"), cs.MX.sym("origin"), cs.MX.sym("H")
     t1 = origin + (k + 1) * grid
     hk = t1 - t
-    x1 = _rk4(x0, f0, hk, held_rate, held_rate)
-    f1, sample1 = both(x1, seen_fn(u_held, x1[3 * n:], drive))
-    held_step = cs.Function("hybrid_held_step", [x0, f0, t, k, origin, grid, u_held, drive], [x1, f1, t1, sample1])
+    if not windings:
+        def held_rate(state):
+            return rate(state, seen_fn(u_held, state[3 * n:], drive))
+        x1 = _rk4(x0, f0, hk, held_rate, held_rate)
+        f1, sample1 = both(x1, seen_fn(u_held, x1[3 * n:], drive))
+        held_step = cs.Function("hybrid_held_step", [x0, f0, t, k, origin, grid, u_held, drive],
+                                [x1, f1, t1, sample1])
+        held_rate_fn = cs.Function("hybrid_held_rate", [x0, u_held, drive], [held_rate(x0)])
+    else:
+        # the winding currents as states (hybrid.drive_law.winding_commands): x = [θ, θm, θ', θm', i],
+        # one step of RK4 with the currents integrated exponentially (hybrid.exponential_rk4), exact on their
+        # decay −(R/L) i, the currents projected onto ±i_pk after it
+        i_sym = cs.SX.sym("i", n)
+        law_rows = [p_sym[i, :].T for i in range(len(DRIVE_LAW_ROWS))]
+        winding_fn = cs.Function("hybrid_winding_law", [u_sym, w_sym, i_sym, p_sym],
+                                 list(winding_commands(u_sym, w_sym, i_sym, law_rows, ops=cs)), cse)
+        decay_fn = cs.Function("hybrid_winding_decay", [p_sym], [winding_decay(law_rows)], cse)
+        forcing_fn = cs.Function("hybrid_winding_forcing", [u_sym, w_sym, p_sym],
+                                 [winding_forcing(u_sym, w_sym, law_rows, ops=cs)], cse)
+        limit_fn = cs.Function("hybrid_winding_limit", [i_sym, p_sym], [limited_currents(i_sym, law_rows, ops=cs)],
+                               cse)
+        xw, fw = cs.MX.sym("x0", 5 * n), cs.MX.sym("f0", 5 * n)
+
+        def held_parts(state):
+            seen, current_rate = winding_fn(u_held, state[3 * n:4 * n], state[4 * n:], drive)
+            return seen, current_rate
+
+        def held_rate(state):
+            seen, current_rate = held_parts(state)
+            return cs.vertcat(rate(state[:4 * n], seen), current_rate)
+        def forcing(mechanics):
+            return forcing_fn(u_held, mechanics[3 * n:], drive)
+        x1 = exponential_rk4(xw, fw, hk, held_rate, held_rate, decay_fn(drive), 4 * n, forcing, forcing, ops=cs)
+        x1 = cs.vertcat(x1[:4 * n], limit_fn(x1[4 * n:], drive))
+        seen1, current_rate1 = held_parts(x1)
+        f_mech, sample1 = both(x1[:4 * n], seen1)
+        f1 = cs.vertcat(f_mech, current_rate1)
+        held_step = cs.Function("hybrid_held_step", [xw, fw, t, k, origin, grid, u_held, drive],
+                                [x1, f1, t1, sample1])
+        held_rate_fn = cs.Function("hybrid_held_rate", [xw, u_held, drive], [held_rate(xw)])
+    functions["held_rate"] = held_rate_fn
     functions["held_step"], functions["drive_law"] = held_step, seen_fn
     for size in HELD_CHUNKS:
-        xs, ts, ks = cs.MX.sym("x0", 4 * n), cs.MX.sym("t"), cs.MX.sym("k")
+        xs, ts, ks = cs.MX.sym("x0", (5 if windings else 4) * n), cs.MX.sym("t"), cs.MX.sym("k")
         inputs = [xs, ts, ks, origin, grid, u_held, drive]
-        fs = rate(xs, seen_fn(u_held, xs[3 * n:], drive))
+        fs = held_rate_fn(xs, u_held, drive)
         cols = {"x": [], "f": [], "s": []}
         for _ in range(size):
             xs, fs, ts, s_k = held_step(xs, fs, ts, ks, origin, grid, u_held, drive)
@@ -301,7 +352,7 @@ _NAMES = ("hybrid_rate", "hybrid_sample", "hybrid_guard", "hybrid_step") + tuple
     + tuple(f"hybrid_held_chunk_{c}" for c in HELD_CHUNKS)
 
 
-def mode_key(params, double: bool, corners: np.ndarray, effects=None) -> str:
+def mode_key(params, double: bool, corners: np.ndarray, effects=None, windings: bool = False) -> str:
     """The cache key of one mode's generated code: every number it depends on and the URDF's bytes.
 
     Parameters
@@ -311,6 +362,8 @@ def mode_key(params, double: bool, corners: np.ndarray, effects=None) -> str:
     corners : ndarray, shape (m, 3)
         As :func:`casadi_mode_functions` [m].
     effects : ActuatorEffects, optional
+        As :func:`casadi_mode_functions`.
+    windings : bool, optional
         As :func:`casadi_mode_functions`.
 
     Returns
@@ -323,6 +376,8 @@ def mode_key(params, double: bool, corners: np.ndarray, effects=None) -> str:
              params.electrical, params.locked_joints, params.lock_unlisted, np.asarray(corners, float).tolist(),
              cs.__version__, GRAVITY, _sources(),
              effects.for_joints(params.joint_names).key() if effects is not None and effects.active else None]
+    if windings:  # appended only when on: the quasi-static modes keep their keys
+        parts.append("windings")
     for a in params.actuators:
         curve = (a.curve.stiffnesses, a.curve.break_torques) if a.curve is not None else None
         d = a.drive
@@ -343,6 +398,8 @@ class ModeFunctions:
         The compiled library of those functions (None: evaluate them in CasADi's VM).
     n : int
         Number of joints.
+    windings : bool, optional
+        The held chunks' state has the winding currents (5n; :func:`casadi_mode_functions`).
 
     Attributes
     ----------
@@ -350,8 +407,10 @@ class ModeFunctions:
         True when the C library is used.
     """
 
-    def __init__(self, functions: dict, library, n: int):
+    def __init__(self, functions: dict, library, n: int, windings: bool = False):
         self.n = n
+        self.windings = windings
+        nx = (5 if windings else 4) * n
         self.compiled = library is not None
         self.layout = sample_layout(n)
         m = _sample_size(n)
@@ -376,10 +435,10 @@ class ModeFunctions:
                         for c in CHUNKS}
         self._chunk_gain = None
         rows = len(DRIVE_LAW_ROWS)
-        self._held_in = (np.zeros(4 * n), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(n),
+        self._held_in = (np.zeros(nx), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(n),
                          np.zeros(rows * n))
         self._held = {c: CompiledFunction(library, f"hybrid_held_chunk_{c}", len(self._held_in),
-                                          (4 * n * c, 4 * n * c, m * c)).bound(*self._held_in)
+                                          (nx * c, nx * c, m * c)).bound(*self._held_in)
                       for c in HELD_CHUNKS}
         self._held_law = None
 
@@ -555,8 +614,9 @@ class ModeFunctions:
 
         Parameters
         ----------
-        x0 : ndarray, shape (4n,)
-            The state at t [rad, rad/s] (its rate is computed with the held command).
+        x0 : ndarray, shape (4n,) or (5n,)
+            The state at t [rad, rad/s; A: the winding currents with ``windings``] (its rate is
+            computed with the held command).
         t : float
             The start [s].
         k : int
@@ -565,7 +625,7 @@ class ModeFunctions:
             The grid's origin and step H [s].
         command : ndarray, shape (n,)
             The held command [V or N m].
-        drive_law : ndarray, shape (7, n)
+        drive_law : ndarray, shape (8, n)
             The parameters of :func:`compliantctl.hybrid.drive_law.equivalent_commands` (rows
             :data:`~compliantctl.hybrid.drive_law.DRIVE_LAW_ROWS`); the same object as before
             skips its copy.
@@ -574,8 +634,8 @@ class ModeFunctions:
 
         Returns
         -------
-        X, F : ndarray, shape (steps, 4n)
-            Each step's end state [rad, rad/s] and rate [rad/s, rad/s^2].
+        X, F : ndarray, shape (steps, 4n) or (steps, 5n)
+            Each step's end state [rad, rad/s, A] and rate [rad/s, rad/s^2, A/s].
         S : ndarray, shape (steps, 22 + n)
             The samples at each end (:func:`sample_layout`) [m, N m, N].
         """
@@ -608,7 +668,7 @@ class ModeFunctions:
 
 
 def mode_functions(params, double: bool, corners: np.ndarray, *, compile_c: bool = True,
-                   effects=None) -> ModeFunctions:
+                   effects=None, windings: bool = False) -> ModeFunctions:
     """The functions of one support mode, compiled to C through the compile cache when possible.
 
     Parameters
@@ -624,6 +684,8 @@ def mode_functions(params, double: bool, corners: np.ndarray, *, compile_c: bool
         CasADi's virtual machine.
     effects : ActuatorEffects, optional
         The drives' backlash and cogging (:func:`casadi_mode_functions`); default none.
+    windings : bool, optional
+        The winding currents as states in the held chunks (:func:`casadi_mode_functions`).
 
     Returns
     -------
@@ -638,20 +700,20 @@ def mode_functions(params, double: bool, corners: np.ndarray, *, compile_c: bool
     cc = c_compiler() if compile_c else None
     if cc is not None:
         try:
-            lib = compiled_library(f"hybrid_mode_{mode_key(params, double, corners, effects)}",
-                                   lambda build: _write_source(build, params, double, corners, effects), compiler=cc,
-                                   flags=("-O2",))
-            return ModeFunctions({}, lib, n)
+            lib = compiled_library(f"hybrid_mode_{mode_key(params, double, corners, effects, windings)}",
+                                   lambda build: _write_source(build, params, double, corners, effects, windings),
+                                   compiler=cc, flags=("-O2",))
+            return ModeFunctions({}, lib, n, windings)
         except CompileError as exc:  # the VM below computes the same numbers
             warnings.warn(f"compliantctl: {exc}; the hybrid simulator uses CasADi's virtual machine instead",
                           CompileCacheWarning, stacklevel=2)
-    return ModeFunctions(casadi_mode_functions(params, double, corners, effects), None, n)
+    return ModeFunctions(casadi_mode_functions(params, double, corners, effects, windings), None, n, windings)
 
 
-def _write_source(build: Path, params, double: bool, corners: np.ndarray, effects=None) -> Path:
+def _write_source(build: Path, params, double: bool, corners: np.ndarray, effects=None, windings: bool = False) -> Path:
     """The compile cache's ``write_source``: C for the mode's four functions in one file."""
     import casadi as cs  # casadi: imported when the expressions are built (start-up time)
-    functions = casadi_mode_functions(params, double, corners, effects)
+    functions = casadi_mode_functions(params, double, corners, effects, windings)
     gen = cs.CodeGenerator("hybrid_mode.c", {"with_header": False})
     for name in _NAMES:
         gen.add(functions[name.removeprefix("hybrid_")])

@@ -169,7 +169,8 @@ def _sources() -> str:
     return source_digest("hybrid/compiled_servo.py")
 
 
-def casadi_servo_functions(params, double: bool, corners: np.ndarray, nc: int, ny: int, effects=None) -> dict:
+def casadi_servo_functions(params, double: bool, corners: np.ndarray, nc: int, ny: int, effects=None,
+                           windings: bool = False) -> dict:
     """The CasADi functions ``servo_chunk_<N>`` of one support mode and servo size (module docstring).
 
     Parameters
@@ -184,6 +185,9 @@ def casadi_servo_functions(params, double: bool, corners: np.ndarray, nc: int, n
         The servo's states and measurements.
     effects : ActuatorEffects, optional
         The drives' backlash and cogging (:func:`~compliantctl.hybrid.compiled_modes.casadi_mode_functions`).
+    windings : bool, optional
+        The winding currents as states (x has 5n entries; the plant step of
+        :func:`~compliantctl.hybrid.compiled_modes.casadi_mode_functions`).
 
     Returns
     -------
@@ -195,16 +199,17 @@ def casadi_servo_functions(params, double: bool, corners: np.ndarray, nc: int, n
         (n, N); C, D, S, p0 and u0 in the mode's slot order; each output column one step's end.
     """
     import casadi as cs  # casadi: imported when the expressions are built (start-up time)
-    modes = casadi_mode_functions(params, double, corners, effects)
-    held_step, rate, drive_law = modes["held_step"], modes["rate"], modes["drive_law"]
+    modes = casadi_mode_functions(params, double, corners, effects, windings)
+    held_step, held_rate = modes["held_step"], modes["held_rate"]  # the plant step (its state nx: 4n or 5n)
     n = len(params.joint_names)
+    nx = held_rate.size1_in(0)
     sym = cs.MX.sym
-    x, f, t, k, origin, grid = sym("x", 4 * n), sym("f", 4 * n), sym("t"), sym("k"), sym("origin"), sym("H")
+    x, f, t, k, origin, grid = sym("x", nx), sym("f", nx), sym("t"), sym("k"), sym("origin"), sym("H")
     u, drive, z, p = sym("u", n), sym("drive", len(DRIVE_LAW_ROWS), n), sym("z", nc), sym("p", n)
     a, b, c, d = sym("A", nc, nc), sym("B", nc, ny), sym("C", n, nc), sym("D", n, ny)
-    select, y_op, quanta, q_on, delay = sym("S", ny, 4 * n), sym("y_op", ny), sym("q", ny), sym("q_on", ny), sym("delay")
+    select, y_op, quanta, q_on, delay = sym("S", ny, nx), sym("y_op", ny), sym("q", ny), sym("q_on", ny), sym("delay")
     flag, noise, ref, ff = sym("flag"), sym("noise", ny), sym("ref", ny), sym("ff", n)
-    xe, fe = sym("x_end", 4 * n), sym("f_end", 4 * n)  # a step's end state and its rate under the held command
+    xe, fe = sym("x_end", nx), sym("f_end", nx)  # a step's end state and its rate under the held command
     y = select @ xe - y_op + noise
     y = cs.if_else(q_on > 0, cs.floor(y / quanta + 0.5) * quanta, y)
     v = y - ref
@@ -212,7 +217,7 @@ def casadi_servo_functions(params, double: bool, corners: np.ndarray, nc: int, n
     applied = cs.if_else(delay > 0, p, u_new)
     p_new = cs.if_else(delay > 0, u_new, p)
     u_next = ff + applied
-    f_new = rate(xe, drive_law(u_next, xe[3 * n:], drive))
+    f_new = held_rate(xe, u_next, drive)
     constant = [a, b, c, d, select, y_op, quanta, q_on, delay]
     branch_in = [xe, fe, z, p, u, *constant, noise, ref, ff, drive]
     updated = cs.Function("servo_update", branch_in, [f_new, u_next, z_new, p_new])
@@ -224,11 +229,11 @@ def casadi_servo_functions(params, double: bool, corners: np.ndarray, nc: int, n
                        [x1, f_out, t1, u_out, sample, z_out, p_out])
     functions = {}
     for size in SERVO_CHUNKS:
-        x0, t0, k0, u0, z0, p0 = sym("x0", 4 * n), sym("t"), sym("k"), sym("u0", n), sym("z0", nc), sym("p0", n)
+        x0, t0, k0, u0, z0, p0 = sym("x0", nx), sym("t"), sym("k"), sym("u0", n), sym("z0", nc), sym("p0", n)
         flags, noises, refs, ffs = sym("flags", size), sym("noise", ny, size), sym("refs", ny, size), sym("ff", n, size)
         inputs = [x0, t0, k0, origin, grid, u0, drive, z0, p0, *constant, flags, noises, refs, ffs]
         xs, ts, ks, us, zs, ps = x0, t0, k0, u0, z0, p0
-        fs = rate(x0, drive_law(u0, x0[3 * n:], drive))
+        fs = held_rate(x0, u0, drive)
         cols: dict[str, list] = {key: [] for key in "xfuszp"}
         for j in range(size):
             xs, fs, ts, us, s_j, zs, ps = step(xs, fs, ts, ks, origin, grid, us, drive, zs, ps, *constant, flags[j],
@@ -254,8 +259,9 @@ class ServoFunctions:
         Joints, servo states, measurements.
     """
 
-    def __init__(self, functions: dict, library, n: int, nc: int, ny: int):
+    def __init__(self, functions: dict, library, n: int, nc: int, ny: int, nx: int | None = None):
         self.n, self.nc, self.ny = n, nc, ny
+        nx = 4 * n if nx is None else nx
         self.compiled = library is not None
         self._vm = functions
         self._constant_of = None
@@ -265,12 +271,12 @@ class ServoFunctions:
         self._inputs = {}
         self._calls = {}
         for size in SERVO_CHUNKS:
-            shapes = (4 * n, 1, 1, 1, 1, n, len(DRIVE_LAW_ROWS) * n, nc, n, nc * nc, nc * ny, n * nc, n * ny,
-                      ny * 4 * n, ny, ny, ny, 1, size, ny * size, ny * size, n * size)
+            shapes = (nx, 1, 1, 1, 1, n, len(DRIVE_LAW_ROWS) * n, nc, n, nc * nc, nc * ny, n * nc, n * ny,
+                      ny * nx, ny, ny, ny, 1, size, ny * size, ny * size, n * size)
             bufs = tuple(np.zeros(s) for s in shapes)
             self._inputs[size] = bufs
             self._calls[size] = CompiledFunction(library, f"hybrid_servo_chunk_{size}", len(bufs),
-                                                 (4 * n * size, 4 * n * size, n * size, m * size, nc * size,
+                                                 (nx * size, nx * size, n * size, m * size, nc * size,
                                                   n * size)).bound(*bufs)
         self._constant_of = {}
 
@@ -280,7 +286,7 @@ class ServoFunctions:
 
         Parameters
         ----------
-        x0 : ndarray, shape (4n,)
+        x0 : ndarray, shape (4n,) or (5n,)
             The state at t (mode order) [rad, rad/s].
         t : float
             The start [s].
@@ -307,7 +313,7 @@ class ServoFunctions:
 
         Returns
         -------
-        X, F : ndarray, shape (N, 4n)
+        X, F : ndarray, shape (N, 4n) or (N, 5n)
             The states and the rates (after the update) at each step's end.
         U : ndarray, shape (N, n)
             The command held after each step's end (mode order).
@@ -358,13 +364,13 @@ def servo_constants(servo: LinearServo, slots: np.ndarray, columns: np.ndarray) 
     servo : LinearServo
     slots : ndarray of int, shape (n,)
         The run-order joint of each of the mode's joints.
-    columns : ndarray of int, shape (4n,)
+    columns : ndarray of int, shape (4n,) or (5n,)
         The run-order state entry of each of the mode's state entries.
 
     Returns
     -------
     tuple
-        (A, B, C, D, S, y_op, q, q_on, delay): C and D in the mode's command order, S (n_y, 4n)
+        (A, B, C, D, S, y_op, q, q_on, delay): C and D in the mode's command order, S (n_y, 4n or 5n)
         selecting the measured entries of the mode's state, q with 1 where not quantised.
     """
     where = np.empty(len(columns), dtype=int)
@@ -379,7 +385,7 @@ def servo_constants(servo: LinearServo, slots: np.ndarray, columns: np.ndarray) 
 
 
 def servo_functions(params, double: bool, corners: np.ndarray, nc: int, ny: int, *,
-                    compile_c: bool = True, effects=None) -> ServoFunctions:
+                    compile_c: bool = True, effects=None, windings: bool = False) -> ServoFunctions:
     """One mode's servo chunks, compiled to C through the compile cache when possible.
 
     Parameters
@@ -394,30 +400,35 @@ def servo_functions(params, double: bool, corners: np.ndarray, nc: int, ny: int,
         Compile when a compiler is available (default); else, or when the compile fails, CasADi's VM.
     effects : ActuatorEffects, optional
         As :func:`casadi_servo_functions`.
+    windings : bool, optional
+        As :func:`casadi_servo_functions`.
 
     Returns
     -------
     ServoFunctions
     """
     n = len(params.joint_names)
+    nx = (5 if windings else 4) * n
     cc = c_compiler() if compile_c else None
     if cc is not None:
-        key = hashlib.sha256(f"{mode_key(params, double, corners, effects)} {nc} {ny} {_sources()}".encode()).hexdigest()[:16]
+        key = hashlib.sha256(f"{mode_key(params, double, corners, effects, windings)} {nc} {ny} {_sources()}".encode()).hexdigest()[:16]
         try:
             lib = compiled_library(f"hybrid_servo_{key}",
-                                   lambda build: _write_source(build, params, double, corners, nc, ny, effects), compiler=cc,
-                                   flags=("-O2",))
-            return ServoFunctions({}, lib, n, nc, ny)
+                                   lambda build: _write_source(build, params, double, corners, nc, ny, effects, windings),
+                                   compiler=cc, flags=("-O2",))
+            return ServoFunctions({}, lib, n, nc, ny, nx)
         except CompileError as exc:  # the VM below computes the same numbers
             warnings.warn(f"compliantctl: {exc}; the hybrid servo chunks use CasADi's virtual machine instead",
                           CompileCacheWarning, stacklevel=2)
-    return ServoFunctions(casadi_servo_functions(params, double, corners, nc, ny, effects), None, n, nc, ny)
+    return ServoFunctions(casadi_servo_functions(params, double, corners, nc, ny, effects, windings), None, n, nc, ny,
+                          nx)
 
 
-def _write_source(build: Path, params, double: bool, corners: np.ndarray, nc: int, ny: int, effects=None) -> Path:
+def _write_source(build: Path, params, double: bool, corners: np.ndarray, nc: int, ny: int, effects=None,
+                  windings: bool = False) -> Path:
     """The compile cache's ``write_source``: C for the servo chunks in one file."""
     import casadi as cs  # casadi: imported when the expressions are built (start-up time)
-    functions = casadi_servo_functions(params, double, corners, nc, ny, effects)
+    functions = casadi_servo_functions(params, double, corners, nc, ny, effects, windings)
     gen = cs.CodeGenerator("hybrid_servo.c", {"with_header": False})
     for size in SERVO_CHUNKS:
         gen.add(functions[f"servo_chunk_{size}"])

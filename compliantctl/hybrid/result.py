@@ -45,8 +45,9 @@ class TouchdownRecord:
         The landing sole.
     step_start : float
         Start of the integration step it was found in [s].
-    state_before, state_after : ndarray, shape (4n,)
-        x⁻, x⁺ in the run's joint order (only θ' differs).
+    state_before, state_after : ndarray, shape (4n,) or (5n,)
+        x⁻, x⁺ in the run's joint order (only θ' differs), with the winding currents [A] last
+        when they are states.
     impact : compliantctl.legs.impact_map.ImpactResult
         The impact map's result (velocities in the stance model's joint order).
     tilt : float
@@ -102,8 +103,9 @@ class ExchangeRecord:
         [s].
     params_before, params_after : compliantctl.legs.linearize.LegsParams
         The single-support plants before and after.
-    state_before, state_after : ndarray, shape (4n,)
-        In each plant's own joint order (x^a = diag(P, P, P, P) x^b).
+    state_before, state_after : ndarray, shape (4n,) or (5n,)
+        In each plant's own joint order (x^a = diag(P, P, P, P) x^b; with the winding currents
+        last, diag(P, P, P, P, P)).
     world_before, world_after : tuple of (ndarray, ndarray)
         Each model's world (its stance sole) in the run's world: (R (3, 3), p (3,) [m]).
     closure_residual : float
@@ -151,6 +153,9 @@ class HybridRun:
     fall : FallReport or None
     step : float
         The RK4 step [s].
+    currents : ndarray, shape (N, n), or None
+        The winding currents [A] when they are states of the run (the drive effects' inductance;
+        :mod:`compliantctl.hybrid.drive_law`), else None.
     """
 
     joint_names: tuple[str, ...]
@@ -175,6 +180,7 @@ class HybridRun:
     events: tuple[ContactEvent, ...]
     fall: FallReport | None
     step: float
+    currents: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         freeze_arrays(self)

@@ -42,6 +42,19 @@ held commands to the ones the drives' equations see — e.g. voltage saturation,
 limit and motor friction expressed as the voltage that gives the same motor torque
 (:mod:`compliantctl.verify.hybrid_drives`).
 
+**Winding currents** (``drive_effects.windings``, a voltage plant: the drive effects' inductance,
+:class:`~compliantctl.verify.hybrid_drives.DriveEffects`): each drive's current is a state, the
+run's state [θ, θm, θ', θm', i] (5n; a controller still sees [θ, θm, θ', θm']), L i' = clip(V) −
+R_m i − N K_b θm' with T_m = N K_t clip(i, ±i_pk) − F_c tanh(θm'/v_s)
+(:func:`~compliantctl.hybrid.drive_law.winding_commands`). Each step is classical RK4 on the
+mechanics with the currents integrated exponentially (:mod:`compliantctl.hybrid.exponential_rk4`:
+exact on their decay R_m/L, which the 0.5 ms step does not resolve; as L → 0 the quasi-static
+model), the currents projected onto ±i_pk after it, as the verification engine does; compiled
+held and servo chunks alike. The currents start at the quasi-static current of the first command
+(a 4n initial state) or as given (5n). The impact map keeps them (with the motor states); the
+exchange of support moves each with its motor (by joint, so nothing jumps in the run's order);
+``HybridRun.currents`` records them.
+
 **Compiled path** (``HybridSettings.dynamics``, default ``auto``): each support mode's dynamics,
 its samples (positions, spring torques, both soles' wrenches) and the touchdown guard are
 generated C (:mod:`compliantctl.hybrid.compiled_modes`). A controller that also offers
@@ -95,7 +108,9 @@ from ..legs.touchdown_load import drive_periods
 from ..validation import check_scalar
 from .compiled_modes import PIECES, mode_functions
 from .compiled_servo import LinearSampledController, servo_constants, servo_functions
-from .drive_law import DRIVE_LAW_ROWS, identity_parameters
+from .drive_law import DRIVE_LAW_ROWS, identity_parameters, limited_currents, quasi_static_currents, \
+    winding_commands, winding_decay, winding_forcing
+from .exponential_rk4 import exponential_rk4
 from .pattern_drive import LiftOff
 from .result import ExchangeRecord, HybridRun, PhaseRecord, TouchdownRecord
 from .wrenches import full_acceleration, sole_wrenches
@@ -211,7 +226,7 @@ class _Mode:
     """
 
     def __init__(self, params, double: bool, canonical: tuple[str, ...], corners: np.ndarray, compiled: bool,
-                 effects=None):
+                 effects=None, winding_law: np.ndarray | None = None):
         sup = params.support
         self.params = params
         self.stance, self.other = sup.stance_frame, sup.swing_frame
@@ -225,13 +240,18 @@ class _Mode:
         self.n = len(params.joint_names)
         self.slots = np.array([canonical.index(j) for j in params.joint_names])
         self.label = "double" if double else sup.mode
-        self.fast = mode_functions(params, double, corners, effects=effects) if compiled else None
+        windings = winding_law is not None
+        self.fast = mode_functions(params, double, corners, effects=effects, windings=windings) if compiled else None
         n = self.n
-        self._columns = np.concatenate([b * n + self.slots for b in range(4)])
+        # the state's blocks [θ, θm, θ', θm'] and with the winding currents as states [.., i]
+        self._columns = np.concatenate([b * n + self.slots for b in range(5 if windings else 4)])
+        self.winding_law = None if not windings else np.ascontiguousarray(winding_law[:, self.slots])
+        if windings:  # the currents' decay R/L, exact in the exponential RK4 step (hybrid.exponential_rk4)
+            self.decay = winding_decay(self.winding_law)
         self._gain = (None, None)
 
     def rate(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """x' (4n,) at the mode's state x and command u (its slot order)."""
+        """x' (4n,) at the mode's mechanical state x (4n) and the command u the drives see (its slot order)."""
         if self.fast is not None:
             return self.fast.rate(x, u)
         n = self.n
@@ -246,8 +266,9 @@ class _Mode:
         return np.asarray(offset, dtype=float)[self.slots], self._gain[1]
 
     def to_canonical(self, x: np.ndarray) -> np.ndarray:
+        """The mode's state (4n, or 5n with the currents) in the run's joint order."""
         out = np.empty_like(x)
-        out[self._columns] = x
+        out[self._columns[:len(x)]] = x
         return out
 
 
@@ -289,7 +310,7 @@ def _law_at(segments, time: float) -> tuple[np.ndarray, np.ndarray] | None:
 def _compiled_drive_law(drive_effects, params, canonical: tuple[str, ...]) -> np.ndarray | None:
     """The drive law's parameters (7, n) in run order for the held chunks, or None (the Python path).
 
-    ``drive_effects`` None: the law's identity; an object with ``law_parameters`` (7, n), ``electrical``
+    ``drive_effects`` None: the law's identity; an object with ``law_parameters`` (8, n), ``electrical``
     matching the plant's and ``joint_names`` the run's: those (it states that its call is
     :func:`~compliantctl.hybrid.drive_law.equivalent_commands` with them, as
     :class:`~compliantctl.verify.hybrid_drives.DriveEffects`); any other callable: None."""
@@ -420,9 +441,10 @@ def simulate_hybrid(params, initial_state: np.ndarray,
     params : compliantctl.legs.linearize.LegsParams
         The plant in single support (``single_right`` or ``single_left``), joints stance leg
         first: its stance sole is welded first.
-    initial_state : ndarray, shape (4n,)
+    initial_state : ndarray, shape (4n,) or (5n,)
         x(start) = [θ, θm, θ', θm'] in ``params``' joint order [rad, rad/s]; in double support
-        the other sole must be on the ground (its joint rates are projected onto J₂ θ' = 0).
+        the other sole must be on the ground (its joint rates are projected onto J₂ θ' = 0). With
+        winding currents as states (module docstring) optionally followed by the currents [A].
     controller : callable or SampledController
         ``controller(time, state) → commands`` (n,), state and commands in ``params``' joint order,
         evaluated at every stage, optionally with ``affine_segment(time)`` (module docstring), which
@@ -441,7 +463,9 @@ def simulate_hybrid(params, initial_state: np.ndarray,
     drive_effects : callable, optional
         ``drive_effects(commands, theta_m_dot) → commands`` (each (n,), run order): what the
         drives' equations see for the controller's commands at the motor rates θm' [rad/s];
-        default the commands themselves.
+        default the commands themselves. With ``windings`` true (and ``law_parameters``,
+        ``electrical``, ``joint_names``: :class:`~compliantctl.verify.hybrid_drives.DriveEffects`)
+        the winding currents are states (module docstring).
     actuator_effects : ActuatorEffects, optional
         The drives' gearbox backlash and motor cogging in the springs and on the motors
         (:mod:`compliantctl.legs.actuator_effects`), in every support, compiled and Python paths
@@ -464,8 +488,6 @@ def simulate_hybrid(params, initial_state: np.ndarray,
     canonical = tuple(params.joint_names)
     n = len(canonical)
     x = np.array(initial_state, dtype=float)
-    if x.shape != (4 * n,):
-        raise ParameterError(f"hybrid simulation: initial_state must have shape ({4 * n},), got {x.shape}")
     if not end_time > start_time:
         raise ParameterError(f"hybrid simulation: end_time {end_time} s must be after start_time {start_time} s")
     s = settings
@@ -493,6 +515,20 @@ def simulate_hybrid(params, initial_state: np.ndarray,
     # a sampled controller's held command runs in held chunks when the drive effects are the
     # drive law's (hybrid.drive_law; none: its identity parameters)
     drive_law = _compiled_drive_law(drive_effects, params, canonical) if compiled and sampled else None
+    # the winding currents as states (drive_effects.windings: hybrid.drive_law.winding_commands), the
+    # state [θ, θm, θ', θm', i] (5n), each step exact on the currents' decay (hybrid.exponential_rk4)
+    windings = bool(getattr(drive_effects, "windings", False))
+    winding_law = None
+    if windings:
+        winding_law = _compiled_drive_law(drive_effects, params, canonical)
+        if winding_law is None or params.electrical != "voltage":
+            raise ParameterError(f"hybrid simulation: winding currents as states need a voltage plant (the plant "
+                                 f"{params.name!r} has electrical = {params.electrical!r}) and drive_effects with "
+                                 f"law_parameters in the run's joint order {list(canonical)}")
+    nx = 5 * n if windings else 4 * n
+    if x.shape != (4 * n,) and not (windings and x.shape == (5 * n,)):
+        raise ParameterError(f"hybrid simulation: initial_state must have shape ({4 * n},)"
+                             + (f" or ({5 * n},) with the winding currents" if windings else "") + f", got {x.shape}")
     # a linear servo runs inside the chunks too (many samples per call)
     servo = controller.linear_servo() if drive_law is not None and isinstance(controller, LinearSampledController) \
         else None
@@ -510,18 +546,20 @@ def simulate_hybrid(params, initial_state: np.ndarray,
     def mode_for(p, double):
         key = (p.support.stance_frame, double)
         if key not in modes:
-            modes[key] = _Mode(p, double, canonical, corners, compiled, actuator_effects)
+            modes[key] = _Mode(p, double, canonical, corners, compiled, actuator_effects, winding_law)
             m = modes[key]
             if drive_law is not None:
                 m.drive_law = np.ascontiguousarray(drive_law[:, m.slots])
             if servo is not None:
                 m.servo = servo_functions(p, double, corners, servo.A.shape[0], len(servo.rows),
-                                          effects=actuator_effects)
+                                          effects=actuator_effects, windings=windings)
                 m.servo_constants = servo_constants(servo, m.slots, m._columns)
         return modes[key]
 
     def guard_of(m):
-        return m.fast.guard if m.fast is not None else touchdown_guard(m.params, corners)
+        if m.fast is None:
+            return touchdown_guard(m.params, corners)
+        return lambda xs: m.fast.guard(xs[:4 * n])
 
     mode = mode_for(params, initial_double)
     world = (np.eye(3), np.zeros(3)) if world_from_stance is None else (np.asarray(world_from_stance[0], float),
@@ -545,19 +583,40 @@ def simulate_hybrid(params, initial_state: np.ndarray,
         closing_target = mode.engine.frame_placement(q0, mode.other)
         x, _ = _onto_closure(mode, x, closing_target)
 
+    def controller_commands(t, m, xs):
+        """The controller's commands in run order at (t, xs) of mode m (held, or the callback's on [θ, θm, θ', θm'])."""
+        return held if sampled else np.asarray(controller(t, m.to_canonical(xs[:4 * n])), dtype=float)
+
     def commands_at(t, m, xs):
         """The commands in run order the drives see at (t, xs) of mode m."""
-        u = held if sampled else np.asarray(controller(t, m.to_canonical(xs)), dtype=float)
+        u = controller_commands(t, m, xs)
         if drive_effects is None:
             return u
+        if windings:
+            seen = np.empty(n)
+            seen[m.slots] = winding_commands(u[m.slots], xs[3 * n:4 * n], xs[4 * n:], m.winding_law)[0]
+            return seen
         rates = np.empty(n)
         rates[m.slots] = xs[3 * n:]
         return np.asarray(drive_effects(u, rates), dtype=float)
 
     def rate_of(m):
+        if windings:
+            def rate(t, xs):
+                u = controller_commands(t, m, xs)[m.slots]
+                seen, current_rate = winding_commands(u, xs[3 * n:4 * n], xs[4 * n:], m.winding_law)
+                return np.concatenate([m.rate(xs[:4 * n], seen), current_rate])
+            return rate
+
         def rate(t, xs):
             return m.rate(xs, commands_at(t, m, xs)[m.slots])
         return rate
+
+    def with_currents(m, xs):
+        """The state with the winding currents projected onto ±i_pk (after a step or an interpolation)."""
+        if windings:
+            xs[4 * n:] = limited_currents(xs[4 * n:], m.winding_law)
+        return xs
 
     def record(t, xs, f, sample=None, command=None):
         """One sample: state, commands, world positions, the holding soles' wrenches [N; N m] by frame.
@@ -568,11 +627,11 @@ def simulate_hybrid(params, initial_state: np.ndarray,
         xc = m.to_canonical(xs)
         holding = (m.stance, m.other) if m.double else (m.stance,)
         if command is None:
-            command = held.copy() if sampled else np.asarray(controller(t, xc), dtype=float)
+            command = held.copy() if sampled else np.asarray(controller(t, xc[:4 * n]), dtype=float)
         if m.fast is not None:
             if sample is None:
                 seen = command if drive_effects is None else commands_at(t, m, xs)
-                sample = m.fast.sample(xs, seen[m.slots])
+                sample = m.fast.sample(xs[:4 * n], seen[m.slots])
             at = m.fast.layout
             places = {"pelvis": sample[at["pelvis"]], m.stance: sample[at["stance_sole"]],
                       m.other: sample[at["other_sole"]]}
@@ -587,7 +646,7 @@ def simulate_hybrid(params, initial_state: np.ndarray,
             pin.framesForwardKinematics(m.engine.model, data, q)
             positions = [np.array(data.oMf[frames[f]].translation)
                          for f in ("pelvis", params.support.right_sole, params.support.left_sole)]
-            spring = m.dyn.spring_torques(xs[:n], xs[n:2 * n], thd, xs[3 * n:])
+            spring = m.dyn.spring_torques(xs[:n], xs[n:2 * n], thd, xs[3 * n:4 * n])
             tau = m.dyn.transmission.T @ spring - np.array([a.joint_damping for a in m.params.actuators]) * thd
             v, a = full_acceleration(m.engine, q, thd, f[2 * n:3 * n], m.stance)
             wrenches = {frame: np.concatenate([w.force, w.moment])
@@ -613,6 +672,12 @@ def simulate_hybrid(params, initial_state: np.ndarray,
         m = mode
         h = t_next - t
         laws = None if segments is None else [_law_at(segments, tau) for tau in (t + h / 2, t + h, t_next)]
+        if windings:  # RK4 on the mechanics, the currents exponentially (hybrid.exponential_rk4)
+            def forcing(time):
+                return lambda y: winding_forcing(controller_commands(time, m, y)[m.slots], y[3 * n:], m.winding_law)
+            x1 = with_currents(m, exponential_rk4(xs, f, h, lambda y: rate(t + h / 2, y), lambda y: rate(t + h, y),
+                                          m.decay, 4 * n, forcing(t + h / 2), forcing(t + h)))
+            return x1, rate(t_next, x1), None, None
         if laws is None or None in laws:
             x1 = _rk4(rate, t, xs, h, f)
             return x1, rate(t_next, x1), None, None
@@ -709,7 +774,7 @@ def simulate_hybrid(params, initial_state: np.ndarray,
                 last_sample = int(index[:taken][flags[:taken]][-1])
         rows["time"].extend(start_time + (k + 1 + j) * h for j in range(taken))
         rows["phase"].extend([m.label] * taken)
-        xc = np.empty((taken, 4 * n))
+        xc = np.empty((taken, nx))
         xc[:, m._columns] = xs[:taken]
         rows["x"].extend(xc)
         tau_s = np.empty((taken, n))
@@ -732,7 +797,10 @@ def simulate_hybrid(params, initial_state: np.ndarray,
         return taken, xs[taken - 1], fs[taken - 1], now_armed
 
     if sampled:
-        held = np.array(controller.update(start_time, mode.to_canonical(x)), dtype=float)
+        held = np.array(controller.update(start_time, mode.to_canonical(x[:4 * n])), dtype=float)
+    if windings and len(x) == 4 * n:  # the windings start at the quasi-static current of the first command
+        x = np.concatenate([x, quasi_static_currents(controller_commands(start_time, mode, x)[mode.slots],
+                                                     x[3 * n:4 * n], mode.winding_law)])
     last_sample = 0
     last_wrench = -1
     rate = rate_of(mode)
@@ -745,7 +813,7 @@ def simulate_hybrid(params, initial_state: np.ndarray,
             # a sample instant reached (and every event at it applied): update, hold from here
             index = round((t - start_time) / h)
             if index != last_sample and index % per_sample == 0 and abs(t - (start_time + index * h)) <= 1e-9 * h:
-                held = np.array(controller.update(t, mode.to_canonical(x)), dtype=float)
+                held = np.array(controller.update(t, mode.to_canonical(x[:4 * n])), dtype=float)
                 last_sample = index
                 f = rate(t, x) if drive_law is None else None  # a held chunk computes its own first rate
                 if rows["time"][-1] == t:
@@ -781,11 +849,12 @@ def simulate_hybrid(params, initial_state: np.ndarray,
                 cross = locate_crossing(guard, CubicHermite(t0=t, t1=t_next, x0=x, x1=x1, f0=f, f1=f1), t, t_next)
                 if cross is not None:
                     step_start = t
-                    t, x = cross.time, np.array(cross.state)
+                    t, x = cross.time, with_currents(mode, np.array(cross.state))
                     f = rate(t, x)
                     record(t, x, f)
                     landed = mode.other
-                    x_after, impact = touchdown_state(mode.params, x)
+                    x_after, impact = touchdown_state(mode.params, x[:4 * n])
+                    x_after = np.concatenate([x_after, x[4 * n:]])  # the impact keeps the currents
                     q = welded_configuration(mode.engine, x[:n], mode.stance)
                     rot, pos = mode.engine.frame_placement(q, landed)
                     tilt = float(np.arccos(np.clip(rot[2, 2], -1.0, 1.0)))
@@ -844,14 +913,16 @@ def simulate_hybrid(params, initial_state: np.ndarray,
         else:
             single = mode.params
             x, residual = _onto_closure(mode, x, closing_target)
-            ex = exchange_support(single, x, speed_tol=1e-6)
+            ex = exchange_support(single, x[:4 * n], speed_tol=1e-6)
             new_world = _compose(world, ex.world_from_new)
+            # the currents move with their motors
+            swapped = np.concatenate([ex.state, ex.permutation @ x[4 * n:]]) if windings else np.array(ex.state)
             exchanges.append(dict(time=t, params_before=single, params_after=ex.params, state_before=x,
-                                  state_after=np.array(ex.state), world_before=world, world_after=new_world,
+                                  state_after=swapped, world_before=world, world_after=new_world,
                                   closure_residual=residual))
             world = new_world
             mode = mode_for(ex.params, False)
-            x = np.array(ex.state)
+            x = swapped
         phases.append([mode.label, mode.stance, t])
         guard = guard_of(mode)
         armed = guard(x) > s.arm_height
@@ -905,7 +976,8 @@ def _result(canonical, rows, phases, touchdowns, exchanges, fall, params, s, win
             i = j + 1
     events.sort(key=lambda e: e.time)
     return HybridRun(joint_names=canonical, time=time, phase=np.array(rows["phase"]), theta=xs[:, :n],
-                     theta_m=xs[:, n:2 * n], theta_dot=xs[:, 2 * n:3 * n], theta_m_dot=xs[:, 3 * n:],
+                     theta_m=xs[:, n:2 * n], theta_dot=xs[:, 2 * n:3 * n], theta_m_dot=xs[:, 3 * n:4 * n],
+                     currents=xs[:, 4 * n:] if xs.shape[1] == 5 * n else None,
                      spring_torques=tau_s, commands=np.array(rows["u"]), pelvis=np.array(rows["pelvis"]),
                      right_sole=np.array(rows["right_sole"]), left_sole=np.array(rows["left_sole"]),
                      right_force=force["right"], right_moment=moment["right"], left_force=force["left"],

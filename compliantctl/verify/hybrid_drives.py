@@ -27,9 +27,16 @@ engine's own :class:`~compliantctl.verify.engine.nonlinear_plant.SpringLaw` half
 and :class:`~compliantctl.verify.engine.nonlinear_plant.DriveLaw` cogging amplitudes and wave
 numbers): the hybrid simulator passes them to every support mode.
 
-Not included (listed by :attr:`DriveEffects.left_out`): the winding inductance (the current is
-quasi-static, i = (V − N K_b θm')/R_m; docs/hybrid.md, "Actuator effects in the hybrid run", says
-why, measured), and the stick–slip friction model (the tanh law is used instead).
+The winding inductance (the engine's ``inductance`` switch, on by default): each voltage drive's
+winding current is a state of the hybrid run, L i' = V_a − R_m i − N K_b θm', with T_m =
+N K_t clip(i, ±i_pk) − F_c tanh(θm'/v_s) and the current projected onto ±i_pk after each step,
+as the engine's ``voltage_inductance`` model (:func:`~compliantctl.hybrid.drive_law.winding_commands`;
+:attr:`DriveEffects.windings`, :attr:`DriveEffects.inductance`); the simulator integrates its
+linear part exactly (:mod:`compliantctl.hybrid.exponential_rk4`). Switched off, the current is
+quasi-static, i = (V − N K_b θm')/R_m, as above.
+
+Not included (listed by :attr:`DriveEffects.left_out`): the stick–slip friction model (the tanh law
+is used instead).
 """
 
 from __future__ import annotations
@@ -66,6 +73,8 @@ class DriveEffects:
         The effects applied and the engine's effects not in the hybrid run.
     actuator_effects : ActuatorEffects or None
         The gearbox backlash and the motor cogging the springs and motors see (None: neither).
+    inductance : ndarray, shape (n,)
+        L of each winding [H] (0: the quasi-static current; default all 0).
     """
 
     joint_names: tuple[str, ...]
@@ -80,9 +89,18 @@ class DriveEffects:
     included: tuple[str, ...]
     left_out: tuple[str, ...]
     actuator_effects: ActuatorEffects | None = None
+    inductance: np.ndarray | None = None
+
+    @property
+    def windings(self) -> bool:
+        """True when the winding currents are states of the run (a voltage drive, every L > 0)."""
+        return self.electrical == "voltage" and bool(np.all(self.inductance > 0))
 
     def currents(self, commands: np.ndarray, theta_m_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The winding currents, and where the supply and the current limit clip.
+        """The quasi-static winding currents, and where the supply and the current limit clip.
+
+        With :attr:`windings` the run's currents are its states (``HybridRun.currents``); the
+        flags here are still the commands' (the supply) and these currents' (the limit).
 
         Parameters
         ----------
@@ -113,12 +131,12 @@ class DriveEffects:
 
     @property
     def law_parameters(self) -> np.ndarray:
-        """The drive law's parameters (7, n), rows :data:`compliantctl.hybrid.drive_law.DRIVE_LAW_ROWS`.
+        """The drive law's parameters (8, n), rows :data:`compliantctl.hybrid.drive_law.DRIVE_LAW_ROWS`.
 
         Returns
         -------
-        ndarray, shape (7, n)
-            V_sup [V], i_pk [A], N K_t [N m/A], N K_b [V s/rad], R_m [Ω], F_c [N m], v_s [rad/s]
+        ndarray, shape (8, n)
+            V_sup [V], i_pk [A], N K_t [N m/A], N K_b [V s/rad], R_m [Ω], F_c [N m], v_s [rad/s], L [H]
             (what the compiled hybrid chunks evaluate the same law with).
         """
         return np.vstack([getattr(self, row) for row in DRIVE_LAW_ROWS])
@@ -159,6 +177,8 @@ class DriveEffects:
                                    self._law, torque_drive=self.electrical == "torque")
 
     def __post_init__(self) -> None:
+        if self.inductance is None:
+            object.__setattr__(self, "inductance", np.zeros(len(self.joint_names)))
         object.__setattr__(self, "_law", self.law_parameters)
 
 
@@ -170,8 +190,8 @@ def drive_effects(model: LegsModel, options: NonlinearOptions, step: float) -> D
     model : LegsModel
         The legs (their drives' catalog data).
     options : NonlinearOptions
-        The scenario's effects (voltage saturation, current limit, friction, backlash, cogging:
-        their switches).
+        The scenario's effects (voltage saturation, current limit, friction, backlash, cogging,
+        inductance: their switches).
     step : float
         The hybrid simulator's step h [s] (the tanh friction velocity v_s = 2 h F_c / J_m, the
         engine's rule; the step the cogging torque is averaged over with ``cogging_average``).
@@ -204,8 +224,12 @@ def drive_effects(model: LegsModel, options: NonlinearOptions, step: float) -> D
             included.append(name)
         elif not on:
             left_out.append(f"{name} (switched off)")
-    if options.inductance and model.electrical == "voltage":
-        left_out.append("winding inductance (quasi-static current: docs/hybrid.md)")
+    inductance = np.zeros(len(laws))
+    if options.inductance and model.electrical == "voltage" and all(d.inductance > 0 for d in laws):
+        inductance = arr("inductance")
+        included.append("winding inductance (current states, exponential RK4)")
+    elif not options.inductance and model.electrical == "voltage":
+        left_out.append("winding inductance (switched off: quasi-static current)")
     if options.friction and options.friction_model == "stick_slip":
         left_out.append("stick-slip friction (the tanh law is used)")
     return DriveEffects(joint_names=tuple(model.joint_names), electrical=model.electrical if model.electrical == "torque"
@@ -213,4 +237,5 @@ def drive_effects(model: LegsModel, options: NonlinearOptions, step: float) -> D
                         torque_constant=arr("torque_constant"), back_emf_constant=arr("back_emf_constant"),
                         resistance=arr("resistance"), coulomb_torque=arr("coulomb_torque"),
                         friction_velocity=arr("friction_velocity"), included=tuple(included),
-                        left_out=tuple(left_out), actuator_effects=effects if effects.active else None)
+                        left_out=tuple(left_out), actuator_effects=effects if effects.active else None,
+                        inductance=inductance)

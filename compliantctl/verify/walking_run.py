@@ -784,6 +784,8 @@ def walking_metrics(trajectory: WalkingTrajectory, model: LegsModel, definition:
     torque = {j: float(np.max(np.abs(run.spring_torques[:, i])) / gear_peak[i]) for i, j in enumerate(names)}
     eff = trajectory.drives
     current, saturated, _ = eff.currents(run.commands[keep], run.theta_m_dot[keep])
+    if run.currents is not None:  # the winding currents are states of the run (the inductance)
+        current = run.currents[keep]
     current = np.abs(current)
     cur = {j: float(np.max(current[:, i]) / eff.peak_current[i]) if np.isfinite(eff.peak_current[i]) else 0.0
            for i, j in enumerate(names)}

@@ -23,6 +23,8 @@ alternately, best of ``--repeats``:
   cost, in the same run);
 - **compiled without backlash and cogging**: the same with the scenario's ``backlash`` and
   ``cogging`` switched off (the effects the hybrid simulator had before them: their cost);
+- **compiled, quasi-static current**: the same with ``inductance`` switched off (the winding
+  currents' states: their cost);
 - **python**: ``dynamics="python"`` — the Pinocchio path with the servo and the drive effects in
   Python (``--python-repeats`` runs; slow);
 - **MuJoCo** (baseline, rigid actuators): the same URDF with a free-floating pelvis, a box under
@@ -69,6 +71,8 @@ START, END = 0.5, 9.3
 BANDWIDTH, DAMPING_RATIO = 2 * np.pi * 20.0, 0.7
 #: the scenario's effects without the gearbox backlash and the motor cogging (the hybrid simulator before them)
 NO_GAP_NO_COGGING = {"backlash": False, "cogging": False}
+#: the scenario's effects with the winding current quasi-static (the hybrid simulator before the current states)
+NO_WINDINGS = {"inductance": False}
 
 
 def hybrid_walk(pattern, params, step, dynamics, end=END):
@@ -208,6 +212,7 @@ def main() -> None:
     pattern = definition.walking_pattern
     verified_walk(target, "compiled")  # compile (cached) untimed
     verified_walk(target, "compiled", nonlinear=NO_GAP_NO_COGGING)
+    verified_walk(target, "compiled", nonlinear=NO_WINDINGS)
     legs = compliantctl.load_plant(REPO / "plants" / "ccub-legs.toml").params
     pd_pattern = generate_pattern(read_pattern(REPO / "designs" / "ccub-walk.toml"), legs)
     hybrid_walk(pd_pattern, legs, step, "compiled", end=START + 10 * step)
@@ -226,6 +231,8 @@ def main() -> None:
             results.setdefault("no_loop", []).append(t)
             outcome["compiled_before"], *t = verified_walk(target, "compiled", nonlinear=NO_GAP_NO_COGGING)
             results.setdefault("compiled_before", []).append(t)
+            outcome["quasi_static"], *t = verified_walk(target, "compiled", nonlinear=NO_WINDINGS)
+            results.setdefault("quasi_static", []).append(t)
             outcome["pattern_pd"], *t = timed(lambda: hybrid_walk(pd_pattern, legs, step, "compiled"))
             results.setdefault("pattern_pd", []).append(t)
             if mujoco_run is not None:
@@ -241,6 +248,7 @@ def main() -> None:
     for name, label in (("compiled", "verified walk, compiled (servo + drive law in C; wrench loop in Python)"),
                         ("no_loop", "the same without the double-support wrench loop (before)"),
                         ("compiled_before", "verified walk, compiled, without backlash and cogging"),
+                        ("quasi_static", "verified walk, compiled, the winding current quasi-static (inductance off)"),
                         ("python", "verified walk, Python path (Pinocchio, servo and drive effects in Python)"),
                         ("pattern_pd", "PatternPD walk, compiled (no drive effects)")):
         if name not in best:
@@ -251,6 +259,9 @@ def main() -> None:
     if "compiled_before" in best:
         print(f"the backlash and the cogging cost: compiled with / without them {best['compiled'][0] / best['compiled_before'][0]:.2f} "
               f"by wall, {best['compiled'][1] / best['compiled_before'][1]:.2f} by CPU")
+    if "quasi_static" in best:
+        print(f"the winding currents cost: compiled with / without them {best['compiled'][0] / best['quasi_static'][0]:.2f} "
+              f"by wall, {best['compiled'][1] / best['quasi_static'][1]:.2f} by CPU")
     if "python" in best:
         print(f"compiled / python: {best['python'][0] / best['compiled'][0]:.0f}x by wall, "
               f"{best['python'][1] / best['compiled'][1]:.0f}x by CPU")

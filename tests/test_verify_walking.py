@@ -230,7 +230,9 @@ def test_the_report_draws_the_walking_plots_and_lists_the_drive_effects(target, 
         assert (out / f"step-{suffix}.png").stat().st_size > 1000, suffix
     summary = (out / "summary.md").read_text()
     assert "voltage saturation" in summary and "gearbox backlash" in summary and "cogging" in summary
-    assert "winding inductance (quasi-static current" in summary
+    effects = next(line for line in summary.splitlines() if line.startswith("Drive effects in the run"))
+    included, left_out = effects.split(". Not in it: ")
+    assert "winding inductance (current states" in included and "inductance" not in left_out, effects
     assert "touchdown_torque" in (out / "metrics.json").read_text()
 
 

@@ -29,8 +29,8 @@ error is 3.4e-5 of the state against 1.4e-4 for ĩ alone, 1.0e-3 for î alone an
 RK4 on the current (tests/test_hybrid_winding_currents.py). Every current value is exact for the
 current's own decay under a constant forcing whatever z. RK4 resolves the rest: the back-EMF
 coupling (rate √(N² K_t K_b / (J_m L)), 612 rad/s on the hip motors: 0.31 of a 0.5 ms step) and
-the mechanics. The φ-functions come from their Taylor series for z ≤ 1 (18 terms) and their closed
-form beyond (no cancellation either way).
+the mechanics. The φ-functions come from their Taylor series for z ≤ 0.5 (16 terms, Horner) and
+their closed forms beyond.
 """
 
 from __future__ import annotations
@@ -41,22 +41,31 @@ import numpy as np
 
 __all__ = ["exponential_rk4", "etd_coefficients"]
 
-_SERIES_TERMS = 18
+_SERIES_TERMS = 16
+#: Below this |x| the φ-functions come from their series (the closed forms cancel there).
+_SERIES_BELOW = 0.5
 
 
-def _phi(k: int, x, ops):
-    """φ_k(x) for x = −z ≤ 0 (module docstring): the series for |x| ≤ 1, the closed form beyond."""
-    series = sum(x ** j / math.factorial(j + k) for j in range(_SERIES_TERMS))
-    closed = ops.exp(x) - sum(x ** j / math.factorial(j) for j in range(k))
-    for _ in range(k):
-        closed = closed / x
-    if ops is np:
-        return np.where(np.abs(x) <= 1.0, series, closed)
-    return ops.if_else(ops.fabs(x) <= 1.0, series, closed)
+def _phis(x, ops):
+    """e^x, φ₁(x), φ₂(x), φ₃(x) for x = −z ≤ 0 (module docstring): the series (Horner, 16 terms: below
+    1e-19 for |x| ≤ 0.5) or the closed forms φ_{k+1} = (φ_k − 1/k!)/x with φ₀ = e^x (beyond |x| = 0.5
+    their cancellation costs at most eps/|x|³ ≈ 2e-15)."""
+    exp = ops.exp(x)
+    closed = [exp]
+    for k in range(3):
+        closed.append((closed[-1] - 1.0 / math.factorial(k)) / x)
+    out = [exp]
+    for k in (1, 2, 3):
+        series = 1.0 / math.factorial(_SERIES_TERMS - 1 + k)
+        for j in range(_SERIES_TERMS - 2, -1, -1):
+            series = series * x + 1.0 / math.factorial(j + k)
+        small = (np.abs(x) <= _SERIES_BELOW) if ops is np else (ops.fabs(x) <= _SERIES_BELOW)
+        out.append(np.where(small, series, closed[k]) if ops is np else ops.if_else(small, series, closed[k]))
+    return out
 
 
 def etd_coefficients(z, ops=np):
-    """e^{−z/2}, e^{−z}, φ₁(−z/2)/2, a, b, c of the step for z = λh > 0 (module docstring) [dimensionless].
+    """The step's coefficients for z = λh > 0 (module docstring) [dimensionless].
 
     Parameters
     ----------
@@ -68,13 +77,14 @@ def etd_coefficients(z, ops=np):
     Returns
     -------
     tuple
-        (e^{−z/2}, e^{−z}, p, a, b, c), each the shape of ``z``.
+        (e^{−z/2}, φ₁(−z/2), φ₂(−z/2), e^{−z}, φ₁(−z), φ₂(−z), a, b, c), each the shape of ``z``:
+        Cox and Matthews' a = φ₁ − 3φ₂ + 4φ₃, b = φ₂ − 2φ₃, c = 4φ₃ − φ₂ at −z.
     """
     if ops is np:
         z = np.asarray(z, dtype=float)
-    half = ops.exp(-z / 2)
-    phi1, phi2, phi3 = _phi(1, -z, ops), _phi(2, -z, ops), _phi(3, -z, ops)
-    return half, ops.exp(-z), _phi(1, -z / 2, ops) / 2, phi1 - 3 * phi2 + 4 * phi3, phi2 - 2 * phi3, \
+    half, phi1_half, phi2_half, _ = _phis(-z / 2, ops)
+    full, phi1, phi2, phi3 = _phis(-z, ops)
+    return half, phi1_half, phi2_half, full, phi1, phi2, phi1 - 3 * phi2 + 4 * phi3, phi2 - 2 * phi3, \
         4 * phi3 - phi2
 
 
@@ -105,10 +115,8 @@ def exponential_rk4(x0, f0, h, mid_rate, end_rate, decay, m: int, mid_forcing, e
     ndarray or casadi expression, shape (m + k,)
         x(t₀ + h).
     """
-    z = decay * h
-    half, full, p, a, b, c = etd_coefficients(z, ops)
-    phi1_half, phi2_half = _phi(1, -z / 2, ops), _phi(2, -z / 2, ops)
-    phi1, phi2 = _phi(1, -z, ops), _phi(2, -z, ops)
+    half, phi1_half, phi2_half, full, phi1, phi2, a, b, c = etd_coefficients(decay * h, ops)
+    p = phi1_half / 2
     weight = (1 - half) ** 2  # 0 as z → 0 (Cox and Matthews' stages), 1 as z → ∞ (each stage's own forcing)
     join = np.concatenate if ops is np else (lambda parts: ops.vertcat(*parts))
     y0, i0 = x0[:m], x0[m:]

@@ -211,7 +211,7 @@ def exchange_matrix(ex):
 def test_the_run_tends_to_the_quasi_static_run_in_proportion_to_the_inductance(drop, effects):
     """L scaled by 0.1, 0.01, 0.001: the run's difference from the quasi-static run (inductance off,
     the same 0.5 ms step) falls tenfold each time — the current's lag L/R times its rate — with no
-    floor: the quasi-static model is the limit at the walk's step (measured: the touchdown 2.96e-6,
+    floor: the quasi-static model is the limit at the walk's step (measured: the touchdown 3.0e-6,
     2.93e-7, 2.93e-8 s later; a stage-lagged exponential step, Cox and Matthews' stages, stops at
     4.2e-6 s)."""
     n = len(drop[0].joint_names)

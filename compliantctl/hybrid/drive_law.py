@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["DRIVE_LAW_ROWS", "motor_torques", "equivalent_commands", "identity_parameters", "winding_commands",
-           "winding_forcing", "winding_decay", "winding_center", "quasi_static_currents", "limited_currents"]
+           "winding_forcing", "winding_decay", "quasi_static_currents", "limited_currents"]
 
 #: The rows of a drive-law parameter array (8, n), each per drive in joint order, joint side
 #: (``inductance`` [H]: used only when the currents are states).
@@ -78,7 +78,7 @@ def motor_torques(commands, theta_m_dot, parameters, *, torque_drive: bool, ops=
     if torque_drive:
         current = commands / kt
     else:
-        volts = ops.fmin(ops.fmax(commands, -v_sup), v_sup)
+        volts = _supplied(commands, v_sup, ops)
         current = (volts - kb * theta_m_dot) / r
     current = ops.fmin(ops.fmax(current, -i_pk), i_pk)
     return kt * current - fc * ops.tanh(theta_m_dot / vs)
@@ -142,7 +142,7 @@ def winding_commands(commands, theta_m_dot, current, parameters, ops=np):
         i' [A/s].
     """
     v_sup, i_pk, kt, kb, r, fc, vs, inductance = parameters
-    volts = ops.fmin(ops.fmax(commands, -v_sup), v_sup)
+    volts = _supplied(commands, v_sup, ops)
     torque = kt * ops.fmin(ops.fmax(current, -i_pk), i_pk) - fc * ops.tanh(theta_m_dot / vs)
     gain = kt / r
     return (torque + gain * kb * theta_m_dot) / gain, (volts - r * current - kb * theta_m_dot) / inductance
@@ -168,7 +168,7 @@ def winding_forcing(commands, theta_m_dot, parameters, ops=np):
         [A/s].
     """
     v_sup, kb, inductance = parameters[0], parameters[3], parameters[7]
-    return (ops.fmin(ops.fmax(commands, -v_sup), v_sup) - kb * theta_m_dot) / inductance
+    return (_supplied(commands, v_sup, ops) - kb * theta_m_dot) / inductance
 
 
 def winding_decay(parameters):
@@ -185,27 +185,6 @@ def winding_decay(parameters):
         [1/s].
     """
     return parameters[4] / parameters[7]
-
-
-def winding_center(commands, parameters, ops=np):
-    """The steady current of the held voltage at rest, clip(V, ±V_sup) / R_m [A].
-
-    Parameters
-    ----------
-    commands : ndarray or casadi expression, shape (n,)
-        Voltages [V].
-    parameters : sequence of 8 arrays or expressions, each (n,)
-        :data:`DRIVE_LAW_ROWS`.
-    ops : module
-        ``numpy`` or ``casadi``.
-
-    Returns
-    -------
-    ndarray or casadi expression, shape (n,)
-        [A].
-    """
-    v_sup, r = parameters[0], parameters[4]
-    return ops.fmin(ops.fmax(commands, -v_sup), v_sup) / r
 
 
 def quasi_static_currents(commands, theta_m_dot, parameters):
@@ -226,7 +205,7 @@ def quasi_static_currents(commands, theta_m_dot, parameters):
         [A].
     """
     kb, r = parameters[3], parameters[4]
-    return limited_currents((winding_center(commands, parameters) * r - kb * theta_m_dot) / r, parameters)
+    return limited_currents((_supplied(commands, parameters[0], np) - kb * theta_m_dot) / r, parameters)
 
 
 def limited_currents(current, parameters, ops=np):
@@ -248,3 +227,8 @@ def limited_currents(current, parameters, ops=np):
     """
     i_pk = parameters[1]
     return ops.fmin(ops.fmax(current, -i_pk), i_pk)
+
+
+def _supplied(commands, v_sup, ops):
+    """The commanded voltages inside the supply, clip(V, ±V_sup) [V]."""
+    return ops.fmin(ops.fmax(commands, -v_sup), v_sup)

@@ -79,6 +79,9 @@ hybrid = {{ backlash_compensation = false }}
 [[verify.scenario]]
 name = "gap-free"
 nonlinear = {{ backlash = false }}
+[[verify.scenario]]
+name = "retimed"
+hybrid = {{ touchdown_adaptation = true }}
 """
 
 
@@ -346,3 +349,87 @@ def test_wrench_loop_options_are_checked(target):
                     normal_forces=np.ones((2, 2)), right_wrench=np.zeros((2, 6)), sole_offset=np.zeros((2, 3)))
     with pytest.raises(ScenarioError, match="0.0015 s is not a whole number"):
         JointServo(*args, sole_plan=plan, wrench_bandwidth=2.0, wrench_period=1.5e-3)
+    # touchdown adaptation: a flag, and it re-times a sole plan (none given: a named error)
+    from compliantctl.verify.touchdown_timing import PhaseClock
+    with pytest.raises(ScenarioError, match="touchdown_adaptation: expected true or false"):
+        HybridOptions(touchdown_adaptation="yes")
+    with pytest.raises(ScenarioError, match="touchdown adaptation re-times the sole plan"):
+        JointServo(*args, phase=PhaseClock([("left", 2.5)], [2.8]))
+
+
+def test_the_servo_moves_the_sole_plan_to_the_touchdown_phase_by_hand(target):
+    """JointServo with touchdown adaptation (verify/touchdown_timing.py): the left sole reported
+    down 40 ms early at 2.46 s (planned 2.5 s). The motion stays the clock's; the left sole's planned
+    wrench is the plan's at the phase τ, traded onto the chain by the plan's torque map at the clock:
+    by hand Δτ_s = R⁻ᵀ T(t) (λ_l(τ) − λ_l(t)), the motor references moved by Δτ_s / k(τ_s^ref(t)) and
+    the commands by Δτ_s / (N K_t / R_m), with τ = 2.5 s at the touchdown (the left sole still
+    swinging by the clock, λ_l(t) = 0) and τ = 2.60 s at 2.58 s; nothing before the touchdown nor
+    from 2.7 s (the blend's end, 0.1 s before the right lift-off) on."""
+    from compliantctl.hybrid.support_split import split_with_sole_plan
+    from compliantctl.verify.checks.contact_zmp import scenario_foot
+    from compliantctl.verify.scenarios.scenario import SensorOptions
+    from compliantctl.verify.touchdown_timing import PhaseClock
+    from compliantctl.verify.walking_run import JointServo, planned_touchdowns
+    definition = target.verify.scenarios[0]
+    params = target.model.params
+    pattern, plan = split_with_sole_plan(definition.walking_pattern, params, scenario_foot(definition), mu=0.8,
+                                         admissible=False)
+    sensors = SensorOptions.from_mapping(definition.sensors, "sensors")
+    clock = PhaseClock(planned_touchdowns(pattern.time, pattern.phase), [1.3, 2.8], hold_window=0.03, hold_rate=0.5,
+                       lift_margin=0.1, catch_up=0.0)
+    args = (target.controller, target.model, pattern, sensors, 5, 10)
+    plain, servo = JointServo(*args, sole_plan=plan), JointServo(*args, sole_plan=plan, phase=clock)
+    servo.observe_touchdown(2.46, params.support.left_sole)
+    assert clock.observed[0] == 2.46
+    n = servo.n
+    r = transmission_matrix(params.actuators, params.joint_names)
+    drives = [a.drive for a in params.actuators]
+    gain = np.array([d.voltage_gain for d in drives])
+    for t, tau in ((2.46, 2.5), (2.58, 2.60)):
+        left_now, torque_map = plan.at(t)[:2]
+        spring = np.linalg.solve(r.T, torque_map @ (plan.at(tau)[0] - left_now))
+        planned_torque = np.asarray(plain._torque(t))
+        stiffness = np.array([a.stiffness_at(float(x)) for a, x in zip(params.actuators, planned_torque)])
+        offset, command = servo.touchdown_shift(t)
+        assert np.allclose(offset[:n], 0.0, atol=0) and np.allclose(offset[n:], spring / stiffness, rtol=1e-9,
+                                                                     atol=1e-15), t
+        assert np.allclose(command, spring / gain, rtol=1e-9, atol=1e-12), t
+        assert np.max(np.abs(spring)) > 1e-3, (t, "the plan moved")
+    assert np.all(plan.at(2.46)[0] == 0.0), "by the clock the left foot still swings at 2.46 s"
+    assert plan.at(2.5)[2][1] >= 0.0
+    from compliantctl.hybrid import pattern_state
+    for x in (plain, servo):  # the first update (the noise's sample count starts there)
+        x.update(1.0, pattern_state(pattern, params, 1.0))
+    noise, refs, ff = servo.servo_signals(np.array([2.40, 2.46, 2.70, 2.75]))
+    _, refs0, ff0 = plain.servo_signals(np.array([2.40, 2.46, 2.70, 2.75]))
+    assert np.array_equal(refs[[0, 2, 3]], refs0[[0, 2, 3]]) and np.array_equal(ff[[0, 2, 3]], ff0[[0, 2, 3]]), \
+        "the clock's references before the touchdown and after the blend"
+    assert not np.array_equal(ff[1], ff0[1]), "the re-timed plan reaches the servo's signals (the compiled chunks)"
+
+
+def test_the_retimed_walk_starts_the_double_support_at_its_touchdown_and_keeps_the_checks(target, step_run):
+    """The first step with touchdown_adaptation = true (the contact switch the hybrid simulator's
+    touchdown): the phase is the planned 2.5 s at the first sample after the touchdown if it came
+    early (or the phase held at half rate from 2.47 s caught up to 2.5 s if late), the clock again by
+    2.7 s (0.1 s before the right lift-off at 2.8 s) and before 2.47 s; every check the plain step
+    passes it passes."""
+    from compliantctl.verify.touchdown_timing import HOLD_RATE, HOLD_WINDOW, LIFT_MARGIN
+    run = run_scenario(target.model, target.controller, target.verify.scenarios[5])
+    h, tau = run.trajectory.hybrid, run.trajectory.pattern_time
+    assert h.fall is None and len(h.touchdowns) == 1
+    landed = float(h.touchdowns[0].time)
+    hold = 2.5 - HOLD_WINDOW
+    k = int(np.searchsorted(h.time, landed, side="right"))   # the first sample after the touchdown
+    before = landed if landed < hold else hold + HOLD_RATE * (landed - hold)
+    shift = max(before, 2.5) - landed
+    assert tau[k] - h.time[k] == pytest.approx(shift, abs=2e-3), (landed, tau[k], h.time[k])
+    early = h.time < min(hold, landed)
+    assert np.array_equal(tau[early], h.time[early]), "the clock before the hold"
+    late = (h.time >= 2.8 - LIFT_MARGIN) & (h.time < 2.8)
+    assert np.allclose(tau[late], h.time[late], rtol=0, atol=1e-12), "the clock again before the lift-off"
+    assert np.array_equal(step_run.trajectory.pattern_time, step_run.trajectory.hybrid.time), "no adaptation: the clock"
+    checks = {c.name: c for c in run.verdict.checks}
+    plain = {c.name: c for c in step_run.verdict.checks}
+    for name, c in plain.items():
+        if c.passed:
+            assert checks[name].passed, (name, checks[name])

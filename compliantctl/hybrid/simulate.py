@@ -136,7 +136,9 @@ class SampledController(Protocol):
     instant (the ground's force [N] and moment [N m] on each sole in its axes about its origin;
     NaN for a sole off the ground) on either path; the compiled chunks stop at those instants
     (what the controller computes from them is known over the next period:
-    :class:`compliantctl.verify.walking_run.JointServo`'s wrench loop).
+    :class:`compliantctl.verify.walking_run.JointServo`'s wrench loop). With a method
+    ``observe_touchdown(time, sole)`` the simulator reports each located touchdown to it as the landed
+    sole's contact switch (after the impact, before any later update; a compiled chunk ends before it).
     """
 
     sample_time: float
@@ -861,6 +863,9 @@ def simulate_hybrid(params, initial_state: np.ndarray,
                     touchdowns.append(dict(time=t, sole=landed, step_start=step_start,
                                            state_before=mode.to_canonical(x), state_after=mode.to_canonical(x_after),
                                            impact=impact, tilt=tilt))
+                    notify = getattr(controller, "observe_touchdown", None)  # the landed sole's contact switch
+                    if notify is not None:
+                        notify(t, landed)
                     phases[-1].append(t)
                     mode = mode_for(mode.params, True)
                     phases.append(["double", mode.stance, t])

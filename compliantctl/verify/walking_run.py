@@ -31,7 +31,9 @@ names a walking pattern file as its trajectory. The verification step generates 
    (:func:`compliantctl.hybrid.pattern_drive.with_drive_gaps`; ``backlash_compensation``). The
    servo is linear between its quantised measurements (:meth:`JointServo.linear_servo`), so on the
    compiled path its updates run inside the generated C chunks with the drive effects
-   (:mod:`compliantctl.hybrid.compiled_servo`; the same walk as the Python path);
+   (:mod:`compliantctl.hybrid.compiled_servo`; the same walk as the Python path). With
+   ``touchdown_adaptation`` the split of the load between the soles follows the pattern's phase
+   across each touchdown the simulator reports (:mod:`compliantctl.verify.touchdown_timing`);
 4. **the checks** (:func:`judge_walk`): no fall; no contact event of a holding sole other than
    a planned lift-off (no unplanned lift, rotation about an edge or slip); the multibody ZMP
    (from the simulated soles' wrenches) at least ``min_zmp_margin`` inside the support polygon
@@ -68,6 +70,7 @@ from .hybrid_drives import DriveEffects, drive_effects
 from .scenarios.against_model import apply_parameter_changes
 from .scenarios.definition import ScenarioDefinition, error_limit
 from .scenarios.scenario import HybridOptions, NonlinearOptions, SensorOptions, sample_count
+from .touchdown_timing import PhaseClock
 
 __all__ = ["JointServo", "WalkingTrajectory", "WalkingMetrics", "TouchdownLoad", "run_walking", "walking_metrics",
            "judge_walk", "is_walking", "planned_transition", "planned_touchdowns", "TRANSITION_LOAD", "WRENCH_FADE"]
@@ -128,6 +131,11 @@ class JointServo:
         The wrench loop's crossover [Hz] (0, the default: no loop).
     wrench_period : float, optional
         Its period [s], a whole number of sample times (default 10 ms).
+    phase : PhaseClock, optional
+        Touchdown-time adaptation (:mod:`compliantctl.verify.touchdown_timing`; class Notes): the
+        left sole's planned wrench (the split between the soles) read at the pattern's phase τ(t),
+        re-timed at each touchdown the simulator's contact switch reports
+        (:meth:`observe_touchdown`); it needs ``sole_plan``. Default none: the clock, τ = t.
 
     Attributes
     ----------
@@ -165,12 +173,21 @@ class JointServo:
     the period: the compiled chunks run up to t_w). In single support c is zero (the same ramp
     takes the correction out after a lift-off). The loop is static to first order (Δτ moves λ_l
     by c through the stiff chain), so it converges as (1 − g)^k: crossover f_w.
+
+    **Touchdown-time adaptation** (``phase``). The joint motion, the spring torques and the motor
+    angles stay the clock's (re-timing the motion jumps or races the whole body: measured,
+    docs/hybrid.md); what follows the pattern's phase τ is the split of the load between the soles:
+    the servo adds Δτ = T(t) (λ_l^plan(τ) − λ_l^plan(t)), taken to the springs and the references
+    as the wrench loop's corrections are (Δτ_s = R⁻ᵀ Δτ, Δθm = Δτ_s / k, ΔV = Δτ_s / (N K_t/R_m)),
+    and the wrench loop's reference and fade read the plan's left wrench and shares at τ. Where
+    τ = t nothing changes.
     """
 
     def __init__(self, controller: Any, model: LegsModel, pattern: Any, sensors: SensorOptions, seed: int,
                  samples: int, *, sole_plan: SolePlan | None = None, wrench_bandwidth: float = 0.0,
-                 wrench_period: float = 0.01):
+                 wrench_period: float = 0.01, phase: PhaseClock | None = None):
         self.controller = controller
+        self.phase = phase
         self.sample_time = float(controller.Ts)
         params = model.params
         names = tuple(params.joint_names)
@@ -220,6 +237,9 @@ class JointServo:
                 raise ScenarioError(f"walking run: the wrench loop's period {wrench_period:g} s is not a whole number "
                                     f"of the controller's sample time {self.sample_time:g} s")
             self.wrench_sample_time = float(wrench_period)
+        if phase is not None and sole_plan is None:
+            raise ScenarioError("walking run: touchdown adaptation re-times the sole plan; it needs one "
+                                "(split_with_sole_plan)")
         self._plan = sole_plan
         self._wrench_gain = 2 * np.pi * wrench_bandwidth * wrench_period
         self._transmission = transmission_matrix(params.actuators, names)
@@ -257,9 +277,76 @@ class JointServo:
         """
         t = np.clip(time, self._time[0], self._time[-1])
         n = self.n
-        rate, accel = self._motor_rate(t)[..., n:], self._motor_accel(t)[..., n:]
-        torque = self._torque(t) + self._viscous * rate + self._jm * accel
+        return self._drive_command(self._torque(t), self._motor_rate(t)[..., n:], self._motor_accel(t)[..., n:])
+
+    def _drive_command(self, torque, rate, accel):
+        """The motor's equation solved for the command: (τ_s + B θm' + J_m θm'' (+ N²K_tK_b/R_m θm')) / gain."""
+        torque = torque + self._viscous * rate + self._jm * accel
         return (torque + self._emf * rate) / self._gain if self._voltage else torque
+
+    def pattern_time(self, time):
+        """The pattern's phase τ at the clock ``time`` [s]: ``time`` itself without touchdown adaptation.
+
+        Parameters
+        ----------
+        time : float or ndarray, shape (N,)
+            Clock [s].
+
+        Returns
+        -------
+        float or ndarray, shape (N,)
+            Pattern time [s].
+        """
+        return time if self.phase is None else self.phase.phase(time)
+
+    def touchdown_shift(self, time):
+        """The load-share re-timing's reference offsets and feed-forward at the clock ``time`` (class Notes).
+
+        Zero without touchdown adaptation and wherever the phase is the clock.
+
+        Parameters
+        ----------
+        time : float or ndarray, shape (N,)
+            Clock [s].
+
+        Returns
+        -------
+        offset : ndarray, shape (2n,) or (N, 2n)
+            Added to the references [θ, θm] [rad] (zero on θ).
+        feedforward : ndarray, shape (n,) or (N, n)
+            Added to the commands [V or N m].
+        """
+        times = np.atleast_1d(np.asarray(time, dtype=float))
+        n = self.n
+        offset, ff = np.zeros((len(times), 2 * n)), np.zeros((len(times), n))
+        if self.phase is not None:
+            tau = np.atleast_1d(self.phase.phase(times))
+            for i in np.flatnonzero(np.abs(tau - times) > 1e-12):
+                planned_now, torque_map = self._plan.at(times[i])[:2]
+                spring = np.linalg.solve(self._transmission.T, torque_map @ (self._plan.at(tau[i])[0] - planned_now))
+                offset[i, n:], ff[i] = self._drive_shift(spring, times[i])
+        if np.ndim(time) == 0:
+            return offset[0], ff[0]
+        return offset, ff
+
+    def _drive_shift(self, spring: np.ndarray, time: float) -> tuple[np.ndarray, np.ndarray]:
+        """A change Δτ_s of the spring torques as the drives' motor-angle shift Δτ_s / k(τ_s^ref) [rad] and command."""
+        reference = self._torque(np.clip(time, self._time[0], self._time[-1]))
+        stiffness = np.array([a.stiffness_at(float(tau)) for a, tau in zip(self.params.actuators, reference)])
+        return spring / stiffness, (spring / self._gain if self._voltage else spring)
+
+    def observe_touchdown(self, time: float, sole: str) -> None:
+        """The contact switch of ``sole`` closed at ``time`` (the hybrid simulator's touchdown): re-time the pattern.
+
+        Parameters
+        ----------
+        time : float
+            The touchdown [s].
+        sole : str
+            The sole's frame (the plant's ``support.right_sole`` or ``left_sole``).
+        """
+        if self.phase is not None:
+            self.phase.observe_touchdown(time, "right" if sole == self.params.support.right_sole else "left")
 
     def update(self, time: float, state: np.ndarray) -> np.ndarray:
         """Measure x(t_k), step the controller, return the commands held from t_k [V or N m].
@@ -285,7 +372,7 @@ class JointServo:
         if np.any(self._quanta > 0):
             q = np.where(self._quanta > 0, self._quanta, 1.0)
             measured = np.where(self._quanta > 0, quantize(measured, q), measured)
-        offset, ff_offset = self.wrench_correction(time)
+        offset, ff_offset = (a + b for a, b in zip(self.wrench_correction(time), self.touchdown_shift(time)))
         planned = (self.reference(time) + offset)[self._rows] - self._op[self._rows]
         v = np.concatenate([measured - planned, np.zeros(self._n_refs)])
         self._state, u = self.controller.step(self._state, v)
@@ -336,17 +423,17 @@ class JointServo:
             # internal wrench (the total is the motion's); both soles flat and facing along x, as the walk's
             total = (np.asarray(left_wrench, float) + _moved(np.asarray(right_wrench, float), offset)
                      - planned - _moved(planned_right, offset))
+            if self.phase is not None:  # the left sole's wrench and the shares at the pattern's phase
+                planned, _, normals, _, _ = self._plan.at(self.phase.phase(time))
             planned = planned + normals[1] / max(np.sum(normals), 1e-9) * total
             # faded out while either sole's planned load is under WRENCH_FADE of the total (anti-windup: the
             # integrator leaks to zero): nothing to take out at a lift-off, nothing stored before a touchdown
             fade = float(np.clip(np.min(normals) / (WRENCH_FADE * max(np.sum(normals), 1e-9)), 0.0, 1.0))
             self._wrench_state = fade * (self._wrench_state + self._wrench_gain * (planned - np.asarray(left_wrench, float)))
             spring = np.linalg.solve(self._transmission.T, torque_map @ self._wrench_state)
-            t = np.clip(time, self._time[0], self._time[-1])
-            reference = self._torque(t)
-            stiffness = np.array([a.stiffness_at(float(tau)) for a, tau in zip(self.params.actuators, reference)])
-            ref_new = np.concatenate([np.zeros(n), spring / stiffness])
-            ff_new = spring / self._gain if self._voltage else spring
+            shift, command = self._drive_shift(spring, time)
+            ref_new = np.concatenate([np.zeros(n), shift])
+            ff_new = command
         else:
             self._wrench_state = np.zeros(6)
             ref_new, ff_new = np.zeros(2 * n), np.zeros(n)
@@ -384,7 +471,7 @@ class JointServo:
         times = np.asarray(times, dtype=float)
         k = np.rint((times - self._start) / self.sample_time).astype(int)
         noise = self._noise[np.minimum(k, len(self._noise) - 1)]
-        offset, ff_offset = self.wrench_correction(times)
+        offset, ff_offset = (a + b for a, b in zip(self.wrench_correction(times), self.touchdown_shift(times)))
         refs = (self.reference(times) + offset)[:, self._rows] - self._op[self._rows]
         return noise, refs, self.feedforward(times + 0.5 * self.sample_time) + ff_offset
 
@@ -421,7 +508,8 @@ class WalkingTrajectory:
     hybrid : HybridRun
         The run (samples, phases, touchdowns, exchanges, contact events, fall).
     reference : ndarray, shape (N, 4n)
-        The pattern's state at each sample [rad, rad/s].
+        The pattern's state at each sample [rad, rad/s] (at the servo's phase τ(t) with touchdown
+        adaptation; the tracking checks read its angles).
     zmp : ndarray, shape (N, 2)
         The multibody ZMP from the simulated soles' wrenches, world (x, y) [m] (NaN where the
         soles carry no weight).
@@ -435,6 +523,9 @@ class WalkingTrajectory:
         The contact events (and the fall) as report events.
     wall_time, cpu_time : float
         The simulation's wall-clock and process CPU time [s].
+    pattern_time : ndarray, shape (N,)
+        The pattern's phase τ the servo's load plan followed at each sample [s]: the sample times
+        themselves without touchdown adaptation (:mod:`compliantctl.verify.touchdown_timing`).
     """
 
     hybrid: HybridRun
@@ -447,6 +538,7 @@ class WalkingTrajectory:
     events: tuple[Event, ...]
     wall_time: float
     cpu_time: float
+    pattern_time: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -589,14 +681,18 @@ def run_walking(model: LegsModel, controller: Any, definition: ScenarioDefinitio
     if opts.backlash_compensation:
         # the servo's motor references behind the gearbox gaps the controller knows (the nominal plant's)
         pattern = with_drive_gaps(pattern, model.params, drive_effects(model, nonlinear, opts.step).actuator_effects)
+    lift_offs = planned_lift_offs(pattern.time, pattern.phase)
+    # touchdown-time adaptation: the servo follows the pattern's phase across each touchdown
+    phase = PhaseClock(planned_touchdowns(pattern.time, pattern.phase), [lo.time for lo in lift_offs]) \
+        if opts.touchdown_adaptation else None
     servo = JointServo(controller, model, pattern, sensors, seed, samples, sole_plan=plan,
-                       wrench_bandwidth=opts.wrench_bandwidth, wrench_period=opts.wrench_period)
+                       wrench_bandwidth=opts.wrench_bandwidth, wrench_period=opts.wrench_period, phase=phase)
     params = changed.params
     i0 = int(np.searchsorted(t, start))
     settings = HybridSettings(step=opts.step, mu=mu, min_pelvis_height=opts.min_pelvis_height, dynamics=dynamics)
     began, cpu = _time.perf_counter(), _time.process_time()
     run = simulate_hybrid(params, pattern_state(pattern, params, start), servo, start_time=start, end_time=end,
-                          lift_offs=planned_lift_offs(pattern.time, pattern.phase),
+                          lift_offs=lift_offs,
                           world_from_stance=(np.eye(3), np.asarray(pattern.right_foot[i0])), settings=settings,
                           drive_effects=effects)
     wall, cpu = _time.perf_counter() - began, _time.process_time() - cpu
@@ -607,7 +703,8 @@ def run_walking(model: LegsModel, controller: Any, definition: ScenarioDefinitio
         events += (Event(time=run.fall.time, kind="fall", signal=run.fall.body, detail=run.fall.cause),)
     return changed, WalkingTrajectory(hybrid=run, reference=reference, zmp=zmp, zmp_margin=margin,
                                       sample_time=float(controller.Ts), step=opts.step, drives=effects,
-                                      events=events, wall_time=wall, cpu_time=cpu)
+                                      events=events, wall_time=wall, cpu_time=cpu,
+                                      pattern_time=np.array(np.atleast_1d(servo.pattern_time(run.time)), dtype=float))
 
 
 def _zmp_track(run: HybridRun, foot: Any) -> tuple[np.ndarray, np.ndarray]:

@@ -522,6 +522,12 @@ class HybridOptions:
         Put the gearbox backlash into the servo's motor references (the pattern's and the
         split's motor angles through each drive's spring law behind its gap:
         :func:`compliantctl.hybrid.pattern_drive.with_drive_gaps`); false: the gap-free law.
+    touchdown_adaptation : bool
+        Re-time the servo's split of the load between the soles (its sole plan and wrench loop) at
+        each touchdown the landing sole's contact switch reports, so that the planned double
+        support starts at the actual touchdown (the shift blended back to the clock before the next
+        lift-off; a late sole's phase slowed until it lands: :mod:`compliantctl.verify.touchdown_timing`,
+        :class:`compliantctl.verify.walking_run.JointServo`); false: the clock.
     """
 
     simulator: str = "welded"
@@ -534,6 +540,7 @@ class HybridOptions:
     wrench_bandwidth: float = 0.0
     wrench_period: float = 0.01
     backlash_compensation: bool = True
+    touchdown_adaptation: bool = False
 
     def __post_init__(self) -> None:
         if self.simulator not in SIMULATORS:
@@ -547,6 +554,9 @@ class HybridOptions:
         if not isinstance(self.backlash_compensation, (bool, np.bool_)):
             raise ScenarioError(f"hybrid option backlash_compensation: expected true or false, got "
                                 f"{self.backlash_compensation!r}")
+        if not isinstance(self.touchdown_adaptation, (bool, np.bool_)):
+            raise ScenarioError(f"hybrid option touchdown_adaptation: expected true or false, got "
+                                f"{self.touchdown_adaptation!r}")
         if self.double_support_split not in SPLITS:
             raise ScenarioError(f"hybrid option double_support_split: expected one of {SPLITS}, got "
                                 f"{self.double_support_split!r}")

@@ -181,9 +181,9 @@ def test_the_hunting_after_the_pattern_is_the_friction_cycle_the_describing_func
     4 F_c/(pi A) puts the cycle at that crossing. Against the simulated cycle's fundamental (the right motor's
     velocity over the last second of a 9 s run): within 25 % in frequency (measured 5.28 Hz predicted, 4.3-4.5 Hz
     simulated: the relay describes a motor that slides throughout, these stick 40-77 % of the period). The run plays
-    the plain lever references (offset_by_load=False), on which this cycle was measured: with the shipped
-    references, shared by load, this run's ankle-pitch motors come to rest after the pattern (98 and 100 % of the
-    last second; `stable` then fails on the right knee), a chaotic outcome of the run, not of the loop H."""
+    the plain lever references (offset_sharing="lever"), on which this cycle was measured: with the references
+    shared by load, this run's ankle-pitch motors came to rest after the pattern (98 and 100 % of the last second;
+    `stable` then failed on the right knee), a chaotic outcome of the run, not of the loop H."""
     folder, gains = shipped
     target = load_target(gains, scenario_copy(tmp_path, "9 s"))
     ratio, resistance = 3.28, 1.38  # |K_t| at the joint [N m/A] (RBE-01210 B through 100:1), winding [ohm]
@@ -208,7 +208,7 @@ def test_the_hunting_after_the_pattern_is_the_friction_cycle_the_describing_func
 
     definition = target.verify.scenarios[0]
     played = definition.trajectory
-    lever = planned_closing_wrench(played, target.model, foot=FootGeometry(), offset_by_load=False)
+    lever = planned_closing_wrench(played, target.model, foot=FootGeometry(), offset_sharing="lever")
     names = [f"l_sole_{c}" for c in WRENCH]
     played = replace(played, wrenches=lever[:, [names.index(o) for o in played.wrench_outputs]])
     run = run_scenario(target.model, target.controller, replace(definition, trajectory=played), linear=False)
@@ -232,14 +232,17 @@ def _fore_aft_margin(wrench: np.ndarray) -> np.ndarray:
 
 def test_the_references_keep_the_lighter_soles_centre_of_pressure_nearer_its_centre(shipped, tmp_path):
     """The wrench loop's planned references over the whole 7 s pattern (as verify plays them): the ZMP's fore-aft
-    offset is shared by load (compliantctl.verify.wrench_reference.share_offset_by_load), so the left sole, the
-    lighter (about 39 % of the weight at the fore-aft reversals), is aimed nearer its centre than the lever rule
-    aims it. The played path runs up to 37 mm ahead of the soles' centre line (the pattern's 0-40 mm path starts
-    from the operating point's standing ZMP, itself at the centres); by the lever rule the left sole's planned
-    centre of pressure came within 32.6 mm of its toe at the reversals (35.3 mm of its heel), where the ankle
-    pitches' friction jolts it by up to 2.2 N m (docs/contact.md, "The whole pattern"). Judged after the
-    reference's blend from the operating point's split (BLEND_TIME). Bounds: >= 40 mm shared by load (measured
-    42.3 mm to the toe), and the plain lever rule's < 35 mm on the same trajectory."""
+    offset is shared so both soles resist the same tipping moment (compliantctl.verify.wrench_reference.
+    equalise_tipping_capacity), so the left sole, the lighter (about 38 % of the weight at the fore-aft reversals),
+    is aimed nearer its centre than the lever rule aims it. The played path runs up to 37 mm ahead of the soles'
+    centre line (the pattern's 0-40 mm path starts from the operating point's standing ZMP, itself at the
+    centres); by the lever rule the left sole's planned centre of pressure came within 32.6 mm of its toe at the
+    reversals, where the ankle pitches' friction jolts it by up to 2.2 N m (docs/contact.md, "The whole
+    pattern"). 65 ms after the exit's reversal (t = 4.19 s, where the left sole tipped in 6 of 15 runs with the
+    offset shared by load) the capacity rule aims it 11.7 mm ahead of its centre, the share by load 18.7 mm.
+    Judged after the reference's blend from the operating point's split (BLEND_TIME). Bounds: >= 44 mm inside
+    toe and heel (measured 46.1 mm), the plain lever rule's < 35 mm, and at 4.19 s at least 5 mm nearer the
+    centre than shared by load."""
     folder, gains = shipped
     target = load_target(gains, scenario_copy(tmp_path, "9 s"))
     model = target.model
@@ -247,9 +250,14 @@ def test_the_references_keep_the_lighter_soles_centre_of_pressure_nearer_its_cen
     lam0 = np.asarray(model.operating_point.closing_wrench)
     assert trajectory.wrench_outputs == tuple(f"l_sole_{c}" for c in WRENCH), trajectory.wrench_outputs
     aimed = np.asarray(trajectory.wrenches) + lam0
-    lever = planned_closing_wrench(trajectory, model, foot=FootGeometry(), offset_by_load=False) + lam0
+    lever, by_load = (planned_closing_wrench(trajectory, model, foot=FootGeometry(), offset_sharing=sharing) + lam0
+                      for sharing in ("lever", "load"))
     np.testing.assert_allclose(aimed[:, :3], lever[:, :3], atol=1e-9, err_msg="the same forces: only the moments move")
-    after = np.asarray(trajectory.time) - float(trajectory.time[0]) >= BLEND_TIME
+    time = np.asarray(trajectory.time) - float(trajectory.time[0])
+    after = time >= BLEND_TIME
     margin_aimed, margin_lever = (float(_fore_aft_margin(w[after]).min()) for w in (aimed, lever))
     assert margin_lever < 0.035, f"the lever rule aims the left sole near its front edge: {margin_lever * 1e3:.3g} mm"
-    assert margin_aimed >= 0.040, f"shared by load it is aimed nearer its centre: {margin_aimed * 1e3:.3g} mm"
+    assert margin_aimed >= 0.044, f"the capacity rule aims it nearer its centre: {margin_aimed * 1e3:.3g} mm"
+    k = int(np.argmin(np.abs(time - 4.19)))
+    ahead = {name: float(-w[k, 4] / w[k, 2] - 0.02) for name, w in (("capacity", aimed), ("load", by_load))}
+    assert ahead["capacity"] <= ahead["load"] - 0.005, f"at 4.19 s ahead of the centre [m]: {ahead}"

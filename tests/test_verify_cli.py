@@ -176,11 +176,15 @@ def test_shipped_dance_passes_with_its_soles_regulated_and_its_motion_fed_forwar
     pressure left it by 14.5 mm (sway centred) or 24.7 mm (sway about the standing COM); with the feedforward
     and the sway about the standing COM by 22.2 mm; the 4-joint servo alone slides
     (tests/test_dance_wrench_loop.py). Measured in metrics.json (2026-12-18, the pattern leaving under the
-    envelope, the wrench references' fore-aft offset shared by load): smallest normal forces 92.8 (right) and
-    49.9 N (left), friction ratios 0.16 and 0.21, centre-of-pressure margins 16.8 and 18.1 mm (19.9 and 7.6 mm
-    with the plain lever references), ZMP margin 26.0 mm; over the design and four neighbours whose weights
-    differ by 1e-8 the smaller margin 15.1-16.9 mm (lever: 6.9-7.8 mm). Bounds here: > 40 N, < 0.4, >= 12 mm,
-    >= the spec's 10 mm."""
+    envelope, the wrench references' fore-aft offset shared so both soles resist the same tipping moment):
+    smallest normal forces 95.4 (right) and 47.1 N (left), friction ratios 0.16 and 0.21, centre-of-pressure
+    margins 12.5 and 10.2 mm (shared by load, the same run: 16.8 and 18.1 mm; the plain lever references 19.9
+    and 7.6 mm), ZMP margin 26.8 mm; over the design and four neighbours whose weights differ by 1e-8 the
+    left sole's 8.7-10.2 mm, the right's 12.5-14.5 mm (shared by load 15.1-19.9 and 16.0-16.9 mm). The capacity
+    rule gives up these 6-10 mm of the first 3 s for the whole pattern's fore-aft reversal at 4.19 s, where
+    the left sole tipped in 6 of 15 runs shared by load and in none with it (docs/contact.md, "The whole
+    pattern"). Bounds here: > 40 N, < 0.4, >= 6 mm (the smallest of 15 runs' first 3 s: 8.3 mm), >= the
+    spec's 10 mm."""
     gains = design("ccub-dance-tracking", tmp_path / "dance-gains.json")
     report = tmp_path / "dance-report"
     rc = main(["verify", str(gains), "--no-plots", "--report", str(report)])
@@ -192,8 +196,8 @@ def test_shipped_dance_passes_with_its_soles_regulated_and_its_motion_fed_forwar
     for name, foot in feet.items():
         assert foot["min_normal_force"] > 40.0, f"{name} stays loaded: {foot['min_normal_force']}"
         assert foot["peak_friction_ratio"] < 0.4, f"{name} sticks: {foot['peak_friction_ratio']}"
-        assert foot["min_cop_margin"] >= 12e-3, \
-            f"{name}'s centre of pressure stays 12 mm inside (the references shared by load): {foot['min_cop_margin']}"
+        assert foot["min_cop_margin"] >= 6e-3, \
+            f"{name}'s centre of pressure stays 6 mm inside (the references by tipping capacity): {foot['min_cop_margin']}"
     zmp = next(c for c in scenario["checks"] if c["name"] == "zmp_margin")
     assert zmp["passed"] and zmp["value"] >= 0.01, zmp
 

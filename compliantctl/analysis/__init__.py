@@ -12,6 +12,7 @@ from .coupling import coupling_ratios, relative_gain_array, singular_values, wai
 from .decoupling import decoupling_condition, tune_decoupling
 from .describing_function import (FrictionLimitCycle, dead_zone_describing_function, dither_removing_relay_cycle,
                                   friction_limit_cycle, relay_describing_function, relay_dither_describing_function)
+from .friction_loop import FrictionLoopTest, RelayCrossing, friction_loop_test, pair_directions
 
 __all__ = [
     "FrequencyResponse",
@@ -42,4 +43,8 @@ __all__ = [
     "friction_limit_cycle",
     "relay_dither_describing_function",
     "dither_removing_relay_cycle",
+    "RelayCrossing",
+    "FrictionLoopTest",
+    "friction_loop_test",
+    "pair_directions",
 ]

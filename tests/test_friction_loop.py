@@ -132,3 +132,48 @@ def test_pair_directions_and_bad_input():
         friction_loop_test(W[::-1], h, [1.0, 1.0])
     with pytest.raises(ParameterError, match="group 'x'"):
         friction_loop_test(W, h, [1.0, 1.0], groups={"x": [1.0]})
+
+
+def test_the_common_mode_cycle_against_a_simulation_of_the_two_relays():
+    """The two drives of test_the_common_mode_crosses_while_each_channel_alone_does_not, as a state-space system
+    (common mode K/(s + 1)^3, differential mode 1/(s + 2), mixed by the 45 degree rotation) with each channel's
+    relay f_i = F sign(v_i) acting against it, stepped in time (RK4, 0.5 ms, the relays held over each step) from
+    an unequal start: the settled cycle runs in phase at the eigenlocus' crossing. Tolerances 5 % on the
+    frequency and 10 % on the amplitudes, as for the one-channel relay loop in tests/test_describing_function.py
+    (the describing function keeps the fundamental only; the common mode's roll-off, 1/omega^3, keeps the third
+    harmonic near 1 %)."""
+    gain, level = 2.0, 3.6
+    c = math.cos(math.pi / 4)
+    v_mix = np.array([[c, -c], [c, c]])
+    # states: the common mode's three lags, then the differential mode's one
+    a = np.array([[-1.0, 0, 0, 0], [1.0, -1.0, 0, 0], [0, 1.0, -1.0, 0], [0, 0, 0, -2.0]])
+
+    def velocities(x):
+        return v_mix @ np.array([x[2], x[3]])
+
+    def step(x, u):
+        b = np.array([gain * u[0], 0.0, 0.0, u[1]])
+        f = lambda s: a @ s + b  # noqa: E731
+        k1 = f(x); k2 = f(x + h / 2 * k1); k3 = f(x + h / 2 * k2); k4 = f(x + h * k3)
+        return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    h, steps = 5e-4, 100000
+    x = np.array([0.0, 0.0, 0.3, -0.1])
+    vs = np.empty((steps, 2))
+    for k in range(steps):
+        v = velocities(x)
+        x = step(x, v_mix.T @ (-level * np.sign(v)))
+        vs[k] = velocities(x)
+    t = np.arange(1, steps + 1) * h
+    late = t > 30.0
+    y, tl = vs[late], t[late]
+    ups = tl[1:][(y[:-1, 0] < 0) & (y[1:, 0] >= 0)]
+    w = 2 * math.pi / float(np.mean(np.diff(ups)))
+    window = (tl >= ups[0]) & (tl < ups[-1])
+    fundamental = 2 * np.mean(y[window] * np.exp(-1j * w * tl[window])[:, None], axis=0)
+    wgrid = np.logspace(-2, 2, 4000)
+    result = friction_loop_test(wgrid, two_modes(three_lags(wgrid, gain), 1.0 / (1j * wgrid + 2.0)), [level, level])
+    predicted = max(result.eigenlocus_crossings, key=lambda cr: cr.gain)
+    assert w == pytest.approx(predicted.frequency, rel=0.05)
+    np.testing.assert_allclose(np.abs(fundamental), predicted.amplitudes, rtol=0.10)
+    assert abs(np.angle(fundamental[1] / fundamental[0])) < 0.05, "the two drives move in phase (the eigenvector)"

@@ -9,7 +9,8 @@ mode is one CasADi graph of x = [θ, θm, θ', θm'] and the command u (the plan
   with :class:`~compliantctl.legs.actuator_effects.ActuatorEffects` the gearbox backlash in τ_s
   and the cogging τ_c on the motors, as :class:`~compliantctl.legs.nonlinear.LegsDynamics`;
 * the welded chain through adam (:func:`~compliantctl.legs.fast_dynamics.welded_expressions`):
-  M₁ a_f = N₁ᵀ(Sᵀτ − h − M [a_b; 0]);
+  M₁ a_f = N₁ᵀ(Sᵀτ − h − M [a_b; 0]), M₁ = N₁ᵀ M N₁ by its Cholesky factor (fewer operations than
+  CasADi's generic symbolic QR);
 * in double support the closing sole's wrench eliminated as :meth:`LegsDynamics.joint_accelerations`,
   θ'' = a_f − M₁⁻¹ J₂ᵀ (J₂ M₁⁻¹ J₂ᵀ)⁻¹ (J₂ a_f + γ₂), with J₂ and γ₂ differentiated from the
   closing sole's placement in the stance frame (its twist in its own axes, Pinocchio's LOCAL,
@@ -47,6 +48,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
+import platform
 import warnings
 from pathlib import Path
 
@@ -61,7 +63,7 @@ from .drive_law import DRIVE_LAW_ROWS, equivalent_commands, limited_currents, wi
     winding_forcing
 from .exponential_rk4 import exponential_rk4
 
-__all__ = ["sample_layout", "casadi_mode_functions", "ModeFunctions", "mode_functions", "mode_key"]
+__all__ = ["sample_layout", "casadi_mode_functions", "ModeFunctions", "mode_functions", "mode_key", "compile_flags"]
 
 def sample_layout(n: int) -> dict[str, slice]:
     """Where each quantity sits in a sample vector of :func:`casadi_mode_functions` (n joints).
@@ -89,6 +91,38 @@ def sample_layout(n: int) -> dict[str, slice]:
 
 def _sample_size(n: int) -> int:
     return 22 + n
+
+
+@functools.cache
+def compile_flags() -> tuple[str, ...]:
+    """The C compiler's flags for the hybrid chunks: vector instructions of this CPU, the same numbers as ``-O2``.
+
+    On x86-64, ``-O3 -march=native`` (AVX: 15-17 % less time per RK4 step of the verified walk's
+    servo chunks than ``-O2``, docs/hybrid.md) with ``-ffp-contract=off`` (no fused multiply-adds,
+    so every operation rounds as at ``-O2``: the chunks' numbers are bit for bit those of ``-O2``)
+    and ``-fno-math-errno`` (``sqrt`` inlined; it is correctly rounded either way). Elsewhere
+    ``-O2``. The libraries are keyed by this CPU as well (:func:`mode_key`).
+
+    Returns
+    -------
+    tuple of str
+    """
+    if platform.machine().lower() in ("x86_64", "amd64"):
+        return ("-O3", "-march=native", "-ffp-contract=off", "-fno-math-errno")
+    return ("-O2",)
+
+
+@functools.cache
+def _cpu_signature() -> str:
+    """This CPU's model and instruction-set flags (``-march=native`` code runs only where they are)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text(errors="replace")
+    except OSError:
+        return f"{platform.machine()} {platform.processor()}"
+    first = text.split("\n\n", 1)[0]
+    lines = [line for line in first.splitlines() if line.split(":", 1)[0].strip() in
+             ("vendor_id", "model name", "flags", "Features", "CPU implementer", "CPU part")]
+    return f"{platform.machine()} " + " | ".join(lines)
 
 
 @functools.cache
@@ -133,7 +167,8 @@ def casadi_mode_functions(params, double: bool, corners: np.ndarray, effects=Non
         with the command u held and seen by the drives as
         :func:`~compliantctl.hybrid.drive_law.equivalent_commands` (parameters ``drive`` (7, n)) at
         every stage, the first rate computed from x0; ``held_rate(x, u, drive) -> x_dot``: the held
-        functions' rate (5n with ``windings``).
+        functions' rate (5n with ``windings``); with ``windings`` also ``held_current_rate(x, u, drive)
+        -> i'`` (n), the currents' entries of that rate alone (the only ones the command u enters).
 
     Raises
     ------
@@ -176,7 +211,10 @@ def casadi_mode_functions(params, double: bool, corners: np.ndarray, effects=Non
     n1, mass, bias, base_acc = w["n1"], w["mass"], w["bias"], w["base_acc"]
     rhs = n1.T @ (cs.vertcat(cs.SX.zeros(6), tau) - bias - mass[:, :6] @ base_acc)
     mass_reduced = n1.T @ mass @ n1
-    a_free = cs.solve(mass_reduced, rhs)
+    # M₁ = Rᵀ R (Cholesky: M₁ is symmetric positive definite) and triangular solves: ~700 operations
+    # on 10 joints where CasADi's generic symbolic solve (QR) takes ~2500, as impact.compiled
+    upper = cs.chol(mass_reduced)
+    scaled_rhs = cs.solve(upper.T, rhs)  # R⁻ᵀ rhs
     rot2, pos2 = casadi_closing_placement(params.urdf, names, stance, other)(th)
     jac2 = kd.jacobian(other, w["h_base"], th)  # mixed: [ṗ; ω] of the other sole in world axes
     if double:
@@ -188,12 +226,14 @@ def casadi_mode_functions(params, double: bool, corners: np.ndarray, effects=Non
         j2 = local @ jac2 @ n1
         acc = local @ (jac2[:, :6] @ base_acc + kd.jacobian_dot(other, w["h_base"], th, nu[:6], thd) @ nu)
         gamma = acc - cs.vertcat(cs.cross(twist[3:], twist[:3]), cs.SX.zeros(3))
-        minv_j2t = cs.solve(mass_reduced, j2.T)
-        lam = cs.solve(j2 @ minv_j2t, j2 @ a_free + gamma)
-        thdd = a_free - minv_j2t @ lam
+        # with Y = R⁻ᵀ J₂ᵀ: J₂ M₁⁻¹ J₂ᵀ = YᵀY, J₂ a_f = Yᵀ R⁻ᵀ rhs, θ'' = R⁻¹ (R⁻ᵀ rhs − Y λ)
+        scaled_j2t = cs.solve(upper.T, j2.T)
+        delassus = cs.chol(scaled_j2t.T @ scaled_j2t)
+        lam = cs.solve(delassus, cs.solve(delassus.T, scaled_j2t.T @ scaled_rhs + gamma))
+        thdd = cs.solve(upper, scaled_rhs - scaled_j2t @ lam)
         other_wrench = -lam
     else:
-        thdd = a_free
+        thdd = cs.solve(upper, scaled_rhs)
         other_wrench = cs.SX.zeros(6)
     thmdd = (motor - spring - np.array([d.viscous_damping for d in drives]) * thmd) / \
         np.array([d.rotor_inertia for d in drives])
@@ -312,6 +352,10 @@ def casadi_mode_functions(params, double: bool, corners: np.ndarray, effects=Non
         held_step = cs.Function("hybrid_held_step", [xw, fw, t, k, origin, grid, u_held, drive],
                                 [x1, f1, t1, sample1])
         held_rate_fn = cs.Function("hybrid_held_rate", [xw, u_held, drive], [held_rate(xw)])
+        # the motor torque the legs see depends on the current state, not on the command: a new
+        # command changes only the currents' rates (the servo chunk's update, hybrid.compiled_servo)
+        functions["held_current_rate"] = cs.Function("hybrid_held_current_rate", [xw, u_held, drive],
+                                                     [held_parts(xw)[1]])
     functions["held_rate"] = held_rate_fn
     functions["held_step"], functions["drive_law"] = held_step, seen_fn
     for size in HELD_CHUNKS:
@@ -375,7 +419,8 @@ def mode_key(params, double: bool, corners: np.ndarray, effects=None, windings: 
     parts = [tuple(params.joint_names), params.support.stance_frame, params.support.swing_frame, double,
              params.electrical, params.locked_joints, params.lock_unlisted, np.asarray(corners, float).tolist(),
              cs.__version__, GRAVITY, _sources(),
-             effects.for_joints(params.joint_names).key() if effects is not None and effects.active else None]
+             effects.for_joints(params.joint_names).key() if effects is not None and effects.active else None,
+             compile_flags(), _cpu_signature() if "-march=native" in compile_flags() else None]
     if windings:  # appended only when on: the quasi-static modes keep their keys
         parts.append("windings")
     for a in params.actuators:
@@ -702,7 +747,7 @@ def mode_functions(params, double: bool, corners: np.ndarray, *, compile_c: bool
         try:
             lib = compiled_library(f"hybrid_mode_{mode_key(params, double, corners, effects, windings)}",
                                    lambda build: _write_source(build, params, double, corners, effects, windings),
-                                   compiler=cc, flags=("-O2",))
+                                   compiler=cc, flags=compile_flags())
             return ModeFunctions({}, lib, n, windings)
         except CompileError as exc:  # the VM below computes the same numbers
             warnings.warn(f"compliantctl: {exc}; the hybrid simulator uses CasADi's virtual machine instead",

@@ -16,7 +16,12 @@ on the step's end state x(t_k) (the mode's slot order)::
 
 and the command held on [t_k, t_{k+1}) goes through the drive law
 (:mod:`~compliantctl.hybrid.drive_law`) at every RK4 stage. The rate after an update is
-computed with the new command (a conditional branch in the C: only on sample steps). The
+computed with the new command (a conditional branch in the C: only on sample steps; with the
+winding currents as states the command enters only the currents' rates, so the step's own
+mechanical rate is kept and the currents' rates alone are recomputed). A, B, C, D and S are
+generated with the servo's sparsity (``structure``: a per-joint servo's A is block-diagonal,
+270 of 3600 entries on the verified walk; S selects 20 of 50 entries), so the C multiplies by
+their nonzeros only — the same sums in the same order as the dense product. The
 signals n_k, r_k, f_k come per step as inputs (the controller computes them for the sample
 instants, they do not depend on the state). One call of ``servo_chunk_<N>`` is N grid steps;
 its outputs per step are the state, the rate, the held command, the sample
@@ -43,11 +48,11 @@ import numpy as np
 from ..compile_cache import CompileCacheWarning, c_compiler, compiled_library, source_digest
 from ..errors import CompileError, ParameterError
 from ..legs.fast_dynamics import CompiledFunction
-from .compiled_modes import casadi_mode_functions, mode_key, sample_layout
+from .compiled_modes import casadi_mode_functions, compile_flags, mode_key, sample_layout
 from .drive_law import DRIVE_LAW_ROWS
 
 __all__ = ["LinearServo", "LinearSampledController", "SERVO_CHUNKS", "casadi_servo_functions", "ServoFunctions",
-           "servo_functions"]
+           "servo_functions", "servo_patterns", "dense_patterns"]
 
 #: Chunk sizes compiled, in grid steps (a chunk is made of these, largest first).
 SERVO_CHUNKS = (32, 8, 2, 1)
@@ -170,7 +175,7 @@ def _sources() -> str:
 
 
 def casadi_servo_functions(params, double: bool, corners: np.ndarray, nc: int, ny: int, effects=None,
-                           windings: bool = False) -> dict:
+                           windings: bool = False, patterns=None) -> dict:
     """The CasADi functions ``servo_chunk_<N>`` of one support mode and servo size (module docstring).
 
     Parameters
@@ -188,6 +193,10 @@ def casadi_servo_functions(params, double: bool, corners: np.ndarray, nc: int, n
     windings : bool, optional
         The winding currents as states (x has 5n entries; the plant step of
         :func:`~compliantctl.hybrid.compiled_modes.casadi_mode_functions`).
+    patterns : tuple of ndarray of bool, optional
+        Where A, B, C, D and S may be nonzero (:func:`servo_patterns`): the C multiplies by those
+        entries only (a per-joint servo's A is block-diagonal: 270 of its 3600 entries on the
+        walk); default dense.
 
     Returns
     -------
@@ -196,7 +205,8 @@ def casadi_servo_functions(params, double: bool, corners: np.ndarray, nc: int, n
         flags, noise, refs, ff) -> (X, F, U, S, Z, P)`` for N in :data:`SERVO_CHUNKS`: N grid steps
         from t (the first ends at origin + (k + 1) H), each flagged one (``flags`` (N,)) followed by
         the servo's update with column j of ``noise`` (n_y, N), ``refs`` (n_y, N) and ``ff``
-        (n, N); C, D, S, p0 and u0 in the mode's slot order; each output column one step's end.
+        (n, N); C, D, S, p0 and u0 in the mode's slot order, A to S with the sparsity of
+        ``patterns``; each output column one step's end.
     """
     import casadi as cs  # casadi: imported when the expressions are built (start-up time)
     modes = casadi_mode_functions(params, double, corners, effects, windings)
@@ -206,18 +216,23 @@ def casadi_servo_functions(params, double: bool, corners: np.ndarray, nc: int, n
     sym = cs.MX.sym
     x, f, t, k, origin, grid = sym("x", nx), sym("f", nx), sym("t"), sym("k"), sym("origin"), sym("H")
     u, drive, z, p = sym("u", n), sym("drive", len(DRIVE_LAW_ROWS), n), sym("z", nc), sym("p", n)
-    a, b, c, d = sym("A", nc, nc), sym("B", nc, ny), sym("C", n, nc), sym("D", n, ny)
-    select, y_op, quanta, q_on, delay = sym("S", ny, nx), sym("y_op", ny), sym("q", ny), sym("q_on", ny), sym("delay")
+    if patterns is None:
+        patterns = dense_patterns(n, nc, ny, nx)
+    a, b, c, d, select = (sym(name, _sparsity(cs, mask)) for name, mask in zip("ABCDS", patterns))
+    y_op, quanta, q_on, delay = sym("y_op", ny), sym("q", ny), sym("q_on", ny), sym("delay")
     flag, noise, ref, ff = sym("flag"), sym("noise", ny), sym("ref", ny), sym("ff", n)
     xe, fe = sym("x_end", nx), sym("f_end", nx)  # a step's end state and its rate under the held command
-    y = select @ xe - y_op + noise
+    y = cs.densify(select @ xe) - y_op + noise
     y = cs.if_else(q_on > 0, cs.floor(y / quanta + 0.5) * quanta, y)
     v = y - ref
-    z_new, u_new = a @ z + b @ v, c @ z + d @ v
+    z_new, u_new = cs.densify(a @ z + b @ v), cs.densify(c @ z + d @ v)
     applied = cs.if_else(delay > 0, p, u_new)
     p_new = cs.if_else(delay > 0, u_new, p)
     u_next = ff + applied
-    f_new = held_rate(xe, u_next, drive)
+    if windings:  # the new command moves only the currents' rates: the mechanics' rate is the step's own
+        f_new = cs.vertcat(fe[:4 * n], modes["held_current_rate"](xe, u_next, drive))
+    else:
+        f_new = held_rate(xe, u_next, drive)
     constant = [a, b, c, d, select, y_op, quanta, q_on, delay]
     branch_in = [xe, fe, z, p, u, *constant, noise, ref, ff, drive]
     updated = cs.Function("servo_update", branch_in, [f_new, u_next, z_new, p_new])
@@ -246,6 +261,54 @@ def casadi_servo_functions(params, double: bool, corners: np.ndarray, nc: int, n
     return functions
 
 
+def dense_patterns(n: int, nc: int, ny: int, nx: int) -> tuple[np.ndarray, ...]:
+    """Every entry of A, B, C, D and S possibly nonzero (:func:`casadi_servo_functions`' default).
+
+    Parameters
+    ----------
+    n, nc, ny, nx : int
+        Joints, servo states, measurements, plant states.
+
+    Returns
+    -------
+    tuple of ndarray of bool
+        Shapes (n_c, n_c), (n_c, n_y), (n, n_c), (n, n_y), (n_y, nx).
+    """
+    return tuple(np.ones(shape, dtype=bool) for shape in ((nc, nc), (nc, ny), (n, nc), (n, ny), (ny, nx)))
+
+
+def servo_patterns(constants: tuple) -> tuple[np.ndarray, ...]:
+    """Where the servo's A, B, C, D and S are nonzero (the sparsity the chunks are generated for).
+
+    Parameters
+    ----------
+    constants : tuple
+        :func:`servo_constants` [the servo's units].
+
+    Returns
+    -------
+    tuple of ndarray of bool
+        The nonzero entries of A, B, C, D, S.
+    """
+    return tuple(np.asarray(value, dtype=float) != 0 for value in constants[:5])
+
+
+def _sparsity(cs, mask: np.ndarray):
+    """A CasADi sparsity with the True entries of ``mask`` as its nonzeros."""
+    rows, cols = np.nonzero(mask)
+    return cs.Sparsity.triplet(mask.shape[0], mask.shape[1], rows.tolist(), cols.tolist())
+
+
+def _nonzeros(value, mask: np.ndarray, name: str) -> np.ndarray:
+    """The entries of ``value`` at ``mask`` in CasADi's order (column by column), checked: nothing nonzero outside."""
+    value = np.asarray(value, dtype=float)
+    if value.shape != mask.shape or np.any(value[~mask] != 0):
+        raise ParameterError(f"servo chunk: {name} has shape {value.shape} or nonzero entries outside the sparsity the "
+                             f"chunks were generated for ({mask.shape}, {int(mask.sum())} nonzeros): generate them for "
+                             "this servo (servo_functions(..., structure=its constants))")
+    return value.ravel(order="F")[mask.ravel(order="F")]
+
+
 class ServoFunctions:
     """One mode's ``servo_chunk`` functions on numpy arrays (compiled C or CasADi's VM).
 
@@ -257,28 +320,34 @@ class ServoFunctions:
         Their compiled library.
     n, nc, ny : int
         Joints, servo states, measurements.
+    nx : int, optional
+        Plant states (default 4n).
+    patterns : tuple of ndarray of bool, optional
+        The sparsity of A, B, C, D, S the functions were generated for (:func:`servo_patterns`;
+        default dense).
     """
 
-    def __init__(self, functions: dict, library, n: int, nc: int, ny: int, nx: int | None = None):
+    def __init__(self, functions: dict, library, n: int, nc: int, ny: int, nx: int | None = None, patterns=None):
         self.n, self.nc, self.ny = n, nc, ny
         nx = 4 * n if nx is None else nx
         self.compiled = library is not None
         self._vm = functions
-        self._constant_of = None
+        self._constant_of = {}
+        self._patterns = dense_patterns(n, nc, ny, nx) if patterns is None else tuple(patterns)
         if library is None:
             return
         m = sample_layout(n)["guard"].stop
         self._inputs = {}
         self._calls = {}
+        nonzeros = [int(mask.sum()) for mask in self._patterns]
         for size in SERVO_CHUNKS:
-            shapes = (nx, 1, 1, 1, 1, n, len(DRIVE_LAW_ROWS) * n, nc, n, nc * nc, nc * ny, n * nc, n * ny,
-                      ny * nx, ny, ny, ny, 1, size, ny * size, ny * size, n * size)
+            shapes = (nx, 1, 1, 1, 1, n, len(DRIVE_LAW_ROWS) * n, nc, n, *nonzeros, ny, ny, ny, 1, size, ny * size,
+                      ny * size, n * size)
             bufs = tuple(np.zeros(s) for s in shapes)
             self._inputs[size] = bufs
             self._calls[size] = CompiledFunction(library, f"hybrid_servo_chunk_{size}", len(bufs),
                                                  (nx * size, nx * size, n * size, m * size, nc * size,
                                                   n * size)).bound(*bufs)
-        self._constant_of = {}
 
     def chunk(self, x0, t: float, k: int, origin: float, grid: float, command, drive_law, servo, constant, flags,
               noise, refs, ff):
@@ -329,8 +398,15 @@ class ServoFunctions:
             size = next(c for c in SERVO_CHUNKS if c <= steps - at)
             cut = slice(at, at + size)
             if not self.compiled:
-                out = self._vm[f"servo_chunk_{size}"](x0, t, k, origin, grid, command, drive_law, z, p, *constant,
-                                                      flags[cut], noise[cut].T, refs[cut].T, ff[cut].T)
+                if self._constant_of.get(0) is not constant:
+                    import casadi as cs  # casadi: the VM path only
+                    self._vm_constant = [cs.DM(_sparsity(cs, mask), _nonzeros(value, mask, name))
+                                         for name, value, mask in zip("ABCDS", constant, self._patterns)] + \
+                        list(constant[5:])
+                    self._constant_of[0] = constant
+                out = self._vm[f"servo_chunk_{size}"](x0, t, k, origin, grid, command, drive_law, z, p,
+                                                      *self._vm_constant, flags[cut], noise[cut].T, refs[cut].T,
+                                                      ff[cut].T)
                 part = [np.asarray(o).T for o in out]
             else:
                 c = self._inputs[size]
@@ -338,8 +414,10 @@ class ServoFunctions:
                 c[7][:], c[8][:] = z, p
                 if self._constant_of.get(size) is not constant:
                     c[6][:] = np.asarray(drive_law, dtype=float).ravel(order="F")
-                    for i, value in enumerate(constant):
-                        c[9 + i][:] = np.asarray(value, dtype=float).ravel(order="F")
+                    for i, (name, value, mask) in enumerate(zip("ABCDS", constant, self._patterns)):
+                        c[9 + i][:] = _nonzeros(value, mask, name)
+                    for i, value in enumerate(constant[5:]):
+                        c[14 + i][:] = np.asarray(value, dtype=float).ravel(order="F")
                     self._constant_of[size] = constant
                 c[18][:] = flags[cut]
                 c[19][:] = noise[cut].ravel()
@@ -385,7 +463,7 @@ def servo_constants(servo: LinearServo, slots: np.ndarray, columns: np.ndarray) 
 
 
 def servo_functions(params, double: bool, corners: np.ndarray, nc: int, ny: int, *,
-                    compile_c: bool = True, effects=None, windings: bool = False) -> ServoFunctions:
+                    compile_c: bool = True, effects=None, windings: bool = False, structure=None) -> ServoFunctions:
     """One mode's servo chunks, compiled to C through the compile cache when possible.
 
     Parameters
@@ -402,6 +480,10 @@ def servo_functions(params, double: bool, corners: np.ndarray, nc: int, ny: int,
         As :func:`casadi_servo_functions`.
     windings : bool, optional
         As :func:`casadi_servo_functions`.
+    structure : tuple, optional
+        The servo's constants in this mode (:func:`servo_constants`): the chunks are generated for
+        the sparsity of their A, B, C, D and S (:func:`servo_patterns`; the C multiplies by their
+        nonzeros only, the same numbers) and accept only constants inside it; default dense.
 
     Returns
     -------
@@ -409,26 +491,31 @@ def servo_functions(params, double: bool, corners: np.ndarray, nc: int, ny: int,
     """
     n = len(params.joint_names)
     nx = (5 if windings else 4) * n
+    patterns = dense_patterns(n, nc, ny, nx) if structure is None else servo_patterns(structure)
     cc = c_compiler() if compile_c else None
     if cc is not None:
-        key = hashlib.sha256(f"{mode_key(params, double, corners, effects, windings)} {nc} {ny} {_sources()}".encode()).hexdigest()[:16]
+        shape = hashlib.sha256(b"".join(np.packbits(mask).tobytes() + repr(mask.shape).encode()
+                                        for mask in patterns)).hexdigest()
+        key = hashlib.sha256(f"{mode_key(params, double, corners, effects, windings)} {nc} {ny} {shape} "
+                             f"{_sources()}".encode()).hexdigest()[:16]
         try:
             lib = compiled_library(f"hybrid_servo_{key}",
-                                   lambda build: _write_source(build, params, double, corners, nc, ny, effects, windings),
-                                   compiler=cc, flags=("-O2",))
-            return ServoFunctions({}, lib, n, nc, ny, nx)
+                                   lambda build: _write_source(build, params, double, corners, nc, ny, effects, windings,
+                                                               patterns),
+                                   compiler=cc, flags=compile_flags())
+            return ServoFunctions({}, lib, n, nc, ny, nx, patterns)
         except CompileError as exc:  # the VM below computes the same numbers
             warnings.warn(f"compliantctl: {exc}; the hybrid servo chunks use CasADi's virtual machine instead",
                           CompileCacheWarning, stacklevel=2)
-    return ServoFunctions(casadi_servo_functions(params, double, corners, nc, ny, effects, windings), None, n, nc, ny,
-                          nx)
+    return ServoFunctions(casadi_servo_functions(params, double, corners, nc, ny, effects, windings, patterns), None, n,
+                          nc, ny, nx, patterns)
 
 
 def _write_source(build: Path, params, double: bool, corners: np.ndarray, nc: int, ny: int, effects=None,
-                  windings: bool = False) -> Path:
+                  windings: bool = False, patterns=None) -> Path:
     """The compile cache's ``write_source``: C for the servo chunks in one file."""
     import casadi as cs  # casadi: imported when the expressions are built (start-up time)
-    functions = casadi_servo_functions(params, double, corners, nc, ny, effects, windings)
+    functions = casadi_servo_functions(params, double, corners, nc, ny, effects, windings, patterns)
     gen = cs.CodeGenerator("hybrid_servo.c", {"with_header": False})
     for size in SERVO_CHUNKS:
         gen.add(functions[f"servo_chunk_{size}"])

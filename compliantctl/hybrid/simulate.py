@@ -551,9 +551,9 @@ def simulate_hybrid(params, initial_state: np.ndarray,
             if drive_law is not None:
                 m.drive_law = np.ascontiguousarray(drive_law[:, m.slots])
             if servo is not None:
-                m.servo = servo_functions(p, double, corners, servo.A.shape[0], len(servo.rows),
-                                          effects=actuator_effects, windings=windings)
                 m.servo_constants = servo_constants(servo, m.slots, m._columns)
+                m.servo = servo_functions(p, double, corners, servo.A.shape[0], len(servo.rows),
+                                          effects=actuator_effects, windings=windings, structure=m.servo_constants)
         return modes[key]
 
     def guard_of(m):

@@ -108,6 +108,7 @@ from ..legs.touchdown_load import drive_periods
 from ..validation import check_scalar
 from .compiled_modes import PIECES, mode_functions
 from .compiled_servo import LinearSampledController, servo_constants, servo_functions
+from .recorded_rows import RecordedRows
 from .drive_law import DRIVE_LAW_ROWS, identity_parameters, limited_currents, quasi_static_currents, \
     winding_commands, winding_decay, winding_forcing
 from .exponential_rk4 import exponential_rk4
@@ -569,8 +570,8 @@ def simulate_hybrid(params, initial_state: np.ndarray,
     pin = mode.engine.pin
     data = mode.engine.model.createData()
     frames = {f: mode.engine.frame_id(f) for f in ("pelvis", params.support.right_sole, params.support.left_sole)}
-    rows: dict[str, list] = {k: [] for k in ("time", "phase", "x", "tau_s", "u", "pelvis", "right_sole", "left_sole",
-                                             "rf", "rm", "lf", "lm")}
+    rows: dict[str, RecordedRows] = {k: RecordedRows() for k in ("time", "phase", "x", "tau_s", "u", "pelvis",
+                                                                 "right_sole", "left_sole", "rf", "rm", "lf", "lm")}
     phases: list[list] = [[mode.label if not mode.double else "double", mode.stance, start_time]]
     touchdowns, exchanges = [], []
     fall = None
@@ -936,9 +937,9 @@ def simulate_hybrid(params, initial_state: np.ndarray,
 
 def _result(canonical, rows, phases, touchdowns, exchanges, fall, params, s, window, sides, screen) -> HybridRun:
     n = len(canonical)
-    time = np.array(rows["time"])
-    xs = np.array(rows["x"])
-    tau_s = np.array(rows["tau_s"])
+    time = rows["time"].array()
+    xs = rows["x"].array()
+    tau_s = rows["tau_s"].array()
     gearbox = np.array([a.drive.gearbox.peak_torque if a.drive.gearbox is not None else np.inf
                         for a in params.actuators])
     records = []
@@ -948,8 +949,8 @@ def _result(canonical, rows, phases, touchdowns, exchanges, fall, params, s, win
         at = inside[np.argmax(np.abs(tau_s[inside]), axis=0)]
         records.append(TouchdownRecord(peak_spring_torque=tau_s[at, np.arange(n)], peak_time=time[at] - td["time"],
                                        gearbox_peak_torque=gearbox, **td))
-    force = {"right": np.array(rows["rf"]), "left": np.array(rows["lf"])}
-    moment = {"right": np.array(rows["rm"]), "left": np.array(rows["lm"])}
+    force = {"right": rows["rf"].array(), "left": rows["lf"].array()}
+    moment = {"right": rows["rm"].array(), "left": rows["lm"].array()}
     events = []
     for frame, side in sides.items():
         holds = np.isfinite(force[side][:, 2])
@@ -975,11 +976,11 @@ def _result(canonical, rows, phases, touchdowns, exchanges, fall, params, s, win
                                                         s.sole, s.mu, body=frame))
             i = j + 1
     events.sort(key=lambda e: e.time)
-    return HybridRun(joint_names=canonical, time=time, phase=np.array(rows["phase"]), theta=xs[:, :n],
+    return HybridRun(joint_names=canonical, time=time, phase=rows["phase"].array(), theta=xs[:, :n],
                      theta_m=xs[:, n:2 * n], theta_dot=xs[:, 2 * n:3 * n], theta_m_dot=xs[:, 3 * n:4 * n],
                      currents=xs[:, 4 * n:] if xs.shape[1] == 5 * n else None,
-                     spring_torques=tau_s, commands=np.array(rows["u"]), pelvis=np.array(rows["pelvis"]),
-                     right_sole=np.array(rows["right_sole"]), left_sole=np.array(rows["left_sole"]),
+                     spring_torques=tau_s, commands=rows["u"].array(), pelvis=rows["pelvis"].array(),
+                     right_sole=rows["right_sole"].array(), left_sole=rows["left_sole"].array(),
                      right_force=force["right"], right_moment=moment["right"], left_force=force["left"],
                      left_moment=moment["left"], phases=tuple(PhaseRecord(*p) for p in phases),
                      touchdowns=tuple(records), exchanges=tuple(ExchangeRecord(**e) for e in exchanges),

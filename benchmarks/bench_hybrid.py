@@ -46,6 +46,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import sys
 import tempfile
 import time
 from dataclasses import replace
@@ -53,9 +54,12 @@ from pathlib import Path
 
 import numpy as np
 
+# the checkout this file is in, not the one an editable install points at (a worktree measures its own code)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import compliantctl
 from compliantctl import designer
 from compliantctl.hybrid import HybridSettings, PatternPD, pattern_state, planned_lift_offs, simulate_hybrid
+from compliantctl.hybrid.compiled_modes import compile_flags
 from compliantctl.io.design_file import read_design
 from compliantctl.io.gain_file import write_gains
 from compliantctl.io.pattern_file import read_pattern
@@ -244,7 +248,7 @@ def main() -> None:
     best = {k: (min(w for w, _ in v), min(c for _, c in v)) for k, v in results.items()}
     print(f"load average before timing (1, 5, 15 min): {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}; "
           f"after: {', '.join(f'{x:.2f}' for x in os.getloadavg())}; RK4 {step * 1e3:g} ms, from {start:g} s, "
-          f"{simulated:.1f} s simulated")
+          f"{simulated:.1f} s simulated; the chunks' C compiled with {' '.join(compile_flags())}")
     for name, label in (("compiled", "verified walk, compiled (servo + drive law in C; wrench loop in Python)"),
                         ("no_loop", "the same without the double-support wrench loop (before)"),
                         ("compiled_before", "verified walk, compiled, without backlash and cogging"),
@@ -256,6 +260,11 @@ def main() -> None:
         run, (wall, cpu) = outcome[name], best[name]
         print(f"{label}: {wall:.2f} s wall ({cpu:.2f} s CPU) -> {simulated / wall:.2f}x real time by wall, "
               f"{simulated / cpu:.2f}x by CPU; {_outcome(run)}")
+    if "compiled" in best:
+        wall, cpu = best["compiled"]
+        print(f"the issue's goal, hybrid walking with every actuator effect at least 10x real time on one core: "
+              f"{simulated / cpu:.2f}x by CPU, {simulated / wall:.2f}x by wall "
+              f"({'met' if simulated / cpu >= 10 else 'not met'} by CPU)")
     if "compiled_before" in best:
         print(f"the backlash and the cogging cost: compiled with / without them {best['compiled'][0] / best['compiled_before'][0]:.2f} "
               f"by wall, {best['compiled'][1] / best['compiled_before'][1]:.2f} by CPU")

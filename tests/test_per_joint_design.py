@@ -102,7 +102,8 @@ def test_each_joint_block_is_python_controls_dlqr(parts):
         c_i[0, 1] = 1.0                               # the motor angle, integrated
         a_aug = np.block([[a, np.zeros((nx, 1))], [1e-3 * c_i, np.eye(1)]])
         b_aug = np.vstack([bu, np.zeros((1, 1))])
-        q = np.diag([1 / (0.5 * deg) ** 2, 1 / (0.1 * deg) ** 2, 0, 1 / (20 * deg) ** 2, 0, 1 / 2e-3 ** 2])
+        knee_rate = 1 / (20 * deg) ** 2 if joint.endswith("knee") else 0.0   # the knees' joint rate (the ring)
+        q = np.diag([1 / (0.5 * deg) ** 2, 1 / (0.1 * deg) ** 2, knee_rate, 1 / (20 * deg) ** 2, 0, 1 / 2e-3 ** 2])
         r = np.array([[1 / 24.0 ** 2]])
         s_ref = scipy.linalg.solve_discrete_are(a_aug, b_aug, q, r)
         k_ref = np.linalg.solve(r + b_aug.T @ s_ref @ b_aug, b_aug.T @ s_ref @ a_aug)

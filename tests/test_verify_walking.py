@@ -163,12 +163,14 @@ def test_the_gap_in_the_motor_references_lands_the_swing_sole_near_the_gap_free_
     (``backlash_compensation``, default) against the gap-free law's references (the code before)
     and against drives without backlash, on the first step. With the gap-free references every
     loaded joint lags its motor by the half gap (0.29 mrad) and the slowly descending swing sole
-    lands early, 2.4391 s against 2.5449 s without backlash when measured, and the ZMP leaves the
-    support polygon after it (``zmp_margin`` fails); with the gap in the references it lands at
-    2.5166 s (of the 106 ms early, 78 are recovered; what is left: the swing leg's drives carry
-    little torque and sit near their gaps, where the inverse is steep) and ``zmp_margin`` passes.
-    Fails on the code before (the shipped walk's references were the gap-free ones: its touchdown
-    was the early one, and its ZMP margin failed)."""
+    lands early, 2.4391 s against 2.5449 s without backlash when measured, and the ZMP nears the
+    support polygon's edge after it (with the servo before the knees' joint-rate weight it left
+    the polygon, ``zmp_margin`` failed; with it 9.4 mm inside against 26.6 mm with the gap in the
+    references, measured 2026-12-18); with the gap in the references it lands at 2.5166 s (of the
+    106 ms early, 78 are recovered; what is left: the swing leg's drives carry little torque and sit
+    near their gaps, where the inverse is steep). Fails on the code before (the shipped walk's
+    references were the gap-free ones: its touchdown was the early one, and its ZMP margin the
+    smaller)."""
     uncompensated = run_scenario(target.model, target.controller, target.verify.scenarios[3])
     gap_free = run_scenario(target.model, target.controller, target.verify.scenarios[4])
     assert all(r.trajectory.hybrid.fall is None for r in (uncompensated, gap_free))
@@ -177,7 +179,8 @@ def test_the_gap_in_the_motor_references_lands_the_swing_sole_near_the_gap_free_
     assert reference - early > 0.05, landed
     assert compensated - early > 0.6 * (reference - early) and compensated < reference + 0.02, landed
     zmp = [{c.name: c for c in r.verdict.checks}["zmp_margin"] for r in (step_run, uncompensated, gap_free)]
-    assert zmp[0].passed and zmp[2].passed and not zmp[1].passed, zmp
+    assert zmp[0].passed and zmp[2].passed, zmp
+    assert zmp[1].value < 0.5 * min(zmp[0].value, zmp[2].value), "the early touchdown costs the ZMP margin"
 
 
 def test_stiff_ankles_fail_the_named_check(target):

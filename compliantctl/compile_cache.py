@@ -1,7 +1,7 @@
 """One compile cache for the C the toolbox generates (verification runs, the legs' dynamics).
 
 :func:`compiled_library` turns generated C into a loaded ``ctypes.CDLL`` (:class:`CompiledLibrary`): it compiles once per
-name, compiler and flags, keeps the shared library on disk, and on later calls loads it again
+name, compiler and flags (and, for ``-march=native`` code, CPU), keeps the shared library on disk, and on later calls loads it again
 only after checking it against the SHA-256 recorded when it was compiled.
 
 Why a library here can be trusted
@@ -44,6 +44,7 @@ import ctypes
 import functools
 import hashlib
 import os
+import platform
 import re
 import shutil
 import signal
@@ -273,9 +274,27 @@ def compiled_library(name: str, write_source: Callable[[Path], Path], *, compile
 
 
 def _stem(name: str, compiler: str, flags: Sequence[str], link_flags: Sequence[str]) -> str:
-    """``name`` plus a short digest of the compiler and flags (another toolchain, another file)."""
-    tools = repr((os.path.realpath(compiler), tuple(flags), tuple(link_flags))).encode()
+    """``name`` plus a short digest of the compiler and flags (another toolchain, another file).
+
+    Code compiled with ``-march=native`` runs only on CPUs with this one's instruction set, so its
+    key holds :func:`_cpu_signature` as well (a cache shared between machines keeps one per CPU).
+    """
+    native = _cpu_signature() if "-march=native" in flags else None
+    tools = repr((os.path.realpath(compiler), tuple(flags), tuple(link_flags), native)).encode()
     return f"{name}_{hashlib.sha256(tools).hexdigest()[:8]}"
+
+
+@functools.cache
+def _cpu_signature() -> str:
+    """This CPU's model and instruction-set flags (what ``-march=native`` code depends on)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text(errors="replace")
+    except OSError:
+        return f"{platform.machine()} {platform.processor()}"
+    first = text.split("\n\n", 1)[0]
+    lines = [line for line in first.splitlines() if line.split(":", 1)[0].strip() in
+             ("vendor_id", "model name", "flags", "Features", "CPU implementer", "CPU part")]
+    return f"{platform.machine()} " + " | ".join(lines)
 
 
 def _private_directory(path: Path, what: str) -> Path:

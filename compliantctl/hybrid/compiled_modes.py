@@ -101,7 +101,8 @@ def compile_flags() -> tuple[str, ...]:
     servo chunks than ``-O2``, docs/hybrid.md) with ``-ffp-contract=off`` (no fused multiply-adds,
     so every operation rounds as at ``-O2``: the chunks' numbers are bit for bit those of ``-O2``)
     and ``-fno-math-errno`` (``sqrt`` inlined; it is correctly rounded either way). Elsewhere
-    ``-O2``. The libraries are keyed by this CPU as well (:func:`mode_key`).
+    ``-O2``. The compile cache keys the libraries by these flags and, for native code, by this CPU
+    (:func:`compliantctl.compile_cache.compiled_library`).
 
     Returns
     -------
@@ -110,19 +111,6 @@ def compile_flags() -> tuple[str, ...]:
     if platform.machine().lower() in ("x86_64", "amd64"):
         return ("-O3", "-march=native", "-ffp-contract=off", "-fno-math-errno")
     return ("-O2",)
-
-
-@functools.cache
-def _cpu_signature() -> str:
-    """This CPU's model and instruction-set flags (``-march=native`` code runs only where they are)."""
-    try:
-        text = Path("/proc/cpuinfo").read_text(errors="replace")
-    except OSError:
-        return f"{platform.machine()} {platform.processor()}"
-    first = text.split("\n\n", 1)[0]
-    lines = [line for line in first.splitlines() if line.split(":", 1)[0].strip() in
-             ("vendor_id", "model name", "flags", "Features", "CPU implementer", "CPU part")]
-    return f"{platform.machine()} " + " | ".join(lines)
 
 
 @functools.cache
@@ -419,8 +407,7 @@ def mode_key(params, double: bool, corners: np.ndarray, effects=None, windings: 
     parts = [tuple(params.joint_names), params.support.stance_frame, params.support.swing_frame, double,
              params.electrical, params.locked_joints, params.lock_unlisted, np.asarray(corners, float).tolist(),
              cs.__version__, GRAVITY, _sources(),
-             effects.for_joints(params.joint_names).key() if effects is not None and effects.active else None,
-             compile_flags(), _cpu_signature() if "-march=native" in compile_flags() else None]
+             effects.for_joints(params.joint_names).key() if effects is not None and effects.active else None]
     if windings:  # appended only when on: the quasi-static modes keep their keys
         parts.append("windings")
     for a in params.actuators:

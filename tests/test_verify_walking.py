@@ -436,3 +436,91 @@ def test_the_retimed_walk_starts_the_double_support_at_its_touchdown_and_keeps_t
     for name, c in plain.items():
         if c.passed:
             assert checks[name].passed, (name, checks[name])
+
+
+def test_the_unloading_wrench_loop_by_hand(target):
+    """JointServo with the unloading loop (f_u = 10 Hz every 8 ms, the ordinary loop 2.5 Hz every 32 ms),
+    on a plan made by hand: the left sole's planned share falls linearly from 0.4 at 0 s to 0 at 1 s,
+    and the measured left wrench is the plan's plus a constant error e. By hand: while the share is
+    20 % or more, one ordinary step every fourth call, c ← c − 2π 2.5 Hz 32 ms e (no fade there); below it
+    (the share falling), a step at every call, c ← c − 2π 10 Hz 8 ms e on the tangential force and the
+    moments, unfaded, while the normal force's correction leaks by β = share / 0.2 per call; the servo's
+    command moves by R⁻ᵀ T c / (N K_t / R_m); after the lift-off the correction is ramped out linearly
+    over the 0.1 s release (half of it at 50 ms, none at 100 ms)."""
+    from compliantctl.hybrid.support_split import SolePlan
+    from compliantctl.verify.scenarios.scenario import SensorOptions
+    from compliantctl.verify.walking_run import WRENCH_FADE, JointServo
+    definition = target.verify.scenarios[0]
+    params = target.model.params
+    n = len(params.joint_names)
+    rng = np.random.default_rng(13)
+    torque_map = rng.normal(size=(n, 6)) * 0.05
+    time = np.array([0.0, 1.0])
+    total = 170.0
+    left = np.array([[1.0, 2.0, 0.4 * total, 0.1, -0.4, 0.3], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
+    normals = np.array([[0.6 * total, 0.4 * total], [total, 0.0]])
+    right = np.zeros((2, 6))
+    right[:, 2] = normals[:, 0]
+    plan = SolePlan(time=time, left_wrench=left, torque_map=np.stack([torque_map] * 2), normal_forces=normals,
+                    right_wrench=right, sole_offset=np.zeros((2, 3)))
+    sensors = SensorOptions.from_mapping(definition.sensors, "sensors")
+    servo = JointServo(target.controller, target.model, definition.walking_pattern, sensors, 5, 10, sole_plan=plan,
+                       wrench_bandwidth=2.5, wrench_period=0.032, unloading_bandwidth=10.0, unloading_period=0.008,
+                       wrench_release=0.1)
+    assert servo.wrench_sample_time == pytest.approx(0.008)
+    error = np.array([0.5, -0.8, 1.5, 0.05, -0.03, 0.2])
+    g_ordinary, g_unloading = 2 * np.pi * 2.5 * 0.032, 2 * np.pi * 10.0 * 0.008
+    r = transmission_matrix(params.actuators, params.joint_names)
+    gain = np.array([a.drive.voltage_gain for a in params.actuators])
+    c = np.zeros(6)
+    unloading_calls = 0
+    for k in range(int(0.99 / 0.008) + 1):
+        t = k * 0.008
+        # the error is internal: the right sole measures its plan minus it (the soles' origins together)
+        servo.observe_wrenches(t, True, plan.at(t)[3] - error, plan.at(t)[0] + error)
+        share = plan.at(t)[2][1] / total
+        if share < WRENCH_FADE:
+            c = c - g_unloading * error
+            c[2] = share / WRENCH_FADE * (c[2] + g_unloading * error[2])
+            unloading_calls += 1
+            ramp = 0.008
+        elif k % 4 == 0:
+            c = c - g_ordinary * error
+            ramp = 0.032
+        else:
+            continue
+        _, command = servo.wrench_correction(t + ramp)   # the step's ramp ended
+        expected = np.linalg.solve(r.T, torque_map @ c) / gain
+        assert np.allclose(command, expected, rtol=1e-9, atol=1e-12), (t, share)
+    assert unloading_calls > 50 and abs(c[0]) > 10 * abs(g_ordinary * error[0]), "the unloading loop acted, unfaded"
+    assert abs(c[2]) < 1e-6 * abs(g_unloading * error[2]), "its normal force's correction leaked to zero"
+    lift = 1.0
+    _, held = servo.wrench_correction(lift)
+    servo.observe_wrenches(lift, False, np.full(6, np.nan), np.full(6, np.nan))
+    servo.observe_wrenches(lift + 0.008, False, np.full(6, np.nan), np.full(6, np.nan))
+    assert np.allclose(servo.wrench_correction(lift + 0.05)[1], 0.5 * held, rtol=1e-9, atol=1e-12), "half of it at 50 ms"
+    assert np.allclose(servo.wrench_correction(lift + 0.1)[1], 0.0, atol=1e-15), "none at the release's end"
+
+
+def test_unloading_loop_options_are_checked(target):
+    """The unloading loop without the wrench loop, a period that does not divide the loop's and a negative
+    release time: named errors."""
+    from compliantctl.errors import ScenarioError
+    from compliantctl.hybrid.support_split import SolePlan
+    from compliantctl.verify.scenarios.scenario import HybridOptions, SensorOptions
+    from compliantctl.verify.walking_run import JointServo
+    with pytest.raises(ScenarioError, match="wrench_release"):
+        HybridOptions(wrench_release=-0.01)
+    definition = target.verify.scenarios[0]
+    sensors = SensorOptions.from_mapping(definition.sensors, "sensors")
+    args = (target.controller, target.model, definition.walking_pattern, sensors, 5, 10)
+    n = len(target.model.params.joint_names)
+    plan = SolePlan(time=np.array([0.0, 1.0]), left_wrench=np.zeros((2, 6)), torque_map=np.zeros((2, n, 6)),
+                    normal_forces=np.ones((2, 2)), right_wrench=np.zeros((2, 6)), sole_offset=np.zeros((2, 3)))
+    with pytest.raises(ScenarioError, match="needs the wrench loop"):
+        JointServo(*args, sole_plan=plan, unloading_bandwidth=10.0)
+    with pytest.raises(ScenarioError, match="divide the wrench loop's period 0.032 s"):
+        JointServo(*args, sole_plan=plan, wrench_bandwidth=2.5, wrench_period=0.032, unloading_bandwidth=10.0,
+                   unloading_period=0.006)
+    with pytest.raises(ScenarioError, match="release time"):
+        JointServo(*args, sole_plan=plan, wrench_bandwidth=2.5, wrench_period=0.032, wrench_release=-1.0)

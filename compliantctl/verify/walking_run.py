@@ -81,6 +81,23 @@ def _moved(wrench: np.ndarray, offset: np.ndarray) -> np.ndarray:
     return np.concatenate([wrench[:3], wrench[3:] + np.cross(offset, wrench[:3])])
 
 
+def _on_sole(change: np.ndarray, sole: int, offset: np.ndarray) -> np.ndarray:
+    """A change of the left sole's wrench as the change of sole ``sole``'s (0 right, 1 left) with the total fixed.
+
+    The right sole's about its origin, ``offset`` = its origin − the left's [m]: [−Δf; −Δm + offset × Δf].
+    """
+    if sole == 1:
+        return np.array(change, dtype=float)
+    return np.concatenate([-change[:3], -change[3:] + np.cross(offset, change[:3])])
+
+
+def _from_sole(change: np.ndarray, sole: int, offset: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`_on_sole`: [−Δf_r; −Δm_r − offset × Δf_r] for the right sole."""
+    if sole == 1:
+        return np.array(change, dtype=float)
+    return np.concatenate([-change[:3], -change[3:] - np.cross(offset, change[:3])])
+
+
 #: The double-support wrench loop fades out while a sole's planned share of the normal force is below this
 #: fraction (it leaks to zero towards each planned lift-off and grows from zero after each touchdown) [-].
 WRENCH_FADE = 0.2
@@ -131,6 +148,13 @@ class JointServo:
         The wrench loop's crossover [Hz] (0, the default: no loop).
     wrench_period : float, optional
         Its period [s], a whole number of sample times (default 10 ms).
+    unloading_bandwidth : float, optional
+        The unloading loop's crossover f_u [Hz] (class Notes; 0, the default: the loop fades out there).
+    unloading_period : float, optional
+        Its period T_u [s]: a whole number of sample times that divides ``wrench_period`` (default 8 ms).
+    wrench_release : float, optional
+        The time over which the unloading loop's correction is ramped out after a lift-off [s]
+        (default 32 ms).
     phase : PhaseClock, optional
         Touchdown-time adaptation (:mod:`compliantctl.verify.touchdown_timing`; class Notes): the
         left sole's planned wrench (the split between the soles) read at the pattern's phase τ(t),
@@ -174,6 +198,18 @@ class JointServo:
     takes the correction out after a lift-off). The loop is static to first order (Δτ moves λ_l
     by c through the stiff chain), so it converges as (1 − g)^k: crossover f_w.
 
+    **The unloading loop** (``unloading_bandwidth`` > 0; off by default). While the lighter sole's
+    planned share of the normal force is under :data:`WRENCH_FADE` and falling (the sole unloading
+    towards its lift-off) the loop runs at every ``unloading_period`` (the simulator's
+    ``wrench_sample_time`` is then that period; the ordinary steps come every
+    ``wrench_period`` / ``unloading_period``-th call) and is not faded on that sole's tangential
+    force and moments: in the sole's own axes (the right sole's Δλ_r = [−Δf; −Δm + d × Δf] of the
+    left's Δλ_l, d the right origin minus the left's, the total fixed)
+    c_s ← c_s + g_u (λ_s^ref − λ_s) on f_x, f_y, m_x, m_y, m_z, with g_u = 2π f_u T_u, and
+    c_s,z ← β c_s,z (the normal force's correction leaks as the ordinary loop's). The reference tends
+    to the plan, whose light sole's wrench goes to zero at its lift-off; after the lift-off the
+    correction is ramped out over ``wrench_release`` instead of one period.
+
     **Touchdown-time adaptation** (``phase``). The joint motion, the spring torques and the motor
     angles stay the clock's (re-timing the motion jumps or races the whole body: measured,
     docs/hybrid.md); what follows the pattern's phase τ is the split of the load between the soles:
@@ -185,7 +221,8 @@ class JointServo:
 
     def __init__(self, controller: Any, model: LegsModel, pattern: Any, sensors: SensorOptions, seed: int,
                  samples: int, *, sole_plan: SolePlan | None = None, wrench_bandwidth: float = 0.0,
-                 wrench_period: float = 0.01, phase: PhaseClock | None = None):
+                 wrench_period: float = 0.01, phase: PhaseClock | None = None, unloading_bandwidth: float = 0.0,
+                 unloading_period: float = 0.008, wrench_release: float = 0.032):
         self.controller = controller
         self.phase = phase
         self.sample_time = float(controller.Ts)
@@ -237,6 +274,25 @@ class JointServo:
                 raise ScenarioError(f"walking run: the wrench loop's period {wrench_period:g} s is not a whole number "
                                     f"of the controller's sample time {self.sample_time:g} s")
             self.wrench_sample_time = float(wrench_period)
+        self._every = 1            # the calls per ordinary step of the loop (the unloading loop runs at every call)
+        self._unloading_gain = 0.0
+        if unloading_bandwidth > 0:
+            if self.wrench_sample_time is None:
+                raise ScenarioError("walking run: the unloading wrench loop needs the wrench loop (wrench_bandwidth > 0)")
+            period = float(unloading_period)
+            ratio = period / self.sample_time
+            every = wrench_period / period
+            if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1 or abs(every - round(every)) > 1e-9 * every \
+                    or round(every) < 1:
+                raise ScenarioError(f"walking run: the unloading wrench loop's period {period:g} s must be a whole "
+                                    f"number of the controller's sample time {self.sample_time:g} s and divide the "
+                                    f"wrench loop's period {wrench_period:g} s a whole number of times")
+            self.wrench_sample_time, self._every = period, int(round(every))
+            self._unloading_gain = 2 * np.pi * unloading_bandwidth * period
+        if wrench_release < 0:
+            raise ScenarioError(f"walking run: the wrench loop's release time {wrench_release!r} s must be >= 0")
+        self._release = float(wrench_release)
+        self._unloading = False
         if phase is not None and sole_plan is None:
             raise ScenarioError("walking run: touchdown adaptation re-times the sole plan; it needs one "
                                 "(split_with_sole_plan)")
@@ -244,8 +300,8 @@ class JointServo:
         self._wrench_gain = 2 * np.pi * wrench_bandwidth * wrench_period
         self._transmission = transmission_matrix(params.actuators, names)
         self._wrench_state = np.zeros(6)
-        # the correction's ramp: (t_a, [Δθ, Δθm] and Δff at t_a, the same at t_a + T_w)
-        self._ramp = (-np.inf, np.zeros(2 * n), np.zeros(n), np.zeros(2 * n), np.zeros(n))
+        # the correction's ramp: (t_a, [Δθ, Δθm] and Δff at t_a, the same at t_a + its duration, the duration)
+        self._ramp = (-np.inf, np.zeros(2 * n), np.zeros(n), np.zeros(2 * n), np.zeros(n), 1.0)
 
     def reference(self, time: float) -> np.ndarray:
         """The pattern's joint and motor angles [θ, θm] at ``time`` (cubic spline, the plant's joint order).
@@ -397,8 +453,8 @@ class JointServo:
         feedforward : ndarray, shape (n,) or (N, n)
             Added to the commands [V or N m].
         """
-        t_a, ref_a, ff_a, ref_b, ff_b = self._ramp
-        w = np.clip((np.asarray(time, dtype=float) - t_a) / (self.wrench_sample_time or 1.0), 0.0, 1.0)[..., None]
+        t_a, ref_a, ff_a, ref_b, ff_b, duration = self._ramp
+        w = np.clip((np.asarray(time, dtype=float) - t_a) / duration, 0.0, 1.0)[..., None]
         return (1 - w) * ref_a + w * ref_b, ((1 - w) * ff_a + w * ff_b)
 
     def observe_wrenches(self, time: float, double: bool, right_wrench: np.ndarray, left_wrench: np.ndarray) -> None:
@@ -416,6 +472,7 @@ class JointServo:
         """
         ref_now, ff_now = self.wrench_correction(time)
         n = self.n
+        ordinary = self._every == 1 or int(round((time - (self._start or 0.0)) / self.wrench_sample_time)) % self._every == 0
         if double and np.all(np.isfinite(left_wrench)) and np.all(np.isfinite(right_wrench)):
             planned, torque_map, normals, planned_right, offset = self._plan.at(time)
             # the plan's split of the ground wrench the soles measure: the left sole takes its planned share
@@ -423,21 +480,47 @@ class JointServo:
             # internal wrench (the total is the motion's); both soles flat and facing along x, as the walk's
             total = (np.asarray(left_wrench, float) + _moved(np.asarray(right_wrench, float), offset)
                      - planned - _moved(planned_right, offset))
+            plan_time = time if self.phase is None else self.phase.phase(time)
             if self.phase is not None:  # the left sole's wrench and the shares at the pattern's phase
-                planned, _, normals, _, _ = self._plan.at(self.phase.phase(time))
+                planned, _, normals, _, _ = self._plan.at(plan_time)
             planned = planned + normals[1] / max(np.sum(normals), 1e-9) * total
-            # faded out while either sole's planned load is under WRENCH_FADE of the total (anti-windup: the
-            # integrator leaks to zero): nothing to take out at a lift-off, nothing stored before a touchdown
-            fade = float(np.clip(np.min(normals) / (WRENCH_FADE * max(np.sum(normals), 1e-9)), 0.0, 1.0))
-            self._wrench_state = fade * (self._wrench_state + self._wrench_gain * (planned - np.asarray(left_wrench, float)))
+            light = int(np.argmin(normals))
+            share = float(normals[light] / max(np.sum(normals), 1e-9))
+            unloading = (self._unloading_gain > 0 and share < WRENCH_FADE
+                         and self._plan.at(plan_time + self.wrench_sample_time)[2][light] < normals[light])
+            if not (unloading or ordinary):
+                return
+            if unloading:
+                # the unloading loop (class Notes): unfaded and faster on the lifting sole's tangential force and
+                # moments, in its own axes; its normal force's correction fades as the ordinary loop's does
+                error = _on_sole(planned - np.asarray(left_wrench, float), light, offset)
+                state = _on_sole(self._wrench_state, light, offset)
+                state = state + self._unloading_gain * error
+                state[2] = float(np.clip(share / WRENCH_FADE, 0.0, 1.0)) * (state[2] - self._unloading_gain * error[2])
+                self._wrench_state = _from_sole(state, light, offset)
+            else:
+                # faded out while either sole's planned load is under WRENCH_FADE of the total (anti-windup: the
+                # integrator leaks to zero): nothing to take out at a lift-off, nothing stored before a touchdown
+                fade = float(np.clip(np.min(normals) / (WRENCH_FADE * max(np.sum(normals), 1e-9)), 0.0, 1.0))
+                self._wrench_state = fade * (self._wrench_state + self._wrench_gain * (planned - np.asarray(left_wrench, float)))
+            self._unloading = unloading
             spring = np.linalg.solve(self._transmission.T, torque_map @ self._wrench_state)
             shift, command = self._drive_shift(spring, time)
             ref_new = np.concatenate([np.zeros(n), shift])
             ff_new = command
+            duration = self.wrench_sample_time * (1 if unloading else self._every)
         else:
             self._wrench_state = np.zeros(6)
-            ref_new, ff_new = np.zeros(2 * n), np.zeros(n)
-        self._ramp = (float(time), ref_now, ff_now, ref_new, ff_new)
+            t_a, duration = self._ramp[0], self._ramp[5]
+            if self._unloading and self._release > 0:
+                # a lift-off out of the unloading loop: its correction taken out over the release time
+                self._unloading = False
+                self._ramp = (float(time), ref_now, ff_now, np.zeros(2 * n), np.zeros(n), self._release)
+                return
+            if time < t_a + duration - 1e-9 or not ordinary:   # a release under way (or between the ordinary steps)
+                return
+            ref_new, ff_new, duration = np.zeros(2 * n), np.zeros(n), self.wrench_sample_time * self._every
+        self._ramp = (float(time), ref_now, ff_now, ref_new, ff_new, duration)
 
     def linear_servo(self) -> LinearServo:
         """The update as a :class:`~compliantctl.hybrid.compiled_servo.LinearServo` (the compiled chunks run it).
@@ -686,7 +769,9 @@ def run_walking(model: LegsModel, controller: Any, definition: ScenarioDefinitio
     phase = PhaseClock(planned_touchdowns(pattern.time, pattern.phase), [lo.time for lo in lift_offs]) \
         if opts.touchdown_adaptation else None
     servo = JointServo(controller, model, pattern, sensors, seed, samples, sole_plan=plan,
-                       wrench_bandwidth=opts.wrench_bandwidth, wrench_period=opts.wrench_period, phase=phase)
+                       wrench_bandwidth=opts.wrench_bandwidth, wrench_period=opts.wrench_period, phase=phase,
+                       unloading_bandwidth=opts.unloading_wrench_bandwidth,
+                       unloading_period=opts.unloading_wrench_period, wrench_release=opts.wrench_release)
     params = changed.params
     i0 = int(np.searchsorted(t, start))
     settings = HybridSettings(step=opts.step, mu=mu, min_pelvis_height=opts.min_pelvis_height, dynamics=dynamics)

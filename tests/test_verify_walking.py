@@ -438,7 +438,8 @@ def test_the_retimed_walk_starts_the_double_support_at_its_touchdown_and_keeps_t
             assert checks[name].passed, (name, checks[name])
 
 
-def test_the_unloading_wrench_loop_by_hand(target):
+@pytest.mark.parametrize("fade", [0.0, 0.05], ids=["released-after-lift-off", "faded-under-5-percent"])
+def test_the_unloading_wrench_loop_by_hand(target, fade):
     """JointServo with the unloading loop (f_u = 10 Hz every 8 ms, the ordinary loop 2.5 Hz every 32 ms),
     on a plan made by hand: the left sole's planned share falls linearly from 0.4 at 0 s to 0 at 1 s,
     and the measured left wrench is the plan's plus a constant error e. By hand: while the share is
@@ -446,7 +447,8 @@ def test_the_unloading_wrench_loop_by_hand(target):
     (the share falling), a step at every call, c ← c − 2π 10 Hz 8 ms e on the tangential force and the
     moments, unfaded, while the normal force's correction leaks by β = share / 0.2 per call; the servo's
     command moves by R⁻ᵀ T c / (N K_t / R_m); after the lift-off the correction is ramped out linearly
-    over the 0.1 s release (half of it at 50 ms, none at 100 ms)."""
+    over the 0.1 s release (half of it at 50 ms, none at 100 ms). With ``unloading_fade`` 0.05 the whole
+    correction is also scaled by share / 0.05 under that share, so little of it is left at the lift-off."""
     from compliantctl.hybrid.support_split import SolePlan
     from compliantctl.verify.scenarios.scenario import SensorOptions
     from compliantctl.verify.walking_run import WRENCH_FADE, JointServo
@@ -466,14 +468,14 @@ def test_the_unloading_wrench_loop_by_hand(target):
     sensors = SensorOptions.from_mapping(definition.sensors, "sensors")
     servo = JointServo(target.controller, target.model, definition.walking_pattern, sensors, 5, 10, sole_plan=plan,
                        wrench_bandwidth=2.5, wrench_period=0.032, unloading_bandwidth=10.0, unloading_period=0.008,
-                       wrench_release=0.1)
+                       wrench_release=0.1, unloading_fade=fade)
     assert servo.wrench_sample_time == pytest.approx(0.008)
     error = np.array([0.5, -0.8, 1.5, 0.05, -0.03, 0.2])
     g_ordinary, g_unloading = 2 * np.pi * 2.5 * 0.032, 2 * np.pi * 10.0 * 0.008
     r = transmission_matrix(params.actuators, params.joint_names)
     gain = np.array([a.drive.voltage_gain for a in params.actuators])
     c = np.zeros(6)
-    unloading_calls = 0
+    unloading_calls, peak = 0, 0.0
     for k in range(int(0.99 / 0.008) + 1):
         t = k * 0.008
         # the error is internal: the right sole measures its plan minus it (the soles' origins together)
@@ -482,6 +484,8 @@ def test_the_unloading_wrench_loop_by_hand(target):
         if share < WRENCH_FADE:
             c = c - g_unloading * error
             c[2] = share / WRENCH_FADE * (c[2] + g_unloading * error[2])
+            if fade > 0 and share < fade:
+                c = share / fade * c
             unloading_calls += 1
             ramp = 0.008
         elif k % 4 == 0:
@@ -492,10 +496,14 @@ def test_the_unloading_wrench_loop_by_hand(target):
         _, command = servo.wrench_correction(t + ramp)   # the step's ramp ended
         expected = np.linalg.solve(r.T, torque_map @ c) / gain
         assert np.allclose(command, expected, rtol=1e-9, atol=1e-12), (t, share)
-    assert unloading_calls > 50 and abs(c[0]) > 10 * abs(g_ordinary * error[0]), "the unloading loop acted, unfaded"
+        peak = max(peak, float(np.max(np.abs(expected))))
+    assert unloading_calls > 50 and peak > 10 * np.max(np.abs(np.linalg.solve(r.T, torque_map @ (g_ordinary * error))
+                                                               / gain)), "the unloading loop acted, unfaded"
     assert abs(c[2]) < 1e-6 * abs(g_unloading * error[2]), "its normal force's correction leaked to zero"
     lift = 1.0
     _, held = servo.wrench_correction(lift)
+    if fade > 0:
+        assert np.max(np.abs(held)) < 0.05 * peak, "faded out before the lift-off"
     servo.observe_wrenches(lift, False, np.full(6, np.nan), np.full(6, np.nan))
     servo.observe_wrenches(lift + 0.008, False, np.full(6, np.nan), np.full(6, np.nan))
     assert np.allclose(servo.wrench_correction(lift + 0.05)[1], 0.5 * held, rtol=1e-9, atol=1e-12), "half of it at 50 ms"
@@ -503,8 +511,8 @@ def test_the_unloading_wrench_loop_by_hand(target):
 
 
 def test_unloading_loop_options_are_checked(target):
-    """The unloading loop without the wrench loop, a period that does not divide the loop's and a negative
-    release time: named errors."""
+    """The unloading loop without the wrench loop, a period that does not divide the loop's, a negative
+    release time and a fade share outside [0, WRENCH_FADE): named errors."""
     from compliantctl.errors import ScenarioError
     from compliantctl.hybrid.support_split import SolePlan
     from compliantctl.verify.scenarios.scenario import HybridOptions, SensorOptions
@@ -524,3 +532,5 @@ def test_unloading_loop_options_are_checked(target):
                    unloading_period=0.006)
     with pytest.raises(ScenarioError, match="release time"):
         JointServo(*args, sole_plan=plan, wrench_bandwidth=2.5, wrench_period=0.032, wrench_release=-1.0)
+    with pytest.raises(ScenarioError, match="fade share 0.3 must lie in"):
+        JointServo(*args, sole_plan=plan, wrench_bandwidth=2.5, wrench_period=0.032, unloading_fade=0.3)

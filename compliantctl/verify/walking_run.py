@@ -222,7 +222,7 @@ class JointServo:
     def __init__(self, controller: Any, model: LegsModel, pattern: Any, sensors: SensorOptions, seed: int,
                  samples: int, *, sole_plan: SolePlan | None = None, wrench_bandwidth: float = 0.0,
                  wrench_period: float = 0.01, phase: PhaseClock | None = None, unloading_bandwidth: float = 0.0,
-                 unloading_period: float = 0.008, wrench_release: float = 0.032):
+                 unloading_period: float = 0.008, wrench_release: float = 0.032, unloading_fade: float = 0.0):
         self.controller = controller
         self.phase = phase
         self.sample_time = float(controller.Ts)
@@ -292,6 +292,10 @@ class JointServo:
         if wrench_release < 0:
             raise ScenarioError(f"walking run: the wrench loop's release time {wrench_release!r} s must be >= 0")
         self._release = float(wrench_release)
+        if not 0 <= unloading_fade < WRENCH_FADE:
+            raise ScenarioError(f"walking run: the unloading loop's fade share {unloading_fade!r} must lie in "
+                                f"[0, {WRENCH_FADE:g})")
+        self._unloading_fade = float(unloading_fade)
         self._unloading = False
         if phase is not None and sole_plan is None:
             raise ScenarioError("walking run: touchdown adaptation re-times the sole plan; it needs one "
@@ -497,6 +501,8 @@ class JointServo:
                 state = _on_sole(self._wrench_state, light, offset)
                 state = state + self._unloading_gain * error
                 state[2] = float(np.clip(share / WRENCH_FADE, 0.0, 1.0)) * (state[2] - self._unloading_gain * error[2])
+                if self._unloading_fade > 0:   # taken out before the lift-off, under the unloading fade's share
+                    state = float(np.clip(share / self._unloading_fade, 0.0, 1.0)) * state
                 self._wrench_state = _from_sole(state, light, offset)
             else:
                 # faded out while either sole's planned load is under WRENCH_FADE of the total (anti-windup: the
@@ -771,7 +777,8 @@ def run_walking(model: LegsModel, controller: Any, definition: ScenarioDefinitio
     servo = JointServo(controller, model, pattern, sensors, seed, samples, sole_plan=plan,
                        wrench_bandwidth=opts.wrench_bandwidth, wrench_period=opts.wrench_period, phase=phase,
                        unloading_bandwidth=opts.unloading_wrench_bandwidth,
-                       unloading_period=opts.unloading_wrench_period, wrench_release=opts.wrench_release)
+                       unloading_period=opts.unloading_wrench_period, wrench_release=opts.wrench_release,
+                       unloading_fade=opts.unloading_wrench_fade)
     params = changed.params
     i0 = int(np.searchsorted(t, start))
     settings = HybridSettings(step=opts.step, mu=mu, min_pelvis_height=opts.min_pelvis_height, dynamics=dynamics)

@@ -529,6 +529,9 @@ class HybridOptions:
         ``wrench_period``.
     wrench_release : float
         After a lift-off out of the unloading loop, the time its correction is ramped out over [s].
+    unloading_wrench_fade : float
+        The lifting sole's planned share under which the unloading loop's correction leaks out
+        before the lift-off, in proportion to the share [-] (0: kept to the lift-off, then released).
     backlash_compensation : bool
         Put the gearbox backlash into the servo's motor references (the pattern's and the
         split's motor angles through each drive's spring law behind its gap:
@@ -553,6 +556,7 @@ class HybridOptions:
     unloading_wrench_bandwidth: float = 0.0
     unloading_wrench_period: float = 0.008
     wrench_release: float = 0.032
+    unloading_wrench_fade: float = 0.0
     backlash_compensation: bool = True
     touchdown_adaptation: bool = False
 
@@ -568,6 +572,7 @@ class HybridOptions:
         _check_number("hybrid option unloading_wrench_bandwidth", self.unloading_wrench_bandwidth, nonnegative=True)
         _check_number("hybrid option unloading_wrench_period", self.unloading_wrench_period, positive=True)
         _check_number("hybrid option wrench_release", self.wrench_release, nonnegative=True)
+        _check_number("hybrid option unloading_wrench_fade", self.unloading_wrench_fade, nonnegative=True)
         if not isinstance(self.backlash_compensation, (bool, np.bool_)):
             raise ScenarioError(f"hybrid option backlash_compensation: expected true or false, got "
                                 f"{self.backlash_compensation!r}")

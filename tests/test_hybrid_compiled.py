@@ -261,6 +261,7 @@ step = "{step}"
 start = "1.25 s"
 wrench_bandwidth = "2.5 Hz"
 wrench_period = "32 ms"
+light_sole_wrench_bandwidth = "10 Hz"
 [verify.sensors]
 quantization = false
 angle_noise_std = 1e-5
@@ -326,7 +327,8 @@ def test_verified_walk_servo_in_c_is_the_python_walk(verified, monkeypatch):
     per call: the servo's ``update`` runs in Python only where the chunks hand over) give the walk of
     the Pinocchio path with the servo and the drive effects in Python — with the double-support
     wrench loop (``observe_wrenches`` every 32 ms on the recorded sole wrenches: the compiled
-    sample's and Pinocchio's) moving the servo's references and feed-forward in both.
+    sample's and Pinocchio's, and every 8 ms where the light-sole loop asks, its
+    ``next_wrench_instant``) moving the servo's references and feed-forward in both.
 
     The tolerances come from the integrator's error: the walk at half the step differs from the
     walk at the step by what RK4 gets wrong (measured 5e-4 rad, 0.08 rad/s, the touchdown 0.5 ms);
@@ -340,9 +342,22 @@ def test_verified_walk_servo_in_c_is_the_python_walk(verified, monkeypatch):
     # the double-support wrench loop acted (its 32 ms instants, the compiled chunks cut there), in
     # double support only, and nothing of it is left in single support
     assert len(corrections) >= round((compiled.time[-1] - compiled.time[0]) / 0.032) - 1
+    # the light-sole loop's 8 ms instants only where a sole carries under 20 % of the plan (the chunks
+    # are cut there only): some gaps of 8 ms, far fewer calls than every 8 ms
+    # (the spy stays on for the Python walk: its calls follow the compiled walk's in the list)
+    instants = np.array([c[0] for c in corrections])
+    first = instants[:int(np.argmax(np.diff(instants) < 0)) + 1] if np.any(np.diff(instants) < 0) else instants
+    gaps = np.round(np.diff(first) / 0.008).astype(int)
+    assert set(gaps) <= {1, 2, 3, 4} and np.sum(gaps == 1) > 10, gaps
+    assert len(first) < 0.5 * (compiled.time[-1] - compiled.time[0]) / 0.008
+    assert np.array_equal(first, instants[len(first):2 * len(first)]), "the Python walk's instants are the same"
     acting = [np.abs(ff).max() for _, double, ff in corrections if double]
     assert max(acting) > 1e-3, "the loop moved the feed-forward [V]"
-    assert all(np.abs(ff).max() == 0 for _, double, ff in corrections if not double)
+    # nothing left in single support once the light-sole loop's release (32 ms after the lift-off) is over
+    lifted = [p.start for p in compiled.phases if p.phase != "double"]
+    settled = [ff for t, double, ff in corrections[:len(first)] if not double
+               and t - max(s for s in lifted if s <= t + 1e-12) > 0.032 + 1e-9]
+    assert settled and all(np.abs(ff).max() == 0 for ff in settled)
     halved, _ = _verified_walk(verified["0.25 ms"], "compiled")
     assert [p.phase for p in compiled.phases] == ["double", "single_right", "double", "single_left"]
     samples = round((compiled.time[-1] - compiled.time[0]) / 1e-3)

@@ -52,6 +52,7 @@ start = "1.0 s"
 steps = 2
 wrench_bandwidth = "2.5 Hz"
 wrench_period = "32 ms"
+light_sole_wrench_bandwidth = "10 Hz"
 [verify.sensors]
 motor_encoder_counts = 16384
 joint_encoder_counts = 16384
@@ -180,7 +181,9 @@ def test_the_gap_in_the_motor_references_lands_the_swing_sole_near_the_gap_free_
     assert compensated - early > 0.6 * (reference - early) and compensated < reference + 0.02, landed
     zmp = [{c.name: c for c in r.verdict.checks}["zmp_margin"] for r in (step_run, uncompensated, gap_free)]
     assert zmp[0].passed and zmp[2].passed, zmp
-    assert zmp[1].value < 0.5 * min(zmp[0].value, zmp[2].value), "the early touchdown costs the ZMP margin"
+    # the early touchdown costs ZMP margin (with the light-sole loop, measured 2026-12-18: 20.7 mm against
+    # 24.5 and 28.9; without it 9.4 against 26.6: the loop holds the landing sole's squeeze)
+    assert zmp[1].value < min(zmp[0].value, zmp[2].value), "the early touchdown costs the ZMP margin"
 
 
 def test_stiff_ankles_fail_the_named_check(target):
@@ -438,55 +441,59 @@ def test_the_retimed_walk_starts_the_double_support_at_its_touchdown_and_keeps_t
             assert checks[name].passed, (name, checks[name])
 
 
-@pytest.mark.parametrize("fade", [0.0, 0.05], ids=["released-after-lift-off", "faded-under-5-percent"])
-def test_the_unloading_wrench_loop_by_hand(target, fade):
-    """JointServo with the unloading loop (f_u = 10 Hz every 8 ms, the ordinary loop 2.5 Hz every 32 ms),
-    on a plan made by hand: the left sole's planned share falls linearly from 0.4 at 0 s to 0 at 1 s,
-    and the measured left wrench is the plan's plus a constant error e. By hand: while the share is
-    20 % or more, one ordinary step every fourth call, c ← c − 2π 2.5 Hz 32 ms e (no fade there); below it
-    (the share falling), a step at every call, c ← c − 2π 10 Hz 8 ms e on the tangential force and the
-    moments, unfaded, while the normal force's correction leaks by β = share / 0.2 per call; the servo's
-    command moves by R⁻ᵀ T c / (N K_t / R_m); after the lift-off the correction is ramped out linearly
-    over the 0.1 s release (half of it at 50 ms, none at 100 ms). With ``unloading_fade`` 0.05 the whole
-    correction is also scaled by share / 0.05 under that share, so little of it is left at the lift-off."""
+def _hand_plan(params, shares, total=170.0, seed=13):
+    """A SolePlan made by hand over 0 .. 1 s: the left sole's share of ``total`` from shares[0] to shares[1]."""
     from compliantctl.hybrid.support_split import SolePlan
+    n = len(params.joint_names)
+    torque_map = np.random.default_rng(seed).normal(size=(n, 6)) * 0.05
+    left = np.array([[1.0, 2.0, shares[0] * total, 0.1, -0.4, 0.3], [0.5, 1.0, shares[1] * total, 0.05, -0.2, 0.1]])
+    normals = np.array([[(1 - shares[0]) * total, shares[0] * total], [(1 - shares[1]) * total, shares[1] * total]])
+    right = np.zeros((2, 6))
+    right[:, 2] = normals[:, 0]
+    return SolePlan(time=np.array([0.0, 1.0]), left_wrench=left, torque_map=np.stack([torque_map] * 2),
+                    normal_forces=normals, right_wrench=right, sole_offset=np.zeros((2, 3))), torque_map
+
+
+@pytest.mark.parametrize("shares", [(0.4, 0.0), (0.0, 0.4)], ids=["unloading-to-lift-off", "loading-after-touchdown"])
+def test_the_light_sole_wrench_loop_by_hand(target, shares):
+    """JointServo with the light-sole loop (f_u = 10 Hz every 8 ms, the ordinary loop 2.5 Hz every 32 ms),
+    on a plan made by hand: the left sole's planned share falls linearly from 0.4 at 0 s to 0 at 1 s (its
+    lift-off), or rises from 0 (its touchdown) to 0.4, and the measured left wrench is the plan's plus a
+    constant error e. By hand: while the share is 20 % or more, one ordinary step every fourth call,
+    c ← c − 2π 2.5 Hz 32 ms e (no fade there); below it, a step at every call, c ← c − 2π 10 Hz 8 ms e on
+    the tangential force and the moments, unfaded, while the normal force's correction leaks by
+    β = share / 0.2 per call; the servo's command moves by R⁻ᵀ T c / (N K_t / R_m). Unloading, after the
+    lift-off the correction is ramped out linearly over the 0.1 s release (half of it at 50 ms, none at
+    100 ms). The loop's wanted instants (``next_wrench_instant``) are every 8 ms where the share is under
+    20 % and every 32 ms elsewhere and in single support."""
     from compliantctl.verify.scenarios.scenario import SensorOptions
     from compliantctl.verify.walking_run import WRENCH_FADE, JointServo
     definition = target.verify.scenarios[0]
     params = target.model.params
-    n = len(params.joint_names)
-    rng = np.random.default_rng(13)
-    torque_map = rng.normal(size=(n, 6)) * 0.05
-    time = np.array([0.0, 1.0])
     total = 170.0
-    left = np.array([[1.0, 2.0, 0.4 * total, 0.1, -0.4, 0.3], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
-    normals = np.array([[0.6 * total, 0.4 * total], [total, 0.0]])
-    right = np.zeros((2, 6))
-    right[:, 2] = normals[:, 0]
-    plan = SolePlan(time=time, left_wrench=left, torque_map=np.stack([torque_map] * 2), normal_forces=normals,
-                    right_wrench=right, sole_offset=np.zeros((2, 3)))
+    plan, torque_map = _hand_plan(params, shares, total)
     sensors = SensorOptions.from_mapping(definition.sensors, "sensors")
     servo = JointServo(target.controller, target.model, definition.walking_pattern, sensors, 5, 10, sole_plan=plan,
-                       wrench_bandwidth=2.5, wrench_period=0.032, unloading_bandwidth=10.0, unloading_period=0.008,
-                       wrench_release=0.1, unloading_fade=fade)
+                       wrench_bandwidth=2.5, wrench_period=0.032, light_sole_bandwidth=10.0, light_sole_period=0.008,
+                       wrench_release=0.1)
     assert servo.wrench_sample_time == pytest.approx(0.008)
     error = np.array([0.5, -0.8, 1.5, 0.05, -0.03, 0.2])
-    g_ordinary, g_unloading = 2 * np.pi * 2.5 * 0.032, 2 * np.pi * 10.0 * 0.008
+    g_ordinary, g_light = 2 * np.pi * 2.5 * 0.032, 2 * np.pi * 10.0 * 0.008
     r = transmission_matrix(params.actuators, params.joint_names)
     gain = np.array([a.drive.voltage_gain for a in params.actuators])
     c = np.zeros(6)
-    unloading_calls, peak = 0, 0.0
+    light_calls, peak, wanted = 0, 0.0, []
     for k in range(int(0.99 / 0.008) + 1):
         t = k * 0.008
+        share = plan.at(t)[2][1] / total
+        if share < WRENCH_FADE or k % 4 == 0:
+            wanted.append(k)
         # the error is internal: the right sole measures its plan minus it (the soles' origins together)
         servo.observe_wrenches(t, True, plan.at(t)[3] - error, plan.at(t)[0] + error)
-        share = plan.at(t)[2][1] / total
         if share < WRENCH_FADE:
-            c = c - g_unloading * error
-            c[2] = share / WRENCH_FADE * (c[2] + g_unloading * error[2])
-            if fade > 0 and share < fade:
-                c = share / fade * c
-            unloading_calls += 1
+            c = c - g_light * error
+            c[2] = share / WRENCH_FADE * (c[2] + g_light * error[2])
+            light_calls += 1
             ramp = 0.008
         elif k % 4 == 0:
             c = c - g_ordinary * error
@@ -497,40 +504,43 @@ def test_the_unloading_wrench_loop_by_hand(target, fade):
         expected = np.linalg.solve(r.T, torque_map @ c) / gain
         assert np.allclose(command, expected, rtol=1e-9, atol=1e-12), (t, share)
         peak = max(peak, float(np.max(np.abs(expected))))
-    assert unloading_calls > 50 and peak > 10 * np.max(np.abs(np.linalg.solve(r.T, torque_map @ (g_ordinary * error))
-                                                               / gain)), "the unloading loop acted, unfaded"
-    assert abs(c[2]) < 1e-6 * abs(g_unloading * error[2]), "its normal force's correction leaked to zero"
-    lift = 1.0
-    _, held = servo.wrench_correction(lift)
-    if fade > 0:
-        assert np.max(np.abs(held)) < 0.05 * peak, "faded out before the lift-off"
-    servo.observe_wrenches(lift, False, np.full(6, np.nan), np.full(6, np.nan))
-    servo.observe_wrenches(lift + 0.008, False, np.full(6, np.nan), np.full(6, np.nan))
-    assert np.allclose(servo.wrench_correction(lift + 0.05)[1], 0.5 * held, rtol=1e-9, atol=1e-12), "half of it at 50 ms"
-    assert np.allclose(servo.wrench_correction(lift + 0.1)[1], 0.0, atol=1e-15), "none at the release's end"
+    assert light_calls > 50 and peak > 10 * np.max(np.abs(np.linalg.solve(r.T, torque_map @ (g_ordinary * error))
+                                                           / gain)), "the light-sole loop acted, unfaded"
+    # the instants the loop asks for, from each wanted one to the next (double support)
+    asked = [0]
+    while asked[-1] < wanted[-1]:
+        asked.append(int(round(servo.next_wrench_instant(asked[-1] * 0.008) / 0.008)))
+    assert asked == wanted, "8 ms where the share is under 20 %, 32 ms elsewhere"
+    if shares[1] == 0.0:
+        assert abs(c[2]) < 1e-6 * abs(g_light * error[2]), "its normal force's correction leaked to zero"
+        lift = 1.0
+        _, held = servo.wrench_correction(lift)
+        servo.observe_wrenches(lift, False, np.full(6, np.nan), np.full(6, np.nan))
+        servo.observe_wrenches(lift + 0.008, False, np.full(6, np.nan), np.full(6, np.nan))
+        assert np.allclose(servo.wrench_correction(lift + 0.05)[1], 0.5 * held, rtol=1e-9, atol=1e-12), "half at 50 ms"
+        assert np.allclose(servo.wrench_correction(lift + 0.1)[1], 0.0, atol=1e-15), "none at the release's end"
+        # single support: only the ordinary instants (the plan's share is zero there)
+        assert servo.next_wrench_instant(lift + 0.008) == pytest.approx(1.024)
 
 
-def test_unloading_loop_options_are_checked(target):
-    """The unloading loop without the wrench loop, a period that does not divide the loop's, a negative
-    release time and a fade share outside [0, WRENCH_FADE): named errors."""
+def test_light_sole_loop_options_are_checked(target):
+    """A light-sole loop period that does not divide the wrench loop's and a negative release time: named
+    errors; the light-sole loop without the wrench loop is off (a part of it)."""
     from compliantctl.errors import ScenarioError
-    from compliantctl.hybrid.support_split import SolePlan
     from compliantctl.verify.scenarios.scenario import HybridOptions, SensorOptions
     from compliantctl.verify.walking_run import JointServo
     with pytest.raises(ScenarioError, match="wrench_release"):
         HybridOptions(wrench_release=-0.01)
+    with pytest.raises(ScenarioError, match="light_sole_wrench_bandwidth"):
+        HybridOptions(light_sole_wrench_bandwidth=-1.0)
     definition = target.verify.scenarios[0]
     sensors = SensorOptions.from_mapping(definition.sensors, "sensors")
     args = (target.controller, target.model, definition.walking_pattern, sensors, 5, 10)
-    n = len(target.model.params.joint_names)
-    plan = SolePlan(time=np.array([0.0, 1.0]), left_wrench=np.zeros((2, 6)), torque_map=np.zeros((2, n, 6)),
-                    normal_forces=np.ones((2, 2)), right_wrench=np.zeros((2, 6)), sole_offset=np.zeros((2, 3)))
-    with pytest.raises(ScenarioError, match="needs the wrench loop"):
-        JointServo(*args, sole_plan=plan, unloading_bandwidth=10.0)
+    plan, _ = _hand_plan(target.model.params, (0.5, 0.5))
+    alone = JointServo(*args, sole_plan=plan, light_sole_bandwidth=10.0)   # a part of the wrench loop: off without it
+    assert alone.wrench_sample_time is None
     with pytest.raises(ScenarioError, match="divide the wrench loop's period 0.032 s"):
-        JointServo(*args, sole_plan=plan, wrench_bandwidth=2.5, wrench_period=0.032, unloading_bandwidth=10.0,
-                   unloading_period=0.006)
+        JointServo(*args, sole_plan=plan, wrench_bandwidth=2.5, wrench_period=0.032, light_sole_bandwidth=10.0,
+                   light_sole_period=0.006)
     with pytest.raises(ScenarioError, match="release time"):
         JointServo(*args, sole_plan=plan, wrench_bandwidth=2.5, wrench_period=0.032, wrench_release=-1.0)
-    with pytest.raises(ScenarioError, match="fade share 0.3 must lie in"):
-        JointServo(*args, sole_plan=plan, wrench_bandwidth=2.5, wrench_period=0.032, unloading_fade=0.3)

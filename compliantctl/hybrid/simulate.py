@@ -138,6 +138,9 @@ class SampledController(Protocol):
     NaN for a sole off the ground) on either path; the compiled chunks stop at those instants
     (what the controller computes from them is known over the next period:
     :class:`compliantctl.verify.walking_run.JointServo`'s wrench loop). With a method
+    ``next_wrench_instant(time)`` as well, it calls ``observe_wrenches`` only at the multiples that
+    method names (asked after each call and after each touchdown; the first call is at the
+    start), and the chunks stop only there. With a method
     ``observe_touchdown(time, sole)`` the simulator reports each located touchdown to it as the landed
     sole's contact switch (after the impact, before any later update; a compiled chunk ends before it).
     """
@@ -545,6 +548,17 @@ def simulate_hybrid(params, initial_state: np.ndarray,
             raise ParameterError(f"hybrid simulation: the controller's wrench_sample_time {wrench_period} s must be a "
                                  f"whole number of its sample time {controller.sample_time} s")
         per_wrench = int(round(ratio)) * per_sample
+    wanted_wrench = getattr(controller, "next_wrench_instant", None) if per_wrench is not None else None
+
+    def next_wrench_index(t):
+        """The grid index of the next wrench call after ``t`` (the controller's choice, or the next multiple)."""
+        if wanted_wrench is None:
+            return (round((t - start_time) / h) // per_wrench + 1) * per_wrench
+        index = int(round((float(wanted_wrench(t)) - start_time) / h))
+        if index % per_wrench or index * h <= t - start_time - 1e-9 * h:
+            raise ParameterError(f"hybrid simulation: the controller's next wrench instant {wanted_wrench(t)!r} s after "
+                                 f"{t!r} s is not a later multiple of its wrench_sample_time {wrench_period} s")
+        return index
 
     def mode_for(p, double):
         key = (p.support.stance_frame, double)
@@ -699,8 +713,7 @@ def simulate_hybrid(params, initial_state: np.ndarray,
         m = mode
         if servo is not None:
             # the servo's updates are in the chunk; its signals are known up to the next wrench instant
-            until = math.inf if per_wrench is None else \
-                start_time + (last_wrench // per_wrench + 1) * per_wrench * h + h / 2
+            until = math.inf if per_wrench is None else start_time + due_wrench * h + h / 2
         elif drive_law is not None:
             # the held command: up to the step that ends on the next sample instant
             until = start_time + (last_sample + per_sample) * h + h / 2
@@ -805,7 +818,7 @@ def simulate_hybrid(params, initial_state: np.ndarray,
         x = np.concatenate([x, quasi_static_currents(controller_commands(start_time, mode, x)[mode.slots],
                                                      x[3 * n:4 * n], mode.winding_law)])
     last_sample = 0
-    last_wrench = -1
+    due_wrench = 0
     rate = rate_of(mode)
     f = rate(start_time, x)
     t = start_time
@@ -823,11 +836,11 @@ def simulate_hybrid(params, initial_state: np.ndarray,
                     rows["u"][-1] = held.copy()  # the sample at t_k shows the command held from t_k
         if per_wrench is not None:
             index = round((t - start_time) / h)
-            if index != last_wrench and index % per_wrench == 0 and abs(t - (start_time + index * h)) <= 1e-9 * h:
+            if index == due_wrench and abs(t - (start_time + index * h)) <= 1e-9 * h:
                 # the wrenches recorded at t (the last sample: after any event at t)
                 controller.observe_wrenches(t, mode.double, np.concatenate([rows["rf"][-1], rows["rm"][-1]]),
                                             np.concatenate([rows["lf"][-1], rows["lm"][-1]]))
-                last_wrench = index
+                due_wrench = next_wrench_index(t)
         grid = start_time + (k + 1) * h
         while grid <= t + 1e-12:
             k += 1
@@ -867,6 +880,8 @@ def simulate_hybrid(params, initial_state: np.ndarray,
                     notify = getattr(controller, "observe_touchdown", None)  # the landed sole's contact switch
                     if notify is not None:
                         notify(t, landed)
+                        if wanted_wrench is not None:  # the controller may want its wrenches sooner now
+                            due_wrench = min(due_wrench, next_wrench_index(t))
                     phases[-1].append(t)
                     mode = mode_for(mode.params, True)
                     phases.append(["double", mode.stance, t])

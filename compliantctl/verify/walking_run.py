@@ -46,6 +46,7 @@ names a walking pattern file as its trajectory. The verification step generates 
 
 from __future__ import annotations
 
+import math
 import time as _time
 from dataclasses import dataclass
 from typing import Any
@@ -148,12 +149,13 @@ class JointServo:
         The wrench loop's crossover [Hz] (0, the default: no loop).
     wrench_period : float, optional
         Its period [s], a whole number of sample times (default 10 ms).
-    unloading_bandwidth : float, optional
-        The unloading loop's crossover f_u [Hz] (class Notes; 0, the default: the loop fades out there).
-    unloading_period : float, optional
+    light_sole_bandwidth : float, optional
+        The light-sole loop's crossover f_u [Hz] (class Notes; 0, the default: the loop fades out there;
+        a part of the wrench loop: nothing without ``wrench_bandwidth``).
+    light_sole_period : float, optional
         Its period T_u [s]: a whole number of sample times that divides ``wrench_period`` (default 8 ms).
     wrench_release : float, optional
-        The time over which the unloading loop's correction is ramped out after a lift-off [s]
+        The time over which the light-sole loop's correction is ramped out after a lift-off [s]
         (default 32 ms).
     phase : PhaseClock, optional
         Touchdown-time adaptation (:mod:`compliantctl.verify.touchdown_timing`; class Notes): the
@@ -198,17 +200,21 @@ class JointServo:
     takes the correction out after a lift-off). The loop is static to first order (Δτ moves λ_l
     by c through the stiff chain), so it converges as (1 − g)^k: crossover f_w.
 
-    **The unloading loop** (``unloading_bandwidth`` > 0; off by default). While the lighter sole's
-    planned share of the normal force is under :data:`WRENCH_FADE` and falling (the sole unloading
-    towards its lift-off) the loop runs at every ``unloading_period`` (the simulator's
-    ``wrench_sample_time`` is then that period; the ordinary steps come every
-    ``wrench_period`` / ``unloading_period``-th call) and is not faded on that sole's tangential
-    force and moments: in the sole's own axes (the right sole's Δλ_r = [−Δf; −Δm + d × Δf] of the
-    left's Δλ_l, d the right origin minus the left's, the total fixed)
+    **The light-sole loop** (``light_sole_bandwidth`` > 0). While the lighter sole's planned share
+    of the normal force is under :data:`WRENCH_FADE` in double support — the sole unloading towards
+    its lift-off, or loading after its touchdown — the loop runs at every ``light_sole_period``
+    (the simulator's ``wrench_sample_time`` is then that period, and :meth:`next_wrench_instant`
+    asks for it only there and at the ordinary steps, every ``wrench_period`` /
+    ``light_sole_period``-th multiple) and is not faded on that sole's tangential force and
+    moments: in the sole's own axes (the right sole's Δλ_r = [−Δf; −Δm + d × Δf] of the left's
+    Δλ_l, d the right origin minus the left's, the total fixed)
     c_s ← c_s + g_u (λ_s^ref − λ_s) on f_x, f_y, m_x, m_y, m_z, with g_u = 2π f_u T_u, and
     c_s,z ← β c_s,z (the normal force's correction leaks as the ordinary loop's). The reference tends
-    to the plan, whose light sole's wrench goes to zero at its lift-off; after the lift-off the
-    correction is ramped out over ``wrench_release`` instead of one period.
+    to the plan, whose light sole's wrench goes to zero at its lift-off and starts from zero at its
+    touchdown; after the lift-off the correction is ramped out over ``wrench_release`` instead of
+    one period. A sole carrying a few newtons holds a few newtons of squeeze at most, and the
+    stiff chain's squeeze changes within tens of milliseconds there (docs/hybrid.md, "The light
+    sole"), which the ordinary loop's 2.5 Hz every 32 ms does not follow.
 
     **Touchdown-time adaptation** (``phase``). The joint motion, the spring torques and the motor
     angles stay the clock's (re-timing the motion jumps or races the whole body: measured,
@@ -221,8 +227,8 @@ class JointServo:
 
     def __init__(self, controller: Any, model: LegsModel, pattern: Any, sensors: SensorOptions, seed: int,
                  samples: int, *, sole_plan: SolePlan | None = None, wrench_bandwidth: float = 0.0,
-                 wrench_period: float = 0.01, phase: PhaseClock | None = None, unloading_bandwidth: float = 0.0,
-                 unloading_period: float = 0.008, wrench_release: float = 0.032, unloading_fade: float = 0.0):
+                 wrench_period: float = 0.01, phase: PhaseClock | None = None, light_sole_bandwidth: float = 0.0,
+                 light_sole_period: float = 0.008, wrench_release: float = 0.032):
         self.controller = controller
         self.phase = phase
         self.sample_time = float(controller.Ts)
@@ -274,29 +280,24 @@ class JointServo:
                 raise ScenarioError(f"walking run: the wrench loop's period {wrench_period:g} s is not a whole number "
                                     f"of the controller's sample time {self.sample_time:g} s")
             self.wrench_sample_time = float(wrench_period)
-        self._every = 1            # the calls per ordinary step of the loop (the unloading loop runs at every call)
-        self._unloading_gain = 0.0
-        if unloading_bandwidth > 0:
-            if self.wrench_sample_time is None:
-                raise ScenarioError("walking run: the unloading wrench loop needs the wrench loop (wrench_bandwidth > 0)")
-            period = float(unloading_period)
+        self._every = 1            # the multiples of wrench_sample_time per ordinary step of the loop
+        self._light_gain = 0.0
+        if light_sole_bandwidth > 0 and self.wrench_sample_time is not None:   # a part of the wrench loop
+            period = float(light_sole_period)
             ratio = period / self.sample_time
             every = wrench_period / period
             if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1 or abs(every - round(every)) > 1e-9 * every \
                     or round(every) < 1:
-                raise ScenarioError(f"walking run: the unloading wrench loop's period {period:g} s must be a whole "
+                raise ScenarioError(f"walking run: the light-sole wrench loop's period {period:g} s must be a whole "
                                     f"number of the controller's sample time {self.sample_time:g} s and divide the "
                                     f"wrench loop's period {wrench_period:g} s a whole number of times")
             self.wrench_sample_time, self._every = period, int(round(every))
-            self._unloading_gain = 2 * np.pi * unloading_bandwidth * period
+            self._light_gain = 2 * np.pi * light_sole_bandwidth * period
         if wrench_release < 0:
             raise ScenarioError(f"walking run: the wrench loop's release time {wrench_release!r} s must be >= 0")
         self._release = float(wrench_release)
-        if not 0 <= unloading_fade < WRENCH_FADE:
-            raise ScenarioError(f"walking run: the unloading loop's fade share {unloading_fade!r} must lie in "
-                                f"[0, {WRENCH_FADE:g})")
-        self._unloading_fade = float(unloading_fade)
-        self._unloading = False
+        self._light = False        # the last step was the light-sole loop's
+        self._double = True        # both soles held at the last observation (or since a touchdown)
         if phase is not None and sole_plan is None:
             raise ScenarioError("walking run: touchdown adaptation re-times the sole plan; it needs one "
                                 "(split_with_sole_plan)")
@@ -405,6 +406,7 @@ class JointServo:
         sole : str
             The sole's frame (the plant's ``support.right_sole`` or ``left_sole``).
         """
+        self._double = True
         if self.phase is not None:
             self.phase.observe_touchdown(time, "right" if sole == self.params.support.right_sole else "left")
 
@@ -490,43 +492,71 @@ class JointServo:
             planned = planned + normals[1] / max(np.sum(normals), 1e-9) * total
             light = int(np.argmin(normals))
             share = float(normals[light] / max(np.sum(normals), 1e-9))
-            unloading = (self._unloading_gain > 0 and share < WRENCH_FADE
-                         and self._plan.at(plan_time + self.wrench_sample_time)[2][light] < normals[light])
-            if not (unloading or ordinary):
+            light_step = self._light_gain > 0 and share < WRENCH_FADE
+            self._double = True
+            if not (light_step or ordinary):
                 return
-            if unloading:
-                # the unloading loop (class Notes): unfaded and faster on the lifting sole's tangential force and
+            if light_step:
+                # the light-sole loop (class Notes): unfaded and faster on the light sole's tangential force and
                 # moments, in its own axes; its normal force's correction fades as the ordinary loop's does
                 error = _on_sole(planned - np.asarray(left_wrench, float), light, offset)
-                state = _on_sole(self._wrench_state, light, offset)
-                state = state + self._unloading_gain * error
-                state[2] = float(np.clip(share / WRENCH_FADE, 0.0, 1.0)) * (state[2] - self._unloading_gain * error[2])
-                if self._unloading_fade > 0:   # taken out before the lift-off, under the unloading fade's share
-                    state = float(np.clip(share / self._unloading_fade, 0.0, 1.0)) * state
+                state = _on_sole(self._wrench_state, light, offset) + self._light_gain * error
+                state[2] = float(np.clip(share / WRENCH_FADE, 0.0, 1.0)) * (state[2] - self._light_gain * error[2])
                 self._wrench_state = _from_sole(state, light, offset)
             else:
                 # faded out while either sole's planned load is under WRENCH_FADE of the total (anti-windup: the
                 # integrator leaks to zero): nothing to take out at a lift-off, nothing stored before a touchdown
                 fade = float(np.clip(np.min(normals) / (WRENCH_FADE * max(np.sum(normals), 1e-9)), 0.0, 1.0))
                 self._wrench_state = fade * (self._wrench_state + self._wrench_gain * (planned - np.asarray(left_wrench, float)))
-            self._unloading = unloading
+            self._light = light_step
             spring = np.linalg.solve(self._transmission.T, torque_map @ self._wrench_state)
             shift, command = self._drive_shift(spring, time)
             ref_new = np.concatenate([np.zeros(n), shift])
             ff_new = command
-            duration = self.wrench_sample_time * (1 if unloading else self._every)
+            duration = self.wrench_sample_time * (1 if light_step else self._every)
         else:
             self._wrench_state = np.zeros(6)
+            self._double = False
             t_a, duration = self._ramp[0], self._ramp[5]
-            if self._unloading and self._release > 0:
-                # a lift-off out of the unloading loop: its correction taken out over the release time
-                self._unloading = False
+            if self._light and self._release > 0:
+                # a lift-off out of the light-sole loop: its correction taken out over the release time
+                self._light = False
                 self._ramp = (float(time), ref_now, ff_now, np.zeros(2 * n), np.zeros(n), self._release)
                 return
             if time < t_a + duration - 1e-9 or not ordinary:   # a release under way (or between the ordinary steps)
                 return
             ref_new, ff_new, duration = np.zeros(2 * n), np.zeros(n), self.wrench_sample_time * self._every
         self._ramp = (float(time), ref_now, ff_now, ref_new, ff_new, duration)
+
+    def next_wrench_instant(self, time: float) -> float:
+        """The next instant after ``time`` the loop wants :meth:`observe_wrenches` called at [s].
+
+        The ordinary steps' multiples of ``wrench_period``; with the light-sole loop, also every
+        multiple of its period in double support where the plan's lighter share is under
+        :data:`WRENCH_FADE` (the simulator stops its compiled chunks only there).
+
+        Parameters
+        ----------
+        time : float
+            [s].
+
+        Returns
+        -------
+        float
+            A multiple of :attr:`wrench_sample_time` from the first update [s].
+        """
+        period, start = self.wrench_sample_time, (self._start or 0.0)
+        index = int(math.floor((time - start) / period + 1e-9)) + 1
+        if self._every == 1:
+            return start + index * period
+        while index % self._every != 0:
+            if self._double:
+                at = start + index * period
+                normals = self._plan.at(at if self.phase is None else self.phase.phase(at))[2]
+                if np.min(normals) < WRENCH_FADE * max(np.sum(normals), 1e-9):
+                    break
+            index += 1
+        return start + index * period
 
     def linear_servo(self) -> LinearServo:
         """The update as a :class:`~compliantctl.hybrid.compiled_servo.LinearServo` (the compiled chunks run it).
@@ -776,9 +806,8 @@ def run_walking(model: LegsModel, controller: Any, definition: ScenarioDefinitio
         if opts.touchdown_adaptation else None
     servo = JointServo(controller, model, pattern, sensors, seed, samples, sole_plan=plan,
                        wrench_bandwidth=opts.wrench_bandwidth, wrench_period=opts.wrench_period, phase=phase,
-                       unloading_bandwidth=opts.unloading_wrench_bandwidth,
-                       unloading_period=opts.unloading_wrench_period, wrench_release=opts.wrench_release,
-                       unloading_fade=opts.unloading_wrench_fade)
+                       light_sole_bandwidth=opts.light_sole_wrench_bandwidth,
+                       light_sole_period=opts.light_sole_wrench_period, wrench_release=opts.wrench_release)
     params = changed.params
     i0 = int(np.searchsorted(t, start))
     settings = HybridSettings(step=opts.step, mu=mu, min_pelvis_height=opts.min_pelvis_height, dynamics=dynamics)

@@ -518,20 +518,18 @@ class HybridOptions:
         0 turns it off.
     wrench_period : float
         The wrench loop's period [s], a whole number of the controller's sample times.
-    unloading_wrench_bandwidth : float
-        The wrench loop's crossover while a sole unloads towards its lift-off (its planned share of
-        the normal force under 20 % and falling) [Hz]: there the loop runs every
-        ``unloading_wrench_period`` without the fade, and its correction is taken out over
+    light_sole_wrench_bandwidth : float
+        The wrench loop's crossover on the lighter sole while its planned share of the normal force
+        is under 20 % in double support (unloading towards its lift-off, loading after its
+        touchdown) [Hz]: there the loop runs every ``light_sole_wrench_period`` without the fade on
+        that sole's tangential force and moments, and its correction is taken out over
         ``wrench_release`` after the lift-off (:class:`compliantctl.verify.walking_run.JointServo`);
         0 turns it off (the loop fades out there).
-    unloading_wrench_period : float
-        The unloading loop's period [s], a whole number of the controller's sample times that divides
-        ``wrench_period``.
+    light_sole_wrench_period : float
+        The light-sole loop's period [s], a whole number of the controller's sample times that
+        divides ``wrench_period``.
     wrench_release : float
-        After a lift-off out of the unloading loop, the time its correction is ramped out over [s].
-    unloading_wrench_fade : float
-        The lifting sole's planned share under which the unloading loop's correction leaks out
-        before the lift-off, in proportion to the share [-] (0: kept to the lift-off, then released).
+        After a lift-off out of the light-sole loop, the time its correction is ramped out over [s].
     backlash_compensation : bool
         Put the gearbox backlash into the servo's motor references (the pattern's and the
         split's motor angles through each drive's spring law behind its gap:
@@ -553,10 +551,9 @@ class HybridOptions:
     split_margin: float = 0.01
     wrench_bandwidth: float = 0.0
     wrench_period: float = 0.01
-    unloading_wrench_bandwidth: float = 0.0
-    unloading_wrench_period: float = 0.008
+    light_sole_wrench_bandwidth: float = 0.0
+    light_sole_wrench_period: float = 0.008
     wrench_release: float = 0.032
-    unloading_wrench_fade: float = 0.0
     backlash_compensation: bool = True
     touchdown_adaptation: bool = False
 
@@ -569,10 +566,9 @@ class HybridOptions:
         _check_number("hybrid option split_margin", self.split_margin, nonnegative=True)
         _check_number("hybrid option wrench_bandwidth", self.wrench_bandwidth, nonnegative=True)
         _check_number("hybrid option wrench_period", self.wrench_period, positive=True)
-        _check_number("hybrid option unloading_wrench_bandwidth", self.unloading_wrench_bandwidth, nonnegative=True)
-        _check_number("hybrid option unloading_wrench_period", self.unloading_wrench_period, positive=True)
+        _check_number("hybrid option light_sole_wrench_bandwidth", self.light_sole_wrench_bandwidth, nonnegative=True)
+        _check_number("hybrid option light_sole_wrench_period", self.light_sole_wrench_period, positive=True)
         _check_number("hybrid option wrench_release", self.wrench_release, nonnegative=True)
-        _check_number("hybrid option unloading_wrench_fade", self.unloading_wrench_fade, nonnegative=True)
         if not isinstance(self.backlash_compensation, (bool, np.bool_)):
             raise ScenarioError(f"hybrid option backlash_compensation: expected true or false, got "
                                 f"{self.backlash_compensation!r}")

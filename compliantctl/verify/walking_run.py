@@ -87,16 +87,12 @@ def _on_sole(change: np.ndarray, sole: int, offset: np.ndarray) -> np.ndarray:
 
     The right sole's about its origin, ``offset`` = its origin − the left's [m]: [−Δf; −Δm + offset × Δf].
     """
-    if sole == 1:
-        return np.array(change, dtype=float)
-    return np.concatenate([-change[:3], -change[3:] + np.cross(offset, change[:3])])
+    return np.array(change, dtype=float) if sole == 1 else -_moved(change, -offset)
 
 
 def _from_sole(change: np.ndarray, sole: int, offset: np.ndarray) -> np.ndarray:
     """The inverse of :func:`_on_sole`: [−Δf_r; −Δm_r − offset × Δf_r] for the right sole."""
-    if sole == 1:
-        return np.array(change, dtype=float)
-    return np.concatenate([-change[:3], -change[3:] - np.cross(offset, change[:3])])
+    return np.array(change, dtype=float) if sole == 1 else -_moved(change, offset)
 
 
 #: The double-support wrench loop fades out while a sole's planned share of the normal force is below this

@@ -76,7 +76,8 @@ def test_standing_on_one_foot_the_sole_carries_the_weight_at_the_com_projection(
     hand = float(np.min(SOLE.edge_distances(com[:2])))  # the CoP is the COM's projection
     assert r.min_cop_margin == pytest.approx(hand, abs=1e-9), f"CoP margin {r.min_cop_margin} vs COM's {hand}"
     checks = foot_contact_checks(fc)
-    assert [c.name for c in checks] == ["foot_lift[r_sole]", "foot_rotation[r_sole]", "foot_slip[r_sole]"]
+    assert [c.name for c in checks] == ["foot_lift[r_sole]", "foot_rotation[r_sole]", "foot_slip[r_sole]",
+                                        "foot_spin[r_sole]"]
     assert all(c.passed for c in checks), [c.reason for c in checks]
 
 
@@ -110,9 +111,13 @@ def test_mu_below_the_standing_friction_ratio_slips_at_the_start(double_legs):
         assert 0 < need < 0.8, f"{f.foot}: standing needs a friction ratio {need}"
         below = foot_contact_metrics(_Standing(double_legs), double_legs, mu=need * 0.99)
         above = foot_contact_metrics(_Standing(double_legs), double_legs, mu=need * 1.01)
-        slips = [e for g in below.feet if g.foot == f.foot for e in g.events]
+        slips = [e for g in below.feet if g.foot == f.foot for e in g.events if e.kind == "slip"]
         assert [(e.kind, e.time) for e in slips] == [("slip", 0.0)], slips
-        assert not [e for g in above.feet if g.foot == f.foot for e in g.events]
+        assert not [e for g in above.feet if g.foot == f.foot for e in g.events if e.kind == "slip"]
+        # the least-norm split's yaw moment (about 21.5 N m) is more than friction over the sole holds at
+        # any of these mu (at most mu f_z sqrt(X^2 + Y^2) = 0.8 x 85 N x 0.078 m = 5.3 N m): the sole spins
+        assert f.peak_yaw_moment > 0.8 * f.min_normal_force * np.hypot(0.07, 0.035)
+        assert [e.kind for e in f.events] == ["spin"] and f.min_yaw_margin < 0
 
 
 # ---------------------------------------------------------------------- the split: a second algorithm
@@ -275,8 +280,11 @@ def test_a_strong_roll_push_on_one_foot_rotates_the_sole_about_its_side_edge(tmp
     checks = {c.name: c for c in run.verdict.checks}
     assert not checks["foot_rotation[r_sole]"].passed and checks["foot_lift[r_sole]"].passed
     (r,) = run.metrics.foot_contact.feet
-    first = r.events[0]
-    assert first.kind == "rotation" and first.body == "r_sole", first
+    # the sole turns about its normal as the push starts (its centre of pressure near the edge leaves friction
+    # little lever against the push's yaw reaction), then rolls over its left edge
+    first = next(e for e in r.events if e.kind == "rotation")
+    assert first.body == "r_sole", first
+    assert all(e.time >= 0.0995 for e in r.events), r.events
     assert "(+0.09, +0.035)-(-0.05, +0.035)" in first.detail, f"not the left edge: {first.detail}"
     assert 0.1 < first.time <= 0.101, f"the sole rotates at {first.time} s; the push starts at 0.1 s"
     zmp = run.metrics.zmp

@@ -337,19 +337,37 @@ def test_double_support_rest_and_second_order_gap(double_loop):
 
 
 def test_shipped_double_support_design_on_full_nonlinear_legs_and_its_feet(double_gains):
-    """Every check passes but, in com-shift, the feet's: the 2 mm COM step drives both hip rolls by
+    """Every check passes but the feet's: in com-shift the 2 mm COM step drives both hip rolls by
     about −10 N m within 10 ms, which the closed chain balances only by pulling the left sole down
-    (about 124 N): the left foot would lift at t ≈ 0.055 s (issue 13; docs/contact.md)."""
+    (about 124 N): the left foot would lift at t ≈ 0.055 s (issue 13; docs/contact.md). And in both
+    scenarios the soles would turn about their normals from the start: the operating point's
+    least-‖τ‖ split twists them by about ±21.5 N m, more than friction over a 0.14 × 0.07 m sole
+    holds (docs/contact.md, "The yaw moment")."""
+    from compliantctl.contact import SolePolygon, contact_wrench_cone
     from compliantctl.verifier import load_target
     from compliantctl.verify import verify_target
-    result = verify_target(load_target(double_gains), linear=False)
+    target = load_target(double_gains)
+    result = verify_target(target, linear=False)
     for run in result.runs:
         assert run.trajectory.info["multibody"] == "nonlinear", \
             f"{run.definition.name}: ran {run.trajectory.info['multibody']} multibody"
         others = [c for c in run.verdict.failures if not c.name.startswith("foot_")]
         assert not others, f"{run.definition.name} failed on the full nonlinear legs: {others}"
     runs = {run.definition.name: run for run in result.runs}
-    assert runs["hip-push"].passed, runs["hip-push"].verdict.failures
+    assert {c.name for c in runs["hip-push"].verdict.failures} == {"foot_spin[r_sole]", "foot_spin[l_sole]"}, \
+        runs["hip-push"].verdict.failures
+    # the first spin is the rest's: the closing sole's event at t = 0 by the yaw moment of the operating
+    # point's static split (the legs room's closing_wrench) beyond the sole cone's limit for its force
+    closing = np.asarray(target.model.operating_point.closing_wrench)
+    sole = SolePolygon.rectangle(0.14, 0.07, center_offset=0.02)
+    lo, hi = contact_wrench_cone(sole, 0.8).yaw_limits(closing[:3], closing[3:])
+    excess = max(closing[5] - hi, lo - closing[5])
+    assert excess > 10.0, f"the operating point's twist {closing[5]:.3g} N m against [{lo:.3g}, {hi:.3g}] N m"
+    left_push = {f.foot: f for f in runs["hip-push"].metrics.foot_contact.feet}["l_sole"]
+    first = left_push.events[0]
+    assert first.kind == "spin" and first.time == 0.0, left_push.events
+    (violation,) = first.violations
+    assert violation.amount == pytest.approx(excess, rel=1e-3)
     feet = runs["com-shift"].metrics.foot_contact
     left = {f.foot: f for f in feet.feet}["l_sole"]
     lifts = [e for e in left.events if e.kind == "lift_off"]

@@ -156,7 +156,7 @@ def test_the_nominal_step_passes_all_but_the_feet_at_low_load(step_run):
     h = step_run.trajectory.hybrid
     assert not checks["foot_contact"].passed and h.events
     assert checks["foot_contact"].value == len(step_run.metrics.contact_events) > 0
-    assert all(e.kind in ("rotation", "slip", "lift_off") for e in h.events)
+    assert all(e.kind in ("rotation", "slip", "spin", "lift_off") for e in h.events)
 
 
 def test_the_gap_in_the_motor_references_lands_the_swing_sole_near_the_gap_free_drives_time(target, step_run):

@@ -1,9 +1,10 @@
 """Contact that can be lost: soles, the admissibility of a contact wrench, contact laws, transitions.
 
 A sole holds only while its contact wrench is admissible (normal force ≥ 0, centre of pressure
-inside the sole, tangential force inside the friction cone); otherwise the foot lifts, rotates
-about an edge or slides. This room holds the sole geometry (:class:`SolePolygon`), the test of
-a wrench (:func:`admissibility`), a rigid body on flat ground stepped by a contact law — rigid
+inside the sole, tangential force inside the friction cone, yaw moment within what friction over
+the sole holds); otherwise the foot lifts, rotates about an edge, slides or spins. This room holds
+the sole geometry (:class:`SolePolygon`), the test of a wrench (:func:`admissibility`, with the
+sole's contact wrench cone :func:`contact_wrench_cone`), a rigid body on flat ground stepped by a contact law — rigid
 with complementarity by time stepping (:class:`RigidContact`, the toolbox's choice) or
 compliant (:class:`CompliantContact`, measured against it) — and the reports of its transitions
 and falls (:class:`ContactEvent`, :class:`FallReport`), also for a welded run's contact wrench
@@ -18,8 +19,10 @@ from .simulate import ContactRun, holding_wrench, simulate_contact
 from .sole import SolePolygon, check_friction_coefficient
 from .welded import welded_contact_events
 from .wrench import Admissibility, ContactWrench, Violation, admissibility
+from .wrench_cone import ContactWrenchCone, contact_wrench_cone
 
 __all__ = ["SolePolygon", "check_friction_coefficient", "ContactWrench", "Violation", "Admissibility", "admissibility",
+           "ContactWrenchCone", "contact_wrench_cone",
            "RigidBody", "BodyState", "Push", "rotation_about", "tilt_angle", "RigidContact", "CompliantContact",
            "StepResult", "ContactRun", "simulate_contact", "holding_wrench", "ContactEvent", "FallCriterion",
            "FallReport", "SupportMode", "support_mode", "welded_contact_events"]

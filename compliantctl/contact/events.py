@@ -20,7 +20,7 @@ from .sole import SolePolygon
 from .wrench import Violation
 
 __all__ = ["SupportMode", "ContactEvent", "FallCriterion", "FallReport", "support_mode", "FLAT", "EDGE", "VERTEX",
-           "LINE", "LIFTED", "LIFT_OFF", "ROTATION", "TOUCHDOWN", "FLAT_AGAIN", "SLIP", "STICK"]
+           "LINE", "LIFTED", "LIFT_OFF", "ROTATION", "TOUCHDOWN", "FLAT_AGAIN", "SLIP", "STICK", "SPIN"]
 
 # support modes
 FLAT = "flat"
@@ -35,6 +35,7 @@ TOUCHDOWN = "touchdown"
 FLAT_AGAIN = "flat"
 SLIP = "slip"
 STICK = "stick"
+SPIN = "spin"          # a yaw moment beyond what friction over the sole holds: it would turn about its normal
 
 
 @dataclass(frozen=True)

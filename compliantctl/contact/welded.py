@@ -15,13 +15,14 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..validation import check_matrix
-from .events import LIFT_OFF, ROTATION, SLIP, ContactEvent
+from .events import LIFT_OFF, ROTATION, SLIP, SPIN, ContactEvent
 from .sole import SolePolygon, check_friction_coefficient
-from .wrench import CENTRE_OF_PRESSURE, FRICTION_CONE, NORMAL_FORCE, ContactWrench, admissibility
+from .wrench import CENTRE_OF_PRESSURE, FRICTION_CONE, NORMAL_FORCE, YAW_FRICTION, ContactWrench, admissibility
+from .wrench_cone import contact_wrench_cone
 
 __all__ = ["welded_contact_events"]
 
-_KIND = {NORMAL_FORCE: LIFT_OFF, CENTRE_OF_PRESSURE: ROTATION, FRICTION_CONE: SLIP}
+_KIND = {NORMAL_FORCE: LIFT_OFF, CENTRE_OF_PRESSURE: ROTATION, FRICTION_CONE: SLIP, YAW_FRICTION: SPIN}
 
 
 def welded_contact_events(time, force, moment, sole: SolePolygon, mu: float, *,
@@ -47,7 +48,8 @@ def welded_contact_events(time, force, moment, sole: SolePolygon, mu: float, *,
     tuple of ContactEvent
         In time order, one per start of a stretch of samples where a condition fails:
         ``lift_off`` (normal force < 0), ``rotation`` (the centre of pressure outside, about
-        the edge it crossed), ``slip`` (outside the friction cone). The time is where the
+        the edge it crossed), ``slip`` (outside the friction cone), ``spin`` (a yaw moment beyond
+        what friction over the sole holds beside its force). The time is where the
         condition's margin crosses zero between the last good sample and the first bad one
         (the first sample's time if it starts bad); the violations are those of the first bad
         sample.
@@ -66,11 +68,14 @@ def welded_contact_events(time, force, moment, sole: SolePolygon, mu: float, *,
     if t.size > 1 and not np.all(np.diff(t) > 0):
         raise ParameterError("welded contact time: expected increasing sample times [s]")
     name = body or sole.name
-    results = [admissibility(ContactWrench(force=tuple(f[k]), moment=tuple(m[k])), sole, mu) for k in range(t.size)]
+    cone = contact_wrench_cone(sole, mu)
+    results = [admissibility(ContactWrench(force=tuple(f[k]), moment=tuple(m[k])), sole, mu, cone=cone)
+               for k in range(t.size)]
     margins = {
         NORMAL_FORCE: np.array([r.normal_force for r in results]),
         CENTRE_OF_PRESSURE: np.array([r.cop_margin if r.centre_of_pressure is not None else np.nan for r in results]),
         FRICTION_CONE: np.array([r.friction_margin for r in results]),
+        YAW_FRICTION: np.array([r.yaw_margin for r in results]),
     }
     events = []
     for condition, margin in margins.items():
@@ -82,6 +87,7 @@ def welded_contact_events(time, force, moment, sole: SolePolygon, mu: float, *,
                 when = float(t[k - 1] + (t[k] - t[k - 1]) * margin[k - 1] / (margin[k - 1] - margin[k]))
             broken = tuple(v for v in results[k].violations if v.condition == condition)
             detail = {LIFT_OFF: "the sole would lift", SLIP: "the sole would slide",
+                      SPIN: "the sole would turn about its normal",
                       ROTATION: f"about {sole.describe_edge(results[k].nearest_edge)}"}[_KIND[condition]]
             events.append(ContactEvent(when, name, _KIND[condition], detail, "; ".join(v.detail for v in broken),
                                        broken))

@@ -9,8 +9,12 @@ admissible (Wieber's and Vukobratović's contact stability conditions):
     \\sqrt{f_x^2 + f_y^2} \\le \\mu f_z ,
 
 with f the ground's force on the foot and m its moment about the sole frame's origin, both in
-the sole frame (z up). The yaw moment m_z (torsional friction) is not tested: it is limited by
-the sole's size times μ f_z and matters only for turning on the spot.
+the sole frame (z up), and the yaw moment (torsional friction) within what friction over the
+sole holds beside that force: τ_min ≤ m_z ≤ τ_max, the slice of the sole's contact wrench cone
+(:mod:`compliantctl.contact.wrench_cone`; Caron, Pham and Nakamura 2015). The first three are
+that cone's projection; the fourth is what it adds. (Before 2026-12-18 m_z was not tested, on the
+belief that it matters only for turning on the spot; the closed chain of two stiff legs in double
+support twists its soles by more than their friction holds: docs/contact.md, "The yaw moment".)
 """
 
 from __future__ import annotations
@@ -21,13 +25,15 @@ import numpy as np
 
 from ..validation import check_matrix
 from .sole import SolePolygon, check_friction_coefficient
+from .wrench_cone import ContactWrenchCone, contact_wrench_cone
 
 __all__ = ["ContactWrench", "Violation", "Admissibility", "admissibility", "NORMAL_FORCE", "CENTRE_OF_PRESSURE",
-           "FRICTION_CONE"]
+           "FRICTION_CONE", "YAW_FRICTION"]
 
 NORMAL_FORCE = "normal_force"
 CENTRE_OF_PRESSURE = "centre_of_pressure"
 FRICTION_CONE = "friction_cone"
+YAW_FRICTION = "yaw_friction"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -77,12 +83,13 @@ class Violation:
     Attributes
     ----------
     condition : str
-        ``"normal_force"``, ``"centre_of_pressure"`` or ``"friction_cone"``.
+        ``"normal_force"``, ``"centre_of_pressure"``, ``"friction_cone"`` or ``"yaw_friction"``.
     amount : float
         How far beyond the limit, in ``unit`` (> 0): the tensile normal force [N], the distance
-        of the centre of pressure outside the sole [m], the tangential force above μ f_z [N].
+        of the centre of pressure outside the sole [m], the tangential force above μ f_z [N], the
+        yaw moment beyond [τ_min, τ_max] [N m].
     unit : str
-        ``"N"`` or ``"m"``.
+        ``"N"``, ``"m"`` or ``"N m"``.
     detail : str
         A sentence for a report (which edge, the forces).
     """
@@ -95,7 +102,7 @@ class Violation:
 
 @dataclass(frozen=True)
 class Admissibility:
-    """The three contact conditions of one wrench on one sole.
+    """The four contact conditions of one wrench on one sole.
 
     Attributes
     ----------
@@ -111,7 +118,13 @@ class Admissibility:
     friction_margin : float
         μ f_z − √(f_x² + f_y²) [N] (≥ 0 required).
     violations : tuple of Violation
-        The failing conditions, in the order normal force, centre of pressure, friction.
+        The failing conditions, in the order normal force, centre of pressure, friction, yaw.
+    yaw_limits : tuple of float or None
+        [τ_min, τ_max]: the yaw moments about the sole frame's origin the sole holds with this
+        force and centre of pressure [N m]; None without pressure or when the force or the centre
+        of pressure already fails (:meth:`ContactWrenchCone.yaw_limits`).
+    yaw_margin : float
+        min(τ_max − m_z, m_z − τ_min) [N m] (≥ 0 required; NaN without limits).
     """
 
     normal_force: float
@@ -120,6 +133,8 @@ class Admissibility:
     nearest_edge: int
     friction_margin: float
     violations: tuple[Violation, ...]
+    yaw_limits: tuple[float, float] | None = None
+    yaw_margin: float = float("nan")
 
     @property
     def admissible(self) -> bool:
@@ -127,8 +142,9 @@ class Admissibility:
         return not self.violations
 
 
-def admissibility(wrench: ContactWrench, sole: SolePolygon, mu: float) -> Admissibility:
-    """Test a contact wrench against the sole and the friction cone.
+def admissibility(wrench: ContactWrench, sole: SolePolygon, mu: float, *,
+                  cone: ContactWrenchCone | None = None) -> Admissibility:
+    """Test a contact wrench against the sole, the friction cone and the sole's yaw friction.
 
     Parameters
     ----------
@@ -138,6 +154,9 @@ def admissibility(wrench: ContactWrench, sole: SolePolygon, mu: float) -> Admiss
         The sole [m].
     mu : float
         Coulomb friction coefficient [-] (≥ 0).
+    cone : ContactWrenchCone, optional
+        The sole's contact wrench cone for ``mu`` (default :func:`contact_wrench_cone` of the
+        sole and μ, built once and kept).
 
     Returns
     -------
@@ -187,5 +206,19 @@ def admissibility(wrench: ContactWrench, sole: SolePolygon, mu: float) -> Admiss
         violations.append(Violation(FRICTION_CONE, -friction_margin, "N",
                                     f"tangential force {ft:.4g} N exceeds mu f_z = {mu:g} x {fz:.4g} N = "
                                     f"{mu * fz:.4g} N"))
+    yaw_limits, yaw_margin = None, float("nan")
+    if fz > 0:
+        if cone is None or cone.sole is not sole or cone.mu != mu:
+            cone = contact_wrench_cone(sole, mu)
+        lo, hi = (float(v) for v in cone.yaw_limits(wrench.force, wrench.moment))
+        if np.isfinite(lo) and np.isfinite(hi):
+            mz = wrench.moment[2]
+            yaw_limits, yaw_margin = (lo, hi), float(min(hi - mz, mz - lo))
+            if yaw_margin < 0:
+                violations.append(Violation(
+                    YAW_FRICTION, -yaw_margin, "N m",
+                    f"yaw moment {mz:.4g} N m outside the [{lo:.4g}, {hi:.4g}] N m that friction over "
+                    f"{sole.name} holds beside this force and centre of pressure (the sole would spin)"))
     return Admissibility(normal_force=fz, centre_of_pressure=cop, cop_margin=margin, nearest_edge=edge,
-                         friction_margin=float(friction_margin), violations=tuple(violations))
+                         friction_margin=float(friction_margin), violations=tuple(violations),
+                         yaw_limits=yaw_limits, yaw_margin=yaw_margin)

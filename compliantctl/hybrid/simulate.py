@@ -95,7 +95,7 @@ import numpy as np
 
 from ..compile_cache import c_compiler
 from ..contact import ContactWrench, FallReport, SolePolygon, admissibility, check_friction_coefficient, \
-    welded_contact_events
+    contact_wrench_cone, welded_contact_events
 from ..errors import ParameterError
 from ..legs.hybrid_events import CubicHermite, locate_crossing, touchdown_guard
 from ..legs.impact_map import touchdown_state
@@ -360,37 +360,44 @@ class _Admissible:
 def _admissible_screen(sole: SolePolygon, mu: float) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """``screen(force (N, 3), moment (N, 3)) -> (N,) bool``: the wrenches [N, N m] that are admissible
     with margin — a positive normal force, the centre of pressure more than 1 nm inside every edge
-    (:meth:`SolePolygon.edge_distances`), the tangential force more than 1e-9 f_z inside the cone.
-    Every other wrench is left to the contact room's :func:`~compliantctl.contact.admissibility`."""
+    (:meth:`SolePolygon.edge_distances`), the tangential force more than 1e-9 f_z inside the cone,
+    and the yaw moment about the centre of pressure |τ_p| below d (μ f_z − |f_t|), d the centre of
+    pressure's distance inside the sole (sufficient: the normal force spread evenly on the circle of
+    radius d about it, each point's friction f_t/k plus τ_p/(k d) along the circle, holds any such
+    wrench). Every other wrench is left to the contact room's :func:`~compliantctl.contact.admissibility`."""
     vertices = np.asarray(sole.vertices, dtype=float)
     edges = np.roll(vertices, -1, axis=0) - vertices
     inward = np.column_stack([-edges[:, 1], edges[:, 0]]) / np.linalg.norm(edges, axis=1)[:, None]
     offsets = np.einsum("ij,ij->i", vertices, inward)
+    wrench_cone = contact_wrench_cone(sole, mu)
 
     normals, levels = inward.tolist(), offsets.tolist()
 
     def screen_one(w: np.ndarray) -> bool:
-        fx, fy, fz, mx, my = float(w[0]), float(w[1]), float(w[2]), float(w[3]), float(w[4])
+        fx, fy, fz, mx, my, mz = (float(w[0]), float(w[1]), float(w[2]), float(w[3]), float(w[4]),
+                                  float(w[5]))
         if not fz > 0.0:
             return False
         x, y = -my / fz, mx / fz
-        return (min(a * x + b * y - c for (a, b), c in zip(normals, levels)) > 1e-9
-                and mu * fz - math.hypot(fx, fy) > 1e-9 * fz)
+        inside = min(a * x + b * y - c for (a, b), c in zip(normals, levels))
+        spare = mu * fz - math.hypot(fx, fy)
+        return inside > 1e-9 and spare > 1e-9 * fz and abs(mz - (x * fy - y * fx)) < inside * spare
 
     def screen(force: np.ndarray, moment: np.ndarray) -> np.ndarray:
         fz = force[:, 2]
         pressed = fz > 0.0
         safe_fz = np.where(pressed, fz, 1.0)
         cop = np.column_stack([-moment[:, 1] / safe_fz, moment[:, 0] / safe_fz])
-        inside = np.min(cop @ inward.T - offsets, axis=1) > 1e-9
-        cone = mu * fz - np.hypot(force[:, 0], force[:, 1]) > 1e-9 * np.abs(fz)
-        return pressed & inside & cone
+        distance = np.min(cop @ inward.T - offsets, axis=1)
+        spare = mu * fz - np.hypot(force[:, 0], force[:, 1])
+        yaw = np.abs(moment[:, 2] - (cop[:, 0] * force[:, 1] - cop[:, 1] * force[:, 0]))
+        return pressed & (distance > 1e-9) & (spare > 1e-9 * np.abs(fz)) & (yaw < distance * spare)
 
     def signature(force: np.ndarray, moment: np.ndarray) -> np.ndarray:
-        """(N, 3): each of admissibility's conditions (normal force, centre of pressure, friction)
+        """(N, 4): each of admissibility's conditions (normal force, centre of pressure, friction, yaw)
         1 failing, 0 holding, −1 too close to call here (within 1e-12 of its limit)."""
         fz = force[:, 2]
-        out = np.zeros((len(fz), 3), dtype=np.int8)
+        out = np.zeros((len(fz), 4), dtype=np.int8)
         out[:, 0] = fz < 0
         pressed = fz > 0
         safe_fz = np.where(pressed, fz, 1.0)
@@ -402,6 +409,11 @@ def _admissible_screen(sole: SolePolygon, mu: float) -> Callable[[np.ndarray, np
         friction = mu * np.maximum(fz, 0.0) - tangential
         out[:, 2] = (friction < 0) & (fz >= 0) & (tangential > 0)
         out[np.abs(friction) <= 1e-12 * np.maximum(1.0, mu * np.abs(fz) + tangential), 2] = -1
+        lo, hi = wrench_cone.yaw_limits(force, moment)
+        with np.errstate(invalid="ignore"):
+            yaw_margin = np.minimum(hi - moment[:, 2], moment[:, 2] - lo)
+        out[:, 3] = yaw_margin < 0           # NaN (no limits: another condition fails) compares False
+        out[np.abs(yaw_margin) <= 1e-12 * np.maximum(1.0, np.abs(lo) + np.abs(hi)), 3] = -1
         return out
 
     def keep(force: np.ndarray, moment: np.ndarray) -> np.ndarray:

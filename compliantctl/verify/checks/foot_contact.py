@@ -56,6 +56,7 @@ import numpy as np
 from ...contact.events import ContactEvent
 from ...contact.sole import SolePolygon, check_friction_coefficient
 from ...contact.welded import welded_contact_events
+from ...contact.wrench_cone import contact_wrench_cone
 from ...errors import ScenarioError
 from ...legs.actuators import transmission_matrix
 from ...legs.support import closure_jacobian, stance_basis
@@ -229,9 +230,13 @@ class FootContact:
     peak_friction_ratio, peak_friction_ratio_time : float
         Largest √(f_x² + f_y²) / f_z [-] (≤ μ required; over the samples with f_z > 0) and when [s].
     peak_yaw_moment : float
-        Largest |m_z| [N m] (not judged).
+        Largest |m_z| about the sole frame's origin [N m].
     events : tuple of ContactEvent
-        Each start of a lift, rotation or slip (:func:`~compliantctl.contact.welded.welded_contact_events`).
+        Each start of a lift, rotation, slip or spin (:func:`~compliantctl.contact.welded.welded_contact_events`).
+    min_yaw_margin, min_yaw_margin_time : float
+        Smallest distance of m_z inside the yaw moments friction over the sole holds beside its
+        force and centre of pressure [N m] (≥ 0 required; :meth:`~compliantctl.contact.ContactWrenchCone.yaw_limits`;
+        over the samples where those limits exist, nan without any) and when [s].
     """
 
     foot: str
@@ -243,6 +248,8 @@ class FootContact:
     peak_friction_ratio_time: float
     peak_yaw_moment: float
     events: tuple[ContactEvent, ...]
+    min_yaw_margin: float = float("nan")
+    min_yaw_margin_time: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -296,7 +303,8 @@ def foot_contact(name: str, time, force, moment, sole: SolePolygon, mu: float) -
     -------
     FootContact
         Smallest normal force [N], smallest centre-of-pressure margin [m], peak friction ratio
-        [-] with their times [s], peak |m_z| [N m], and the lift, rotation and slip events.
+        [-] with their times [s], peak |m_z| [N m], smallest yaw margin [N m] and its time [s],
+        and the lift, rotation, slip and spin events.
     """
     time = np.asarray(time, dtype=float)
     force, moment = np.asarray(force, dtype=float), np.asarray(moment, dtype=float)
@@ -306,6 +314,7 @@ def foot_contact(name: str, time, force, moment, sole: SolePolygon, mu: float) -
     pressed = fz > 0
     cop_margin, cop_time = np.nan, np.nan
     ratio, ratio_time = np.nan, np.nan
+    yaw_margin, yaw_time = np.nan, np.nan
     if np.any(pressed):
         idx = np.flatnonzero(pressed)
         cop = np.column_stack([-moment[idx, 1] / fz[idx], moment[idx, 0] / fz[idx]])
@@ -315,10 +324,15 @@ def foot_contact(name: str, time, force, moment, sole: SolePolygon, mu: float) -
         ratios = np.hypot(force[idx, 0], force[idx, 1]) / fz[idx]
         j = int(np.argmax(ratios))
         ratio, ratio_time = float(ratios[j]), float(time[idx[j]])
+        lo, hi = contact_wrench_cone(sole, mu).yaw_limits(force[idx], moment[idx])
+        yaw = np.minimum(hi - moment[idx, 2], moment[idx, 2] - lo)
+        if np.any(np.isfinite(yaw)):
+            j = int(np.nanargmin(yaw))
+            yaw_margin, yaw_time = float(yaw[j]), float(time[idx[j]])
     return FootContact(foot=name, min_normal_force=float(fz[k]), min_normal_force_time=float(time[k]),
                        min_cop_margin=cop_margin, min_cop_margin_time=cop_time, peak_friction_ratio=ratio,
                        peak_friction_ratio_time=ratio_time, peak_yaw_moment=float(np.max(np.abs(moment[:, 2]))),
-                       events=events)
+                       events=events, min_yaw_margin=yaw_margin, min_yaw_margin_time=yaw_time)
 
 
 def foot_contact_metrics(signals, model, *, mu: float, foot: FootGeometry | None = None,

@@ -49,7 +49,7 @@ import numpy as np
 from ...synthesis.friction_compensation import FRICTION_REFERENCE_PREFIX
 from ..._readonly import field_names
 from ..._summary import compact_repr
-from ...contact.events import LIFT_OFF, ROTATION, SLIP
+from ...contact.events import LIFT_OFF, ROTATION, SLIP, SPIN
 from ...errors import ScenarioError
 from ...legs.model import LegsModel
 from ..scenarios.definition import ScenarioDefinition, VerifySpec, error_limit, same_field_value
@@ -1124,7 +1124,7 @@ def _listed(events: Sequence[Any], limit: int = 3) -> str:
 
 
 def foot_contact_checks(feet: FootContactMetrics) -> tuple[Check, ...]:
-    """Three checks per welded sole: no lift, no rotation about an edge, no slip.
+    """Four checks per welded sole: no lift, no rotation about an edge, no slip, no spin.
 
     Parameters
     ----------
@@ -1136,15 +1136,16 @@ def foot_contact_checks(feet: FootContactMetrics) -> tuple[Check, ...]:
     tuple of Check
         Per foot ``foot_lift[<foot>]`` (value: smallest normal force [N], threshold 0),
         ``foot_rotation[<foot>]`` (smallest centre-of-pressure margin inside the sole [m],
-        threshold 0) and ``foot_slip[<foot>]`` (peak tangential/normal ratio [-], threshold μ);
-        each fails when the sole would have come loose that way, its reason listing the events
-        (time, foot, cause and amount).
+        threshold 0), ``foot_slip[<foot>]`` (peak tangential/normal ratio [-], threshold μ) and
+        ``foot_spin[<foot>]`` (smallest margin of the yaw moment inside what friction over the sole
+        holds [N m], threshold 0: :mod:`compliantctl.contact.wrench_cone`); each fails when the sole
+        would have come loose that way, its reason listing the events (time, foot, cause and amount).
     """
     mu = feet.friction_coefficient
     checks = []
     for f in feet.feet:
-        kinds = {kind: [e for e in f.events if e.kind == kind] for kind in (LIFT_OFF, ROTATION, SLIP)}
-        lifts, rotations, slips = kinds[LIFT_OFF], kinds[ROTATION], kinds[SLIP]
+        kinds = {kind: [e for e in f.events if e.kind == kind] for kind in (LIFT_OFF, ROTATION, SLIP, SPIN)}
+        lifts, rotations, slips, spins = kinds[LIFT_OFF], kinds[ROTATION], kinds[SLIP], kinds[SPIN]
         checks.append(Check(
             f"foot_lift[{f.foot}]", not lifts, f.min_normal_force, 0.0,
             (f"{f.foot} would lift: {_listed(lifts)} (smallest normal force {f.min_normal_force:.4g} N at "
@@ -1163,6 +1164,12 @@ def foot_contact_checks(feet: FootContactMetrics) -> tuple[Check, ...]:
             f"foot_slip[{f.foot}]", not slips, f.peak_friction_ratio, mu,
             f"{f.foot} would slide: {_listed(slips)} ({ratio}, mu = {mu:g})" if slips else
             f"{f.foot} sticks ({ratio} within mu = {mu:g})"))
+        yaw = (f"smallest yaw margin {f.min_yaw_margin:.3g} N m at t = {f.min_yaw_margin_time:.4f} s"
+               if math.isfinite(f.min_yaw_margin) else "never pressed")
+        checks.append(Check(
+            f"foot_spin[{f.foot}]", not spins, f.min_yaw_margin, 0.0,
+            f"{f.foot} would turn about its normal: {_listed(spins)} ({yaw}, mu = {mu:g})" if spins else
+            f"friction over {f.foot} holds its yaw moment ({yaw}, mu = {mu:g})"))
     return tuple(checks)
 
 

@@ -71,6 +71,18 @@ class ContactWrenchCone:
     sides: int
     faces: np.ndarray
 
+    def __post_init__(self) -> None:
+        # the faces split once by the sign of their m_z coefficient: m_z <= upper . w' on those with a
+        # positive one, m_z >= lower . w' on those with a negative one (w' the other five components),
+        # and the rest bounding w' alone
+        a = np.asarray(self.faces, dtype=float)
+        yaw = a[:, 5]
+        flat = np.abs(yaw) <= 1e-12 * np.max(np.abs(a), axis=1, initial=0.0)
+        up, down = (yaw > 0) & ~flat, (yaw < 0) & ~flat
+        object.__setattr__(self, "_upper", readonly(-a[up, :5] / yaw[up, None]))
+        object.__setattr__(self, "_lower", readonly(-a[down, :5] / yaw[down, None]))
+        object.__setattr__(self, "_projection", readonly(a[flat, :5]))
+
     def yaw_limits(self, force, moment) -> tuple[np.ndarray, np.ndarray]:
         """[τ_min, τ_max]: the yaw moments the sole holds with the other five components given.
 
@@ -90,6 +102,14 @@ class ContactWrenchCone:
         """
         f = np.asarray(force, dtype=float)
         m = np.asarray(moment, dtype=float)
+        if f.ndim == 1 and self.mu != 0.0:     # one wrench (the per-sample test): no (N, F) arrays
+            rest = np.array([f[0], f[1], f[2], m[0], m[1]])
+            scale = abs(f[0]) + abs(f[1]) + abs(f[2]) + (abs(m[0]) + abs(m[1])) / _length(self.sole)
+            hi = float(np.min(self._upper @ rest, initial=np.inf))
+            lo = float(np.max(self._lower @ rest, initial=-np.inf))
+            held = (f[2] > 0 and bool(np.all(self._projection @ rest <= 1e-9 * scale))
+                    and lo <= hi + 1e-9 * scale * _length(self.sole))
+            return (np.float64(lo), np.float64(hi)) if held else (np.float64(np.nan), np.float64(np.nan))
         single = f.ndim == 1
         f, m = np.atleast_2d(f), np.atleast_2d(m)
         fz = f[:, 2]
@@ -99,18 +119,13 @@ class ContactWrenchCone:
             lo = np.where(held, 0.0, np.nan)
             hi = lo.copy()
         else:
-            a = self.faces
-            rest = np.column_stack([f, m[:, :2]]) @ a[:, :5].T            # (N, F): a · w without m_z
-            yaw = a[:, 5]
-            scale = np.abs(f).sum(axis=1, keepdims=True) + np.abs(m[:, :2]).sum(axis=1, keepdims=True) / _length(self.sole)
-            flat = np.abs(yaw) <= 1e-12
-            inside = np.all(rest[:, flat] <= 1e-9 * scale, axis=1) if np.any(flat) else np.ones(len(fz), bool)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                bound = -rest[:, ~flat] / yaw[~flat]
-            up, down = yaw[~flat] > 0, yaw[~flat] < 0
-            hi = np.min(np.where(up, bound, np.inf), axis=1)
-            lo = np.max(np.where(down, bound, -np.inf), axis=1)
-            ok = (fz > 0) & inside & (lo <= hi + 1e-9 * scale[:, 0] * _length(self.sole))
+            rest = np.column_stack([f, m[:, :2]])                            # (N, 5): w without m_z
+            length = _length(self.sole)
+            scale = np.abs(f).sum(axis=1) + np.abs(m[:, :2]).sum(axis=1) / length
+            hi = np.min(rest @ self._upper.T, axis=1, initial=np.inf)
+            lo = np.max(rest @ self._lower.T, axis=1, initial=-np.inf)
+            inside = np.all(rest @ self._projection.T <= 1e-9 * scale[:, None], axis=1)
+            ok = (fz > 0) & inside & (lo <= hi + 1e-9 * scale * length)
             lo, hi = np.where(ok, lo, np.nan), np.where(ok, hi, np.nan)
         if single:
             return lo[0], hi[0]
@@ -138,7 +153,8 @@ class ContactWrenchCone:
 
 def _length(sole: SolePolygon) -> float:
     """The sole's size: its farthest vertex from the frame's origin [m] (the moments' scale)."""
-    return float(np.max(np.linalg.norm(np.asarray(sole.vertices, dtype=float), axis=1)))
+    v = sole.vertices
+    return float(np.sqrt(np.max(v[:, 0] ** 2 + v[:, 1] ** 2)))
 
 
 def contact_wrench_cone(sole: SolePolygon, mu: float, *, sides: int = DEFAULT_SIDES) -> ContactWrenchCone:

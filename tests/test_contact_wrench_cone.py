@@ -154,10 +154,11 @@ def test_the_hybrid_screen_never_clears_a_wrench_the_full_test_refuses():
     force = np.column_stack([rng.normal(0, 20, 4000), rng.normal(0, 20, 4000), rng.uniform(-5, 120, 4000)])
     moment = np.column_stack([rng.normal(0, 2, 4000), rng.normal(-1.5, 3, 4000), rng.normal(0, 4, 4000)])
     cleared = screen(force, moment)
-    assert 200 < np.count_nonzero(cleared) < 3800
+    one = np.array([screen.one(np.concatenate([f, m])) for f, m in zip(force, moment)])
+    assert 200 < np.count_nonzero(one) < np.count_nonzero(cleared) < 3800, "the series' cone test clears more"
+    assert not np.any(one & ~cleared)
     for k in np.flatnonzero(cleared):
         assert admissibility(ContactWrench(force=force[k], moment=moment[k]), FOOT, mu).admissible
-        assert screen.one(np.concatenate([force[k], moment[k]]))
 
 
 def test_bad_cone_parameters_are_named():

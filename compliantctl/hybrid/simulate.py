@@ -364,7 +364,9 @@ def _admissible_screen(sole: SolePolygon, mu: float) -> Callable[[np.ndarray, np
     and the yaw moment about the centre of pressure |τ_p| below d (μ f_z − |f_t|), d the centre of
     pressure's distance inside the sole (sufficient: the normal force spread evenly on the circle of
     radius d about it, each point's friction f_t/k plus τ_p/(k d) along the circle, holds any such
-    wrench). Every other wrench is left to the contact room's :func:`~compliantctl.contact.admissibility`."""
+    wrench; ``screen.one``, the per-step test) or, for a series, inside the sole's contact wrench
+    cone's yaw limits with margin. Every other wrench is left to the contact room's
+    :func:`~compliantctl.contact.admissibility`."""
     vertices = np.asarray(sole.vertices, dtype=float)
     edges = np.roll(vertices, -1, axis=0) - vertices
     inward = np.column_stack([-edges[:, 1], edges[:, 0]]) / np.linalg.norm(edges, axis=1)[:, None]
@@ -391,7 +393,16 @@ def _admissible_screen(sole: SolePolygon, mu: float) -> Callable[[np.ndarray, np
         distance = np.min(cop @ inward.T - offsets, axis=1)
         spare = mu * fz - np.hypot(force[:, 0], force[:, 1])
         yaw = np.abs(moment[:, 2] - (cop[:, 0] * force[:, 1] - cop[:, 1] * force[:, 0]))
-        return pressed & (distance > 1e-9) & (spare > 1e-9 * np.abs(fz)) & (yaw < distance * spare)
+        held = pressed & (distance > 1e-9) & (spare > 1e-9 * np.abs(fz))
+        clear = held & (yaw < distance * spare)
+        # the rest of the held ones by the cone itself, with margin (a series: the cost is one product)
+        rest = np.flatnonzero(held & ~clear)
+        if rest.size:
+            lo, hi = wrench_cone.yaw_limits(force[rest], moment[rest])
+            mz = moment[rest, 2]
+            with np.errstate(invalid="ignore"):
+                clear[rest] = np.minimum(hi - mz, mz - lo) > 1e-9 * (np.abs(lo) + np.abs(hi) + 1e-12)
+        return clear
 
     def signature(force: np.ndarray, moment: np.ndarray) -> np.ndarray:
         """(N, 4): each of admissibility's conditions (normal force, centre of pressure, friction, yaw)

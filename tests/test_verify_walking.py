@@ -157,6 +157,12 @@ def test_the_nominal_step_passes_all_but_the_feet_at_low_load(step_run):
     assert not checks["foot_contact"].passed and h.events
     assert checks["foot_contact"].value == len(step_run.metrics.contact_events) > 0
     assert all(e.kind in ("rotation", "slip", "spin", "lift_off") for e in h.events)
+    # the check's reason counts the unplanned events by kind
+    kinds = [e.split()[3].rstrip(":") for e in step_run.metrics.contact_events]   # "<t> s <sole> <kind>: ..."
+    assert set(kinds) <= {"rotation", "slip", "spin", "lift_off"}, kinds
+    for kind in set(kinds):
+        count = kinds.count(kind)
+        assert f"{count} {kind}" in checks["foot_contact"].reason, checks["foot_contact"].reason
 
 
 def test_the_gap_in_the_motor_references_lands_the_swing_sole_near_the_gap_free_drives_time(target, step_run):

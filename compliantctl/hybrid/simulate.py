@@ -996,6 +996,7 @@ def _result(canonical, rows, phases, touchdowns, exchanges, fall, params, s, win
     moment = {"right": rows["rm"].array(), "left": rows["lm"].array()}
     events = []
     for frame, side in sides.items():
+        sole = replace(s.sole, name=frame)      # the events' messages name the foot's sole
         holds = np.isfinite(force[side][:, 2])
         i = 0
         while i < len(time):
@@ -1016,7 +1017,7 @@ def _result(canonical, rows, phases, touchdowns, exchanges, fall, params, s, win
                     window = idx[max(run[0] - 1, 0):run[-1] + 1]
                     window = window[screen.keep(force[side][window], moment[side][window])]
                     events.extend(welded_contact_events(time[window], force[side][window], moment[side][window],
-                                                        s.sole, s.mu, body=frame))
+                                                        sole, s.mu, body=frame))
             i = j + 1
     events.sort(key=lambda e: e.time)
     return HybridRun(joint_names=canonical, time=time, phase=rows["phase"].array(), theta=xs[:, :n],

@@ -1035,9 +1035,14 @@ def judge_walk(metrics: WalkingMetrics, definition: ScenarioDefinition) -> Verdi
                     "no fall" if not metrics.fall else f"fell at {metrics.fall_time:.4f} s: {metrics.fall}")]
     if spec.friction_coefficient is not None:
         ev = metrics.contact_events
+        kinds = {}
+        for e in ev:              # "<time> s <sole> <kind>: <cause>"
+            kind = e.split()[3].rstrip(":")
+            kinds[kind] = kinds.get(kind, 0) + 1
+        by_kind = ", ".join(f"{count} {kind}" for kind, count in sorted(kinds.items(), key=lambda kc: -kc[1]))
         checks.append(Check("foot_contact", not ev, float(len(ev)), 0.0,
-                            f"no unplanned lift, rotation or slip of a holding sole (mu {spec.friction_coefficient:g})"
-                            if not ev else f"{len(ev)} unplanned contact event(s); first: {ev[0]}"))
+                            f"no unplanned lift, rotation, slip or spin of a holding sole (mu {spec.friction_coefficient:g})"
+                            if not ev else f"{len(ev)} unplanned contact event(s) ({by_kind}); first: {ev[0]}"))
     if spec.min_zmp_margin is not None:
         z = metrics.zmp
         ok = z is not None and z.min_margin >= spec.min_zmp_margin

@@ -471,7 +471,8 @@ def test_contact_events_are_the_judgement_of_every_sample(verified):
         for i, j in zip(edges[::2], edges[1::2]):
             idx = np.arange(i, j)
             idx = idx[np.append(np.diff(run.time[idx]) > 0, True)]  # an instant twice: the later sample
-            expected.extend(welded_contact_events(run.time[idx], force[idx], moment[idx], sole, 0.8, body=frame))
+            named = replace(sole, name=frame)     # the run's events name the foot's sole
+            expected.extend(welded_contact_events(run.time[idx], force[idx], moment[idx], named, 0.8, body=frame))
     expected.sort(key=lambda e: e.time)
     assert len(expected) > 3, "the walk's double supports squeeze the soles: events to find"
     assert [(e.time, e.body, e.kind, e.cause) for e in run.events] == \

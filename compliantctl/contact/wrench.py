@@ -213,7 +213,7 @@ def admissibility(wrench: ContactWrench, sole: SolePolygon, mu: float, *,
         lo, hi = (float(v) for v in cone.yaw_limits(wrench.force, wrench.moment))
         if np.isfinite(lo) and np.isfinite(hi):
             mz = wrench.moment[2]
-            yaw_limits, yaw_margin = (lo, hi), float(min(hi - mz, mz - lo))
+            yaw_limits, yaw_margin = (lo, hi), float(cone.yaw_margin(wrench.force, wrench.moment, limits=(lo, hi)))
             if yaw_margin < 0:
                 violations.append(Violation(
                     YAW_FRICTION, -yaw_margin, "N m",

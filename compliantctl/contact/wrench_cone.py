@@ -82,6 +82,7 @@ class ContactWrenchCone:
         object.__setattr__(self, "_upper", readonly(-a[up, :5] / yaw[up, None]))
         object.__setattr__(self, "_lower", readonly(-a[down, :5] / yaw[down, None]))
         object.__setattr__(self, "_projection", readonly(a[flat, :5]))
+        object.__setattr__(self, "_length", _length(self.sole.vertices))
 
     def yaw_limits(self, force, moment) -> tuple[np.ndarray, np.ndarray]:
         """[τ_min, τ_max]: the yaw moments the sole holds with the other five components given.
@@ -102,34 +103,38 @@ class ContactWrenchCone:
         """
         f = np.asarray(force, dtype=float)
         m = np.asarray(moment, dtype=float)
-        if f.ndim == 1 and self.mu != 0.0:     # one wrench (the per-sample test): no (N, F) arrays
-            rest = np.array([f[0], f[1], f[2], m[0], m[1]])
-            scale = abs(f[0]) + abs(f[1]) + abs(f[2]) + (abs(m[0]) + abs(m[1])) / _length(self.sole)
-            hi = float(np.min(self._upper @ rest, initial=np.inf))
-            lo = float(np.max(self._lower @ rest, initial=-np.inf))
-            held = (f[2] > 0 and bool(np.all(self._projection @ rest <= 1e-9 * scale))
-                    and lo <= hi + 1e-9 * scale * _length(self.sole))
-            return (np.float64(lo), np.float64(hi)) if held else (np.float64(np.nan), np.float64(np.nan))
-        single = f.ndim == 1
-        f, m = np.atleast_2d(f), np.atleast_2d(m)
-        fz = f[:, 2]
+        fz = f[..., 2]
         if self.mu == 0.0:
             # no friction: a yaw moment about the origin needs a tangential force; with none, only zero
-            held = (fz > 0) & (f[:, 0] == 0) & (f[:, 1] == 0)
-            lo = np.where(held, 0.0, np.nan)
-            hi = lo.copy()
-        else:
-            rest = np.column_stack([f, m[:, :2]])                            # (N, 5): w without m_z
-            length = _length(self.sole)
-            scale = np.abs(f).sum(axis=1) + np.abs(m[:, :2]).sum(axis=1) / length
-            hi = np.min(rest @ self._upper.T, axis=1, initial=np.inf)
-            lo = np.max(rest @ self._lower.T, axis=1, initial=-np.inf)
-            inside = np.all(rest @ self._projection.T <= 1e-9 * scale[:, None], axis=1)
-            ok = (fz > 0) & inside & (lo <= hi + 1e-9 * scale * length)
-            lo, hi = np.where(ok, lo, np.nan), np.where(ok, hi, np.nan)
-        if single:
-            return lo[0], hi[0]
-        return lo, hi
+            lo = np.where((fz > 0) & (f[..., 0] == 0) & (f[..., 1] == 0), 0.0, np.nan)
+            return lo, lo.copy()
+        rest = np.concatenate([f, m[..., :2]], axis=-1)                 # (..., 5): w without m_z
+        scale = np.abs(f).sum(axis=-1) + np.abs(m[..., :2]).sum(axis=-1) / self._length
+        hi = np.min(rest @ self._upper.T, axis=-1, initial=np.inf)
+        lo = np.max(rest @ self._lower.T, axis=-1, initial=-np.inf)
+        inside = np.all(rest @ self._projection.T <= 1e-9 * scale[..., None], axis=-1)
+        ok = (fz > 0) & inside & (lo <= hi + 1e-9 * scale * self._length)
+        return np.where(ok, lo, np.nan), np.where(ok, hi, np.nan)
+
+    def yaw_margin(self, force, moment, *, limits=None) -> np.ndarray:
+        """min(τ_max − m_z, m_z − τ_min): how far the yaw moment lies inside its limits.
+
+        Parameters
+        ----------
+        force, moment : array_like, shape (3,) or (N, 3)
+            [N], about the sole frame's origin [N m].
+        limits : tuple of array_like, optional
+            (τ_min, τ_max) of these wrenches already computed by :meth:`yaw_limits` [N m].
+
+        Returns
+        -------
+        ndarray, shape () or (N,)
+            [N m]; negative outside the limits, NaN where they do not exist (:meth:`yaw_limits`).
+        """
+        lo, hi = self.yaw_limits(force, moment) if limits is None else limits
+        mz = np.asarray(moment, dtype=float)[..., 2]
+        with np.errstate(invalid="ignore"):
+            return np.minimum(hi - mz, mz - lo)
 
     def contains(self, force, moment) -> np.ndarray:
         """Whether each wrench lies in the cone (f_z ≥ 0 and every face), up to rounding.
@@ -143,18 +148,15 @@ class ContactWrenchCone:
         -------
         ndarray of bool, shape () or (N,)
         """
-        f = np.asarray(force, dtype=float)
-        m = np.asarray(moment, dtype=float)
-        lo, hi = self.yaw_limits(f, m)
-        mz = np.atleast_2d(m)[:, 2] if m.ndim > 1 else m[2]
+        lo, hi = self.yaw_limits(force, moment)
+        mz = np.asarray(moment, dtype=float)[..., 2]
         tol = 1e-9 * (np.abs(lo) + np.abs(hi) + 1e-12)
         return np.isfinite(lo) & (mz >= lo - tol) & (mz <= hi + tol)
 
 
-def _length(sole: SolePolygon) -> float:
+def _length(vertices) -> float:
     """The sole's size: its farthest vertex from the frame's origin [m] (the moments' scale)."""
-    v = sole.vertices
-    return float(np.sqrt(np.max(v[:, 0] ** 2 + v[:, 1] ** 2)))
+    return float(np.max(np.linalg.norm(np.asarray(vertices, dtype=float), axis=1)))
 
 
 def contact_wrench_cone(sole: SolePolygon, mu: float, *, sides: int = DEFAULT_SIDES) -> ContactWrenchCone:
@@ -204,7 +206,7 @@ def _faces(vertices: tuple, mu: float, sides: int) -> np.ndarray:
     if mu == 0.0:
         return readonly(np.zeros((0, 6)))
     v = np.array(vertices)
-    length = float(np.max(np.linalg.norm(v, axis=1)))
+    length = _length(v)
     # the circumscribed regular polygon of the circle of radius mu: corners at radius mu / cos(pi / sides),
     # half a side off the x axis, so that one face's normal is +x (sides = 4: |f_x|, |f_y| <= mu f_z)
     angle = math.pi / sides + 2 * math.pi * np.arange(sides) / sides

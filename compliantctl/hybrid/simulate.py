@@ -399,9 +399,8 @@ def _admissible_screen(sole: SolePolygon, mu: float) -> Callable[[np.ndarray, np
         rest = np.flatnonzero(held & ~clear)
         if rest.size:
             lo, hi = wrench_cone.yaw_limits(force[rest], moment[rest])
-            mz = moment[rest, 2]
-            with np.errstate(invalid="ignore"):
-                clear[rest] = np.minimum(hi - mz, mz - lo) > 1e-9 * (np.abs(lo) + np.abs(hi) + 1e-12)
+            margin = wrench_cone.yaw_margin(force[rest], moment[rest], limits=(lo, hi))
+            clear[rest] = margin > 1e-9 * (np.abs(lo) + np.abs(hi) + 1e-12)
         return clear
 
     def signature(force: np.ndarray, moment: np.ndarray) -> np.ndarray:
@@ -421,8 +420,7 @@ def _admissible_screen(sole: SolePolygon, mu: float) -> Callable[[np.ndarray, np
         out[:, 2] = (friction < 0) & (fz >= 0) & (tangential > 0)
         out[np.abs(friction) <= 1e-12 * np.maximum(1.0, mu * np.abs(fz) + tangential), 2] = -1
         lo, hi = wrench_cone.yaw_limits(force, moment)
-        with np.errstate(invalid="ignore"):
-            yaw_margin = np.minimum(hi - moment[:, 2], moment[:, 2] - lo)
+        yaw_margin = wrench_cone.yaw_margin(force, moment, limits=(lo, hi))
         out[:, 3] = yaw_margin < 0           # NaN (no limits: another condition fails) compares False
         out[np.abs(yaw_margin) <= 1e-12 * np.maximum(1.0, np.abs(lo) + np.abs(hi)), 3] = -1
         return out

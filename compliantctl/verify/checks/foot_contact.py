@@ -324,8 +324,7 @@ def foot_contact(name: str, time, force, moment, sole: SolePolygon, mu: float) -
         ratios = np.hypot(force[idx, 0], force[idx, 1]) / fz[idx]
         j = int(np.argmax(ratios))
         ratio, ratio_time = float(ratios[j]), float(time[idx[j]])
-        lo, hi = contact_wrench_cone(sole, mu).yaw_limits(force[idx], moment[idx])
-        yaw = np.minimum(hi - moment[idx, 2], moment[idx, 2] - lo)
+        yaw = contact_wrench_cone(sole, mu).yaw_margin(force[idx], moment[idx])
         if np.any(np.isfinite(yaw)):
             j = int(np.nanargmin(yaw))
             yaw_margin, yaw_time = float(yaw[j]), float(time[idx[j]])

@@ -49,15 +49,15 @@ def test_icub_design_passes_its_push_on_the_nonlinear_plant(design, scenario, tm
     run = run_scenario(target.model, target.controller, definition, linear=False)
     if design.endswith("double-support"):
         # the double-support operating point's least-‖τ‖ split twists the soles by more than friction over
-        # them holds (±24 N m at rest; docs/contact.md, "The yaw moment"): they would turn about their
-        # normals from the start, and that is the only check that fails
-        spins = [c for c in run.verdict.failures if c.name.startswith("foot_spin[")]
-        assert len(spins) == 2, run.verdict.failures
+        # them holds (±24 N m at rest; docs/contact.md, "The yaw moment"): they spin from the start, by
+        # micro-slips (the turn that relieves the twist through the stiff chain: micrometres at the rim over
+        # the run) the scenario file's max_spin_slip (0.1 mm) accepts
         for foot in run.metrics.foot_contact.feet:
             assert foot.events and foot.events[0].kind == "spin" and foot.events[0].time == 0.0, foot.events
-    else:
-        spins = []
-    failed = [f"{c.name}: {c.reason}" for c in run.verdict.failures if c not in spins]
+            assert 0 < foot.spin_slip_rim_path < 2e-5, f"{foot.foot}: {foot.spin_slip_rim_path} m"
+        spins = [c for c in run.verdict.checks if c.name.startswith("foot_spin[")]
+        assert len(spins) == 2 and all(c.passed and "accepts" in c.reason for c in spins), spins
+    failed = [f"{c.name}: {c.reason}" for c in run.verdict.failures]
     assert not failed, f"{design} / {scenario} fails:\n" + "\n".join(failed)
     st = run.metrics.stability
     assert st.bounded and st.decaying, f"{design} / {scenario}: {st}"

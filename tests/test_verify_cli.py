@@ -157,28 +157,29 @@ def test_shipped_waist_passes(tmp_path, capsys):
 
 
 def test_shipped_double_support_fails_at_the_feet_of_its_com_step(tmp_path, capsys):
-    """Both scenarios fail only at the feet, so verify exits 1: com-shift's left sole would lift
-    (test_verify_legs, docs/contact.md), and in both the soles would turn about their normals from
-    the start (the operating point's least-‖τ‖ split twists them by ±21.5 N m: foot_spin)."""
+    """com-shift fails only at the feet, so verify exits 1: its left sole would lift (test_verify_legs,
+    docs/contact.md). In both scenarios the soles spin from the start (the operating point's least-‖τ‖
+    split twists them by ±21.5 N m), by micro-slips of micrometres the scenario file's max_spin_slip
+    (0.1 mm) accepts: foot_spin passes and hip-push passes."""
     gains = design("ccub-legs-double-support", tmp_path / "legs-double-gains.json")
     rc = main(["verify", str(gains), "--no-plots"])
     out = capsys.readouterr().out
     assert rc == 1, f"the com-shift scenario's feet would not hold:\n{out}"
-    assert "scenario hip-push: FAIL" in out and "scenario com-shift: FAIL" in out, out
+    assert "scenario hip-push: pass" in out and "scenario com-shift: FAIL" in out, out
     failing = [line for line in out.splitlines() if line.strip().startswith("FAIL")]
     assert failing and all(line.split()[1].startswith("foot_") for line in failing), "\n".join(failing)
-    assert {line.split()[1].rstrip(":") for line in failing} >= {"foot_spin[r_sole]", "foot_spin[l_sole]",
-                                                                  "foot_lift[l_sole]"}, "\n".join(failing)
+    names = {line.split()[1].rstrip(":") for line in failing}
+    assert "foot_lift[l_sole]" in names and not any(n.startswith("foot_spin") for n in names), "\n".join(failing)
 
 
-def test_shipped_dance_passes_all_but_the_soles_yaw_with_its_soles_regulated_and_its_motion_fed_forward(
-        tmp_path, capsys):
+def test_shipped_dance_passes_with_its_soles_regulated_and_its_motion_fed_forward(tmp_path, capsys):
     """The quasi-dancing demo (docs/contact.md): its internal-wrench loop, the feedforward of the references'
     derivatives through the design model's inverse, and the sway centred between the feet
     (designs/ccub-dance-double.toml offset_y) pass every check of the welded double-support run with every
-    actuator effect and mu = 0.8 but the soles' yaw (verify exits 1): the run starts at the operating
-    point's least-‖τ‖ split, whose ±21.5 N m twist no sole holds, and its soles turn about their normals
-    (foot_spin; docs/contact.md, "The yaw moment"). Without the feedforward the left sole's centre of
+    actuator effect and mu = 0.8 (verify exits 0). Its soles spin from the start (the operating point's
+    least-‖τ‖ split, whose ±21.5 N m twist no sole holds; docs/contact.md, "The yaw moment"), by micro-slips
+    the scenario's max_spin_slip accepts: the turn that relieves them slides the rims by micrometres
+    (measured 8.4 and 15.0 µm; "How far a spinning sole turns"). Without the feedforward the left sole's centre of
     pressure left it by 14.5 mm (sway centred) or 24.7 mm (sway about the standing COM); with the feedforward
     and the sway about the standing COM by 22.2 mm; the 4-joint servo alone slides
     (tests/test_dance_wrench_loop.py). Measured in metrics.json (2026-12-18, the pattern leaving under the
@@ -196,11 +197,14 @@ def test_shipped_dance_passes_all_but_the_soles_yaw_with_its_soles_regulated_and
     rc = main(["verify", str(gains), "--no-plots", "--report", str(report)])
     out = capsys.readouterr().out
     failing = [line.split()[1].rstrip(":") for line in out.splitlines() if line.strip().startswith("FAIL")]
-    assert rc == 1 and failing == ["foot_spin[r_sole]", "foot_spin[l_sole]"], f"every check but the yaw's passes:\n{out}"
+    assert rc == 0 and failing == [], f"every check passes:\n{out}"
     scenario = json.loads((report / "metrics.json").read_text())["scenarios"][0]
     feet = {f["foot"]: f for f in scenario["metrics"]["foot_contact"]["feet"]}
+    spin = {c["name"]: c for c in scenario["checks"] if c["name"].startswith("foot_spin")}
     for name, foot in feet.items():
         assert foot["events"][0]["kind"] == "spin" and foot["events"][0]["time"] == 0.0, foot["events"][0]
+        assert 0 < foot["spin_slip_rim_path"] < 1e-4, f"{name} creeps micrometres: {foot['spin_slip_rim_path']}"
+        assert spin[f"foot_spin[{name}]"]["passed"] and "micro-slips the spec accepts" in spin[f"foot_spin[{name}]"]["reason"]
         assert foot["min_normal_force"] > 40.0, f"{name} stays loaded: {foot['min_normal_force']}"
         assert foot["peak_friction_ratio"] < 0.4, f"{name} sticks: {foot['peak_friction_ratio']}"
         assert foot["min_cop_margin"] >= 6e-3, \

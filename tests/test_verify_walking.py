@@ -303,6 +303,56 @@ def test_a_hand_set_unplanned_rotation_fails_foot_contact(target, step_run):
     assert len(counted) < len(rolling), (counted, rolling)
 
 
+def test_the_spins_turn_the_soles_by_the_play_of_their_yaw_moment_and_the_spec_may_accept_them(target, step_run):
+    """The run's estimated turn of each sole (verify.walk_spin_slip) keeps the relieved yaw moment inside
+    the limits of its sole's cone (recomputed here) wherever both soles hold; with a max_spin_slip over
+    the estimate the double-support spins leave foot_contact's count for the accepted ones (the other
+    events stay), with one under it they count; a spin set by hand in single support always counts."""
+    from dataclasses import replace
+
+    from compliantctl.contact import contact_wrench_cone
+    from compliantctl.contact.events import ContactEvent
+    from compliantctl.hybrid import HybridSettings
+    from compliantctl.verify.walking_run import walking_metrics
+    definition = target.verify.scenarios[0]
+    tr = step_run.trajectory
+    h = tr.hybrid
+    cone = contact_wrench_cone(HybridSettings().sole, 0.8)
+    with np.errstate(invalid="ignore"):
+        both = (h.right_force[:, 2] > 0) & (h.left_force[:, 2] > 0)     # NaN off the ground
+    spins = [e for e in h.events if e.kind == "spin"]
+    assert spins, "the walk's soles spin in double support (docs/hybrid.md, the yaw moment)"
+    for slip, force, moment in zip(tr.spin_slip, (h.right_force, h.left_force), (h.right_moment, h.left_moment)):
+        lo, hi = cone.yaw_limits(force[both], moment[both])
+        ok = np.isfinite(lo)
+        relieved = slip.relieved_moment[both][ok]
+        assert np.all(relieved <= hi[ok] + 1e-9) and np.all(relieved >= lo[ok] - 1e-9)
+        assert np.allclose(slip.angle[~both], 0.0), "no estimate off double support"
+    path = {s: sl.rim_path for s, sl in zip(("r_sole", "l_sole"), tr.spin_slip)}
+    assert 0 < max(path.values()) < 1e-3, path          # micrometres, not a millimetre
+    before = walking_metrics(tr, step_run.model, definition)
+    assert not before.accepted_spins and any(" spin: " in e for e in before.contact_events)
+
+    def judged(limit, run=tr):
+        changed = replace(definition, spec=replace(definition.spec, max_spin_slip=limit))
+        return walking_metrics(run, step_run.model, changed)
+    wide = judged(2 * max(path.values()))
+    double_spins = [e for e in before.contact_events if " spin: " in e
+                    and both[min(int(np.searchsorted(h.time, float(e.split()[0]))), len(h.time) - 1)]]
+    assert sorted(wide.accepted_spins) == sorted(double_spins) and double_spins
+    assert sorted(wide.contact_events) == sorted(e for e in before.contact_events if e not in double_spins)
+    tight = judged(0.5 * min(p for p in path.values() if p > 0))
+    assert len(tight.contact_events) + len(tight.accepted_spins) == len(before.contact_events)
+    assert all(path[e.split()[2]] <= 0.5 * min(p for p in path.values() if p > 0) for e in tight.accepted_spins)
+    # a spin set by hand in the single support on the right sole: no closed chain relieves it
+    t = 2.0
+    i = int(np.searchsorted(h.time, t))
+    assert h.phase[i] == "single_right" and not both[i]
+    hand = ContactEvent(t, "r_sole", "spin", "yaw", "set by hand", ())
+    bad = replace(tr, hybrid=replace(h, events=tuple(sorted(h.events + (hand,), key=lambda e: e.time))))
+    assert any(e.startswith("2.0000 s r_sole spin") for e in judged(1.0, bad).contact_events)
+
+
 STANDING = SHORT.split("[verify.spec]")[0].replace('duration = "1.9 s"', 'duration = "4.3 s"') + """[verify.spec]
 stable = false
 friction_coefficient = 0.8

@@ -8,7 +8,8 @@ sole's contact wrench cone :func:`contact_wrench_cone`), a rigid body on flat gr
 with complementarity by time stepping (:class:`RigidContact`, the toolbox's choice) or
 compliant (:class:`CompliantContact`, measured against it) — and the reports of its transitions
 and falls (:class:`ContactEvent`, :class:`FallReport`), also for a welded run's contact wrench
-(:func:`welded_contact_events`). See docs/contact.md.
+(:func:`welded_contact_events`), and how far a welded sole's spins would turn it
+(:func:`yaw_slip`, the play operator through the chain's twist stiffness). See docs/contact.md.
 """
 
 from .body import BodyState, Push, RigidBody, rotation_about, tilt_angle
@@ -20,9 +21,10 @@ from .sole import SolePolygon, check_friction_coefficient
 from .welded import welded_contact_events
 from .wrench import Admissibility, ContactWrench, Violation, admissibility
 from .wrench_cone import ContactWrenchCone, contact_wrench_cone
+from .spin_slip import YawSlip, spin_slip_of_wrenches, yaw_slip
 
 __all__ = ["SolePolygon", "check_friction_coefficient", "ContactWrench", "Violation", "Admissibility", "admissibility",
-           "ContactWrenchCone", "contact_wrench_cone",
+           "ContactWrenchCone", "contact_wrench_cone", "YawSlip", "yaw_slip", "spin_slip_of_wrenches",
            "RigidBody", "BodyState", "Push", "rotation_about", "tilt_angle", "RigidContact", "CompliantContact",
            "StepResult", "ContactRun", "simulate_contact", "holding_wrench", "ContactEvent", "FallCriterion",
            "FallReport", "SupportMode", "support_mode", "welded_contact_events"]

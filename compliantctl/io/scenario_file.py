@@ -34,6 +34,7 @@ design has no inline table). Layout::
     max_linear_deviation = "20 %"        # nonlinear vs linear closed loop, of the tracked outputs
     min_zmp_margin = "1 cm"              # legs: the multibody ZMP this far inside the support polygon
     friction_coefficient = 0.8           # legs: mu of the soles; each welded sole must not lift, rotate or slide
+    max_spin_slip = "0.1 mm"             # legs: a sole's rim may creep this far turning about its normal (double support)
 
     [verify.spec.max_peak_error]         # an error threshold per output instead, each in its unit
     theta_r_knee = "3 deg"               # (an output the table does not name is not checked by it)
@@ -151,6 +152,8 @@ def _parse_spec(t: Table, base: VerifySpec, given: list[tuple[str, str, Any]]) -
             values[key] = t.quantity(key, "s", nonnegative=True)
         elif key == "min_zmp_margin":
             values[key] = t.quantity(key, "m")
+        elif key == "max_spin_slip":
+            values[key] = t.quantity(key, "m", nonnegative=True)
         elif key in ("friction_coefficient", "stable_floor_counts"):
             values[key] = t.quantity(key, "1", nonnegative=True)
         elif isinstance(t.data[key], dict):  # a limit per output, each in that output's unit

@@ -163,6 +163,9 @@ def _spec_section() -> Section:
         elif f.name == "min_zmp_margin":
             keys.append(Key(name=f.name, value="quantity", unit="m", default=default, default_doc=shown,
                             doc=text + off))
+        elif f.name == "max_spin_slip":
+            keys.append(Key(name=f.name, value="quantity", unit="m", default=default, default_doc="0 m",
+                            constraint=">= 0", doc=text))
         elif f.name == "friction_coefficient":
             keys.append(Key(name=f.name, value="quantity", unit="1", default=default, default_doc=shown,
                             constraint=">= 0", doc=text.replace("``None`` leaves", "`false` leaves")))

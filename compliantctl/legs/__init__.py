@@ -16,6 +16,7 @@ module                 role
 ``actuators``          joint drives: transmission (ratio or R_waist row), stiffness, damping
 ``support``            support modes, welded base, independent coordinates
 ``operating_point``    static equilibrium under gravity
+``closure_stiffness``  the closed chain's compliance and twist stiffness at the closing sole
 ``ik``                 damped least-squares inverse kinematics (COM, swing foot)
 ``model``              ``LegsModel``: the legs' model type (what verify dispatches on)
 ``linearize``          the named linear model (J, B, K incl. gravity, G, sensors)

@@ -35,7 +35,9 @@ names a walking pattern file as its trajectory. The verification step generates 
    ``touchdown_adaptation`` the split of the load between the soles follows the pattern's phase
    across each touchdown the simulator reports (:mod:`compliantctl.verify.touchdown_timing`);
 4. **the checks** (:func:`judge_walk`): no fall; no contact event of a holding sole other than
-   a planned lift-off (no unplanned lift, rotation about an edge or slip); the multibody ZMP
+   a planned lift-off (no unplanned lift, rotation about an edge, slip or spin; a spin in double
+   support whose sole's estimated turn slides its rim no farther than ``max_spin_slip`` over the
+   walk is listed as an accepted micro-slip, :mod:`compliantctl.verify.walk_spin_slip`); the multibody ZMP
    (from the simulated soles' wrenches) at least ``min_zmp_margin`` inside the support polygon
    of the holding soles; RMS and peak joint-angle errors from the pattern per joint; the peak
    gearbox torque after each touchdown against the catalog peak
@@ -57,6 +59,8 @@ from scipy.interpolate import CubicSpline
 from ..errors import ParameterError, ScenarioError
 from ..hybrid.compiled_servo import LinearServo
 from ..hybrid.pattern_drive import with_drive_gaps
+from ..contact import YawSlip
+from ..contact.events import SPIN
 from ..hybrid.support_split import SolePlan, split_with_sole_plan
 from ..legs.actuators import transmission_matrix
 from ..hybrid import HybridRun, HybridSettings, pattern_state, planned_lift_offs, simulate_hybrid
@@ -72,6 +76,7 @@ from .scenarios.against_model import apply_parameter_changes
 from .scenarios.definition import ScenarioDefinition, error_limit
 from .scenarios.scenario import HybridOptions, NonlinearOptions, SensorOptions, sample_count
 from .touchdown_timing import PhaseClock
+from .walk_spin_slip import twist_stiffness_along, walk_spin_slips
 
 __all__ = ["JointServo", "WalkingTrajectory", "WalkingMetrics", "TouchdownLoad", "run_walking", "walking_metrics",
            "judge_walk", "is_walking", "planned_transition", "planned_touchdowns", "TRANSITION_LOAD", "WRENCH_FADE"]
@@ -641,6 +646,10 @@ class WalkingTrajectory:
     pattern_time : ndarray, shape (N,)
         The pattern's phase τ the servo's load plan followed at each sample [s]: the sample times
         themselves without touchdown adaptation (:mod:`compliantctl.verify.touchdown_timing`).
+    spin_slip : tuple of YawSlip
+        The right and the left sole's turn about its normal that would relieve its spins in double
+        support (:mod:`compliantctl.verify.walk_spin_slip`; quasi-static, through the chain's twist
+        stiffness) [rad].
     """
 
     hybrid: HybridRun
@@ -654,6 +663,7 @@ class WalkingTrajectory:
     wall_time: float
     cpu_time: float
     pattern_time: np.ndarray
+    spin_slip: tuple[YawSlip, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -695,6 +705,12 @@ class WalkingMetrics:
         When [s] (nan without one).
     contact_events : tuple of str
         Every unplanned contact event of a holding sole: time, sole, kind and cause.
+    accepted_spins : tuple of str
+        The spins in double support the spec's ``max_spin_slip`` accepts (their sole's estimated
+        turn slides its rim no farther over the run), as ``contact_events``.
+    spin_slip : dict of str to (float, float)
+        Per sole: the distance its rim slides turning about its normal over the run [m] and its
+        largest turn [rad], estimated from its spins in double support (:mod:`compliantctl.verify.walk_spin_slip`).
     zmp : ZMPMetrics or None
         The ZMP's smallest margin inside the support polygon (world frame).
     rms_error, peak_error : dict of str to float
@@ -717,6 +733,8 @@ class WalkingMetrics:
     fall: str
     fall_time: float
     contact_events: tuple[str, ...]
+    accepted_spins: tuple[str, ...]
+    spin_slip: dict
     zmp: ZMPMetrics | None
     rms_error: dict
     peak_error: dict
@@ -816,12 +834,16 @@ def run_walking(model: LegsModel, controller: Any, definition: ScenarioDefinitio
     reference = np.array([pattern_state(pattern, params, s) for s in run.time])
     zmp, margin = _zmp_track(run, foot)
     events = tuple(Event(time=e.time, kind=f"contact_{e.kind}", signal=e.body, detail=e.cause) for e in run.events)
+    pattern_time = np.array(np.atleast_1d(servo.pattern_time(run.time)), dtype=float)
+    if plan is None:     # the torque map alone (the pattern's own split): the chain's twist stiffness
+        plan = split_with_sole_plan(pattern, model.params, foot, mu=mu, margin=opts.split_margin, admissible=False)[1]
+    slips = walk_spin_slips(run, plan, twist_stiffness_along(plan, pattern, params), pattern_time, settings.sole, mu)
     if run.fall is not None:
         events += (Event(time=run.fall.time, kind="fall", signal=run.fall.body, detail=run.fall.cause),)
     return changed, WalkingTrajectory(hybrid=run, reference=reference, zmp=zmp, zmp_margin=margin,
                                       sample_time=float(controller.Ts), step=opts.step, drives=effects,
-                                      events=events, wall_time=wall, cpu_time=cpu,
-                                      pattern_time=np.array(np.atleast_1d(servo.pattern_time(run.time)), dtype=float))
+                                      events=events, wall_time=wall, cpu_time=cpu, pattern_time=pattern_time,
+                                      spin_slip=slips)
 
 
 def _zmp_track(run: HybridRun, foot: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -977,9 +999,22 @@ def walking_metrics(trajectory: WalkingTrajectory, model: LegsModel, definition:
     window = HybridSettings().early_lift_off
     landed = tuple((sides[td.sole], float(td.time)) for td in run.touchdowns)
     planned = planned_touchdowns(pattern.time, pattern.phase)
-    unplanned = tuple(f"{e.time:.4f} s {e.body} {e.kind}: {e.cause}" for e in run.events
+    unplanned = tuple(e for e in run.events
                       if not planned_transition(e.time, e.kind, sides[e.body], _load_fraction(run, e.time, sides[e.body]),
                                                 lift_offs, landed, planned, window))
+    # a spin in double support whose sole's estimated turn slides its rim no farther than the spec's
+    # max_spin_slip over the run is a micro-slip the scenario accepts (module docstring, step 4)
+    slips = dict(zip((sup.right_sole, sup.left_sole), trajectory.spin_slip))
+    limit = definition.spec.max_spin_slip or 0.0
+    both = np.isfinite(run.right_force[:, 2]) & np.isfinite(run.left_force[:, 2])
+
+    def tolerated(e) -> bool:
+        if e.kind != SPIN or not limit > 0 or e.body not in slips:
+            return False
+        i = min(int(np.searchsorted(run.time, e.time)), len(run.time) - 1)
+        return bool(both[i]) and slips[e.body].rim_path <= limit
+    accepted = tuple(f"{e.time:.4f} s {e.body} {e.kind}: {e.cause}" for e in unplanned if tolerated(e))
+    unplanned = tuple(f"{e.time:.4f} s {e.body} {e.kind}: {e.cause}" for e in unplanned if not tolerated(e))
     finite = np.isfinite(trajectory.zmp_margin)
     zmp = None
     if np.any(finite):
@@ -1006,7 +1041,9 @@ def walking_metrics(trajectory: WalkingTrajectory, model: LegsModel, definition:
     sat = {j: float(np.sum(dt[saturated[:, i]])) for i, j in enumerate(names)}
     return WalkingMetrics(fall="" if run.fall is None else run.fall.cause,
                           fall_time=float("nan") if run.fall is None else float(run.fall.time),
-                          contact_events=unplanned, zmp=zmp, rms_error=rms, peak_error=peak, touchdowns=tuple(loads),
+                          contact_events=unplanned, accepted_spins=accepted,
+                          spin_slip={name: (sl.rim_path, sl.max_angle) for name, sl in slips.items()},
+                          zmp=zmp, rms_error=rms, peak_error=peak, touchdowns=tuple(loads),
                           torque_fraction=torque, current_fraction=cur, saturation_time=sat,
                           phases=tuple(f"{p.phase} from {p.start:.4f} s" for p in run.phases),
                           included=eff.included, left_out=eff.left_out, wall_time=trajectory.wall_time)
@@ -1040,9 +1077,17 @@ def judge_walk(metrics: WalkingMetrics, definition: ScenarioDefinition) -> Verdi
             kind = e.split()[3].rstrip(":")
             kinds[kind] = kinds.get(kind, 0) + 1
         by_kind = ", ".join(f"{count} {kind}" for kind, count in sorted(kinds.items(), key=lambda kc: -kc[1]))
+        turned = "; ".join(f"{sole} rim {path * 1e6:.3g} um, turn {angle * 1e6:.3g} urad"
+                           for sole, (path, angle) in metrics.spin_slip.items() if path > 0)
+        spins = ""
+        if metrics.accepted_spins or turned:
+            spins = (f"; {len(metrics.accepted_spins)} spin(s) in double support accepted" if metrics.accepted_spins
+                     else "") + (f" (estimated turn over the run: {turned}; max_spin_slip "
+                                 f"{(spec.max_spin_slip or 0.0) * 1e6:.3g} um)" if turned else "")
         checks.append(Check("foot_contact", not ev, float(len(ev)), 0.0,
                             f"no unplanned lift, rotation, slip or spin of a holding sole (mu {spec.friction_coefficient:g})"
-                            if not ev else f"{len(ev)} unplanned contact event(s) ({by_kind}); first: {ev[0]}"))
+                            f"{spins}" if not ev else f"{len(ev)} unplanned contact event(s) ({by_kind}); first: {ev[0]}"
+                                                      f"{spins}"))
     if spec.min_zmp_margin is not None:
         z = metrics.zmp
         ok = z is not None and z.min_margin >= spec.min_zmp_margin

@@ -42,13 +42,16 @@ about their origins; J their LOCAL Jacobians). Projected on the welded chain's t
   Where the closure is redundant (rank 5, a symmetric posture without hip yaw) the component
   no joint torque determines is set to zero (minimum norm).
 
-The yaw moment m_z (torsional friction) is not judged (:func:`~compliantctl.contact.wrench.admissibility`
-does not test it); its peak per foot is reported.
+The yaw moment m_z is judged against what friction over the sole holds beside its force and
+centre of pressure (the sole's contact wrench cone, :mod:`compliantctl.contact.wrench_cone`: a
+``spin``); in double support each sole's spins also come with the turn about its normal that
+would relieve them through the closed chain's twist stiffness (:mod:`compliantctl.contact.spin_slip`,
+:mod:`compliantctl.legs.closure_stiffness`), which the spec's ``max_spin_slip`` may accept.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
@@ -56,9 +59,11 @@ import numpy as np
 from ...contact.events import ContactEvent
 from ...contact.sole import SolePolygon, check_friction_coefficient
 from ...contact.welded import welded_contact_events
+from ...contact.spin_slip import YawSlip, spin_slip_of_wrenches
 from ...contact.wrench_cone import contact_wrench_cone
 from ...errors import ScenarioError
 from ...legs.actuators import transmission_matrix
+from ...legs.closure_stiffness import joint_stiffness_matrix, sole_twist_stiffness
 from ...legs.support import closure_jacobian, stance_basis
 from ...walking.multibody import contact_wrench
 from ...walking.patterns import FootGeometry
@@ -80,11 +85,15 @@ class SoleWrenches:
         The same for the closing sole in double support; None in single support.
     residual : float
         Largest |J_2ᵀ λ_c − (N_1ᵀ f − τ)| [N m] of the split (0 in single support).
+    closure_jacobian : ndarray, shape (6, n_joints), or None
+        J_2, the closing sole's twist per joint rate (None in single support): τ = … − J_2ᵀ λ_c,
+        so −J_2ᵀ is the torque map of :mod:`compliantctl.legs.closure_stiffness`.
     """
 
     stance: tuple[np.ndarray, np.ndarray]
     closing: tuple[np.ndarray, np.ndarray] | None
     residual: float
+    closure_jacobian: np.ndarray | None = None
 
 
 def sole_wrenches(engine, q, v, a, support, *, joint_torques=None) -> SoleWrenches:
@@ -129,7 +138,7 @@ def sole_wrenches(engine, q, v, a, support, *, joint_torques=None) -> SoleWrench
     f_world = rot @ lam[:3]
     m_world = rot @ lam[3:] + np.cross(pos, f_world)
     return SoleWrenches(stance=(force - f_world, moment - m_world), closing=(lam[:3].copy(), lam[3:].copy()),
-                        residual=residual)
+                        residual=residual, closure_jacobian=j2)
 
 
 def run_joint_torques(signals, model, motion: WeldedMotion, *, spring_laws: Mapping[str, Any] | None = None
@@ -237,6 +246,13 @@ class FootContact:
         Smallest distance of m_z inside the yaw moments friction over the sole holds beside its
         force and centre of pressure [N m] (≥ 0 required; :meth:`~compliantctl.contact.ContactWrenchCone.yaw_limits`;
         over the samples where those limits exist, nan without any) and when [s].
+    spin_slip : YawSlip or None
+        In double support: the sole's turn about its normal that would relieve its spins through
+        the closed chain's twist stiffness (:mod:`compliantctl.contact.spin_slip`) [rad]; None in
+        single support (a stance sole's spin there is a real one). Not in the report; its summary is:
+    spin_slip_rim_path, spin_slip_max_angle : float
+        The distance that turn slides the sole's rim over the run [m] and its largest turn [rad]
+        (nan in single support).
     """
 
     foot: str
@@ -250,6 +266,9 @@ class FootContact:
     events: tuple[ContactEvent, ...]
     min_yaw_margin: float = float("nan")
     min_yaw_margin_time: float = float("nan")
+    spin_slip: YawSlip | None = field(default=None, metadata={"report": False})
+    spin_slip_rim_path: float = float("nan")
+    spin_slip_max_angle: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -282,7 +301,8 @@ class FootContactMetrics:
         return tuple(sorted((e for f in self.feet for e in f.events), key=lambda e: e.time))
 
 
-def foot_contact(name: str, time, force, moment, sole: SolePolygon, mu: float) -> FootContact:
+def foot_contact(name: str, time, force, moment, sole: SolePolygon, mu: float, *,
+                 twist_stiffness=None) -> FootContact:
     """One sole's ground-wrench series judged: margins, their times, and the events.
 
     Parameters
@@ -298,13 +318,17 @@ def foot_contact(name: str, time, force, moment, sole: SolePolygon, mu: float) -
         The sole [m].
     mu : float
         Friction coefficient [-] (≥ 0).
+    twist_stiffness : array_like, shape (N,), optional
+        In double support: the closed chain's twist stiffness at the sole per sample [N m/rad]
+        (:func:`compliantctl.legs.closure_stiffness.sole_twist_stiffness`), for the turn that would
+        relieve its spins; none in single support.
 
     Returns
     -------
     FootContact
         Smallest normal force [N], smallest centre-of-pressure margin [m], peak friction ratio
         [-] with their times [s], peak |m_z| [N m], smallest yaw margin [N m] and its time [s],
-        and the lift, rotation, slip and spin events.
+        the lift, rotation, slip and spin events, and the turn (with ``twist_stiffness``).
     """
     time = np.asarray(time, dtype=float)
     force, moment = np.asarray(force, dtype=float), np.asarray(moment, dtype=float)
@@ -315,6 +339,7 @@ def foot_contact(name: str, time, force, moment, sole: SolePolygon, mu: float) -
     cop_margin, cop_time = np.nan, np.nan
     ratio, ratio_time = np.nan, np.nan
     yaw_margin, yaw_time = np.nan, np.nan
+    cone = contact_wrench_cone(sole, mu)
     if np.any(pressed):
         idx = np.flatnonzero(pressed)
         cop = np.column_stack([-moment[idx, 1] / fz[idx], moment[idx, 0] / fz[idx]])
@@ -324,14 +349,17 @@ def foot_contact(name: str, time, force, moment, sole: SolePolygon, mu: float) -
         ratios = np.hypot(force[idx, 0], force[idx, 1]) / fz[idx]
         j = int(np.argmax(ratios))
         ratio, ratio_time = float(ratios[j]), float(time[idx[j]])
-        yaw = contact_wrench_cone(sole, mu).yaw_margin(force[idx], moment[idx])
+        yaw = cone.yaw_margin(force[idx], moment[idx])
         if np.any(np.isfinite(yaw)):
             j = int(np.nanargmin(yaw))
             yaw_margin, yaw_time = float(yaw[j]), float(time[idx[j]])
+    slip = None if twist_stiffness is None else spin_slip_of_wrenches(time, force, moment, cone, twist_stiffness)
     return FootContact(foot=name, min_normal_force=float(fz[k]), min_normal_force_time=float(time[k]),
                        min_cop_margin=cop_margin, min_cop_margin_time=cop_time, peak_friction_ratio=ratio,
                        peak_friction_ratio_time=ratio_time, peak_yaw_moment=float(np.max(np.abs(moment[:, 2]))),
-                       events=events, min_yaw_margin=yaw_margin, min_yaw_margin_time=yaw_time)
+                       events=events, min_yaw_margin=yaw_margin, min_yaw_margin_time=yaw_time,
+                       spin_slip=slip, spin_slip_rim_path=np.nan if slip is None else slip.rim_path,
+                       spin_slip_max_angle=np.nan if slip is None else slip.max_angle)
 
 
 def foot_contact_metrics(signals, model, *, mu: float, foot: FootGeometry | None = None,
@@ -383,17 +411,24 @@ def foot_contact_metrics(signals, model, *, mu: float, foot: FootGeometry | None
     if closing is not None:
         forces[closing], moments[closing] = np.zeros((n, 3)), np.zeros((n, 3))
     residual = 0.0
+    twist = None if closing is None else np.zeros(n)
+    actuators, names = model.params.actuators, tuple(model.params.joint_names)
+    transmission = transmission_matrix(actuators, names)
     for k in range(n):
         w = sole_wrenches(engine, motion.configurations[k], motion.velocities[k], motion.accelerations[k], support,
                           joint_torques=None if tau is None else tau[k])
         forces[stance][k], moments[stance][k] = w.stance
         if closing is not None:
             forces[closing][k], moments[closing][k] = w.closing
+            # the chain's twist stiffness at the closing sole, motors held (legs.closure_stiffness), its
+            # drives at their spring torques τ_s = R⁻ᵀ τ (the bearings' damping and the loads neglected there)
+            springs = np.linalg.solve(transmission.T, tau[k])
+            twist[k] = sole_twist_stiffness(-w.closure_jacobian.T, joint_stiffness_matrix(actuators, names, springs))
         residual = max(residual, w.residual)
     feet = []
     for name in forces:
         sole = SolePolygon.rectangle(foot.length, foot.width, center_offset=foot.center_offset, name=name)
-        feet.append(foot_contact(name, motion.time, forces[name], moments[name], sole, mu))
+        feet.append(foot_contact(name, motion.time, forces[name], moments[name], sole, mu, twist_stiffness=twist))
     split = ("single support: the stance sole carries the whole ground wrench" if closing is None else
              "double support: the closing sole's wrench is the closed chain's constraint force from the joint "
              "torques, the stance sole carries the rest")

@@ -1064,7 +1064,7 @@ def judge(metrics: ScenarioMetrics, spec: VerifySpec) -> Verdict:
                             f"{abs(z.min_margin):.4g} m {where} the support polygon's edge ("
                             f"{'at least' if ok else 'less than'} the margin {spec.min_zmp_margin:.4g} m)"))
     if spec.friction_coefficient is not None and metrics.foot_contact is not None:
-        checks.extend(foot_contact_checks(metrics.foot_contact))
+        checks.extend(foot_contact_checks(metrics.foot_contact, max_spin_slip=spec.max_spin_slip))
     if metrics.contact_unjudged is not None:  # a legs run the contact checks could not judge fails them
         for wanted, name in ((spec.min_zmp_margin, "zmp_margin"), (spec.friction_coefficient, "foot_contact")):
             if wanted is not None:
@@ -1123,13 +1123,17 @@ def _listed(events: Sequence[Any], limit: int = 3) -> str:
     return shown + (f"; and {len(events) - limit} more" if len(events) > limit else "")
 
 
-def foot_contact_checks(feet: FootContactMetrics) -> tuple[Check, ...]:
+def foot_contact_checks(feet: FootContactMetrics, *, max_spin_slip: float = 0.0) -> tuple[Check, ...]:
     """Four checks per welded sole: no lift, no rotation about an edge, no slip, no spin.
 
     Parameters
     ----------
     feet : FootContactMetrics
         The run's soles (:func:`~compliantctl.verify.checks.foot_contact.foot_contact_metrics`).
+    max_spin_slip : float, optional
+        How far [m] a sole's rim may slide over the run turning about its normal in double
+        support, estimated from its spins (:attr:`FootContact.spin_slip`); within it ``foot_spin``
+        passes and lists its spins as accepted. Default 0: every spin fails.
 
     Returns
     -------
@@ -1166,9 +1170,16 @@ def foot_contact_checks(feet: FootContactMetrics) -> tuple[Check, ...]:
             f"{f.foot} sticks ({ratio} within mu = {mu:g})"))
         yaw = (f"smallest yaw margin {f.min_yaw_margin:.3g} N m at t = {f.min_yaw_margin_time:.4f} s"
                if math.isfinite(f.min_yaw_margin) else "never pressed")
+        slip = f.spin_slip
+        turned = "" if slip is None or not slip.slipping else (
+            f"; the turn that would relieve them slides its rim {slip.rim_path * 1e6:.3g} um over the run "
+            f"(largest turn {slip.max_angle * 1e6:.3g} urad), max_spin_slip {(max_spin_slip or 0.0) * 1e6:.3g} um")
+        accepted = bool(spins) and slip is not None and (max_spin_slip or 0.0) > 0 and slip.rim_path <= max_spin_slip
         checks.append(Check(
-            f"foot_spin[{f.foot}]", not spins, f.min_yaw_margin, 0.0,
-            f"{f.foot} would turn about its normal: {_listed(spins)} ({yaw}, mu = {mu:g})" if spins else
+            f"foot_spin[{f.foot}]", not spins or accepted, f.min_yaw_margin, 0.0,
+            (f"{f.foot} turns about its normal by micro-slips the spec accepts: {len(spins)} spin(s), "
+             f"{_listed(spins)} ({yaw}, mu = {mu:g}{turned})") if accepted else
+            f"{f.foot} would turn about its normal: {_listed(spins)} ({yaw}, mu = {mu:g}{turned})" if spins else
             f"friction over {f.foot} holds its yaw moment ({yaw}, mu = {mu:g})"))
     return tuple(checks)
 

@@ -289,13 +289,22 @@ class VerifySpec:
     friction_coefficient : float or None
         Coulomb friction coefficient μ [-] of the soles on the floor, against which every legs
         run's welded soles are judged (:mod:`~compliantctl.verify.checks.foot_contact`): each
-        sole's ground wrench must keep f_z ≥ 0, its centre of pressure inside the sole and its
-        tangential force within μ f_z, else the run fails with the time, foot and cause (lift,
-        rotation about an edge, slip). Default 0.8: rubber on dry concrete, whose kinetic
+        sole's ground wrench must keep f_z ≥ 0, its centre of pressure inside the sole, its
+        tangential force within μ f_z and its yaw moment within what friction over the sole holds
+        (:mod:`compliantctl.contact.wrench_cone`), else the run fails with the time, foot and cause
+        (lift, rotation about an edge, slip, spin). Default 0.8: rubber on dry concrete, whose kinetic
         coefficient is 0.8 and static 1.0 (Serway and Beichner, *Physics for Scientists and
         Engineers*, 5th ed., table 5.2; 0.6–0.85 dry in the Engineering ToolBox's table), the
         kinetic value so that a sole judged to hold does not rely on the static peak. ``None``
         leaves the feet unjudged. Plants without legs ignore it.
+    max_spin_slip : float
+        Legs runs: how far [m] a sole's rim may slide over the run turning about its normal where
+        the welded run reports it spinning in double support — the turn that would relieve the
+        closed chain's excess twist, estimated quasi-statically through the chain's twist
+        stiffness (:mod:`compliantctl.contact.spin_slip`; a walk's: :mod:`compliantctl.verify.walk_spin_slip`).
+        Within it ``foot_spin`` passes and a walk's ``foot_contact`` lists those spins as accepted
+        micro-slips instead of counting them. Default 0: every spin fails. A spin in single
+        support always counts.
     """
 
     stable: bool = True
@@ -319,6 +328,7 @@ class VerifySpec:
     min_zmp_margin: float | None = None
     max_touchdown_torque_fraction: float | None = None
     friction_coefficient: float | None = 0.8
+    max_spin_slip: float = 0.0
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -17,7 +17,7 @@ and a sole that turns by φ about its normal with the other five components of i
 (by friction and the ground) changes its wrench by Δλ = C⁻¹ e_z φ: its yaw moment by
 K_yaw φ, K_yaw = (C⁻¹)_zz — at least 1 / C_zz (holding the other components stiffens).
 The chain's weakest internal direction (T's smallest singular value, a lateral squeeze with an
-opposite yaw: 0.06–0.1 m on the cCub walk) makes C small there and K_yaw large: 1.6–6.4e5 N m/rad
+opposite yaw: 0.06–0.13 m on the cCub walk) makes C small there and K_yaw large: 0.9–8.1e5 N m/rad
 along the walk against 8400 N m/rad per harmonic drive.
 
 Neglected: the motors' own compliance (the servo holds them: at the turn's time scale the

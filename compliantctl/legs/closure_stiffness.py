@@ -20,8 +20,9 @@ The chain's weakest internal direction (T's smallest singular value, a lateral s
 opposite yaw: 0.06–0.13 m on the cCub walk) makes C small there and K_yaw large: 0.9–8.1e5 N m/rad
 along the walk against 8400 N m/rad per harmonic drive.
 
-Neglected: the motors' own compliance (the servo holds them: at the turn's time scale the
-rotors' reflected inertia and, at zero frequency, the servo's integrators), gravity's stiffness on
+With ``joint_stiffness`` the gears' alone the motors are held (exact at zero frequency, where a
+servo's integrators hold them); a complex K_j(jω) puts the motors under their servo in series
+(:mod:`compliantctl.verify.servo_compliance`, which the walk's estimate uses). Neglected: gravity's stiffness on
 the chain's free motions (m g h ≈ 2 % of the drives'), the links' and the soles' own compliance
 (both would make K_yaw smaller). Used by :mod:`compliantctl.contact.spin_slip` to turn a welded
 run's spins into the turn that would relieve them.
@@ -77,15 +78,17 @@ def sole_compliance(torque_map, joint_stiffness) -> np.ndarray:
     torque_map : array_like, shape (n, 6)
         T [N m per N, N m per N m]: joint torques per unit of the sole's [f; m].
     joint_stiffness : array_like, shape (n,) or (n, n)
-        K_j: each joint's stiffness or the joint-space stiffness matrix [N m/rad] (positive definite).
+        K_j: each joint's stiffness or the joint-space stiffness matrix [N m/rad] (positive
+        definite; or complex, a dynamic stiffness K_j(jω)).
 
     Returns
     -------
     ndarray, shape (6, 6)
-        [m/N, rad/N, rad/(N m)] — [Δp; Δφ] per [f; m].
+        [m/N, rad/N, rad/(N m)] — [Δp; Δφ] per [f; m] (complex for a complex K_j).
     """
     t = np.asarray(torque_map, dtype=float)
-    k = np.asarray(joint_stiffness, dtype=float)
+    k = np.asarray(joint_stiffness)
+    k = k.astype(complex if np.iscomplexobj(k) else float)
     if t.ndim != 2 or t.shape[1] != 6:
         raise ParameterError(f"sole compliance: torque map of shape {t.shape}; expected (n, 6)")
     n = t.shape[0]
@@ -96,6 +99,8 @@ def sole_compliance(torque_map, joint_stiffness) -> np.ndarray:
     if k.shape != (n, n) or not np.all(np.isfinite(k)):
         raise ParameterError(f"sole compliance: joint stiffness of shape {k.shape}; expected ({n},) or ({n}, {n}), "
                              "finite")
+    if np.iscomplexobj(k):    # a dynamic stiffness K_j(jω): C(jω) = Tᵀ K_j⁻¹ T
+        return t.T @ np.linalg.solve(k, t.astype(complex))
     try:
         factor = np.linalg.cholesky(0.5 * (k + k.T))
     except np.linalg.LinAlgError:
@@ -112,7 +117,7 @@ def sole_twist_stiffness(torque_map, joint_stiffness) -> float:
     torque_map : array_like, shape (n, 6)
         T [N m per N, N m per N m].
     joint_stiffness : array_like, shape (n,) or (n, n)
-        K_j [N m/rad].
+        K_j [N m/rad] (complex: a dynamic stiffness, whose K_yaw's magnitude is returned).
 
     Returns
     -------
@@ -136,4 +141,4 @@ def sole_twist_stiffness(torque_map, joint_stiffness) -> float:
     c = sole_compliance(t, joint_stiffness)
     if s is None:   # fewer joints than six: C is singular
         return float("inf")
-    return float(np.linalg.solve(c, np.eye(6)[5])[5])
+    return float(abs(np.linalg.solve(c, np.eye(6)[5])[5]))

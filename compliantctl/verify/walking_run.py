@@ -835,9 +835,13 @@ def run_walking(model: LegsModel, controller: Any, definition: ScenarioDefinitio
     zmp, margin = _zmp_track(run, foot)
     events = tuple(Event(time=e.time, kind=f"contact_{e.kind}", signal=e.body, detail=e.cause) for e in run.events)
     pattern_time = np.array(np.atleast_1d(servo.pattern_time(run.time)), dtype=float)
+    n_joints = len(model.params.joint_names)
     if plan is None:     # the torque map alone (the pattern's own split): the chain's twist stiffness
         plan = split_with_sole_plan(pattern, model.params, foot, mu=mu, margin=opts.split_margin, admissible=False)[1]
-    slips = walk_spin_slips(run, plan, twist_stiffness_along(plan, pattern, params), pattern_time, settings.sole, mu)
+    motor_rows = [list(servo._rows).index(n_joints + i) if n_joints + i in list(servo._rows) else -1
+                  for i in range(n_joints)]
+    stiffness = twist_stiffness_along(plan, pattern, params, servo=(controller, motor_rows))
+    slips = walk_spin_slips(run, plan, stiffness, pattern_time, settings.sole, mu)
     if run.fall is not None:
         events += (Event(time=run.fall.time, kind="fall", signal=run.fall.body, detail=run.fall.cause),)
     return changed, WalkingTrajectory(hybrid=run, reference=reference, zmp=zmp, zmp_margin=margin,

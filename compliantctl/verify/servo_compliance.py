@@ -93,7 +93,11 @@ def servo_joint_stiffness(controller, motor_rows: Sequence[int], params, spring_
 
     Parameters
     ----------
-    controller, motor_rows, params
+    controller : DiscreteController
+        As :func:`motor_side_impedance`.
+    motor_rows : sequence of int, length n
+        As :func:`motor_side_impedance` [-].
+    params : compliantctl.legs.linearize.LegsParams
         As :func:`motor_side_impedance`.
     spring_torques : array_like, shape (n,)
         Each drive's spring torque [N m] (its gear's tangent stiffness there).

@@ -559,6 +559,17 @@ class JointServo:
             index += 1
         return start + index * period
 
+    def motor_measurements(self) -> list[int]:
+        """Each drive's motor-angle measurement among the controller's inputs (−1: not measured).
+
+        Returns
+        -------
+        list of int, length n
+            Input indices [-], the plant's joint order.
+        """
+        rows = [int(r) for r in self._rows]
+        return [rows.index(self.n + i) if self.n + i in rows else -1 for i in range(self.n)]
+
     def linear_servo(self) -> LinearServo:
         """The update as a :class:`~compliantctl.hybrid.compiled_servo.LinearServo` (the compiled chunks run it).
 
@@ -835,12 +846,9 @@ def run_walking(model: LegsModel, controller: Any, definition: ScenarioDefinitio
     zmp, margin = _zmp_track(run, foot)
     events = tuple(Event(time=e.time, kind=f"contact_{e.kind}", signal=e.body, detail=e.cause) for e in run.events)
     pattern_time = np.array(np.atleast_1d(servo.pattern_time(run.time)), dtype=float)
-    n_joints = len(model.params.joint_names)
     if plan is None:     # the torque map alone (the pattern's own split): the chain's twist stiffness
         plan = split_with_sole_plan(pattern, model.params, foot, mu=mu, margin=opts.split_margin, admissible=False)[1]
-    motor_rows = [list(servo._rows).index(n_joints + i) if n_joints + i in list(servo._rows) else -1
-                  for i in range(n_joints)]
-    stiffness = twist_stiffness_along(plan, pattern, params, servo=(controller, motor_rows))
+    stiffness = twist_stiffness_along(plan, pattern, params, servo=(controller, servo.motor_measurements()))
     slips = walk_spin_slips(run, plan, stiffness, pattern_time, settings.sole, mu)
     if run.fall is not None:
         events += (Event(time=run.fall.time, kind="fall", signal=run.fall.body, detail=run.fall.cause),)

@@ -157,19 +157,19 @@ def test_shipped_waist_passes(tmp_path, capsys):
 
 
 def test_shipped_double_support_fails_at_the_feet_of_its_com_step(tmp_path, capsys):
-    """com-shift fails only at the feet, so verify exits 1: its left sole would lift (test_verify_legs,
-    docs/contact.md). In both scenarios the soles spin from the start (the operating point's least-‖τ‖
-    split twists them by ±21.5 N m), by micro-slips of micrometres the scenario file's max_spin_slip
-    (0.1 mm) accepts: foot_spin passes and hip-push passes."""
+    """Both scenarios fail only at the feet, so verify exits 1: com-shift's left sole would lift
+    (test_verify_legs, docs/contact.md), and in both the soles spin from the start (the operating point's
+    least-‖τ‖ split twists them by ±21.5 N m) and would creep millimetres — past the scenario's
+    max_spin_slip — through the design's LQR, which hardly holds the motors in the chain's twist direction."""
     gains = design("ccub-legs-double-support", tmp_path / "legs-double-gains.json")
     rc = main(["verify", str(gains), "--no-plots"])
     out = capsys.readouterr().out
     assert rc == 1, f"the com-shift scenario's feet would not hold:\n{out}"
-    assert "scenario hip-push: pass" in out and "scenario com-shift: FAIL" in out, out
+    assert "scenario hip-push: FAIL" in out and "scenario com-shift: FAIL" in out, out
     failing = [line for line in out.splitlines() if line.strip().startswith("FAIL")]
     assert failing and all(line.split()[1].startswith("foot_") for line in failing), "\n".join(failing)
     names = {line.split()[1].rstrip(":") for line in failing}
-    assert "foot_lift[l_sole]" in names and not any(n.startswith("foot_spin") for n in names), "\n".join(failing)
+    assert names >= {"foot_spin[r_sole]", "foot_spin[l_sole]", "foot_lift[l_sole]"}, "\n".join(failing)
 
 
 def test_shipped_dance_passes_with_its_soles_regulated_and_its_motion_fed_forward(tmp_path, capsys):

@@ -342,8 +342,9 @@ def test_shipped_double_support_design_on_full_nonlinear_legs_and_its_feet(doubl
     (about 124 N): the left foot would lift at t ≈ 0.055 s (issue 13; docs/contact.md). And in both
     scenarios the soles turn about their normals from the start: the operating point's least-‖τ‖
     split twists them by about ±21.5 N m, more than friction over a 0.14 × 0.07 m sole holds
-    (docs/contact.md, "The yaw moment"), by micro-slips the scenario file's max_spin_slip accepts
-    (the turn that relieves the twist: "How far a spinning sole turns")."""
+    (docs/contact.md, "The yaw moment"), and the turn that relieves the twist through this LQR, which
+    hardly holds the motors in the chain's twist direction, is millimetres: past the scenario file's
+    max_spin_slip, foot_spin fails ("How far a spinning sole turns")."""
     from compliantctl.contact import SolePolygon, contact_wrench_cone
     from compliantctl.verifier import load_target
     from compliantctl.verify import verify_target
@@ -355,8 +356,10 @@ def test_shipped_double_support_design_on_full_nonlinear_legs_and_its_feet(doubl
         others = [c for c in run.verdict.failures if not c.name.startswith("foot_")]
         assert not others, f"{run.definition.name} failed on the full nonlinear legs: {others}"
     runs = {run.definition.name: run for run in result.runs}
-    # hip-push passes: its only contact events are spins, micro-slips the design's verify file accepts
-    assert not runs["hip-push"].verdict.failures, runs["hip-push"].verdict.failures
+    # hip-push: its only contact events are spins, and they fail foot_spin: the turn that relieves them
+    # through this LQR's soft twist direction is millimetres (below)
+    assert {c.name for c in runs["hip-push"].verdict.failures} == {"foot_spin[r_sole]", "foot_spin[l_sole]"}, \
+        runs["hip-push"].verdict.failures
     assert all(e.kind == "spin" for f in runs["hip-push"].metrics.foot_contact.feet for e in f.events)
     # the first spin is the rest's: the closing sole's event at t = 0 by the yaw moment of the operating
     # point's static split (the legs room's closing_wrench) beyond the sole cone's limit for its force
@@ -371,20 +374,26 @@ def test_shipped_double_support_design_on_full_nonlinear_legs_and_its_feet(doubl
     (violation,) = first.violations
     assert violation.amount == pytest.approx(excess, rel=1e-3)
     # the turn that relieves it (contact.spin_slip): the excess over the chain's twist stiffness at the
-    # operating point (the closure Jacobian there, the drives' stiffness at their holding torques)
+    # operating point (the closure Jacobian there, the drives' stiffness at their holding torques, the
+    # motors under the LQR: the softest over the band, legs.servo_stiffness)
     from compliantctl.legs.closure_stiffness import joint_stiffness_matrix, sole_twist_stiffness
+    from compliantctl.legs.servo_stiffness import DEFAULT_BAND, model_sensitivity, servo_joint_stiffness
     from compliantctl.legs.support import closure_jacobian, stance_basis, welded_configuration
     from compliantctl.verify.checks.metrics import foot_contact_checks
     params, op = target.model.params, target.model.operating_point
     eng = params.engine()
     q = welded_configuration(eng, np.asarray(op.joint_angles), params.support.stance_frame)
     j2 = closure_jacobian(eng, q, params.support, stance_basis(eng, q, params.support.stance_frame))
-    k_yaw = sole_twist_stiffness(-j2.T, joint_stiffness_matrix(params.actuators, params.joint_names, op.motor_torques))
-    assert left_push.spin_slip.angle[0] == pytest.approx(np.sign(closing[5]) * excess / k_yaw, rel=1e-2)
-    # micrometres at the rim; a spec that accepts that much passes foot_spin, the default (0) does not
+    sens, feed = model_sensitivity(target.model, tuple(target.controller.measurements))
+    k_yaw = min(sole_twist_stiffness(-j2.T, servo_joint_stiffness(target.controller, sens, params, op.motor_torques, f,
+                                                                  feedthrough=feed)) for f in DEFAULT_BAND)
+    held = sole_twist_stiffness(-j2.T, joint_stiffness_matrix(params.actuators, params.joint_names, op.motor_torques))
+    assert k_yaw < 0.01 * held, "this LQR hardly holds the motors in the twist direction"
+    assert left_push.spin_slip.angle[0] == pytest.approx(np.sign(closing[5]) * excess / k_yaw, rel=2e-2)
+    # millimetres at the rim; a spec that accepts that much passes foot_spin, the default (0) does not
     feet_push = runs["hip-push"].metrics.foot_contact
     rim = max(f.spin_slip.rim_path for f in feet_push.feet)
-    assert 0 < rim < 1e-3, rim
+    assert 1e-3 < rim < 2e-2, rim
     spin_checks = lambda limit: {c.name: c.passed for c in foot_contact_checks(feet_push, max_spin_slip=limit)
                                  if c.name.startswith("foot_spin")}
     assert not any(spin_checks(0.0).values()) and all(spin_checks(1.01 * rim).values())

@@ -22,7 +22,7 @@ along the walk against 8400 N m/rad per harmonic drive.
 
 With ``joint_stiffness`` the gears' alone the motors are held (exact at zero frequency, where a
 servo's integrators hold them); a complex K_j(jω) puts the motors under their servo in series
-(:mod:`compliantctl.verify.servo_compliance`, which the walk's estimate uses). Neglected: gravity's stiffness on
+(:mod:`compliantctl.legs.servo_stiffness`, which the walk's estimate uses). Neglected: gravity's stiffness on
 the chain's free motions (m g h ≈ 2 % of the drives'), the links' and the soles' own compliance
 (both would make K_yaw smaller). Used by :mod:`compliantctl.contact.spin_slip` to turn a welded
 run's spins into the turn that would relieve them.

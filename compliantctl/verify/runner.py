@@ -17,6 +17,7 @@ from typing import Any, Callable
 from .._summary import compact_repr
 from .checks.metrics import ScenarioMetrics, Verdict, judge, scenario_metrics
 from ..legs.model import LegsModel
+from ..legs.servo_stiffness import model_sensitivity
 from .engine.nonlinear_plant import nonlinear_plant
 from .scenarios.against_model import apply_parameter_changes, check_signal_names
 from .scenarios.definition import ScenarioDefinition, VerifyTable, same_field_value
@@ -117,6 +118,16 @@ def _foot_check_spring_laws(model: Any, definition: ScenarioDefinition, scenario
     return tuple(nonlinear_plant(model, scenario.nonlinearities, step=trajectory.step or controller.Ts).springs)
 
 
+def _foot_check_servo(model: Any, definition: ScenarioDefinition, controller: Any) -> tuple | None:
+    """The controller and its measurements' sensitivity to the motor angles, for a double-support legs
+    run's spin estimate with the motors under the servo (:func:`compliantctl.legs.servo_stiffness.model_sensitivity`);
+    None for any other run or one whose spec does not judge the feet."""
+    if not isinstance(model, LegsModel) or definition.spec.friction_coefficient is None \
+            or model.params.support.closing_frame is None:
+        return None
+    return (controller,) + model_sensitivity(model, tuple(controller.measurements))
+
+
 #: The last scenario simulated: (its definition's fields but the parameter changes, the scenario).
 _LAST_SCENARIO: list[tuple[tuple, Scenario]] = []
 
@@ -192,7 +203,8 @@ def run_scenario(model: Any, controller: Any, definition: ScenarioDefinition, *,
     metrics = scenario_metrics(trajectory, changed, definition, torque_limit=definition.spec.torque_limit,
                                linear=lin, tracked=tuple(controller.references),
                                spring_laws=_foot_check_spring_laws(changed, definition, scenario, trajectory,
-                                                                   controller))
+                                                                   controller),
+                               servo=_foot_check_servo(changed, definition, controller))
     return ScenarioRun(definition=definition, model=changed, trajectory=trajectory, linear=lin, metrics=metrics,
                        verdict=judge(metrics, definition.spec))
 
@@ -217,4 +229,3 @@ def verify_target(target: VerificationTarget, *, linear: bool = True, backend: s
     runs = tuple(run_scenario(target.model, target.controller, s, linear=linear, backend=backend)
                  for s in target.verify.scenarios)
     return VerificationResult(target=target, runs=runs)
-

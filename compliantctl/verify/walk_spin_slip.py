@@ -7,7 +7,7 @@ estimates the turn along the run with the play operator of :mod:`compliantctl.co
 through the chain's twist stiffness K_yaw (:func:`compliantctl.legs.closure_stiffness.sole_twist_stiffness`)
 from the sole plan's torque map T at the pattern's phase τ(t) and the drives' tangent stiffness
 at the pattern's spring torques in series with their motors under the walk's servo
-(:mod:`compliantctl.verify.servo_compliance`), the softest over 0.05 … 200 Hz: a turn relieved
+(:mod:`compliantctl.legs.servo_stiffness`), the softest over 0.05 … 200 Hz: a turn relieved
 through the servo's yielding motors needs that much more, and the integrators' later return of
 the motors only relieves the sole further. Both soles turn relative to each other through
 the same chain, so each is estimated with the same K and its own limits; the relief one sole's
@@ -22,8 +22,7 @@ import numpy as np
 
 from ..contact import SolePolygon, YawSlip, contact_wrench_cone, spin_slip_of_wrenches
 from ..hybrid.support_split import SolePlan
-from ..legs.closure_stiffness import joint_stiffness_matrix, sole_twist_stiffness
-from .servo_compliance import DEFAULT_BAND, motor_side_impedance, servo_joint_stiffness
+from ..legs.servo_stiffness import DEFAULT_BAND, twist_stiffness_series
 
 __all__ = ["twist_stiffness_along", "walk_spin_slips"]
 
@@ -40,10 +39,10 @@ def twist_stiffness_along(plan: SolePlan, pattern, params, *, servo=None, band=D
         Its ``gearbox_torques`` (N, n) [N m] (the drives' stiffness there), the plant's joint order.
     params : compliantctl.legs.linearize.LegsParams
         The legs (their actuators).
-    servo : tuple (DiscreteController, sequence of int), optional
-        The servo and each drive's motor-angle measurement among its inputs (−1: none): the
-        motors then yield under it (:mod:`compliantctl.verify.servo_compliance`) and K_yaw is the
-        least over ``band``; without it the motors are held (the gears alone).
+    servo : tuple (DiscreteController, ndarray, ndarray or None), optional
+        (SI) The servo, its measurements' sensitivity to the motor angles and their feedthrough
+        (:func:`compliantctl.legs.servo_stiffness.twist_stiffness_series`); without it the
+        motors are held (the gears alone).
     band : sequence of float, optional
         Frequencies [Hz] (default 0.05 … 200 Hz, 9 points).
     stride : int, optional
@@ -58,22 +57,7 @@ def twist_stiffness_along(plan: SolePlan, pattern, params, *, servo=None, band=D
     names = tuple(params.joint_names)
     cols = [tuple(pattern.joint_names).index(j) for j in names]
     torques = np.asarray(pattern.gearbox_torques, dtype=float)[:, cols]
-    n = len(plan.time)
-    if servo is None:
-        return np.array([sole_twist_stiffness(plan.torque_map[k],
-                                              joint_stiffness_matrix(params.actuators, names, torques[k]))
-                         for k in range(n)])
-    controller, rows = servo
-    picked = np.unique(np.append(np.arange(0, n, max(int(stride), 1)), n - 1))
-    impedances = [motor_side_impedance(controller, rows, params, f) for f in band]
-    values = np.array([min(sole_twist_stiffness(plan.torque_map[k],
-                                                servo_joint_stiffness(controller, rows, params, torques[k], f,
-                                                                      impedance=z))
-                           for f, z in zip(band, impedances)) for k in picked])
-    finite = np.isfinite(values)
-    out = np.interp(np.arange(n), picked[finite], values[finite]) if np.any(finite) else np.full(n, np.inf)
-    out[picked[~finite]] = np.inf
-    return out
+    return twist_stiffness_series(plan.torque_map, torques, params, servo=servo, band=band, stride=stride)
 
 
 def walk_spin_slips(run, plan: SolePlan, stiffness: np.ndarray, pattern_time: np.ndarray, sole: SolePolygon,

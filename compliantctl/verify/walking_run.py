@@ -76,6 +76,7 @@ from .scenarios.against_model import apply_parameter_changes
 from .scenarios.definition import ScenarioDefinition, error_limit
 from .scenarios.scenario import HybridOptions, NonlinearOptions, SensorOptions, sample_count
 from .touchdown_timing import PhaseClock
+from ..legs.servo_stiffness import motor_sensitivity
 from .walk_spin_slip import twist_stiffness_along, walk_spin_slips
 
 __all__ = ["JointServo", "WalkingTrajectory", "WalkingMetrics", "TouchdownLoad", "run_walking", "walking_metrics",
@@ -848,7 +849,8 @@ def run_walking(model: LegsModel, controller: Any, definition: ScenarioDefinitio
     pattern_time = np.array(np.atleast_1d(servo.pattern_time(run.time)), dtype=float)
     if plan is None:     # the torque map alone (the pattern's own split): the chain's twist stiffness
         plan = split_with_sole_plan(pattern, model.params, foot, mu=mu, margin=opts.split_margin, admissible=False)[1]
-    stiffness = twist_stiffness_along(plan, pattern, params, servo=(controller, servo.motor_measurements()))
+    sensitivity = motor_sensitivity(servo.motor_measurements(), len(controller.measurements))
+    stiffness = twist_stiffness_along(plan, pattern, params, servo=(controller, sensitivity, None))
     slips = walk_spin_slips(run, plan, stiffness, pattern_time, settings.sole, mu)
     if run.fall is not None:
         events += (Event(time=run.fall.time, kind="fall", signal=run.fall.body, detail=run.fall.cause),)

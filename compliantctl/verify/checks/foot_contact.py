@@ -63,7 +63,7 @@ from ...contact.spin_slip import YawSlip, spin_slip_of_wrenches
 from ...contact.wrench_cone import contact_wrench_cone
 from ...errors import ScenarioError
 from ...legs.actuators import transmission_matrix
-from ...legs.closure_stiffness import joint_stiffness_matrix, sole_twist_stiffness
+from ...legs.servo_stiffness import twist_stiffness_series
 from ...legs.support import closure_jacobian, stance_basis
 from ...walking.multibody import contact_wrench
 from ...walking.patterns import FootGeometry
@@ -364,7 +364,7 @@ def foot_contact(name: str, time, force, moment, sole: SolePolygon, mu: float, *
 
 def foot_contact_metrics(signals, model, *, mu: float, foot: FootGeometry | None = None,
                          motion: WeldedMotion | None = None,
-                         spring_laws: Mapping[str, Any] | None = None) -> FootContactMetrics:
+                         spring_laws: Mapping[str, Any] | None = None, servo=None) -> FootContactMetrics:
     """Each welded sole's ground wrench over a legs run, judged against its sole and μ.
 
     Parameters
@@ -384,6 +384,11 @@ def foot_contact_metrics(signals, model, *, mu: float, foot: FootGeometry | None
         The run's motion if already rebuilt (:func:`~compliantctl.verify.checks.contact_zmp.welded_motion`).
     spring_laws : mapping of str to SpringLaw, optional
         The run's nonlinear springs by name, for the double-support torques (:func:`run_joint_torques`).
+    servo : tuple (DiscreteController, ndarray, ndarray), optional
+        (SI) The run's controller with its measurements' sensitivity to the motor angles and their
+        feedthrough (:func:`compliantctl.legs.servo_stiffness.model_sensitivity`): in double support the
+        turn that would relieve a sole's spins is then estimated with the motors yielding under it
+        (:func:`~compliantctl.legs.servo_stiffness.twist_stiffness_series`); without it they are held.
 
     Returns
     -------
@@ -411,20 +416,26 @@ def foot_contact_metrics(signals, model, *, mu: float, foot: FootGeometry | None
     if closing is not None:
         forces[closing], moments[closing] = np.zeros((n, 3)), np.zeros((n, 3))
     residual = 0.0
-    twist = None if closing is None else np.zeros(n)
     actuators, names = model.params.actuators, tuple(model.params.joint_names)
     transmission = transmission_matrix(actuators, names)
+    maps, springs = [], []
     for k in range(n):
         w = sole_wrenches(engine, motion.configurations[k], motion.velocities[k], motion.accelerations[k], support,
                           joint_torques=None if tau is None else tau[k])
         forces[stance][k], moments[stance][k] = w.stance
         if closing is not None:
             forces[closing][k], moments[closing][k] = w.closing
-            # the chain's twist stiffness at the closing sole, motors held (legs.closure_stiffness), its
-            # drives at their spring torques τ_s = R⁻ᵀ τ (the bearings' damping and the loads neglected there)
-            springs = np.linalg.solve(transmission.T, tau[k])
-            twist[k] = sole_twist_stiffness(-w.closure_jacobian.T, joint_stiffness_matrix(actuators, names, springs))
+            # the torque map −J_2ᵀ and the drives' spring torques τ_s = R⁻ᵀ τ (the bearings' damping and the
+            # loads neglected there) for the chain's twist stiffness at the closing sole
+            maps.append(-w.closure_jacobian.T)
+            springs.append(np.linalg.solve(transmission.T, tau[k]))
         residual = max(residual, w.residual)
+    # with the servo the motors yield under it (legs.servo_stiffness: the softest chain over its band),
+    # without it they are held
+    # (every 20 ms of the run, interpolated between: the posture moves slowly)
+    every = max(1, int(round(0.02 / float(np.median(np.diff(motion.time)))))) if n > 1 else 1
+    twist = None if closing is None else twist_stiffness_series(np.array(maps), np.array(springs), model.params,
+                                                                servo=servo, stride=every)
     feet = []
     for name in forces:
         sole = SolePolygon.rectangle(foot.length, foot.width, center_offset=foot.center_offset, name=name)

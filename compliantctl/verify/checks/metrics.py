@@ -800,8 +800,8 @@ def divergence_time(signals: Any, model: Any) -> float | None:
 
 
 def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, torque_limit: str = "peak",
-                     linear: Any = None, tracked: Sequence[str] = (), spring_laws: Sequence[Any] = ()
-                     ) -> ScenarioMetrics:
+                     linear: Any = None, tracked: Sequence[str] = (), spring_laws: Sequence[Any] = (),
+                     servo: Any = None) -> ScenarioMetrics:
     """Every metric of one run.
 
     Parameters
@@ -827,6 +827,10 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
         foot-contact check of a double-support legs run evaluates its spring torques on them
         (:func:`~compliantctl.verify.checks.foot_contact.run_joint_torques`); without them the
         springs count as linear.
+    servo : tuple (DiscreteController, ndarray, ndarray), optional
+        (SI) The run's controller, its measurements' sensitivity to the motor angles and feedthrough, for
+        the double-support soles' spin estimate with the motors under it
+        (:func:`~compliantctl.verify.checks.foot_contact.foot_contact_metrics`).
 
     Returns
     -------
@@ -936,7 +940,7 @@ def scenario_metrics(signals: Any, model: Any, scenario: ScenarioDefinition, *, 
         if spec.friction_coefficient is not None:
             laws = {law.name: law for law in spring_laws}
             feet = foot_contact_metrics(signals, model, mu=spec.friction_coefficient, foot=foot, motion=motion,
-                                        spring_laws=laws)
+                                        spring_laws=laws, servo=servo)
     return ScenarioMetrics(scenario=scenario.name, duration=float(scenario.duration), stability=stability,
                            steps=tuple(steps), tracking=tuple(tracking), torques=tuple(torques),
                            currents=tuple(currents), saturation=tuple(saturation), linear=tuple(deviations),

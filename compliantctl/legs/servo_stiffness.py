@@ -1,0 +1,246 @@
+"""How much the servos let the motors yield: the drives' stiffness with the motor side under the gain file's servo.
+
+A drive's gear spring k_s (its tangent at the spring torque) sits between the link and the
+motor, and the motor is held by the servo, not by the ground: under a change Δτ_s of the spring
+torque the motor moves by Z_m⁻¹ Δτ_s, with the motor side's dynamic stiffness (drive space, the
+links held)
+
+.. math::
+
+    Z_m(j\\omega) = \\mathrm{diag}\\big(J_m s^2 + (B_{mm} + N^2 K_t K_b / R_m)\\, s\\big)
+      - \\mathrm{diag}(g_V)\\, G_m(e^{j\\omega T_s})\\, e^{-j\\omega T_s (d + 1/2)}, \\qquad s = j\\omega
+
+(J_m, B_mm the rotor's reflected inertia and damping, the back-EMF's damping with a voltage drive,
+g_V = N K_t / R_m the torque per volt — 1 with torque commands —, G_m the controller's transfer
+from the motor-angle measurements to its commands, d its computation delay in samples and half a
+sample for the hold). The drive is then the spring in series with it,
+K_s,eff = (diag(1/k_s) + Z_m⁻¹)⁻¹, and the joints' stiffness K_j = Rᵀ K_s,eff R. The servo's
+integrators make Z_m infinite at zero frequency (K_s,eff = k_s there: the motors held) and the
+rotors' inertia makes it large at high frequency; in between the servo's proportional stiffness
+is of the gear's order (on the cCub walk's per-joint servo: |K_s,eff| / k_s falls to 0.49–0.58
+between 0.5 and 5 Hz for the harmonic drives, 0.96 for the series-elastic ankle pitches).
+
+G_m is the controller's response to its measurements times their sensitivity S to the motor
+angles with the links held (:func:`motor_sensitivity` for encoders, :func:`model_sensitivity` from
+the linear legs model for any measurement: a sole's force/torque sensor feels the spring torques,
+the joint encoders and the centre of mass nothing). The joint encoders' share of a turn — the links'
+deflection, micro-radians against a 14-bit joint encoder's 3.8e-4 rad count — is left out.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from ..errors import ParameterError
+from .actuators import transmission_matrix
+from .closure_stiffness import joint_stiffness_matrix, sole_twist_stiffness
+
+__all__ = ["motor_side_impedance", "servo_joint_stiffness", "motor_sensitivity", "model_sensitivity",
+           "twist_stiffness_series", "DEFAULT_BAND"]
+
+#: Frequencies over which a sole's turn takes the softest of the chain's stiffness [Hz].
+DEFAULT_BAND = tuple(float(f) for f in np.geomspace(0.05, 200.0, 9))
+
+
+def motor_side_impedance(controller, sensitivity, params, frequency: float, *, feedthrough=None) -> np.ndarray:
+    """Z_m(jω) (module docstring): each drive's motor-side stiffness under the servo, the links held.
+
+    Parameters
+    ----------
+    controller : DiscreteController
+        Its first n_y inputs are its measurements; its outputs the drives' commands in the plant's
+        joint order [V or N m].
+    sensitivity : array_like, shape (n_y, n)
+        S: each measurement's change per radian of each drive's motor angle with the links held
+        [its unit per rad] — a motor encoder's row a unit vector, a joint encoder's or the centre
+        of mass's zero, a sole's force/torque sensor's the spring torques' share
+        (:func:`model_sensitivity`).
+    params : compliantctl.legs.linearize.LegsParams
+        The legs (their drives; ``electrical`` "torque" for torque commands).
+    frequency : float
+        f [Hz] (> 0).
+    feedthrough : array_like, shape (n_y, n), optional
+        D_y: each measurement's change per command [its unit per V or N m] (the sensor feels the
+        command at once); the loop y = S θm + D_y u, u = G y is closed at ω.
+
+    Returns
+    -------
+    ndarray of complex, shape (n, n)
+        [N m/rad] in drive space: the spring torque per radian of motor angle.
+    """
+    if not frequency > 0:
+        raise ParameterError(f"motor-side impedance: frequency {frequency!r} Hz; expected > 0")
+    drives = [a.drive for a in params.actuators]
+    n = len(drives)
+    a, b = np.asarray(controller.A, float), np.asarray(controller.B, float)
+    c, d = np.asarray(controller.C, float), np.asarray(controller.D, float)
+    sens = np.asarray(sensitivity, dtype=float)
+    ny = sens.shape[0] if sens.ndim == 2 else -1
+    if c.shape[0] != n or sens.ndim != 2 or sens.shape[1] != n or ny > d.shape[1]:
+        raise ParameterError(f"motor-side impedance: {c.shape[0]} controller outputs, a sensitivity of shape "
+                             f"{sens.shape} and {d.shape[1]} controller inputs for {n} drives; expected {n} outputs "
+                             f"and ({'n_y'}, {n}) with n_y at most the inputs")
+    w = 2 * np.pi * float(frequency)
+    ts = float(controller.Ts)
+    z = np.exp(1j * w * ts)
+    voltage = params.electrical != "torque"
+    gain = np.array([dr.voltage_gain if voltage else 1.0 for dr in drives])
+    damping = np.array([dr.viscous_damping + (dr.back_emf_damping if voltage else 0.0) for dr in drives])
+    inertia = np.array([dr.rotor_inertia for dr in drives])
+    # the controller's response to its measurements at ω, with its delay and half a sample of hold
+    response = d[:, :ny].astype(complex)
+    if a.size:
+        response = response + c @ np.linalg.solve(z * np.eye(a.shape[0]) - a, b[:, :ny])
+    response *= np.exp(-1j * w * ts * (int(controller.delay_steps) + 0.5))
+    if feedthrough is None:
+        g = response @ sens
+    else:
+        ff = np.asarray(feedthrough, dtype=float)
+        if ff.shape != (ny, n):
+            raise ParameterError(f"motor-side impedance: feedthrough of shape {ff.shape}; expected ({ny}, {n})")
+        g = np.linalg.solve(np.eye(n) - response @ ff, response @ sens)
+    s = 1j * w
+    return np.diag(inertia * s ** 2 + damping * s) - gain[:, None] * g
+
+
+def motor_sensitivity(motor_rows: Sequence[int], measurements: int) -> np.ndarray:
+    """S for a servo that measures motor encoders (and joint encoders, which a held link leaves still).
+
+    Parameters
+    ----------
+    motor_rows : sequence of int, length n
+        Each drive's motor-angle measurement among the controller's inputs (−1: not measured) [-].
+    measurements : int
+        n_y [-].
+
+    Returns
+    -------
+    ndarray, shape (n_y, n)
+        [-]: ones where a measurement is a drive's motor angle.
+    """
+    sens = np.zeros((int(measurements), len(motor_rows)))
+    for i, row in enumerate(motor_rows):
+        if row >= 0:
+            sens[row, i] = 1.0
+    return sens
+
+
+def model_sensitivity(model, measurements: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """S and D_y of a controller's measurements from the linear legs model's output rows (links held).
+
+    Each measurement y = c·x + d·u of the model (:meth:`~compliantctl.plants.model.CompliantModel.signals`);
+    with the links (the independent coordinates) held only its motor-angle columns ``theta_m_<joint>``
+    move it, and its command columns are the feedthrough.
+
+    Parameters
+    ----------
+    model : LegsModel
+        The model the controller measures (its states ``theta_m_<joint>`` per drive).
+    measurements : sequence of str
+        The controller's measurements, in its input order.
+
+    Returns
+    -------
+    sensitivity : ndarray, shape (n_y, n)
+        [its unit per rad].
+    feedthrough : ndarray, shape (n_y, n)
+        [its unit per V or N m].
+    """
+    names = tuple(model.params.joint_names)
+    states = list(model.state_names)
+    missing = [j for j in names if f"theta_m_{j}" not in states]
+    if missing:
+        raise ParameterError(f"model sensitivity: the model has no motor-angle state for {missing}")
+    cols = [states.index(f"theta_m_{j}") for j in names]
+    rows = model.signals(tuple(measurements))
+    ncmd = len(model.command_names)
+    if ncmd != len(names):
+        raise ParameterError(f"model sensitivity: {ncmd} commands for {len(names)} drives")
+    sens = np.array([np.asarray(rows[m].c, float)[cols] for m in measurements])
+    feed = np.array([np.asarray(rows[m].d, float)[:ncmd] for m in measurements])
+    return sens, feed
+
+
+def servo_joint_stiffness(controller, sensitivity, params, spring_torques, frequency: float, *,
+                          feedthrough=None, impedance: np.ndarray | None = None) -> np.ndarray:
+    """K_j(jω) = Rᵀ (diag(1/k_s) + Z_m⁻¹)⁻¹ R: the joints' stiffness with the motors under the servo.
+
+    Parameters
+    ----------
+    controller : DiscreteController
+        As :func:`motor_side_impedance`.
+    sensitivity : array_like, shape (n_y, n)
+        S, as :func:`motor_side_impedance` [its unit per rad].
+    params : compliantctl.legs.linearize.LegsParams
+        As :func:`motor_side_impedance`.
+    spring_torques : array_like, shape (n,)
+        Each drive's spring torque [N m] (its gear's tangent stiffness there).
+    frequency : float
+        f [Hz] (> 0).
+    feedthrough : array_like, shape (n_y, n), optional
+        D_y, as :func:`motor_side_impedance` [its unit per V or N m].
+    impedance : ndarray of complex, shape (n, n), optional
+        Z_m(jω) already computed at ``frequency`` [N m/rad] (it does not depend on the torques).
+
+    Returns
+    -------
+    ndarray of complex, shape (n, n)
+        [N m/rad], joint space.
+    """
+    names = tuple(params.joint_names)
+    tau = np.asarray(spring_torques, dtype=float)
+    k = np.array([act.stiffness_at(float(t)) for act, t in zip(params.actuators, tau)])
+    zm = motor_side_impedance(controller, sensitivity, params, frequency, feedthrough=feedthrough) \
+        if impedance is None else impedance
+    drive = np.linalg.inv(np.diag(1.0 / k) + np.linalg.inv(zm))
+    r = transmission_matrix(params.actuators, names)
+    return r.T @ drive @ r
+
+
+def twist_stiffness_series(torque_maps, spring_torques, params, *, servo=None, band=DEFAULT_BAND,
+                           stride: int = 4) -> np.ndarray:
+    """K_yaw of the closing sole along a run (:func:`compliantctl.legs.closure_stiffness.sole_twist_stiffness`).
+
+    Parameters
+    ----------
+    torque_maps : array_like, shape (N, n, 6)
+        T at each sample [N m per N, N m per N m].
+    spring_torques : array_like, shape (N, n)
+        Each drive's spring torque there [N m] (its gear's tangent stiffness).
+    params : compliantctl.legs.linearize.LegsParams
+        The legs (their actuators, drives, electrical model).
+    servo : tuple (DiscreteController, ndarray, ndarray or None), optional
+        (SI) The servo, its measurements' sensitivity S to the motor angles and their feedthrough D_y
+        (:func:`motor_side_impedance`): the motors then yield under it and K_yaw is the least
+        magnitude over ``band``; without it the motors are held (the gears alone).
+    band : sequence of float, optional
+        Frequencies [Hz] (default 0.05 … 200 Hz, 9 points).
+    stride : int, optional
+        With a servo, K_yaw is computed every ``stride`` samples and interpolated between [-].
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        [N m/rad] (``inf`` where T is rank-deficient).
+    """
+    maps = np.asarray(torque_maps, dtype=float)
+    torques = np.asarray(spring_torques, dtype=float)
+    names = tuple(params.joint_names)
+    n = maps.shape[0]
+    if torques.shape[0] != n:
+        raise ParameterError(f"twist stiffness: {n} torque maps and {torques.shape[0]} rows of spring torques")
+    if servo is None:
+        return np.array([sole_twist_stiffness(maps[k], joint_stiffness_matrix(params.actuators, names, torques[k]))
+                         for k in range(n)])
+    controller, sens, feed = servo
+    picked = np.unique(np.append(np.arange(0, n, max(int(stride), 1)), n - 1))
+    impedances = [motor_side_impedance(controller, sens, params, f, feedthrough=feed) for f in band]
+    values = np.array([min(sole_twist_stiffness(maps[k], servo_joint_stiffness(controller, sens, params, torques[k], f,
+                                                                               impedance=z))
+                           for f, z in zip(band, impedances)) for k in picked])
+    finite = np.isfinite(values)
+    out = np.interp(np.arange(n), picked[finite], values[finite]) if np.any(finite) else np.full(n, np.inf)
+    out[picked[~finite]] = np.inf
+    return out

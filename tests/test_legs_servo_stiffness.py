@@ -1,10 +1,11 @@
 """The drives' stiffness with their motors under the servo (compliantctl.legs.servo_stiffness).
 
-Independent source: a time-domain simulation of one cCub drive (RK4 on the rotor, the gear spring
-to a link moved sinusoidally, a discrete PI servo on the motor angle with its hold and one sample
-of delay) whose steady spring-torque amplitude per link amplitude must be |K_s,eff(jω)|; the
-limits of the formula (the motors held at zero frequency by an integrator, the rotor's inertia at
-high frequency).
+Independent source: a time-domain simulation of cCub drives (RK4 on the rotors, each gear spring
+to a link moved sinusoidally, a discrete servo with its hold and one sample of delay — a PI on one
+motor angle, and on two a coupled one that also feeds back a sensor feeling both springs and the
+commands) whose steady spring-torque amplitudes per link amplitude must be |K_j(jω) v|; the limits
+of the formula (the motors held at zero frequency by an integrator, the rotor's inertia at high
+frequency).
 """
 
 from __future__ import annotations

@@ -81,7 +81,7 @@ def motor_side_impedance(controller, sensitivity, params, frequency: float, *, f
     if c.shape[0] != n or sens.ndim != 2 or sens.shape[1] != n or ny > d.shape[1]:
         raise ParameterError(f"motor-side impedance: {c.shape[0]} controller outputs, a sensitivity of shape "
                              f"{sens.shape} and {d.shape[1]} controller inputs for {n} drives; expected {n} outputs "
-                             f"and ({'n_y'}, {n}) with n_y at most the inputs")
+                             f"and (n_y, {n}) with n_y at most the inputs")
     w = 2 * np.pi * float(frequency)
     ts = float(controller.Ts)
     z = np.exp(1j * w * ts)
@@ -164,7 +164,7 @@ def model_sensitivity(model, measurements: Sequence[str]) -> tuple[np.ndarray, n
 
 
 def servo_joint_stiffness(controller, sensitivity, params, spring_torques, frequency: float, *,
-                          feedthrough=None, impedance: np.ndarray | None = None) -> np.ndarray:
+                          feedthrough=None) -> np.ndarray:
     """K_j(jω) = Rᵀ (diag(1/k_s) + Z_m⁻¹)⁻¹ R: the joints' stiffness with the motors under the servo.
 
     Parameters
@@ -181,22 +181,26 @@ def servo_joint_stiffness(controller, sensitivity, params, spring_torques, frequ
         f [Hz] (> 0).
     feedthrough : array_like, shape (n_y, n), optional
         D_y, as :func:`motor_side_impedance` [its unit per V or N m].
-    impedance : ndarray of complex, shape (n, n), optional
-        Z_m(jω) already computed at ``frequency`` [N m/rad] (it does not depend on the torques).
 
     Returns
     -------
     ndarray of complex, shape (n, n)
         [N m/rad], joint space.
     """
-    names = tuple(params.joint_names)
+    zm = motor_side_impedance(controller, sensitivity, params, frequency, feedthrough=feedthrough)
+    return _in_series(_spring_compliance(params, spring_torques), np.linalg.inv(zm),
+                      transmission_matrix(params.actuators, tuple(params.joint_names)))
+
+
+def _spring_compliance(params, spring_torques) -> np.ndarray:
+    """1/k_s of each drive's gear at its spring torque [rad/(N m)]."""
     tau = np.asarray(spring_torques, dtype=float)
-    k = np.array([act.stiffness_at(float(t)) for act, t in zip(params.actuators, tau)])
-    zm = motor_side_impedance(controller, sensitivity, params, frequency, feedthrough=feedthrough) \
-        if impedance is None else impedance
-    drive = np.linalg.inv(np.diag(1.0 / k) + np.linalg.inv(zm))
-    r = transmission_matrix(params.actuators, names)
-    return r.T @ drive @ r
+    return np.array([1.0 / act.stiffness_at(float(t)) for act, t in zip(params.actuators, tau)])
+
+
+def _in_series(spring_compliance, motor_compliance, transmission) -> np.ndarray:
+    """K_j = Rᵀ (diag(1/k_s) + Z_m⁻¹)⁻¹ R [N m/rad] from the two compliances in drive space."""
+    return transmission.T @ np.linalg.inv(np.diag(spring_compliance) + motor_compliance) @ transmission
 
 
 def twist_stiffness_series(torque_maps, spring_torques, params, *, servo=None, band=DEFAULT_BAND,
@@ -236,10 +240,14 @@ def twist_stiffness_series(torque_maps, spring_torques, params, *, servo=None, b
                          for k in range(n)])
     controller, sens, feed = servo
     picked = np.unique(np.append(np.arange(0, n, max(int(stride), 1)), n - 1))
-    impedances = [motor_side_impedance(controller, sens, params, f, feedthrough=feed) for f in band]
-    values = np.array([min(sole_twist_stiffness(maps[k], servo_joint_stiffness(controller, sens, params, torques[k], f,
-                                                                               impedance=z))
-                           for f, z in zip(band, impedances)) for k in picked])
+    # Z_m⁻¹ does not depend on the torques: once per frequency; the gears' compliance once per sample
+    motor = [np.linalg.inv(motor_side_impedance(controller, sens, params, f, feedthrough=feed)) for f in band]
+    r = transmission_matrix(params.actuators, names)
+    values = []
+    for k in picked:
+        springs = _spring_compliance(params, torques[k])
+        values.append(min(sole_twist_stiffness(maps[k], _in_series(springs, m, r)) for m in motor))
+    values = np.array(values)
     finite = np.isfinite(values)
     out = np.interp(np.arange(n), picked[finite], values[finite]) if np.any(finite) else np.full(n, np.inf)
     out[picked[~finite]] = np.inf

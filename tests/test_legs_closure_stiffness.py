@@ -16,7 +16,8 @@ import pytest
 from scipy.optimize import minimize
 
 from compliantctl.errors import ParameterError
-from compliantctl.legs.closure_stiffness import joint_stiffness_matrix, sole_compliance, sole_twist_stiffness
+from compliantctl.legs.closure_stiffness import (joint_stiffness_matrix, rotation_screw, sole_compliance,
+                                                sole_motion_stiffness, sole_shear_stiffness, sole_twist_stiffness)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -48,6 +49,50 @@ def test_the_twist_stiffness_is_the_least_energy_that_turns_the_sole_alone():
         assert 2 * res.fun * unit / phi ** 2 == pytest.approx(k_yaw, rel=1e-6), trial
         # holding the other five components stiffens: at least 1 / C_zz (the yaw moment alone)
         assert k_yaw >= 1.0 / sole_compliance(t, k_j)[5, 5] * (1 - 1e-12)
+
+
+def _least_energy(t, k_j, motion):
+    """min ½ δθᵀ K_j δθ over the joint deflections that move the sole by ``motion`` (SLSQP) [units of 8400 N m]."""
+    unit = 8400.0
+    res = minimize(lambda d: 0.5 * d @ k_j @ d / unit, np.linalg.lstsq(t.T, motion, rcond=None)[0],
+                   jac=lambda d: k_j @ d / unit, method="SLSQP",
+                   constraints=[{"type": "eq", "fun": lambda d: t.T @ d - motion, "jac": lambda d: t.T}],
+                   options={"ftol": 1e-14, "maxiter": 500})
+    assert res.success, res.message
+    return res.fun * unit
+
+
+def test_a_tilt_about_an_edge_and_a_slide_take_the_least_energy_that_moves_the_sole_so():
+    """K_s q²/2 for a rotation about a sole's edge line (the screw [p × e; e]) and for slides in the
+    plane, from the general minimiser; the shear stiffness is the softest slide over every direction."""
+    rng = np.random.default_rng(5)
+    for trial in range(4):
+        t = rng.normal(0.0, 0.5, (10, 6))
+        a = rng.normal(0.0, 1.0, (10, 10))
+        k_j = 8400.0 * (np.eye(10) + 0.1 * a @ a.T / 10)
+        # the toe edge of a sole 0.3 m to the right and 0.05 m ahead of the closing sole's origin
+        edge = rotation_screw([0.14, -0.3, 0.0], [0.0, 1.0, 0.0])
+        slides = [np.array([np.cos(a_), np.sin(a_), 0, 0, 0, 0]) for a_ in np.linspace(0, np.pi, 19)]
+        k = sole_motion_stiffness(t, k_j, [edge] + slides)
+        assert 2 * _least_energy(t, k_j, 1e-3 * edge) / 1e-6 == pytest.approx(k[0], rel=1e-6), trial
+        for d, k_d in zip(slides[::6], k[1::6]):
+            assert 2 * _least_energy(t, k_j, 1e-3 * d) / 1e-6 == pytest.approx(k_d, rel=1e-6), trial
+        fine = sole_motion_stiffness(t, k_j, [[np.cos(a_), np.sin(a_), 0, 0, 0, 0]
+                                              for a_ in np.linspace(0, np.pi, 3601)])
+        shear = sole_shear_stiffness(t, k_j)
+        assert shear <= np.min(fine) * (1 + 1e-12)                  # the softest direction, and no softer
+        assert shear == pytest.approx(np.min(fine), rel=1e-5)
+
+
+def test_a_rotation_screw_leaves_its_axis_where_it_is():
+    p, e = np.array([0.09, -0.035, 0.0]), np.array([0.0, 1.0, 0.0])
+    s = rotation_screw(p, 2.5 * e)
+    v, w = s[:3], s[3:]
+    for point in (p, p + 0.07 * e):
+        np.testing.assert_allclose(v + np.cross(w, point), 0.0, atol=1e-15)   # a point of the axis stays
+    assert np.linalg.norm(w) == pytest.approx(1.0)
+    with pytest.raises(ParameterError, match="axis not zero"):
+        rotation_screw(p, np.zeros(3))
 
 
 def test_a_torque_map_without_a_yaw_column_is_rigid_and_bad_input_is_named():

@@ -304,7 +304,7 @@ def test_a_hand_set_unplanned_rotation_fails_foot_contact(target, step_run):
 
 
 def test_the_spins_turn_the_soles_by_the_play_of_their_yaw_moment_and_the_spec_may_accept_them(target, step_run):
-    """The run's estimated turn of each sole (verify.walk_spin_slip) keeps the relieved yaw moment inside
+    """The run's estimated turn of each sole (verify.walk_sole_relief) keeps the relieved yaw moment inside
     the limits of its sole's cone (recomputed here) wherever both soles hold; with a max_spin_slip over
     the estimate the double-support spins leave foot_contact's count for the accepted ones (the other
     events stay), with one under it they count; a spin set by hand in single support always counts."""
@@ -331,7 +331,7 @@ def test_the_spins_turn_the_soles_by_the_play_of_their_yaw_moment_and_the_spec_m
     path = {s: sl.rim_path for s, sl in zip(("r_sole", "l_sole"), tr.spin_slip)}
     assert 0 < max(path.values()) < 1e-3, path          # micrometres, not a millimetre
     before = walking_metrics(tr, step_run.model, definition)
-    assert not before.accepted_spins and any(" spin: " in e for e in before.contact_events)
+    assert not before.accepted_events and any(" spin: " in e for e in before.contact_events)
 
     def judged(limit, run=tr):
         changed = replace(definition, spec=replace(definition.spec, max_spin_slip=limit))
@@ -339,11 +339,11 @@ def test_the_spins_turn_the_soles_by_the_play_of_their_yaw_moment_and_the_spec_m
     wide = judged(2 * max(path.values()))
     double_spins = [e for e in before.contact_events if " spin: " in e
                     and both[min(int(np.searchsorted(h.time, float(e.split()[0]))), len(h.time) - 1)]]
-    assert sorted(wide.accepted_spins) == sorted(double_spins) and double_spins
+    assert sorted(wide.accepted_events) == sorted(double_spins) and double_spins
     assert sorted(wide.contact_events) == sorted(e for e in before.contact_events if e not in double_spins)
     tight = judged(0.5 * min(p for p in path.values() if p > 0))
-    assert len(tight.contact_events) + len(tight.accepted_spins) == len(before.contact_events)
-    assert all(path[e.split()[2]] <= 0.5 * min(p for p in path.values() if p > 0) for e in tight.accepted_spins)
+    assert len(tight.contact_events) + len(tight.accepted_events) == len(before.contact_events)
+    assert all(path[e.split()[2]] <= 0.5 * min(p for p in path.values() if p > 0) for e in tight.accepted_events)
     # a spin set by hand in the single support on the right sole: no closed chain relieves it
     t = 2.0
     i = int(np.searchsorted(h.time, t))
@@ -351,6 +351,59 @@ def test_the_spins_turn_the_soles_by_the_play_of_their_yaw_moment_and_the_spec_m
     hand = ContactEvent(t, "r_sole", "spin", "yaw", "set by hand", ())
     bad = replace(tr, hybrid=replace(h, events=tuple(sorted(h.events + (hand,), key=lambda e: e.time))))
     assert any(e.startswith("2.0000 s r_sole spin") for e in judged(1.0, bad).contact_events)
+
+
+def test_the_slips_and_rolls_slide_and_tilt_the_soles_by_their_excess_and_the_spec_may_accept_them(target, step_run):
+    """The run's estimated slide of each sole (verify.walk_sole_relief) keeps the relieved tangential
+    force within μ f_z wherever both soles hold; its tilt is the centre of pressure's excess moment over
+    the chain's stiffness about that edge (recomputed here from the wrench and the stored stiffness) and
+    lifts the rim by the sole's lever; with max_sole_slip / max_sole_lift over the estimates the
+    double-support slips / rotations leave foot_contact's count for the accepted ones, under them they
+    count."""
+    from dataclasses import replace
+
+    from compliantctl.contact.slide_tilt import sole_levers
+    from compliantctl.hybrid import HybridSettings
+    from compliantctl.verify.walking_run import walking_metrics
+    definition = target.verify.scenarios[0]
+    tr = step_run.trajectory
+    h = tr.hybrid
+    sole = HybridSettings().sole
+    with np.errstate(invalid="ignore"):
+        both = (h.right_force[:, 2] > 0) & (h.left_force[:, 2] > 0)
+    stiff = tr.closure_stiffness
+    for side, (relief, force, moment) in enumerate(zip(tr.reliefs, (h.right_force, h.left_force),
+                                                      (h.right_moment, h.left_moment))):
+        carried = np.hypot(*relief.slide.relieved_force[both].T)
+        assert np.all(carried <= 0.8 * force[both, 2] * (1 + 1e-9) + 1e-9)
+        assert np.allclose(relief.slide.displacement[~both], 0.0) and np.allclose(relief.tilt.lift[~both], 0.0)
+        i = int(np.argmax(relief.tilt.lift))
+        e = int(relief.tilt.edge[i])
+        assert e >= 0 and both[i], "the walk's lightly loaded soles roll over an edge in double support"
+        cop = (-moment[i, 1] / force[i, 2], moment[i, 0] / force[i, 2])
+        excess = force[i, 2] * -sole.edge_distances(cop)[e]
+        k = np.interp(tr.pattern_time[i], stiff.time, stiff.tilt[:, side, e])
+        assert relief.tilt.angle[i] == pytest.approx(excess / k, rel=1e-9)
+        assert relief.tilt.lift[i] == pytest.approx(excess / k * sole_levers(sole)[e], rel=1e-9)
+    before = walking_metrics(tr, step_run.model, definition)
+    lift = {s: v[0] for s, v in before.sole_tilt.items()}
+    slide = {s: v[0] for s, v in before.sole_slide.items()}
+
+    def judged(**limits):
+        return walking_metrics(tr, step_run.model, replace(definition, spec=replace(definition.spec, **limits)))
+
+    def in_double(e):
+        return both[min(int(np.searchsorted(h.time, float(e.split()[0]))), len(h.time) - 1)]
+    for kind, key, sizes in (("rotation", "max_sole_lift", lift), ("slip", "max_sole_slip", slide)):
+        counted = [e for e in before.contact_events if f" {kind}: " in e and in_double(e)]
+        assert counted, f"the short walk {kind}s in double support"
+        wide = judged(**{key: 2 * max(sizes.values())})
+        assert sorted(e for e in wide.accepted_events if f" {kind}: " in e) == sorted(counted)
+        assert sorted(wide.contact_events) == sorted(e for e in before.contact_events if e not in counted)
+        tight = judged(**{key: 0.5 * min(v for v in sizes.values() if v > 0)})
+        assert all(sizes[e.split()[2]] <= 0.5 * min(v for v in sizes.values() if v > 0)
+                   for e in tight.accepted_events)
+        assert len(tight.contact_events) + len(tight.accepted_events) == len(before.contact_events)
 
 
 STANDING = SHORT.split("[verify.spec]")[0].replace('duration = "1.9 s"', 'duration = "4.3 s"') + """[verify.spec]
@@ -417,6 +470,36 @@ def test_wrench_loop_options_are_checked(target):
         HybridOptions(touchdown_adaptation="yes")
     with pytest.raises(ScenarioError, match="touchdown adaptation re-times the sole plan"):
         JointServo(*args, phase=PhaseClock([("left", 2.5)], [2.8]))
+
+
+def test_the_split_plans_with_the_share_of_friction_it_is_given(target):
+    """split_friction: the admissible split's tangential forces inside the pyramid of s μ / √2 and its
+    yaw moments within s μ (W/2) f_z on both soles at every double-support sample (recomputed from the
+    plan's wrenches); with all of μ the least-‖τ‖ split uses more than half of it on a light sole (the
+    reserve is a real change); a share outside (0, 1] is a named error."""
+    from compliantctl.errors import ScenarioError
+    from compliantctl.hybrid.support_split import split_with_sole_plan
+    from compliantctl.verify.checks.contact_zmp import scenario_foot
+    from compliantctl.verify.scenarios.scenario import HybridOptions
+    definition = target.verify.scenarios[0]
+    foot = scenario_foot(definition)
+    pattern = definition.walking_pattern
+    double = np.asarray(pattern.phase).astype(str) == "double"
+    used = {}
+    for share in (1.0, 0.5):
+        plan = split_with_sole_plan(pattern, target.model.params, foot, mu=0.8 * share, margin=0.025)[1]
+        worst = 0.0
+        for w in (plan.right_wrench[double], plan.left_wrench[double]):
+            fz = w[:, 2]
+            assert np.all(np.abs(w[:, :2]) <= 0.8 * share / np.sqrt(2) * fz[:, None] * (1 + 1e-6) + 1e-6), share
+            assert np.all(np.abs(w[:, 5]) <= 0.8 * share * foot.width / 2 * fz * (1 + 1e-6) + 1e-6), share
+            light = fz > 1.0
+            worst = max(worst, float(np.max(np.hypot(w[light, 0], w[light, 1]) / (0.8 * fz[light]))))
+        used[share] = worst
+    assert used[1.0] > 0.6 and used[0.5] <= 0.5 * (1 + 1e-6), used
+    for bad in (0.0, 1.5):
+        with pytest.raises(ScenarioError, match="split_friction"):
+            HybridOptions(split_friction=bad)
 
 
 def test_the_servo_moves_the_sole_plan_to_the_touchdown_phase_by_hand(target):

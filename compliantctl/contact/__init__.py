@@ -22,9 +22,11 @@ from .welded import welded_contact_events
 from .wrench import Admissibility, ContactWrench, Violation, admissibility
 from .wrench_cone import ContactWrenchCone, contact_wrench_cone
 from .spin_slip import YawSlip, spin_slip_of_wrenches, yaw_slip
+from .slide_tilt import EdgeTilt, SoleSlide, edge_tilt, slide_of_wrenches, sole_levers, sole_slide, tilt_of_wrenches
 
 __all__ = ["SolePolygon", "check_friction_coefficient", "ContactWrench", "Violation", "Admissibility", "admissibility",
            "ContactWrenchCone", "contact_wrench_cone", "YawSlip", "yaw_slip", "spin_slip_of_wrenches",
+           "SoleSlide", "sole_slide", "slide_of_wrenches", "EdgeTilt", "edge_tilt", "tilt_of_wrenches", "sole_levers",
            "RigidBody", "BodyState", "Push", "rotation_about", "tilt_angle", "RigidContact", "CompliantContact",
            "StepResult", "ContactRun", "simulate_contact", "holding_wrench", "ContactEvent", "FallCriterion",
            "FallReport", "SupportMode", "support_mode", "welded_contact_events"]

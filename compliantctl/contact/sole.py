@@ -141,12 +141,12 @@ class SolePolygon:
 
         Parameters
         ----------
-        point : array_like, shape (2,)
-            (x, y) in the sole frame [m], e.g. a centre of pressure.
+        point : array_like, shape (2,) or (..., 2)
+            (x, y) in the sole frame [m], e.g. a centre of pressure (or a series of them).
 
         Returns
         -------
-        ndarray, shape (m,)
+        ndarray, shape (m,) or (..., m)
             Entry i: distance from the line through vertices i and i + 1 [m]; all ≥ 0 exactly
             when the point lies in the polygon, and the smallest is then its distance to the
             boundary.
@@ -154,7 +154,7 @@ class SolePolygon:
         pts = self.vertices
         edges = np.roll(pts, -1, axis=0) - pts
         inward = np.column_stack([-edges[:, 1], edges[:, 0]]) / np.linalg.norm(edges, axis=1)[:, None]
-        return np.einsum("ij,ij->i", np.asarray(point, dtype=float) - pts, inward)
+        return np.einsum("...ij,ij->...i", np.asarray(point, dtype=float)[..., None, :] - pts, inward)
 
     def describe_edge(self, i: int) -> str:
         """A readable name of an edge (for a rotation's report).

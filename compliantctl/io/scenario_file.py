@@ -35,6 +35,8 @@ design has no inline table). Layout::
     min_zmp_margin = "1 cm"              # legs: the multibody ZMP this far inside the support polygon
     friction_coefficient = 0.8           # legs: mu of the soles; each welded sole must not lift, rotate or slide
     max_spin_slip = "0.1 mm"             # legs: a sole's rim may creep this far turning about its normal (double support)
+    max_sole_slip = "0.1 mm"             # walks: a sole may creep this far sliding (double support)
+    max_sole_lift = "0.1 mm"             # walks: a sole's rim may rise this high tilting about an edge (double support)
 
     [verify.spec.max_peak_error]         # an error threshold per output instead, each in its unit
     theta_r_knee = "3 deg"               # (an output the table does not name is not checked by it)
@@ -152,7 +154,7 @@ def _parse_spec(t: Table, base: VerifySpec, given: list[tuple[str, str, Any]]) -
             values[key] = t.quantity(key, "s", nonnegative=True)
         elif key == "min_zmp_margin":
             values[key] = t.quantity(key, "m")
-        elif key == "max_spin_slip":
+        elif key in ("max_spin_slip", "max_sole_slip", "max_sole_lift"):
             values[key] = t.quantity(key, "m", nonnegative=True)
         elif key in ("friction_coefficient", "stable_floor_counts"):
             values[key] = t.quantity(key, "1", nonnegative=True)

@@ -163,7 +163,7 @@ def _spec_section() -> Section:
         elif f.name == "min_zmp_margin":
             keys.append(Key(name=f.name, value="quantity", unit="m", default=default, default_doc=shown,
                             doc=text + off))
-        elif f.name == "max_spin_slip":
+        elif f.name in ("max_spin_slip", "max_sole_slip", "max_sole_lift"):
             keys.append(Key(name=f.name, value="quantity", unit="m", default=default, default_doc="0 m",
                             constraint=">= 0", doc=text))
         elif f.name == "friction_coefficient":

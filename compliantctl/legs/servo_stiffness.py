@@ -35,10 +35,10 @@ import numpy as np
 
 from ..errors import ParameterError
 from .actuators import transmission_matrix
-from .closure_stiffness import joint_stiffness_matrix, sole_twist_stiffness
+from .closure_stiffness import closure_stiffness_matrix, joint_stiffness_matrix, motion_stiffness_of, shear_stiffness_of
 
 __all__ = ["motor_side_impedance", "servo_joint_stiffness", "motor_sensitivity", "model_sensitivity",
-           "twist_stiffness_series", "DEFAULT_BAND"]
+           "twist_stiffness_series", "closure_stiffness_series", "DEFAULT_BAND"]
 
 #: Frequencies over which a sole's turn takes the softest of the chain's stiffness [Hz].
 DEFAULT_BAND = tuple(float(f) for f in np.geomspace(0.05, 200.0, 9))
@@ -199,8 +199,85 @@ def _spring_compliance(params, spring_torques) -> np.ndarray:
 
 
 def _in_series(spring_compliance, motor_compliance, transmission) -> np.ndarray:
-    """K_j = Rᵀ (diag(1/k_s) + Z_m⁻¹)⁻¹ R [N m/rad] from the two compliances in drive space."""
+    """K_j = Rᵀ (diag(1/k_s) + Z_m⁻¹)⁻¹ R [N m/rad] from the two compliances in drive space (Z_m⁻¹ one or a stack)."""
     return transmission.T @ np.linalg.inv(np.diag(spring_compliance) + motor_compliance) @ transmission
+
+
+def closure_stiffness_series(torque_maps, spring_torques, params, screws, *, servo=None, band=DEFAULT_BAND,
+                             stride: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """The closing sole's shear stiffness and its stiffness against given motions along a run.
+
+    (:func:`compliantctl.legs.closure_stiffness.sole_shear_stiffness`,
+    :func:`~compliantctl.legs.closure_stiffness.sole_motion_stiffness`.) With a servo each is the
+    least magnitude over ``band``, taken for each quantity alone.
+
+    Parameters
+    ----------
+    torque_maps : array_like, shape (N, n, 6)
+        T at each sample [N m per N, N m per N m].
+    spring_torques : array_like, shape (N, n)
+        Each drive's spring torque there [N m] (its gear's tangent stiffness).
+    params : compliantctl.legs.linearize.LegsParams
+        The legs (their actuators, drives, electrical model).
+    screws : array_like, shape (m, 6) or (N, m, 6)
+        Unit motions [v; ω] of the closing sole [m per unit, rad per unit] (the same at every
+        sample, or one set per sample).
+    servo : tuple (DiscreteController, ndarray, ndarray or None), optional
+        (SI) The servo, its measurements' sensitivity S to the motor angles and their feedthrough D_y
+        (:func:`motor_side_impedance`): the motors then yield under it; without it the motors are
+        held (the gears alone).
+    band : sequence of float, optional
+        Frequencies [Hz] (default 0.05 … 200 Hz, 9 points).
+    stride : int, optional
+        With a servo, the stiffness is computed every ``stride`` samples and interpolated between [-].
+
+    Returns
+    -------
+    shear : ndarray, shape (N,)
+        K_t [N/m] (``inf`` where T is rank-deficient).
+    motion : ndarray, shape (N, m)
+        K_s per screw [N/m, N m/rad] (``inf`` there too).
+    """
+    maps = np.asarray(torque_maps, dtype=float)
+    torques = np.asarray(spring_torques, dtype=float)
+    names = tuple(params.joint_names)
+    n = maps.shape[0]
+    if torques.shape[0] != n:
+        raise ParameterError(f"closure stiffness: {n} torque maps and {torques.shape[0]} rows of spring torques")
+    motions = np.asarray(screws, dtype=float)
+    if motions.ndim == 2:
+        motions = np.broadcast_to(motions, (n,) + motions.shape)
+    if motions.ndim != 3 or motions.shape[0] != n or motions.shape[2] != 6:
+        raise ParameterError(f"closure stiffness: screws of shape {np.shape(screws)}; expected (m, 6) or ({n}, m, 6)")
+    if servo is None:
+        picked = np.arange(n)
+        joints = (joint_stiffness_matrix(params.actuators, names, torques[k]) for k in picked)
+    else:
+        controller, sens, feed = servo
+        picked = np.unique(np.append(np.arange(0, n, max(int(stride), 1)), n - 1))
+        # Z_m⁻¹ does not depend on the torques: once per frequency; the gears' compliance once per sample
+        motor = np.array([np.linalg.inv(motor_side_impedance(controller, sens, params, f, feedthrough=feed))
+                          for f in band])
+        r = transmission_matrix(params.actuators, names)
+        joints = (_in_series(_spring_compliance(params, torques[k]), motor, r) for k in picked)
+    shear = np.empty(len(picked))
+    motion = np.empty((len(picked), motions.shape[1]))
+    for i, (k, kj) in enumerate(zip(picked, joints)):
+        stiff = closure_stiffness_matrix(maps[k], kj)     # C⁻¹ once per sample, every frequency at once
+        shear[i] = shear_stiffness_of(stiff)
+        motion[i] = motion_stiffness_of(stiff, motions[k])
+    if servo is None:
+        return shear, motion
+    return _between(picked, shear, n), np.column_stack([_between(picked, col, n) for col in motion.T]) \
+        if motion.shape[1] else np.zeros((n, 0))
+
+
+def _between(picked: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """Values at the picked samples, linear between (inf where a picked value is: rigid there)."""
+    finite = np.isfinite(values)
+    out = np.interp(np.arange(n), picked[finite], values[finite]) if np.any(finite) else np.full(n, np.inf)
+    out[picked[~finite]] = np.inf
+    return out
 
 
 def twist_stiffness_series(torque_maps, spring_torques, params, *, servo=None, band=DEFAULT_BAND,
@@ -229,26 +306,5 @@ def twist_stiffness_series(torque_maps, spring_torques, params, *, servo=None, b
     ndarray, shape (N,)
         [N m/rad] (``inf`` where T is rank-deficient).
     """
-    maps = np.asarray(torque_maps, dtype=float)
-    torques = np.asarray(spring_torques, dtype=float)
-    names = tuple(params.joint_names)
-    n = maps.shape[0]
-    if torques.shape[0] != n:
-        raise ParameterError(f"twist stiffness: {n} torque maps and {torques.shape[0]} rows of spring torques")
-    if servo is None:
-        return np.array([sole_twist_stiffness(maps[k], joint_stiffness_matrix(params.actuators, names, torques[k]))
-                         for k in range(n)])
-    controller, sens, feed = servo
-    picked = np.unique(np.append(np.arange(0, n, max(int(stride), 1)), n - 1))
-    # Z_m⁻¹ does not depend on the torques: once per frequency; the gears' compliance once per sample
-    motor = [np.linalg.inv(motor_side_impedance(controller, sens, params, f, feedthrough=feed)) for f in band]
-    r = transmission_matrix(params.actuators, names)
-    values = []
-    for k in picked:
-        springs = _spring_compliance(params, torques[k])
-        values.append(min(sole_twist_stiffness(maps[k], _in_series(springs, m, r)) for m in motor))
-    values = np.array(values)
-    finite = np.isfinite(values)
-    out = np.interp(np.arange(n), picked[finite], values[finite]) if np.any(finite) else np.full(n, np.inf)
-    out[picked[~finite]] = np.inf
-    return out
+    return closure_stiffness_series(torque_maps, spring_torques, params, np.eye(6)[5:], servo=servo, band=band,
+                                    stride=stride)[1][:, 0]

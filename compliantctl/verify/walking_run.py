@@ -35,9 +35,12 @@ names a walking pattern file as its trajectory. The verification step generates 
    ``touchdown_adaptation`` the split of the load between the soles follows the pattern's phase
    across each touchdown the simulator reports (:mod:`compliantctl.verify.touchdown_timing`);
 4. **the checks** (:func:`judge_walk`): no fall; no contact event of a holding sole other than
-   a planned lift-off (no unplanned lift, rotation about an edge, slip or spin; a spin in double
-   support whose sole's estimated turn slides its rim no farther than ``max_spin_slip`` over the
-   walk is listed as an accepted micro-slip, :mod:`compliantctl.verify.walk_spin_slip`); the multibody ZMP
+   a planned lift-off (no unplanned lift, rotation about an edge, slip or spin; in double support,
+   where the closed chain's internal wrench is what overloads a sole, a spin, slip or rotation is
+   listed as an accepted micro-motion when its sole's estimated motion over the walk stays within
+   the spec — the turn's slide at the rim within ``max_spin_slip``, the slide within
+   ``max_sole_slip``, the tilt's lift of the rim within ``max_sole_lift``:
+   :mod:`compliantctl.verify.walk_sole_relief`); the multibody ZMP
    (from the simulated soles' wrenches) at least ``min_zmp_margin`` inside the support polygon
    of the holding soles; RMS and peak joint-angle errors from the pattern per joint; the peak
    gearbox torque after each touchdown against the catalog peak
@@ -60,7 +63,7 @@ from ..errors import ParameterError, ScenarioError
 from ..hybrid.compiled_servo import LinearServo
 from ..hybrid.pattern_drive import with_drive_gaps
 from ..contact import YawSlip
-from ..contact.events import SPIN
+from ..contact.events import ROTATION, SLIP, SPIN
 from ..hybrid.support_split import SolePlan, split_with_sole_plan
 from ..legs.actuators import transmission_matrix
 from ..hybrid import HybridRun, HybridSettings, pattern_state, planned_lift_offs, simulate_hybrid
@@ -77,7 +80,7 @@ from .scenarios.definition import ScenarioDefinition, error_limit
 from .scenarios.scenario import HybridOptions, NonlinearOptions, SensorOptions, sample_count
 from .touchdown_timing import PhaseClock
 from ..legs.servo_stiffness import motor_sensitivity
-from .walk_spin_slip import twist_stiffness_along, walk_spin_slips
+from .walk_sole_relief import ClosureStiffnessAlong, SoleRelief, closure_stiffness_along, walk_sole_reliefs
 
 __all__ = ["JointServo", "WalkingTrajectory", "WalkingMetrics", "TouchdownLoad", "run_walking", "walking_metrics",
            "judge_walk", "is_walking", "planned_transition", "planned_touchdowns", "TRANSITION_LOAD", "WRENCH_FADE"]
@@ -658,10 +661,13 @@ class WalkingTrajectory:
     pattern_time : ndarray, shape (N,)
         The pattern's phase τ the servo's load plan followed at each sample [s]: the sample times
         themselves without touchdown adaptation (:mod:`compliantctl.verify.touchdown_timing`).
-    spin_slip : tuple of YawSlip
-        The right and the left sole's turn about its normal that would relieve its spins in double
-        support (:mod:`compliantctl.verify.walk_spin_slip`; quasi-static, through the chain's twist
-        stiffness) [rad].
+    reliefs : tuple of SoleRelief
+        The right and the left sole's turn about its normal [rad], slide [m] and tilt [rad] that
+        would relieve its spins, slips and rolls in double support
+        (:mod:`compliantctl.verify.walk_sole_relief`; quasi-static, through the chain's stiffness).
+    closure_stiffness : ClosureStiffnessAlong or None
+        The chain's stiffness against each sole's turn, slide and tilts at the pattern's samples
+        that those estimates used [N/m, N m/rad].
     """
 
     hybrid: HybridRun
@@ -675,7 +681,13 @@ class WalkingTrajectory:
     wall_time: float
     cpu_time: float
     pattern_time: np.ndarray
-    spin_slip: tuple[YawSlip, ...] = ()
+    reliefs: tuple[SoleRelief, ...] = ()
+    closure_stiffness: ClosureStiffnessAlong | None = None
+
+    @property
+    def spin_slip(self) -> tuple[YawSlip, ...]:
+        """The right and the left sole's estimated turn about its normal (``reliefs``' spins) [rad]."""
+        return tuple(r.spin for r in self.reliefs)
 
 
 @dataclass(frozen=True)
@@ -717,12 +729,19 @@ class WalkingMetrics:
         When [s] (nan without one).
     contact_events : tuple of str
         Every unplanned contact event of a holding sole: time, sole, kind and cause.
-    accepted_spins : tuple of str
-        The spins in double support the spec's ``max_spin_slip`` accepts (their sole's estimated
-        turn slides its rim no farther over the run), as ``contact_events``.
+    accepted_events : tuple of str
+        The spins, slips and rolls (``rotation``) in double support the spec accepts as
+        micro-motions, as ``contact_events``: a spin where its sole's estimated turn slides its
+        rim no farther over the run than ``max_spin_slip``, a slip where its sole's estimated
+        slide is no longer than ``max_sole_slip``, a rotation where its sole's estimated tilt
+        lifts its rim no higher than ``max_sole_lift`` (:mod:`compliantctl.verify.walk_sole_relief`).
     spin_slip : dict of str to (float, float)
         Per sole: the distance its rim slides turning about its normal over the run [m] and its
-        largest turn [rad], estimated from its spins in double support (:mod:`compliantctl.verify.walk_spin_slip`).
+        largest turn [rad], estimated from its spins in double support.
+    sole_slide : dict of str to (float, float)
+        Per sole: the path of its estimated slide over the run [m] and its largest slide [m].
+    sole_tilt : dict of str to (float, float)
+        Per sole: the largest lift of its rim by its estimated tilt [m] and its largest tilt [rad].
     zmp : ZMPMetrics or None
         The ZMP's smallest margin inside the support polygon (world frame).
     rms_error, peak_error : dict of str to float
@@ -745,8 +764,10 @@ class WalkingMetrics:
     fall: str
     fall_time: float
     contact_events: tuple[str, ...]
-    accepted_spins: tuple[str, ...]
+    accepted_events: tuple[str, ...]
     spin_slip: dict
+    sole_slide: dict
+    sole_tilt: dict
     zmp: ZMPMetrics | None
     rms_error: dict
     peak_error: dict
@@ -819,7 +840,8 @@ def run_walking(model: LegsModel, controller: Any, definition: ScenarioDefinitio
     plan = None
     if opts.double_support_split == "admissible" or opts.wrench_bandwidth > 0:
         try:
-            pattern, plan = split_with_sole_plan(pattern, model.params, foot, mu=mu, margin=opts.split_margin,
+            pattern, plan = split_with_sole_plan(pattern, model.params, foot, mu=mu * opts.split_friction,
+                                                 margin=opts.split_margin,
                                                  admissible=opts.double_support_split == "admissible")
         except ParameterError as exc:
             raise ScenarioError(f"{where}: {exc}") from None
@@ -850,14 +872,14 @@ def run_walking(model: LegsModel, controller: Any, definition: ScenarioDefinitio
     if plan is None:     # the torque map alone (the pattern's own split): the chain's twist stiffness
         plan = split_with_sole_plan(pattern, model.params, foot, mu=mu, margin=opts.split_margin, admissible=False)[1]
     sensitivity = motor_sensitivity(servo.motor_measurements(), len(controller.measurements))
-    stiffness = twist_stiffness_along(plan, pattern, params, servo=(controller, sensitivity, None))
-    slips = walk_spin_slips(run, plan, stiffness, pattern_time, settings.sole, mu)
+    stiffness = closure_stiffness_along(plan, pattern, params, settings.sole, servo=(controller, sensitivity, None))
+    reliefs = walk_sole_reliefs(run, stiffness, pattern_time, settings.sole, mu)
     if run.fall is not None:
         events += (Event(time=run.fall.time, kind="fall", signal=run.fall.body, detail=run.fall.cause),)
     return changed, WalkingTrajectory(hybrid=run, reference=reference, zmp=zmp, zmp_margin=margin,
                                       sample_time=float(controller.Ts), step=opts.step, drives=effects,
                                       events=events, wall_time=wall, cpu_time=cpu, pattern_time=pattern_time,
-                                      spin_slip=slips)
+                                      reliefs=reliefs, closure_stiffness=stiffness)
 
 
 def _zmp_track(run: HybridRun, foot: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -1016,17 +1038,21 @@ def walking_metrics(trajectory: WalkingTrajectory, model: LegsModel, definition:
     unplanned = tuple(e for e in run.events
                       if not planned_transition(e.time, e.kind, sides[e.body], _load_fraction(run, e.time, sides[e.body]),
                                                 lift_offs, landed, planned, window))
-    # a spin in double support whose sole's estimated turn slides its rim no farther than the spec's
-    # max_spin_slip over the run is a micro-slip the scenario accepts (module docstring, step 4)
-    slips = dict(zip((sup.right_sole, sup.left_sole), trajectory.spin_slip))
-    limit = definition.spec.max_spin_slip or 0.0
+    # a spin, slip or roll in double support whose sole's estimated motion over the run stays within
+    # the spec's micro-motion is one the scenario accepts (module docstring, step 4)
+    reliefs = dict(zip((sup.right_sole, sup.left_sole), trajectory.reliefs))
+    spec = definition.spec
+    sizes = {SPIN: (spec.max_spin_slip, lambda r: r.spin.rim_path),
+             SLIP: (spec.max_sole_slip, lambda r: r.slide.path),
+             ROTATION: (spec.max_sole_lift, lambda r: r.tilt.max_lift)}
     both = np.isfinite(run.right_force[:, 2]) & np.isfinite(run.left_force[:, 2])
 
     def tolerated(e) -> bool:
-        if e.kind != SPIN or not limit > 0 or e.body not in slips:
+        limit, size = sizes.get(e.kind, (0.0, None))
+        if size is None or not (limit or 0.0) > 0 or e.body not in reliefs:
             return False
         i = min(int(np.searchsorted(run.time, e.time)), len(run.time) - 1)
-        return bool(both[i]) and slips[e.body].rim_path <= limit
+        return bool(both[i]) and size(reliefs[e.body]) <= limit
     accepted = tuple(f"{e.time:.4f} s {e.body} {e.kind}: {e.cause}" for e in unplanned if tolerated(e))
     unplanned = tuple(f"{e.time:.4f} s {e.body} {e.kind}: {e.cause}" for e in unplanned if not tolerated(e))
     finite = np.isfinite(trajectory.zmp_margin)
@@ -1055,8 +1081,10 @@ def walking_metrics(trajectory: WalkingTrajectory, model: LegsModel, definition:
     sat = {j: float(np.sum(dt[saturated[:, i]])) for i, j in enumerate(names)}
     return WalkingMetrics(fall="" if run.fall is None else run.fall.cause,
                           fall_time=float("nan") if run.fall is None else float(run.fall.time),
-                          contact_events=unplanned, accepted_spins=accepted,
-                          spin_slip={name: (sl.rim_path, sl.max_angle) for name, sl in slips.items()},
+                          contact_events=unplanned, accepted_events=accepted,
+                          spin_slip={name: (r.spin.rim_path, r.spin.max_angle) for name, r in reliefs.items()},
+                          sole_slide={name: (r.slide.path, r.slide.max_displacement) for name, r in reliefs.items()},
+                          sole_tilt={name: (r.tilt.max_lift, r.tilt.max_angle) for name, r in reliefs.items()},
                           zmp=zmp, rms_error=rms, peak_error=peak, touchdowns=tuple(loads),
                           torque_fraction=torque, current_fraction=cur, saturation_time=sat,
                           phases=tuple(f"{p.phase} from {p.start:.4f} s" for p in run.phases),
@@ -1066,6 +1094,36 @@ def walking_metrics(trajectory: WalkingTrajectory, model: LegsModel, definition:
 def _worst(values: dict) -> tuple[str, float]:
     name = max(values, key=lambda k: values[k])
     return name, values[name]
+
+
+def _by_kind(events: tuple[str, ...]) -> str:
+    """"12 spin, 3 slip": the events ("<time> s <sole> <kind>: <cause>") counted by kind, most first."""
+    kinds: dict[str, int] = {}
+    for e in events:
+        kind = e.split()[3].rstrip(":")
+        kinds[kind] = kinds.get(kind, 0) + 1
+    return ", ".join(f"{count} {kind}" for kind, count in sorted(kinds.items(), key=lambda kc: -kc[1]))
+
+
+def _micro_motions(metrics: WalkingMetrics, spec) -> str:
+    """The accepted events and the soles' estimated turn, slide and lift against the spec's limits, for a reason."""
+    um = lambda x: f"{x * 1e6:.3g} um"
+    parts = []
+    for label, sizes, key, limit in (("turn at the rim", {s: v[0] for s, v in metrics.spin_slip.items()},
+                                      "max_spin_slip", spec.max_spin_slip),
+                                     ("slide", {s: v[0] for s, v in metrics.sole_slide.items()}, "max_sole_slip",
+                                      spec.max_sole_slip),
+                                     ("lift", {s: v[0] for s, v in metrics.sole_tilt.items()}, "max_sole_lift",
+                                      spec.max_sole_lift)):
+        moved = ", ".join(f"{sole} {um(v)}" for sole, v in sizes.items() if v > 0)
+        if moved:
+            parts.append(f"{label} {moved} ({key} {um(limit or 0.0)})")
+    text = ""
+    if metrics.accepted_events:
+        text += f"; {len(metrics.accepted_events)} in double support accepted ({_by_kind(metrics.accepted_events)})"
+    if parts:
+        text += f"; estimated over the run: {'; '.join(parts)}"
+    return text
 
 
 def judge_walk(metrics: WalkingMetrics, definition: ScenarioDefinition) -> Verdict:
@@ -1086,22 +1144,11 @@ def judge_walk(metrics: WalkingMetrics, definition: ScenarioDefinition) -> Verdi
                     "no fall" if not metrics.fall else f"fell at {metrics.fall_time:.4f} s: {metrics.fall}")]
     if spec.friction_coefficient is not None:
         ev = metrics.contact_events
-        kinds = {}
-        for e in ev:              # "<time> s <sole> <kind>: <cause>"
-            kind = e.split()[3].rstrip(":")
-            kinds[kind] = kinds.get(kind, 0) + 1
-        by_kind = ", ".join(f"{count} {kind}" for kind, count in sorted(kinds.items(), key=lambda kc: -kc[1]))
-        turned = "; ".join(f"{sole} rim {path * 1e6:.3g} um, turn {angle * 1e6:.3g} urad"
-                           for sole, (path, angle) in metrics.spin_slip.items() if path > 0)
-        spins = ""
-        if metrics.accepted_spins or turned:
-            spins = (f"; {len(metrics.accepted_spins)} spin(s) in double support accepted" if metrics.accepted_spins
-                     else "") + (f" (estimated turn over the run: {turned}; max_spin_slip "
-                                 f"{(spec.max_spin_slip or 0.0) * 1e6:.3g} um)" if turned else "")
+        micro = _micro_motions(metrics, spec)
         checks.append(Check("foot_contact", not ev, float(len(ev)), 0.0,
                             f"no unplanned lift, rotation, slip or spin of a holding sole (mu {spec.friction_coefficient:g})"
-                            f"{spins}" if not ev else f"{len(ev)} unplanned contact event(s) ({by_kind}); first: {ev[0]}"
-                                                      f"{spins}"))
+                            f"{micro}" if not ev else f"{len(ev)} unplanned contact event(s) ({_by_kind(ev)}); first: "
+                                                      f"{ev[0]}{micro}"))
     if spec.min_zmp_margin is not None:
         z = metrics.zmp
         ok = z is not None and z.min_margin >= spec.min_zmp_margin

@@ -301,10 +301,23 @@ class VerifySpec:
         Legs runs: how far [m] a sole's rim may slide over the run turning about its normal where
         the welded run reports it spinning in double support — the turn that would relieve the
         closed chain's excess twist, estimated quasi-statically through the chain's twist
-        stiffness (:mod:`compliantctl.contact.spin_slip`; a walk's: :mod:`compliantctl.verify.walk_spin_slip`).
+        stiffness (:mod:`compliantctl.contact.spin_slip`; a walk's: :mod:`compliantctl.verify.walk_sole_relief`).
         Within it ``foot_spin`` passes and a walk's ``foot_contact`` lists those spins as accepted
         micro-slips instead of counting them. Default 0: every spin fails. A spin in single
         support always counts.
+    max_sole_slip : float
+        Walks: how far [m] a sole may slide over the run where the welded run reports it slipping
+        in double support — the slide that would relieve the chain's excess tangential force,
+        estimated quasi-statically through the chain's shear stiffness (the play operator on the
+        friction disk, :mod:`compliantctl.contact.slide_tilt`, :mod:`compliantctl.verify.walk_sole_relief`).
+        Within it ``foot_contact`` lists those slips as accepted micro-motions. Default 0: every
+        slip counts. A slip in single support always counts.
+    max_sole_lift : float
+        Walks: how high [m] a sole's rim may rise where the welded run reports its centre of
+        pressure beyond an edge in double support (``rotation``) — the tilt about that edge that
+        would bring it back, estimated through the chain's stiffness against the tilt (elastic:
+        the sole lands back). Within it ``foot_contact`` lists those rotations as accepted
+        micro-motions. Default 0: every rotation counts; in single support it always does.
     """
 
     stable: bool = True
@@ -329,6 +342,8 @@ class VerifySpec:
     max_touchdown_torque_fraction: float | None = None
     friction_coefficient: float | None = 0.8
     max_spin_slip: float = 0.0
+    max_sole_slip: float = 0.0
+    max_sole_lift: float = 0.0
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -512,6 +512,12 @@ class HybridOptions:
         ``pattern`` (the pattern's least-‖τ‖ split, which ignores the soles).
     split_margin : float
         How far inside each sole the admissible split keeps its centre of pressure [m].
+    split_friction : float
+        The share of the friction coefficient μ the admissible split plans with [-] (0 < s ≤ 1):
+        each sole's tangential force within the pyramid of s μ / √2 and its yaw moment within
+        s μ (W/2) f_z. At 1 the least-‖τ‖ split puts a lightly loaded sole's tangential force on
+        the cone itself (the pyramid's corners touch it), so any deviation of the real wrench is a
+        slip; below 1 it leaves friction in reserve.
     wrench_bandwidth : float
         The double-support wrench loop's crossover [Hz]: the left sole's measured wrench driven
         to the split's by the joint references (:class:`compliantctl.verify.walking_run.JointServo`);
@@ -549,6 +555,7 @@ class HybridOptions:
     min_pelvis_height: float = 0.15
     double_support_split: str = "admissible"
     split_margin: float = 0.01
+    split_friction: float = 1.0
     wrench_bandwidth: float = 0.0
     wrench_period: float = 0.01
     light_sole_wrench_bandwidth: float = 0.0
@@ -564,6 +571,10 @@ class HybridOptions:
         _check_number("hybrid option start", self.start, nonnegative=True)
         _check_number("hybrid option min_pelvis_height", self.min_pelvis_height)
         _check_number("hybrid option split_margin", self.split_margin, nonnegative=True)
+        _check_number("hybrid option split_friction", self.split_friction, positive=True)
+        if self.split_friction > 1:
+            raise ScenarioError(f"hybrid option split_friction: {self.split_friction!r}; expected a share of the "
+                                "friction coefficient in (0, 1]")
         _check_number("hybrid option wrench_bandwidth", self.wrench_bandwidth, nonnegative=True)
         _check_number("hybrid option wrench_period", self.wrench_period, positive=True)
         _check_number("hybrid option light_sole_wrench_bandwidth", self.light_sole_wrench_bandwidth, nonnegative=True)

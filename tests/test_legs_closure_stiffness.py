@@ -177,3 +177,23 @@ def test_the_walk_plans_torque_map_gives_the_legs_rooms_twist_stiffness():
         np.testing.assert_allclose(plan.torque_map[k], -j2.T, rtol=0, atol=1e-9)
         assert sole_twist_stiffness(plan.torque_map[k], k_j) == pytest.approx(sole_twist_stiffness(-j2.T, k_j),
                                                                               rel=1e-7)
+
+
+def test_the_walks_sole_screws_turn_each_sole_about_its_own_lines():
+    """verify.walk_sole_relief's screws (all samples at once) are rotation_screw's about the right lines:
+    the turn about the vertical through each sole's origin and the rotation about each edge, whose two
+    corners (placed by the soles' offset) stay where they are."""
+    from compliantctl.contact import SolePolygon
+    from compliantctl.verify.walk_sole_relief import _sole_screws
+    sole = SolePolygon.rectangle(0.14, 0.07, center_offset=0.02)
+    offsets = np.array([[0.01, -0.13, 0.0], [0.10, 0.20, 0.003]])
+    screws = _sole_screws(sole, offsets)
+    corners = np.column_stack([sole.vertices, np.zeros(4)])
+    for origin, rows in zip(offsets, screws):
+        np.testing.assert_allclose(rows[0], rotation_screw(origin, [0.0, 0.0, 1.0]), atol=1e-15)
+        for i, s in enumerate(rows[1:]):
+            v, w = s[:3], s[3:]
+            for corner in (corners[i], corners[(i + 1) % 4]):
+                np.testing.assert_allclose(v + np.cross(w, origin + corner), 0.0, atol=1e-15)
+            np.testing.assert_allclose(w, (corners[(i + 1) % 4] - corners[i]) / np.linalg.norm(
+                corners[(i + 1) % 4] - corners[i]), atol=1e-15)

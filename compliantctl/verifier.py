@@ -58,7 +58,7 @@ PLOTS = {"tracking": "plot_tracking", "torques": "plot_torques", "currents": "pl
          "commands": "plot_commands"}
 #: The report plots of a hybrid walking scenario (:mod:`compliantctl.plotting.walking_verify`).
 WALK_PLOTS = {"phases": "plot_walk_phases", "zmp": "plot_walk_zmp", "forces": "plot_walk_forces",
-              "touchdowns": "plot_walk_touchdowns"}
+              "touchdowns": "plot_walk_touchdowns", "sole-motion": "plot_walk_sole_motion"}
 
 
 # ---------------------------------------------------------------------- the target

@@ -241,8 +241,16 @@ def test_the_report_draws_the_walking_plots_and_lists_the_drive_effects(target, 
     from compliantctl.verifier import write_report
     from compliantctl.verify.runner import VerificationResult
     out = write_report(VerificationResult(target=target, runs=(step_run,)), tmp_path / "report")
-    for suffix in ("phases", "zmp", "forces", "touchdowns"):
+    for suffix in ("phases", "zmp", "forces", "touchdowns", "sole-motion"):
         assert (out / f"step-{suffix}.png").stat().st_size > 1000, suffix
+    # the sole-motion plot's curves end at the estimates' own totals (turn at the rim, slide path, largest lift)
+    from compliantctl.plotting.walking_verify import plot_walk_sole_motion
+    fig = plot_walk_sole_motion(step_run)
+    for k, relief in enumerate(step_run.trajectory.reliefs):
+        turn, slide, lift = (np.asarray(ax.lines[k].get_ydata()) * 1e-3 for ax in fig.axes[:3])
+        assert turn[-1] == pytest.approx(relief.spin.rim_path, rel=1e-9, abs=1e-12)
+        assert slide[-1] == pytest.approx(relief.slide.path, rel=1e-9, abs=1e-12)
+        assert np.max(lift) == pytest.approx(relief.tilt.max_lift, rel=1e-12, abs=1e-15)
     summary = (out / "summary.md").read_text()
     assert "voltage saturation" in summary and "gearbox backlash" in summary and "cogging" in summary
     effects = next(line for line in summary.splitlines() if line.startswith("Drive effects in the run"))

@@ -4,7 +4,8 @@ Each function takes the :class:`~compliantctl.verify.runner.ScenarioRun` of a wa
 (its ``trajectory`` a :class:`~compliantctl.verify.walking_run.WalkingTrajectory`) and returns a
 matplotlib Figure: the support phases on a timeline with the touchdowns and contact events, the
 multibody ZMP in the support polygons, the soles' normal forces, the gearbox torques after each
-touchdown against the catalog peaks.
+touchdown against the catalog peaks, and how far each sole would turn, slide and tilt in double
+support (the quasi-static estimates of :mod:`compliantctl.verify.walk_sole_relief`).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import numpy as np
 from ..walking.patterns import FootGeometry
 from ..walking.reference import support_polygon
 
-__all__ = ["plot_walk_phases", "plot_walk_zmp", "plot_walk_forces", "plot_walk_touchdowns"]
+__all__ = ["plot_walk_phases", "plot_walk_zmp", "plot_walk_forces", "plot_walk_touchdowns", "plot_walk_sole_motion"]
 
 _COLOURS = {"double": "#8c8c8c", "single_right": "#1f77b4", "single_left": "#d62728"}
 
@@ -161,5 +162,47 @@ def plot_walk_touchdowns(run):
     ax.set_ylabel("peak |tau_s| / catalog peak [-]")
     ax.set_title("gearbox torques after each touchdown")
     ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def plot_walk_sole_motion(run):
+    """How far each sole would move where the welded run overloads it in double support (time [s]).
+
+    Three panels, right and left sole: the turn about its normal as the distance its rim has slid
+    so far (its path times the rim radius), the slide's path so far, the tilt's lift of the rim, each
+    against the spec's limit (``max_spin_slip``, ``max_sole_slip``, ``max_sole_lift``; dashed) [mm].
+
+    Parameters
+    ----------
+    run : ScenarioRun
+        A walking scenario's run (its trajectory's ``reliefs``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    tr = run.trajectory
+    h = tr.hybrid
+    spec = run.definition.spec
+    fig, axes = _figure(3, 2.2)
+    colours = {"right": "#1f77b4", "left": "#d62728"}
+    for side, relief in zip(("right", "left"), tr.reliefs):
+        spin = relief.spin
+        rim = np.cumsum(np.abs(np.diff(np.append(0.0, spin.angle)) * (spin.angle != 0))) * spin.rim_radius
+        slide = np.cumsum(np.append(0.0, np.hypot(*np.diff(relief.slide.displacement, axis=0).T))
+                          * np.any(relief.slide.displacement != 0, axis=1))
+        for ax, values in zip(axes, (rim, slide, relief.tilt.lift)):
+            ax.plot(h.time, values * 1e3, color=colours[side], lw=0.8, label=f"{side} sole")
+    for ax, limit, label in zip(axes, (spec.max_spin_slip, spec.max_sole_slip, spec.max_sole_lift),
+                                ("turn at the rim, so far", "slide, so far", "lift of the rim by a tilt")):
+        if limit:
+            ax.axhline(limit * 1e3, color="k", ls="--", lw=0.8, label=f"limit {limit * 1e3:g} mm")
+        for td in h.touchdowns:
+            ax.axvline(td.time, color="k", lw=0.5, ls=":")
+        ax.set_ylabel(f"{label} [mm]", fontsize=7)
+        ax.legend(fontsize=7, loc="upper left")
+    axes[-1].set_xlabel("time [s]")
+    axes[0].set_title("the soles' estimated motion in double support (quasi-static, through the chain's stiffness)")
     fig.tight_layout()
     return fig

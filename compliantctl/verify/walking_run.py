@@ -25,8 +25,9 @@ names a walking pattern file as its trajectory. The verification step generates 
    the model itself, driven by what the model leaves out (the multibody's loads). References
    and feed-forward are cubic splines through the pattern's samples. In double support the
    references' torques (and so the motor angles) are by default re-split so that each sole's
-   wrench is admissible (:func:`compliantctl.hybrid.support_split.admissible_split`; the
-   pattern's own least-‖τ‖ split ignores the soles: ``double_support_split = "pattern"``), and
+   wrench is admissible (:func:`compliantctl.hybrid.support_split.admissible_split`, with the
+   share ``split_friction`` of μ; the pattern's own least-‖τ‖ split ignores the soles:
+   ``double_support_split = "pattern"``), and
    the motor angles are taken through each drive's spring law behind its gearbox backlash
    (:func:`compliantctl.hybrid.pattern_drive.with_drive_gaps`; ``backlash_compensation``). The
    servo is linear between its quantised measurements (:meth:`JointServo.linear_servo`), so on the

@@ -45,6 +45,7 @@ import numpy as np
 
 from .._readonly import freeze_arrays
 from ..errors import ParameterError
+from ._series import check_nondecreasing, check_positive_stiffness, pressed_samples
 from .sole import SolePolygon
 
 __all__ = ["SoleSlide", "sole_slide", "EdgeTilt", "edge_tilt", "slide_of_wrenches", "tilt_of_wrenches", "sole_levers"]
@@ -109,14 +110,6 @@ class EdgeTilt:
         freeze_arrays(self)
 
 
-def _positive_stiffness(name: str, t: np.ndarray, k: np.ndarray, unit: str) -> None:
-    bad = ~(k > 0)
-    if np.any(bad):
-        j = np.argwhere(bad)[0]
-        raise ParameterError(f"{name}: the stiffness at t = {t[j[0]]:.6g} s is {k[tuple(j)]!r} {unit}; "
-                             "expected > 0 (inf for a rigid chain)")
-
-
 def sole_slide(time, tangential_force, limit, stiffness) -> SoleSlide:
     """The slide of a welded sole that keeps its tangential force within friction (module docstring).
 
@@ -162,10 +155,9 @@ def sole_slide(time, tangential_force, limit, stiffness) -> SoleSlide:
     if not (t.ndim == 1 and f.shape == (t.size, 2) and r.shape == t.shape == k.shape):
         raise ParameterError(f"sole slide: time {t.shape}, tangential force {f.shape}, limit {r.shape} and "
                              f"stiffness {k.shape}; expected (N,), (N, 2), (N,) and (N,)")
-    if t.size > 1 and np.any(np.diff(t) < 0):
-        raise ParameterError("sole slide: the sample times decrease; expected nondecreasing times [s]")
+    check_nondecreasing("sole slide", t)
     held = np.isfinite(r) & np.all(np.isfinite(f), axis=1)
-    _positive_stiffness("sole slide", t, np.where(held, k, 1.0), "N/m")
+    check_positive_stiffness("sole slide: the stiffness", t, np.where(held, k, 1.0), "N/m")
     if np.any(r[held] < 0):
         j = int(np.flatnonzero(held & (r < 0))[0])
         raise ParameterError(f"sole slide: the friction limit at t = {t[j]:.6g} s is {r[j]:.6g} N; expected >= 0")
@@ -238,31 +230,27 @@ def edge_tilt(time, excess_moment, stiffness, lever) -> EdgeTilt:
     m = np.asarray(excess_moment, dtype=float)
     k = np.asarray(stiffness, dtype=float)
     ell = np.asarray(lever, dtype=float)
-    if not (t.ndim == 1 and m.ndim == 2 and m.shape[0] == t.size and k.shape == m.shape
+    if not (t.ndim == 1 and m.ndim == 2 and m.shape[0] == t.size and m.shape[1] >= 1 and k.shape == m.shape
             and ell.shape == (m.shape[1],)):
         raise ParameterError(f"edge tilt: time {t.shape}, excess moment {m.shape}, stiffness {k.shape} and lever "
-                             f"{ell.shape}; expected (N,), (N, E), (N, E) and (E,)")
+                             f"{ell.shape}; expected (N,), (N, E), (N, E) and (E,), E >= 1")
     if not np.all(np.isfinite(ell) & (ell >= 0)):
         raise ParameterError(f"edge tilt: levers {ell.tolist()} m; expected finite lengths >= 0")
     held = np.all(np.isfinite(m), axis=1)
-    _positive_stiffness("edge tilt", t, np.where(held[:, None], k, 1.0), "N m/rad")
+    check_positive_stiffness("edge tilt: the stiffness", t, np.where(held[:, None], k, 1.0), "N m/rad")
     if np.any(m[held] < 0):
         raise ParameterError("edge tilt: a negative excess moment; expected f_z max(0, d) >= 0 [N m]")
     with np.errstate(invalid="ignore", divide="ignore"):
         phi = np.where(held[:, None] & (m > 0), m / k, 0.0)     # inf stiffness: 0
     lift = phi * ell[None, :]
-    edge = np.where(np.any(phi > 0, axis=1), np.argmax(lift, axis=1), -1) if m.shape[1] else np.full(t.size, -1)
+    worst = np.argmax(lift, axis=1)
+    tilted = np.any(phi > 0, axis=1)
     rows = np.arange(t.size)
-    angle = np.where(edge >= 0, phi[rows, np.maximum(edge, 0)] if m.shape[1] else 0.0, 0.0)
-    h = np.where(edge >= 0, lift[rows, np.maximum(edge, 0)] if m.shape[1] else 0.0, 0.0)
+    edge = np.where(tilted, worst, -1)
+    angle = np.where(tilted, phi[rows, worst], 0.0)
+    h = np.where(tilted, lift[rows, worst], 0.0)
     return EdgeTilt(time=t, angle=angle, edge=edge.astype(int), lift=h,
                     max_lift=float(np.max(h)) if t.size else 0.0, max_angle=float(np.max(angle)) if t.size else 0.0)
-
-
-def _pressed(force: np.ndarray, held) -> np.ndarray:
-    with np.errstate(invalid="ignore"):
-        pressed = np.isfinite(force[:, 2]) & (force[:, 2] > 0)
-    return pressed if held is None else np.asarray(held, dtype=bool) & pressed
 
 
 def slide_of_wrenches(time, force, mu: float, stiffness, *, held=None) -> SoleSlide:
@@ -292,7 +280,7 @@ def slide_of_wrenches(time, force, mu: float, stiffness, *, held=None) -> SoleSl
         raise ParameterError(f"sole slide: force {f.shape}; expected ({t.size}, 3)")
     if not (np.isfinite(mu) and mu >= 0):
         raise ParameterError(f"sole slide: friction coefficient {mu!r}; expected a finite number >= 0")
-    held = _pressed(f, held)
+    held = pressed_samples(f, held)
     k = np.broadcast_to(np.asarray(stiffness, dtype=float), t.shape)
     limit = np.where(held, mu * np.where(held, f[:, 2], 0.0), np.nan)
     return sole_slide(t, np.where(held[:, None], f[:, :2], 0.0), limit, np.where(held, k, 1.0))
@@ -338,7 +326,7 @@ def tilt_of_wrenches(time, force, moment, sole: SolePolygon, stiffness, *, held=
     f, m = np.asarray(force, dtype=float), np.asarray(moment, dtype=float)
     if f.shape != (t.size, 3) or m.shape != (t.size, 3):
         raise ParameterError(f"edge tilt: force {f.shape} and moment {m.shape}; expected ({t.size}, 3) each")
-    held = _pressed(f, held) & np.all(np.isfinite(m), axis=1)
+    held = pressed_samples(f, held) & np.all(np.isfinite(m), axis=1)
     edges = sole.edge_count
     excess = np.full((t.size, edges), np.nan)
     fz = f[held, 2]

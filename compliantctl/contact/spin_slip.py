@@ -37,6 +37,7 @@ import numpy as np
 
 from .._readonly import freeze_arrays
 from ..errors import ParameterError
+from ._series import check_nondecreasing, check_positive_stiffness, pressed_samples
 
 __all__ = ["YawSlip", "yaw_slip", "spin_slip_of_wrenches"]
 
@@ -130,12 +131,8 @@ def yaw_slip(time, yaw_moment, lower, upper, stiffness, *, rim_radius: float) ->
     if not (t.ndim == 1 and m.shape == t.shape == lo.shape == hi.shape == k.shape):
         raise ParameterError(f"yaw slip: time {t.shape}, yaw moment {m.shape}, limits {lo.shape} / {hi.shape} and "
                              f"stiffness {k.shape} must be one series each of the same length")
-    if t.size > 1 and np.any(np.diff(t) < 0):
-        raise ParameterError("yaw slip: the sample times decrease; expected nondecreasing times [s]")
-    if np.any(~(k > 0)):
-        j = int(np.flatnonzero(~(k > 0))[0])
-        raise ParameterError(f"yaw slip: the twist stiffness at t = {t[j]:.6g} s is {k[j]!r} N m/rad; "
-                             "expected > 0 (inf for a rigid chain)")
+    check_nondecreasing("yaw slip", t)
+    check_positive_stiffness("yaw slip: the twist stiffness", t, k, "N m/rad")
     held = ~np.isnan(lo) & ~np.isnan(hi) & np.isfinite(m)
     if np.any(lo[held] > hi[held]):
         j = int(np.flatnonzero(held & (lo > hi))[0])
@@ -193,9 +190,7 @@ def spin_slip_of_wrenches(time, force, moment, cone, stiffness, *, held=None) ->
     f, m = np.asarray(force, dtype=float), np.asarray(moment, dtype=float)
     if f.shape != (t.size, 3) or m.shape != (t.size, 3):
         raise ParameterError(f"spin slip: force {f.shape} and moment {m.shape}; expected ({t.size}, 3) each")
-    with np.errstate(invalid="ignore"):
-        pressed = np.isfinite(f[:, 2]) & (f[:, 2] > 0)
-    held = pressed if held is None else np.asarray(held, dtype=bool) & pressed
+    held = pressed_samples(f, held)
     lo, hi = np.full(t.size, np.nan), np.full(t.size, np.nan)
     if np.any(held):
         lo[held], hi[held] = cone.yaw_limits(f[held], m[held])

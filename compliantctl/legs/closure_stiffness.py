@@ -101,7 +101,8 @@ def sole_compliance(torque_map, joint_stiffness) -> np.ndarray:
     if k.ndim == 3 and k.shape[1:] == (n, n) and np.all(np.isfinite(k)):   # a stack: C_f = Tᵀ K_f⁻¹ T each
         return t.T @ np.linalg.solve(k, np.broadcast_to(t.astype(k.dtype), (k.shape[0],) + t.shape))
     if k.shape != (n, n) or not np.all(np.isfinite(k)):
-        raise ParameterError(f"sole compliance: joint stiffness of shape {k.shape}; expected ({n},) or ({n}, {n}), "
+        raise ParameterError(f"sole compliance: joint stiffness of shape {k.shape}; expected ({n},), ({n}, {n}) or "
+                             f"(F, {n}, {n}), "
                              "finite")
     if np.iscomplexobj(k):    # a dynamic stiffness K_j(jω): C(jω) = Tᵀ K_j⁻¹ T
         return t.T @ np.linalg.solve(k, t.astype(complex))
